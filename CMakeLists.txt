@@ -1,0 +1,56 @@
+cmake_minimum_required(VERSION 3.20)
+project(trex VERSION 0.1.0 LANGUAGES C)
+
+set(CMAKE_C_STANDARD 11)
+set(CMAKE_C_STANDARD_REQUIRED ON)
+set(CMAKE_C_EXTENSIONS OFF)
+if(NOT CMAKE_BUILD_TYPE)
+  set(CMAKE_BUILD_TYPE RelWithDebInfo)
+endif()
+
+option(TREX_SANITIZE "Build with sanitizers: address (ASan+UBSan) or thread" "")
+option(TREX_FUZZ "Build libFuzzer targets (needs clang)" OFF)
+option(TREX_WERROR "Treat warnings as errors" OFF)
+
+add_compile_definitions(_GNU_SOURCE)
+add_compile_options(-Wall -Wextra -Wpedantic -Wshadow -Wno-unused-parameter)
+if(TREX_WERROR)
+  add_compile_options(-Werror)
+endif()
+if(TREX_SANITIZE STREQUAL "address")
+  add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
+  add_link_options(-fsanitize=address,undefined)
+elseif(TREX_SANITIZE STREQUAL "thread")
+  add_compile_options(-fsanitize=thread -fno-omit-frame-pointer)
+  add_link_options(-fsanitize=thread)
+endif()
+
+find_package(PkgConfig REQUIRED)
+find_package(Threads REQUIRED)
+find_package(ZLIB REQUIRED)
+pkg_check_modules(XXHASH REQUIRED IMPORTED_TARGET libxxhash)
+include(CheckSymbolExists)
+include(TestBigEndian)
+test_big_endian(TREX_BIG_ENDIAN)
+if(TREX_BIG_ENDIAN)
+  message(FATAL_ERROR "trex stores are little-endian and this code assumes a little-endian host")
+endif()
+
+# ---- io: the brick store -------------------------------------------------
+add_library(trex_io STATIC
+  io/util.c io/quant.c io/geom.c io/format.c io/store.c io/writer.c
+  io/nrrd.c io/source.c)
+target_include_directories(trex_io PUBLIC io)
+target_link_libraries(trex_io PUBLIC PkgConfig::XXHASH ZLIB::ZLIB Threads::Threads m)
+
+# ---- tools: the trex command ---------------------------------------------
+add_library(trex_cli STATIC tools/cli.c tools/store_cli.c tools/fields.c)
+target_include_directories(trex_cli PUBLIC tools)
+target_link_libraries(trex_cli PUBLIC trex_io)
+
+add_executable(trex tools/trex.c tools/cmd_gen.c tools/cmd_convert.c tools/cmd_info.c
+  tools/cmd_verify.c tools/cmd_export.c)
+target_link_libraries(trex PRIVATE trex_cli)
+
+enable_testing()
+add_subdirectory(tests)

@@ -1,0 +1,54 @@
+/* Internals of the io module shared between its files. */
+#ifndef TREX_IO_PRIV_H
+#define TREX_IO_PRIV_H
+
+#include "trex_io.h"
+
+#include <fcntl.h>
+#include <stdlib.h>
+#include <sys/stat.h>
+#include <unistd.h>
+
+/* pread/pwrite until n bytes or an error; EINTR retried.
+ * 0, -ENODATA at end of file (read), or -errno. */
+int trex_full_pread(int fd, void *buf, size_t n, uint64_t off);
+int trex_full_pwrite(int fd, const void *buf, size_t n, uint64_t off);
+/* Whole small file into a malloc'd NUL-terminated buffer. */
+int trex_read_file(const char *path, size_t max, char **out, size_t *len,
+                   struct trex_err *e);
+int trex_mul_u64(uint64_t *out, uint64_t a, uint64_t b);
+
+static inline void trex_put_le32(unsigned char *p, uint32_t v)
+{
+    for (int i = 0; i < 4; i++)
+        p[i] = (unsigned char)(v >> (8 * i));
+}
+static inline void trex_put_le64(unsigned char *p, uint64_t v)
+{
+    for (int i = 0; i < 8; i++)
+        p[i] = (unsigned char)(v >> (8 * i));
+}
+static inline uint32_t trex_get_le32(const unsigned char *p)
+{
+    uint32_t v = 0;
+    for (int i = 0; i < 4; i++)
+        v |= (uint32_t)p[i] << (8 * i);
+    return v;
+}
+static inline uint64_t trex_get_le64(const unsigned char *p)
+{
+    uint64_t v = 0;
+    for (int i = 0; i < 8; i++)
+        v |= (uint64_t)p[i] << (8 * i);
+    return v;
+}
+
+/* "a/b"; malloc'd. */
+char *trex_path_join(const char *a, const char *b);
+/* Where brick b of the store at store_dir lives given its stripe dir. */
+char *trex_brick_file_path(const char *store_dir, const char *stripe, uint32_t brick);
+/* The content hash that identifies a store: of its index bytes and its
+ * manifest with store-id 0. */
+uint64_t trex_store_id(const void *index, size_t index_len, const struct trex_manifest *m);
+
+#endif

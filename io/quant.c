@@ -1,0 +1,296 @@
+/* The quantization map: physical values <-> codes of 8, 12 or 16 bits.
+ *
+ * Numerics.  The linear map is q = (clamp(v) - lo) * qmax / (hi - lo).
+ * Clamping first keeps v - lo within [0, hi - lo].  hi - lo itself can
+ * overflow (lo = -1e308, hi = 1e308) or be denormal (a range of 1e-320),
+ * where qmax / (hi - lo) overflows; both cases take a long-double path
+ * (x87 extended has a 15-bit exponent, so neither can happen there).  The
+ * log map works on log10 values, whose range is always modest. */
+#include "io_priv.h"
+
+#include <errno.h>
+#include <float.h>
+#include <math.h>
+#include <string.h>
+
+int trex_qmap_init(struct trex_qmap *m, enum trex_map_kind kind, unsigned bits,
+                   double lo, double hi)
+{
+    memset(m, 0, sizeof *m);
+    if (bits != 8 && bits != 12 && bits != 16)
+        return -EINVAL;
+    if (!isfinite(lo) || !isfinite(hi) || lo > hi)
+        return -EINVAL;
+    if (kind == TREX_MAP_LOG && !(lo > 0))
+        return -EDOM;
+    if (kind != TREX_MAP_LINEAR && kind != TREX_MAP_LOG)
+        return -EINVAL;
+    m->kind = kind;
+    m->bits = bits;
+    m->lo = lo;
+    m->hi = hi;
+    m->qmax = (1u << bits) - 1;
+    if (kind == TREX_MAP_LOG) {
+        m->a = log10(lo);
+        double d = log10(hi) - m->a;
+        m->s = d > 0 ? m->qmax / d : 0;
+    } else {
+        m->a = lo;
+        double d = hi - lo;
+        /* s == 0 selects the exact path (constant map or unsafe scale). */
+        m->s = (isfinite(d) && d >= DBL_MIN * 0x1p60 && isfinite(m->qmax / d))
+                   ? m->qmax / d
+                   : 0;
+    }
+    return 0;
+}
+
+static inline uint32_t round_code(double x, uint32_t qmax)
+{
+    if (!(x > 0))
+        return 0;
+    uint32_t q = (uint32_t)(x + 0.5);
+    return q > qmax ? qmax : q;
+}
+
+/* Code of a finite value already known to lie in [lo, hi]. */
+static inline uint32_t code_in_range(const struct trex_qmap *m, double v)
+{
+    if (m->kind == TREX_MAP_LOG)
+        return round_code((log10(v) - m->a) * m->s, m->qmax);
+    if (m->s != 0)
+        return round_code((v - m->a) * m->s, m->qmax);
+    if (m->hi == m->lo)
+        return 0;
+    long double t = ((long double)v - m->lo) / ((long double)m->hi - m->lo);
+    return round_code((double)(t * m->qmax), m->qmax);
+}
+
+uint32_t trex_qmap_code(const struct trex_qmap *m, double v)
+{
+    if (isnan(v))
+        return 0;
+    if (m->kind == TREX_MAP_LOG && v <= 0)
+        return 0;
+    if (v < m->lo)
+        return 0;
+    if (v > m->hi)
+        return m->qmax;
+    return code_in_range(m, v);
+}
+
+double trex_qmap_value(const struct trex_qmap *m, uint32_t q)
+{
+    if (q > m->qmax)
+        q = m->qmax;
+    long double t = m->qmax ? (long double)q / m->qmax : 0;
+    if (m->kind == TREX_MAP_LOG) {
+        long double la = log10l((long double)m->lo), lb = log10l((long double)m->hi);
+        double v = (double)powl(10.0L, la + t * (lb - la));
+        return v < m->lo ? m->lo : v > m->hi ? m->hi : v;
+    }
+    long double v = (long double)m->lo + t * ((long double)m->hi - m->lo);
+    return (double)v;
+}
+
+void trex_qstats_add(struct trex_qstats *acc, const struct trex_qstats *s)
+{
+    acc->voxels += s->voxels;
+    acc->nan += s->nan;
+    acc->pinf += s->pinf;
+    acc->ninf += s->ninf;
+    acc->below += s->below;
+    acc->above += s->above;
+    acc->nonpos += s->nonpos;
+}
+
+/* Per-value classification with counting; the common case (finite, in
+ * range) costs two compares. */
+static inline uint32_t code_count(const struct trex_qmap *m, double v,
+                                  struct trex_qstats *st)
+{
+    if (v >= m->lo && v <= m->hi) {
+        if (m->kind == TREX_MAP_LOG && v <= 0) {
+            st->nonpos++;
+            return 0;
+        }
+        return code_in_range(m, v);
+    }
+    if (isnan(v)) {
+        st->nan++;
+        return 0;
+    }
+    if (isinf(v)) {
+        if (v > 0) {
+            st->pinf++;
+            return m->qmax;
+        }
+        st->ninf++;
+        return 0;
+    }
+    if (m->kind == TREX_MAP_LOG && v <= 0) {
+        st->nonpos++;
+        return 0;
+    }
+    if (v < m->lo) {
+        st->below++;
+        return 0;
+    }
+    st->above++;
+    return m->qmax;
+}
+
+static inline uint16_t bswap16(uint16_t v) { return __builtin_bswap16(v); }
+static inline uint32_t bswap32(uint32_t v) { return __builtin_bswap32(v); }
+static inline uint64_t bswap64(uint64_t v) { return __builtin_bswap64(v); }
+
+/* Load element i of type t as double, byte-swapping when asked. */
+static inline double load(enum trex_dtype t, int swap, const void *src, size_t i)
+{
+    switch (t) {
+    case TREX_DT_U8:
+        return ((const uint8_t *)src)[i];
+    case TREX_DT_I8:
+        return ((const int8_t *)src)[i];
+    case TREX_DT_U16: {
+        uint16_t v;
+        memcpy(&v, (const char *)src + 2 * i, 2);
+        return swap ? bswap16(v) : v;
+    }
+    case TREX_DT_I16: {
+        uint16_t v;
+        memcpy(&v, (const char *)src + 2 * i, 2);
+        return (int16_t)(swap ? bswap16(v) : v);
+    }
+    case TREX_DT_U32: {
+        uint32_t v;
+        memcpy(&v, (const char *)src + 4 * i, 4);
+        return swap ? bswap32(v) : v;
+    }
+    case TREX_DT_I32: {
+        uint32_t v;
+        memcpy(&v, (const char *)src + 4 * i, 4);
+        return (int32_t)(swap ? bswap32(v) : v);
+    }
+    case TREX_DT_F32: {
+        uint32_t v;
+        float f;
+        memcpy(&v, (const char *)src + 4 * i, 4);
+        if (swap)
+            v = bswap32(v);
+        memcpy(&f, &v, 4);
+        return f;
+    }
+    case TREX_DT_F64: {
+        uint64_t v;
+        double d;
+        memcpy(&v, (const char *)src + 8 * i, 8);
+        if (swap)
+            v = bswap64(v);
+        memcpy(&d, &v, 8);
+        return d;
+    }
+    default:
+        return NAN;
+    }
+}
+
+/* One loop per (type, code width) so the switch in load() folds away. */
+#define QUANT_LOOP(T, OUT)                                                   \
+    do {                                                                     \
+        OUT *o = dst;                                                        \
+        for (size_t i = 0; i < n; i++)                                       \
+            o[i] = (OUT)code_count(m, load(T, swap, src, i), &s);            \
+    } while (0)
+
+#define QUANT_TYPE(T)                                                        \
+    case T:                                                                  \
+        if (m->bits == 8)                                                    \
+            QUANT_LOOP(T, uint8_t);                                          \
+        else                                                                 \
+            QUANT_LOOP(T, uint16_t);                                         \
+        break
+
+void trex_quantize(const struct trex_qmap *m, enum trex_dtype t, int swap,
+                   const void *src, void *dst, size_t n, struct trex_qstats *st)
+{
+    struct trex_qstats s = {0};
+    switch (t) {
+        QUANT_TYPE(TREX_DT_U8);
+        QUANT_TYPE(TREX_DT_I8);
+        QUANT_TYPE(TREX_DT_U16);
+        QUANT_TYPE(TREX_DT_I16);
+        QUANT_TYPE(TREX_DT_U32);
+        QUANT_TYPE(TREX_DT_I32);
+        QUANT_TYPE(TREX_DT_F32);
+        QUANT_TYPE(TREX_DT_F64);
+    default:
+        break;
+    }
+    s.voxels = n;
+    trex_qstats_add(st, &s);
+}
+
+void trex_range_init(struct trex_range *r)
+{
+    memset(r, 0, sizeof *r);
+    r->min = INFINITY;
+    r->max = -INFINITY;
+    r->min_pos = INFINITY;
+}
+
+#define RANGE_LOOP(T)                                                        \
+    case T:                                                                  \
+        for (size_t i = 0; i < n; i++) {                                     \
+            double v = load(T, swap, src, i);                                \
+            if (isfinite(v)) {                                               \
+                if (v < mn)                                                  \
+                    mn = v;                                                  \
+                if (v > mx)                                                  \
+                    mx = v;                                                  \
+                if (v > 0 && v < mp)                                         \
+                    mp = v;                                                  \
+            } else if (isnan(v))                                             \
+                r->nan++;                                                    \
+            else if (v > 0)                                                  \
+                r->pinf++;                                                   \
+            else                                                             \
+                r->ninf++;                                                   \
+        }                                                                    \
+        break
+
+void trex_range_scan(struct trex_range *r, enum trex_dtype t, int swap,
+                     const void *src, size_t n)
+{
+    double mn = r->min, mx = r->max, mp = r->min_pos;
+    switch (t) {
+        RANGE_LOOP(TREX_DT_U8);
+        RANGE_LOOP(TREX_DT_I8);
+        RANGE_LOOP(TREX_DT_U16);
+        RANGE_LOOP(TREX_DT_I16);
+        RANGE_LOOP(TREX_DT_U32);
+        RANGE_LOOP(TREX_DT_I32);
+        RANGE_LOOP(TREX_DT_F32);
+        RANGE_LOOP(TREX_DT_F64);
+    default:
+        break;
+    }
+    r->min = mn;
+    r->max = mx;
+    r->min_pos = mp;
+    r->voxels += n;
+}
+
+void trex_range_merge(struct trex_range *acc, const struct trex_range *r)
+{
+    if (r->min < acc->min)
+        acc->min = r->min;
+    if (r->max > acc->max)
+        acc->max = r->max;
+    if (r->min_pos < acc->min_pos)
+        acc->min_pos = r->min_pos;
+    acc->nan += r->nan;
+    acc->pinf += r->pinf;
+    acc->ninf += r->ninf;
+    acc->voxels += r->voxels;
+}

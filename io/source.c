@@ -1,0 +1,346 @@
+/* Input sources of a conversion: raw files and NRRD files (raw or gzip,
+ * attached or detached), one step per file or 4-D with time last.
+ * Inputs are opened read-only and never modified. */
+#include "io_priv.h"
+#include "nrrd.h"
+
+#include <errno.h>
+#include <limits.h>
+#include <stdio.h>
+#include <string.h>
+#include <zlib.h>
+
+struct input {
+    char *path;          /* the file named by the user */
+    char *data_path;     /* where the voxels are (detached NRRD) */
+    int fd;
+    gzFile gz;           /* gzip encoding; fd then unused */
+    uint64_t offset;     /* of the first voxel (raw) */
+    uint64_t gz_pos;     /* uncompressed position (gzip) */
+    uint64_t gz_skip;    /* uncompressed bytes before the first voxel */
+    uint32_t first_step, nsteps;
+};
+
+struct trex_source {
+    uint32_t dims[3], steps;
+    enum trex_dtype type;
+    int swap, have_spacing;
+    double spacing[3], origin[3];
+    uint64_t plane_bytes, step_bytes;
+    size_t n;
+    struct input *in;
+};
+
+static int host_big(void)
+{
+    const uint16_t one = 1;
+    return *(const unsigned char *)&one == 0;
+}
+
+void trex_source_close(struct trex_source *s)
+{
+    if (!s)
+        return;
+    for (size_t i = 0; i < s->n; i++) {
+        if (s->in[i].gz)
+            gzclose(s->in[i].gz);
+        if (s->in[i].fd >= 0)
+            close(s->in[i].fd);
+        free(s->in[i].path);
+        free(s->in[i].data_path);
+    }
+    free(s->in);
+    free(s);
+}
+
+static int open_ro(const char *path, uint64_t *size, struct trex_err *e)
+{
+    int fd = open(path, O_RDONLY | O_CLOEXEC);
+    if (fd < 0)
+        return trex_err_set(e, -errno, "%s: cannot open: %s", path, strerror(errno));
+    struct stat st;
+    if (fstat(fd, &st) < 0 || !S_ISREG(st.st_mode)) {
+        close(fd);
+        return trex_err_set(e, -EINVAL, "%s: not a regular file", path);
+    }
+    *size = (uint64_t)st.st_size;
+    return fd;
+}
+
+/* Byte offset after skipping `lines` lines starting at `off`. */
+static int skip_lines(int fd, uint64_t *off, uint64_t lines, const char *path,
+                      struct trex_err *e)
+{
+    char buf[4096];
+    while (lines > 0) {
+        ssize_t r = pread(fd, buf, sizeof buf, (off_t)*off);
+        if (r <= 0)
+            return trex_err_set(e, -EINVAL, "%s: line skip runs past the end of the file",
+                                path);
+        for (ssize_t i = 0; i < r && lines > 0; i++)
+            if (buf[i] == '\n') {
+                lines--;
+                *off += (uint64_t)i + 1;
+                goto next;
+            }
+        *off += (uint64_t)r;
+        continue;
+    next:;
+    }
+    return 0;
+}
+
+static int open_nrrd(struct trex_source *s, struct input *in, int first,
+                     struct trex_err *e)
+{
+    uint64_t fsize;
+    int fd = open_ro(in->path, &fsize, e);
+    if (fd < 0)
+        return fd;
+    char *hb = malloc(65536);
+    if (!hb) {
+        close(fd);
+        return trex_err_set(e, -ENOMEM, "%s: out of memory", in->path);
+    }
+    ssize_t got = pread(fd, hb, 65536, 0);
+    if (got < 0) {
+        int r = trex_err_set(e, -errno, "%s: read failed: %s", in->path, strerror(errno));
+        free(hb);
+        close(fd);
+        return r;
+    }
+    struct trex_nrrd h;
+    int r = trex_nrrd_parse(hb, (size_t)got, (uint64_t)got == fsize, in->path, &h, e);
+    free(hb);
+    if (r < 0) {
+        close(fd);
+        return r;
+    }
+    uint32_t dims[3] = {(uint32_t)h.sizes[0], (uint32_t)h.sizes[1], (uint32_t)h.sizes[2]};
+    if (first) {
+        memcpy(s->dims, dims, sizeof dims);
+        s->type = h.type;
+        s->swap = trex_dtype_size(h.type) > 1 && h.big_endian != host_big();
+        memcpy(s->spacing, h.spacing, sizeof s->spacing);
+        memcpy(s->origin, h.origin, sizeof s->origin);
+        s->have_spacing = 1;
+        s->plane_bytes = (uint64_t)dims[0] * dims[1] * trex_dtype_size(h.type);
+        s->step_bytes = s->plane_bytes * dims[2]; /* the parser checked overflow */
+    } else if (memcmp(dims, s->dims, sizeof dims) || h.type != s->type ||
+               (trex_dtype_size(h.type) > 1 && h.big_endian != host_big()) != s->swap) {
+        close(fd);
+        return trex_err_set(e, -EINVAL,
+                            "%s: dims or type differ from the first input (%ux%ux%u %s)",
+                            in->path, s->dims[0], s->dims[1], s->dims[2],
+                            trex_dtype_name(s->type));
+    }
+    in->nsteps = (uint32_t)h.sizes[3];
+    uint64_t data_size = fsize, off = h.header_bytes;
+    if (h.data_file[0]) {
+        close(fd);
+        const char *slash = strrchr(in->path, '/');
+        if (h.data_file[0] == '/' || !slash)
+            in->data_path = strdup(h.data_file);
+        else if (asprintf(&in->data_path, "%.*s/%s", (int)(slash - in->path), in->path,
+                          h.data_file) < 0)
+            in->data_path = NULL;
+        if (!in->data_path)
+            return trex_err_set(e, -ENOMEM, "%s: out of memory", in->path);
+        fd = open_ro(in->data_path, &data_size, e);
+        if (fd < 0)
+            return fd;
+        off = 0;
+    }
+    const char *dp = in->data_path ? in->data_path : in->path;
+    uint64_t bytes = s->step_bytes * in->nsteps;
+    if (h.encoding == TREX_NRRD_GZIP) {
+        /* Skips count in the compressed stream for lines, uncompressed for
+         * bytes (as teem does); the gzip stream starts after the lines. */
+        r = skip_lines(fd, &off, h.line_skip, dp, e);
+        if (r < 0) {
+            close(fd);
+            return r;
+        }
+        if (lseek(fd, (off_t)off, SEEK_SET) < 0) {
+            close(fd);
+            return trex_err_set(e, -errno, "%s: seek failed", dp);
+        }
+        in->gz = gzdopen(fd, "rb");
+        if (!in->gz) {
+            close(fd);
+            return trex_err_set(e, -ENOMEM, "%s: cannot start gzip decoding", dp);
+        }
+        gzbuffer(in->gz, 1 << 20);
+        in->fd = -1;
+        in->gz_skip = h.byte_skip;
+        in->gz_pos = 0;
+        return 0;
+    }
+    r = skip_lines(fd, &off, h.line_skip, dp, e);
+    if (r < 0) {
+        close(fd);
+        return r;
+    }
+    off += h.byte_skip;
+    if (data_size < off || data_size - off != bytes) {
+        close(fd);
+        return trex_err_set(e, -EINVAL,
+                            "%s: data is %llu bytes but the header says %llu (%ux%ux%ux%u %s)",
+                            dp, (unsigned long long)(data_size < off ? 0 : data_size - off),
+                            (unsigned long long)bytes, dims[0], dims[1], dims[2], in->nsteps,
+                            trex_dtype_name(h.type));
+    }
+    in->fd = fd;
+    in->offset = off;
+    return 0;
+}
+
+int trex_source_open(const char *const *paths, size_t n, const struct trex_raw_desc *raw,
+                     struct trex_source **out, struct trex_err *e)
+{
+    *out = NULL;
+    if (n == 0)
+        return trex_err_set(e, -EINVAL, "no input files");
+    struct trex_source *s = calloc(1, sizeof *s);
+    if (!s || !(s->in = calloc(n, sizeof *s->in))) {
+        free(s);
+        return trex_err_set(e, -ENOMEM, "out of memory");
+    }
+    for (size_t i = 0; i < n; i++)
+        s->in[i].fd = -1;
+    s->n = n;
+    int r = 0;
+    if (raw) {
+        s->type = raw->type;
+        s->swap = trex_dtype_size(raw->type) > 1 && raw->big_endian != host_big();
+        memcpy(s->dims, raw->dims, sizeof s->dims);
+        for (int a = 0; a < 3; a++)
+            s->spacing[a] = 1;
+    }
+    for (size_t i = 0; i < n; i++) {
+        struct input *in = &s->in[i];
+        if (!(in->path = strdup(paths[i]))) {
+            r = trex_err_set(e, -ENOMEM, "out of memory");
+            goto fail;
+        }
+        if (raw) {
+            uint64_t size;
+            int fd = open_ro(in->path, &size, e);
+            if (fd < 0) {
+                r = fd;
+                goto fail;
+            }
+            in->fd = fd;
+            in->offset = raw->header_bytes;
+            in->nsteps = 1;
+            if (i == 0) {
+                uint64_t v;
+                if (trex_mul_u64(&v, s->dims[0], s->dims[1]) < 0 ||
+                    trex_mul_u64(&v, v, s->dims[2]) < 0 ||
+                    trex_mul_u64(&v, v, trex_dtype_size(s->type)) < 0) {
+                    r = trex_err_set(e, -EOVERFLOW, "%s: dims %ux%ux%u overflow 64 bits",
+                                     in->path, s->dims[0], s->dims[1], s->dims[2]);
+                    goto fail;
+                }
+                s->plane_bytes = (uint64_t)s->dims[0] * s->dims[1] * trex_dtype_size(s->type);
+                s->step_bytes = v;
+            }
+            uint64_t want = raw->header_bytes + s->step_bytes;
+            if (want < raw->header_bytes || size != want) {
+                r = trex_err_set(e, -EINVAL,
+                                 "%s: file is %llu bytes but %ux%ux%u %s%s needs %llu%s", in->path,
+                                 (unsigned long long)size, s->dims[0], s->dims[1], s->dims[2],
+                                 trex_dtype_name(s->type),
+                                 raw->header_bytes ? " plus header" : "",
+                                 (unsigned long long)want,
+                                 size < want ? " (truncated?)" : " (wrong --dims or --type?)");
+                goto fail;
+            }
+        } else {
+            r = open_nrrd(s, in, i == 0, e);
+            if (r < 0)
+                goto fail;
+        }
+        in->first_step = s->steps;
+        if (s->steps + (uint64_t)in->nsteps > TREX_MAX_STEPS) {
+            r = trex_err_set(e, -EINVAL, "%s: more than %u steps in all", in->path,
+                             TREX_MAX_STEPS);
+            goto fail;
+        }
+        s->steps += in->nsteps;
+    }
+    *out = s;
+    return 0;
+fail:
+    trex_source_close(s);
+    return r;
+}
+
+const uint32_t *trex_source_dims(const struct trex_source *s) { return s->dims; }
+uint32_t trex_source_steps(const struct trex_source *s) { return s->steps; }
+enum trex_dtype trex_source_dtype(const struct trex_source *s) { return s->type; }
+int trex_source_swap(const struct trex_source *s) { return s->swap; }
+uint64_t trex_source_bytes(const struct trex_source *s) { return s->step_bytes * s->steps; }
+
+int trex_source_spacing(const struct trex_source *s, double spacing[3], double origin[3])
+{
+    for (int a = 0; a < 3; a++) {
+        spacing[a] = s->have_spacing ? s->spacing[a] : 1;
+        origin[a] = s->have_spacing ? s->origin[a] : 0;
+    }
+    return s->have_spacing;
+}
+
+static int gz_fail(struct input *in, const char *what, struct trex_err *e)
+{
+    int zerr = 0;
+    const char *msg = gzerror(in->gz, &zerr);
+    const char *dp = in->data_path ? in->data_path : in->path;
+    if (zerr == Z_OK || zerr == Z_STREAM_END || zerr == Z_BUF_ERROR)
+        return trex_err_set(e, -EINVAL, "%s: gzip data ends early (%s)", dp, what);
+    return trex_err_set(e, -EINVAL, "%s: gzip data is corrupted: %s", dp, msg ? msg : "?");
+}
+
+int trex_source_read_planes(struct trex_source *s, uint32_t step, uint32_t z, uint32_t nz,
+                            void *buf, struct trex_err *e)
+{
+    if (step >= s->steps || z > s->dims[2] || nz > s->dims[2] - z)
+        return trex_err_set(e, -ERANGE, "planes %u+%u of step %u out of range", z, nz, step);
+    size_t i = 0;
+    while (i + 1 < s->n && step >= s->in[i + 1].first_step)
+        i++;
+    struct input *in = &s->in[i];
+    uint64_t off = (uint64_t)(step - in->first_step) * s->step_bytes + z * s->plane_bytes;
+    uint64_t len = nz * s->plane_bytes;
+    if (in->gz) {
+        uint64_t want = in->gz_skip + off;
+        if (want < in->gz_pos) {
+            if (gzrewind(in->gz) < 0)
+                return gz_fail(in, "rewind", e);
+            in->gz_pos = 0;
+        }
+        char tmp[65536];
+        while (in->gz_pos < want) {
+            uint64_t k = want - in->gz_pos < sizeof tmp ? want - in->gz_pos : sizeof tmp;
+            int got = gzread(in->gz, tmp, (unsigned)k);
+            if (got <= 0)
+                return gz_fail(in, "while skipping", e);
+            in->gz_pos += (uint64_t)got;
+        }
+        uint64_t done = 0;
+        while (done < len) {
+            uint64_t k = len - done > (1u << 30) ? (1u << 30) : len - done;
+            int got = gzread(in->gz, (char *)buf + done, (unsigned)k);
+            if (got <= 0)
+                return gz_fail(in, "while reading voxels", e);
+            done += (uint64_t)got;
+            in->gz_pos += (uint64_t)got;
+        }
+        return 0;
+    }
+    int r = trex_full_pread(in->fd, buf, len, in->offset + off);
+    if (r < 0)
+        return trex_err_set(e, r, "%s: read failed: %s", in->data_path ? in->data_path : in->path,
+                            r == -ENODATA ? "file is truncated" : strerror(-r));
+    return 0;
+}

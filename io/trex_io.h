@@ -1,0 +1,290 @@
+/* trex io: the brick store (manifest, index, brick files), value
+ * quantization, source readers (raw, NRRD) and store writing.
+ *
+ * Conventions: functions return 0 (or a count) on success and a negative
+ * errno on failure.  Functions that can fail for a reason worth naming take
+ * a `struct trex_err` and fill it with a one-line message that names the
+ * file and the problem; the library never prints and never exits.
+ *
+ * docs/FORMAT.md is the byte-by-byte description of the store. */
+#ifndef TREX_IO_H
+#define TREX_IO_H
+
+#include <stddef.h>
+#include <stdint.h>
+
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+#define TREX_FORMAT_VERSION 1
+#define TREX_ALIGN 4096u         /* brick header size and payload padding */
+#define TREX_MAX_STRIPES 64
+#define TREX_MAX_DIM (1u << 20)  /* per-axis limit, voxels */
+#define TREX_MAX_STEPS (1u << 20)
+
+/* One-line error text naming the file and the problem. */
+struct trex_err {
+    char msg[1024];
+};
+/* Fill e (if not NULL) printf-style; returns `code` so callers can write
+ * `return trex_err_set(e, -EINVAL, "%s: bad", path);`. */
+int trex_err_set(struct trex_err *e, int code, const char *fmt, ...)
+    __attribute__((format(printf, 3, 4)));
+
+/* ---- value types of source data ---------------------------------- */
+enum trex_dtype {
+    TREX_DT_U8,
+    TREX_DT_I8,
+    TREX_DT_U16,
+    TREX_DT_I16,
+    TREX_DT_U32,
+    TREX_DT_I32,
+    TREX_DT_F32,
+    TREX_DT_F64,
+    TREX_DT_COUNT
+};
+size_t trex_dtype_size(enum trex_dtype t);
+const char *trex_dtype_name(enum trex_dtype t);
+/* Parses "u8", "int16", "float", "double", ... ; -EINVAL if unknown. */
+int trex_dtype_parse(const char *s, enum trex_dtype *out);
+
+/* ---- quantization map --------------------------------------------- */
+enum trex_map_kind { TREX_MAP_LINEAR = 0, TREX_MAP_LOG = 1 };
+
+/* Physical value v  ->  code q in [0, qmax], qmax = 2^bits - 1.
+ *   linear: q = round((v - lo) / (hi - lo) * qmax)
+ *   log:    q = round((log10 v - log10 lo) / (log10 hi - log10 lo) * qmax)
+ * Values outside [lo, hi] clamp; NaN maps to 0; +Inf to qmax, -Inf to 0;
+ * in log mode v <= 0 maps to 0.  lo == hi maps everything finite to 0.
+ * The outcome of each special value is counted in trex_qstats. */
+struct trex_qmap {
+    enum trex_map_kind kind;
+    unsigned bits;   /* 8, 12 or 16 */
+    double lo, hi;   /* physical range (log: both > 0) */
+    /* derived by trex_qmap_init: */
+    uint32_t qmax;
+    double a, s;     /* q = (f(v) - a) * s, f = identity or log10 */
+};
+int trex_qmap_init(struct trex_qmap *m, enum trex_map_kind kind, unsigned bits,
+                   double lo, double hi);
+/* Code for one value; no counting. */
+uint32_t trex_qmap_code(const struct trex_qmap *m, double v);
+/* Physical value of code q (the centre of its bin). */
+double trex_qmap_value(const struct trex_qmap *m, uint32_t q);
+
+struct trex_qstats {
+    uint64_t voxels;
+    uint64_t nan, pinf, ninf;
+    uint64_t below, above;   /* finite values clamped to lo / hi */
+    uint64_t nonpos;         /* log map: finite values <= 0 */
+};
+void trex_qstats_add(struct trex_qstats *acc, const struct trex_qstats *s);
+
+/* Quantize n values of type t (in host byte order unless `swap`) at src
+ * into codes (uint8_t if bits == 8, else uint16_t) at dst.  Adds to st. */
+void trex_quantize(const struct trex_qmap *m, enum trex_dtype t, int swap,
+                   const void *src, void *dst, size_t n,
+                   struct trex_qstats *st);
+
+/* Running range of finite values (and the least positive one, for log). */
+struct trex_range {
+    double min, max;       /* of finite values; min > max when none */
+    double min_pos;        /* least finite value > 0; +Inf when none */
+    uint64_t nan, pinf, ninf, voxels;
+};
+void trex_range_init(struct trex_range *r);
+void trex_range_scan(struct trex_range *r, enum trex_dtype t, int swap,
+                     const void *src, size_t n);
+void trex_range_merge(struct trex_range *acc, const struct trex_range *r);
+
+/* ---- store geometry ----------------------------------------------- */
+struct trex_geom {
+    uint32_t dims[3];      /* volume, voxels */
+    uint32_t brick[3];     /* interior brick edge per axis (<= dims) */
+    uint32_t ghost;        /* ghost width, voxels, each side */
+    uint32_t nb[3];        /* bricks per axis */
+    uint32_t nbricks;
+    uint32_t sdims[3];     /* stored brick dims = brick + 2*ghost */
+    unsigned bits;         /* 8, 12, 16 */
+    uint32_t vbytes;       /* 1 or 2 */
+    uint64_t payload_bytes;/* sdims product * vbytes */
+    uint64_t slot_bytes;   /* payload rounded up to TREX_ALIGN */
+};
+/* Validates and derives everything from dims, brick edge, ghost, bits.
+ * -EINVAL / -EOVERFLOW with a message on absurd input. */
+int trex_geom_init(struct trex_geom *g, const uint32_t dims[3],
+                   const uint32_t brick[3], uint32_t ghost, unsigned bits,
+                   struct trex_err *e);
+/* Brick index from brick coordinates; x fastest. */
+static inline uint32_t trex_geom_brick_id(const struct trex_geom *g, uint32_t bx,
+                                          uint32_t by, uint32_t bz)
+{
+    return bx + g->nb[0] * (by + g->nb[1] * bz);
+}
+void trex_geom_brick_coord(const struct trex_geom *g, uint32_t b, uint32_t c[3]);
+/* Interior voxel box [lo, hi) of brick b, clipped to the volume. */
+void trex_geom_brick_box(const struct trex_geom *g, uint32_t b, uint32_t lo[3],
+                         uint32_t hi[3]);
+
+/* ---- manifest ----------------------------------------------------- */
+struct trex_manifest {
+    unsigned version;
+    struct trex_geom geom;
+    uint32_t steps;
+    double spacing[3], origin[3];
+    struct trex_qmap map;
+    uint64_t store_id;     /* content hash; also in every brick header */
+    uint32_t nstripes;
+    char *stripe[TREX_MAX_STRIPES]; /* directory of each stripe (malloc'd);
+                                       relative paths are relative to the
+                                       store directory */
+    char source[256];      /* free text: what the data came from */
+    uint64_t nan, pinf, ninf, below, above, nonpos; /* conversion counts */
+};
+/* Parse manifest text (not NUL-terminated; len bytes).  `name` is used in
+ * messages.  On success *m owns malloc'd stripe strings. */
+int trex_manifest_parse(const char *buf, size_t len, const char *name,
+                        struct trex_manifest *m, struct trex_err *e);
+/* Format into a malloc'd NUL-terminated string. */
+int trex_manifest_format(const struct trex_manifest *m, char **out);
+void trex_manifest_free(struct trex_manifest *m);
+
+/* ---- index -------------------------------------------------------- */
+#define TREX_INDEX_MAGIC "TREXIDX1"
+#define TREX_INDEX_HEADER 64u
+#define TREX_INDEX_RECORD 32u
+struct trex_brick_rec {
+    uint64_t checksum;     /* XXH3-64 of the payload (unpadded) */
+    uint32_t qmin, qmax;   /* code range of the payload incl. ghosts */
+    uint32_t nan;          /* special values in the interior */
+    uint32_t inf;
+    uint32_t flags;        /* TREX_REC_* */
+    uint32_t reserved;
+};
+#define TREX_REC_WRITTEN 1u
+/* Parse an index file image: checks magic, version, counts against the
+ * expectation and the trailing checksum.  recs must hold steps*bricks. */
+int trex_index_parse(const void *buf, size_t len, const char *name,
+                     uint32_t steps, uint32_t nbricks,
+                     struct trex_brick_rec *recs, struct trex_err *e);
+/* Size of the index file for the given counts (0 on overflow). */
+size_t trex_index_size(uint32_t steps, uint32_t nbricks);
+void trex_index_format(void *buf, uint32_t steps, uint32_t nbricks,
+                       const struct trex_brick_rec *recs);
+
+/* ---- brick file header -------------------------------------------- */
+#define TREX_BRICK_MAGIC "TREXBRK1"
+struct trex_brick_hdr {
+    uint64_t store_id;
+    uint32_t brick, steps;
+    uint32_t sdims[3];
+    uint32_t vbytes;
+    uint64_t payload_bytes, slot_bytes;
+};
+void trex_brick_hdr_format(void *buf4096, const struct trex_brick_hdr *h);
+int trex_brick_hdr_parse(const void *buf4096, const char *name,
+                         struct trex_brick_hdr *h, struct trex_err *e);
+
+/* ---- store (read side) -------------------------------------------- */
+struct trex_store;
+/* Opens and validates manifest, index and every brick header (magic,
+ * store id, geometry, file size).  Errors name the file. */
+int trex_store_open(const char *dir, struct trex_store **out,
+                    struct trex_err *e);
+void trex_store_close(struct trex_store *s);
+const struct trex_manifest *trex_store_manifest(const struct trex_store *s);
+const struct trex_geom *trex_store_geom(const struct trex_store *s);
+const struct trex_brick_rec *trex_store_rec(const struct trex_store *s,
+                                            uint32_t step, uint32_t brick);
+/* Path of brick b's file (valid while the store is open). */
+const char *trex_store_brick_path(const struct trex_store *s, uint32_t brick);
+uint32_t trex_store_brick_stripe(const struct trex_store *s, uint32_t brick);
+/* Byte offset of (step, brick) inside the brick file. */
+uint64_t trex_store_payload_offset(const struct trex_store *s, uint32_t step);
+/* Synchronous read of one payload into buf (payload_bytes).  Verifies the
+ * checksum when `verify`; -EBADMSG on mismatch. */
+int trex_store_read(struct trex_store *s, uint32_t step, uint32_t brick,
+                    void *buf, int verify, struct trex_err *e);
+/* Total bytes of all brick files. */
+uint64_t trex_store_bytes(const struct trex_store *s);
+
+/* ---- store (write side) ------------------------------------------- */
+struct trex_store_params {
+    uint32_t dims[3];
+    uint32_t brick;        /* interior edge; 0: trex_default_brick(bits);
+                              clipped to dims per axis */
+    uint32_t ghost;
+    unsigned bits;
+    uint32_t steps;
+    double spacing[3], origin[3];
+    struct trex_qmap map;
+    uint32_t nstripes;     /* 0: one stripe inside the store */
+    const char *stripe[TREX_MAX_STRIPES];
+    const char *source;
+    int force;             /* replace an existing store */
+};
+/* Default brick edge for the given bits: the largest power of two whose
+ * stored brick is at most 8 MiB (128 for 8, 12 and 16 bits). */
+uint32_t trex_default_brick(unsigned bits);
+
+struct trex_writer;
+/* Creates temporary directories next to the final ones (never touches an
+ * existing store unless force, and then only at commit). */
+int trex_writer_create(const char *dir, const struct trex_store_params *p,
+                       struct trex_writer **out, struct trex_err *e);
+const struct trex_geom *trex_writer_geom(const struct trex_writer *w);
+/* Write one payload (payload_bytes of codes, stored brick layout).  Safe
+ * to call from several threads for different (step, brick).  `nan`/`inf`
+ * are the special values counted in the brick's interior. */
+int trex_writer_put(struct trex_writer *w, uint32_t step, uint32_t brick,
+                    const void *payload, uint32_t nan, uint32_t inf,
+                    struct trex_err *e);
+/* Replaces the value map given at create (it may only be known after a
+ * first pass over the data).  Call before commit. */
+void trex_writer_set_map(struct trex_writer *w, const struct trex_qmap *map);
+/* Records conversion counts for the manifest. */
+void trex_writer_set_stats(struct trex_writer *w, const struct trex_qstats *st);
+/* Flushes, writes index and manifest, and renames into place. */
+int trex_writer_commit(struct trex_writer *w, struct trex_err *e);
+/* Bytes written so far (payload slots). */
+uint64_t trex_writer_bytes(const struct trex_writer *w);
+/* Removes everything not committed.  Accepts NULL. */
+void trex_writer_destroy(struct trex_writer *w);
+
+/* Removes stale temporary directories left next to `dir` by a writer that
+ * was killed (their pid no longer runs). */
+void trex_writer_clean_stale(const char *dir);
+
+/* ---- sources: the input of a conversion --------------------------- */
+/* Describes raw input files (all alike); NULL selects NRRD. */
+struct trex_raw_desc {
+    uint32_t dims[3];
+    enum trex_dtype type;
+    int big_endian;
+    uint64_t header_bytes;
+};
+struct trex_source;
+/* Opens n input files forming a time series: one step per file, or one
+ * 4-D NRRD whose last axis is time (or several, concatenated).  Checks
+ * every file's size against its header or description up front. */
+int trex_source_open(const char *const *paths, size_t n, const struct trex_raw_desc *raw,
+                     struct trex_source **out, struct trex_err *e);
+void trex_source_close(struct trex_source *s);
+const uint32_t *trex_source_dims(const struct trex_source *s);
+uint32_t trex_source_steps(const struct trex_source *s);
+enum trex_dtype trex_source_dtype(const struct trex_source *s);
+int trex_source_swap(const struct trex_source *s);  /* file order != host */
+/* spacing/origin from NRRD headers (1 and 0 for raw); returns 1 if known */
+int trex_source_spacing(const struct trex_source *s, double spacing[3], double origin[3]);
+/* Bytes of all input data. */
+uint64_t trex_source_bytes(const struct trex_source *s);
+/* Reads planes [z, z + nz) of `step` (raw bytes in file order) into buf.
+ * Gzip inputs are cheapest read in increasing order. */
+int trex_source_read_planes(struct trex_source *s, uint32_t step, uint32_t z, uint32_t nz,
+                            void *buf, struct trex_err *e);
+
+#ifdef __cplusplus
+}
+#endif
+#endif

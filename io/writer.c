@@ -1,0 +1,578 @@
+/* The write side of a brick store.
+ *
+ * Everything is written under temporary names next to the final ones
+ * (".NAME.tmp-PID"), and the store appears only at commit, by rename: an
+ * interrupted or failed run leaves no half store behind, and an existing
+ * store is replaced only when asked (force) and only once the new one is
+ * complete.  Payloads may be put from several threads in any order; each
+ * lands at its computed offset, so the result does not depend on the
+ * order or the thread count.  The store id is a hash of the content, so
+ * the same input gives byte-identical stores. */
+#include "io_priv.h"
+
+#include <dirent.h>
+#include <errno.h>
+#include <ftw.h>
+#include <limits.h>
+#include <signal.h>
+#include <stdarg.h>
+#include <stdatomic.h>
+#include <stdio.h>
+#include <string.h>
+#include <xxhash.h>
+
+struct stripe_dir {
+    char *final;   /* absolute or relative-to-cwd path of the finished stripe */
+    char *tmp;     /* where it is being written */
+    char *old;     /* where a replaced one is moved at commit */
+    int inside;    /* lives inside the store directory */
+    int state;     /* swap_in() progress */
+};
+
+struct trex_writer {
+    char *final, *tmp, *old;      /* the store directory */
+    struct trex_manifest m;
+    uint32_t nstripes;
+    struct stripe_dir sd[TREX_MAX_STRIPES];
+    int *fd;
+    char **path;
+    struct trex_brick_rec *recs;
+    atomic_uint_fast64_t bytes;
+    int state;                    /* swap_in() progress of the store dir */
+    int committed;
+};
+
+static void swap_out(const char *final, const char *old, int state);
+
+static int rm_entry(const char *p, const struct stat *sb, int flag, struct FTW *ftw)
+{
+    (void)sb;
+    (void)ftw;
+    return (flag == FTW_DP ? rmdir(p) : unlink(p)) < 0 && errno != ENOENT ? -1 : 0;
+}
+
+static void rm_rf(const char *p)
+{
+    if (p)
+        nftw(p, rm_entry, 16, FTW_DEPTH | FTW_PHYS);
+}
+
+static char *xasprintf(const char *fmt, ...) __attribute__((format(printf, 1, 2)));
+static char *xasprintf(const char *fmt, ...)
+{
+    va_list ap;
+    va_start(ap, fmt);
+    char *s = NULL;
+    if (vasprintf(&s, fmt, ap) < 0)
+        s = NULL;
+    va_end(ap);
+    return s;
+}
+
+/* Split "a/b/c/" into parent "a/b" and base "c" (malloc'd). */
+static int split_path(const char *path, char **parent, char **base)
+{
+    size_t n = strlen(path);
+    while (n > 1 && path[n - 1] == '/')
+        n--;
+    size_t i = n;
+    while (i > 0 && path[i - 1] != '/')
+        i--;
+    *base = strndup(path + i, n - i);
+    *parent = i == 0 ? strdup(".") : i == 1 ? strdup("/") : strndup(path, i - 1);
+    if (!*base || !*parent) {
+        free(*base);
+        free(*parent);
+        return -ENOMEM;
+    }
+    return 0;
+}
+
+/* Remove ".PREFIX.tmp-PID" and ".PREFIX.old-PID" entries of dead PIDs. */
+static void clean_stale_in(const char *parent, const char *prefix)
+{
+    DIR *d = opendir(parent);
+    if (!d)
+        return;
+    size_t pl = strlen(prefix);
+    struct dirent *de;
+    while ((de = readdir(d))) {
+        const char *n = de->d_name;
+        if (n[0] != '.' || strncmp(n + 1, prefix, pl))
+            continue;
+        const char *t = n + 1 + pl;
+        if (strncmp(t, ".tmp-", 5) && strncmp(t, ".old-", 5))
+            continue;
+        char *end;
+        long pid = strtol(t + 5, &end, 10);
+        if (*end || pid <= 0 || pid == getpid() || (kill((pid_t)pid, 0) == 0 || errno != ESRCH))
+            continue;
+        char *p = trex_path_join(parent, n);
+        rm_rf(p);
+        free(p);
+    }
+    closedir(d);
+}
+
+void trex_writer_clean_stale(const char *dir)
+{
+    char *parent, *base;
+    if (split_path(dir, &parent, &base) < 0)
+        return;
+    clean_stale_in(parent, base);
+    free(parent);
+    free(base);
+}
+
+/* Is `p` something force may replace: a trex store, or an empty dir? */
+static int replaceable(const char *p, int want_manifest)
+{
+    DIR *d = opendir(p);
+    if (!d)
+        return 0;
+    int ok = 1;
+    struct dirent *de;
+    while ((de = readdir(d)) && ok) {
+        const char *n = de->d_name;
+        if (!strcmp(n, ".") || !strcmp(n, ".."))
+            continue;
+        size_t l = strlen(n);
+        if (want_manifest)
+            ok = !strcmp(n, "manifest") || !strcmp(n, "index") || !strcmp(n, "s0");
+        else
+            ok = l > 6 && !strcmp(n + l - 6, ".brick");
+    }
+    closedir(d);
+    return ok;
+}
+
+static int check_target(const char *p, int force, int is_store, struct trex_err *e)
+{
+    struct stat st;
+    if (lstat(p, &st) < 0)
+        return errno == ENOENT ? 0
+                               : trex_err_set(e, -errno, "%s: %s", p, strerror(errno));
+    if (!force)
+        return trex_err_set(e, -EEXIST, "%s: already exists (use --force to replace it)", p);
+    if (!S_ISDIR(st.st_mode) || !replaceable(p, is_store))
+        return trex_err_set(e, -EEXIST,
+                            "%s: exists and is not a trex %s; refusing to replace it", p,
+                            is_store ? "store" : "stripe");
+    return 0;
+}
+
+static int make_dir(const char *p, struct trex_err *e)
+{
+    if (mkdir(p, 0777) < 0)
+        return trex_err_set(e, -errno, "%s: cannot create directory: %s", p,
+                            strerror(errno));
+    return 0;
+}
+
+void trex_writer_destroy(struct trex_writer *w)
+{
+    if (!w)
+        return;
+    for (uint32_t b = 0; w->fd && b < w->m.geom.nbricks; b++)
+        if (w->fd[b] >= 0)
+            close(w->fd[b]);
+    if (!w->committed) {
+        for (uint32_t i = 0; i < w->nstripes; i++)
+            if (!w->sd[i].inside) {
+                swap_out(w->sd[i].final, w->sd[i].old, w->sd[i].state);
+                if (!w->sd[i].state)
+                    rm_rf(w->sd[i].tmp);
+            }
+        rm_rf(w->tmp);
+    }
+    for (uint32_t i = 0; i < w->nstripes; i++) {
+        free(w->sd[i].final);
+        free(w->sd[i].tmp);
+        free(w->sd[i].old);
+    }
+    for (uint32_t b = 0; w->path && b < w->m.geom.nbricks; b++)
+        free(w->path[b]);
+    free(w->path);
+    free(w->fd);
+    free(w->recs);
+    free(w->final);
+    free(w->tmp);
+    free(w->old);
+    trex_manifest_free(&w->m);
+    free(w);
+}
+
+int trex_writer_create(const char *dir, const struct trex_store_params *p,
+                       struct trex_writer **out, struct trex_err *e)
+{
+    *out = NULL;
+    struct trex_writer *w = calloc(1, sizeof *w);
+    char *parent = NULL, *base = NULL;
+    int r = -ENOMEM;
+    if (!w || split_path(dir, &parent, &base) < 0)
+        goto oom;
+    w->m.version = TREX_FORMAT_VERSION;
+    uint32_t edge = p->brick ? p->brick : trex_default_brick(p->bits), brick[3];
+    for (int a = 0; a < 3; a++)
+        brick[a] = p->dims[a] && edge > p->dims[a] ? p->dims[a] : edge;
+    struct trex_err ge;
+    r = trex_geom_init(&w->m.geom, p->dims, brick, p->ghost, p->bits, &ge);
+    if (r < 0) {
+        trex_err_set(e, r, "%s: %s", dir, ge.msg);
+        goto fail;
+    }
+    const struct trex_geom *g = &w->m.geom;
+    uint64_t fsize;
+    if (p->steps == 0 || p->steps > TREX_MAX_STEPS ||
+        trex_mul_u64(&fsize, g->slot_bytes, p->steps) < 0 || fsize > (1ull << 50)) {
+        r = trex_err_set(e, -EINVAL, "%s: %u steps is out of range", dir, p->steps);
+        goto fail;
+    }
+    fsize += TREX_ALIGN;
+    w->m.steps = p->steps;
+    memcpy(w->m.spacing, p->spacing, sizeof w->m.spacing);
+    memcpy(w->m.origin, p->origin, sizeof w->m.origin);
+    w->m.map = p->map;
+    if (p->source)
+        snprintf(w->m.source, sizeof w->m.source, "%s", p->source);
+    for (char *c = w->m.source; *c; c++)
+        if (*c == '\n' || *c == '\r')
+            *c = ' ';
+    if (p->nstripes > TREX_MAX_STRIPES) {
+        r = trex_err_set(e, -EINVAL, "%s: at most %d stripes", dir, TREX_MAX_STRIPES);
+        goto fail;
+    }
+
+    w->final = strdup(dir);
+    w->tmp = xasprintf("%s/.%s.tmp-%d", parent, base, (int)getpid());
+    w->old = xasprintf("%s/.%s.old-%d", parent, base, (int)getpid());
+    if (!w->final || !w->tmp || !w->old)
+        goto oom;
+    r = check_target(w->final, p->force, 1, e);
+    if (r < 0)
+        goto fail;
+    clean_stale_in(parent, base);
+
+    w->nstripes = p->nstripes ? p->nstripes : 1;
+    w->m.nstripes = w->nstripes;
+    for (uint32_t i = 0; i < w->nstripes; i++) {
+        struct stripe_dir *s = &w->sd[i];
+        if (!p->nstripes) {
+            s->inside = 1;
+            w->m.stripe[i] = strdup("s0");
+            if (!w->m.stripe[i] || !(s->tmp = trex_path_join(w->tmp, "s0")))
+                goto oom;
+            continue;
+        }
+        char real[PATH_MAX];
+        if (!realpath(p->stripe[i], real)) {
+            r = trex_err_set(e, -errno, "%s: stripe directory: %s", p->stripe[i],
+                             strerror(errno));
+            goto fail;
+        }
+        if (access(real, W_OK) < 0) {
+            r = trex_err_set(e, -errno, "%s: stripe directory is not writable: %s",
+                             p->stripe[i], strerror(errno));
+            goto fail;
+        }
+        s->final = xasprintf("%s/%s.s%u", real, base, i);
+        s->tmp = xasprintf("%s/.%s.s%u.tmp-%d", real, base, i, (int)getpid());
+        s->old = xasprintf("%s/.%s.s%u.old-%d", real, base, i, (int)getpid());
+        if (!s->final || !s->tmp || !s->old || !(w->m.stripe[i] = strdup(s->final)))
+            goto oom;
+        for (uint32_t j = 0; j < i; j++)
+            if (!strcmp(w->sd[j].final, s->final)) {
+                r = trex_err_set(e, -EINVAL, "%s: stripe directory given twice", p->stripe[i]);
+                goto fail;
+            }
+        r = check_target(s->final, p->force, 0, e);
+        if (r < 0)
+            goto fail;
+        char *pfx = xasprintf("%s.s%u", base, i);
+        if (!pfx)
+            goto oom;
+        clean_stale_in(real, pfx);
+        free(pfx);
+    }
+
+    r = make_dir(w->tmp, e);
+    if (r < 0) {
+        free(w->tmp);
+        w->tmp = NULL; /* not ours: do not remove */
+        goto fail;
+    }
+    for (uint32_t i = 0; i < w->nstripes; i++)
+        if ((r = make_dir(w->sd[i].tmp, e)) < 0) {
+            if (!w->sd[i].inside) {
+                free(w->sd[i].tmp);
+                w->sd[i].tmp = NULL;
+            }
+            goto fail;
+        }
+
+    size_t nrec = (size_t)p->steps * g->nbricks;
+    w->recs = calloc(nrec, sizeof *w->recs);
+    w->fd = malloc(g->nbricks * sizeof *w->fd);
+    w->path = calloc(g->nbricks, sizeof *w->path);
+    if (!w->recs || !w->fd || !w->path)
+        goto oom;
+    for (uint32_t b = 0; b < g->nbricks; b++)
+        w->fd[b] = -1;
+    for (uint32_t b = 0; b < g->nbricks; b++) {
+        struct stripe_dir *s = &w->sd[b % w->nstripes];
+        char name[32];
+        snprintf(name, sizeof name, "%08u.brick", b);
+        if (!(w->path[b] = trex_path_join(s->tmp, name)))
+            goto oom;
+        int fd = open(w->path[b], O_WRONLY | O_CREAT | O_EXCL | O_CLOEXEC, 0666);
+        if (fd < 0) {
+            r = trex_err_set(e, -errno, "%s: cannot create: %s", w->path[b], strerror(errno));
+            goto fail;
+        }
+        w->fd[b] = fd;
+        /* Reserve the space now, so a full disk is found before any work. */
+        int fr = posix_fallocate(fd, 0, (off_t)fsize);
+        if (fr == EOPNOTSUPP || fr == EINVAL)
+            fr = ftruncate(fd, (off_t)fsize) < 0 ? errno : 0;
+        if (fr) {
+            r = trex_err_set(e, -fr, "%s: cannot allocate %llu bytes: %s", w->path[b],
+                             (unsigned long long)fsize, strerror(fr));
+            goto fail;
+        }
+    }
+    free(parent);
+    free(base);
+    *out = w;
+    return 0;
+oom:
+    r = trex_err_set(e, -ENOMEM, "%s: out of memory", dir);
+fail:
+    free(parent);
+    free(base);
+    trex_writer_destroy(w);
+    return r;
+}
+
+const struct trex_geom *trex_writer_geom(const struct trex_writer *w) { return &w->m.geom; }
+
+uint64_t trex_writer_bytes(const struct trex_writer *w) { return atomic_load(&w->bytes); }
+
+void trex_writer_set_map(struct trex_writer *w, const struct trex_qmap *map)
+{
+    w->m.map = *map;
+}
+
+void trex_writer_set_stats(struct trex_writer *w, const struct trex_qstats *st)
+{
+    w->m.nan = st->nan;
+    w->m.pinf = st->pinf;
+    w->m.ninf = st->ninf;
+    w->m.below = st->below;
+    w->m.above = st->above;
+    w->m.nonpos = st->nonpos;
+}
+
+int trex_writer_put(struct trex_writer *w, uint32_t step, uint32_t brick,
+                    const void *payload, uint32_t nan, uint32_t inf, struct trex_err *e)
+{
+    const struct trex_geom *g = &w->m.geom;
+    if (step >= w->m.steps || brick >= g->nbricks)
+        return trex_err_set(e, -ERANGE, "%s: step %u brick %u out of range", w->final, step,
+                            brick);
+    struct trex_brick_rec *rec = &w->recs[(size_t)step * g->nbricks + brick];
+    size_t n = g->payload_bytes / g->vbytes;
+    uint32_t lo = UINT32_MAX, hi = 0;
+    if (g->vbytes == 1) {
+        const uint8_t *v = payload;
+        uint8_t l = 0xff, h = 0;
+        for (size_t i = 0; i < n; i++) {
+            l = v[i] < l ? v[i] : l;
+            h = v[i] > h ? v[i] : h;
+        }
+        lo = l;
+        hi = h;
+    } else {
+        const uint16_t *v = payload;
+        uint16_t l = 0xffff, h = 0;
+        for (size_t i = 0; i < n; i++) {
+            l = v[i] < l ? v[i] : l;
+            h = v[i] > h ? v[i] : h;
+        }
+        lo = l;
+        hi = h;
+    }
+    int r = trex_full_pwrite(w->fd[brick], payload, g->payload_bytes,
+                             TREX_ALIGN + (uint64_t)step * g->slot_bytes);
+    if (r < 0)
+        return trex_err_set(e, r, "%s: write failed: %s", w->path[brick], strerror(-r));
+    rec->checksum = XXH3_64bits(payload, g->payload_bytes);
+    rec->qmin = lo;
+    rec->qmax = hi;
+    rec->nan = nan;
+    rec->inf = inf;
+    rec->flags = TREX_REC_WRITTEN;
+    atomic_fetch_add(&w->bytes, g->slot_bytes);
+    return 0;
+}
+
+static int write_small(const char *path, const void *buf, size_t n, struct trex_err *e)
+{
+    int fd = open(path, O_WRONLY | O_CREAT | O_EXCL | O_CLOEXEC, 0666);
+    if (fd < 0)
+        return trex_err_set(e, -errno, "%s: cannot create: %s", path, strerror(errno));
+    int r = trex_full_pwrite(fd, buf, n, 0);
+    if (r == 0 && fsync(fd) < 0)
+        r = -errno;
+    if (close(fd) < 0 && r == 0)
+        r = -errno;
+    if (r < 0)
+        return trex_err_set(e, r, "%s: write failed: %s", path, strerror(-r));
+    return 0;
+}
+
+static void fsync_dir(const char *p)
+{
+    int fd = open(p, O_RDONLY | O_DIRECTORY | O_CLOEXEC);
+    if (fd >= 0) {
+        fsync(fd);
+        close(fd);
+    }
+}
+
+/* Rename tmp to final; a forced replacement first moves the existing
+ * final to `old`, removed only once the whole store is in place.  *state:
+ * 1 renamed, 2 renamed over a moved-aside old one. */
+static int swap_in(const char *tmp, const char *final, const char *old, int *state,
+                   struct trex_err *e)
+{
+    struct stat st;
+    int moved = 0;
+    if (lstat(final, &st) == 0) {
+        if (rename(final, old) < 0)
+            return trex_err_set(e, -errno, "%s: cannot move aside: %s", final,
+                                strerror(errno));
+        moved = 1;
+    }
+    if (rename(tmp, final) < 0) {
+        int r = trex_err_set(e, -errno, "%s: cannot rename into place: %s", final,
+                             strerror(errno));
+        if (moved)
+            rename(old, final);
+        return r;
+    }
+    *state = moved ? 2 : 1;
+    return 0;
+}
+
+/* Undo a swap_in of a commit that failed later. */
+static void swap_out(const char *final, const char *old, int state)
+{
+    if (state >= 1)
+        rm_rf(final);
+    if (state == 2)
+        rename(old, final);
+}
+
+int trex_writer_commit(struct trex_writer *w, struct trex_err *e)
+{
+    const struct trex_geom *g = &w->m.geom;
+    size_t nrec = (size_t)w->m.steps * g->nbricks;
+    for (size_t i = 0; i < nrec; i++)
+        if (!(w->recs[i].flags & TREX_REC_WRITTEN))
+            return trex_err_set(e, -EINVAL, "%s: step %zu brick %zu was never written",
+                                w->final, i / g->nbricks, i % g->nbricks);
+    size_t isize = trex_index_size(w->m.steps, g->nbricks);
+    unsigned char *index = malloc(isize), *hdr = malloc(TREX_ALIGN);
+    char *text = NULL;
+    int r = -ENOMEM;
+    if (!index || !hdr) {
+        trex_err_set(e, r, "%s: out of memory", w->final);
+        goto out;
+    }
+    trex_index_format(index, w->m.steps, g->nbricks, w->recs);
+    w->m.store_id = 0;
+    w->m.store_id = trex_store_id(index, isize, &w->m);
+    for (uint32_t b = 0; b < g->nbricks; b++) {
+        struct trex_brick_hdr h = {
+            .store_id = w->m.store_id, .brick = b, .steps = w->m.steps,
+            .vbytes = g->vbytes, .payload_bytes = g->payload_bytes,
+            .slot_bytes = g->slot_bytes,
+        };
+        memcpy(h.sdims, g->sdims, sizeof h.sdims);
+        trex_brick_hdr_format(hdr, &h);
+        r = trex_full_pwrite(w->fd[b], hdr, TREX_ALIGN, 0);
+        if (r < 0) {
+            trex_err_set(e, r, "%s: write failed: %s", w->path[b], strerror(-r));
+            goto out;
+        }
+    }
+    /* One flush per stripe file system, then the small files. */
+    for (uint32_t i = 0; i < w->nstripes; i++)
+        if (syncfs(w->fd[i < g->nbricks ? i : 0]) < 0) {
+            r = trex_err_set(e, -errno, "%s: flush failed: %s", w->sd[i].tmp, strerror(errno));
+            goto out;
+        }
+    for (uint32_t b = 0; b < g->nbricks; b++) {
+        if (close(w->fd[b]) < 0) {
+            w->fd[b] = -1;
+            r = trex_err_set(e, -errno, "%s: write failed: %s", w->path[b], strerror(errno));
+            goto out;
+        }
+        w->fd[b] = -1;
+    }
+    char *ip = trex_path_join(w->tmp, "index");
+    if (!ip) {
+        r = trex_err_set(e, -ENOMEM, "%s: out of memory", w->final);
+        goto out;
+    }
+    r = write_small(ip, index, isize, e);
+    free(ip);
+    if (r < 0)
+        goto out;
+    if ((r = trex_manifest_format(&w->m, &text)) < 0) {
+        trex_err_set(e, r, "%s: out of memory", w->final);
+        goto out;
+    }
+    char *mp = trex_path_join(w->tmp, "manifest");
+    if (!mp) {
+        r = trex_err_set(e, -ENOMEM, "%s: out of memory", w->final);
+        goto out;
+    }
+    r = write_small(mp, text, strlen(text), e);
+    free(mp);
+    if (r < 0)
+        goto out;
+    for (uint32_t i = 0; i < w->nstripes; i++)
+        if (!w->sd[i].inside)
+            fsync_dir(w->sd[i].tmp);
+    fsync_dir(w->tmp);
+    /* Stripes first, the store directory last: the store exists only once
+     * everything it refers to does. */
+    for (uint32_t i = 0; i < w->nstripes; i++) {
+        if (w->sd[i].inside)
+            continue;
+        r = swap_in(w->sd[i].tmp, w->sd[i].final, w->sd[i].old, &w->sd[i].state, e);
+        if (r < 0)
+            goto out;
+    }
+    r = swap_in(w->tmp, w->final, w->old, &w->state, e);
+    if (r < 0)
+        goto out;
+    w->committed = 1;
+    char *parent, *base;
+    if (split_path(w->final, &parent, &base) == 0) {
+        fsync_dir(parent);
+        free(parent);
+        free(base);
+    }
+    if (w->state == 2)
+        rm_rf(w->old);
+    for (uint32_t i = 0; i < w->nstripes; i++)
+        if (w->sd[i].state == 2)
+            rm_rf(w->sd[i].old);
+out:
+    free(text);
+    free(index);
+    free(hdr);
+    return r;
+}

@@ -1,0 +1,284 @@
+#include "cli.h"
+
+#include <errno.h>
+#include <math.h>
+#include <pthread.h>
+#include <stdarg.h>
+#include <stdatomic.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <sys/resource.h>
+#include <time.h>
+#include <unistd.h>
+
+volatile sig_atomic_t cli_interrupted;
+
+int cli_error(const char *fmt, ...)
+{
+    va_list ap;
+    va_start(ap, fmt);
+    fputs("trex: ", stderr);
+    vfprintf(stderr, fmt, ap);
+    fputc('\n', stderr);
+    va_end(ap);
+    return 1;
+}
+
+void cli_warn(const char *fmt, ...)
+{
+    va_list ap;
+    va_start(ap, fmt);
+    fputs("trex: warning: ", stderr);
+    vfprintf(stderr, fmt, ap);
+    fputc('\n', stderr);
+    va_end(ap);
+}
+
+int parse_u64(const char *s, uint64_t *out)
+{
+    char *end;
+    if (!s || !*s || *s == '-' || *s == '+')
+        return -EINVAL;
+    errno = 0;
+    unsigned long long v = strtoull(s, &end, 10);
+    if (errno || *end)
+        return -EINVAL;
+    *out = v;
+    return 0;
+}
+
+int parse_u32(const char *s, uint32_t lo, uint32_t hi, uint32_t *out)
+{
+    uint64_t v;
+    if (parse_u64(s, &v) < 0 || v < lo || v > hi)
+        return -EINVAL;
+    *out = (uint32_t)v;
+    return 0;
+}
+
+int parse_double(const char *s, double *out)
+{
+    char *end;
+    if (!s || !*s)
+        return -EINVAL;
+    errno = 0;
+    double v = strtod(s, &end);
+    if (*end || !isfinite(v))
+        return -EINVAL;
+    *out = v;
+    return 0;
+}
+
+int parse_dims(const char *s, uint32_t dims[3])
+{
+    char buf[128];
+    if (strlen(s) >= sizeof buf)
+        return -EINVAL;
+    strcpy(buf, s);
+    char *parts[4];
+    int n = 0;
+    for (char *t = strtok(buf, "x,X"); t && n < 4; t = strtok(NULL, "x,X"))
+        parts[n++] = t;
+    if (n != 1 && n != 3)
+        return -EINVAL;
+    for (int a = 0; a < 3; a++)
+        if (parse_u32(parts[n == 1 ? 0 : a], 1, UINT32_MAX, &dims[a]) < 0)
+            return -EINVAL;
+    return 0;
+}
+
+int parse_vec3(const char *s, double v[3])
+{
+    char buf[256];
+    if (strlen(s) >= sizeof buf)
+        return -EINVAL;
+    strcpy(buf, s);
+    char *save = NULL;
+    int n = 0;
+    for (char *t = strtok_r(buf, ",", &save); t; t = strtok_r(NULL, ",", &save)) {
+        if (n >= 3 || parse_double(t, &v[n]) < 0)
+            return -EINVAL;
+        n++;
+    }
+    return n == 3 ? 0 : -EINVAL;
+}
+
+int parse_range(const char *s, double *lo, double *hi)
+{
+    /* The separator is the first ':' that is not a sign or exponent part. */
+    const char *c = strchr(s + (*s == '-' ? 1 : 0), ':');
+    if (!c)
+        return -EINVAL;
+    char a[128];
+    size_t n = (size_t)(c - s);
+    if (n == 0 || n >= sizeof a)
+        return -EINVAL;
+    memcpy(a, s, n);
+    a[n] = 0;
+    if (parse_double(a, lo) < 0 || parse_double(c + 1, hi) < 0 || !(*lo <= *hi))
+        return -EINVAL;
+    return 0;
+}
+
+int split_list(const char *s, char **out, int max)
+{
+    int n = 0;
+    const char *p = s;
+    while (*p) {
+        const char *c = strchr(p, ',');
+        size_t l = c ? (size_t)(c - p) : strlen(p);
+        if (l == 0 || n >= max) {
+            while (n > 0)
+                free(out[--n]);
+            return -EINVAL;
+        }
+        out[n] = strndup(p, l);
+        if (!out[n]) {
+            while (n > 0)
+                free(out[--n]);
+            return -ENOMEM;
+        }
+        n++;
+        p += l;
+        if (*p == ',')
+            p++;
+    }
+    return n;
+}
+
+static void on_signal(int sig)
+{
+    (void)sig;
+    cli_interrupted = 1;
+}
+
+void cli_catch_signals(void)
+{
+    struct sigaction sa;
+    memset(&sa, 0, sizeof sa);
+    sa.sa_handler = on_signal;
+    sigemptyset(&sa.sa_mask);
+    sigaction(SIGINT, &sa, NULL);
+    sigaction(SIGTERM, &sa, NULL);
+    sigaction(SIGHUP, &sa, NULL);
+}
+
+double cli_now(void)
+{
+    struct timespec ts;
+    clock_gettime(CLOCK_MONOTONIC, &ts);
+    return (double)ts.tv_sec + ts.tv_nsec * 1e-9;
+}
+
+void progress_init(struct progress *p, const char *what)
+{
+    p->tty = isatty(STDERR_FILENO);
+    p->t0 = cli_now();
+    p->last = 0;
+    p->what = what;
+}
+
+void progress_update(struct progress *p, uint64_t done, uint64_t total, uint64_t bytes)
+{
+    if (!p->tty)
+        return;
+    double t = cli_now();
+    if (t - p->last < 0.2 && done < total)
+        return;
+    p->last = t;
+    double el = t - p->t0, frac = total ? (double)done / (double)total : 1;
+    int w = 30, fill = (int)(frac * w);
+    char bar[64];
+    for (int i = 0; i < w; i++)
+        bar[i] = i < fill ? '#' : '.';
+    bar[w] = 0;
+    double eta = frac > 0 ? el / frac - el : 0;
+    fprintf(stderr, "\r%s [%s] %5.1f%%  %7.1f MB/s  ETA %4.0fs ", p->what, bar, 100 * frac,
+            el > 0 ? bytes / el / 1e6 : 0.0, eta);
+}
+
+void progress_done(struct progress *p)
+{
+    if (p->tty)
+        fputs("\r\033[K", stderr);
+}
+
+struct par_job {
+    par_fn fn;
+    void *ctx;
+    size_t n;
+    atomic_size_t next;
+    atomic_int result;
+};
+
+struct par_arg {
+    struct par_job *job;
+    unsigned worker;
+};
+
+static void par_run(struct par_job *j, unsigned worker)
+{
+    for (;;) {
+        if (atomic_load(&j->result))
+            return;
+        size_t i = atomic_fetch_add(&j->next, 1);
+        if (i >= j->n)
+            return;
+        int r = j->fn(j->ctx, i, worker);
+        if (r) {
+            int zero = 0;
+            atomic_compare_exchange_strong(&j->result, &zero, r);
+            return;
+        }
+    }
+}
+
+static void *par_thread(void *p)
+{
+    struct par_arg *a = p;
+    char name[16];
+    snprintf(name, sizeof name, "trex-work-%u", a->worker);
+    pthread_setname_np(pthread_self(), name);
+    par_run(a->job, a->worker);
+    return NULL;
+}
+
+int par_for(unsigned threads, size_t n, par_fn fn, void *ctx)
+{
+    struct par_job j = {.fn = fn, .ctx = ctx, .n = n};
+    atomic_init(&j.next, 0);
+    atomic_init(&j.result, 0);
+    if (threads > n)
+        threads = (unsigned)(n ? n : 1);
+    pthread_t tid[256];
+    struct par_arg args[256];
+    unsigned started = 0;
+    if (threads > 256)
+        threads = 256;
+    for (unsigned t = 1; t < threads; t++) {
+        args[t] = (struct par_arg){&j, t};
+        if (pthread_create(&tid[t], NULL, par_thread, &args[t]) != 0)
+            break;
+        started = t;
+    }
+    par_run(&j, 0);
+    for (unsigned t = 1; t <= started; t++)
+        pthread_join(tid[t], NULL);
+    return atomic_load(&j.result);
+}
+
+unsigned cli_default_threads(void)
+{
+    long n = sysconf(_SC_NPROCESSORS_ONLN);
+    return n < 1 ? 1 : n > 64 ? 64 : (unsigned)n;
+}
+
+void cli_raise_nofile(void)
+{
+    struct rlimit rl;
+    if (getrlimit(RLIMIT_NOFILE, &rl) == 0 && rl.rlim_cur < rl.rlim_max) {
+        rl.rlim_cur = rl.rlim_max;
+        setrlimit(RLIMIT_NOFILE, &rl);
+    }
+}

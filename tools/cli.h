@@ -1,0 +1,61 @@
+/* Shared pieces of the trex command line: messages, option parsing,
+ * progress bar, interruption and a small parallel-for. */
+#ifndef TREX_CLI_H
+#define TREX_CLI_H
+
+#include <signal.h>
+#include <stddef.h>
+#include <stdint.h>
+
+#include "trex_io.h"
+
+#define TREX_VERSION_STRING "0.1.0"
+
+/* "trex: <what>" on stderr; returns 1 (the exit status for errors). */
+int cli_error(const char *fmt, ...) __attribute__((format(printf, 1, 2)));
+/* "trex: warning: <what>" */
+void cli_warn(const char *fmt, ...) __attribute__((format(printf, 1, 2)));
+
+/* Parsers; each returns 0 or -EINVAL. */
+int parse_u32(const char *s, uint32_t lo, uint32_t hi, uint32_t *out);
+int parse_u64(const char *s, uint64_t *out);
+int parse_double(const char *s, double *out);
+/* "N" or "NxNxN" or "N,N,N". */
+int parse_dims(const char *s, uint32_t dims[3]);
+/* "a,b,c" doubles. */
+int parse_vec3(const char *s, double v[3]);
+/* "MIN:MAX" */
+int parse_range(const char *s, double *lo, double *hi);
+/* Splits "a,b,c" into at most max malloc'd strings; returns count or <0. */
+int split_list(const char *s, char **out, int max);
+
+/* SIGINT/SIGTERM set this; long loops poll it and unwind cleanly. */
+extern volatile sig_atomic_t cli_interrupted;
+void cli_catch_signals(void);
+
+double cli_now(void); /* CLOCK_MONOTONIC seconds */
+
+/* Progress on stderr when it is a terminal; silent otherwise. */
+struct progress {
+    int tty;
+    double t0, last;
+    const char *what;
+};
+void progress_init(struct progress *p, const char *what);
+void progress_update(struct progress *p, uint64_t done, uint64_t total, uint64_t bytes);
+void progress_done(struct progress *p);
+
+/* Runs fn(ctx, i, worker) for i in [0, n) on `threads` threads (the caller
+ * is one of them; threads <= 1 runs inline).  Stops handing out work once
+ * any call returns non-zero and returns the first non-zero result (by the
+ * order of failure). */
+typedef int (*par_fn)(void *ctx, size_t i, unsigned worker);
+int par_for(unsigned threads, size_t n, par_fn fn, void *ctx);
+/* Default thread count: online CPUs. */
+unsigned cli_default_threads(void);
+
+/* Raise the open-file limit to its hard limit (stores keep a file per
+ * brick open). */
+void cli_raise_nofile(void);
+
+#endif

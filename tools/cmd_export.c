@@ -1,0 +1,257 @@
+/* trex export: one step (or a box of it) back out as raw voxels or NRRD.
+ * Memory: one layer of bricks of the box, in the output type. */
+#include "commands.h"
+#include "cli.h"
+
+#include <errno.h>
+#include <fcntl.h>
+#include <getopt.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <unistd.h>
+
+static const char usage_text[] =
+    "usage: trex export STORE -t STEP -o FILE.raw|FILE.nrrd [--box X0,Y0,Z0,X1,Y1,Z1]\n"
+    "                   [--type u8|u16|f32] [--force]\n"
+    "\n"
+    "Writes step STEP (0-based) of the store, or the box of voxels\n"
+    "[X0,X1) x [Y0,Y1) x [Z0,Z1) of it, x fastest.  --type u8 or u16 writes the\n"
+    "stored codes (u8 only for 8-bit stores); f32 writes the dequantized\n"
+    "physical values (the centre of each code's bin).  Default: the store's own\n"
+    "code type.  A name ending in .nrrd gets an attached NRRD header with spacing\n"
+    "and origin; anything else is raw, little-endian.  The file is written under\n"
+    "a temporary name and renamed when complete; an existing file is replaced\n"
+    "only with --force.\n";
+
+enum out_type { OUT_U8, OUT_U16, OUT_F32 };
+
+int cmd_export(int argc, char **argv)
+{
+    static const struct option opts[] = {{"step", required_argument, NULL, 't'},
+                                         {"output", required_argument, NULL, 'o'},
+                                         {"box", required_argument, NULL, 'b'},
+                                         {"type", required_argument, NULL, 'T'},
+                                         {"force", no_argument, NULL, 'f'},
+                                         {"help", no_argument, NULL, 'h'},
+                                         {0}};
+    const char *out = NULL, *type = NULL, *box_arg = NULL;
+    uint32_t step = 0;
+    int have_step = 0, force = 0, c;
+    while ((c = getopt_long(argc, argv, "ht:o:", opts, NULL)) != -1) {
+        switch (c) {
+        case 't':
+            if (parse_u32(optarg, 0, UINT32_MAX, &step) < 0)
+                return cli_error("-t: expected a step number, got '%s'", optarg);
+            have_step = 1;
+            break;
+        case 'o':
+            out = optarg;
+            break;
+        case 'b':
+            box_arg = optarg;
+            break;
+        case 'T':
+            type = optarg;
+            break;
+        case 'f':
+            force = 1;
+            break;
+        case 'h':
+            fputs(usage_text, stdout);
+            return 0;
+        default:
+            fputs(usage_text, stderr);
+            return 2;
+        }
+    }
+    if (optind + 1 != argc || !out || !have_step) {
+        fputs(usage_text, stderr);
+        return 2;
+    }
+    const char *dir = argv[optind];
+    struct trex_err e;
+    struct trex_store *s;
+    if (trex_store_open(dir, &s, &e) < 0)
+        return cli_error("%s", e.msg);
+    const struct trex_manifest *m = trex_store_manifest(s);
+    const struct trex_geom *g = &m->geom;
+    int rc = 1;
+    char *tmp = NULL;
+    unsigned char *slab = NULL, *payload = NULL;
+    float *lut = NULL;
+    int fd = -1;
+    if (step >= m->steps) {
+        cli_error("%s: step %u does not exist (the store has steps 0..%u)", dir, step,
+                  m->steps - 1);
+        goto done;
+    }
+    uint32_t b0[3] = {0, 0, 0}, b1[3] = {g->dims[0], g->dims[1], g->dims[2]};
+    if (box_arg) {
+        char *parts[7];
+        int n = split_list(box_arg, parts, 7);
+        int bad = n != 6;
+        for (int i = 0; i < n; i++) {
+            if (!bad && parse_u32(parts[i], 0, UINT32_MAX, i < 3 ? &b0[i] : &b1[i - 3]) < 0)
+                bad = 1;
+            free(parts[i]);
+        }
+        for (int a = 0; a < 3 && !bad; a++)
+            bad = !(b0[a] < b1[a] && b1[a] <= g->dims[a]);
+        if (bad) {
+            cli_error("--box: expected X0,Y0,Z0,X1,Y1,Z1 with 0 <= X0 < X1 <= %u, "
+                      "Y0 < Y1 <= %u, Z0 < Z1 <= %u; got '%s'",
+                      g->dims[0], g->dims[1], g->dims[2], box_arg);
+            goto done;
+        }
+    }
+    enum out_type ot = g->bits == 8 ? OUT_U8 : OUT_U16;
+    if (type) {
+        if (!strcmp(type, "u8"))
+            ot = OUT_U8;
+        else if (!strcmp(type, "u16"))
+            ot = OUT_U16;
+        else if (!strcmp(type, "f32"))
+            ot = OUT_F32;
+        else {
+            cli_error("--type: expected u8, u16 or f32, got '%s'", type);
+            goto done;
+        }
+        if (ot == OUT_U8 && g->bits > 8) {
+            cli_error("--type u8: the store has %u-bit codes; use u16 or f32", g->bits);
+            goto done;
+        }
+    }
+    size_t osz = ot == OUT_U8 ? 1 : ot == OUT_U16 ? 2 : 4;
+    uint32_t bx = b1[0] - b0[0], by = b1[1] - b0[1], bz = b1[2] - b0[2];
+    if (ot == OUT_F32) {
+        lut = malloc(sizeof(float) * (m->map.qmax + 1));
+        if (!lut) {
+            cli_error("out of memory");
+            goto done;
+        }
+        for (uint32_t q = 0; q <= m->map.qmax; q++)
+            lut[q] = (float)trex_qmap_value(&m->map, q);
+    }
+    size_t len = strlen(out);
+    int nrrd = len >= 5 && !strcmp(out + len - 5, ".nrrd");
+    if (!force && access(out, F_OK) == 0) {
+        cli_error("%s: already exists (use --force to replace it)", out);
+        goto done;
+    }
+    if (asprintf(&tmp, "%s.tmp-%d", out, (int)getpid()) < 0) {
+        tmp = NULL;
+        cli_error("out of memory");
+        goto done;
+    }
+    fd = open(tmp, O_WRONLY | O_CREAT | O_EXCL | O_CLOEXEC, 0666);
+    if (fd < 0) {
+        cli_error("%s: cannot create: %s", out, strerror(errno));
+        free(tmp);
+        tmp = NULL;
+        goto done;
+    }
+    FILE *f = fdopen(dup(fd), "wb");
+    if (!f) {
+        cli_error("%s: out of memory", out);
+        goto done;
+    }
+    setvbuf(f, NULL, _IOFBF, 1 << 20);
+    if (nrrd) {
+        double o[3];
+        for (int a = 0; a < 3; a++)
+            o[a] = m->origin[a] + b0[a] * m->spacing[a];
+        fprintf(f,
+                "NRRD0004\n# trex export of %s step %u box %u,%u,%u,%u,%u,%u\n"
+                "type: %s\ndimension: 3\nsizes: %u %u %u\nendian: little\nencoding: raw\n"
+                "space dimension: 3\nspace directions: (%.17g,0,0) (0,%.17g,0) (0,0,%.17g)\n"
+                "space origin: (%.17g,%.17g,%.17g)\n\n",
+                dir, step, b0[0], b0[1], b0[2], b1[0], b1[1], b1[2],
+                ot == OUT_U8 ? "uint8" : ot == OUT_U16 ? "uint16" : "float", bx, by, bz,
+                m->spacing[0], m->spacing[1], m->spacing[2], o[0], o[1], o[2]);
+    }
+    /* One layer of bricks at a time, z ascending. */
+    size_t row = (size_t)bx * osz, plane = row * by;
+    slab = malloc(plane * g->brick[2]);
+    payload = malloc(g->payload_bytes);
+    if (!slab || !payload) {
+        fclose(f);
+        cli_error("%s: out of memory", out);
+        goto done;
+    }
+    int err = 0;
+    for (uint32_t kz = b0[2] / g->brick[2]; kz * g->brick[2] < b1[2] && !err; kz++) {
+        uint32_t z0 = kz * g->brick[2] > b0[2] ? kz * g->brick[2] : b0[2];
+        uint32_t z1 = (kz + 1) * g->brick[2] < b1[2] ? (kz + 1) * g->brick[2] : b1[2];
+        for (uint32_t ky = b0[1] / g->brick[1]; ky * g->brick[1] < b1[1] && !err; ky++)
+            for (uint32_t kx = b0[0] / g->brick[0]; kx * g->brick[0] < b1[0] && !err; kx++) {
+                uint32_t b = trex_geom_brick_id(g, kx, ky, kz), lo[3], hi[3];
+                if (trex_store_read(s, step, b, payload, 1, &e) < 0) {
+                    fclose(f);
+                    cli_error("%s", e.msg);
+                    err = 1;
+                    break;
+                }
+                trex_geom_brick_box(g, b, lo, hi);
+                uint32_t x0 = lo[0] > b0[0] ? lo[0] : b0[0], x1 = hi[0] < b1[0] ? hi[0] : b1[0];
+                uint32_t y0 = lo[1] > b0[1] ? lo[1] : b0[1], y1 = hi[1] < b1[1] ? hi[1] : b1[1];
+                for (uint32_t z = z0; z < z1; z++)
+                    for (uint32_t y = y0; y < y1; y++) {
+                        size_t si = (((size_t)(z - lo[2] + g->ghost) * g->sdims[1]) +
+                                     (y - lo[1] + g->ghost)) * g->sdims[0] +
+                                    (x0 - lo[0] + g->ghost);
+                        unsigned char *d = slab + (z - z0) * plane + (y - b0[1]) * row +
+                                           (size_t)(x0 - b0[0]) * osz;
+                        for (uint32_t x = 0; x < x1 - x0; x++) {
+                            uint32_t q = g->vbytes == 1 ? payload[si + x]
+                                                        : ((const uint16_t *)payload)[si + x];
+                            if (ot == OUT_U8)
+                                d[x] = (unsigned char)q;
+                            else if (ot == OUT_U16) {
+                                uint16_t v = (uint16_t)q;
+                                memcpy(d + 2 * x, &v, 2);
+                            } else
+                                memcpy(d + 4 * x, &lut[q], 4);
+                        }
+                    }
+            }
+        if (!err && fwrite(slab, plane, z1 - z0, f) != z1 - z0) {
+            cli_error("%s: write failed: %s", out, strerror(errno));
+            fclose(f);
+            err = 1;
+        }
+    }
+    if (err)
+        goto done;
+    if (fflush(f) != 0 || ferror(f)) {
+        cli_error("%s: write failed: %s", out, strerror(errno));
+        fclose(f);
+        goto done;
+    }
+    fclose(f);
+    if (fsync(fd) < 0 || close(fd) < 0) {
+        fd = -1;
+        cli_error("%s: write failed: %s", out, strerror(errno));
+        goto done;
+    }
+    fd = -1;
+    if (rename(tmp, out) < 0) {
+        cli_error("%s: cannot rename into place: %s", out, strerror(errno));
+        goto done;
+    }
+    free(tmp);
+    tmp = NULL;
+    rc = 0;
+done:
+    if (fd >= 0)
+        close(fd);
+    if (tmp) {
+        unlink(tmp);
+        free(tmp);
+    }
+    free(slab);
+    free(payload);
+    free(lut);
+    trex_store_close(s);
+    return rc;
+}

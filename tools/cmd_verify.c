@@ -1,0 +1,118 @@
+/* trex verify: read every payload and check it against the index. */
+#include "cli.h"
+#include "commands.h"
+
+#include <errno.h>
+#include <getopt.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <xxhash.h>
+
+static const char usage_text[] =
+    "usage: trex verify STORE [--threads N] [--quiet]\n"
+    "\n"
+    "Opens the store (which checks manifest, index and every brick header),\n"
+    "then reads every (step, brick) payload and compares its XXH3 checksum with\n"
+    "the index.  Each bad payload is named as 'step T brick B (FILE)'.  Exits 0\n"
+    "when all are intact, 1 otherwise.\n";
+
+struct vctx {
+    struct trex_store *s;
+    uint32_t steps, nbricks;
+    void **buf;
+    uint64_t bad;
+    int quiet;
+};
+
+static int verify_one(void *p, size_t i, unsigned worker)
+{
+    struct vctx *v = p;
+    uint32_t b = (uint32_t)(i % v->nbricks), t = (uint32_t)(i / v->nbricks);
+    if (cli_interrupted)
+        return -1;
+    struct trex_err e;
+    int r = trex_store_read(v->s, t, b, v->buf[worker], 1, &e);
+    if (r < 0) {
+        __atomic_add_fetch(&v->bad, 1, __ATOMIC_RELAXED);
+        if (r == -EBADMSG)
+            fprintf(stderr, "trex: step %u brick %u (%s): checksum mismatch\n", t, b,
+                    trex_store_brick_path(v->s, b));
+        else
+            fprintf(stderr, "trex: %s\n", e.msg);
+    }
+    return 0;
+}
+
+int cmd_verify(int argc, char **argv)
+{
+    static const struct option opts[] = {{"threads", required_argument, NULL, 't'},
+                                         {"quiet", no_argument, NULL, 'q'},
+                                         {"help", no_argument, NULL, 'h'},
+                                         {0}};
+    unsigned threads = cli_default_threads();
+    int c, quiet = 0;
+    uint32_t n;
+    while ((c = getopt_long(argc, argv, "hq", opts, NULL)) != -1) {
+        switch (c) {
+        case 't':
+            if (parse_u32(optarg, 1, 256, &n) < 0)
+                return cli_error("--threads: expected 1..256, got '%s'", optarg);
+            threads = n;
+            break;
+        case 'q':
+            quiet = 1;
+            break;
+        case 'h':
+            fputs(usage_text, stdout);
+            return 0;
+        default:
+            fputs(usage_text, stderr);
+            return 2;
+        }
+    }
+    if (optind + 1 != argc) {
+        fputs(usage_text, stderr);
+        return 2;
+    }
+    const char *dir = argv[optind];
+    struct trex_err e;
+    struct vctx v = {.quiet = quiet};
+    if (trex_store_open(dir, &v.s, &e) < 0)
+        return cli_error("%s", e.msg);
+    const struct trex_geom *g = trex_store_geom(v.s);
+    v.steps = trex_store_manifest(v.s)->steps;
+    v.nbricks = g->nbricks;
+    v.buf = calloc(threads, sizeof *v.buf);
+    for (unsigned i = 0; v.buf && i < threads; i++)
+        if (!(v.buf[i] = malloc(g->payload_bytes))) {
+            for (unsigned k = 0; k < i; k++)
+                free(v.buf[k]);
+            free(v.buf);
+            v.buf = NULL;
+        }
+    if (!v.buf) {
+        trex_store_close(v.s);
+        return cli_error("%s: out of memory", dir);
+    }
+    cli_catch_signals();
+    double t0 = cli_now();
+    par_for(threads, (size_t)v.steps * v.nbricks, verify_one, &v);
+    double dt = cli_now() - t0;
+    uint64_t total = (uint64_t)v.steps * v.nbricks;
+    int rc = 0;
+    if (cli_interrupted)
+        rc = cli_error("%s: interrupted; verification incomplete", dir);
+    else if (v.bad)
+        rc = cli_error("%s: %llu of %llu payloads are bad", dir, (unsigned long long)v.bad,
+                       (unsigned long long)total);
+    else if (!quiet)
+        printf("%s: all %llu payloads intact (%u steps x %u bricks, %.1f MB in %.2f s)\n", dir,
+               (unsigned long long)total, v.steps, v.nbricks,
+               total * (double)g->payload_bytes / 1e6, dt);
+    for (unsigned i = 0; i < threads; i++)
+        free(v.buf[i]);
+    free(v.buf);
+    trex_store_close(v.s);
+    return rc;
+}

@@ -1,0 +1,39 @@
+/* Options and reporting shared by the commands that write stores
+ * (gen, convert). */
+#ifndef TREX_STORE_CLI_H
+#define TREX_STORE_CLI_H
+
+#include "cli.h"
+
+struct write_opts {
+    const char *out;
+    uint32_t brick, ghost;
+    unsigned bits, threads;
+    int force;
+    int nstripes;
+    char *stripe[TREX_MAX_STRIPES];
+};
+void write_opts_init(struct write_opts *w, unsigned bits);
+void write_opts_free(struct write_opts *w);
+/* Handles -o/--output, --brick, --ghost, --bits, --stripes, --threads,
+ * --force (option codes below).  Returns 1 if handled, 0 if not, or
+ * prints an error and returns -1. */
+enum { OPT_OUT = 'o', OPT_BRICK = 1000, OPT_GHOST, OPT_BITS, OPT_STRIPES, OPT_THREADS,
+       OPT_FORCE, OPT_WRITE_LAST };
+int write_opts_parse(struct write_opts *w, int c, const char *arg);
+#define WRITE_LONG_OPTS                                                       \
+    {"output", required_argument, NULL, OPT_OUT},                             \
+        {"brick", required_argument, NULL, OPT_BRICK},                        \
+        {"ghost", required_argument, NULL, OPT_GHOST},                        \
+        {"bits", required_argument, NULL, OPT_BITS},                          \
+        {"stripes", required_argument, NULL, OPT_STRIPES},                    \
+        {"threads", required_argument, NULL, OPT_THREADS},                    \
+        {"force", no_argument, NULL, OPT_FORCE}
+void write_opts_to_params(const struct write_opts *w, struct trex_store_params *p);
+
+/* The closing summary line(s) of a write. */
+void print_write_summary(const char *what, const struct trex_geom *g, uint32_t steps,
+                         const struct trex_qstats *st, uint64_t bytes, uint64_t all_nan_steps,
+                         double seconds);
+
+#endif

@@ -1,0 +1,50 @@
+/* trex: git-style front end.  Each subcommand lives in its own file. */
+#include "cli.h"
+#include "commands.h"
+
+#include <stdio.h>
+#include <string.h>
+
+static const struct {
+    const char *name;
+    int (*fn)(int, char **);
+    const char *summary;
+} commands[] = {
+    {"gen", cmd_gen, "write a synthetic time-varying dataset into a brick store"},
+    {"convert", cmd_convert, "turn raw or NRRD files into a brick store"},
+    {"info", cmd_info, "describe a brick store"},
+    {"verify", cmd_verify, "check every payload of a store against its checksum"},
+    {"export", cmd_export, "write one step (or a box of it) back out as raw or NRRD"},
+};
+
+static void usage(FILE *f)
+{
+    fprintf(f, "usage: trex [--version] [--help] COMMAND [ARGS]\n\ncommands:\n");
+    for (size_t i = 0; i < sizeof commands / sizeof commands[0]; i++)
+        fprintf(f, "  %-9s %s\n", commands[i].name, commands[i].summary);
+    fprintf(f, "\n'trex COMMAND --help' describes one command.\n");
+}
+
+int main(int argc, char **argv)
+{
+    if (argc < 2) {
+        usage(stderr);
+        return 2;
+    }
+    const char *c = argv[1];
+    if (!strcmp(c, "--version") || !strcmp(c, "version")) {
+        printf("trex %s (brick store format %d)\n", TREX_VERSION_STRING, TREX_FORMAT_VERSION);
+        return 0;
+    }
+    if (!strcmp(c, "--help") || !strcmp(c, "-h") || !strcmp(c, "help")) {
+        usage(stdout);
+        return 0;
+    }
+    for (size_t i = 0; i < sizeof commands / sizeof commands[0]; i++)
+        if (!strcmp(c, commands[i].name)) {
+            cli_raise_nofile();
+            return commands[i].fn(argc - 1, argv + 1);
+        }
+    cli_error("'%s' is not a trex command (see 'trex --help')", c);
+    return 2;
+}
