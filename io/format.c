@@ -74,11 +74,11 @@ static int line_done(struct words *w)
 
 enum mkey {
     K_DIMS, K_BRICK, K_GHOST, K_BITS, K_STEPS, K_SPACING, K_ORIGIN, K_MAP,
-    K_ID, K_STRIPES, K_STRIPE, K_SOURCE, K_COUNTS, K_COUNT
+    K_ID, K_STRIPES, K_STRIPE, K_SOURCE, K_COUNTS, K_END, K_COUNT
 };
 static const char *const mkeys[K_COUNT] = {
     "dims", "brick", "ghost", "bits", "steps", "spacing", "origin", "map",
-    "store-id", "stripes", "stripe", "source", "counts",
+    "store-id", "stripes", "stripe", "source", "counts", "end",
 };
 
 void trex_manifest_free(struct trex_manifest *m)
@@ -140,6 +140,10 @@ int trex_manifest_parse(const char *buf, size_t len, const char *name,
             r = trex_err_set(e, -EINVAL, "%s: line %d: unknown key '%s'", name, lineno, key);
             goto fail;
         }
+        if (seen & (1u << K_END)) {
+            r = trex_err_set(e, -EINVAL, "%s: line %d: text after the 'end' line", name, lineno);
+            goto fail;
+        }
         if (k != K_STRIPE && (seen & (1u << k))) {
             r = trex_err_set(e, -EINVAL, "%s: line %d: duplicate key '%s'", name, lineno,
                              key);
@@ -147,6 +151,8 @@ int trex_manifest_parse(const char *buf, size_t len, const char *name,
         }
         seen |= 1u << k;
         switch (k) {
+        case K_END:
+            break;
         case K_DIMS:
         case K_BRICK:
             for (int a = 0; a < 3; a++)
@@ -251,6 +257,10 @@ int trex_manifest_parse(const char *buf, size_t len, const char *name,
     unsigned need = (1u << K_COUNT) - 1;
     need &= ~(1u << K_SOURCE);
     need &= ~(1u << K_COUNTS);
+    if (!(seen & (1u << K_END))) {
+        r = trex_err_set(e, -EINVAL, "%s: manifest is truncated (no 'end' line)", name);
+        goto fail;
+    }
     if ((seen & need) != need) {
         int k = 0;
         while ((seen & need & (1u << k)) || !(need & (1u << k)))
@@ -321,6 +331,7 @@ int trex_manifest_format(const struct trex_manifest *m, char **out)
             "counts nan %" PRIu64 " pinf %" PRIu64 " ninf %" PRIu64 " below %" PRIu64
             " above %" PRIu64 " nonpos %" PRIu64 "\n",
             m->nan, m->pinf, m->ninf, m->below, m->above, m->nonpos);
+    fprintf(f, "end\n");
     if (fclose(f) != 0) {
         free(buf);
         return -ENOMEM;

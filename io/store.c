@@ -123,8 +123,10 @@ int trex_store_open(const char *dir, struct trex_store **out, struct trex_err *e
     if (r < 0)
         goto fail;
     if (trex_store_id(buf, len, &s->m) != s->m.store_id) {
-        r = trex_err_set(e, -EBADMSG, "%s: index does not belong to this manifest (store id)",
-                         ipath);
+        r = trex_err_set(e, -EBADMSG,
+                         "%s: does not match %s (store id): the manifest was changed or the "
+                         "index belongs to another store",
+                         mpath, ipath);
         goto fail;
     }
     free(buf);

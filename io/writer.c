@@ -270,6 +270,12 @@ int trex_writer_create(const char *dir, const struct trex_store_params *p,
                              strerror(errno));
             goto fail;
         }
+        struct stat sst;
+        if (stat(real, &sst) < 0 || !S_ISDIR(sst.st_mode)) {
+            r = trex_err_set(e, -ENOTDIR, "%s: stripe directory: %s", p->stripe[i],
+                             strerror(ENOTDIR));
+            goto fail;
+        }
         if (access(real, W_OK) < 0) {
             r = trex_err_set(e, -errno, "%s: stripe directory is not writable: %s",
                              p->stripe[i], strerror(errno));

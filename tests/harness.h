@@ -1,0 +1,179 @@
+/* Minimal test harness: one main() per test, exit 0 pass, 1 fail, 77 skip.
+ * Header-only so every test is one file. */
+#ifndef TREX_HARNESS_H
+#define TREX_HARNESS_H
+
+#include <errno.h>
+#include <fcntl.h>
+#include <ftw.h>
+#include <stdarg.h>
+#include <stdint.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <sys/stat.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#define SKIP_CODE 77
+
+static int t_failures;
+
+#define CHECK(cond, ...)                                                           \
+    do {                                                                           \
+        if (!(cond)) {                                                             \
+            fprintf(stderr, "FAIL %s:%d: %s: ", __FILE__, __LINE__, #cond);        \
+            fprintf(stderr, __VA_ARGS__);                                          \
+            fputc('\n', stderr);                                                   \
+            t_failures++;                                                          \
+        }                                                                          \
+    } while (0)
+
+#define REQUIRE(cond, ...)                                                         \
+    do {                                                                           \
+        if (!(cond)) {                                                             \
+            fprintf(stderr, "FATAL %s:%d: %s: ", __FILE__, __LINE__, #cond);       \
+            fprintf(stderr, __VA_ARGS__);                                          \
+            fputc('\n', stderr);                                                   \
+            exit(1);                                                               \
+        }                                                                          \
+    } while (0)
+
+static inline int t_done(void)
+{
+    if (t_failures)
+        fprintf(stderr, "%d check(s) failed\n", t_failures);
+    return t_failures ? 1 : 0;
+}
+
+static inline char *t_fmt(const char *fmt, ...) __attribute__((format(printf, 1, 2)));
+static inline char *t_fmt(const char *fmt, ...)
+{
+    va_list ap;
+    va_start(ap, fmt);
+    char *s = NULL;
+    if (vasprintf(&s, fmt, ap) < 0)
+        s = NULL;
+    va_end(ap);
+    REQUIRE(s, "out of memory");
+    return s;
+}
+
+static int t_rm_entry(const char *p, const struct stat *sb, int flag, struct FTW *ftw)
+{
+    (void)sb;
+    (void)ftw;
+    if (flag == FTW_DP)
+        rmdir(p);
+    else
+        unlink(p);
+    return 0;
+}
+
+static inline void t_rm_rf(const char *p) { nftw(p, t_rm_entry, 16, FTW_DEPTH | FTW_PHYS); }
+
+/* A fresh directory under $TMPDIR (or /tmp); removed by t_cleanup(). */
+static char t_dir[4096];
+static inline const char *t_tmpdir(const char *name)
+{
+    const char *base = getenv("TMPDIR");
+    snprintf(t_dir, sizeof t_dir, "%s/trex-%s-XXXXXX", base && *base ? base : "/tmp", name);
+    REQUIRE(mkdtemp(t_dir), "mkdtemp: %s", strerror(errno));
+    return t_dir;
+}
+static inline void t_cleanup(void)
+{
+    if (t_dir[0] && !getenv("TREX_KEEP_TMP"))
+        t_rm_rf(t_dir);
+}
+
+/* Run a shell command; returns its exit status (or 128+signal). The
+ * command's stderr is captured into t_dir/stderr.txt and echoed. */
+static char t_last_err[8192];
+static inline int t_run(const char *fmt, ...) __attribute__((format(printf, 1, 2)));
+static inline int t_run(const char *fmt, ...)
+{
+    va_list ap;
+    va_start(ap, fmt);
+    char *cmd = NULL;
+    REQUIRE(vasprintf(&cmd, fmt, ap) >= 0, "oom");
+    va_end(ap);
+    char *full = t_fmt("(%s) >%s/stdout.txt 2>%s/stderr.txt", cmd, t_dir, t_dir);
+    int st = system(full);
+    free(full);
+    char *ep = t_fmt("%s/stderr.txt", t_dir);
+    FILE *f = fopen(ep, "r");
+    size_t n = f ? fread(t_last_err, 1, sizeof t_last_err - 1, f) : 0;
+    t_last_err[n] = 0;
+    if (f)
+        fclose(f);
+    free(ep);
+    int rc = WIFEXITED(st) ? WEXITSTATUS(st) : 128 + WTERMSIG(st);
+    if (getenv("TREX_TEST_VERBOSE"))
+        fprintf(stderr, "$ %s -> %d\n%s", cmd, rc, t_last_err);
+    free(cmd);
+    return rc;
+}
+
+static inline int t_write_file(const char *path, const void *buf, size_t n)
+{
+    FILE *f = fopen(path, "wb");
+    if (!f)
+        return -1;
+    size_t w = fwrite(buf, 1, n, f);
+    return fclose(f) == 0 && w == n ? 0 : -1;
+}
+
+static inline void *t_read_file(const char *path, size_t *n)
+{
+    FILE *f = fopen(path, "rb");
+    if (!f)
+        return NULL;
+    fseek(f, 0, SEEK_END);
+    long len = ftell(f);
+    fseek(f, 0, SEEK_SET);
+    void *buf = malloc(len > 0 ? (size_t)len : 1);
+    if (buf && fread(buf, 1, (size_t)len, f) != (size_t)len) {
+        free(buf);
+        buf = NULL;
+    }
+    fclose(f);
+    if (buf && n)
+        *n = (size_t)len;
+    return buf;
+}
+
+static inline int t_exists(const char *p)
+{
+    struct stat st;
+    return lstat(p, &st) == 0;
+}
+
+/* Count directory entries (other than . and ..) whose names start with
+ * prefix. */
+#include <dirent.h>
+static inline int t_count_entries(const char *dir, const char *prefix)
+{
+    DIR *d = opendir(dir);
+    if (!d)
+        return -1;
+    int n = 0;
+    struct dirent *de;
+    while ((de = readdir(d)))
+        if (strcmp(de->d_name, ".") && strcmp(de->d_name, "..") &&
+            !strncmp(de->d_name, prefix, strlen(prefix)))
+            n++;
+    closedir(d);
+    return n;
+}
+
+/* Simple deterministic PRNG for test data (splitmix64). */
+static inline uint64_t t_rand(uint64_t *s)
+{
+    uint64_t z = (*s += 0x9e3779b97f4a7c15ull);
+    z = (z ^ (z >> 30)) * 0xbf58476d1ce4e5b9ull;
+    z = (z ^ (z >> 27)) * 0x94d049bb133111ebull;
+    return z ^ (z >> 31);
+}
+
+#endif

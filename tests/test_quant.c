@@ -1,0 +1,182 @@
+/* The value map at its extremes: NaN, +-Inf, constant ranges, ranges that
+ * overflow or are denormal, log maps over 60 decades, and the half-step
+ * error bound for 8, 12 and 16 bits. */
+#include "harness.h"
+#include "trex_io.h"
+
+#include <float.h>
+#include <math.h>
+
+static double half_step(const struct trex_qmap *m)
+{
+    return 0.5 * ((long double)m->hi - m->lo) / m->qmax;
+}
+
+static void check_linear_bound(unsigned bits, double lo, double hi, uint64_t seed)
+{
+    struct trex_qmap m;
+    REQUIRE(trex_qmap_init(&m, TREX_MAP_LINEAR, bits, lo, hi) == 0, "init");
+    double hs = half_step(&m);
+    double worst = 0;
+    for (int i = 0; i < 200000; i++) {
+        double u = (double)(t_rand(&seed) >> 11) * 0x1p-53;
+        double v = lo + u * (hi - lo);
+        if (!isfinite(v))
+            v = lo * (1 - u) + hi * u;
+        if (v < lo)
+            v = lo;
+        if (v > hi)
+            v = hi;
+        uint32_t q = trex_qmap_code(&m, v);
+        CHECK(q <= m.qmax, "code %u > qmax", q);
+        double back = trex_qmap_value(&m, q);
+        double err = (double)fabsl((long double)back - v);
+        if (err > worst)
+            worst = err;
+    }
+    /* half a step, plus double rounding of the operands */
+    double tol = hs * (1 + 1e-9) + 4 * DBL_EPSILON * fmax(fabs(lo), fabs(hi));
+    CHECK(worst <= tol, "bits %u [%g,%g]: error %.17g > half step %.17g", bits, lo, hi, worst, hs);
+}
+
+int main(void)
+{
+    struct trex_qmap m;
+    /* Invalid maps are refused. */
+    CHECK(trex_qmap_init(&m, TREX_MAP_LINEAR, 10, 0, 1) == -EINVAL, "bits 10");
+    CHECK(trex_qmap_init(&m, TREX_MAP_LINEAR, 8, 1, 0) == -EINVAL, "lo > hi");
+    CHECK(trex_qmap_init(&m, TREX_MAP_LINEAR, 8, NAN, 1) == -EINVAL, "nan lo");
+    CHECK(trex_qmap_init(&m, TREX_MAP_LINEAR, 8, 0, INFINITY) == -EINVAL, "inf hi");
+    CHECK(trex_qmap_init(&m, TREX_MAP_LOG, 8, 0, 1) == -EDOM, "log lo 0");
+    CHECK(trex_qmap_init(&m, TREX_MAP_LOG, 8, -1, 1) == -EDOM, "log lo < 0");
+
+    /* Special values, linear. */
+    REQUIRE(trex_qmap_init(&m, TREX_MAP_LINEAR, 12, -1, 1) == 0, "init");
+    CHECK(trex_qmap_code(&m, NAN) == 0, "nan -> 0");
+    CHECK(trex_qmap_code(&m, INFINITY) == 4095, "+inf -> qmax");
+    CHECK(trex_qmap_code(&m, -INFINITY) == 0, "-inf -> 0");
+    CHECK(trex_qmap_code(&m, -1) == 0 && trex_qmap_code(&m, 1) == 4095, "ends");
+    CHECK(trex_qmap_code(&m, 1e300) == 4095 && trex_qmap_code(&m, -1e300) == 0, "clamp");
+    CHECK(trex_qmap_code(&m, 0x1p-1074) == 2048, "denormal -> middle (got %u)",
+          trex_qmap_code(&m, 0x1p-1074));
+    CHECK(trex_qmap_code(&m, -0.0) == trex_qmap_code(&m, 0.0), "-0 == +0");
+    CHECK(trex_qmap_value(&m, 0) == -1 && trex_qmap_value(&m, 4095) == 1, "value ends");
+    CHECK(trex_qmap_value(&m, 99999) == 1, "value clamps q");
+
+    /* Counting in trex_quantize matches the classification. */
+    {
+        double v[] = {NAN, INFINITY, -INFINITY, -2, 2, 0.5, -0.5, 0};
+        uint16_t q[8];
+        struct trex_qstats st = {0};
+        trex_quantize(&m, TREX_DT_F64, 0, v, q, 8, &st);
+        CHECK(st.voxels == 8 && st.nan == 1 && st.pinf == 1 && st.ninf == 1 && st.below == 1 &&
+                  st.above == 1 && st.nonpos == 0,
+              "counts nan %llu pinf %llu ninf %llu below %llu above %llu",
+              (unsigned long long)st.nan, (unsigned long long)st.pinf,
+              (unsigned long long)st.ninf, (unsigned long long)st.below,
+              (unsigned long long)st.above);
+        for (int i = 0; i < 8; i++)
+            CHECK(q[i] == trex_qmap_code(&m, v[i]), "quantize[%d] %u vs code %u", i, q[i],
+                  trex_qmap_code(&m, v[i]));
+    }
+
+    /* Constant range: every finite value of the range maps to 0 and back. */
+    REQUIRE(trex_qmap_init(&m, TREX_MAP_LINEAR, 16, 42, 42) == 0, "const");
+    CHECK(trex_qmap_code(&m, 42) == 0, "const code");
+    CHECK(trex_qmap_value(&m, 0) == 42 && trex_qmap_value(&m, 65535) == 42, "const value");
+    CHECK(trex_qmap_code(&m, 43) == 65535 && trex_qmap_code(&m, 41) == 0, "const clamp");
+
+    /* A range whose width overflows a double: codes still monotone and
+     * exact at the ends and the middle. */
+    REQUIRE(trex_qmap_init(&m, TREX_MAP_LINEAR, 16, -DBL_MAX, DBL_MAX) == 0, "huge");
+    CHECK(trex_qmap_code(&m, -DBL_MAX) == 0 && trex_qmap_code(&m, DBL_MAX) == 65535, "huge ends");
+    CHECK(trex_qmap_code(&m, 0) == 32768 || trex_qmap_code(&m, 0) == 32767, "huge middle %u",
+          trex_qmap_code(&m, 0));
+    {
+        uint32_t prev = 0;
+        for (int i = -1000; i <= 1000; i++) {
+            uint32_t q = trex_qmap_code(&m, DBL_MAX / 1000 * i);
+            CHECK(q >= prev, "huge monotone at %d", i);
+            prev = q;
+        }
+        double v = trex_qmap_value(&m, 65535);
+        CHECK(isfinite(v) && v == DBL_MAX, "huge top value %g", v);
+    }
+    check_linear_bound(16, -DBL_MAX / 2, DBL_MAX / 2, 7);
+
+    /* A denormal-width range: qmax / width overflows in double. */
+    REQUIRE(trex_qmap_init(&m, TREX_MAP_LINEAR, 12, 0, 0x1p-1070) == 0, "tiny");
+    CHECK(trex_qmap_code(&m, 0x1p-1071) == 2048, "tiny middle %u", trex_qmap_code(&m, 0x1p-1071));
+    CHECK(trex_qmap_code(&m, 0x1p-1070) == 4095, "tiny top");
+    CHECK(trex_qmap_value(&m, 4095) == 0x1p-1070, "tiny value");
+
+    /* Half a step, for each depth, on ordinary and awkward ranges. */
+    unsigned bits[] = {8, 12, 16};
+    for (int i = 0; i < 3; i++) {
+        check_linear_bound(bits[i], 0, 1, 1 + i);
+        check_linear_bound(bits[i], -273.15, 1e4, 11 + i);
+        check_linear_bound(bits[i], 1e-300, 2e-300, 21 + i);
+        check_linear_bound(bits[i], -1e30, 1e30, 31 + i);
+    }
+
+    /* Log map: 60 decades; relative error within half a step of log10. */
+    REQUIRE(trex_qmap_init(&m, TREX_MAP_LOG, 16, 1e-30, 1e30) == 0, "log");
+    CHECK(trex_qmap_code(&m, 0) == 0 && trex_qmap_code(&m, -5) == 0, "log nonpos");
+    CHECK(trex_qmap_code(&m, 1e-31) == 0 && trex_qmap_code(&m, 1e31) == 65535, "log clamp");
+    CHECK(trex_qmap_code(&m, 0x1p-1074) == 0, "log denormal");
+    CHECK(trex_qmap_code(&m, INFINITY) == 65535, "log inf");
+    {
+        double hsl = 0.5 * 60.0 / 65535, worst = 0;
+        uint64_t seed = 99;
+        for (int i = 0; i < 100000; i++) {
+            double e10 = -30 + 60 * ((double)(t_rand(&seed) >> 11) * 0x1p-53);
+            double v = pow(10, e10);
+            if (v < 1e-30 || v > 1e30)
+                continue;
+            double back = trex_qmap_value(&m, trex_qmap_code(&m, v));
+            double err = fabs(log10(back) - log10(v));
+            worst = err > worst ? err : worst;
+        }
+        CHECK(worst <= hsl * (1 + 1e-6), "log error %g > %g decades", worst, hsl);
+        struct trex_qstats st = {0};
+        double v[] = {0, -1, 1e-40, NAN, 1, 1e40};
+        uint16_t q[6];
+        trex_quantize(&m, TREX_DT_F64, 0, v, q, 6, &st);
+        CHECK(st.nonpos == 2 && st.below == 1 && st.nan == 1 && st.above == 1, "log counts");
+    }
+
+    /* Integer types and byte swapping. */
+    {
+        REQUIRE(trex_qmap_init(&m, TREX_MAP_LINEAR, 16, -32768, 32767) == 0, "i16 map");
+        int16_t v[4] = {-32768, -1, 0, 32767};
+        uint16_t q[4], sw[4];
+        struct trex_qstats st = {0};
+        trex_quantize(&m, TREX_DT_I16, 0, v, q, 4, &st);
+        for (int i = 0; i < 4; i++)
+            CHECK(q[i] == (uint16_t)(v[i] + 32768), "i16 exact %d -> %u", v[i], q[i]);
+        for (int i = 0; i < 4; i++)
+            sw[i] = __builtin_bswap16((uint16_t)v[i]);
+        uint16_t q2[4];
+        trex_quantize(&m, TREX_DT_I16, 1, sw, q2, 4, &st);
+        CHECK(!memcmp(q, q2, sizeof q), "swap");
+    }
+
+    /* Range scanning ignores non-finite values and counts them. */
+    {
+        struct trex_range r;
+        trex_range_init(&r);
+        float v[] = {NAN, -INFINITY, 3, -2, INFINITY, 1e-40f, 0};
+        trex_range_scan(&r, TREX_DT_F32, 0, v, 7);
+        CHECK(r.min == -2 && r.max == 3 && r.nan == 1 && r.pinf == 1 && r.ninf == 1, "range");
+        CHECK(r.min_pos == (double)1e-40f, "min_pos %g", r.min_pos);
+        struct trex_range none;
+        trex_range_init(&none);
+        float n[] = {NAN, NAN};
+        trex_range_scan(&none, TREX_DT_F32, 0, n, 2);
+        CHECK(none.min > none.max, "all-NaN has no range");
+    }
+
+    /* Default brick sizes are a few MiB. */
+    CHECK(trex_default_brick(8) == 128 && trex_default_brick(16) == 128, "default brick");
+    return t_done();
+}
