@@ -8,7 +8,7 @@ if(NOT CMAKE_BUILD_TYPE)
   set(CMAKE_BUILD_TYPE RelWithDebInfo)
 endif()
 
-option(TREX_SANITIZE "Build with sanitizers: address (ASan+UBSan) or thread" "")
+set(TREX_SANITIZE "" CACHE STRING "Build with sanitizers: address (ASan+UBSan) or thread")
 option(TREX_FUZZ "Build libFuzzer targets (needs clang)" OFF)
 option(TREX_WERROR "Treat warnings as errors" OFF)
 

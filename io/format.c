@@ -105,9 +105,10 @@ int trex_manifest_parse(const char *buf, size_t len, const char *name,
         return trex_err_set(e, -EINVAL, "%s: manifest contains a NUL byte", name);
     while (p < end) {
         const char *nl = memchr(p, '\n', (size_t)(end - p));
-        if (!nl)
-            return trex_err_set(e, -EINVAL, "%s: manifest is truncated (no final newline)",
-                                name);
+        if (!nl) {
+            r = trex_err_set(e, -EINVAL, "%s: manifest is truncated (no final newline)", name);
+            goto fail;
+        }
         struct words w = {p, nl};
         p = nl + 1;
         lineno++;

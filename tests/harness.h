@@ -59,6 +59,41 @@ static inline char *t_fmt(const char *fmt, ...)
     return s;
 }
 
+/* Like t_fmt, but owned by the harness and freed at exit: for strings
+ * built inline as arguments. */
+struct t_str_node {
+    struct t_str_node *next;
+    char s[];
+};
+static struct t_str_node *t_strs;
+static void t_free_strs(void)
+{
+    while (t_strs) {
+        struct t_str_node *n = t_strs->next;
+        free(t_strs);
+        t_strs = n;
+    }
+}
+static inline const char *t_tmp(const char *fmt, ...) __attribute__((format(printf, 1, 2)));
+static inline const char *t_tmp(const char *fmt, ...)
+{
+    va_list ap;
+    va_start(ap, fmt);
+    int n = vsnprintf(NULL, 0, fmt, ap);
+    va_end(ap);
+    REQUIRE(n >= 0, "format");
+    struct t_str_node *node = malloc(sizeof *node + (size_t)n + 1);
+    REQUIRE(node, "out of memory");
+    va_start(ap, fmt);
+    vsnprintf(node->s, (size_t)n + 1, fmt, ap);
+    va_end(ap);
+    if (!t_strs)
+        atexit(t_free_strs);
+    node->next = t_strs;
+    t_strs = node;
+    return node->s;
+}
+
 static int t_rm_entry(const char *p, const struct stat *sb, int flag, struct FTW *ftw)
 {
     (void)sb;

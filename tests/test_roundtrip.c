@@ -131,7 +131,7 @@ static char *write_inputs(const struct tcase *c, const struct shape *s, uint32_t
                             enc == ENC_NRRD_GZ ? "gzip" : "raw",
                             enc == ENC_NRRD_DETACHED ? "data file: " : "",
                             enc == ENC_NRRD_DETACHED ? tag : "",
-                            enc == ENC_NRRD_DETACHED ? t_fmt("-%u.data\n", t) : "");
+                            enc == ENC_NRRD_DETACHED ? t_tmp("-%u.data\n", t) : "");
             size_t hl = strlen(h), dl = nvox * ts;
             unsigned char *data = buf;
             if (enc == ENC_NRRD_GZ)

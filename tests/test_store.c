@@ -87,9 +87,9 @@ int main(int argc, char **argv)
                       "--ghost 2 --threads %d",
                       trex, dir, th, th) == 0,
                 "gen: %s", t_last_err);
-    CHECK(same_tree(t_fmt("%s/rt1", dir), t_fmt("%s/rt2", dir)), "gen 1 vs 2 threads differ");
-    CHECK(same_tree(t_fmt("%s/rt1", dir), t_fmt("%s/rt3", dir)), "gen 1 vs 3 threads differ");
-    check_ghosts(t_fmt("%s/rt1", dir));
+    CHECK(same_tree(t_tmp("%s/rt1", dir), t_tmp("%s/rt2", dir)), "gen 1 vs 2 threads differ");
+    CHECK(same_tree(t_tmp("%s/rt1", dir), t_tmp("%s/rt3", dir)), "gen 1 vs 3 threads differ");
+    check_ghosts(t_tmp("%s/rt1", dir));
     REQUIRE(t_run("%s verify %s/rt1", trex, dir) == 0, "verify: %s", t_last_err);
 
     /* A different seed gives a different store. */
@@ -97,7 +97,7 @@ int main(int argc, char **argv)
                   "--ghost 2 --seed 2",
                   trex, dir) == 0,
             "gen seed: %s", t_last_err);
-    CHECK(!same_tree(t_fmt("%s/rt1", dir), t_fmt("%s/rt_seed", dir)), "seed ignored");
+    CHECK(!same_tree(t_tmp("%s/rt1", dir), t_tmp("%s/rt_seed", dir)), "seed ignored");
 
     /* convert: export floats of the gen store and convert them back, with
      * 1 and 2 threads, ghost 1 and ghost 3. */
@@ -114,20 +114,20 @@ int main(int argc, char **argv)
                       "--threads %d -o %s/cv%d",
                       trex, list, th, dir, th) == 0,
                 "convert: %s", t_last_err);
-    CHECK(same_tree(t_fmt("%s/cv1", dir), t_fmt("%s/cv2", dir)), "convert 1 vs 2 threads differ");
-    check_ghosts(t_fmt("%s/cv1", dir));
+    CHECK(same_tree(t_tmp("%s/cv1", dir), t_tmp("%s/cv2", dir)), "convert 1 vs 2 threads differ");
+    check_ghosts(t_tmp("%s/cv1", dir));
 
     /* ghost 0 and a one-brick volume */
     REQUIRE(t_run("%s gen shell -o %s/g0 --dims 20 --steps 2 --brick 7 --ghost 0", trex, dir) == 0,
             "gen ghost 0: %s", t_last_err);
-    check_ghosts(t_fmt("%s/g0", dir));
+    check_ghosts(t_tmp("%s/g0", dir));
     REQUIRE(t_run("%s gen ramp -o %s/one --dims 1 --steps 1", trex, dir) == 0, "1x1x1: %s",
             t_last_err);
-    check_ghosts(t_fmt("%s/one", dir));
+    check_ghosts(t_tmp("%s/one", dir));
 
     /* Stripes: round-robin over three directories, readable, verifiable. */
     for (int i = 0; i < 3; i++)
-        mkdir(t_fmt("%s/disk%d", dir, i), 0777);
+        mkdir(t_tmp("%s/disk%d", dir, i), 0777);
     REQUIRE(t_run("%s gen box -o %s/striped --dims 40 --steps 2 --brick 16 --stripes "
                   "%s/disk0,%s/disk1,%s/disk2",
                   trex, dir, dir, dir, dir) == 0,
@@ -135,18 +135,18 @@ int main(int argc, char **argv)
     {
         struct trex_store *s;
         struct trex_err e;
-        REQUIRE(trex_store_open(t_fmt("%s/striped", dir), &s, &e) == 0, "%s", e.msg);
+        REQUIRE(trex_store_open(t_tmp("%s/striped", dir), &s, &e) == 0, "%s", e.msg);
         const struct trex_geom *g = trex_store_geom(s);
         CHECK(g->nbricks == 27, "bricks %u", g->nbricks);
         for (uint32_t b = 0; b < g->nbricks; b++) {
-            char *want = t_fmt("/disk%u/striped.s%u/%08u.brick", b % 3, b % 3, b);
+            const char *want = t_tmp("/disk%u/striped.s%u/%08u.brick", b % 3, b % 3, b);
             const char *p = trex_store_brick_path(s, b);
             CHECK(strstr(p, want) != NULL, "brick %u at %s, expected ...%s", b, p, want);
             CHECK(trex_store_brick_stripe(s, b) == b % 3, "stripe of %u", b);
         }
         trex_store_close(s);
         for (int i = 0; i < 3; i++)
-            CHECK(t_count_entries(t_fmt("%s/disk%d/striped.s%d", dir, i, i), "") == 9,
+            CHECK(t_count_entries(t_tmp("%s/disk%d/striped.s%d", dir, i, i), "") == 9,
                   "disk%d holds 9 bricks", i);
     }
     CHECK(t_run("%s verify %s/striped", trex, dir) == 0, "verify striped: %s", t_last_err);
@@ -157,7 +157,7 @@ int main(int argc, char **argv)
           "force striped: %s", t_last_err);
     CHECK(t_run("%s verify %s/striped", trex, dir) == 0, "verify replaced: %s", t_last_err);
     for (int i = 0; i < 3; i++)
-        CHECK(t_count_entries(t_fmt("%s/disk%d", dir, i), ".") == 0, "disk%d has leftovers", i);
+        CHECK(t_count_entries(t_tmp("%s/disk%d", dir, i), ".") == 0, "disk%d has leftovers", i);
 
     /* The writer API: an uncommitted writer leaves nothing behind, and a
      * commit with a missing payload is refused. */
@@ -167,7 +167,7 @@ int main(int argc, char **argv)
         trex_qmap_init(&p.map, TREX_MAP_LINEAR, 8, 0, 1);
         struct trex_writer *w;
         struct trex_err e;
-        char *out = t_fmt("%s/api", dir);
+        const char *out = t_tmp("%s/api", dir);
         REQUIRE(trex_writer_create(out, &p, &w, &e) == 0, "%s", e.msg);
         const struct trex_geom *g = trex_writer_geom(w);
         unsigned char *buf = calloc(1, g->payload_bytes);
@@ -181,6 +181,7 @@ int main(int argc, char **argv)
         trex_writer_destroy(NULL);
         trex_store_close(NULL);
     }
+    free(list);
     t_cleanup();
     return t_done();
 }
