@@ -248,6 +248,11 @@ int trex_writer_create(const char *dir, const struct trex_store_params *p,
     w->old = xasprintf("%s/.%s.old-%d", parent, base, (int)getpid());
     if (!w->final || !w->tmp || !w->old)
         goto oom;
+    struct stat pst;
+    if (stat(parent, &pst) < 0 || !S_ISDIR(pst.st_mode)) {
+        r = trex_err_set(e, -ENOENT, "%s: directory '%s' does not exist", dir, parent);
+        goto fail;
+    }
     r = check_target(w->final, p->force, 1, e);
     if (r < 0)
         goto fail;

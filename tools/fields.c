@@ -78,7 +78,28 @@ static double lattice(uint64_t seed, int64_t x, int64_t y, int64_t z)
 
 static double smooth(double t) { return t * t * (3 - 2 * t); }
 
-static double noise3(uint64_t seed, double x, double y, double z)
+/* The lattice values noise3 needs for one octave, tabulated once per
+ * series: the same numbers lattice() gives, without hashing per voxel. */
+static int table_init(struct lattice_table *t, uint64_t seed, double scale)
+{
+    t->lo = -3;
+    t->n = (int64_t)ceil(scale) + 7;
+    t->v = malloc(sizeof(double) * (size_t)(t->n * t->n * t->n));
+    if (!t->v)
+        return -ENOMEM;
+    for (int64_t z = 0; z < t->n; z++)
+        for (int64_t y = 0; y < t->n; y++)
+            for (int64_t x = 0; x < t->n; x++)
+                t->v[(z * t->n + y) * t->n + x] = lattice(seed, x + t->lo, y + t->lo, z + t->lo);
+    return 0;
+}
+
+static inline double table_at(const struct lattice_table *t, int64_t x, int64_t y, int64_t z)
+{
+    return t->v[((z - t->lo) * t->n + (y - t->lo)) * t->n + (x - t->lo)];
+}
+
+static double noise3(const struct lattice_table *t, double x, double y, double z)
 {
     double fx = floor(x), fy = floor(y), fz = floor(z);
     int64_t ix = (int64_t)fx, iy = (int64_t)fy, iz = (int64_t)fz;
@@ -87,7 +108,7 @@ static double noise3(uint64_t seed, double x, double y, double z)
     for (int a = 0; a < 2; a++)
         for (int b = 0; b < 2; b++)
             for (int d = 0; d < 2; d++)
-                c[a][b][d] = lattice(seed, ix + a, iy + b, iz + d);
+                c[a][b][d] = table_at(t, ix + a, iy + b, iz + d);
     double x00 = c[0][0][0] + u * (c[1][0][0] - c[0][0][0]);
     double x10 = c[0][1][0] + u * (c[1][1][0] - c[0][1][0]);
     double x01 = c[0][0][1] + u * (c[1][0][1] - c[0][0][1]);
@@ -131,6 +152,10 @@ int field_begin_step(struct field *f, uint32_t t, unsigned threads)
         f->height = malloc(sizeof(double) * f->dims[0] * f->dims[1]);
         if (!f->height)
             return -ENOMEM;
+        double sc = RT_NOISE_SCALE;
+        for (int o = 0; o < RT_OCTAVES; o++, sc *= RT_NOISE_GAIN)
+            if (table_init(&f->noise[o], f->seed + (uint64_t)o, sc) < 0)
+                return -ENOMEM;
     }
     struct rt_ctx c = {.f = f};
     for (int m = 0; m < RT_MODES; m++) {
@@ -155,6 +180,10 @@ void field_free(struct field *f)
 {
     free(f->height);
     f->height = NULL;
+    for (int o = 0; o < RT_OCTAVES; o++) {
+        free(f->noise[o].v);
+        f->noise[o].v = NULL;
+    }
 }
 
 double field_value(const struct field *f, uint32_t i, uint32_t j, uint32_t k)
@@ -167,9 +196,9 @@ double field_value(const struct field *f, uint32_t i, uint32_t j, uint32_t k)
         double rho = 2 + tanh(d);
         double layer = exp(-(z - h) * (z - h) / (f->width * f->width + 1e-6));
         if (layer > 1e-3) {
-            double n = 0, s = 8, a = 0.5;
-            for (int o = 0; o < 3; o++, s *= 2.1, a *= 0.5)
-                n += a * noise3(f->seed + (uint64_t)o, x * s, y * s, z * s - 1.5 * f->tau);
+            double n = 0, s = RT_NOISE_SCALE, a = 0.5;
+            for (int o = 0; o < RT_OCTAVES; o++, s *= RT_NOISE_GAIN, a *= 0.5)
+                n += a * noise3(&f->noise[o], x * s, y * s, z * s - 1.5 * f->tau);
             rho += 1.6 * layer * n * (0.3 + f->tau);
         }
         return rho < 1 ? 1 : rho > 3 ? 3 : rho;

@@ -9,6 +9,16 @@
 
 enum field_kind { FIELD_RT, FIELD_BOX, FIELD_RAMP, FIELD_SHELL, FIELD_EXTREME, FIELD_COUNT };
 
+#define RT_OCTAVES 3
+#define RT_NOISE_SCALE 8.0
+#define RT_NOISE_GAIN 2.1
+
+/* Value-noise lattice of one octave, tabulated once (fields.c). */
+struct lattice_table {
+    int64_t lo, n; /* coordinates lo .. lo + n - 1 on each axis */
+    double *v;
+};
+
 struct field {
     enum field_kind kind;
     uint32_t dims[3], steps;
@@ -18,6 +28,7 @@ struct field {
     double tau;       /* step / (steps - 1), 0 for one step */
     double *height;   /* dims[0] * dims[1], rt only */
     double width;
+    struct lattice_table noise[RT_OCTAVES]; /* rt only */
 };
 
 int field_parse_kind(const char *s, enum field_kind *k);
