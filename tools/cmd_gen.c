@@ -38,8 +38,13 @@ static const char usage_text[] =
     "  --threads N          worker threads (default: online CPUs)\n"
     "  --force              replace an existing store\n";
 
+/* Work is (step, brick) pairs; with fewer bricks than threads several
+ * steps are made at once, each with its own field state. */
+#define MAX_BATCH 64
 struct gen_ctx {
-    struct field f;
+    struct field f;               /* the series; template of fs[] */
+    struct field fs[MAX_BATCH];   /* steps batch .. batch + nbatch - 1 */
+    uint32_t nbatch;
     struct trex_writer *w;
     const struct trex_geom *g;
     const struct trex_qmap *map;
@@ -55,9 +60,11 @@ static uint32_t clampi(int64_t v, uint32_t n)
     return v < 0 ? 0 : v >= (int64_t)n ? n - 1 : (uint32_t)v;
 }
 
-static int gen_brick(void *p, size_t b, unsigned worker)
+static int gen_brick(void *p, size_t item, unsigned worker)
 {
     struct gen_ctx *c = p;
+    size_t b = item % c->g->nbricks;
+    const struct field *f = &c->fs[item / c->g->nbricks];
     if (cli_interrupted)
         return -EINTR;
     const struct trex_geom *g = c->g;
@@ -75,7 +82,7 @@ static int gen_brick(void *p, size_t b, unsigned worker)
             uint32_t j = clampi((int64_t)lo[1] - gh + y, g->dims[1]);
             int yin = y >= gh && y < gh + (hi[1] - lo[1]);
             for (uint32_t x = 0; x < sx; x++)
-                row[x] = field_value(&c->f, clampi((int64_t)lo[0] - gh + x, g->dims[0]), j, k);
+                row[x] = field_value(f, clampi((int64_t)lo[0] - gh + x, g->dims[0]), j, k);
             unsigned char *o = out + ((size_t)z * g->sdims[1] + y) * sx * vb;
             if (zin && yin) {
                 trex_quantize(c->map, TREX_DT_F64, 0, row, o, gh, &junk);
@@ -89,7 +96,7 @@ static int gen_brick(void *p, size_t b, unsigned worker)
     }
     trex_qstats_add(&c->stats[worker], &in);
     uint64_t inf = in.pinf + in.ninf;
-    return trex_writer_put(c->w, c->f.step, (uint32_t)b, out,
+    return trex_writer_put(c->w, f->step, (uint32_t)b, out,
                            in.nan > UINT32_MAX ? UINT32_MAX : (uint32_t)in.nan,
                            inf > UINT32_MAX ? UINT32_MAX : (uint32_t)inf, &c->err[worker]) < 0
                ? -EIO
@@ -203,13 +210,20 @@ int cmd_gen(int argc, char **argv)
     progress_init(&pr, "gen");
     double t0 = cli_now();
     int r = 0;
-    for (uint32_t t = 0; t < steps && !r; t++) {
-        if (field_begin_step(&g.f, t, nt) < 0) {
-            cli_error("%s: out of memory", wo.out);
-            goto done;
-        }
-        r = par_for(nt, g.g->nbricks, gen_brick, &g);
-        progress_update(&pr, t + 1, steps, trex_writer_bytes(g.w));
+    uint32_t batch = g.g->nbricks >= nt ? 1 : (nt + g.g->nbricks - 1) / g.g->nbricks;
+    if (batch > MAX_BATCH)
+        batch = MAX_BATCH;
+    for (uint32_t i = 0; i < batch; i++)
+        g.fs[i] = g.f;
+    for (uint32_t t = 0; t < steps && !r; t += batch) {
+        g.nbatch = steps - t < batch ? steps - t : batch;
+        for (uint32_t i = 0; i < g.nbatch; i++)
+            if (field_begin_step(&g.fs[i], t + i, nt) < 0) {
+                cli_error("%s: out of memory", wo.out);
+                goto done;
+            }
+        r = par_for(nt, (size_t)g.nbatch * g.g->nbricks, gen_brick, &g);
+        progress_update(&pr, t + g.nbatch, steps, trex_writer_bytes(g.w));
     }
     progress_done(&pr);
     struct trex_qstats st = {0};
@@ -247,7 +261,8 @@ done:
     free(g.row);
     free(g.stats);
     free(g.err);
-    field_free(&g.f);
+    for (uint32_t i = 0; i < MAX_BATCH; i++)
+        field_free(&g.fs[i]);
     trex_writer_destroy(g.w);
 out:
     write_opts_free(&wo);
