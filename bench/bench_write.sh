@@ -69,7 +69,7 @@ TREX=$(cd "$(dirname "$TREX")" && pwd)/$(basename "$TREX")
 command -v fio >/dev/null 2>&1 || die "fio not found (apt-get install fio)"
 command -v awk >/dev/null 2>&1 || die "awk not found"
 HAVE_JQ=0
-if command -v jq >/dev/null 2>&1; then HAVE_JQ=1; fi
+if [ -z "${TREX_BENCH_NO_JQ:-}" ] && command -v jq >/dev/null 2>&1; then HAVE_JQ=1; fi
 
 # ---- work directory and cleanup -------------------------------------------
 MADE_BENCH_OUT=""
@@ -85,6 +85,7 @@ fi
 mkdir -p "$PARENT"
 W=$(mktemp -d "$PARENT/trex-bench.XXXXXX")
 W=$(cd "$W" && pwd)
+START=$(date +%s)
 
 cleanup() {
     rc=$?
@@ -155,6 +156,7 @@ fi
 echo "trex        $TREX: $("$TREX" --version 2>&1 | head -n 1)$(git -C "$REPO" rev-parse --short HEAD 2>/dev/null | sed 's/^/, commit /' || true)"
 echo "fio         $(fio --version)"
 echo "json        $([ "$HAVE_JQ" = 1 ] && echo "jq $(jq --version 2>&1)" || echo "no jq: awk/sed parser")"
+echo "load        $(cut -d" " -f1-3 /proc/loadavg) (1/5/15 min load average at start; other work on the machine adds noise)"
 
 # ---- space and memory checks ----------------------------------------------
 VOX=$((DIMS * DIMS * DIMS * STEPS))
@@ -336,3 +338,5 @@ verdict() { # label file
 echo "target: convert >= 0.70 x disk write bandwidth (fio buffered median $FIO_MED MB/s; 0.70 x = $(calc '%.1f' "0.70 * $FIO_MED") MB/s)"
 verdict "convert --range" "$W/r.range"
 verdict "convert auto   " "$W/r.auto"
+echo
+echo "done in $(( $(date +%s) - START )) s; load average now $(cut -d" " -f1-3 /proc/loadavg)"
