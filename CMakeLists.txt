@@ -41,6 +41,9 @@ add_library(trex_io STATIC
   io/util.c io/quant.c io/geom.c io/format.c io/store.c io/writer.c
   io/nrrd.c io/source.c)
 target_include_directories(trex_io PUBLIC io)
+# The quantization loops are the hot path of convert; let them vectorize
+# (select-by-compare needs -fno-trapping-math; trex never reads FP flags).
+set_source_files_properties(io/quant.c PROPERTIES COMPILE_OPTIONS "-O3;-fno-trapping-math")
 target_link_libraries(trex_io PUBLIC PkgConfig::XXHASH ZLIB::ZLIB Threads::Threads m)
 
 # ---- tools: the trex command ---------------------------------------------

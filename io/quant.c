@@ -211,9 +211,71 @@ static inline double load(enum trex_dtype t, int swap, const void *src, size_t i
             QUANT_LOOP(T, uint16_t);                                         \
         break
 
+/* The common case, linear map with a safe scale, without branches so the
+ * compiler vectorizes it: NaN and out-of-range values are selected away
+ * and counted with compares.  Gives the same codes as code_count(). */
+#define FAST_LOOP(T, OUT)                                                    \
+    do {                                                                     \
+        OUT *o = dst;                                                        \
+        for (size_t i = 0; i < n; i++) {                                     \
+            double v = load(T, 0, src, i);                                   \
+            int isn = v != v, lo_ = v < lo, hi_ = v > hi;                    \
+            double x = (v - a) * sc;                                         \
+            x = lo_ ? 0.0 : x;                                               \
+            x = hi_ ? qm : x;                                                \
+            x = isn ? 0.0 : x;                                               \
+            o[i] = (OUT)(int32_t)(x + 0.5);                                  \
+            nnan += isn;                                                     \
+            nlo += lo_;                                                      \
+            nhi += hi_;                                                      \
+            npinf += v == INFINITY;                                          \
+            nninf += v == -INFINITY;                                         \
+        }                                                                    \
+    } while (0)
+
+#define FAST_TYPE(T)                                                         \
+    case T:                                                                  \
+        if (m->bits == 8)                                                    \
+            FAST_LOOP(T, uint8_t);                                           \
+        else                                                                 \
+            FAST_LOOP(T, uint16_t);                                          \
+        break
+
+#if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__)
+__attribute__((target_clones("avx2", "default")))
+#endif
+static void quantize_fast(const struct trex_qmap *m, enum trex_dtype t, const void *src,
+                          void *dst, size_t n, struct trex_qstats *st)
+{
+    const double lo = m->lo, hi = m->hi, a = m->a, sc = m->s, qm = m->qmax;
+    uint64_t nnan = 0, nlo = 0, nhi = 0, npinf = 0, nninf = 0;
+    switch (t) {
+        FAST_TYPE(TREX_DT_U8);
+        FAST_TYPE(TREX_DT_I8);
+        FAST_TYPE(TREX_DT_U16);
+        FAST_TYPE(TREX_DT_I16);
+        FAST_TYPE(TREX_DT_U32);
+        FAST_TYPE(TREX_DT_I32);
+        FAST_TYPE(TREX_DT_F32);
+        FAST_TYPE(TREX_DT_F64);
+    default:
+        break;
+    }
+    st->voxels += n;
+    st->nan += nnan;
+    st->pinf += npinf;
+    st->ninf += nninf;
+    st->below += nlo - nninf;
+    st->above += nhi - npinf;
+}
+
 void trex_quantize(const struct trex_qmap *m, enum trex_dtype t, int swap,
                    const void *src, void *dst, size_t n, struct trex_qstats *st)
 {
+    if (m->kind == TREX_MAP_LINEAR && m->s != 0 && !swap) {
+        quantize_fast(m, t, src, dst, n, st);
+        return;
+    }
     struct trex_qstats s = {0};
     switch (t) {
         QUANT_TYPE(TREX_DT_U8);

@@ -172,6 +172,10 @@ static int open_nrrd(struct trex_source *s, struct input *in, int first,
         }
         gzbuffer(in->gz, 1 << 20);
         in->fd = -1;
+        /* zlib would pass data that is not gzip through unchanged */
+        if (gzdirect(in->gz))
+            return trex_err_set(e, -EINVAL, "%s: encoding is gzip but the data is not gzip",
+                                dp);
         in->gz_skip = h.byte_skip;
         in->gz_pos = 0;
         return 0;
@@ -295,6 +299,8 @@ static int gz_fail(struct input *in, const char *what, struct trex_err *e)
 {
     int zerr = 0;
     const char *msg = gzerror(in->gz, &zerr);
+    if (msg && !strncmp(msg, "<fd:", 4) && strstr(msg, ": "))
+        msg = strstr(msg, ": ") + 2; /* zlib's name for a gzdopen'ed fd */
     const char *dp = in->data_path ? in->data_path : in->path;
     if (zerr == Z_OK || zerr == Z_STREAM_END || zerr == Z_BUF_ERROR)
         return trex_err_set(e, -EINVAL, "%s: gzip data ends early (%s)", dp, what);
@@ -336,9 +342,50 @@ int trex_source_read_planes(struct trex_source *s, uint32_t step, uint32_t z, ui
             done += (uint64_t)got;
             in->gz_pos += (uint64_t)got;
         }
+        /* After the last voxel the stream must end cleanly, which is where
+         * zlib checks the CRC and length in the gzip trailer. */
+        if (in->gz_pos == in->gz_skip + (uint64_t)in->nsteps * s->step_bytes) {
+            int got = gzread(in->gz, tmp, 1);
+            if (got > 0)
+                return trex_err_set(e, -EINVAL, "%s: gzip data is longer than the header says",
+                                    in->data_path ? in->data_path : in->path);
+            int zerr = 0;
+            gzerror(in->gz, &zerr);
+            if (got < 0 || zerr != Z_OK)
+                return gz_fail(in, "in the gzip trailer", e);
+        }
         return 0;
     }
     int r = trex_full_pread(in->fd, buf, len, in->offset + off);
+    if (r < 0)
+        return trex_err_set(e, r, "%s: read failed: %s", in->data_path ? in->data_path : in->path,
+                            r == -ENODATA ? "file is truncated" : strerror(-r));
+    return 0;
+}
+
+int trex_source_seekable(const struct trex_source *s)
+{
+    for (size_t i = 0; i < s->n; i++)
+        if (s->in[i].gz)
+            return 0;
+    return 1;
+}
+
+int trex_source_read_rows(struct trex_source *s, uint32_t step, uint32_t z, uint32_t y,
+                          uint32_t ny, void *buf, struct trex_err *e)
+{
+    if (step >= s->steps || z >= s->dims[2] || y > s->dims[1] || ny > s->dims[1] - y)
+        return trex_err_set(e, -ERANGE, "rows %u+%u of plane %u of step %u out of range", y, ny,
+                            z, step);
+    size_t i = 0;
+    while (i + 1 < s->n && step >= s->in[i + 1].first_step)
+        i++;
+    struct input *in = &s->in[i];
+    if (in->gz)
+        return trex_err_set(e, -ESPIPE, "%s: gzip data cannot be read out of order", in->path);
+    uint64_t row = s->plane_bytes / s->dims[1];
+    uint64_t off = (uint64_t)(step - in->first_step) * s->step_bytes + z * s->plane_bytes + y * row;
+    int r = trex_full_pread(in->fd, buf, ny * row, in->offset + off);
     if (r < 0)
         return trex_err_set(e, r, "%s: read failed: %s", in->data_path ? in->data_path : in->path,
                             r == -ENODATA ? "file is truncated" : strerror(-r));

@@ -32,6 +32,13 @@ struct trex_err {
 int trex_err_set(struct trex_err *e, int code, const char *fmt, ...)
     __attribute__((format(printf, 3, 4)));
 
+/* ---- big buffers --------------------------------------------------- */
+/* n bytes of zeroed memory, 2 MiB-aligned and marked for transparent huge
+ * pages (fewer page faults and TLB misses for the hot buffers); NULL on
+ * failure.  Free only with trex_free_huge(p, n). */
+void *trex_alloc_huge(size_t n);
+void trex_free_huge(void *p, size_t n);
+
 /* ---- value types of source data ---------------------------------- */
 enum trex_dtype {
     TREX_DT_U8,
@@ -223,6 +230,11 @@ struct trex_store_params {
     const char *stripe[TREX_MAX_STRIPES];
     const char *source;
     int force;             /* replace an existing store */
+    /* I/O: payloads are written by io_threads threads (0: 4) from
+     * `buffers` 4096-aligned slot buffers (0: 2 * io_threads + 8), with
+     * O_DIRECT unless `buffered` or the file system refuses it. */
+    unsigned io_threads, buffers;
+    int buffered;
 };
 /* Default brick edge for the given bits: the largest power of two whose
  * stored brick is at most 8 MiB (128 for 8, 12 and 16 bits). */
@@ -234,12 +246,28 @@ struct trex_writer;
 int trex_writer_create(const char *dir, const struct trex_store_params *p,
                        struct trex_writer **out, struct trex_err *e);
 const struct trex_geom *trex_writer_geom(const struct trex_writer *w);
-/* Write one payload (payload_bytes of codes, stored brick layout).  Safe
- * to call from several threads for different (step, brick).  `nan`/`inf`
- * are the special values counted in the brick's interior. */
+/* The zero-copy way to write a payload: take a slot buffer (4096-aligned,
+ * slot_bytes long; blocks while all are in flight), fill its first
+ * payload_bytes with codes in the stored brick layout, and submit it.
+ * Submit computes checksum and min/max in the calling thread and queues
+ * the write; the buffer comes back to the pool once written.  Both are
+ * safe from several threads for different (step, brick).  `nan`/`inf`
+ * are the special values counted in the brick's interior.
+ * buffer() returns NULL once a write has failed (submit and commit then
+ * report that error); release() returns a buffer that is not submitted. */
+void *trex_writer_buffer(struct trex_writer *w);
+void trex_writer_release(struct trex_writer *w, void *buf);
+int trex_writer_submit(struct trex_writer *w, uint32_t step, uint32_t brick, void *buf,
+                       uint32_t nan, uint32_t inf, struct trex_err *e);
+/* The first write error so far (0 if none), its message into e. */
+int trex_writer_error(struct trex_writer *w, struct trex_err *e);
+/* Copying convenience: buffer + memcpy + submit. */
 int trex_writer_put(struct trex_writer *w, uint32_t step, uint32_t brick,
                     const void *payload, uint32_t nan, uint32_t inf,
                     struct trex_err *e);
+/* 1 if payloads are written with O_DIRECT, 0 if buffered (asked for, or
+ * refused by the file system: the caller may say so). */
+int trex_writer_direct(const struct trex_writer *w);
 /* Replaces the value map given at create (it may only be known after a
  * first pass over the data).  Call before commit. */
 void trex_writer_set_map(struct trex_writer *w, const struct trex_qmap *map);
@@ -283,6 +311,12 @@ uint64_t trex_source_bytes(const struct trex_source *s);
  * Gzip inputs are cheapest read in increasing order. */
 int trex_source_read_planes(struct trex_source *s, uint32_t step, uint32_t z, uint32_t nz,
                             void *buf, struct trex_err *e);
+/* 1 unless some input is gzip (which must be read in order). */
+int trex_source_seekable(const struct trex_source *s);
+/* Rows [y, y + ny) of plane z of `step`, for seekable sources; safe to
+ * call from several threads at once. */
+int trex_source_read_rows(struct trex_source *s, uint32_t step, uint32_t z, uint32_t y,
+                          uint32_t ny, void *buf, struct trex_err *e);
 
 #ifdef __cplusplus
 }

@@ -6,6 +6,7 @@
 #include <stdio.h>
 #include <string.h>
 #include <strings.h>
+#include <sys/mman.h>
 
 int trex_err_set(struct trex_err *e, int code, const char *fmt, ...)
 {
@@ -141,4 +142,31 @@ int trex_read_file(const char *path, size_t max, char **out, size_t *len,
 int trex_mul_u64(uint64_t *out, uint64_t a, uint64_t b)
 {
     return __builtin_mul_overflow(a, b, out) ? -EOVERFLOW : 0;
+}
+
+#define HUGE_ALIGN (2u << 20)
+
+void *trex_alloc_huge(size_t n)
+{
+    if (n == 0 || n > SIZE_MAX - HUGE_ALIGN)
+        return NULL;
+    /* Over-allocate by one huge page and trim, so the start is aligned. */
+    size_t len = n + HUGE_ALIGN;
+    unsigned char *p = mmap(NULL, len, PROT_READ | PROT_WRITE, MAP_PRIVATE | MAP_ANONYMOUS, -1, 0);
+    if (p == MAP_FAILED)
+        return NULL;
+    uintptr_t a = ((uintptr_t)p + HUGE_ALIGN - 1) & ~(uintptr_t)(HUGE_ALIGN - 1);
+    size_t head = a - (uintptr_t)p, tail = len - head - n;
+    if (head)
+        munmap(p, head);
+    if (tail)
+        munmap((unsigned char *)a + n, tail);
+    madvise((void *)a, n, MADV_HUGEPAGE); /* advice only: fine if refused */
+    return (void *)a;
+}
+
+void trex_free_huge(void *p, size_t n)
+{
+    if (p)
+        munmap(p, n);
 }

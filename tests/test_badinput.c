@@ -12,6 +12,7 @@
 
 #include <signal.h>
 #include <sys/mount.h>
+#include <sys/resource.h>
 #include <sys/statvfs.h>
 #include <time.h>
 #include <zlib.h>
@@ -24,7 +25,21 @@ static int have_ro, have_full;
 
 /* ---- small helpers ----------------------------------------------------- */
 
-static char *P(const char *name) { return t_fmt("%s/%s", D, name); }
+/* Strings made with F() live until exit, reachable from this list, so that
+ * the test need not free each one (and leak checkers stay quiet). */
+static char **kept;
+static size_t nkept, capkept;
+static char *keep(char *p)
+{
+    if (nkept == capkept) {
+        capkept = capkept ? 2 * capkept : 256;
+        kept = realloc(kept, capkept * sizeof *kept);
+        REQUIRE(kept, "out of memory");
+    }
+    return kept[nkept++] = p;
+}
+#define F(...) keep(t_fmt(__VA_ARGS__))
+static char *P(const char *name) { return F("%s/%s", D, name); }
 
 static int run(const char *args) { return t_run("%s'%s' %s", tmo, trex, args); }
 
@@ -41,6 +56,21 @@ static void sleep_ms(int ms)
     nanosleep(&ts, NULL);
 }
 
+/* A whole file as a NUL-terminated string (t_read_file's is not). */
+static char *read_text(const char *path, size_t *n)
+{
+    size_t len = 0;
+    char *b = t_read_file(path, &len), *r = b ? realloc(b, len + 1) : NULL;
+    if (!r) {
+        free(b);
+        return NULL;
+    }
+    r[len] = 0;
+    if (n)
+        *n = len;
+    return r;
+}
+
 static int count_lines(const char *s)
 {
     int n = 0;
@@ -50,23 +80,36 @@ static int count_lines(const char *s)
 }
 
 /* The last command failed the way the project rule says: exit 1 or 2, one
- * line "trex: ...", naming `file` (and containing `what`, if given). */
-#define EXPECT_FAIL(label, rc, file, what)                                                \
-    do {                                                                                  \
-        int rc_ = (rc);                                                                   \
-        CHECK(rc_ == 1 || rc_ == 2, "%s: exit %d (want 1 or 2); stderr: %s", label, rc_,  \
-              t_last_err);                                                                \
-        CHECK(count_lines(t_last_err) == 1 && t_last_err[strlen(t_last_err) - 1] == '\n', \
-              "%s: stderr is not exactly one line: '%s'", label, t_last_err);             \
-        CHECK(!strncmp(t_last_err, "trex: ", 6), "%s: stderr does not start 'trex: ': %s",  \
-              label, t_last_err);                                                         \
-        CHECK(strstr(t_last_err, (file)) != NULL, "%s: stderr does not name '%s': %s",     \
-              label, (file), t_last_err);                                                 \
-        if (what)                                                                         \
-            CHECK(strstr(t_last_err, (const char *)(what)) != NULL,                       \
-                  "%s: stderr does not say '%s': %s", label, (const char *)(what),        \
-                  t_last_err);                                                            \
-    } while (0)
+ * line "trex: ...", naming `file` (and containing `what`, if not NULL). */
+static void expect_fail(int line, int strict, const char *label, int rc, const char *file,
+                        const char *what)
+{
+    const char *e = t_last_err;
+    size_t n = strlen(e);
+    const char *why = NULL;
+    if (rc != 1 && rc != 2)
+        why = "exit status is not 1 or 2";
+    else if (count_lines(e) != 1 || e[n - 1] != '\n')
+        why = "stderr is not exactly one line";
+    else if (strncmp(e, "trex: ", 6))
+        why = "stderr does not start with 'trex: '";
+    else if (!strstr(e, file))
+        why = "stderr does not name the file";
+    else if (strict && !strstr(e, F("%s: ", file)))
+        why = "stderr does not say 'FILE: problem'";
+    else if (what && !strstr(e, what))
+        why = "stderr does not say what is wrong";
+    if (why) {
+        fprintf(stderr, "FAIL %s:%d: %s: %s (exit %d; want the name '%s'%s%s%s): '%s'\n",
+                __FILE__, line, label, why, rc, file, what ? " and '" : "", what ? what : "",
+                what ? "'" : "", e);
+        t_failures++;
+    }
+}
+#define EXPECT_FAIL(label, rc, file, what) expect_fail(__LINE__, 1, label, rc, file, what)
+/* the same, where `file` need only appear somewhere in the message */
+#define EXPECT_FAIL_NAMES(label, rc, file, what) \
+    expect_fail(__LINE__, 0, label, rc, file, what)
 
 /* FNV-1a, for comparing files and trees. */
 static uint64_t fnv(uint64_t h, const void *p, size_t n)
@@ -115,13 +158,9 @@ static uint64_t tree_sig(const char *dir)
  * ".name.tmp-*", no ".name.old-*". */
 static int leftovers(const char *parent, const char *name)
 {
-    char *p = t_fmt("%s/%s", parent, name), *a = t_fmt(".%s.tmp-", name),
-         *b = t_fmt(".%s.old-", name);
-    int n = t_exists(p) + t_count_entries(parent, a) + t_count_entries(parent, b);
-    free(p);
-    free(a);
-    free(b);
-    return n;
+    char *p = F("%s/%s", parent, name), *a = F(".%s.tmp-", name),
+         *b = F(".%s.old-", name);
+    return t_exists(p) + t_count_entries(parent, a) + t_count_entries(parent, b);
 }
 #define EXPECT_CLEAN(label, parent, name)                                              \
     CHECK(leftovers(parent, name) == 0, "%s: '%s' or a temporary of it is left in %s", \
@@ -178,7 +217,6 @@ static void *gzip_bytes(const void *data, size_t n, size_t *outlen)
     void *b = t_read_file(tmp, outlen);
     REQUIRE(b, "read %s", tmp);
     unlink(tmp);
-    free(tmp);
     return b;
 }
 
@@ -225,6 +263,26 @@ static int fs_untouched(const char *mnt)
     return t_count_entries(mnt, "") == 0 && statvfs(mnt, &sv) == 0 && sv.f_bfree == sv.f_blocks;
 }
 
+/* Does `trex --version` run with its address space limited to `bytes`? */
+static int starts_under_limit(unsigned long bytes)
+{
+    pid_t pid = fork();
+    REQUIRE(pid >= 0, "fork: %s", strerror(errno));
+    if (pid == 0) {
+        struct rlimit rl = {bytes, bytes};
+        int nul = open("/dev/null", O_WRONLY);
+        if (nul >= 0) {
+            dup2(nul, 1);
+            dup2(nul, 2);
+        }
+        if (setrlimit(RLIMIT_AS, &rl) == 0)
+            execl(trex, trex, "--version", (char *)NULL);
+        _exit(127);
+    }
+    int st;
+    return waitpid(pid, &st, 0) == pid && WIFEXITED(st) && WEXITSTATUS(st) == 0;
+}
+
 /* ---- 1. raw input ------------------------------------------------------ */
 
 static void test_raw(void)
@@ -236,35 +294,37 @@ static void test_raw(void)
     uint64_t s1 = file_sig(shortf), s2 = file_sig(longf);
     char *a;
 
-    a = t_fmt("convert '%s' --dims 16,16,16 --type u8 -o '%s/r1'", shortf, D);
+    a = F("convert '%s' --dims 16,16,16 --type u8 -o '%s/r1'", shortf, D);
     EXPECT_FAIL("raw short", run(a), shortf, "truncated");
     EXPECT_CLEAN("raw short", D, "r1");
-    free(a);
     /* short by a whole plane, 16-bit */
-    a = t_fmt("convert '%s' --dims 16,16,8 --type u16 -o '%s/r1'", shortf, D);
+    a = F("convert '%s' --dims 16,16,8 --type u16 -o '%s/r1'", shortf, D);
     EXPECT_FAIL("raw short u16", run(a), shortf, "bytes");
     EXPECT_CLEAN("raw short u16", D, "r1");
-    free(a);
-    a = t_fmt("convert '%s' --dims 16,16,16 --type u8 -o '%s/r1'", longf, D);
+    a = F("convert '%s' --dims 16,16,16 --type u8 -o '%s/r1'", longf, D);
     EXPECT_FAIL("raw long", run(a), longf, "bytes");
     EXPECT_CLEAN("raw long", D, "r1");
-    free(a);
     /* a bad file after a good one is still named */
-    a = t_fmt("convert '%s' '%s' --dims 16,16,16 --type u8 -o '%s/r1'", okf, longf, D);
+    a = F("convert '%s' '%s' --dims 16,16,16 --type u8 -o '%s/r1'", okf, longf, D);
     EXPECT_FAIL("raw second long", run(a), longf, "bytes");
     EXPECT_CLEAN("raw second long", D, "r1");
-    free(a);
-    a = t_fmt("convert '%s' --header-bytes 2 --dims 16,16,16 --type u8 -o '%s/r1'", okf, D);
+    a = F("convert '%s' --header-bytes 2 --dims 16,16,16 --type u8 -o '%s/r1'", okf, D);
     EXPECT_FAIL("raw header-bytes", run(a), okf, "header");
     EXPECT_CLEAN("raw header-bytes", D, "r1");
-    free(a);
-    a = t_fmt("convert '%s/nonexistent.raw' --dims 16,16,16 --type u8 -o '%s/r1'", D, D);
+    a = F("convert '%s/nonexistent.raw' --dims 16,16,16 --type u8 -o '%s/r1'", D, D);
     EXPECT_FAIL("raw missing", run(a), "nonexistent.raw", NULL);
     EXPECT_CLEAN("raw missing", D, "r1");
-    free(a);
 
     /* Overflow: must be refused by arithmetic, not by a failing malloc, so
-     * run it with a small address-space limit and insist on the message. */
+     * run it with a small address-space limit and insist on the message.
+     * Sanitizer builds cannot start under such a limit; their allocator
+     * aborts on absurd sizes instead, which fails the exit-status check. */
+    const char *ulim = "ulimit -v 262144; ";
+    if (!starts_under_limit(262144ul << 10)) {
+        fprintf(stderr, "note: trex does not start under 'ulimit -v' (sanitizer build?); "
+                        "overflow cases run without the limit\n");
+        ulim = "";
+    }
     static const char *const ovf[] = {
         "--dims 4294967295,4294967295,4294967295 --type f64",
         "--dims 4294967295x4294967295x4294967295 --type u8",
@@ -273,28 +333,31 @@ static void test_raw(void)
         "--dims 4294967295,4294967295,1 --type u8",  /* fits; size mismatch */
     };
     for (size_t i = 0; i < sizeof ovf / sizeof ovf[0]; i++) {
-        char *l = t_fmt("raw dims %s", ovf[i]);
-        int rc = t_run("ulimit -v 262144; %s'%s' convert '%s' %s -o '%s/r1'", tmo, trex, okf,
+        char *l = F("raw dims %s", ovf[i]);
+        int rc = t_run("%s%s'%s' convert '%s' %s -o '%s/r1'", ulim, tmo, trex, okf,
                        ovf[i], D);
         EXPECT_FAIL(l, rc, okf, i < 3 ? "overflow" : "bytes");
         CHECK(!strstr(t_last_err, "memory"), "%s: ran out of memory: %s", l, t_last_err);
         EXPECT_CLEAN(l, D, "r1");
-        free(l);
     }
     /* gen with absurd dims: named after the store it would write */
     EXPECT_FAIL("gen huge dims",
-                t_run("ulimit -v 262144; %s'%s' gen box --dims 4294967295 -o '%s/r1'", tmo,
+                t_run("%s%s'%s' gen box --dims 4294967295 -o '%s/r1'", ulim, tmo,
                       trex, D),
                 "r1", NULL);
     EXPECT_CLEAN("gen huge dims", D, "r1");
 
     CHECK(file_sig(shortf) == s1 && file_sig(longf) == s2, "raw inputs were modified");
-    free(shortf);
-    free(longf);
-    free(okf);
 }
 
 /* ---- 2. NRRD ----------------------------------------------------------- */
+
+static char *n1_path(void)
+{
+    static char p[4200];
+    snprintf(p, sizeof p, "%s/n1", D);
+    return p;
+}
 
 static void test_nrrd(void)
 {
@@ -345,7 +408,7 @@ static void test_nrrd(void)
         {"nrrd sizes overflow", "ovf.nrrd",
          "NRRD0004\ntype: double\ndimension: 3\nsizes: 2147483648 2147483648 2147483648\n"
          "endian: little\nencoding: raw\n\n",
-         vox, 64, NULL},
+         vox, 64, "overflow"},
         {"nrrd lies (attached)", "lies.nrrd", hdr_u8, vox, nvox - N * N, "bytes"},
         {"nrrd lies by one byte", "lies1.nrrd", hdr_u8, vox, nvox - 1, "bytes"},
         {"nrrd too much data", "more.nrrd", hdr_u8, vox, 1, "bytes"}, /* patched below */
@@ -354,28 +417,33 @@ static void test_nrrd(void)
          "NRRD0004\ntype: uchar\ndimension: 3\nsizes: 32 32 33\nencoding: gzip\n\n", gz, gzlen,
          "gzip"},
         {"nrrd gzip missing trailer", "gztrail.nrrd", hdr_u8_gz, gz, gzlen - 8, "gzip"},
+        {"nrrd gzip is not gzip", "gznot.nrrd", hdr_u8_gz, vox, nvox, "not gzip"},
+        {"nrrd gzip longer than the header says", "gzlong.nrrd",
+         "NRRD0004\ntype: uchar\ndimension: 3\nsizes: 32 32 31\nencoding: gzip\n\n", gz, gzlen,
+         "longer"},
     };
     /* "too much data": whole volume plus a spare plane */
     unsigned char *more = calloc(nvox + N * N, 1);
     REQUIRE(more, "oom");
-    cases[12].data = more;
-    cases[12].n = nvox + N * N;
+    for (size_t i = 0; i < sizeof cases / sizeof cases[0]; i++)
+        if (!strcmp(cases[i].file, "more.nrrd")) {
+            cases[i].data = more;
+            cases[i].n = nvox + N * N;
+        }
 
     for (size_t i = 0; i < sizeof cases / sizeof cases[0]; i++) {
         char *f = P(cases[i].file);
         write_nrrd(f, cases[i].hdr, cases[i].data, cases[i].n);
         uint64_t sig = file_sig(f);
-        char *a = t_fmt("convert '%s' -o '%s/n1'", f, D);
+        char *a = F("convert '%s' -o '%s/n1'", f, D);
         EXPECT_FAIL(cases[i].label, run(a), f, cases[i].what);
         EXPECT_CLEAN(cases[i].label, D, "n1");
         /* the same with a given range: the conversion pass meets the problem */
-        free(a);
-        a = t_fmt("convert '%s' --range 0:255 -o '%s/n1'", f, D);
+        a = F("convert '%s' --range 0:255 -o '%s/n1'", f, D);
         EXPECT_FAIL(cases[i].label, run(a), f, cases[i].what);
         EXPECT_CLEAN(cases[i].label, D, "n1");
         CHECK(file_sig(f) == sig, "%s: input was modified", cases[i].label);
-        free(a);
-        free(f);
+        t_rm_rf(n1_path());
     }
 
     /* gzip data corrupted in the middle (bad deflate data or CRC) */
@@ -387,11 +455,9 @@ static void test_nrrd(void)
             bad[k] ^= 0xa5;
         char *f = P("gzcorrupt.nrrd");
         write_nrrd(f, hdr_u8_gz, bad, gzlen);
-        char *a = t_fmt("convert '%s' -o '%s/n1'", f, D);
+        char *a = F("convert '%s' -o '%s/n1'", f, D);
         EXPECT_FAIL("nrrd gzip corrupted", run(a), f, "gzip");
         EXPECT_CLEAN("nrrd gzip corrupted", D, "n1");
-        free(a);
-        free(f);
         free(bad);
     }
 
@@ -409,16 +475,14 @@ static void test_nrrd(void)
         } dc[] = {{"nrrd detached short", nvox / 2}, {"nrrd detached long", nvox + 5}};
         for (int k = 0; k < 2; k++) {
             write_nrrd(dat, "", k ? more : vox, dc[k].n);
-            char *a = t_fmt("convert '%s' -o '%s/n1'", nh, D);
+            char *a = F("convert '%s' -o '%s/n1'", nh, D);
             EXPECT_FAIL(dc[k].label, run(a), dat, "bytes");
             EXPECT_CLEAN(dc[k].label, D, "n1");
-            free(a);
         }
         unlink(dat);
-        char *a = t_fmt("convert '%s' -o '%s/n1'", nh, D);
+        char *a = F("convert '%s' -o '%s/n1'", nh, D);
         EXPECT_FAIL("nrrd detached missing", run(a), dat, NULL);
         EXPECT_CLEAN("nrrd detached missing", D, "n1");
-        free(a);
         /* detached gzip, truncated */
         char *nhg = P("detgz.nhdr"), *datg = P("detgz.raw.gz");
         write_nrrd(nhg,
@@ -426,29 +490,20 @@ static void test_nrrd(void)
                    "data file: detgz.raw.gz\n\n",
                    NULL, 0);
         write_nrrd(datg, "", gz, gzlen / 3);
-        a = t_fmt("convert '%s' -o '%s/n1'", nhg, D);
+        a = F("convert '%s' -o '%s/n1'", nhg, D);
         EXPECT_FAIL("nrrd detached gzip truncated", run(a), datg, "gzip");
         EXPECT_CLEAN("nrrd detached gzip truncated", D, "n1");
-        free(a);
-        free(nh);
-        free(dat);
-        free(nhg);
-        free(datg);
     }
     /* sanity: the good gzip file converts (so the failures above are real) */
     {
         char *f = P("good.nrrd");
         write_nrrd(f, hdr_u8_gz, gz, gzlen);
-        char *a = t_fmt("convert '%s' -o '%s/n1'", f, D);
+        char *a = F("convert '%s' -o '%s/n1'", f, D);
         CHECK(run(a) == 0, "good gzip NRRD does not convert: %s", t_last_err);
-        free(a);
-        a = t_fmt("verify '%s/n1'", D);
+        a = F("verify '%s/n1'", D);
         CHECK(run(a) == 0, "good gzip NRRD store does not verify: %s", t_last_err);
-        free(a);
         char *st = P("n1");
         t_rm_rf(st);
-        free(st);
-        free(f);
     }
     free(more);
     free(gz);
@@ -467,16 +522,13 @@ static void damaged(const char *label, const char *c, const char *file, const ch
     mkdir(exp, 0755);
     const char *cmd[3] = {"info", "verify", "export"};
     for (int k = 0; k < 3; k++) {
-        char *a = k < 2 ? t_fmt("%s '%s'", cmd[k], c)
-                        : t_fmt("export '%s' -t 0 -o '%s/out.nrrd'", c, exp);
-        char *l = t_fmt("%s: trex %s", label, cmd[k]);
+        char *a = k < 2 ? F("%s '%s'", cmd[k], c)
+                        : F("export '%s' -t 0 -o '%s/out.nrrd'", c, exp);
+        char *l = F("%s: trex %s", label, cmd[k]);
         EXPECT_FAIL(l, run(a), file, what);
-        free(a);
-        free(l);
     }
     CHECK(t_count_entries(exp, "") == 0, "%s: export left a file behind", label);
     CHECK(tree_sig(c) == before, "%s: reading the store changed it", label);
-    free(exp);
 }
 
 static void test_stores(const char *good)
@@ -484,12 +536,12 @@ static void test_stores(const char *good)
     char *c = P("c"), *man = P("c/manifest"), *idx = P("c/index"),
          *brk = P("c/s0/00000005.brick");
     size_t ml = 0, il = 0;
-    char *mtext = t_read_file(t_fmt("%s/manifest", good), &ml);
+    char *mtext = read_text(F("%s/manifest", good), &ml);
     REQUIRE(mtext && ml > 100, "cannot read the manifest of %s", good);
-    unsigned char *itext = t_read_file(t_fmt("%s/index", good), &il);
+    char *itext = read_text(F("%s/index", good), &il);
     REQUIRE(itext && il > 64 + 32 * 10, "cannot read the index of %s", good);
     struct stat bst;
-    REQUIRE(stat(t_fmt("%s/s0/00000005.brick", good), &bst) == 0, "no brick 5 in %s", good);
+    REQUIRE(stat(F("%s/s0/00000005.brick", good), &bst) == 0, "no brick 5 in %s", good);
 
     /* manifest */
     cp_tree(good, c);
@@ -535,9 +587,8 @@ static void test_stores(const char *good)
         unsigned char nc = ch == '1' ? '2' : ch == 'f' ? 'e' : '1';
         REQUIRE(pwrite(fd, &nc, 1, (off_t)off) == 1, "pwrite");
         close(fd);
-        char *l = t_fmt("manifest value changed (%s)", keys[i] + 1);
+        char *l = F("manifest value changed (%s)", keys[i] + 1);
         damaged(l, c, man, NULL);
-        free(l);
     }
 
     /* index */
@@ -566,9 +617,8 @@ static void test_stores(const char *good)
     for (int i = 0; i < 7; i++) {
         cp_tree(good, c);
         flip_byte(idx, 64 + 32 * 7 + fields[i]);
-        char *l = t_fmt("index record byte %d flipped", fields[i]);
+        char *l = F("index record byte %d flipped", fields[i]);
         damaged(l, c, idx, "checksum");
-        free(l);
     }
     cp_tree(good, c);
     flip_byte(idx, 60); /* the checksum itself */
@@ -582,9 +632,8 @@ static void test_stores(const char *good)
     for (size_t i = 0; i < sizeof hdr_offs / sizeof hdr_offs[0]; i++) {
         cp_tree(good, c);
         flip_byte(brk, hdr_offs[i]);
-        char *l = t_fmt("brick header byte %lld flipped", (long long)hdr_offs[i]);
+        char *l = F("brick header byte %lld flipped", (long long)hdr_offs[i]);
         damaged(l, c, brk, NULL);
-        free(l);
     }
     cp_tree(good, c);
     REQUIRE(truncate(brk, 100) == 0, "truncate");
@@ -604,25 +653,19 @@ static void test_stores(const char *good)
     /* a brick file of another store in its place */
     cp_tree(good, c);
     {
-        char *other = P("other"), *a = t_fmt("gen ramp --dims 40 --steps 2 --brick 16 "
-                                              "--seed 9 --bits 8 -o '%s/other' --ghost 1",
-                                              D);
         /* same geometry, different content: shell instead of ramp */
-        free(a);
-        a = t_fmt("gen shell --dims 40 --steps 2 --brick 16 -o '%s'", other);
+        char *other = P("other"), *a = F("gen shell --dims 40 --steps 2 --brick 16 -o '%s'", other);
         REQUIRE(run(a) == 0, "gen other: %s", t_last_err);
         REQUIRE(t_run("cp '%s/s0/00000005.brick' '%s'", other, brk) == 0, "cp");
         damaged("brick file of another store", c, brk, "another store");
         t_rm_rf(other);
-        free(other);
-        free(a);
     }
 
     /* 4. a payload corrupted after conversion */
     cp_tree(good, c);
     flip_byte(brk, 4096 + 10);
     {
-        char *a = t_fmt("verify '%s'", c);
+        char *a = F("verify '%s'", c);
         int rc = run(a);
         CHECK(rc == 1, "payload flipped: verify exit %d (want 1): %s", rc, t_last_err);
         CHECK(strstr(t_last_err, "step 0 brick 5") && strstr(t_last_err, brk),
@@ -637,58 +680,39 @@ static void test_stores(const char *good)
               "payload flipped: no summary '1 of 54 payloads are bad': %s", t_last_err);
         CHECK(count_lines(t_last_err) == 2, "payload flipped: verify printed %d lines: %s",
               count_lines(t_last_err), t_last_err);
-        free(a);
         /* export of step 0 meets it; step 1 and the other bricks are fine */
         char *exp = P("exp");
         t_rm_rf(exp);
         mkdir(exp, 0755);
-        a = t_fmt("export '%s' -t 0 -o '%s/o.raw'", c, exp);
+        a = F("export '%s' -t 0 -o '%s/o.raw'", c, exp);
         EXPECT_FAIL("payload flipped: export step 0", run(a), brk, "step 0 brick 5");
         CHECK(t_count_entries(exp, "") == 0, "payload flipped: export left a file behind");
-        free(a);
-        a = t_fmt("export '%s' -t 0 --box 0,0,0,32,40,40 -o '%s/o.raw'", c, exp);
+        a = F("export '%s' -t 0 --box 32,16,0,40,32,16 -o '%s/o.raw'", c, exp);
         EXPECT_FAIL("payload flipped: export box", run(a), brk, "step 0 brick 5");
         CHECK(t_count_entries(exp, "") == 0, "payload flipped: export left a file behind");
-        free(a);
-        a = t_fmt("export '%s' -t 1 -o '%s/o.raw'", c, exp);
+        a = F("export '%s' -t 1 -o '%s/o.raw'", c, exp);
         CHECK(run(a) == 0, "payload flipped: export of step 1 fails: %s", t_last_err);
-        free(a);
         struct stat st;
-        CHECK(stat(t_fmt("%s/o.raw", exp), &st) == 0 && st.st_size == 40 * 40 * 40,
+        CHECK(stat(F("%s/o.raw", exp), &st) == 0 && st.st_size == 40 * 40 * 40,
               "payload flipped: export of step 1 has the wrong size");
-        a = t_fmt("export '%s' -t 0 --box 0,0,0,32,40,40 -o '%s/o2.raw'", c, exp);
+        a = F("export '%s' -t 0 --box 0,0,0,32,40,40 -o '%s/o2.raw'", c, exp);
         CHECK(run(a) == 0, "payload flipped: export of step 0 away from brick 5 fails: %s",
               t_last_err);
-        free(a);
-        a = t_fmt("info '%s'", c);
+        a = F("info '%s'", c);
         CHECK(run(a) == 0, "payload flipped: info fails: %s", t_last_err);
-        free(a);
         t_rm_rf(exp);
-        free(exp);
     }
-    /* and the same in the last step of the last brick: payload at the end */
+    /* the last byte of the last payload of the last brick (18^3 = 5832
+     * bytes of payload in a slot of 8192) */
     cp_tree(good, c);
     {
-        flip_byte(P("c/s0/00000026.brick"), bst.st_size - 4096 - 1 + 0);
-        char *a = t_fmt("verify '%s'", c);
-        int rc = run(a);
-        /* the last byte of the slot may be padding; flip one inside instead */
-        free(a);
-        (void)rc;
-        cp_tree(good, c);
-        /* payload of step 1 starts at 4096 + slot; slot = 8192 here */
         flip_byte(P("c/s0/00000026.brick"), 4096 + 8192 + 5831);
-        a = t_fmt("verify '%s'", c);
-        rc = run(a);
+        char *a = F("verify '%s'", c);
+        int rc = run(a);
         CHECK(rc == 1 && strstr(t_last_err, "step 1 brick 26"),
               "last payload flipped: verify exit %d: %s", rc, t_last_err);
-        free(a);
     }
     t_rm_rf(c);
-    free(c);
-    free(man);
-    free(idx);
-    free(brk);
     free(mtext);
     free(itext);
 }
@@ -707,61 +731,54 @@ static void test_stripes(void)
     } sc[] = {
         {"stripe does not exist", nonexist, nonexist},
         {"stripe is a regular file", afile, afile},
-        {"second stripe does not exist", t_fmt("%s,%s", okdir, nonexist), nonexist},
-        {"second stripe is a regular file", t_fmt("%s,%s", okdir, afile), afile},
+        {"second stripe does not exist", F("%s,%s", okdir, nonexist), nonexist},
+        {"second stripe is a regular file", F("%s,%s", okdir, afile), afile},
     };
     for (size_t i = 0; i < sizeof sc / sizeof sc[0]; i++) {
         for (int k = 0; k < 2; k++) {
-            char *a = k ? t_fmt("convert '%s' --dims 16,16,16 --type u8 --brick 8 -o '%s/w1' "
+            char *a = k ? F("convert '%s' --dims 16,16,16 --type u8 --brick 8 -o '%s/w1' "
                                 "--stripes '%s'",
                                 in, D, sc[i].stripes)
-                        : t_fmt("%s -o '%s/w1' --stripes '%s'", gen, D, sc[i].stripes);
-            char *l = t_fmt("%s (%s)", sc[i].label, k ? "convert" : "gen");
+                        : F("%s -o '%s/w1' --stripes '%s'", gen, D, sc[i].stripes);
+            char *l = F("%s (%s)", sc[i].label, k ? "convert" : "gen");
             EXPECT_FAIL(l, run(a), sc[i].name, NULL);
             EXPECT_CLEAN(l, D, "w1");
             CHECK(t_count_entries(okdir, "") == 0, "%s: left something in %s", l, okdir);
-            free(a);
-            free(l);
         }
     }
     CHECK(!t_exists(nonexist) && !t_exists(P("no")), "a missing stripe dir was created");
     {
         size_t n;
-        char *b = t_read_file(afile, &n);
+        char *b = read_text(afile, &n);
         CHECK(b && n == 10 && !memcmp(b, "unrelated\n", 10), "%s was changed", afile);
         free(b);
     }
     /* output store itself in a missing directory / under a regular file */
-    EXPECT_FAIL("output under a missing dir", run(t_fmt("%s -o '%s/w1'", gen, nonexist)),
-                nonexist, NULL);
-    EXPECT_FAIL("output under a regular file", run(t_fmt("%s -o '%s/w1'", gen, afile)), afile,
-                NULL);
+    EXPECT_FAIL("output under a missing dir", run(F("%s -o '%s/w1'", gen, nonexist)),
+                F("%s/w1", nonexist), NULL);
+    EXPECT_FAIL("output under a regular file", run(F("%s -o '%s/w1'", gen, afile)),
+                F("%s/w1", afile), NULL);
     CHECK(!t_exists(P("no")), "output under a missing dir: created it");
 
     /* read-only file system */
     if (have_ro) {
-        char *a = t_fmt("%s -o '%s/w1' --stripes '%s'", gen, D, mnt_ro);
+        char *a = F("%s -o '%s/w1' --stripes '%s'", gen, D, mnt_ro);
         EXPECT_FAIL("stripe on a read-only fs (gen)", run(a), mnt_ro, "Read-only");
         EXPECT_CLEAN("stripe on a read-only fs (gen)", D, "w1");
-        free(a);
-        a = t_fmt("convert '%s' --dims 16,16,16 --type u8 --brick 8 -o '%s/w1' --stripes '%s,%s'",
+        a = F("convert '%s' --dims 16,16,16 --type u8 --brick 8 -o '%s/w1' --stripes '%s,%s'",
                   in, D, okdir, mnt_ro);
         EXPECT_FAIL("second stripe on a read-only fs (convert)", run(a), mnt_ro, "Read-only");
         EXPECT_CLEAN("second stripe on a read-only fs (convert)", D, "w1");
         CHECK(t_count_entries(okdir, "") == 0, "read-only stripe: left something in %s",
               okdir);
-        free(a);
-        a = t_fmt("%s -o '%s/w1'", gen, mnt_ro);
-        EXPECT_FAIL("store on a read-only fs", run(a), mnt_ro, "Read-only");
-        free(a);
+        a = F("%s -o '%s/w1'", gen, mnt_ro);
+        /* named by its temporary directory, which is what could not be made */
+        EXPECT_FAIL_NAMES("store on a read-only fs", run(a), F("%s/.w1.tmp-", mnt_ro),
+                          "Read-only");
         CHECK(t_count_entries(mnt_ro, "") == 0, "read-only fs is not empty");
     } else {
         fprintf(stderr, "SKIP: read-only tmpfs sub-cases (mount not permitted)\n");
     }
-    free(nonexist);
-    free(afile);
-    free(okdir);
-    free(in);
 }
 
 static void test_full(void)
@@ -773,33 +790,34 @@ static void test_full(void)
     const char *F = mnt_full;
     REQUIRE(fs_untouched(F), "fresh tmpfs %s is not empty", F);
     /* gen: 66^3 bytes x 8 steps > 2 MiB */
-    EXPECT_FAIL("full disk (gen)",
-                run(t_fmt("gen ramp --dims 64 --steps 8 --threads 2 -o '%s/g'", F)), F,
-                "No space left on device");
-    CHECK(strstr(t_last_err, "/g") || strstr(t_last_err, ".g."),
-          "full disk (gen): the store is not named: %s", t_last_err);
+    /* the file that cannot be allocated is a brick file in the store's
+     * temporary directory: ".g.tmp-PID/s0/N.brick" */
+    EXPECT_FAIL_NAMES("full disk (gen)",
+                      run(F("gen ramp --dims 64 --steps 8 --threads 2 -o '%s/g'", F)),
+                      F("%s/.g.tmp-", F), "No space left on device");
     EXPECT_CLEAN("full disk (gen)", F, "g");
     CHECK(fs_untouched(F), "full disk (gen): the tmpfs is not empty afterwards");
 
     /* convert: 4 steps of 64^3 f32 into 16-bit codes, > 2 MiB */
     char *ins[4];
     for (int i = 0; i < 4; i++) {
-        ins[i] = t_fmt("%s/full%d.raw", D, i);
+        ins[i] = F("%s/full%d.raw", D, i);
         write_f32_volume(ins[i], 64, 10 + i);
     }
     uint64_t sig0 = file_sig(ins[0]);
-    char *list = t_fmt("'%s' '%s' '%s' '%s'", ins[0], ins[1], ins[2], ins[3]);
-    EXPECT_FAIL("full disk (convert)",
-                run(t_fmt("convert %s --dims 64,64,64 --type f32 --bits 16 -o '%s/c'", list, F)),
-                F, "No space left on device");
+    char *list = F("'%s' '%s' '%s' '%s'", ins[0], ins[1], ins[2], ins[3]);
+    EXPECT_FAIL_NAMES(
+        "full disk (convert)",
+        run(F("convert %s --dims 64,64,64 --type f32 --bits 16 -o '%s/c'", list, F)),
+        F("%s/.c.tmp-", F), "No space left on device");
     EXPECT_CLEAN("full disk (convert)", F, "c");
     CHECK(fs_untouched(F), "full disk (convert): the tmpfs is not empty afterwards");
     /* the store elsewhere, a stripe on the full fs */
-    EXPECT_FAIL("full stripe (convert)",
-                run(t_fmt("convert %s --dims 64,64,64 --type f32 --bits 16 --brick 32 -o "
-                          "'%s/fc' --stripes '%s'",
-                          list, D, F)),
-                F, "No space left on device");
+    EXPECT_FAIL_NAMES("full stripe (convert)",
+                      run(F("convert %s --dims 64,64,64 --type f32 --bits 16 --brick 32 "
+                                "-o '%s/fc' --stripes '%s'",
+                                list, D, F)),
+                      F("%s/.fc.s0.tmp-", F), "No space left on device");
     EXPECT_CLEAN("full stripe (convert)", D, "fc");
     CHECK(fs_untouched(F), "full stripe (convert): the tmpfs is not empty afterwards");
     CHECK(file_sig(ins[0]) == sig0, "full disk: input was modified");
@@ -826,15 +844,16 @@ static void test_full(void)
                 break;
             if (!which)
                 continue;
-            char *l = t_fmt("full disk at commit (%s)", which);
+            char *l = F("full disk at commit (%s)", which);
             EXPECT_FAIL(l,
-                        run(t_fmt("gen box --dims 16 --brick 16 --ghost 0 --steps %llu -o "
+                        run(F("gen box --dims 16 --brick 16 --ghost 0 --steps %llu -o "
                                   "'%s/b'",
                                   (unsigned long long)S, F)),
                         which, "No space left on device");
+            CHECK(strstr(t_last_err, F("%s/.b.tmp-", F)),
+                  "%s: the file is not the store's %s: %s", l, which, t_last_err);
             EXPECT_CLEAN(l, F, "b");
             CHECK(fs_untouched(F), "%s: the tmpfs is not empty afterwards", l);
-            free(l);
         }
         CHECK(did_index, "full disk at commit: no step count makes the index not fit");
         if (!did_manifest)
@@ -845,9 +864,7 @@ static void test_full(void)
     }
     for (int i = 0; i < 4; i++) {
         unlink(ins[i]);
-        free(ins[i]);
     }
-    free(list);
 }
 
 /* ---- 7. signals -------------------------------------------------------- */
@@ -857,6 +874,7 @@ static pid_t spawn(char *const argv[], const char *errpath)
     pid_t pid = fork();
     REQUIRE(pid >= 0, "fork: %s", strerror(errno));
     if (pid == 0) {
+        signal(SIGINT, SIG_DFL); /* a background parent may have it ignored */
         int fd = open(errpath, O_WRONLY | O_CREAT | O_TRUNC, 0644);
         int nul = open("/dev/null", O_WRONLY);
         if (fd >= 0)
@@ -869,86 +887,110 @@ static pid_t spawn(char *const argv[], const char *errpath)
     return pid;
 }
 
+/* Wait for pid up to `secs`; kill -9 and reap it if it is still there. */
+static int wait_for(pid_t pid, double secs, int *st)
+{
+    double t0 = now();
+    pid_t w;
+    while ((w = waitpid(pid, st, WNOHANG)) == 0 && now() - t0 < secs)
+        sleep_ms(5);
+    if (w == pid)
+        return 1;
+    kill(pid, SIGKILL);
+    waitpid(pid, st, 0);
+    return 0;
+}
+
 static void test_signals(void)
 {
-    enum { NF = 4 };
+    enum { NF = 4, MAXREP = 8 };
     char *in[NF];
     for (int i = 0; i < NF; i++) {
-        in[i] = t_fmt("%s/big%d.raw", D, i);
+        in[i] = F("%s/big%d.raw", D, i);
         write_f32_volume(in[i], 256, 100 + i);
     }
     uint64_t sig0 = file_sig(in[0]);
-    char *out = P("killed"), *errp = P("kill.err");
-    char *argv[] = {(char *)trex, "convert", in[0], in[1], in[2], in[3], "--dims",
-                    "256,256,256", "--type", "f32", "-o", out, NULL};
+    char *out = P("killed"), *base = P("timing"), *errp = P("kill.err");
+    /* convert IN... -o OUT, the inputs listed `reps` times over */
+    char *argv[8 + NF * MAXREP];
+    int reps = 1, st;
+    double T = 0;
+    for (;;) {
+        int k = 0;
+        argv[k++] = (char *)trex;
+        argv[k++] = "convert";
+        for (int r = 0; r < reps; r++)
+            for (int i = 0; i < NF; i++)
+                argv[k++] = in[i];
+        char *tail[] = {"--dims", "256,256,256", "--type", "f32", "-o", base, NULL};
+        memcpy(argv + k, tail, sizeof tail);
+        /* how long a whole conversion takes here (and warm the page cache) */
+        double t0 = now();
+        pid_t pid = spawn(argv, errp);
+        REQUIRE(wait_for(pid, 120, &st) && WIFEXITED(st) && WEXITSTATUS(st) == 0,
+                "signals: the timing conversion failed (status %#x)", st);
+        T = now() - t0;
+        t_rm_rf(base);
+        if (T >= 0.6 || reps >= MAXREP)
+            break;
+        reps *= 2;
+    }
+    /* interrupt well inside the read/convert passes, before the commit */
+    double at = T / 4 < 0.3 ? T / 4 : 0.3;
+    for (int k = 0; argv[k]; k++)
+        if (argv[k] == base)
+            argv[k] = out;
 
     for (int pass = 0; pass < 2; pass++) {
         int sig = pass == 0 ? SIGKILL : SIGINT;
         const char *sname = pass == 0 ? "SIGKILL" : "SIGINT";
         double t0 = now();
         pid_t pid = spawn(argv, errp);
-        char *tmpname = t_fmt("%s/.killed.tmp-%d", D, (int)pid);
-        /* wait for the writer to exist, then until ~300 ms have passed */
-        while (!t_exists(tmpname) && now() - t0 < 10)
-            sleep_ms(5);
-        int ms = (int)((now() - t0) * 1000);
-        sleep_ms(ms < 250 ? 300 - ms : 50);
-        int st;
+        char *tmpname = F("%s/.killed.tmp-%d", D, (int)pid);
+        /* wait for the writer to exist, then until `at` has passed */
+        while (!t_exists(tmpname) && now() - t0 < 30 && waitpid(pid, &st, WNOHANG) == 0)
+            sleep_ms(2);
+        while (now() - t0 < at)
+            sleep_ms(2);
         pid_t w = waitpid(pid, &st, WNOHANG);
-        CHECK(w == 0, "%s: convert finished before it could be interrupted (%.2f s); the "
-                      "input is too small for this machine",
-              sname, now() - t0);
+        CHECK(w == 0, "%s: convert ended before it could be interrupted (%.2f s, status %#x)",
+              sname, now() - t0, st);
         if (w == 0) {
             kill(pid, sig);
-            double t1 = now();
-            while ((w = waitpid(pid, &st, WNOHANG)) == 0 && now() - t1 < 30)
-                sleep_ms(5);
-            if (w == 0) {
-                CHECK(0, "%s: convert did not exit within 30 s", sname);
-                kill(pid, SIGKILL);
-                waitpid(pid, &st, 0);
-            }
+            CHECK(wait_for(pid, 30, &st), "%s: convert did not exit within 30 s", sname);
         }
-        size_t en = 0;
-        char *err = t_read_file(errp, &en);
+        char *err = read_text(errp, NULL);
         if (pass == 0) {
             CHECK(WIFSIGNALED(st) && WTERMSIG(st) == SIGKILL, "SIGKILL: not killed");
             CHECK(!t_exists(out), "SIGKILL: the final store exists");
-            CHECK(t_exists(tmpname), "SIGKILL: no %s left (test did not interrupt a write?)",
+            CHECK(t_exists(tmpname), "SIGKILL: no %s left (was a write interrupted?)",
                   tmpname);
         } else {
             CHECK(WIFEXITED(st) && WEXITSTATUS(st) == 1, "SIGINT: exit status %#x (want 1)",
                   st);
             CHECK(err && count_lines(err) == 1 && strstr(err, "interrupted") &&
-                      strstr(err, out) && !strncmp(err, "trex: ", 6),
+                      strstr(err, F("%s: ", out)) && !strncmp(err, "trex: ", 6),
                   "SIGINT: stderr is not one 'trex: %s: interrupted' line: '%s'", out,
                   err ? err : "");
             EXPECT_CLEAN("SIGINT", D, "killed");
         }
         free(err);
-        free(tmpname);
         if (pass == 0) {
             /* re-run to completion: succeeds, verifies, the stale dir is gone */
-            char *a = t_fmt("convert '%s' '%s' '%s' '%s' --dims 256,256,256 --type f32 -o '%s'",
-                            in[0], in[1], in[2], in[3], out);
-            CHECK(run(a) == 0, "re-run after SIGKILL fails: %s", t_last_err);
-            free(a);
-            a = t_fmt("verify '%s'", out);
-            CHECK(run(a) == 0, "re-run after SIGKILL: verify fails: %s", t_last_err);
-            free(a);
-            CHECK(t_count_entries(D, ".killed.tmp-") == 0 &&
+            pid = spawn(argv, errp);
+            CHECK(wait_for(pid, 120, &st) && WIFEXITED(st) && WEXITSTATUS(st) == 0,
+                  "re-run after SIGKILL fails (status %#x)", st);
+            CHECK(run(F("verify '%s'", out)) == 0, "re-run after SIGKILL: verify fails: %s",
+                  t_last_err);
+            CHECK(!t_exists(tmpname) && t_count_entries(D, ".killed.tmp-") == 0 &&
                       t_count_entries(D, ".killed.old-") == 0,
                   "re-run after SIGKILL: the stale temporary directory is still there");
             t_rm_rf(out);
         }
     }
     CHECK(file_sig(in[0]) == sig0, "signals: input was modified");
-    for (int i = 0; i < NF; i++) {
+    for (int i = 0; i < NF; i++)
         unlink(in[i]);
-        free(in[i]);
-    }
-    free(out);
-    free(errp);
 }
 
 /* ---- 8. existing store ------------------------------------------------- */
@@ -959,67 +1001,63 @@ static void test_existing(const char *good)
     const char *gen = "gen ramp --dims 40 --steps 2 --brick 16";
     cp_tree(good, st);
     uint64_t sig = tree_sig(st);
-    char *a = t_fmt("%s -o '%s'", gen, st);
+    char *a = F("%s -o '%s'", gen, st);
     EXPECT_FAIL("gen onto a store", run(a), st, "already exists");
     CHECK(tree_sig(st) == sig, "gen onto a store: the old store changed");
-    free(a);
-    a = t_fmt("convert '%s' --dims 16,16,16 --type u8 -o '%s'", in, st);
+    a = F("convert '%s' --dims 16,16,16 --type u8 -o '%s'", in, st);
     EXPECT_FAIL("convert onto a store", run(a), st, "already exists");
     CHECK(tree_sig(st) == sig, "convert onto a store: the old store changed");
     CHECK(t_count_entries(D, ".ex.") == 0, "convert onto a store: temporaries left");
-    free(a);
     /* --force with a bad input: refused, the old store stays */
-    a = t_fmt("convert '%s/short.raw' --dims 16,16,16 --type u8 --force -o '%s'", D, st);
+    a = F("convert '%s/short.raw' --dims 16,16,16 --type u8 --force -o '%s'", D, st);
     EXPECT_FAIL("convert --force with bad input", run(a), "short.raw", NULL);
     CHECK(tree_sig(st) == sig, "convert --force with bad input: the old store changed");
-    free(a);
     /* --force: replaced, verifies, nothing else left */
-    a = t_fmt("convert '%s' --dims 16,16,16 --type u8 --force -o '%s'", in, st);
+    a = F("convert '%s' --dims 16,16,16 --type u8 --force -o '%s'", in, st);
     CHECK(run(a) == 0, "convert --force onto a store fails: %s", t_last_err);
-    free(a);
     CHECK(tree_sig(st) != sig, "convert --force: the store was not replaced");
-    a = t_fmt("verify '%s'", st);
+    a = F("verify '%s'", st);
     CHECK(run(a) == 0, "convert --force: verify fails: %s", t_last_err);
-    free(a);
-    a = t_fmt("info '%s'", st);
-    CHECK(run(a) == 0 && (t_run("grep -q '16 x 16 x 16 voxels' '%s/stdout.txt'", D) == 0),
-          "convert --force: info does not show the new store");
-    free(a);
-    a = t_fmt("%s --force -o '%s'", gen, st);
+    a = F("info '%s'", st);
+    {
+        int rc = run(a);
+        char *op = P("stdout.txt"), *o = read_text(op, NULL);
+        CHECK(rc == 0 && o && strstr(o, "16 x 16 x 16 voxels"),
+              "convert --force: info does not show the new store: %s", o ? o : "");
+        free(o);
+    }
+    a = F("%s --force -o '%s'", gen, st);
     CHECK(run(a) == 0, "gen --force onto a store fails: %s", t_last_err);
-    free(a);
     CHECK(tree_sig(st) == sig, "gen --force: not the same store as before (deterministic)");
     CHECK(t_count_entries(D, ".ex.") == 0, "--force: temporaries left");
 
     /* --force onto something that is not a store */
-    char *nd = P("notastore"), *keep = P("notastore/thesis.tex");
+    char *nd = P("notastore"), *precious = P("notastore/thesis.tex");
     mkdir(nd, 0755);
-    REQUIRE(t_write_file(keep, "precious\n", 9) == 0, "write");
-    a = t_fmt("%s --force -o '%s'", gen, nd);
+    REQUIRE(t_write_file(precious, "precious\n", 9) == 0, "write");
+    a = F("%s --force -o '%s'", gen, nd);
     EXPECT_FAIL("gen --force onto a non-store", run(a), nd, "not a trex store");
-    free(a);
-    a = t_fmt("convert '%s' --dims 16,16,16 --type u8 --force -o '%s'", in, nd);
+    a = F("convert '%s' --dims 16,16,16 --type u8 --force -o '%s'", in, nd);
     EXPECT_FAIL("convert --force onto a non-store", run(a), nd, "not a trex store");
-    free(a);
     {
         size_t n;
-        char *b = t_read_file(keep, &n);
+        char *b = read_text(precious, &n);
         CHECK(b && n == 9 && !memcmp(b, "precious\n", 9) && t_count_entries(nd, "") == 1,
               "--force onto a non-store: the unrelated file did not survive as it was");
         free(b);
     }
     CHECK(t_count_entries(D, ".notastore.") == 0, "--force onto a non-store: temporaries");
     /* ... and onto a regular file */
-    a = t_fmt("%s --force -o '%s'", gen, keep);
-    EXPECT_FAIL("gen --force onto a regular file", run(a), keep, NULL);
-    free(a);
-    CHECK(file_sig(keep) == file_sig(keep) && t_count_entries(nd, "") == 1,
-          "--force onto a regular file: touched");
+    a = F("%s --force -o '%s'", gen, precious);
+    EXPECT_FAIL("gen --force onto a regular file", run(a), precious, NULL);
+    {
+        size_t n;
+        char *b = read_text(precious, &n);
+        CHECK(b && n == 9 && !memcmp(b, "precious\n", 9) && t_count_entries(nd, "") == 1,
+              "--force onto a regular file: touched it or left something");
+        free(b);
+    }
     t_rm_rf(st);
-    free(st);
-    free(in);
-    free(nd);
-    free(keep);
 }
 
 /* ---- 9. export --------------------------------------------------------- */
@@ -1027,82 +1065,69 @@ static void test_existing(const char *good)
 static void test_export(const char *good)
 {
     char *s12 = P("s12"), *exp = P("exp9");
-    char *a = t_fmt("gen ramp --dims 24 --steps 2 --bits 12 -o '%s'", s12);
+    char *a = F("gen ramp --dims 24 --steps 2 --bits 12 -o '%s'", s12);
     REQUIRE(run(a) == 0, "gen 12-bit: %s", t_last_err);
-    free(a);
     t_rm_rf(exp);
     mkdir(exp, 0755);
     struct {
         const char *label, *store, *args, *name, *what;
+        int loose; /* an option, not a file, is at fault */
     } ec[] = {
-        {"export step out of range", good, "-t 2", good, "step 2"},
-        {"export step far out of range", good, "-t 4294967295", good, "step"},
-        {"export step not a number", good, "-t two", "two", NULL},
-        {"export box too few", good, "-t 0 --box 0,0,0,1,1", "--box", NULL},
-        {"export box empty", good, "-t 0 --box 0,0,0,0,1,1", "--box", NULL},
-        {"export box outside", good, "-t 0 --box 0,0,0,41,40,40", "--box", NULL},
-        {"export box reversed", good, "-t 0 --box 5,5,5,1,1,1", "--box", NULL},
-        {"export box garbage", good, "-t 0 --box a,b,c,d,e,f", "--box", NULL},
-        {"export box negative", good, "-t 0 --box -1,0,0,1,1,1", "--box", NULL},
-        {"export u8 from 12 bits", s12, "-t 0 --type u8", "12-bit", NULL},
-        {"export bad type", good, "-t 0 --type f64", "f64", NULL},
-        {"export store missing", "NOSTORE", "-t 0", "NOSTORE", NULL},
+        {"export step out of range", good, "-t 2", good, "step 2", 0},
+        {"export step far out of range", good, "-t 4294967295", good, "step", 0},
+        {"export step not a number", good, "-t two", "'two'", "-t", 1},
+        {"export box too few", good, "-t 0 --box 0,0,0,1,1", "--box", NULL, 0},
+        {"export box empty", good, "-t 0 --box 0,0,0,0,1,1", "--box", NULL, 0},
+        {"export box outside", good, "-t 0 --box 0,0,0,41,40,40", "--box", NULL, 0},
+        {"export box reversed", good, "-t 0 --box 5,5,5,1,1,1", "--box", NULL, 0},
+        {"export box garbage", good, "-t 0 --box a,b,c,d,e,f", "--box", NULL, 0},
+        {"export box negative", good, "-t 0 --box -1,0,0,1,1,1", "--box", NULL, 0},
+        {"export u8 from 12 bits", s12, "-t 0 --type u8", "--type u8", "12-bit", 1},
+        {"export bad type", good, "-t 0 --type f64", "--type", "'f64'", 1},
+        {"export store missing", "NOSTORE", "-t 0", "NOSTORE", NULL, 0},
     };
     for (size_t i = 0; i < sizeof ec / sizeof ec[0]; i++) {
         for (int k = 0; k < 2; k++) {
             const char *sfx = k ? "nrrd" : "raw";
-            char *store = strcmp(ec[i].store, "NOSTORE") ? strdup(ec[i].store) : P("nostore");
-            a = t_fmt("export '%s' %s -o '%s/out.%s'", store, ec[i].args, exp, sfx);
-            char *l = t_fmt("%s (.%s)", ec[i].label, sfx);
+            const char *store = strcmp(ec[i].store, "NOSTORE") ? ec[i].store : P("nostore");
+            a = F("export '%s' %s -o '%s/out.%s'", store, ec[i].args, exp, sfx);
+            char *l = F("%s (.%s)", ec[i].label, sfx);
             const char *name = strcmp(ec[i].name, "NOSTORE") ? ec[i].name : store;
-            EXPECT_FAIL(l, run(a), name, ec[i].what);
+            expect_fail(__LINE__, !ec[i].loose, l, run(a), name, ec[i].what);
             CHECK(t_count_entries(exp, "") == 0, "%s: left a file behind", l);
-            free(a);
-            free(l);
-            free(store);
         }
     }
     /* output in a directory that does not exist */
-    char *nod = t_fmt("%s/nodir/out.raw", D);
-    a = t_fmt("export '%s' -t 0 -o '%s'", good, nod);
+    char *nod = F("%s/nodir/out.raw", D);
+    a = F("export '%s' -t 0 -o '%s'", good, nod);
     EXPECT_FAIL("export into a missing dir", run(a), nod, NULL);
     CHECK(!t_exists(P("nodir")), "export into a missing dir: created it");
-    free(a);
     /* an existing output is not replaced without --force */
-    char *exist = t_fmt("%s/exists.raw", exp);
+    char *exist = F("%s/exists.raw", exp);
     REQUIRE(t_write_file(exist, "old", 3) == 0, "write");
-    a = t_fmt("export '%s' -t 0 -o '%s'", good, exist);
+    a = F("export '%s' -t 0 -o '%s'", good, exist);
     EXPECT_FAIL("export onto an existing file", run(a), exist, "already exists");
-    free(a);
     {
         size_t n;
-        char *b = t_read_file(exist, &n);
+        char *b = read_text(exist, &n);
         CHECK(b && n == 3 && !memcmp(b, "old", 3) && t_count_entries(exp, "") == 1,
               "export onto an existing file: touched it or left a temporary");
         free(b);
     }
     /* output on a full file system */
     if (have_full) {
-        char *fo = t_fmt("%s/big.raw", mnt_full);
-        a = t_fmt("export '%s' -t 0 --type f32 -o '%s'", P("bigexp"), fo);
-        char *g = t_fmt("gen ramp --dims 96 --steps 1 -o '%s/bigexp'", D);
+        char *fo = F("%s/big.raw", mnt_full);
+        a = F("export '%s' -t 0 --type f32 -o '%s'", P("bigexp"), fo);
+        char *g = F("gen ramp --dims 96 --steps 1 -o '%s/bigexp'", D);
         REQUIRE(run(g) == 0, "gen bigexp: %s", t_last_err);
         EXPECT_FAIL("export onto a full fs", run(a), fo, "No space left on device");
         CHECK(fs_untouched(mnt_full), "export onto a full fs: left a partial file");
-        free(g);
-        free(a);
-        free(fo);
     }
     /* sanity: the same exports work with good arguments */
-    a = t_fmt("export '%s' -t 1 --box 1,2,3,20,21,22 --type f32 -o '%s/good.nrrd'", s12, exp);
+    a = F("export '%s' -t 1 --box 1,2,3,20,21,22 --type f32 -o '%s/good.nrrd'", s12, exp);
     CHECK(run(a) == 0, "good export fails: %s", t_last_err);
-    free(a);
     t_rm_rf(s12);
     t_rm_rf(exp);
-    free(s12);
-    free(exp);
-    free(nod);
-    free(exist);
 }
 
 int main(int argc, char **argv)
@@ -1110,7 +1135,6 @@ int main(int argc, char **argv)
     REQUIRE(argc == 2, "usage: %s PATH-TO-TREX", argv[0]);
     trex = argv[1];
     REQUIRE(access(trex, X_OK) == 0, "%s is not executable", trex);
-    signal(SIGPIPE, SIG_IGN);
     D = t_tmpdir("badinput");
     atexit(at_exit);
     if (system("timeout 5 true >/dev/null 2>&1") == 0)
@@ -1125,9 +1149,8 @@ int main(int argc, char **argv)
     double t0 = now();
     /* the reference store: 27 bricks of 16^3 (+1 ghost), 2 steps */
     char *good = P("good");
-    char *a = t_fmt("gen ramp --dims 40 --steps 2 --brick 16 -o '%s'", good);
+    char *a = F("gen ramp --dims 40 --steps 2 --brick 16 -o '%s'", good);
     REQUIRE(run(a) == 0, "gen of the reference store fails: %s", t_last_err);
-    free(a);
     uint64_t gsig = tree_sig(good);
 
     test_raw();
@@ -1143,6 +1166,5 @@ int main(int argc, char **argv)
     unmount_all();
     CHECK(!have_ro && !have_full, "could not unmount the test's tmpfs");
     fprintf(stderr, "test_badinput: %.1f s\n", now() - t0);
-    free(good);
     return t_done();
 }

@@ -176,6 +176,70 @@ int main(void)
         CHECK(none.min > none.max, "all-NaN has no range");
     }
 
+    /* The vectorized path (host byte order) gives the same codes and counts
+     * as the generic one (taken for byte-swapped input), on every type and
+     * on awkward values. */
+    {
+        static const double specials[] = {NAN, INFINITY, -INFINITY, 0.0, -0.0, 0x1p-1074,
+                                          -0x1p-1074, 1e300, -1e300, 0.5, 1.0, -1.0};
+        double ranges[][2] = {{-1, 1}, {0, 255}, {-300, 70000}, {1e-3, 2e-3}, {5, 5}};
+        enum trex_dtype types[] = {TREX_DT_U8,  TREX_DT_I8,  TREX_DT_U16, TREX_DT_I16,
+                                   TREX_DT_U32, TREX_DT_I32, TREX_DT_F32, TREX_DT_F64};
+        uint64_t seed = 5;
+        enum { N = 4099 };
+        static unsigned char src[N * 8], swp[N * 8];
+        static uint16_t qa[N], qb[N];
+        for (size_t r = 0; r < sizeof ranges / sizeof ranges[0]; r++)
+            for (unsigned bi = 0; bi < 3; bi++)
+                for (size_t ti = 0; ti < 8; ti++) {
+                    unsigned b = (unsigned[]){8, 12, 16}[bi];
+                    REQUIRE(trex_qmap_init(&m, TREX_MAP_LINEAR, b, ranges[r][0], ranges[r][1]) == 0,
+                            "map");
+                    enum trex_dtype t = types[ti];
+                    size_t ts = trex_dtype_size(t);
+                    for (size_t i = 0; i < N; i++) {
+                        double span = ranges[r][1] - ranges[r][0] + 2;
+                        double v = i < 12 ? specials[i]
+                                          : ranges[r][0] - 1 +
+                                                span * ((double)(t_rand(&seed) >> 11) * 0x1p-53);
+                        unsigned char tmp[8];
+                        switch (t) {
+                        case TREX_DT_U8: tmp[0] = (uint8_t)(isfinite(v) && v > 0 && v < 256 ? v : 7); break;
+                        case TREX_DT_I8: { int8_t x = (int8_t)(isfinite(v) && fabs(v) < 127 ? v : -3); memcpy(tmp, &x, 1); break; }
+                        case TREX_DT_U16: { uint16_t x = (uint16_t)(isfinite(v) && v > 0 && v < 65535 ? v : 9); memcpy(tmp, &x, 2); break; }
+                        case TREX_DT_I16: { int16_t x = (int16_t)(isfinite(v) && fabs(v) < 32767 ? v : -9); memcpy(tmp, &x, 2); break; }
+                        case TREX_DT_U32: { uint32_t x = (uint32_t)(isfinite(v) && v > 0 && v < 4e9 ? v : 11); memcpy(tmp, &x, 4); break; }
+                        case TREX_DT_I32: { int32_t x = (int32_t)(isfinite(v) && fabs(v) < 2e9 ? v : -11); memcpy(tmp, &x, 4); break; }
+                        case TREX_DT_F32: { float x = (float)v; memcpy(tmp, &x, 4); break; }
+                        default: memcpy(tmp, &v, 8); break;
+                        }
+                        memcpy(src + i * ts, tmp, ts);
+                        for (size_t k = 0; k < ts; k++)
+                            swp[i * ts + k] = tmp[ts - 1 - k];
+                    }
+                    struct trex_qstats sa = {0}, sb = {0};
+                    memset(qa, 0, sizeof qa);
+                    memset(qb, 0, sizeof qb);
+                    trex_quantize(&m, t, 0, src, qa, N, &sa);
+                    if (ts == 1)
+                        trex_quantize(&m, t, 0, src, qb, 0, &sb), memcpy(swp, src, N);
+                    trex_quantize(&m, t, ts > 1, ts > 1 ? swp : src, qb, N, &sb);
+                    if (ts == 1) /* no swapped form: compare with per-value codes */
+                        for (size_t i = 0; i < N; i++) {
+                            double v = t == TREX_DT_U8 ? src[i] : (int8_t)src[i];
+                            uint32_t q = trex_qmap_code(&m, v);
+                            if (b == 8 ? ((uint8_t *)qb)[i] != q : qb[i] != q) {
+                                CHECK(0, "type %s bits %u: code of %g", trex_dtype_name(t), b, v);
+                                break;
+                            }
+                        }
+                    CHECK(!memcmp(qa, qb, b == 8 ? N : 2 * N), "fast vs generic codes differ: %s bits %u range %g:%g",
+                          trex_dtype_name(t), b, ranges[r][0], ranges[r][1]);
+                    CHECK(!memcmp(&sa, &sb, sizeof sa), "fast vs generic counts differ: %s bits %u range %zu",
+                          trex_dtype_name(t), b, r);
+                }
+    }
+
     /* Default brick sizes are a few MiB. */
     CHECK(trex_default_brick(8) == 128 && trex_default_brick(16) == 128, "default brick");
     return t_done();

@@ -64,17 +64,21 @@ struct conv {
     /* plane pool */
     uint32_t npool;
     int64_t *pool_z;          /* z held by each slot (-1: free) */
-    unsigned char **pool;     /* X*Y codes each */
+    unsigned char **pool;     /* X*Y codes each, in pool_mem */
+    unsigned char *pool_mem;
     unsigned char *raw;       /* one input plane */
     unsigned char *cur_q;     /* plane being quantized */
     uint32_t cur_z;
     unsigned char **layer;    /* sdims[2] plane pointers for the current layer */
+    uint32_t *miss_z, *miss_slot, nmiss; /* planes the current layer must read */
+    int seekable;
+    uint32_t chunk_rows, chunks;  /* rows per read in the parallel path */
+    unsigned char **rows;     /* per worker: chunk_rows input rows */
     uint32_t layer_kz;
     /* per step, per brick interior counts */
     atomic_uint_least64_t *nan, *inf;
     struct trex_qstats *stats; /* per worker */
     struct trex_range *ranges; /* per worker */
-    unsigned char **payload;   /* per worker */
     struct trex_err *err;      /* per worker */
     uint32_t step;
 };
@@ -84,14 +88,13 @@ static uint32_t clampi(int64_t v, uint32_t n)
     return v < 0 ? 0 : v >= (int64_t)n ? n - 1 : (uint32_t)v;
 }
 
-/* Quantize row y of the raw plane cur_z, one segment per brick column. */
-static int quant_row(void *p, size_t y, unsigned worker)
+/* Quantize one input row (y of plane z) into codes, one segment per brick
+ * column, counting special values per brick. */
+static void quant_one_row(struct conv *c, const unsigned char *src, unsigned char *dst,
+                          uint32_t y, uint32_t z, struct trex_qstats *acc)
 {
-    struct conv *c = p;
     const struct trex_geom *g = c->g;
-    const unsigned char *src = c->raw + y * c->X * c->tsize;
-    unsigned char *dst = c->cur_q + y * c->X * g->vbytes;
-    uint32_t by = (uint32_t)y / g->brick[1], bz = c->cur_z / g->brick[2];
+    uint32_t by = y / g->brick[1], bz = z / g->brick[2];
     for (uint32_t bx = 0; bx < g->nb[0]; bx++) {
         uint32_t x0 = bx * g->brick[0], x1 = x0 + g->brick[0] > c->X ? c->X : x0 + g->brick[0];
         struct trex_qstats s = {0};
@@ -102,22 +105,43 @@ static int quant_row(void *p, size_t y, unsigned worker)
             atomic_fetch_add_explicit(&c->nan[b], s.nan, memory_order_relaxed);
             atomic_fetch_add_explicit(&c->inf[b], s.pinf + s.ninf, memory_order_relaxed);
         }
-        trex_qstats_add(&c->stats[worker], &s);
+        trex_qstats_add(acc, &s);
     }
+}
+
+/* In-order path (gzip): the plane is in c->raw; quantize row y. */
+static int quant_row(void *p, size_t y, unsigned worker)
+{
+    struct conv *c = p;
+    struct trex_qstats acc = {0};
+    quant_one_row(c, c->raw + y * c->X * c->tsize, c->cur_q + y * c->X * c->g->vbytes,
+                  (uint32_t)y, c->cur_z, &acc);
+    trex_qstats_add(&c->stats[worker], &acc);
     return 0;
 }
 
-static int load_plane(struct conv *c, uint32_t z, unsigned char *dst, struct trex_err *e)
+/* Parallel path: item i = (missing plane i / chunks, row chunk i % chunks);
+ * each worker reads its rows itself. */
+static int load_chunk(void *p, size_t i, unsigned worker)
 {
-    int r = trex_source_read_planes(c->src, c->step, z, 1, c->raw, e);
-    if (r < 0)
-        return r;
-    c->cur_q = dst;
-    c->cur_z = z;
-    return par_for(c->nt, c->Y, quant_row, c);
+    struct conv *c = p;
+    uint32_t k = (uint32_t)(i / c->chunks), y0 = (uint32_t)(i % c->chunks) * c->chunk_rows;
+    uint32_t ny = y0 + c->chunk_rows > c->Y ? c->Y - y0 : c->chunk_rows;
+    uint32_t z = c->miss_z[k];
+    unsigned char *raw = c->rows[worker];
+    if (trex_source_read_rows(c->src, c->step, z, y0, ny, raw, &c->err[worker]) < 0)
+        return -EIO;
+    unsigned char *dst = c->pool[c->miss_slot[k]];
+    struct trex_qstats acc = {0};
+    for (uint32_t y = 0; y < ny; y++)
+        quant_one_row(c, raw + (size_t)y * c->X * c->tsize,
+                      dst + (size_t)(y0 + y) * c->X * c->g->vbytes, y0 + y, z, &acc);
+    trex_qstats_add(&c->stats[worker], &acc);
+    return 0;
 }
 
-/* Make layer kz's planes present in the pool, reading in increasing z. */
+/* Make layer kz's planes present in the pool: planes already there (ghosts
+ * shared with the previous layer) are kept, the others read once. */
 static int load_layer(struct conv *c, uint32_t kz, struct trex_err *e)
 {
     const struct trex_geom *g = c->g;
@@ -131,6 +155,7 @@ static int load_layer(struct conv *c, uint32_t kz, struct trex_err *e)
         if (!used)
             c->pool_z[s] = -1;
     }
+    c->nmiss = 0;
     for (uint32_t j = 0; j < n; j++) {
         uint32_t z = clampi(first + j, c->Z);
         uint32_t s, fr = UINT32_MAX;
@@ -142,14 +167,31 @@ static int load_layer(struct conv *c, uint32_t kz, struct trex_err *e)
         }
         if (s == c->npool) {
             s = fr; /* always found: the pool holds sdims[2] planes */
-            int r = load_plane(c, z, c->pool[s], e);
-            if (r < 0)
-                return r;
             c->pool_z[s] = z;
+            c->miss_z[c->nmiss] = z;
+            c->miss_slot[c->nmiss++] = s;
         }
         c->layer[j] = c->pool[s];
     }
     c->layer_kz = kz;
+    if (c->seekable) {
+        int r = par_for(c->nt, (size_t)c->nmiss * c->chunks, load_chunk, c);
+        if (r < 0)
+            for (unsigned i = 0; i < c->nt; i++)
+                if (c->err[i].msg[0]) {
+                    *e = c->err[i];
+                    break;
+                }
+        return r;
+    }
+    for (uint32_t k = 0; k < c->nmiss; k++) {
+        int r = trex_source_read_planes(c->src, c->step, c->miss_z[k], 1, c->raw, e);
+        if (r < 0)
+            return r;
+        c->cur_q = c->pool[c->miss_slot[k]];
+        c->cur_z = c->miss_z[k];
+        par_for(c->nt, c->Y, quant_row, c);
+    }
     return 0;
 }
 
@@ -164,7 +206,9 @@ static int put_brick(void *p, size_t i, unsigned worker)
     uint32_t lo[3], hi[3];
     trex_geom_brick_box(g, b, lo, hi);
     size_t vb = g->vbytes, sx = g->sdims[0], gh = g->ghost;
-    unsigned char *out = c->payload[worker];
+    unsigned char *out = trex_writer_buffer(c->w);
+    if (!out)
+        return trex_writer_error(c->w, &c->err[worker]), -EIO;
     /* x range of the brick row that comes straight from the plane */
     int64_t x0 = (int64_t)lo[0] - (int64_t)gh;
     uint32_t lead = x0 < 0 ? (uint32_t)-x0 : 0;
@@ -185,7 +229,7 @@ static int put_brick(void *p, size_t i, unsigned worker)
         }
     }
     uint64_t nan = atomic_load(&c->nan[b]), inf = atomic_load(&c->inf[b]);
-    return trex_writer_put(c->w, c->step, b, out, nan > UINT32_MAX ? UINT32_MAX : (uint32_t)nan,
+    return trex_writer_submit(c->w, c->step, b, out, nan > UINT32_MAX ? UINT32_MAX : (uint32_t)nan,
                            inf > UINT32_MAX ? UINT32_MAX : (uint32_t)inf, &c->err[worker]) < 0
                ? -EIO
                : 0;
@@ -385,9 +429,9 @@ int cmd_convert(int argc, char **argv)
 
     cv.stats = calloc(cv.nt, sizeof *cv.stats);
     cv.ranges = calloc(cv.nt, sizeof *cv.ranges);
-    cv.payload = calloc(cv.nt, sizeof *cv.payload);
+    cv.rows = calloc(cv.nt, sizeof *cv.rows);
     cv.err = calloc(cv.nt, sizeof *cv.err);
-    if (!cv.stats || !cv.ranges || !cv.payload || !cv.err) {
+    if (!cv.stats || !cv.ranges || !cv.rows || !cv.err) {
         cli_error("out of memory");
         goto out;
     }
@@ -396,11 +440,24 @@ int cmd_convert(int argc, char **argv)
     struct trex_qmap tmp;
     trex_qmap_init(&tmp, TREX_MAP_LINEAR, wo.bits, 0, 0);
     p.map = tmp;
+    /* Enough write buffers to hold a whole layer of bricks, so the disk
+     * stays busy while the next layer is read and quantized (at most
+     * 512 MiB of them). */
+    {
+        uint32_t edge = wo.brick ? wo.brick : trex_default_brick(wo.bits), per_layer = 1;
+        uint64_t slot = (uint64_t)(edge + 2 * wo.ghost) * (edge + 2 * wo.ghost) *
+                        (edge + 2 * wo.ghost) * (wo.bits == 8 ? 1 : 2);
+        for (int a = 0; a < 2; a++)
+            per_layer *= (dims[a] + edge - 1) / edge;
+        uint64_t want = per_layer + 16, cap = slot ? (512ull << 20) / slot : want;
+        p.buffers = (unsigned)(want < cap ? want : cap < 16 ? 16 : cap);
+    }
+    cli_catch_signals();
     if (trex_writer_create(wo.out, &p, &cv.w, &e) < 0) {
         cli_error("%s", e.msg);
         goto out;
     }
-    cli_catch_signals();
+    note_buffered(cv.w, wo.out);
     double t0 = cli_now();
     struct trex_range rg;
     if (!have_range) {
@@ -445,13 +502,27 @@ int cmd_convert(int argc, char **argv)
     cv.pool_z = malloc(cv.npool * sizeof *cv.pool_z);
     cv.layer = calloc(g->sdims[2], sizeof *cv.layer);
     cv.raw = malloc((size_t)cv.X * cv.Y * cv.tsize);
+    cv.miss_z = malloc(g->sdims[2] * sizeof *cv.miss_z);
+    cv.miss_slot = malloc(g->sdims[2] * sizeof *cv.miss_slot);
+    cv.seekable = trex_source_seekable(cv.src);
+    /* about 1 MiB of input per read */
+    size_t row_bytes = (size_t)cv.X * cv.tsize;
+    cv.chunk_rows = (uint32_t)((1u << 20) / row_bytes);
+    if (cv.chunk_rows < 1)
+        cv.chunk_rows = 1;
+    if (cv.chunk_rows > cv.Y)
+        cv.chunk_rows = cv.Y;
+    cv.chunks = (cv.Y + cv.chunk_rows - 1) / cv.chunk_rows;
     cv.nan = calloc(g->nbricks, sizeof *cv.nan);
     cv.inf = calloc(g->nbricks, sizeof *cv.inf);
-    int ok = cv.pool && cv.pool_z && cv.layer && cv.raw && cv.nan && cv.inf;
-    for (uint32_t i = 0; ok && i < cv.npool; i++)
-        ok = (cv.pool[i] = malloc(plane_codes)) != NULL;
+    int ok = cv.pool && cv.pool_z && cv.layer && cv.raw && cv.nan && cv.inf && cv.miss_z &&
+             cv.miss_slot;
+    if (ok && (cv.pool_mem = trex_alloc_huge(plane_codes * cv.npool)))
+        for (uint32_t i = 0; i < cv.npool; i++)
+            cv.pool[i] = cv.pool_mem + plane_codes * i;
+    ok = ok && cv.pool_mem;
     for (unsigned i = 0; ok && i < cv.nt; i++)
-        ok = (cv.payload[i] = malloc(g->payload_bytes)) != NULL;
+        ok = (cv.rows[i] = malloc(row_bytes * cv.chunk_rows)) != NULL;
     if (!ok) {
         cli_error("%s: out of memory for %u planes of %zu bytes", wo.out, cv.npool, plane_codes);
         goto out;
@@ -526,10 +597,13 @@ int cmd_convert(int argc, char **argv)
 out:
     trex_writer_destroy(cv.w);
     trex_source_close(cv.src);
-    for (uint32_t i = 0; cv.pool && i < cv.npool; i++)
-        free(cv.pool[i]);
-    for (unsigned i = 0; cv.payload && i < cv.nt; i++)
-        free(cv.payload[i]);
+    if (cv.g)
+        trex_free_huge(cv.pool_mem, (size_t)cv.X * cv.Y * cv.g->vbytes * cv.npool);
+    for (unsigned i = 0; cv.rows && i < cv.nt; i++)
+        free(cv.rows[i]);
+    free(cv.rows);
+    free(cv.miss_z);
+    free(cv.miss_slot);
     free(cv.pool);
     free(cv.pool_z);
     free(cv.layer);
@@ -538,7 +612,6 @@ out:
     free(cv.inf);
     free(cv.stats);
     free(cv.ranges);
-    free(cv.payload);
     free(cv.err);
     write_opts_free(&wo);
     return rc;

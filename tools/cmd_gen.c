@@ -48,7 +48,6 @@ struct gen_ctx {
     struct trex_writer *w;
     const struct trex_geom *g;
     const struct trex_qmap *map;
-    void **payload;
     double **row;
     struct trex_qstats *stats; /* per worker */
     struct trex_err *err;      /* per worker */
@@ -71,7 +70,9 @@ static int gen_brick(void *p, size_t item, unsigned worker)
     uint32_t lo[3], hi[3], gh = g->ghost;
     trex_geom_brick_box(g, (uint32_t)b, lo, hi);
     size_t vb = g->vbytes, sx = g->sdims[0];
-    unsigned char *out = c->payload[worker];
+    unsigned char *out = trex_writer_buffer(c->w);
+    if (!out)
+        return trex_writer_error(c->w, &c->err[worker]), -EIO;
     double *row = c->row[worker];
     struct trex_qstats in = {0}, junk = {0};
     uint32_t nin = hi[0] - lo[0];
@@ -96,7 +97,7 @@ static int gen_brick(void *p, size_t item, unsigned worker)
     }
     trex_qstats_add(&c->stats[worker], &in);
     uint64_t inf = in.pinf + in.ninf;
-    return trex_writer_put(c->w, f->step, (uint32_t)b, out,
+    return trex_writer_submit(c->w, f->step, (uint32_t)b, out,
                            in.nan > UINT32_MAX ? UINT32_MAX : (uint32_t)in.nan,
                            inf > UINT32_MAX ? UINT32_MAX : (uint32_t)inf, &c->err[worker]) < 0
                ? -EIO
@@ -186,22 +187,21 @@ int cmd_gen(int argc, char **argv)
     p.source = source;
 
     struct trex_err e;
+    cli_catch_signals();
     if (trex_writer_create(wo.out, &p, &g.w, &e) < 0) {
         cli_error("%s", e.msg);
         goto out;
     }
-    cli_catch_signals();
+    note_buffered(g.w, wo.out);
     g.g = trex_writer_geom(g.w);
     g.map = &map;
     unsigned nt = wo.threads;
-    g.payload = calloc(nt, sizeof *g.payload);
     g.row = calloc(nt, sizeof *g.row);
     g.stats = calloc(nt, sizeof *g.stats);
     g.err = calloc(nt, sizeof *g.err);
-    int ok = g.payload && g.row && g.stats && g.err;
+    int ok = g.row && g.stats && g.err;
     for (unsigned i = 0; ok && i < nt; i++)
-        ok = (g.payload[i] = malloc(g.g->payload_bytes)) &&
-             (g.row[i] = malloc(sizeof(double) * g.g->sdims[0]));
+        ok = (g.row[i] = malloc(sizeof(double) * g.g->sdims[0])) != NULL;
     if (!ok) {
         cli_error("%s: out of memory", wo.out);
         goto done;
@@ -251,13 +251,8 @@ int cmd_gen(int argc, char **argv)
                         cli_now() - t0);
     rc = 0;
 done:
-    for (unsigned i = 0; i < nt; i++) {
-        if (g.payload)
-            free(g.payload[i]);
-        if (g.row)
-            free(g.row[i]);
-    }
-    free(g.payload);
+    for (unsigned i = 0; g.row && i < nt; i++)
+        free(g.row[i]);
     free(g.row);
     free(g.stats);
     free(g.err);

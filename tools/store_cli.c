@@ -99,3 +99,10 @@ void print_write_summary(const char *what, const struct trex_geom *g, uint32_t s
     printf("  wrote %.1f MB in %.2f s (%.1f MB/s)\n", bytes / 1e6, seconds,
            seconds > 0 ? bytes / 1e6 / seconds : 0.0);
 }
+
+void note_buffered(const struct trex_writer *w, const char *out)
+{
+    if (!trex_writer_direct(w))
+        fprintf(stderr, "trex: note: %s: the file system does not support direct I/O; "
+                        "writing through the page cache\n", out);
+}

@@ -31,6 +31,10 @@ int write_opts_parse(struct write_opts *w, int c, const char *arg);
         {"force", no_argument, NULL, OPT_FORCE}
 void write_opts_to_params(const struct write_opts *w, struct trex_store_params *p);
 
+/* Says once that payloads go through the page cache because the file
+ * system refused O_DIRECT. */
+void note_buffered(const struct trex_writer *w, const char *out);
+
 /* The closing summary line(s) of a write. */
 void print_write_summary(const char *what, const struct trex_geom *g, uint32_t steps,
                          const struct trex_qstats *st, uint64_t bytes, uint64_t all_nan_steps,
