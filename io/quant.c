@@ -301,30 +301,58 @@ void trex_range_init(struct trex_range *r)
     r->min_pos = INFINITY;
 }
 
+/* Four lanes at a time with GCC/clang vector extensions (compilers do not
+ * vectorize min/max reductions that must honour NaN): non-finite values
+ * are replaced by the neutral element, selected with compare masks.
+ * v - v is 0 exactly for finite v. */
+typedef double v4d __attribute__((vector_size(32)));
+typedef int64_t v4i __attribute__((vector_size(32)));
+
+#define vsel(m, a, b) ((v4d)(((m) & (v4i)(a)) | (~(m) & (v4i)(b))))
+
 #define RANGE_LOOP(T)                                                        \
     case T:                                                                  \
-        for (size_t i = 0; i < n; i++) {                                     \
+        for (; i + 4 <= n; i += 4) {                                         \
+            v4d v = {load(T, swap, src, i), load(T, swap, src, i + 1),       \
+                     load(T, swap, src, i + 2), load(T, swap, src, i + 3)};  \
+            v4i fin = (v - v) == zero;                                       \
+            v4d a = vsel(fin, v, pinf), b = vsel(fin, v, minf);              \
+            v4d c = vsel(fin & (v > zero), v, pinf);                         \
+            vmn = vsel(a < vmn, a, vmn);                                     \
+            vmx = vsel(b > vmx, b, vmx);                                     \
+            vmp = vsel(c < vmp, c, vmp);                                     \
+            cnan -= v != v;                                                  \
+            cpinf -= v == pinf;                                              \
+            cninf -= v == minf;                                              \
+        }                                                                    \
+        for (; i < n; i++) {                                                 \
             double v = load(T, swap, src, i);                                \
             if (isfinite(v)) {                                               \
-                if (v < mn)                                                  \
-                    mn = v;                                                  \
-                if (v > mx)                                                  \
-                    mx = v;                                                  \
-                if (v > 0 && v < mp)                                         \
-                    mp = v;                                                  \
+                mn = v < mn ? v : mn;                                        \
+                mx = v > mx ? v : mx;                                        \
+                mp = v > 0 && v < mp ? v : mp;                               \
             } else if (isnan(v))                                             \
-                r->nan++;                                                    \
+                nnan++;                                                      \
             else if (v > 0)                                                  \
-                r->pinf++;                                                   \
+                npinf++;                                                     \
             else                                                             \
-                r->ninf++;                                                   \
+                nninf++;                                                     \
         }                                                                    \
         break
 
+#if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__)
+__attribute__((target_clones("avx2", "default")))
+#endif
 void trex_range_scan(struct trex_range *r, enum trex_dtype t, int swap,
                      const void *src, size_t n)
 {
     double mn = r->min, mx = r->max, mp = r->min_pos;
+    uint64_t nnan = 0, npinf = 0, nninf = 0;
+    const v4d zero = {0, 0, 0, 0}, pinf = {INFINITY, INFINITY, INFINITY, INFINITY},
+              minf = -pinf;
+    v4d vmn = pinf, vmx = minf, vmp = pinf;
+    v4i cnan = {0}, cpinf = {0}, cninf = {0};
+    size_t i = 0;
     switch (t) {
         RANGE_LOOP(TREX_DT_U8);
         RANGE_LOOP(TREX_DT_I8);
@@ -337,9 +365,20 @@ void trex_range_scan(struct trex_range *r, enum trex_dtype t, int swap,
     default:
         break;
     }
+    for (int k = 0; k < 4; k++) {
+        mn = vmn[k] < mn ? vmn[k] : mn;
+        mx = vmx[k] > mx ? vmx[k] : mx;
+        mp = vmp[k] < mp ? vmp[k] : mp;
+        nnan += (uint64_t)cnan[k];
+        npinf += (uint64_t)cpinf[k];
+        nninf += (uint64_t)cninf[k];
+    }
     r->min = mn;
     r->max = mx;
     r->min_pos = mp;
+    r->nan += nnan;
+    r->pinf += npinf;
+    r->ninf += nninf;
     r->voxels += n;
 }
 

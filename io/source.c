@@ -116,6 +116,12 @@ static int open_nrrd(struct trex_source *s, struct input *in, int first,
         close(fd);
         return r;
     }
+    for (int a = 0; a < 3; a++)
+        if (h.sizes[a] > TREX_MAX_DIM) {
+            close(fd);
+            return trex_err_set(e, -EINVAL, "%s: size %llu on axis %d exceeds the limit of %u",
+                                in->path, (unsigned long long)h.sizes[a], a, TREX_MAX_DIM);
+        }
     uint32_t dims[3] = {(uint32_t)h.sizes[0], (uint32_t)h.sizes[1], (uint32_t)h.sizes[2]};
     if (first) {
         memcpy(s->dims, dims, sizeof dims);
@@ -260,6 +266,13 @@ int trex_source_open(const char *const *paths, size_t n, const struct trex_raw_d
                                  size < want ? " (truncated?)" : " (wrong --dims or --type?)");
                 goto fail;
             }
+            for (int a = 0; a < 3 && i == 0; a++)
+                if (s->dims[a] > TREX_MAX_DIM) {
+                    r = trex_err_set(e, -EINVAL, "%s: --dims %u on axis %d exceeds the limit of %u",
+                                     in->path, s->dims[a], a, TREX_MAX_DIM);
+                    goto fail;
+                }
+
         } else {
             r = open_nrrd(s, in, i == 0, e);
             if (r < 0)

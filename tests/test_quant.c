@@ -240,6 +240,43 @@ int main(void)
                 }
     }
 
+    /* The 4-lane range scan against a scalar reference, with specials at
+     * every lane position and lengths that leave every tail size. */
+    {
+        uint64_t seed = 77;
+        enum { N = 1003 };
+        static double v[N];
+        for (int rep = 0; rep < 50; rep++) {
+            size_t n = (size_t)(t_rand(&seed) % N) + 1;
+            for (size_t i = 0; i < n; i++) {
+                uint64_t k = t_rand(&seed) % 16;
+                double u = (double)(t_rand(&seed) >> 11) * 0x1p-53;
+                v[i] = k == 0 ? NAN : k == 1 ? INFINITY : k == 2 ? -INFINITY
+                     : k == 3 ? 0x1p-1074 : k == 4 ? -0.0 : (u - 0.3) * pow(10, (double)(k % 7) * 40 - 120);
+            }
+            struct trex_range r, ref;
+            trex_range_init(&r);
+            trex_range_init(&ref);
+            trex_range_scan(&r, TREX_DT_F64, 0, v, n);
+            for (size_t i = 0; i < n; i++) {
+                if (isnan(v[i]))
+                    ref.nan++;
+                else if (isinf(v[i]))
+                    v[i] > 0 ? ref.pinf++ : ref.ninf++;
+                else {
+                    ref.min = v[i] < ref.min ? v[i] : ref.min;
+                    ref.max = v[i] > ref.max ? v[i] : ref.max;
+                    if (v[i] > 0 && v[i] < ref.min_pos)
+                        ref.min_pos = v[i];
+                }
+            }
+            CHECK(r.min == ref.min && r.max == ref.max && r.min_pos == ref.min_pos &&
+                      r.nan == ref.nan && r.pinf == ref.pinf && r.ninf == ref.ninf && r.voxels == n,
+                  "range scan rep %d n %zu: [%g %g %g] vs [%g %g %g]", rep, n, r.min, r.max,
+                  r.min_pos, ref.min, ref.max, ref.min_pos);
+        }
+    }
+
     /* Default brick sizes are a few MiB. */
     CHECK(trex_default_brick(8) == 128 && trex_default_brick(16) == 128, "default brick");
     return t_done();

@@ -250,9 +250,63 @@ static int scan_plane(void *p, size_t z, unsigned worker)
     return 0;
 }
 
+struct pscan {
+    struct conv *c;
+    uint32_t chunk_rows, chunks;
+    unsigned char **buf; /* per worker */
+};
+
+/* Item i = (step, plane, row chunk); each worker reads its own rows. */
+static int scan_chunk(void *p, size_t i, unsigned worker)
+{
+    struct pscan *ps = p;
+    struct conv *c = ps->c;
+    if (cli_interrupted)
+        return -EINTR;
+    uint32_t y0 = (uint32_t)(i % ps->chunks) * ps->chunk_rows;
+    uint32_t z = (uint32_t)(i / ps->chunks % c->Z), t = (uint32_t)(i / ps->chunks / c->Z);
+    uint32_t ny = y0 + ps->chunk_rows > c->Y ? c->Y - y0 : ps->chunk_rows;
+    if (trex_source_read_rows(c->src, t, z, y0, ny, ps->buf[worker], &c->err[worker]) < 0)
+        return -EIO;
+    trex_range_scan(&c->ranges[worker], c->type, c->swap, ps->buf[worker], (size_t)ny * c->X);
+    return 0;
+}
+
 /* First pass: the finite range over all steps. */
 static int scan_range(struct conv *c, struct trex_range *out, struct trex_err *e)
 {
+    if (trex_source_seekable(c->src)) {
+        size_t row = (size_t)c->X * c->tsize;
+        struct pscan ps = {.c = c, .chunk_rows = (uint32_t)((1u << 20) / row)};
+        if (ps.chunk_rows < 1)
+            ps.chunk_rows = 1;
+        if (ps.chunk_rows > c->Y)
+            ps.chunk_rows = c->Y;
+        ps.chunks = (c->Y + ps.chunk_rows - 1) / ps.chunk_rows;
+        ps.buf = calloc(c->nt, sizeof *ps.buf);
+        int ok = ps.buf != NULL;
+        for (unsigned i = 0; ok && i < c->nt; i++)
+            ok = (ps.buf[i] = malloc(row * ps.chunk_rows)) != NULL;
+        int r = ok ? 0 : trex_err_set(e, -ENOMEM, "out of memory");
+        for (unsigned i = 0; i < c->nt; i++)
+            trex_range_init(&c->ranges[i]);
+        if (ok)
+            r = par_for(c->nt, (size_t)trex_source_steps(c->src) * c->Z * ps.chunks, scan_chunk,
+                        &ps);
+        if (r == -EIO)
+            for (unsigned i = 0; i < c->nt; i++)
+                if (c->err[i].msg[0]) {
+                    *e = c->err[i];
+                    break;
+                }
+        for (unsigned i = 0; ps.buf && i < c->nt; i++)
+            free(ps.buf[i]);
+        free(ps.buf);
+        trex_range_init(out);
+        for (unsigned i = 0; i < c->nt; i++)
+            trex_range_merge(out, &c->ranges[i]);
+        return r;
+    }
     size_t plane = (size_t)c->X * c->Y * c->tsize;
     uint32_t chunk = (uint32_t)((32u << 20) / plane);
     if (chunk < 1)
