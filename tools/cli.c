@@ -12,7 +12,7 @@
 #include <time.h>
 #include <unistd.h>
 
-volatile sig_atomic_t cli_interrupted;
+atomic_int cli_interrupted;
 
 int cli_error(const char *fmt, ...)
 {
@@ -150,7 +150,7 @@ int split_list(const char *s, char **out, int max)
 static void on_signal(int sig)
 {
     (void)sig;
-    cli_interrupted = 1;
+    atomic_store(&cli_interrupted, 1);
 }
 
 void cli_catch_signals(void)

@@ -4,6 +4,7 @@
 #define TREX_CLI_H
 
 #include <signal.h>
+#include <stdatomic.h>
 #include <stddef.h>
 #include <stdint.h>
 
@@ -29,8 +30,10 @@ int parse_range(const char *s, double *lo, double *hi);
 /* Splits "a,b,c" into at most max malloc'd strings; returns count or <0. */
 int split_list(const char *s, char **out, int max);
 
-/* SIGINT/SIGTERM set this; long loops poll it and unwind cleanly. */
-extern volatile sig_atomic_t cli_interrupted;
+/* SIGINT/SIGTERM set this; long loops (on any thread) poll it and unwind
+ * cleanly.  An atomic, not a volatile sig_atomic_t, because worker
+ * threads read it; lock-free atomics are async-signal-safe. */
+extern atomic_int cli_interrupted;
 void cli_catch_signals(void);
 
 double cli_now(void); /* CLOCK_MONOTONIC seconds */

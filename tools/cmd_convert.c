@@ -66,6 +66,7 @@ struct conv {
     int64_t *pool_z;          /* z held by each slot (-1: free) */
     unsigned char **pool;     /* X*Y codes each, in pool_mem */
     unsigned char *pool_mem;
+    size_t pool_bytes;
     unsigned char *raw;       /* one input plane */
     unsigned char *cur_q;     /* plane being quantized */
     uint32_t cur_z;
@@ -571,7 +572,8 @@ int cmd_convert(int argc, char **argv)
     cv.inf = calloc(g->nbricks, sizeof *cv.inf);
     int ok = cv.pool && cv.pool_z && cv.layer && cv.raw && cv.nan && cv.inf && cv.miss_z &&
              cv.miss_slot;
-    if (ok && (cv.pool_mem = trex_alloc_huge(plane_codes * cv.npool)))
+    cv.pool_bytes = plane_codes * cv.npool;
+    if (ok && (cv.pool_mem = trex_alloc_huge(cv.pool_bytes)))
         for (uint32_t i = 0; i < cv.npool; i++)
             cv.pool[i] = cv.pool_mem + plane_codes * i;
     ok = ok && cv.pool_mem;
@@ -651,8 +653,7 @@ int cmd_convert(int argc, char **argv)
 out:
     trex_writer_destroy(cv.w);
     trex_source_close(cv.src);
-    if (cv.g)
-        trex_free_huge(cv.pool_mem, (size_t)cv.X * cv.Y * cv.g->vbytes * cv.npool);
+    trex_free_huge(cv.pool_mem, cv.pool_bytes);
     for (unsigned i = 0; cv.rows && i < cv.nt; i++)
         free(cv.rows[i]);
     free(cv.rows);
