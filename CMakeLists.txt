@@ -29,6 +29,11 @@ find_package(PkgConfig REQUIRED)
 find_package(Threads REQUIRED)
 find_package(ZLIB REQUIRED)
 pkg_check_modules(XXHASH REQUIRED IMPORTED_TARGET libxxhash)
+pkg_check_modules(URING REQUIRED IMPORTED_TARGET liburing)
+find_library(AIO_LIB aio REQUIRED)
+find_library(NUMA_LIB numa REQUIRED)
+find_path(AIO_INC libaio.h REQUIRED)
+find_path(NUMA_INC numa.h REQUIRED)
 include(CheckSymbolExists)
 include(TestBigEndian)
 test_big_endian(TREX_BIG_ENDIAN)
@@ -39,12 +44,14 @@ endif()
 # ---- io: the brick store -------------------------------------------------
 add_library(trex_io STATIC
   io/util.c io/quant.c io/geom.c io/format.c io/store.c io/writer.c
-  io/nrrd.c io/source.c)
+  io/nrrd.c io/source.c io/reader.c io/backend_uring.c io/backend_aio.c io/backend_sync.c)
 target_include_directories(trex_io PUBLIC io)
 # The quantization loops are the hot path of convert; let them vectorize
 # (select-by-compare needs -fno-trapping-math; trex never reads FP flags).
 set_source_files_properties(io/quant.c PROPERTIES COMPILE_OPTIONS "-O3;-fno-trapping-math")
-target_link_libraries(trex_io PUBLIC PkgConfig::XXHASH ZLIB::ZLIB Threads::Threads m)
+target_include_directories(trex_io PRIVATE ${AIO_INC} ${NUMA_INC})
+target_link_libraries(trex_io PUBLIC PkgConfig::XXHASH PkgConfig::URING ${AIO_LIB} ${NUMA_LIB}
+  ZLIB::ZLIB Threads::Threads m)
 
 # ---- tools: the trex command ---------------------------------------------
 add_library(trex_cli STATIC tools/cli.c tools/store_cli.c tools/fields.c)

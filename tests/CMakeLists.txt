@@ -3,7 +3,7 @@
 function(trex_test name label timeout)
   add_executable(${name} ${name}.c)
   target_include_directories(${name} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
-  target_link_libraries(${name} PRIVATE trex_io ZLIB::ZLIB m)
+  target_link_libraries(${name} PRIVATE trex_io ZLIB::ZLIB Threads::Threads m)
   add_test(NAME ${name} COMMAND ${name} ${ARGN})
   set_tests_properties(${name} PROPERTIES LABELS "${label}" TIMEOUT ${timeout}
     SKIP_RETURN_CODE 77)
@@ -14,9 +14,8 @@ trex_test(test_quant quick 30)
 trex_test(test_format quick 30)
 trex_test(test_store io 120 $<TARGET_FILE:trex>)
 trex_test(test_roundtrip io 300 $<TARGET_FILE:trex>)
-if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/test_badinput.c)
-  trex_test(test_badinput io 300 $<TARGET_FILE:trex>)
-endif()
+trex_test(test_badinput io 300 $<TARGET_FILE:trex>)
+trex_test(test_reader io 300 $<TARGET_FILE:trex>)
 
 # Fuzz targets: libFuzzer needs clang.  Each runs for a bounded time.
 if(TREX_FUZZ)

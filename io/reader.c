@@ -1,0 +1,874 @@
+/* The streaming reader: striped readers into a ring of K+1 time steps.
+ *
+ * Threads and ordering.  One mutex (r->mu) guards the ring (slots, brick
+ * states, refs), the schedule and the statistics; one condition variable
+ * (r->cv) is broadcast whenever any of them changes.  Each stripe has one
+ * thread that owns its engine, its files, its request table and its
+ * in-flight payloads; it takes PENDING bricks of its stripe from the
+ * slots in the order the slots were given out (the schedule's order),
+ * reads them outside the lock, verifies the checksum outside the lock,
+ * and publishes READY or ERROR under the lock.  A slot's memory is
+ * reused only when the consumer is done with its step, no view of it is
+ * held and no read into it is in flight (done && !refs && !outstanding):
+ * that is what keeps the kernel from writing into memory a consumer is
+ * looking at.  A seek drops slots by bumping their generation; reads of
+ * an old generation are cancelled where the engine can, and their
+ * completions are discarded.  Destroy sets `stop`; each stripe thread
+ * cancels and drains what it has in flight, then exits. */
+#include "reader_priv.h"
+
+#include <errno.h>
+#include <numa.h>
+#include <pthread.h>
+#include <stdarg.h>
+#include <stdio.h>
+#include <string.h>
+#include <sys/resource.h>
+#include <xxhash.h>
+
+enum { B_IDLE, B_PENDING, B_INFLIGHT, B_READY, B_ERROR };
+
+struct rslot {
+    int64_t step;            /* -1: free */
+    uint64_t seq;            /* order given out */
+    uint32_t gen;
+    int done;                /* consumer finished, or dropped by a seek */
+    unsigned refs, outstanding;
+    uint8_t *state;          /* per brick */
+    int *err;                /* per brick: -errno of a failed read */
+    uint32_t *cursor;        /* per stripe: next brick index to look at */
+};
+
+struct payload {
+    int used, cancel_sent;
+    uint32_t slot, brick, gen;
+    uint64_t issued, total;  /* bytes handed to requests / to read */
+    unsigned parts;          /* requests in flight */
+    int err;
+    uint64_t file_off;
+    unsigned char *mem;
+};
+
+struct req {
+    int used;
+    unsigned pl;             /* payload index */
+    struct trex_io_req io;
+};
+
+struct stripe {
+    struct trex_reader *r;
+    unsigned idx;
+    pthread_t tid;
+    int started;
+    const struct trex_io_ops *ops;
+    void *eng;
+    int fixed, direct;
+    int *fds;                /* bricks idx, idx + S, ... */
+    uint32_t nb;
+    unsigned char *mem;      /* brick-major: brick i's K+1 slots at i*(K+1)*slot */
+    size_t mem_bytes;
+    struct iovec *iov;
+    unsigned niov;
+    uint32_t bricks_per_iov;
+    unsigned depth, npl, inflight;
+    struct payload *pl;
+    struct req *rq;
+    struct trex_io_cqe *cq;
+};
+
+struct trex_reader {
+    struct trex_store *s;
+    const struct trex_geom *g;
+    uint32_t steps, nstripes, nslots;
+    struct trex_reader_opts o;
+    pthread_mutex_t mu;
+    pthread_cond_t cv;
+    struct rslot *slot;
+    uint8_t *mask;           /* scratch for needed() */
+    uint64_t seqctr;
+    /* schedule */
+    int planned, end;
+    uint32_t cursor, lo, hi;
+    int dir, loop;
+    int stop;
+    struct stripe *st;
+    enum trex_engine engine;
+    int direct, fixed;
+    char notes[1024];
+    struct trex_reader_stats stats;
+};
+
+static const char *const engine_names[TREX_ENGINE_COUNT] = {"io_uring", "libaio", "pread"};
+static const struct trex_io_ops *const engine_ops[TREX_ENGINE_COUNT] = {
+    &trex_io_uring_ops, &trex_io_aio_ops, &trex_io_sync_ops};
+
+const char *trex_engine_name(enum trex_engine e)
+{
+    return (unsigned)e < TREX_ENGINE_COUNT ? engine_names[e] : "?";
+}
+
+int trex_engine_parse(const char *s, enum trex_engine *out)
+{
+    static const struct {
+        const char *n;
+        enum trex_engine e;
+    } t[] = {{"io_uring", TREX_ENGINE_URING}, {"uring", TREX_ENGINE_URING},
+             {"libaio", TREX_ENGINE_AIO},     {"aio", TREX_ENGINE_AIO},
+             {"pread", TREX_ENGINE_PREAD},    {"sync", TREX_ENGINE_PREAD},
+             {"psync", TREX_ENGINE_PREAD}};
+    for (size_t i = 0; i < sizeof t / sizeof t[0]; i++)
+        if (!strcmp(s, t[i].n)) {
+            *out = t[i].e;
+            return 0;
+        }
+    return -EINVAL;
+}
+
+static void add_note(struct trex_reader *r, const char *fmt, ...)
+    __attribute__((format(printf, 2, 3)));
+static void add_note(struct trex_reader *r, const char *fmt, ...)
+{
+    char line[256];
+    va_list ap;
+    va_start(ap, fmt);
+    vsnprintf(line, sizeof line, fmt, ap);
+    va_end(ap);
+    if (strstr(r->notes, line))
+        return; /* once */
+    size_t n = strlen(r->notes);
+    snprintf(r->notes + n, sizeof r->notes - n, "%s%s", n ? "\n" : "", line);
+}
+
+/* ---- the schedule (under mu) ------------------------------------------ */
+
+static int plan_next(const struct trex_reader *r, uint32_t t, uint32_t *out)
+{
+    if (r->dir > 0) {
+        if (t < r->hi) {
+            *out = t + 1;
+            return 1;
+        }
+    } else if (t > r->lo) {
+        *out = t - 1;
+        return 1;
+    }
+    if (!r->loop)
+        return 0;
+    *out = r->dir > 0 ? r->lo : r->hi;
+    return 1;
+}
+
+static struct rslot *slot_of(struct trex_reader *r, uint32_t step)
+{
+    for (uint32_t k = 0; k < r->nslots; k++)
+        if (r->slot[k].step == (int64_t)step)
+            return &r->slot[k];
+    return NULL;
+}
+
+static void try_free(struct rslot *sl)
+{
+    if (sl->step >= 0 && sl->done && !sl->refs && !sl->outstanding)
+        sl->step = -1;
+}
+
+/* Give free slots to the next steps of the schedule. */
+static void assign(struct trex_reader *r)
+{
+    const struct trex_geom *g = r->g;
+    while (r->planned && !r->end && !r->stop) {
+        uint32_t t = r->cursor;
+        if (slot_of(r, t))
+            break; /* still held from the previous lap */
+        struct rslot *sl = NULL;
+        for (uint32_t k = 0; k < r->nslots && !sl; k++)
+            if (r->slot[k].step < 0)
+                sl = &r->slot[k];
+        if (!sl)
+            break;
+        sl->step = t;
+        sl->seq = ++r->seqctr;
+        sl->gen++;
+        sl->done = 0;
+        sl->refs = 0;
+        sl->outstanding = 0;
+        if (r->o.needed) {
+            memset(r->mask, 0, g->nbricks);
+            r->o.needed(r->o.needed_ctx, t, r->mask);
+        } else {
+            memset(r->mask, 1, g->nbricks);
+        }
+        for (uint32_t b = 0; b < g->nbricks; b++) {
+            sl->state[b] = r->mask[b] ? B_PENDING : B_IDLE;
+            sl->err[b] = 0;
+        }
+        memset(sl->cursor, 0, r->nstripes * sizeof *sl->cursor);
+        unsigned held = 0;
+        for (uint32_t k = 0; k < r->nslots; k++)
+            held += r->slot[k].step >= 0;
+        if (held > r->stats.max_steps_held)
+            r->stats.max_steps_held = held;
+        if (!plan_next(r, t, &r->cursor))
+            r->end = 1;
+    }
+    pthread_cond_broadcast(&r->cv);
+}
+
+/* Drop a slot (seek): nothing more is started, in-flight reads are
+ * cancelled by their stripe threads, completions are ignored. */
+static void drop(struct trex_reader *r, struct rslot *sl)
+{
+    if (sl->step < 0 || sl->done)
+        return;
+    sl->done = 1;
+    sl->gen++;
+    for (uint32_t b = 0; b < r->g->nbricks; b++)
+        if (sl->state[b] == B_PENDING)
+            sl->state[b] = B_IDLE;
+    try_free(sl);
+}
+
+int trex_reader_schedule(struct trex_reader *r, uint32_t first, int dir, int loop, uint32_t lo,
+                         uint32_t hi)
+{
+    if (lo > hi || hi >= r->steps || first < lo || first > hi || (dir != 1 && dir != -1))
+        return -EINVAL;
+    pthread_mutex_lock(&r->mu);
+    r->planned = 1;
+    r->end = 0;
+    r->dir = dir;
+    r->loop = loop;
+    r->lo = lo;
+    r->hi = hi;
+    /* Keep the slots that hold what comes next, in order. */
+    uint8_t keep[256] = {0};
+    uint32_t c = first;
+    int more = 1;
+    for (uint32_t n = 0; more && n < r->nslots; n++) {
+        struct rslot *sl = slot_of(r, c);
+        if (!sl || sl->done)
+            break;
+        keep[sl - r->slot] = 1;
+        more = plan_next(r, c, &c);
+        if (more && c == first)
+            more = 0; /* the whole loop is in the ring */
+    }
+    r->cursor = c;
+    r->end = !more;
+    for (uint32_t k = 0; k < r->nslots; k++)
+        if (!keep[k])
+            drop(r, &r->slot[k]);
+    assign(r);
+    pthread_mutex_unlock(&r->mu);
+    return 0;
+}
+
+/* ---- consumer ---------------------------------------------------------- */
+
+/* Will `step` be given a slot later in the schedule? (under mu) */
+static int coming(const struct trex_reader *r, uint32_t step)
+{
+    if (!r->planned || r->end)
+        return 0;
+    uint32_t c = r->cursor;
+    for (uint32_t n = 0; n < r->steps; n++) {
+        if (c == step)
+            return 1;
+        if (!plan_next(r, c, &c) || c == r->cursor)
+            return 0;
+    }
+    return 0;
+}
+
+int trex_reader_acquire(struct trex_reader *r, uint32_t step, uint32_t brick, int flags,
+                        struct trex_brick_view *v, struct trex_err *e)
+{
+    const struct trex_geom *g = r->g;
+    if (step >= r->steps || brick >= g->nbricks)
+        return trex_err_set(e, -ERANGE, "step %u brick %u out of range", step, brick);
+    pthread_mutex_lock(&r->mu);
+    int rc;
+    for (;;) {
+        struct rslot *sl = slot_of(r, step);
+        if (sl && !sl->done) {
+            uint8_t st = sl->state[brick];
+            if (st == B_READY) {
+                sl->refs++;
+                unsigned k = (unsigned)(sl - r->slot);
+                struct stripe *sp = &r->st[brick % r->nstripes];
+                uint32_t i = brick / r->nstripes;
+                v->data = sp->mem + ((size_t)i * r->nslots + k) * g->slot_bytes;
+                for (int a = 0; a < 3; a++)
+                    v->dims[a] = g->sdims[a];
+                v->stride[0] = g->vbytes;
+                v->stride[1] = (size_t)g->vbytes * g->sdims[0];
+                v->stride[2] = v->stride[1] * g->sdims[1];
+                v->ghost = g->ghost;
+                v->vbytes = g->vbytes;
+                v->step = step;
+                v->brick = brick;
+                trex_geom_brick_box(g, brick, v->lo, v->hi);
+                v->slot_ = k;
+                rc = 0;
+                break;
+            }
+            if (st == B_IDLE) {
+                rc = trex_err_set(e, -ENODATA, "step %u brick %u was not asked for", step, brick);
+                break;
+            }
+            if (st == B_ERROR) {
+                int err = sl->err[brick];
+                rc = trex_err_set(e, err, "%s: step %u brick %u: %s",
+                                  trex_store_brick_path(r->s, brick), step, brick,
+                                  err == -EBADMSG ? "checksum mismatch"
+                                                  : strerror(-err));
+                break;
+            }
+        } else if (!coming(r, step) || r->stop) {
+            rc = trex_err_set(e, -ENOENT, "step %u is not coming in the schedule", step);
+            break;
+        }
+        if (flags & TREX_NONBLOCK) {
+            rc = -EAGAIN;
+            break;
+        }
+        pthread_cond_wait(&r->cv, &r->mu);
+    }
+    pthread_mutex_unlock(&r->mu);
+    return rc;
+}
+
+void trex_reader_release(struct trex_reader *r, const struct trex_brick_view *v)
+{
+    pthread_mutex_lock(&r->mu);
+    struct rslot *sl = &r->slot[v->slot_];
+    if (sl->refs && sl->step == (int64_t)v->step) {
+        sl->refs--;
+        try_free(sl);
+        assign(r);
+    }
+    pthread_mutex_unlock(&r->mu);
+}
+
+void trex_reader_step_done(struct trex_reader *r, uint32_t step)
+{
+    pthread_mutex_lock(&r->mu);
+    struct rslot *sl = slot_of(r, step);
+    if (sl && !sl->done) {
+        sl->done = 1;
+        for (uint32_t b = 0; b < r->g->nbricks; b++)
+            if (sl->state[b] == B_PENDING)
+                sl->state[b] = B_IDLE;
+        try_free(sl);
+        assign(r);
+    }
+    pthread_mutex_unlock(&r->mu);
+}
+
+void trex_reader_stats(struct trex_reader *r, struct trex_reader_stats *st)
+{
+    pthread_mutex_lock(&r->mu);
+    *st = r->stats;
+    pthread_mutex_unlock(&r->mu);
+}
+
+const char *trex_reader_notes(const struct trex_reader *r) { return r->notes; }
+enum trex_engine trex_reader_engine(const struct trex_reader *r) { return r->engine; }
+int trex_reader_direct(const struct trex_reader *r) { return r->direct; }
+int trex_reader_fixed(const struct trex_reader *r) { return r->fixed; }
+
+/* ---- stripe threads ------------------------------------------------------ */
+
+/* Next PENDING brick of this stripe, earliest slot first (under mu). */
+static int take_pending(struct trex_reader *r, struct stripe *sp, uint32_t *slot, uint32_t *brick)
+{
+    struct rslot *best = NULL;
+    for (uint32_t k = 0; k < r->nslots; k++) {
+        struct rslot *sl = &r->slot[k];
+        if (sl->step < 0 || sl->done || sl->cursor[sp->idx] >= sp->nb)
+            continue;
+        if (!best || sl->seq < best->seq)
+            best = sl;
+    }
+    while (best) {
+        uint32_t *c = &best->cursor[sp->idx];
+        while (*c < sp->nb) {
+            uint32_t b = *c * r->nstripes + sp->idx;
+            (*c)++;
+            if (best->state[b] == B_PENDING) {
+                best->state[b] = B_INFLIGHT;
+                best->outstanding++;
+                *slot = (uint32_t)(best - r->slot);
+                *brick = b;
+                return 1;
+            }
+        }
+        /* this slot has nothing more for us; look at the next one */
+        struct rslot *next = NULL;
+        for (uint32_t k = 0; k < r->nslots; k++) {
+            struct rslot *sl = &r->slot[k];
+            if (sl->step < 0 || sl->done || sl->cursor[sp->idx] >= sp->nb)
+                continue;
+            if (!next || sl->seq < next->seq)
+                next = sl;
+        }
+        best = next;
+    }
+    return 0;
+}
+
+static void finish_payload(struct trex_reader *r, struct stripe *sp, struct payload *p)
+{
+    const struct trex_geom *g = r->g;
+    int err = p->err;
+    pthread_mutex_lock(&r->mu);
+    struct rslot *sl = &r->slot[p->slot];
+    int current = sl->gen == p->gen && !sl->done;
+    int64_t step = sl->step;
+    pthread_mutex_unlock(&r->mu);
+    if (current && !err && !r->o.no_verify &&
+        XXH3_64bits(p->mem, g->payload_bytes) !=
+            trex_store_rec(r->s, (uint32_t)step, p->brick)->checksum)
+        err = -EBADMSG;
+    pthread_mutex_lock(&r->mu);
+    if (sl->gen == p->gen && !sl->done) {
+        sl->state[p->brick] = err ? B_ERROR : B_READY;
+        sl->err[p->brick] = err;
+        if (err)
+            r->stats.errors++;
+        else
+            r->stats.bytes += g->payload_bytes;
+    } else {
+        r->stats.cancelled++;
+    }
+    sl->outstanding--;
+    try_free(sl);
+    assign(r);
+    pthread_mutex_unlock(&r->mu);
+    p->used = 0;
+    (void)sp;
+}
+
+static void *stripe_thread(void *arg)
+{
+    struct stripe *sp = arg;
+    struct trex_reader *r = sp->r;
+    const struct trex_geom *g = r->g;
+    char name[16];
+    snprintf(name, sizeof name, "trex-read-%u", sp->idx);
+    pthread_setname_np(pthread_self(), name);
+    uint32_t rq_bytes = r->o.request_bytes;
+    struct trex_io_req batch[64];
+    pthread_mutex_lock(&r->mu);
+    for (;;) {
+        /* 1. new payloads */
+        for (unsigned i = 0; i < sp->npl && !r->stop; i++) {
+            struct payload *p = &sp->pl[i];
+            uint32_t k, b;
+            if (p->used || !take_pending(r, sp, &k, &b))
+                continue;
+            struct rslot *sl = &r->slot[k];
+            *p = (struct payload){.used = 1, .slot = k, .brick = b, .gen = sl->gen,
+                                  .total = g->slot_bytes,
+                                  .file_off = trex_store_payload_offset(r->s, (uint32_t)sl->step),
+                                  .mem = sp->mem + ((size_t)(b / r->nstripes) * r->nslots + k) *
+                                                       g->slot_bytes};
+        }
+        /* 2. payloads of dropped slots: stop issuing, cancel what flies */
+        for (unsigned i = 0; i < sp->npl; i++) {
+            struct payload *p = &sp->pl[i];
+            if (!p->used)
+                continue;
+            struct rslot *sl = &r->slot[p->slot];
+            if ((sl->gen != p->gen || sl->done || r->stop) && !p->cancel_sent) {
+                p->cancel_sent = 1;
+                p->issued = p->total; /* issue no more parts */
+                if (sp->ops->cancel)
+                    for (unsigned q = 0; q < sp->depth; q++)
+                        if (sp->rq[q].used && sp->rq[q].pl == i)
+                            sp->ops->cancel(sp->eng, q);
+            }
+        }
+        int idle = sp->inflight == 0;
+        int any = 0;
+        for (unsigned i = 0; i < sp->npl && !any; i++)
+            any = sp->pl[i].used;
+        if (idle && !any) {
+            if (r->stop)
+                break;
+            pthread_cond_wait(&r->cv, &r->mu);
+            continue;
+        }
+        pthread_mutex_unlock(&r->mu);
+
+        /* 3. requests for the payloads' remaining bytes */
+        unsigned nb = 0;
+        for (unsigned i = 0; i < sp->npl; i++) {
+            struct payload *p = &sp->pl[i];
+            while (p->used && p->issued < p->total && sp->inflight + nb < sp->depth && nb < 64) {
+                unsigned q = 0;
+                while (sp->rq[q].used)
+                    q++;
+                uint64_t len = p->total - p->issued < rq_bytes ? p->total - p->issued : rq_bytes;
+                struct req *rqp = &sp->rq[q];
+                rqp->used = 1;
+                rqp->pl = i;
+                rqp->io = (struct trex_io_req){
+                    .tag = q, .file = p->brick / r->nstripes, .buf = p->mem + p->issued,
+                    .off = p->file_off + p->issued, .len = (uint32_t)len,
+                    .buf_index = sp->fixed ? (int)((p->brick / r->nstripes) / sp->bricks_per_iov)
+                                           : -1};
+                batch[nb++] = rqp->io;
+                p->issued += len;
+                p->parts++;
+            }
+        }
+        if (nb) {
+            int s = sp->ops->submit(sp->eng, batch, nb);
+            if (s < 0) {
+                /* the engine took none: fail those payloads */
+                for (unsigned j = 0; j < nb; j++) {
+                    struct req *rqp = &sp->rq[batch[j].tag];
+                    struct payload *p = &sp->pl[rqp->pl];
+                    if (!p->err)
+                        p->err = s;
+                    p->parts--;
+                    rqp->used = 0;
+                }
+            } else {
+                sp->inflight += nb;
+            }
+        }
+        /* payloads that failed at submit with nothing in flight */
+        for (unsigned i = 0; i < sp->npl; i++) {
+            struct payload *p = &sp->pl[i];
+            if (p->used && !p->parts && (p->err || p->issued >= p->total) &&
+                (p->err || p->cancel_sent))
+                finish_payload(r, sp, p);
+        }
+
+        /* 4. completions */
+        if (sp->inflight) {
+            int n = sp->ops->reap(sp->eng, sp->cq, 1, sp->depth);
+            pthread_mutex_lock(&r->mu);
+            r->stats.inflight_sum += sp->inflight;
+            r->stats.inflight_samples++;
+            r->stats.requests += n > 0 ? (unsigned)n : 0;
+            pthread_mutex_unlock(&r->mu);
+            for (int j = 0; j < n; j++) {
+                struct req *rqp = &sp->rq[sp->cq[j].tag];
+                struct payload *p = &sp->pl[rqp->pl];
+                int32_t res = sp->cq[j].res;
+                if ((res == -EAGAIN || res == -EINTR) && !p->cancel_sent) {
+                    if (sp->ops->submit(sp->eng, &rqp->io, 1) == 0) {
+                        pthread_mutex_lock(&r->mu);
+                        r->stats.resubmits++;
+                        pthread_mutex_unlock(&r->mu);
+                        continue;
+                    }
+                    res = -EIO;
+                }
+                if (res > 0 && (uint32_t)res < rqp->io.len && !p->cancel_sent) {
+                    /* short read: ask for the rest */
+                    rqp->io.buf = (unsigned char *)rqp->io.buf + res;
+                    rqp->io.off += (uint32_t)res;
+                    rqp->io.len -= (uint32_t)res;
+                    if (sp->ops->submit(sp->eng, &rqp->io, 1) == 0) {
+                        pthread_mutex_lock(&r->mu);
+                        r->stats.resubmits++;
+                        pthread_mutex_unlock(&r->mu);
+                        continue;
+                    }
+                    res = -EIO;
+                }
+                sp->inflight--;
+                rqp->used = 0;
+                p->parts--;
+                if (res == 0)
+                    res = -ENODATA; /* end of file inside a payload */
+                if (res < 0 && !p->err)
+                    p->err = res;
+                if (!p->parts && (p->issued >= p->total || p->err)) {
+                    if (p->err)
+                        p->issued = p->total;
+                    finish_payload(r, sp, p);
+                }
+            }
+            if (n < 0) {
+                /* the engine is broken: fail everything in flight */
+                for (unsigned q = 0; q < sp->depth; q++)
+                    if (sp->rq[q].used) {
+                        struct payload *p = &sp->pl[sp->rq[q].pl];
+                        sp->rq[q].used = 0;
+                        sp->inflight--;
+                        if (!p->err)
+                            p->err = n;
+                        if (!--p->parts)
+                            finish_payload(r, sp, p);
+                    }
+            }
+        }
+        pthread_mutex_lock(&r->mu);
+    }
+    pthread_mutex_unlock(&r->mu);
+    return NULL;
+}
+
+/* ---- setup ----------------------------------------------------------------- */
+
+static int unavailable(int err)
+{
+    return err == -ENOSYS || err == -EPERM || err == -EOPNOTSUPP || err == -EACCES ||
+           err == -EINVAL;
+}
+
+static int open_stripe_files(struct trex_reader *r, struct stripe *sp, int direct,
+                             struct trex_err *e)
+{
+    for (uint32_t i = 0; i < sp->nb; i++) {
+        uint32_t b = i * r->nstripes + sp->idx;
+        const char *p = trex_store_brick_path(r->s, b);
+        int fd = open(p, O_RDONLY | O_CLOEXEC | (direct ? O_DIRECT : 0));
+        if (fd < 0) {
+            int err = errno;
+            if (direct && err == EINVAL)
+                return 1; /* no O_DIRECT here */
+            return trex_err_set(e, -err, "%s: cannot open: %s", p, strerror(err));
+        }
+        sp->fds[i] = fd;
+    }
+    if (direct && sp->nb) {
+        /* Some file systems accept O_DIRECT at open and refuse the read. */
+        void *probe;
+        if (posix_memalign(&probe, TREX_ALIGN, TREX_ALIGN) != 0)
+            return trex_err_set(e, -ENOMEM, "out of memory");
+        ssize_t got = pread(sp->fds[0], probe, TREX_ALIGN, 0);
+        int err = got < 0 ? errno : 0;
+        free(probe);
+        if (got < 0 && err == EINVAL)
+            return 1;
+    }
+    return 0;
+}
+
+static void close_stripe_files(struct stripe *sp)
+{
+    for (uint32_t i = 0; i < sp->nb; i++)
+        if (sp->fds[i] >= 0) {
+            close(sp->fds[i]);
+            sp->fds[i] = -1;
+        }
+}
+
+void trex_reader_destroy(struct trex_reader *r)
+{
+    if (!r)
+        return;
+    if (r->st) {
+        pthread_mutex_lock(&r->mu);
+        r->stop = 1;
+        pthread_cond_broadcast(&r->cv);
+        pthread_mutex_unlock(&r->mu);
+        for (uint32_t i = 0; i < r->nstripes; i++)
+            if (r->st[i].started)
+                pthread_join(r->st[i].tid, NULL);
+        for (uint32_t i = 0; i < r->nstripes; i++) {
+            struct stripe *sp = &r->st[i];
+            if (sp->eng)
+                sp->ops->exit(sp->eng);
+            if (sp->fds)
+                close_stripe_files(sp);
+            free(sp->fds);
+            free(sp->iov);
+            free(sp->pl);
+            free(sp->rq);
+            free(sp->cq);
+            trex_free_huge(sp->mem, sp->mem_bytes);
+        }
+        free(r->st);
+        pthread_mutex_destroy(&r->mu);
+        pthread_cond_destroy(&r->cv);
+    }
+    for (uint32_t k = 0; r->slot && k < r->nslots; k++) {
+        free(r->slot[k].state);
+        free(r->slot[k].err);
+        free(r->slot[k].cursor);
+    }
+    free(r->slot);
+    free(r->mask);
+    free(r);
+}
+
+static int setup_stripe(struct trex_reader *r, struct stripe *sp, struct trex_err *e)
+{
+    const struct trex_geom *g = r->g;
+    sp->r = r;
+    sp->nb = g->nbricks / r->nstripes + (sp->idx < g->nbricks % r->nstripes);
+    sp->fds = malloc((sp->nb ? sp->nb : 1) * sizeof *sp->fds);
+    if (!sp->fds)
+        return trex_err_set(e, -ENOMEM, "out of memory");
+    for (uint32_t i = 0; i < sp->nb; i++)
+        sp->fds[i] = -1;
+    /* slot memory: brick-major, so each brick's K+1 slots are one range */
+    size_t per_brick = (size_t)g->slot_bytes * r->nslots;
+    sp->mem_bytes = per_brick * (sp->nb ? sp->nb : 1);
+    sp->mem = trex_alloc_huge(sp->mem_bytes);
+    if (!sp->mem)
+        return trex_err_set(e, -ENOMEM, "out of memory for %zu bytes of slot memory",
+                            sp->mem_bytes);
+    if (r->o.brick_node && numa_available() >= 0 && numa_num_configured_nodes() > 1)
+        for (uint32_t i = 0; i < sp->nb; i++) {
+            int node = r->o.brick_node(r->o.node_ctx, i * r->nstripes + sp->idx);
+            if (node >= 0)
+                numa_tonode_memory(sp->mem + i * per_brick, per_brick, node);
+        }
+    /* files, with O_DIRECT unless refused */
+    sp->direct = !r->o.buffered;
+    int o = open_stripe_files(r, sp, sp->direct, e);
+    if (o < 0)
+        return o;
+    if (o == 1) {
+        close_stripe_files(sp);
+        sp->direct = 0;
+        add_note(r, "%s: the file system refuses O_DIRECT; reading through the page cache",
+                 trex_store_brick_path(r->s, sp->idx));
+        if ((o = open_stripe_files(r, sp, 0, e)) < 0)
+            return o;
+    }
+    /* registered buffers: <= 1 GiB each, on brick boundaries */
+    sp->bricks_per_iov = (uint32_t)((1ull << 30) / per_brick);
+    if (!r->o.no_fixed && sp->bricks_per_iov > 0 && sp->nb) {
+        sp->niov = (sp->nb + sp->bricks_per_iov - 1) / sp->bricks_per_iov;
+        sp->iov = calloc(sp->niov, sizeof *sp->iov);
+        if (!sp->iov)
+            return trex_err_set(e, -ENOMEM, "out of memory");
+        for (unsigned i = 0; i < sp->niov; i++) {
+            uint32_t n = sp->nb - i * sp->bricks_per_iov;
+            if (n > sp->bricks_per_iov)
+                n = sp->bricks_per_iov;
+            sp->iov[i].iov_base = sp->mem + (size_t)i * sp->bricks_per_iov * per_brick;
+            sp->iov[i].iov_len = n * per_brick;
+        }
+    }
+    sp->depth = r->o.queue_depth;
+    sp->npl = sp->depth; /* at most one request per payload each, or more parts */
+    sp->pl = calloc(sp->npl, sizeof *sp->pl);
+    sp->rq = calloc(sp->depth, sizeof *sp->rq);
+    sp->cq = calloc(sp->depth, sizeof *sp->cq);
+    if (!sp->pl || !sp->rq || !sp->cq)
+        return trex_err_set(e, -ENOMEM, "out of memory");
+    /* the engine, falling back down the chain */
+    struct trex_io_params prm = {.fds = sp->fds, .nfds = sp->nb, .depth = sp->depth,
+                                 .bufs = sp->iov, .nbufs = sp->niov};
+    if (r->o.engine_ops) {
+        const char *why = NULL;
+        sp->ops = r->o.engine_ops;
+        int rc = sp->ops->init(&sp->eng, &prm, &sp->fixed, &why);
+        if (rc < 0)
+            return trex_err_set(e, rc, "%s engine: %s", sp->ops->name, strerror(-rc));
+        return 0;
+    }
+    for (int k = r->o.engine; k < TREX_ENGINE_COUNT; k++) {
+        const char *why = NULL;
+        int rc = engine_ops[k]->init(&sp->eng, &prm, &sp->fixed, &why);
+        if (rc == 0) {
+            sp->ops = engine_ops[k];
+            if (k != (int)r->o.engine)
+                r->engine = (enum trex_engine)k;
+            if (prm.nbufs && !sp->fixed && k == TREX_ENGINE_URING)
+                add_note(r, "io_uring: %s; using plain reads",
+                         why ? why : "cannot register buffers");
+            return 0;
+        }
+        sp->eng = NULL;
+        if (!unavailable(rc) || k == TREX_ENGINE_PREAD)
+            return trex_err_set(e, rc, "%s: %s%s%s", engine_names[k], why ? why : "",
+                                why ? ": " : "", strerror(-rc));
+        add_note(r, "%s is unavailable (%s%s%s); using %s", engine_names[k], why ? why : "",
+                 why ? ": " : "", strerror(-rc), engine_names[k + 1]);
+    }
+    return trex_err_set(e, -ENOSYS, "no I/O engine");
+}
+
+int trex_reader_create(struct trex_store *s, const struct trex_reader_opts *o,
+                       struct trex_reader **out, struct trex_err *e)
+{
+    *out = NULL;
+    struct trex_reader *r = calloc(1, sizeof *r);
+    if (!r)
+        return trex_err_set(e, -ENOMEM, "out of memory");
+    r->s = s;
+    r->g = trex_store_geom(s);
+    const struct trex_manifest *m = trex_store_manifest(s);
+    r->steps = m->steps;
+    r->nstripes = m->nstripes;
+    if (o)
+        r->o = *o;
+    if ((unsigned)r->o.engine >= TREX_ENGINE_COUNT)
+        r->o.engine = TREX_ENGINE_URING;
+    if (!r->o.ring_steps)
+        r->o.ring_steps = 2;
+    if (!r->o.queue_depth)
+        r->o.queue_depth = 16;
+    if (!r->o.request_bytes)
+        r->o.request_bytes = 1u << 20;
+    int rc;
+    if (r->o.ring_steps > 255 || r->o.queue_depth > 4096 || r->o.request_bytes % TREX_ALIGN) {
+        rc = trex_err_set(e, -EINVAL,
+                          "reader: ring of %u steps, queue depth %u or request size %u is "
+                          "out of range",
+                          r->o.ring_steps, r->o.queue_depth, r->o.request_bytes);
+        goto fail;
+    }
+    r->nslots = r->o.ring_steps + 1;
+    r->engine = r->o.engine;
+    const struct trex_geom *g = r->g;
+    r->slot = calloc(r->nslots, sizeof *r->slot);
+    r->mask = malloc(g->nbricks);
+    if (!r->slot || !r->mask) {
+        rc = trex_err_set(e, -ENOMEM, "out of memory");
+        goto fail;
+    }
+    for (uint32_t k = 0; k < r->nslots; k++) {
+        struct rslot *sl = &r->slot[k];
+        sl->step = -1;
+        sl->state = calloc(g->nbricks, 1);
+        sl->err = calloc(g->nbricks, sizeof *sl->err);
+        sl->cursor = calloc(r->nstripes, sizeof *sl->cursor);
+        if (!sl->state || !sl->err || !sl->cursor) {
+            rc = trex_err_set(e, -ENOMEM, "out of memory");
+            goto fail;
+        }
+    }
+    pthread_mutex_init(&r->mu, NULL);
+    pthread_cond_init(&r->cv, NULL);
+    r->st = calloc(r->nstripes, sizeof *r->st);
+    if (!r->st) {
+        pthread_mutex_destroy(&r->mu);
+        pthread_cond_destroy(&r->cv);
+        rc = trex_err_set(e, -ENOMEM, "out of memory");
+        goto fail;
+    }
+    r->direct = 1;
+    r->fixed = 1;
+    for (uint32_t i = 0; i < r->nstripes; i++) {
+        r->st[i].idx = i;
+        if ((rc = setup_stripe(r, &r->st[i], e)) < 0)
+            goto fail;
+        r->direct &= r->st[i].direct;
+        r->fixed &= r->st[i].fixed;
+    }
+    for (uint32_t i = 0; i < r->nstripes; i++) {
+        int t = pthread_create(&r->st[i].tid, NULL, stripe_thread, &r->st[i]);
+        if (t) {
+            rc = trex_err_set(e, -t, "cannot start reader threads: %s", strerror(t));
+            goto fail;
+        }
+        r->st[i].started = 1;
+    }
+    *out = r;
+    return 0;
+fail:
+    trex_reader_destroy(r);
+    return rc;
+}

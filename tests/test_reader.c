@@ -1,0 +1,269 @@
+/* The streaming reader: every engine x {direct, buffered} returns the
+ * bytes of a plain synchronous read for every (step, brick); needed
+ * bricks only are read; playback forward, backward, looping and seeking;
+ * the ring never holds more than K+1 steps. */
+#include "harness.h"
+#include "trex_io.h"
+
+#include <pthread.h>
+#include <stdatomic.h>
+#include <xxhash.h>
+
+static const char *trex;
+
+static void needed_even(void *ctx, uint32_t step, uint8_t *mask)
+{
+    const struct trex_geom *g = ctx;
+    for (uint32_t b = 0; b < g->nbricks; b++)
+        mask[b] = (b + step) % 2 == 0;
+}
+
+static void play_all(struct trex_store *s, enum trex_engine eng, int buffered, unsigned qd,
+                     uint32_t rq, int dir)
+{
+    const struct trex_geom *g = trex_store_geom(s);
+    uint32_t steps = trex_store_manifest(s)->steps;
+    struct trex_reader_opts o = {.engine = eng, .buffered = buffered, .queue_depth = qd,
+                                 .request_bytes = rq};
+    struct trex_reader *r;
+    struct trex_err e;
+    REQUIRE(trex_reader_create(s, &o, &r, &e) == 0, "create: %s", e.msg);
+    CHECK(trex_reader_engine(r) == eng, "%s: fell back to %s (%s)", trex_engine_name(eng),
+          trex_engine_name(trex_reader_engine(r)), trex_reader_notes(r));
+    CHECK(trex_reader_direct(r) == !buffered || strstr(trex_reader_notes(r), "O_DIRECT"),
+          "direct flag");
+    REQUIRE(trex_reader_schedule(r, dir > 0 ? 0 : steps - 1, dir, 0, 0, steps - 1) == 0,
+            "schedule");
+    void *ref = malloc(g->payload_bytes);
+    size_t bad = 0;
+    for (uint32_t n = 0; n < steps; n++) {
+        uint32_t t = dir > 0 ? n : steps - 1 - n;
+        for (uint32_t b = 0; b < g->nbricks; b++) {
+            struct trex_brick_view v;
+            int rc = trex_reader_acquire(r, t, b, 0, &v, &e);
+            CHECK(rc == 0, "acquire %u/%u: %s", t, b, e.msg);
+            if (rc)
+                continue;
+            REQUIRE(trex_store_read(s, t, b, ref, 1, &e) == 0, "%s", e.msg);
+            if (memcmp(v.data, ref, g->payload_bytes) && bad++ < 3)
+                CHECK(0, "%s %s: step %u brick %u differs", trex_engine_name(eng),
+                      buffered ? "buffered" : "direct", t, b);
+            CHECK(v.step == t && v.brick == b && v.dims[0] == g->sdims[0] &&
+                      v.stride[2] == (size_t)g->vbytes * g->sdims[0] * g->sdims[1],
+                  "view fields");
+            trex_reader_release(r, &v);
+        }
+        trex_reader_step_done(r, t);
+    }
+    struct trex_brick_view v;
+    CHECK(trex_reader_acquire(r, dir > 0 ? 0 : steps - 1, 0, 0, &v, &e) == -ENOENT,
+          "past the end");
+    struct trex_reader_stats st;
+    trex_reader_stats(r, &st);
+    CHECK(st.bytes == (uint64_t)steps * g->nbricks * g->payload_bytes, "bytes %llu",
+          (unsigned long long)st.bytes);
+    CHECK(st.max_steps_held <= 3, "ring held %u steps", st.max_steps_held);
+    CHECK(st.errors == 0, "errors");
+    free(ref);
+    trex_reader_destroy(r);
+}
+
+/* Only the needed bricks are read, and asking for another is -ENODATA. */
+static void needed_only(struct trex_store *s)
+{
+    const struct trex_geom *g = trex_store_geom(s);
+    uint32_t steps = trex_store_manifest(s)->steps;
+    struct trex_reader_opts o = {.needed = needed_even, .needed_ctx = (void *)g};
+    struct trex_reader *r;
+    struct trex_err e;
+    REQUIRE(trex_reader_create(s, &o, &r, &e) == 0, "%s", e.msg);
+    trex_reader_schedule(r, 0, 1, 0, 0, steps - 1);
+    uint64_t want = 0;
+    for (uint32_t t = 0; t < steps; t++) {
+        for (uint32_t b = 0; b < g->nbricks; b++) {
+            struct trex_brick_view v;
+            int rc = trex_reader_acquire(r, t, b, 0, &v, &e);
+            if ((b + t) % 2 == 0) {
+                CHECK(rc == 0, "needed %u/%u: %s", t, b, e.msg);
+                if (rc == 0) {
+                    CHECK(XXH3_64bits(v.data, g->payload_bytes) == trex_store_rec(s, t, b)->checksum,
+                          "data");
+                    trex_reader_release(r, &v);
+                }
+                want += g->payload_bytes;
+            } else {
+                CHECK(rc == -ENODATA, "unneeded %u/%u gave %d", t, b, rc);
+            }
+        }
+        trex_reader_step_done(r, t);
+    }
+    struct trex_reader_stats st;
+    trex_reader_stats(r, &st);
+    CHECK(st.bytes == want, "read %llu bytes, wanted %llu", (unsigned long long)st.bytes,
+          (unsigned long long)want);
+    trex_reader_destroy(r);
+}
+
+/* Several consumer threads, random acquire/release, seeks and direction
+ * changes: every view holds the right payload, the ring holds <= K+1. */
+struct stress {
+    struct trex_store *s;
+    struct trex_reader *r;
+    uint32_t steps, nbricks, ring;
+    uint64_t seed;
+    int id;
+    size_t checked, bad;
+    _Atomic uint32_t *playhead;
+    _Atomic int *dir;
+};
+
+static uint32_t wrap(int64_t t, uint32_t n)
+{
+    return (uint32_t)(((t % n) + n) % n);
+}
+
+/* Thread 0 moves a playhead (and now and then seeks and turns around);
+ * all threads read random bricks of the steps just ahead of it. */
+static void *stress_thread(void *p)
+{
+    struct stress *c = p;
+    const struct trex_geom *g = trex_store_geom(c->s);
+    for (int i = 0; i < 600; i++) {
+        int d = atomic_load(c->dir);
+        uint32_t head = atomic_load(c->playhead);
+        uint32_t t = wrap((int64_t)head + d * (int64_t)(t_rand(&c->seed) % (c->ring + 1)), c->steps);
+        uint32_t b = (uint32_t)(t_rand(&c->seed) % c->nbricks);
+        struct trex_brick_view v;
+        struct trex_err e;
+        int rc = -EAGAIN;
+        for (int k = 0; k < 400 && rc == -EAGAIN; k++) {
+            rc = trex_reader_acquire(c->r, t, b, TREX_NONBLOCK, &v, &e);
+            if (rc == -EAGAIN)
+                usleep(50);
+        }
+        if (rc == 0) {
+            if (v.step != t || v.brick != b ||
+                XXH3_64bits(v.data, g->payload_bytes) != trex_store_rec(c->s, t, b)->checksum)
+                c->bad++;
+            c->checked++;
+            if (t_rand(&c->seed) % 4 == 0)
+                usleep(100);
+            trex_reader_release(c->r, &v);
+        }
+        if (c->id != 0)
+            continue;
+        uint64_t x = t_rand(&c->seed) % 100;
+        if (x < 3) {
+            uint32_t nh = (uint32_t)(t_rand(&c->seed) % c->steps);
+            int nd = t_rand(&c->seed) % 2 ? 1 : -1;
+            atomic_store(c->dir, nd);
+            atomic_store(c->playhead, nh);
+            trex_reader_schedule(c->r, nh, nd, 1, 0, c->steps - 1);
+        } else if (x < 10) {
+            trex_reader_step_done(c->r, head);
+            atomic_store(c->playhead, wrap((int64_t)head + d, c->steps));
+        }
+    }
+    return NULL;
+}
+
+static void stress(struct trex_store *s, unsigned ring)
+{
+    const struct trex_geom *g = trex_store_geom(s);
+    uint32_t steps = trex_store_manifest(s)->steps;
+    struct trex_reader_opts o = {.ring_steps = ring, .queue_depth = 4, .request_bytes = 8192};
+    struct trex_reader *r;
+    struct trex_err e;
+    REQUIRE(trex_reader_create(s, &o, &r, &e) == 0, "%s", e.msg);
+    trex_reader_schedule(r, 0, 1, 1, 0, steps - 1);
+    struct stress c[4];
+    pthread_t tid[4];
+    uint64_t seed = 1000 + ring;
+    if (getenv("TREX_SEED"))
+        seed = strtoull(getenv("TREX_SEED"), NULL, 10);
+    fprintf(stderr, "stress: ring %u seed %llu\n", ring, (unsigned long long)seed);
+    _Atomic uint32_t head = 0;
+    _Atomic int dir = 1;
+    for (int i = 0; i < 4; i++) {
+        c[i] = (struct stress){.s = s, .r = r, .steps = steps, .nbricks = g->nbricks,
+                               .ring = ring, .seed = seed * 7 + (uint64_t)i, .id = i,
+                               .playhead = &head, .dir = &dir};
+        pthread_create(&tid[i], NULL, stress_thread, &c[i]);
+    }
+    size_t checked = 0;
+    for (int i = 0; i < 4; i++) {
+        pthread_join(tid[i], NULL);
+        CHECK(c[i].bad == 0, "thread %d saw %zu wrong views", i, c[i].bad);
+        checked += c[i].checked;
+    }
+    struct trex_reader_stats st;
+    trex_reader_stats(r, &st);
+    CHECK(st.max_steps_held <= ring + 1, "ring of %u held %u steps", ring + 1, st.max_steps_held);
+    CHECK(checked > 600, "only %zu views were ready", checked);
+    fprintf(stderr, "stress: %zu views checked, %llu cancelled\n", checked,
+            (unsigned long long)st.cancelled);
+    trex_reader_destroy(r);
+}
+
+/* Backward, loop and seek in a single-threaded playback. */
+static void order(struct trex_store *s)
+{
+    const struct trex_geom *g = trex_store_geom(s);
+    uint32_t steps = trex_store_manifest(s)->steps;
+    struct trex_reader *r;
+    struct trex_err e;
+    REQUIRE(trex_reader_create(s, NULL, &r, &e) == 0, "%s", e.msg);
+    /* loop over [1, 3] starting at 2, backward: 2 1 3 2 1 3 ... */
+    trex_reader_schedule(r, 2, -1, 1, 1, 3);
+    uint32_t expect[] = {2, 1, 3, 2, 1, 3, 2};
+    for (size_t i = 0; i < sizeof expect / sizeof expect[0]; i++) {
+        struct trex_brick_view v;
+        int rc = trex_reader_acquire(r, expect[i], 0, 0, &v, &e);
+        CHECK(rc == 0, "loop step %u: %s", expect[i], e.msg);
+        if (!rc) {
+            CHECK(XXH3_64bits(v.data, g->payload_bytes) ==
+                      trex_store_rec(s, expect[i], 0)->checksum,
+                  "loop data");
+            trex_reader_release(r, &v);
+        }
+        trex_reader_step_done(r, expect[i]);
+    }
+    /* a step outside the schedule is refused, without blocking */
+    struct trex_brick_view v;
+    CHECK(trex_reader_acquire(r, 0, 0, 0, &v, &e) == -ENOENT, "step 0 not scheduled");
+    /* seek: forward from the last step, no loop */
+    trex_reader_schedule(r, steps - 1, 1, 0, 0, steps - 1);
+    CHECK(trex_reader_acquire(r, steps - 1, 0, 0, &v, &e) == 0, "after seek: %s", e.msg);
+    trex_reader_release(r, &v);
+    trex_reader_step_done(r, steps - 1);
+    CHECK(trex_reader_acquire(r, steps - 1, 0, 0, &v, &e) == -ENOENT, "end of schedule");
+    trex_reader_destroy(r);
+}
+
+int main(int argc, char **argv)
+{
+    REQUIRE(argc == 2, "usage: test_reader TREX");
+    trex = argv[1];
+    const char *dir = t_tmpdir("reader");
+    for (int i = 0; i < 3; i++)
+        mkdir(t_tmp("%s/d%d", dir, i), 0777);
+    REQUIRE(t_run("%s gen rt -o %s/s --dims 37x29x23 --steps 6 --bits 12 --brick 16 --stripes "
+                  "%s/d0,%s/d1,%s/d2",
+                  trex, dir, dir, dir, dir) == 0,
+            "gen: %s", t_last_err);
+    struct trex_store *s;
+    struct trex_err e;
+    REQUIRE(trex_store_open(t_tmp("%s/s", dir), &s, &e) == 0, "%s", e.msg);
+    for (int eng = 0; eng < TREX_ENGINE_COUNT; eng++)
+        for (int buffered = 0; buffered < 2; buffered++) {
+            play_all(s, (enum trex_engine)eng, buffered, 8, 1u << 20, 1);
+            play_all(s, (enum trex_engine)eng, buffered, 2, 4096, -1); /* many parts */
+        }
+    needed_only(s);
+    order(s);
+    stress(s, 1);
+    stress(s, 2);
+    trex_store_close(s);
+    t_cleanup();
+    return t_done();
+}
