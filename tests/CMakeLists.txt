@@ -16,6 +16,7 @@ trex_test(test_store io 120 $<TARGET_FILE:trex>)
 trex_test(test_roundtrip io 300 $<TARGET_FILE:trex>)
 trex_test(test_badinput io 300 $<TARGET_FILE:trex>)
 trex_test(test_reader io 300 $<TARGET_FILE:trex>)
+trex_test(test_reader_faults io 300 $<TARGET_FILE:trex>)
 
 # Fuzz targets: libFuzzer needs clang.  Each runs for a bounded time.
 if(TREX_FUZZ)
