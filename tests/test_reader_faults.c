@@ -10,7 +10,9 @@
 #include <linux/filter.h>
 #include <linux/seccomp.h>
 #include <stddef.h>
+#include <linux/capability.h>
 #include <sys/prctl.h>
+#include <sys/resource.h>
 #include <sys/syscall.h>
 #include <xxhash.h>
 
@@ -231,6 +233,53 @@ static int fallback_child(const char *store, const int *nrs, int n, int err,
     return WIFEXITED(st) ? WEXITSTATUS(st) : 128;
 }
 
+/* In a child: a small memlock limit and no CAP_IPC_LOCK, as for an
+ * ordinary user: registering the slot memory fails, the reader says so
+ * and reads without fixed buffers. */
+static int memlock_child(const char *store)
+{
+    pid_t pid = fork();
+    if (pid == 0) {
+        struct rlimit rl = {64 << 10, 64 << 10};
+        if (setrlimit(RLIMIT_MEMLOCK, &rl) < 0)
+            _exit(SKIP_CODE);
+        struct __user_cap_header_struct h = {_LINUX_CAPABILITY_VERSION_3, 0};
+        struct __user_cap_data_struct d[2];
+        if (syscall(SYS_capget, &h, d) < 0)
+            _exit(SKIP_CODE);
+        d[CAP_IPC_LOCK / 32].effective &= ~(1u << (CAP_IPC_LOCK % 32));
+        if (syscall(SYS_capset, &h, d) < 0)
+            _exit(SKIP_CODE);
+        struct trex_store *s;
+        struct trex_err e;
+        struct trex_reader *r;
+        if (trex_store_open(store, &s, &e) < 0 || trex_reader_create(s, NULL, &r, &e) < 0) {
+            fprintf(stderr, "%s\n", e.msg);
+            _exit(3);
+        }
+        if (trex_reader_engine(r) != TREX_ENGINE_URING)
+            _exit(SKIP_CODE); /* no io_uring here at all */
+        int ok = !trex_reader_fixed(r) && strstr(trex_reader_notes(r), "registering buffers");
+        if (!ok)
+            fprintf(stderr, "fixed %d, notes '%s'\n", trex_reader_fixed(r), trex_reader_notes(r));
+        trex_reader_schedule(r, 0, 1, 0, 0, 0);
+        const struct trex_geom *g = trex_store_geom(s);
+        for (uint32_t b = 0; b < g->nbricks && ok; b++) {
+            struct trex_brick_view v;
+            ok = trex_reader_acquire(r, 0, b, 0, &v, &e) == 0 &&
+                 XXH3_64bits(v.data, g->payload_bytes) == trex_store_rec(s, 0, b)->checksum;
+            if (ok)
+                trex_reader_release(r, &v);
+        }
+        trex_reader_destroy(r);
+        trex_store_close(s);
+        _exit(ok ? 0 : 5);
+    }
+    int st;
+    waitpid(pid, &st, 0);
+    return WIFEXITED(st) ? WEXITSTATUS(st) : 128;
+}
+
 static long vm_hwm_kb(void)
 {
     FILE *f = fopen("/proc/self/status", "r");
@@ -272,6 +321,25 @@ int main(int argc, char **argv)
         rc = fallback_child(t_tmp("%s/s", dir), both, 2, ENOSYS, TREX_ENGINE_PREAD,
                             "libaio is unavailable");
         CHECK(rc == 0, "io_uring and libaio denied: child exit %d", rc);
+    }
+
+    rc = memlock_child(t_tmp("%s/s", dir));
+    if (rc == SKIP_CODE)
+        fprintf(stderr, "note: cannot drop CAP_IPC_LOCK or no io_uring; memlock case skipped\n");
+    else
+        CHECK(rc == 0, "small memlock limit: child exit %d", rc);
+    {
+        /* and with the limit as it is, registration works (as root) */
+        struct trex_reader *r;
+        REQUIRE(trex_store_open(t_tmp("%s/s", dir), &s, &e) == 0, "%s", e.msg);
+        REQUIRE(trex_reader_create(s, NULL, &r, &e) == 0, "%s", e.msg);
+        struct rlimit rl;
+        getrlimit(RLIMIT_MEMLOCK, &rl);
+        if (geteuid() == 0 && trex_reader_engine(r) == TREX_ENGINE_URING)
+            CHECK(trex_reader_fixed(r), "root could not register buffers: %s",
+                  trex_reader_notes(r));
+        trex_reader_destroy(r);
+        trex_store_close(s);
     }
 
     /* Resident memory during a long read stays within the ring. */
