@@ -53,13 +53,26 @@ target_include_directories(trex_io PRIVATE ${AIO_INC} ${NUMA_INC})
 target_link_libraries(trex_io PUBLIC PkgConfig::XXHASH PkgConfig::URING ${AIO_LIB} ${NUMA_LIB}
   ZLIB::ZLIB Threads::Threads m)
 
+# ---- render and composite --------------------------------------------------
+add_library(trex_render STATIC render/tf.c render/camera.c render/raycast.c render/reference.c)
+target_include_directories(trex_render PUBLIC render)
+target_link_libraries(trex_render PUBLIC m)
+set_source_files_properties(render/raycast.c PROPERTIES COMPILE_OPTIONS "-O3;-fno-trapping-math")
+
+add_library(trex_composite STATIC composite/composite.c)
+target_include_directories(trex_composite PUBLIC composite)
+target_link_libraries(trex_composite PUBLIC Threads::Threads m)
+
+find_package(PNG REQUIRED)
+
 # ---- tools: the trex command ---------------------------------------------
-add_library(trex_cli STATIC tools/cli.c tools/store_cli.c tools/fields.c)
+add_library(trex_cli STATIC tools/cli.c tools/store_cli.c tools/fields.c tools/scene.c
+  tools/pngout.c)
 target_include_directories(trex_cli PUBLIC tools)
-target_link_libraries(trex_cli PUBLIC trex_io)
+target_link_libraries(trex_cli PUBLIC trex_io trex_render trex_composite PNG::PNG)
 
 add_executable(trex tools/trex.c tools/cmd_gen.c tools/cmd_convert.c tools/cmd_info.c
-  tools/cmd_verify.c tools/cmd_export.c)
+  tools/cmd_verify.c tools/cmd_export.c tools/cmd_render.c tools/cmd_iobench.c)
 target_link_libraries(trex PRIVATE trex_cli)
 
 enable_testing()

@@ -15,6 +15,8 @@ static const struct {
     {"info", cmd_info, "describe a brick store"},
     {"verify", cmd_verify, "check every payload of a store against its checksum"},
     {"export", cmd_export, "write one step (or a box of it) back out as raw or NRRD"},
+    {"render", cmd_render, "ray cast one step to a PNG"},
+    {"iobench", cmd_iobench, "measure the read bandwidth of the streaming reader on a store"},
 };
 
 static void usage(FILE *f)

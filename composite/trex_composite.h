@@ -1,0 +1,67 @@
+/* trex composite: premultiplied RGBA frames, the visibility order of a
+ * grid of bricks, band-parallel back-to-front OVER, and the final
+ * conversion to 8 or 16 bits. */
+#ifndef TREX_COMPOSITE_H
+#define TREX_COMPOSITE_H
+
+#include <stddef.h>
+#include <stdint.h>
+
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+/* A partial image: premultiplied float RGBA over the rectangle
+ * [x0, x1) x [y0, y1) of the frame, rows of x1 - x0 pixels. */
+struct trex_tile {
+    int32_t x0, y0, x1, y1;
+    const float *rgba;
+};
+
+/* The frame the tiles are composited into, in place. */
+struct trex_frame {
+    uint32_t width, height;
+    float *rgba; /* width * height * 4, premultiplied */
+};
+int trex_frame_init(struct trex_frame *f, uint32_t width, uint32_t height);
+void trex_frame_clear(struct trex_frame *f);
+void trex_frame_free(struct trex_frame *f);
+
+/* Premultiplied OVER: front over back, into back. */
+static inline void trex_over(const float *front, float *back)
+{
+    float t = 1 - front[3];
+    back[0] = front[0] + t * back[0];
+    back[1] = front[1] + t * back[1];
+    back[2] = front[2] + t * back[2];
+    back[3] = front[3] + t * back[3];
+}
+
+/* Back-to-front order of the bricks of a grid with nb[a] bricks along
+ * axis a, whose boundaries along a are at planes[a][0..nb[a]] (world
+ * coordinates, increasing).  Perspective: the eye position decides which
+ * side of each plane is near (an eye inside the grid, or inside a brick,
+ * is fine: that brick comes last).  Orthographic (ortho != 0): the view
+ * direction `dir` decides.  order receives nb[0]*nb[1]*nb[2] brick ids,
+ * id = x + nb[0] * (y + nb[1] * z).  The order comes from splitting the
+ * grid recursively by axis planes, far side first, so it is correct for
+ * any eye and any box sizes. */
+int trex_visibility_order(const uint32_t nb[3], const double *const planes[3],
+                          const double eye[3], int ortho, const double dir[3], uint32_t *order);
+
+/* Composites tiles[order[0]] (the farthest) ... tiles[order[n-1]] (the
+ * nearest) into the frame, each OVER what is already there, with
+ * `threads` threads each owning a band of rows (0 or 1: in the caller).
+ * A tile is touched only in the rows and columns it covers. */
+int trex_composite(struct trex_frame *f, const struct trex_tile *tiles, const uint32_t *order,
+                   size_t n, unsigned threads);
+
+/* The frame over an opaque background colour, to 8-bit (or 16-bit, when
+ * depth16) RGB with rounding to nearest: out holds width * height * 3
+ * samples of 1 or 2 bytes (16-bit in host order). */
+void trex_frame_to_rgb(const struct trex_frame *f, const float bg[3], int depth16, void *out);
+
+#ifdef __cplusplus
+}
+#endif
+#endif

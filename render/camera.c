@@ -1,0 +1,99 @@
+/* Pinhole and orthographic cameras; PNG row 0 is the top, `up` points up. */
+#include "trex_render.h"
+
+#include <errno.h>
+#include <math.h>
+#include <stdio.h>
+
+static double dot(const double a[3], const double b[3])
+{
+    return a[0] * b[0] + a[1] * b[1] + a[2] * b[2];
+}
+
+static void cross(const double a[3], const double b[3], double o[3])
+{
+    o[0] = a[1] * b[2] - a[2] * b[1];
+    o[1] = a[2] * b[0] - a[0] * b[2];
+    o[2] = a[0] * b[1] - a[1] * b[0];
+}
+
+static int normalize(double v[3])
+{
+    double n = sqrt(dot(v, v));
+    if (!(n > 0) || !isfinite(n))
+        return -1;
+    for (int i = 0; i < 3; i++)
+        v[i] /= n;
+    return 0;
+}
+
+int trex_camera_init(struct trex_camera *c, char *msg, size_t msglen)
+{
+    for (int i = 0; i < 3; i++)
+        c->fwd[i] = c->at[i] - c->eye[i];
+    if (normalize(c->fwd) < 0) {
+        snprintf(msg, msglen, "camera: the eye and the point looked at coincide");
+        return -EINVAL;
+    }
+    cross(c->fwd, c->up, c->right);
+    if (normalize(c->right) < 0) {
+        snprintf(msg, msglen, "camera: 'up' is parallel to the view direction");
+        return -EINVAL;
+    }
+    cross(c->right, c->fwd, c->upv);
+    if (c->width < 1 || c->height < 1 || c->width > 32768 || c->height > 32768) {
+        snprintf(msg, msglen, "camera: image size %ux%u is out of range (1..32768)", c->width,
+                 c->height);
+        return -EINVAL;
+    }
+    double aspect = (double)c->width / c->height;
+    if (c->ortho > 0) {
+        if (!isfinite(c->ortho)) {
+            snprintf(msg, msglen, "camera: orthographic width must be finite");
+            return -EINVAL;
+        }
+        c->half_w = c->ortho / 2;
+        c->half_h = c->half_w / aspect;
+    } else {
+        if (!(c->fov > 0 && c->fov < 180)) {
+            snprintf(msg, msglen, "camera: field of view %g is not in (0, 180) degrees", c->fov);
+            return -EINVAL;
+        }
+        c->half_h = tan(c->fov * M_PI / 360);
+        c->half_w = c->half_h * aspect;
+    }
+    return 0;
+}
+
+void trex_camera_ray(const struct trex_camera *c, double px, double py, double o[3], double d[3])
+{
+    double u = ((px + 0.5) / c->width * 2 - 1) * c->half_w;
+    double v = (1 - (py + 0.5) / c->height * 2) * c->half_h;
+    if (c->ortho > 0) {
+        for (int i = 0; i < 3; i++) {
+            o[i] = c->eye[i] + u * c->right[i] + v * c->upv[i];
+            d[i] = c->fwd[i];
+        }
+        return;
+    }
+    for (int i = 0; i < 3; i++) {
+        o[i] = c->eye[i];
+        d[i] = c->fwd[i] + u * c->right[i] + v * c->upv[i];
+    }
+    normalize(d);
+}
+
+int trex_camera_project(const struct trex_camera *c, const double p[3], double *px, double *py)
+{
+    double q[3] = {p[0] - c->eye[0], p[1] - c->eye[1], p[2] - c->eye[2]};
+    double z = dot(q, c->fwd), u = dot(q, c->right), v = dot(q, c->upv);
+    if (c->ortho <= 0) {
+        if (!(z > 0))
+            return 0;
+        u /= z;
+        v /= z;
+    }
+    *px = (u / c->half_w + 1) / 2 * c->width - 0.5;
+    *py = (1 - v / c->half_h) / 2 * c->height - 0.5;
+    return 1;
+}

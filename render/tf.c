@@ -1,0 +1,552 @@
+/* Transfer functions: parsing (trex text, ParaView JSON), evaluation and
+ * classification tables with opacity correction. */
+#include "trex_render.h"
+
+#include <ctype.h>
+#include <errno.h>
+#include <math.h>
+#include <stdarg.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+static int fail(char *msg, size_t len, int code, const char *fmt, ...)
+    __attribute__((format(printf, 4, 5)));
+static int fail(char *msg, size_t len, int code, const char *fmt, ...)
+{
+    if (msg && len) {
+        va_list ap;
+        va_start(ap, fmt);
+        vsnprintf(msg, len, fmt, ap);
+        va_end(ap);
+    }
+    return code;
+}
+
+double trex_opacity_correct(double alpha, double ratio)
+{
+    if (!(alpha > 0) || !(ratio > 0))
+        return 0; /* also NaN */
+    if (alpha >= 1)
+        return 1;
+    if (isinf(ratio))
+        return 1;
+    double r = -expm1(ratio * log1p(-alpha));
+    return r < 0 ? 0 : r > 1 ? 1 : r;
+}
+
+void trex_tf_free(struct trex_tf *tf)
+{
+    if (!tf)
+        return;
+    free(tf->color);
+    free(tf->alpha);
+    memset(tf, 0, sizeof *tf);
+}
+
+int trex_tf_default(struct trex_tf *tf, double lo, double hi, double amax)
+{
+    memset(tf, 0, sizeof *tf);
+    tf->color = malloc(2 * sizeof *tf->color);
+    tf->alpha = malloc(2 * sizeof *tf->alpha);
+    if (!tf->color || !tf->alpha) {
+        trex_tf_free(tf);
+        return -ENOMEM;
+    }
+    if (!(hi > lo))
+        hi = lo + 1;
+    tf->ncolor = tf->nalpha = 2;
+    tf->color[0] = (struct trex_tf_color){lo, 0.1, 0.1, 0.1};
+    tf->color[1] = (struct trex_tf_color){hi, 1, 1, 1};
+    tf->alpha[0] = (struct trex_tf_alpha){lo, 0};
+    tf->alpha[1] = (struct trex_tf_alpha){hi, amax};
+    return 0;
+}
+
+static int cmp_color(const void *a, const void *b)
+{
+    double x = ((const struct trex_tf_color *)a)->x, y = ((const struct trex_tf_color *)b)->x;
+    return x < y ? -1 : x > y;
+}
+
+static int cmp_alpha(const void *a, const void *b)
+{
+    double x = ((const struct trex_tf_alpha *)a)->x, y = ((const struct trex_tf_alpha *)b)->x;
+    return x < y ? -1 : x > y;
+}
+
+static int push_color(struct trex_tf *tf, size_t *cap, double x, double r, double g, double b)
+{
+    if (tf->ncolor == *cap) {
+        size_t nc = *cap ? 2 * *cap : 16;
+        void *p = realloc(tf->color, nc * sizeof *tf->color);
+        if (!p)
+            return -ENOMEM;
+        tf->color = p;
+        *cap = nc;
+    }
+    tf->color[tf->ncolor++] = (struct trex_tf_color){x, r, g, b};
+    return 0;
+}
+
+static int push_alpha(struct trex_tf *tf, size_t *cap, double x, double a)
+{
+    if (tf->nalpha == *cap) {
+        size_t nc = *cap ? 2 * *cap : 16;
+        void *p = realloc(tf->alpha, nc * sizeof *tf->alpha);
+        if (!p)
+            return -ENOMEM;
+        tf->alpha = p;
+        *cap = nc;
+    }
+    tf->alpha[tf->nalpha++] = (struct trex_tf_alpha){x, a};
+    return 0;
+}
+
+/* Both lists non-empty, finite, in range, sorted (stable for equal x,
+ * which makes a step). */
+static int finish(struct trex_tf *tf, const char *name, char *msg, size_t len)
+{
+    if (!tf->ncolor && !tf->nalpha)
+        return fail(msg, len, -EINVAL, "%s: no colour or opacity points", name);
+    for (size_t i = 0; i < tf->ncolor; i++) {
+        const struct trex_tf_color *c = &tf->color[i];
+        if (!isfinite(c->x) || !(c->r >= 0 && c->r <= 1 && c->g >= 0 && c->g <= 1 && c->b >= 0 &&
+                                 c->b <= 1))
+            return fail(msg, len, -EINVAL,
+                        "%s: colour point %zu (%g: %g %g %g) is not finite or not in [0, 1]", name,
+                        i, c->x, c->r, c->g, c->b);
+    }
+    for (size_t i = 0; i < tf->nalpha; i++)
+        if (!isfinite(tf->alpha[i].x) || !(tf->alpha[i].a >= 0 && tf->alpha[i].a <= 1))
+            return fail(msg, len, -EINVAL, "%s: opacity point %zu (%g: %g) is not in [0, 1]", name,
+                        i, tf->alpha[i].x, tf->alpha[i].a);
+    /* insertion sort keeps equal x in file order (a step) */
+    for (size_t i = 1; i < tf->ncolor; i++)
+        for (size_t j = i; j > 0 && cmp_color(&tf->color[j - 1], &tf->color[j]) > 0; j--) {
+            struct trex_tf_color t = tf->color[j];
+            tf->color[j] = tf->color[j - 1];
+            tf->color[j - 1] = t;
+        }
+    for (size_t i = 1; i < tf->nalpha; i++)
+        for (size_t j = i; j > 0 && cmp_alpha(&tf->alpha[j - 1], &tf->alpha[j]) > 0; j--) {
+            struct trex_tf_alpha t = tf->alpha[j];
+            tf->alpha[j] = tf->alpha[j - 1];
+            tf->alpha[j - 1] = t;
+        }
+    if (!tf->ncolor && push_color(tf, &(size_t){0}, 0, 1, 1, 1) < 0)
+        return -ENOMEM;
+    if (!tf->nalpha && push_alpha(tf, &(size_t){0}, 0, 1) < 0)
+        return -ENOMEM;
+    return 0;
+}
+
+/* ---- a small JSON reader: enough for ParaView's transfer-function files */
+
+struct js {
+    const char *p, *end;
+};
+
+static void js_ws(struct js *j)
+{
+    while (j->p < j->end && isspace((unsigned char)*j->p))
+        j->p++;
+}
+
+static int js_skip(struct js *j, int depth);
+
+static int js_string(struct js *j, char *out, size_t cap)
+{
+    js_ws(j);
+    if (j->p >= j->end || *j->p != '"')
+        return -1;
+    j->p++;
+    size_t n = 0;
+    while (j->p < j->end && *j->p != '"') {
+        if (*j->p == '\\' && j->p + 1 < j->end)
+            j->p++;
+        if (out && n + 1 < cap)
+            out[n++] = *j->p;
+        j->p++;
+    }
+    if (j->p >= j->end)
+        return -1;
+    j->p++;
+    if (out)
+        out[n] = 0;
+    return 0;
+}
+
+static int js_number(struct js *j, double *v)
+{
+    js_ws(j);
+    char buf[64];
+    size_t n = 0;
+    while (j->p < j->end && n + 1 < sizeof buf && strchr("+-0123456789.eE", *j->p))
+        buf[n++] = *j->p++;
+    buf[n] = 0;
+    char *e;
+    if (!n)
+        return -1;
+    *v = strtod(buf, &e);
+    return *e ? -1 : 0;
+}
+
+static int js_skip(struct js *j, int depth)
+{
+    if (depth > 64)
+        return -1;
+    js_ws(j);
+    if (j->p >= j->end)
+        return -1;
+    char c = *j->p;
+    if (c == '"')
+        return js_string(j, NULL, 0);
+    if (c == '{' || c == '[') {
+        char close = c == '{' ? '}' : ']';
+        j->p++;
+        js_ws(j);
+        if (j->p < j->end && *j->p == close) {
+            j->p++;
+            return 0;
+        }
+        for (;;) {
+            if (c == '{') {
+                if (js_string(j, NULL, 0) < 0)
+                    return -1;
+                js_ws(j);
+                if (j->p >= j->end || *j->p != ':')
+                    return -1;
+                j->p++;
+            }
+            if (js_skip(j, depth + 1) < 0)
+                return -1;
+            js_ws(j);
+            if (j->p < j->end && *j->p == ',') {
+                j->p++;
+                continue;
+            }
+            if (j->p < j->end && *j->p == close) {
+                j->p++;
+                return 0;
+            }
+            return -1;
+        }
+    }
+    if (!strncmp(j->p, "true", 4) && j->end - j->p >= 4) {
+        j->p += 4;
+        return 0;
+    }
+    if (!strncmp(j->p, "false", 5) && j->end - j->p >= 5) {
+        j->p += 5;
+        return 0;
+    }
+    if (!strncmp(j->p, "null", 4) && j->end - j->p >= 4) {
+        j->p += 4;
+        return 0;
+    }
+    double v;
+    return js_number(j, &v);
+}
+
+/* Reads an array of numbers into a malloc'd buffer. */
+static int js_numbers(struct js *j, double **out, size_t *n)
+{
+    js_ws(j);
+    if (j->p >= j->end || *j->p != '[')
+        return -1;
+    j->p++;
+    size_t cap = 0;
+    *out = NULL;
+    *n = 0;
+    js_ws(j);
+    if (j->p < j->end && *j->p == ']') {
+        j->p++;
+        return 0;
+    }
+    for (;;) {
+        double v;
+        if (js_number(j, &v) < 0)
+            return -1;
+        if (*n == cap) {
+            cap = cap ? 2 * cap : 64;
+            void *p = realloc(*out, cap * sizeof **out);
+            if (!p)
+                return -1;
+            *out = p;
+        }
+        (*out)[(*n)++] = v;
+        js_ws(j);
+        if (j->p < j->end && *j->p == ',') {
+            j->p++;
+            continue;
+        }
+        if (j->p < j->end && *j->p == ']') {
+            j->p++;
+            return 0;
+        }
+        return -1;
+    }
+}
+
+/* The first object (top level, or first element of a top-level array)
+ * holding RGBPoints and/or Points. */
+static int parse_json(const char *buf, size_t len, const char *name, struct trex_tf *tf, char *msg,
+                      size_t mlen)
+{
+    struct js j = {buf, buf + len};
+    js_ws(&j);
+    if (j.p < j.end && *j.p == '[') {
+        j.p++;
+        js_ws(&j);
+    }
+    if (j.p >= j.end || *j.p != '{')
+        return fail(msg, mlen, -EINVAL, "%s: not a ParaView transfer function (no object)", name);
+    j.p++;
+    double *rgb = NULL, *pts = NULL;
+    size_t nrgb = 0, npts = 0;
+    int rc = 0;
+    for (;;) {
+        char key[64];
+        if (js_string(&j, key, sizeof key) < 0)
+            goto bad;
+        js_ws(&j);
+        if (j.p >= j.end || *j.p != ':')
+            goto bad;
+        j.p++;
+        if (!strcmp(key, "RGBPoints")) {
+            free(rgb);
+            if (js_numbers(&j, &rgb, &nrgb) < 0)
+                goto bad;
+        } else if (!strcmp(key, "Points")) {
+            free(pts);
+            if (js_numbers(&j, &pts, &npts) < 0)
+                goto bad;
+        } else if (js_skip(&j, 0) < 0)
+            goto bad;
+        js_ws(&j);
+        if (j.p < j.end && *j.p == ',') {
+            j.p++;
+            continue;
+        }
+        if (j.p < j.end && *j.p == '}')
+            break;
+        goto bad;
+    }
+    if (!nrgb && !npts) {
+        rc = fail(msg, mlen, -EINVAL, "%s: no \"RGBPoints\" or \"Points\"", name);
+        goto out;
+    }
+    if (nrgb % 4 || npts % 4) {
+        rc = fail(msg, mlen, -EINVAL,
+                  "%s: \"RGBPoints\" needs x,r,g,b quadruples and \"Points\" x,a,mid,sharp ones",
+                  name);
+        goto out;
+    }
+    size_t cc = 0, ca = 0;
+    for (size_t i = 0; i < nrgb; i += 4)
+        if (push_color(tf, &cc, rgb[i], rgb[i + 1], rgb[i + 2], rgb[i + 3]) < 0) {
+            rc = -ENOMEM;
+            goto out;
+        }
+    for (size_t i = 0; i < npts; i += 4)
+        if (push_alpha(tf, &ca, pts[i], pts[i + 1]) < 0) {
+            rc = -ENOMEM;
+            goto out;
+        }
+    goto out;
+bad:
+    rc = fail(msg, mlen, -EINVAL, "%s: malformed JSON near byte %zu", name, (size_t)(j.p - buf));
+out:
+    free(rgb);
+    free(pts);
+    return rc;
+}
+
+static int parse_text(const char *buf, size_t len, const char *name, struct trex_tf *tf, char *msg,
+                      size_t mlen)
+{
+    size_t cc = 0, ca = 0;
+    const char *p = buf, *end = buf + len;
+    int line = 0;
+    while (p < end) {
+        const char *nl = memchr(p, '\n', (size_t)(end - p));
+        size_t n = nl ? (size_t)(nl - p) : (size_t)(end - p);
+        char l[512];
+        line++;
+        if (n >= sizeof l)
+            return fail(msg, mlen, -EINVAL, "%s: line %d is too long", name, line);
+        memcpy(l, p, n);
+        l[n] = 0;
+        p += n + (nl != NULL);
+        char *h = strchr(l, '#');
+        if (h)
+            *h = 0;
+        char kw[16];
+        double v[4];
+        int got = sscanf(l, "%15s %lf %lf %lf %lf", kw, &v[0], &v[1], &v[2], &v[3]);
+        if (got <= 0)
+            continue;
+        char extra[2];
+        if (!strcmp(kw, "trex-tf"))
+            continue;
+        if (!strcmp(kw, "color") && got == 5 &&
+            sscanf(l, "%*s %*f %*f %*f %*f %1s", extra) != 1) {
+            if (push_color(tf, &cc, v[0], v[1], v[2], v[3]) < 0)
+                return -ENOMEM;
+        } else if (!strcmp(kw, "opacity") && got == 3 &&
+                   sscanf(l, "%*s %*f %*f %1s", extra) != 1) {
+            if (push_alpha(tf, &ca, v[0], v[1]) < 0)
+                return -ENOMEM;
+        } else
+            return fail(msg, mlen, -EINVAL,
+                        "%s: line %d: expected 'color VALUE R G B' or 'opacity VALUE A'", name,
+                        line);
+    }
+    return 0;
+}
+
+int trex_tf_parse(const char *buf, size_t len, const char *name, struct trex_tf *tf, char *msg,
+                  size_t msglen)
+{
+    memset(tf, 0, sizeof *tf);
+    size_t i = 0;
+    while (i < len && isspace((unsigned char)buf[i]))
+        i++;
+    int rc = i < len && (buf[i] == '{' || buf[i] == '[')
+                 ? parse_json(buf, len, name, tf, msg, msglen)
+                 : parse_text(buf, len, name, tf, msg, msglen);
+    if (rc == 0)
+        rc = finish(tf, name, msg, msglen);
+    if (rc < 0)
+        trex_tf_free(tf);
+    if (rc == -ENOMEM)
+        fail(msg, msglen, rc, "%s: out of memory", name);
+    return rc;
+}
+
+int trex_tf_load(const char *path, struct trex_tf *tf, char *msg, size_t msglen)
+{
+    FILE *f = fopen(path, "rb");
+    if (!f)
+        return fail(msg, msglen, -errno, "%s: cannot open: %s", path, strerror(errno));
+    char *buf = NULL;
+    size_t len = 0, cap = 0;
+    for (;;) {
+        if (len == cap) {
+            cap = cap ? 2 * cap : 65536;
+            if (cap > (64u << 20)) {
+                free(buf);
+                fclose(f);
+                return fail(msg, msglen, -EFBIG, "%s: too large for a transfer function", path);
+            }
+            char *nb = realloc(buf, cap);
+            if (!nb) {
+                free(buf);
+                fclose(f);
+                return fail(msg, msglen, -ENOMEM, "%s: out of memory", path);
+            }
+            buf = nb;
+        }
+        size_t got = fread(buf + len, 1, cap - len, f);
+        len += got;
+        if (got == 0)
+            break;
+    }
+    int err = ferror(f);
+    fclose(f);
+    if (err) {
+        free(buf);
+        return fail(msg, msglen, -EIO, "%s: read error", path);
+    }
+    int rc = trex_tf_parse(buf, len, path, tf, msg, msglen);
+    free(buf);
+    return rc;
+}
+
+void trex_tf_eval(const struct trex_tf *tf, double x, double rgba[4])
+{
+    /* colour */
+    const struct trex_tf_color *c = tf->color;
+    size_t n = tf->ncolor;
+    if (x <= c[0].x) {
+        rgba[0] = c[0].r, rgba[1] = c[0].g, rgba[2] = c[0].b;
+    } else if (x >= c[n - 1].x) {
+        rgba[0] = c[n - 1].r, rgba[1] = c[n - 1].g, rgba[2] = c[n - 1].b;
+    } else {
+        size_t i = 1;
+        while (c[i].x < x)
+            i++;
+        double d = c[i].x - c[i - 1].x, t = d > 0 ? (x - c[i - 1].x) / d : 1;
+        rgba[0] = c[i - 1].r + t * (c[i].r - c[i - 1].r);
+        rgba[1] = c[i - 1].g + t * (c[i].g - c[i - 1].g);
+        rgba[2] = c[i - 1].b + t * (c[i].b - c[i - 1].b);
+    }
+    const struct trex_tf_alpha *a = tf->alpha;
+    n = tf->nalpha;
+    if (x <= a[0].x)
+        rgba[3] = a[0].a;
+    else if (x >= a[n - 1].x)
+        rgba[3] = a[n - 1].a;
+    else {
+        size_t i = 1;
+        while (a[i].x < x)
+            i++;
+        double d = a[i].x - a[i - 1].x, t = d > 0 ? (x - a[i - 1].x) / d : 1;
+        rgba[3] = a[i - 1].a + t * (a[i].a - a[i - 1].a);
+    }
+}
+
+void trex_tf_table_free(struct trex_tf_table *t)
+{
+    if (!t)
+        return;
+    free(t->rgba);
+    free(t->nonzero);
+    memset(t, 0, sizeof *t);
+}
+
+int trex_tf_table_build(struct trex_tf_table *t, const struct trex_tf *tf, const double *value,
+                        uint32_t n, double ratio)
+{
+    memset(t, 0, sizeof *t);
+    if (n == 0 || n > (1u << 16))
+        return -EINVAL;
+    t->rgba = malloc(sizeof(float) * 4 * n);
+    t->nonzero = malloc(sizeof(uint32_t) * (n + 1));
+    if (!t->rgba || !t->nonzero) {
+        trex_tf_table_free(t);
+        return -ENOMEM;
+    }
+    t->n = n;
+    t->ratio = ratio;
+    t->first = n;
+    t->last = 0;
+    t->nonzero[0] = 0;
+    for (uint32_t q = 0; q < n; q++) {
+        double c[4];
+        trex_tf_eval(tf, value[q], c);
+        double a = trex_opacity_correct(c[3], ratio);
+        t->rgba[4 * q + 0] = (float)(c[0] * a);
+        t->rgba[4 * q + 1] = (float)(c[1] * a);
+        t->rgba[4 * q + 2] = (float)(c[2] * a);
+        t->rgba[4 * q + 3] = (float)a;
+        int nz = t->rgba[4 * q + 3] > 0;
+        t->nonzero[q + 1] = t->nonzero[q] + (uint32_t)nz;
+        if (nz) {
+            if (q < t->first)
+                t->first = q;
+            t->last = q;
+        }
+    }
+    return 0;
+}
+
+int trex_tf_table_visible(const struct trex_tf_table *t, uint32_t qmin, uint32_t qmax)
+{
+    if (qmin > qmax || qmin >= t->n)
+        return 0;
+    if (qmax >= t->n)
+        qmax = t->n - 1;
+    return t->nonzero[qmax + 1] - t->nonzero[qmin] > 0;
+}

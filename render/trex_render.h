@@ -1,0 +1,160 @@
+/* trex render: camera, transfer functions, brick ray casting and the
+ * float64 reference renderer.
+ *
+ * render/ reads voxels only through `struct trex_brick_data`, a plain
+ * view of one stored brick (pointer, dims, strides, ghost width); it knows
+ * nothing of files or of how bricks are read.  World coordinates follow
+ * VTK's image data: voxel (i, j, k) sits at origin + (i, j, k) * spacing,
+ * and the volume spans the voxel centres, [origin, origin + (dims-1) *
+ * spacing].  Functions return 0 or a count, or a negative errno; those
+ * that can fail for a reason worth naming write one line into `msg`. */
+#ifndef TREX_RENDER_H
+#define TREX_RENDER_H
+
+#include <stddef.h>
+#include <stdint.h>
+
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+/* ---- opacity correction ---------------------------------------------- */
+/* The opacity of a step of length `ratio` (step / unit) given the opacity
+ * `alpha` of one unit: 1 - (1 - alpha)^ratio, computed as
+ * -expm1(ratio * log1p(-alpha)) so it is accurate for alpha near 0 and
+ * near 1 and for huge and tiny ratios.  Result in [0, 1]; alpha <= 0 -> 0,
+ * alpha >= 1 -> 1 (for ratio > 0), NaN -> 0. */
+double trex_opacity_correct(double alpha, double ratio);
+
+/* ---- transfer functions ----------------------------------------------- */
+/* Piecewise-linear colour (RGB in [0, 1]) and opacity (per opacity unit
+ * of path length, in [0, 1]) over physical data values.  Outside the
+ * points the end values hold. */
+struct trex_tf_color {
+    double x, r, g, b;
+};
+struct trex_tf_alpha {
+    double x, a;
+};
+struct trex_tf {
+    size_t ncolor, nalpha;
+    struct trex_tf_color *color;
+    struct trex_tf_alpha *alpha;
+};
+/* Reads the text format (docs/TRANSFER.md) or a ParaView JSON
+ * colormap/transfer function ("RGBPoints", and "Points" for opacity). */
+int trex_tf_load(const char *path, struct trex_tf *tf, char *msg, size_t msglen);
+int trex_tf_parse(const char *buf, size_t len, const char *name, struct trex_tf *tf, char *msg,
+                  size_t msglen);
+/* A default: grey ramp colour, linear opacity from 0 at lo to `amax` at hi. */
+int trex_tf_default(struct trex_tf *tf, double lo, double hi, double amax);
+void trex_tf_free(struct trex_tf *tf);
+void trex_tf_eval(const struct trex_tf *tf, double x, double rgba[4]);
+
+/* A classification table: entry q holds premultiplied RGBA for the code
+ * q, opacity corrected for a step of `ratio` opacity units.  value[q] is
+ * the physical value of code q (n entries: 256 for 8-bit data, 4096 for
+ * 12-bit, 65536 for 16-bit). */
+struct trex_tf_table {
+    uint32_t n;
+    float *rgba;        /* 4 * n */
+    double ratio;
+    /* For skipping: the least and greatest code with non-zero opacity
+     * (first > last when the whole table is transparent). */
+    uint32_t first, last;
+    uint32_t *nonzero;  /* n + 1 prefix counts of entries with opacity > 0 */
+};
+int trex_tf_table_build(struct trex_tf_table *t, const struct trex_tf *tf, const double *value,
+                        uint32_t n, double ratio);
+void trex_tf_table_free(struct trex_tf_table *t);
+/* Does any code in [qmin, qmax] have non-zero opacity?  (A brick whose
+ * range answers no is skipped and need not be read.) */
+int trex_tf_table_visible(const struct trex_tf_table *t, uint32_t qmin, uint32_t qmax);
+
+/* ---- camera ------------------------------------------------------------ */
+struct trex_camera {
+    double eye[3], at[3], up[3];
+    double fov;            /* vertical field of view, degrees (perspective) */
+    double ortho;          /* > 0: orthographic, width of the view in world units */
+    uint32_t width, height;
+    /* derived by trex_camera_init */
+    double fwd[3], right[3], upv[3];
+    double half_w, half_h; /* image plane half extents at distance 1 (persp)
+                              or in world units (ortho) */
+};
+/* Validates (eye != at, up not parallel to the view, fov in (0, 180),
+ * sizes >= 1) and derives the frame.  -EINVAL with a message. */
+int trex_camera_init(struct trex_camera *c, char *msg, size_t msglen);
+/* The ray through the centre of pixel (px, py), row 0 at the top:
+ * origin o, unit direction d; samples sit at o + k * step * d, k >= 0. */
+void trex_camera_ray(const struct trex_camera *c, double px, double py, double o[3], double d[3]);
+/* Pixel coordinates of world point p; returns 0 if p is behind the eye
+ * (perspective) or on its plane. */
+int trex_camera_project(const struct trex_camera *c, const double p[3], double *px, double *py);
+
+/* ---- volume and bricks ---------------------------------------------------- */
+struct trex_volume {
+    uint32_t dims[3];
+    double spacing[3], origin[3];
+};
+
+/* A plain view of one stored brick. */
+struct trex_brick_data {
+    const void *data;      /* stored voxel (0, 0, 0) */
+    uint32_t sdims[3];
+    size_t stride[3];      /* bytes */
+    uint32_t ghost, vbytes;
+    uint32_t lo[3], hi[3]; /* interior box in volume voxels, [lo, hi) */
+};
+
+/* The part of the volume a brick integrates, in voxel coordinates:
+ * [lo, hi), except that the last brick on an axis ends at dims - 1 (the
+ * last voxel centre).  Every extent is half-open, so the volume as a
+ * whole integrates [0, dims - 1) on each axis: a ray crossing it face-on
+ * takes (dims - 1) / step samples, whose lengths add up to the path
+ * length (a volume one voxel thick on some axis has no extent).
+ * `closed` is kept for callers; it is always 0. */
+void trex_brick_extent(const struct trex_volume *v, const uint32_t lo[3], const uint32_t hi[3],
+                       double blo[3], double bhi[3], int closed[3]);
+
+struct trex_render_params {
+    const struct trex_camera *cam;
+    const struct trex_volume *vol;
+    const struct trex_tf_table *tf;  /* corrected for `step` */
+    double step;           /* world distance between samples */
+    float ert;             /* early ray termination opacity (>= 1: off) */
+};
+
+/* Screen rectangle [x0, x1) x [y0, y1) that brick box may cover, clipped
+ * to the image; returns 0 if empty. */
+int trex_brick_footprint(const struct trex_render_params *p, const uint32_t lo[3],
+                         const uint32_t hi[3], int32_t fp[4]);
+/* Ray cast one brick into `out`, premultiplied float RGBA, one row after
+ * another for the footprint fp (w = x1 - x0 pixels per row).  Returns the
+ * number of samples taken. */
+uint64_t trex_render_brick(const struct trex_render_params *p, const struct trex_brick_data *b,
+                           const int32_t fp[4], float *out);
+
+/* ---- the float64 reference ------------------------------------------------ */
+/* An unbricked, slow, obviously-correct ray caster: codes[] is the whole
+ * step (x fastest, as doubles), the transfer function is evaluated in
+ * double at the physical value value_of(code) (linear interpolation
+ * between codes' values), opacity corrected for its own step =
+ * step / substeps; no early termination, no skipping.  Writes
+ * premultiplied RGBA doubles, width * height * 4. */
+struct trex_reference_params {
+    const struct trex_camera *cam;
+    const struct trex_volume *vol;
+    const struct trex_tf *tf;
+    const double *value;   /* physical value of each code */
+    uint32_t ncodes;
+    double step, unit;     /* sample distance and opacity unit (world) */
+    unsigned substeps;     /* reference step = step / substeps (>= 1) */
+};
+int trex_render_reference(const struct trex_reference_params *p, const double *codes,
+                          double *out);
+
+#ifdef __cplusplus
+}
+#endif
+#endif

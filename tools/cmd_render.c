@@ -1,0 +1,166 @@
+/* trex render: one step, one view, to PNG. */
+#include "commands.h"
+#include "scene.h"
+
+#include <getopt.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+static const char usage_text[] =
+    "usage: trex render STORE -t STEP -o FRAME.png [options]\n"
+    "\n"
+    "Ray casts step STEP of the store, brick by brick, composites the bricks\n"
+    "back to front and writes an RGB PNG over black (row 0 at the top).\n"
+    "Bricks that the transfer function makes transparent (from the index's\n"
+    "min/max) or that are off-screen are neither read nor rendered.\n"
+    "\n" SCENE_USAGE
+    "output:\n"
+    "  -o, --output FILE     the PNG to write (temporary name, then renamed)\n"
+    "  --png16               16-bit PNG\n"
+    "  --reference           render with the float64 reference renderer instead\n"
+    "                        (unbricked, no early termination, step / 4)\n"
+    "  --repeat N            render N more times after a warm-up and print the\n"
+    "                        median, min and max ms per frame of those N\n";
+
+static int cmp_double(const void *a, const void *b)
+{
+    double x = *(const double *)a, y = *(const double *)b;
+    return x < y ? -1 : x > y;
+}
+
+int cmd_render(int argc, char **argv)
+{
+    enum { O_PNG16 = SO_LAST + 1, O_REF, O_REPEAT };
+    static const struct option opts[] = {SCENE_LONG_OPTS,
+                                         {"step-index", required_argument, NULL, 't'},
+                                         {"output", required_argument, NULL, 'o'},
+                                         {"png16", no_argument, NULL, O_PNG16},
+                                         {"reference", no_argument, NULL, O_REF},
+                                         {"repeat", required_argument, NULL, O_REPEAT},
+                                         {"help", no_argument, NULL, 'h'},
+                                         {0}};
+    struct scene_opts so;
+    scene_opts_init(&so);
+    const char *out = NULL;
+    uint32_t step = 0, repeat = 0;
+    int have_step = 0, png16 = 0, ref = 0, c;
+    while ((c = getopt_long(argc, argv, "ht:o:", opts, NULL)) != -1) {
+        int h = scene_opts_parse(&so, c, optarg);
+        if (h < 0)
+            return 1;
+        if (h)
+            continue;
+        switch (c) {
+        case 't':
+            if (parse_u32(optarg, 0, UINT32_MAX, &step) < 0)
+                return cli_error("-t: expected a step number, got '%s'", optarg);
+            have_step = 1;
+            break;
+        case 'o':
+            out = optarg;
+            break;
+        case O_PNG16:
+            png16 = 1;
+            break;
+        case O_REF:
+            ref = 1;
+            break;
+        case O_REPEAT:
+            if (parse_u32(optarg, 1, 100000, &repeat) < 0)
+                return cli_error("--repeat: expected 1..100000, got '%s'", optarg);
+            break;
+        case 'h':
+            fputs(usage_text, stdout);
+            return 0;
+        default:
+            fputs(usage_text, stderr);
+            return 2;
+        }
+    }
+    if (optind + 1 != argc || !out || !have_step) {
+        fputs(usage_text, stderr);
+        return 2;
+    }
+    const char *dir = argv[optind];
+    struct trex_err e;
+    struct trex_store *s;
+    if (trex_store_open(dir, &s, &e) < 0)
+        return cli_error("%s", e.msg);
+    int rc = 1;
+    char msg[1024];
+    struct scene sc;
+    const struct trex_manifest *m = trex_store_manifest(s);
+    if (step >= m->steps) {
+        cli_error("%s: step %u does not exist (the store has steps 0..%u)", dir, step, m->steps - 1);
+        trex_store_close(s);
+        return 1;
+    }
+    if (scene_init(&sc, s, &so, msg, sizeof msg) < 0) {
+        cli_error("%s", msg);
+        goto out;
+    }
+    cli_catch_signals();
+    if (ref) {
+        double *img = malloc(sizeof(double) * 4 * sc.cam.width * sc.cam.height);
+        if (!img) {
+            cli_error("out of memory");
+            goto out;
+        }
+        double t0 = cli_now();
+        if (scene_reference(&sc, step, 4, img, msg, sizeof msg) < 0 ||
+            scene_write_png(&sc, img, out, png16, msg, sizeof msg) < 0) {
+            cli_error("%s", msg);
+            free(img);
+            goto out;
+        }
+        printf("%s: reference render of step %u, %ux%u, step %g / 4, in %.1f ms\n", out, step,
+               sc.cam.width, sc.cam.height, sc.step, (cli_now() - t0) * 1e3);
+        free(img);
+        rc = 0;
+        goto out;
+    }
+    struct scene_stats st;
+    if (scene_render(&sc, step, &st, msg, sizeof msg) < 0) {
+        cli_error("%s", msg);
+        goto out;
+    }
+    if (repeat) {
+        double *ms = malloc(sizeof(double) * repeat);
+        if (!ms) {
+            cli_error("out of memory");
+            goto out;
+        }
+        uint64_t samples = 0;
+        for (uint32_t i = 0; i < repeat; i++) {
+            double t0 = cli_now();
+            if (scene_render(&sc, step, &st, msg, sizeof msg) < 0) {
+                cli_error("%s", msg);
+                free(ms);
+                goto out;
+            }
+            ms[i] = (cli_now() - t0) * 1e3;
+            samples += st.samples;
+        }
+        qsort(ms, repeat, sizeof *ms, cmp_double);
+        double med = repeat % 2 ? ms[repeat / 2] : (ms[repeat / 2 - 1] + ms[repeat / 2]) / 2;
+        printf("repeat %u: median %.2f ms, min %.2f, max %.2f per frame; %.1f M samples/s "
+               "(%u threads)\n",
+               repeat, med, ms[0], ms[repeat - 1],
+               samples / (double)repeat / (med / 1e3) / 1e6, sc.threads);
+        free(ms);
+    }
+    if (scene_write_png(&sc, NULL, out, png16, msg, sizeof msg) < 0) {
+        cli_error("%s", msg);
+        goto out;
+    }
+    printf("%s: step %u, %ux%u; %u of %u bricks rendered (%u transparent, %u off-screen); "
+           "%.1f M samples; render %.1f ms, composite %.1f ms\n",
+           out, step, sc.cam.width, sc.cam.height, st.rendered, st.bricks, st.transparent,
+           st.offscreen, st.samples / 1e6, st.render_ms, st.composite_ms);
+    rc = 0;
+out:
+    scene_free(&sc);
+    trex_store_close(s);
+    return rc;
+}

@@ -1,0 +1,90 @@
+#include "pngout.h"
+
+#include <errno.h>
+#include <png.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <unistd.h>
+
+struct wctx {
+    FILE *f;
+    int failed;
+};
+
+static void on_error(png_structp p, png_const_charp what)
+{
+    (void)what;
+    longjmp(png_jmpbuf(p), 1);
+}
+
+static void on_warning(png_structp p, png_const_charp what)
+{
+    (void)p;
+    (void)what;
+}
+
+int png_write_rgb(const char *path, uint32_t width, uint32_t height, int depth16,
+                  const void *rgb, char *msg, size_t msglen)
+{
+    char *tmp = NULL;
+    if (asprintf(&tmp, "%s.tmp-%d", path, (int)getpid()) < 0) {
+        snprintf(msg, msglen, "%s: out of memory", path);
+        return -ENOMEM;
+    }
+    FILE *f = fopen(tmp, "wb");
+    if (!f) {
+        int e = errno;
+        snprintf(msg, msglen, "%s: cannot create: %s", path, strerror(e));
+        free(tmp);
+        return -e;
+    }
+    png_structp png = png_create_write_struct(PNG_LIBPNG_VER_STRING, NULL, on_error, on_warning);
+    png_infop info = png ? png_create_info_struct(png) : NULL;
+    uint16_t *row16 = NULL;
+    int rc = 0;
+    if (!png || !info) {
+        rc = -ENOMEM;
+        goto out;
+    }
+    if (setjmp(png_jmpbuf(png))) {
+        rc = -EIO;
+        goto out;
+    }
+    png_init_io(png, f);
+    png_set_IHDR(png, info, width, height, depth16 ? 16 : 8, PNG_COLOR_TYPE_RGB,
+                 PNG_INTERLACE_NONE, PNG_COMPRESSION_TYPE_DEFAULT, PNG_FILTER_TYPE_DEFAULT);
+    png_write_info(png, info);
+    if (depth16)
+        row16 = malloc((size_t)width * 3 * 2);
+    for (uint32_t y = 0; y < height; y++) {
+        if (depth16) {
+            /* PNG is big-endian */
+            const uint16_t *src = (const uint16_t *)rgb + (size_t)y * width * 3;
+            for (size_t i = 0; i < (size_t)width * 3; i++)
+                row16[i] = (uint16_t)((src[i] >> 8) | (src[i] << 8));
+            png_write_row(png, (png_const_bytep)row16);
+        } else {
+            png_write_row(png, (png_const_bytep)rgb + (size_t)y * width * 3);
+        }
+    }
+    png_write_end(png, info);
+out:
+    png_destroy_write_struct(png ? &png : NULL, info ? &info : NULL);
+    free(row16);
+    if (fflush(f) != 0 || ferror(f))
+        rc = rc ? rc : -EIO;
+    if (rc == 0 && fsync(fileno(f)) < 0)
+        rc = -errno;
+    if (fclose(f) != 0 && rc == 0)
+        rc = -EIO;
+    if (rc == 0 && rename(tmp, path) < 0)
+        rc = -errno;
+    if (rc < 0) {
+        snprintf(msg, msglen, "%s: cannot write PNG: %s", path,
+                 rc == -EIO ? "write failed" : strerror(-rc));
+        unlink(tmp);
+    }
+    free(tmp);
+    return rc;
+}

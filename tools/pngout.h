@@ -1,0 +1,13 @@
+/* PNG output (libpng), written under a temporary name and renamed. */
+#ifndef TREX_PNGOUT_H
+#define TREX_PNGOUT_H
+
+#include <stddef.h>
+#include <stdint.h>
+
+/* rgb: width * height * 3 samples, 8-bit or (depth16) 16-bit in host
+ * order, row 0 at the top.  0 or -errno with a message in msg. */
+int png_write_rgb(const char *path, uint32_t width, uint32_t height, int depth16,
+                  const void *rgb, char *msg, size_t msglen);
+
+#endif

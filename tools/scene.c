@@ -1,0 +1,405 @@
+#include "scene.h"
+#include "pngout.h"
+
+#include <errno.h>
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+void scene_opts_init(struct scene_opts *o)
+{
+    memset(o, 0, sizeof *o);
+    o->width = o->height = 512;
+    o->fov = 30;
+    o->up[1] = 1;
+    o->threads = cli_default_threads();
+}
+
+int scene_opts_parse(struct scene_opts *o, int c, const char *arg)
+{
+    uint32_t n;
+    switch (c) {
+    case SO_SIZE: {
+        uint32_t d[3];
+        char buf[64];
+        snprintf(buf, sizeof buf, "%sx1", arg);
+        if (parse_dims(buf, d) < 0 || d[0] > 32768 || d[1] > 32768 || strchr(arg, ',')) {
+            cli_error("--size: expected WxH (1..32768 each), got '%s'", arg);
+            return -1;
+        }
+        o->width = d[0];
+        o->height = d[1];
+        return 1;
+    }
+    case SO_EYE:
+    case SO_AT:
+    case SO_UP: {
+        double *v = c == SO_EYE ? o->eye : c == SO_AT ? o->at : o->up;
+        if (parse_vec3(arg, v) < 0) {
+            cli_error("--%s: expected X,Y,Z, got '%s'", c == SO_EYE ? "eye" : c == SO_AT ? "at" : "up",
+                      arg);
+            return -1;
+        }
+        *(c == SO_EYE ? &o->have_eye : c == SO_AT ? &o->have_at : &o->have_up) = 1;
+        return 1;
+    }
+    case SO_FOV:
+        if (parse_double(arg, &o->fov) < 0 || !(o->fov > 0 && o->fov < 180)) {
+            cli_error("--fov: expected degrees in (0, 180), got '%s'", arg);
+            return -1;
+        }
+        return 1;
+    case SO_ORTHO:
+        if (parse_double(arg, &o->ortho) < 0 || !(o->ortho > 0)) {
+            cli_error("--ortho: expected a positive width, got '%s'", arg);
+            return -1;
+        }
+        return 1;
+    case SO_TF:
+        o->tf_path = arg;
+        return 1;
+    case SO_STEP:
+    case SO_UNIT: {
+        double v;
+        if (parse_double(arg, &v) < 0 || !(v > 0)) {
+            cli_error("--%s: expected a positive distance, got '%s'",
+                      c == SO_STEP ? "step" : "opacity-unit", arg);
+            return -1;
+        }
+        *(c == SO_STEP ? &o->step : &o->unit) = v;
+        return 1;
+    }
+    case SO_ERT:
+        if (parse_double(arg, &o->ert) < 0 || !(o->ert > 0 && o->ert <= 1)) {
+            cli_error("--ert: expected an opacity in (0, 1], got '%s'", arg);
+            return -1;
+        }
+        return 1;
+    case SO_THREADS:
+    case SO_COMPOSITORS:
+        if (parse_u32(arg, 1, 256, &n) < 0) {
+            cli_error("--%s: expected 1..256, got '%s'", c == SO_THREADS ? "threads" : "compositors",
+                      arg);
+            return -1;
+        }
+        *(c == SO_THREADS ? &o->threads : &o->compositors) = n;
+        return 1;
+    default:
+        return 0;
+    }
+}
+
+void scene_free(struct scene *sc)
+{
+    if (!sc->g) {
+        trex_tf_free(&sc->tf);
+        return;
+    }
+    for (uint32_t b = 0; b < sc->g->nbricks; b++) {
+        if (sc->payload)
+            free(sc->payload[b]);
+        if (sc->tile_mem)
+            free(sc->tile_mem[b]);
+    }
+    free(sc->payload);
+    free(sc->pl_step);
+    free(sc->tile_mem);
+    free(sc->tile_cap);
+    free(sc->tiles);
+    free(sc->order);
+    for (int a = 0; a < 3; a++)
+        free(sc->planes[a]);
+    free(sc->values);
+    trex_tf_free(&sc->tf);
+    trex_tf_table_free(&sc->table);
+    trex_frame_free(&sc->frame);
+    memset(sc, 0, sizeof *sc);
+}
+
+int scene_init(struct scene *sc, struct trex_store *s, const struct scene_opts *o, char *msg,
+               size_t msglen)
+{
+    memset(sc, 0, sizeof *sc);
+    sc->s = s;
+    sc->m = trex_store_manifest(s);
+    const struct trex_geom *g = trex_store_geom(s);
+    for (int a = 0; a < 3; a++) {
+        sc->vol.dims[a] = g->dims[a];
+        sc->vol.spacing[a] = sc->m->spacing[a];
+        sc->vol.origin[a] = sc->m->origin[a];
+    }
+    if (g->ghost < 1) {
+        snprintf(msg, msglen, "%s: bricks have no ghost voxels; rendering needs --ghost 1 or more",
+                 trex_store_brick_path(s, 0));
+        return -EINVAL;
+    }
+    double smin = fmin(sc->vol.spacing[0], fmin(sc->vol.spacing[1], sc->vol.spacing[2]));
+    sc->step = o->step > 0 ? o->step : smin / 2;
+    sc->unit = o->unit > 0 ? o->unit : smin;
+    /* camera: frame the whole volume by default */
+    double c[3], r2 = 0;
+    for (int a = 0; a < 3; a++) {
+        double ext = (g->dims[a] - 1) * sc->vol.spacing[a];
+        c[a] = sc->vol.origin[a] + ext / 2;
+        r2 += ext * ext / 4;
+    }
+    double R = sqrt(r2) > 0 ? sqrt(r2) : 1;
+    struct trex_camera *cam = &sc->cam;
+    memcpy(cam->at, o->have_at ? o->at : c, sizeof cam->at);
+    memcpy(cam->up, o->up, sizeof cam->up);
+    cam->fov = o->fov;
+    cam->ortho = o->ortho;
+    cam->width = o->width;
+    cam->height = o->height;
+    if (o->have_eye)
+        memcpy(cam->eye, o->eye, sizeof cam->eye);
+    else {
+        double dist = o->ortho > 0 ? 2 * R : R / sin(o->fov * M_PI / 360) * 1.05;
+        memcpy(cam->eye, cam->at, sizeof cam->eye);
+        cam->eye[2] += dist;
+    }
+    if (trex_camera_init(cam, msg, msglen) < 0)
+        return -EINVAL;
+    /* transfer function */
+    int r = o->tf_path ? trex_tf_load(o->tf_path, &sc->tf, msg, msglen)
+                       : trex_tf_default(&sc->tf, sc->m->map.lo, sc->m->map.hi, 0.2);
+    if (r < 0) {
+        if (!o->tf_path)
+            snprintf(msg, msglen, "out of memory");
+        return r;
+    }
+    sc->g = g;
+    sc->ncodes = sc->m->map.qmax + 1;
+    sc->values = malloc(sizeof(double) * sc->ncodes);
+    sc->payload = calloc(g->nbricks, sizeof *sc->payload);
+    sc->pl_step = malloc(g->nbricks * sizeof *sc->pl_step);
+    for (uint32_t b = 0; sc->pl_step && b < g->nbricks; b++)
+        sc->pl_step[b] = -1;
+    sc->tile_mem = calloc(g->nbricks, sizeof *sc->tile_mem);
+    sc->tile_cap = calloc(g->nbricks, sizeof *sc->tile_cap);
+    sc->tiles = calloc(g->nbricks, sizeof *sc->tiles);
+    sc->order = calloc(g->nbricks, sizeof *sc->order);
+    int ok = sc->values && sc->payload && sc->pl_step && sc->tile_mem && sc->tile_cap && sc->tiles && sc->order;
+    for (int a = 0; ok && a < 3; a++) {
+        ok = (sc->planes[a] = malloc(sizeof(double) * (g->nb[a] + 1))) != NULL;
+        for (uint32_t i = 0; ok && i <= g->nb[a]; i++) {
+            double v = i < g->nb[a] ? (double)i * g->brick[a] : g->dims[a] - 1.0;
+            sc->planes[a][i] = sc->vol.origin[a] + v * sc->vol.spacing[a];
+        }
+    }
+    if (!ok || trex_frame_init(&sc->frame, cam->width, cam->height) < 0) {
+        snprintf(msg, msglen, "out of memory");
+        return -ENOMEM;
+    }
+    for (uint32_t q = 0; q < sc->ncodes; q++)
+        sc->values[q] = trex_qmap_value(&sc->m->map, q);
+    if (trex_tf_table_build(&sc->table, &sc->tf, sc->values, sc->ncodes, sc->step / sc->unit) < 0) {
+        snprintf(msg, msglen, "out of memory");
+        return -ENOMEM;
+    }
+    sc->threads = o->threads ? o->threads : 1;
+    sc->compositors = o->compositors ? o->compositors : sc->threads;
+    sc->rp = (struct trex_render_params){&sc->cam, &sc->vol, &sc->table, sc->step,
+                                         o->ert > 0 ? (float)o->ert : 0.99f};
+    if (sc->rp.ert >= 1)
+        sc->rp.ert = 2; /* never reached */
+    return 0;
+}
+
+struct job {
+    struct scene *sc;
+    uint32_t t;
+    struct scene_stats st[64];
+    char msg[64][1024];
+    int32_t (*fp)[4];
+    uint8_t *todo;
+};
+
+static int render_one(void *p, size_t i, unsigned worker)
+{
+    struct job *j = p;
+    struct scene *sc = j->sc;
+    const struct trex_geom *g = sc->g;
+    uint32_t b = (uint32_t)i;
+    struct trex_tile *tile = &sc->tiles[b];
+    tile->rgba = NULL;
+    if (!j->todo[b])
+        return 0;
+    if (cli_interrupted)
+        return -EINTR;
+    const int32_t *fp = j->fp[b];
+    struct trex_err e;
+    if (sc->pl_step[b] != (int64_t)j->t) {
+        if (!sc->payload[b] && !(sc->payload[b] = malloc(g->payload_bytes)))
+            return -ENOMEM;
+        sc->pl_step[b] = -1;
+        if (trex_store_read(sc->s, j->t, b, sc->payload[b], 1, &e) < 0) {
+            snprintf(j->msg[worker], sizeof j->msg[worker], "%s", e.msg);
+            return -EIO;
+        }
+        j->st[worker].bytes_read += g->payload_bytes;
+        sc->pl_step[b] = j->t;
+    }
+    size_t need = (size_t)(fp[2] - fp[0]) * (size_t)(fp[3] - fp[1]) * 4;
+    if (need > sc->tile_cap[b]) {
+        free(sc->tile_mem[b]);
+        if (!(sc->tile_mem[b] = malloc(need * sizeof(float))))
+            return -ENOMEM;
+        sc->tile_cap[b] = need;
+    }
+    uint32_t lo[3], hi[3];
+    trex_geom_brick_box(g, b, lo, hi);
+    struct trex_brick_data bd = {.data = sc->payload[b], .ghost = g->ghost, .vbytes = g->vbytes};
+    for (int a = 0; a < 3; a++) {
+        bd.sdims[a] = g->sdims[a];
+        bd.lo[a] = lo[a];
+        bd.hi[a] = hi[a];
+    }
+    bd.stride[0] = g->vbytes;
+    bd.stride[1] = (size_t)g->vbytes * g->sdims[0];
+    bd.stride[2] = bd.stride[1] * g->sdims[1];
+    j->st[worker].samples += trex_render_brick(&sc->rp, &bd, fp, sc->tile_mem[b]);
+    *tile = (struct trex_tile){fp[0], fp[1], fp[2], fp[3], sc->tile_mem[b]};
+    return 0;
+}
+
+int scene_render(struct scene *sc, uint32_t t, struct scene_stats *st, char *msg, size_t msglen)
+{
+    const struct trex_geom *g = sc->g;
+    memset(st, 0, sizeof *st);
+    st->bricks = g->nbricks;
+    struct job *j = calloc(1, sizeof *j);
+    j->fp = malloc(sizeof *j->fp * g->nbricks);
+    j->todo = calloc(g->nbricks, 1);
+    if (!j || !j->fp || !j->todo) {
+        if (j) {
+            free(j->fp);
+            free(j->todo);
+        }
+        free(j);
+        snprintf(msg, msglen, "out of memory");
+        return -ENOMEM;
+    }
+    j->sc = sc;
+    j->t = t;
+    /* Leave out what the scene does not need: transparent and off-screen
+     * bricks are neither read nor rendered. */
+    for (uint32_t b = 0; b < g->nbricks; b++) {
+        const struct trex_brick_rec *rec = trex_store_rec(sc->s, t, b);
+        uint32_t lo[3], hi[3];
+        trex_geom_brick_box(g, b, lo, hi);
+        if (!trex_tf_table_visible(&sc->table, rec->qmin, rec->qmax))
+            st->transparent++;
+        else if (!trex_brick_footprint(&sc->rp, lo, hi, j->fp[b]))
+            st->offscreen++;
+        else {
+            j->todo[b] = 1;
+            st->rendered++;
+        }
+    }
+    double t0 = cli_now();
+    unsigned nt = sc->threads > 64 ? 64 : sc->threads;
+    int r = par_for(nt, g->nbricks, render_one, j);
+    double t1 = cli_now();
+    for (unsigned i = 0; i < 64; i++) {
+        st->samples += j->st[i].samples;
+        st->bytes_read += j->st[i].bytes_read;
+    }
+    if (r < 0) {
+        const char *m = "out of memory";
+        for (unsigned i = 0; i < 64; i++)
+            if (j->msg[i][0]) {
+                m = j->msg[i];
+                break;
+            }
+        snprintf(msg, msglen, "%s", r == -EINTR ? "interrupted" : m);
+        free(j->fp);
+        free(j->todo);
+        free(j);
+        return r;
+    }
+    const double *planes[3] = {sc->planes[0], sc->planes[1], sc->planes[2]};
+    trex_visibility_order(g->nb, planes, sc->cam.eye, sc->cam.ortho > 0, sc->cam.fwd, sc->order);
+    trex_frame_clear(&sc->frame);
+    trex_composite(&sc->frame, sc->tiles, sc->order, g->nbricks, sc->compositors);
+    double t2 = cli_now();
+    st->render_ms = (t1 - t0) * 1e3;
+    st->composite_ms = (t2 - t1) * 1e3;
+    free(j->fp);
+    free(j->todo);
+    free(j);
+    return 0;
+}
+
+int scene_reference(struct scene *sc, uint32_t t, unsigned substeps, double *out, char *msg,
+                    size_t msglen)
+{
+    const struct trex_geom *g = sc->g;
+    size_t nvox = (size_t)g->dims[0] * g->dims[1] * g->dims[2];
+    double *codes = malloc(nvox * sizeof(double));
+    void *pl = malloc(g->payload_bytes);
+    if (!codes || !pl) {
+        free(codes);
+        free(pl);
+        snprintf(msg, msglen, "out of memory for the reference (%zu voxels)", nvox);
+        return -ENOMEM;
+    }
+    for (uint32_t b = 0; b < g->nbricks; b++) {
+        struct trex_err e;
+        if (trex_store_read(sc->s, t, b, pl, 1, &e) < 0) {
+            snprintf(msg, msglen, "%s", e.msg);
+            free(codes);
+            free(pl);
+            return -EIO;
+        }
+        uint32_t lo[3], hi[3];
+        trex_geom_brick_box(g, b, lo, hi);
+        for (uint32_t z = lo[2]; z < hi[2]; z++)
+            for (uint32_t y = lo[1]; y < hi[1]; y++)
+                for (uint32_t x = lo[0]; x < hi[0]; x++) {
+                    size_t si = (((size_t)(z - lo[2] + g->ghost) * g->sdims[1]) +
+                                 (y - lo[1] + g->ghost)) * g->sdims[0] + (x - lo[0] + g->ghost);
+                    codes[((size_t)z * g->dims[1] + y) * g->dims[0] + x] =
+                        g->vbytes == 1 ? ((uint8_t *)pl)[si] : ((uint16_t *)pl)[si];
+                }
+    }
+    free(pl);
+    struct trex_reference_params rp = {&sc->cam, &sc->vol, &sc->tf, sc->values, sc->ncodes,
+                                       sc->step, sc->unit, substeps};
+    int r = trex_render_reference(&rp, codes, out);
+    free(codes);
+    if (r < 0)
+        snprintf(msg, msglen, "reference renderer: invalid parameters");
+    return r;
+}
+
+int scene_write_png(const struct scene *sc, const double *img, const char *path, int depth16,
+                    char *msg, size_t msglen)
+{
+    struct trex_frame f = sc->frame;
+    float *tmp = NULL;
+    size_t n = (size_t)f.width * f.height;
+    if (img) {
+        tmp = malloc(n * 4 * sizeof(float));
+        if (!tmp) {
+            snprintf(msg, msglen, "out of memory");
+            return -ENOMEM;
+        }
+        for (size_t i = 0; i < 4 * n; i++)
+            tmp[i] = (float)img[i];
+        f.rgba = tmp;
+    }
+    void *rgb = malloc(n * 3 * (depth16 ? 2 : 1));
+    if (!rgb) {
+        free(tmp);
+        snprintf(msg, msglen, "out of memory");
+        return -ENOMEM;
+    }
+    const float bg[3] = {0, 0, 0};
+    trex_frame_to_rgb(&f, bg, depth16, rgb);
+    int r = png_write_rgb(path, f.width, f.height, depth16, rgb, msg, msglen);
+    free(rgb);
+    free(tmp);
+    return r;
+}
