@@ -1,0 +1,834 @@
+/* trex iobench: read bandwidth of the streaming reader.  Streams a whole
+ * series (or a range of steps) through trex_reader_* exactly as a player
+ * would: schedule forward, acquire every brick of a step (blocking),
+ * release it, step_done; checksums verified.  One reader per run, for
+ * every combination of engine, queue depth and request size. */
+#include "cli.h"
+#include "commands.h"
+
+#include <errno.h>
+#include <fcntl.h>
+#include <ftw.h>
+#include <getopt.h>
+#include <inttypes.h>
+#include <signal.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <sys/mman.h>
+#include <sys/resource.h>
+#include <sys/stat.h>
+#include <sys/statvfs.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+static const char usage_text[] =
+    "usage: trex iobench STORE [--io-engine LIST] [--direct|--buffered] [--qd LIST]\n"
+    "                    [--request-size LIST] [--runs N] [--steps A:B] [--ring K]\n"
+    "                    [--json] [--cached]\n"
+    "       trex iobench --scratch SIZE DIR [same options]\n"
+    "\n"
+    "Measures how fast the streaming reader delivers a store: for every\n"
+    "combination of engine, queue depth and request size it makes N runs; each\n"
+    "run creates a reader, schedules steps A..B forward, acquires (blocking) and\n"
+    "releases every brick of every step in order and calls step_done, with\n"
+    "checksums verified, then destroys the reader.  LIST is comma-separated.\n"
+    "\n"
+    "  --io-engine LIST     io_uring, libaio, pread (default io_uring); the\n"
+    "                       reader falls back down that chain if an engine is\n"
+    "                       unavailable: the engine column says what was used\n"
+    "  --direct             O_DIRECT reads (default)\n"
+    "  --buffered           reads through the page cache\n"
+    "  --qd LIST            requests in flight per stripe, 1..4096 (default 16)\n"
+    "  --request-size LIST  largest request, bytes with optional k/m/g suffix\n"
+    "                       (powers of 1024), a multiple of 4096 (default 1m);\n"
+    "                       a payload is read in requests of at most this size\n"
+    "  --runs N             runs per configuration, 1..1000 (default 5)\n"
+    "  --steps A:B          the steps to stream, inclusive (default: all; A alone\n"
+    "                       is one step)\n"
+    "  --ring K             ring of K ready steps + 1 being read, 1..255 (default 2)\n"
+    "  --cached             do not drop the page cache; run one unmeasured warm-up\n"
+    "                       pass per configuration first, so that buffered runs\n"
+    "                       measure memory, on purpose (O_DIRECT runs still read\n"
+    "                       the device)\n"
+    "  --scratch SIZE DIR   first write a scratch store of about SIZE bytes as\n"
+    "                       DIR/iobench-scratch.trex (trex gen box, 8 bits; an\n"
+    "                       existing store of that name is replaced), measure it\n"
+    "                       and remove it at the end; STORE is then omitted\n"
+    "  --json               one JSON object on stdout instead of the table\n"
+    "\n"
+    "Unless --cached, the page cache of every brick file is dropped before each\n"
+    "run (posix_fadvise DONTNEED), so that buffered runs measure the device too.\n"
+    "Timing: CLOCK_MONOTONIC from schedule to the last step_done (reader create\n"
+    "and destroy are outside); CPU: user + sys of the whole process\n"
+    "(getrusage RUSAGE_SELF, all threads) over the same interval.  MB = 10^6\n"
+    "bytes; bytes are the payload bytes the reader delivered (stats.bytes; the\n"
+    "device reads each payload's 4096-byte-aligned slot, slightly more).\n"
+    "\n"
+    "Table columns: engine used (* = fell back from the one asked for; the\n"
+    "reader's notes go to stderr as 'trex: note: ...'), direct or buffered,\n"
+    "fixed (slot memory registered with io_uring), qd, request size, MB/s\n"
+    "median/min/max over the runs, CPU seconds per GB delivered (all runs),\n"
+    "mean requests in flight (reader stats inflight_sum / inflight_samples),\n"
+    "mean request size in KiB (device bytes / completions) and resubmits (short\n"
+    "reads and -EAGAIN, all runs).\n"
+    "\n"
+    "--json prints {\"store\", \"scratch\" (bool), \"dims\" [x,y,z], \"steps\" [A,B],\n"
+    "\"bricks\", \"stripes\", \"payload_bytes\", \"slot_bytes\", \"ring\", \"runs\",\n"
+    "\"page_cache\" (\"dropped\" or \"cached\"), \"resident_pct_max\" and\n"
+    "\"resident_pct_min\" (share of the brick files' pages in the page cache at the\n"
+    "start of a run, by mincore; -1 if unknown), \"configurations\": [...]}, one\n"
+    "configuration per line, each {\"engine_requested\", \"engine\", \"fell_back\",\n"
+    "\"direct\", \"fixed\", \"qd\", \"request_bytes\", \"bytes\" (payload bytes per\n"
+    "run), \"device_bytes\" (slot bytes per run), \"mbps_median\", \"mbps_min\",\n"
+    "\"mbps_max\", \"mbps\" [per run], \"seconds\" [per run], \"cpu_seconds\" [per\n"
+    "run], \"cpu_s_per_gb\", \"inflight_mean\", \"requests\", \"resubmits\",\n"
+    "\"cancelled\", \"max_steps_held\"} (counts summed over the runs).\n"
+    "\n"
+    "Exits 0 when every run streamed the whole range, 1 on an error (bad option\n"
+    "value, store, read or checksum error, interruption), 2 on a usage error.\n";
+
+#define MAX_LIST 32
+#define MAX_RUNS 1000
+
+/* "256k", "1m", "4096", "1.5g" -> bytes (powers of 1024). */
+static int parse_size(const char *s, int frac_ok, uint64_t *out)
+{
+    char *end;
+    if (!s || !*s || *s == '-' || *s == '+')
+        return -EINVAL;
+    errno = 0;
+    double v = strtod(s, &end);
+    if (errno || end == s || !(v >= 0))
+        return -EINVAL;
+    double mul = 1;
+    switch (*end) {
+    case 'k': case 'K': mul = 1024.0; end++; break;
+    case 'm': case 'M': mul = 1048576.0; end++; break;
+    case 'g': case 'G': mul = 1073741824.0; end++; break;
+    case 't': case 'T': mul = 1099511627776.0; end++; break;
+    default: break;
+    }
+    if (*end == 'i' && mul > 1)
+        end++;
+    if (*end == 'b' || *end == 'B')
+        end++;
+    if (*end)
+        return -EINVAL;
+    double b = v * mul;
+    if (b >= 18446744073709551615.0)
+        return -EINVAL;
+    uint64_t n = (uint64_t)b;
+    if (!frac_ok && (double)n != b)
+        return -EINVAL;
+    *out = n;
+    return 0;
+}
+
+static void fmt_size(char *buf, size_t n, uint64_t v)
+{
+    if (v && v % (1ull << 30) == 0)
+        snprintf(buf, n, "%" PRIu64 "g", v >> 30);
+    else if (v && v % (1ull << 20) == 0)
+        snprintf(buf, n, "%" PRIu64 "m", v >> 20);
+    else if (v && v % 1024 == 0)
+        snprintf(buf, n, "%" PRIu64 "k", v >> 10);
+    else
+        snprintf(buf, n, "%" PRIu64, v);
+}
+
+static void json_str(FILE *f, const char *s)
+{
+    fputc('"', f);
+    for (; *s; s++) {
+        unsigned char c = (unsigned char)*s;
+        if (c == '"' || c == '\\')
+            fprintf(f, "\\%c", c);
+        else if (c < 0x20)
+            fprintf(f, "\\u%04x", c);
+        else
+            fputc(c, f);
+    }
+    fputc('"', f);
+}
+
+static int cmp_double(const void *a, const void *b)
+{
+    double x = *(const double *)a, y = *(const double *)b;
+    return x < y ? -1 : x > y;
+}
+
+static double median(const double *v, unsigned n)
+{
+    double tmp[MAX_RUNS];
+    memcpy(tmp, v, n * sizeof *v);
+    qsort(tmp, n, sizeof *tmp, cmp_double);
+    return n % 2 ? tmp[n / 2] : (tmp[n / 2 - 1] + tmp[n / 2]) / 2;
+}
+
+/* ---- the reader's notes, each line once -------------------------------- */
+
+static char *notes_seen;
+
+static void print_notes(const char *notes)
+{
+    const char *p = notes;
+    while (p && *p) {
+        const char *nl = strchr(p, '\n');
+        size_t len = nl ? (size_t)(nl - p) : strlen(p);
+        char line[512];
+        snprintf(line, sizeof line, "%.*s", (int)(len < sizeof line - 1 ? len : sizeof line - 1),
+                 p);
+        size_t have = notes_seen ? strlen(notes_seen) : 0;
+        int seen = 0;
+        for (const char *q = notes_seen; q && *q;) {
+            const char *e = strchr(q, '\n');
+            size_t l = e ? (size_t)(e - q) : strlen(q);
+            if (l == strlen(line) && !memcmp(q, line, l)) {
+                seen = 1;
+                break;
+            }
+            q = e ? e + 1 : q + l;
+        }
+        if (!seen) {
+            fprintf(stderr, "trex: note: %s\n", line);
+            char *n = realloc(notes_seen, have + strlen(line) + 2);
+            if (n) {
+                notes_seen = n;
+                memcpy(n + have, line, strlen(line));
+                n[have + strlen(line)] = '\n';
+                n[have + strlen(line) + 1] = 0;
+            }
+        }
+        p = nl ? nl + 1 : p + len;
+    }
+}
+
+/* ---- page cache --------------------------------------------------------- */
+
+/* Drops the cached pages of every brick file; returns 0 or -errno with
+ * the file named in e. */
+static int drop_cache(struct trex_store *s, uint32_t nbricks, struct trex_err *e)
+{
+    for (uint32_t b = 0; b < nbricks; b++) {
+        const char *p = trex_store_brick_path(s, b);
+        int fd = open(p, O_RDONLY | O_CLOEXEC);
+        if (fd < 0)
+            return trex_err_set(e, -errno, "%s: cannot open: %s", p, strerror(errno));
+        int r = posix_fadvise(fd, 0, 0, POSIX_FADV_DONTNEED);
+        close(fd);
+        if (r)
+            return trex_err_set(e, -r, "%s: cannot drop its page cache: %s", p, strerror(r));
+    }
+    return 0;
+}
+
+/* Percent of the brick files' pages in the page cache (mincore), or -1. */
+static double resident_pct(struct trex_store *s, uint32_t nbricks)
+{
+    long pg = sysconf(_SC_PAGESIZE);
+    uint64_t pages = 0, in = 0;
+    if (pg <= 0)
+        return -1;
+    for (uint32_t b = 0; b < nbricks; b++) {
+        int fd = open(trex_store_brick_path(s, b), O_RDONLY | O_CLOEXEC);
+        struct stat st;
+        if (fd < 0)
+            return -1;
+        if (fstat(fd, &st) < 0 || st.st_size <= 0) {
+            close(fd);
+            return -1;
+        }
+        size_t len = (size_t)st.st_size, np = (len + (size_t)pg - 1) / (size_t)pg;
+        void *m = mmap(NULL, len, PROT_READ, MAP_SHARED, fd, 0);
+        close(fd);
+        if (m == MAP_FAILED)
+            return -1;
+        unsigned char *vec = malloc(np);
+        int ok = vec && mincore(m, len, vec) == 0;
+        for (size_t i = 0; ok && i < np; i++)
+            in += vec[i] & 1;
+        pages += np;
+        free(vec);
+        munmap(m, len);
+        if (!ok)
+            return -1;
+    }
+    return pages ? 100.0 * (double)in / (double)pages : 0;
+}
+
+/* ---- scratch store ---------------------------------------------------------- */
+
+static int rm_entry(const char *p, const struct stat *st, int type, struct FTW *f)
+{
+    (void)st;
+    (void)type;
+    (void)f;
+    return remove(p) < 0 ? -1 : 0;
+}
+
+static void remove_tree(const char *p)
+{
+    if (nftw(p, rm_entry, 16, FTW_DEPTH | FTW_PHYS) < 0 && errno != ENOENT)
+        cli_warn("%s: cannot remove the scratch store: %s", p, strerror(errno));
+}
+
+/* Writes DIR/iobench-scratch.trex with `trex gen box` (this binary) and
+ * returns its path (malloc'd) in *out; 0 or 1 (error printed). */
+static int make_scratch(uint64_t size, const char *dir, int quiet, char **out)
+{
+    struct stat st;
+    if (stat(dir, &st) < 0)
+        return cli_error("--scratch: %s: %s", dir, strerror(errno));
+    if (!S_ISDIR(st.st_mode))
+        return cli_error("--scratch: %s: not a directory", dir);
+    /* bytes per step of an 8-bit N^3 store with the default brick */
+    uint32_t n = 256;
+    uint64_t per_step = 0;
+    for (int pass = 0; pass < 2; pass++) {
+        struct trex_geom g;
+        uint32_t dims[3] = {n, n, n}, br = trex_default_brick(8);
+        uint32_t brick[3] = {br, br, br};
+        if (trex_geom_init(&g, dims, brick, 1, 8, NULL) < 0)
+            return cli_error("--scratch: cannot size the store");
+        per_step = (uint64_t)g.nbricks * g.slot_bytes;
+        if (size >= 2 * per_step || n == 128)
+            break;
+        n = 128; /* small: one brick per step */
+    }
+    uint64_t steps = (size + per_step / 2) / per_step;
+    if (steps < 1)
+        steps = 1;
+    if (steps > TREX_MAX_STEPS)
+        return cli_error("--scratch: %" PRIu64 " bytes is too large (at most %.1f GB)", size,
+                         (double)TREX_MAX_STEPS * (double)per_step / 1e9);
+    struct statvfs vs;
+    uint64_t need = steps * per_step + (64u << 20);
+    if (statvfs(dir, &vs) == 0 && (uint64_t)vs.f_bavail * vs.f_frsize < need)
+        return cli_error("--scratch: %s: needs about %.1f GB free, has %.1f GB", dir,
+                         (double)need / 1e9, (double)vs.f_bavail * (double)vs.f_frsize / 1e9);
+    size_t plen = strlen(dir) + 32;
+    char *path = malloc(plen);
+    if (!path)
+        return cli_error("--scratch: out of memory");
+    snprintf(path, plen, "%s/iobench-scratch.trex", dir);
+    char nbuf[16], tbuf[24];
+    snprintf(nbuf, sizeof nbuf, "%u", n);
+    snprintf(tbuf, sizeof tbuf, "%" PRIu64, steps);
+    if (!quiet)
+        fprintf(stderr,
+                "trex: iobench: writing a scratch store of %.1f MB: trex gen box -o %s --dims %s "
+                "--steps %s --bits 8\n",
+                (double)(steps * per_step) / 1e6, path, nbuf, tbuf);
+    char *args[] = {"trex", "gen", "box", "-o", path, "--dims", nbuf, "--steps", tbuf,
+                    "--bits", "8", "--force", NULL};
+    fflush(NULL);
+    pid_t pid = fork();
+    if (pid < 0) {
+        free(path);
+        return cli_error("--scratch: cannot start trex gen: %s", strerror(errno));
+    }
+    if (pid == 0) {
+        int nul = open("/dev/null", O_WRONLY);
+        if (nul >= 0)
+            dup2(nul, STDOUT_FILENO);
+        execv("/proc/self/exe", args);
+        fprintf(stderr, "trex: --scratch: cannot run /proc/self/exe: %s\n", strerror(errno));
+        _exit(127);
+    }
+    int status = 0, sent = 0;
+    for (;;) {
+        pid_t w = waitpid(pid, &status, 0);
+        if (w == pid)
+            break;
+        if (w < 0 && errno != EINTR) {
+            free(path);
+            return cli_error("--scratch: waiting for trex gen: %s", strerror(errno));
+        }
+        if (cli_interrupted && !sent) {
+            kill(pid, SIGTERM); /* it also cleans up after itself */
+            sent = 1;
+        }
+    }
+    if (cli_interrupted) {
+        remove_tree(path);
+        free(path);
+        return cli_error("interrupted while writing the scratch store");
+    }
+    if (!WIFEXITED(status) || WEXITSTATUS(status) != 0) {
+        free(path);
+        if (WIFSIGNALED(status))
+            return cli_error("--scratch: trex gen box was killed by signal %d", WTERMSIG(status));
+        return cli_error("--scratch: trex gen box failed (exit %d)", WEXITSTATUS(status));
+    }
+    *out = path;
+    return 0;
+}
+
+/* ---- one run ------------------------------------------------------------------ */
+
+struct run {
+    double sec, cpu;
+    struct trex_reader_stats st;
+    enum trex_engine engine;
+    int direct, fixed;
+};
+
+static double cpu_seconds(void)
+{
+    struct rusage ru;
+    getrusage(RUSAGE_SELF, &ru);
+    return (double)ru.ru_utime.tv_sec + ru.ru_utime.tv_usec * 1e-6 +
+           (double)ru.ru_stime.tv_sec + ru.ru_stime.tv_usec * 1e-6;
+}
+
+/* 0, -EINTR (interrupted) or another -errno with e filled. */
+static int one_run(struct trex_store *s, const struct trex_reader_opts *o, uint32_t a,
+                   uint32_t b, struct run *out, struct trex_err *e)
+{
+    const struct trex_geom *g = trex_store_geom(s);
+    struct trex_reader *r;
+    int rc = trex_reader_create(s, o, &r, e);
+    if (rc < 0)
+        return rc;
+    print_notes(trex_reader_notes(r));
+    out->engine = trex_reader_engine(r);
+    out->direct = trex_reader_direct(r);
+    out->fixed = trex_reader_fixed(r);
+    double c0 = cpu_seconds(), t0 = cli_now();
+    rc = trex_reader_schedule(r, a, 1, 0, a, b);
+    if (rc < 0)
+        trex_err_set(e, rc, "cannot schedule steps %u..%u: %s", a, b, strerror(-rc));
+    for (uint32_t t = a; rc == 0 && t <= b; t++) {
+        for (uint32_t k = 0; k < g->nbricks; k++) {
+            struct trex_brick_view v;
+            if ((rc = trex_reader_acquire(r, t, k, 0, &v, e)) < 0)
+                break;
+            trex_reader_release(r, &v);
+            if (cli_interrupted) {
+                rc = -EINTR;
+                break;
+            }
+        }
+        if (rc == 0)
+            trex_reader_step_done(r, t);
+    }
+    double t1 = cli_now(), c1 = cpu_seconds();
+    trex_reader_stats(r, &out->st);
+    trex_reader_destroy(r);
+    out->sec = t1 - t0;
+    out->cpu = c1 - c0;
+    if (rc == 0) {
+        uint64_t want = (uint64_t)(b - a + 1) * g->nbricks * g->payload_bytes;
+        if (out->st.bytes != want)
+            rc = trex_err_set(e, -EIO,
+                              "the reader delivered %" PRIu64 " bytes, expected %" PRIu64,
+                              out->st.bytes, want);
+    }
+    return rc;
+}
+
+/* ---- results ------------------------------------------------------------------- */
+
+struct config {
+    enum trex_engine asked, engine;
+    int direct, fixed;
+    uint32_t qd, req;
+    unsigned nruns;
+    double *mbps, *sec, *cpu; /* per run; in one allocation for all configurations */
+    uint64_t bytes, dev_bytes;
+    uint64_t requests, resubmits, cancelled, infl_sum, infl_samples;
+    unsigned max_held;
+};
+
+static double cfg_med(const struct config *c) { return median(c->mbps, c->nruns); }
+static double cfg_min(const struct config *c)
+{
+    double m = c->mbps[0];
+    for (unsigned i = 1; i < c->nruns; i++)
+        m = c->mbps[i] < m ? c->mbps[i] : m;
+    return m;
+}
+static double cfg_max(const struct config *c)
+{
+    double m = c->mbps[0];
+    for (unsigned i = 1; i < c->nruns; i++)
+        m = c->mbps[i] > m ? c->mbps[i] : m;
+    return m;
+}
+static double cfg_cpu_per_gb(const struct config *c)
+{
+    double cpu = 0;
+    for (unsigned i = 0; i < c->nruns; i++)
+        cpu += c->cpu[i];
+    return c->bytes ? cpu / ((double)c->bytes * c->nruns / 1e9) : 0;
+}
+static double cfg_inflight(const struct config *c)
+{
+    return c->infl_samples ? (double)c->infl_sum / (double)c->infl_samples : 0;
+}
+static double cfg_req_kib(const struct config *c)
+{
+    return c->requests ? (double)c->dev_bytes * c->nruns / (double)c->requests / 1024 : 0;
+}
+
+static void print_row(const struct config *c)
+{
+    char rq[32], eng[24];
+    fmt_size(rq, sizeof rq, c->req);
+    snprintf(eng, sizeof eng, "%s%s", trex_engine_name(c->engine),
+             c->engine != c->asked ? "*" : "");
+    printf("%-9s %-8s %-5s %5u %7s %9.1f %8.1f %8.1f %9.3f %9.1f %8.0f %9" PRIu64 "\n", eng,
+           c->direct ? "direct" : "buffered", c->fixed ? "yes" : "no", c->qd, rq, cfg_med(c),
+           cfg_min(c), cfg_max(c), cfg_cpu_per_gb(c), cfg_inflight(c), cfg_req_kib(c),
+           c->resubmits);
+    fflush(stdout);
+}
+
+static void json_array(const double *v, unsigned n, const char *fmt)
+{
+    putchar('[');
+    for (unsigned i = 0; i < n; i++) {
+        if (i)
+            fputs(", ", stdout);
+        printf(fmt, v[i]);
+    }
+    putchar(']');
+}
+
+static void print_json_config(const struct config *c, int last)
+{
+    printf("  {\"engine_requested\": \"%s\", \"engine\": \"%s\", \"fell_back\": %s, "
+           "\"direct\": %s, \"fixed\": %s, \"qd\": %u, \"request_bytes\": %u, "
+           "\"bytes\": %" PRIu64 ", \"device_bytes\": %" PRIu64 ", "
+           "\"mbps_median\": %.3f, \"mbps_min\": %.3f, \"mbps_max\": %.3f, \"mbps\": ",
+           trex_engine_name(c->asked), trex_engine_name(c->engine),
+           c->engine != c->asked ? "true" : "false", c->direct ? "true" : "false",
+           c->fixed ? "true" : "false", c->qd, c->req, c->bytes, c->dev_bytes, cfg_med(c),
+           cfg_min(c), cfg_max(c));
+    json_array(c->mbps, c->nruns, "%.3f");
+    fputs(", \"seconds\": ", stdout);
+    json_array(c->sec, c->nruns, "%.6f");
+    fputs(", \"cpu_seconds\": ", stdout);
+    json_array(c->cpu, c->nruns, "%.6f");
+    printf(", \"cpu_s_per_gb\": %.6f, \"inflight_mean\": %.3f, \"requests\": %" PRIu64
+           ", \"resubmits\": %" PRIu64 ", \"cancelled\": %" PRIu64 ", \"max_steps_held\": %u}%s\n",
+           cfg_cpu_per_gb(c), cfg_inflight(c), c->requests, c->resubmits, c->cancelled,
+           c->max_held, last ? "" : ",");
+}
+
+/* ---- the command --------------------------------------------------------------- */
+
+enum { IB_ENGINE = 1100, IB_DIRECT, IB_BUFFERED, IB_QD, IB_REQ, IB_RUNS, IB_STEPS, IB_RING, IB_JSON,
+       IB_CACHED, IB_SCRATCH };
+
+int cmd_iobench(int argc, char **argv)
+{
+    static const struct option opts[] = {{"io-engine", required_argument, NULL, IB_ENGINE},
+                                         {"direct", no_argument, NULL, IB_DIRECT},
+                                         {"buffered", no_argument, NULL, IB_BUFFERED},
+                                         {"qd", required_argument, NULL, IB_QD},
+                                         {"request-size", required_argument, NULL, IB_REQ},
+                                         {"runs", required_argument, NULL, IB_RUNS},
+                                         {"steps", required_argument, NULL, IB_STEPS},
+                                         {"ring", required_argument, NULL, IB_RING},
+                                         {"json", no_argument, NULL, IB_JSON},
+                                         {"cached", no_argument, NULL, IB_CACHED},
+                                         {"scratch", required_argument, NULL, IB_SCRATCH},
+                                         {"help", no_argument, NULL, 'h'},
+                                         {0}};
+    enum trex_engine engines[MAX_LIST] = {TREX_ENGINE_URING};
+    uint32_t qds[MAX_LIST] = {16}, reqs[MAX_LIST] = {1u << 20};
+    int neng = 1, nqd = 1, nreq = 1;
+    uint32_t runs = 5, ring = 2, sa = 0, sb = UINT32_MAX;
+    int buffered = 0, json = 0, cached = 0, have_steps = 0;
+    const char *scratch_dir = NULL, *steps_arg = NULL;
+    uint64_t scratch_size = 0;
+    char *list[MAX_LIST];
+    int c, n;
+    optind = 1;
+    while ((c = getopt_long(argc, argv, "h", opts, NULL)) != -1) {
+        switch (c) {
+        case IB_ENGINE:
+            if ((n = split_list(optarg, list, MAX_LIST)) <= 0)
+                return cli_error("--io-engine: expected a list of io_uring, libaio, pread; "
+                                 "got '%s'",
+                                 optarg);
+            for (int i = 0; i < n; i++) {
+                int bad = trex_engine_parse(list[i], &engines[i]) < 0;
+                if (bad)
+                    cli_error("--io-engine: '%s' is not io_uring, libaio or pread", list[i]);
+                for (int k = i; bad && k < n; k++)
+                    free(list[k]);
+                if (bad)
+                    return 1;
+                free(list[i]);
+            }
+            neng = n;
+            break;
+        case IB_DIRECT:
+            buffered = 0;
+            break;
+        case IB_BUFFERED:
+            buffered = 1;
+            break;
+        case IB_QD:
+            if ((n = split_list(optarg, list, MAX_LIST)) <= 0)
+                return cli_error("--qd: expected a list of 1..4096 (at most %d), got '%s'",
+                                 MAX_LIST, optarg);
+            for (int i = 0; i < n; i++) {
+                int bad = parse_u32(list[i], 1, 4096, &qds[i]) < 0;
+                if (bad)
+                    cli_error("--qd: expected 1..4096, got '%s'", list[i]);
+                for (int k = i; bad && k < n; k++)
+                    free(list[k]);
+                if (bad)
+                    return 1;
+                free(list[i]);
+            }
+            nqd = n;
+            break;
+        case IB_REQ:
+            if ((n = split_list(optarg, list, MAX_LIST)) <= 0)
+                return cli_error("--request-size: expected a list of sizes (at most %d), "
+                                 "got '%s'",
+                                 MAX_LIST, optarg);
+            for (int i = 0; i < n; i++) {
+                uint64_t v = 0;
+                int bad = parse_size(list[i], 0, &v) < 0 || v == 0 || v % TREX_ALIGN ||
+                          v > (1ull << 30);
+                if (bad)
+                    cli_error("--request-size: expected a multiple of 4096 up to 1g "
+                              "(e.g. 256k, 1m), got '%s'",
+                              list[i]);
+                for (int k = i; bad && k < n; k++)
+                    free(list[k]);
+                if (bad)
+                    return 1;
+                reqs[i] = (uint32_t)v;
+                free(list[i]);
+            }
+            nreq = n;
+            break;
+        case IB_RUNS:
+            if (parse_u32(optarg, 1, MAX_RUNS, &runs) < 0)
+                return cli_error("--runs: expected 1..%d, got '%s'", MAX_RUNS, optarg);
+            break;
+        case IB_STEPS: {
+            const char *colon = strchr(optarg, ':');
+            char a[32];
+            size_t l = colon ? (size_t)(colon - optarg) : strlen(optarg);
+            if (l == 0 || l >= sizeof a)
+                return cli_error("--steps: expected A:B, got '%s'", optarg);
+            memcpy(a, optarg, l);
+            a[l] = 0;
+            if (parse_u32(a, 0, UINT32_MAX, &sa) < 0 ||
+                parse_u32(colon ? colon + 1 : a, 0, UINT32_MAX, &sb) < 0 || sa > sb)
+                return cli_error("--steps: expected A:B with A <= B, got '%s'", optarg);
+            have_steps = 1;
+            steps_arg = optarg;
+            break;
+        }
+        case IB_RING:
+            if (parse_u32(optarg, 1, 255, &ring) < 0)
+                return cli_error("--ring: expected 1..255, got '%s'", optarg);
+            break;
+        case IB_JSON:
+            json = 1;
+            break;
+        case IB_CACHED:
+            cached = 1;
+            break;
+        case IB_SCRATCH:
+            if (optind >= argc || argv[optind][0] == '-') {
+                fputs("trex: --scratch needs SIZE and DIR\n", stderr);
+                fputs(usage_text, stderr);
+                return 2;
+            }
+            if (parse_size(optarg, 1, &scratch_size) < 0 || scratch_size == 0)
+                return cli_error("--scratch: expected a size such as 500m or 2g, got '%s'",
+                                 optarg);
+            scratch_dir = argv[optind++];
+            break;
+        case 'h':
+            fputs(usage_text, stdout);
+            return 0;
+        default:
+            fputs(usage_text, stderr);
+            return 2;
+        }
+    }
+    if (optind + (scratch_dir ? 0 : 1) != argc) {
+        if (scratch_dir && optind < argc)
+            fputs("trex: iobench: STORE and --scratch exclude each other\n", stderr);
+        fputs(usage_text, stderr);
+        return 2;
+    }
+    cli_catch_signals();
+    char *scratch = NULL;
+    if (scratch_dir && make_scratch(scratch_size, scratch_dir, 0, &scratch))
+        return 1;
+    const char *dir = scratch ? scratch : argv[optind];
+
+    struct trex_err e;
+    struct trex_store *s = NULL;
+    int rc = 0;
+    struct config *cfg = NULL;
+    double *results = NULL;
+    if (trex_store_open(dir, &s, &e) < 0) {
+        rc = cli_error("%s", e.msg);
+        goto out;
+    }
+    const struct trex_manifest *m = trex_store_manifest(s);
+    const struct trex_geom *g = trex_store_geom(s);
+    if (!have_steps) {
+        sa = 0;
+        sb = m->steps - 1;
+    } else if (sb >= m->steps) {
+        rc = cli_error("--steps %s: %s has %u steps (0:%u)", steps_arg, dir, m->steps,
+                       m->steps - 1);
+        goto out;
+    }
+    uint64_t bytes = (uint64_t)(sb - sa + 1) * g->nbricks * g->payload_bytes;
+    uint64_t dev_bytes = (uint64_t)(sb - sa + 1) * g->nbricks * g->slot_bytes;
+    unsigned ncfg = (unsigned)(neng * nqd * nreq);
+    cfg = calloc(ncfg, sizeof *cfg);
+    results = calloc((size_t)ncfg * runs * 3, sizeof *results);
+    if (!cfg || !results) {
+        rc = cli_error("out of memory");
+        goto out;
+    }
+    for (unsigned i = 0; i < ncfg; i++) {
+        cfg[i].mbps = results + (size_t)i * runs * 3;
+        cfg[i].sec = cfg[i].mbps + runs;
+        cfg[i].cpu = cfg[i].sec + runs;
+    }
+    if (cached && !buffered && !json)
+        cli_warn("--cached with O_DIRECT reads: they bypass the page cache and still measure "
+                 "the device");
+
+    if (!json) {
+        printf("store       %s%s: %u x %u x %u, steps %u:%u of %u, %u bricks of %" PRIu64
+               " bytes (slot %" PRIu64 "), %u stripe%s\n",
+               dir, scratch ? " (scratch, removed at the end)" : "", g->dims[0], g->dims[1],
+               g->dims[2], sa, sb, m->steps, g->nbricks, g->payload_bytes, g->slot_bytes,
+               m->nstripes, m->nstripes == 1 ? "" : "s");
+        printf("per run     %.1f MB of payload (%.1f MB read from the files incl. slot "
+               "padding); ring %u; %u run%s per configuration\n",
+               (double)bytes / 1e6, (double)dev_bytes / 1e6, ring, runs, runs == 1 ? "" : "s");
+        if (cached)
+            printf("page cache  NOT dropped (--cached): one warm-up pass per configuration; "
+                   "buffered runs measure memory\n");
+        else
+            printf("page cache  dropped before every run (posix_fadvise DONTNEED on each brick "
+                   "file): runs measure the device\n");
+        printf("units       MB = 10^6 bytes; CPU = user+sys of the process from schedule to "
+               "the last step_done\n\n");
+        printf("%-9s %-8s %-5s %5s %7s %9s %8s %8s %9s %9s %8s %9s\n", "engine", "I/O", "fixed",
+               "qd", "request", "MB/s med", "min", "max", "CPU s/GB", "inflight", "req KiB",
+               "resubmits");
+        fflush(stdout);
+    }
+
+    double res_min = 101, res_max = -1;
+    int res_unknown = 0;
+    unsigned ci = 0;
+    for (int ie = 0; ie < neng && !rc; ie++)
+        for (int iq = 0; iq < nqd && !rc; iq++)
+            for (int ir = 0; ir < nreq && !rc; ir++) {
+                struct config *cf = &cfg[ci++];
+                cf->asked = engines[ie];
+                cf->qd = qds[iq];
+                cf->req = reqs[ir];
+                cf->bytes = bytes;
+                cf->dev_bytes = dev_bytes;
+                struct trex_reader_opts o = {.engine = engines[ie], .buffered = buffered,
+                                             .ring_steps = ring, .queue_depth = qds[iq],
+                                             .request_bytes = reqs[ir]};
+                for (unsigned k = cached ? 0 : 1; k <= runs && !rc; k++) {
+                    struct run r = {0};
+                    if (!cached && (rc = drop_cache(s, g->nbricks, &e)) < 0)
+                        break;
+                    if (k > 0) {
+                        double p = resident_pct(s, g->nbricks);
+                        if (p < 0)
+                            res_unknown = 1;
+                        else {
+                            res_min = p < res_min ? p : res_min;
+                            res_max = p > res_max ? p : res_max;
+                        }
+                    }
+                    if ((rc = one_run(s, &o, sa, sb, &r, &e)) < 0)
+                        break;
+                    cf->engine = r.engine;
+                    cf->direct = r.direct;
+                    cf->fixed = r.fixed;
+                    if (k == 0)
+                        continue; /* the warm-up pass of --cached */
+                    cf->sec[cf->nruns] = r.sec;
+                    cf->cpu[cf->nruns] = r.cpu;
+                    cf->mbps[cf->nruns] = r.sec > 0 ? (double)r.st.bytes / 1e6 / r.sec : 0;
+                    cf->nruns++;
+                    cf->requests += r.st.requests;
+                    cf->resubmits += r.st.resubmits;
+                    cf->cancelled += r.st.cancelled;
+                    cf->infl_sum += r.st.inflight_sum;
+                    cf->infl_samples += r.st.inflight_samples;
+                    if (r.st.max_steps_held > cf->max_held)
+                        cf->max_held = r.st.max_steps_held;
+                }
+                if (rc == -EINTR || (rc < 0 && cli_interrupted)) {
+                    rc = cli_error("%s: interrupted", dir);
+                    break;
+                }
+                if (rc < 0) {
+                    rc = cli_error("%s", e.msg);
+                    break;
+                }
+                if (!json)
+                    print_row(cf);
+            }
+    if (rc)
+        goto out;
+
+    if (json) {
+        printf("{\"store\": ");
+        json_str(stdout, dir);
+        printf(", \"scratch\": %s, \"dims\": [%u, %u, %u], \"steps\": [%u, %u], \"bricks\": %u, "
+               "\"stripes\": %u, \"payload_bytes\": %" PRIu64 ", \"slot_bytes\": %" PRIu64
+               ", \"ring\": %u, \"runs\": %u, \"page_cache\": \"%s\", "
+               "\"resident_pct_min\": %.3f, \"resident_pct_max\": %.3f,\n \"configurations\": [\n",
+               scratch ? "true" : "false", g->dims[0], g->dims[1], g->dims[2], sa, sb,
+               g->nbricks, m->nstripes, g->payload_bytes, g->slot_bytes, ring, runs,
+               cached ? "cached" : "dropped", res_unknown ? -1.0 : res_min,
+               res_unknown ? -1.0 : res_max);
+        for (unsigned i = 0; i < ncfg; i++)
+            print_json_config(&cfg[i], i + 1 == ncfg);
+        printf(" ]}\n");
+    } else {
+        int fell = 0;
+        for (unsigned i = 0; i < ncfg; i++)
+            fell |= cfg[i].engine != cfg[i].asked;
+        printf("\n");
+        if (fell)
+            printf("* the reader fell back from the engine asked for (see the notes on "
+                   "stderr)\n");
+        if (res_unknown)
+            printf("page cache  residency at the start of a run: unknown (mincore failed)\n");
+        else
+            printf("page cache  %.1f%% .. %.1f%% of the brick files' pages were resident at the "
+                   "start of a run (mincore)\n",
+                   res_min, res_max);
+    }
+out:
+    trex_store_close(s);
+    free(cfg);
+    free(results);
+    if (scratch) {
+        remove_tree(scratch);
+        free(scratch);
+    }
+    free(notes_seen);
+    notes_seen = NULL;
+    return rc;
+}
