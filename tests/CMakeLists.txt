@@ -17,6 +17,8 @@ trex_test(test_roundtrip io 300 $<TARGET_FILE:trex>)
 trex_test(test_badinput io 300 $<TARGET_FILE:trex>)
 trex_test(test_reader io 300 $<TARGET_FILE:trex>)
 trex_test(test_reader_faults io 300 $<TARGET_FILE:trex>)
+trex_test(test_render render 300 $<TARGET_FILE:trex>)
+target_link_libraries(test_render PRIVATE trex_cli)
 
 # Fuzz targets: libFuzzer needs clang.  Each runs for a bounded time.
 if(TREX_FUZZ)

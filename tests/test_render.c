@@ -1,0 +1,417 @@
+/* Rendering and compositing at their extremes and against closed forms:
+ * opacity correction for alpha near 0 and 1 and step ratios 1e-6..1e6;
+ * exact OVER; visibility order for eyes anywhere; a constant box and a
+ * ramp seen face-on against 1 - (1 - a)^(L / unit); bricked against
+ * unbricked renders (no seams: eye inside the volume, inside a brick, on
+ * a brick face, rays grazing brick faces); the float64 reference; NaN-free
+ * renders of `gen extreme`; 10 000 nearly transparent layers; a 1x1 image
+ * and a 1x1x1 volume. */
+#include "harness.h"
+#include "scene.h"
+
+#include <float.h>
+#include <math.h>
+
+static const char *trex, *dir;
+
+static void opacity_extremes(void)
+{
+    const double alphas[] = {0, 1e-300, 1e-12, 1e-6, 0.5, 1 - 1e-6, 1 - 1e-12, 1};
+    double prev_a[64];
+    int na = sizeof alphas / sizeof alphas[0];
+    for (int ri = 0; ri <= 48; ri++) {
+        double ratio = pow(10, -6 + ri * 0.25);
+        double prev = -1;
+        for (int i = 0; i < na; i++) {
+            double a = trex_opacity_correct(alphas[i], ratio);
+            CHECK(a >= 0 && a <= 1 && !isnan(a), "alpha %g ratio %g -> %g", alphas[i], ratio, a);
+            CHECK(a >= prev, "not monotone in alpha at %g ratio %g", alphas[i], ratio);
+            prev = a;
+            if (ri > 0)
+                CHECK(a >= prev_a[i], "not monotone in ratio at alpha %g ratio %g", alphas[i],
+                      ratio);
+            prev_a[i] = a;
+            long double ref = alphas[i] >= 1 ? 1.0L
+                              : 1.0L - powl(1.0L - (long double)alphas[i], (long double)ratio);
+            if (alphas[i] < 1e-3) /* 1 - (1 - a)^r loses digits in long double too */
+                ref = -expm1l((long double)ratio * log1pl(-(long double)alphas[i]));
+            double err = fabs((double)(a - ref));
+            CHECK(err <= 1e-14 * (double)fabsl(ref) + 1e-300 || err <= 4 * DBL_EPSILON,
+                  "alpha %g ratio %g: %.17g vs reference %.17Lg", alphas[i], ratio, a, ref);
+        }
+    }
+    CHECK(trex_opacity_correct(NAN, 1) == 0 && trex_opacity_correct(0.5, NAN) == 0, "NaN in");
+    CHECK(trex_opacity_correct(-1, 1) == 0 && trex_opacity_correct(2, 1) == 1, "out of range");
+    CHECK(trex_opacity_correct(0.5, INFINITY) == 1 && trex_opacity_correct(0.5, 0) == 0, "ratio ends");
+    /* a very opaque medium: optical depth >> 1 per step stays finite */
+    CHECK(trex_opacity_correct(1 - 1e-15, 1e6) == 1, "opaque");
+}
+
+static void compositing(void)
+{
+    /* exactly representable: 0.5 over 0.25 */
+    float front[4] = {0.25f, 0.5f, 0.125f, 0.5f}, back[4] = {0.25f, 0.25f, 0.25f, 0.25f};
+    trex_over(front, back);
+    CHECK(back[0] == 0.375f && back[1] == 0.625f && back[2] == 0.25f && back[3] == 0.625f,
+          "0.5 over 0.25: %g %g %g %g", back[0], back[1], back[2], back[3]);
+    /* odd, asymmetric tiles; 1 and 3 band threads give the same frame as
+     * a per-pixel serial reference */
+    enum { W = 37, H = 23, N = 5 };
+    struct trex_tile tiles[N];
+    float *mem[N];
+    uint32_t order[N] = {3, 0, 4, 1, 2};
+    uint64_t seed = 42;
+    for (int i = 0; i < N; i++) {
+        int32_t x0 = (int32_t)(t_rand(&seed) % 20) - 3, y0 = (int32_t)(t_rand(&seed) % 12) - 2;
+        int32_t x1 = x0 + 5 + (int32_t)(t_rand(&seed) % 25), y1 = y0 + 3 + (int32_t)(t_rand(&seed) % 15);
+        x0 = x0 < 0 ? 0 : x0, y0 = y0 < 0 ? 0 : y0, x1 = x1 > W ? W : x1, y1 = y1 > H ? H : y1;
+        size_t n = (size_t)(x1 - x0) * (size_t)(y1 - y0);
+        mem[i] = malloc(n * 4 * sizeof(float));
+        for (size_t k = 0; k < n; k++) {
+            float a = (float)(t_rand(&seed) % 8) / 8;
+            mem[i][4 * k + 3] = a;
+            for (int ch = 0; ch < 3; ch++)
+                mem[i][4 * k + ch] = a * (float)(t_rand(&seed) % 4) / 4;
+        }
+        tiles[i] = (struct trex_tile){x0, y0, x1, y1, mem[i]};
+    }
+    struct trex_frame f1, f3;
+    trex_frame_init(&f1, W, H);
+    trex_frame_init(&f3, W, H);
+    trex_composite(&f1, tiles, order, N, 1);
+    trex_composite(&f3, tiles, order, N, 3);
+    CHECK(!memcmp(f1.rgba, f3.rgba, sizeof(float) * 4 * W * H), "1 vs 3 band threads differ");
+    int bad = 0;
+    for (int y = 0; y < H && !bad; y++)
+        for (int x = 0; x < W && !bad; x++) {
+            float acc[4] = {0, 0, 0, 0};
+            for (int i = 0; i < N; i++) {
+                const struct trex_tile *t = &tiles[order[i]];
+                if (x < t->x0 || x >= t->x1 || y < t->y0 || y >= t->y1)
+                    continue;
+                trex_over(t->rgba + 4 * ((size_t)(y - t->y0) * (size_t)(t->x1 - t->x0) +
+                                         (size_t)(x - t->x0)),
+                          acc);
+            }
+            if (memcmp(acc, f1.rgba + 4 * (y * W + x), sizeof acc)) {
+                CHECK(0, "first bad pixel %d,%d", x, y);
+                bad = 1;
+            }
+        }
+    for (int i = 0; i < N; i++)
+        free(mem[i]);
+    trex_frame_free(&f1);
+    trex_frame_free(&f3);
+
+    /* 10 000 nearly transparent layers: float error against double stays
+     * bounded */
+    enum { L = 10000 };
+    float px[4] = {0, 0, 0, 0};
+    double ref[4] = {0, 0, 0, 0};
+    float layer[4] = {1e-4f * 0.7f, 1e-4f * 0.2f, 1e-4f * 0.9f, 1e-4f};
+    for (int i = 0; i < L; i++) {
+        trex_over(layer, px);
+        double t = 1 - layer[3];
+        for (int c = 0; c < 4; c++)
+            ref[c] = layer[c] + t * ref[c];
+    }
+    for (int c = 0; c < 4; c++)
+        CHECK(fabs(px[c] - ref[c]) < 1e-4 && isfinite(px[c]), "10k layers channel %d: %g vs %g", c,
+              px[c], ref[c]);
+}
+
+/* Every pair in the order: a later brick must never be behind an earlier
+ * one across a separating grid plane. */
+static void order_check(const uint32_t nb[3], const double eye[3], int ortho, const double dirv[3])
+{
+    double *planes[3];
+    for (int a = 0; a < 3; a++) {
+        planes[a] = malloc(sizeof(double) * (nb[a] + 1));
+        for (uint32_t i = 0; i <= nb[a]; i++)
+            planes[a][i] = i * 10.0 + (i % 2) * 3; /* uneven bricks */
+    }
+    uint32_t n = nb[0] * nb[1] * nb[2], *order = malloc(n * sizeof *order);
+    const double *pl[3] = {planes[0], planes[1], planes[2]};
+    CHECK(trex_visibility_order(nb, pl, eye, ortho, dirv, order) == (int)n, "count");
+    uint32_t *pos = calloc(n, sizeof *pos);
+    for (uint32_t i = 0; i < n; i++)
+        pos[order[i]] = i;
+    int bad = 0;
+    for (uint32_t i = 0; i < n && !bad; i++)
+        for (uint32_t j = 0; j < n && !bad; j++) {
+            if (pos[i] >= pos[j])
+                continue; /* i drawn before j: j must not be farther than i */
+            uint32_t ci[3] = {i % nb[0], i / nb[0] % nb[1], i / nb[0] / nb[1]};
+            uint32_t cj[3] = {j % nb[0], j / nb[0] % nb[1], j / nb[0] / nb[1]};
+            /* j is behind i when every plane separating them has i on the
+             * eye's side (if one has j on the eye's side, no ray meets i
+             * and then j: it would cross that plane twice) */
+            int separating = 0, j_behind = 1;
+            for (int a = 0; a < 3; a++) {
+                if (ci[a] == cj[a])
+                    continue;
+                if (ortho && dirv[a] == 0) {
+                    j_behind = 0; /* no ray crosses this plane: none meets both */
+                    continue;
+                }
+                separating++;
+                uint32_t lo_c = ci[a] < cj[a] ? ci[a] : cj[a], hi_c = ci[a] < cj[a] ? cj[a] : ci[a];
+                int i_low = ci[a] < cj[a], low_near;
+                if (ortho)
+                    low_near = dirv[a] > 0;
+                else if (eye[a] < planes[a][lo_c + 1])
+                    low_near = 1;
+                else if (eye[a] > planes[a][hi_c])
+                    low_near = 0;
+                else {
+                    j_behind = 0; /* the eye is between them along a */
+                    continue;
+                }
+                if (i_low != low_near)
+                    j_behind = 0;
+            }
+            if (separating && j_behind) {
+                CHECK(0, "brick %u drawn after %u but is behind it (eye %g,%g,%g)", j, i, eye[0],
+                      eye[1], eye[2]);
+                bad = 1;
+            }
+        }
+    for (int a = 0; a < 3; a++)
+        free(planes[a]);
+    free(order);
+    free(pos);
+}
+
+static void visibility(void)
+{
+    uint32_t nb[3] = {4, 3, 5};
+    const double eyes[][3] = {{-50, -50, -50}, {100, 40, 20}, {15, 15, 15}, {20, 13, 23},
+                              {10, 10, 10}, {1e6, -1e6, 3}};
+    double d0[3] = {0, 0, 0};
+    for (size_t i = 0; i < sizeof eyes / sizeof eyes[0]; i++)
+        order_check(nb, eyes[i], 0, d0);
+    const double dirs[][3] = {{0, 0, -1}, {1, 1, 1}, {-0.3, 0.5, 0.8}};
+    for (size_t i = 0; i < 3; i++)
+        order_check(nb, d0, 1, dirs[i]);
+    uint32_t one[3] = {1, 1, 1};
+    order_check(one, eyes[0], 0, d0);
+}
+
+static void write_tf(const char *path, const char *text)
+{
+    REQUIRE(t_write_file(path, text, strlen(text)) == 0, "write tf");
+}
+
+static struct trex_store *open_store(const char *name)
+{
+    struct trex_store *s;
+    struct trex_err e;
+    REQUIRE(trex_store_open(t_tmp("%s/%s", dir, name), &s, &e) == 0, "%s", e.msg);
+    return s;
+}
+
+/* Render a store with the given options into a newly allocated float
+ * RGBA copy of the frame. */
+static float *render(const char *store, struct scene_opts *o, uint32_t t, struct scene_stats *st)
+{
+    struct trex_store *s = open_store(store);
+    struct scene sc;
+    char msg[1024];
+    REQUIRE(scene_init(&sc, s, o, msg, sizeof msg) == 0, "%s", msg);
+    struct scene_stats tmp;
+    REQUIRE(scene_render(&sc, t, st ? st : &tmp, msg, sizeof msg) == 0, "%s", msg);
+    size_t n = (size_t)sc.frame.width * sc.frame.height * 4;
+    float *img = malloc(n * sizeof(float));
+    memcpy(img, sc.frame.rgba, n * sizeof(float));
+    scene_free(&sc);
+    trex_store_close(s);
+    return img;
+}
+
+static double max_diff(const float *a, const float *b, size_t n)
+{
+    double m = 0;
+    for (size_t i = 0; i < n; i++) {
+        double d = fabs((double)a[i] - b[i]);
+        m = d > m || d != d ? d : m;
+    }
+    return m;
+}
+
+static void closed_forms(void)
+{
+    /* box: constant density, opacity 0.05 per unit everywhere, white */
+    char *tf = t_fmt("%s/const.tf", dir);
+    write_tf(tf, "color 0 1 1 1\nopacity 0 0.05\nopacity 1 0.05\n");
+    REQUIRE(t_run("%s gen box -o %s/box8 --dims 33 --steps 1 --brick 8", trex, dir) == 0, "%s",
+            t_last_err);
+    REQUIRE(t_run("%s gen box -o %s/box1 --dims 33 --steps 1 --brick 64", trex, dir) == 0, "%s",
+            t_last_err);
+    struct scene_opts o;
+    scene_opts_init(&o);
+    o.width = o.height = 33;
+    o.ortho = 33; /* pixel centres on voxel centres */
+    o.have_eye = o.have_at = 1;
+    o.eye[0] = o.at[0] = 16, o.eye[1] = o.at[1] = 16;
+    o.eye[2] = 34; /* 4 steps of 0.5 above the top face */
+    o.at[2] = 0;
+    o.tf_path = tf;
+    o.step = 0.5;
+    o.unit = 1;
+    o.ert = 1;
+    double expect = 1 - pow(1 - 0.05, 32.0);
+    const char *stores[] = {"box8", "box1"};
+    float *img[2];
+    for (int k = 0; k < 2; k++) {
+        img[k] = render(stores[k], &o, 0, NULL);
+        int bad = 0;
+        for (int y = 1; y < 32 && !bad; y++)
+            for (int x = 1; x < 32 && !bad; x++) {
+                const float *p = img[k] + 4 * (y * 33 + x);
+                if (fabs(p[3] - expect) > 2e-6 || fabs(p[0] - expect) > 2e-6) {
+                    CHECK(0, "%s pixel %d,%d: alpha %.9g, expected 1-(1-a)^L = %.9g", stores[k], x,
+                          y, p[3], expect);
+                    bad = 1;
+                }
+            }
+    }
+    CHECK(max_diff(img[0], img[1], 33 * 33 * 4) <= 1e-5, "box: bricked vs unbricked %g",
+          max_diff(img[0], img[1], 33 * 33 * 4));
+    free(img[0]);
+    free(img[1]);
+
+    /* ramp: opacity = value = x / (X - 1) (quantized to 8 bits) */
+    write_tf(tf, "color 0 1 1 1\nopacity 0 0\nopacity 1 1\n");
+    REQUIRE(t_run("%s gen ramp -o %s/ramp --dims 33 --steps 1 --brick 8", trex, dir) == 0, "%s",
+            t_last_err);
+    o.ert = 1;
+    float *r = render("ramp", &o, 0, NULL);
+    for (int x = 0; x < 33; x++) {
+        double q = round(255.0 * x / 32), a = q / 255;
+        double e = a >= 1 ? 1 : 1 - pow(1 - a, 32.0);
+        if (x == 32)
+            e = 0; /* the last voxel centre is outside the half-open extent */
+        const float *p = r + 4 * (16 * 33 + x);
+        CHECK(fabs(p[3] - e) <= 4e-6, "ramp column %d: %.9g, expected %.9g", x, p[3], e);
+    }
+    free(r);
+    free(tf);
+}
+
+static void seams(void)
+{
+    REQUIRE(t_run("%s gen rt -o %s/rt8 --dims 37x33x29 --steps 2 --brick 8 --bits 12", trex, dir) == 0,
+            "%s", t_last_err);
+    REQUIRE(t_run("%s gen rt -o %s/rt1 --dims 37x33x29 --steps 2 --brick 64 --bits 12", trex, dir) ==
+                0,
+            "%s", t_last_err);
+    char *tf = t_fmt("%s/rt.tf", dir);
+    write_tf(tf, "color 1 0 0 1\ncolor 2 1 1 1\ncolor 3 1 0 0\nopacity 1 0\nopacity 2 0.6\n"
+                 "opacity 3 0.1\n");
+    struct {
+        const char *what;
+        double eye[3], at[3], ortho;
+        uint32_t w, h;
+    } views[] = {
+        {"outside, oblique", {70, -40, 60}, {18, 16, 14}, 0, 64, 48},
+        {"eye inside the volume", {20, 15, 13}, {36, 30, 2}, 0, 48, 48},
+        {"eye inside a brick", {4.5, 4.5, 4.5}, {30, 20, 25}, 0, 40, 40},
+        {"eye on a brick face", {8, 8, 8}, {30, 30, 1}, 0, 40, 40},
+        /* axis-parallel rays, pixel centres on brick faces x = 8, 16, ... */
+        {"grazing brick faces", {18, 16, 60}, {18, 16, 0}, 37, 37, 33},
+        {"rays along x", {80, 16, 14}, {0, 16, 14}, 33, 33, 29},
+    };
+    for (size_t v = 0; v < sizeof views / sizeof views[0]; v++) {
+        struct scene_opts o;
+        scene_opts_init(&o);
+        o.width = views[v].w;
+        o.height = views[v].h;
+        o.have_eye = o.have_at = 1;
+        memcpy(o.eye, views[v].eye, sizeof o.eye);
+        memcpy(o.at, views[v].at, sizeof o.at);
+        o.ortho = views[v].ortho;
+        if (o.ortho)
+            o.up[0] = 0, o.up[1] = 1, o.up[2] = 0;
+        if (views[v].eye[0] == 80)
+            o.up[0] = 0, o.up[1] = 0, o.up[2] = 1;
+        o.tf_path = tf;
+        o.ert = 1;
+        float *a = render("rt8", &o, 1, NULL), *b = render("rt1", &o, 1, NULL);
+        size_t n = (size_t)o.width * o.height * 4;
+        double d = max_diff(a, b, n), sum = 0;
+        for (size_t i = 0; i < n; i++)
+            sum += b[i];
+        CHECK(d <= 1e-5, "%s: bricked vs unbricked differ by %g", views[v].what, d);
+        CHECK(sum > 1, "%s: the view shows nothing (sum %g)", views[v].what, sum);
+        /* the float64 reference at the same sample positions */
+        struct trex_store *s = open_store("rt1");
+        struct scene sc;
+        char msg[1024];
+        REQUIRE(scene_init(&sc, s, &o, msg, sizeof msg) == 0, "%s", msg);
+        double *ref = malloc(sizeof(double) * n);
+        REQUIRE(scene_reference(&sc, 1, 1, ref, msg, sizeof msg) == 0, "%s", msg);
+        double worst = 0;
+        for (size_t i = 0; i < n; i++)
+            worst = fmax(worst, fabs(ref[i] - b[i]));
+        CHECK(worst < 2e-3, "%s: fast vs float64 reference differ by %g", views[v].what, worst);
+        free(ref);
+        scene_free(&sc);
+        trex_store_close(s);
+        free(a);
+        free(b);
+    }
+    free(tf);
+}
+
+static void extremes(void)
+{
+    REQUIRE(t_run("%s gen extreme -o %s/ex --dims 30 --steps 4 --brick 8 --bits 16", trex, dir) == 0,
+            "%s", t_last_err);
+    char *tf = t_fmt("%s/ex.tf", dir);
+    /* a spike narrower than one code, and huge physical values */
+    write_tf(tf, "color 1e-30 1 0 0\ncolor 1e30 0 0 1\nopacity 1e-30 0.9\nopacity 1 0.0\n"
+                 "opacity 1e29 1\nopacity 1e30 1\n");
+    struct scene_opts o;
+    scene_opts_init(&o);
+    o.width = 40, o.height = 30;
+    o.tf_path = tf;
+    for (uint32_t t = 0; t < 4; t++) {
+        float *img = render("ex", &o, t, NULL);
+        int nan = 0;
+        for (size_t i = 0; i < 40 * 30 * 4; i++)
+            nan += !isfinite(img[i]) || img[i] < 0 || img[i] > 1.0001f;
+        CHECK(nan == 0, "extreme step %u: %d bad pixel values", t, nan);
+        free(img);
+    }
+    free(tf);
+    /* 1x1 image, 1x1x1 volume, a 1-voxel-thick slab */
+    REQUIRE(t_run("%s gen box -o %s/one --dims 1 --steps 1", trex, dir) == 0, "%s", t_last_err);
+    REQUIRE(t_run("%s gen box -o %s/slab --dims 1x20x20 --steps 1", trex, dir) == 0, "%s", t_last_err);
+    scene_opts_init(&o);
+    o.width = o.height = 1;
+    float *img = render("box8", &o, 0, NULL);
+    CHECK(img[3] > 0 && img[3] <= 1, "1x1 image of a box: alpha %g", img[3]);
+    free(img);
+    o.width = o.height = 8;
+    img = render("one", &o, 0, NULL);
+    for (int i = 0; i < 8 * 8 * 4; i++)
+        CHECK(img[i] == 0, "1x1x1 volume has no extent, pixel value %g", img[i]);
+    free(img);
+    img = render("slab", &o, 0, NULL);
+    free(img);
+}
+
+int main(int argc, char **argv)
+{
+    REQUIRE(argc == 2, "usage: test_render TREX");
+    trex = argv[1];
+    dir = t_tmpdir("render");
+    opacity_extremes();
+    compositing();
+    visibility();
+    closed_forms();
+    seams();
+    extremes();
+    t_cleanup();
+    return t_done();
+}
