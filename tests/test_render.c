@@ -338,6 +338,15 @@ static void seams(void)
         o.ert = 1;
         float *a = render("rt8", &o, 1, NULL), *b = render("rt1", &o, 1, NULL);
         size_t n = (size_t)o.width * o.height * 4;
+        o.threads = 1;
+        float *a1 = render("rt8", &o, 1, NULL);
+        o.threads = 3;
+        o.compositors = 2;
+        float *a3 = render("rt8", &o, 1, NULL);
+        CHECK(!memcmp(a1, a, n * sizeof(float)) && !memcmp(a3, a, n * sizeof(float)),
+              "%s: 1, 2 and 3 threads give different images", views[v].what);
+        free(a1);
+        free(a3);
         double d = max_diff(a, b, n), sum = 0;
         for (size_t i = 0; i < n; i++)
             sum += b[i];

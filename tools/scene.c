@@ -214,40 +214,50 @@ struct job {
     char msg[64][1024];
     int32_t (*fp)[4];
     uint8_t *todo;
+    /* work items: rows [y0, y1) of brick b's footprint */
+    struct item {
+        uint32_t b;
+        int32_t y0, y1;
+    } *items;
+    size_t nitems;
 };
 
-static int render_one(void *p, size_t i, unsigned worker)
+/* Phase 1: the payloads of the bricks to render, read once per step. */
+static int load_one(void *p, size_t i, unsigned worker)
+{
+    struct job *j = p;
+    struct scene *sc = j->sc;
+    uint32_t b = (uint32_t)i;
+    if (!j->todo[b] || sc->pl_step[b] == (int64_t)j->t)
+        return 0;
+    if (cli_interrupted)
+        return -EINTR;
+    if (!sc->payload[b] && !(sc->payload[b] = malloc(sc->g->payload_bytes)))
+        return -ENOMEM;
+    struct trex_err e;
+    sc->pl_step[b] = -1;
+    if (trex_store_read(sc->s, j->t, b, sc->payload[b], 1, &e) < 0) {
+        snprintf(j->msg[worker], sizeof j->msg[worker], "%s", e.msg);
+        return -EIO;
+    }
+    j->st[worker].bytes_read += sc->g->payload_bytes;
+    sc->pl_step[b] = j->t;
+    return 0;
+}
+
+/* Phase 2: a band of rows of one brick's footprint.  Items are fixed by
+ * the footprints alone, so any thread count gives the same image. */
+static int render_rows(void *p, size_t i, unsigned worker)
 {
     struct job *j = p;
     struct scene *sc = j->sc;
     const struct trex_geom *g = sc->g;
-    uint32_t b = (uint32_t)i;
-    struct trex_tile *tile = &sc->tiles[b];
-    tile->rgba = NULL;
-    if (!j->todo[b])
-        return 0;
     if (cli_interrupted)
         return -EINTR;
+    const struct item *it = &j->items[i];
+    uint32_t b = it->b;
     const int32_t *fp = j->fp[b];
-    struct trex_err e;
-    if (sc->pl_step[b] != (int64_t)j->t) {
-        if (!sc->payload[b] && !(sc->payload[b] = malloc(g->payload_bytes)))
-            return -ENOMEM;
-        sc->pl_step[b] = -1;
-        if (trex_store_read(sc->s, j->t, b, sc->payload[b], 1, &e) < 0) {
-            snprintf(j->msg[worker], sizeof j->msg[worker], "%s", e.msg);
-            return -EIO;
-        }
-        j->st[worker].bytes_read += g->payload_bytes;
-        sc->pl_step[b] = j->t;
-    }
-    size_t need = (size_t)(fp[2] - fp[0]) * (size_t)(fp[3] - fp[1]) * 4;
-    if (need > sc->tile_cap[b]) {
-        free(sc->tile_mem[b]);
-        if (!(sc->tile_mem[b] = malloc(need * sizeof(float))))
-            return -ENOMEM;
-        sc->tile_cap[b] = need;
-    }
+    int32_t sub[4] = {fp[0], it->y0, fp[2], it->y1};
     uint32_t lo[3], hi[3];
     trex_geom_brick_box(g, b, lo, hi);
     struct trex_brick_data bd = {.data = sc->payload[b], .ghost = g->ghost, .vbytes = g->vbytes};
@@ -259,10 +269,22 @@ static int render_one(void *p, size_t i, unsigned worker)
     bd.stride[0] = g->vbytes;
     bd.stride[1] = (size_t)g->vbytes * g->sdims[0];
     bd.stride[2] = bd.stride[1] * g->sdims[1];
-    j->st[worker].samples += trex_render_brick(&sc->rp, &bd, fp, sc->tile_mem[b]);
-    *tile = (struct trex_tile){fp[0], fp[1], fp[2], fp[3], sc->tile_mem[b]};
+    float *out = sc->tile_mem[b] + 4 * (size_t)(it->y0 - fp[1]) * (size_t)(fp[2] - fp[0]);
+    j->st[worker].samples += trex_render_brick(&sc->rp, &bd, sub, out);
     return 0;
 }
+
+static void job_free(struct job *j)
+{
+    if (!j)
+        return;
+    free(j->fp);
+    free(j->todo);
+    free(j->items);
+    free(j);
+}
+
+#define ROWS_PER_ITEM 8
 
 int scene_render(struct scene *sc, uint32_t t, struct scene_stats *st, char *msg, size_t msglen)
 {
@@ -270,14 +292,12 @@ int scene_render(struct scene *sc, uint32_t t, struct scene_stats *st, char *msg
     memset(st, 0, sizeof *st);
     st->bricks = g->nbricks;
     struct job *j = calloc(1, sizeof *j);
-    j->fp = malloc(sizeof *j->fp * g->nbricks);
-    j->todo = calloc(g->nbricks, 1);
+    if (j) {
+        j->fp = malloc(sizeof *j->fp * g->nbricks);
+        j->todo = calloc(g->nbricks, 1);
+    }
     if (!j || !j->fp || !j->todo) {
-        if (j) {
-            free(j->fp);
-            free(j->todo);
-        }
-        free(j);
+        job_free(j);
         snprintf(msg, msglen, "out of memory");
         return -ENOMEM;
     }
@@ -285,10 +305,12 @@ int scene_render(struct scene *sc, uint32_t t, struct scene_stats *st, char *msg
     j->t = t;
     /* Leave out what the scene does not need: transparent and off-screen
      * bricks are neither read nor rendered. */
+    size_t nitems = 0;
     for (uint32_t b = 0; b < g->nbricks; b++) {
         const struct trex_brick_rec *rec = trex_store_rec(sc->s, t, b);
         uint32_t lo[3], hi[3];
         trex_geom_brick_box(g, b, lo, hi);
+        sc->tiles[b].rgba = NULL;
         if (!trex_tf_table_visible(&sc->table, rec->qmin, rec->qmax))
             st->transparent++;
         else if (!trex_brick_footprint(&sc->rp, lo, hi, j->fp[b]))
@@ -296,12 +318,38 @@ int scene_render(struct scene *sc, uint32_t t, struct scene_stats *st, char *msg
         else {
             j->todo[b] = 1;
             st->rendered++;
+            nitems += (size_t)(j->fp[b][3] - j->fp[b][1] + ROWS_PER_ITEM - 1) / ROWS_PER_ITEM;
         }
+    }
+    j->items = malloc((nitems ? nitems : 1) * sizeof *j->items);
+    int r = j->items ? 0 : -ENOMEM;
+    for (uint32_t b = 0; r == 0 && b < g->nbricks; b++) {
+        if (!j->todo[b])
+            continue;
+        const int32_t *fp = j->fp[b];
+        size_t need = (size_t)(fp[2] - fp[0]) * (size_t)(fp[3] - fp[1]) * 4;
+        if (need > sc->tile_cap[b]) {
+            free(sc->tile_mem[b]);
+            sc->tile_cap[b] = 0;
+            if (!(sc->tile_mem[b] = malloc(need * sizeof(float)))) {
+                r = -ENOMEM;
+                break;
+            }
+            sc->tile_cap[b] = need;
+        }
+        sc->tiles[b] = (struct trex_tile){fp[0], fp[1], fp[2], fp[3], sc->tile_mem[b]};
+        for (int32_t y = fp[1]; y < fp[3]; y += ROWS_PER_ITEM)
+            j->items[j->nitems++] =
+                (struct item){b, y, y + ROWS_PER_ITEM < fp[3] ? y + ROWS_PER_ITEM : fp[3]};
     }
     double t0 = cli_now();
     unsigned nt = sc->threads > 64 ? 64 : sc->threads;
-    int r = par_for(nt, g->nbricks, render_one, j);
+    if (r == 0)
+        r = par_for(nt, g->nbricks, load_one, j);
     double t1 = cli_now();
+    if (r == 0)
+        r = par_for(nt, j->nitems, render_rows, j);
+    double t2 = cli_now();
     for (unsigned i = 0; i < 64; i++) {
         st->samples += j->st[i].samples;
         st->bytes_read += j->st[i].bytes_read;
@@ -314,21 +362,18 @@ int scene_render(struct scene *sc, uint32_t t, struct scene_stats *st, char *msg
                 break;
             }
         snprintf(msg, msglen, "%s", r == -EINTR ? "interrupted" : m);
-        free(j->fp);
-        free(j->todo);
-        free(j);
+        job_free(j);
         return r;
     }
     const double *planes[3] = {sc->planes[0], sc->planes[1], sc->planes[2]};
     trex_visibility_order(g->nb, planes, sc->cam.eye, sc->cam.ortho > 0, sc->cam.fwd, sc->order);
     trex_frame_clear(&sc->frame);
     trex_composite(&sc->frame, sc->tiles, sc->order, g->nbricks, sc->compositors);
-    double t2 = cli_now();
-    st->render_ms = (t1 - t0) * 1e3;
-    st->composite_ms = (t2 - t1) * 1e3;
-    free(j->fp);
-    free(j->todo);
-    free(j);
+    double t3 = cli_now();
+    st->read_ms = (t1 - t0) * 1e3;
+    st->render_ms = (t2 - t1) * 1e3;
+    st->composite_ms = (t3 - t2) * 1e3;
+    job_free(j);
     return 0;
 }
 

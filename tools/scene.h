@@ -59,7 +59,7 @@ int scene_opts_parse(struct scene_opts *o, int c, const char *arg);
 struct scene_stats {
     uint32_t bricks, rendered, transparent, offscreen;
     uint64_t samples, bytes_read;
-    double render_ms, composite_ms;
+    double read_ms, render_ms, composite_ms;
 };
 
 struct scene {
