@@ -54,7 +54,8 @@ target_link_libraries(trex_io PUBLIC PkgConfig::XXHASH PkgConfig::URING ${AIO_LI
   ZLIB::ZLIB Threads::Threads m)
 
 # ---- render and composite --------------------------------------------------
-add_library(trex_render STATIC render/tf.c render/camera.c render/raycast.c render/reference.c)
+add_library(trex_render STATIC render/tf.c render/camera.c render/raycast.c render/reference.c
+  render/preint.c)
 target_include_directories(trex_render PUBLIC render)
 target_link_libraries(trex_render PUBLIC m)
 set_source_files_properties(render/raycast.c PROPERTIES COMPILE_OPTIONS "-O3;-fno-trapping-math")

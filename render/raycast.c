@@ -118,79 +118,165 @@ static int sample_range(const double ov[3], const double sv[3], const double lo[
     return 1;
 }
 
-#define RAY_LOOP(T)                                                                         \
-    for (int64_t k = k0; k <= k1; k++) {                                                    \
-        double s[3];                                                                        \
-        for (int i = 0; i < 3; i++)                                                         \
-            s[i] = ov[i] + (double)k * sv[i] - base[i];                                     \
-        int ix = (int)s[0], iy = (int)s[1], iz = (int)s[2];                                 \
-        float fx = (float)(s[0] - ix), fy = (float)(s[1] - iy), fz = (float)(s[2] - iz);   \
-        const unsigned char *c0 = data + ix * sx + iy * sy + iz * sz;                       \
-        float v000 = *(const T *)c0, v100 = *(const T *)(c0 + sx);                          \
-        float v010 = *(const T *)(c0 + sy), v110 = *(const T *)(c0 + sx + sy);              \
-        float v001 = *(const T *)(c0 + sz), v101 = *(const T *)(c0 + sx + sz);              \
-        float v011 = *(const T *)(c0 + sy + sz), v111 = *(const T *)(c0 + sx + sy + sz);    \
+/* Everything a ray needs, set once per brick and ray. */
+struct ray {
+    const unsigned char *data;
+    size_t sx, sy, sz;
+    double base[3], ov[3], sv[3];
+    double smax[3];        /* largest stored coordinate a cell may start at */
+    const float *tab;
+    int nmax;
+    float ert;
+    const struct trex_preint *pre;
+    float ka, kd, ks, shin;
+    float gscale[3];       /* code gradient per voxel -> per world unit */
+    float dir[3];          /* ray direction (world) */
+};
+
+/* Trilinear interpolation at stored coordinate s; also the gradient of
+ * the trilinear field (per voxel) when g != NULL. */
+#define SAMPLE(T, R, S, Q, WANT_G, G)                                                               \
+    do {                                                                                    \
+        int ix_ = (int)(S)[0], iy_ = (int)(S)[1], iz_ = (int)(S)[2];                        \
+        float fx = (float)((S)[0] - ix_), fy = (float)((S)[1] - iy_),                       \
+              fz = (float)((S)[2] - iz_);                                                   \
+        const unsigned char *c0 = (R)->data + ix_ * (R)->sx + iy_ * (R)->sy + iz_ * (R)->sz; \
+        size_t sx_ = (R)->sx, sy_ = (R)->sy, sz_ = (R)->sz;                                 \
+        float v000 = *(const T *)c0, v100 = *(const T *)(c0 + sx_);                         \
+        float v010 = *(const T *)(c0 + sy_), v110 = *(const T *)(c0 + sx_ + sy_);           \
+        float v001 = *(const T *)(c0 + sz_), v101 = *(const T *)(c0 + sx_ + sz_);           \
+        float v011 = *(const T *)(c0 + sy_ + sz_), v111 = *(const T *)(c0 + sx_ + sy_ + sz_); \
         float a00 = v000 + fx * (v100 - v000), a10 = v010 + fx * (v110 - v010);             \
         float a01 = v001 + fx * (v101 - v001), a11 = v011 + fx * (v111 - v011);             \
         float b0 = a00 + fy * (a10 - a00), b1 = a01 + fy * (a11 - a01);                     \
-        float q = b0 + fz * (b1 - b0);                                                      \
-        int qi = (int)q;                                                                    \
-        if (qi > nmax)                                                                      \
-            qi = nmax;                                                                      \
-        float fq = q - (float)qi;                                                           \
-        const float *e = tab + 4 * qi;                                                      \
-        float sa = e[3] + fq * (e[7] - e[3]);                                               \
-        if (sa > 0) {                                                                       \
-            float w = 1 - acc[3];                                                           \
-            acc[0] += w * (e[0] + fq * (e[4] - e[0]));                                      \
-            acc[1] += w * (e[1] + fq * (e[5] - e[1]));                                      \
-            acc[2] += w * (e[2] + fq * (e[6] - e[2]));                                      \
-            acc[3] += w * sa;                                                               \
-            if (acc[3] >= ert) {                                                            \
-                n += (uint64_t)(k - k0 + 1);                                                \
-                goto done;                                                                  \
+        (Q) = b0 + fz * (b1 - b0);                                                          \
+        if (WANT_G) {                                                                       \
+            float *g_ = (G);                                                                \
+            float dx00 = v100 - v000, dx10 = v110 - v010, dx01 = v101 - v001,               \
+                  dx11 = v111 - v011;                                                       \
+            float dx0 = dx00 + fy * (dx10 - dx00), dx1 = dx01 + fy * (dx11 - dx01);         \
+            g_[0] = dx0 + fz * (dx1 - dx0);                                                 \
+            g_[1] = (a10 - a00) + fz * ((a11 - a01) - (a10 - a00));                         \
+            g_[2] = b1 - b0;                                                                \
+        }                                                                                   \
+    } while (0)
+
+static inline void classify(const struct ray *r, float q, float e[4])
+{
+    int qi = (int)q;
+    if (qi > r->nmax)
+        qi = r->nmax;
+    float fq = q - (float)qi;
+    const float *t = r->tab + 4 * qi;
+    for (int c = 0; c < 4; c++)
+        e[c] = t[c] + fq * (t[4 + c] - t[c]);
+}
+
+/* Blinn-Phong with the light at the eye: the half vector is the view
+ * direction, so diffuse and specular both use |n . d|. */
+static inline void shade(const struct ray *r, const float g[3], float e[4])
+{
+    float n[3] = {g[0] * r->gscale[0], g[1] * r->gscale[1], g[2] * r->gscale[2]};
+    float len2 = n[0] * n[0] + n[1] * n[1] + n[2] * n[2];
+    float ndl = len2 > 1e-12f
+                    ? fabsf(n[0] * r->dir[0] + n[1] * r->dir[1] + n[2] * r->dir[2]) / sqrtf(len2)
+                    : 1.0f; /* no gradient: lit as if facing the light */
+    float lit = r->ka + r->kd * ndl, spec = r->ks * powf(ndl, r->shin) * e[3];
+    for (int c = 0; c < 3; c++)
+        e[c] = e[c] * lit + spec;
+}
+
+/* One loop per (voxel type, shading, pre-integration): the options cost
+ * nothing when off. */
+#define DEFINE_MARCH(NAME, T, SHADE, PREINT)                                                \
+    static uint64_t NAME(const struct ray *r, int64_t k0, int64_t k1, float acc[4])         \
+    {                                                                                       \
+        float prev = 0;                                                                     \
+        if (PREINT) {                                                                       \
+            /* the value at the sample before k0, on this ray, clamped into the brick */    \
+            double s[3];                                                                    \
+            for (int i = 0; i < 3; i++) {                                                   \
+                s[i] = r->ov[i] + (double)(k0 - 1) * r->sv[i] - r->base[i];                 \
+                s[i] = s[i] < 0 ? 0 : s[i] > r->smax[i] ? r->smax[i] : s[i];                \
+            }                                                                               \
+            SAMPLE(T, r, s, prev, 0, (float *)NULL);                                           \
+        }                                                                                   \
+        for (int64_t k = k0; k <= k1; k++) {                                                \
+            double s[3];                                                                    \
+            for (int i = 0; i < 3; i++)                                                     \
+                s[i] = r->ov[i] + (double)k * r->sv[i] - r->base[i];                        \
+            float q, g[3], e[4];                                                            \
+            SAMPLE(T, r, s, q, SHADE, g);                                  \
+            if (PREINT) {                                                                   \
+                trex_preint_segment(r->pre, prev, q, e);                                    \
+                prev = q;                                                                   \
+            } else                                                                          \
+                classify(r, q, e);                                                          \
+            if (e[3] > 0) {                                                                 \
+                if (SHADE)                                                                  \
+                    shade(r, g, e);                                                         \
+                float w = 1 - acc[3];                                                       \
+                acc[0] += w * e[0];                                                         \
+                acc[1] += w * e[1];                                                         \
+                acc[2] += w * e[2];                                                         \
+                acc[3] += w * e[3];                                                         \
+                if (acc[3] >= r->ert)                                                       \
+                    return (uint64_t)(k - k0 + 1);                                          \
             }                                                                               \
         }                                                                                   \
-    }                                                                                       \
-    n += (uint64_t)(k1 - k0 + 1)
+        return (uint64_t)(k1 - k0 + 1);                                                     \
+    }
+
+DEFINE_MARCH(march_u8, uint8_t, 0, 0)
+DEFINE_MARCH(march_u16, uint16_t, 0, 0)
+DEFINE_MARCH(march_u8_s, uint8_t, 1, 0)
+DEFINE_MARCH(march_u16_s, uint16_t, 1, 0)
+DEFINE_MARCH(march_u8_p, uint8_t, 0, 1)
+DEFINE_MARCH(march_u16_p, uint16_t, 0, 1)
+DEFINE_MARCH(march_u8_sp, uint8_t, 1, 1)
+DEFINE_MARCH(march_u16_sp, uint16_t, 1, 1)
+
+typedef uint64_t (*march_fn)(const struct ray *, int64_t, int64_t, float *);
 
 uint64_t trex_render_brick(const struct trex_render_params *p, const struct trex_brick_data *b,
                            const int32_t fp[4], float *out)
 {
     const struct trex_camera *c = p->cam;
     const struct trex_volume *v = p->vol;
-    double blo[3], bhi[3], base[3];
+    double blo[3], bhi[3];
     int closed[3];
     trex_brick_extent(v, b->lo, b->hi, blo, bhi, closed);
-    for (int a = 0; a < 3; a++)
-        base[a] = (double)b->lo[a] - b->ghost;
-    const unsigned char *data = b->data;
-    const size_t sx = b->stride[0], sy = b->stride[1], sz = b->stride[2];
-    const float *tab = p->tf->rgba;
+    struct ray r = {.data = b->data, .sx = b->stride[0], .sy = b->stride[1], .sz = b->stride[2],
+                    .tab = p->tf->rgba, .ert = p->ert, .pre = p->preint, .ka = p->ka, .kd = p->kd,
+                    .ks = p->ks, .shin = p->shininess};
+    for (int a = 0; a < 3; a++) {
+        r.base[a] = (double)b->lo[a] - b->ghost;
+        r.smax[a] = b->sdims[a] - 1.000001;
+        r.gscale[a] = (float)(1 / v->spacing[a]);
+    }
     /* the table holds n entries: interpolation reads entry qi + 1 */
-    const int nmax = (int)p->tf->n - 2 < 0 ? 0 : (int)p->tf->n - 2;
-    const float ert = p->ert;
+    r.nmax = (int)p->tf->n - 2 < 0 ? 0 : (int)p->tf->n - 2;
+    static const march_fn fns[2][2][2] = {
+        {{march_u8, march_u8_p}, {march_u8_s, march_u8_sp}},
+        {{march_u16, march_u16_p}, {march_u16_s, march_u16_sp}}};
+    march_fn march = fns[b->vbytes == 2][p->shade != 0][p->preint != NULL];
     uint32_t fw = (uint32_t)(fp[2] - fp[0]);
     uint64_t n = 0;
     for (int32_t y = fp[1]; y < fp[3]; y++)
         for (int32_t x = fp[0]; x < fp[2]; x++) {
             float *acc = out + 4 * ((size_t)(y - fp[1]) * fw + (uint32_t)(x - fp[0]));
             acc[0] = acc[1] = acc[2] = acc[3] = 0;
-            double o[3], d[3], ov[3], sv[3];
+            double o[3], d[3];
             trex_camera_ray(c, x, y, o, d);
             for (int a = 0; a < 3; a++) {
-                ov[a] = (o[a] - v->origin[a]) / v->spacing[a];
-                sv[a] = p->step * d[a] / v->spacing[a];
+                r.ov[a] = (o[a] - v->origin[a]) / v->spacing[a];
+                r.sv[a] = p->step * d[a] / v->spacing[a];
+                r.dir[a] = (float)d[a];
             }
             int64_t k0, k1;
-            if (!sample_range(ov, sv, blo, bhi, closed, &k0, &k1))
+            if (!sample_range(r.ov, r.sv, blo, bhi, closed, &k0, &k1))
                 continue;
-            if (b->vbytes == 1) {
-                RAY_LOOP(uint8_t);
-            } else {
-                RAY_LOOP(uint16_t);
-            }
-        done:;
+            n += march(&r, k0, k1, acc);
         }
     return n;
 }

@@ -117,12 +117,37 @@ struct trex_brick_data {
 void trex_brick_extent(const struct trex_volume *v, const uint32_t lo[3], const uint32_t hi[3],
                        double blo[3], double bhi[3], int closed[3]);
 
+/* Pre-integration (Engel, Kraus, Ertl 2001) by integral functions: T(q)
+ * is the integral of extinction tau = -ln(1 - alpha) over codes 0..q, and
+ * K(q) the integral of tau * colour; a segment from code sf to sb then
+ * has opacity 1 - exp(-r (T(sb) - T(sf)) / (sb - sf)) and colour
+ * (K(sb) - K(sf)) / (T(sb) - T(sf)) (self-attenuation within a segment is
+ * neglected).  Both are integrated at sub-code resolution, with the
+ * transfer function's own points as break points, so features narrower
+ * than one code are not missed. */
+struct trex_preint {
+    uint32_t n;
+    double ratio;          /* step / unit */
+    double *T, *K;         /* n and 3 n entries */
+};
+int trex_preint_build(struct trex_preint *p, const struct trex_tf *tf, const double *value,
+                      uint32_t n, double ratio);
+void trex_preint_free(struct trex_preint *p);
+/* Can a segment with both ends in [qmin, qmax] have any opacity? */
+int trex_preint_visible(const struct trex_preint *p, uint32_t qmin, uint32_t qmax);
+/* Premultiplied RGBA of the segment between codes sf and sb. */
+void trex_preint_segment(const struct trex_preint *p, double sf, double sb, float rgba[4]);
+
 struct trex_render_params {
     const struct trex_camera *cam;
     const struct trex_volume *vol;
     const struct trex_tf_table *tf;  /* corrected for `step` */
     double step;           /* world distance between samples */
     float ert;             /* early ray termination opacity (>= 1: off) */
+    /* optional; they cost nothing when off */
+    const struct trex_preint *preint; /* non-NULL: pre-integrated segments */
+    int shade;             /* Blinn-Phong, headlight, gradient of the trilinear field */
+    float ka, kd, ks, shininess;
 };
 
 /* Screen rectangle [x0, x1) x [y0, y1) that brick box may cover, clipped

@@ -410,6 +410,66 @@ static void extremes(void)
     free(img);
 }
 
+/* A spike in opacity narrower than one quantization step: the code table
+ * misses it (post-classification; its error is reported), pre-integration
+ * catches it at every step length and converges to the closed form. */
+static void spike(void)
+{
+    REQUIRE(t_run("%s gen ramp -o %s/ramp256 --dims 256x4x4 --steps 1 --brick 64", trex, dir) == 0,
+            "%s", t_last_err);
+    char *tf = t_fmt("%s/spike.tf", dir);
+    const double w = 0.0005, peak = 0.9; /* half-width in value; codes are 1/255 apart */
+    char text[256];
+    snprintf(text, sizeof text, "color 0 1 1 1\nopacity 0 0\nopacity %.9f 0\nopacity 0.5 %g\n"
+                                "opacity %.9f 0\nopacity 1 0\n", 0.5 - w, peak, 0.5 + w);
+    write_tf(tf, text);
+    /* closed form: optical depth = path per unit value * integral of tau */
+    double integral = 0;
+    enum { M = 200000 };
+    for (int i = 0; i < M; i++) {
+        double v = 0.5 - w + 2 * w * (i + 0.5) / M;
+        double a = peak * (1 - fabs(v - 0.5) / w);
+        integral += -log1p(-a) * (2 * w / M);
+    }
+    double expect = 1 - exp(-255.0 * integral);
+    const double steps[] = {1, 0.5, 0.25, 0.125};
+    double prev = -1;
+    for (int pi = 0; pi < 2; pi++)
+        for (size_t si = 0; si < sizeof steps / sizeof steps[0]; si++) {
+            struct scene_opts o;
+            scene_opts_init(&o);
+            o.width = 3, o.height = 3;
+            o.ortho = 3;
+            o.have_eye = o.have_at = 1;
+            o.eye[0] = -8, o.eye[1] = 1.5, o.eye[2] = 1.5;
+            o.at[0] = 100, o.at[1] = 1.5, o.at[2] = 1.5;
+            o.up[0] = 0, o.up[1] = 0, o.up[2] = 1;
+            o.tf_path = tf;
+            o.step = steps[si];
+            o.unit = 1;
+            o.ert = 1;
+            o.preint = pi;
+            float *img = render("ramp256", &o, 0, NULL);
+            double a = img[4 * 4 + 3]; /* centre pixel */
+            free(img);
+            if (pi) {
+                CHECK(fabs(a - expect) < 2e-3, "pre-integrated spike, step %g: alpha %.6f vs %.6f",
+                      steps[si], a, expect);
+                if (prev >= 0)
+                    CHECK(fabs(a - expect) <= fabs(prev - expect) + 1e-4,
+                          "pre-integration does not converge at step %g", steps[si]);
+                prev = a;
+            } else {
+                /* post-classification misses what falls between codes */
+                fprintf(stderr, "spike: post-classification step %g alpha %.6f, closed form %.6f "
+                                "(error %.6f)\n", steps[si], a, expect, fabs(a - expect));
+                CHECK(a < 0.1 * expect, "post-classification should miss the spike (%g vs %g)", a,
+                      expect);
+            }
+        }
+    free(tf);
+}
+
 int main(int argc, char **argv)
 {
     REQUIRE(argc == 2, "usage: test_render TREX");
@@ -421,6 +481,7 @@ int main(int argc, char **argv)
     closed_forms();
     seams();
     extremes();
+    spike();
     t_cleanup();
     return t_done();
 }

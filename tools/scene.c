@@ -76,6 +76,12 @@ int scene_opts_parse(struct scene_opts *o, int c, const char *arg)
             return -1;
         }
         return 1;
+    case SO_SHADE:
+        o->shade = 1;
+        return 1;
+    case SO_PREINT:
+        o->preint = 1;
+        return 1;
     case SO_THREADS:
     case SO_COMPOSITORS:
         if (parse_u32(arg, 1, 256, &n) < 0) {
@@ -113,6 +119,7 @@ void scene_free(struct scene *sc)
     free(sc->values);
     trex_tf_free(&sc->tf);
     trex_tf_table_free(&sc->table);
+    trex_preint_free(&sc->preint);
     trex_frame_free(&sc->frame);
     memset(sc, 0, sizeof *sc);
 }
@@ -200,10 +207,21 @@ int scene_init(struct scene *sc, struct trex_store *s, const struct scene_opts *
     }
     sc->threads = o->threads ? o->threads : 1;
     sc->compositors = o->compositors ? o->compositors : sc->threads;
-    sc->rp = (struct trex_render_params){&sc->cam, &sc->vol, &sc->table, sc->step,
-                                         o->ert > 0 ? (float)o->ert : 0.99f};
+    sc->rp = (struct trex_render_params){.cam = &sc->cam, .vol = &sc->vol, .tf = &sc->table,
+                                         .step = sc->step,
+                                         .ert = o->ert > 0 ? (float)o->ert : 0.99f,
+                                         .ka = 0.3f, .kd = 0.7f, .ks = 0.3f, .shininess = 24};
     if (sc->rp.ert >= 1)
         sc->rp.ert = 2; /* never reached */
+    sc->rp.shade = o->shade;
+    if (o->preint) {
+        if (trex_preint_build(&sc->preint, &sc->tf, sc->values, sc->ncodes, sc->step / sc->unit) <
+            0) {
+            snprintf(msg, msglen, "out of memory");
+            return -ENOMEM;
+        }
+        sc->rp.preint = &sc->preint;
+    }
     return 0;
 }
 
@@ -311,7 +329,8 @@ int scene_render(struct scene *sc, uint32_t t, struct scene_stats *st, char *msg
         uint32_t lo[3], hi[3];
         trex_geom_brick_box(g, b, lo, hi);
         sc->tiles[b].rgba = NULL;
-        if (!trex_tf_table_visible(&sc->table, rec->qmin, rec->qmax))
+        if (sc->rp.preint ? !trex_preint_visible(&sc->preint, rec->qmin, rec->qmax)
+                          : !trex_tf_table_visible(&sc->table, rec->qmin, rec->qmax))
             st->transparent++;
         else if (!trex_brick_footprint(&sc->rp, lo, hi, j->fp[b]))
             st->offscreen++;

@@ -17,12 +17,13 @@ struct scene_opts {
     double step, unit;      /* 0: defaults */
     double ert;             /* early termination opacity; 0: default 0.99 */
     unsigned threads, compositors;
+    int shade, preint;
 };
 void scene_opts_init(struct scene_opts *o);
 /* Handles the view/quality options shared by render-like commands.
  * Returns 1 if handled, 0 if not ours, -1 after printing an error. */
 enum { SO_SIZE = 2000, SO_EYE, SO_AT, SO_UP, SO_FOV, SO_ORTHO, SO_TF, SO_STEP, SO_UNIT, SO_ERT,
-       SO_THREADS, SO_COMPOSITORS, SO_LAST };
+       SO_THREADS, SO_COMPOSITORS, SO_SHADE, SO_PREINT, SO_LAST };
 int scene_opts_parse(struct scene_opts *o, int c, const char *arg);
 #define SCENE_LONG_OPTS                                                       \
     {"size", required_argument, NULL, SO_SIZE},                               \
@@ -36,7 +37,9 @@ int scene_opts_parse(struct scene_opts *o, int c, const char *arg);
         {"opacity-unit", required_argument, NULL, SO_UNIT},                   \
         {"ert", required_argument, NULL, SO_ERT},                             \
         {"threads", required_argument, NULL, SO_THREADS},                     \
-        {"compositors", required_argument, NULL, SO_COMPOSITORS}
+        {"compositors", required_argument, NULL, SO_COMPOSITORS},             \
+        {"shade", no_argument, NULL, SO_SHADE},                               \
+        {"preintegrate", no_argument, NULL, SO_PREINT}
 #define SCENE_USAGE                                                                       \
     "view:\n"                                                                             \
     "  --size WxH            image size (default 512x512)\n"                             \
@@ -53,6 +56,8 @@ int scene_opts_parse(struct scene_opts *o, int c, const char *arg);
     "  --opacity-unit DIST   opacity is per this path length (default: the smallest\n"    \
     "                        spacing), like VTK's ScalarOpacityUnitDistance\n"            \
     "  --ert A               stop a ray inside a brick at opacity A (default 0.99; 1: never)\n" \
+    "  --shade               gradient shading, Blinn-Phong with a headlight\n"              \
+    "  --preintegrate        pre-integrated classification (for sharp transfer functions)\n" \
     "  --threads N           render threads (default: online CPUs)\n"                     \
     "  --compositors M       compositing threads (default: as --threads)\n"
 
@@ -73,6 +78,7 @@ struct scene {
     uint32_t ncodes;
     double step, unit;
     struct trex_tf_table table;
+    struct trex_preint preint;
     struct trex_render_params rp;
     unsigned threads, compositors;
     /* per brick: payload (loaded on demand, kept) and tile */
