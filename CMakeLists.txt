@@ -73,7 +73,7 @@ target_include_directories(trex_cli PUBLIC tools)
 target_link_libraries(trex_cli PUBLIC trex_io trex_render trex_composite PNG::PNG)
 
 add_executable(trex tools/trex.c tools/cmd_gen.c tools/cmd_convert.c tools/cmd_info.c
-  tools/cmd_verify.c tools/cmd_export.c tools/cmd_render.c tools/cmd_iobench.c)
+  tools/cmd_verify.c tools/cmd_export.c tools/cmd_render.c tools/cmd_accuracy.c tools/cmd_iobench.c)
 target_link_libraries(trex PRIVATE trex_cli)
 
 enable_testing()

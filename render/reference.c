@@ -60,7 +60,8 @@ int trex_render_reference(const struct trex_reference_params *p, const double *c
     double hi[3];
     for (int a = 0; a < 3; a++)
         hi[a] = v->dims[a] - 1.0;
-    for (uint32_t y = 0; y < c->height; y++)
+    uint32_t ylo = p->y1 ? p->y0 : 0, yhi = p->y1 ? p->y1 : c->height;
+    for (uint32_t y = ylo; y < yhi; y++)
         for (uint32_t x = 0; x < c->width; x++) {
             double *acc = out + 4 * ((size_t)y * c->width + x);
             acc[0] = acc[1] = acc[2] = acc[3] = 0;

@@ -175,6 +175,7 @@ struct trex_reference_params {
     uint32_t ncodes;
     double step, unit;     /* sample distance and opacity unit (world) */
     unsigned substeps;     /* reference step = step / substeps (>= 1) */
+    uint32_t y0, y1;       /* rows to render (y1 == 0: all) */
 };
 int trex_render_reference(const struct trex_reference_params *p, const double *codes,
                           double *out);

@@ -9,6 +9,7 @@ int cmd_info(int argc, char **argv);
 int cmd_verify(int argc, char **argv);
 int cmd_export(int argc, char **argv);
 int cmd_render(int argc, char **argv);
+int cmd_accuracy(int argc, char **argv);
 int cmd_iobench(int, char **);
 
 #endif

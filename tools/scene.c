@@ -259,6 +259,15 @@ static int load_one(void *p, size_t i, unsigned worker)
         return -EIO;
     }
     j->st[worker].bytes_read += sc->g->payload_bytes;
+    if (sc->requant8) {
+        /* in place: u16 codes -> u8 codes of the 8-bit map, same range */
+        size_t n = sc->g->payload_bytes / 2;
+        const uint16_t *src = sc->payload[b];
+        uint8_t *dst = sc->payload[b];
+        double f = 255.0 / sc->m->map.qmax;
+        for (size_t k = 0; k < n; k++)
+            dst[k] = (uint8_t)lrint(src[k] * f);
+    }
     sc->pl_step[b] = j->t;
     return 0;
 }
@@ -278,14 +287,15 @@ static int render_rows(void *p, size_t i, unsigned worker)
     int32_t sub[4] = {fp[0], it->y0, fp[2], it->y1};
     uint32_t lo[3], hi[3];
     trex_geom_brick_box(g, b, lo, hi);
-    struct trex_brick_data bd = {.data = sc->payload[b], .ghost = g->ghost, .vbytes = g->vbytes};
+    uint32_t vb = sc->requant8 ? 1 : g->vbytes;
+    struct trex_brick_data bd = {.data = sc->payload[b], .ghost = g->ghost, .vbytes = vb};
     for (int a = 0; a < 3; a++) {
         bd.sdims[a] = g->sdims[a];
         bd.lo[a] = lo[a];
         bd.hi[a] = hi[a];
     }
-    bd.stride[0] = g->vbytes;
-    bd.stride[1] = (size_t)g->vbytes * g->sdims[0];
+    bd.stride[0] = vb;
+    bd.stride[1] = (size_t)vb * g->sdims[0];
     bd.stride[2] = bd.stride[1] * g->sdims[1];
     float *out = sc->tile_mem[b] + 4 * (size_t)(it->y0 - fp[1]) * (size_t)(fp[2] - fp[0]);
     j->st[worker].samples += trex_render_brick(&sc->rp, &bd, sub, out);
@@ -329,8 +339,13 @@ int scene_render(struct scene *sc, uint32_t t, struct scene_stats *st, char *msg
         uint32_t lo[3], hi[3];
         trex_geom_brick_box(g, b, lo, hi);
         sc->tiles[b].rgba = NULL;
-        if (sc->rp.preint ? !trex_preint_visible(&sc->preint, rec->qmin, rec->qmax)
-                          : !trex_tf_table_visible(&sc->table, rec->qmin, rec->qmax))
+        uint32_t qlo = rec->qmin, qhi = rec->qmax;
+        if (sc->requant8) {
+            qlo = (uint32_t)lrint(qlo * 255.0 / sc->m->map.qmax);
+            qhi = (uint32_t)lrint(qhi * 255.0 / sc->m->map.qmax);
+        }
+        if (sc->rp.preint ? !trex_preint_visible(&sc->preint, qlo, qhi)
+                          : !trex_tf_table_visible(&sc->table, qlo, qhi))
             st->transparent++;
         else if (!trex_brick_footprint(&sc->rp, lo, hi, j->fp[b]))
             st->offscreen++;
@@ -396,6 +411,68 @@ int scene_render(struct scene *sc, uint32_t t, struct scene_stats *st, char *msg
     return 0;
 }
 
+int scene_reclassify(struct scene *sc, int preint, char *msg, size_t msglen)
+{
+    const struct trex_qmap *map = sc->requant8 ? &sc->map8 : &sc->m->map;
+    uint32_t n = map->qmax + 1;
+    if (n != sc->ncodes) {
+        double *v = realloc(sc->values, sizeof(double) * n);
+        if (!v) {
+            snprintf(msg, msglen, "out of memory");
+            return -ENOMEM;
+        }
+        sc->values = v;
+        sc->ncodes = n;
+    }
+    for (uint32_t q = 0; q < n; q++)
+        sc->values[q] = trex_qmap_value(map, q);
+    trex_tf_table_free(&sc->table);
+    trex_preint_free(&sc->preint);
+    sc->rp.preint = NULL;
+    sc->rp.step = sc->step;
+    if (trex_tf_table_build(&sc->table, &sc->tf, sc->values, n, sc->step / sc->unit) < 0 ||
+        (preint && trex_preint_build(&sc->preint, &sc->tf, sc->values, n, sc->step / sc->unit) < 0)) {
+        snprintf(msg, msglen, "out of memory");
+        return -ENOMEM;
+    }
+    if (preint)
+        sc->rp.preint = &sc->preint;
+    return 0;
+}
+
+int scene_set_requant8(struct scene *sc, int on, int preint, char *msg, size_t msglen)
+{
+    if (on && sc->g->vbytes != 2) {
+        snprintf(msg, msglen, "the store already has 8-bit codes");
+        return -EINVAL;
+    }
+    if (on)
+        trex_qmap_init(&sc->map8, sc->m->map.kind, 8, sc->m->map.lo, sc->m->map.hi);
+    if (sc->requant8 != on)
+        for (uint32_t b = 0; b < sc->g->nbricks; b++)
+            sc->pl_step[b] = -1;
+    sc->requant8 = on;
+    return scene_reclassify(sc, preint, msg, msglen);
+}
+
+struct refjob {
+    struct trex_reference_params p;
+    const double *codes;
+    double *out;
+};
+
+static int ref_row(void *p, size_t y, unsigned worker)
+{
+    (void)worker;
+    struct refjob *j = p;
+    if (cli_interrupted)
+        return -EINTR;
+    struct trex_reference_params rp = j->p;
+    rp.y0 = (uint32_t)y;
+    rp.y1 = (uint32_t)y + 1;
+    return trex_render_reference(&rp, j->codes, j->out);
+}
+
 int scene_reference(struct scene *sc, uint32_t t, unsigned substeps, double *out, char *msg,
                     size_t msglen)
 {
@@ -429,9 +506,21 @@ int scene_reference(struct scene *sc, uint32_t t, unsigned substeps, double *out
                 }
     }
     free(pl);
-    struct trex_reference_params rp = {&sc->cam, &sc->vol, &sc->tf, sc->values, sc->ncodes,
-                                       sc->step, sc->unit, substeps};
-    int r = trex_render_reference(&rp, codes, out);
+    /* the store's own codes and map, whatever the scene renders */
+    uint32_t n = sc->m->map.qmax + 1;
+    double *values = malloc(sizeof(double) * n);
+    if (!values) {
+        free(codes);
+        snprintf(msg, msglen, "out of memory");
+        return -ENOMEM;
+    }
+    for (uint32_t q = 0; q < n; q++)
+        values[q] = trex_qmap_value(&sc->m->map, q);
+    struct refjob rj = {{&sc->cam, &sc->vol, &sc->tf, values, n, sc->step, sc->unit, substeps,
+                         0, 0},
+                        codes, out};
+    int r = par_for(sc->threads, sc->cam.height, ref_row, &rj);
+    free(values);
     free(codes);
     if (r < 0)
         snprintf(msg, msglen, "reference renderer: invalid parameters");

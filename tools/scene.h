@@ -90,6 +90,8 @@ struct scene {
     uint32_t *order;
     double *planes[3];
     struct trex_frame frame;
+    int requant8;            /* render 8-bit codes derived from the store's */
+    struct trex_qmap map8;
 };
 
 /* Opens the scene on an open store; the message is printed by the caller. */
@@ -98,6 +100,12 @@ int scene_init(struct scene *sc, struct trex_store *s, const struct scene_opts *
 void scene_free(struct scene *sc);
 /* Renders step t into sc->frame (reading the payloads it needs, once). */
 int scene_render(struct scene *sc, uint32_t t, struct scene_stats *st, char *msg, size_t msglen);
+/* Re-classify for the current step/unit/ert/shade/preint settings (after
+ * changing sc->step, sc->unit, sc->rp or requant8). */
+int scene_reclassify(struct scene *sc, int preint, char *msg, size_t msglen);
+/* Render 8-bit codes requantized from a 12/16-bit store (on), or the
+ * store's own codes (off); forces a reload of the payloads. */
+int scene_set_requant8(struct scene *sc, int on, int preint, char *msg, size_t msglen);
 /* The float64 reference of step t into a double RGBA image. */
 int scene_reference(struct scene *sc, uint32_t t, unsigned substeps, double *out, char *msg,
                     size_t msglen);

@@ -1,0 +1,301 @@
+/* trex accuracy: error against run time over a sweep of quality settings. */
+#include "commands.h"
+#include "scene.h"
+
+#include <getopt.h>
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <unistd.h>
+
+static const char usage_text[] =
+    "usage: trex accuracy STORE -t STEP [view and tf options] [--runs N] [--json]\n"
+    "                     [--plot FILE.svg]\n"
+    "\n"
+    "Renders one view at a sweep of settings and measures each against the\n"
+    "float64 reference (unbricked, no early termination, step = the finest\n"
+    "sample distance of the sweep / 4):\n"
+    "  sample distance   4, 2, 1, 1/2, 1/4, 1/8 of the smallest voxel spacing\n"
+    "  early termination at opacity 0.95, 0.99, and off\n"
+    "  pre-integration   off and on\n"
+    "  bits              the store's, and 8 requantized from it for 12/16-bit stores\n"
+    "For each it prints ms per frame (median of --runs, default 3, render and\n"
+    "composite from memory), RMSE, max abs error and PSNR over premultiplied\n"
+    "RGBA in [0, 1], and marks the Pareto front (no other setting is both\n"
+    "faster and more accurate).  --plot writes the error-vs-time plot as SVG.\n"
+    "Defaults: --size 128x128, and --step/--ert ignored (they are swept).\n"
+    "\n" SCENE_USAGE;
+
+struct result {
+    double step;      /* in units of the smallest spacing */
+    double ert;
+    int preint, bits;
+    double ms, rmse, maxerr, psnr;
+    uint64_t samples;
+    int pareto, is_default;
+};
+
+static int cmp_double(const void *a, const void *b)
+{
+    double x = *(const double *)a, y = *(const double *)b;
+    return x < y ? -1 : x > y;
+}
+
+static void svg(FILE *f, const struct result *r, size_t n)
+{
+    double tmin = INFINITY, tmax = 0, emin = INFINITY, emax = 0;
+    for (size_t i = 0; i < n; i++) {
+        tmin = fmin(tmin, r[i].ms), tmax = fmax(tmax, r[i].ms);
+        double e = fmax(r[i].rmse, 1e-9);
+        emin = fmin(emin, e), emax = fmax(emax, e);
+    }
+    double lt0 = floor(log10(tmin)), lt1 = ceil(log10(tmax)), le0 = floor(log10(emin)),
+           le1 = ceil(log10(emax));
+    if (lt1 <= lt0)
+        lt1 = lt0 + 1;
+    if (le1 <= le0)
+        le1 = le0 + 1;
+    const double W = 720, H = 480, L = 80, R = 20, T = 30, B = 60;
+#define PX(ms) (L + (log10(ms) - lt0) / (lt1 - lt0) * (W - L - R))
+#define PY(e) (T + (le1 - log10(fmax(e, 1e-9))) / (le1 - le0) * (H - T - B))
+    fprintf(f, "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"%g\" height=\"%g\" "
+               "font-family=\"sans-serif\" font-size=\"12\">\n<rect width=\"100%%\" height=\"100%%\" "
+               "fill=\"white\"/>\n", W, H);
+    for (double d = lt0; d <= lt1; d++)
+        fprintf(f, "<line x1=\"%.1f\" y1=\"%g\" x2=\"%.1f\" y2=\"%g\" stroke=\"#ddd\"/>"
+                   "<text x=\"%.1f\" y=\"%g\" text-anchor=\"middle\">%g ms</text>\n",
+                PX(pow(10, d)), T, PX(pow(10, d)), H - B, PX(pow(10, d)), H - B + 18, pow(10, d));
+    for (double d = le0; d <= le1; d++)
+        fprintf(f, "<line x1=\"%g\" y1=\"%.1f\" x2=\"%g\" y2=\"%.1f\" stroke=\"#ddd\"/>"
+                   "<text x=\"%g\" y=\"%.1f\" text-anchor=\"end\">1e%g</text>\n",
+                L, PY(pow(10, d)), W - R, PY(pow(10, d)), L - 6, PY(pow(10, d)) + 4, d);
+    fprintf(f, "<text x=\"%g\" y=\"%g\" text-anchor=\"middle\">time per frame (log)</text>\n",
+            (L + W - R) / 2, H - 15);
+    fprintf(f, "<text x=\"15\" y=\"%g\" transform=\"rotate(-90 15 %g)\" text-anchor=\"middle\">"
+               "RMSE vs float64 reference (log)</text>\n", (T + H - B) / 2, (T + H - B) / 2);
+    /* the Pareto front, in order of time */
+    size_t *idx = malloc(n * sizeof *idx), m = 0;
+    for (size_t i = 0; i < n; i++)
+        if (r[i].pareto)
+            idx[m++] = i;
+    for (size_t a = 1; a < m; a++)
+        for (size_t b = a; b > 0 && r[idx[b - 1]].ms > r[idx[b]].ms; b--) {
+            size_t t = idx[b];
+            idx[b] = idx[b - 1];
+            idx[b - 1] = t;
+        }
+    fprintf(f, "<polyline fill=\"none\" stroke=\"#d33\" stroke-width=\"1.5\" points=\"");
+    for (size_t a = 0; a < m; a++)
+        fprintf(f, "%.1f,%.1f ", PX(r[idx[a]].ms), PY(r[idx[a]].rmse));
+    fprintf(f, "\"/>\n");
+    free(idx);
+    for (size_t i = 0; i < n; i++) {
+        const char *col = r[i].preint ? "#2a6" : "#36c";
+        fprintf(f, "<circle cx=\"%.1f\" cy=\"%.1f\" r=\"%d\" fill=\"%s\" stroke=\"%s\">"
+                   "<title>step %g ert %g %s %d bits: %.2f ms, RMSE %.3g</title></circle>\n",
+                PX(r[i].ms), PY(r[i].rmse), r[i].bits == 8 ? 3 : 5, r[i].pareto ? col : "none", col,
+                r[i].step, r[i].ert, r[i].preint ? "preint" : "post", r[i].bits, r[i].ms,
+                r[i].rmse);
+        if (r[i].is_default)
+            fprintf(f, "<text x=\"%.1f\" y=\"%.1f\">default</text>\n", PX(r[i].ms) + 7,
+                    PY(r[i].rmse) - 7);
+    }
+    fprintf(f, "<text x=\"%g\" y=\"18\">filled: on the Pareto front (red line); blue: "
+               "post-classification, green: pre-integrated; small: 8-bit</text>\n</svg>\n", L);
+#undef PX
+#undef PY
+}
+
+int cmd_accuracy(int argc, char **argv)
+{
+    enum { O_JSON = SO_LAST + 1, O_PLOT, O_RUNS };
+    static const struct option opts[] = {SCENE_LONG_OPTS,
+                                         {"json", no_argument, NULL, O_JSON},
+                                         {"plot", required_argument, NULL, O_PLOT},
+                                         {"runs", required_argument, NULL, O_RUNS},
+                                         {"help", no_argument, NULL, 'h'},
+                                         {0}};
+    struct scene_opts so;
+    scene_opts_init(&so);
+    so.width = so.height = 128;
+    const char *plot = NULL;
+    uint32_t step = 0, runs = 3;
+    int have_step = 0, json = 0, c;
+    while ((c = getopt_long(argc, argv, "ht:", opts, NULL)) != -1) {
+        int h = scene_opts_parse(&so, c, optarg);
+        if (h < 0)
+            return 1;
+        if (h)
+            continue;
+        switch (c) {
+        case 't':
+            if (parse_u32(optarg, 0, UINT32_MAX, &step) < 0)
+                return cli_error("-t: expected a step number, got '%s'", optarg);
+            have_step = 1;
+            break;
+        case O_JSON:
+            json = 1;
+            break;
+        case O_PLOT:
+            plot = optarg;
+            break;
+        case O_RUNS:
+            if (parse_u32(optarg, 1, 1000, &runs) < 0)
+                return cli_error("--runs: expected 1..1000, got '%s'", optarg);
+            break;
+        case 'h':
+            fputs(usage_text, stdout);
+            return 0;
+        default:
+            fputs(usage_text, stderr);
+            return 2;
+        }
+    }
+    if (optind + 1 != argc || !have_step) {
+        fputs(usage_text, stderr);
+        return 2;
+    }
+    struct trex_err e;
+    struct trex_store *s;
+    if (trex_store_open(argv[optind], &s, &e) < 0)
+        return cli_error("%s", e.msg);
+    if (step >= trex_store_manifest(s)->steps) {
+        trex_store_close(s);
+        return cli_error("%s: step %u does not exist", argv[optind], step);
+    }
+    cli_catch_signals();
+    char msg[1024];
+    struct scene sc;
+    int rc = 1;
+    struct result *res = NULL;
+    double *ref = NULL, *ms = NULL;
+    if (scene_init(&sc, s, &so, msg, sizeof msg) < 0) {
+        cli_error("%s", msg);
+        goto out;
+    }
+    const struct trex_geom *g = sc.g;
+    const double *sp = sc.vol.spacing;
+    double smin = fmin(sp[0], fmin(sp[1], sp[2]));
+    static const double steps[] = {4, 2, 1, 0.5, 0.25, 0.125};
+    static const double erts[] = {0.95, 0.99, 1};
+    size_t nsteps = sizeof steps / sizeof steps[0], nerts = sizeof erts / sizeof erts[0];
+    int nbits = g->bits > 8 ? 2 : 1;
+    size_t n = nsteps * nerts * 2 * (size_t)nbits, np = (size_t)sc.cam.width * sc.cam.height * 4;
+    res = calloc(n, sizeof *res);
+    ref = malloc(sizeof(double) * np);
+    ms = malloc(sizeof(double) * runs);
+    if (!res || !ref || !ms) {
+        cli_error("out of memory");
+        goto out;
+    }
+    /* the reference: the finest step of the sweep / 4 */
+    double t0 = cli_now();
+    sc.step = steps[nsteps - 1] * smin;
+    if (scene_reference(&sc, step, 4, ref, msg, sizeof msg) < 0) {
+        cli_error("%s", msg);
+        goto out;
+    }
+    if (!json)
+        fprintf(stderr, "reference: step %g / 4, %.1f s\n", sc.step, cli_now() - t0);
+    size_t k = 0;
+    for (int bi = 0; bi < nbits; bi++)
+        for (int pre = 0; pre < 2; pre++)
+            for (size_t si = 0; si < nsteps; si++)
+                for (size_t ei = 0; ei < nerts; ei++) {
+                    if (cli_interrupted) {
+                        cli_error("interrupted");
+                        goto out;
+                    }
+                    struct result *r = &res[k++];
+                    r->step = steps[si];
+                    r->ert = erts[ei];
+                    r->preint = pre;
+                    r->bits = bi ? 8 : (int)g->bits;
+                    sc.step = steps[si] * smin;
+                    sc.rp.ert = erts[ei] >= 1 ? 2 : (float)erts[ei];
+                    if (scene_set_requant8(&sc, bi, pre, msg, sizeof msg) < 0) {
+                        cli_error("%s", msg);
+                        goto out;
+                    }
+                    struct scene_stats st;
+                    if (scene_render(&sc, step, &st, msg, sizeof msg) < 0) { /* warm-up, loads */
+                        cli_error("%s", msg);
+                        goto out;
+                    }
+                    for (uint32_t i = 0; i < runs; i++) {
+                        double a = cli_now();
+                        scene_render(&sc, step, &st, msg, sizeof msg);
+                        ms[i] = (cli_now() - a) * 1e3;
+                    }
+                    qsort(ms, runs, sizeof *ms, cmp_double);
+                    r->ms = runs % 2 ? ms[runs / 2] : (ms[runs / 2 - 1] + ms[runs / 2]) / 2;
+                    r->samples = st.samples;
+                    double se = 0, mx = 0;
+                    for (size_t i = 0; i < np; i++) {
+                        double d = fabs((double)sc.frame.rgba[i] - ref[i]);
+                        se += d * d;
+                        mx = d > mx ? d : mx;
+                    }
+                    r->rmse = sqrt(se / np);
+                    r->maxerr = mx;
+                    r->psnr = r->rmse > 0 ? 20 * log10(1 / r->rmse) : INFINITY;
+                    r->is_default = steps[si] == 0.5 && erts[ei] == 0.99 && !pre && !bi;
+                }
+    for (size_t i = 0; i < n; i++) {
+        res[i].pareto = 1;
+        for (size_t j = 0; j < n; j++)
+            if (j != i && res[j].ms <= res[i].ms && res[j].rmse <= res[i].rmse &&
+                (res[j].ms < res[i].ms || res[j].rmse < res[i].rmse))
+                res[i].pareto = 0;
+    }
+    if (json) {
+        printf("{\"store\": \"%s\", \"step\": %u, \"size\": [%u, %u], \"runs\": %u, "
+               "\"reference_step\": %g, \"threads\": %u, \"results\": [",
+               argv[optind], step, sc.cam.width, sc.cam.height, runs,
+               steps[nsteps - 1] * smin / 4, sc.threads);
+        for (size_t i = 0; i < n; i++)
+            printf("%s\n  {\"step_voxels\": %g, \"ert\": %g, \"preintegrate\": %s, \"bits\": %d, "
+                   "\"ms\": %.3f, \"rmse\": %.6g, \"max_abs\": %.6g, \"psnr\": %.2f, "
+                   "\"samples\": %llu, \"pareto\": %s, \"default\": %s}",
+                   i ? "," : "", res[i].step, res[i].ert, res[i].preint ? "true" : "false",
+                   res[i].bits, res[i].ms, res[i].rmse, res[i].maxerr,
+                   isfinite(res[i].psnr) ? res[i].psnr : 999.0,
+                   (unsigned long long)res[i].samples, res[i].pareto ? "true" : "false",
+                   res[i].is_default ? "true" : "false");
+        printf("\n]}\n");
+    } else {
+        printf("%-8s %-5s %-7s %-4s %10s %10s %10s %8s %s\n", "step/vx", "ert", "class", "bits",
+               "ms/frame", "RMSE", "max abs", "PSNR", "");
+        for (size_t i = 0; i < n; i++)
+            printf("%-8g %-5g %-7s %-4d %10.2f %10.3g %10.3g %8.2f %s%s\n", res[i].step, res[i].ert,
+                   res[i].preint ? "preint" : "post", res[i].bits, res[i].ms, res[i].rmse,
+                   res[i].maxerr, res[i].psnr, res[i].pareto ? "pareto" : "",
+                   res[i].is_default ? " default" : "");
+    }
+    if (plot) {
+        char *tmp = NULL;
+        FILE *f = asprintf(&tmp, "%s.tmp-%d", plot, (int)getpid()) < 0 ? NULL : fopen(tmp, "w");
+        if (!f) {
+            cli_error("%s: cannot create", plot);
+            free(tmp);
+            goto out;
+        }
+        svg(f, res, n);
+        if (fclose(f) != 0 || rename(tmp, plot) < 0) {
+            cli_error("%s: write failed", plot);
+            unlink(tmp);
+            free(tmp);
+            goto out;
+        }
+        free(tmp);
+    }
+    rc = 0;
+out:
+    free(res);
+    free(ref);
+    free(ms);
+    scene_free(&sc);
+    trex_store_close(s);
+    return rc;
+}
