@@ -233,15 +233,15 @@ static int js_skip(struct js *j, int depth)
             return -1;
         }
     }
-    if (!strncmp(j->p, "true", 4) && j->end - j->p >= 4) {
+    if (j->end - j->p >= 4 && !memcmp(j->p, "true", 4)) {
         j->p += 4;
         return 0;
     }
-    if (!strncmp(j->p, "false", 5) && j->end - j->p >= 5) {
+    if (j->end - j->p >= 5 && !memcmp(j->p, "false", 5)) {
         j->p += 5;
         return 0;
     }
-    if (!strncmp(j->p, "null", 4) && j->end - j->p >= 4) {
+    if (j->end - j->p >= 4 && !memcmp(j->p, "null", 4)) {
         j->p += 4;
         return 0;
     }
