@@ -118,6 +118,59 @@ static int sample_range(const double ov[3], const double sv[3], const double lo[
     return 1;
 }
 
+uint32_t trex_cells_count(const uint32_t sdims[3], uint32_t ghost, uint32_t ncell[3])
+{
+    uint32_t n = 1;
+    for (int a = 0; a < 3; a++) {
+        uint32_t inner = sdims[a] - 2 * ghost;
+        ncell[a] = (inner + TREX_CELL - 1) / TREX_CELL;
+        if (!ncell[a])
+            ncell[a] = 1;
+        n *= ncell[a];
+    }
+    return n;
+}
+
+void trex_cells_minmax(const void *data, const uint32_t sdims[3], uint32_t ghost, uint32_t vbytes,
+                       uint16_t *minmax)
+{
+    uint32_t nc[3];
+    trex_cells_count(sdims, ghost, nc);
+    for (uint32_t cz = 0; cz < nc[2]; cz++)
+        for (uint32_t cy = 0; cy < nc[1]; cy++)
+            for (uint32_t cx = 0; cx < nc[0]; cx++) {
+                uint32_t c[3] = {cx, cy, cz}, lo[3], hi[3];
+                for (int a = 0; a < 3; a++) {
+                    lo[a] = ghost + c[a] * TREX_CELL;
+                    hi[a] = lo[a] + TREX_CELL + 1; /* interpolation reaches one more */
+                    if (hi[a] > sdims[a])
+                        hi[a] = sdims[a];
+                }
+                uint32_t mn = 0xffff, mx = 0;
+                for (uint32_t z = lo[2]; z < hi[2]; z++)
+                    for (uint32_t y = lo[1]; y < hi[1]; y++) {
+                        size_t row = ((size_t)z * sdims[1] + y) * sdims[0];
+                        for (uint32_t x = lo[0]; x < hi[0]; x++) {
+                            uint32_t v = vbytes == 1 ? ((const uint8_t *)data)[row + x]
+                                                     : ((const uint16_t *)data)[row + x];
+                            mn = v < mn ? v : mn;
+                            mx = v > mx ? v : mx;
+                        }
+                    }
+                size_t i = ((size_t)cz * nc[1] + cy) * nc[0] + cx;
+                minmax[2 * i] = (uint16_t)mn;
+                minmax[2 * i + 1] = (uint16_t)mx;
+            }
+}
+
+void trex_cells_classify(const uint16_t *minmax, uint32_t n, const struct trex_tf_table *t,
+                         const struct trex_preint *pre, uint8_t *empty)
+{
+    for (uint32_t i = 0; i < n; i++)
+        empty[i] = pre ? !trex_preint_visible(pre, minmax[2 * i], minmax[2 * i + 1])
+                       : !trex_tf_table_visible(t, minmax[2 * i], minmax[2 * i + 1]);
+}
+
 /* Everything a ray needs, set once per brick and ray. */
 struct ray {
     const unsigned char *data;
@@ -131,7 +184,37 @@ struct ray {
     float ka, kd, ks, shin;
     float gscale[3];       /* code gradient per voxel -> per world unit */
     float dir[3];          /* ray direction (world) */
+    const uint8_t *empty;  /* macro-cells, or NULL */
+    uint32_t ncell[3];
+    double ghost;
 };
+
+/* If the sample at stored coordinate s lies in an empty macro-cell, the
+ * first k after it that leaves the cell; else k itself. */
+static inline int64_t skip_empty(const struct ray *r, const double s[3], int64_t k)
+{
+    uint32_t c[3];
+    for (int a = 0; a < 3; a++) {
+        double u = (s[a] - r->ghost) * (1.0 / TREX_CELL);
+        c[a] = u <= 0 ? 0 : (uint32_t)u;
+        if (c[a] >= r->ncell[a])
+            c[a] = r->ncell[a] - 1;
+    }
+    if (!r->empty[((size_t)c[2] * r->ncell[1] + c[1]) * r->ncell[0] + c[0]])
+        return k;
+    /* the ray parameter (in samples) where it leaves the cell */
+    double kexit = INFINITY;
+    for (int a = 0; a < 3; a++) {
+        if (r->sv[a] == 0)
+            continue;
+        double face = r->ghost + (double)(c[a] + (r->sv[a] > 0)) * TREX_CELL;
+        double dk = (face - s[a]) / r->sv[a];
+        kexit = dk < kexit ? dk : kexit;
+    }
+    /* samples up to kexit are in the cell (on its far face included) */
+    int64_t next = k + (int64_t)floor(kexit) + 1;
+    return next > k ? next : k + 1;
+}
 
 /* Trilinear interpolation at stored coordinate s; also the gradient of
  * the trilinear field (per voxel) when g != NULL. */
@@ -192,6 +275,7 @@ static inline void shade(const struct ray *r, const float g[3], float e[4])
     static uint64_t NAME(const struct ray *r, int64_t k0, int64_t k1, float acc[4])         \
     {                                                                                       \
         float prev = 0;                                                                     \
+        uint64_t ns = 0;                                                                    \
         if (PREINT) {                                                                       \
             /* the value at the sample before k0, on this ray, clamped into the brick */    \
             double s[3];                                                                    \
@@ -205,7 +289,15 @@ static inline void shade(const struct ray *r, const float g[3], float e[4])
             double s[3];                                                                    \
             for (int i = 0; i < 3; i++)                                                     \
                 s[i] = r->ov[i] + (double)k * r->sv[i] - r->base[i];                        \
+            if (!PREINT && r->empty) {                                                      \
+                int64_t kn = skip_empty(r, s, k);                                           \
+                if (kn != k) {                                                              \
+                    k = kn - 1; /* the samples skipped have no opacity */                   \
+                    continue;                                                               \
+                }                                                                           \
+            }                                                                               \
             float q, g[3], e[4];                                                            \
+            ns++;                                                                           \
             SAMPLE(T, r, s, q, SHADE, g);                                  \
             if (PREINT) {                                                                   \
                 trex_preint_segment(r->pre, prev, q, e);                                    \
@@ -221,10 +313,10 @@ static inline void shade(const struct ray *r, const float g[3], float e[4])
                 acc[2] += w * e[2];                                                         \
                 acc[3] += w * e[3];                                                         \
                 if (acc[3] >= r->ert)                                                       \
-                    return (uint64_t)(k - k0 + 1);                                          \
+                    return ns;                                                              \
             }                                                                               \
         }                                                                                   \
-        return (uint64_t)(k1 - k0 + 1);                                                     \
+        return ns;                                                                          \
     }
 
 DEFINE_MARCH(march_u8, uint8_t, 0, 0)
@@ -248,7 +340,9 @@ uint64_t trex_render_brick(const struct trex_render_params *p, const struct trex
     trex_brick_extent(v, b->lo, b->hi, blo, bhi, closed);
     struct ray r = {.data = b->data, .sx = b->stride[0], .sy = b->stride[1], .sz = b->stride[2],
                     .tab = p->tf->rgba, .ert = p->ert, .pre = p->preint, .ka = p->ka, .kd = p->kd,
-                    .ks = p->ks, .shin = p->shininess};
+                    .ks = p->ks, .shin = p->shininess, .empty = b->empty,
+                    .ghost = b->ghost};
+    memcpy(r.ncell, b->ncell, sizeof r.ncell);
     for (int a = 0; a < 3; a++) {
         r.base[a] = (double)b->lo[a] - b->ghost;
         r.smax[a] = b->sdims[a] - 1.000001;

@@ -105,7 +105,26 @@ struct trex_brick_data {
     size_t stride[3];      /* bytes */
     uint32_t ghost, vbytes;
     uint32_t lo[3], hi[3]; /* interior box in volume voxels, [lo, hi) */
+    /* optional empty-space skipping: macro-cells of TREX_CELL interior
+     * voxels per axis; empty[c] != 0 when no sample in cell c can have
+     * opacity (see trex_cells_*).  NULL: no skipping. */
+    const uint8_t *empty;
+    uint32_t ncell[3];
 };
+
+/* ---- macro-cells ---------------------------------------------------------- */
+struct trex_preint;
+#define TREX_CELL 8
+/* The number of cells of a brick whose stored dims are sdims (ghost g). */
+uint32_t trex_cells_count(const uint32_t sdims[3], uint32_t ghost, uint32_t ncell[3]);
+/* Code min/max of each cell (over the voxels its samples interpolate
+ * from: TREX_CELL + 1 per axis), 2 entries per cell. */
+void trex_cells_minmax(const void *data, const uint32_t sdims[3], uint32_t ghost, uint32_t vbytes,
+                       uint16_t *minmax);
+/* empty[c] = the cell's range is transparent under the table (or the
+ * pre-integration tables when pre != NULL). */
+void trex_cells_classify(const uint16_t *minmax, uint32_t n, const struct trex_tf_table *t,
+                         const struct trex_preint *pre, uint8_t *empty);
 
 /* The part of the volume a brick integrates, in voxel coordinates:
  * [lo, hi), except that the last brick on an axis ends at dims - 1 (the
@@ -156,7 +175,8 @@ int trex_brick_footprint(const struct trex_render_params *p, const uint32_t lo[3
                          const uint32_t hi[3], int32_t fp[4]);
 /* Ray cast one brick into `out`, premultiplied float RGBA, one row after
  * another for the footprint fp (w = x1 - x0 pixels per row).  Returns the
- * number of samples taken. */
+ * number of samples evaluated (samples in skipped empty cells and after
+ * early termination are not counted). */
 uint64_t trex_render_brick(const struct trex_render_params *p, const struct trex_brick_data *b,
                            const int32_t fp[4], float *out);
 

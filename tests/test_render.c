@@ -306,8 +306,8 @@ static void seams(void)
                 0,
             "%s", t_last_err);
     char *tf = t_fmt("%s/rt.tf", dir);
-    write_tf(tf, "color 1 0 0 1\ncolor 2 1 1 1\ncolor 3 1 0 0\nopacity 1 0\nopacity 2 0.6\n"
-                 "opacity 3 0.1\n");
+    write_tf(tf, "color 1 0 0 1\ncolor 2 1 1 1\ncolor 3 1 0 0\nopacity 1 0\nopacity 1.6 0\n"
+                 "opacity 2 0.6\nopacity 2.6 0.1\nopacity 3 0\n");
     struct {
         const char *what;
         double eye[3], at[3], ortho;
@@ -321,6 +321,7 @@ static void seams(void)
         {"grazing brick faces", {18, 16, 60}, {18, 16, 0}, 37, 37, 33},
         {"rays along x", {80, 16, 14}, {0, 16, 14}, 33, 33, 29},
     };
+    uint64_t skipped_all = 0, all_all = 0;
     for (size_t v = 0; v < sizeof views / sizeof views[0]; v++) {
         struct scene_opts o;
         scene_opts_init(&o);
@@ -345,6 +346,16 @@ static void seams(void)
         float *a3 = render("rt8", &o, 1, NULL);
         CHECK(!memcmp(a1, a, n * sizeof(float)) && !memcmp(a3, a, n * sizeof(float)),
               "%s: 1, 2 and 3 threads give different images", views[v].what);
+        o.no_skip = 1;
+        struct scene_stats s_skip, s_all;
+        float *ns = render("rt8", &o, 1, &s_all);
+        o.no_skip = 0;
+        free(render("rt8", &o, 1, &s_skip));
+        CHECK(!memcmp(ns, a, n * sizeof(float)), "%s: empty-space skipping changes the image",
+              views[v].what);
+        CHECK(s_skip.samples <= s_all.samples, "%s: skipping added samples", views[v].what);
+        skipped_all += s_skip.samples, all_all += s_all.samples;
+        free(ns);
         free(a1);
         free(a3);
         double d = max_diff(a, b, n), sum = 0;
@@ -369,6 +380,8 @@ static void seams(void)
         free(a);
         free(b);
     }
+    CHECK(skipped_all < all_all * 0.95, "empty-space skipping saved under 5%% (%llu of %llu)",
+          (unsigned long long)skipped_all, (unsigned long long)all_all);
     free(tf);
 }
 

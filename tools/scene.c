@@ -82,6 +82,9 @@ int scene_opts_parse(struct scene_opts *o, int c, const char *arg)
     case SO_PREINT:
         o->preint = 1;
         return 1;
+    case SO_NOSKIP:
+        o->no_skip = 1;
+        return 1;
     case SO_THREADS:
     case SO_COMPOSITORS:
         if (parse_u32(arg, 1, 256, &n) < 0) {
@@ -107,7 +110,14 @@ void scene_free(struct scene *sc)
             free(sc->payload[b]);
         if (sc->tile_mem)
             free(sc->tile_mem[b]);
+        if (sc->cellmm)
+            free(sc->cellmm[b]);
+        if (sc->empty)
+            free(sc->empty[b]);
     }
+    free(sc->cellmm);
+    free(sc->empty);
+    free(sc->empty_gen);
     free(sc->payload);
     free(sc->pl_step);
     free(sc->tile_mem);
@@ -186,8 +196,12 @@ int scene_init(struct scene *sc, struct trex_store *s, const struct scene_opts *
     sc->tile_mem = calloc(g->nbricks, sizeof *sc->tile_mem);
     sc->tile_cap = calloc(g->nbricks, sizeof *sc->tile_cap);
     sc->tiles = calloc(g->nbricks, sizeof *sc->tiles);
+    sc->cellmm = calloc(g->nbricks, sizeof *sc->cellmm);
+    sc->empty = calloc(g->nbricks, sizeof *sc->empty);
+    sc->empty_gen = calloc(g->nbricks, sizeof *sc->empty_gen);
+    sc->ncells = trex_cells_count(g->sdims, g->ghost, sc->ncell);
     sc->order = calloc(g->nbricks, sizeof *sc->order);
-    int ok = sc->values && sc->payload && sc->pl_step && sc->tile_mem && sc->tile_cap && sc->tiles && sc->order;
+    int ok = sc->values && sc->payload && sc->pl_step && sc->cellmm && sc->empty && sc->empty_gen && sc->tile_mem && sc->tile_cap && sc->tiles && sc->order;
     for (int a = 0; ok && a < 3; a++) {
         ok = (sc->planes[a] = malloc(sizeof(double) * (g->nb[a] + 1))) != NULL;
         for (uint32_t i = 0; ok && i <= g->nb[a]; i++) {
@@ -214,6 +228,7 @@ int scene_init(struct scene *sc, struct trex_store *s, const struct scene_opts *
     if (sc->rp.ert >= 1)
         sc->rp.ert = 2; /* never reached */
     sc->rp.shade = o->shade;
+    sc->no_skip = o->no_skip;
     if (o->preint) {
         if (trex_preint_build(&sc->preint, &sc->tf, sc->values, sc->ncodes, sc->step / sc->unit) <
             0) {
@@ -268,7 +283,30 @@ static int load_one(void *p, size_t i, unsigned worker)
         for (size_t k = 0; k < n; k++)
             dst[k] = (uint8_t)lrint(src[k] * f);
     }
+    if (!sc->cellmm[b] && !(sc->cellmm[b] = malloc(sizeof(uint16_t) * 2 * sc->ncells)))
+        return -ENOMEM;
+    trex_cells_minmax(sc->payload[b], sc->g->sdims, sc->g->ghost, sc->requant8 ? 1 : sc->g->vbytes,
+                      sc->cellmm[b]);
+    sc->empty_gen[b] = -1;
     sc->pl_step[b] = j->t;
+    return 0;
+}
+
+/* Phase 1b: which macro-cells of each brick are empty under the current
+ * classification (redone only when the brick or the classification
+ * changed). */
+static int classify_cells(void *p, size_t i, unsigned worker)
+{
+    (void)worker;
+    struct job *j = p;
+    struct scene *sc = j->sc;
+    uint32_t b = (uint32_t)i;
+    if (!j->todo[b] || sc->empty_gen[b] == sc->class_gen)
+        return 0;
+    if (!sc->empty[b] && !(sc->empty[b] = malloc(sc->ncells)))
+        return -ENOMEM;
+    trex_cells_classify(sc->cellmm[b], sc->ncells, &sc->table, sc->rp.preint, sc->empty[b]);
+    sc->empty_gen[b] = sc->class_gen;
     return 0;
 }
 
@@ -288,7 +326,9 @@ static int render_rows(void *p, size_t i, unsigned worker)
     uint32_t lo[3], hi[3];
     trex_geom_brick_box(g, b, lo, hi);
     uint32_t vb = sc->requant8 ? 1 : g->vbytes;
-    struct trex_brick_data bd = {.data = sc->payload[b], .ghost = g->ghost, .vbytes = vb};
+    struct trex_brick_data bd = {.data = sc->payload[b], .ghost = g->ghost, .vbytes = vb,
+                                 .empty = sc->no_skip ? NULL : sc->empty[b]};
+    memcpy(bd.ncell, sc->ncell, sizeof bd.ncell);
     for (int a = 0; a < 3; a++) {
         bd.sdims[a] = g->sdims[a];
         bd.lo[a] = lo[a];
@@ -380,6 +420,8 @@ int scene_render(struct scene *sc, uint32_t t, struct scene_stats *st, char *msg
     unsigned nt = sc->threads > 64 ? 64 : sc->threads;
     if (r == 0)
         r = par_for(nt, g->nbricks, load_one, j);
+    if (r == 0)
+        r = par_for(nt, g->nbricks, classify_cells, j);
     double t1 = cli_now();
     if (r == 0)
         r = par_for(nt, j->nitems, render_rows, j);
@@ -437,6 +479,7 @@ int scene_reclassify(struct scene *sc, int preint, char *msg, size_t msglen)
     }
     if (preint)
         sc->rp.preint = &sc->preint;
+    sc->class_gen++;
     return 0;
 }
 

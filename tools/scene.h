@@ -18,12 +18,13 @@ struct scene_opts {
     double ert;             /* early termination opacity; 0: default 0.99 */
     unsigned threads, compositors;
     int shade, preint;
+    int no_skip;            /* no empty-space skipping inside bricks */
 };
 void scene_opts_init(struct scene_opts *o);
 /* Handles the view/quality options shared by render-like commands.
  * Returns 1 if handled, 0 if not ours, -1 after printing an error. */
 enum { SO_SIZE = 2000, SO_EYE, SO_AT, SO_UP, SO_FOV, SO_ORTHO, SO_TF, SO_STEP, SO_UNIT, SO_ERT,
-       SO_THREADS, SO_COMPOSITORS, SO_SHADE, SO_PREINT, SO_LAST };
+       SO_THREADS, SO_COMPOSITORS, SO_SHADE, SO_PREINT, SO_NOSKIP, SO_LAST };
 int scene_opts_parse(struct scene_opts *o, int c, const char *arg);
 #define SCENE_LONG_OPTS                                                       \
     {"size", required_argument, NULL, SO_SIZE},                               \
@@ -39,7 +40,8 @@ int scene_opts_parse(struct scene_opts *o, int c, const char *arg);
         {"threads", required_argument, NULL, SO_THREADS},                     \
         {"compositors", required_argument, NULL, SO_COMPOSITORS},             \
         {"shade", no_argument, NULL, SO_SHADE},                               \
-        {"preintegrate", no_argument, NULL, SO_PREINT}
+        {"preintegrate", no_argument, NULL, SO_PREINT},                       \
+        {"no-skip", no_argument, NULL, SO_NOSKIP}
 #define SCENE_USAGE                                                                       \
     "view:\n"                                                                             \
     "  --size WxH            image size (default 512x512)\n"                             \
@@ -58,6 +60,7 @@ int scene_opts_parse(struct scene_opts *o, int c, const char *arg);
     "  --ert A               stop a ray inside a brick at opacity A (default 0.99; 1: never)\n" \
     "  --shade               gradient shading, Blinn-Phong with a headlight\n"              \
     "  --preintegrate        pre-integrated classification (for sharp transfer functions)\n" \
+    "  --no-skip             do not skip empty 8^3 cells inside bricks (same image, slower)\n" \
     "  --threads N           render threads (default: online CPUs)\n"                     \
     "  --compositors M       compositing threads (default: as --threads)\n"
 
@@ -90,6 +93,12 @@ struct scene {
     uint32_t *order;
     double *planes[3];
     struct trex_frame frame;
+    uint16_t **cellmm;       /* per brick: macro-cell code min/max */
+    uint8_t **empty;         /* per brick: macro-cell is transparent */
+    uint32_t ncells, ncell[3];
+    int64_t *empty_gen;      /* classification each empty[] was made for */
+    int64_t class_gen;       /* bumped by every (re)classification */
+    int no_skip;
     int requant8;            /* render 8-bit codes derived from the store's */
     struct trex_qmap map8;
 };
