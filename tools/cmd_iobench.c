@@ -19,10 +19,11 @@
 #include <sys/resource.h>
 #include <sys/stat.h>
 #include <sys/statvfs.h>
+#include <sys/sysmacros.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
-static const char usage_text[] =
+static const char *const usage_text[] = {
     "usage: trex iobench STORE [--io-engine LIST] [--direct|--buffered] [--qd LIST]\n"
     "                    [--request-size LIST] [--runs N] [--steps A:B] [--ring K]\n"
     "                    [--json] [--cached]\n"
@@ -50,7 +51,7 @@ static const char usage_text[] =
     "  --cached             do not drop the page cache; run one unmeasured warm-up\n"
     "                       pass per configuration first, so that buffered runs\n"
     "                       measure memory, on purpose (O_DIRECT runs still read\n"
-    "                       the device)\n"
+    "                       the device)\n",
     "  --scratch SIZE DIR   first write a scratch store of about SIZE bytes as\n"
     "                       DIR/iobench-scratch.trex (trex gen box, 8 bits; an\n"
     "                       existing store of that name is replaced), measure it\n"
@@ -58,21 +59,28 @@ static const char usage_text[] =
     "  --json               one JSON object on stdout instead of the table\n"
     "\n"
     "Unless --cached, the page cache of every brick file is dropped before each\n"
-    "run (posix_fadvise DONTNEED), so that buffered runs measure the device too.\n"
+    "run (posix_fadvise DONTNEED), so that buffered runs measure the device too.\n",
     "Timing: CLOCK_MONOTONIC from schedule to the last step_done (reader create\n"
     "and destroy are outside); CPU: user + sys of the whole process\n"
     "(getrusage RUSAGE_SELF, all threads) over the same interval.  MB = 10^6\n"
     "bytes; bytes are the payload bytes the reader delivered (stats.bytes; the\n"
-    "device reads each payload's 4096-byte-aligned slot, slightly more).\n"
+    "device reads each payload's 4096-byte-aligned slot, slightly more).  Without\n"
+    "fixed buffers (libaio, pread, or io_uring that could not register them) the\n"
+    "reader's first touch of its fresh slot memory falls inside the timed\n"
+    "interval; with them it happens at create.\n"
     "\n"
     "Table columns: engine used (* = fell back from the one asked for; the\n"
     "reader's notes go to stderr as 'trex: note: ...'), direct or buffered,\n"
     "fixed (slot memory registered with io_uring), qd, request size, MB/s\n"
     "median/min/max over the runs, CPU seconds per GB delivered (all runs),\n"
-    "mean requests in flight (reader stats inflight_sum / inflight_samples),\n"
-    "mean request size in KiB (device bytes / completions) and resubmits (short\n"
-    "reads and -EAGAIN, all runs).\n"
-    "\n"
+    "inflight: mean requests in flight as the reader counts them (stats\n"
+    "inflight_sum / inflight_samples, sampled once per reap), dev q: mean reads\n"
+    "in the block device's queue during the runs (read ticks of\n"
+    "/sys/dev/block/M:m/stat of the device holding brick 0 over wall time; any\n"
+    "other reader of that device counts too; - if unknown), per reap:\n"
+    "completions taken per reap, req KiB: mean request size (device bytes /\n"
+    "completions), resubmits: short reads and -EAGAIN (all runs).\n"
+    "\n",
     "--json prints {\"store\", \"scratch\" (bool), \"dims\" [x,y,z], \"steps\" [A,B],\n"
     "\"bricks\", \"stripes\", \"payload_bytes\", \"slot_bytes\", \"ring\", \"runs\",\n"
     "\"page_cache\" (\"dropped\" or \"cached\"), \"resident_pct_max\" and\n"
@@ -82,11 +90,20 @@ static const char usage_text[] =
     "\"direct\", \"fixed\", \"qd\", \"request_bytes\", \"bytes\" (payload bytes per\n"
     "run), \"device_bytes\" (slot bytes per run), \"mbps_median\", \"mbps_min\",\n"
     "\"mbps_max\", \"mbps\" [per run], \"seconds\" [per run], \"cpu_seconds\" [per\n"
-    "run], \"cpu_s_per_gb\", \"inflight_mean\", \"requests\", \"resubmits\",\n"
-    "\"cancelled\", \"max_steps_held\"} (counts summed over the runs).\n"
+    "run], \"cpu_s_per_gb\", \"inflight_mean\", \"completions_per_reap\",\n"
+    "\"device_queue_mean\" (-1 if unknown), \"device_read_bytes\" and \"device_reads\"\n"
+    "(what the block device read during the runs, -1 if unknown), \"requests\",\n"
+    "\"resubmits\", \"cancelled\", \"max_steps_held\"} (counts summed over the runs).\n"
     "\n"
     "Exits 0 when every run streamed the whole range, 1 on an error (bad option\n"
-    "value, store, read or checksum error, interruption), 2 on a usage error.\n";
+    "value, store, read or checksum error, interruption), 2 on a usage error.\n",
+    NULL};
+
+static void usage(FILE *f)
+{
+    for (int i = 0; usage_text[i]; i++)
+        fputs(usage_text[i], f);
+}
 
 #define MAX_LIST 32
 #define MAX_RUNS 1000
@@ -235,7 +252,10 @@ static double resident_pct(struct trex_store *s, uint32_t nbricks)
         struct stat st;
         if (fd < 0)
             return -1;
-        if (fstat(fd, &st) < 0 || st.st_size <= 0) {
+        /* mincore reports every page resident for a file the caller
+         * neither owns nor may write: no answer is better than that */
+        if (fstat(fd, &st) < 0 || st.st_size <= 0 ||
+            (st.st_uid != geteuid() && access(trex_store_brick_path(s, b), W_OK) < 0)) {
             close(fd);
             return -1;
         }
@@ -365,10 +385,50 @@ static int make_scratch(uint64_t size, const char *dir, int quiet, char **out)
     return 0;
 }
 
+/* ---- the block device under the store ------------------------------------------ */
+
+/* /sys/dev/block/MAJ:MIN/stat of the device holding brick 0 (malloc'd),
+ * or NULL (not a block device: tmpfs, overlay, ...). */
+static char *dev_stat_path(struct trex_store *s)
+{
+    struct stat st;
+    if (stat(trex_store_brick_path(s, 0), &st) < 0 || major(st.st_dev) == 0)
+        return NULL;
+    char *p = malloc(64);
+    if (!p)
+        return NULL;
+    snprintf(p, 64, "/sys/dev/block/%u:%u/stat", major(st.st_dev), minor(st.st_dev));
+    if (access(p, R_OK) < 0) {
+        free(p);
+        return NULL;
+    }
+    return p;
+}
+
+struct devstat {
+    int ok;
+    uint64_t ios, sectors, ticks; /* reads completed, sectors read, ms spent by reads */
+};
+
+static void dev_read(const char *path, struct devstat *d)
+{
+    d->ok = 0;
+    FILE *f = path ? fopen(path, "r") : NULL;
+    if (!f)
+        return;
+    unsigned long long ios, merges, sectors, ticks;
+    d->ok = fscanf(f, "%llu %llu %llu %llu", &ios, &merges, &sectors, &ticks) == 4;
+    fclose(f);
+    d->ios = ios;
+    d->sectors = sectors;
+    d->ticks = ticks;
+}
+
 /* ---- one run ------------------------------------------------------------------ */
 
 struct run {
     double sec, cpu;
+    struct devstat d0, d1;
     struct trex_reader_stats st;
     enum trex_engine engine;
     int direct, fixed;
@@ -384,7 +444,7 @@ static double cpu_seconds(void)
 
 /* 0, -EINTR (interrupted) or another -errno with e filled. */
 static int one_run(struct trex_store *s, const struct trex_reader_opts *o, uint32_t a,
-                   uint32_t b, struct run *out, struct trex_err *e)
+                   uint32_t b, const char *devpath, struct run *out, struct trex_err *e)
 {
     const struct trex_geom *g = trex_store_geom(s);
     struct trex_reader *r;
@@ -395,6 +455,7 @@ static int one_run(struct trex_store *s, const struct trex_reader_opts *o, uint3
     out->engine = trex_reader_engine(r);
     out->direct = trex_reader_direct(r);
     out->fixed = trex_reader_fixed(r);
+    dev_read(devpath, &out->d0);
     double c0 = cpu_seconds(), t0 = cli_now();
     rc = trex_reader_schedule(r, a, 1, 0, a, b);
     if (rc < 0)
@@ -414,6 +475,7 @@ static int one_run(struct trex_store *s, const struct trex_reader_opts *o, uint3
             trex_reader_step_done(r, t);
     }
     double t1 = cli_now(), c1 = cpu_seconds();
+    dev_read(devpath, &out->d1);
     trex_reader_stats(r, &out->st);
     trex_reader_destroy(r);
     out->sec = t1 - t0;
@@ -439,6 +501,9 @@ struct config {
     uint64_t bytes, dev_bytes;
     uint64_t requests, resubmits, cancelled, infl_sum, infl_samples;
     unsigned max_held;
+    int dev_ok;                         /* every run had device counters */
+    uint64_t dev_ios, dev_sectors, dev_ticks;
+    double dev_sec;
 };
 
 static double cfg_med(const struct config *c) { return median(c->mbps, c->nruns); }
@@ -467,6 +532,14 @@ static double cfg_inflight(const struct config *c)
 {
     return c->infl_samples ? (double)c->infl_sum / (double)c->infl_samples : 0;
 }
+static double cfg_devq(const struct config *c)
+{
+    return c->dev_ok && c->dev_sec > 0 ? (double)c->dev_ticks / 1e3 / c->dev_sec : -1;
+}
+static double cfg_per_reap(const struct config *c)
+{
+    return c->infl_samples ? (double)c->requests / (double)c->infl_samples : 0;
+}
 static double cfg_req_kib(const struct config *c)
 {
     return c->requests ? (double)c->dev_bytes * c->nruns / (double)c->requests / 1024 : 0;
@@ -478,10 +551,13 @@ static void print_row(const struct config *c)
     fmt_size(rq, sizeof rq, c->req);
     snprintf(eng, sizeof eng, "%s%s", trex_engine_name(c->engine),
              c->engine != c->asked ? "*" : "");
-    printf("%-9s %-8s %-5s %5u %7s %9.1f %8.1f %8.1f %9.3f %9.1f %8.0f %9" PRIu64 "\n", eng,
-           c->direct ? "direct" : "buffered", c->fixed ? "yes" : "no", c->qd, rq, cfg_med(c),
-           cfg_min(c), cfg_max(c), cfg_cpu_per_gb(c), cfg_inflight(c), cfg_req_kib(c),
-           c->resubmits);
+    char dq[16] = "-";
+    if (cfg_devq(c) >= 0)
+        snprintf(dq, sizeof dq, "%.1f", cfg_devq(c));
+    printf("%-9s %-8s %-5s %5u %7s %9.1f %8.1f %8.1f %9.3f %8.1f %6s %8.1f %8.0f %9" PRIu64 "\n",
+           eng, c->direct ? "direct" : "buffered", c->fixed ? "yes" : "no", c->qd, rq,
+           cfg_med(c), cfg_min(c), cfg_max(c), cfg_cpu_per_gb(c), cfg_inflight(c), dq,
+           cfg_per_reap(c), cfg_req_kib(c), c->resubmits);
     fflush(stdout);
 }
 
@@ -511,10 +587,14 @@ static void print_json_config(const struct config *c, int last)
     json_array(c->sec, c->nruns, "%.6f");
     fputs(", \"cpu_seconds\": ", stdout);
     json_array(c->cpu, c->nruns, "%.6f");
-    printf(", \"cpu_s_per_gb\": %.6f, \"inflight_mean\": %.3f, \"requests\": %" PRIu64
-           ", \"resubmits\": %" PRIu64 ", \"cancelled\": %" PRIu64 ", \"max_steps_held\": %u}%s\n",
-           cfg_cpu_per_gb(c), cfg_inflight(c), c->requests, c->resubmits, c->cancelled,
-           c->max_held, last ? "" : ",");
+    printf(", \"cpu_s_per_gb\": %.6f, \"inflight_mean\": %.3f, \"completions_per_reap\": %.3f, "
+           "\"device_queue_mean\": %.3f, \"device_read_bytes\": %" PRId64
+           ", \"device_reads\": %" PRId64 ", \"requests\": %" PRIu64 ", \"resubmits\": %" PRIu64
+           ", \"cancelled\": %" PRIu64 ", \"max_steps_held\": %u}%s\n",
+           cfg_cpu_per_gb(c), cfg_inflight(c), cfg_per_reap(c), cfg_devq(c),
+           c->dev_ok ? (int64_t)(c->dev_sectors * 512) : (int64_t)-1,
+           c->dev_ok ? (int64_t)c->dev_ios : (int64_t)-1, c->requests, c->resubmits,
+           c->cancelled, c->max_held, last ? "" : ",");
 }
 
 /* ---- the command --------------------------------------------------------------- */
@@ -642,7 +722,7 @@ int cmd_iobench(int argc, char **argv)
         case IB_SCRATCH:
             if (optind >= argc || argv[optind][0] == '-') {
                 fputs("trex: --scratch needs SIZE and DIR\n", stderr);
-                fputs(usage_text, stderr);
+                usage(stderr);
                 return 2;
             }
             if (parse_size(optarg, 1, &scratch_size) < 0 || scratch_size == 0)
@@ -651,17 +731,17 @@ int cmd_iobench(int argc, char **argv)
             scratch_dir = argv[optind++];
             break;
         case 'h':
-            fputs(usage_text, stdout);
+            usage(stdout);
             return 0;
         default:
-            fputs(usage_text, stderr);
+            usage(stderr);
             return 2;
         }
     }
     if (optind + (scratch_dir ? 0 : 1) != argc) {
         if (scratch_dir && optind < argc)
             fputs("trex: iobench: STORE and --scratch exclude each other\n", stderr);
-        fputs(usage_text, stderr);
+        usage(stderr);
         return 2;
     }
     cli_catch_signals();
@@ -675,6 +755,7 @@ int cmd_iobench(int argc, char **argv)
     int rc = 0;
     struct config *cfg = NULL;
     double *results = NULL;
+    char *devpath = NULL;
     if (trex_store_open(dir, &s, &e) < 0) {
         rc = cli_error("%s", e.msg);
         goto out;
@@ -692,6 +773,7 @@ int cmd_iobench(int argc, char **argv)
     uint64_t bytes = (uint64_t)(sb - sa + 1) * g->nbricks * g->payload_bytes;
     uint64_t dev_bytes = (uint64_t)(sb - sa + 1) * g->nbricks * g->slot_bytes;
     unsigned ncfg = (unsigned)(neng * nqd * nreq);
+    devpath = dev_stat_path(s);
     cfg = calloc(ncfg, sizeof *cfg);
     results = calloc((size_t)ncfg * runs * 3, sizeof *results);
     if (!cfg || !results) {
@@ -703,16 +785,16 @@ int cmd_iobench(int argc, char **argv)
         cfg[i].sec = cfg[i].mbps + runs;
         cfg[i].cpu = cfg[i].sec + runs;
     }
-    if (cached && !buffered && !json)
+    if (cached && !buffered)
         cli_warn("--cached with O_DIRECT reads: they bypass the page cache and still measure "
                  "the device");
 
     if (!json) {
-        printf("store       %s%s: %u x %u x %u, steps %u:%u of %u, %u bricks of %" PRIu64
+        printf("store       %s%s: %u x %u x %u, steps %u:%u of %u, %u brick%s of %" PRIu64
                " bytes (slot %" PRIu64 "), %u stripe%s\n",
                dir, scratch ? " (scratch, removed at the end)" : "", g->dims[0], g->dims[1],
-               g->dims[2], sa, sb, m->steps, g->nbricks, g->payload_bytes, g->slot_bytes,
-               m->nstripes, m->nstripes == 1 ? "" : "s");
+               g->dims[2], sa, sb, m->steps, g->nbricks, g->nbricks == 1 ? "" : "s",
+               g->payload_bytes, g->slot_bytes, m->nstripes, m->nstripes == 1 ? "" : "s");
         printf("per run     %.1f MB of payload (%.1f MB read from the files incl. slot "
                "padding); ring %u; %u run%s per configuration\n",
                (double)bytes / 1e6, (double)dev_bytes / 1e6, ring, runs, runs == 1 ? "" : "s");
@@ -724,9 +806,9 @@ int cmd_iobench(int argc, char **argv)
                    "file): runs measure the device\n");
         printf("units       MB = 10^6 bytes; CPU = user+sys of the process from schedule to "
                "the last step_done\n\n");
-        printf("%-9s %-8s %-5s %5s %7s %9s %8s %8s %9s %9s %8s %9s\n", "engine", "I/O", "fixed",
-               "qd", "request", "MB/s med", "min", "max", "CPU s/GB", "inflight", "req KiB",
-               "resubmits");
+        printf("%-9s %-8s %-5s %5s %7s %9s %8s %8s %9s %8s %6s %8s %8s %9s\n", "engine", "I/O",
+               "fixed", "qd", "request", "MB/s med", "min", "max", "CPU s/GB", "inflight",
+               "dev q", "per reap", "req KiB", "resubmits");
         fflush(stdout);
     }
 
@@ -758,7 +840,7 @@ int cmd_iobench(int argc, char **argv)
                             res_max = p > res_max ? p : res_max;
                         }
                     }
-                    if ((rc = one_run(s, &o, sa, sb, &r, &e)) < 0)
+                    if ((rc = one_run(s, &o, sa, sb, devpath, &r, &e)) < 0)
                         break;
                     cf->engine = r.engine;
                     cf->direct = r.direct;
@@ -769,6 +851,16 @@ int cmd_iobench(int argc, char **argv)
                     cf->cpu[cf->nruns] = r.cpu;
                     cf->mbps[cf->nruns] = r.sec > 0 ? (double)r.st.bytes / 1e6 / r.sec : 0;
                     cf->nruns++;
+                    if (cf->nruns == 1)
+                        cf->dev_ok = 1;
+                    if (r.d0.ok && r.d1.ok) {
+                        cf->dev_ios += r.d1.ios - r.d0.ios;
+                        cf->dev_sectors += r.d1.sectors - r.d0.sectors;
+                        cf->dev_ticks += r.d1.ticks - r.d0.ticks;
+                        cf->dev_sec += r.sec;
+                    } else {
+                        cf->dev_ok = 0;
+                    }
                     cf->requests += r.st.requests;
                     cf->resubmits += r.st.resubmits;
                     cf->cancelled += r.st.cancelled;
@@ -814,7 +906,8 @@ int cmd_iobench(int argc, char **argv)
             printf("* the reader fell back from the engine asked for (see the notes on "
                    "stderr)\n");
         if (res_unknown)
-            printf("page cache  residency at the start of a run: unknown (mincore failed)\n");
+            printf("page cache  residency at the start of a run: unknown (mincore needs files "
+                   "this user owns or may write)\n");
         else
             printf("page cache  %.1f%% .. %.1f%% of the brick files' pages were resident at the "
                    "start of a run (mincore)\n",
@@ -824,6 +917,7 @@ out:
     trex_store_close(s);
     free(cfg);
     free(results);
+    free(devpath);
     if (scratch) {
         remove_tree(scratch);
         free(scratch);

@@ -1,0 +1,395 @@
+#!/usr/bin/env bash
+# bench/bench_read.sh - read bandwidth of the streaming reader (`trex
+# iobench`) against fio reading the same brick files, the same bytes, with
+# the same engine (io_uring, O_DIRECT), queue depth and request size, run in
+# alternation (fio, trex, fio, trex, ...).
+#
+# See bench/README.md.  Needs: bash, fio, awk, coreutils; jq is used when
+# present (otherwise grep/sed read the few JSON fields).
+set -euo pipefail
+
+usage() {
+    cat <<'EOF'
+usage: bench/bench_read.sh [--dir DIR] [--store STORE] [--pairs P]
+                           [--qd LIST] [--bs LIST] [--trex PATH] [--keep]
+
+Streams a store through `trex iobench` (the real reader: io_uring, O_DIRECT,
+checksums verified, --runs 1 per invocation) and reads the same brick files
+with fio (--ioengine=io_uring --direct=1 --rw=read, fio's default memory:
+each brick file sequentially from offset 4096 to its end, one job over the
+list of files), alternating fio / trex on the same files, for every queue
+depth x request size of the sweep.  Prints each pair, then for each
+(qd, bs) the medians and the median of the per-pair trex/fio ratios, the
+best configuration of each, and the targets:
+    trex >= 1.3 x fio at the same qd and bs
+    trex's best >= 1.0 x fio's best
+MB = 10^6 bytes.
+
+  --dir DIR    parent directory; a fresh subdirectory is made in it and
+               removed at the end.  Default: a fresh directory under
+               $TMPDIR (or /tmp) if that is on the same filesystem as the
+               repository, else under <repo>/bench-out.
+  --store DIR  measure this existing store instead of generating one
+               (default: trex gen rt --dims 512 --steps 8 --bits 8, ~1.1 GB)
+  --pairs P    fio/trex pairs per configuration (default 9)
+  --qd LIST    queue depths, comma-separated (default 4,16,32)
+  --bs LIST    request sizes, comma-separated, k/m suffixes (default 256k,1m,4m)
+  --trex PATH  the trex binary (default: <repo>/build/trex)
+  --keep       keep the work directory (store, logs, fio job files and JSON)
+  -h, --help   this text
+EOF
+}
+
+die() { echo "bench_read: $*" >&2; exit 1; }
+
+REPO=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
+PARENT=""
+STORE=""
+PAIRS=9
+QDS="4,16,32"
+BSS="256k,1m,4m"
+TREX="$REPO/build/trex"
+KEEP=0
+
+while [ $# -gt 0 ]; do
+    case "$1" in
+        --dir) [ $# -ge 2 ] || die "--dir needs a value"; PARENT=$2; shift 2 ;;
+        --store) [ $# -ge 2 ] || die "--store needs a value"; STORE=$2; shift 2 ;;
+        --pairs) [ $# -ge 2 ] || die "--pairs needs a value"; PAIRS=$2; shift 2 ;;
+        --qd) [ $# -ge 2 ] || die "--qd needs a value"; QDS=$2; shift 2 ;;
+        --bs) [ $# -ge 2 ] || die "--bs needs a value"; BSS=$2; shift 2 ;;
+        --trex) [ $# -ge 2 ] || die "--trex needs a value"; TREX=$2; shift 2 ;;
+        --keep) KEEP=1; shift ;;
+        -h|--help) usage; exit 0 ;;
+        *) usage >&2; die "unknown argument: $1" ;;
+    esac
+done
+
+isint() { case "$1" in ''|*[!0-9]*) return 1 ;; *) [ "$1" -gt 0 ] ;; esac; }
+# bytes of "256k", "1m", "4096"
+tobytes() {
+    local v=${1%[kKmMgG]} m=1
+    case "$1" in *[kK]) m=1024 ;; *[mM]) m=1048576 ;; *[gG]) m=1073741824 ;; esac
+    isint "$v" || return 1
+    echo $((v * m))
+}
+isint "$PAIRS" || die "--pairs must be a positive integer"
+IFS=, read -r -a QD_LIST <<< "$QDS"
+IFS=, read -r -a BS_LIST <<< "$BSS"
+if [ ${#QD_LIST[@]} = 0 ] || [ ${#BS_LIST[@]} = 0 ]; then die "empty --qd or --bs list"; fi
+for q in "${QD_LIST[@]}"; do isint "$q" || die "--qd: '$q' is not a positive integer"; done
+for b in "${BS_LIST[@]}"; do
+    n=$(tobytes "$b") || die "--bs: '$b' is not a size"
+    [ $((n % 4096)) = 0 ] || die "--bs: '$b' is not a multiple of 4096"
+done
+[ -x "$TREX" ] || die "no trex binary at $TREX (build it, or pass --trex PATH)"
+TREX=$(cd "$(dirname "$TREX")" && pwd)/$(basename "$TREX")
+"$TREX" iobench --help > /dev/null 2>&1 || die "$TREX has no iobench command"
+command -v fio >/dev/null 2>&1 || die "fio not found (apt-get install fio)"
+command -v awk >/dev/null 2>&1 || die "awk not found"
+HAVE_JQ=0
+if [ -z "${TREX_BENCH_NO_JQ:-}" ] && command -v jq >/dev/null 2>&1; then HAVE_JQ=1; fi
+if [ -n "$STORE" ]; then
+    [ -f "$STORE/manifest" ] || die "--store $STORE: not a trex store (no manifest)"
+    STORE=$(cd "$STORE" && pwd)
+fi
+
+# ---- work directory and cleanup -------------------------------------------
+MADE_BENCH_OUT=""
+if [ -z "$PARENT" ]; then
+    tmp=${TMPDIR:-/tmp}
+    if [ -d "$tmp" ] && [ "$(stat -c %d "$tmp")" = "$(stat -c %d "$REPO")" ]; then
+        PARENT=$tmp
+    else
+        PARENT="$REPO/bench-out"
+        [ -d "$PARENT" ] || MADE_BENCH_OUT=$PARENT
+    fi
+fi
+mkdir -p "$PARENT"
+W=$(mktemp -d "$PARENT/trex-bench.XXXXXX")
+W=$(cd "$W" && pwd)
+START=$(date +%s)
+
+cleanup() {
+    rc=$?
+    set +e
+    if [ "$KEEP" = 1 ]; then
+        echo "kept $W"
+    else
+        rm -rf -- "$W"
+        [ -n "$MADE_BENCH_OUT" ] && rmdir -- "$MADE_BENCH_OUT" 2>/dev/null
+    fi
+    exit $rc
+}
+trap cleanup EXIT
+trap 'exit 130' INT
+trap 'exit 143' TERM
+
+# ---- helpers ----------------------------------------------------------------
+# jget FILE JQ-PATH GREP-KEY: a number or string from JSON.  Without jq the
+# first occurrence of "GREP-KEY": is taken (the files read here have the
+# wanted one first).
+jget() {
+    if [ "$HAVE_JQ" = 1 ]; then
+        jq -r "$2" "$1"
+    else
+        grep -o "\"$3\": *\[\?\(\"[^\"]*\"\|[-0-9.eE+]*\|true\|false\)" "$1" | head -n 1 |
+            sed 's/^[^:]*: *//; s/[]["]//g'
+    fi
+}
+calc() { awk "BEGIN { printf \"$1\", $2 }"; }
+median() { sort -g | awk '{ v[NR] = $1 } END {
+    if (NR == 0) { print "nan"; exit }
+    m = (NR % 2) ? v[(NR + 1) / 2] : (v[NR / 2] + v[NR / 2 + 1]) / 2
+    printf "%.3f\n", m }'; }
+minmax() { sort -g | awk 'NR == 1 { lo = $1 } { hi = $1 } END { printf "%.1f %.1f\n", lo, hi }'; }
+
+# ---- machine ----------------------------------------------------------------
+echo "== machine"
+echo "date        $(date -u '+%Y-%m-%d %H:%M:%S UTC')"
+echo "kernel      $(uname -r) ($(uname -m))"
+echo "cpus        $(nproc) online; model: $(grep -m1 -E '^(model name|Model|cpu model)' /proc/cpuinfo 2>/dev/null | cut -d: -f2- | sed 's/^ *//' || true)"
+echo "memory      $(awk '/^MemTotal/ { printf "%.1f GiB total", $2 / 1048576 } /^MemAvailable/ { printf ", %.1f GiB available", $2 / 1048576 }' /proc/meminfo)"
+MDIR=${STORE:-$W}
+read -r FSDEV FSTYPE FSAVAIL FSMNT < <(df -T -P -k "$MDIR" | awk 'NR == 2 { print $1, $2, $5, $7 }')
+echo "dir         $W${STORE:+ (store: $STORE)}"
+echo "filesystem  $FSTYPE on $FSDEV mounted at $FSMNT, $(calc '%.1f' "$FSAVAIL / 1048576") GiB free"
+if command -v findmnt >/dev/null 2>&1; then
+    echo "mount       $(findmnt -n -o SOURCE,FSTYPE,OPTIONS -T "$MDIR" || true)"
+fi
+if command -v lsblk >/dev/null 2>&1 && [ -b "$FSDEV" ]; then
+    echo "device      $(lsblk -d -n -o NAME,SIZE,ROTA,MODEL "$FSDEV" 2>/dev/null | sed 's/  */ /g' || true) (NAME SIZE ROTA MODEL)"
+    q=/sys/class/block/$(basename "$(readlink -f "$FSDEV")")/queue
+    [ -d "$q" ] || q=/sys/class/block/$(basename "$(readlink -f "$FSDEV")")/../queue
+    if [ -r "$q/scheduler" ]; then
+        echo "queue       scheduler $(sed 's/.*\[\(.*\)\].*/\1/' "$q/scheduler"), nr_requests $(cat "$q/nr_requests"), max_sectors_kb $(cat "$q/max_sectors_kb"), read_ahead_kb $(cat "$q/read_ahead_kb")"
+    fi
+fi
+echo "trex        $TREX: $("$TREX" --version 2>&1 | head -n 1)$(git -C "$REPO" rev-parse --short HEAD 2>/dev/null | sed 's/^/, commit /' || true)"
+echo "fio         $(fio --version)"
+echo "json        $([ "$HAVE_JQ" = 1 ] && echo "jq $(jq --version 2>&1)" || echo "no jq: grep/sed parser")"
+echo "load        $(cut -d" " -f1-3 /proc/loadavg) (1/5/15 min load average at start; other work on the machine adds noise)"
+
+DROP=0
+if { echo 1 > /proc/sys/vm/drop_caches; } 2>/dev/null; then DROP=1; fi
+
+# ---- the store ----------------------------------------------------------------
+echo
+echo "== setup (not measured)"
+if [ -z "$STORE" ]; then
+    [ "$FSAVAIL" -ge $((1200 * 1024 + 512 * 1024)) ] ||
+        die "need about 1.7 GiB free under $W, have $((FSAVAIL / 1048576)) GiB"
+    t0=$(date +%s.%N)
+    "$TREX" gen rt -o "$W/rt.trex" --dims 512 --steps 8 --bits 8 > "$W/setup.log" 2>&1 ||
+        { cat "$W/setup.log" >&2; die "trex gen rt failed"; }
+    t1=$(date +%s.%N)
+    STORE="$W/rt.trex"
+    echo "store       trex gen rt --dims 512 --steps 8 --bits 8: $(calc '%.1f' "$t1 - $t0") s"
+fi
+"$TREX" info "$STORE" --json > "$W/info.json" || die "trex info $STORE failed"
+NB=$(jget "$W/info.json" .bricks bricks)
+STEPS=$(jget "$W/info.json" .steps steps)
+SLOT=$(jget "$W/info.json" .slot_bytes slot_bytes)
+PAYLOAD=$(jget "$W/info.json" .payload_bytes payload_bytes)
+if [ "$HAVE_JQ" = 1 ]; then
+    mapfile -t STRIPES < <(jq -r '.stripes[]' "$W/info.json")
+else
+    mapfile -t STRIPES < <(sed -n 's/.*"stripes": *\[\([^]]*\)\].*/\1/p' "$W/info.json" |
+                           tr ',' '\n' | sed 's/^ *"//; s/" *$//')
+fi
+[ ${#STRIPES[@]} -gt 0 ] || die "could not read the stripes from trex info --json"
+[ ${#STRIPES[@]} = 1 ] ||
+    echo "note        ${#STRIPES[@]} stripes: trex reads them with one thread each (qd per stripe); fio with one job (qd in total)"
+FILES=()
+for ((b = 0; b < NB; b++)); do
+    s=${STRIPES[$((b % ${#STRIPES[@]}))]}
+    case "$s" in /*) d=$s ;; *) d=$STORE/$s ;; esac
+    f=$(printf '%s/%08u.brick' "$d" "$b")
+    [ -f "$f" ] || die "$f: missing"
+    case "$f" in *:*) die "$f: fio cannot take a file name with ':'" ;; esac
+    FILES+=("$f")
+done
+FLEN=$((STEPS * SLOT))                  # bytes after the 4096-byte header
+TOTAL=$((NB * FLEN))
+FSIZE=$(stat -c %s "${FILES[0]}")
+[ "$FSIZE" = $((4096 + FLEN)) ] || die "${FILES[0]} is $FSIZE bytes, expected $((4096 + FLEN))"
+echo "store       $STORE: $NB brick files, $STEPS steps, payload $PAYLOAD bytes in slots of $SLOT"
+echo "bytes       $TOTAL per run for both: every brick file from offset 4096 to its end ($FLEN bytes each)"
+
+# one fio job file per request size: "main" reads each file's bs-aligned
+# part, "tail" (stonewalled) the remainder with bs = the remainder, so that
+# fio reads exactly the bytes trex reads (fio skips a last block shorter than bs)
+FLIST=$(IFS=:; echo "${FILES[*]}")
+mkjob() { # bs qd -> job file path
+    local bs=$1 qd=$2 j="$W/fio.$1.$2.job" full tail
+    full=$((FLEN / bs * bs)); tail=$((FLEN - full))
+    {
+        echo "[global]"
+        echo "ioengine=io_uring"
+        echo "direct=1"
+        echo "rw=read"
+        echo "iodepth=$qd"
+        echo "file_service_type=sequential"
+        echo "filename=$FLIST"
+        if [ "$full" -gt 0 ]; then
+            echo "[main]"
+            echo "bs=$bs"
+            echo "offset=4096"
+            echo "size=$((NB * full))"
+        fi
+        if [ "$tail" -gt 0 ]; then
+            echo "[tail]"
+            [ "$full" -gt 0 ] && echo "stonewall"
+            echo "bs=$tail"
+            echo "offset=$((4096 + full))"
+            echo "size=$((NB * tail))"
+        fi
+    } > "$j"
+    echo "$j"
+}
+
+echo
+echo "== method"
+echo "sweep       qd {${QDS}} x bs {${BSS}}; $PAIRS rounds, each runs every configuration as a pair: fio, then trex"
+echo "fio         --ioengine=io_uring --direct=1 --rw=read --iodepth=QD, default memory (malloc), no fixed"
+echo "            buffers or files; one job over the $NB files (file_service_type=sequential), each from 4096"
+echo "            to its end in bs requests, plus a stonewalled job for the last (FLEN mod bs) bytes of each"
+echo "            file when bs does not divide FLEN; MB/s = bytes / sum of the jobs' times (io_bytes / bw_bytes)"
+echo "trex        trex iobench STORE --qd QD --request-size BS --runs 1 --json (io_uring, O_DIRECT, ring 2,"
+echo "            checksums verified); MB/s = file bytes read (slot bytes, = fio's) / time from schedule to"
+echo "            the last step_done.  trex reads in playback order (step by step: each brick's slot of that"
+echo "            step, in requests of at most BS), not file by file; fio does not verify anything"
+if [ "$DROP" = 1 ]; then
+    echo "page cache  sync; echo 1 > /proc/sys/vm/drop_caches before every run (and iobench drops the brick files itself)"
+else
+    echo "page cache  /proc/sys/vm/drop_caches not writable: not dropped by the script (O_DIRECT runs do"
+    echo "            not use it; iobench drops the brick files' pages with posix_fadvise itself)"
+fi
+
+prep() {
+    sync
+    if [ "$DROP" = 1 ]; then echo 1 > /proc/sys/vm/drop_caches; fi
+}
+
+N_RUN=0
+# run_fio BS QD: sets FM (MB/s) and FC (CPU s/GB)
+run_fio() {
+    local bs=$1 qd=$2 j o io bw sec=0 bytes=0 cpu=0 n err rt usr sys
+    j=$(mkjob "$bs" "$qd")
+    N_RUN=$((N_RUN + 1))
+    o="$W/fio.$N_RUN.json"
+    prep
+    fio --output-format=json --output="$o" "$j" > "$W/fio.log" 2>&1 ||
+        { cat "$W/fio.log" >&2; die "fio failed ($j)"; }
+    if [ "$HAVE_JQ" = 1 ]; then
+        n=$(jq '.jobs | length' "$o")
+        for ((k = 0; k < n; k++)); do
+            read -r err io bw rt usr sys < <(jq -r ".jobs[$k] | \"\(.error) \(.read.io_bytes) \(.read.bw_bytes) \(.job_runtime) \(.usr_cpu) \(.sys_cpu)\"" "$o")
+            [ "$err" = 0 ] || die "fio reported error $err (see $o)"
+            bytes=$((bytes + io))
+            sec=$(calc '%.9f' "$sec + $io / $bw")
+            cpu=$(calc '%.9f' "$cpu + ($usr + $sys) / 100 * $rt / 1000")
+        done
+    else
+        # the awk fallback: per job, the first io_bytes/bw_bytes after "read"
+        read -r bytes sec cpu < <(awk '
+            /"jobname"/ { job++ }
+            /"read" *: *\{/ { inr = 1 }
+            /"write" *: *\{/ { inr = 0 }
+            inr && /"io_bytes"/ && !io[job] { v = $0; sub(/.*: */, "", v); gsub(/[^0-9.]/, "", v); io[job] = v }
+            inr && /"bw_bytes"/ && !bw[job] { v = $0; sub(/.*: */, "", v); gsub(/[^0-9.]/, "", v); bw[job] = v }
+            /"job_runtime"/ { v = $0; sub(/.*: */, "", v); gsub(/[^0-9.]/, "", v); rt[job] = v }
+            /"usr_cpu"/ { v = $0; sub(/.*: */, "", v); gsub(/[^0-9.]/, "", v); us[job] = v }
+            /"sys_cpu"/ { v = $0; sub(/.*: */, "", v); gsub(/[^0-9.]/, "", v); sy[job] = v }
+            END { for (k = 1; k <= job; k++) { b += io[k]; s += io[k] / bw[k]; c += (us[k] + sy[k]) / 100 * rt[k] / 1000 }
+                  printf "%d %.9f %.9f\n", b, s, c }' "$o")
+    fi
+    [ "$bytes" = "$TOTAL" ] || die "fio read $bytes bytes, expected $TOTAL (see $o)"
+    FM=$(calc '%.3f' "$bytes / 1e6 / $sec")
+    FC=$(calc '%.4f' "$cpu / ($bytes / 1e9)")
+}
+
+# run_trex BS QD: sets TM (MB/s), TC (CPU s/GB), TI (inflight), TD (dev q),
+# TR (completions per reap), TF (fixed buffers)
+run_trex() {
+    local bs=$1 qd=$2 o sec dev cpu infl devq reap eng fixed direct
+    N_RUN=$((N_RUN + 1))
+    o="$W/trex.$N_RUN.json"
+    prep
+    "$TREX" iobench "$STORE" --qd "$qd" --request-size "$bs" --runs 1 --json > "$o" 2> "$W/trex.log" ||
+        { cat "$W/trex.log" >&2; die "trex iobench failed (qd $qd, bs $bs)"; }
+    if [ -s "$W/trex.log" ]; then sed 's/^/  stderr: /' "$W/trex.log" >&2; fi
+    sec=$(jget "$o" '.configurations[0].seconds[0]' seconds)
+    dev=$(jget "$o" '.configurations[0].device_bytes' device_bytes)
+    cpu=$(jget "$o" '.configurations[0].cpu_s_per_gb' cpu_s_per_gb)
+    infl=$(jget "$o" '.configurations[0].inflight_mean' inflight_mean)
+    devq=$(jget "$o" '.configurations[0].device_queue_mean' device_queue_mean)
+    reap=$(jget "$o" '.configurations[0].completions_per_reap' completions_per_reap)
+    eng=$(jget "$o" '.configurations[0].engine' engine)
+    fixed=$(jget "$o" '.configurations[0].fixed' fixed)
+    direct=$(jget "$o" '.configurations[0].direct' direct)
+    [ "$dev" = "$TOTAL" ] || die "trex read $dev bytes, expected $TOTAL (see $o)"
+    [ "$eng" = io_uring ] && [ "$direct" = true ] ||
+        echo "  note: trex used $eng, direct=$direct (not io_uring O_DIRECT)" >&2
+    TM=$(calc '%.3f' "$dev / 1e6 / $sec")
+    TC=$cpu; TI=$infl; TD=$devq; TR=$reap; TF=$fixed
+}
+
+# ---- measurements --------------------------------------------------------------
+echo
+echo "== runs (MB = 10^6 bytes; CPU = user+sys seconds per GB read; trex: inflight = reader's mean"
+echo "   requests in flight, dev q = mean reads in the device queue, per reap = completions per reap)"
+for ((r = 1; r <= PAIRS; r++)); do
+    echo "round $r/$PAIRS"
+    for q in "${QD_LIST[@]}"; do
+        for b in "${BS_LIST[@]}"; do
+            bs=$(tobytes "$b")
+            key="q${q}_b${b}"
+            run_fio "$bs" "$q"
+            run_trex "$b" "$q"
+            echo "$FM" >> "$W/r.$key.fio"
+            echo "$TM" >> "$W/r.$key.trex"
+            calc '%.4f\n' "$TM / $FM" >> "$W/r.$key.ratio"
+            echo "$TI $TD $TR $TC $FC" >> "$W/r.$key.extra"
+            printf '  qd %3s bs %-5s fio %7.1f MB/s %.3f CPU s/GB | trex %7.1f MB/s %.3f CPU s/GB, inflight %.1f, dev q %.1f, per reap %.1f, fixed %s | trex/fio %.2f\n' \
+                "$q" "$b" "$FM" "$FC" "$TM" "$TC" "$TI" "$TD" "$TR" "$TF" "$(calc '%.4f' "$TM / $FM")"
+        done
+    done
+done
+
+# ---- summary ------------------------------------------------------------------
+echo
+echo "== summary: $NB brick files, $TOTAL bytes per run, $PAIRS pairs per configuration"
+printf '%-4s %-5s %10s %15s %10s %15s %8s %8s %7s %8s %8s  %s\n' "qd" "bs" "fio MB/s" "fio min..max" \
+    "trex MB/s" "trex min..max" "trex/fio" "inflight" "dev q" "trex CPU" "fio CPU" "target >= 1.3x"
+printf '%-4s %-5s %10s %15s %10s %15s %8s %8s %7s %8s %8s\n' "" "" "median" "" "median" "" "median" \
+    "trex" "trex" "s/GB" "s/GB"
+BEST_F=0; BEST_FK=""; BEST_T=0; BEST_TK=""
+NPASS=0; NCFG=0
+for q in "${QD_LIST[@]}"; do
+    for b in "${BS_LIST[@]}"; do
+        key="q${q}_b${b}"
+        fm=$(median < "$W/r.$key.fio"); tm=$(median < "$W/r.$key.trex")
+        ratio=$(median < "$W/r.$key.ratio")
+        read -r flo fhi < <(minmax < "$W/r.$key.fio")
+        read -r tlo thi < <(minmax < "$W/r.$key.trex")
+        infl=$(awk '{ print $1 }' "$W/r.$key.extra" | median)
+        devq=$(awk '{ print $2 }' "$W/r.$key.extra" | median)
+        tcpu=$(awk '{ print $4 }' "$W/r.$key.extra" | median)
+        fcpu=$(awk '{ print $5 }' "$W/r.$key.extra" | median)
+        if awk "BEGIN { exit !($ratio >= 1.3) }"; then v=PASS; NPASS=$((NPASS + 1)); else v=MISS; fi
+        NCFG=$((NCFG + 1))
+        printf '%-4s %-5s %10.1f %15s %10.1f %15s %8.2f %8.1f %7.1f %8.3f %8.3f  %s\n' "$q" "$b" "$fm" \
+            "$flo..$fhi" "$tm" "$tlo..$thi" "$ratio" "$infl" "$devq" "$tcpu" "$fcpu" "$v"
+        if awk "BEGIN { exit !($fm > $BEST_F) }"; then BEST_F=$fm; BEST_FK="qd $q bs $b"; fi
+        if awk "BEGIN { exit !($tm > $BEST_T) }"; then BEST_T=$tm; BEST_TK="qd $q bs $b"; fi
+    done
+done
+echo
+echo "target: trex >= 1.3 x fio at the same qd and bs (median of the per-pair ratios): $NPASS of $NCFG configurations PASS"
+BR=$(calc '%.2f' "$BEST_T / $BEST_F")
+if awk "BEGIN { exit !($BEST_T >= $BEST_F) }"; then v=PASS; else v=MISS; fi
+echo "target: trex's best >= 1.0 x fio's best (by median MB/s):"
+echo "  trex best $(calc '%.1f' "$BEST_T") MB/s ($BEST_TK), fio best $(calc '%.1f' "$BEST_F") MB/s ($BEST_FK): $BR x -> $v"
+echo
+echo "done in $(( $(date +%s) - START )) s; load average now $(cut -d" " -f1-3 /proc/loadavg)"
