@@ -70,30 +70,34 @@ static int aio_submit(void *p, const struct trex_io_req *r, unsigned n)
     unsigned done = 0;
     while (done < n) {
         unsigned k = 0;
-        while (k < 64 && done + k < n) {
+        while (k < 64 && done + k < n && c->nfree && r[done + k].file < c->nfds) {
             const struct trex_io_req *q = &r[done + k];
-            if (!c->nfree || q->file >= c->nfds)
-                return -EINVAL;
             struct iocb *cb = c->free_cbs[--c->nfree];
             io_prep_pread(cb, c->fds[q->file], q->buf, q->len, (long long)q->off);
             cb->data = (void *)(uintptr_t)q->tag;
             list[k++] = cb;
         }
+        if (k == 0)
+            break; /* out of control blocks, or a bad file index */
         unsigned sent = 0;
+        int err = 0;
         while (sent < k) {
             int s = io_submit(c->io, (long)(k - sent), list + sent);
             if (s == -EINTR || s == -EAGAIN)
                 continue;
-            if (s < 0) {
-                for (unsigned i = sent; i < k; i++)
-                    c->free_cbs[c->nfree++] = list[i];
-                return s;
+            if (s <= 0) {
+                err = s < 0 ? s : -EIO;
+                break;
             }
             sent += (unsigned)s;
         }
-        done += k;
+        for (unsigned i = sent; i < k; i++)
+            c->free_cbs[c->nfree++] = list[i]; /* not queued: give back */
+        done += sent;
+        if (err)
+            return done ? (int)done : err;
     }
-    return 0;
+    return done ? (int)done : (n ? -EINVAL : 0);
 }
 
 static int aio_reap(void *p, struct trex_io_cqe *out, unsigned min, unsigned max)

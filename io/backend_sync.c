@@ -41,13 +41,13 @@ static int sync_submit(void *p, const struct trex_io_req *r, unsigned n)
     struct sync_ctx *c = p;
     for (unsigned i = 0; i < n; i++) {
         if (c->count == c->depth || r[i].file >= c->nfds)
-            return -EINVAL;
+            return i ? (int)i : -EINVAL;
         ssize_t got = pread(c->fds[r[i].file], r[i].buf, r[i].len, (off_t)r[i].off);
         struct trex_io_cqe *q = &c->q[(c->head + c->count++) % c->depth];
         q->tag = r[i].tag;
         q->res = got < 0 ? -errno : (int32_t)got;
     }
-    return 0;
+    return (int)n;
 }
 
 static int sync_reap(void *p, struct trex_io_cqe *out, unsigned min, unsigned max)

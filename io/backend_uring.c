@@ -60,32 +60,36 @@ static void uring_exit(void *p)
     free(c);
 }
 
+/* Submit what is prepared; a few tries, then leave the rest for later
+ * (the kernel may be short of resources: -EAGAIN, or take none). */
 static int flush(struct uring_ctx *c)
 {
-    while (c->pending) {
+    for (int tries = 0; c->pending && tries < 4; tries++) {
         int s = io_uring_submit(&c->ring);
-        if (s == -EINTR || s == -EAGAIN)
+        if (s == -EINTR || s == -EAGAIN || s == 0)
             continue;
         if (s < 0)
             return s;
         c->pending -= (unsigned)s < c->pending ? (unsigned)s : c->pending;
     }
-    return 0;
+    return c->pending ? -EAGAIN : 0;
 }
 
+/* Prepared entries stay in the submission ring until submitted, so once
+ * prepared a request counts as queued: a flush that fails now is retried
+ * at the next submit or reap. */
 static int uring_submit(void *p, const struct trex_io_req *r, unsigned n)
 {
     struct uring_ctx *c = p;
-    for (unsigned i = 0; i < n; i++) {
+    unsigned i = 0;
+    for (; i < n; i++) {
         if (r[i].file >= c->nfds)
-            return -EINVAL;
+            break;
         struct io_uring_sqe *sqe = io_uring_get_sqe(&c->ring);
         if (!sqe) {
-            int f = flush(c);
-            if (f < 0)
-                return f;
+            flush(c);
             if (!(sqe = io_uring_get_sqe(&c->ring)))
-                return -EBUSY;
+                break;
         }
         if (r[i].buf_index >= 0)
             io_uring_prep_read_fixed(sqe, (int)r[i].file, r[i].buf, r[i].len, r[i].off,
@@ -96,13 +100,18 @@ static int uring_submit(void *p, const struct trex_io_req *r, unsigned n)
         io_uring_sqe_set_data64(sqe, r[i].tag);
         c->pending++;
     }
-    return flush(c);
+    int f = flush(c);
+    if (i == 0)
+        return f < 0 ? f : (n ? -EBUSY : 0);
+    return (int)i;
 }
 
 static int uring_reap(void *p, struct trex_io_cqe *out, unsigned min, unsigned max)
 {
     struct uring_ctx *c = p;
     unsigned n = 0;
+    if (c->pending)
+        flush(c); /* what an earlier flush could not submit */
     while (n < max) {
         struct io_uring_cqe *cqe;
         int r = n < min ? io_uring_wait_cqe(&c->ring, &cqe) : io_uring_peek_cqe(&c->ring, &cqe);
@@ -133,7 +142,8 @@ static int uring_cancel(void *p, uint64_t tag)
     io_uring_prep_cancel64(sqe, tag, 0);
     io_uring_sqe_set_data64(sqe, CANCEL_TAG);
     c->pending++;
-    return flush(c);
+    int f = flush(c);
+    return f < 0 ? f : 0;
 }
 
 const struct trex_io_ops trex_io_uring_ops = {

@@ -40,9 +40,10 @@ struct rslot {
 };
 
 struct payload {
-    int used, cancel_sent;
+    int used, cancel_sent, complete; /* complete: all parts back, to publish */
     uint32_t slot, brick, gen;
     uint64_t issued, total;  /* bytes handed to requests / to read */
+    uint64_t part;           /* request size for this payload */
     unsigned parts;          /* requests in flight */
     int err;
     uint64_t file_off;
@@ -70,7 +71,7 @@ struct stripe {
     struct iovec *iov;
     unsigned niov;
     uint32_t bricks_per_iov;
-    unsigned depth, npl, inflight;
+    unsigned depth, npl, inflight, rq_hint;
     struct payload *pl;
     struct req *rq;
     struct trex_io_cqe *cq;
@@ -449,6 +450,11 @@ static void finish_payload(struct trex_reader *r, struct stripe *sp, struct payl
     (void)sp;
 }
 
+/* The stripe thread's loop: (1) take PENDING bricks as payloads, (2) stop
+ * and cancel payloads of dropped slots, (3) fill the device queue, (4)
+ * verify and publish the payloads the last reap completed -- after the
+ * queue is full again, so hashing never leaves the device idle -- and
+ * (5) reap completions, resubmitting short reads, -EAGAIN and -EINTR. */
 static void *stripe_thread(void *arg)
 {
     struct stripe *sp = arg;
@@ -457,7 +463,7 @@ static void *stripe_thread(void *arg)
     char name[16];
     snprintf(name, sizeof name, "trex-read-%u", sp->idx);
     pthread_setname_np(pthread_self(), name);
-    uint32_t rq_bytes = r->o.request_bytes;
+    uint64_t part_max = r->o.request_bytes;
     struct trex_io_req batch[64];
     pthread_mutex_lock(&r->mu);
     for (;;) {
@@ -468,32 +474,35 @@ static void *stripe_thread(void *arg)
             if (p->used || !take_pending(r, sp, &k, &b))
                 continue;
             struct rslot *sl = &r->slot[k];
+            /* equal parts of at most request_bytes, multiples of 4096 */
+            uint64_t total = g->slot_bytes, nparts = (total + part_max - 1) / part_max;
+            uint64_t part = (total / nparts + TREX_ALIGN - 1) / TREX_ALIGN * TREX_ALIGN;
             *p = (struct payload){.used = 1, .slot = k, .brick = b, .gen = sl->gen,
-                                  .total = g->slot_bytes,
+                                  .total = total, .part = part,
                                   .file_off = trex_store_payload_offset(r->s, (uint32_t)sl->step),
                                   .mem = sp->mem + ((size_t)(b / r->nstripes) * r->nslots + k) *
                                                        g->slot_bytes};
         }
-        /* 2. payloads of dropped slots: stop issuing, cancel what flies */
+        /* 2. payloads of dropped slots: issue nothing more, cancel what flies */
+        int any = 0;
         for (unsigned i = 0; i < sp->npl; i++) {
             struct payload *p = &sp->pl[i];
             if (!p->used)
                 continue;
+            any = 1;
             struct rslot *sl = &r->slot[p->slot];
-            if ((sl->gen != p->gen || sl->done || r->stop) && !p->cancel_sent) {
+            if ((sl->gen != p->gen || sl->done || r->stop) && !p->cancel_sent && !p->complete) {
                 p->cancel_sent = 1;
-                p->issued = p->total; /* issue no more parts */
+                p->issued = p->total;
                 if (sp->ops->cancel)
                     for (unsigned q = 0; q < sp->depth; q++)
                         if (sp->rq[q].used && sp->rq[q].pl == i)
                             sp->ops->cancel(sp->eng, q);
+                if (!p->parts)
+                    p->complete = 1;
             }
         }
-        int idle = sp->inflight == 0;
-        int any = 0;
-        for (unsigned i = 0; i < sp->npl && !any; i++)
-            any = sp->pl[i].used;
-        if (idle && !any) {
+        if (!sp->inflight && !any) {
             if (r->stop)
                 break;
             pthread_cond_wait(&r->cv, &r->mu);
@@ -501,79 +510,83 @@ static void *stripe_thread(void *arg)
         }
         pthread_mutex_unlock(&r->mu);
 
-        /* 3. requests for the payloads' remaining bytes */
-        unsigned nb = 0;
-        for (unsigned i = 0; i < sp->npl; i++) {
-            struct payload *p = &sp->pl[i];
-            while (p->used && p->issued < p->total && sp->inflight + nb < sp->depth && nb < 64) {
-                unsigned q = 0;
-                while (sp->rq[q].used)
-                    q++;
-                uint64_t len = p->total - p->issued < rq_bytes ? p->total - p->issued : rq_bytes;
-                struct req *rqp = &sp->rq[q];
-                rqp->used = 1;
-                rqp->pl = i;
-                rqp->io = (struct trex_io_req){
-                    .tag = q, .file = p->brick / r->nstripes, .buf = p->mem + p->issued,
-                    .off = p->file_off + p->issued, .len = (uint32_t)len,
-                    .buf_index = sp->fixed ? (int)((p->brick / r->nstripes) / sp->bricks_per_iov)
-                                           : -1};
-                batch[nb++] = rqp->io;
-                p->issued += len;
-                p->parts++;
-            }
-        }
-        if (nb) {
-            int s = sp->ops->submit(sp->eng, batch, nb);
-            if (s < 0) {
-                /* the engine took none: fail those payloads */
-                for (unsigned j = 0; j < nb; j++) {
-                    struct req *rqp = &sp->rq[batch[j].tag];
-                    struct payload *p = &sp->pl[rqp->pl];
-                    if (!p->err)
-                        p->err = s;
-                    p->parts--;
-                    rqp->used = 0;
+        /* 3. fill the queue, 64 requests per submit */
+        for (;;) {
+            unsigned nb = 0;
+            for (unsigned i = 0; i < sp->npl && nb < 64; i++) {
+                struct payload *p = &sp->pl[i];
+                while (p->used && !p->complete && p->issued < p->total &&
+                       sp->inflight + nb < sp->depth && nb < 64) {
+                    unsigned q = sp->rq_hint;
+                    while (sp->rq[q].used)
+                        q = (q + 1) % sp->depth;
+                    sp->rq_hint = (q + 1) % sp->depth;
+                    uint64_t len = p->total - p->issued < p->part ? p->total - p->issued : p->part;
+                    struct req *rqp = &sp->rq[q];
+                    rqp->used = 1;
+                    rqp->pl = i;
+                    rqp->io = (struct trex_io_req){
+                        .tag = q, .file = p->brick / r->nstripes, .buf = p->mem + p->issued,
+                        .off = p->file_off + p->issued, .len = (uint32_t)len,
+                        .buf_index =
+                            sp->fixed ? (int)((p->brick / r->nstripes) / sp->bricks_per_iov) : -1};
+                    batch[nb++] = rqp->io;
+                    p->issued += len;
+                    p->parts++;
                 }
-            } else {
-                sp->inflight += nb;
             }
-        }
-        /* payloads that failed at submit with nothing in flight */
-        for (unsigned i = 0; i < sp->npl; i++) {
-            struct payload *p = &sp->pl[i];
-            if (p->used && !p->parts && (p->err || p->issued >= p->total) &&
-                (p->err || p->cancel_sent))
-                finish_payload(r, sp, p);
+            if (!nb)
+                break;
+            int s = sp->ops->submit(sp->eng, batch, nb);
+            unsigned queued = s > 0 ? (unsigned)s : 0;
+            sp->inflight += queued;
+            for (unsigned j = queued; j < nb; j++) {
+                /* not queued: take it back; if nothing went, fail the payload */
+                struct req *rqp = &sp->rq[batch[j].tag];
+                struct payload *p = &sp->pl[rqp->pl];
+                p->parts--;
+                p->issued -= batch[j].len;
+                rqp->used = 0;
+                if (s < 0 && !p->err) {
+                    p->err = s;
+                    p->issued = p->total;
+                }
+                if (p->err && !p->parts)
+                    p->complete = 1;
+            }
+            if (queued < nb)
+                break;
         }
 
-        /* 4. completions */
+        /* 4. verify and publish what is complete */
+        for (unsigned i = 0; i < sp->npl; i++)
+            if (sp->pl[i].used && sp->pl[i].complete)
+                finish_payload(r, sp, &sp->pl[i]);
+
+        /* 5. completions */
         if (sp->inflight) {
+            unsigned before = sp->inflight;
             int n = sp->ops->reap(sp->eng, sp->cq, 1, sp->depth);
             pthread_mutex_lock(&r->mu);
-            r->stats.inflight_sum += sp->inflight;
-            r->stats.inflight_samples++;
+            /* in flight at this reap: halfway between before and after it */
+            r->stats.inflight_sum += 2ull * before - (n > 0 ? (unsigned)n : 0);
+            r->stats.inflight_samples += 2;
             r->stats.requests += n > 0 ? (unsigned)n : 0;
             pthread_mutex_unlock(&r->mu);
             for (int j = 0; j < n; j++) {
                 struct req *rqp = &sp->rq[sp->cq[j].tag];
                 struct payload *p = &sp->pl[rqp->pl];
                 int32_t res = sp->cq[j].res;
-                if ((res == -EAGAIN || res == -EINTR) && !p->cancel_sent) {
-                    if (sp->ops->submit(sp->eng, &rqp->io, 1) == 0) {
-                        pthread_mutex_lock(&r->mu);
-                        r->stats.resubmits++;
-                        pthread_mutex_unlock(&r->mu);
-                        continue;
-                    }
-                    res = -EIO;
-                }
+                int again = (res == -EAGAIN || res == -EINTR) && !p->cancel_sent;
                 if (res > 0 && (uint32_t)res < rqp->io.len && !p->cancel_sent) {
-                    /* short read: ask for the rest */
+                    /* a short read: ask for the rest */
                     rqp->io.buf = (unsigned char *)rqp->io.buf + res;
                     rqp->io.off += (uint32_t)res;
                     rqp->io.len -= (uint32_t)res;
-                    if (sp->ops->submit(sp->eng, &rqp->io, 1) == 0) {
+                    again = 1;
+                }
+                if (again) {
+                    if (sp->ops->submit(sp->eng, &rqp->io, 1) == 1) {
                         pthread_mutex_lock(&r->mu);
                         r->stats.resubmits++;
                         pthread_mutex_unlock(&r->mu);
@@ -586,13 +599,12 @@ static void *stripe_thread(void *arg)
                 p->parts--;
                 if (res == 0)
                     res = -ENODATA; /* end of file inside a payload */
-                if (res < 0 && !p->err)
+                if (res < 0 && !p->err) {
                     p->err = res;
-                if (!p->parts && (p->issued >= p->total || p->err)) {
-                    if (p->err)
-                        p->issued = p->total;
-                    finish_payload(r, sp, p);
+                    p->issued = p->total; /* issue no more of it */
                 }
+                if (!p->parts && p->issued >= p->total)
+                    p->complete = 1;
             }
             if (n < 0) {
                 /* the engine is broken: fail everything in flight */
@@ -603,8 +615,9 @@ static void *stripe_thread(void *arg)
                         sp->inflight--;
                         if (!p->err)
                             p->err = n;
+                        p->issued = p->total;
                         if (!--p->parts)
-                            finish_payload(r, sp, p);
+                            p->complete = 1;
                     }
             }
         }
@@ -722,6 +735,9 @@ static int setup_stripe(struct trex_reader *r, struct stripe *sp, struct trex_er
             if (node >= 0)
                 numa_tonode_memory(sp->mem + i * per_brick, per_brick, node);
         }
+    /* fault the memory in now (huge pages where the kernel gives them),
+     * not during the first reads */
+    memset(sp->mem, 0, sp->mem_bytes);
     /* files, with O_DIRECT unless refused */
     sp->direct = !r->o.buffered;
     int o = open_stripe_files(r, sp, sp->direct, e);
@@ -751,7 +767,9 @@ static int setup_stripe(struct trex_reader *r, struct stripe *sp, struct trex_er
         }
     }
     sp->depth = r->o.queue_depth;
-    sp->npl = sp->depth; /* at most one request per payload each, or more parts */
+    /* payloads in flight, plus as many again completed and waiting to be
+     * verified while the queue is refilled */
+    sp->npl = 2 * sp->depth;
     sp->pl = calloc(sp->npl, sizeof *sp->pl);
     sp->rq = calloc(sp->depth, sizeof *sp->rq);
     sp->cq = calloc(sp->depth, sizeof *sp->cq);

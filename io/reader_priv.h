@@ -45,7 +45,8 @@ struct trex_io_ops {
      * if set, says what failed (e.g. "registering buffers: ENOMEM"). */
     int (*init)(void **ctx, const struct trex_io_params *p, int *fixed, const char **why);
     void (*exit)(void *ctx);
-    /* Queue n requests; at most depth are ever in flight.  0 or -errno. */
+    /* Queue n requests; at most depth are ever in flight.  Returns how
+     * many were queued, from the front (n, or fewer), or -errno if none. */
     int (*submit)(void *ctx, const struct trex_io_req *reqs, unsigned n);
     /* Wait for at least `min` completions (0: just look), take up to max.
      * Returns how many, or -errno. */

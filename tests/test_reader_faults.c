@@ -64,7 +64,7 @@ static int f_submit(void *p, const struct trex_io_req *r, unsigned n)
     struct fctx *c = p;
     for (unsigned i = 0; i < n; i++) {
         if (c->count == c->depth)
-            return -EINVAL;
+            return i ? (int)i : -EINVAL;
         unsigned long k = __atomic_add_fetch(&submits, 1, __ATOMIC_RELAXED);
         int fd = c->fds[r[i].file];
         if (mode == F_ABSORB && k % 5 == 1) {
@@ -94,7 +94,7 @@ static int f_submit(void *p, const struct trex_io_req *r, unsigned n)
         }
         push(c, r[i].tag, got < 0 ? -errno : (int32_t)got);
     }
-    return 0;
+    return (int)n;
 }
 
 static int f_reap(void *p, struct trex_io_cqe *out, unsigned min, unsigned max)
@@ -362,6 +362,17 @@ int main(int argc, char **argv)
         }
         long hwm = vm_hwm_kb();
         uint64_t limit = 3 * step_bytes + (64ull << 20);
+#if defined(__SANITIZE_ADDRESS__) || defined(__SANITIZE_THREAD__)
+#define SANITIZED 1
+#elif defined(__has_feature)
+#if __has_feature(address_sanitizer) || __has_feature(thread_sanitizer)
+#define SANITIZED 1
+#endif
+#endif
+#ifdef SANITIZED
+        /* shadow memory makes RSS meaningless here; the plain build checks it */
+        limit = UINT64_MAX / 2;
+#endif
         CHECK(hwm > 0 && (uint64_t)hwm * 1024 <= limit,
               "peak RSS %ld KiB > (K+1) x %llu + 64 MiB = %llu KiB after streaming %llu MB", hwm,
               (unsigned long long)step_bytes, (unsigned long long)(limit >> 10),
