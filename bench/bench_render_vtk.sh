@@ -1,0 +1,369 @@
+#!/usr/bin/env bash
+# bench/bench_render_vtk.sh - trex's CPU ray caster against VTK's
+# vtkFixedPointVolumeRayCastMapper: same volume, view, transfer function,
+# image size, sample distance and thread count; runs alternate (trex, VTK,
+# trex, VTK, ...); ms per frame, the ratio, samples per second, and the
+# error of both images against trex's float64 reference renderer.
+#
+# See bench/README.md.  Needs: bash, awk, coreutils, python3 with VTK 9 and
+# numpy, xvfb-run + xauth (Debian: python3-vtk9 python3-numpy xvfb xauth).
+# Not run by the CI.
+set -euo pipefail
+
+usage() {
+    cat <<'EOF'
+usage: bench/bench_render_vtk.sh [--dir DIR] [--store STORE] [--dims N] [--steps T]
+                                 [-t STEP] [--tf FILE] [--eye X,Y,Z] [--up X,Y,Z]
+                                 [--size WxH] [--step D] [--opacity-unit U]
+                                 [--threads N] [--pairs P] [--repeat R] [--warmup W]
+                                 [--trex PATH] [--python PY] [--max-busy F]
+                                 [--no-wait] [--keep]
+
+Renders one step of a store with `trex render` and with VTK's
+vtkFixedPointVolumeRayCastMapper (bench/vtk_render.py, offscreen under
+xvfb-run), alternating P times; each run renders a warm-up frame and then
+R timed frames and reports their median.  Prints the machine, every run,
+the medians, the ratio VTK / trex, samples per second, the error of both
+frames against `trex render --reference`, an alignment check, and the
+targets with PASS / MISS.
+
+  --dir DIR          parent of the work directory (default $TMPDIR or /tmp)
+  --store STORE      render this store (8-bit: u8 codes; 12/16-bit: u16)
+                     instead of generating one
+  --dims N           N^3 voxels of the generated store (default 256)
+  --steps T          time steps of the generated store (default 8)
+  -t STEP            step to render (default: the last)
+  --tf FILE          transfer function (default: <repo>/data/rt.tf)
+  --eye X,Y,Z        eye (default 420,-330,300); looking at the volume's centre
+  --up X,Y,Z         up (default 0,0,1)
+  --size WxH         image size (default 512x512)
+  --step D           sample distance, world units (default 0.5)
+  --opacity-unit U   opacity unit distance (default 1)
+  --threads N        threads for both renderers (default 2)
+  --pairs P          trex/VTK pairs of runs (default 5)
+  --repeat R         timed frames per run (default 5)
+  --warmup W         untimed VTK frames before them (default 2; trex: 1)
+  --trex PATH        the trex binary (default <repo>/build/trex)
+  --python PY        python with vtk and numpy (default: $PYTHON, else the
+                     first of /usr/bin/python3, python3 that has both)
+  --max-busy F       before each pair, wait until the other processes use
+                     less than this fraction of all CPUs (default 0.10)
+  --no-wait          do not wait for an idle machine
+  --keep             keep the work directory (store, raw, PNGs, logs)
+  -h, --help         this text
+EOF
+}
+
+die() { echo "bench_render_vtk: $*" >&2; exit 1; }
+
+REPO=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
+PARENT=""
+STORE=""
+DIMS=256
+STEPS=8
+TSTEP=""
+TF="$REPO/data/rt.tf"
+EYE="420,-330,300"
+UP="0,0,1"
+SIZE="512x512"
+STEP=0.5
+UNIT=1
+THREADS=2
+PAIRS=5
+REPEAT=5
+WARMUP=2
+TREX="$REPO/build/trex"
+PY="${PYTHON:-}"
+MAXBUSY=0.10
+WAIT=1
+KEEP=0
+
+while [ $# -gt 0 ]; do
+    case "$1" in
+        --dir|--store|--dims|--steps|-t|--tf|--eye|--up|--size|--step|--opacity-unit|--threads|\
+        --pairs|--repeat|--warmup|--trex|--python|--max-busy)
+            [ $# -ge 2 ] || die "$1 needs a value" ;;
+    esac
+    case "$1" in
+        --dir) PARENT=$2; shift 2 ;;
+        --store) STORE=$2; shift 2 ;;
+        --dims) DIMS=$2; shift 2 ;;
+        --steps) STEPS=$2; shift 2 ;;
+        -t) TSTEP=$2; shift 2 ;;
+        --tf) TF=$2; shift 2 ;;
+        --eye) EYE=$2; shift 2 ;;
+        --up) UP=$2; shift 2 ;;
+        --size) SIZE=$2; shift 2 ;;
+        --step) STEP=$2; shift 2 ;;
+        --opacity-unit) UNIT=$2; shift 2 ;;
+        --threads) THREADS=$2; shift 2 ;;
+        --pairs) PAIRS=$2; shift 2 ;;
+        --repeat) REPEAT=$2; shift 2 ;;
+        --warmup) WARMUP=$2; shift 2 ;;
+        --trex) TREX=$2; shift 2 ;;
+        --python) PY=$2; shift 2 ;;
+        --max-busy) MAXBUSY=$2; shift 2 ;;
+        --no-wait) WAIT=0; shift ;;
+        --keep) KEEP=1; shift ;;
+        -h|--help) usage; exit 0 ;;
+        *) usage >&2; die "unknown argument: $1" ;;
+    esac
+done
+
+isint() { case "$1" in ''|*[!0-9]*) return 1 ;; *) [ "$1" -gt 0 ] ;; esac; }
+isnum() { awk -v v="$1" 'BEGIN { exit !(v ~ /^[0-9]*\.?[0-9]+([eE][-+]?[0-9]+)?$/ && v + 0 > 0) }'; }
+istriple() { awk -v v="$1" 'BEGIN { n = split(v, p, ","); if (n != 3) exit 1
+    for (i = 1; i <= 3; i++) if (p[i] !~ /^[-+]?[0-9]*\.?[0-9]+([eE][-+]?[0-9]+)?$/) exit 1 }'; }
+isint "$DIMS" || die "--dims must be a positive integer"
+isint "$STEPS" || die "--steps must be a positive integer"
+isint "$THREADS" || die "--threads must be a positive integer"
+isint "$PAIRS" || die "--pairs must be a positive integer"
+isint "$REPEAT" || die "--repeat must be a positive integer"
+case "$WARMUP" in ''|*[!0-9]*) die "--warmup must be a non-negative integer" ;; esac
+[ -z "$TSTEP" ] || case "$TSTEP" in *[!0-9]*) die "-t must be a step number" ;; esac
+isnum "$STEP" || die "--step must be a positive number"
+isnum "$UNIT" || die "--opacity-unit must be a positive number"
+awk -v v="$MAXBUSY" 'BEGIN { exit !(v ~ /^[0-9.]+$/ && v > 0 && v <= 1) }' ||
+    die "--max-busy must be in (0, 1]"
+istriple "$EYE" || die "--eye: expected X,Y,Z"
+istriple "$UP" || die "--up: expected X,Y,Z"
+case "$SIZE" in *[0-9]x[0-9]*) ;; *) die "--size: expected WxH" ;; esac
+[ -r "$TF" ] || die "no transfer function at $TF"
+TF=$(cd "$(dirname "$TF")" && pwd)/$(basename "$TF")
+[ -x "$TREX" ] || die "no trex binary at $TREX (build it, or pass --trex PATH)"
+TREX=$(cd "$(dirname "$TREX")" && pwd)/$(basename "$TREX")
+[ -z "$STORE" ] || [ -d "$STORE" ] || die "no store at $STORE"
+[ -z "$STORE" ] || STORE=$(cd "$STORE" && pwd)
+VTKPY="$REPO/bench/vtk_render.py"
+[ -r "$VTKPY" ] || die "missing $VTKPY"
+
+# ---- prerequisites: say everything that is missing at once ----------------
+MISSING=()
+PKGS=()
+has_mods() { "$1" -c 'import numpy, vtkmodules.vtkRenderingVolume' >/dev/null 2>&1; }
+if [ -n "$PY" ]; then
+    command -v "$PY" >/dev/null 2>&1 || die "--python / \$PYTHON: no such program: $PY"
+    PYCANDS=("$PY")
+else
+    PYCANDS=()
+    for p in /usr/bin/python3 python3; do command -v "$p" >/dev/null 2>&1 && PYCANDS+=("$p"); done
+    [ ${#PYCANDS[@]} -gt 0 ] || { MISSING+=("python3"); PKGS+=(python3); }
+fi
+PYOK=""
+for p in ${PYCANDS[@]+"${PYCANDS[@]}"}; do
+    if has_mods "$p"; then PYOK=$p; break; fi
+done
+if [ -z "$PYOK" ] && [ ${#PYCANDS[@]} -gt 0 ]; then
+    p=${PYCANDS[0]}
+    "$p" -c 'import vtkmodules.vtkRenderingVolume' >/dev/null 2>&1 ||
+        { MISSING+=("python module vtk for $p (tried: ${PYCANDS[*]})"); PKGS+=(python3-vtk9); }
+    "$p" -c 'import numpy' >/dev/null 2>&1 ||
+        { MISSING+=("python module numpy for $p"); PKGS+=(python3-numpy); }
+fi
+command -v xvfb-run >/dev/null 2>&1 || { MISSING+=("xvfb-run"); PKGS+=(xvfb); }
+command -v Xvfb >/dev/null 2>&1 || { MISSING+=("Xvfb"); PKGS+=(xvfb); }
+command -v xauth >/dev/null 2>&1 || { MISSING+=("xauth (xvfb-run needs it)"); PKGS+=(xauth); }
+command -v awk >/dev/null 2>&1 || { MISSING+=("awk"); PKGS+=(gawk); }
+if [ ${#MISSING[@]} -gt 0 ]; then
+    echo "bench_render_vtk: missing:" >&2
+    for m in "${MISSING[@]}"; do echo "  - $m" >&2; done
+    echo "on Debian/Ubuntu: apt-get install -y $(printf '%s\n' "${PKGS[@]}" | sort -u | tr '\n' ' ')" >&2
+    echo "(VTK must be importable by the python that runs bench/vtk_render.py: pass --python" \
+         "or set PYTHON if it is not /usr/bin/python3)" >&2
+    exit 1
+fi
+PY=$PYOK
+
+# ---- work directory and cleanup -------------------------------------------
+PARENT=${PARENT:-${TMPDIR:-/tmp}}
+mkdir -p "$PARENT"
+W=$(mktemp -d "$PARENT/trex-vtk-bench.XXXXXX")
+W=$(cd "$W" && pwd)
+cleanup() {
+    rc=$?
+    set +e
+    if [ "$KEEP" = 1 ]; then echo "kept $W"; else rm -rf -- "$W"; fi
+    exit $rc
+}
+trap cleanup EXIT
+trap 'exit 130' INT
+trap 'exit 143' TERM
+
+# The binary under test is copied first: a rebuild of build/ while the
+# benchmark runs would otherwise change it between runs.
+TREX_SRC=$TREX
+cp -- "$TREX_SRC" "$W/trex"
+TREX="$W/trex"
+
+# ---- helpers ----------------------------------------------------------------
+# value of a key in a JSON file: jget FILE EXPR (python expression on `d`)
+jget() { "$PY" -c 'import json, sys; d = json.load(open(sys.argv[1])); print(eval(sys.argv[2]))' "$1" "$2"; }
+calc() { awk "BEGIN { printf \"$1\", $2 }"; }
+# median min max of the numbers in a file, one per line
+stats() { sort -g "$1" | awk '{ v[NR] = $1 } END {
+    if (NR == 0) { print "nan nan nan"; exit }
+    m = (NR % 2) ? v[(NR + 1) / 2] : (v[NR / 2] + v[NR / 2 + 1]) / 2
+    printf "%.2f %.2f %.2f\n", m, v[1], v[NR] }'; }
+# fraction of all CPUs busy over 2 s (nothing of ours runs meanwhile)
+busy() {
+    local a b
+    # /proc/stat cpu: user nice system idle iowait irq softirq steal
+    a=$(awk '/^cpu / { print $2 + $3 + $4 + $7 + $8 + $9, $5 + $6; exit }' /proc/stat)
+    sleep 2
+    b=$(awk '/^cpu / { print $2 + $3 + $4 + $7 + $8 + $9, $5 + $6; exit }' /proc/stat)
+    awk -v a="$a" -v b="$b" 'BEGIN { split(a, x, " "); split(b, y, " ")
+        u = y[1] - x[1]; i = y[2] - x[2]; f = 0; if (u + i > 0) f = u / (u + i)
+        printf "%.2f\n", f }'
+}
+# wait (up to 15 min) until the others use less than MAXBUSY of the CPUs
+wait_idle() {
+    local b waited=0
+    b=$(busy)
+    [ "$WAIT" = 1 ] || { echo "$b"; return; }
+    while awk -v b="$b" -v m="$MAXBUSY" 'BEGIN { exit !(b >= m) }'; do
+        if [ "$waited" -ge 900 ]; then
+            echo "warning: machine still $b busy after 15 min; going on" >&2
+            break
+        fi
+        [ "$waited" = 0 ] && echo "  (waiting: other processes use $b of the CPUs; want < $MAXBUSY)" >&2
+        sleep 8
+        waited=$((waited + 10))
+        b=$(busy)
+    done
+    echo "$b"
+}
+
+# ---- machine ----------------------------------------------------------------
+echo "== machine"
+echo "date        $(date -u '+%Y-%m-%d %H:%M:%S UTC')"
+echo "kernel      $(uname -r) ($(uname -m))"
+echo "cpus        $(nproc) online; model: $(grep -m1 -E '^(model name|Model|cpu model)' /proc/cpuinfo 2>/dev/null | cut -d: -f2- | sed 's/^ *//' || true)"
+echo "memory      $(awk '/^MemTotal/ { printf "%.1f GiB total", $2 / 1048576 } /^MemAvailable/ { printf ", %.1f GiB available", $2 / 1048576 }' /proc/meminfo)"
+echo "trex        $TREX_SRC: $("$TREX" --version 2>&1 | head -n 1)$(git -C "$REPO" rev-parse --short HEAD 2>/dev/null | sed 's/^/, repository HEAD /' || true)"
+echo "            built $(date -u -r "$TREX_SRC" '+%Y-%m-%d %H:%M:%S UTC'), sha256 $(sha256sum "$TREX" | cut -c1-16) (a copy of it is what runs)"
+echo "python      $PY: $("$PY" -c 'import sys, numpy, vtkmodules.vtkCommonCore as c; print("Python %s, numpy %s, VTK %s" % (sys.version.split()[0], numpy.__version__, c.vtkVersion.GetVTKVersion()))')"
+echo "display     xvfb-run -a (Xvfb $(dpkg-query -W -f '${Version}' xvfb 2>/dev/null || echo '?')), offscreen render window"
+echo "load        $(cut -d" " -f1-3 /proc/loadavg) (1/5/15 min load average at start)"
+
+# ---- data -------------------------------------------------------------------
+echo
+echo "== setup (not measured)"
+if [ -z "$STORE" ]; then
+    STORE="$W/rt.trex"
+    t0=$(date +%s.%N)
+    "$TREX" gen rt -o "$STORE" --dims "$DIMS" --steps "$STEPS" --bits 8 > "$W/gen.log" 2>&1 ||
+        { cat "$W/gen.log" >&2; die "trex gen rt failed"; }
+    echo "store       trex gen rt --dims $DIMS --steps $STEPS --bits 8 ($(calc '%.1f' "$(date +%s.%N) - $t0") s)"
+else
+    echo "store       $STORE (given)"
+fi
+"$TREX" info "$STORE" --json > "$W/info.json" || die "trex info failed on $STORE"
+BITS=$(jget "$W/info.json" 'd["bits"]')
+NSTEPS=$(jget "$W/info.json" 'd["steps"]')
+DIMS3=$(jget "$W/info.json" '",".join(str(v) for v in d["dims"])')
+SPACING=$(jget "$W/info.json" '",".join(repr(float(v)) for v in d["spacing"])')
+ORIGIN=$(jget "$W/info.json" '",".join(repr(float(v)) for v in d["origin"])')
+MAPKIND=$(jget "$W/info.json" 'd["map"]["kind"]')
+MAP=$(jget "$W/info.json" 'repr(float(d["map"]["min"])) + "," + repr(float(d["map"]["max"]))')
+CENTRE=$(jget "$W/info.json" '",".join(repr(o + (n - 1) * s / 2) for o, n, s in zip(d["origin"], d["dims"], d["spacing"]))')
+[ "$MAPKIND" = linear ] ||
+    die "the store's value map is $MAPKIND; VTK would interpolate codes, not values: only linear maps compare"
+[ -n "$TSTEP" ] || TSTEP=$((NSTEPS - 1))
+[ "$TSTEP" -lt "$NSTEPS" ] || die "-t $TSTEP: the store has steps 0..$((NSTEPS - 1))"
+QMAX=$(( (1 << BITS) - 1 ))
+if [ "$BITS" = 8 ]; then RTYPE=u8; else RTYPE=u16; fi
+"$TREX" export "$STORE" -t "$TSTEP" --type "$RTYPE" -o "$W/step.raw" > "$W/export.log" 2>&1 ||
+    { cat "$W/export.log" >&2; die "trex export failed"; }
+echo "volume      dims $DIMS3, spacing $SPACING, origin $ORIGIN, $BITS-bit codes 0..$QMAX," \
+     "value = $(echo "$MAP" | cut -d, -f1) + code / $QMAX * ($(echo "$MAP" | cut -d, -f2) - $(echo "$MAP" | cut -d, -f1)); step $TSTEP exported as raw $RTYPE"
+echo "view        eye $EYE, at $CENTRE (the volume's centre, trex's default), up $UP," \
+     "vertical view angle 30, $SIZE"
+echo "sampling    sample distance $STEP, opacity unit $UNIT, trilinear, unshaded, post-classified," \
+     "$THREADS threads each; transfer function $TF (VTK gets its points at code = (x - lo) / (hi - lo) * $QMAX)"
+
+TREX_VIEW=(render "$STORE" -t "$TSTEP" --tf "$TF" --eye "$EYE" --up "$UP" --size "$SIZE"
+           --step "$STEP" --opacity-unit "$UNIT" --threads "$THREADS")
+VTK_ARGS=(render "$W/step.raw" --type "$RTYPE" --dims "$DIMS3" --spacing "$SPACING"
+          --origin "$ORIGIN" --map "$MAP" --qmax "$QMAX" --tf "$TF" --eye "$EYE"
+          --at "$CENTRE" --up "$UP" --fov 30 --size "$SIZE" --step "$STEP"
+          --opacity-unit "$UNIT" --threads "$THREADS")
+XVFB=(xvfb-run -a -s "-screen 0 1280x1024x24 -nolisten tcp")
+
+t0=$(date +%s.%N)
+"$TREX" "${TREX_VIEW[@]}" --reference -o "$W/ref.png" > "$W/ref.log" 2>&1 ||
+    { cat "$W/ref.log" >&2; die "trex render --reference failed"; }
+echo "reference   trex render --reference (float64, unbricked, step / 4, no early termination)" \
+     "in $(calc '%.1f' "$(date +%s.%N) - $t0") s"
+
+# ---- runs ---------------------------------------------------------------------
+run_trex() { # $1 = run number
+    "$TREX" "${TREX_VIEW[@]}" --repeat "$REPEAT" -o "$W/trex.png" > "$W/trex.$1.log" 2>&1 ||
+        { cat "$W/trex.$1.log" >&2; die "trex render failed"; }
+    awk '/^repeat / { for (i = 1; i <= NF; i++) {
+            if ($i == "median") med = $(i + 1); if ($i == "min") mn = $(i + 1)
+            if ($i == "max") mx = $(i + 1); if ($i == "samples/s") sps = $(i - 2) } }
+         / M samples; / { for (i = 1; i <= NF; i++) if ($i == "samples;") ns = $(i - 2) }
+         END { gsub(",", "", mn); gsub(",", "", mx); print med, mn, mx, sps, ns }' "$W/trex.$1.log"
+}
+run_vtk() { # $1 = run number
+    "${XVFB[@]}" "$PY" "$VTKPY" "${VTK_ARGS[@]}" --warmup "$WARMUP" --repeat "$REPEAT" \
+        -o "$W/vtk.png" --json "$W/vtk.$1.json" > "$W/vtk.$1.log" 2>&1 ||
+        { cat "$W/vtk.$1.log" >&2; die "VTK render failed (log above)"; }
+    jget "$W/vtk.$1.json" '"%.2f %.2f %.2f %.2f %.2f %d %.0f" % (d["wall_median_ms"], min(d["wall_ms"]), max(d["wall_ms"]), d["draw_median_ms"], d["cpu_over_wall"], d["threads"], d["nominal_samples"])'
+}
+
+echo
+echo "== runs (each: 1 untimed frame for trex, $WARMUP for VTK, then $REPEAT timed frames; ms per frame)"
+echo "   busy = fraction of the CPUs used by other processes in the 2 s before the pair"
+: > "$W/trex.ms"; : > "$W/vtk.ms"; : > "$W/vtk.draw"; : > "$W/trex.msps"
+for p in $(seq 1 "$PAIRS"); do
+    b=$(wait_idle)
+    res=$(run_trex "$p")
+    read -r tmed tmin tmax tsps tns <<< "$res"
+    res=$(run_vtk "$p")
+    read -r vmed vmin vmax vdraw vcpu vthr _ <<< "$res"
+    echo "$tmed" >> "$W/trex.ms"; echo "$tsps" >> "$W/trex.msps"
+    echo "$vmed" >> "$W/vtk.ms"; echo "$vdraw" >> "$W/vtk.draw"
+    printf 'pair %d  busy %s  trex  median %8.2f  (min %.2f, max %.2f)  %s M samples/s, %s M samples\n' \
+        "$p" "$b" "$tmed" "$tmin" "$tmax" "$tsps" "$tns"
+    printf '              VTK   median %8.2f  (min %.2f, max %.2f)  mapper TimeToDraw %.2f, %d threads, CPU/wall %.2f\n' \
+        "$vmed" "$vmin" "$vmax" "$vdraw" "$vthr" "$vcpu"
+done
+echo "load        $(cut -d" " -f1-3 /proc/loadavg) (at the end)"
+
+# ---- accuracy -------------------------------------------------------------------
+echo
+echo "== accuracy against the float64 reference (8-bit PNGs over black, RGB in [0, 1]; last frame of the last runs)"
+"$PY" "$VTKPY" compare "$W/ref.png" "trex=$W/trex.png" "vtk=$W/vtk.png" --json "$W/err.json" |
+    sed 's/^/  /'
+"$PY" "$VTKPY" compare "$W/trex.png" "vtk=$W/vtk.png" | sed 's/vs reference/vs trex     /; s/^/  /'
+TRMSE=$(jget "$W/err.json" '"%.5f" % d[0]["rmse"]')
+VRMSE=$(jget "$W/err.json" '"%.5f" % d[1]["rmse"]')
+TMAX=$(jget "$W/err.json" '"%.4f" % d[0]["max"]')
+VMAX=$(jget "$W/err.json" '"%.4f" % d[1]["max"]')
+ALIGNED=$(jget "$W/err.json" '"yes" if d[0]["aligned"] and d[1]["aligned"] else "NO"')
+
+# ---- summary -----------------------------------------------------------------------
+read -r TMED TLO THI < <(stats "$W/trex.ms")
+read -r VMED VLO VHI < <(stats "$W/vtk.ms")
+read -r VDMED _ _ < <(stats "$W/vtk.draw")
+read -r TSPS _ _ < <(stats "$W/trex.msps")
+NOM=$(jget "$W/vtk.1.json" '"%.0f" % d["nominal_samples"]')
+RATIO=$(calc '%.2f' "$VMED / $TMED")
+RATIO_D=$(calc '%.2f' "$VDMED / $TMED")
+echo
+echo "== summary (medians over $PAIRS runs of the per-run medians; min .. max of those)"
+printf 'trex        %8.2f ms per frame  (%.2f .. %.2f)\n' "$TMED" "$TLO" "$THI"
+printf 'VTK         %8.2f ms per frame  (%.2f .. %.2f), Render() wall clock; mapper TimeToDraw %.2f\n' \
+    "$VMED" "$VLO" "$VHI" "$VDMED"
+echo "ratio       VTK / trex = $RATIO (wall clock), $RATIO_D (VTK's TimeToDraw)"
+echo "samples/s   trex $TSPS M samples/s (samples it took, as trex render counts them)"
+echo "            nominal: $(calc '%.1f' "$NOM / 1e6") M samples per frame = path length inside the volume / step over all rays" \
+     "(no skipping, no early termination; the same for both):"
+echo "            trex $(calc '%.1f' "$NOM / ($TMED / 1e3) / 1e6") M/s, VTK $(calc '%.1f' "$NOM / ($VMED / 1e3) / 1e6") M/s on that basis"
+echo "error       RMSE trex $TRMSE, VTK $VRMSE; max abs trex $TMAX, VTK $VMAX; images aligned: $ALIGNED"
+T1=$(awk -v r="$RATIO" -v a="$TRMSE" -v b="$VRMSE" 'BEGIN { if (r >= 3 && a <= b) print "PASS"; else print "MISS" }')
+T2=$(awk -v s="$TSPS" 'BEGIN { if (s >= 150) print "PASS"; else print "MISS" }')
+echo "target: trex >= 3x faster than VTK fixed-point at equal or lower error" \
+     "(VTK/trex $RATIO, RMSE $TRMSE vs $VRMSE): $T1"
+echo "target: trex >= 150 M samples/s ($TSPS): $T2"
