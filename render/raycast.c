@@ -360,6 +360,12 @@ uint64_t trex_render_brick(const struct trex_render_params *p, const struct trex
         for (int32_t x = fp[0]; x < fp[2]; x++) {
             float *acc = out + 4 * ((size_t)(y - fp[1]) * fw + (uint32_t)(x - fp[0]));
             acc[0] = acc[1] = acc[2] = acc[3] = 0;
+            if (p->alpha_in && p->ert < 1) {
+                float a0 = p->alpha_in[(size_t)y * p->alpha_stride + (uint32_t)x];
+                if (a0 >= p->ert)
+                    continue; /* hidden behind what is in front */
+                r.ert = (p->ert - a0) / (1 - a0);
+            }
             double o[3], d[3];
             trex_camera_ray(c, x, y, o, d);
             for (int a = 0; a < 3; a++) {

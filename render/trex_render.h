@@ -167,6 +167,12 @@ struct trex_render_params {
     const struct trex_preint *preint; /* non-NULL: pre-integrated segments */
     int shade;             /* Blinn-Phong, headlight, gradient of the trilinear field */
     float ka, kd, ks, shininess;
+    /* optional occlusion: the opacity already accumulated in front of this
+     * brick, per frame pixel (row stride alpha_stride floats).  A ray whose
+     * pixel is already at `ert` is not cast, and a ray stops once its
+     * opacity over what is in front reaches `ert`.  NULL: none. */
+    const float *alpha_in;
+    uint32_t alpha_stride;
 };
 
 /* Screen rectangle [x0, x1) x [y0, y1) that brick box may cover, clipped

@@ -356,6 +356,16 @@ static void seams(void)
         CHECK(s_skip.samples <= s_all.samples, "%s: skipping added samples", views[v].what);
         skipped_all += s_skip.samples, all_all += s_all.samples;
         free(ns);
+        /* early termination across bricks (occlusion): within 1 - ert of
+         * the full integral, for bricked and unbricked alike */
+        o.ert = 0.99;
+        float *ea = render("rt8", &o, 1, NULL), *eb = render("rt1", &o, 1, NULL);
+        CHECK(max_diff(ea, a, n) <= 0.0101 && max_diff(eb, b, n) <= 0.0101,
+              "%s: early termination costs more than 1 - ert (%g, %g)", views[v].what,
+              max_diff(ea, a, n), max_diff(eb, b, n));
+        free(ea);
+        free(eb);
+        o.ert = 1;
         free(a1);
         free(a3);
         double d = max_diff(a, b, n), sum = 0;

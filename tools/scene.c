@@ -127,6 +127,7 @@ void scene_free(struct scene *sc)
     for (int a = 0; a < 3; a++)
         free(sc->planes[a]);
     free(sc->values);
+    free(sc->alpha);
     trex_tf_free(&sc->tf);
     trex_tf_table_free(&sc->table);
     trex_preint_free(&sc->preint);
@@ -209,6 +210,8 @@ int scene_init(struct scene *sc, struct trex_store *s, const struct scene_opts *
             sc->planes[a][i] = sc->vol.origin[a] + v * sc->vol.spacing[a];
         }
     }
+    sc->alpha = ok ? malloc(sizeof(float) * cam->width * cam->height) : NULL;
+    ok = ok && sc->alpha;
     if (!ok || trex_frame_init(&sc->frame, cam->width, cam->height) < 0) {
         snprintf(msg, msglen, "out of memory");
         return -ENOMEM;
@@ -253,6 +256,8 @@ struct job {
         int32_t y0, y1;
     } *items;
     size_t nitems;
+    size_t *first_item, *items_of; /* per brick: its first item, how many */
+    size_t item0;            /* render_rows_from: offset of the current brick */
 };
 
 /* Phase 1: the payloads of the bricks to render, read once per step. */
@@ -342,10 +347,18 @@ static int render_rows(void *p, size_t i, unsigned worker)
     return 0;
 }
 
+static int render_rows_from(void *p, size_t i, unsigned worker)
+{
+    struct job *j = p;
+    return render_rows(p, j->item0 + i, worker);
+}
+
 static void job_free(struct job *j)
 {
     if (!j)
         return;
+    free(j->first_item);
+    free(j->items_of);
     free(j->fp);
     free(j->todo);
     free(j->items);
@@ -396,7 +409,9 @@ int scene_render(struct scene *sc, uint32_t t, struct scene_stats *st, char *msg
         }
     }
     j->items = malloc((nitems ? nitems : 1) * sizeof *j->items);
-    int r = j->items ? 0 : -ENOMEM;
+    j->first_item = calloc(g->nbricks, sizeof *j->first_item);
+    j->items_of = calloc(g->nbricks, sizeof *j->items_of);
+    int r = j->items && j->first_item && j->items_of ? 0 : -ENOMEM;
     for (uint32_t b = 0; r == 0 && b < g->nbricks; b++) {
         if (!j->todo[b])
             continue;
@@ -412,9 +427,11 @@ int scene_render(struct scene *sc, uint32_t t, struct scene_stats *st, char *msg
             sc->tile_cap[b] = need;
         }
         sc->tiles[b] = (struct trex_tile){fp[0], fp[1], fp[2], fp[3], sc->tile_mem[b]};
+        j->first_item[b] = j->nitems;
         for (int32_t y = fp[1]; y < fp[3]; y += ROWS_PER_ITEM)
             j->items[j->nitems++] =
                 (struct item){b, y, y + ROWS_PER_ITEM < fp[3] ? y + ROWS_PER_ITEM : fp[3]};
+        j->items_of[b] = j->nitems - j->first_item[b];
     }
     double t0 = cli_now();
     unsigned nt = sc->threads > 64 ? 64 : sc->threads;
@@ -423,7 +440,32 @@ int scene_render(struct scene *sc, uint32_t t, struct scene_stats *st, char *msg
     if (r == 0)
         r = par_for(nt, g->nbricks, classify_cells, j);
     double t1 = cli_now();
-    if (r == 0)
+    const double *planes[3] = {sc->planes[0], sc->planes[1], sc->planes[2]};
+    trex_visibility_order(g->nb, planes, sc->cam.eye, sc->cam.ortho > 0, sc->cam.fwd, sc->order);
+    if (r == 0 && sc->rp.ert < 1 && sc->alpha) {
+        /* Occlusion: bricks front to back, each told the opacity already in
+         * front of it, so rays hidden by nearer bricks are not cast.  Items
+         * are grouped by brick (j->first_item). */
+        memset(sc->alpha, 0, sizeof(float) * sc->cam.width * sc->cam.height);
+        sc->rp.alpha_in = sc->alpha;
+        sc->rp.alpha_stride = sc->cam.width;
+        for (uint32_t n = g->nbricks; n-- > 0 && r == 0;) {
+            uint32_t b = sc->order[n];
+            if (!j->todo[b])
+                continue;
+            j->item0 = j->first_item[b];
+            r = par_for(nt, j->items_of[b], render_rows_from, j);
+            const struct trex_tile *tl = &sc->tiles[b];
+            uint32_t tw = (uint32_t)(tl->x1 - tl->x0);
+            for (int32_t y = tl->y0; y < tl->y1; y++)
+                for (int32_t x = tl->x0; x < tl->x1; x++) {
+                    float *A = &sc->alpha[(size_t)y * sc->cam.width + (uint32_t)x];
+                    float a = tl->rgba[4 * ((size_t)(y - tl->y0) * tw + (uint32_t)(x - tl->x0)) + 3];
+                    *A = *A + (1 - *A) * a;
+                }
+        }
+        sc->rp.alpha_in = NULL;
+    } else if (r == 0)
         r = par_for(nt, j->nitems, render_rows, j);
     double t2 = cli_now();
     for (unsigned i = 0; i < 64; i++) {
@@ -441,8 +483,6 @@ int scene_render(struct scene *sc, uint32_t t, struct scene_stats *st, char *msg
         job_free(j);
         return r;
     }
-    const double *planes[3] = {sc->planes[0], sc->planes[1], sc->planes[2]};
-    trex_visibility_order(g->nb, planes, sc->cam.eye, sc->cam.ortho > 0, sc->cam.fwd, sc->order);
     trex_frame_clear(&sc->frame);
     trex_composite(&sc->frame, sc->tiles, sc->order, g->nbricks, sc->compositors);
     double t3 = cli_now();

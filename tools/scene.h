@@ -93,6 +93,7 @@ struct scene {
     uint32_t *order;
     double *planes[3];
     struct trex_frame frame;
+    float *alpha;            /* occlusion: opacity in front, per pixel */
     uint16_t **cellmm;       /* per brick: macro-cell code min/max */
     uint8_t **empty;         /* per brick: macro-cell is transparent */
     uint32_t ncells, ncell[3];
