@@ -724,7 +724,8 @@ static int setup_stripe(struct trex_reader *r, struct stripe *sp, struct trex_er
         sp->fds[i] = -1;
     /* slot memory: brick-major, so each brick's K+1 slots are one range */
     size_t per_brick = (size_t)g->slot_bytes * r->nslots;
-    sp->mem_bytes = per_brick * (sp->nb ? sp->nb : 1);
+    /* + 64: vector loops may read a word past a brick's last voxel */
+    sp->mem_bytes = per_brick * (sp->nb ? sp->nb : 1) + 64;
     sp->mem = trex_alloc_huge(sp->mem_bytes);
     if (!sp->mem)
         return trex_err_set(e, -ENOMEM, "out of memory for %zu bytes of slot memory",

@@ -346,6 +346,12 @@ static void seams(void)
         float *a3 = render("rt8", &o, 1, NULL);
         CHECK(!memcmp(a1, a, n * sizeof(float)) && !memcmp(a3, a, n * sizeof(float)),
               "%s: 1, 2 and 3 threads give different images", views[v].what);
+        o.no_simd = 1;
+        float *sc1 = render("rt8", &o, 1, NULL);
+        o.no_simd = 0;
+        CHECK(!memcmp(sc1, a, n * sizeof(float)), "%s: AVX2 and scalar loops differ (%g)",
+              views[v].what, max_diff(sc1, a, n));
+        free(sc1);
         o.no_skip = 1;
         struct scene_stats s_skip, s_all;
         float *ns = render("rt8", &o, 1, &s_all);

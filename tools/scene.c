@@ -85,6 +85,9 @@ int scene_opts_parse(struct scene_opts *o, int c, const char *arg)
     case SO_NOSKIP:
         o->no_skip = 1;
         return 1;
+    case SO_NOSIMD:
+        o->no_simd = 1;
+        return 1;
     case SO_THREADS:
     case SO_COMPOSITORS:
         if (parse_u32(arg, 1, 256, &n) < 0) {
@@ -232,6 +235,7 @@ int scene_init(struct scene *sc, struct trex_store *s, const struct scene_opts *
         sc->rp.ert = 2; /* never reached */
     sc->rp.shade = o->shade;
     sc->no_skip = o->no_skip;
+    sc->rp.no_simd = o->no_simd;
     if (o->preint) {
         if (trex_preint_build(&sc->preint, &sc->tf, sc->values, sc->ncodes, sc->step / sc->unit) <
             0) {
@@ -270,7 +274,8 @@ static int load_one(void *p, size_t i, unsigned worker)
         return 0;
     if (cli_interrupted)
         return -EINTR;
-    if (!sc->payload[b] && !(sc->payload[b] = malloc(sc->g->payload_bytes)))
+    /* + 64: the vector loop's gathers read a word at the last voxel */
+    if (!sc->payload[b] && !(sc->payload[b] = malloc(sc->g->payload_bytes + 64)))
         return -ENOMEM;
     struct trex_err e;
     sc->pl_step[b] = -1;
@@ -308,7 +313,7 @@ static int classify_cells(void *p, size_t i, unsigned worker)
     uint32_t b = (uint32_t)i;
     if (!j->todo[b] || sc->empty_gen[b] == sc->class_gen)
         return 0;
-    if (!sc->empty[b] && !(sc->empty[b] = malloc(sc->ncells)))
+    if (!sc->empty[b] && !(sc->empty[b] = calloc(sc->ncells + 4, 1)))
         return -ENOMEM;
     trex_cells_classify(sc->cellmm[b], sc->ncells, &sc->table, sc->rp.preint, sc->empty[b]);
     sc->empty_gen[b] = sc->class_gen;

@@ -19,12 +19,13 @@ struct scene_opts {
     unsigned threads, compositors;
     int shade, preint;
     int no_skip;            /* no empty-space skipping inside bricks */
+    int no_simd;            /* the scalar ray loop even where AVX2 is available */
 };
 void scene_opts_init(struct scene_opts *o);
 /* Handles the view/quality options shared by render-like commands.
  * Returns 1 if handled, 0 if not ours, -1 after printing an error. */
 enum { SO_SIZE = 2000, SO_EYE, SO_AT, SO_UP, SO_FOV, SO_ORTHO, SO_TF, SO_STEP, SO_UNIT, SO_ERT,
-       SO_THREADS, SO_COMPOSITORS, SO_SHADE, SO_PREINT, SO_NOSKIP, SO_LAST };
+       SO_THREADS, SO_COMPOSITORS, SO_SHADE, SO_PREINT, SO_NOSKIP, SO_NOSIMD, SO_LAST };
 int scene_opts_parse(struct scene_opts *o, int c, const char *arg);
 #define SCENE_LONG_OPTS                                                       \
     {"size", required_argument, NULL, SO_SIZE},                               \
@@ -41,7 +42,8 @@ int scene_opts_parse(struct scene_opts *o, int c, const char *arg);
         {"compositors", required_argument, NULL, SO_COMPOSITORS},             \
         {"shade", no_argument, NULL, SO_SHADE},                               \
         {"preintegrate", no_argument, NULL, SO_PREINT},                       \
-        {"no-skip", no_argument, NULL, SO_NOSKIP}
+        {"no-skip", no_argument, NULL, SO_NOSKIP},                            \
+        {"no-simd", no_argument, NULL, SO_NOSIMD}
 #define SCENE_USAGE                                                                       \
     "view:\n"                                                                             \
     "  --size WxH            image size (default 512x512)\n"                             \
@@ -61,6 +63,7 @@ int scene_opts_parse(struct scene_opts *o, int c, const char *arg);
     "  --shade               gradient shading, Blinn-Phong with a headlight\n"              \
     "  --preintegrate        pre-integrated classification (for sharp transfer functions)\n" \
     "  --no-skip             do not skip empty 8^3 cells inside bricks (same image, slower)\n" \
+    "  --no-simd             the scalar ray loop, not AVX2 (same image, slower)\n"          \
     "  --threads N           render threads (default: online CPUs)\n"                     \
     "  --compositors M       compositing threads (default: as --threads)\n"
 
