@@ -342,10 +342,11 @@ typedef uint64_t (*march_fn)(const struct ray *, int64_t, int64_t, float *);
  * scalar one; lanes march in lockstep, each active between its own k0 and
  * k1 until it terminates.  Samples in empty macro-cells are not evaluated
  * (they have no opacity), like in the scalar loop. */
+#define PACKET_MAX 16
 struct packet {
-    double ov[3][8], sv[3][8];
-    int32_t k0[8], k1[8];  /* relative to kmin */
-    float ert[8];
+    double ov[3][PACKET_MAX], sv[3][PACKET_MAX];
+    int32_t k0[PACKET_MAX], k1[PACKET_MAX]; /* relative to kmin */
+    float ert[PACKET_MAX];
     int64_t kmin;
 };
 
@@ -481,6 +482,116 @@ __attribute__((target("avx2"))) static uint64_t march8(const struct ray *r,
         }
     return ns;
 }
+
+/* The same with sixteen rays and AVX-512 mask registers. */
+__attribute__((target("avx512f"))) static uint64_t march16(const struct ray *r,
+                                                            const struct packet *pk, int vbytes,
+                                                            float *out[16])
+{
+    __m512d ov[3][2], sv[3][2], base[3];
+    for (int a = 0; a < 3; a++) {
+        base[a] = _mm512_set1_pd(r->base[a]);
+        for (int h = 0; h < 2; h++) {
+            ov[a][h] = _mm512_loadu_pd(&pk->ov[a][8 * h]);
+            sv[a][h] = _mm512_loadu_pd(&pk->sv[a][8 * h]);
+        }
+    }
+    const __m512i k0 = _mm512_loadu_si512(pk->k0), k1 = _mm512_loadu_si512(pk->k1);
+    const __m512 ert = _mm512_loadu_ps(pk->ert), one = _mm512_set1_ps(1), zf = _mm512_setzero_ps();
+    const __m512i vmask = _mm512_set1_epi32(vbytes == 1 ? 0xff : 0xffff);
+    const __m512i nmax = _mm512_set1_epi32(r->nmax), zi = _mm512_setzero_si512();
+    const __m512i osx = _mm512_set1_epi32((int)r->sx), osy = _mm512_set1_epi32((int)r->sy),
+                  osz = _mm512_set1_epi32((int)r->sz);
+    const int sx = (int)r->sx, sy = (int)r->sy, sz = (int)r->sz;
+    __m512 a0 = zf, a1 = zf, a2 = zf, a3 = zf;
+    __mmask16 alive = _mm512_cmple_epi32_mask(k0, k1);
+    int32_t kend = 0;
+    for (int i = 0; i < 16; i++)
+        kend = pk->k1[i] > kend ? pk->k1[i] : kend;
+    uint64_t ns = 0;
+    const int *data = (const int *)r->data;
+    for (int32_t kr = 0; kr <= kend && alive; kr++) {
+        __m512i kv = _mm512_set1_epi32(kr);
+        __mmask16 act = alive & _mm512_cmple_epi32_mask(k0, kv) & _mm512_cmple_epi32_mask(kv, k1);
+        if (!act)
+            continue;
+        __m512d kd = _mm512_set1_pd((double)(pk->kmin + kr));
+        __m512i ii[3];
+        __m512 ff[3];
+        for (int a = 0; a < 3; a++) {
+            __m512d s0 = _mm512_sub_pd(_mm512_add_pd(ov[a][0], _mm512_mul_pd(kd, sv[a][0])), base[a]);
+            __m512d s1 = _mm512_sub_pd(_mm512_add_pd(ov[a][1], _mm512_mul_pd(kd, sv[a][1])), base[a]);
+            __m256i lo = _mm512_cvttpd_epi32(s0), hi = _mm512_cvttpd_epi32(s1);
+            __m256 flo = _mm512_cvtpd_ps(_mm512_sub_pd(s0, _mm512_cvtepi32_pd(lo)));
+            __m256 fhi = _mm512_cvtpd_ps(_mm512_sub_pd(s1, _mm512_cvtepi32_pd(hi)));
+            ii[a] = _mm512_inserti64x4(_mm512_castsi256_si512(lo), hi, 1);
+            ff[a] = _mm512_castpd_ps(_mm512_insertf64x4(_mm512_castpd256_pd512(_mm256_castps_pd(flo)),
+                                                        _mm256_castps_pd(fhi), 1));
+        }
+        if (r->empty) {
+            const __m512i g = _mm512_set1_epi32((int)r->ghost);
+            __m512i c[3];
+            for (int a = 0; a < 3; a++)
+                c[a] = _mm512_min_epi32(_mm512_max_epi32(_mm512_srai_epi32(_mm512_sub_epi32(ii[a], g), 3), zi),
+                                        _mm512_set1_epi32((int)r->ncell[a] - 1));
+            __m512i ci = _mm512_add_epi32(
+                _mm512_mullo_epi32(_mm512_add_epi32(_mm512_mullo_epi32(c[2], _mm512_set1_epi32((int)r->ncell[1])),
+                                                    c[1]),
+                                   _mm512_set1_epi32((int)r->ncell[0])),
+                c[0]);
+            __m512i e = _mm512_and_si512(_mm512_mask_i32gather_epi32(zi, act, ci, r->empty, 1),
+                                         _mm512_set1_epi32(0xff));
+            act &= _mm512_cmpeq_epi32_mask(e, zi);
+            if (!act)
+                continue;
+        }
+        ns += (uint64_t)__builtin_popcount((unsigned)act);
+        __m512i off = _mm512_add_epi32(_mm512_add_epi32(_mm512_mullo_epi32(ii[0], osx),
+                                                        _mm512_mullo_epi32(ii[1], osy)),
+                                       _mm512_mullo_epi32(ii[2], osz));
+#define G(O)                                                                                     \
+    _mm512_cvtepi32_ps(_mm512_and_si512(                                                         \
+        _mm512_mask_i32gather_epi32(zi, act, _mm512_add_epi32(off, _mm512_set1_epi32(O)), data, 1), \
+        vmask))
+        __m512 v000 = G(0), v100 = G(sx), v010 = G(sy), v110 = G(sx + sy);
+        __m512 v001 = G(sz), v101 = G(sx + sz), v011 = G(sy + sz), v111 = G(sx + sy + sz);
+#undef G
+        __m512 fx = ff[0], fy = ff[1], fz = ff[2];
+        __m512 a00 = _mm512_add_ps(v000, _mm512_mul_ps(fx, _mm512_sub_ps(v100, v000)));
+        __m512 a10 = _mm512_add_ps(v010, _mm512_mul_ps(fx, _mm512_sub_ps(v110, v010)));
+        __m512 a01 = _mm512_add_ps(v001, _mm512_mul_ps(fx, _mm512_sub_ps(v101, v001)));
+        __m512 a11 = _mm512_add_ps(v011, _mm512_mul_ps(fx, _mm512_sub_ps(v111, v011)));
+        __m512 b0 = _mm512_add_ps(a00, _mm512_mul_ps(fy, _mm512_sub_ps(a10, a00)));
+        __m512 b1 = _mm512_add_ps(a01, _mm512_mul_ps(fy, _mm512_sub_ps(a11, a01)));
+        __m512 q = _mm512_add_ps(b0, _mm512_mul_ps(fz, _mm512_sub_ps(b1, b0)));
+        __m512i qi = _mm512_min_epi32(_mm512_cvttps_epi32(q), nmax);
+        __m512 fq = _mm512_sub_ps(q, _mm512_cvtepi32_ps(qi));
+        __m512i ti = _mm512_slli_epi32(qi, 2);
+        __m512 e[4];
+        for (int ch = 0; ch < 4; ch++) {
+            __m512 t0 = _mm512_mask_i32gather_ps(zf, act, ti, r->tab + ch, 4);
+            __m512 t1 = _mm512_mask_i32gather_ps(zf, act, ti, r->tab + 4 + ch, 4);
+            e[ch] = _mm512_add_ps(t0, _mm512_mul_ps(fq, _mm512_sub_ps(t1, t0)));
+        }
+        __mmask16 add = act & _mm512_cmp_ps_mask(e[3], zf, _CMP_GT_OQ);
+        __m512 w = _mm512_sub_ps(one, a3);
+        a0 = _mm512_mask_add_ps(a0, add, a0, _mm512_mul_ps(w, e[0]));
+        a1 = _mm512_mask_add_ps(a1, add, a1, _mm512_mul_ps(w, e[1]));
+        a2 = _mm512_mask_add_ps(a2, add, a2, _mm512_mul_ps(w, e[2]));
+        a3 = _mm512_mask_add_ps(a3, add, a3, _mm512_mul_ps(w, e[3]));
+        alive &= (__mmask16)~(add & _mm512_cmp_ps_mask(a3, ert, _CMP_GE_OQ));
+    }
+    float l[4][16];
+    _mm512_storeu_ps(l[0], a0);
+    _mm512_storeu_ps(l[1], a1);
+    _mm512_storeu_ps(l[2], a2);
+    _mm512_storeu_ps(l[3], a3);
+    for (int i = 0; i < 16; i++)
+        if (out[i])
+            for (int c = 0; c < 4; c++)
+                out[i][c] = l[c][i];
+    return ns;
+}
 #endif
 
 uint64_t trex_render_brick(const struct trex_render_params *p, const struct trex_brick_data *b,
@@ -512,22 +623,23 @@ uint64_t trex_render_brick(const struct trex_render_params *p, const struct trex
 #ifdef TREX_HAVE_AVX2_PATH
     int simd = !p->shade && !p->preint && !p->no_simd && __builtin_cpu_supports("avx2") &&
                b->stride[2] * b->sdims[2] < (1u << 30);
+    int lanes = simd && p->no_simd != 2 && __builtin_cpu_supports("avx512f") ? 16 : 8;
     if (simd) {
         for (int32_t y = fp[1]; y < fp[3]; y++)
-            for (int32_t x0 = fp[0]; x0 < fp[2]; x0 += 8) {
+            for (int32_t x0 = fp[0]; x0 < fp[2]; x0 += lanes) {
                 struct packet pk;
-                float *outp[8];
-                int64_t k0s[8], k1s[8];
+                float *outp[PACKET_MAX];
+                int64_t k0s[PACKET_MAX], k1s[PACKET_MAX];
                 int any = 0;
                 int64_t kmin = INT64_MAX;
-                for (int l = 0; l < 8; l++) {
+                for (int l = 0; l < PACKET_MAX; l++) {
                     int32_t x = x0 + l;
                     outp[l] = NULL;
                     k0s[l] = 1, k1s[l] = 0; /* empty */
                     pk.ert[l] = p->ert;
                     for (int a = 0; a < 3; a++)
                         pk.ov[a][l] = pk.sv[a][l] = 0;
-                    if (x >= fp[2])
+                    if (l >= lanes || x >= fp[2])
                         continue;
                     float *acc = out + 4 * ((size_t)(y - fp[1]) * fw + (uint32_t)(x - fp[0]));
                     acc[0] = acc[1] = acc[2] = acc[3] = 0;
@@ -556,7 +668,7 @@ uint64_t trex_render_brick(const struct trex_render_params *p, const struct trex
                 if (!any)
                     continue;
                 int ok = 1;
-                for (int l = 0; l < 8; l++) {
+                for (int l = 0; l < PACKET_MAX; l++) {
                     if (!outp[l]) {
                         pk.k0[l] = 1, pk.k1[l] = 0;
                         continue;
@@ -568,10 +680,11 @@ uint64_t trex_render_brick(const struct trex_render_params *p, const struct trex
                 }
                 pk.kmin = kmin;
                 if (ok) {
-                    n += march8(&r, &pk, (int)b->vbytes, outp);
+                    n += lanes == 16 ? march16(&r, &pk, (int)b->vbytes, outp)
+                                     : march8(&r, &pk, (int)b->vbytes, outp);
                     continue;
                 }
-                for (int l = 0; l < 8; l++) /* absurdly long rays: one at a time */
+                for (int l = 0; l < lanes; l++) /* absurdly long rays: one at a time */
                     if (outp[l]) {
                         for (int a = 0; a < 3; a++)
                             r.ov[a] = pk.ov[a][l], r.sv[a] = pk.sv[a][l];

@@ -173,7 +173,7 @@ struct trex_render_params {
      * opacity over what is in front reaches `ert`.  NULL: none. */
     const float *alpha_in;
     uint32_t alpha_stride;
-    int no_simd;           /* use the scalar loop even where AVX2 is available */
+    int no_simd;           /* 1: the scalar loop; 2: AVX2 even where AVX-512 is available */
 };
 
 /* Screen rectangle [x0, x1) x [y0, y1) that brick box may cover, clipped

@@ -348,10 +348,15 @@ static void seams(void)
               "%s: 1, 2 and 3 threads give different images", views[v].what);
         o.no_simd = 1;
         float *sc1 = render("rt8", &o, 1, NULL);
+        o.no_simd = 2; /* AVX2 even where AVX-512 is there */
+        float *sc2 = render("rt8", &o, 1, NULL);
         o.no_simd = 0;
-        CHECK(!memcmp(sc1, a, n * sizeof(float)), "%s: AVX2 and scalar loops differ (%g)",
+        CHECK(!memcmp(sc1, a, n * sizeof(float)), "%s: vector and scalar loops differ (%g)",
               views[v].what, max_diff(sc1, a, n));
+        CHECK(!memcmp(sc2, a, n * sizeof(float)), "%s: AVX2 and default loops differ (%g)",
+              views[v].what, max_diff(sc2, a, n));
         free(sc1);
+        free(sc2);
         o.no_skip = 1;
         struct scene_stats s_skip, s_all;
         float *ns = render("rt8", &o, 1, &s_all);

@@ -235,7 +235,7 @@ int scene_init(struct scene *sc, struct trex_store *s, const struct scene_opts *
         sc->rp.ert = 2; /* never reached */
     sc->rp.shade = o->shade;
     sc->no_skip = o->no_skip;
-    sc->rp.no_simd = o->no_simd;
+    sc->rp.no_simd = o->no_simd; /* 1: scalar, 2: AVX2 only (tests) */
     if (o->preint) {
         if (trex_preint_build(&sc->preint, &sc->tf, sc->values, sc->ncodes, sc->step / sc->unit) <
             0) {
