@@ -7,6 +7,7 @@
 #include <stdatomic.h>
 #include <stddef.h>
 #include <stdint.h>
+#include <stdio.h>
 
 #include "trex_io.h"
 
@@ -56,6 +57,11 @@ typedef int (*par_fn)(void *ctx, size_t i, unsigned worker);
 int par_for(unsigned threads, size_t n, par_fn fn, void *ctx);
 /* Default thread count: online CPUs. */
 unsigned cli_default_threads(void);
+
+/* A JSON string literal of s, quoted and escaped. */
+void cli_json_str(FILE *f, const char *s);
+/* Sorts v in place and returns its median (n >= 1). */
+double cli_median(double *v, size_t n);
 
 /* Raise the open-file limit to its hard limit (stores keep a file per
  * brick open). */

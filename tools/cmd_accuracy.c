@@ -36,12 +36,6 @@ struct result {
     int pareto, is_default;
 };
 
-static int cmp_double(const void *a, const void *b)
-{
-    double x = *(const double *)a, y = *(const double *)b;
-    return x < y ? -1 : x > y;
-}
-
 static void svg(FILE *f, const struct result *r, size_t n)
 {
     double tmin = INFINITY, tmax = 0, emin = INFINITY, emax = 0;
@@ -228,8 +222,7 @@ int cmd_accuracy(int argc, char **argv)
                         scene_render(&sc, step, &st, msg, sizeof msg);
                         ms[i] = (cli_now() - a) * 1e3;
                     }
-                    qsort(ms, runs, sizeof *ms, cmp_double);
-                    r->ms = runs % 2 ? ms[runs / 2] : (ms[runs / 2 - 1] + ms[runs / 2]) / 2;
+                    r->ms = cli_median(ms, runs);
                     r->samples = st.samples;
                     double se = 0, mx = 0;
                     for (size_t i = 0; i < np; i++) {

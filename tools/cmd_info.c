@@ -14,21 +14,6 @@ static const char usage_text[] =
     "size, bits, value map and range, stripes and bytes, and the special values\n"
     "counted when it was written.  --json prints the same as one JSON object.\n";
 
-static void json_str(FILE *f, const char *s)
-{
-    fputc('"', f);
-    for (; *s; s++) {
-        unsigned char c = (unsigned char)*s;
-        if (c == '"' || c == '\\')
-            fprintf(f, "\\%c", c);
-        else if (c < 0x20)
-            fprintf(f, "\\u%04x", c);
-        else
-            fputc(c, f);
-    }
-    fputc('"', f);
-}
-
 int cmd_info(int argc, char **argv)
 {
     static const struct option opts[] = {
@@ -85,10 +70,10 @@ int cmd_info(int argc, char **argv)
         for (uint32_t i = 0; i < m->nstripes; i++) {
             if (i)
                 fputs(", ", stdout);
-            json_str(stdout, m->stripe[i]);
+            cli_json_str(stdout, m->stripe[i]);
         }
         printf("], \"source\": ");
-        json_str(stdout, m->source);
+        cli_json_str(stdout, m->source);
         printf(", \"counts\": {\"nan\": %" PRIu64 ", \"pinf\": %" PRIu64 ", \"ninf\": %" PRIu64
                ", \"below\": %" PRIu64 ", \"above\": %" PRIu64 ", \"nonpos\": %" PRIu64 "}}\n",
                m->nan, m->pinf, m->ninf, m->below, m->above, m->nonpos);

@@ -154,33 +154,11 @@ static void fmt_size(char *buf, size_t n, uint64_t v)
         snprintf(buf, n, "%" PRIu64, v);
 }
 
-static void json_str(FILE *f, const char *s)
-{
-    fputc('"', f);
-    for (; *s; s++) {
-        unsigned char c = (unsigned char)*s;
-        if (c == '"' || c == '\\')
-            fprintf(f, "\\%c", c);
-        else if (c < 0x20)
-            fprintf(f, "\\u%04x", c);
-        else
-            fputc(c, f);
-    }
-    fputc('"', f);
-}
-
-static int cmp_double(const void *a, const void *b)
-{
-    double x = *(const double *)a, y = *(const double *)b;
-    return x < y ? -1 : x > y;
-}
-
 static double median(const double *v, unsigned n)
 {
     double tmp[MAX_RUNS];
     memcpy(tmp, v, n * sizeof *v);
-    qsort(tmp, n, sizeof *tmp, cmp_double);
-    return n % 2 ? tmp[n / 2] : (tmp[n / 2 - 1] + tmp[n / 2]) / 2;
+    return cli_median(tmp, n);
 }
 
 /* ---- the reader's notes, each line once -------------------------------- */
@@ -885,7 +863,7 @@ int cmd_iobench(int argc, char **argv)
 
     if (json) {
         printf("{\"store\": ");
-        json_str(stdout, dir);
+        cli_json_str(stdout, dir);
         printf(", \"scratch\": %s, \"dims\": [%u, %u, %u], \"steps\": [%u, %u], \"bricks\": %u, "
                "\"stripes\": %u, \"payload_bytes\": %" PRIu64 ", \"slot_bytes\": %" PRIu64
                ", \"ring\": %u, \"runs\": %u, \"page_cache\": \"%s\", "

@@ -23,12 +23,6 @@ static const char usage_text[] =
     "  --repeat N            render N more times after a warm-up and print the\n"
     "                        median, min and max ms per frame of those N\n";
 
-static int cmp_double(const void *a, const void *b)
-{
-    double x = *(const double *)a, y = *(const double *)b;
-    return x < y ? -1 : x > y;
-}
-
 int cmd_render(int argc, char **argv)
 {
     enum { O_PNG16 = SO_LAST + 1, O_REF, O_REPEAT };
@@ -142,8 +136,7 @@ int cmd_render(int argc, char **argv)
             ms[i] = (cli_now() - t0) * 1e3;
             samples += st.samples;
         }
-        qsort(ms, repeat, sizeof *ms, cmp_double);
-        double med = repeat % 2 ? ms[repeat / 2] : (ms[repeat / 2 - 1] + ms[repeat / 2]) / 2;
+        double med = cli_median(ms, repeat);
         printf("repeat %u: median %.2f ms, min %.2f, max %.2f per frame; %.1f M samples/s "
                "(%u threads)\n",
                repeat, med, ms[0], ms[repeat - 1],
