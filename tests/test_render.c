@@ -295,6 +295,60 @@ static void closed_forms(void)
         CHECK(fabs(p[3] - e) <= 4e-6, "ramp column %d: %.9g, expected %.9g", x, p[3], e);
     }
     free(r);
+
+    /* shell: against its analytic chord along the axis through the centre,
+     * and the bricked render against the float64 reference at matching
+     * step, for all three analytic fields */
+    REQUIRE(t_run("%s gen shell -o %s/shell --dims 65 --steps 1 --brick 16", trex, dir) == 0, "%s",
+            t_last_err);
+    write_tf(tf, "color 0 1 1 1\nopacity 0 0\nopacity 1 0.2\n");
+    scene_opts_init(&o);
+    o.width = o.height = 65;
+    o.ortho = 65;
+    o.have_eye = o.have_at = 1;
+    o.eye[0] = o.at[0] = 32, o.eye[1] = o.at[1] = 32;
+    o.eye[2] = 66;
+    o.at[2] = 0;
+    o.tf_path = tf;
+    o.step = 0.25;
+    o.unit = 1;
+    o.ert = 1;
+    float *sh = render("shell", &o, 0, NULL);
+    /* the shell is 1 where | r / 32.5 - 0.6 | <= 0.05: along the centre axis
+     * two crossings of 0.1 * 32.5 = 3.25 voxels each; the trilinear field
+     * of the voxelized shell integrates to the number of voxel centres
+     * inside, within one voxel per crossing */
+    int inside = 0;
+    for (int k = 0; k < 64; k++) {
+        double dz = (k + 0.5 - 32.5) / 32.5, rr = fabs(dz);
+        inside += fabs(rr - 0.6) <= 0.05;
+    }
+    double a_lo = 1 - pow(1 - 0.2, inside - 2.0), a_hi = 1 - pow(1 - 0.2, inside + 2.0);
+    double a_c = sh[4 * (32 * 65 + 32) + 3];
+    CHECK(a_c >= a_lo && a_c <= a_hi, "shell centre: alpha %g outside [%g, %g] (%d voxels inside)",
+          a_c, a_lo, a_hi, inside);
+    double analytic = 1 - pow(1 - 0.2, 2 * 0.1 * 32.5);
+    CHECK(fabs(a_c - analytic) < 0.15, "shell centre: alpha %g vs analytic chord %g", a_c, analytic);
+    free(sh);
+    const char *fields[] = {"box8", "ramp", "shell"};
+    for (int f = 0; f < 3; f++) {
+        float *fimg = render(fields[f], &o, 0, NULL);
+        struct trex_store *st = open_store(fields[f]);
+        struct scene sc;
+        char msg[1024];
+        REQUIRE(scene_init(&sc, st, &o, msg, sizeof msg) == 0, "%s", msg);
+        size_t n = (size_t)65 * 65 * 4;
+        double *ref = malloc(sizeof(double) * n), worst = 0;
+        REQUIRE(scene_reference(&sc, 0, 1, ref, msg, sizeof msg) == 0, "%s", msg);
+        for (size_t i = 0; i < n; i++)
+            worst = fmax(worst, fabs(ref[i] - fimg[i]));
+        CHECK(worst < 2e-3, "%s: bricked render vs float64 reference at the same step: %g",
+              fields[f], worst);
+        free(ref);
+        scene_free(&sc);
+        trex_store_close(st);
+        free(fimg);
+    }
     free(tf);
 }
 
