@@ -432,13 +432,17 @@ __attribute__((target("avx2"))) static uint64_t march8(const struct ray *r,
             _mm256_add_epi32(_mm256_mullo_epi32(ii[0], osx), _mm256_mullo_epi32(ii[1], osy)),
             _mm256_mullo_epi32(ii[2], osz));
         const __m256i z = _mm256_setzero_si256();
-#define G(O)                                                                                   \
-    _mm256_cvtepi32_ps(_mm256_and_si256(                                                       \
-        _mm256_mask_i32gather_epi32(z, data, _mm256_add_epi32(off, _mm256_set1_epi32(O)), act, 1), \
-        vmask))
-        __m256 v000 = G(0), v100 = G(sx), v010 = G(sy), v110 = G(sx + sy);
-        __m256 v001 = G(sz), v101 = G(sx + sz), v011 = G(sy + sz), v111 = G(sx + sy + sz);
-#undef G
+        /* one 32-bit gather holds a voxel and its x neighbour (sx is the
+         * voxel size): four gathers for the eight corners */
+#define W(O) _mm256_mask_i32gather_epi32(z, data, _mm256_add_epi32(off, _mm256_set1_epi32(O)), act, 1)
+#define LO(w) _mm256_cvtepi32_ps(_mm256_and_si256((w), vmask))
+#define HI(w) _mm256_cvtepi32_ps(_mm256_and_si256(_mm256_srli_epi32((w), 8 * sx), vmask))
+        __m256i w00 = W(0), w10 = W(sy), w01 = W(sz), w11 = W(sy + sz);
+        __m256 v000 = LO(w00), v100 = HI(w00), v010 = LO(w10), v110 = HI(w10);
+        __m256 v001 = LO(w01), v101 = HI(w01), v011 = LO(w11), v111 = HI(w11);
+#undef W
+#undef LO
+#undef HI
         __m256 fx = ff[0], fy = ff[1], fz = ff[2];
         __m256 a00 = _mm256_add_ps(v000, _mm256_mul_ps(fx, _mm256_sub_ps(v100, v000)));
         __m256 a10 = _mm256_add_ps(v010, _mm256_mul_ps(fx, _mm256_sub_ps(v110, v010)));
@@ -549,13 +553,15 @@ __attribute__((target("avx512f"))) static uint64_t march16(const struct ray *r,
         __m512i off = _mm512_add_epi32(_mm512_add_epi32(_mm512_mullo_epi32(ii[0], osx),
                                                         _mm512_mullo_epi32(ii[1], osy)),
                                        _mm512_mullo_epi32(ii[2], osz));
-#define G(O)                                                                                     \
-    _mm512_cvtepi32_ps(_mm512_and_si512(                                                         \
-        _mm512_mask_i32gather_epi32(zi, act, _mm512_add_epi32(off, _mm512_set1_epi32(O)), data, 1), \
-        vmask))
-        __m512 v000 = G(0), v100 = G(sx), v010 = G(sy), v110 = G(sx + sy);
-        __m512 v001 = G(sz), v101 = G(sx + sz), v011 = G(sy + sz), v111 = G(sx + sy + sz);
-#undef G
+#define W(O) _mm512_mask_i32gather_epi32(zi, act, _mm512_add_epi32(off, _mm512_set1_epi32(O)), data, 1)
+#define LO(w) _mm512_cvtepi32_ps(_mm512_and_si512((w), vmask))
+#define HI(w) _mm512_cvtepi32_ps(_mm512_and_si512(_mm512_srli_epi32((w), 8 * sx), vmask))
+        __m512i w00 = W(0), w10 = W(sy), w01 = W(sz), w11 = W(sy + sz);
+        __m512 v000 = LO(w00), v100 = HI(w00), v010 = LO(w10), v110 = HI(w10);
+        __m512 v001 = LO(w01), v101 = HI(w01), v011 = LO(w11), v111 = HI(w11);
+#undef W
+#undef LO
+#undef HI
         __m512 fx = ff[0], fy = ff[1], fz = ff[2];
         __m512 a00 = _mm512_add_ps(v000, _mm512_mul_ps(fx, _mm512_sub_ps(v100, v000)));
         __m512 a10 = _mm512_add_ps(v010, _mm512_mul_ps(fx, _mm512_sub_ps(v110, v010)));
