@@ -20,6 +20,7 @@ trex_test(test_reader_faults io 300 $<TARGET_FILE:trex>)
 trex_test(test_tf quick 30)
 target_link_libraries(test_tf PRIVATE trex_render)
 trex_test(test_render render 300 $<TARGET_FILE:trex>)
+trex_test(test_render_cli render 300 $<TARGET_FILE:trex>)
 target_link_libraries(test_render PRIVATE trex_cli)
 
 # Fuzz targets: libFuzzer needs clang.  Each runs for a bounded time.
