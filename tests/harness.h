@@ -167,11 +167,14 @@ static inline void *t_read_file(const char *path, size_t *n)
     fseek(f, 0, SEEK_END);
     long len = ftell(f);
     fseek(f, 0, SEEK_SET);
-    void *buf = malloc(len > 0 ? (size_t)len : 1);
+    /* one more byte, NUL, so text files can be searched as strings */
+    char *buf = malloc((len > 0 ? (size_t)len : 0) + 1);
     if (buf && fread(buf, 1, (size_t)len, f) != (size_t)len) {
         free(buf);
         buf = NULL;
     }
+    if (buf)
+        buf[len > 0 ? len : 0] = 0;
     fclose(f);
     if (buf && n)
         *n = (size_t)len;
