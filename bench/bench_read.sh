@@ -43,6 +43,8 @@ EOF
 die() { echo "bench_read: $*" >&2; exit 1; }
 
 REPO=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
+# shellcheck source=bench/common.sh
+. "$REPO/bench/common.sh"
 PARENT=""
 STORE=""
 PAIRS=9
@@ -95,35 +97,8 @@ if [ -n "$STORE" ]; then
 fi
 
 # ---- work directory and cleanup -------------------------------------------
-MADE_BENCH_OUT=""
-if [ -z "$PARENT" ]; then
-    tmp=${TMPDIR:-/tmp}
-    if [ -d "$tmp" ] && [ "$(stat -c %d "$tmp")" = "$(stat -c %d "$REPO")" ]; then
-        PARENT=$tmp
-    else
-        PARENT="$REPO/bench-out"
-        [ -d "$PARENT" ] || MADE_BENCH_OUT=$PARENT
-    fi
-fi
-mkdir -p "$PARENT"
-W=$(mktemp -d "$PARENT/trex-bench.XXXXXX")
-W=$(cd "$W" && pwd)
+bench_workdir trex-bench
 START=$(date +%s)
-
-cleanup() {
-    rc=$?
-    set +e
-    if [ "$KEEP" = 1 ]; then
-        echo "kept $W"
-    else
-        rm -rf -- "$W"
-        [ -n "$MADE_BENCH_OUT" ] && rmdir -- "$MADE_BENCH_OUT" 2>/dev/null
-    fi
-    exit $rc
-}
-trap cleanup EXIT
-trap 'exit 130' INT
-trap 'exit 143' TERM
 
 # ---- helpers ----------------------------------------------------------------
 # jget FILE JQ-PATH GREP-KEY: a number or string from JSON.  Without jq the
@@ -146,19 +121,11 @@ minmax() { sort -g | awk 'NR == 1 { lo = $1 } { hi = $1 } END { printf "%.1f %.1
 
 # ---- machine ----------------------------------------------------------------
 echo "== machine"
-echo "date        $(date -u '+%Y-%m-%d %H:%M:%S UTC')"
-echo "kernel      $(uname -r) ($(uname -m))"
-echo "cpus        $(nproc) online; model: $(grep -m1 -E '^(model name|Model|cpu model)' /proc/cpuinfo 2>/dev/null | cut -d: -f2- | sed 's/^ *//' || true)"
-echo "memory      $(awk '/^MemTotal/ { printf "%.1f GiB total", $2 / 1048576 } /^MemAvailable/ { printf ", %.1f GiB available", $2 / 1048576 }' /proc/meminfo)"
+bench_machine
 MDIR=${STORE:-$W}
-read -r FSDEV FSTYPE FSAVAIL FSMNT < <(df -T -P -k "$MDIR" | awk 'NR == 2 { print $1, $2, $5, $7 }')
 echo "dir         $W${STORE:+ (store: $STORE)}"
-echo "filesystem  $FSTYPE on $FSDEV mounted at $FSMNT, $(calc '%.1f' "$FSAVAIL / 1048576") GiB free"
-if command -v findmnt >/dev/null 2>&1; then
-    echo "mount       $(findmnt -n -o SOURCE,FSTYPE,OPTIONS -T "$MDIR" || true)"
-fi
+bench_disk "$MDIR"
 if command -v lsblk >/dev/null 2>&1 && [ -b "$FSDEV" ]; then
-    echo "device      $(lsblk -d -n -o NAME,SIZE,ROTA,MODEL "$FSDEV" 2>/dev/null | sed 's/  */ /g' || true) (NAME SIZE ROTA MODEL)"
     q=/sys/class/block/$(basename "$(readlink -f "$FSDEV")")/queue
     [ -d "$q" ] || q=/sys/class/block/$(basename "$(readlink -f "$FSDEV")")/../queue
     if [ -r "$q/scheduler" ]; then

@@ -57,6 +57,8 @@ EOF
 die() { echo "bench_render_vtk: $*" >&2; exit 1; }
 
 REPO=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
+# shellcheck source=bench/common.sh
+. "$REPO/bench/common.sh"
 PARENT=""
 STORE=""
 DIMS=256
@@ -176,18 +178,7 @@ PY=$PYOK
 
 # ---- work directory and cleanup -------------------------------------------
 PARENT=${PARENT:-${TMPDIR:-/tmp}}
-mkdir -p "$PARENT"
-W=$(mktemp -d "$PARENT/trex-vtk-bench.XXXXXX")
-W=$(cd "$W" && pwd)
-cleanup() {
-    rc=$?
-    set +e
-    if [ "$KEEP" = 1 ]; then echo "kept $W"; else rm -rf -- "$W"; fi
-    exit $rc
-}
-trap cleanup EXIT
-trap 'exit 130' INT
-trap 'exit 143' TERM
+bench_workdir trex-vtk-bench
 
 # The binary under test is copied first: a rebuild of build/ while the
 # benchmark runs would otherwise change it between runs.
@@ -235,10 +226,7 @@ wait_idle() {
 
 # ---- machine ----------------------------------------------------------------
 echo "== machine"
-echo "date        $(date -u '+%Y-%m-%d %H:%M:%S UTC')"
-echo "kernel      $(uname -r) ($(uname -m))"
-echo "cpus        $(nproc) online; model: $(grep -m1 -E '^(model name|Model|cpu model)' /proc/cpuinfo 2>/dev/null | cut -d: -f2- | sed 's/^ *//' || true)"
-echo "memory      $(awk '/^MemTotal/ { printf "%.1f GiB total", $2 / 1048576 } /^MemAvailable/ { printf ", %.1f GiB available", $2 / 1048576 }' /proc/meminfo)"
+bench_machine
 echo "trex        $TREX_SRC: $("$TREX" --version 2>&1 | head -n 1)$(git -C "$REPO" rev-parse --short HEAD 2>/dev/null | sed 's/^/, repository HEAD /' || true)"
 echo "            built $(date -u -r "$TREX_SRC" '+%Y-%m-%d %H:%M:%S UTC'), sha256 $(sha256sum "$TREX" | cut -c1-16) (a copy of it is what runs)"
 echo "python      $PY: $("$PY" -c 'import sys, numpy, vtkmodules.vtkCommonCore as c; print("Python %s, numpy %s, VTK %s" % (sys.version.split()[0], numpy.__version__, c.vtkVersion.GetVTKVersion()))')"

@@ -37,6 +37,8 @@ EOF
 die() { echo "bench_write: $*" >&2; exit 1; }
 
 REPO=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
+# shellcheck source=bench/common.sh
+. "$REPO/bench/common.sh"
 PARENT=""
 DIMS=512
 STEPS=8
@@ -72,35 +74,8 @@ HAVE_JQ=0
 if [ -z "${TREX_BENCH_NO_JQ:-}" ] && command -v jq >/dev/null 2>&1; then HAVE_JQ=1; fi
 
 # ---- work directory and cleanup -------------------------------------------
-MADE_BENCH_OUT=""
-if [ -z "$PARENT" ]; then
-    tmp=${TMPDIR:-/tmp}
-    if [ -d "$tmp" ] && [ "$(stat -c %d "$tmp")" = "$(stat -c %d "$REPO")" ]; then
-        PARENT=$tmp
-    else
-        PARENT="$REPO/bench-out"
-        [ -d "$PARENT" ] || MADE_BENCH_OUT=$PARENT
-    fi
-fi
-mkdir -p "$PARENT"
-W=$(mktemp -d "$PARENT/trex-bench.XXXXXX")
-W=$(cd "$W" && pwd)
+bench_workdir trex-bench
 START=$(date +%s)
-
-cleanup() {
-    rc=$?
-    set +e
-    if [ "$KEEP" = 1 ]; then
-        echo "kept $W"
-    else
-        rm -rf -- "$W"
-        [ -n "$MADE_BENCH_OUT" ] && rmdir -- "$MADE_BENCH_OUT" 2>/dev/null
-    fi
-    exit $rc
-}
-trap cleanup EXIT
-trap 'exit 130' INT
-trap 'exit 143' TERM
 
 # ---- helpers ----------------------------------------------------------------
 # number in trex info --json: json_num FILE KEY (top-level numeric key)
@@ -137,22 +112,12 @@ stats() { sort -g "$1" | awk '{ v[NR] = $1 } END {
 
 # ---- machine ----------------------------------------------------------------
 echo "== machine"
-echo "date        $(date -u '+%Y-%m-%d %H:%M:%S UTC')"
-echo "kernel      $(uname -r) ($(uname -m))"
-echo "cpus        $(nproc) online; model: $(grep -m1 -E '^(model name|Model|cpu model)' /proc/cpuinfo 2>/dev/null | cut -d: -f2- | sed 's/^ *//' || true)"
-echo "memory      $(awk '/^MemTotal/ { printf "%.1f GiB total", $2 / 1048576 } /^MemAvailable/ { printf ", %.1f GiB available", $2 / 1048576 }' /proc/meminfo)"
+bench_machine
 echo "writeback   vm.dirty_ratio $(cat /proc/sys/vm/dirty_ratio 2>/dev/null || echo ?)," \
      "dirty_background_ratio $(cat /proc/sys/vm/dirty_background_ratio 2>/dev/null || echo ?)," \
      "dirty_bytes $(cat /proc/sys/vm/dirty_bytes 2>/dev/null || echo ?)"
-read -r FSDEV FSTYPE FSAVAIL FSMNT < <(df -T -P -k "$W" | awk 'NR == 2 { print $1, $2, $5, $7 }')
 echo "dir         $W"
-echo "filesystem  $FSTYPE on $FSDEV mounted at $FSMNT, $(calc '%.1f' "$FSAVAIL / 1048576") GiB free"
-if command -v findmnt >/dev/null 2>&1; then
-    echo "mount       $(findmnt -n -o SOURCE,FSTYPE,OPTIONS -T "$W" || true)"
-fi
-if command -v lsblk >/dev/null 2>&1 && [ -b "$FSDEV" ]; then
-    echo "device      $(lsblk -d -n -o NAME,SIZE,ROTA,MODEL "$FSDEV" 2>/dev/null | sed 's/  */ /g' || true) (NAME SIZE ROTA MODEL)"
-fi
+bench_disk "$W"
 echo "trex        $TREX: $("$TREX" --version 2>&1 | head -n 1)$(git -C "$REPO" rev-parse --short HEAD 2>/dev/null | sed 's/^/, commit /' || true)"
 echo "fio         $(fio --version)"
 echo "json        $([ "$HAVE_JQ" = 1 ] && echo "jq $(jq --version 2>&1)" || echo "no jq: awk/sed parser")"
