@@ -109,13 +109,8 @@ void trex_qstats_add(struct trex_qstats *acc, const struct trex_qstats *s)
 static inline uint32_t code_count(const struct trex_qmap *m, double v,
                                   struct trex_qstats *st)
 {
-    if (v >= m->lo && v <= m->hi) {
-        if (m->kind == TREX_MAP_LOG && v <= 0) {
-            st->nonpos++;
-            return 0;
-        }
+    if (v >= m->lo && v <= m->hi) /* a log map has lo > 0: v is positive */
         return code_in_range(m, v);
-    }
     if (isnan(v)) {
         st->nan++;
         return 0;

@@ -18,11 +18,10 @@
 #endif
 
 void trex_brick_extent(const struct trex_volume *v, const uint32_t lo[3], const uint32_t hi[3],
-                       double blo[3], double bhi[3], int closed[3])
+                       double blo[3], double bhi[3])
 {
     for (int a = 0; a < 3; a++) {
         blo[a] = lo[a];
-        closed[a] = 0;
         bhi[a] = hi[a] >= v->dims[a] ? v->dims[a] - 1.0 : hi[a];
     }
 }
@@ -33,8 +32,7 @@ int trex_brick_footprint(const struct trex_render_params *p, const uint32_t lo[3
     const struct trex_camera *c = p->cam;
     const struct trex_volume *v = p->vol;
     double blo[3], bhi[3];
-    int closed[3];
-    trex_brick_extent(v, lo, hi, blo, bhi, closed);
+    trex_brick_extent(v, lo, hi, blo, bhi);
     double x0 = INFINITY, y0 = INFINITY, x1 = -INFINITY, y1 = -INFINITY;
     int behind = 0;
     for (int i = 0; i < 8; i++) {
@@ -66,11 +64,10 @@ int trex_brick_footprint(const struct trex_render_params *p, const uint32_t lo[3
     return fp[2] > fp[0] && fp[3] > fp[1];
 }
 
-static inline int inside(const double p[3], const double lo[3], const double hi[3],
-                         const int closed[3])
+static inline int inside(const double p[3], const double lo[3], const double hi[3])
 {
     for (int a = 0; a < 3; a++)
-        if (!(p[a] >= lo[a] && (p[a] < hi[a] || (closed[a] && p[a] <= hi[a]))))
+        if (!(p[a] >= lo[a] && p[a] < hi[a]))
             return 0;
     return 1;
 }
@@ -78,12 +75,12 @@ static inline int inside(const double p[3], const double lo[3], const double hi[
 /* The sample indices [k0, k1] of the ray ov + k * sv inside the extent;
  * returns 0 if none. */
 static int sample_range(const double ov[3], const double sv[3], const double lo[3],
-                        const double hi[3], const int closed[3], int64_t *k0, int64_t *k1)
+                        const double hi[3], int64_t *k0, int64_t *k1)
 {
     double kmin = 0, kmax = INFINITY;
     for (int a = 0; a < 3; a++) {
         if (sv[a] == 0) {
-            if (!(ov[a] >= lo[a] && (ov[a] < hi[a] || (closed[a] && ov[a] <= hi[a]))))
+            if (!(ov[a] >= lo[a] && ov[a] < hi[a]))
                 return 0;
             continue;
         }
@@ -108,13 +105,13 @@ static int sample_range(const double ov[3], const double sv[3], const double lo[
             return 0;
         for (int i = 0; i < 3; i++)
             p[i] = ov[i] + (double)a * sv[i];
-        if (inside(p, lo, hi, closed))
+        if (inside(p, lo, hi))
             break;
     }
     for (;; b--) {
         for (int i = 0; i < 3; i++)
             p[i] = ov[i] + (double)b * sv[i];
-        if (inside(p, lo, hi, closed))
+        if (inside(p, lo, hi))
             break;
     }
     *k0 = a;
@@ -606,8 +603,7 @@ uint64_t trex_render_brick(const struct trex_render_params *p, const struct trex
     const struct trex_camera *c = p->cam;
     const struct trex_volume *v = p->vol;
     double blo[3], bhi[3];
-    int closed[3];
-    trex_brick_extent(v, b->lo, b->hi, blo, bhi, closed);
+    trex_brick_extent(v, b->lo, b->hi, blo, bhi);
     struct ray r = {.data = b->data, .sx = b->stride[0], .sy = b->stride[1], .sz = b->stride[2],
                     .tab = p->tf->rgba, .ert = p->ert, .pre = p->preint, .ka = p->ka, .kd = p->kd,
                     .ks = p->ks, .shin = p->shininess, .empty = b->empty,
@@ -661,7 +657,7 @@ uint64_t trex_render_brick(const struct trex_render_params *p, const struct trex
                         ovl[a] = (o[a] - v->origin[a]) / v->spacing[a];
                         svl[a] = p->step * d[a] / v->spacing[a];
                     }
-                    if (!sample_range(ovl, svl, blo, bhi, closed, &k0s[l], &k1s[l]))
+                    if (!sample_range(ovl, svl, blo, bhi, &k0s[l], &k1s[l]))
                         continue;
                     for (int a = 0; a < 3; a++) {
                         pk.ov[a][l] = ovl[a];
@@ -719,7 +715,7 @@ uint64_t trex_render_brick(const struct trex_render_params *p, const struct trex
                 r.dir[a] = (float)d[a];
             }
             int64_t k0, k1;
-            if (!sample_range(r.ov, r.sv, blo, bhi, closed, &k0, &k1))
+            if (!sample_range(r.ov, r.sv, blo, bhi, &k0, &k1))
                 continue;
             n += march(&r, k0, k1, acc);
         }

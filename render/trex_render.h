@@ -131,10 +131,9 @@ void trex_cells_classify(const uint16_t *minmax, uint32_t n, const struct trex_t
  * last voxel centre).  Every extent is half-open, so the volume as a
  * whole integrates [0, dims - 1) on each axis: a ray crossing it face-on
  * takes (dims - 1) / step samples, whose lengths add up to the path
- * length (a volume one voxel thick on some axis has no extent).
- * `closed` is kept for callers; it is always 0. */
+ * length (a volume one voxel thick on some axis has no extent). */
 void trex_brick_extent(const struct trex_volume *v, const uint32_t lo[3], const uint32_t hi[3],
-                       double blo[3], double bhi[3], int closed[3]);
+                       double blo[3], double bhi[3]);
 
 /* Pre-integration (Engel, Kraus, Ertl 2001) by integral functions: T(q)
  * is the integral of extinction tau = -ln(1 - alpha) over codes 0..q, and

@@ -63,35 +63,29 @@ static inline char *t_fmt(const char *fmt, ...)
  * built inline as arguments. */
 struct t_str_node {
     struct t_str_node *next;
-    char s[];
+    char *s;
 };
 static struct t_str_node *t_strs;
 static void t_free_strs(void)
 {
     while (t_strs) {
         struct t_str_node *n = t_strs->next;
+        free(t_strs->s);
         free(t_strs);
         t_strs = n;
     }
 }
-static inline const char *t_tmp(const char *fmt, ...) __attribute__((format(printf, 1, 2)));
-static inline const char *t_tmp(const char *fmt, ...)
+#define t_tmp(...) t_keep(t_fmt(__VA_ARGS__))
+static inline const char *t_keep(char *s)
 {
-    va_list ap;
-    va_start(ap, fmt);
-    int n = vsnprintf(NULL, 0, fmt, ap);
-    va_end(ap);
-    REQUIRE(n >= 0, "format");
-    struct t_str_node *node = malloc(sizeof *node + (size_t)n + 1);
+    struct t_str_node *node = malloc(sizeof *node);
     REQUIRE(node, "out of memory");
-    va_start(ap, fmt);
-    vsnprintf(node->s, (size_t)n + 1, fmt, ap);
-    va_end(ap);
     if (!t_strs)
         atexit(t_free_strs);
+    node->s = s;
     node->next = t_strs;
     t_strs = node;
-    return node->s;
+    return s;
 }
 
 static int t_rm_entry(const char *p, const struct stat *sb, int flag, struct FTW *ftw)

@@ -221,8 +221,6 @@ int main(void)
                     memset(qa, 0, sizeof qa);
                     memset(qb, 0, sizeof qb);
                     trex_quantize(&m, t, 0, src, qa, N, &sa);
-                    if (ts == 1)
-                        trex_quantize(&m, t, 0, src, qb, 0, &sb), memcpy(swp, src, N);
                     trex_quantize(&m, t, ts > 1, ts > 1 ? swp : src, qb, N, &sb);
                     if (ts == 1) /* no swapped form: compare with per-value codes */
                         for (size_t i = 0; i < N; i++) {

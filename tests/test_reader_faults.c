@@ -194,6 +194,31 @@ static int deny(const int *nrs, int n, int err)
     return prctl(PR_SET_SECCOMP, SECCOMP_MODE_FILTER, &prog);
 }
 
+/* Read every brick of step 0 through r (and, when `hash`, compare each
+ * view with the index's checksum); 1 if all were fine. */
+static int read_step0(struct trex_reader *r, struct trex_store *s, int hash)
+{
+    const struct trex_geom *g = trex_store_geom(s);
+    struct trex_err e;
+    int ok = 1;
+    trex_reader_schedule(r, 0, 1, 0, 0, 0);
+    for (uint32_t b = 0; b < g->nbricks && ok; b++) {
+        struct trex_brick_view v;
+        ok = trex_reader_acquire(r, 0, b, 0, &v, &e) == 0 &&
+             (!hash || XXH3_64bits(v.data, g->payload_bytes) == trex_store_rec(s, 0, b)->checksum);
+        if (ok)
+            trex_reader_release(r, &v);
+    }
+    return ok;
+}
+
+static int wait_child(pid_t pid)
+{
+    int st;
+    waitpid(pid, &st, 0);
+    return WIFEXITED(st) ? WEXITSTATUS(st) : 128;
+}
+
 /* In a child: deny the syscalls, open a reader, read step 0 fully and
  * exit 0 if the engine is `want` and the note names what fell back. */
 static int fallback_child(const char *store, const int *nrs, int n, int err,
@@ -216,21 +241,12 @@ static int fallback_child(const char *store, const int *nrs, int n, int err,
         if (!ok)
             fprintf(stderr, "engine %s, notes '%s'\n", trex_engine_name(trex_reader_engine(r)),
                     trex_reader_notes(r));
-        trex_reader_schedule(r, 0, 1, 0, 0, 0);
-        const struct trex_geom *g = trex_store_geom(s);
-        for (uint32_t b = 0; b < g->nbricks && ok; b++) {
-            struct trex_brick_view v;
-            ok = trex_reader_acquire(r, 0, b, 0, &v, &e) == 0;
-            if (ok)
-                trex_reader_release(r, &v);
-        }
+        ok = ok && read_step0(r, s, 0);
         trex_reader_destroy(r);
         trex_store_close(s);
         _exit(ok ? 0 : 5);
     }
-    int st;
-    waitpid(pid, &st, 0);
-    return WIFEXITED(st) ? WEXITSTATUS(st) : 128;
+    return wait_child(pid);
 }
 
 /* In a child: a small memlock limit and no CAP_IPC_LOCK, as for an
@@ -262,22 +278,12 @@ static int memlock_child(const char *store)
         int ok = !trex_reader_fixed(r) && strstr(trex_reader_notes(r), "registering buffers");
         if (!ok)
             fprintf(stderr, "fixed %d, notes '%s'\n", trex_reader_fixed(r), trex_reader_notes(r));
-        trex_reader_schedule(r, 0, 1, 0, 0, 0);
-        const struct trex_geom *g = trex_store_geom(s);
-        for (uint32_t b = 0; b < g->nbricks && ok; b++) {
-            struct trex_brick_view v;
-            ok = trex_reader_acquire(r, 0, b, 0, &v, &e) == 0 &&
-                 XXH3_64bits(v.data, g->payload_bytes) == trex_store_rec(s, 0, b)->checksum;
-            if (ok)
-                trex_reader_release(r, &v);
-        }
+        ok = ok && read_step0(r, s, 1);
         trex_reader_destroy(r);
         trex_store_close(s);
         _exit(ok ? 0 : 5);
     }
-    int st;
-    waitpid(pid, &st, 0);
-    return WIFEXITED(st) ? WEXITSTATUS(st) : 128;
+    return wait_child(pid);
 }
 
 static long vm_hwm_kb(void)

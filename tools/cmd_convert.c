@@ -276,7 +276,7 @@ static int scan_chunk(void *p, size_t i, unsigned worker)
 /* First pass: the finite range over all steps. */
 static int scan_range(struct conv *c, struct trex_range *out, struct trex_err *e)
 {
-    if (trex_source_seekable(c->src)) {
+    if (c->seekable) {
         size_t row = (size_t)c->X * c->tsize;
         struct pscan ps = {.c = c, .chunk_rows = (uint32_t)((1u << 20) / row)};
         if (ps.chunk_rows < 1)
@@ -463,6 +463,7 @@ int cmd_convert(int argc, char **argv)
     cv.type = trex_source_dtype(cv.src);
     cv.swap = trex_source_swap(cv.src);
     cv.tsize = trex_dtype_size(cv.type);
+    cv.seekable = trex_source_seekable(cv.src);
     cv.nt = wo.threads;
     if (!wo.bits)
         wo.bits = default_bits(cv.type);
@@ -556,10 +557,10 @@ int cmd_convert(int argc, char **argv)
     cv.pool = calloc(cv.npool, sizeof *cv.pool);
     cv.pool_z = malloc(cv.npool * sizeof *cv.pool_z);
     cv.layer = calloc(g->sdims[2], sizeof *cv.layer);
-    cv.raw = malloc((size_t)cv.X * cv.Y * cv.tsize);
+    /* one whole input plane, for the in-order (gzip) path only */
+    cv.raw = cv.seekable ? NULL : malloc((size_t)cv.X * cv.Y * cv.tsize);
     cv.miss_z = malloc(g->sdims[2] * sizeof *cv.miss_z);
     cv.miss_slot = malloc(g->sdims[2] * sizeof *cv.miss_slot);
-    cv.seekable = trex_source_seekable(cv.src);
     /* about 1 MiB of input per read */
     size_t row_bytes = (size_t)cv.X * cv.tsize;
     cv.chunk_rows = (uint32_t)((1u << 20) / row_bytes);
@@ -570,7 +571,8 @@ int cmd_convert(int argc, char **argv)
     cv.chunks = (cv.Y + cv.chunk_rows - 1) / cv.chunk_rows;
     cv.nan = calloc(g->nbricks, sizeof *cv.nan);
     cv.inf = calloc(g->nbricks, sizeof *cv.inf);
-    int ok = cv.pool && cv.pool_z && cv.layer && cv.raw && cv.nan && cv.inf && cv.miss_z &&
+    int ok = cv.pool && cv.pool_z && cv.layer && (cv.raw || cv.seekable) && cv.nan && cv.inf &&
+             cv.miss_z &&
              cv.miss_slot;
     cv.pool_bytes = plane_codes * cv.npool;
     if (ok && (cv.pool_mem = trex_alloc_huge(cv.pool_bytes)))
