@@ -47,6 +47,8 @@ int trex_camera_init(struct trex_camera *c, char *msg, size_t msglen)
         return -EINVAL;
     }
     double aspect = (double)c->width / c->height;
+    c->du = 2.0 / c->width;
+    c->dv = 2.0 / c->height;
     if (c->ortho > 0) {
         if (!isfinite(c->ortho)) {
             snprintf(msg, msglen, "camera: orthographic width must be finite");
@@ -67,8 +69,8 @@ int trex_camera_init(struct trex_camera *c, char *msg, size_t msglen)
 
 void trex_camera_ray(const struct trex_camera *c, double px, double py, double o[3], double d[3])
 {
-    double u = ((px + 0.5) / c->width * 2 - 1) * c->half_w;
-    double v = (1 - (py + 0.5) / c->height * 2) * c->half_h;
+    double u = ((px + 0.5) * c->du - 1) * c->half_w;
+    double v = (1 - (py + 0.5) * c->dv) * c->half_h;
     if (c->ortho > 0) {
         for (int i = 0; i < 3; i++) {
             o[i] = c->eye[i] + u * c->right[i] + v * c->upv[i];
@@ -80,7 +82,10 @@ void trex_camera_ray(const struct trex_camera *c, double px, double py, double o
         o[i] = c->eye[i];
         d[i] = c->fwd[i] + u * c->right[i] + v * c->upv[i];
     }
-    normalize(d);
+    /* |d| >= 1 (fwd is a unit vector orthogonal to right and upv) */
+    double inv = 1 / sqrt(dot(d, d));
+    for (int i = 0; i < 3; i++)
+        d[i] *= inv;
 }
 
 int trex_camera_project(const struct trex_camera *c, const double p[3], double *px, double *py)

@@ -84,7 +84,9 @@ static int sample_range(const double ov[3], const double sv[3], const double lo[
                 return 0;
             continue;
         }
-        double t0 = (lo[a] - ov[a]) / sv[a], t1 = (hi[a] - ov[a]) / sv[a];
+        /* an estimate: the walk below makes the ends exact */
+        double inv = 1 / sv[a];
+        double t0 = (lo[a] - ov[a]) * inv, t1 = (hi[a] - ov[a]) * inv;
         if (t0 > t1) {
             double t = t0;
             t0 = t1;
@@ -164,12 +166,46 @@ void trex_cells_minmax(const void *data, const uint32_t sdims[3], uint32_t ghost
             }
 }
 
-void trex_cells_classify(const uint16_t *minmax, uint32_t n, const struct trex_tf_table *t,
-                         const struct trex_preint *pre, uint8_t *empty)
+void trex_cells_classify(const uint16_t *minmax, const uint32_t ncell[3],
+                         const struct trex_tf_table *t, const struct trex_preint *pre,
+                         uint8_t *empty)
 {
-    for (uint32_t i = 0; i < n; i++)
-        empty[i] = pre ? !trex_preint_visible(pre, minmax[2 * i], minmax[2 * i + 1])
-                       : !trex_tf_table_visible(t, minmax[2 * i], minmax[2 * i + 1]);
+    const int nx = (int)ncell[0], ny = (int)ncell[1], nz = (int)ncell[2];
+    const size_t n = (size_t)nx * ny * nz;
+    for (size_t i = 0; i < n; i++)
+        empty[i] = (pre ? !trex_preint_visible(pre, minmax[2 * i], minmax[2 * i + 1])
+                        : !trex_tf_table_visible(t, minmax[2 * i], minmax[2 * i + 1]))
+                       ? 255 : 0;
+    /* Chebyshev distance to the nearest visible cell (capped at 255): a
+     * forward and a backward chamfer pass over the 26-neighbourhood, with
+     * every weight 1, are exact for this metric.  A sample may move d - 1
+     * cells along each axis from an empty cell of distance d and still be
+     * in empty cells only. */
+    for (int pass = 0; pass < 2; pass++) {
+        int dir = pass ? -1 : 1;
+        for (int zz = 0; zz < nz; zz++)
+            for (int yy = 0; yy < ny; yy++)
+                for (int xx = 0; xx < nx; xx++) {
+                    int x = pass ? nx - 1 - xx : xx, y = pass ? ny - 1 - yy : yy,
+                        z = pass ? nz - 1 - zz : zz;
+                    uint8_t *d = &empty[((size_t)z * ny + y) * nx + x];
+                    if (!*d)
+                        continue;
+                    /* the 13 neighbours before (x, y, z) in this pass's order */
+                    for (int dz = -1; dz <= 0; dz++)
+                        for (int dy = -1; dy <= 1; dy++)
+                            for (int dx = -1; dx <= 1; dx++) {
+                                if (dz == 0 && (dy > 0 || (dy == 0 && dx >= 0)))
+                                    continue;
+                                int qx = x + dir * dx, qy = y + dir * dy, qz = z + dir * dz;
+                                if (qx < 0 || qy < 0 || qz < 0 || qx >= nx || qy >= ny || qz >= nz)
+                                    continue;
+                                unsigned v = empty[((size_t)qz * ny + qy) * nx + qx] + 1u;
+                                if (v < *d)
+                                    *d = (uint8_t)v;
+                            }
+                }
+    }
 }
 
 /* Everything a ray needs, set once per brick and ray. */
@@ -344,6 +380,7 @@ struct packet {
     double ov[3][PACKET_MAX], sv[3][PACKET_MAX];
     int32_t k0[PACKET_MAX], k1[PACKET_MAX]; /* relative to kmin */
     float ert[PACKET_MAX];
+    float jinv[PACKET_MAX]; /* 1 / the largest |sv| component: samples per voxel */
     int64_t kmin;
 };
 
@@ -506,22 +543,25 @@ __attribute__((target("avx512f"))) static uint64_t march16(const struct ray *r,
     const int sx = (int)r->sx, sy = (int)r->sy, sz = (int)r->sz;
     __m512 a0 = zf, a1 = zf, a2 = zf, a3 = zf;
     __mmask16 alive = _mm512_cmple_epi32_mask(k0, k1);
-    int32_t kend = 0;
-    for (int i = 0; i < 16; i++)
-        kend = pk->k1[i] > kend ? pk->k1[i] : kend;
     uint64_t ns = 0;
     const int *data = (const int *)r->data;
-    for (int32_t kr = 0; kr <= kend && alive; kr++) {
-        __m512i kv = _mm512_set1_epi32(kr);
-        __mmask16 act = alive & _mm512_cmple_epi32_mask(k0, kv) & _mm512_cmple_epi32_mask(kv, k1);
+    const __m512 jinv = _mm512_loadu_ps(pk->jinv);
+    const __m512d kmin = _mm512_set1_pd((double)pk->kmin);
+    /* every lane has its own sample index: a lane in an empty cell jumps
+     * as far as the cell's distance to the nearest visible cell allows,
+     * while the others take their samples */
+    __m512i kv = k0;
+    for (;;) {
+        __mmask16 act = alive & _mm512_cmple_epi32_mask(kv, k1);
         if (!act)
-            continue;
-        __m512d kd = _mm512_set1_pd((double)(pk->kmin + kr));
+            break;
+        __m512d kd[2] = {_mm512_add_pd(_mm512_cvtepi32_pd(_mm512_castsi512_si256(kv)), kmin),
+                         _mm512_add_pd(_mm512_cvtepi32_pd(_mm512_extracti64x4_epi64(kv, 1)), kmin)};
         __m512i ii[3];
         __m512 ff[3];
         for (int a = 0; a < 3; a++) {
-            __m512d s0 = _mm512_sub_pd(_mm512_add_pd(ov[a][0], _mm512_mul_pd(kd, sv[a][0])), base[a]);
-            __m512d s1 = _mm512_sub_pd(_mm512_add_pd(ov[a][1], _mm512_mul_pd(kd, sv[a][1])), base[a]);
+            __m512d s0 = _mm512_sub_pd(_mm512_add_pd(ov[a][0], _mm512_mul_pd(kd[0], sv[a][0])), base[a]);
+            __m512d s1 = _mm512_sub_pd(_mm512_add_pd(ov[a][1], _mm512_mul_pd(kd[1], sv[a][1])), base[a]);
             __m256i lo = _mm512_cvttpd_epi32(s0), hi = _mm512_cvttpd_epi32(s1);
             __m256 flo = _mm512_cvtpd_ps(_mm512_sub_pd(s0, _mm512_cvtepi32_pd(lo)));
             __m256 fhi = _mm512_cvtpd_ps(_mm512_sub_pd(s1, _mm512_cvtepi32_pd(hi)));
@@ -529,6 +569,7 @@ __attribute__((target("avx512f"))) static uint64_t march16(const struct ray *r,
             ff[a] = _mm512_castpd_ps(_mm512_insertf64x4(_mm512_castpd256_pd512(_mm256_castps_pd(flo)),
                                                         _mm256_castps_pd(fhi), 1));
         }
+        __m512i step = _mm512_set1_epi32(1);
         if (r->empty) {
             const __m512i g = _mm512_set1_epi32((int)r->ghost);
             __m512i c[3];
@@ -542,10 +583,21 @@ __attribute__((target("avx512f"))) static uint64_t march16(const struct ray *r,
                 c[0]);
             __m512i e = _mm512_and_si512(_mm512_mask_i32gather_epi32(zi, act, ci, r->empty, 1),
                                          _mm512_set1_epi32(0xff));
-            act &= _mm512_cmpeq_epi32_mask(e, zi);
-            if (!act)
+            __mmask16 emp = act & _mm512_cmpneq_epi32_mask(e, zi);
+            /* distance d: d - 1 cells on every axis are safe, less a margin
+             * for rounding; at least one sample */
+            __m512 reach = _mm512_sub_ps(_mm512_cvtepi32_ps(_mm512_slli_epi32(_mm512_sub_epi32(e, step), 3)),
+                                         _mm512_set1_ps(0.125f));
+            __m512i jump = _mm512_cvttps_epi32(_mm512_mul_ps(reach, jinv));
+            jump = _mm512_min_epi32(_mm512_max_epi32(jump, step), _mm512_set1_epi32(1 << 29));
+            step = _mm512_mask_mov_epi32(step, emp, jump);
+            act &= (__mmask16)~emp;
+            if (!act) {
+                kv = _mm512_add_epi32(kv, step);
                 continue;
+            }
         }
+        kv = _mm512_add_epi32(kv, step);
         ns += (uint64_t)__builtin_popcount((unsigned)act);
         __m512i off = _mm512_add_epi32(_mm512_add_epi32(_mm512_mullo_epi32(ii[0], osx),
                                                         _mm512_mullo_epi32(ii[1], osy)),
@@ -597,6 +649,17 @@ __attribute__((target("avx512f"))) static uint64_t march16(const struct ray *r,
 }
 #endif
 
+/* The ray o + k * step * d in voxel coordinates: one formula for every
+ * brick and both loops, so all bricks see the same samples. */
+static inline void voxel_ray(const struct trex_volume *v, const double vinv[3], double step,
+                             const double o[3], const double d[3], double ov[3], double sv[3])
+{
+    for (int a = 0; a < 3; a++) {
+        ov[a] = (o[a] - v->origin[a]) * vinv[a];
+        sv[a] = step * d[a] * vinv[a];
+    }
+}
+
 uint64_t trex_render_brick(const struct trex_render_params *p, const struct trex_brick_data *b,
                            const int32_t fp[4], float *out)
 {
@@ -609,7 +672,9 @@ uint64_t trex_render_brick(const struct trex_render_params *p, const struct trex
                     .ks = p->ks, .shin = p->shininess, .empty = b->empty,
                     .ghost = b->ghost};
     memcpy(r.ncell, b->ncell, sizeof r.ncell);
+    double vinv[3];
     for (int a = 0; a < 3; a++) {
+        vinv[a] = 1 / v->spacing[a];
         r.base[a] = (double)b->lo[a] - b->ghost;
         r.smax[a] = b->sdims[a] - 1.000001;
         r.gscale[a] = (float)(1 / v->spacing[a]);
@@ -627,21 +692,25 @@ uint64_t trex_render_brick(const struct trex_render_params *p, const struct trex
                b->stride[2] * b->sdims[2] < (1u << 30);
     int lanes = simd && p->no_simd != 2 && __builtin_cpu_supports("avx512f") ? 16 : 8;
     if (simd) {
-        for (int32_t y = fp[1]; y < fp[3]; y++)
-            for (int32_t x0 = fp[0]; x0 < fp[2]; x0 += lanes) {
+        /* a packet is a tile of 4 x (lanes / 4) pixels: neighbouring rays
+         * cross the same macro-cells, so the lanes stay busy together */
+        const int tw = 4, th = lanes / 4;
+        for (int32_t y0 = fp[1]; y0 < fp[3]; y0 += th)
+            for (int32_t x0 = fp[0]; x0 < fp[2]; x0 += tw) {
                 struct packet pk;
                 float *outp[PACKET_MAX];
                 int64_t k0s[PACKET_MAX], k1s[PACKET_MAX];
                 int any = 0;
                 int64_t kmin = INT64_MAX;
                 for (int l = 0; l < PACKET_MAX; l++) {
-                    int32_t x = x0 + l;
+                    int32_t x = x0 + l % tw, y = y0 + l / tw;
                     outp[l] = NULL;
                     k0s[l] = 1, k1s[l] = 0; /* empty */
                     pk.ert[l] = p->ert;
+                    pk.jinv[l] = 0;
                     for (int a = 0; a < 3; a++)
                         pk.ov[a][l] = pk.sv[a][l] = 0;
-                    if (l >= lanes || x >= fp[2])
+                    if (l >= lanes || x >= fp[2] || y >= fp[3])
                         continue;
                     float *acc = out + 4 * ((size_t)(y - fp[1]) * fw + (uint32_t)(x - fp[0]));
                     acc[0] = acc[1] = acc[2] = acc[3] = 0;
@@ -653,16 +722,17 @@ uint64_t trex_render_brick(const struct trex_render_params *p, const struct trex
                     }
                     double o[3], d[3], ovl[3], svl[3];
                     trex_camera_ray(c, x, y, o, d);
-                    for (int a = 0; a < 3; a++) {
-                        ovl[a] = (o[a] - v->origin[a]) / v->spacing[a];
-                        svl[a] = p->step * d[a] / v->spacing[a];
-                    }
+                    voxel_ray(v, vinv, p->step, o, d, ovl, svl);
                     if (!sample_range(ovl, svl, blo, bhi, &k0s[l], &k1s[l]))
                         continue;
+                    double m = 0;
                     for (int a = 0; a < 3; a++) {
                         pk.ov[a][l] = ovl[a];
                         pk.sv[a][l] = svl[a];
+                        m = fabs(svl[a]) > m ? fabs(svl[a]) : m;
                     }
+                    /* a jump of n samples moves at most n * m voxels per axis */
+                    pk.jinv[l] = m > 0 ? (float)(1 / m) : 0;
                     outp[l] = acc;
                     any = 1;
                     kmin = k0s[l] < kmin ? k0s[l] : kmin;
@@ -709,11 +779,9 @@ uint64_t trex_render_brick(const struct trex_render_params *p, const struct trex
             }
             double o[3], d[3];
             trex_camera_ray(c, x, y, o, d);
-            for (int a = 0; a < 3; a++) {
-                r.ov[a] = (o[a] - v->origin[a]) / v->spacing[a];
-                r.sv[a] = p->step * d[a] / v->spacing[a];
+            voxel_ray(v, vinv, p->step, o, d, r.ov, r.sv);
+            for (int a = 0; a < 3; a++)
                 r.dir[a] = (float)d[a];
-            }
             int64_t k0, k1;
             if (!sample_range(r.ov, r.sv, blo, bhi, &k0, &k1))
                 continue;

@@ -81,6 +81,7 @@ struct trex_camera {
     double fwd[3], right[3], upv[3];
     double half_w, half_h; /* image plane half extents at distance 1 (persp)
                               or in world units (ortho) */
+    double du, dv;         /* 2 / width, 2 / height */
 };
 /* Validates (eye != at, up not parallel to the view, fov in (0, 180),
  * sizes >= 1) and derives the frame.  -EINVAL with a message. */
@@ -121,10 +122,13 @@ uint32_t trex_cells_count(const uint32_t sdims[3], uint32_t ghost, uint32_t ncel
  * from: TREX_CELL + 1 per axis), 2 entries per cell. */
 void trex_cells_minmax(const void *data, const uint32_t sdims[3], uint32_t ghost, uint32_t vbytes,
                        uint16_t *minmax);
-/* empty[c] = the cell's range is transparent under the table (or the
- * pre-integration tables when pre != NULL). */
-void trex_cells_classify(const uint16_t *minmax, uint32_t n, const struct trex_tf_table *t,
-                         const struct trex_preint *pre, uint8_t *empty);
+/* empty[c] = 0 when the cell's range is visible under the table (or the
+ * pre-integration tables when pre != NULL); else the Chebyshev distance,
+ * in cells, to the nearest visible cell of the brick (1 for a neighbour;
+ * 255 when there is none or it is farther). */
+void trex_cells_classify(const uint16_t *minmax, const uint32_t ncell[3],
+                         const struct trex_tf_table *t, const struct trex_preint *pre,
+                         uint8_t *empty);
 
 /* The part of the volume a brick integrates, in voxel coordinates:
  * [lo, hi), except that the last brick on an axis ends at dims - 1 (the

@@ -558,6 +558,109 @@ static void spike(void)
     free(tf);
 }
 
+/* Empty-space skipping: the cells' Chebyshev distances against brute
+ * force, and on a sparse shell in one brick of 12^3 cells (long jumps
+ * through empty cells) every loop (scalar, AVX2, AVX-512) with and without
+ * skipping gives the same image, and the loops evaluate the same samples. */
+static void skipping(void)
+{
+    uint32_t nc[3] = {7, 5, 9};
+    size_t n = 7 * 5 * 9;
+    uint16_t *mm = malloc(sizeof(uint16_t) * 2 * n);
+    uint8_t *e = malloc(n);
+    struct trex_tf_table tab = {0};
+    tab.n = 256;
+    tab.rgba = calloc(4 * 256, sizeof(float));
+    tab.nonzero = calloc(257, sizeof(uint32_t));
+    REQUIRE(mm && e && tab.rgba && tab.nonzero, "out of memory");
+    for (int i = 0; i < 256; i++) {
+        tab.rgba[4 * i + 3] = i >= 200 ? 0.5f : 0; /* codes >= 200 are visible */
+        tab.nonzero[i + 1] = tab.nonzero[i] + (i >= 200);
+    }
+    for (int trial = 0; trial < 4; trial++) {
+        unsigned seed = 12345u + (unsigned)trial;
+        for (size_t i = 0; i < n; i++) {
+            seed = seed * 1103515245u + 12345u;
+            int vis = trial == 3 ? 0 : ((seed >> 16) % 97) < (unsigned)(trial * 3 + 1);
+            mm[2 * i] = vis ? 150 : 0;
+            mm[2 * i + 1] = vis ? 210 : 100;
+        }
+        trex_cells_classify(mm, nc, &tab, NULL, e);
+        int bad = 0;
+        for (int z = 0; z < 9; z++)
+            for (int y = 0; y < 5; y++)
+                for (int x = 0; x < 7; x++) {
+                    int best = 255;
+                    for (int qz = 0; qz < 9; qz++)
+                        for (int qy = 0; qy < 5; qy++)
+                            for (int qx = 0; qx < 7; qx++) {
+                                size_t q = ((size_t)qz * 5 + qy) * 7 + qx;
+                                if (mm[2 * q + 1] < 200)
+                                    continue;
+                                int d = abs(qx - x);
+                                d = abs(qy - y) > d ? abs(qy - y) : d;
+                                d = abs(qz - z) > d ? abs(qz - z) : d;
+                                best = d < best ? d : best;
+                            }
+                    bad += e[((size_t)z * 5 + y) * 7 + x] != best;
+                }
+        CHECK(!bad, "trial %d: %d cells with a wrong distance to the nearest visible cell", trial,
+              bad);
+    }
+    free(tab.rgba);
+    free(tab.nonzero);
+    free(mm);
+    free(e);
+
+    REQUIRE(t_run("%s gen shell -o %s/shell97 --dims 97 --steps 1 --brick 128", trex, dir) == 0,
+            "%s", t_last_err);
+    char *tf = t_fmt("%s/skip.tf", dir);
+    write_tf(tf, "color 0 1 0.5 0.2\nopacity 0 0\nopacity 0.9 0\nopacity 1 0.3\n");
+    static const struct {
+        const char *what;
+        double eye[3], at[3];
+    } views[] = {
+        {"outside", {150, -90, 120}, {48, 48, 48}},
+        {"inside the empty centre", {50, 47, 45}, {0, 20, 96}},
+        {"inside the empty corner", {3, 4, 2}, {96, 90, 80}},
+    };
+    for (size_t v = 0; v < sizeof views / sizeof views[0]; v++) {
+        struct scene_opts o;
+        scene_opts_init(&o);
+        o.width = 61, o.height = 47;
+        o.have_eye = o.have_at = 1;
+        memcpy(o.eye, views[v].eye, sizeof o.eye);
+        memcpy(o.at, views[v].at, sizeof o.at);
+        o.tf_path = tf;
+        o.step = 0.3;
+        size_t np = (size_t)o.width * o.height * 4;
+        o.no_skip = 1;
+        struct scene_stats all, st[3];
+        float *ref = render("shell97", &o, 0, &all);
+        o.no_skip = 0;
+        double sum = 0;
+        for (size_t i = 0; i < np; i++)
+            sum += ref[i];
+        CHECK(sum > 1, "%s: the view shows nothing", views[v].what);
+        for (int simd = 0; simd < 3; simd++) {
+            o.no_simd = simd; /* 0: the best the CPU has, 1: scalar, 2: AVX2 */
+            float *img = render("shell97", &o, 0, &st[simd]);
+            CHECK(!memcmp(img, ref, np * sizeof(float)),
+                  "%s, loop %d: skipping changes the image (%g)", views[v].what, simd,
+                  max_diff(img, ref, np));
+            free(img);
+        }
+        CHECK(st[0].samples == st[1].samples && st[2].samples == st[1].samples,
+              "%s: the loops evaluate different samples (%llu, %llu scalar, %llu AVX2)",
+              views[v].what, (unsigned long long)st[0].samples, (unsigned long long)st[1].samples,
+              (unsigned long long)st[2].samples);
+        CHECK(st[1].samples * 2 < all.samples, "%s: skipping saved under half (%llu of %llu)",
+              views[v].what, (unsigned long long)st[1].samples, (unsigned long long)all.samples);
+        free(ref);
+    }
+    free(tf);
+}
+
 int main(int argc, char **argv)
 {
     REQUIRE(argc == 2, "usage: test_render TREX");
@@ -568,6 +671,7 @@ int main(int argc, char **argv)
     visibility();
     closed_forms();
     seams();
+    skipping();
     extremes();
     spike();
     t_cleanup();

@@ -315,7 +315,7 @@ static int classify_cells(void *p, size_t i, unsigned worker)
         return 0;
     if (!sc->empty[b] && !(sc->empty[b] = calloc(sc->ncells + 4, 1)))
         return -ENOMEM;
-    trex_cells_classify(sc->cellmm[b], sc->ncells, &sc->table, sc->rp.preint, sc->empty[b]);
+    trex_cells_classify(sc->cellmm[b], sc->ncell, &sc->table, sc->rp.preint, sc->empty[b]);
     sc->empty_gen[b] = sc->class_gen;
     return 0;
 }
