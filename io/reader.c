@@ -24,12 +24,14 @@
 #include <stdio.h>
 #include <string.h>
 #include <sys/resource.h>
+#include <time.h>
 #include <xxhash.h>
 
 enum { B_IDLE, B_PENDING, B_INFLIGHT, B_READY, B_ERROR };
 
 struct rslot {
     int64_t step;            /* -1: free */
+    uint64_t key;            /* the step, or its position in a list schedule */
     uint64_t seq;            /* order given out */
     uint32_t gen;
     int done;                /* consumer finished, or dropped by a seek */
@@ -48,6 +50,7 @@ struct payload {
     int err;
     uint64_t file_off;
     unsigned char *mem;
+    double t_take;           /* when it was taken (seconds, CLOCK_MONOTONIC) */
 };
 
 struct req {
@@ -75,7 +78,29 @@ struct stripe {
     struct payload *pl;
     struct req *rq;
     struct trex_io_cqe *cq;
+    /* time accounting (under mu): seconds busy / starved / blocked, the
+     * current state and since when */
+    double acc[3], mark;
+    int state;
 };
+
+enum { T_BUSY, T_STARVED, T_BLOCKED };
+
+static double now_s(void)
+{
+    struct timespec ts;
+    clock_gettime(CLOCK_MONOTONIC, &ts);
+    return (double)ts.tv_sec + ts.tv_nsec * 1e-9;
+}
+
+/* Switch the stripe's state (under mu). */
+static void set_state(struct stripe *sp, int state)
+{
+    double t = now_s();
+    sp->acc[sp->state] += t - sp->mark;
+    sp->mark = t;
+    sp->state = state;
+}
 
 struct trex_reader {
     struct trex_store *s;
@@ -87,10 +112,14 @@ struct trex_reader {
     struct rslot *slot;
     uint8_t *mask;           /* scratch for needed() */
     uint64_t seqctr;
-    /* schedule */
+    /* schedule: a range (dir, loop, lo, hi; keys are steps) or a list
+     * (keys are positions in it) */
     int planned, end;
-    uint32_t cursor, lo, hi;
+    uint64_t cursor;
+    uint32_t lo, hi;
     int dir, loop;
+    uint32_t *list;
+    uint64_t nlist;
     int stop;
     struct stripe *st;
     enum trex_engine engine;
@@ -142,8 +171,17 @@ static void add_note(struct trex_reader *r, const char *fmt, ...)
 
 /* ---- the schedule (under mu) ------------------------------------------ */
 
-static int plan_next(const struct trex_reader *r, uint32_t t, uint32_t *out)
+static uint32_t key_step(const struct trex_reader *r, uint64_t key)
 {
+    return r->list ? r->list[key] : (uint32_t)key;
+}
+
+static int plan_next(const struct trex_reader *r, uint64_t t, uint64_t *out)
+{
+    if (r->list) {
+        *out = t + 1;
+        return t + 1 < r->nlist;
+    }
     if (r->dir > 0) {
         if (t < r->hi) {
             *out = t + 1;
@@ -159,10 +197,10 @@ static int plan_next(const struct trex_reader *r, uint32_t t, uint32_t *out)
     return 1;
 }
 
-static struct rslot *slot_of(struct trex_reader *r, uint32_t step)
+static struct rslot *slot_of(struct trex_reader *r, uint64_t key)
 {
     for (uint32_t k = 0; k < r->nslots; k++)
-        if (r->slot[k].step == (int64_t)step)
+        if (r->slot[k].step >= 0 && r->slot[k].key == key)
             return &r->slot[k];
     return NULL;
 }
@@ -178,8 +216,9 @@ static void assign(struct trex_reader *r)
 {
     const struct trex_geom *g = r->g;
     while (r->planned && !r->end && !r->stop) {
-        uint32_t t = r->cursor;
-        if (slot_of(r, t))
+        uint64_t key = r->cursor;
+        uint32_t t = key_step(r, key);
+        if (slot_of(r, key))
             break; /* still held from the previous lap */
         struct rslot *sl = NULL;
         for (uint32_t k = 0; k < r->nslots && !sl; k++)
@@ -188,6 +227,7 @@ static void assign(struct trex_reader *r)
         if (!sl)
             break;
         sl->step = t;
+        sl->key = key;
         sl->seq = ++r->seqctr;
         sl->gen++;
         sl->done = 0;
@@ -209,7 +249,7 @@ static void assign(struct trex_reader *r)
             held += r->slot[k].step >= 0;
         if (held > r->stats.max_steps_held)
             r->stats.max_steps_held = held;
-        if (!plan_next(r, t, &r->cursor))
+        if (!plan_next(r, key, &r->cursor))
             r->end = 1;
     }
     pthread_cond_broadcast(&r->cv);
@@ -235,6 +275,13 @@ int trex_reader_schedule(struct trex_reader *r, uint32_t first, int dir, int loo
     if (lo > hi || hi >= r->steps || first < lo || first > hi || (dir != 1 && dir != -1))
         return -EINVAL;
     pthread_mutex_lock(&r->mu);
+    if (r->list) {
+        /* keys were list positions: nothing carries over */
+        for (uint32_t k = 0; k < r->nslots; k++)
+            drop(r, &r->slot[k]);
+        free(r->list);
+        r->list = NULL;
+    }
     r->planned = 1;
     r->end = 0;
     r->dir = dir;
@@ -243,7 +290,7 @@ int trex_reader_schedule(struct trex_reader *r, uint32_t first, int dir, int loo
     r->hi = hi;
     /* Keep the slots that hold what comes next, in order. */
     uint8_t keep[256] = {0};
-    uint32_t c = first;
+    uint64_t c = first;
     int more = 1;
     for (uint32_t n = 0; more && n < r->nslots; n++) {
         struct rslot *sl = slot_of(r, c);
@@ -264,16 +311,43 @@ int trex_reader_schedule(struct trex_reader *r, uint32_t first, int dir, int loo
     return 0;
 }
 
+int trex_reader_schedule_list(struct trex_reader *r, const uint32_t *steps, size_t n)
+{
+    if (!n)
+        return -EINVAL;
+    for (size_t i = 0; i < n; i++)
+        if (steps[i] >= r->steps)
+            return -EINVAL;
+    uint32_t *l = malloc(n * sizeof *l);
+    if (!l)
+        return -ENOMEM;
+    memcpy(l, steps, n * sizeof *l);
+    pthread_mutex_lock(&r->mu);
+    for (uint32_t k = 0; k < r->nslots; k++)
+        drop(r, &r->slot[k]);
+    free(r->list);
+    r->list = l;
+    r->nlist = n;
+    r->planned = 1;
+    r->end = 0;
+    r->cursor = 0;
+    assign(r);
+    pthread_mutex_unlock(&r->mu);
+    return 0;
+}
+
 /* ---- consumer ---------------------------------------------------------- */
 
-/* Will `step` be given a slot later in the schedule? (under mu) */
-static int coming(const struct trex_reader *r, uint32_t step)
+/* Will `key` be given a slot later in the schedule? (under mu) */
+static int coming(const struct trex_reader *r, uint64_t key)
 {
     if (!r->planned || r->end)
         return 0;
-    uint32_t c = r->cursor;
+    if (r->list)
+        return key >= r->cursor && key < r->nlist;
+    uint64_t c = r->cursor;
     for (uint32_t n = 0; n < r->steps; n++) {
-        if (c == step)
+        if (c == key)
             return 1;
         if (!plan_next(r, c, &c) || c == r->cursor)
             return 0;
@@ -281,16 +355,15 @@ static int coming(const struct trex_reader *r, uint32_t step)
     return 0;
 }
 
-int trex_reader_acquire(struct trex_reader *r, uint32_t step, uint32_t brick, int flags,
-                        struct trex_brick_view *v, struct trex_err *e)
+static int acquire_key(struct trex_reader *r, uint64_t key, uint32_t brick, int flags,
+                       struct trex_brick_view *v, struct trex_err *e)
 {
     const struct trex_geom *g = r->g;
-    if (step >= r->steps || brick >= g->nbricks)
-        return trex_err_set(e, -ERANGE, "step %u brick %u out of range", step, brick);
     pthread_mutex_lock(&r->mu);
     int rc;
     for (;;) {
-        struct rslot *sl = slot_of(r, step);
+        struct rslot *sl = slot_of(r, key);
+        uint32_t step = sl ? (uint32_t)sl->step : 0;
         if (sl && !sl->done) {
             uint8_t st = sl->state[brick];
             if (st == B_READY) {
@@ -310,6 +383,7 @@ int trex_reader_acquire(struct trex_reader *r, uint32_t step, uint32_t brick, in
                 v->brick = brick;
                 trex_geom_brick_box(g, brick, v->lo, v->hi);
                 v->slot_ = k;
+                v->key_ = key;
                 rc = 0;
                 break;
             }
@@ -325,8 +399,13 @@ int trex_reader_acquire(struct trex_reader *r, uint32_t step, uint32_t brick, in
                                                   : strerror(-err));
                 break;
             }
-        } else if (!coming(r, step) || r->stop) {
-            rc = trex_err_set(e, -ENOENT, "step %u is not coming in the schedule", step);
+        } else if (!coming(r, key) || r->stop) {
+            if (r->list)
+                rc = trex_err_set(e, -ENOENT, "position %llu is not coming in the schedule",
+                                  (unsigned long long)key);
+            else
+                rc = trex_err_set(e, -ENOENT, "step %u is not coming in the schedule",
+                                  (uint32_t)key);
             break;
         }
         if (flags & TREX_NONBLOCK) {
@@ -339,11 +418,30 @@ int trex_reader_acquire(struct trex_reader *r, uint32_t step, uint32_t brick, in
     return rc;
 }
 
+int trex_reader_acquire(struct trex_reader *r, uint32_t step, uint32_t brick, int flags,
+                        struct trex_brick_view *v, struct trex_err *e)
+{
+    if (step >= r->steps || brick >= r->g->nbricks)
+        return trex_err_set(e, -ERANGE, "step %u brick %u out of range", step, brick);
+    if (r->list)
+        return trex_err_set(e, -EINVAL, "a list schedule: acquire by position");
+    return acquire_key(r, step, brick, flags, v, e);
+}
+
+int trex_reader_acquire_at(struct trex_reader *r, uint64_t pos, uint32_t brick, int flags,
+                           struct trex_brick_view *v, struct trex_err *e)
+{
+    if (!r->list || pos >= r->nlist || brick >= r->g->nbricks)
+        return trex_err_set(e, -ERANGE, "position %llu brick %u out of range",
+                            (unsigned long long)pos, brick);
+    return acquire_key(r, pos, brick, flags, v, e);
+}
+
 void trex_reader_release(struct trex_reader *r, const struct trex_brick_view *v)
 {
     pthread_mutex_lock(&r->mu);
     struct rslot *sl = &r->slot[v->slot_];
-    if (sl->refs && sl->step == (int64_t)v->step) {
+    if (sl->refs && sl->step == (int64_t)v->step && sl->key == v->key_) {
         sl->refs--;
         try_free(sl);
         assign(r);
@@ -351,10 +449,10 @@ void trex_reader_release(struct trex_reader *r, const struct trex_brick_view *v)
     pthread_mutex_unlock(&r->mu);
 }
 
-void trex_reader_step_done(struct trex_reader *r, uint32_t step)
+static void done_key(struct trex_reader *r, uint64_t key)
 {
     pthread_mutex_lock(&r->mu);
-    struct rslot *sl = slot_of(r, step);
+    struct rslot *sl = slot_of(r, key);
     if (sl && !sl->done) {
         sl->done = 1;
         for (uint32_t b = 0; b < r->g->nbricks; b++)
@@ -364,6 +462,36 @@ void trex_reader_step_done(struct trex_reader *r, uint32_t step)
         assign(r);
     }
     pthread_mutex_unlock(&r->mu);
+}
+
+void trex_reader_step_done(struct trex_reader *r, uint32_t step)
+{
+    if (!r->list)
+        done_key(r, step);
+}
+
+void trex_reader_pos_done(struct trex_reader *r, uint64_t pos)
+{
+    if (r->list)
+        done_key(r, pos);
+}
+
+unsigned trex_reader_threads(const struct trex_reader *r) { return r->nstripes; }
+
+void trex_reader_thread_times(struct trex_reader *r, unsigned i, struct trex_reader_times *t)
+{
+    memset(t, 0, sizeof *t);
+    if (i >= r->nstripes)
+        return;
+    pthread_mutex_lock(&r->mu);
+    struct stripe *sp = &r->st[i];
+    double acc[3] = {sp->acc[0], sp->acc[1], sp->acc[2]};
+    if (sp->mark > 0)
+        acc[sp->state] += now_s() - sp->mark;
+    pthread_mutex_unlock(&r->mu);
+    t->busy = acc[T_BUSY];
+    t->starved = acc[T_STARVED];
+    t->blocked = acc[T_BLOCKED];
 }
 
 void trex_reader_stats(struct trex_reader *r, struct trex_reader_stats *st)
@@ -431,6 +559,8 @@ static void finish_payload(struct trex_reader *r, struct stripe *sp, struct payl
         XXH3_64bits(p->mem, g->payload_bytes) !=
             trex_store_rec(r->s, (uint32_t)step, p->brick)->checksum)
         err = -EBADMSG;
+    if (current && r->o.on_read)
+        r->o.on_read(r->o.on_read_ctx, sp->idx, (uint32_t)step, p->brick, p->t_take, now_s(), err);
     pthread_mutex_lock(&r->mu);
     if (sl->gen == p->gen && !sl->done) {
         sl->state[p->brick] = err ? B_ERROR : B_READY;
@@ -466,6 +596,8 @@ static void *stripe_thread(void *arg)
     uint64_t part_max = r->o.request_bytes;
     struct trex_io_req batch[64];
     pthread_mutex_lock(&r->mu);
+    sp->mark = now_s();
+    sp->state = T_BUSY;
     for (;;) {
         /* 1. new payloads */
         for (unsigned i = 0; i < sp->npl && !r->stop; i++) {
@@ -481,7 +613,8 @@ static void *stripe_thread(void *arg)
                                   .total = total, .part = part,
                                   .file_off = trex_store_payload_offset(r->s, (uint32_t)sl->step),
                                   .mem = sp->mem + ((size_t)(b / r->nstripes) * r->nslots + k) *
-                                                       g->slot_bytes};
+                                                       g->slot_bytes,
+                                  .t_take = now_s()};
         }
         /* 2. payloads of dropped slots: issue nothing more, cancel what flies */
         int any = 0;
@@ -505,7 +638,11 @@ static void *stripe_thread(void *arg)
         if (!sp->inflight && !any) {
             if (r->stop)
                 break;
+            /* nothing to read: the ring is full (the consumer holds every
+             * slot: blocked) or the schedule has nothing more (starved) */
+            set_state(sp, r->planned && !r->end ? T_BLOCKED : T_STARVED);
             pthread_cond_wait(&r->cv, &r->mu);
+            set_state(sp, T_BUSY);
             continue;
         }
         pthread_mutex_unlock(&r->mu);
@@ -709,6 +846,7 @@ void trex_reader_destroy(struct trex_reader *r)
     }
     free(r->slot);
     free(r->mask);
+    free(r->list);
     free(r);
 }
 

@@ -314,6 +314,12 @@ struct trex_reader_opts {
     void (*needed)(void *ctx, uint32_t step, uint8_t *mask);
     void *needed_ctx;
     const struct trex_io_ops *engine_ops; /* tests: use this engine only */
+    /* Called by stripe thread `stripe` when a brick has arrived (err 0) or
+     * failed, with the CLOCK_MONOTONIC seconds it was taken and finished:
+     * for traces.  NULL: none. */
+    void (*on_read)(void *ctx, unsigned stripe, uint32_t step, uint32_t brick, double t0,
+                    double t1, int err);
+    void *on_read_ctx;
 };
 
 /* A read-only view of one stored brick at one step. */
@@ -325,6 +331,7 @@ struct trex_brick_view {
     uint32_t step, brick;
     uint32_t lo[3], hi[3];     /* interior voxel box in the volume */
     uint32_t slot_;            /* private */
+    uint64_t key_;             /* private */
 };
 
 struct trex_reader;
@@ -345,6 +352,11 @@ int trex_reader_fixed(const struct trex_reader *r);
  * others are dropped and their in-flight reads cancelled (a seek). */
 int trex_reader_schedule(struct trex_reader *r, uint32_t first, int dir, int loop,
                          uint32_t lo, uint32_t hi);
+/* Playback order as an explicit list of steps (a step may come more than
+ * once; each occurrence is read into its own slot, in order).  Replaces
+ * any earlier schedule and drops what the ring holds.  Consumers then use
+ * the positions in the list: trex_reader_acquire_at / trex_reader_pos_done. */
+int trex_reader_schedule_list(struct trex_reader *r, const uint32_t *steps, size_t n);
 #define TREX_NONBLOCK 1
 /* A view of (step, brick).  Blocks until it is read unless TREX_NONBLOCK
  * (then -EAGAIN).  -ENOENT: the step is not coming in the schedule;
@@ -356,6 +368,10 @@ void trex_reader_release(struct trex_reader *r, const struct trex_brick_view *v)
 /* The consumer is finished with `step`: its slot is reused once every
  * view of it is released. */
 void trex_reader_step_done(struct trex_reader *r, uint32_t step);
+/* The same for a list schedule, by position in the list. */
+int trex_reader_acquire_at(struct trex_reader *r, uint64_t pos, uint32_t brick, int flags,
+                           struct trex_brick_view *v, struct trex_err *e);
+void trex_reader_pos_done(struct trex_reader *r, uint64_t pos);
 
 struct trex_reader_stats {
     uint64_t bytes;            /* payload bytes read */
@@ -364,6 +380,14 @@ struct trex_reader_stats {
     unsigned max_steps_held;   /* most ring slots ever holding a step */
 };
 void trex_reader_stats(struct trex_reader *r, struct trex_reader_stats *st);
+/* Per reader thread (one per stripe), seconds since it started: busy
+ * (reading or verifying), starved (the schedule has nothing more for it)
+ * and blocked (every ring slot is held by the consumer). */
+struct trex_reader_times {
+    double busy, starved, blocked;
+};
+unsigned trex_reader_threads(const struct trex_reader *r);
+void trex_reader_thread_times(struct trex_reader *r, unsigned i, struct trex_reader_times *t);
 
 /* ---- sources: the input of a conversion --------------------------- */
 /* Describes raw input files (all alike); NULL selects NRRD. */

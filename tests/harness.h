@@ -13,6 +13,7 @@
 #include <string.h>
 #include <sys/stat.h>
 #include <sys/wait.h>
+#include <time.h>
 #include <unistd.h>
 
 #define SKIP_CODE 77
@@ -38,6 +39,14 @@ static int t_failures;
             exit(1);                                                               \
         }                                                                          \
     } while (0)
+
+/* CLOCK_MONOTONIC seconds */
+static inline double t_now(void)
+{
+    struct timespec ts;
+    clock_gettime(CLOCK_MONOTONIC, &ts);
+    return (double)ts.tv_sec + ts.tv_nsec * 1e-9;
+}
 
 static inline int t_done(void)
 {

@@ -240,6 +240,53 @@ static void order(struct trex_store *s)
     trex_reader_destroy(r);
 }
 
+/* A list schedule: steps in any order, repeated; each occurrence by its
+ * position; the ring still holds at most K+1 steps; the threads' times
+ * add up to their lifetime. */
+static void list_order(struct trex_store *s)
+{
+    const struct trex_geom *g = trex_store_geom(s);
+    struct trex_reader *r;
+    struct trex_err e;
+    double t_start = t_now();
+    REQUIRE(trex_reader_create(s, NULL, &r, &e) == 0, "%s", e.msg);
+    static const uint32_t list[] = {4, 1, 1, 5, 0, 4, 2, 2, 2, 3};
+    size_t n = sizeof list / sizeof list[0];
+    REQUIRE(trex_reader_schedule_list(r, list, n) == 0, "schedule_list");
+    struct trex_brick_view v;
+    CHECK(trex_reader_acquire(r, 4, 0, 0, &v, &e) == -EINVAL, "acquire by step in a list");
+    for (size_t i = 0; i < n; i++) {
+        for (uint32_t b = 0; b < g->nbricks; b++) {
+            int rc = trex_reader_acquire_at(r, i, b, 0, &v, &e);
+            CHECK(rc == 0, "position %zu brick %u: %s", i, b, e.msg);
+            if (rc)
+                continue;
+            CHECK(v.step == list[i] && v.brick == b, "position %zu: step %u, want %u", i, v.step,
+                  list[i]);
+            CHECK(XXH3_64bits(v.data, g->payload_bytes) == trex_store_rec(s, list[i], b)->checksum,
+                  "position %zu brick %u: wrong bytes", i, b);
+            trex_reader_release(r, &v);
+        }
+        trex_reader_pos_done(r, i);
+    }
+    CHECK(trex_reader_acquire_at(r, 0, 0, TREX_NONBLOCK, &v, &e) == -ENOENT, "position 0 again");
+    struct trex_reader_stats st;
+    trex_reader_stats(r, &st);
+    CHECK(st.max_steps_held <= 3, "ring held %u steps", st.max_steps_held);
+    CHECK(st.bytes == (uint64_t)n * g->nbricks * g->payload_bytes, "bytes %llu",
+          (unsigned long long)st.bytes);
+    double life = t_now() - t_start;
+    for (unsigned i = 0; i < trex_reader_threads(r); i++) {
+        struct trex_reader_times tt;
+        trex_reader_thread_times(r, i, &tt);
+        double sum = tt.busy + tt.starved + tt.blocked;
+        CHECK(sum <= life + 0.01 && sum >= 0 && tt.busy > 0 && tt.starved > 0,
+              "thread %u: busy %g + starved %g + blocked %g vs lifetime %g", i, tt.busy,
+              tt.starved, tt.blocked, life);
+    }
+    trex_reader_destroy(r);
+}
+
 int main(int argc, char **argv)
 {
     REQUIRE(argc == 2, "usage: test_reader TREX");
@@ -261,6 +308,7 @@ int main(int argc, char **argv)
         }
     needed_only(s);
     order(s);
+    list_order(s);
     stress(s, 1);
     stress(s, 2);
     trex_store_close(s);
