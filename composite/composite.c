@@ -93,6 +93,31 @@ struct band {
     uint32_t y0, y1;
 };
 
+static void composite_band(const struct band *b);
+
+void trex_composite_rows(struct trex_frame *f, const struct trex_tile *tiles,
+                         const uint32_t *order, size_t n, uint32_t y0, uint32_t y1)
+{
+    struct band b = {.f = f, .tiles = tiles, .order = order, .n = n, .y0 = y0, .y1 = y1};
+    composite_band(&b);
+}
+
+void trex_tile_accumulate_alpha(const struct trex_tile *t, float *alpha, size_t stride,
+                                int32_t y0, int32_t y1)
+{
+    if (!t->rgba)
+        return;
+    y0 = y0 > t->y0 ? y0 : t->y0;
+    y1 = y1 < t->y1 ? y1 : t->y1;
+    uint32_t tw = (uint32_t)(t->x1 - t->x0);
+    for (int32_t y = y0; y < y1; y++)
+        for (int32_t x = t->x0; x < t->x1; x++) {
+            float *A = &alpha[(size_t)y * stride + (uint32_t)x];
+            float a = t->rgba[4 * ((size_t)(y - t->y0) * tw + (uint32_t)(x - t->x0)) + 3];
+            *A = *A + (1 - *A) * a;
+        }
+}
+
 static void composite_band(const struct band *b)
 {
     uint32_t W = b->f->width;
@@ -147,9 +172,15 @@ int trex_composite(struct trex_frame *f, const struct trex_tile *tiles, const ui
 
 void trex_frame_to_rgb(const struct trex_frame *f, const float bg[3], int depth16, void *out)
 {
-    size_t n = (size_t)f->width * f->height;
+    trex_frame_rows_to_rgb(f, bg, depth16, 0, f->height, out);
+}
+
+void trex_frame_rows_to_rgb(const struct trex_frame *f, const float bg[3], int depth16,
+                            uint32_t y0, uint32_t y1, void *out)
+{
+    size_t n = (size_t)f->width * (y1 < f->height ? y1 : f->height);
     float scale = depth16 ? 65535.0f : 255.0f;
-    for (size_t i = 0; i < n; i++) {
+    for (size_t i = (size_t)f->width * y0; i < n; i++) {
         const float *p = f->rgba + 4 * i;
         for (int c = 0; c < 3; c++) {
             float v = p[c] + (1 - p[3]) * bg[c];

@@ -60,6 +60,18 @@ int trex_composite(struct trex_frame *f, const struct trex_tile *tiles, const ui
  * depth16) RGB with rounding to nearest: out holds width * height * 3
  * samples of 1 or 2 bytes (16-bit in host order). */
 void trex_frame_to_rgb(const struct trex_frame *f, const float bg[3], int depth16, void *out);
+/* The same for rows [y0, y1) only; out is the whole image's buffer. */
+void trex_frame_rows_to_rgb(const struct trex_frame *f, const float bg[3], int depth16,
+                            uint32_t y0, uint32_t y1, void *out);
+/* trex_composite's work on the rows [y0, y1) only, in the caller: for
+ * compositor threads that own a band. */
+void trex_composite_rows(struct trex_frame *f, const struct trex_tile *tiles,
+                         const uint32_t *order, size_t n, uint32_t y0, uint32_t y1);
+/* Occlusion: alpha (frame pixels, row stride `stride`) := alpha OVER the
+ * tile's opacity, on the rows [y0, y1) of the tile (a tile in front of
+ * what alpha holds).  Rows of different calls may run in parallel. */
+void trex_tile_accumulate_alpha(const struct trex_tile *t, float *alpha, size_t stride,
+                                int32_t y0, int32_t y1);
 
 #ifdef __cplusplus
 }

@@ -64,6 +64,15 @@ int trex_brick_footprint(const struct trex_render_params *p, const uint32_t lo[3
     return fp[2] > fp[0] && fp[3] > fp[1];
 }
 
+int trex_brick_classify(const struct trex_render_params *p, uint32_t qmin, uint32_t qmax,
+                        const uint32_t lo[3], const uint32_t hi[3], int32_t fp[4])
+{
+    if (p->preint ? !trex_preint_visible(p->preint, qmin, qmax)
+                  : !trex_tf_table_visible(p->tf, qmin, qmax))
+        return TREX_BRICK_TRANSPARENT;
+    return trex_brick_footprint(p, lo, hi, fp) ? TREX_BRICK_VISIBLE : TREX_BRICK_OFFSCREEN;
+}
+
 static inline int inside(const double p[3], const double lo[3], const double hi[3])
 {
     for (int a = 0; a < 3; a++)

@@ -183,6 +183,13 @@ struct trex_render_params {
  * to the image; returns 0 if empty. */
 int trex_brick_footprint(const struct trex_render_params *p, const uint32_t lo[3],
                          const uint32_t hi[3], int32_t fp[4]);
+/* What a frame needs of a brick whose codes span [qmin, qmax]: nothing
+ * when the transfer function (p->tf, or p->preint when set) makes that
+ * range transparent or the brick is off-screen; else its footprint fp. */
+enum { TREX_BRICK_VISIBLE, TREX_BRICK_TRANSPARENT, TREX_BRICK_OFFSCREEN };
+int trex_brick_classify(const struct trex_render_params *p, uint32_t qmin, uint32_t qmax,
+                        const uint32_t lo[3], const uint32_t hi[3], int32_t fp[4]);
+
 /* Ray cast one brick into `out`, premultiplied float RGBA, one row after
  * another for the footprint fp (w = x1 - x0 pixels per row).  Returns the
  * number of samples evaluated (samples in skipped empty cells and after

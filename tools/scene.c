@@ -402,10 +402,10 @@ int scene_render(struct scene *sc, uint32_t t, struct scene_stats *st, char *msg
             qlo = (uint32_t)lrint(qlo * 255.0 / sc->m->map.qmax);
             qhi = (uint32_t)lrint(qhi * 255.0 / sc->m->map.qmax);
         }
-        if (sc->rp.preint ? !trex_preint_visible(&sc->preint, qlo, qhi)
-                          : !trex_tf_table_visible(&sc->table, qlo, qhi))
+        int vis = trex_brick_classify(&sc->rp, qlo, qhi, lo, hi, j->fp[b]);
+        if (vis == TREX_BRICK_TRANSPARENT)
             st->transparent++;
-        else if (!trex_brick_footprint(&sc->rp, lo, hi, j->fp[b]))
+        else if (vis == TREX_BRICK_OFFSCREEN)
             st->offscreen++;
         else {
             j->todo[b] = 1;
@@ -461,13 +461,7 @@ int scene_render(struct scene *sc, uint32_t t, struct scene_stats *st, char *msg
             j->item0 = j->first_item[b];
             r = par_for(nt, j->items_of[b], render_rows_from, j);
             const struct trex_tile *tl = &sc->tiles[b];
-            uint32_t tw = (uint32_t)(tl->x1 - tl->x0);
-            for (int32_t y = tl->y0; y < tl->y1; y++)
-                for (int32_t x = tl->x0; x < tl->x1; x++) {
-                    float *A = &sc->alpha[(size_t)y * sc->cam.width + (uint32_t)x];
-                    float a = tl->rgba[4 * ((size_t)(y - tl->y0) * tw + (uint32_t)(x - tl->x0)) + 3];
-                    *A = *A + (1 - *A) * a;
-                }
+            trex_tile_accumulate_alpha(tl, sc->alpha, sc->cam.width, tl->y0, tl->y1);
         }
         sc->rp.alpha_in = NULL;
     } else if (r == 0)
