@@ -64,16 +64,22 @@ add_library(trex_composite STATIC composite/composite.c)
 target_include_directories(trex_composite PUBLIC composite)
 target_link_libraries(trex_composite PUBLIC Threads::Threads m)
 
+# ---- pipeline: the four stages ------------------------------------------------
+add_library(trex_pipeline STATIC pipeline/pipeline.c)
+target_include_directories(trex_pipeline PUBLIC pipeline)
+target_link_libraries(trex_pipeline PUBLIC trex_io trex_render trex_composite Threads::Threads m)
+
 find_package(PNG REQUIRED)
 
 # ---- tools: the trex command ---------------------------------------------
 add_library(trex_cli STATIC tools/cli.c tools/store_cli.c tools/fields.c tools/scene.c
   tools/pngout.c)
 target_include_directories(trex_cli PUBLIC tools)
-target_link_libraries(trex_cli PUBLIC trex_io trex_render trex_composite PNG::PNG)
+target_link_libraries(trex_cli PUBLIC trex_io trex_render trex_composite trex_pipeline PNG::PNG)
 
 add_executable(trex tools/trex.c tools/cmd_gen.c tools/cmd_convert.c tools/cmd_info.c
-  tools/cmd_verify.c tools/cmd_export.c tools/cmd_render.c tools/cmd_accuracy.c tools/cmd_iobench.c)
+  tools/cmd_verify.c tools/cmd_export.c tools/cmd_render.c tools/cmd_accuracy.c tools/cmd_iobench.c
+  tools/cmd_play.c)
 target_link_libraries(trex PRIVATE trex_cli)
 
 enable_testing()

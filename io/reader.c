@@ -233,7 +233,10 @@ static void assign(struct trex_reader *r)
         sl->done = 0;
         sl->refs = 0;
         sl->outstanding = 0;
-        if (r->o.needed) {
+        if (r->list && r->o.needed_pos) {
+            memset(r->mask, 0, g->nbricks);
+            r->o.needed_pos(r->o.needed_ctx, key, t, r->mask);
+        } else if (r->o.needed) {
             memset(r->mask, 0, g->nbricks);
             r->o.needed(r->o.needed_ctx, t, r->mask);
         } else {
@@ -362,6 +365,10 @@ static int acquire_key(struct trex_reader *r, uint64_t key, uint32_t brick, int 
     pthread_mutex_lock(&r->mu);
     int rc;
     for (;;) {
+        if (r->stop) {
+            rc = trex_err_set(e, -ECANCELED, "the reader was interrupted");
+            break;
+        }
         struct rslot *sl = slot_of(r, key);
         uint32_t step = sl ? (uint32_t)sl->step : 0;
         if (sl && !sl->done) {
@@ -476,9 +483,18 @@ void trex_reader_pos_done(struct trex_reader *r, uint64_t pos)
         done_key(r, pos);
 }
 
+void trex_reader_interrupt(struct trex_reader *r)
+{
+    pthread_mutex_lock(&r->mu);
+    r->stop = 1;
+    pthread_cond_broadcast(&r->cv);
+    pthread_mutex_unlock(&r->mu);
+}
+
 unsigned trex_reader_threads(const struct trex_reader *r) { return r->nstripes; }
 
-void trex_reader_thread_times(struct trex_reader *r, unsigned i, struct trex_reader_times *t)
+void trex_reader_thread_times(struct trex_reader *r, unsigned i, double until,
+                              struct trex_reader_times *t)
 {
     memset(t, 0, sizeof *t);
     if (i >= r->nstripes)
@@ -486,8 +502,9 @@ void trex_reader_thread_times(struct trex_reader *r, unsigned i, struct trex_rea
     pthread_mutex_lock(&r->mu);
     struct stripe *sp = &r->st[i];
     double acc[3] = {sp->acc[0], sp->acc[1], sp->acc[2]};
-    if (sp->mark > 0)
-        acc[sp->state] += now_s() - sp->mark;
+    double end = until > 0 ? until : now_s();
+    if (sp->mark > 0 && end > sp->mark)
+        acc[sp->state] += end - sp->mark;
     pthread_mutex_unlock(&r->mu);
     t->busy = acc[T_BUSY];
     t->starved = acc[T_STARVED];
@@ -554,13 +571,15 @@ static void finish_payload(struct trex_reader *r, struct stripe *sp, struct payl
     struct rslot *sl = &r->slot[p->slot];
     int current = sl->gen == p->gen && !sl->done;
     int64_t step = sl->step;
+    uint64_t key = sl->key;
     pthread_mutex_unlock(&r->mu);
     if (current && !err && !r->o.no_verify &&
         XXH3_64bits(p->mem, g->payload_bytes) !=
             trex_store_rec(r->s, (uint32_t)step, p->brick)->checksum)
         err = -EBADMSG;
     if (current && r->o.on_read)
-        r->o.on_read(r->o.on_read_ctx, sp->idx, (uint32_t)step, p->brick, p->t_take, now_s(), err);
+        r->o.on_read(r->o.on_read_ctx, sp->idx, key, (uint32_t)step, p->brick, p->t_take, now_s(),
+                     err);
     pthread_mutex_lock(&r->mu);
     if (sl->gen == p->gen && !sl->done) {
         sl->state[p->brick] = err ? B_ERROR : B_READY;

@@ -316,9 +316,13 @@ struct trex_reader_opts {
     const struct trex_io_ops *engine_ops; /* tests: use this engine only */
     /* Called by stripe thread `stripe` when a brick has arrived (err 0) or
      * failed, with the CLOCK_MONOTONIC seconds it was taken and finished:
-     * for traces.  NULL: none. */
-    void (*on_read)(void *ctx, unsigned stripe, uint32_t step, uint32_t brick, double t0,
-                    double t1, int err);
+     * for traces.  pos: the position in a list schedule (else the step).
+     * NULL: none. */
+    void (*on_read)(void *ctx, unsigned stripe, uint64_t pos, uint32_t step, uint32_t brick,
+                    double t0, double t1, int err);
+    /* In a list schedule, instead of `needed`: which bricks the
+     * occurrence at list position pos needs (mask as for `needed`). */
+    void (*needed_pos)(void *ctx, uint64_t pos, uint32_t step, uint8_t *mask);
     void *on_read_ctx;
 };
 
@@ -339,6 +343,9 @@ int trex_reader_create(struct trex_store *s, const struct trex_reader_opts *o,
                        struct trex_reader **out, struct trex_err *e);
 /* Stops the reader threads (in-flight reads are waited for).  NULL ok. */
 void trex_reader_destroy(struct trex_reader *r);
+/* Stops reading and makes every acquire, waiting or to come, return
+ * -ECANCELED (from any thread); then destroy. */
+void trex_reader_interrupt(struct trex_reader *r);
 /* What the reader fell back to, one line each ("io_uring: ...; using
  * libaio"), "" if nothing.  For the CLI to print once. */
 const char *trex_reader_notes(const struct trex_reader *r);
@@ -380,14 +387,16 @@ struct trex_reader_stats {
     unsigned max_steps_held;   /* most ring slots ever holding a step */
 };
 void trex_reader_stats(struct trex_reader *r, struct trex_reader_stats *st);
-/* Per reader thread (one per stripe), seconds since it started: busy
- * (reading or verifying), starved (the schedule has nothing more for it)
- * and blocked (every ring slot is held by the consumer). */
+/* Per reader thread (one per stripe), seconds from its start until
+ * `until` (CLOCK_MONOTONIC seconds; 0: now): busy (reading or verifying),
+ * starved (the schedule has nothing more for it) and blocked (every ring
+ * slot is held by the consumer). */
 struct trex_reader_times {
     double busy, starved, blocked;
 };
 unsigned trex_reader_threads(const struct trex_reader *r);
-void trex_reader_thread_times(struct trex_reader *r, unsigned i, struct trex_reader_times *t);
+void trex_reader_thread_times(struct trex_reader *r, unsigned i, double until,
+                              struct trex_reader_times *t);
 
 /* ---- sources: the input of a conversion --------------------------- */
 /* Describes raw input files (all alike); NULL selects NRRD. */

@@ -278,7 +278,7 @@ static void list_order(struct trex_store *s)
     double life = t_now() - t_start;
     for (unsigned i = 0; i < trex_reader_threads(r); i++) {
         struct trex_reader_times tt;
-        trex_reader_thread_times(r, i, &tt);
+        trex_reader_thread_times(r, i, 0, &tt);
         double sum = tt.busy + tt.starved + tt.blocked;
         CHECK(sum <= life + 0.01 && sum >= 0 && tt.busy > 0 && tt.starved > 0,
               "thread %u: busy %g + starved %g + blocked %g vs lifetime %g", i, tt.busy,

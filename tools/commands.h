@@ -11,5 +11,6 @@ int cmd_export(int argc, char **argv);
 int cmd_render(int argc, char **argv);
 int cmd_accuracy(int argc, char **argv);
 int cmd_iobench(int, char **);
+int cmd_play(int argc, char **argv);
 
 #endif

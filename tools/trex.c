@@ -16,6 +16,7 @@ static const struct {
     {"verify", cmd_verify, "check every payload of a store against its checksum"},
     {"export", cmd_export, "write one step (or a box of it) back out as raw or NRRD"},
     {"render", cmd_render, "ray cast one step to a PNG"},
+    {"play", cmd_play, "play a time series through the pipeline and name its bottleneck"},
     {"accuracy", cmd_accuracy, "error against the float64 reference versus run time"},
     {"iobench", cmd_iobench, "measure the read bandwidth of the streaming reader on a store"},
 };

@@ -1,0 +1,112 @@
+/* trex pipeline: time-varying playback in four overlapped stages, as in
+ * the original TRex -- read (the striped reader's threads), render (a pool
+ * of workers taking brick tasks), composite (band threads) and sink (one
+ * thread handing finished frames, in order, to a callback) -- connected by
+ * a bounded set of frame slots, each stage working on a different frame at
+ * the same time.  Every stage thread accounts its time as busy, starved
+ * (waiting for input) or blocked (waiting for room downstream), and the
+ * report names the stage with the highest busy fraction.
+ *
+ * Memory: the reader's K+1 steps plus `frames` frame slots (each a float
+ * frame, its 8-bit RGB copy and the bricks' partial images). */
+#ifndef TREX_PIPELINE_H
+#define TREX_PIPELINE_H
+
+#include "trex_composite.h"
+#include "trex_io.h"
+#include "trex_render.h"
+
+#include <stdio.h>
+
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+enum trex_stage { TREX_STAGE_READ, TREX_STAGE_RENDER, TREX_STAGE_COMPOSITE, TREX_STAGE_SINK,
+                  TREX_STAGES };
+const char *trex_stage_name(int stage);
+
+/* One frame: a time step seen through a camera at a sample distance. */
+struct trex_pipe_frame {
+    uint32_t step;
+    struct trex_camera cam;    /* trex_camera_init'ed; every frame the same size */
+    double sample;             /* world distance between samples */
+    int refined;               /* the previous frame's view again, at full quality */
+};
+
+/* What the sink is handed, frame by frame, in order. */
+struct trex_pipe_out {
+    uint64_t index;            /* position in the frame list */
+    const struct trex_pipe_frame *frame;
+    const struct trex_frame *img;  /* premultiplied float RGBA */
+    const uint8_t *rgb;        /* 8-bit RGB over black, row 0 at the top */
+    int damaged;               /* a brick failed and was left out (keep_going) */
+    const char *why;           /* what failed, when damaged */
+    uint32_t rendered, transparent, offscreen;
+    uint64_t samples;
+};
+/* 0, or -errno with a message: playback stops with that error. */
+typedef int (*trex_pipe_sink_fn)(void *ctx, const struct trex_pipe_out *o, char *msg,
+                                 size_t msglen);
+
+struct trex_pipe_opts {
+    unsigned threads;          /* render workers (0: 1) */
+    unsigned compositors;      /* composite band threads (0: 1) */
+    unsigned frames;           /* frame slots (frames in flight; 0: 3) */
+    struct trex_reader_opts reader; /* needed, needed_pos and on_read are the pipeline's */
+    const struct trex_tf *tf;
+    double unit;               /* opacity unit distance (world) */
+    float ert;                 /* early ray termination opacity (>= 1: off) */
+    int shade, preint, no_skip, no_simd;
+    float ka, kd, ks, shininess;
+    trex_pipe_sink_fn sink;
+    void *sink_ctx;
+    double fps;                /* > 0: hand frames to the sink no faster than this */
+    int drop;                  /* with fps: frames later than one period are not handed */
+    int keep_going;            /* a failed brick marks its frame instead of stopping */
+    int (*should_stop)(void *ctx); /* polled; non-zero: stop soon (SIGINT) */
+    void *stop_ctx;
+    double slow_ms[TREX_STAGES]; /* tests: each stage sleeps this long per frame */
+    int trace;                 /* record a trace of every task */
+};
+
+struct trex_pipe_stage_report {
+    unsigned threads;
+    double busy, starved, blocked;   /* seconds, summed over the stage's threads */
+    double ms_median, ms_p95;        /* per frame: busy thread-seconds / threads */
+    uint64_t frames;                 /* frames (read: list positions) it finished */
+};
+
+struct trex_pipe_trace;
+
+struct trex_pipe_report {
+    struct trex_pipe_stage_report st[TREX_STAGES];
+    double busy_frac[TREX_STAGES];   /* busy / (threads * wall) */
+    int bottleneck;                  /* the stage with the highest busy fraction */
+    char verdict[320];               /* one line: which, by how much, what would move it */
+    uint64_t frames_total, frames_done, frames_late, frames_dropped, frames_damaged;
+    uint64_t bytes_read, samples;
+    double wall;                     /* seconds from start to the last frame */
+    unsigned ring_steps;
+    char notes[1024];                /* the reader's fallbacks, once each */
+    int interrupted;
+    struct trex_pipe_trace *trace;
+};
+
+/* Plays the frames.  0 when all were handed to the sink (or dropped);
+ * -EINTR when should_stop stopped it (the report says what was done);
+ * else -errno with a one-line message naming the file, step and brick.
+ * The report is filled in every case; free it with trex_pipe_report_free. */
+int trex_pipe_run(struct trex_store *s, const struct trex_pipe_frame *frames, size_t n,
+                  const struct trex_pipe_opts *o, struct trex_pipe_report *rep, char *msg,
+                  size_t msglen);
+void trex_pipe_report_free(struct trex_pipe_report *rep);
+/* A Chrome trace-event JSON file (opens in Perfetto and chrome://tracing):
+ * one track per thread, one slice per task.  -EINVAL if no trace was
+ * recorded, -EIO if writing failed. */
+int trex_pipe_write_trace(const struct trex_pipe_report *rep, FILE *f);
+
+#ifdef __cplusplus
+}
+#endif
+#endif

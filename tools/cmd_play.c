@@ -1,0 +1,726 @@
+/* trex play: time-varying playback through the four-stage pipeline, with
+ * the per-stage timing report and the bottleneck named. */
+#include "commands.h"
+#include "pngout.h"
+#include "scene.h"
+#include "trex_pipeline.h"
+
+#include <errno.h>
+#include <getopt.h>
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <sys/stat.h>
+#include <unistd.h>
+
+static const char usage_text[] =
+    "usage: trex play STORE [options]\n"
+    "\n"
+    "Plays a series of steps through four overlapped stages -- read (striped\n"
+    "io_uring readers into a ring of K+1 steps), render (brick tasks on a pool\n"
+    "of threads), composite (band threads) and sink (frames out, in order) --\n"
+    "and prints how busy each stage was and which one limits the frame rate.\n"
+    "Bricks that are transparent under the transfer function or off-screen in\n"
+    "every frame of a step are neither read nor rendered.  Each frame equals\n"
+    "`trex render` of the same step and view.\n"
+    "\n"
+    "frames:\n"
+    "  --steps A:B[:S]       steps A to B (inclusive) every S (default: all);\n"
+    "                        A alone: that step\n"
+    "  --reverse             B down to A\n"
+    "  --loop N              play the steps N times (default 1)\n"
+    "  --orbit DEG           turn the eye DEG degrees per frame around --at,\n"
+    "                        about --up\n"
+    "  --camera-path FILE    keyframes, one per line: eye X,Y,Z [at X,Y,Z]\n"
+    "                        [up X,Y,Z]; frames are spread evenly along the\n"
+    "                        path, linearly interpolated ('#' starts a comment)\n"
+    "  --interactive-step D  progressive refinement: frames whose camera moves\n"
+    "                        use sample distance D; when the camera stops, the\n"
+    "                        same view follows again at the full --step\n"
+    "\n" SCENE_USAGE
+    "playback:\n"
+    "  --fps F               hand frames out no faster than F per second; frames\n"
+    "                        more than one period late are counted as late\n"
+    "  --drop                with --fps: late frames are skipped (and counted)\n"
+    "  --keep-going          a brick that cannot be read (I/O error, checksum)\n"
+    "                        is left out of its frame, which is reported as\n"
+    "                        damaged; without it playback stops with the error\n"
+    "  --ring K              the reader holds K+1 steps (default 2)\n"
+    "  --in-flight F         frames in flight between render and sink (default 3)\n"
+    "  --io-engine E         io_uring (default), libaio or pread\n"
+    "  --buffered            no O_DIRECT\n"
+    "output:\n"
+    "  -o, --output DIR      write frame_NNNNNN.png there (N: the frame number;\n"
+    "                        each under a temporary name, then renamed)\n"
+    "  --y4m FILE            YUV4MPEG2 4:4:4 (BT.601, studio range) to FILE, '-'\n"
+    "                        for stdout: trex play ... --y4m - | ffmpeg -i - out.mp4\n"
+    "                        (without -o or --y4m frames are made and dropped)\n"
+    "  --report FILE.json    the stage-timing report as JSON (see docs/PIPELINE.md)\n"
+    "  --trace FILE.json     a Chrome trace-event file (Perfetto, chrome://tracing):\n"
+    "                        one track per thread, one slice per task\n"
+    "  -q, --quiet           no progress bar and no table\n"
+    "tests:\n"
+    "  --test-slow STAGE:MS  make read, render, composite or sink sleep MS per frame\n";
+
+struct key {
+    double eye[3], at[3], up[3];
+};
+
+struct play {
+    const char *outdir;
+    FILE *y4m;
+    uint8_t *yuv;
+    int y4m_head;
+    uint32_t W, H;
+    double fps;
+    int tty, quiet;
+    double t0, last;
+    uint64_t total, written;
+    struct damaged {
+        uint64_t frame;
+        uint32_t step;
+        char why[320];
+    } *dmg;
+    size_t ndmg;
+};
+
+static int write_y4m(struct play *pl, const uint8_t *rgb, char *msg, size_t msglen)
+{
+    size_t n = (size_t)pl->W * pl->H;
+    if (!pl->y4m_head) {
+        unsigned fn = pl->fps > 0 ? (unsigned)lrint(pl->fps * 1000) : 25000;
+        fprintf(pl->y4m, "YUV4MPEG2 W%u H%u F%u:1000 Ip A1:1 C444\n", pl->W, pl->H, fn);
+        pl->y4m_head = 1;
+    }
+    uint8_t *Y = pl->yuv, *U = Y + n, *V = U + n;
+    for (size_t i = 0; i < n; i++) {
+        double r = rgb[3 * i] / 255.0, g = rgb[3 * i + 1] / 255.0, b = rgb[3 * i + 2] / 255.0;
+        Y[i] = (uint8_t)lrint(16 + 65.481 * r + 128.553 * g + 24.966 * b);
+        U[i] = (uint8_t)lrint(128 - 37.797 * r - 74.203 * g + 112.0 * b);
+        V[i] = (uint8_t)lrint(128 + 112.0 * r - 93.786 * g - 18.214 * b);
+    }
+    if (fputs("FRAME\n", pl->y4m) < 0 || fwrite(pl->yuv, 1, 3 * n, pl->y4m) != 3 * n ||
+        fflush(pl->y4m) != 0) {
+        snprintf(msg, msglen, "y4m: cannot write: %s", strerror(errno));
+        return -EIO;
+    }
+    return 0;
+}
+
+static int sink(void *ctx, const struct trex_pipe_out *o, char *msg, size_t msglen)
+{
+    struct play *pl = ctx;
+    if (o->damaged) {
+        struct damaged *d = realloc(pl->dmg, (pl->ndmg + 1) * sizeof *d);
+        if (d) {
+            pl->dmg = d;
+            d[pl->ndmg].frame = o->index;
+            d[pl->ndmg].step = o->frame->step;
+            snprintf(d[pl->ndmg].why, sizeof d[pl->ndmg].why, "%s", o->why);
+            pl->ndmg++;
+        }
+        cli_warn("frame %llu (step %u) is damaged: %s", (unsigned long long)o->index,
+                 o->frame->step, o->why);
+    }
+    if (pl->outdir) {
+        char path[4096];
+        snprintf(path, sizeof path, "%s/frame_%06llu.png", pl->outdir,
+                 (unsigned long long)o->index);
+        int rc = png_write_rgb(path, pl->W, pl->H, 0, o->rgb, msg, msglen);
+        if (rc < 0)
+            return rc;
+    }
+    if (pl->y4m) {
+        int rc = write_y4m(pl, o->rgb, msg, msglen);
+        if (rc < 0)
+            return rc;
+    }
+    pl->written++;
+    double t = cli_now();
+    if (pl->tty && !pl->quiet && (t - pl->last >= 0.2 || pl->written == pl->total)) {
+        pl->last = t;
+        double el = t - pl->t0, frac = (double)pl->written / (double)pl->total;
+        fprintf(stderr, "\rplay: frame %llu/%llu (step %u)  %6.1f frames/s  ETA %4.0fs ",
+                (unsigned long long)pl->written, (unsigned long long)pl->total, o->frame->step,
+                el > 0 ? pl->written / el : 0.0, frac > 0 ? el / frac - el : 0.0);
+    }
+    return 0;
+}
+
+static int should_stop(void *ctx)
+{
+    (void)ctx;
+    return atomic_load(&cli_interrupted) != 0;
+}
+
+static int parse_slow(const char *s, double slow[TREX_STAGES])
+{
+    const char *colon = strchr(s, ':');
+    if (!colon)
+        return -EINVAL;
+    for (int st = 0; st < TREX_STAGES; st++) {
+        const char *n = trex_stage_name(st);
+        if (strlen(n) == (size_t)(colon - s) && !strncmp(s, n, (size_t)(colon - s))) {
+            double ms;
+            if (parse_double(colon + 1, &ms) < 0 || !(ms >= 0) || ms > 1e6)
+                return -EINVAL;
+            slow[st] = ms;
+            return 0;
+        }
+    }
+    return -EINVAL;
+}
+
+/* "A", "A:B" or "A:B:S" */
+static int parse_steps(const char *s, uint32_t last, uint32_t *a, uint32_t *b, uint32_t *st)
+{
+    char buf[128];
+    snprintf(buf, sizeof buf, "%s", s);
+    char *p1 = strchr(buf, ':'), *p2 = p1 ? strchr(p1 + 1, ':') : NULL;
+    if (p1)
+        *p1++ = 0;
+    if (p2)
+        *p2++ = 0;
+    *st = 1;
+    if (parse_u32(buf, 0, last, a) < 0)
+        return -EINVAL;
+    *b = *a;
+    if (p1 && parse_u32(p1, *a, last, b) < 0)
+        return -EINVAL;
+    if (p2 && parse_u32(p2, 1, UINT32_MAX, st) < 0)
+        return -EINVAL;
+    return 0;
+}
+
+static int read_path(const char *path, const struct trex_camera *base, struct key **out,
+                     size_t *n)
+{
+    FILE *f = fopen(path, "r");
+    if (!f)
+        return cli_error("%s: cannot open: %s", path, strerror(errno)), -1;
+    struct key *k = NULL;
+    size_t nk = 0, cap = 0;
+    char *line = NULL;
+    size_t lcap = 0;
+    unsigned ln = 0;
+    int rc = 0;
+    while (getline(&line, &lcap, f) > 0) {
+        ln++;
+        char *h = strchr(line, '#');
+        if (h)
+            *h = 0;
+        struct key kk;
+        memcpy(kk.at, nk ? k[nk - 1].at : base->at, sizeof kk.at);
+        memcpy(kk.up, nk ? k[nk - 1].up : base->up, sizeof kk.up);
+        int have_eye = 0, words = 0;
+        char *save = NULL;
+        for (char *w = strtok_r(line, " \t\r\n", &save); w; w = strtok_r(NULL, " \t\r\n", &save)) {
+            char *v = strtok_r(NULL, " \t\r\n", &save);
+            double *dst = !strcmp(w, "eye") ? kk.eye : !strcmp(w, "at") ? kk.at
+                                                   : !strcmp(w, "up") ? kk.up : NULL;
+            words++;
+            if (!dst || !v || parse_vec3(v, dst) < 0) {
+                cli_error("%s:%u: expected 'eye X,Y,Z [at X,Y,Z] [up X,Y,Z]'", path, ln);
+                rc = -1;
+                goto done;
+            }
+            have_eye |= dst == kk.eye;
+        }
+        if (!words)
+            continue;
+        if (!have_eye) {
+            cli_error("%s:%u: a keyframe needs 'eye X,Y,Z'", path, ln);
+            rc = -1;
+            goto done;
+        }
+        if (nk == cap) {
+            cap = cap ? 2 * cap : 16;
+            struct key *nkp = realloc(k, cap * sizeof *k);
+            if (!nkp) {
+                cli_error("out of memory");
+                rc = -1;
+                goto done;
+            }
+            k = nkp;
+        }
+        k[nk++] = kk;
+    }
+    if (ferror(f)) {
+        cli_error("%s: cannot read: %s", path, strerror(errno));
+        rc = -1;
+    } else if (!nk) {
+        cli_error("%s: no keyframes", path);
+        rc = -1;
+    }
+done:
+    free(line);
+    fclose(f);
+    if (rc < 0) {
+        free(k);
+        return -1;
+    }
+    *out = k;
+    *n = nk;
+    return 0;
+}
+
+/* Rotates v about the unit axis u by angle a (radians). */
+static void rotate(double v[3], const double u[3], double a)
+{
+    double c = cos(a), s = sin(a), d = u[0] * v[0] + u[1] * v[1] + u[2] * v[2];
+    double x[3] = {u[1] * v[2] - u[2] * v[1], u[2] * v[0] - u[0] * v[2],
+                   u[0] * v[1] - u[1] * v[0]};
+    for (int i = 0; i < 3; i++)
+        v[i] = v[i] * c + x[i] * s + u[i] * d * (1 - c);
+}
+
+static int same_view(const struct trex_camera *a, const struct trex_camera *b)
+{
+    return !memcmp(a->eye, b->eye, sizeof a->eye) && !memcmp(a->at, b->at, sizeof a->at) &&
+           !memcmp(a->up, b->up, sizeof a->up);
+}
+
+static void json_stage(FILE *f, const struct trex_pipe_report *r, int s)
+{
+    const struct trex_pipe_stage_report *st = &r->st[s];
+    fprintf(f,
+            "    \"%s\": {\"threads\": %u, \"busy_ms\": %.3f, \"starved_ms\": %.3f, "
+            "\"blocked_ms\": %.3f, \"busy_fraction\": %.4f, \"ms_per_frame_median\": %.3f, "
+            "\"ms_per_frame_p95\": %.3f, \"frames\": %llu}",
+            trex_stage_name(s), st->threads, st->busy * 1e3, st->starved * 1e3,
+            st->blocked * 1e3, r->busy_frac[s], st->ms_median, st->ms_p95,
+            (unsigned long long)st->frames);
+}
+
+static int write_report(const char *path, const char *store, const struct trex_pipe_report *r,
+                        const struct play *pl, const struct trex_pipe_frame *frames)
+{
+    char *tmp = NULL;
+    FILE *f = asprintf(&tmp, "%s.tmp-%d", path, (int)getpid()) < 0 ? NULL : fopen(tmp, "w");
+    if (!f) {
+        cli_error("%s: cannot write: %s", path, strerror(errno));
+        free(tmp);
+        return -1;
+    }
+    fprintf(f, "{\n  \"store\": ");
+    cli_json_str(f, store);
+    fprintf(f,
+            ",\n  \"frames\": %llu,\n  \"frames_total\": %llu,\n  \"frames_late\": %llu,\n"
+            "  \"frames_dropped\": %llu,\n  \"frames_damaged\": %llu,\n  \"interrupted\": %s,\n"
+            "  \"bytes_read\": %llu,\n  \"samples\": %llu,\n  \"wall_s\": %.6f,\n"
+            "  \"frames_per_s\": %.4f,\n  \"read_gb_per_s\": %.4f,\n  \"ring_steps\": %u,\n"
+            "  \"stages\": {\n",
+            (unsigned long long)r->frames_done, (unsigned long long)r->frames_total,
+            (unsigned long long)r->frames_late, (unsigned long long)r->frames_dropped,
+            (unsigned long long)r->frames_damaged, r->interrupted ? "true" : "false",
+            (unsigned long long)r->bytes_read, (unsigned long long)r->samples, r->wall,
+            r->wall > 0 ? (r->frames_done + r->frames_dropped) / r->wall : 0,
+            r->wall > 0 ? r->bytes_read / r->wall / 1e9 : 0, r->ring_steps);
+    for (int s = 0; s < TREX_STAGES; s++) {
+        json_stage(f, r, s);
+        fprintf(f, s + 1 < TREX_STAGES ? ",\n" : "\n");
+    }
+    fprintf(f, "  },\n  \"bottleneck\": \"%s\",\n  \"verdict\": ", trex_stage_name(r->bottleneck));
+    cli_json_str(f, r->verdict);
+    fprintf(f, ",\n  \"notes\": ");
+    cli_json_str(f, r->notes);
+    fprintf(f, ",\n  \"damaged\": [");
+    for (size_t i = 0; i < pl->ndmg; i++) {
+        fprintf(f, "%s\n    {\"frame\": %llu, \"step\": %u, \"why\": ", i ? "," : "",
+                (unsigned long long)pl->dmg[i].frame, pl->dmg[i].step);
+        cli_json_str(f, pl->dmg[i].why);
+        fprintf(f, "}");
+    }
+    fprintf(f, "%s],\n  \"refined_frames\": [", pl->ndmg ? "\n  " : "");
+    int first = 1;
+    for (uint64_t i = 0; i < r->frames_total; i++)
+        if (frames[i].refined) {
+            fprintf(f, "%s%llu", first ? "" : ", ", (unsigned long long)i);
+            first = 0;
+        }
+    fprintf(f, "]\n}\n");
+    int bad = ferror(f) != 0;
+    if (fclose(f) != 0 || bad || rename(tmp, path) < 0) {
+        cli_error("%s: cannot write: %s", path, strerror(errno));
+        unlink(tmp);
+        free(tmp);
+        return -1;
+    }
+    free(tmp);
+    return 0;
+}
+
+static int write_trace(const char *path, const struct trex_pipe_report *r)
+{
+    char *tmp = NULL;
+    FILE *f = asprintf(&tmp, "%s.tmp-%d", path, (int)getpid()) < 0 ? NULL : fopen(tmp, "w");
+    if (!f) {
+        cli_error("%s: cannot write: %s", path, strerror(errno));
+        free(tmp);
+        return -1;
+    }
+    int rc = trex_pipe_write_trace(r, f);
+    if (fclose(f) != 0 || rc < 0 || rename(tmp, path) < 0) {
+        cli_error("%s: cannot write: %s", path, strerror(errno));
+        unlink(tmp);
+        free(tmp);
+        return -1;
+    }
+    free(tmp);
+    return 0;
+}
+
+static void print_table(FILE *f, const struct trex_pipe_report *r)
+{
+    fprintf(f, "%-10s %7s %10s %8s %6s %8s %8s  %s\n", "stage", "threads", "ms/frame", "p95",
+            "busy%", "starved%", "blocked%", "throughput");
+    for (int s = 0; s < TREX_STAGES; s++) {
+        const struct trex_pipe_stage_report *st = &r->st[s];
+        double denom = st->threads * r->wall;
+        char thr[64];
+        if (s == TREX_STAGE_READ)
+            snprintf(thr, sizeof thr, "%.1f MB/s", r->wall > 0 ? r->bytes_read / r->wall / 1e6 : 0);
+        else
+            snprintf(thr, sizeof thr, "%.2f frames/s", r->wall > 0 ? st->frames / r->wall : 0);
+        fprintf(f, "%-10s %7u %10.2f %8.2f %6.1f %8.1f %8.1f  %s\n", trex_stage_name(s),
+                st->threads, st->ms_median, st->ms_p95, 100 * r->busy_frac[s],
+                denom > 0 ? 100 * st->starved / denom : 0, denom > 0 ? 100 * st->blocked / denom : 0,
+                thr);
+    }
+    fprintf(f,
+            "frames %llu of %llu (%llu late, %llu dropped, %llu damaged) in %.2f s = %.2f "
+            "frames/s; read %.1f MB (%.1f MB/s)\n",
+            (unsigned long long)r->frames_done, (unsigned long long)r->frames_total,
+            (unsigned long long)r->frames_late, (unsigned long long)r->frames_dropped,
+            (unsigned long long)r->frames_damaged, r->wall,
+            r->wall > 0 ? (r->frames_done + r->frames_dropped) / r->wall : 0, r->bytes_read / 1e6,
+            r->wall > 0 ? r->bytes_read / r->wall / 1e6 : 0);
+    fprintf(f, "bottleneck: %s\n", r->verdict);
+}
+
+int cmd_play(int argc, char **argv)
+{
+    enum { O_STEPS = SO_LAST + 1, O_REVERSE, O_LOOP, O_ORBIT, O_PATH, O_ISTEP, O_FPS, O_DROP,
+           O_KEEP, O_RING, O_INFLIGHT, O_ENGINE, O_BUFFERED, O_Y4M, O_REPORT, O_TRACE, O_SLOW };
+    static const struct option opts[] = {SCENE_LONG_OPTS,
+                                         {"steps", required_argument, NULL, O_STEPS},
+                                         {"reverse", no_argument, NULL, O_REVERSE},
+                                         {"loop", required_argument, NULL, O_LOOP},
+                                         {"orbit", required_argument, NULL, O_ORBIT},
+                                         {"camera-path", required_argument, NULL, O_PATH},
+                                         {"interactive-step", required_argument, NULL, O_ISTEP},
+                                         {"fps", required_argument, NULL, O_FPS},
+                                         {"drop", no_argument, NULL, O_DROP},
+                                         {"keep-going", no_argument, NULL, O_KEEP},
+                                         {"ring", required_argument, NULL, O_RING},
+                                         {"in-flight", required_argument, NULL, O_INFLIGHT},
+                                         {"io-engine", required_argument, NULL, O_ENGINE},
+                                         {"buffered", no_argument, NULL, O_BUFFERED},
+                                         {"output", required_argument, NULL, 'o'},
+                                         {"y4m", required_argument, NULL, O_Y4M},
+                                         {"report", required_argument, NULL, O_REPORT},
+                                         {"trace", required_argument, NULL, O_TRACE},
+                                         {"quiet", no_argument, NULL, 'q'},
+                                         {"test-slow", required_argument, NULL, O_SLOW},
+                                         {"help", no_argument, NULL, 'h'},
+                                         {0}};
+    struct scene_opts so;
+    scene_opts_init(&so);
+    struct trex_pipe_opts po = {0};
+    const char *steps_arg = NULL, *path_arg = NULL, *outdir = NULL, *y4m = NULL, *report = NULL,
+               *trace = NULL;
+    uint32_t loop = 1, ring = 2, inflight = 3;
+    double orbit = 0, istep = 0;
+    int reverse = 0, quiet = 0, c;
+    while ((c = getopt_long(argc, argv, "ho:q", opts, NULL)) != -1) {
+        int h = scene_opts_parse(&so, c, optarg);
+        if (h < 0)
+            return 1;
+        if (h)
+            continue;
+        switch (c) {
+        case O_STEPS:
+            steps_arg = optarg;
+            break;
+        case O_REVERSE:
+            reverse = 1;
+            break;
+        case O_LOOP:
+            if (parse_u32(optarg, 1, 1000000, &loop) < 0)
+                return cli_error("--loop: expected 1..1000000, got '%s'", optarg);
+            break;
+        case O_ORBIT:
+            if (parse_double(optarg, &orbit) < 0 || !isfinite(orbit))
+                return cli_error("--orbit: expected degrees per frame, got '%s'", optarg);
+            break;
+        case O_PATH:
+            path_arg = optarg;
+            break;
+        case O_ISTEP:
+            if (parse_double(optarg, &istep) < 0 || !(istep > 0) || !isfinite(istep))
+                return cli_error("--interactive-step: expected a positive distance, got '%s'",
+                                 optarg);
+            break;
+        case O_FPS:
+            if (parse_double(optarg, &po.fps) < 0 || !(po.fps > 0) || po.fps > 1e4)
+                return cli_error("--fps: expected a rate in (0, 10000], got '%s'", optarg);
+            break;
+        case O_DROP:
+            po.drop = 1;
+            break;
+        case O_KEEP:
+            po.keep_going = 1;
+            break;
+        case O_RING:
+            if (parse_u32(optarg, 1, 64, &ring) < 0)
+                return cli_error("--ring: expected 1..64, got '%s'", optarg);
+            break;
+        case O_INFLIGHT:
+            if (parse_u32(optarg, 1, 64, &inflight) < 0)
+                return cli_error("--in-flight: expected 1..64, got '%s'", optarg);
+            break;
+        case O_ENGINE:
+            if (trex_engine_parse(optarg, &po.reader.engine) < 0)
+                return cli_error("--io-engine: expected io_uring, libaio or pread, got '%s'",
+                                 optarg);
+            break;
+        case O_BUFFERED:
+            po.reader.buffered = 1;
+            break;
+        case 'o':
+            outdir = optarg;
+            break;
+        case O_Y4M:
+            y4m = optarg;
+            break;
+        case O_REPORT:
+            report = optarg;
+            break;
+        case O_TRACE:
+            trace = optarg;
+            break;
+        case 'q':
+            quiet = 1;
+            break;
+        case O_SLOW:
+            if (parse_slow(optarg, po.slow_ms) < 0)
+                return cli_error("--test-slow: expected STAGE:MS with STAGE read, render, "
+                                 "composite or sink, got '%s'",
+                                 optarg);
+            break;
+        case 'h':
+            fputs(usage_text, stdout);
+            return 0;
+        default:
+            fputs(usage_text, stderr);
+            return 2;
+        }
+    }
+    if (optind + 1 != argc) {
+        fputs(usage_text, stderr);
+        return 2;
+    }
+    if (po.drop && !(po.fps > 0))
+        return cli_error("--drop needs --fps");
+    if (orbit != 0 && path_arg)
+        return cli_error("--orbit and --camera-path exclude each other");
+    const char *dir = argv[optind];
+    struct trex_err e;
+    struct trex_store *s;
+    if (trex_store_open(dir, &s, &e) < 0)
+        return cli_error("%s", e.msg);
+    const struct trex_manifest *m = trex_store_manifest(s);
+    int rc = 1;
+    char msg[1024];
+    struct scene sc;
+    struct trex_pipe_frame *frames = NULL;
+    struct key *keys = NULL;
+    size_t nkeys = 0;
+    struct play pl = {0};
+    struct trex_pipe_report rep = {0};
+    FILE *y4m_f = NULL;
+    char *y4m_tmp = NULL;
+    int scene_ok = 0;
+    uint32_t a = 0, b = m->steps - 1, stride = 1;
+    if (steps_arg && parse_steps(steps_arg, m->steps - 1, &a, &b, &stride) < 0) {
+        cli_error("--steps: expected A[:B[:S]] with 0 <= A <= B <= %u and S >= 1, got '%s'",
+                  m->steps - 1, steps_arg);
+        goto out;
+    }
+    scene_ok = 1; /* scene_init clears it first: scene_free is safe either way */
+    if (scene_init(&sc, s, &so, msg, sizeof msg) < 0) {
+        cli_error("%s", msg);
+        goto out;
+    }
+    if (path_arg && read_path(path_arg, &sc.cam, &keys, &nkeys) < 0)
+        goto out;
+    /* the frames: steps x loops, cameras, refinement */
+    uint64_t nsteps = (b - a) / stride + 1, n = nsteps * loop;
+    if (n > 10000000) {
+        cli_error("%llu frames is too many (at most 10 000 000)", (unsigned long long)n);
+        goto out;
+    }
+    frames = calloc(2 * n, sizeof *frames); /* room for a refined frame after each */
+    if (!frames) {
+        cli_error("out of memory");
+        goto out;
+    }
+    double up[3], ul = 0;
+    memcpy(up, sc.cam.up, sizeof up);
+    for (int i = 0; i < 3; i++)
+        ul += up[i] * up[i];
+    ul = sqrt(ul);
+    for (int i = 0; i < 3; i++)
+        up[i] /= ul > 0 ? ul : 1;
+    for (uint64_t i = 0; i < n; i++) {
+        struct trex_pipe_frame *f = &frames[i];
+        uint64_t k = i % nsteps;
+        /* reverse: the same steps, last first */
+        f->step = a + (uint32_t)((reverse ? nsteps - 1 - k : k) * stride);
+        f->cam = sc.cam;
+        f->sample = sc.step;
+        if (orbit != 0) {
+            double v[3];
+            for (int j = 0; j < 3; j++)
+                v[j] = f->cam.eye[j] - f->cam.at[j];
+            rotate(v, up, (double)i * orbit * M_PI / 180);
+            for (int j = 0; j < 3; j++)
+                f->cam.eye[j] = f->cam.at[j] + v[j];
+        } else if (keys) {
+            double t = n > 1 ? (double)i * (double)(nkeys - 1) / (double)(n - 1) : 0;
+            size_t k0 = (size_t)t, k1 = k0 + 1 < nkeys ? k0 + 1 : k0;
+            double u = t - (double)k0;
+            for (int j = 0; j < 3; j++) {
+                f->cam.eye[j] = keys[k0].eye[j] + u * (keys[k1].eye[j] - keys[k0].eye[j]);
+                f->cam.at[j] = keys[k0].at[j] + u * (keys[k1].at[j] - keys[k0].at[j]);
+                f->cam.up[j] = keys[k0].up[j] + u * (keys[k1].up[j] - keys[k0].up[j]);
+            }
+        }
+        if (trex_camera_init(&f->cam, msg, sizeof msg) < 0) {
+            cli_error("frame %llu: %s", (unsigned long long)i, msg);
+            goto out;
+        }
+    }
+    if (istep > 0) {
+        /* progressive refinement: moving frames at the interactive step,
+         * and where the camera stops, the same view at full quality */
+        uint64_t m2 = 0;
+        struct trex_pipe_frame *g = calloc(2 * n, sizeof *g);
+        if (!g) {
+            cli_error("out of memory");
+            goto out;
+        }
+        for (uint64_t i = 0; i < n; i++) {
+            int moved_in = i > 0 && !same_view(&frames[i].cam, &frames[i - 1].cam);
+            int moves_on = i + 1 < n && !same_view(&frames[i].cam, &frames[i + 1].cam);
+            g[m2] = frames[i];
+            if (moved_in || moves_on) {
+                g[m2].sample = istep;
+                m2++;
+                if (!moves_on) {
+                    g[m2] = frames[i];
+                    g[m2].refined = 1;
+                    m2++;
+                }
+            } else
+                m2++;
+        }
+        free(frames);
+        frames = g;
+        n = m2;
+    }
+    if (outdir && mkdir(outdir, 0777) < 0 && errno != EEXIST) {
+        cli_error("%s: cannot create: %s", outdir, strerror(errno));
+        goto out;
+    }
+    if (y4m) {
+        if (!strcmp(y4m, "-"))
+            y4m_f = stdout;
+        else if (asprintf(&y4m_tmp, "%s.tmp-%d", y4m, (int)getpid()) < 0 ||
+                 !(y4m_f = fopen(y4m_tmp, "wb"))) {
+            cli_error("%s: cannot write: %s", y4m, strerror(errno));
+            goto out;
+        }
+        pl.yuv = malloc((size_t)sc.cam.width * sc.cam.height * 3);
+        if (!pl.yuv) {
+            cli_error("out of memory");
+            goto out;
+        }
+    }
+    pl.outdir = outdir;
+    pl.y4m = y4m_f;
+    pl.W = sc.cam.width;
+    pl.H = sc.cam.height;
+    pl.fps = po.fps;
+    pl.tty = isatty(2);
+    pl.quiet = quiet;
+    pl.total = n;
+    pl.t0 = cli_now();
+    po.threads = sc.threads;
+    po.compositors = sc.compositors;
+    po.frames = inflight;
+    po.reader.ring_steps = ring;
+    po.tf = &sc.tf;
+    po.unit = sc.unit;
+    po.ert = sc.rp.ert;
+    po.shade = so.shade;
+    po.preint = so.preint;
+    po.no_skip = so.no_skip;
+    po.no_simd = so.no_simd;
+    po.ka = sc.rp.ka;
+    po.kd = sc.rp.kd;
+    po.ks = sc.rp.ks;
+    po.shininess = sc.rp.shininess;
+    po.sink = sink;
+    po.sink_ctx = &pl;
+    po.should_stop = should_stop;
+    po.trace = trace != NULL;
+    cli_catch_signals();
+    signal(SIGPIPE, SIG_IGN); /* a closed pipe is a write error, not a kill */
+    int r = trex_pipe_run(s, frames, n, &po, &rep, msg, sizeof msg);
+    if (pl.tty && !quiet)
+        fputc('\n', stderr);
+    if (rep.notes[0])
+        cli_warn("%s", rep.notes);
+    FILE *tf = y4m_f == stdout ? stderr : stdout;
+    if (!quiet)
+        print_table(tf, &rep);
+    int wrote = 0;
+    if (report)
+        wrote |= write_report(report, dir, &rep, &pl, frames) < 0;
+    if (trace)
+        wrote |= write_trace(trace, &rep) < 0;
+    if (y4m_tmp) {
+        int bad = fclose(y4m_f) != 0;
+        y4m_f = NULL;
+        if (r == 0 && !bad && rename(y4m_tmp, y4m) == 0)
+            ;
+        else {
+            if (r == 0)
+                cli_error("%s: cannot write: %s", y4m, strerror(errno));
+            unlink(y4m_tmp);
+            wrote = 1;
+        }
+    }
+    if (r == -EINTR) {
+        cli_error("%s", msg);
+        rc = 130;
+    } else if (r < 0)
+        cli_error("%s", msg);
+    else
+        rc = wrote ? 1 : 0;
+out:
+    if (y4m_f && y4m_f != stdout)
+        fclose(y4m_f);
+    free(y4m_tmp);
+    trex_pipe_report_free(&rep);
+    free(pl.yuv);
+    free(pl.dmg);
+    free(keys);
+    free(frames);
+    if (scene_ok)
+        scene_free(&sc);
+    trex_store_close(s);
+    return rc;
+}
