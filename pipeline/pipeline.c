@@ -710,6 +710,14 @@ static void *band_thread(void *arg)
 
 /* ---- the sink stage -------------------------------------------------------------- */
 
+static int stopping(struct pipe *p)
+{
+    pthread_mutex_lock(&p->mu);
+    int st = p->stop;
+    pthread_mutex_unlock(&p->mu);
+    return st;
+}
+
 static void *sink_thread(void *arg)
 {
     struct worker *w = arg;
@@ -744,7 +752,9 @@ static void *sink_thread(void *arg)
                 pthread_mutex_unlock(&p->mu);
             } else if (t < due) {
                 tacc_set(me, T_BLOCKED); /* paced: the clock is not there yet */
-                sleep_s(due - t);
+                /* in slices, so that a stop is seen within 50 ms */
+                for (double left = due - t; left > 0 && !stopping(p); left = due - now_s())
+                    sleep_s(left < 0.05 ? left : 0.05);
                 tacc_set(me, T_BUSY);
             }
         }

@@ -22,6 +22,7 @@ target_link_libraries(test_tf PRIVATE trex_render)
 trex_test(test_render render 300 $<TARGET_FILE:trex>)
 trex_test(test_render_cli render 300 $<TARGET_FILE:trex>)
 target_link_libraries(test_render PRIVATE trex_cli)
+trex_test(test_play render 300 $<TARGET_FILE:trex>)
 
 # Fuzz targets: libFuzzer needs clang.  Each runs for a bounded time.
 if(TREX_FUZZ)

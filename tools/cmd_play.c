@@ -26,8 +26,9 @@ static const char usage_text[] =
     "`trex render` of the same step and view.\n"
     "\n"
     "frames:\n"
-    "  --steps A:B[:S]       steps A to B (inclusive) every S (default: all);\n"
-    "                        A alone: that step\n"
+    "  --steps LIST          steps, as comma-separated A:B[:S] (A to B inclusive,\n"
+    "                        every S; A > B counts down) or single steps, e.g.\n"
+    "                        0:9,3,7:5 (default: all steps in order)\n"
     "  --reverse             B down to A\n"
     "  --loop N              play the steps N times (default 1)\n"
     "  --orbit DEG           turn the eye DEG degrees per frame around --at,\n"
@@ -38,7 +39,8 @@ static const char usage_text[] =
     "  --interactive-step D  progressive refinement: frames whose camera moves\n"
     "                        use sample distance D; when the camera stops, the\n"
     "                        same view follows again at the full --step\n"
-    "\n" SCENE_USAGE
+    "\n" SCENE_USAGE;
+static const char usage_text2[] =
     "playback:\n"
     "  --fps F               hand frames out no faster than F per second; frames\n"
     "                        more than one period late are counted as late\n"
@@ -172,25 +174,44 @@ static int parse_slow(const char *s, double slow[TREX_STAGES])
     return -EINVAL;
 }
 
-/* "A", "A:B" or "A:B:S" */
-static int parse_steps(const char *s, uint32_t last, uint32_t *a, uint32_t *b, uint32_t *st)
+/* A comma-separated list of "A", "A:B" or "A:B:S" (A > B counts down):
+ * the steps in order, appended to *list.  0 or -EINVAL. */
+static int parse_steps(const char *s, uint32_t last, uint32_t **list, uint64_t *n)
 {
-    char buf[128];
-    snprintf(buf, sizeof buf, "%s", s);
-    char *p1 = strchr(buf, ':'), *p2 = p1 ? strchr(p1 + 1, ':') : NULL;
-    if (p1)
-        *p1++ = 0;
-    if (p2)
-        *p2++ = 0;
-    *st = 1;
-    if (parse_u32(buf, 0, last, a) < 0)
-        return -EINVAL;
-    *b = *a;
-    if (p1 && parse_u32(p1, *a, last, b) < 0)
-        return -EINVAL;
-    if (p2 && parse_u32(p2, 1, UINT32_MAX, st) < 0)
-        return -EINVAL;
-    return 0;
+    char *copy = strdup(s), *save = NULL;
+    if (!copy)
+        return -ENOMEM;
+    int rc = 0;
+    for (char *seg = strtok_r(copy, ",", &save); seg && !rc; seg = strtok_r(NULL, ",", &save)) {
+        char *p1 = strchr(seg, ':'), *p2 = p1 ? strchr(p1 + 1, ':') : NULL;
+        if (p1)
+            *p1++ = 0;
+        if (p2)
+            *p2++ = 0;
+        uint32_t a, b, st = 1;
+        if (parse_u32(seg, 0, last, &a) < 0 || (p1 && parse_u32(p1, 0, last, &b) < 0) ||
+            (p2 && parse_u32(p2, 1, UINT32_MAX, &st) < 0)) {
+            rc = -EINVAL;
+            break;
+        }
+        if (!p1)
+            b = a;
+        uint64_t k = (a <= b ? b - a : a - b) / st + 1;
+        if (*n + k > 10000000) {
+            rc = -E2BIG;
+            break;
+        }
+        uint32_t *l = realloc(*list, (*n + k) * sizeof *l);
+        if (!l) {
+            rc = -ENOMEM;
+            break;
+        }
+        *list = l;
+        for (uint64_t i = 0; i < k; i++)
+            l[(*n)++] = a <= b ? a + (uint32_t)(i * st) : a - (uint32_t)(i * st);
+    }
+    free(copy);
+    return rc;
 }
 
 static int read_path(const char *path, const struct trex_camera *base, struct key **out,
@@ -511,14 +532,17 @@ int cmd_play(int argc, char **argv)
             break;
         case 'h':
             fputs(usage_text, stdout);
+            fputs(usage_text2, stdout);
             return 0;
         default:
             fputs(usage_text, stderr);
+            fputs(usage_text2, stderr);
             return 2;
         }
     }
     if (optind + 1 != argc) {
         fputs(usage_text, stderr);
+        fputs(usage_text2, stderr);
         return 2;
     }
     if (po.drop && !(po.fps > 0))
@@ -542,10 +566,15 @@ int cmd_play(int argc, char **argv)
     FILE *y4m_f = NULL;
     char *y4m_tmp = NULL;
     int scene_ok = 0;
-    uint32_t a = 0, b = m->steps - 1, stride = 1;
-    if (steps_arg && parse_steps(steps_arg, m->steps - 1, &a, &b, &stride) < 0) {
-        cli_error("--steps: expected A[:B[:S]] with 0 <= A <= B <= %u and S >= 1, got '%s'",
-                  m->steps - 1, steps_arg);
+    uint32_t *seq = NULL;
+    uint64_t nsteps = 0;
+    char all[32];
+    snprintf(all, sizeof all, "0:%u", m->steps - 1);
+    int pr = parse_steps(steps_arg ? steps_arg : all, m->steps - 1, &seq, &nsteps);
+    if (pr < 0) {
+        cli_error("--steps: expected a list of A[:B[:S]] with steps in 0..%u and S >= 1%s, "
+                  "got '%s'",
+                  m->steps - 1, pr == -E2BIG ? " (at most 10 000 000 frames)" : "", steps_arg);
         goto out;
     }
     scene_ok = 1; /* scene_init clears it first: scene_free is safe either way */
@@ -556,7 +585,7 @@ int cmd_play(int argc, char **argv)
     if (path_arg && read_path(path_arg, &sc.cam, &keys, &nkeys) < 0)
         goto out;
     /* the frames: steps x loops, cameras, refinement */
-    uint64_t nsteps = (b - a) / stride + 1, n = nsteps * loop;
+    uint64_t n = nsteps * loop;
     if (n > 10000000) {
         cli_error("%llu frames is too many (at most 10 000 000)", (unsigned long long)n);
         goto out;
@@ -577,7 +606,7 @@ int cmd_play(int argc, char **argv)
         struct trex_pipe_frame *f = &frames[i];
         uint64_t k = i % nsteps;
         /* reverse: the same steps, last first */
-        f->step = a + (uint32_t)((reverse ? nsteps - 1 - k : k) * stride);
+        f->step = seq[reverse ? nsteps - 1 - k : k];
         f->cam = sc.cam;
         f->sample = sc.step;
         if (orbit != 0) {
@@ -719,6 +748,7 @@ out:
     free(pl.dmg);
     free(keys);
     free(frames);
+    free(seq);
     if (scene_ok)
         scene_free(&sc);
     trex_store_close(s);
