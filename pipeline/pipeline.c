@@ -303,7 +303,6 @@ static void on_read(void *ctx, unsigned stripe, uint64_t pos, uint32_t step, uin
 static int plan_frame(struct pipe *p, struct fslot *f, uint64_t i)
 {
     const struct trex_geom *g = p->g;
-    f->index = i;
     f->fr = &p->frames[i];
     f->tab = p->frame_tab[i];
     frame_params(p, i, &f->rp);
@@ -427,6 +426,7 @@ static int admit(struct pipe *p)
         memset(lv->state, B_NONE, p->g->nbricks);
     }
     f->lv = lv;
+    f->index = i;
     f->state = -1; /* being planned */
     pthread_mutex_unlock(&p->mu);
     int rc = plan_frame(p, f, i);
@@ -811,8 +811,8 @@ static void med_p95(double *v, size_t n, double *med, double *p95)
 }
 
 static const char *const advice[TREX_STAGES] = {
-    "I/O bound; more stripes, a faster disk, or fewer bytes per step (a tighter transfer "
-    "function leaves more bricks unread)",
+    ("I/O bound; more stripes, a faster disk, or fewer bytes per step (a tighter transfer "
+     "function leaves more bricks unread)"),
     "compute bound; more --threads, a larger --step, or a lower --ert",
     "composite bound; more --compositors or a smaller --size",
     "output bound; writing frames (PNG encoding, the disk under -o, or the pipe)"};
