@@ -353,7 +353,9 @@ static int plan_frame(struct pipe *p, struct fslot *f, uint64_t i)
         }
         f->tiles[b] = (struct trex_tile){fp[0], fp[1], fp[2], fp[3], f->tile_mem[b]};
         uint32_t first = (uint32_t)f->nitems;
-        for (int32_t y = fp[1]; y < fp[3]; y += ROWS_PER_ITEM)
+        if (p->o->read_only) /* one empty task per brick: it waits for the read */
+            f->items[f->nitems++] = (struct item){b, f->nwaves, fp[1], fp[1]};
+        for (int32_t y = fp[1]; y < fp[3] && !p->o->read_only; y += ROWS_PER_ITEM)
             f->items[f->nitems++] = (struct item){b, f->nwaves, y,
                                                   y + ROWS_PER_ITEM < fp[3] ? y + ROWS_PER_ITEM
                                                                             : fp[3]};
@@ -499,6 +501,8 @@ static int prepare(struct pipe *p, struct live *lv, uint32_t b, struct tacc *me,
         return rc;
     }
     lv->views[b] = v;
+    if (p->o->read_only)
+        return 0;
     const struct trex_geom *g = p->g;
     if (!lv->cellmm[b] && !(lv->cellmm[b] = malloc(sizeof(uint16_t) * 2 * p->ncells)))
         goto nomem;
@@ -616,7 +620,7 @@ static void *render_thread(void *arg)
             rc = prepare(p, t.lv, t.brick, me, why, sizeof why);
         else {
             const struct item *it = &t.f->items[t.item];
-            if (t.f->lv->state[it->b] == B_READY)
+            if (t.f->lv->state[it->b] == B_READY && !p->o->read_only)
                 ns = render_item(p, t.f, it);
         }
         double t1 = now_s();
@@ -690,9 +694,11 @@ static void *band_thread(void *arg)
         pthread_mutex_unlock(&p->mu);
         double t0 = now_s();
         uint32_t W = f->img.width;
-        memset(f->img.rgba + 4 * (size_t)W * y0, 0, sizeof(float) * 4 * (size_t)W * (y1 - y0));
-        trex_composite_rows(&f->img, f->tiles, f->order, p->g->nbricks, y0, y1);
-        trex_frame_rows_to_rgb(&f->img, bg, 0, y0, y1, f->rgb);
+        if (!p->o->read_only) {
+            memset(f->img.rgba + 4 * (size_t)W * y0, 0, sizeof(float) * 4 * (size_t)W * (y1 - y0));
+            trex_composite_rows(&f->img, f->tiles, f->order, p->g->nbricks, y0, y1);
+            trex_frame_rows_to_rgb(&f->img, bg, 0, y0, y1, f->rgb);
+        }
         sleep_s(p->o->slow_ms[TREX_STAGE_COMPOSITE] * 1e-3);
         double t1 = now_s();
         tacc_event(me, EV_COMPOSITE, t0, t1, (uint32_t)i, y0, f->fr->step);
@@ -761,7 +767,7 @@ static void *sink_thread(void *arg)
         double t0 = now_s();
         int rc = 0;
         char msg[512] = "";
-        if (hand && p->o->sink) {
+        if (hand && p->o->sink && !p->o->read_only) {
             struct trex_pipe_out out = {.index = i, .frame = f->fr, .img = &f->img, .rgb = f->rgb,
                                         .damaged = f->damaged, .why = f->why,
                                         .rendered = f->rendered, .transparent = f->transparent,

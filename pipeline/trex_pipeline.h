@@ -68,6 +68,9 @@ struct trex_pipe_opts {
     void *stop_ctx;
     double slow_ms[TREX_STAGES]; /* tests: each stage sleeps this long per frame */
     int trace;                 /* record a trace of every task */
+    int read_only;             /* benchmarks: the read stage alone -- bricks are
+                                  acquired and released, nothing is rendered,
+                                  composited or handed to the sink */
 };
 
 struct trex_pipe_stage_report {

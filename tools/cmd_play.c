@@ -62,7 +62,9 @@ static const char usage_text2[] =
     "  --trace FILE.json     a Chrome trace-event file (Perfetto, chrome://tracing):\n"
     "                        one track per thread, one slice per task\n"
     "  -q, --quiet           no progress bar and no table\n"
-    "tests:\n"
+    "benchmarks and tests:\n"
+    "  --read-only           the read stage alone: bricks are read (and checked) as\n"
+    "                        for playback, nothing is rendered or written\n"
     "  --test-slow STAGE:MS  make read, render, composite or sink sleep MS per frame\n";
 
 struct key {
@@ -423,7 +425,8 @@ static void print_table(FILE *f, const struct trex_pipe_report *r)
 int cmd_play(int argc, char **argv)
 {
     enum { O_STEPS = SO_LAST + 1, O_REVERSE, O_LOOP, O_ORBIT, O_PATH, O_ISTEP, O_FPS, O_DROP,
-           O_KEEP, O_RING, O_INFLIGHT, O_ENGINE, O_BUFFERED, O_Y4M, O_REPORT, O_TRACE, O_SLOW };
+           O_KEEP, O_RING, O_INFLIGHT, O_ENGINE, O_BUFFERED, O_Y4M, O_REPORT, O_TRACE, O_SLOW,
+           O_READONLY };
     static const struct option opts[] = {SCENE_LONG_OPTS,
                                          {"steps", required_argument, NULL, O_STEPS},
                                          {"reverse", no_argument, NULL, O_REVERSE},
@@ -444,6 +447,7 @@ int cmd_play(int argc, char **argv)
                                          {"trace", required_argument, NULL, O_TRACE},
                                          {"quiet", no_argument, NULL, 'q'},
                                          {"test-slow", required_argument, NULL, O_SLOW},
+                                         {"read-only", no_argument, NULL, O_READONLY},
                                          {"help", no_argument, NULL, 'h'},
                                          {0}};
     struct scene_opts so;
@@ -529,6 +533,9 @@ int cmd_play(int argc, char **argv)
                 return cli_error("--test-slow: expected STAGE:MS with STAGE read, render, "
                                  "composite or sink, got '%s'",
                                  optarg);
+            break;
+        case O_READONLY:
+            po.read_only = 1;
             break;
         case 'h':
             fputs(usage_text, stdout);

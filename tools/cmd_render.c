@@ -120,7 +120,7 @@ int cmd_render(int argc, char **argv)
         goto out;
     }
     if (repeat) {
-        double *ms = malloc(sizeof(double) * repeat);
+        double *ms = malloc(sizeof(double) * 3 * repeat), *rms = ms + repeat, *cms = rms + repeat;
         if (!ms) {
             cli_error("out of memory");
             goto out;
@@ -134,13 +134,16 @@ int cmd_render(int argc, char **argv)
                 goto out;
             }
             ms[i] = (cli_now() - t0) * 1e3;
+            rms[i] = st.render_ms;
+            cms[i] = st.composite_ms;
             samples += st.samples;
         }
         double med = cli_median(ms, repeat);
         printf("repeat %u: median %.2f ms, min %.2f, max %.2f per frame; %.1f M samples/s "
-               "(%u threads)\n",
+               "(%u threads); render %.2f ms, composite %.2f ms (medians)\n",
                repeat, med, ms[0], ms[repeat - 1],
-               samples / (double)repeat / (med / 1e3) / 1e6, sc.threads);
+               samples / (double)repeat / (med / 1e3) / 1e6, sc.threads, cli_median(rms, repeat),
+               cli_median(cms, repeat));
         free(ms);
     }
     if (scene_write_png(&sc, NULL, out, png16, msg, sizeof msg) < 0) {
