@@ -34,7 +34,8 @@
 #include <time.h>
 
 #define ROWS_PER_ITEM 8
-#define MAX_TABLES 16
+#define MAX_TABLES 20
+#define LADDER 16            /* adaptive: 2^(k/4) x the frame's distance, k < LADDER */
 
 static const char *const stage_names[TREX_STAGES] = {"read", "render", "composite", "sink"};
 
@@ -194,7 +195,11 @@ struct pipe {
     uint32_t ncells, ncell[3];
     struct table tabs[MAX_TABLES];
     int ntabs;
-    int *frame_tab;           /* per frame */
+    int *frame_tab;           /* per frame (adaptive: chosen at admission) */
+    int *base_tab;            /* per frame: the table of its own sample distance */
+    int level;                /* adaptive: the current rung */
+    double last_ms;           /* adaptive: the last rendered frame's render ms */
+    int last_level, have_last;
     uint64_t *frame_pos;      /* per frame: its read position */
     struct posinfo *pos;
     uint64_t npos;
@@ -236,12 +241,12 @@ static void fail(struct pipe *p, int err, const char *fmt, ...)
 
 /* ---- per-frame planning (outside the lock) ----------------------------- */
 
-static void frame_params(const struct pipe *p, uint64_t i, struct trex_render_params *rp)
+static void frame_params(const struct pipe *p, uint64_t i, int tab, struct trex_render_params *rp)
 {
     const struct trex_pipe_opts *o = p->o;
-    const struct table *t = &p->tabs[p->frame_tab[i]];
+    const struct table *t = &p->tabs[tab];
     *rp = (struct trex_render_params){.cam = &p->frames[i].cam, .vol = &p->vol, .tf = &t->tab,
-                                      .step = p->frames[i].sample, .ert = o->ert,
+                                      .step = t->sample, .ert = o->ert,
                                       .preint = o->preint ? &t->pre : NULL, .shade = o->shade,
                                       .ka = o->ka, .kd = o->kd, .ks = o->ks,
                                       .shininess = o->shininess, .no_simd = o->no_simd};
@@ -266,7 +271,7 @@ static void needed_pos(void *ctx, uint64_t pos, uint32_t step, uint8_t *mask)
     const struct posinfo *pi = &p->pos[pos];
     for (uint64_t i = pi->first; i < pi->first + pi->nframes; i++) {
         struct trex_render_params rp;
-        frame_params(p, i, &rp);
+        frame_params(p, i, p->base_tab[i], &rp); /* the adaptive choice is not made yet */
         for (uint32_t b = 0; b < p->g->nbricks; b++) {
             int32_t fp[4];
             if (!mask[b] && brick_need(p, i, &rp, b, fp) == TREX_BRICK_VISIBLE)
@@ -304,8 +309,7 @@ static int plan_frame(struct pipe *p, struct fslot *f, uint64_t i)
 {
     const struct trex_geom *g = p->g;
     f->fr = &p->frames[i];
-    f->tab = p->frame_tab[i];
-    frame_params(p, i, &f->rp);
+    frame_params(p, i, f->tab, &f->rp);
     f->nitems = f->next_item = f->items_done = 0;
     f->nwaves = f->cur_wave = 0;
     f->bands_done = 0;
@@ -429,6 +433,20 @@ static int admit(struct pipe *p)
     }
     f->lv = lv;
     f->index = i;
+    f->tab = p->frame_tab[i];
+    if (p->o->target_ms > 0) {
+        if (p->have_last && p->last_ms > 0) {
+            /* the rung whose distance would have made the last frame take
+             * target_ms: time ~ 1 / distance */
+            double k = p->last_level + 4 * log2(p->last_ms / p->o->target_ms);
+            int want = (int)lrint(k), lo = p->level - 2, hi = p->level + 2;
+            want = want < lo ? lo : want > hi ? hi : want;
+            p->level = want < 0 ? 0 : want >= LADDER ? LADDER - 1 : want;
+            p->have_last = 0;
+        }
+        f->tab = p->base_tab[i] + p->level; /* its ladder follows its own distance */
+        p->frame_tab[i] = f->tab;
+    }
     f->state = -1; /* being planned */
     pthread_mutex_unlock(&p->mu);
     int rc = plan_frame(p, f, i);
@@ -550,6 +568,11 @@ static uint64_t render_item(struct pipe *p, struct fslot *f, const struct item *
 static void frame_rendered(struct pipe *p, struct fslot *f)
 {
     struct live *lv = f->lv;
+    if (p->o->target_ms > 0) {
+        p->last_ms = f->busy[TREX_STAGE_RENDER] / p->N * 1e3;
+        p->last_level = f->tab % LADDER;
+        p->have_last = 1;
+    }
     if (p->o->slow_ms[TREX_STAGE_RENDER] > 0) {
         pthread_mutex_unlock(&p->mu);
         double t0 = now_s();
@@ -768,7 +791,9 @@ static void *sink_thread(void *arg)
         int rc = 0;
         char msg[512] = "";
         if (hand && p->o->sink && !p->o->read_only) {
-            struct trex_pipe_out out = {.index = i, .frame = f->fr, .img = &f->img, .rgb = f->rgb,
+            struct trex_pipe_out out = {.index = i, .frame = f->fr, .sample = f->rp.step,
+                                        .render_ms = f->busy[TREX_STAGE_RENDER] / p->N * 1e3,
+                                        .img = &f->img, .rgb = f->rgb,
                                         .damaged = f->damaged, .why = f->why,
                                         .rendered = f->rendered, .transparent = f->transparent,
                                         .offscreen = f->offscreen, .samples = f->samples};
@@ -906,11 +931,12 @@ static int setup(struct pipe *p, char *msg, size_t msglen)
     uint32_t ncodes = p->m->map.qmax + 1;
     p->values = malloc(sizeof(double) * ncodes);
     p->frame_tab = malloc(p->n * sizeof *p->frame_tab);
+    p->base_tab = malloc(p->n * sizeof *p->base_tab);
     p->frame_pos = malloc(p->n * sizeof *p->frame_pos);
     p->pos = malloc(p->n * sizeof *p->pos);
     p->span = calloc(p->n, sizeof *p->span);
     p->frame_busy = calloc(p->n * TREX_STAGES, sizeof *p->frame_busy);
-    if (!p->values || !p->frame_tab || !p->frame_pos || !p->pos || !p->span || !p->frame_busy)
+    if (!p->values || !p->frame_tab || !p->base_tab || !p->frame_pos || !p->pos || !p->span || !p->frame_busy)
         goto nomem;
     for (uint32_t q = 0; q < ncodes; q++)
         p->values[q] = trex_qmap_value(&p->m->map, q);
@@ -941,23 +967,27 @@ static int setup(struct pipe *p, char *msg, size_t msglen)
             snprintf(msg, msglen, "frame %zu: sample distance %g is not positive", i, f->sample);
             return -EINVAL;
         }
-        int t = 0;
+        /* the frame's own distance (adaptive: and its ladder) */
+        int t = 0, per = o->target_ms > 0 ? LADDER : 1;
         while (t < p->ntabs && p->tabs[t].sample != f->sample)
-            t++;
+            t += per;
         if (t == p->ntabs) {
-            if (t == MAX_TABLES) {
-                snprintf(msg, msglen, "more than %d distinct sample distances", MAX_TABLES);
+            if (t + per > MAX_TABLES) {
+                snprintf(msg, msglen, "too many distinct sample distances (at most %d)",
+                         MAX_TABLES / per);
                 return -EINVAL;
             }
-            double ratio = f->sample / o->unit;
-            p->tabs[t].sample = f->sample;
-            p->ntabs++;
-            if (trex_tf_table_build(&p->tabs[t].tab, o->tf, p->values, ncodes, ratio) < 0 ||
-                (o->preint &&
-                 trex_preint_build(&p->tabs[t].pre, o->tf, p->values, ncodes, ratio) < 0))
-                goto nomem;
+            for (int k = 0; k < per; k++) {
+                double d = f->sample * (k ? pow(2, k / 4.0) : 1), ratio = d / o->unit;
+                p->tabs[t + k].sample = d;
+                p->ntabs++;
+                if (trex_tf_table_build(&p->tabs[t + k].tab, o->tf, p->values, ncodes, ratio) < 0 ||
+                    (o->preint &&
+                     trex_preint_build(&p->tabs[t + k].pre, o->tf, p->values, ncodes, ratio) < 0))
+                    goto nomem;
+            }
         }
-        p->frame_tab[i] = t;
+        p->frame_tab[i] = p->base_tab[i] = t;
         if (i == 0 || f->step != p->frames[i - 1].step) {
             p->pos[p->npos] = (struct posinfo){f->step, i, 0};
             p->npos++;
@@ -1040,6 +1070,7 @@ static void teardown(struct pipe *p)
         free(p->planes[a]);
     free(p->values);
     free(p->frame_tab);
+    free(p->base_tab);
     free(p->frame_pos);
     free(p->pos);
     free(p->span);

@@ -38,6 +38,8 @@ struct trex_pipe_frame {
 struct trex_pipe_out {
     uint64_t index;            /* position in the frame list */
     const struct trex_pipe_frame *frame;
+    double sample;             /* the sample distance it was rendered with */
+    double render_ms;          /* its render-stage time (busy thread-seconds / threads) */
     const struct trex_frame *img;  /* premultiplied float RGBA */
     const uint8_t *rgb;        /* 8-bit RGB over black, row 0 at the top */
     int damaged;               /* a brick failed and was left out (keep_going) */
@@ -68,6 +70,13 @@ struct trex_pipe_opts {
     void *stop_ctx;
     double slow_ms[TREX_STAGES]; /* tests: each stage sleeps this long per frame */
     int trace;                 /* record a trace of every task */
+    /* > 0: adaptive sample distance.  Each frame entering the render stage
+     * takes the sample distance that would have made the last rendered
+     * frame take this long in the render stage (busy thread-seconds /
+     * threads), from a ladder of 2^(k/4) times the frame's own distance,
+     * k = 0..15, moving at most 2 rungs per frame and never finer than the
+     * frame's own distance. */
+    double target_ms;
     int read_only;             /* benchmarks: the read stage alone -- bricks are
                                   acquired and released, nothing is rendered,
                                   composited or handed to the sink */

@@ -157,6 +157,49 @@ static void identity(void)
     free(js);
 }
 
+/* Adaptive sample distance: an impossible budget climbs the ladder to its
+ * top, an ample one stays at --step (and renders what trex render does);
+ * the error comes from an accuracy sweep, interpolated log-log. */
+static void adaptive(void)
+{
+    const char *rep = t_tmp("%s/ad.json", dir), *acc = t_tmp("%s/acc.json", dir);
+    CHECK(t_run("%s play %s/s %s --step 0.5 --loop 5 --target-ms 0.001 --report %s -q", trex, dir,
+                view, rep) == 0,
+          "adaptive: %s", t_last_err);
+    char *js = t_read_file(rep, NULL);
+    double top = 0.5 * pow(2, 15 / 4.0);
+    CHECK(js && fabs(jnum(js, NULL, "sample_max") - top) < 1e-4 * top &&
+              jnum(js, NULL, "sample_min") == 0.5 && jnum(js, NULL, "sample_median") > 0.5,
+          "adaptive, impossible budget: samples %g..%g, median %g (top rung %g)",
+          js ? jnum(js, NULL, "sample_min") : -1, js ? jnum(js, NULL, "sample_max") : -1,
+          js ? jnum(js, NULL, "sample_median") : -1, top);
+    free(js);
+    const char *rows =
+        "{\"store\": \"x\", \"results\": [\n"
+        "  {\"step_voxels\": 1, \"ert\": 0.99, \"preintegrate\": false, \"bits\": 8, \"ms\": 1, "
+        "\"rmse\": 0.01, \"max_abs\": 0.1},\n"
+        "  {\"step_voxels\": 4, \"ert\": 0.99, \"preintegrate\": false, \"bits\": 8, \"ms\": 1, "
+        "\"rmse\": 0.04, \"max_abs\": 0.1},\n"
+        "  {\"step_voxels\": 2, \"ert\": 1, \"preintegrate\": false, \"bits\": 8, \"ms\": 1, "
+        "\"rmse\": 0.5, \"max_abs\": 0.1}\n]}\n";
+    REQUIRE(t_write_file(acc, rows, strlen(rows)) == 0, "write");
+    t_rm_rf(t_tmp("%s/out", dir));
+    CHECK(t_run("%s play %s/s %s --step 2 --steps 0 --target-ms 100000 --accuracy %s -o %s/out "
+                "--report %s -q",
+                trex, dir, view, acc, dir, rep) == 0,
+          "adaptive, ample budget: %s", t_last_err);
+    js = t_read_file(rep, NULL);
+    CHECK(js && jnum(js, NULL, "sample_max") == 2 && fabs(jnum(js, NULL, "rmse_median") - 0.02) < 1e-9,
+          "adaptive, ample budget: sample %g, RMSE %g (want 2 and 0.02)",
+          js ? jnum(js, NULL, "sample_max") : -1, js ? jnum(js, NULL, "rmse_median") : -1);
+    free(js);
+    CHECK(same_file(t_tmp("%s/out/frame_000000.png", dir), render_ref(0, "--step 2")),
+          "adaptive at --step differs from trex render");
+    CHECK(t_run("%s play %s/s --accuracy %s -q", trex, dir, acc) == 1 &&
+              strstr(t_last_err, "--target-ms"),
+          "--accuracy without --target-ms: %s", t_last_err);
+}
+
 static void report_adds_up(void)
 {
     const char *rep = t_tmp("%s/rep.json", dir), *tr = t_tmp("%s/trace.json", dir);
@@ -342,6 +385,7 @@ int main(int argc, char **argv)
     REQUIRE(t_run("%s gen rt -o %s/s --dims 40x36x32 --steps 6 --brick 16 --bits 8", trex, dir) == 0,
             "gen: %s", t_last_err);
     identity();
+    adaptive();
     report_adds_up();
     slow_stages();
     interrupt();

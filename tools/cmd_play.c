@@ -36,6 +36,12 @@ static const char usage_text[] =
     "  --camera-path FILE    keyframes, one per line: eye X,Y,Z [at X,Y,Z]\n"
     "                        [up X,Y,Z]; frames are spread evenly along the\n"
     "                        path, linearly interpolated ('#' starts a comment)\n"
+    "  --target-ms T         adaptive: each frame's sample distance is chosen to\n"
+    "                        hold the render stage at T ms per frame (from 1x to\n"
+    "                        13x --step, in quarter octaves); the report gives the\n"
+    "                        distances used and, with --accuracy, their error\n"
+    "  --accuracy FILE.json  `trex accuracy --json` of this store: the error the\n"
+    "                        adaptive distances cost, interpolated from its sweep\n"
     "  --interactive-step D  progressive refinement: frames whose camera moves\n"
     "                        use sample distance D; when the camera stops, the\n"
     "                        same view follows again at the full --step\n"
@@ -81,6 +87,7 @@ struct play {
     int tty, quiet;
     double t0, last;
     uint64_t total, written;
+    double *sample, *render_ms;  /* per frame handed out */
     struct damaged {
         uint64_t frame;
         uint32_t step;
@@ -140,6 +147,8 @@ static int sink(void *ctx, const struct trex_pipe_out *o, char *msg, size_t msgl
         if (rc < 0)
             return rc;
     }
+    pl->sample[o->index] = o->sample;
+    pl->render_ms[o->index] = o->render_ms;
     pl->written++;
     double t = cli_now();
     if (pl->tty && !pl->quiet && (t - pl->last >= 0.2 || pl->written == pl->total)) {
@@ -150,6 +159,79 @@ static int sink(void *ctx, const struct trex_pipe_out *o, char *msg, size_t msgl
                 el > 0 ? pl->written / el : 0.0, frac > 0 ? el / frac - el : 0.0);
     }
     return 0;
+}
+
+/* The RMSE `trex accuracy --json` measured at a sample distance of v
+ * voxels, for early termination `ert` and pre-integration `pre`: log-log
+ * interpolation between the sweep's distances, clamped at its ends; NAN
+ * when the file has no matching rows.  The rows of the store's own bit
+ * depth (the highest in the file) are used. */
+struct acc_row {
+    double vox, ert, rmse;
+    int pre, bits;
+};
+
+static int load_accuracy(const char *path, struct acc_row **rows, size_t *n)
+{
+    FILE *f = fopen(path, "r");
+    if (!f)
+        return cli_error("%s: cannot open: %s", path, strerror(errno)), -1;
+    char *line = NULL;
+    size_t cap = 0, nr = 0, rc = 0;
+    struct acc_row *r = NULL;
+    while (getline(&line, &cap, f) > 0) {
+        struct acc_row a;
+        char pre[8];
+        double ms;
+        if (sscanf(line, " {\"step_voxels\": %lf, \"ert\": %lf, \"preintegrate\": %7[a-z], "
+                         "\"bits\": %d, \"ms\": %lf, \"rmse\": %lf",
+                   &a.vox, &a.ert, pre, &a.bits, &ms, &a.rmse) != 6)
+            continue;
+        a.pre = !strcmp(pre, "true");
+        struct acc_row *nrp = realloc(r, (nr + 1) * sizeof *r);
+        if (!nrp)
+            break;
+        r = nrp;
+        r[nr++] = a;
+    }
+    free(line);
+    fclose(f);
+    if (!nr) {
+        free(r);
+        cli_error("%s: no rows of `trex accuracy --json` in it", path);
+        return -1;
+    }
+    (void)rc;
+    *rows = r;
+    *n = nr;
+    return 0;
+}
+
+static double acc_rmse(const struct acc_row *r, size_t n, double vox, double ert, int pre)
+{
+    int bits = 0;
+    double best_ert = INFINITY;
+    for (size_t i = 0; i < n; i++)
+        bits = r[i].bits > bits ? r[i].bits : bits;
+    for (size_t i = 0; i < n; i++)
+        if (r[i].bits == bits && r[i].pre == pre &&
+            fabs(r[i].ert - ert) < fabs(best_ert - ert))
+            best_ert = r[i].ert;
+    double lo_v = 0, lo_e = NAN, hi_v = INFINITY, hi_e = NAN;
+    for (size_t i = 0; i < n; i++) {
+        if (r[i].bits != bits || r[i].pre != pre || r[i].ert != best_ert || !(r[i].rmse > 0))
+            continue;
+        if (r[i].vox <= vox && r[i].vox >= lo_v)
+            lo_v = r[i].vox, lo_e = r[i].rmse;
+        if (r[i].vox >= vox && r[i].vox <= hi_v)
+            hi_v = r[i].vox, hi_e = r[i].rmse;
+    }
+    if (isnan(lo_e))
+        return hi_e; /* finer than the sweep: its finest */
+    if (isnan(hi_e) || hi_v == lo_v)
+        return lo_e; /* coarser than the sweep: its coarsest */
+    double u = log(vox / lo_v) / log(hi_v / lo_v);
+    return exp(log(lo_e) + u * (log(hi_e) - log(lo_e)));
 }
 
 static int should_stop(void *ctx)
@@ -304,6 +386,56 @@ static int same_view(const struct trex_camera *a, const struct trex_camera *b)
            !memcmp(a->up, b->up, sizeof a->up);
 }
 
+/* Adaptive playback: what the sample distances were and cost. */
+struct adapt {
+    int on;
+    double target, base, smed, smin, smax, rmed, emed, emax;
+    const char *from;
+};
+
+static void adapt_summary(struct adapt *a, const struct play *pl, uint64_t n, double target,
+                          double base, double smin_spacing, const struct acc_row *acc,
+                          size_t nacc, const char *from, double ert, int pre)
+{
+    memset(a, 0, sizeof *a);
+    a->on = target > 0;
+    a->target = target;
+    a->base = base;
+    a->from = from;
+    a->emed = a->emax = NAN;
+    double *v = malloc(3 * (n ? n : 1) * sizeof *v), *r = v + n, *e = r + n;
+    if (!v)
+        return;
+    size_t k = 0;
+    for (uint64_t i = 0; i < n; i++)
+        if (!isnan(pl->sample[i])) {
+            v[k] = pl->sample[i];
+            r[k] = pl->render_ms[i];
+            e[k] = acc ? acc_rmse(acc, nacc, v[k] / smin_spacing, ert >= 1 ? 1 : ert, pre) : NAN;
+            k++;
+        }
+    if (k) {
+        a->smin = a->smax = v[0];
+        for (size_t i = 0; i < k; i++) {
+            a->smin = v[i] < a->smin ? v[i] : a->smin;
+            a->smax = v[i] > a->smax ? v[i] : a->smax;
+            a->emax = i == 0 || e[i] > a->emax ? e[i] : a->emax;
+        }
+        a->smed = cli_median(v, k);
+        a->rmed = cli_median(r, k);
+        a->emed = acc ? cli_median(e, k) : NAN;
+    }
+    free(v);
+}
+
+static void json_num_or_null(FILE *f, double v)
+{
+    if (isfinite(v))
+        fprintf(f, "%.6g", v);
+    else
+        fprintf(f, "null");
+}
+
 static void json_stage(FILE *f, const struct trex_pipe_report *r, int s)
 {
     const struct trex_pipe_stage_report *st = &r->st[s];
@@ -317,7 +449,8 @@ static void json_stage(FILE *f, const struct trex_pipe_report *r, int s)
 }
 
 static int write_report(const char *path, const char *store, const struct trex_pipe_report *r,
-                        const struct play *pl, const struct trex_pipe_frame *frames)
+                        const struct play *pl, const struct trex_pipe_frame *frames,
+                        const struct adapt *ad)
 {
     char *tmp = NULL;
     FILE *f = asprintf(&tmp, "%s.tmp-%d", path, (int)getpid()) < 0 ? NULL : fopen(tmp, "w");
@@ -362,7 +495,24 @@ static int write_report(const char *path, const char *store, const struct trex_p
             fprintf(f, "%s%llu", first ? "" : ", ", (unsigned long long)i);
             first = 0;
         }
-    fprintf(f, "]\n}\n");
+    fprintf(f, "],\n  \"adaptive\": ");
+    if (ad->on) {
+        fprintf(f, "{\"target_ms\": %.6g, \"step\": %.6g, \"sample_median\": %.6g, "
+                   "\"sample_min\": %.6g, \"sample_max\": %.6g, \"render_ms_median\": %.6g, "
+                   "\"rmse_median\": ",
+                ad->target, ad->base, ad->smed, ad->smin, ad->smax, ad->rmed);
+        json_num_or_null(f, ad->emed);
+        fprintf(f, ", \"rmse_max\": ");
+        json_num_or_null(f, ad->emax);
+        fprintf(f, ", \"accuracy_file\": ");
+        if (ad->from)
+            cli_json_str(f, ad->from);
+        else
+            fprintf(f, "null");
+        fprintf(f, "}");
+    } else
+        fprintf(f, "null");
+    fprintf(f, "\n}\n");
     int bad = ferror(f) != 0;
     if (fclose(f) != 0 || bad || rename(tmp, path) < 0) {
         cli_error("%s: cannot write: %s", path, strerror(errno));
@@ -426,7 +576,7 @@ int cmd_play(int argc, char **argv)
 {
     enum { O_STEPS = SO_LAST + 1, O_REVERSE, O_LOOP, O_ORBIT, O_PATH, O_ISTEP, O_FPS, O_DROP,
            O_KEEP, O_RING, O_INFLIGHT, O_ENGINE, O_BUFFERED, O_Y4M, O_REPORT, O_TRACE, O_SLOW,
-           O_READONLY };
+           O_READONLY, O_TARGET, O_ACCURACY };
     static const struct option opts[] = {SCENE_LONG_OPTS,
                                          {"steps", required_argument, NULL, O_STEPS},
                                          {"reverse", no_argument, NULL, O_REVERSE},
@@ -448,6 +598,8 @@ int cmd_play(int argc, char **argv)
                                          {"quiet", no_argument, NULL, 'q'},
                                          {"test-slow", required_argument, NULL, O_SLOW},
                                          {"read-only", no_argument, NULL, O_READONLY},
+                                         {"target-ms", required_argument, NULL, O_TARGET},
+                                         {"accuracy", required_argument, NULL, O_ACCURACY},
                                          {"help", no_argument, NULL, 'h'},
                                          {0}};
     struct scene_opts so;
@@ -457,6 +609,9 @@ int cmd_play(int argc, char **argv)
                *trace = NULL;
     uint32_t loop = 1, ring = 2, inflight = 3;
     double orbit = 0, istep = 0;
+    const char *acc_path = NULL;
+    struct acc_row *acc = NULL;
+    size_t nacc = 0;
     int reverse = 0, quiet = 0, c;
     while ((c = getopt_long(argc, argv, "ho:q", opts, NULL)) != -1) {
         int h = scene_opts_parse(&so, c, optarg);
@@ -534,6 +689,14 @@ int cmd_play(int argc, char **argv)
                                  "composite or sink, got '%s'",
                                  optarg);
             break;
+        case O_TARGET:
+            if (parse_double(optarg, &po.target_ms) < 0 || !(po.target_ms > 0) ||
+                po.target_ms > 1e6)
+                return cli_error("--target-ms: expected a positive time, got '%s'", optarg);
+            break;
+        case O_ACCURACY:
+            acc_path = optarg;
+            break;
         case O_READONLY:
             po.read_only = 1;
             break;
@@ -554,6 +717,10 @@ int cmd_play(int argc, char **argv)
     }
     if (po.drop && !(po.fps > 0))
         return cli_error("--drop needs --fps");
+    if (acc_path && !(po.target_ms > 0))
+        return cli_error("--accuracy needs --target-ms");
+    if (acc_path && load_accuracy(acc_path, &acc, &nacc) < 0)
+        return 1;
     if (orbit != 0 && path_arg)
         return cli_error("--orbit and --camera-path exclude each other");
     const char *dir = argv[optind];
@@ -692,6 +859,14 @@ int cmd_play(int argc, char **argv)
     pl.tty = isatty(2);
     pl.quiet = quiet;
     pl.total = n;
+    pl.sample = malloc(2 * n * sizeof *pl.sample);
+    if (!pl.sample) {
+        cli_error("out of memory");
+        goto out;
+    }
+    pl.render_ms = pl.sample + n;
+    for (uint64_t i = 0; i < 2 * n; i++)
+        pl.sample[i] = NAN;
     pl.t0 = cli_now();
     po.threads = sc.threads;
     po.compositors = sc.compositors;
@@ -720,11 +895,27 @@ int cmd_play(int argc, char **argv)
     if (rep.notes[0])
         cli_warn("%s", rep.notes);
     FILE *tf = y4m_f == stdout ? stderr : stdout;
-    if (!quiet)
+    struct adapt ad;
+    double smin_sp = fmin(m->spacing[0], fmin(m->spacing[1], m->spacing[2]));
+    adapt_summary(&ad, &pl, n, po.target_ms, sc.step, smin_sp, acc, nacc, acc_path, po.ert,
+                  po.preint);
+    if (!quiet) {
         print_table(tf, &rep);
+        if (ad.on) {
+            fprintf(tf,
+                    "adaptive: target %.3g ms; sample distance median %.4g (%.2fx --step), "
+                    "%.4g..%.4g; render median %.3g ms per frame",
+                    ad.target, ad.smed, ad.smed / ad.base, ad.smin, ad.smax, ad.rmed);
+            if (acc)
+                fprintf(tf, "; RMSE median %.3g, max %.3g (interpolated from %s)\n", ad.emed,
+                        ad.emax, acc_path);
+            else
+                fprintf(tf, "; give --accuracy for the error this costs\n");
+        }
+    }
     int wrote = 0;
     if (report)
-        wrote |= write_report(report, dir, &rep, &pl, frames) < 0;
+        wrote |= write_report(report, dir, &rep, &pl, frames, &ad) < 0;
     if (trace)
         wrote |= write_trace(trace, &rep) < 0;
     if (y4m_tmp) {
@@ -752,6 +943,8 @@ out:
     free(y4m_tmp);
     trex_pipe_report_free(&rep);
     free(pl.yuv);
+    free(pl.sample);
+    free(acc);
     free(pl.dmg);
     free(keys);
     free(frames);
