@@ -472,15 +472,15 @@ read -r TRD TRN TCO TSI <<< "$THR"
 
 echo
 echo "== summary (medians over $PAIRS rounds; min .. max over the rounds)"
-printf '%-10s %12s %19s %10s   %-28s %s\n' "stage" "standalone" "" "" "in the pipeline (play, c)" ""
-printf '%-10s %12s %19s %10s   %12s %8s %10s %s\n' "" "ms/frame" "min .. max" "" "ms/frame" "p95" "busy" "threads"
-printf '%-10s %12.2f %19s %10s   %12.2f %8.2f %10.2f %s\n' read "$RMS" "$(calc '%.2f' "$RLO") .. $(calc '%.2f' "$RHI")" \
+printf '%-10s %-43s | %s\n' "" "standalone (a, b)" "in the pipeline (play, c)"
+printf '%-10s %10s %19s %12s | %10s %8s %6s %7s\n' "stage" "ms/frame" "min .. max" "" "ms/frame" "p95" "busy" "threads"
+printf '%-10s %10.2f %19s %12s | %10.2f %8.2f %6.2f %7s\n' read "$RMS" "$(calc '%.2f' "$RLO") .. $(calc '%.2f' "$RHI")" \
     "$(calc '%.3f' "$RGB") GB/s" "$(med "$W/pms.read")" "$(med "$W/p95.read")" "$(med "$W/busy.read")" "$TRD"
-printf '%-10s %12.2f %19s %10s   %12.2f %8.2f %10.2f %s\n' render "$RND" "$(calc '%.2f' "$NLO") .. $(calc '%.2f' "$NHI")" \
+printf '%-10s %10.2f %19s %12s | %10.2f %8.2f %6.2f %7s\n' render "$RND" "$(calc '%.2f' "$NLO") .. $(calc '%.2f' "$NHI")" \
     "" "$(med "$W/pms.render")" "$(med "$W/p95.render")" "$(med "$W/busy.render")" "$TRN"
-printf '%-10s %12.2f %19s %10s   %12.2f %8.2f %10.2f %s\n' composite "$CMS" "$(calc '%.2f' "$CLO") .. $(calc '%.2f' "$CHI")" \
+printf '%-10s %10.2f %19s %12s | %10.2f %8.2f %6.2f %7s\n' composite "$CMS" "$(calc '%.2f' "$CLO") .. $(calc '%.2f' "$CHI")" \
     "" "$(med "$W/pms.composite")" "$(med "$W/p95.composite")" "$(med "$W/busy.composite")" "$TCO"
-printf '%-10s %12s %19s %10s   %12.2f %8.2f %10.2f %s\n' sink "-" "" "" \
+printf '%-10s %10s %19s %12s | %10.2f %8.2f %6.2f %7s\n' sink "-" "" "" \
     "$(med "$W/pms.sink")" "$(med "$W/p95.sink")" "$(med "$W/busy.sink")" "$TSI"
 echo "            (standalone read = 1000 x wall_s / frames of play --read-only; render, composite = median over the"
 echo "            steps of trex render's medians; in the pipeline: play's ms_per_frame_median / _p95 per stage: read ="

@@ -797,6 +797,9 @@ static void *sink_thread(void *arg)
                                         .damaged = f->damaged, .why = f->why,
                                         .rendered = f->rendered, .transparent = f->transparent,
                                         .offscreen = f->offscreen, .samples = f->samples};
+            struct trex_reader_stats rs;
+            trex_reader_stats(p->r, &rs);
+            out.bytes_read = rs.bytes;
             rc = p->o->sink(p->o->sink_ctx, &out, msg, sizeof msg);
         }
         sleep_s(p->o->slow_ms[TREX_STAGE_SINK] * 1e-3);

@@ -46,6 +46,7 @@ struct trex_pipe_out {
     const char *why;           /* what failed, when damaged */
     uint32_t rendered, transparent, offscreen;
     uint64_t samples;
+    uint64_t bytes_read;       /* by the reader so far (for progress) */
 };
 /* 0, or -errno with a message: playback stops with that error. */
 typedef int (*trex_pipe_sink_fn)(void *ctx, const struct trex_pipe_out *o, char *msg,

@@ -154,9 +154,11 @@ static int sink(void *ctx, const struct trex_pipe_out *o, char *msg, size_t msgl
     if (pl->tty && !pl->quiet && (t - pl->last >= 0.2 || pl->written == pl->total)) {
         pl->last = t;
         double el = t - pl->t0, frac = (double)pl->written / (double)pl->total;
-        fprintf(stderr, "\rplay: frame %llu/%llu (step %u)  %6.1f frames/s  ETA %4.0fs ",
+        fprintf(stderr,
+                "\rplay: frame %llu/%llu (step %u)  %6.1f frames/s  %6.2f GB/s  ETA %4.0fs ",
                 (unsigned long long)pl->written, (unsigned long long)pl->total, o->frame->step,
-                el > 0 ? pl->written / el : 0.0, frac > 0 ? el / frac - el : 0.0);
+                el > 0 ? pl->written / el : 0.0, el > 0 ? o->bytes_read / el / 1e9 : 0.0,
+                frac > 0 ? el / frac - el : 0.0);
     }
     return 0;
 }
