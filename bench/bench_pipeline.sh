@@ -54,7 +54,7 @@ VIEW is --tf --eye --up --size --threads (and --ring, --loop for play).
   --repeat R         timed frames per step of `trex render` (default 3)
   --png              also run the full pipeline writing PNGs (reported apart)
   --scale            only the scale check instead: trex gen rt --dims 1024
-                     --steps 8 --bits 8 (about 8.6 GB; 12 GB free needed),
+                     --steps 8 --bits 8 (about 9.0 GB; 12 GB free needed),
                      played once under /usr/bin/time -v: plays to the end
                      with max RSS <= (K+1) GiB + 1 GiB; frames/s, bottleneck,
                      read GB/s next to `trex iobench --runs 3`; the store is
@@ -154,6 +154,8 @@ if [ -n "$STORE" ]; then
 fi
 command -v awk >/dev/null 2>&1 || die "awk not found"
 PY=""
+# TREX_BENCH_NO_PYTHON=1: read the JSON with jq even when python3 is there
+[ -n "${TREX_BENCH_NO_PYTHON:-}" ] ||
 for p in /usr/bin/python3 python3; do
     if command -v "$p" >/dev/null 2>&1 && "$p" -c 'import json' >/dev/null 2>&1; then PY=$(command -v "$p"); break; fi
 done
@@ -276,7 +278,7 @@ if [ "$SCALE" = 1 ]; then
     echo "== setup (not measured)"
     GENERATED=0
     if [ -z "$STORE" ]; then
-        # 1024^3 x 8 at 8 bits: about 8.6 GB; ask for 12 GB (scaled for --scale-dims)
+        # 1024^3 x 8 at 8 bits: 512 bricks x (4096 + 8 x 2199552) bytes = 9.0 GB; ask for 12 GB (scaled for --scale-dims)
         NEED=$(awk -v n="$SCALE_DIMS" 'BEGIN { b = 12e9 * (n / 1024) ^ 3; if (b < 2e8) b = 2e8; printf "%.0f", b }')
         HAVE=$((FSAVAIL * 1024))
         [ "$HAVE" -ge "$NEED" ] ||
@@ -290,7 +292,7 @@ if [ "$SCALE" = 1 ]; then
     store_info
     [ "$NSTEPS" -ge 2 ] || echo "note        the store has $NSTEPS step(s); the issue's check is for 8"
     BOUND=$(( (RING + 1 + 1) * 1073741824 ))
-    MEMTOTAL=$(awk '/^MemTotal/ { print $2 * 1024 }' /proc/meminfo)
+    MEMTOTAL=$(awk '/^MemTotal/ { printf "%.0f\n", $2 * 1024 }' /proc/meminfo)
     [ "$MEMTOTAL" -gt "$BOUND" ] ||
         echo "note        the machine has $(calc '%.1f' "$MEMTOTAL / 1073741824") GiB of memory, not more than the bound"
     echo "view        ${VIEW[*]}; play also ${PLAYOPT[*]}"
@@ -339,7 +341,7 @@ if [ "$SCALE" = 1 ]; then
          "$(calc '%.2f' "$GBS * 1000 / $IOMED") x that"
     echo "memory      max RSS $(calc '%.3f' "$RSS_KB / 1048576") GiB; bound (K+1) GiB + 1 GiB = $((RING + 2)) GiB with K = $RING" \
          "(a step of this store is $(calc '%.3f' "$STEP_BYTES / 1073741824") GiB in slots, so the ring's K+1 steps are" \
-         "$(calc '%.3f' "(RING + 1) * $STEP_BYTES / 1073741824") GiB)"
+         "$(calc '%.3f' "$((RING + 1)) * $STEP_BYTES / 1073741824") GiB)"
     ENDED=no
     [ "$F" = "$FT" ] && [ "$INTR" = false ] && [ "$DMG" = 0 ] && ENDED=yes
     V=$(awk -v r="$((RSS_KB * 1024))" -v b="$BOUND" -v e="$ENDED" 'BEGIN { print (e == "yes" && r <= b) ? "PASS" : "MISS" }')

@@ -503,16 +503,17 @@ static int take_task(struct pipe *p, struct task *t)
 
 /* Prepare brick b of a live position: acquire it and classify its
  * macro-cells under every table.  (outside the lock) */
-static int prepare(struct pipe *p, struct live *lv, uint32_t b, struct tacc *me, char *why,
-                   size_t whylen)
+static int prepare(struct pipe *p, struct live *lv, uint32_t b, struct tacc *me, double *waited,
+                   char *why, size_t whylen)
 {
     struct trex_brick_view v;
     struct trex_err e = {0};
     int rc = trex_reader_acquire_at(p->r, (uint64_t)lv->pos, b, TREX_NONBLOCK, &v, &e);
+    *waited = 0;
     if (rc == -EAGAIN) {
-        tacc_set(me, T_STARVED); /* waiting for the read stage */
+        double t = tacc_set(me, T_STARVED); /* waiting for the read stage */
         rc = trex_reader_acquire_at(p->r, (uint64_t)lv->pos, b, 0, &v, &e);
-        tacc_set(me, T_BUSY);
+        *waited = tacc_set(me, T_BUSY) - t;
     }
     if (rc < 0) {
         snprintf(why, whylen, "%.300s", e.msg);
@@ -635,12 +636,12 @@ static void *render_thread(void *arg)
             continue;
         }
         pthread_mutex_unlock(&p->mu);
-        double t0 = now_s();
+        double t0 = now_s(), waited = 0;
         uint64_t ns = 0;
         int rc = 0;
         char why[320] = "";
         if (t.kind == 1)
-            rc = prepare(p, t.lv, t.brick, me, why, sizeof why);
+            rc = prepare(p, t.lv, t.brick, me, &waited, why, sizeof why);
         else {
             const struct item *it = &t.f->items[t.item];
             if (t.f->lv->state[it->b] == B_READY && !p->o->read_only)
@@ -649,9 +650,10 @@ static void *render_thread(void *arg)
         double t1 = now_s();
         pthread_mutex_lock(&p->mu);
         if (t.kind == 1) {
-            tacc_event(me, EV_PREP, t0, t1, (uint32_t)t.f->index, t.brick,
+            /* the slice starts when the brick is there */
+            tacc_event(me, EV_PREP, t0 + waited, t1, (uint32_t)t.f->index, t.brick,
                        p->pos[t.lv->pos].step);
-            t.f->busy[TREX_STAGE_RENDER] += t1 - t0;
+            t.f->busy[TREX_STAGE_RENDER] += t1 - t0 - waited;
             if (rc == -ECANCELED) {
                 t.lv->state[t.brick] = B_FAILED;
             } else if (rc < 0) {

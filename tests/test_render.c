@@ -612,6 +612,50 @@ static void skipping(void)
     free(mm);
     free(e);
 
+    /* the cells' min/max (separable passes) against brute force, for odd
+     * brick shapes, both voxel sizes, ghost 1 and 2 */
+    static const uint32_t shapes[][4] = {{19, 11, 27, 1}, {10, 10, 10, 1}, {3, 5, 4, 1},
+                                         {21, 9, 14, 2}, {130, 17, 9, 1}};
+    for (size_t sh = 0; sh < sizeof shapes / sizeof shapes[0]; sh++)
+        for (uint32_t vb = 1; vb <= 2; vb++) {
+            uint32_t sd[3] = {shapes[sh][0], shapes[sh][1], shapes[sh][2]}, g = shapes[sh][3], nc3[3];
+            size_t nv = (size_t)sd[0] * sd[1] * sd[2];
+            uint32_t ncells = trex_cells_count(sd, g, nc3);
+            uint8_t *vox = malloc(nv * vb);
+            uint16_t *got = malloc(sizeof(uint16_t) * 2 * ncells);
+            REQUIRE(vox && got, "out of memory");
+            unsigned seed = 777u + (unsigned)sh;
+            for (size_t i = 0; i < nv * vb; i++) {
+                seed = seed * 1103515245u + 12345u;
+                vox[i] = (uint8_t)(seed >> 16);
+            }
+            trex_cells_minmax(vox, sd, g, vb, got);
+            int bad = 0;
+            for (uint32_t cz = 0; cz < nc3[2]; cz++)
+                for (uint32_t cy = 0; cy < nc3[1]; cy++)
+                    for (uint32_t cx = 0; cx < nc3[0]; cx++) {
+                        uint32_t c[3] = {cx, cy, cz}, lo[3], hi[3], mn = 0xffff, mx = 0;
+                        for (int ax = 0; ax < 3; ax++) {
+                            lo[ax] = g + c[ax] * TREX_CELL;
+                            hi[ax] = lo[ax] + TREX_CELL + 1 < sd[ax] ? lo[ax] + TREX_CELL + 1 : sd[ax];
+                        }
+                        for (uint32_t z = lo[2]; z < hi[2]; z++)
+                            for (uint32_t y = lo[1]; y < hi[1]; y++)
+                                for (uint32_t x = lo[0]; x < hi[0]; x++) {
+                                    size_t k = ((size_t)z * sd[1] + y) * sd[0] + x;
+                                    uint32_t q = vb == 1 ? vox[k] : ((const uint16_t *)vox)[k];
+                                    mn = q < mn ? q : mn;
+                                    mx = q > mx ? q : mx;
+                                }
+                        size_t i = ((size_t)cz * nc3[1] + cy) * nc3[0] + cx;
+                        bad += got[2 * i] != mn || got[2 * i + 1] != mx;
+                    }
+            CHECK(!bad, "cells min/max %ux%ux%u ghost %u, %u-byte voxels: %d cells wrong", sd[0],
+                  sd[1], sd[2], g, vb, bad);
+            free(vox);
+            free(got);
+        }
+
     REQUIRE(t_run("%s gen shell -o %s/shell97 --dims 97 --steps 1 --brick 128", trex, dir) == 0,
             "%s", t_last_err);
     char *tf = t_fmt("%s/skip.tf", dir);
