@@ -476,19 +476,28 @@ echo
 echo "== summary (medians over $PAIRS rounds; min .. max over the rounds)"
 printf '%-10s %-43s | %s\n' "" "standalone (a, b)" "in the pipeline (play, c)"
 printf '%-10s %10s %19s %12s | %10s %8s %6s %7s\n' "stage" "ms/frame" "min .. max" "" "ms/frame" "p95" "busy" "threads"
-printf '%-10s %10.2f %19s %12s | %10.2f %8.2f %6.2f %7s\n' read "$RMS" "$(calc '%.2f' "$RLO") .. $(calc '%.2f' "$RHI")" \
-    "$(calc '%.3f' "$RGB") GB/s" "$(med "$W/pms.read")" "$(med "$W/p95.read")" "$(med "$W/busy.read")" "$TRD"
-printf '%-10s %10.2f %19s %12s | %10.2f %8.2f %6.2f %7s\n' render "$RND" "$(calc '%.2f' "$NLO") .. $(calc '%.2f' "$NHI")" \
-    "" "$(med "$W/pms.render")" "$(med "$W/p95.render")" "$(med "$W/busy.render")" "$TRN"
-printf '%-10s %10.2f %19s %12s | %10.2f %8.2f %6.2f %7s\n' composite "$CMS" "$(calc '%.2f' "$CLO") .. $(calc '%.2f' "$CHI")" \
-    "" "$(med "$W/pms.composite")" "$(med "$W/p95.composite")" "$(med "$W/busy.composite")" "$TCO"
-printf '%-10s %10s %19s %12s | %10.2f %8.2f %6.2f %7s\n' sink "-" "" "" \
-    "$(med "$W/pms.sink")" "$(med "$W/p95.sink")" "$(med "$W/busy.sink")" "$TSI"
+f2() { calc '%.2f' "$1"; }
+ROW='%-10s %10s %19s %12s | %10s %8s %6s %7s\n'
+# shellcheck disable=SC2059
+{
+printf "$ROW" read "$(f2 "$RMS")" "$(f2 "$RLO") .. $(f2 "$RHI")" "$(calc '%.3f' "$RGB") GB/s" \
+    "$(f2 "$(med "$W/pms.read")")" "$(f2 "$(med "$W/p95.read")")" "$(f2 "$(med "$W/busy.read")")" "$TRD"
+printf "$ROW" render "$(f2 "$RND")" "$(f2 "$NLO") .. $(f2 "$NHI")" "" \
+    "$(f2 "$(med "$W/pms.render")")" "$(f2 "$(med "$W/p95.render")")" "$(f2 "$(med "$W/busy.render")")" "$TRN"
+printf "$ROW" composite "$(f2 "$CMS")" "$(f2 "$CLO") .. $(f2 "$CHI")" "" \
+    "$(f2 "$(med "$W/pms.composite")")" "$(f2 "$(med "$W/p95.composite")")" "$(f2 "$(med "$W/busy.composite")")" "$TCO"
+printf "$ROW" sink "-" "" "" \
+    "$(f2 "$(med "$W/pms.sink")")" "$(f2 "$(med "$W/p95.sink")")" "$(f2 "$(med "$W/busy.sink")")" "$TSI"
+}
 echo "            (standalone read = 1000 x wall_s / frames of play --read-only; render, composite = median over the"
 echo "            steps of trex render's medians; in the pipeline: play's ms_per_frame_median / _p95 per stage: read ="
 echo "            one step's read span, render and composite = busy time per frame / threads)"
-echo "whole frame $(calc '%.2f' "$FMS") ms standalone (trex render's median per frame); read + render + composite = $(calc '%.2f' "$SERIAL") ms," \
-     "$(calc '%.2f' "1000 / $SERIAL") frames/s with no overlap at all"
+echo "whole frame $(calc '%.2f' "$FMS") ms standalone (trex render's median per frame, render + composite + per-frame set-up)"
+echo "            not in any standalone number: trex render loads a step's bricks, takes their 8^3 cells' min/max"
+echo "            and classifies the cells once, in its warm-up frame, and reuses all of it in the timed frames; in"
+echo "            play the render threads do the min/max and classification for every brick of every step played"
+echo "            ('prepare' in pipeline/pipeline.c, counted as render busy time; the loading is the read stage)"
+echo "serial      read + render + composite = $(calc '%.2f' "$SERIAL") ms, $(calc '%.2f' "1000 / $SERIAL") frames/s with no overlap at all"
 echo "slowest     $SNAME, $(calc '%.2f' "$SMS") ms/frame standalone"
 echo "ideal       $(calc '%.2f' "$IDEAL") frames/s = 1000 / $(calc '%.2f' "$SMS")"
 echo "achieved    $(calc '%.2f' "$FPS") frames/s ($(calc '%.2f' "$FLO") .. $(calc '%.2f' "$FHI")), play without output files"

@@ -470,6 +470,8 @@ struct packet {
     int32_t k0[PACKET_MAX], k1[PACKET_MAX]; /* relative to kmin */
     float ert[PACKET_MAX];
     float jinv[PACKET_MAX]; /* 1 / the largest |sv| component: samples per voxel */
+    float inv[3][PACKET_MAX]; /* 1 / sv per axis (1e30 where sv == 0) */
+    float up[3][PACKET_MAX];  /* 1 where sv >= 0: the cell's far face is its upper one */
     int64_t kmin;
 };
 
@@ -635,6 +637,11 @@ __attribute__((target("avx512f"))) static uint64_t march16(const struct ray *r,
     uint64_t ns = 0;
     const int *data = (const int *)r->data;
     const __m512 jinv = _mm512_loadu_ps(pk->jinv);
+    __m512 invv[3], upv[3];
+    for (int a = 0; a < 3; a++) {
+        invv[a] = _mm512_loadu_ps(pk->inv[a]);
+        upv[a] = _mm512_loadu_ps(pk->up[a]);
+    }
     const __m512d kmin = _mm512_set1_pd((double)pk->kmin);
     /* every lane has its own sample index: a lane in an empty cell jumps
      * as far as the cell's distance to the nearest visible cell allows,
@@ -678,6 +685,21 @@ __attribute__((target("avx512f"))) static uint64_t march16(const struct ray *r,
             __m512 reach = _mm512_sub_ps(_mm512_cvtepi32_ps(_mm512_slli_epi32(_mm512_sub_epi32(e, step), 3)),
                                          _mm512_set1_ps(0.125f));
             __m512i jump = _mm512_cvttps_epi32(_mm512_mul_ps(reach, jinv));
+            /* or to where the ray leaves this cell, if that is farther:
+             * the samples strictly before the exit are in it (the exit is
+             * shortened a little against rounding) */
+            __m512 kexit = _mm512_set1_ps(1e30f);
+            for (int a = 0; a < 3; a++) {
+                __m512 face = _mm512_add_ps(
+                    _mm512_set1_ps((float)r->ghost),
+                    _mm512_mul_ps(_mm512_set1_ps(TREX_CELL),
+                                  _mm512_add_ps(_mm512_cvtepi32_ps(c[a]), upv[a])));
+                __m512 sa = _mm512_add_ps(_mm512_cvtepi32_ps(ii[a]), ff[a]);
+                kexit = _mm512_min_ps(kexit, _mm512_mul_ps(_mm512_sub_ps(face, sa), invv[a]));
+            }
+            __m512i jexit = _mm512_cvttps_epi32(
+                _mm512_min_ps(_mm512_mul_ps(kexit, _mm512_set1_ps(0.999f)), _mm512_set1_ps(1e9f)));
+            jump = _mm512_max_epi32(jump, jexit);
             jump = _mm512_min_epi32(_mm512_max_epi32(jump, step), _mm512_set1_epi32(1 << 29));
             step = _mm512_mask_mov_epi32(step, emp, jump);
             act &= (__mmask16)~emp;
@@ -798,6 +820,8 @@ uint64_t trex_render_brick(const struct trex_render_params *p, const struct trex
                     pk.ert[l] = p->ert;
                     pk.jinv[l] = 0;
                     for (int a = 0; a < 3; a++)
+                        pk.inv[a][l] = pk.up[a][l] = 0;
+                    for (int a = 0; a < 3; a++)
                         pk.ov[a][l] = pk.sv[a][l] = 0;
                     if (l >= lanes || x >= fp[2] || y >= fp[3])
                         continue;
@@ -822,6 +846,10 @@ uint64_t trex_render_brick(const struct trex_render_params *p, const struct trex
                     }
                     /* a jump of n samples moves at most n * m voxels per axis */
                     pk.jinv[l] = m > 0 ? (float)(1 / m) : 0;
+                    for (int a = 0; a < 3; a++) {
+                        pk.inv[a][l] = svl[a] != 0 ? (float)(1 / svl[a]) : 1e30f;
+                        pk.up[a][l] = svl[a] >= 0;
+                    }
                     outp[l] = acc;
                     any = 1;
                     kmin = k0s[l] < kmin ? k0s[l] : kmin;
