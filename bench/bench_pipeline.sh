@@ -395,13 +395,17 @@ for ((r = 1; r <= PAIRS; r++)); do
     # b. render and composite alone, every step
     : > "$W/r.$r.steps"
     for ((s = 0; s < NSTEPS; s++)); do
-        "$TREX" render "$STORE" -t "$s" "${VIEW[@]}" -o "$W/x.png" --repeat "$REPEAT" > "$W/render.log" 2>&1 ||
+        "$TREX" render "$STORE" -t "$s" "${VIEW[@]}" -o "$W/x.png" --repeat "$REPEAT" --reprepare \
+            > "$W/render.log" 2>&1 ||
             { cat "$W/render.log" >&2; die "trex render -t $s failed"; }
         line=$(grep -m1 '^repeat ' "$W/render.log") || { cat "$W/render.log" >&2; die "no 'repeat' line from trex render"; }
+        # the render stage's work per frame is the ray casting plus the
+        # brick preparation play does for every new step (--reprepare)
         vals=$(echo "$line" | awk '{ for (i = 1; i < NF; i++) {
                 if ($i == "median") tot = $(i + 1); if ($i == "render") ren = $(i + 1)
-                if ($i == "composite") com = $(i + 1) } }
-            END { if (tot == "" || ren == "" || com == "") exit 1; print tot, ren, com }') ||
+                if ($i == "composite") com = $(i + 1); if ($i == "prepare") pre = $(i + 1) } }
+            END { if (tot == "" || ren == "" || com == "" || pre == "") exit 1
+                  print tot, ren + pre, com }') ||
             die "cannot read trex render's line: $line"
         echo "$vals" >> "$W/r.$r.steps"
     done
@@ -410,7 +414,7 @@ for ((r = 1; r <= PAIRS; r++)); do
     cms=$(awk '{ print $3 }' "$W/r.$r.steps" | med)
     read -r _ rlo rhi < <(awk '{ print $2 }' "$W/r.$r.steps" | stats)
     echo "$rnd" >> "$W/render.ms"; echo "$cms" >> "$W/comp.ms"; echo "$fms" >> "$W/frame.ms"
-    printf '  b render     trex render --repeat %d, median over %d steps: render %8.2f ms (steps %.2f .. %.2f),' \
+    printf '  b render     trex render --repeat %d --reprepare, median over %d steps: render + prepare %8.2f ms (steps %.2f .. %.2f),' \
         "$REPEAT" "$NSTEPS" "$rnd" "$rlo" "$rhi"
     printf ' composite %.2f ms; whole frame %.2f ms\n' "$cms" "$fms"
 
@@ -489,14 +493,12 @@ printf "$ROW" composite "$(f2 "$CMS")" "$(f2 "$CLO") .. $(f2 "$CHI")" "" \
 printf "$ROW" sink "-" "" "" \
     "$(f2 "$(med "$W/pms.sink")")" "$(f2 "$(med "$W/p95.sink")")" "$(f2 "$(med "$W/busy.sink")")" "$TSI"
 }
-echo "            (standalone read = 1000 x wall_s / frames of play --read-only; render, composite = median over the"
-echo "            steps of trex render's medians; in the pipeline: play's ms_per_frame_median / _p95 per stage: read ="
-echo "            one step's read span, render and composite = busy time per frame / threads)"
-echo "whole frame $(calc '%.2f' "$FMS") ms standalone (trex render's median per frame, render + composite + per-frame set-up)"
-echo "            not in any standalone number: trex render loads a step's bricks, takes their 8^3 cells' min/max"
-echo "            and classifies the cells once, in its warm-up frame, and reuses all of it in the timed frames; in"
-echo "            play the render threads do the min/max and classification for every brick of every step played"
-echo "            ('prepare' in pipeline/pipeline.c, counted as render busy time; the loading is the read stage)"
+echo "            (standalone read = 1000 x wall_s / frames of play --read-only; render = median over the steps of"
+echo "            trex render --reprepare's render + prepare medians (the brick preparation -- 8^3 cells' min/max and"
+echo "            classification -- that play's render threads do for every new step), composite = its composite"
+echo "            median; in the pipeline: play's ms_per_frame_median / _p95 per stage: read = one step's read span,"
+echo "            render and composite = busy time per frame / threads)"
+echo "whole frame $(calc '%.2f' "$FMS") ms standalone (trex render's median per frame, prepare + render + composite + set-up)"
 echo "serial      read + render + composite = $(calc '%.2f' "$SERIAL") ms, $(calc '%.2f' "1000 / $SERIAL") frames/s with no overlap at all"
 echo "slowest     $SNAME, $(calc '%.2f' "$SMS") ms/frame standalone"
 echo "ideal       $(calc '%.2f' "$IDEAL") frames/s = 1000 / $(calc '%.2f' "$SMS")"

@@ -211,7 +211,8 @@ struct pipe {
     struct live *lives;
     unsigned nlive_max;
     pthread_mutex_t mu;
-    pthread_cond_t cv;
+    pthread_cond_t cv;        /* render workers: a task may be there */
+    pthread_cond_t cv_down;   /* band threads, the sink, the watcher: a frame moved on */
     uint64_t next_admit, frames_sunk;
     int stop, interrupted, err;
     char msg[512];
@@ -237,6 +238,7 @@ static void fail(struct pipe *p, int err, const char *fmt, ...)
     }
     p->stop = 1;
     pthread_cond_broadcast(&p->cv);
+    pthread_cond_broadcast(&p->cv_down);
 }
 
 /* ---- per-frame planning (outside the lock) ----------------------------- */
@@ -590,7 +592,8 @@ static void frame_rendered(struct pipe *p, struct fslot *f)
     }
     f->lv = NULL;
     f->state = S_RENDERED;
-    pthread_cond_broadcast(&p->cv);
+    pthread_cond_broadcast(&p->cv); /* a position may be free: admission */
+    pthread_cond_broadcast(&p->cv_down);
 }
 
 struct worker {
@@ -679,13 +682,16 @@ static void *render_thread(void *arg)
         } else if (f->lv->state[it->b] == B_FAILED)
             f->tiles[it->b].rgba = NULL;
         f->items_done++;
+        int advanced = 0;
         if (--f->wave_left[it->wave] == 0)
-            while (f->cur_wave < f->nwaves && f->wave_left[f->cur_wave] == 0)
+            while (f->cur_wave < f->nwaves && f->wave_left[f->cur_wave] == 0) {
                 f->cur_wave++;
+                advanced = 1;
+            }
         if (f->items_done == f->nitems)
             frame_rendered(p, f);
-        else
-            pthread_cond_broadcast(&p->cv);
+        else if (advanced && f->rp.ert < 1)
+            pthread_cond_broadcast(&p->cv); /* the next brick's rows are runnable */
     }
     pthread_cond_broadcast(&p->cv);
     pthread_mutex_unlock(&p->mu);
@@ -712,7 +718,7 @@ static void *band_thread(void *arg)
         struct fslot *f = &p->slots[i % p->F];
         tacc_set(me, T_STARVED);
         while (!p->stop && !(f->index == i && f->state == S_RENDERED))
-            pthread_cond_wait(&p->cv, &p->mu);
+            pthread_cond_wait(&p->cv_down, &p->mu);
         tacc_set(me, T_BUSY);
         if (p->stop)
             break;
@@ -731,7 +737,7 @@ static void *band_thread(void *arg)
         f->busy[TREX_STAGE_COMPOSITE] += t1 - t0;
         if (++f->bands_done == p->M) {
             f->state = S_COMPOSITED;
-            pthread_cond_broadcast(&p->cv);
+            pthread_cond_broadcast(&p->cv_down);
         }
     }
     pthread_mutex_unlock(&p->mu);
@@ -761,7 +767,7 @@ static void *sink_thread(void *arg)
         struct fslot *f = &p->slots[i % p->F];
         tacc_set(me, T_STARVED);
         while (!p->stop && !(f->index == i && f->state == S_COMPOSITED))
-            pthread_cond_wait(&p->cv, &p->mu);
+            pthread_cond_wait(&p->cv_down, &p->mu);
         tacc_set(me, T_BUSY);
         if (p->stop)
             break;
@@ -819,7 +825,8 @@ static void *sink_thread(void *arg)
         p->t_end = t1;
         memcpy(&p->frame_busy[i * TREX_STAGES], f->busy, sizeof f->busy);
         f->state = S_FREE;
-        pthread_cond_broadcast(&p->cv);
+        pthread_cond_broadcast(&p->cv); /* a slot for the render stage */
+        pthread_cond_broadcast(&p->cv_down);
     }
     pthread_mutex_unlock(&p->mu);
     tacc_set(me, T_STARVED); /* idle until the end; closed at t_end */
@@ -1112,6 +1119,7 @@ int trex_pipe_run(struct trex_store *s, const struct trex_pipe_frame *frames, si
     p->nlive_max = p->K + 1;
     pthread_mutex_init(&p->mu, NULL);
     pthread_cond_init(&p->cv, NULL);
+    pthread_cond_init(&p->cv_down, NULL);
     pthread_mutex_init(&p->span_mu, NULL);
     int rc = 0;
     struct tacc *tw = NULL;
@@ -1208,11 +1216,12 @@ int trex_pipe_run(struct trex_store *s, const struct trex_pipe_frame *frames, si
             ts.tv_sec++;
             ts.tv_nsec -= 1000000000L;
         }
-        pthread_cond_timedwait(&p->cv, &p->mu, &ts);
+        pthread_cond_timedwait(&p->cv_down, &p->mu, &ts);
         if (o->should_stop && o->should_stop(o->stop_ctx)) {
             p->interrupted = 1;
             p->stop = 1;
             pthread_cond_broadcast(&p->cv);
+            pthread_cond_broadcast(&p->cv_down);
         }
     }
     int stopped = p->stop;
@@ -1265,6 +1274,7 @@ out:
     teardown(p);
     pthread_mutex_destroy(&p->mu);
     pthread_cond_destroy(&p->cv);
+    pthread_cond_destroy(&p->cv_down);
     pthread_mutex_destroy(&p->span_mu);
     free(p);
     return rc;

@@ -21,24 +21,29 @@ static const char usage_text[] =
     "  --reference           render with the float64 reference renderer instead\n"
     "                        (unbricked, no early termination, step / 4)\n"
     "  --repeat N            render N more times after a warm-up and print the\n"
-    "                        median, min and max ms per frame of those N\n";
+    "                        median, min and max ms per frame of those N\n"
+    "  --reprepare           with --repeat: redo every brick's preparation (the\n"
+    "                        macro-cells' min/max and classification) in each\n"
+    "                        frame, as playback does for each new step, and\n"
+    "                        print its median\n";
 
 int cmd_render(int argc, char **argv)
 {
-    enum { O_PNG16 = SO_LAST + 1, O_REF, O_REPEAT };
+    enum { O_PNG16 = SO_LAST + 1, O_REF, O_REPEAT, O_REPREP };
     static const struct option opts[] = {SCENE_LONG_OPTS,
                                          {"step-index", required_argument, NULL, 't'},
                                          {"output", required_argument, NULL, 'o'},
                                          {"png16", no_argument, NULL, O_PNG16},
                                          {"reference", no_argument, NULL, O_REF},
                                          {"repeat", required_argument, NULL, O_REPEAT},
+                                         {"reprepare", no_argument, NULL, O_REPREP},
                                          {"help", no_argument, NULL, 'h'},
                                          {0}};
     struct scene_opts so;
     scene_opts_init(&so);
     const char *out = NULL;
     uint32_t step = 0, repeat = 0;
-    int have_step = 0, png16 = 0, ref = 0, c;
+    int have_step = 0, png16 = 0, ref = 0, reprep = 0, c;
     while ((c = getopt_long(argc, argv, "ht:o:", opts, NULL)) != -1) {
         int h = scene_opts_parse(&so, c, optarg);
         if (h < 0)
@@ -59,6 +64,9 @@ int cmd_render(int argc, char **argv)
             break;
         case O_REF:
             ref = 1;
+            break;
+        case O_REPREP:
+            reprep = 1;
             break;
         case O_REPEAT:
             if (parse_u32(optarg, 1, 100000, &repeat) < 0)
@@ -120,7 +128,9 @@ int cmd_render(int argc, char **argv)
         goto out;
     }
     if (repeat) {
-        double *ms = malloc(sizeof(double) * 3 * repeat), *rms = ms + repeat, *cms = rms + repeat;
+        double *ms = malloc(sizeof(double) * 4 * repeat), *rms = ms + repeat, *cms = rms + repeat,
+               *pms = cms + repeat;
+        sc.reprepare = reprep;
         if (!ms) {
             cli_error("out of memory");
             goto out;
@@ -136,14 +146,19 @@ int cmd_render(int argc, char **argv)
             ms[i] = (cli_now() - t0) * 1e3;
             rms[i] = st.render_ms;
             cms[i] = st.composite_ms;
+            pms[i] = st.read_ms;
             samples += st.samples;
         }
         double med = cli_median(ms, repeat);
         printf("repeat %u: median %.2f ms, min %.2f, max %.2f per frame; %.1f M samples/s "
-               "(%u threads); render %.2f ms, composite %.2f ms (medians)\n",
+               "(%u threads); render %.2f ms, composite %.2f ms",
                repeat, med, ms[0], ms[repeat - 1],
                samples / (double)repeat / (med / 1e3) / 1e6, sc.threads, cli_median(rms, repeat),
                cli_median(cms, repeat));
+        if (reprep)
+            printf(", prepare %.2f ms", cli_median(pms, repeat));
+        printf(" (medians)\n");
+        sc.reprepare = 0;
         free(ms);
     }
     if (scene_write_png(&sc, NULL, out, png16, msg, sizeof msg) < 0) {

@@ -270,8 +270,17 @@ static int load_one(void *p, size_t i, unsigned worker)
     struct job *j = p;
     struct scene *sc = j->sc;
     uint32_t b = (uint32_t)i;
-    if (!j->todo[b] || sc->pl_step[b] == (int64_t)j->t)
+    if (!j->todo[b])
         return 0;
+    if (sc->pl_step[b] == (int64_t)j->t) {
+        if (!sc->reprepare)
+            return 0;
+        /* the payload is here: only its preparation is done again */
+        trex_cells_minmax(sc->payload[b], sc->g->sdims, sc->g->ghost,
+                          sc->requant8 ? 1 : sc->g->vbytes, sc->cellmm[b]);
+        sc->empty_gen[b] = -1;
+        return 0;
+    }
     if (cli_interrupted)
         return -EINTR;
     /* + 64: the vector loop's gathers read a word at the last voxel */

@@ -70,7 +70,7 @@ int scene_opts_parse(struct scene_opts *o, int c, const char *arg);
 struct scene_stats {
     uint32_t bricks, rendered, transparent, offscreen;
     uint64_t samples, bytes_read;
-    double read_ms, render_ms, composite_ms;
+    double read_ms, render_ms, composite_ms; /* read_ms: reading and preparing the bricks */
 };
 
 struct scene {
@@ -103,6 +103,7 @@ struct scene {
     int64_t *empty_gen;      /* classification each empty[] was made for */
     int64_t class_gen;       /* bumped by every (re)classification */
     int no_skip;
+    int reprepare;           /* benchmarks: redo cached bricks' preparation every frame */
     int requant8;            /* render 8-bit codes derived from the store's */
     struct trex_qmap map8;
 };
