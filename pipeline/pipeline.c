@@ -610,6 +610,7 @@ static void *render_thread(void *arg)
     char name[16];
     snprintf(name, sizeof name, "trex-render-%u", w->idx);
     pthread_setname_np(pthread_self(), name);
+    tacc_set(me, T_BUSY);
     pthread_mutex_lock(&p->mu);
     for (;;) {
         if (p->stop)
@@ -709,6 +710,7 @@ static void *band_thread(void *arg)
     char name[16];
     snprintf(name, sizeof name, "trex-comp-%u", w->idx);
     pthread_setname_np(pthread_self(), name);
+    tacc_set(me, T_BUSY);
     uint32_t H = p->frames[0].cam.height;
     uint32_t y0 = (uint32_t)((uint64_t)H * w->idx / p->M),
              y1 = (uint32_t)((uint64_t)H * (w->idx + 1) / p->M);
@@ -761,6 +763,7 @@ static void *sink_thread(void *arg)
     struct pipe *p = w->p;
     struct tacc *me = w->me;
     pthread_setname_np(pthread_self(), "trex-sink");
+    tacc_set(me, T_BUSY);
     double period = p->o->fps > 0 ? 1 / p->o->fps : 0;
     pthread_mutex_lock(&p->mu);
     for (uint64_t i = 0; i < p->n; i++) {
@@ -1193,6 +1196,9 @@ int trex_pipe_run(struct trex_store *s, const struct trex_pipe_frame *frames, si
             snprintf(name, sizeof name, "trex-%s-%u",
                      stage == TREX_STAGE_RENDER ? "render" : "comp", idx);
         tacc_start(&tw[i], stage, name, o->trace);
+        /* every account starts with playback; until the thread runs, it waits */
+        tw[i].mark = p->t_start;
+        tw[i].state = T_STARVED;
         wk[i] = (struct worker){p, &tw[i], idx};
         void *(*fn)(void *) = stage == TREX_STAGE_RENDER      ? render_thread
                               : stage == TREX_STAGE_COMPOSITE ? band_thread
