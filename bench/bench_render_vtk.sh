@@ -350,6 +350,33 @@ echo "            nominal: $(calc '%.1f' "$NOM / 1e6") M samples per frame = pat
      "(no skipping, no early termination; the same for both):"
 echo "            trex $(calc '%.1f' "$NOM / ($TMED / 1e3) / 1e6") M/s, VTK $(calc '%.1f' "$NOM / ($VMED / 1e3) / 1e6") M/s on that basis"
 echo "error       RMSE trex $TRMSE, VTK $VRMSE; max abs trex $TMAX, VTK $VMAX; images aligned: $ALIGNED"
+
+# ---- at equal error: information only -------------------------------------------
+# The target compares both at the same sample distance.  Here trex takes
+# larger steps, as long as its error against the reference stays at or
+# below VTK's, to show what the same image quality costs (one run of
+# --repeat R frames per step; not part of any target).
+echo
+echo "== at equal error (information only: the target is at the same sample distance)"
+EQ=""
+for f in 1.5 2 3 4; do
+    st=$(calc '%.6g' "$STEP * $f")
+    "$TREX" "${TREX_VIEW[@]}" --step "$st" --repeat "$REPEAT" -o "$W/trex_eq.png" > "$W/trex_eq.log" 2>&1 ||
+        { cat "$W/trex_eq.log" >&2; die "trex render --step $st failed"; }
+    ms=$(awk '/^repeat / { for (i = 1; i <= NF; i++) if ($i == "median") print $(i + 1) }' "$W/trex_eq.log")
+    "$PY" "$VTKPY" compare "$W/ref.png" "trex=$W/trex_eq.png" --json "$W/err_eq.json" > /dev/null
+    e=$(jget "$W/err_eq.json" '"%.5f" % d[0]["rmse"]')
+    ok=$(awk -v a="$e" -v b="$VRMSE" 'BEGIN { print (a <= b) ? "at or below" : "above" }')
+    printf 'step %-7s trex %8.2f ms per frame, RMSE %s: %s VTK'"'"'s %s\n' "$st" "$ms" "$e" "$ok" "$VRMSE"
+    if [ "$ok" = "at or below" ]; then EQ="$st $ms $e"; fi
+done
+if [ -n "$EQ" ]; then
+    read -r EQS EQMS EQE <<< "$EQ"
+    echo "equal error trex at step $EQS (RMSE $EQE <= VTK's $VRMSE at step $STEP): VTK / trex = $(calc '%.2f' "$VMED / $EQMS")"
+else
+    echo "equal error no larger step keeps trex's RMSE at or below VTK's"
+fi
+echo
 T1=$(awk -v r="$RATIO" -v a="$TRMSE" -v b="$VRMSE" 'BEGIN { if (r >= 3 && a <= b) print "PASS"; else print "MISS" }')
 T2=$(awk -v s="$TSPS" 'BEGIN { if (s >= 150) print "PASS"; else print "MISS" }')
 echo "target: trex >= 3x faster than VTK fixed-point at equal or lower error" \
