@@ -104,6 +104,27 @@ static void identity(void)
     play_matches("loop with seeks and a repeat", "--steps 5,0:2,4,4 --loop 2", seek, 12, "");
     uint32_t down[] = {5, 3, 1};
     play_matches("counting down", "--steps 5:0:2 --buffered", down, 3, "");
+    uint32_t two[] = {2, 3};
+    play_matches("shaded, pre-integrated", "--steps 2:3", two, 2, "--shade --preintegrate");
+    play_matches("orthographic, no skipping, scalar loop", "--steps 2:3", two, 2,
+                 "--ortho 60 --no-skip --no-simd");
+
+    /* nothing visible: no brick is read, the frames are black */
+    const char *tf0 = t_tmp("%s/clear.tf", dir), *rep0 = t_tmp("%s/clear.json", dir);
+    const char *clear = "color 0 1 1 1\nopacity 0 0\nopacity 1e30 0\n";
+    REQUIRE(t_write_file(tf0, clear, strlen(clear)) == 0, "tf");
+    t_rm_rf(t_tmp("%s/out", dir));
+    CHECK(t_run("%s play %s/s %s --tf %s -o %s/out --report %s -q", trex, dir, view, tf0, dir,
+                rep0) == 0,
+          "transparent: %s", t_last_err);
+    char *j0 = t_read_file(rep0, NULL);
+    CHECK(j0 && jnum(j0, NULL, "bytes_read") == 0 && jnum(j0, NULL, "frames") == 6,
+          "transparent: %g bytes read, %g frames", j0 ? jnum(j0, NULL, "bytes_read") : -1,
+          j0 ? jnum(j0, NULL, "frames") : -1);
+    free(j0);
+    const char *black = render_ref(1, t_fmt("--tf %s", tf0));
+    CHECK(same_file(t_tmp("%s/out/frame_000001.png", dir), black),
+          "transparent: frame differs from trex render");
 
     /* a camera path whose frames fall on its keys */
     const char *path = t_tmp("%s/path.txt", dir);
