@@ -309,3 +309,30 @@ double cli_median(double *v, size_t n)
     qsort(v, n, sizeof *v, cmp_double);
     return n % 2 ? v[n / 2] : (v[n / 2 - 1] + v[n / 2]) / 2;
 }
+
+FILE *cli_out_open(const char *path, char **tmp)
+{
+    *tmp = NULL;
+    FILE *f = asprintf(tmp, "%s.tmp-%d", path, (int)getpid()) < 0 ? NULL : fopen(*tmp, "w");
+    if (!f) {
+        cli_error("%s: cannot write: %s", path, strerror(errno));
+        free(*tmp);
+        *tmp = NULL;
+    }
+    return f;
+}
+
+int cli_out_commit(FILE *f, char *tmp, const char *path, int ok)
+{
+    int bad = ferror(f) != 0;
+    int closed = fclose(f) == 0;
+    int rc = 0;
+    if (!ok || bad || !closed || rename(tmp, path) < 0) {
+        if (ok)
+            cli_error("%s: cannot write: %s", path, strerror(errno ? errno : EIO));
+        unlink(tmp);
+        rc = -1;
+    }
+    free(tmp);
+    return rc;
+}

@@ -63,6 +63,13 @@ void cli_json_str(FILE *f, const char *s);
 /* Sorts v in place and returns its median (n >= 1). */
 double cli_median(double *v, size_t n);
 
+/* Outputs that appear whole or not at all: cli_out_open opens PATH.tmp-PID
+ * for writing (NULL after printing an error); cli_out_commit closes it and
+ * renames it to PATH if `ok` and every write succeeded, else removes it
+ * and prints an error; 0 or -1. */
+FILE *cli_out_open(const char *path, char **tmp);
+int cli_out_commit(FILE *f, char *tmp, const char *path, int ok);
+
 /* Raise the open-file limit to its hard limit (stores keep a file per
  * brick open). */
 void cli_raise_nofile(void);

@@ -267,21 +267,13 @@ int cmd_accuracy(int argc, char **argv)
                    res[i].is_default ? " default" : "");
     }
     if (plot) {
-        char *tmp = NULL;
-        FILE *f = asprintf(&tmp, "%s.tmp-%d", plot, (int)getpid()) < 0 ? NULL : fopen(tmp, "w");
-        if (!f) {
-            cli_error("%s: cannot create", plot);
-            free(tmp);
+        char *tmp;
+        FILE *f = cli_out_open(plot, &tmp);
+        if (!f)
             goto out;
-        }
         svg(f, res, n);
-        if (fclose(f) != 0 || rename(tmp, plot) < 0) {
-            cli_error("%s: write failed", plot);
-            unlink(tmp);
-            free(tmp);
+        if (cli_out_commit(f, tmp, plot, 1) < 0)
             goto out;
-        }
-        free(tmp);
     }
     rc = 0;
 out:

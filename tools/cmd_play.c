@@ -454,13 +454,10 @@ static int write_report(const char *path, const char *store, const struct trex_p
                         const struct play *pl, const struct trex_pipe_frame *frames,
                         const struct adapt *ad)
 {
-    char *tmp = NULL;
-    FILE *f = asprintf(&tmp, "%s.tmp-%d", path, (int)getpid()) < 0 ? NULL : fopen(tmp, "w");
-    if (!f) {
-        cli_error("%s: cannot write: %s", path, strerror(errno));
-        free(tmp);
+    char *tmp;
+    FILE *f = cli_out_open(path, &tmp);
+    if (!f)
         return -1;
-    }
     fprintf(f, "{\n  \"store\": ");
     cli_json_str(f, store);
     fprintf(f,
@@ -515,35 +512,19 @@ static int write_report(const char *path, const char *store, const struct trex_p
     } else
         fprintf(f, "null");
     fprintf(f, "\n}\n");
-    int bad = ferror(f) != 0;
-    if (fclose(f) != 0 || bad || rename(tmp, path) < 0) {
-        cli_error("%s: cannot write: %s", path, strerror(errno));
-        unlink(tmp);
-        free(tmp);
-        return -1;
-    }
-    free(tmp);
-    return 0;
+    return cli_out_commit(f, tmp, path, 1);
 }
 
 static int write_trace(const char *path, const struct trex_pipe_report *r)
 {
-    char *tmp = NULL;
-    FILE *f = asprintf(&tmp, "%s.tmp-%d", path, (int)getpid()) < 0 ? NULL : fopen(tmp, "w");
-    if (!f) {
-        cli_error("%s: cannot write: %s", path, strerror(errno));
-        free(tmp);
+    char *tmp;
+    FILE *f = cli_out_open(path, &tmp);
+    if (!f)
         return -1;
-    }
     int rc = trex_pipe_write_trace(r, f);
-    if (fclose(f) != 0 || rc < 0 || rename(tmp, path) < 0) {
-        cli_error("%s: cannot write: %s", path, strerror(errno));
-        unlink(tmp);
-        free(tmp);
-        return -1;
-    }
-    free(tmp);
-    return 0;
+    if (rc < 0)
+        cli_error("%s: cannot write the trace: %s", path, strerror(-rc));
+    return cli_out_commit(f, tmp, path, rc == 0);
 }
 
 static void print_table(FILE *f, const struct trex_pipe_report *r)
