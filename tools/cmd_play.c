@@ -283,7 +283,7 @@ static int parse_steps(const char *s, uint32_t last, uint32_t **list, uint64_t *
         if (!p1)
             b = a;
         uint64_t k = (a <= b ? b - a : a - b) / st + 1;
-        if (*n + k > 10000000) {
+        if (*n + k > 1000000) {
             rc = -E2BIG;
             break;
         }
@@ -731,7 +731,7 @@ int cmd_play(int argc, char **argv)
     if (pr < 0) {
         cli_error("--steps: expected a list of A[:B[:S]] with steps in 0..%u and S >= 1%s, "
                   "got '%s'",
-                  m->steps - 1, pr == -E2BIG ? " (at most 10 000 000 frames)" : "", steps_arg);
+                  m->steps - 1, pr == -E2BIG ? " (at most 1 000 000 frames)" : "", steps_arg);
         goto out;
     }
     scene_ok = 1; /* scene_init clears it first: scene_free is safe either way */
@@ -743,11 +743,11 @@ int cmd_play(int argc, char **argv)
         goto out;
     /* the frames: steps x loops, cameras, refinement */
     uint64_t n = nsteps * loop;
-    if (n > 10000000) {
-        cli_error("%llu frames is too many (at most 10 000 000)", (unsigned long long)n);
+    if (n > 1000000) {
+        cli_error("%llu frames is too many (at most 1 000 000)", (unsigned long long)n);
         goto out;
     }
-    frames = calloc(2 * n, sizeof *frames); /* room for a refined frame after each */
+    frames = calloc(n, sizeof *frames);
     if (!frames) {
         cli_error("out of memory");
         goto out;
