@@ -23,6 +23,7 @@
 #include <stdarg.h>
 #include <stdio.h>
 #include <string.h>
+#include <sys/mman.h>
 #include <sys/resource.h>
 #include <time.h>
 #include <xxhash.h>
@@ -894,8 +895,13 @@ static int setup_stripe(struct trex_reader *r, struct stripe *sp, struct trex_er
                 numa_tonode_memory(sp->mem + i * per_brick, per_brick, node);
         }
     /* fault the memory in now (huge pages where the kernel gives them),
-     * not during the first reads */
-    memset(sp->mem, 0, sp->mem_bytes);
+     * not during the first reads; the kernel zeroes it, so no second
+     * pass over it is needed where MADV_POPULATE_WRITE exists (5.14) */
+#ifndef MADV_POPULATE_WRITE
+#define MADV_POPULATE_WRITE 23
+#endif
+    if (madvise(sp->mem, sp->mem_bytes, MADV_POPULATE_WRITE) != 0)
+        memset(sp->mem, 0, sp->mem_bytes);
     /* files, with O_DIRECT unless refused */
     sp->direct = !r->o.buffered;
     int o = open_stripe_files(r, sp, sp->direct, e);
