@@ -1243,6 +1243,10 @@ int trex_pipe_run(struct trex_store *s, const struct trex_pipe_frame *frames, si
         if (p->t_end > tw[i].mark)
             tw[i].acc[tw[i].state] += p->t_end - tw[i].mark;
     make_report(p, rep, tw);
+    /* the reader's threads may still be finishing reads (after a stop):
+     * join them before their event buffers move into the trace */
+    trex_reader_destroy(p->r);
+    p->r = NULL;
     if (p->err) {
         rc = p->err;
         snprintf(msg, msglen, "%s", p->msg);
