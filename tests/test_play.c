@@ -122,7 +122,9 @@ static void identity(void)
           "transparent: %g bytes read, %g frames", j0 ? jnum(j0, NULL, "bytes_read") : -1,
           j0 ? jnum(j0, NULL, "frames") : -1);
     free(j0);
-    const char *black = render_ref(1, t_fmt("--tf %s", tf0));
+    char *tfopt = t_fmt("--tf %s", tf0);
+    const char *black = render_ref(1, tfopt);
+    free(tfopt);
     CHECK(same_file(t_tmp("%s/out/frame_000001.png", dir), black),
           "transparent: frame differs from trex render");
 
