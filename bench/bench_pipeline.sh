@@ -127,9 +127,6 @@ while [ $# -gt 0 ]; do
     esac
 done
 
-isint() { case "$1" in ''|*[!0-9]*) return 1 ;; *) [ "$1" -gt 0 ] ;; esac; }
-istriple() { awk -v v="$1" 'BEGIN { n = split(v, p, ","); if (n != 3) exit 1
-    for (i = 1; i <= 3; i++) if (p[i] !~ /^[-+]?[0-9]*\.?[0-9]+([eE][-+]?[0-9]+)?$/) exit 1 }'; }
 isint "$DIMS" || die "--dims must be a positive integer"
 isint "$STEPS" || die "--steps must be a positive integer"
 isint "$THREADS" || die "--threads must be a positive integer"
@@ -200,7 +197,6 @@ print(" ".join(out))' "$f" "$@"
                | $d | getpath($p) | tostring] | join(" ")' "$f" --args "$@"
     fi
 }
-calc() { awk "BEGIN { printf \"$1\", $2 }"; }
 # median min max of the numbers in a file (or stdin), one per line
 stats() { sort -g "${1:-/dev/stdin}" | awk '{ v[NR] = $1 } END {
     if (NR == 0) { print "nan nan nan"; exit }
@@ -210,33 +206,7 @@ med() { stats "$@" | awk '{ print $1 }'; }
 # the most frequent line of a file, and how often: "WORD N"
 mode() { sort "$1" | uniq -c | sort -k1,1nr -k2 | awk 'NR == 1 { print $2, $1 }'; }
 # fraction of all CPUs busy over 2 s (nothing of ours runs meanwhile)
-busy() {
-    local a b
-    # /proc/stat cpu: user nice system idle iowait irq softirq steal
-    a=$(awk '/^cpu / { print $2 + $3 + $4 + $7 + $8 + $9, $5 + $6; exit }' /proc/stat)
-    sleep 2
-    b=$(awk '/^cpu / { print $2 + $3 + $4 + $7 + $8 + $9, $5 + $6; exit }' /proc/stat)
-    awk -v a="$a" -v b="$b" 'BEGIN { split(a, x, " "); split(b, y, " ")
-        u = y[1] - x[1]; i = y[2] - x[2]; f = 0; if (u + i > 0) f = u / (u + i)
-        printf "%.2f\n", f }'
-}
 # wait (up to 15 min) until the others use less than MAXBUSY of the CPUs
-wait_idle() {
-    local b waited=0
-    [ "$WAIT" = 1 ] || { echo "-"; return; }
-    b=$(busy)
-    while awk -v b="$b" -v m="$MAXBUSY" 'BEGIN { exit !(b >= m) }'; do
-        if [ "$waited" -ge 900 ]; then
-            echo "warning: machine still $b busy after 15 min; going on" >&2
-            break
-        fi
-        [ "$waited" = 0 ] && echo "  (waiting: other processes use $b of the CPUs; want < $MAXBUSY)" >&2
-        sleep 8
-        waited=$((waited + 10))
-        b=$(busy)
-    done
-    echo "$b"
-}
 # gen_store DIR DIMS STEPS: trex gen rt (not measured)
 gen_store() {
     local t0

@@ -67,7 +67,6 @@ while [ $# -gt 0 ]; do
     esac
 done
 
-isint() { case "$1" in ''|*[!0-9]*) return 1 ;; *) [ "$1" -gt 0 ] ;; esac; }
 # bytes of "256k", "1m", "4096"
 tobytes() {
     local v=${1%[kKmMgG]} m=1
@@ -112,7 +111,6 @@ jget() {
             sed 's/^[^:]*: *//; s/[]["]//g'
     fi
 }
-calc() { awk "BEGIN { printf \"$1\", $2 }"; }
 median() { sort -g | awk '{ v[NR] = $1 } END {
     if (NR == 0) { print "nan"; exit }
     m = (NR % 2) ? v[(NR + 1) / 2] : (v[NR / 2] + v[NR / 2 + 1]) / 2

@@ -112,10 +112,7 @@ while [ $# -gt 0 ]; do
     esac
 done
 
-isint() { case "$1" in ''|*[!0-9]*) return 1 ;; *) [ "$1" -gt 0 ] ;; esac; }
 isnum() { awk -v v="$1" 'BEGIN { exit !(v ~ /^[0-9]*\.?[0-9]+([eE][-+]?[0-9]+)?$/ && v + 0 > 0) }'; }
-istriple() { awk -v v="$1" 'BEGIN { n = split(v, p, ","); if (n != 3) exit 1
-    for (i = 1; i <= 3; i++) if (p[i] !~ /^[-+]?[0-9]*\.?[0-9]+([eE][-+]?[0-9]+)?$/) exit 1 }'; }
 isint "$DIMS" || die "--dims must be a positive integer"
 isint "$STEPS" || die "--steps must be a positive integer"
 isint "$THREADS" || die "--threads must be a positive integer"
@@ -189,40 +186,13 @@ TREX="$W/trex"
 # ---- helpers ----------------------------------------------------------------
 # value of a key in a JSON file: jget FILE EXPR (python expression on `d`)
 jget() { "$PY" -c 'import json, sys; d = json.load(open(sys.argv[1])); print(eval(sys.argv[2]))' "$1" "$2"; }
-calc() { awk "BEGIN { printf \"$1\", $2 }"; }
 # median min max of the numbers in a file, one per line
 stats() { sort -g "$1" | awk '{ v[NR] = $1 } END {
     if (NR == 0) { print "nan nan nan"; exit }
     m = (NR % 2) ? v[(NR + 1) / 2] : (v[NR / 2] + v[NR / 2 + 1]) / 2
     printf "%.2f %.2f %.2f\n", m, v[1], v[NR] }'; }
 # fraction of all CPUs busy over 2 s (nothing of ours runs meanwhile)
-busy() {
-    local a b
-    # /proc/stat cpu: user nice system idle iowait irq softirq steal
-    a=$(awk '/^cpu / { print $2 + $3 + $4 + $7 + $8 + $9, $5 + $6; exit }' /proc/stat)
-    sleep 2
-    b=$(awk '/^cpu / { print $2 + $3 + $4 + $7 + $8 + $9, $5 + $6; exit }' /proc/stat)
-    awk -v a="$a" -v b="$b" 'BEGIN { split(a, x, " "); split(b, y, " ")
-        u = y[1] - x[1]; i = y[2] - x[2]; f = 0; if (u + i > 0) f = u / (u + i)
-        printf "%.2f\n", f }'
-}
 # wait (up to 15 min) until the others use less than MAXBUSY of the CPUs
-wait_idle() {
-    local b waited=0
-    b=$(busy)
-    [ "$WAIT" = 1 ] || { echo "$b"; return; }
-    while awk -v b="$b" -v m="$MAXBUSY" 'BEGIN { exit !(b >= m) }'; do
-        if [ "$waited" -ge 900 ]; then
-            echo "warning: machine still $b busy after 15 min; going on" >&2
-            break
-        fi
-        [ "$waited" = 0 ] && echo "  (waiting: other processes use $b of the CPUs; want < $MAXBUSY)" >&2
-        sleep 8
-        waited=$((waited + 10))
-        b=$(busy)
-    done
-    echo "$b"
-}
 
 # ---- machine ----------------------------------------------------------------
 echo "== machine"

@@ -61,7 +61,6 @@ while [ $# -gt 0 ]; do
     esac
 done
 
-isint() { case "$1" in ''|*[!0-9]*) return 1 ;; *) [ "$1" -gt 0 ] ;; esac; }
 isint "$DIMS" || die "--dims must be a positive integer"
 isint "$STEPS" || die "--steps must be a positive integer"
 isint "$RUNS" || die "--runs must be a positive integer"
@@ -103,7 +102,6 @@ fio_err() {
     fi
 }
 now() { date +%s.%N; }
-calc() { awk "BEGIN { printf \"$1\", $2 }"; }
 # median min max of the numbers in a file, one per line
 stats() { sort -g "$1" | awk '{ v[NR] = $1 } END {
     if (NR == 0) { print "nan nan nan"; exit }

@@ -57,3 +57,40 @@ bench_disk() {
         echo "device      $(lsblk -d -n -o NAME,SIZE,ROTA,MODEL "$FSDEV" 2>/dev/null | sed 's/  */ /g' || true) (NAME SIZE ROTA MODEL)"
     fi
 }
+
+# Small helpers the scripts share.
+isint() { case "$1" in ''|*[!0-9]*) return 1 ;; *) [ "$1" -gt 0 ] ;; esac; }
+istriple() { awk -v v="$1" 'BEGIN { n = split(v, p, ","); if (n != 3) exit 1
+    for (i = 1; i <= 3; i++) if (p[i] !~ /^[-+]?[0-9]*\.?[0-9]+([eE][-+]?[0-9]+)?$/) exit 1 }'; }
+calc() { awk "BEGIN { printf \"$1\", $2 }"; }
+
+# busy: the fraction of all CPUs that other processes used over 2 s.
+busy() {
+    local a b
+    # /proc/stat cpu: user nice system idle iowait irq softirq steal
+    a=$(awk '/^cpu / { print $2 + $3 + $4 + $7 + $8 + $9, $5 + $6; exit }' /proc/stat)
+    sleep 2
+    b=$(awk '/^cpu / { print $2 + $3 + $4 + $7 + $8 + $9, $5 + $6; exit }' /proc/stat)
+    awk -v a="$a" -v b="$b" 'BEGIN { split(a, x, " "); split(b, y, " ")
+        u = y[1] - x[1]; i = y[2] - x[2]; f = 0; if (u + i > 0) f = u / (u + i)
+        printf "%.2f\n", f }'
+}
+
+# wait_idle: prints busy's fraction; with WAIT=1 first waits (up to 15 min)
+# until it is below MAXBUSY.
+wait_idle() {
+    local b waited=0
+    b=$(busy)
+    [ "$WAIT" = 1 ] || { echo "$b"; return; }
+    while awk -v b="$b" -v m="$MAXBUSY" 'BEGIN { exit !(b >= m) }'; do
+        if [ "$waited" -ge 900 ]; then
+            echo "warning: machine still $b busy after 15 min; going on" >&2
+            break
+        fi
+        [ "$waited" = 0 ] && echo "  (waiting: other processes use $b of the CPUs; want < $MAXBUSY)" >&2
+        sleep 8
+        waited=$((waited + 10))
+        b=$(busy)
+    done
+    echo "$b"
+}

@@ -25,7 +25,6 @@
 #include <string.h>
 #include <sys/mman.h>
 #include <sys/resource.h>
-#include <time.h>
 #include <xxhash.h>
 
 enum { B_IDLE, B_PENDING, B_INFLIGHT, B_READY, B_ERROR };
@@ -87,17 +86,10 @@ struct stripe {
 
 enum { T_BUSY, T_STARVED, T_BLOCKED };
 
-static double now_s(void)
-{
-    struct timespec ts;
-    clock_gettime(CLOCK_MONOTONIC, &ts);
-    return (double)ts.tv_sec + ts.tv_nsec * 1e-9;
-}
-
 /* Switch the stripe's state (under mu). */
 static void set_state(struct stripe *sp, int state)
 {
-    double t = now_s();
+    double t = trex_now();
     sp->acc[sp->state] += t - sp->mark;
     sp->mark = t;
     sp->state = state;
@@ -503,7 +495,7 @@ void trex_reader_thread_times(struct trex_reader *r, unsigned i, double until,
     pthread_mutex_lock(&r->mu);
     struct stripe *sp = &r->st[i];
     double acc[3] = {sp->acc[0], sp->acc[1], sp->acc[2]};
-    double end = until > 0 ? until : now_s();
+    double end = until > 0 ? until : trex_now();
     if (sp->mark > 0 && end > sp->mark)
         acc[sp->state] += end - sp->mark;
     pthread_mutex_unlock(&r->mu);
@@ -579,7 +571,7 @@ static void finish_payload(struct trex_reader *r, struct stripe *sp, struct payl
             trex_store_rec(r->s, (uint32_t)step, p->brick)->checksum)
         err = -EBADMSG;
     if (current && r->o.on_read)
-        r->o.on_read(r->o.on_read_ctx, sp->idx, key, (uint32_t)step, p->brick, p->t_take, now_s(),
+        r->o.on_read(r->o.on_read_ctx, sp->idx, key, (uint32_t)step, p->brick, p->t_take, trex_now(),
                      err);
     pthread_mutex_lock(&r->mu);
     if (sl->gen == p->gen && !sl->done) {
@@ -616,7 +608,7 @@ static void *stripe_thread(void *arg)
     uint64_t part_max = r->o.request_bytes;
     struct trex_io_req batch[64];
     pthread_mutex_lock(&r->mu);
-    sp->mark = now_s();
+    sp->mark = trex_now();
     sp->state = T_BUSY;
     for (;;) {
         /* 1. new payloads */
@@ -634,7 +626,7 @@ static void *stripe_thread(void *arg)
                                   .file_off = trex_store_payload_offset(r->s, (uint32_t)sl->step),
                                   .mem = sp->mem + ((size_t)(b / r->nstripes) * r->nslots + k) *
                                                        g->slot_bytes,
-                                  .t_take = now_s()};
+                                  .t_take = trex_now()};
         }
         /* 2. payloads of dropped slots: issue nothing more, cancel what flies */
         int any = 0;

@@ -37,6 +37,8 @@ int trex_err_set(struct trex_err *e, int code, const char *fmt, ...)
  * pages (fewer page faults and TLB misses for the hot buffers); NULL on
  * failure.  Free only with trex_free_huge(p, n). */
 void *trex_alloc_huge(size_t n);
+/* CLOCK_MONOTONIC seconds, for every timing in trex */
+double trex_now(void);
 void trex_free_huge(void *p, size_t n);
 
 /* ---- value types of source data ---------------------------------- */

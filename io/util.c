@@ -7,6 +7,7 @@
 #include <string.h>
 #include <strings.h>
 #include <sys/mman.h>
+#include <time.h>
 
 int trex_err_set(struct trex_err *e, int code, const char *fmt, ...)
 {
@@ -169,4 +170,11 @@ void trex_free_huge(void *p, size_t n)
 {
     if (p)
         munmap(p, n);
+}
+
+double trex_now(void)
+{
+    struct timespec ts;
+    clock_gettime(CLOCK_MONOTONIC, &ts);
+    return (double)ts.tv_sec + ts.tv_nsec * 1e-9;
 }

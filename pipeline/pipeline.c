@@ -29,6 +29,7 @@
 #include <errno.h>
 #include <math.h>
 #include <pthread.h>
+#include <stdarg.h>
 #include <stdlib.h>
 #include <string.h>
 #include <time.h>
@@ -42,13 +43,6 @@ static const char *const stage_names[TREX_STAGES] = {"read", "render", "composit
 const char *trex_stage_name(int stage)
 {
     return stage >= 0 && stage < TREX_STAGES ? stage_names[stage] : "?";
-}
-
-static double now_s(void)
-{
-    struct timespec ts;
-    clock_gettime(CLOCK_MONOTONIC, &ts);
-    return (double)ts.tv_sec + ts.tv_nsec * 1e-9;
 }
 
 static void sleep_s(double s)
@@ -88,12 +82,12 @@ static void tacc_start(struct tacc *t, int stage, const char *name, int trace)
     snprintf(t->name, sizeof t->name, "%s", name);
     t->stage = stage;
     t->trace = trace;
-    t->mark = now_s();
+    t->mark = trex_now();
 }
 
 static double tacc_set(struct tacc *t, int state)
 {
-    double n = now_s();
+    double n = trex_now();
     t->acc[t->state] += n - t->mark;
     t->mark = n;
     t->state = state;
@@ -225,7 +219,6 @@ struct pipe {
 };
 
 static void fail(struct pipe *p, int err, const char *fmt, ...) __attribute__((format(printf, 3, 4)));
-#include <stdarg.h>
 /* The first error wins and stops everything (under mu). */
 static void fail(struct pipe *p, int err, const char *fmt, ...)
 {
@@ -578,10 +571,10 @@ static void frame_rendered(struct pipe *p, struct fslot *f)
     }
     if (p->o->slow_ms[TREX_STAGE_RENDER] > 0) {
         pthread_mutex_unlock(&p->mu);
-        double t0 = now_s();
+        double t0 = trex_now();
         sleep_s(p->o->slow_ms[TREX_STAGE_RENDER] * 1e-3);
         pthread_mutex_lock(&p->mu);
-        f->busy[TREX_STAGE_RENDER] += now_s() - t0;
+        f->busy[TREX_STAGE_RENDER] += trex_now() - t0;
     }
     if (--lv->frames_left == 0) {
         for (uint32_t b = 0; b < p->g->nbricks; b++)
@@ -640,7 +633,7 @@ static void *render_thread(void *arg)
             continue;
         }
         pthread_mutex_unlock(&p->mu);
-        double t0 = now_s(), waited = 0;
+        double t0 = trex_now(), waited = 0;
         uint64_t ns = 0;
         int rc = 0;
         char why[320] = "";
@@ -651,7 +644,7 @@ static void *render_thread(void *arg)
             if (t.f->lv->state[it->b] == B_READY && !p->o->read_only)
                 ns = render_item(p, t.f, it);
         }
-        double t1 = now_s();
+        double t1 = trex_now();
         pthread_mutex_lock(&p->mu);
         if (t.kind == 1) {
             /* the slice starts when the brick is there */
@@ -725,7 +718,7 @@ static void *band_thread(void *arg)
         if (p->stop)
             break;
         pthread_mutex_unlock(&p->mu);
-        double t0 = now_s();
+        double t0 = trex_now();
         uint32_t W = f->img.width;
         if (!p->o->read_only) {
             memset(f->img.rgba + 4 * (size_t)W * y0, 0, sizeof(float) * 4 * (size_t)W * (y1 - y0));
@@ -733,7 +726,7 @@ static void *band_thread(void *arg)
             trex_frame_rows_to_rgb(&f->img, bg, 0, y0, y1, f->rgb);
         }
         sleep_s(p->o->slow_ms[TREX_STAGE_COMPOSITE] * 1e-3);
-        double t1 = now_s();
+        double t1 = trex_now();
         tacc_event(me, EV_COMPOSITE, t0, t1, (uint32_t)i, y0, f->fr->step);
         pthread_mutex_lock(&p->mu);
         f->busy[TREX_STAGE_COMPOSITE] += t1 - t0;
@@ -775,7 +768,7 @@ static void *sink_thread(void *arg)
         if (p->stop)
             break;
         pthread_mutex_unlock(&p->mu);
-        double t = now_s();
+        double t = trex_now();
         int hand = 1;
         if (i == 0)
             p->t_first_sink = t;
@@ -793,12 +786,12 @@ static void *sink_thread(void *arg)
             } else if (t < due) {
                 tacc_set(me, T_BLOCKED); /* paced: the clock is not there yet */
                 /* in slices, so that a stop is seen within 50 ms */
-                for (double left = due - t; left > 0 && !stopping(p); left = due - now_s())
+                for (double left = due - t; left > 0 && !stopping(p); left = due - trex_now())
                     sleep_s(left < 0.05 ? left : 0.05);
                 tacc_set(me, T_BUSY);
             }
         }
-        double t0 = now_s();
+        double t0 = trex_now();
         int rc = 0;
         char msg[512] = "";
         if (hand && p->o->sink && !p->o->read_only) {
@@ -814,7 +807,7 @@ static void *sink_thread(void *arg)
             rc = p->o->sink(p->o->sink_ctx, &out, msg, sizeof msg);
         }
         sleep_s(p->o->slow_ms[TREX_STAGE_SINK] * 1e-3);
-        double t1 = now_s();
+        double t1 = trex_now();
         tacc_event(me, EV_SINK, t0, t1, (uint32_t)i, 0, f->fr->step);
         pthread_mutex_lock(&p->mu);
         f->busy[TREX_STAGE_SINK] += t1 - t0;
@@ -1170,7 +1163,7 @@ int trex_pipe_run(struct trex_store *s, const struct trex_pipe_frame *frames, si
         snprintf(msg, msglen, "%s", e.msg);
         goto out;
     }
-    p->t_start = now_s(); /* playback starts once the ring's memory is there */
+    p->t_start = trex_now(); /* playback starts once the ring's memory is there */
     uint32_t *list = malloc(p->npos * sizeof *list);
     if (!list) {
         snprintf(msg, msglen, "out of memory");
@@ -1237,7 +1230,7 @@ int trex_pipe_run(struct trex_store *s, const struct trex_pipe_frame *frames, si
     for (unsigned i = 0; i < started; i++)
         pthread_join(tid[i], NULL);
     if (p->t_end < p->t_start || p->interrupted || p->err)
-        p->t_end = now_s();
+        p->t_end = trex_now();
     /* every thread's account ends at t_end, in the state it was left in */
     for (unsigned i = 0; i < started; i++)
         if (p->t_end > tw[i].mark)

@@ -844,11 +844,13 @@ uint64_t trex_render_brick(const struct trex_render_params *p, const struct trex
                         pk.sv[a][l] = svl[a];
                         m = fabs(svl[a]) > m ? fabs(svl[a]) : m;
                     }
-                    /* a jump of n samples moves at most n * m voxels per axis */
-                    pk.jinv[l] = m > 0 ? (float)(1 / m) : 0;
-                    for (int a = 0; a < 3; a++) {
-                        pk.inv[a][l] = svl[a] != 0 ? (float)(1 / svl[a]) : 1e30f;
-                        pk.up[a][l] = svl[a] >= 0;
+                    if (lanes == 16) { /* only march16 jumps lane by lane */
+                        /* a jump of n samples moves at most n * m voxels per axis */
+                        pk.jinv[l] = m > 0 ? (float)(1 / m) : 0;
+                        for (int a = 0; a < 3; a++) {
+                            pk.inv[a][l] = svl[a] != 0 ? (float)(1 / svl[a]) : 1e30f;
+                            pk.up[a][l] = svl[a] >= 0;
+                        }
                     }
                     outp[l] = acc;
                     any = 1;

@@ -9,7 +9,6 @@
 #include <stdlib.h>
 #include <string.h>
 #include <sys/resource.h>
-#include <time.h>
 #include <unistd.h>
 
 atomic_int cli_interrupted;
@@ -164,17 +163,10 @@ void cli_catch_signals(void)
     sigaction(SIGHUP, &sa, NULL);
 }
 
-double cli_now(void)
-{
-    struct timespec ts;
-    clock_gettime(CLOCK_MONOTONIC, &ts);
-    return (double)ts.tv_sec + ts.tv_nsec * 1e-9;
-}
-
 void progress_init(struct progress *p, const char *what)
 {
     p->tty = isatty(STDERR_FILENO);
-    p->t0 = cli_now();
+    p->t0 = trex_now();
     p->last = 0;
     p->what = what;
 }
@@ -183,7 +175,7 @@ void progress_update(struct progress *p, uint64_t done, uint64_t total, uint64_t
 {
     if (!p->tty)
         return;
-    double t = cli_now();
+    double t = trex_now();
     if (t - p->last < 0.2 && done < total)
         return;
     p->last = t;

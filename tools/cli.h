@@ -37,8 +37,6 @@ int split_list(const char *s, char **out, int max);
 extern atomic_int cli_interrupted;
 void cli_catch_signals(void);
 
-double cli_now(void); /* CLOCK_MONOTONIC seconds */
-
 /* Progress on stderr when it is a terminal; silent otherwise. */
 struct progress {
     int tty;

@@ -184,14 +184,14 @@ int cmd_accuracy(int argc, char **argv)
         goto out;
     }
     /* the reference: the finest step of the sweep / 4 */
-    double t0 = cli_now();
+    double t0 = trex_now();
     sc.step = steps[nsteps - 1] * smin;
     if (scene_reference(&sc, step, 4, ref, msg, sizeof msg) < 0) {
         cli_error("%s", msg);
         goto out;
     }
     if (!json)
-        fprintf(stderr, "reference: step %g / 4, %.1f s\n", sc.step, cli_now() - t0);
+        fprintf(stderr, "reference: step %g / 4, %.1f s\n", sc.step, trex_now() - t0);
     size_t k = 0;
     for (int bi = 0; bi < nbits; bi++)
         for (int pre = 0; pre < 2; pre++)
@@ -218,9 +218,9 @@ int cmd_accuracy(int argc, char **argv)
                         goto out;
                     }
                     for (uint32_t i = 0; i < runs; i++) {
-                        double a = cli_now();
+                        double a = trex_now();
                         scene_render(&sc, step, &st, msg, sizeof msg);
-                        ms[i] = (cli_now() - a) * 1e3;
+                        ms[i] = (trex_now() - a) * 1e3;
                     }
                     r->ms = cli_median(ms, runs);
                     r->samples = st.samples;

@@ -514,7 +514,7 @@ int cmd_convert(int argc, char **argv)
         goto out;
     }
     note_buffered(cv.w, wo.out);
-    double t0 = cli_now();
+    double t0 = trex_now();
     struct trex_range rg;
     if (!have_range) {
         int r = scan_range(&cv, &rg, &e);
@@ -642,7 +642,7 @@ int cmd_convert(int argc, char **argv)
         cli_error("%s", e.msg);
         goto out;
     }
-    double dt = cli_now() - t0;
+    double dt = trex_now() - t0;
     print_write_summary(wo.out, g, steps, &st, trex_writer_bytes(cv.w), all_nan, dt);
     printf("  value map: %s [%.9g, %.9g]%s; read %.1f MB of input (%.1f MB/s)\n",
            use_log ? "log" : "linear", cv.map.lo, cv.map.hi,

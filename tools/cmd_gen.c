@@ -208,7 +208,7 @@ int cmd_gen(int argc, char **argv)
     }
     struct progress pr;
     progress_init(&pr, "gen");
-    double t0 = cli_now();
+    double t0 = trex_now();
     int r = 0;
     uint32_t batch = g.g->nbricks >= nt ? 1 : (nt + g.g->nbricks - 1) / g.g->nbricks;
     if (batch > MAX_BATCH)
@@ -248,7 +248,7 @@ int cmd_gen(int argc, char **argv)
     }
     g.all_nan_steps = g.f.kind == FIELD_EXTREME && steps > 3;
     print_write_summary(wo.out, g.g, steps, &st, trex_writer_bytes(g.w), g.all_nan_steps,
-                        cli_now() - t0);
+                        trex_now() - t0);
     rc = 0;
 done:
     for (unsigned i = 0; g.row && i < nt; i++)

@@ -434,7 +434,7 @@ static int one_run(struct trex_store *s, const struct trex_reader_opts *o, uint3
     out->direct = trex_reader_direct(r);
     out->fixed = trex_reader_fixed(r);
     dev_read(devpath, &out->d0);
-    double c0 = cpu_seconds(), t0 = cli_now();
+    double c0 = cpu_seconds(), t0 = trex_now();
     rc = trex_reader_schedule(r, a, 1, 0, a, b);
     if (rc < 0)
         trex_err_set(e, rc, "cannot schedule steps %u..%u: %s", a, b, strerror(-rc));
@@ -452,7 +452,7 @@ static int one_run(struct trex_store *s, const struct trex_reader_opts *o, uint3
         if (rc == 0)
             trex_reader_step_done(r, t);
     }
-    double t1 = cli_now(), c1 = cpu_seconds();
+    double t1 = trex_now(), c1 = cpu_seconds();
     dev_read(devpath, &out->d1);
     trex_reader_stats(r, &out->st);
     trex_reader_destroy(r);

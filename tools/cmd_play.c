@@ -150,7 +150,7 @@ static int sink(void *ctx, const struct trex_pipe_out *o, char *msg, size_t msgl
     pl->sample[o->index] = o->sample;
     pl->render_ms[o->index] = o->render_ms;
     pl->written++;
-    double t = cli_now();
+    double t = trex_now();
     if (pl->tty && !pl->quiet && (t - pl->last >= 0.2 || pl->written == pl->total)) {
         pl->last = t;
         double el = t - pl->t0, frac = (double)pl->written / (double)pl->total;
@@ -709,8 +709,10 @@ int cmd_play(int argc, char **argv)
     const char *dir = argv[optind];
     struct trex_err e;
     struct trex_store *s;
-    if (trex_store_open(dir, &s, &e) < 0)
+    if (trex_store_open(dir, &s, &e) < 0) {
+        free(acc);
         return cli_error("%s", e.msg);
+    }
     const struct trex_manifest *m = trex_store_manifest(s);
     int rc = 1;
     char msg[1024];
@@ -823,11 +825,8 @@ int cmd_play(int argc, char **argv)
     if (y4m) {
         if (!strcmp(y4m, "-"))
             y4m_f = stdout;
-        else if (asprintf(&y4m_tmp, "%s.tmp-%d", y4m, (int)getpid()) < 0 ||
-                 !(y4m_f = fopen(y4m_tmp, "wb"))) {
-            cli_error("%s: cannot write: %s", y4m, strerror(errno));
+        else if (!(y4m_f = cli_out_open(y4m, &y4m_tmp)))
             goto out;
-        }
         pl.yuv = malloc((size_t)sc.cam.width * sc.cam.height * 3);
         if (!pl.yuv) {
             cli_error("out of memory");
@@ -850,7 +849,7 @@ int cmd_play(int argc, char **argv)
     pl.render_ms = pl.sample + n;
     for (uint64_t i = 0; i < 2 * n; i++)
         pl.sample[i] = NAN;
-    pl.t0 = cli_now();
+    pl.t0 = trex_now();
     po.threads = sc.threads;
     po.compositors = sc.compositors;
     po.frames = inflight;
@@ -902,16 +901,10 @@ int cmd_play(int argc, char **argv)
     if (trace)
         wrote |= write_trace(trace, &rep) < 0;
     if (y4m_tmp) {
-        int bad = fclose(y4m_f) != 0;
+        /* whole, or not at all when playback failed */
+        wrote |= cli_out_commit(y4m_f, y4m_tmp, y4m, r == 0) < 0;
         y4m_f = NULL;
-        if (r == 0 && !bad && rename(y4m_tmp, y4m) == 0)
-            ;
-        else {
-            if (r == 0)
-                cli_error("%s: cannot write: %s", y4m, strerror(errno));
-            unlink(y4m_tmp);
-            wrote = 1;
-        }
+        y4m_tmp = NULL;
     }
     if (r == -EINTR) {
         cli_error("%s", msg);
@@ -921,9 +914,8 @@ int cmd_play(int argc, char **argv)
     else
         rc = wrote ? 1 : 0;
 out:
-    if (y4m_f && y4m_f != stdout)
-        fclose(y4m_f);
-    free(y4m_tmp);
+    if (y4m_tmp)
+        cli_out_commit(y4m_f, y4m_tmp, y4m, 0); /* an error before playback: removed */
     trex_pipe_report_free(&rep);
     free(pl.yuv);
     free(pl.sample);

@@ -109,7 +109,7 @@ int cmd_render(int argc, char **argv)
             cli_error("out of memory");
             goto out;
         }
-        double t0 = cli_now();
+        double t0 = trex_now();
         if (scene_reference(&sc, step, 4, img, msg, sizeof msg) < 0 ||
             scene_write_png(&sc, img, out, png16, msg, sizeof msg) < 0) {
             cli_error("%s", msg);
@@ -117,7 +117,7 @@ int cmd_render(int argc, char **argv)
             goto out;
         }
         printf("%s: reference render of step %u, %ux%u, step %g / 4, in %.1f ms\n", out, step,
-               sc.cam.width, sc.cam.height, sc.step, (cli_now() - t0) * 1e3);
+               sc.cam.width, sc.cam.height, sc.step, (trex_now() - t0) * 1e3);
         free(img);
         rc = 0;
         goto out;
@@ -137,13 +137,13 @@ int cmd_render(int argc, char **argv)
         }
         uint64_t samples = 0;
         for (uint32_t i = 0; i < repeat; i++) {
-            double t0 = cli_now();
+            double t0 = trex_now();
             if (scene_render(&sc, step, &st, msg, sizeof msg) < 0) {
                 cli_error("%s", msg);
                 free(ms);
                 goto out;
             }
-            ms[i] = (cli_now() - t0) * 1e3;
+            ms[i] = (trex_now() - t0) * 1e3;
             rms[i] = st.render_ms;
             cms[i] = st.composite_ms;
             pms[i] = st.read_ms;

@@ -96,9 +96,9 @@ int cmd_verify(int argc, char **argv)
         return cli_error("%s: out of memory", dir);
     }
     cli_catch_signals();
-    double t0 = cli_now();
+    double t0 = trex_now();
     par_for(threads, (size_t)v.steps * v.nbricks, verify_one, &v);
-    double dt = cli_now() - t0;
+    double dt = trex_now() - t0;
     uint64_t total = (uint64_t)v.steps * v.nbricks;
     int rc = 0;
     if (cli_interrupted)

@@ -447,13 +447,13 @@ int scene_render(struct scene *sc, uint32_t t, struct scene_stats *st, char *msg
                 (struct item){b, y, y + ROWS_PER_ITEM < fp[3] ? y + ROWS_PER_ITEM : fp[3]};
         j->items_of[b] = j->nitems - j->first_item[b];
     }
-    double t0 = cli_now();
+    double t0 = trex_now();
     unsigned nt = sc->threads > 64 ? 64 : sc->threads;
     if (r == 0)
         r = par_for(nt, g->nbricks, load_one, j);
     if (r == 0)
         r = par_for(nt, g->nbricks, classify_cells, j);
-    double t1 = cli_now();
+    double t1 = trex_now();
     const double *planes[3] = {sc->planes[0], sc->planes[1], sc->planes[2]};
     trex_visibility_order(g->nb, planes, sc->cam.eye, sc->cam.ortho > 0, sc->cam.fwd, sc->order);
     if (r == 0 && sc->rp.ert < 1 && sc->alpha) {
@@ -475,7 +475,7 @@ int scene_render(struct scene *sc, uint32_t t, struct scene_stats *st, char *msg
         sc->rp.alpha_in = NULL;
     } else if (r == 0)
         r = par_for(nt, j->nitems, render_rows, j);
-    double t2 = cli_now();
+    double t2 = trex_now();
     for (unsigned i = 0; i < 64; i++) {
         st->samples += j->st[i].samples;
         st->bytes_read += j->st[i].bytes_read;
@@ -493,7 +493,7 @@ int scene_render(struct scene *sc, uint32_t t, struct scene_stats *st, char *msg
     }
     trex_frame_clear(&sc->frame);
     trex_composite(&sc->frame, sc->tiles, sc->order, g->nbricks, sc->compositors);
-    double t3 = cli_now();
+    double t3 = trex_now();
     st->read_ms = (t1 - t0) * 1e3;
     st->render_ms = (t2 - t1) * 1e3;
     st->composite_ms = (t3 - t2) * 1e3;
