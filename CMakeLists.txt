@@ -44,11 +44,17 @@ endif()
 # ---- io: the brick store -------------------------------------------------
 add_library(trex_io STATIC
   io/util.c io/quant.c io/geom.c io/format.c io/store.c io/writer.c
-  io/nrrd.c io/source.c io/reader.c io/backend_uring.c io/backend_aio.c io/backend_sync.c)
+  io/nrrd.c io/source.c io/reader.c io/backend_uring.c io/backend_aio.c io/backend_sync.c
+  io/hash.c io/hash_avx2.c)
 target_include_directories(trex_io PUBLIC io)
 # The quantization loops are the hot path of convert; let them vectorize
 # (select-by-compare needs -fno-trapping-math; trex never reads FP flags).
 set_source_files_properties(io/quant.c PROPERTIES COMPILE_OPTIONS "-O3;-fno-trapping-math")
+# Payload checksums: an AVX2 build of XXH3 beside libxxhash's baseline one,
+# picked at run time (io/hash.c)
+if(CMAKE_SYSTEM_PROCESSOR MATCHES "x86_64|AMD64")
+  set_source_files_properties(io/hash_avx2.c PROPERTIES COMPILE_OPTIONS "-O3;-mavx2")
+endif()
 target_include_directories(trex_io PRIVATE ${AIO_INC} ${NUMA_INC})
 target_link_libraries(trex_io PUBLIC PkgConfig::XXHASH PkgConfig::URING ${AIO_LIB} ${NUMA_LIB}
   ZLIB::ZLIB Threads::Threads m)
@@ -81,6 +87,10 @@ add_executable(trex tools/trex.c tools/cmd_gen.c tools/cmd_convert.c tools/cmd_i
   tools/cmd_verify.c tools/cmd_export.c tools/cmd_render.c tools/cmd_accuracy.c tools/cmd_iobench.c
   tools/cmd_play.c)
 target_link_libraries(trex PRIVATE trex_cli)
+
+# ---- bench: measuring tools (not installed, not part of trex) ---------------
+add_executable(ioprobe bench/ioprobe.c)
+target_link_libraries(ioprobe PRIVATE trex_io)
 
 enable_testing()
 add_subdirectory(tests)

@@ -11,7 +11,7 @@ set -euo pipefail
 usage() {
     cat <<'EOF'
 usage: bench/bench_read.sh [--dir DIR] [--store STORE] [--pairs P]
-                           [--qd LIST] [--bs LIST] [--trex PATH] [--keep]
+                           [--qd LIST] [--bs LIST] [--trex PATH] [--probe] [--keep]
 
 Streams a store through `trex iobench` (the real reader: io_uring, O_DIRECT,
 checksums verified, --runs 1 per invocation) and reads the same brick files
@@ -35,6 +35,14 @@ MB = 10^6 bytes.
   --qd LIST    queue depths, comma-separated (default 4,16,32)
   --bs LIST    request sizes, comma-separated, k/m suffixes (default 256k,1m,4m)
   --trex PATH  the trex binary (default: <repo>/build/trex)
+  --probe      also run, in every round of every configuration, the three
+               runs that explain the ratio (see bench/README.md): ioprobe
+               (build/ioprobe: the reader's requests, order and checksums
+               in the simplest io_uring loop) into the reader's footprint
+               of K+1 steps ("probe ring") and into fio's qd x bs buffers
+               ("probe fio-sized"), and fio with huge-page buffers
+               (--iomem=shmhuge, when hugetlb pages can be reserved: root;
+               vm.nr_hugepages is restored at the end)
   --keep       keep the work directory (store, logs, fio job files and JSON)
   -h, --help   this text
 EOF
@@ -52,6 +60,7 @@ QDS="4,16,32"
 BSS="256k,1m,4m"
 TREX="$REPO/build/trex"
 KEEP=0
+PROBE=0
 
 while [ $# -gt 0 ]; do
     case "$1" in
@@ -61,6 +70,7 @@ while [ $# -gt 0 ]; do
         --qd) [ $# -ge 2 ] || die "--qd needs a value"; QDS=$2; shift 2 ;;
         --bs) [ $# -ge 2 ] || die "--bs needs a value"; BSS=$2; shift 2 ;;
         --trex) [ $# -ge 2 ] || die "--trex needs a value"; TREX=$2; shift 2 ;;
+        --probe) PROBE=1; shift ;;
         --keep) KEEP=1; shift ;;
         -h|--help) usage; exit 0 ;;
         *) usage >&2; die "unknown argument: $1" ;;
@@ -87,6 +97,10 @@ done
 TREX=$(cd "$(dirname "$TREX")" && pwd)/$(basename "$TREX")
 "$TREX" iobench --help > /dev/null 2>&1 || die "$TREX has no iobench command"
 command -v fio >/dev/null 2>&1 || die "fio not found (apt-get install fio)"
+PROBE_BIN=$(dirname "$TREX")/ioprobe
+if [ "$PROBE" = 1 ]; then
+    [ -x "$PROBE_BIN" ] || die "--probe: no ioprobe next to trex ($PROBE_BIN; make -C build ioprobe)"
+fi
 command -v awk >/dev/null 2>&1 || die "awk not found"
 HAVE_JQ=0
 if [ -z "${TREX_BENCH_NO_JQ:-}" ] && command -v jq >/dev/null 2>&1; then HAVE_JQ=1; fi
@@ -231,20 +245,53 @@ else
     echo "            not use it; iobench drops the brick files' pages with posix_fadvise itself)"
 fi
 
+HUGE=0
+if [ "$PROBE" = 1 ]; then
+    echo "probe       $PROBE_BIN STORE --qd QD --request-size BS --buffers ring|QD*BS: the reader's requests (equal"
+    echo "            parts of at most BS per slot), order (step by step, brick by brick) and XXH3 checks after"
+    echo "            each refill, in one io_uring loop (O_DIRECT, fixed files and buffer), into slot buffers"
+    echo "            used round-robin: ring = (K+1) x bricks slots as the reader (K = 2), fio-sized = QD x BS"
+    echo "            bytes (at least enough slots for QD requests), fio's buffer set"
+    # fio --iomem=shmhuge: one segment of iodepth x bs per job (main, then
+    # tail), each rounded up to 2 MiB; reserve for the largest, twice
+    need=0
+    for q in "${QD_LIST[@]}"; do
+        for b in "${BS_LIST[@]}"; do
+            n=$(( (q * $(tobytes "$b") + 2 * 2097152 - 1) / 2097152 ))
+            [ "$n" -gt "$need" ] && need=$n
+        done
+    done
+    need=$((2 * need))
+    if [ -w /proc/sys/vm/nr_hugepages ]; then
+        HP_OLD=$(cat /proc/sys/vm/nr_hugepages)
+        bench_on_exit() { echo "$HP_OLD" > /proc/sys/vm/nr_hugepages 2>/dev/null; }
+        echo $((HP_OLD + need)) > /proc/sys/vm/nr_hugepages 2>/dev/null || true
+        hfree=$(awk '/^HugePages_Free/ { print $2 }' /proc/meminfo)
+        if [ "${hfree:-0}" -ge "$need" ]; then
+            HUGE=1
+            echo "fio huge    the fio run again with --iomem=shmhuge (vm.nr_hugepages raised by $need to $((HP_OLD + need)), restored at exit)"
+        else
+            echo "fio huge    skipped: only ${hfree:-0} of $need hugetlb pages could be reserved"
+        fi
+    else
+        echo "fio huge    skipped: /proc/sys/vm/nr_hugepages is not writable (not root)"
+    fi
+fi
+
 prep() {
     sync
     if [ "$DROP" = 1 ]; then echo 1 > /proc/sys/vm/drop_caches; fi
 }
 
 N_RUN=0
-# run_fio BS QD: sets FM (MB/s) and FC (CPU s/GB)
+# run_fio BS QD [FIO-OPTION]: sets FM (MB/s) and FC (CPU s/GB)
 run_fio() {
-    local bs=$1 qd=$2 j o io bw sec=0 bytes=0 cpu=0 n err rt usr sys
+    local bs=$1 qd=$2 extra=${3:-} j o io bw sec=0 bytes=0 cpu=0 n err rt usr sys
     j=$(mkjob "$bs" "$qd")
     N_RUN=$((N_RUN + 1))
     o="$W/fio.$N_RUN.json"
     prep
-    fio --output-format=json --output="$o" "$j" > "$W/fio.log" 2>&1 ||
+    fio --output-format=json --output="$o" ${extra:+"$extra"} "$j" > "$W/fio.log" 2>&1 ||
         { cat "$W/fio.log" >&2; die "fio failed ($j)"; }
     if [ "$HAVE_JQ" = 1 ]; then
         n=$(jq '.jobs | length' "$o")
@@ -300,6 +347,19 @@ run_trex() {
     TC=$cpu; TI=$infl; TD=$devq; TR=$reap; TF=$fixed
 }
 
+# run_probe ring|fio BS QD: sets PM (MB/s) and PB (MiB of buffers)
+run_probe() {
+    local what=$1 bs=$2 qd=$3 bufs o
+    if [ "$what" = ring ]; then bufs=ring; else bufs=$((qd * $(tobytes "$bs"))); fi
+    N_RUN=$((N_RUN + 1))
+    o="$W/probe.$N_RUN.txt"
+    prep
+    "$PROBE_BIN" "$STORE" --qd "$qd" --request-size "$bs" --buffers "$bufs" > "$o" 2>&1 ||
+        { cat "$o" >&2; die "ioprobe failed (qd $qd, bs $bs, buffers $bufs)"; }
+    PM=$(awk 'NR == 1 { print $1 }' "$o")
+    PB=$(sed -n '1s/.*(\([0-9.]*\) MiB).*/\1/p' "$o")
+}
+
 # ---- measurements --------------------------------------------------------------
 echo
 echo "== runs (MB = 10^6 bytes; CPU = user+sys seconds per GB read; trex: inflight = reader's mean"
@@ -318,6 +378,26 @@ for ((r = 1; r <= PAIRS; r++)); do
             echo "$TI $TD $TR $TC $FC" >> "$W/r.$key.extra"
             printf '  qd %3s bs %-5s fio %7.1f MB/s %.3f CPU s/GB | trex %7.1f MB/s %.3f CPU s/GB, inflight %.1f, dev q %.1f, per reap %.1f, fixed %s | trex/fio %.2f\n' \
                 "$q" "$b" "$FM" "$FC" "$TM" "$TC" "$TI" "$TD" "$TR" "$TF" "$(calc '%.4f' "$TM / $FM")"
+            if [ "$PROBE" = 1 ]; then
+                fm=$FM
+                run_probe ring "$b" "$q"; pr=$PM; prb=$PB
+                run_probe fio "$b" "$q"; pf=$PM; pfb=$PB
+                echo "$pr" >> "$W/r.$key.pring"
+                echo "$pf" >> "$W/r.$key.pfio"
+                echo "$prb $pfb" > "$W/r.$key.pbuf"
+                calc '%.4f\n' "$TM / $pr" >> "$W/r.$key.t_pring"
+                calc '%.4f\n' "$TM / $pf" >> "$W/r.$key.t_pfio"
+                calc '%.4f\n' "$pf / $pr" >> "$W/r.$key.pfio_pring"
+                line=$(printf '               probe ring %7.1f MB/s (%s MiB) | probe fio-sized %7.1f MB/s (%s MiB)' "$pr" "$prb" "$pf" "$pfb")
+                if [ "$HUGE" = 1 ]; then
+                    run_fio "$bs" "$q" --iomem=shmhuge
+                    echo "$FM" >> "$W/r.$key.fhuge"
+                    calc '%.4f\n' "$FM / $fm" >> "$W/r.$key.fhuge_fio"
+                    calc '%.4f\n' "$FM / $pf" >> "$W/r.$key.fhuge_pfio"
+                    line="$line$(printf ' | fio huge %7.1f MB/s' "$FM")"
+                fi
+                echo "$line"
+            fi
         done
     done
 done
@@ -356,5 +436,38 @@ BR=$(calc '%.2f' "$BEST_T / $BEST_F")
 if awk "BEGIN { exit !($BEST_T >= $BEST_F) }"; then v=PASS; else v=MISS; fi
 echo "target: trex's best >= 1.0 x fio's best (by median MB/s):"
 echo "  trex best $(calc '%.1f' "$BEST_T") MB/s ($BEST_TK), fio best $(calc '%.1f' "$BEST_F") MB/s ($BEST_FK): $BR x -> $v"
+if [ "$PROBE" = 1 ]; then
+    echo
+    echo "== what the ratio is made of (--probe; MB/s are medians, ratios medians of the per-round ratios)"
+    printf '%-4s %-5s %9s %9s %10s %10s %9s %10s %10s %11s %10s %10s\n' "qd" "bs" "ring" "fio-sized" \
+        "probe" "probe" "fio huge" "trex /" "trex /" "fio-sized /" "fio huge /" "fio huge /"
+    printf '%-4s %-5s %9s %9s %10s %10s %9s %10s %10s %11s %10s %10s\n' "" "" "MiB" "MiB" "ring" \
+        "fio-sized" "MB/s" "ring" "fio-sized" "ring" "fio" "fio-sized"
+    for q in "${QD_LIST[@]}"; do
+        for b in "${BS_LIST[@]}"; do
+            key="q${q}_b${b}"
+            read -r prb pfb < "$W/r.$key.pbuf"
+            if [ "$HUGE" = 1 ]; then
+                fh=$(calc '%.1f' "$(median < "$W/r.$key.fhuge")")
+                fhf=$(calc '%.2f' "$(median < "$W/r.$key.fhuge_fio")")
+                fhp=$(calc '%.2f' "$(median < "$W/r.$key.fhuge_pfio")")
+            else
+                fh=nan; fhf=nan; fhp=nan
+            fi
+            printf '%-4s %-5s %9s %9s %10.1f %10.1f %9s %10.2f %10.2f %11.2f %10s %10s\n' "$q" "$b" "$prb" "$pfb" \
+                "$(median < "$W/r.$key.pring")" "$(median < "$W/r.$key.pfio")" "$fh" \
+                "$(median < "$W/r.$key.t_pring")" "$(median < "$W/r.$key.t_pfio")" \
+                "$(median < "$W/r.$key.pfio_pring")" "$fhf" "$fhp"
+        done
+    done
+    echo
+    echo "trex / ring           the reader against the simplest loop doing the same (requests, order, checks,"
+    echo "                      memory): 1.00 = the reader costs nothing on top"
+    echo "fio-sized / ring      the same loop into fio's small buffer set instead of K+1 steps: what writing"
+    echo "                      into a few cached MiB, rather than memory last written K+1 steps ago, gains here"
+    echo "trex / fio-sized      what trex/fio comes to when fio's buffers happen to be contiguous"
+    echo "fio huge / fio        what fio's default 4 KiB pages cost it (scattered pages: more segments per read)"
+    echo "fio huge / fio-sized  how well the probe models fio given contiguous memory (about 1)"
+fi
 echo
 echo "done in $(( $(date +%s) - START )) s; load average now $(cut -d" " -f1-3 /proc/loadavg)"

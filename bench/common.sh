@@ -27,6 +27,8 @@ bench_workdir() {
 bench_cleanup() {
     local rc=$?
     set +e
+    # a script's own undo (restoring a system setting), when it defines one
+    if declare -F bench_on_exit > /dev/null; then bench_on_exit; fi
     if [ "${KEEP:-0}" = 1 ]; then
         echo "kept $W"
     else

@@ -25,7 +25,6 @@
 #include <string.h>
 #include <sys/mman.h>
 #include <sys/resource.h>
-#include <xxhash.h>
 
 enum { B_IDLE, B_PENDING, B_INFLIGHT, B_READY, B_ERROR };
 
@@ -567,7 +566,7 @@ static void finish_payload(struct trex_reader *r, struct stripe *sp, struct payl
     uint64_t key = sl->key;
     pthread_mutex_unlock(&r->mu);
     if (current && !err && !r->o.no_verify &&
-        XXH3_64bits(p->mem, g->payload_bytes) !=
+        trex_hash(p->mem, g->payload_bytes) !=
             trex_store_rec(r->s, (uint32_t)step, p->brick)->checksum)
         err = -EBADMSG;
     if (current && r->o.on_read)

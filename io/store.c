@@ -253,7 +253,7 @@ int trex_store_read(struct trex_store *s, uint32_t step, uint32_t brick, void *b
         return trex_err_set(e, r, "%s: step %u brick %u: read failed: %s", s->path[brick],
                             step, brick, r == -ENODATA ? "file is truncated" : strerror(-r));
     if (verify &&
-        XXH3_64bits(buf, s->m.geom.payload_bytes) != trex_store_rec(s, step, brick)->checksum)
+        trex_hash(buf, s->m.geom.payload_bytes) != trex_store_rec(s, step, brick)->checksum)
         return trex_err_set(e, -EBADMSG, "%s: step %u brick %u: checksum mismatch",
                             s->path[brick], step, brick);
     return 0;

@@ -41,6 +41,12 @@ void *trex_alloc_huge(size_t n);
 double trex_now(void);
 void trex_free_huge(void *p, size_t n);
 
+/* ---- payload checksums --------------------------------------------- */
+/* XXH3-64 of n bytes, the checksum a store's index keeps for each
+ * payload; the same value as libxxhash's XXH3_64bits, computed by the
+ * fastest implementation this CPU has (io/hash.c). */
+uint64_t trex_hash(const void *p, size_t n);
+
 /* ---- value types of source data ---------------------------------- */
 enum trex_dtype {
     TREX_DT_U8,

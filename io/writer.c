@@ -30,7 +30,6 @@
 #include <stdatomic.h>
 #include <stdio.h>
 #include <string.h>
-#include <xxhash.h>
 
 struct stripe_dir {
     char *final;   /* absolute or relative-to-cwd path of the finished stripe */
@@ -609,7 +608,7 @@ int trex_writer_submit(struct trex_writer *w, uint32_t step, uint32_t brick, voi
         hi = h;
     }
     memset(j->mem + g->payload_bytes, 0, g->slot_bytes - g->payload_bytes);
-    rec->checksum = XXH3_64bits(buf, g->payload_bytes);
+    rec->checksum = trex_hash(buf, g->payload_bytes);
     rec->qmin = lo;
     rec->qmax = hi;
     rec->nan = nan;

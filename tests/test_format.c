@@ -1,8 +1,39 @@
-/* Manifest, index and brick header: round trips and rejection of damage. */
+/* Manifest, index and brick header: round trips and rejection of damage;
+ * the payload checksum against libxxhash. */
 #include "harness.h"
 #include "trex_io.h"
 
 #include <math.h>
+#include <xxhash.h>
+
+/* trex_hash (an AVX2 build of XXH3 where the CPU has it) must give
+ * libxxhash's value for every length XXH3 treats differently (0, 1-3,
+ * 4-8, 9-16, 17-128, 129-240, stripes of 64, blocks of 1024) and any
+ * alignment, or stores written before would fail their checksums. */
+static void check_hash(void)
+{
+    size_t big = (2u << 20) + 4095;
+    unsigned char *buf = malloc(big + 64);
+    REQUIRE(buf, "out of memory");
+    uint64_t x = 0x9e3779b97f4a7c15ull;
+    for (size_t i = 0; i < big + 64; i++) {
+        x ^= x << 13, x ^= x >> 7, x ^= x << 17;
+        buf[i] = (unsigned char)x;
+    }
+    int bad = 0;
+    for (size_t n = 0; n <= 2100 && bad < 5; n++)
+        for (size_t a = 0; a < 64; a += 13)
+            if (trex_hash(buf + a, n) != XXH3_64bits(buf + a, n)) {
+                CHECK(0, "trex_hash of %zu bytes at +%zu differs from XXH3_64bits", n, a);
+                bad++;
+            }
+    size_t sizes[] = {4096, 65536, 2197000, 2199552, big};
+    for (size_t i = 0; i < sizeof sizes / sizeof *sizes; i++)
+        CHECK(trex_hash(buf + 3, sizes[i]) == XXH3_64bits(buf + 3, sizes[i]),
+              "trex_hash of %zu bytes differs", sizes[i]);
+    CHECK(trex_hash(NULL, 0) == XXH3_64bits(NULL, 0), "empty input");
+    free(buf);
+}
 
 static void make_manifest(struct trex_manifest *m)
 {
@@ -153,5 +184,6 @@ int main(void)
     free(back);
     free(ib);
     trex_manifest_free(&m);
+    check_hash();
     return t_done();
 }

@@ -26,14 +26,15 @@
 static const char *const usage_text[] = {
     "usage: trex iobench STORE [--io-engine LIST] [--direct|--buffered] [--qd LIST]\n"
     "                    [--request-size LIST] [--runs N] [--steps A:B] [--ring K]\n"
-    "                    [--json] [--cached]\n"
+    "                    [--json] [--cached] [--no-verify]\n"
     "       trex iobench --scratch SIZE DIR [same options]\n"
     "\n"
     "Measures how fast the streaming reader delivers a store: for every\n"
     "combination of engine, queue depth and request size it makes N runs; each\n"
     "run creates a reader, schedules steps A..B forward, acquires (blocking) and\n"
     "releases every brick of every step in order and calls step_done, with\n"
-    "checksums verified, then destroys the reader.  LIST is comma-separated.\n"
+    "checksums verified (unless --no-verify), then destroys the reader.  LIST\n"
+    "is comma-separated.\n"
     "\n"
     "  --io-engine LIST     io_uring, libaio, pread (default io_uring); the\n"
     "                       reader falls back down that chain if an engine is\n"
@@ -56,6 +57,8 @@ static const char *const usage_text[] = {
     "                       DIR/iobench-scratch.trex (trex gen box, 8 bits; an\n"
     "                       existing store of that name is replaced), measure it\n"
     "                       and remove it at the end; STORE is then omitted\n"
+    "  --no-verify          do not check the payload checksums (to measure what\n"
+    "                       verifying costs; playback always verifies)\n"
     "  --json               one JSON object on stdout instead of the table\n"
     "\n"
     "Unless --cached, the page cache of every brick file is dropped before each\n"
@@ -578,7 +581,7 @@ static void print_json_config(const struct config *c, int last)
 /* ---- the command --------------------------------------------------------------- */
 
 enum { IB_ENGINE = 1100, IB_DIRECT, IB_BUFFERED, IB_QD, IB_REQ, IB_RUNS, IB_STEPS, IB_RING, IB_JSON,
-       IB_CACHED, IB_SCRATCH };
+       IB_CACHED, IB_SCRATCH, IB_NO_VERIFY };
 
 int cmd_iobench(int argc, char **argv)
 {
@@ -593,13 +596,14 @@ int cmd_iobench(int argc, char **argv)
                                          {"json", no_argument, NULL, IB_JSON},
                                          {"cached", no_argument, NULL, IB_CACHED},
                                          {"scratch", required_argument, NULL, IB_SCRATCH},
+                                         {"no-verify", no_argument, NULL, IB_NO_VERIFY},
                                          {"help", no_argument, NULL, 'h'},
                                          {0}};
     enum trex_engine engines[MAX_LIST] = {TREX_ENGINE_URING};
     uint32_t qds[MAX_LIST] = {16}, reqs[MAX_LIST] = {1u << 20};
     int neng = 1, nqd = 1, nreq = 1;
     uint32_t runs = 5, ring = 2, sa = 0, sb = UINT32_MAX;
-    int buffered = 0, json = 0, cached = 0, have_steps = 0;
+    int buffered = 0, json = 0, cached = 0, have_steps = 0, no_verify = 0;
     const char *scratch_dir = NULL, *steps_arg = NULL;
     uint64_t scratch_size = 0;
     char *list[MAX_LIST];
@@ -696,6 +700,9 @@ int cmd_iobench(int argc, char **argv)
             break;
         case IB_CACHED:
             cached = 1;
+            break;
+        case IB_NO_VERIFY:
+            no_verify = 1;
             break;
         case IB_SCRATCH:
             if (optind >= argc || argv[optind][0] == '-') {
@@ -804,7 +811,8 @@ int cmd_iobench(int argc, char **argv)
                 cf->dev_bytes = dev_bytes;
                 struct trex_reader_opts o = {.engine = engines[ie], .buffered = buffered,
                                              .ring_steps = ring, .queue_depth = qds[iq],
-                                             .request_bytes = reqs[ir]};
+                                             .request_bytes = reqs[ir],
+                                             .no_verify = no_verify};
                 for (unsigned k = cached ? 0 : 1; k <= runs && !rc; k++) {
                     struct run r = {0};
                     if (!cached && (rc = drop_cache(s, g->nbricks, &e)) < 0)

@@ -7,7 +7,6 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
-#include <xxhash.h>
 
 static const char usage_text[] =
     "usage: trex verify STORE [--threads N] [--quiet]\n"
