@@ -875,6 +875,10 @@ static int setup_stripe(struct trex_reader *r, struct stripe *sp, struct trex_er
     size_t per_brick = (size_t)g->slot_bytes * r->nslots;
     /* + 64: vector loops may read a word past a brick's last voxel */
     sp->mem_bytes = per_brick * (sp->nb ? sp->nb : 1) + 64;
+    /* whole huge pages: a partial last one would be small pages, and
+     * io_uring registers a buffer as huge-page segments only when every
+     * page of it is in a folio of the same size */
+    sp->mem_bytes = (sp->mem_bytes + (2u << 20) - 1) & ~(size_t)((2u << 20) - 1);
     sp->mem = trex_alloc_huge(sp->mem_bytes);
     if (!sp->mem)
         return trex_err_set(e, -ENOMEM, "out of memory for %zu bytes of slot memory",
