@@ -2,9 +2,9 @@
  * the widest implementation this CPU runs.  Every implementation gives
  * the same value (XXH3's definition); this only changes how fast.  The
  * system's libxxhash is built for baseline x86-64 (SSE2); an AVX2 build
- * of the same code, from xxhash.h inline, hashes payloads fresh from the
- * disk about 1.7x faster (docs/READER.md), and the reader hashes every
- * payload it reads. */
+ * of the same code, from xxhash.h inline, takes less CPU per payload, and
+ * the reader hashes every payload it reads (the CPU s/GB columns of
+ * `trex iobench` and bench/bench_read.sh show it; docs/READER.md). */
 #include "io_priv.h"
 
 #include <xxhash.h>
