@@ -23,6 +23,10 @@ trex_test(test_render render 300 $<TARGET_FILE:trex>)
 trex_test(test_render_cli render 300 $<TARGET_FILE:trex>)
 target_link_libraries(test_render PRIVATE trex_cli)
 trex_test(test_play render 300 $<TARGET_FILE:trex>)
+# the read benchmark's tools (bench/ioprobe, iobench --no-verify)
+add_test(NAME test_bench_tools COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/test_bench_tools.sh
+  $<TARGET_FILE:trex> $<TARGET_FILE:ioprobe>)
+set_tests_properties(test_bench_tools PROPERTIES LABELS io TIMEOUT 120 SKIP_RETURN_CODE 77)
 
 # Fuzz targets: libFuzzer needs clang.  Each runs for a bounded time.
 if(TREX_FUZZ)

@@ -12,7 +12,7 @@
  * alignment, or stores written before would fail their checksums. */
 static void check_hash(void)
 {
-    size_t big = (2u << 20) + 4095;
+    size_t big = (4u << 20) + 4095;
     unsigned char *buf = malloc(big + 64);
     REQUIRE(buf, "out of memory");
     uint64_t x = 0x9e3779b97f4a7c15ull;
