@@ -144,31 +144,45 @@ int main(int argc, char **argv)
         nbuf = minbuf; /* fewer could not keep qd requests in flight */
     size_t bytes = (size_t)(nbuf * slot + (2u << 20) - 1) & ~(size_t)((2u << 20) - 1);
 
+    /* everything from here is released at `out`, whatever happens */
+    int status = 1, ring_up = 0;
+    uint32_t nopen = 0;
+    unsigned char *mem = NULL;
+    struct io_uring r;
     int *fds = malloc(nb * sizeof *fds);
     struct buf *bf = calloc(nbuf, sizeof *bf);
     uint32_t *ready = malloc(nbuf * sizeof *ready);
-    if (!fds || !bf || !ready)
-        return die("out of memory%s%s", "", "");
-    for (uint32_t b = 0; b < nb; b++)
-        if ((fds[b] = open(trex_store_brick_path(s, b), O_RDONLY | O_DIRECT)) < 0)
-            return die("%s: %s", trex_store_brick_path(s, b), strerror(errno));
+    if (!fds || !bf || !ready) {
+        die("out of memory%s%s", "", "");
+        goto out;
+    }
+    for (; nopen < nb; nopen++)
+        if ((fds[nopen] = open(trex_store_brick_path(s, nopen), O_RDONLY | O_DIRECT)) < 0) {
+            die("%s: %s", trex_store_brick_path(s, nopen), strerror(errno));
+            goto out;
+        }
     /* as the reader's slot memory: 2 MiB-aligned, huge pages where the
      * kernel gives them, faulted in now */
-    unsigned char *mem = trex_alloc_huge(bytes);
-    if (!mem)
-        return die("out of memory for %s%s", bufarg, " buffers");
+    if (!(mem = trex_alloc_huge(bytes))) {
+        die("out of memory for %s%s", bufarg, " buffers");
+        goto out;
+    }
     if (madvise(mem, bytes, MADV_POPULATE_WRITE))
         memset(mem, 0, bytes);
 
-    struct io_uring r;
     unsigned entries = 1;
     while (entries < qd)
         entries *= 2;
     int rc = io_uring_queue_init(entries, &r, 0);
-    if (rc < 0)
-        return die("io_uring_queue_init: %s%s", strerror(-rc), "");
-    if ((rc = io_uring_register_files(&r, fds, nb)) < 0)
-        return die("registering files: %s%s", strerror(-rc), "");
+    if (rc < 0) {
+        die("io_uring_queue_init: %s%s", strerror(-rc), "");
+        goto out;
+    }
+    ring_up = 1;
+    if ((rc = io_uring_register_files(&r, fds, nb)) < 0) {
+        die("registering files: %s%s", strerror(-rc), "");
+        goto out;
+    }
     struct iovec iov = {mem, bytes};
     int fixed = io_uring_register_buffers(&r, &iov, 1) == 0;
 
@@ -211,8 +225,10 @@ int main(int argc, char **argv)
                 if (++cur_part == nparts)
                     cur = UINT64_MAX;
             }
-            if (queued && (rc = io_uring_submit(&r)) < 0)
-                return die("io_uring_submit: %s%s", strerror(-rc), "");
+            if (queued && (rc = io_uring_submit(&r)) < 0) {
+                die("io_uring_submit: %s%s", strerror(-rc), "");
+                goto out;
+            }
             /* verify what completed, after the queue is full again */
             for (unsigned i = 0; i < nready; i++) {
                 struct buf *p = &bf[ready[i]];
@@ -226,8 +242,10 @@ int main(int argc, char **argv)
             if (!inflight)
                 continue;
             struct io_uring_cqe *cqe;
-            if ((rc = io_uring_wait_cqe(&r, &cqe)) < 0)
-                return die("io_uring_wait_cqe: %s%s", strerror(-rc), "");
+            if ((rc = io_uring_wait_cqe(&r, &cqe)) < 0) {
+                die("io_uring_wait_cqe: %s%s", strerror(-rc), "");
+                goto out;
+            }
             unsigned head, n = 0;
             io_uring_for_each_cqe(&r, head, cqe)
             {
@@ -235,8 +253,8 @@ int main(int argc, char **argv)
                 if (cqe->res != (int)(d & 0xffffffffu)) {
                     char what[64];
                     snprintf(what, sizeof what, "%d", cqe->res);
-                    return die("a read returned %s (short reads are not retried here)%s", what,
-                               "");
+                    die("a read returned %s (short reads are not retried here)%s", what, "");
+                    goto out;
                 }
                 struct buf *p = &bf[d >> 32];
                 if (--p->parts_left == 0)
@@ -256,15 +274,18 @@ int main(int argc, char **argv)
                (unsigned long long)slot, nbuf * slot / 1048576.0, fixed ? ", fixed" : "",
                (unsigned long long)qd, (unsigned long long)part);
         if (bad)
-            return 1;
+            goto out;
     }
-    io_uring_queue_exit(&r);
+    status = 0;
+out:
+    if (ring_up)
+        io_uring_queue_exit(&r);
     trex_free_huge(mem, bytes);
-    for (uint32_t b = 0; b < nb; b++)
-        close(fds[b]);
+    while (nopen > 0)
+        close(fds[--nopen]);
     free(fds);
     free(bf);
     free(ready);
     trex_store_close(s);
-    return 0;
+    return status;
 }
