@@ -347,7 +347,8 @@ run_trex() {
     TC=$cpu; TI=$infl; TD=$devq; TR=$reap; TF=$fixed
 }
 
-# run_probe ring|fio BS QD: sets PM (MB/s) and PB (MiB of buffers)
+# run_probe ring|fio BS QD: sets PM (MB/s), PB (MiB of buffers) and PN
+# (", NOT fixed" when it could not register its buffers)
 run_probe() {
     local what=$1 bs=$2 qd=$3 bufs o
     if [ "$what" = ring ]; then bufs=ring; else bufs=$((qd * $(tobytes "$bs"))); fi
@@ -358,6 +359,9 @@ run_probe() {
         { cat "$o" >&2; die "ioprobe failed (qd $qd, bs $bs, buffers $bufs)"; }
     PM=$(awk 'NR == 1 { print $1 }' "$o")
     PB=$(sed -n '1s/.*(\([0-9.]*\) MiB).*/\1/p' "$o")
+    # the reader registers its memory; a probe that could not is not comparable
+    PN=""
+    if grep -q ', not fixed' "$o"; then PN=", NOT fixed"; fi
 }
 
 # ---- measurements --------------------------------------------------------------
@@ -380,15 +384,16 @@ for ((r = 1; r <= PAIRS; r++)); do
                 "$q" "$b" "$FM" "$FC" "$TM" "$TC" "$TI" "$TD" "$TR" "$TF" "$(calc '%.4f' "$TM / $FM")"
             if [ "$PROBE" = 1 ]; then
                 fm=$FM
-                run_probe ring "$b" "$q"; pr=$PM; prb=$PB
-                run_probe fio "$b" "$q"; pf=$PM; pfb=$PB
+                run_probe ring "$b" "$q"; pr=$PM; prb=$PB; prn=$PN
+                run_probe fio "$b" "$q"; pf=$PM; pfb=$PB; pfn=$PN
                 echo "$pr" >> "$W/r.$key.pring"
                 echo "$pf" >> "$W/r.$key.pfio"
                 echo "$prb $pfb" > "$W/r.$key.pbuf"
                 calc '%.4f\n' "$TM / $pr" >> "$W/r.$key.t_pring"
                 calc '%.4f\n' "$TM / $pf" >> "$W/r.$key.t_pfio"
                 calc '%.4f\n' "$pf / $pr" >> "$W/r.$key.pfio_pring"
-                line=$(printf '               probe ring %7.1f MB/s (%s MiB) | probe fio-sized %7.1f MB/s (%s MiB)' "$pr" "$prb" "$pf" "$pfb")
+                line=$(printf '               probe ring %7.1f MB/s (%s MiB%s) | probe fio-sized %7.1f MB/s (%s MiB%s)' \
+                    "$pr" "$prb" "$prn" "$pf" "$pfb" "$pfn")
                 if [ "$HUGE" = 1 ]; then
                     run_fio "$bs" "$q" --iomem=shmhuge
                     echo "$FM" >> "$W/r.$key.fhuge"

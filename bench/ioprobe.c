@@ -18,7 +18,7 @@
  * writing memory that is no longer in any cache, and trex iobench against
  * `--buffers ring` is the reader's own overhead.  See bench/README.md.
  *
- * Not part of trex: a measuring tool for bench/bench_footprint.sh. */
+ * Not part of trex: a measuring tool for bench/bench_read.sh --probe. */
 #include "trex_io.h"
 
 #include <errno.h>
@@ -55,6 +55,8 @@ static int die(const char *fmt, const char *a, const char *b)
 static int parse_size(const char *s, uint64_t *out)
 {
     char *end;
+    if (*s < '0' || *s > '9')
+        return -1; /* strtoull would take "-1" and " 1" */
     errno = 0;
     unsigned long long v = strtoull(s, &end, 10);
     uint64_t m = 1;
@@ -100,7 +102,8 @@ int main(int argc, char **argv)
             i++;
         } else if (!strcmp(a, "--buffers")) {
             bufarg = v;
-            if (strcmp(v, "ring") && strcmp(v, "min") && parse_size(v, &bufsize))
+            if (strcmp(v, "ring") && strcmp(v, "min") &&
+                (parse_size(v, &bufsize) || bufsize > (1ull << 40)))
                 return die("--buffers: expected ring, min or a size, got '%s'%s", v, "");
             i++;
         } else if (!strcmp(a, "--ring")) {
@@ -183,8 +186,28 @@ int main(int argc, char **argv)
         die("registering files: %s%s", strerror(-rc), "");
         goto out;
     }
-    struct iovec iov = {mem, bytes};
-    int fixed = io_uring_register_buffers(&r, &iov, 1) == 0;
+    /* registered as the reader does: buffers of at most 1 GiB (the
+     * kernel's limit per buffer), on slot boundaries */
+    uint64_t per_iov = (1ull << 30) / slot;
+    int fixed = 0;
+    rc = -E2BIG; /* a slot over 1 GiB cannot be registered */
+    if (per_iov) {
+        uint64_t niov = (nbuf + per_iov - 1) / per_iov;
+        struct iovec *iov = calloc(niov, sizeof *iov);
+        if (!iov) {
+            die("out of memory%s%s", "", "");
+            goto out;
+        }
+        for (uint64_t i = 0; i < niov; i++) {
+            iov[i].iov_base = mem + i * per_iov * slot;
+            iov[i].iov_len = (i + 1 < niov ? per_iov : nbuf - i * per_iov) * slot;
+        }
+        fixed = (rc = io_uring_register_buffers(&r, iov, (unsigned)niov)) == 0;
+        free(iov);
+    }
+    if (!fixed)
+        fprintf(stderr, "ioprobe: note: registering buffers: %s; reading without them\n",
+                strerror(-rc));
 
     for (uint64_t run = 0; run < runs; run++) {
         for (uint32_t b = 0; b < nb; b++)
@@ -215,7 +238,8 @@ int main(int argc, char **argv)
                 uint64_t foff = trex_store_payload_offset(s, bf[cur].step) + off;
                 struct io_uring_sqe *sqe = io_uring_get_sqe(&r);
                 if (fixed)
-                    io_uring_prep_read_fixed(sqe, (int)bf[cur].brick, dst, (unsigned)len, foff, 0);
+                    io_uring_prep_read_fixed(sqe, (int)bf[cur].brick, dst, (unsigned)len, foff,
+                                             (int)(cur / per_iov));
                 else
                     io_uring_prep_read(sqe, (int)bf[cur].brick, dst, (unsigned)len, foff);
                 sqe->flags |= IOSQE_FIXED_FILE;
@@ -271,7 +295,7 @@ int main(int argc, char **argv)
         printf("%.1f MB/s %.6f s, %llu buffers of %llu bytes (%.1f MiB)%s, qd %llu, "
                "parts of %llu\n",
                (double)total * slot / t / 1e6, t, (unsigned long long)nbuf,
-               (unsigned long long)slot, nbuf * slot / 1048576.0, fixed ? ", fixed" : "",
+               (unsigned long long)slot, nbuf * slot / 1048576.0, fixed ? ", fixed" : ", not fixed",
                (unsigned long long)qd, (unsigned long long)part);
         if (bad)
             goto out;

@@ -17,27 +17,39 @@ mkdir -p "$D/a" "$D/b"
 "$TREX" gen rt -o "$D/s" --dims 37x29x23 --steps 3 --brick 16 --stripes "$D/a,$D/b" \
     > "$D/gen.log" 2>&1 || { cat "$D/gen.log" >&2; echo "FAIL: trex gen" >&2; exit 1; }
 
-# ioprobe reads with O_DIRECT only; a file system that refuses it (tmpfs)
-# is not what it measures
-if ! "$PROBE" "$D/s" > "$D/p.out" 2> "$D/p.err" && grep -q 'Invalid argument' "$D/p.err"; then
-    echo "note: O_DIRECT refused under ${TMPDIR:-/tmp}: skipped" >&2
-    exit 77
+# ioprobe has no fallbacks (it measures io_uring with O_DIRECT): where
+# io_uring is unavailable (a seccomp profile, kernel.io_uring_disabled) or
+# the file system refuses O_DIRECT (tmpfs), its cases are skipped and the
+# iobench ones still run
+PROBE_OK=1
+"$PROBE" "$D/s" > "$D/p.out" 2> "$D/p.err"
+rc=$?
+if [ "$rc" != 0 ] && grep -q -e '^ioprobe: io_uring_queue_init: ' -e '\.brick: Invalid argument$' "$D/p.err"; then
+    echo "note: ioprobe cannot run here ($(cat "$D/p.err")): its cases skipped" >&2
+    PROBE_OK=0
 fi
 
 # whatever the footprint, queue depth and request size, every slot checks out
-for args in "" "--runs 2" "--buffers min --qd 3 --request-size 8k" "--buffers 1 --qd 1" \
-            "--buffers 1m --qd 7 --request-size 12k --ring 1" "--no-verify"; do
-    # shellcheck disable=SC2086
-    if ! "$PROBE" "$D/s" $args > "$D/p.out" 2> "$D/p.err"; then
-        fail "ioprobe $args: exit $? ($(cat "$D/p.err"))"
-    elif ! grep -q '^[0-9.]* MB/s [0-9.]* s, [0-9]* buffers of ' "$D/p.out" || [ -s "$D/p.err" ]; then
-        fail "ioprobe $args: unexpected output: $(cat "$D/p.out" "$D/p.err")"
-    fi
-done
+# (a note on stderr is allowed: fixed buffers refused under a small memlock)
+if [ "$PROBE_OK" = 1 ]; then
+    for args in "" "--runs 2" "--buffers min --qd 3 --request-size 8k" "--buffers 1 --qd 1" \
+                "--buffers 1m --qd 7 --request-size 12k --ring 1" "--no-verify"; do
+        # shellcheck disable=SC2086
+        "$PROBE" "$D/s" $args > "$D/p.out" 2> "$D/p.err"
+        rc=$?
+        if [ "$rc" != 0 ]; then
+            fail "ioprobe $args: exit $rc ($(cat "$D/p.err"))"
+        elif ! grep -q '^[0-9.]* MB/s [0-9.]* s, [0-9]* buffers of ' "$D/p.out" ||
+             grep -v -q '^ioprobe: note: ' "$D/p.err"; then
+            fail "ioprobe $args: unexpected output: $(cat "$D/p.out" "$D/p.err")"
+        fi
+    done
+fi
 "$TREX" iobench "$D/s" --runs 1 --qd 4 > "$D/i.out" 2>&1 || fail "iobench on a good store: $(cat "$D/i.out")"
 
-# bad arguments
-for args in "--qd 0" "--qd x" "--request-size 1000" "--buffers lots" "--ring 0" "--runs" "--bogus"; do
+# bad arguments (checked before anything is read)
+for args in "--qd 0" "--qd x" "--qd -1" "--request-size 1000" "--buffers lots" "--buffers -1" \
+            "--ring 0" "--runs" "--bogus"; do
     # shellcheck disable=SC2086
     if "$PROBE" "$D/s" $args > "$D/p.out" 2> "$D/p.err"; then
         fail "ioprobe $args: accepted"
@@ -62,20 +74,23 @@ b=$(od -An -tu1 -j "$off" -N 1 "$f" | tr -d ' ')
 printf "$(printf '\\%03o' $((b ^ 1)))" | dd of="$f" bs=1 seek="$off" conv=notrunc 2> /dev/null
 [ "$(od -An -tu1 -j "$off" -N 1 "$f" | tr -d ' ')" = $((b ^ 1)) ] || { echo "FAIL: could not flip the byte" >&2; exit 1; }
 
-"$PROBE" "$D/s" > "$D/p.out" 2> "$D/p.err"
-rc=$?
-[ "$rc" = 1 ] || fail "ioprobe on a flipped byte: exit $rc, expected 1"
-grep -q '1 slots failed their checksum' "$D/p.err" || fail "ioprobe on a flipped byte: $(cat "$D/p.err")"
-if "$PROBE" "$D/s" --no-verify > "$D/p.out" 2> "$D/p.err"; then :; else
-    fail "ioprobe --no-verify on a flipped byte: exit $?"
+if [ "$PROBE_OK" = 1 ]; then
+    "$PROBE" "$D/s" > "$D/p.out" 2> "$D/p.err"
+    rc=$?
+    [ "$rc" = 1 ] || fail "ioprobe on a flipped byte: exit $rc, expected 1"
+    grep -q '1 slots failed their checksum' "$D/p.err" || fail "ioprobe on a flipped byte: $(cat "$D/p.err")"
+    "$PROBE" "$D/s" --no-verify > "$D/p.out" 2> "$D/p.err"
+    rc=$?
+    [ "$rc" = 0 ] || fail "ioprobe --no-verify on a flipped byte: exit $rc"
 fi
 if "$TREX" iobench "$D/s" --runs 1 > "$D/i.out" 2>&1; then
     fail "iobench on a flipped byte: accepted"
 elif ! grep -q "checksum" "$D/i.out"; then
     fail "iobench on a flipped byte: no checksum error: $(cat "$D/i.out")"
 fi
-"$TREX" iobench "$D/s" --runs 1 --no-verify > "$D/i.out" 2>&1 ||
-    fail "iobench --no-verify on a flipped byte: $(cat "$D/i.out")"
+"$TREX" iobench "$D/s" --runs 1 --no-verify --json > "$D/i.out" 2> "$D/i.err" ||
+    fail "iobench --no-verify on a flipped byte: $(cat "$D/i.out" "$D/i.err")"
+grep -q '"verify": false' "$D/i.out" || fail "iobench --no-verify: the JSON does not say so"
 
 [ "$fails" = 0 ] && echo "test_bench_tools: ok"
 [ "$fails" = 0 ]

@@ -86,7 +86,8 @@ static const char *const usage_text[] = {
     "\n",
     "--json prints {\"store\", \"scratch\" (bool), \"dims\" [x,y,z], \"steps\" [A,B],\n"
     "\"bricks\", \"stripes\", \"payload_bytes\", \"slot_bytes\", \"ring\", \"runs\",\n"
-    "\"page_cache\" (\"dropped\" or \"cached\"), \"resident_pct_max\" and\n"
+    "\"verify\" (false with --no-verify), \"page_cache\" (\"dropped\" or \"cached\"),\n"
+    "\"resident_pct_max\" and\n"
     "\"resident_pct_min\" (share of the brick files' pages in the page cache at the\n"
     "start of a run, by mincore; -1 if unknown), \"configurations\": [...]}, one\n"
     "configuration per line, each {\"engine_requested\", \"engine\", \"fell_back\",\n"
@@ -789,6 +790,8 @@ int cmd_iobench(int argc, char **argv)
         else
             printf("page cache  dropped before every run (posix_fadvise DONTNEED on each brick "
                    "file): runs measure the device\n");
+        if (no_verify)
+            printf("checksums   NOT verified (--no-verify)\n");
         printf("units       MB = 10^6 bytes; CPU = user+sys of the process from schedule to "
                "the last step_done\n\n");
         printf("%-9s %-8s %-5s %5s %7s %9s %8s %8s %9s %8s %6s %8s %8s %9s\n", "engine", "I/O",
@@ -874,11 +877,11 @@ int cmd_iobench(int argc, char **argv)
         cli_json_str(stdout, dir);
         printf(", \"scratch\": %s, \"dims\": [%u, %u, %u], \"steps\": [%u, %u], \"bricks\": %u, "
                "\"stripes\": %u, \"payload_bytes\": %" PRIu64 ", \"slot_bytes\": %" PRIu64
-               ", \"ring\": %u, \"runs\": %u, \"page_cache\": \"%s\", "
+               ", \"ring\": %u, \"runs\": %u, \"verify\": %s, \"page_cache\": \"%s\", "
                "\"resident_pct_min\": %.3f, \"resident_pct_max\": %.3f,\n \"configurations\": [\n",
                scratch ? "true" : "false", g->dims[0], g->dims[1], g->dims[2], sa, sb,
                g->nbricks, m->nstripes, g->payload_bytes, g->slot_bytes, ring, runs,
-               cached ? "cached" : "dropped", res_unknown ? -1.0 : res_min,
+               no_verify ? "false" : "true", cached ? "cached" : "dropped", res_unknown ? -1.0 : res_min,
                res_unknown ? -1.0 : res_max);
         for (unsigned i = 0; i < ncfg; i++)
             print_json_config(&cfg[i], i + 1 == ncfg);
