@@ -607,8 +607,7 @@ static void *stripe_thread(void *arg)
     uint64_t part_max = r->o.request_bytes;
     struct trex_io_req batch[64];
     pthread_mutex_lock(&r->mu);
-    sp->mark = trex_now();
-    sp->state = T_BUSY;
+    set_state(sp, T_BUSY); /* from its creation until now it waited to run */
     for (;;) {
         /* 1. new payloads */
         for (unsigned i = 0; i < sp->npl && !r->stop; i++) {
@@ -1036,6 +1035,11 @@ int trex_reader_create(struct trex_store *s, const struct trex_reader_opts *o,
         r->fixed &= r->st[i].fixed;
     }
     for (uint32_t i = 0; i < r->nstripes; i++) {
+        /* the thread's account starts now, waiting, as the pipeline's
+         * threads' do: a thread the scheduler starts late has not lost
+         * that time from its busy + starved + blocked */
+        r->st[i].mark = trex_now();
+        r->st[i].state = T_STARVED;
         int t = pthread_create(&r->st[i].tid, NULL, stripe_thread, &r->st[i]);
         if (t) {
             rc = trex_err_set(e, -t, "cannot start reader threads: %s", strerror(t));
