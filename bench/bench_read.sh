@@ -441,6 +441,9 @@ BR=$(calc '%.2f' "$BEST_T / $BEST_F")
 if awk "BEGIN { exit !($BEST_T >= $BEST_F) }"; then v=PASS; else v=MISS; fi
 echo "target: trex's best >= 1.0 x fio's best (by median MB/s):"
 echo "  trex best $(calc '%.1f' "$BEST_T") MB/s ($BEST_TK), fio best $(calc '%.1f' "$BEST_F") MB/s ($BEST_FK): $BR x -> $v"
+if [ "$PROBE" = 0 ]; then
+    echo "(--probe shows what the ratio is made of: bench/README.md, docs/READER.md)"
+fi
 if [ "$PROBE" = 1 ]; then
     echo
     echo "== what the ratio is made of (--probe; MB/s are medians, ratios medians of the per-round ratios)"
