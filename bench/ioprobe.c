@@ -18,7 +18,8 @@
  * writing memory that is no longer in any cache, and trex iobench against
  * `--buffers ring` is the reader's own overhead.  See bench/README.md.
  *
- * Not part of trex: a measuring tool for bench/bench_read.sh --probe. */
+ * Not part of trex: a measuring tool for bench/bench_read.sh --probe and
+ * bench/bench_footprint.sh. */
 #include "trex_io.h"
 
 #include <errno.h>
