@@ -26,7 +26,10 @@
 #include <sys/mman.h>
 #include <sys/resource.h>
 
-enum { B_IDLE, B_PENDING, B_INFLIGHT, B_READY, B_ERROR };
+/* GONE: read, then given back by the consumer (trex_reader_brick_done) */
+enum { B_IDLE, B_PENDING, B_INFLIGHT, B_READY, B_ERROR, B_GONE };
+
+#define NO_BUF UINT32_MAX
 
 struct rslot {
     int64_t step;            /* -1: free */
@@ -38,11 +41,14 @@ struct rslot {
     uint8_t *state;          /* per brick */
     int *err;                /* per brick: -errno of a failed read */
     uint32_t *cursor;        /* per stripe: next brick index to look at */
+    uint32_t *buf;           /* per brick: its stripe's buffer, or NO_BUF */
+    uint16_t *brefs;         /* per brick: views held */
+    uint8_t *bdone;          /* per brick: the consumer is done with it */
 };
 
 struct payload {
     int used, cancel_sent, complete; /* complete: all parts back, to publish */
-    uint32_t slot, brick, gen;
+    uint32_t slot, brick, gen, buf;
     uint64_t issued, total;  /* bytes handed to requests / to read */
     uint64_t part;           /* request size for this payload */
     unsigned parts;          /* requests in flight */
@@ -50,6 +56,7 @@ struct payload {
     uint64_t file_off;
     unsigned char *mem;
     double t_take;           /* when it was taken (seconds, CLOCK_MONOTONIC) */
+    uint64_t seq;            /* taking order: requests are issued oldest payload first */
 };
 
 struct req {
@@ -68,12 +75,24 @@ struct stripe {
     int fixed, direct;
     int *fds;                /* bricks idx, idx + S, ... */
     uint32_t nb;
-    unsigned char *mem;      /* brick-major: brick i's K+1 slots at i*(K+1)*slot */
+    /* Slot memory: a pool of nbuf slot-sized buffers (K+1 per brick of
+     * the stripe), in groups: one per NUMA node its bricks are on, or one.
+     * A (slot, brick) takes a buffer of its brick's group when its read
+     * starts and gives it back when the slot is freed or the consumer is
+     * done with the brick.  Each group's free buffers are a stack, so the
+     * buffer given back last is the next one read into: with a consumer
+     * that keeps up, the reads land in memory still in the caches. */
+    unsigned char *mem;
     size_t mem_bytes;
+    uint32_t nbuf, ngrp;
+    uint32_t *grp_of;        /* local brick i (brick i*S + idx) -> group */
+    uint32_t *gbase, *gsize; /* group g: buffers gbase[g] .. + gsize[g] */
+    uint32_t *fstack, *nfree;/* group g's free buffers: fstack[gbase[g] ..], nfree[g] of them */
     struct iovec *iov;
     unsigned niov;
-    uint32_t bricks_per_iov;
+    uint32_t bufs_per_iov;
     unsigned depth, npl, inflight, rq_hint;
+    uint64_t take_seq;
     struct payload *pl;
     struct req *rq;
     struct trex_io_cqe *cq;
@@ -118,6 +137,7 @@ struct trex_reader {
     int direct, fixed;
     char notes[1024];
     struct trex_reader_stats stats;
+    unsigned bufs_held;      /* slot buffers in use, all stripes */
 };
 
 static const char *const engine_names[TREX_ENGINE_COUNT] = {"io_uring", "libaio", "pread"};
@@ -197,10 +217,53 @@ static struct rslot *slot_of(struct trex_reader *r, uint64_t key)
     return NULL;
 }
 
-static void try_free(struct rslot *sl)
+/* A buffer for brick b's next read (under mu).  Never fails: each
+ * (slot, brick) holds at most one, and a group has K+1 per brick. */
+static uint32_t buf_take(struct trex_reader *r, uint32_t b)
 {
-    if (sl->step >= 0 && sl->done && !sl->refs && !sl->outstanding)
+    struct stripe *sp = &r->st[b % r->nstripes];
+    uint32_t gi = sp->grp_of[b / r->nstripes];
+    if (++r->bufs_held > r->stats.max_bufs_held)
+        r->stats.max_bufs_held = r->bufs_held;
+    return sp->fstack[sp->gbase[gi] + --sp->nfree[gi]];
+}
+
+/* Brick b of sl gives its buffer back, if it has one (under mu). */
+static void buf_give(struct trex_reader *r, struct rslot *sl, uint32_t b)
+{
+    uint32_t k = sl->buf[b];
+    if (k == NO_BUF)
+        return;
+    struct stripe *sp = &r->st[b % r->nstripes];
+    uint32_t gi = sp->grp_of[b / r->nstripes];
+    sp->fstack[sp->gbase[gi] + sp->nfree[gi]++] = k;
+    sl->buf[b] = NO_BUF;
+    r->bufs_held--;
+}
+
+/* Free the slot once nothing uses it (under mu). */
+static void try_free(struct trex_reader *r, struct rslot *sl)
+{
+    if (sl->step >= 0 && sl->done && !sl->refs && !sl->outstanding) {
         sl->step = -1;
+        for (uint32_t b = 0; b < r->g->nbricks; b++)
+            buf_give(r, sl, b);
+    }
+}
+
+/* Brick b of sl, given back by the consumer: its buffer goes back once
+ * no view and no read holds it; a brick not read yet is not read (under
+ * mu). */
+static void brick_try_free(struct trex_reader *r, struct rslot *sl, uint32_t b)
+{
+    if (!sl->bdone[b] || sl->brefs[b])
+        return;
+    if (sl->state[b] == B_PENDING)
+        sl->state[b] = B_IDLE;
+    else if (sl->state[b] == B_READY || sl->state[b] == B_ERROR) {
+        sl->state[b] = B_GONE;
+        buf_give(r, sl, b);
+    }
 }
 
 /* Give free slots to the next steps of the schedule. */
@@ -237,6 +300,8 @@ static void assign(struct trex_reader *r)
         for (uint32_t b = 0; b < g->nbricks; b++) {
             sl->state[b] = r->mask[b] ? B_PENDING : B_IDLE;
             sl->err[b] = 0;
+            sl->brefs[b] = 0;
+            sl->bdone[b] = 0;
         }
         memset(sl->cursor, 0, r->nstripes * sizeof *sl->cursor);
         unsigned held = 0;
@@ -261,7 +326,7 @@ static void drop(struct trex_reader *r, struct rslot *sl)
     for (uint32_t b = 0; b < r->g->nbricks; b++)
         if (sl->state[b] == B_PENDING)
             sl->state[b] = B_IDLE;
-    try_free(sl);
+    try_free(r, sl);
 }
 
 int trex_reader_schedule(struct trex_reader *r, uint32_t first, int dir, int loop, uint32_t lo,
@@ -367,10 +432,10 @@ static int acquire_key(struct trex_reader *r, uint64_t key, uint32_t brick, int 
             uint8_t st = sl->state[brick];
             if (st == B_READY) {
                 sl->refs++;
+                sl->brefs[brick]++;
                 unsigned k = (unsigned)(sl - r->slot);
                 struct stripe *sp = &r->st[brick % r->nstripes];
-                uint32_t i = brick / r->nstripes;
-                v->data = sp->mem + ((size_t)i * r->nslots + k) * g->slot_bytes;
+                v->data = sp->mem + (size_t)sl->buf[brick] * g->slot_bytes;
                 for (int a = 0; a < 3; a++)
                     v->dims[a] = g->sdims[a];
                 v->stride[0] = g->vbytes;
@@ -386,8 +451,11 @@ static int acquire_key(struct trex_reader *r, uint64_t key, uint32_t brick, int 
                 rc = 0;
                 break;
             }
-            if (st == B_IDLE) {
-                rc = trex_err_set(e, -ENODATA, "step %u brick %u was not asked for", step, brick);
+            if (st == B_IDLE || st == B_GONE) {
+                rc = trex_err_set(e, -ENODATA,
+                                  st == B_IDLE ? "step %u brick %u was not asked for"
+                                               : "step %u brick %u was given back",
+                                  step, brick);
                 break;
             }
             if (st == B_ERROR) {
@@ -440,12 +508,40 @@ void trex_reader_release(struct trex_reader *r, const struct trex_brick_view *v)
 {
     pthread_mutex_lock(&r->mu);
     struct rslot *sl = &r->slot[v->slot_];
-    if (sl->refs && sl->step == (int64_t)v->step && sl->key == v->key_) {
+    if (sl->refs && sl->step == (int64_t)v->step && sl->key == v->key_ &&
+        v->brick < r->g->nbricks && sl->brefs[v->brick]) {
         sl->refs--;
-        try_free(sl);
+        sl->brefs[v->brick]--;
+        brick_try_free(r, sl, v->brick);
+        try_free(r, sl);
         assign(r);
     }
     pthread_mutex_unlock(&r->mu);
+}
+
+static void brick_done_key(struct trex_reader *r, uint64_t key, uint32_t brick)
+{
+    if (brick >= r->g->nbricks)
+        return;
+    pthread_mutex_lock(&r->mu);
+    struct rslot *sl = slot_of(r, key);
+    if (sl && !sl->done) {
+        sl->bdone[brick] = 1;
+        brick_try_free(r, sl, brick);
+    }
+    pthread_mutex_unlock(&r->mu);
+}
+
+void trex_reader_brick_done(struct trex_reader *r, uint32_t step, uint32_t brick)
+{
+    if (!r->list)
+        brick_done_key(r, step, brick);
+}
+
+void trex_reader_brick_done_at(struct trex_reader *r, uint64_t pos, uint32_t brick)
+{
+    if (r->list)
+        brick_done_key(r, pos, brick);
 }
 
 static void done_key(struct trex_reader *r, uint64_t key)
@@ -457,7 +553,7 @@ static void done_key(struct trex_reader *r, uint64_t key)
         for (uint32_t b = 0; b < r->g->nbricks; b++)
             if (sl->state[b] == B_PENDING)
                 sl->state[b] = B_IDLE;
-        try_free(sl);
+        try_free(r, sl);
         assign(r);
     }
     pthread_mutex_unlock(&r->mu);
@@ -507,6 +603,7 @@ void trex_reader_stats(struct trex_reader *r, struct trex_reader_stats *st)
 {
     pthread_mutex_lock(&r->mu);
     *st = r->stats;
+    st->bufs_held = r->bufs_held;
     pthread_mutex_unlock(&r->mu);
 }
 
@@ -535,6 +632,7 @@ static int take_pending(struct trex_reader *r, struct stripe *sp, uint32_t *slot
             (*c)++;
             if (best->state[b] == B_PENDING) {
                 best->state[b] = B_INFLIGHT;
+                best->buf[b] = buf_take(r, b);
                 best->outstanding++;
                 *slot = (uint32_t)(best - r->slot);
                 *brick = b;
@@ -576,6 +674,7 @@ static void finish_payload(struct trex_reader *r, struct stripe *sp, struct payl
     if (sl->gen == p->gen && !sl->done) {
         sl->state[p->brick] = err ? B_ERROR : B_READY;
         sl->err[p->brick] = err;
+        brick_try_free(r, sl, p->brick); /* given back while it was read */
         if (err)
             r->stats.errors++;
         else
@@ -584,7 +683,7 @@ static void finish_payload(struct trex_reader *r, struct stripe *sp, struct payl
         r->stats.cancelled++;
     }
     sl->outstanding--;
-    try_free(sl);
+    try_free(r, sl);
     assign(r);
     pthread_mutex_unlock(&r->mu);
     p->used = 0;
@@ -609,8 +708,16 @@ static void *stripe_thread(void *arg)
     pthread_mutex_lock(&r->mu);
     set_state(sp, T_BUSY); /* from its creation until now it waited to run */
     for (;;) {
-        /* 1. new payloads */
-        for (unsigned i = 0; i < sp->npl && !r->stop; i++) {
+        /* 1. new payloads, only as many as the free queue entries need:
+         * each takes a buffer, and the fewer buffers are in use, the more
+         * of them are still in the caches when they are read into again */
+        long want = (long)sp->depth - (long)sp->inflight;
+        for (unsigned i = 0; i < sp->npl; i++) {
+            const struct payload *c = &sp->pl[i];
+            if (c->used && !c->complete && c->issued < c->total)
+                want -= (long)((c->total - c->issued + c->part - 1) / c->part);
+        }
+        for (unsigned i = 0; i < sp->npl && !r->stop && want > 0; i++) {
             struct payload *p = &sp->pl[i];
             uint32_t k, b;
             if (p->used || !take_pending(r, sp, &k, &b))
@@ -620,11 +727,12 @@ static void *stripe_thread(void *arg)
             uint64_t total = g->slot_bytes, nparts = (total + part_max - 1) / part_max;
             uint64_t part = (total / nparts + TREX_ALIGN - 1) / TREX_ALIGN * TREX_ALIGN;
             *p = (struct payload){.used = 1, .slot = k, .brick = b, .gen = sl->gen,
-                                  .total = total, .part = part,
+                                  .buf = sl->buf[b], .total = total, .part = part,
                                   .file_off = trex_store_payload_offset(r->s, (uint32_t)sl->step),
-                                  .mem = sp->mem + ((size_t)(b / r->nstripes) * r->nslots + k) *
-                                                       g->slot_bytes,
+                                  .mem = sp->mem + (size_t)sl->buf[b] * g->slot_bytes,
+                                  .seq = ++sp->take_seq,
                                   .t_take = trex_now()};
+            want -= (long)((total + part - 1) / part);
         }
         /* 2. payloads of dropped slots: issue nothing more, cancel what flies */
         int any = 0;
@@ -657,10 +765,21 @@ static void *stripe_thread(void *arg)
         }
         pthread_mutex_unlock(&r->mu);
 
-        /* 3. fill the queue, 64 requests per submit */
+        /* 3. fill the queue, 64 requests per submit, oldest payload first
+         * (in the schedule's order: a payload left behind would keep its
+         * step waiting while later ones are read) */
         for (;;) {
             unsigned nb = 0;
-            for (unsigned i = 0; i < sp->npl && nb < 64; i++) {
+            while (nb < 64 && sp->inflight + nb < sp->depth) {
+                unsigned i = sp->npl;
+                for (unsigned j = 0; j < sp->npl; j++) {
+                    const struct payload *c = &sp->pl[j];
+                    if (c->used && !c->complete && c->issued < c->total &&
+                        (i == sp->npl || c->seq < sp->pl[i].seq))
+                        i = j;
+                }
+                if (i == sp->npl)
+                    break;
                 struct payload *p = &sp->pl[i];
                 while (p->used && !p->complete && p->issued < p->total &&
                        sp->inflight + nb < sp->depth && nb < 64) {
@@ -675,8 +794,7 @@ static void *stripe_thread(void *arg)
                     rqp->io = (struct trex_io_req){
                         .tag = q, .file = p->brick / r->nstripes, .buf = p->mem + p->issued,
                         .off = p->file_off + p->issued, .len = (uint32_t)len,
-                        .buf_index =
-                            sp->fixed ? (int)((p->brick / r->nstripes) / sp->bricks_per_iov) : -1};
+                        .buf_index = sp->fixed ? (int)(p->buf / sp->bufs_per_iov) : -1};
                     batch[nb++] = rqp->io;
                     p->issued += len;
                     p->parts++;
@@ -840,6 +958,11 @@ void trex_reader_destroy(struct trex_reader *r)
                 close_stripe_files(sp);
             free(sp->fds);
             free(sp->iov);
+            free(sp->grp_of);
+            free(sp->gbase);
+            free(sp->gsize);
+            free(sp->fstack);
+            free(sp->nfree);
             free(sp->pl);
             free(sp->rq);
             free(sp->cq);
@@ -853,6 +976,9 @@ void trex_reader_destroy(struct trex_reader *r)
         free(r->slot[k].state);
         free(r->slot[k].err);
         free(r->slot[k].cursor);
+        free(r->slot[k].buf);
+        free(r->slot[k].brefs);
+        free(r->slot[k].bdone);
     }
     free(r->slot);
     free(r->mask);
@@ -870,24 +996,66 @@ static int setup_stripe(struct trex_reader *r, struct stripe *sp, struct trex_er
         return trex_err_set(e, -ENOMEM, "out of memory");
     for (uint32_t i = 0; i < sp->nb; i++)
         sp->fds[i] = -1;
-    /* slot memory: brick-major, so each brick's K+1 slots are one range */
-    size_t per_brick = (size_t)g->slot_bytes * r->nslots;
+    /* slot memory: K+1 buffers per brick, grouped by the NUMA node of the
+     * brick (one group without NUMA), each group one range */
+    sp->nbuf = r->nslots * sp->nb;
+    sp->grp_of = calloc(sp->nb ? sp->nb : 1, sizeof *sp->grp_of);
+    int *gnode = malloc((sp->nb ? sp->nb : 1) * sizeof *gnode);
+    if (!sp->grp_of || !gnode) {
+        free(gnode);
+        return trex_err_set(e, -ENOMEM, "out of memory");
+    }
+    sp->ngrp = 1;
+    gnode[0] = -1;
+    if (r->o.brick_node && numa_available() >= 0 && numa_num_configured_nodes() > 1) {
+        sp->ngrp = 0;
+        for (uint32_t i = 0; i < sp->nb; i++) {
+            int node = r->o.brick_node(r->o.node_ctx, i * r->nstripes + sp->idx);
+            uint32_t gi = 0;
+            while (gi < sp->ngrp && gnode[gi] != node)
+                gi++;
+            if (gi == sp->ngrp)
+                gnode[sp->ngrp++] = node;
+            sp->grp_of[i] = gi;
+        }
+        if (!sp->ngrp)
+            sp->ngrp = 1;
+    }
+    sp->gbase = calloc(sp->ngrp, sizeof *sp->gbase);
+    sp->gsize = calloc(sp->ngrp, sizeof *sp->gsize);
+    sp->nfree = calloc(sp->ngrp, sizeof *sp->nfree);
+    sp->fstack = malloc((sp->nbuf ? sp->nbuf : 1) * sizeof *sp->fstack);
+    if (!sp->gbase || !sp->gsize || !sp->nfree || !sp->fstack) {
+        free(gnode);
+        return trex_err_set(e, -ENOMEM, "out of memory");
+    }
+    for (uint32_t i = 0; i < sp->nb; i++)
+        sp->gsize[sp->grp_of[i]] += r->nslots;
+    for (uint32_t gi = 1; gi < sp->ngrp; gi++)
+        sp->gbase[gi] = sp->gbase[gi - 1] + sp->gsize[gi - 1];
+    for (uint32_t gi = 0; gi < sp->ngrp; gi++) {
+        /* reversed, so the first reads take the lowest buffers */
+        for (uint32_t j = 0; j < sp->gsize[gi]; j++)
+            sp->fstack[sp->gbase[gi] + j] = sp->gbase[gi] + sp->gsize[gi] - 1 - j;
+        sp->nfree[gi] = sp->gsize[gi];
+    }
     /* + 64: vector loops may read a word past a brick's last voxel */
-    sp->mem_bytes = per_brick * (sp->nb ? sp->nb : 1) + 64;
+    sp->mem_bytes = (size_t)g->slot_bytes * (sp->nbuf ? sp->nbuf : 1) + 64;
     /* whole huge pages: a partial last one would be small pages, and
      * io_uring registers a buffer as huge-page segments only when every
      * page of it is in a folio of the same size */
     sp->mem_bytes = (sp->mem_bytes + (2u << 20) - 1) & ~(size_t)((2u << 20) - 1);
     sp->mem = trex_alloc_huge(sp->mem_bytes);
-    if (!sp->mem)
+    if (!sp->mem) {
+        free(gnode);
         return trex_err_set(e, -ENOMEM, "out of memory for %zu bytes of slot memory",
                             sp->mem_bytes);
-    if (r->o.brick_node && numa_available() >= 0 && numa_num_configured_nodes() > 1)
-        for (uint32_t i = 0; i < sp->nb; i++) {
-            int node = r->o.brick_node(r->o.node_ctx, i * r->nstripes + sp->idx);
-            if (node >= 0)
-                numa_tonode_memory(sp->mem + i * per_brick, per_brick, node);
-        }
+    }
+    for (uint32_t gi = 0; gi < sp->ngrp; gi++)
+        if (gnode[gi] >= 0)
+            numa_tonode_memory(sp->mem + (size_t)sp->gbase[gi] * g->slot_bytes,
+                               (size_t)sp->gsize[gi] * g->slot_bytes, gnode[gi]);
+    free(gnode);
     /* fault the memory in now (huge pages where the kernel gives them),
      * not during the first reads; the kernel zeroes it, so no second
      * pass over it is needed where MADV_POPULATE_WRITE exists (5.14) */
@@ -909,19 +1077,19 @@ static int setup_stripe(struct trex_reader *r, struct stripe *sp, struct trex_er
         if ((o = open_stripe_files(r, sp, 0, e)) < 0)
             return o;
     }
-    /* registered buffers: <= 1 GiB each, on brick boundaries */
-    sp->bricks_per_iov = (uint32_t)((1ull << 30) / per_brick);
-    if (!r->o.no_fixed && sp->bricks_per_iov > 0 && sp->nb) {
-        sp->niov = (sp->nb + sp->bricks_per_iov - 1) / sp->bricks_per_iov;
+    /* registered buffers: <= 1 GiB each, on slot-buffer boundaries */
+    sp->bufs_per_iov = (uint32_t)((1ull << 30) / g->slot_bytes);
+    if (!r->o.no_fixed && sp->bufs_per_iov > 0 && sp->nbuf) {
+        sp->niov = (sp->nbuf + sp->bufs_per_iov - 1) / sp->bufs_per_iov;
         sp->iov = calloc(sp->niov, sizeof *sp->iov);
         if (!sp->iov)
             return trex_err_set(e, -ENOMEM, "out of memory");
         for (unsigned i = 0; i < sp->niov; i++) {
-            uint32_t n = sp->nb - i * sp->bricks_per_iov;
-            if (n > sp->bricks_per_iov)
-                n = sp->bricks_per_iov;
-            sp->iov[i].iov_base = sp->mem + (size_t)i * sp->bricks_per_iov * per_brick;
-            sp->iov[i].iov_len = n * per_brick;
+            uint32_t n = sp->nbuf - i * sp->bufs_per_iov;
+            if (n > sp->bufs_per_iov)
+                n = sp->bufs_per_iov;
+            sp->iov[i].iov_base = sp->mem + (size_t)i * sp->bufs_per_iov * g->slot_bytes;
+            sp->iov[i].iov_len = (size_t)n * g->slot_bytes;
         }
     }
     sp->depth = r->o.queue_depth;
@@ -1011,10 +1179,15 @@ int trex_reader_create(struct trex_store *s, const struct trex_reader_opts *o,
         sl->state = calloc(g->nbricks, 1);
         sl->err = calloc(g->nbricks, sizeof *sl->err);
         sl->cursor = calloc(r->nstripes, sizeof *sl->cursor);
-        if (!sl->state || !sl->err || !sl->cursor) {
+        sl->buf = malloc(g->nbricks * sizeof *sl->buf);
+        sl->brefs = calloc(g->nbricks, sizeof *sl->brefs);
+        sl->bdone = calloc(g->nbricks, 1);
+        if (!sl->state || !sl->err || !sl->cursor || !sl->buf || !sl->brefs || !sl->bdone) {
             rc = trex_err_set(e, -ENOMEM, "out of memory");
             goto fail;
         }
+        for (uint32_t b = 0; b < g->nbricks; b++)
+            sl->buf[b] = NO_BUF;
     }
     pthread_mutex_init(&r->mu, NULL);
     pthread_cond_init(&r->cv, NULL);

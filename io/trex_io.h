@@ -380,6 +380,14 @@ int trex_reader_schedule_list(struct trex_reader *r, const uint32_t *steps, size
 int trex_reader_acquire(struct trex_reader *r, uint32_t step, uint32_t brick, int flags,
                         struct trex_brick_view *v, struct trex_err *e);
 void trex_reader_release(struct trex_reader *r, const struct trex_brick_view *v);
+/* The consumer will not acquire this brick of this step (position) again:
+ * once its views are released, its memory is given back at once instead
+ * of with the step, and a brick not read yet is not read.  The memory
+ * given back last is read into next, so a consumer that keeps up with the
+ * disk keeps the reads in memory still in the caches (docs/READER.md).
+ * Acquiring it afterwards returns -ENODATA. */
+void trex_reader_brick_done(struct trex_reader *r, uint32_t step, uint32_t brick);
+void trex_reader_brick_done_at(struct trex_reader *r, uint64_t pos, uint32_t brick);
 /* The consumer is finished with `step`: its slot is reused once every
  * view of it is released. */
 void trex_reader_step_done(struct trex_reader *r, uint32_t step);
@@ -393,6 +401,8 @@ struct trex_reader_stats {
     uint64_t requests, resubmits, cancelled, errors;
     uint64_t inflight_sum, inflight_samples; /* mean requests in flight */
     unsigned max_steps_held;   /* most ring slots ever holding a step */
+    unsigned max_bufs_held;    /* most slot buffers (one payload each) ever in use */
+    unsigned bufs_held;        /* slot buffers in use now */
 };
 void trex_reader_stats(struct trex_reader *r, struct trex_reader_stats *st);
 /* Per reader thread (one per stripe), seconds from its start until

@@ -149,6 +149,10 @@ static void *stress_thread(void *p)
             if (t_rand(&c->seed) % 4 == 0)
                 usleep(100);
             trex_reader_release(c->r, &v);
+            /* sometimes give it back: other threads may still hold or
+             * want it; what they get must still be right */
+            if (t_rand(&c->seed) % 8 == 0)
+                trex_reader_brick_done(c->r, t, b);
         }
         if (c->id != 0)
             continue;
@@ -240,6 +244,112 @@ static void order(struct trex_store *s)
     trex_reader_destroy(r);
 }
 
+/* Completion order and a gate for the reader threads (on_read runs in
+ * the stripe thread, outside the reader's lock). */
+struct gate {
+    pthread_mutex_t mu;
+    pthread_cond_t cv;
+    int open, waiting;
+    uint32_t last[16]; /* per stripe: the last (step * 1000 + brick) + 1 seen */
+    int out_of_order;
+};
+
+static void gate_on_read(void *ctx, unsigned stripe, uint64_t pos, uint32_t step, uint32_t brick,
+                         double t0, double t1, int err)
+{
+    struct gate *g = ctx;
+    (void)pos, (void)t0, (void)t1, (void)err;
+    pthread_mutex_lock(&g->mu);
+    uint32_t k = step * 1000 + brick + 1;
+    if (stripe < 16) {
+        if (k < g->last[stripe])
+            g->out_of_order++;
+        g->last[stripe] = k;
+    }
+    g->waiting++;
+    pthread_cond_broadcast(&g->cv);
+    while (!g->open)
+        pthread_cond_wait(&g->cv, &g->mu);
+    g->waiting--;
+    pthread_mutex_unlock(&g->mu);
+}
+
+/* Giving bricks back (trex_reader_brick_done): the memory returns at once
+ * (bufs_held), the brick cannot be acquired again, a brick given back
+ * before it is read is not read, and requests go out oldest payload first
+ * (each stripe completes its bricks in the schedule's order at qd 1). */
+static void give_back(struct trex_store *s)
+{
+    const struct trex_geom *g = trex_store_geom(s);
+    uint32_t nb = g->nbricks, ns = trex_store_manifest(s)->nstripes;
+    struct gate gt = {.mu = PTHREAD_MUTEX_INITIALIZER, .cv = PTHREAD_COND_INITIALIZER};
+    struct trex_reader_opts o = {.ring_steps = 1, .queue_depth = 1, .request_bytes = 4096,
+                                 .on_read = gate_on_read, .on_read_ctx = &gt};
+    struct trex_reader *r;
+    struct trex_err e;
+    REQUIRE(ns <= 16 && nb > 2 * ns, "test store: %u stripes, %u bricks", ns, nb);
+    REQUIRE(trex_reader_create(s, &o, &r, &e) == 0, "%s", e.msg);
+    REQUIRE(trex_reader_schedule(r, 0, 1, 0, 0, 2) == 0, "schedule");
+    /* every stripe thread stops in its first completion: step 0's last
+     * brick is not taken yet; give it back */
+    pthread_mutex_lock(&gt.mu);
+    while (gt.waiting < (int)ns)
+        pthread_cond_wait(&gt.cv, &gt.mu);
+    pthread_mutex_unlock(&gt.mu);
+    trex_reader_brick_done(r, 0, nb - 1);
+    pthread_mutex_lock(&gt.mu);
+    gt.open = 1;
+    pthread_cond_broadcast(&gt.cv);
+    pthread_mutex_unlock(&gt.mu);
+    struct trex_brick_view v;
+    CHECK(trex_reader_acquire(r, 0, nb - 1, 0, &v, &e) == -ENODATA,
+          "a brick given back before it was read was acquired: %s", e.msg);
+    /* steps 0 and 1 fill the ring of 2; wait until all of them is there */
+    for (uint32_t t = 0; t < 2; t++)
+        for (uint32_t b = 0; b < nb - (t == 0); b++) {
+            CHECK(trex_reader_acquire(r, t, b, 0, &v, &e) == 0, "%u/%u: %s", t, b, e.msg);
+            trex_reader_release(r, &v);
+        }
+    struct trex_reader_stats st;
+    trex_reader_stats(r, &st);
+    CHECK(st.bufs_held == 2 * nb - 1, "two steps read, %u buffers held (want %u)", st.bufs_held,
+          2 * nb - 1);
+    /* step 0 given back brick by brick: its memory returns at once */
+    for (uint32_t b = 0; b + 1 < nb; b++) {
+        CHECK(trex_reader_acquire(r, 0, b, 0, &v, &e) == 0, "0/%u again: %s", b, e.msg);
+        CHECK(XXH3_64bits(v.data, g->payload_bytes) == trex_store_rec(s, 0, b)->checksum,
+              "0/%u data", b);
+        trex_reader_brick_done(r, 0, b); /* while the view is held: waits for the release */
+        trex_reader_stats(r, &st);
+        CHECK(st.bufs_held == 2 * nb - 1 - b, "brick %u given back while held: %u buffers", b,
+              st.bufs_held);
+        trex_reader_release(r, &v);
+        trex_reader_stats(r, &st);
+        CHECK(st.bufs_held == 2 * nb - 2 - b, "brick %u released: %u buffers held", b,
+              st.bufs_held);
+        int rc = trex_reader_acquire(r, 0, b, 0, &v, &e);
+        CHECK(rc == -ENODATA && strstr(e.msg, "given back"), "0/%u after brick_done: %d %s", b,
+              rc, e.msg);
+    }
+    trex_reader_step_done(r, 0);
+    /* step 2 takes step 0's place and its memory; step 1 is held whole */
+    for (uint32_t t = 1; t <= 2; t++) {
+        for (uint32_t b = 0; b < nb; b++) {
+            CHECK(trex_reader_acquire(r, t, b, 0, &v, &e) == 0, "%u/%u: %s", t, b, e.msg);
+            CHECK(XXH3_64bits(v.data, g->payload_bytes) == trex_store_rec(s, t, b)->checksum,
+                  "%u/%u data", t, b);
+            trex_reader_release(r, &v);
+        }
+        trex_reader_step_done(r, t);
+    }
+    trex_reader_stats(r, &st);
+    CHECK(st.bufs_held == 0, "all steps done, %u buffers held", st.bufs_held);
+    CHECK(st.bytes == (3ull * nb - 1) * g->payload_bytes, "bytes %llu: the brick given back early "
+          "was read", (unsigned long long)st.bytes);
+    CHECK(gt.out_of_order == 0, "%d completions out of the schedule's order", gt.out_of_order);
+    trex_reader_destroy(r);
+}
+
 /* A list schedule: steps in any order, repeated; each occurrence by its
  * position; the ring still holds at most K+1 steps; the threads' times
  * add up to their lifetime. */
@@ -308,6 +418,7 @@ int main(int argc, char **argv)
         }
     needed_only(s);
     order(s);
+    give_back(s);
     list_order(s);
     stress(s, 1);
     stress(s, 2);

@@ -26,15 +26,16 @@
 static const char *const usage_text[] = {
     "usage: trex iobench STORE [--io-engine LIST] [--direct|--buffered] [--qd LIST]\n"
     "                    [--request-size LIST] [--runs N] [--steps A:B] [--ring K]\n"
-    "                    [--json] [--cached] [--no-verify]\n"
+    "                    [--json] [--cached] [--no-verify] [--hold]\n"
     "       trex iobench --scratch SIZE DIR [same options]\n"
     "\n"
     "Measures how fast the streaming reader delivers a store: for every\n"
     "combination of engine, queue depth and request size it makes N runs; each\n"
-    "run creates a reader, schedules steps A..B forward, acquires (blocking) and\n"
-    "releases every brick of every step in order and calls step_done, with\n"
-    "checksums verified (unless --no-verify), then destroys the reader.  LIST\n"
-    "is comma-separated.\n"
+    "run creates a reader, schedules steps A..B forward, acquires (blocking),\n"
+    "releases and gives back (trex_reader_brick_done) every brick of every step\n"
+    "in order and calls step_done, with checksums verified (unless\n"
+    "--no-verify), then destroys the reader: a consumer done with each brick\n"
+    "once it has it.  LIST is comma-separated.\n"
     "\n"
     "  --io-engine LIST     io_uring, libaio, pread (default io_uring); the\n"
     "                       reader falls back down that chain if an engine is\n"
@@ -59,6 +60,9 @@ static const char *const usage_text[] = {
     "                       and remove it at the end; STORE is then omitted\n"
     "  --no-verify          do not check the payload checksums (to measure what\n"
     "                       verifying costs; playback always verifies)\n"
+    "  --hold               keep every brick until its step is done (no\n"
+    "                       brick_done), as trex play does: its memory is reused\n"
+    "                       only K+1 steps later, no longer in any cache\n"
     "  --json               one JSON object on stdout instead of the table\n"
     "\n"
     "Unless --cached, the page cache of every brick file is dropped before each\n"
@@ -86,7 +90,8 @@ static const char *const usage_text[] = {
     "\n",
     "--json prints {\"store\", \"scratch\" (bool), \"dims\" [x,y,z], \"steps\" [A,B],\n"
     "\"bricks\", \"stripes\", \"payload_bytes\", \"slot_bytes\", \"ring\", \"runs\",\n"
-    "\"verify\" (false with --no-verify), \"page_cache\" (\"dropped\" or \"cached\"),\n"
+    "\"verify\" (false with --no-verify), \"hold\" (--hold), \"page_cache\" (\"dropped\"\n"
+    "or \"cached\"),\n"
     "\"resident_pct_max\" and\n"
     "\"resident_pct_min\" (share of the brick files' pages in the page cache at the\n"
     "start of a run, by mincore; -1 if unknown), \"configurations\": [...]}, one\n"
@@ -97,7 +102,8 @@ static const char *const usage_text[] = {
     "run], \"cpu_s_per_gb\", \"inflight_mean\", \"completions_per_reap\",\n"
     "\"device_queue_mean\" (-1 if unknown), \"device_read_bytes\" and \"device_reads\"\n"
     "(what the block device read during the runs, -1 if unknown), \"requests\",\n"
-    "\"resubmits\", \"cancelled\", \"max_steps_held\"} (counts summed over the runs).\n"
+    "\"resubmits\", \"cancelled\", \"max_steps_held\", \"max_buffers_held\" (slot\n"
+    "buffers in use at once, most over the runs)} (counts summed over the runs).\n"
     "\n"
     "Exits 0 when every run streamed the whole range, 1 on an error (bad option\n"
     "value, store, read or checksum error, interruption), 2 on a usage error.\n",
@@ -426,7 +432,8 @@ static double cpu_seconds(void)
 
 /* 0, -EINTR (interrupted) or another -errno with e filled. */
 static int one_run(struct trex_store *s, const struct trex_reader_opts *o, uint32_t a,
-                   uint32_t b, const char *devpath, struct run *out, struct trex_err *e)
+                   uint32_t b, int hold, const char *devpath, struct run *out,
+                   struct trex_err *e)
 {
     const struct trex_geom *g = trex_store_geom(s);
     struct trex_reader *r;
@@ -448,6 +455,8 @@ static int one_run(struct trex_store *s, const struct trex_reader_opts *o, uint3
             if ((rc = trex_reader_acquire(r, t, k, 0, &v, e)) < 0)
                 break;
             trex_reader_release(r, &v);
+            if (!hold)
+                trex_reader_brick_done(r, t, k);
             if (cli_interrupted) {
                 rc = -EINTR;
                 break;
@@ -482,7 +491,7 @@ struct config {
     double *mbps, *sec, *cpu; /* per run; in one allocation for all configurations */
     uint64_t bytes, dev_bytes;
     uint64_t requests, resubmits, cancelled, infl_sum, infl_samples;
-    unsigned max_held;
+    unsigned max_held, max_bufs;
     int dev_ok;                         /* every run had device counters */
     uint64_t dev_ios, dev_sectors, dev_ticks;
     double dev_sec;
@@ -572,17 +581,17 @@ static void print_json_config(const struct config *c, int last)
     printf(", \"cpu_s_per_gb\": %.6f, \"inflight_mean\": %.3f, \"completions_per_reap\": %.3f, "
            "\"device_queue_mean\": %.3f, \"device_read_bytes\": %" PRId64
            ", \"device_reads\": %" PRId64 ", \"requests\": %" PRIu64 ", \"resubmits\": %" PRIu64
-           ", \"cancelled\": %" PRIu64 ", \"max_steps_held\": %u}%s\n",
+           ", \"cancelled\": %" PRIu64 ", \"max_steps_held\": %u, \"max_buffers_held\": %u}%s\n",
            cfg_cpu_per_gb(c), cfg_inflight(c), cfg_per_reap(c), cfg_devq(c),
            c->dev_ok ? (int64_t)(c->dev_sectors * 512) : (int64_t)-1,
            c->dev_ok ? (int64_t)c->dev_ios : (int64_t)-1, c->requests, c->resubmits,
-           c->cancelled, c->max_held, last ? "" : ",");
+           c->cancelled, c->max_held, c->max_bufs, last ? "" : ",");
 }
 
 /* ---- the command --------------------------------------------------------------- */
 
 enum { IB_ENGINE = 1100, IB_DIRECT, IB_BUFFERED, IB_QD, IB_REQ, IB_RUNS, IB_STEPS, IB_RING, IB_JSON,
-       IB_CACHED, IB_SCRATCH, IB_NO_VERIFY };
+       IB_CACHED, IB_SCRATCH, IB_NO_VERIFY, IB_HOLD };
 
 int cmd_iobench(int argc, char **argv)
 {
@@ -598,13 +607,14 @@ int cmd_iobench(int argc, char **argv)
                                          {"cached", no_argument, NULL, IB_CACHED},
                                          {"scratch", required_argument, NULL, IB_SCRATCH},
                                          {"no-verify", no_argument, NULL, IB_NO_VERIFY},
+                                         {"hold", no_argument, NULL, IB_HOLD},
                                          {"help", no_argument, NULL, 'h'},
                                          {0}};
     enum trex_engine engines[MAX_LIST] = {TREX_ENGINE_URING};
     uint32_t qds[MAX_LIST] = {16}, reqs[MAX_LIST] = {1u << 20};
     int neng = 1, nqd = 1, nreq = 1;
     uint32_t runs = 5, ring = 2, sa = 0, sb = UINT32_MAX;
-    int buffered = 0, json = 0, cached = 0, have_steps = 0, no_verify = 0;
+    int buffered = 0, json = 0, cached = 0, have_steps = 0, no_verify = 0, hold = 0;
     const char *scratch_dir = NULL, *steps_arg = NULL;
     uint64_t scratch_size = 0;
     char *list[MAX_LIST];
@@ -705,6 +715,9 @@ int cmd_iobench(int argc, char **argv)
         case IB_NO_VERIFY:
             no_verify = 1;
             break;
+        case IB_HOLD:
+            hold = 1;
+            break;
         case IB_SCRATCH:
             if (optind >= argc || argv[optind][0] == '-') {
                 fputs("trex: --scratch needs SIZE and DIR\n", stderr);
@@ -792,6 +805,8 @@ int cmd_iobench(int argc, char **argv)
                    "file): runs measure the device\n");
         if (no_verify)
             printf("checksums   NOT verified (--no-verify)\n");
+        printf("consumer    %s\n", hold ? "holds every brick until its step is done (--hold)"
+                                          : "gives each brick back once it has it (brick_done)");
         printf("units       MB = 10^6 bytes; CPU = user+sys of the process from schedule to "
                "the last step_done\n\n");
         printf("%-9s %-8s %-5s %5s %7s %9s %8s %8s %9s %8s %6s %8s %8s %9s\n", "engine", "I/O",
@@ -829,7 +844,7 @@ int cmd_iobench(int argc, char **argv)
                             res_max = p > res_max ? p : res_max;
                         }
                     }
-                    if ((rc = one_run(s, &o, sa, sb, devpath, &r, &e)) < 0)
+                    if ((rc = one_run(s, &o, sa, sb, hold, devpath, &r, &e)) < 0)
                         break;
                     cf->engine = r.engine;
                     cf->direct = r.direct;
@@ -857,6 +872,8 @@ int cmd_iobench(int argc, char **argv)
                     cf->infl_samples += r.st.inflight_samples;
                     if (r.st.max_steps_held > cf->max_held)
                         cf->max_held = r.st.max_steps_held;
+                    if (r.st.max_bufs_held > cf->max_bufs)
+                        cf->max_bufs = r.st.max_bufs_held;
                 }
                 if (rc == -EINTR || (rc < 0 && cli_interrupted)) {
                     rc = cli_error("%s: interrupted", dir);
@@ -877,11 +894,11 @@ int cmd_iobench(int argc, char **argv)
         cli_json_str(stdout, dir);
         printf(", \"scratch\": %s, \"dims\": [%u, %u, %u], \"steps\": [%u, %u], \"bricks\": %u, "
                "\"stripes\": %u, \"payload_bytes\": %" PRIu64 ", \"slot_bytes\": %" PRIu64
-               ", \"ring\": %u, \"runs\": %u, \"verify\": %s, \"page_cache\": \"%s\", "
+               ", \"ring\": %u, \"runs\": %u, \"verify\": %s, \"hold\": %s, \"page_cache\": \"%s\", "
                "\"resident_pct_min\": %.3f, \"resident_pct_max\": %.3f,\n \"configurations\": [\n",
                scratch ? "true" : "false", g->dims[0], g->dims[1], g->dims[2], sa, sb,
                g->nbricks, m->nstripes, g->payload_bytes, g->slot_bytes, ring, runs,
-               no_verify ? "false" : "true", cached ? "cached" : "dropped", res_unknown ? -1.0 : res_min,
+               no_verify ? "false" : "true", hold ? "true" : "false", cached ? "cached" : "dropped", res_unknown ? -1.0 : res_min,
                res_unknown ? -1.0 : res_max);
         for (unsigned i = 0; i < ncfg; i++)
             print_json_config(&cfg[i], i + 1 == ncfg);
