@@ -118,7 +118,9 @@ struct trex_pipe_trace {
 
 /* ---- the pipeline's state ----------------------------------------------- */
 
-enum { B_NONE, B_PENDING, B_PREPPING, B_READY, B_FAILED };
+/* GIVEN: its view released and the brick given back to the reader early
+ * (no frame will draw it again at this position) */
+enum { B_NONE, B_PENDING, B_PREPPING, B_READY, B_FAILED, B_GIVEN };
 enum { S_FREE, S_RENDER, S_RENDERED, S_COMPOSITED };
 
 struct table {
@@ -677,11 +679,22 @@ static void *render_thread(void *arg)
             f->tiles[it->b].rgba = NULL;
         f->items_done++;
         int advanced = 0;
-        if (--f->wave_left[it->wave] == 0)
+        if (--f->wave_left[it->wave] == 0) {
+            /* the brick's rows of this frame are done (a wave is one
+             * brick); if this is its position's last frame, nothing reads
+             * the brick again: give its memory back now, for the reads to
+             * come, instead of with the position */
+            struct live *lv = f->lv;
+            if (lv->frames_left == 1 && lv->state[it->b] == B_READY) {
+                trex_reader_release(p->r, &lv->views[it->b]);
+                lv->state[it->b] = B_GIVEN;
+                trex_reader_brick_done_at(p->r, (uint64_t)lv->pos, it->b);
+            }
             while (f->cur_wave < f->nwaves && f->wave_left[f->cur_wave] == 0) {
                 f->cur_wave++;
                 advanced = 1;
             }
+        }
         if (f->items_done == f->nitems)
             frame_rendered(p, f);
         else if (advanced && f->rp.ert < 1)
