@@ -4,7 +4,10 @@
 # checksums in the simplest io_uring loop) over one store with the same
 # queue depth and request size and only --buffers changed, sizes in
 # alternation, and prints medians and each size's median per-round ratio
-# to the reader's own footprint (--buffers ring: K+1 steps).
+# to the reader's own footprint (--buffers ring: K+1 steps).  In the same
+# rounds it runs the reader itself, `trex iobench` (which gives each brick
+# back once it has it: its buffers stay few) and `trex iobench --hold`
+# (every brick kept until its step is done: the ring's footprint).
 #
 # See bench/README.md ("bench_footprint.sh") and docs/READER.md.
 set -euo pipefail
@@ -93,8 +96,9 @@ if [ -z "$STORE" ]; then
 fi
 echo "store       $STORE"
 echo "method      $ROUNDS rounds; each runs, in turn, $PROBE_BIN STORE --qd $QD --request-size $BS"
-echo "            --buffers SIZE for every size of {$SIZES} (sync and drop_caches before each"
-echo "            run$([ "$DROP" = 1 ] || echo ": not writable, not dropped")); MB = 10^6 bytes of slot data"
+echo "            --buffers SIZE for every size of {$SIZES}, then trex iobench STORE --qd $QD"
+echo "            --request-size $BS --runs 1, without and with --hold (sync and drop_caches before"
+echo "            each run$([ "$DROP" = 1 ] || echo ": not writable, not dropped")); MB = 10^6 bytes of slot data"
 
 echo
 echo "== runs"
@@ -114,6 +118,23 @@ for ((r = 1; r <= ROUNDS; r++)); do
         [ "$z" = ring ] && ring=$mb
         line="$line $z $mb"
     done
+    for h in give hold; do
+        sync
+        if [ "$DROP" = 1 ]; then echo 1 > /proc/sys/vm/drop_caches; fi
+        "$TREX" iobench "$STORE" --qd "$QD" --request-size "$BS" --runs 1 --json \
+            $([ "$h" = hold ] && echo --hold) > "$W/ib.json" 2> "$W/ib.err" ||
+            { cat "$W/ib.err" >&2; die "trex iobench failed"; }
+        # file bytes over the reader's time, as bench_read.sh
+        mb=$(awk 'match($0, /"device_bytes": *[0-9]+/) { split(substr($0, RSTART, RLENGTH), a, ":"); d = a[2] }
+                  match($0, /"seconds": *\[[0-9.eE+-]+/) { split(substr($0, RSTART, RLENGTH), a, "["); t = a[2] }
+                  END { if (t > 0) printf "%.1f\n", d / 1e6 / t }' "$W/ib.json")
+        bufs=$(sed -n 's/.*"max_buffers_held": *\([0-9]*\).*/\1/p' "$W/ib.json" | head -n 1)
+        [ -n "$mb" ] || die "no MB/s in trex iobench's JSON"
+        echo "$mb" >> "$W/r.trex-$h"
+        echo "$bufs" >> "$W/b.trex-$h"
+        line="$line trex-$h $mb ($bufs buffers)"
+    done
+    calc '%.4f\n' "$(tail -n 1 "$W/r.trex-give") / $(tail -n 1 "$W/r.trex-hold")" >> "$W/q.give_hold"
     if [ "$HAVE_RING" = 1 ]; then
         for z in "${SIZE_LIST[@]}"; do
             calc '%.4f\n' "$(tail -n 1 "$W/r.$z") / $ring" >> "$W/q.$z"
@@ -137,6 +158,14 @@ for z in "${SIZE_LIST[@]}"; do
     printf '%-8s %10s %10.1f %10.1f %10.1f %10.2f\n' "$z" "$(cat "$W/mib.$z")" \
         "$(median < "$W/r.$z")" "$lo" "$hi" "$q"
 done
+for h in give hold; do
+    read -r lo hi < <(sort -g "$W/r.trex-$h" | awk 'NR == 1 { lo = $1 } { hi = $1 } END { print lo, hi }')
+    printf '%-10s %8s %10.1f %10.1f %10.1f %10s\n' "trex-$h" "$(sort -g "$W/b.trex-$h" | tail -n 1)b" \
+        "$(median < "$W/r.trex-$h")" "$lo" "$hi" "-"
+done
 echo
 echo "/ ring: median of the per-round ratios to --buffers ring (the reader's footprint, K+1 = 3 steps)"
+echo "trex-give: trex iobench (each brick given back once it has it); trex-hold: with --hold;"
+echo "           NNb = most slot buffers in use (max_buffers_held); median per-round ratio"
+echo "           give / hold: $(median < "$W/q.give_hold")"
 echo "done in $(( $(date +%s) - START )) s"
