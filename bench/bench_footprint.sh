@@ -143,10 +143,6 @@ for ((r = 1; r <= ROUNDS; r++)); do
     echo "$line"
 done
 
-median() { sort -g | awk '{ v[NR] = $1 } END {
-    if (NR == 0) { print "nan"; exit }
-    m = (NR % 2) ? v[(NR + 1) / 2] : (v[NR / 2] + v[NR / 2 + 1]) / 2
-    printf "%.3f\n", m }'; }
 
 echo
 echo "== summary (qd $QD, request size $BS, $ROUNDS rounds)"

@@ -125,10 +125,6 @@ jget() {
             sed 's/^[^:]*: *//; s/[]["]//g'
     fi
 }
-median() { sort -g | awk '{ v[NR] = $1 } END {
-    if (NR == 0) { print "nan"; exit }
-    m = (NR % 2) ? v[(NR + 1) / 2] : (v[NR / 2] + v[NR / 2 + 1]) / 2
-    printf "%.3f\n", m }'; }
 minmax() { sort -g | awk 'NR == 1 { lo = $1 } { hi = $1 } END { printf "%.1f %.1f\n", lo, hi }'; }
 
 # ---- machine ----------------------------------------------------------------

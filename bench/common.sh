@@ -65,6 +65,11 @@ isint() { case "$1" in ''|*[!0-9]*) return 1 ;; *) [ "$1" -gt 0 ] ;; esac; }
 istriple() { awk -v v="$1" 'BEGIN { n = split(v, p, ","); if (n != 3) exit 1
     for (i = 1; i <= 3; i++) if (p[i] !~ /^[-+]?[0-9]*\.?[0-9]+([eE][-+]?[0-9]+)?$/) exit 1 }'; }
 calc() { awk "BEGIN { printf \"$1\", $2 }"; }
+# median of the numbers on stdin, one per line ("nan" if none)
+median() { sort -g | awk '{ v[NR] = $1 } END {
+    if (NR == 0) { print "nan"; exit }
+    m = (NR % 2) ? v[(NR + 1) / 2] : (v[NR / 2] + v[NR / 2 + 1]) / 2
+    printf "%.3f\n", m }'; }
 
 # busy: the fraction of all CPUs that other processes used over 2 s.
 busy() {
