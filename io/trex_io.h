@@ -385,7 +385,8 @@ void trex_reader_release(struct trex_reader *r, const struct trex_brick_view *v)
  * of with the step, and a brick not read yet is not read.  The memory
  * given back last is read into next, so a consumer that keeps up with the
  * disk keeps the reads in memory still in the caches (docs/READER.md).
- * Acquiring it afterwards returns -ENODATA. */
+ * Once its memory is given back, acquiring it returns -ENODATA.  A step
+ * (position) that has no slot yet is not affected. */
 void trex_reader_brick_done(struct trex_reader *r, uint32_t step, uint32_t brick);
 void trex_reader_brick_done_at(struct trex_reader *r, uint64_t pos, uint32_t brick);
 /* The consumer is finished with `step`: its slot is reused once every
