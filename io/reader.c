@@ -7,11 +7,14 @@
  * in-flight payloads; it takes PENDING bricks of its stripe from the
  * slots in the order the slots were given out (the schedule's order),
  * reads them outside the lock, verifies the checksum outside the lock,
- * and publishes READY or ERROR under the lock.  A slot's memory is
- * reused only when the consumer is done with its step, no view of it is
- * held and no read into it is in flight (done && !refs && !outstanding):
- * that is what keeps the kernel from writing into memory a consumer is
- * looking at.  A seek drops slots by bumping their generation; reads of
+ * and publishes READY or ERROR under the lock.  Slot memory is a pool of
+ * buffers; a (slot, brick) takes one when its read starts and holds it
+ * until the slot is freed -- the consumer is done with its step, no view
+ * of it is held and no read into it is in flight (done && !refs &&
+ * !outstanding) -- or until the consumer gives the brick back and no
+ * view or read holds it (bdone && !brefs, not INFLIGHT): that is what
+ * keeps the kernel from writing into memory a consumer is looking at.
+ * A seek drops slots by bumping their generation; reads of
  * an old generation are cancelled where the engine can, and their
  * completions are discarded.  Destroy sets `stop`; each stripe thread
  * cancels and drains what it has in flight, then exits. */
@@ -42,7 +45,7 @@ struct rslot {
     int *err;                /* per brick: -errno of a failed read */
     uint32_t *cursor;        /* per stripe: next brick index to look at */
     uint32_t *buf;           /* per brick: its stripe's buffer, or NO_BUF */
-    uint16_t *brefs;         /* per brick: views held */
+    unsigned *brefs;         /* per brick: views held */
     uint8_t *bdone;          /* per brick: the consumer is done with it */
 };
 
@@ -526,8 +529,11 @@ static void brick_done_key(struct trex_reader *r, uint64_t key, uint32_t brick)
     pthread_mutex_lock(&r->mu);
     struct rslot *sl = slot_of(r, key);
     if (sl && !sl->done) {
+        uint8_t was = sl->state[brick];
         sl->bdone[brick] = 1;
         brick_try_free(r, sl, brick);
+        if (sl->state[brick] != was)
+            pthread_cond_broadcast(&r->cv); /* a waiter for it gets -ENODATA now */
     }
     pthread_mutex_unlock(&r->mu);
 }

@@ -15,8 +15,10 @@
  * from the admission of its first frame to the end of the render of its
  * last; its bricks are acquired once (a prepare task: the view, the
  * macro-cells' min/max and their classification under every table of the
- * run) and released together, and then the reader is told the position
- * is done.  A frame is admitted only while at most K+1 positions are
+ * run); a brick is released and given back to the reader when its rows
+ * of the position's last frame are done, the rest when that frame is,
+ * and then the reader is told the position is done.  A frame is admitted
+ * only while at most K+1 positions are
  * live, so every live position has a ring slot and a worker blocked in
  * acquire always wakes up.
  *
