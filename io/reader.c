@@ -141,6 +141,8 @@ struct trex_reader {
     char notes[1024];
     struct trex_reader_stats stats;
     unsigned bufs_held;      /* slot buffers in use, all stripes */
+    int fail;                /* -errno of a broken engine: everything stops */
+    char fail_msg[512];
 };
 
 static const char *const engine_names[TREX_ENGINE_COUNT] = {"io_uring", "libaio", "pread"};
@@ -426,7 +428,10 @@ static int acquire_key(struct trex_reader *r, uint64_t key, uint32_t brick, int 
     int rc;
     for (;;) {
         if (r->stop) {
-            rc = trex_err_set(e, -ECANCELED, "the reader was interrupted");
+            if (r->fail)
+                rc = trex_err_set(e, r->fail, "%s", r->fail_msg);
+            else
+                rc = trex_err_set(e, -ECANCELED, "the reader was interrupted");
             break;
         }
         struct rslot *sl = slot_of(r, key);
@@ -878,7 +883,22 @@ static void *stripe_thread(void *arg)
                     p->complete = 1;
             }
             if (n < 0) {
-                /* the engine is broken: fail everything in flight */
+                /* The engine is broken.  Its requests may still be in the
+                 * kernel, writing into their buffers, so no buffer may be
+                 * read into again: the whole reader stops, and every
+                 * acquire reports the failure (the engine's exit at
+                 * destroy waits for the kernel).  What was in flight is
+                 * failed, never published. */
+                pthread_mutex_lock(&r->mu);
+                if (!r->fail) {
+                    r->fail = n;
+                    snprintf(r->fail_msg, sizeof r->fail_msg,
+                             "%s: the %s engine failed waiting for reads: %s; reading stopped",
+                             trex_store_brick_path(r->s, sp->idx), sp->ops->name, strerror(-n));
+                }
+                r->stop = 1;
+                pthread_cond_broadcast(&r->cv);
+                pthread_mutex_unlock(&r->mu);
                 for (unsigned q = 0; q < sp->depth; q++)
                     if (sp->rq[q].used) {
                         struct payload *p = &sp->pl[sp->rq[q].pl];

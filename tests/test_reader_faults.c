@@ -19,7 +19,7 @@
 static const char *trex;
 
 /* ---- the fault engine: wraps the pread engine -------------------------- */
-enum fault_mode { F_ABSORB, F_EIO, F_FLIP };
+enum fault_mode { F_ABSORB, F_EIO, F_FLIP, F_BREAK };
 static enum fault_mode mode;
 static uint64_t target_off;      /* F_EIO / F_FLIP: requests starting here */
 static unsigned target_file;
@@ -97,10 +97,18 @@ static int f_submit(void *p, const struct trex_io_req *r, unsigned n)
     return (int)n;
 }
 
+static unsigned long reaps;
+
 static int f_reap(void *p, struct trex_io_cqe *out, unsigned min, unsigned max)
 {
     struct fctx *c = p;
     (void)min;
+    /* F_BREAK: the engine itself fails (as io_uring_wait_cqe might), with
+     * requests in flight */
+    if (mode == F_BREAK && ++reaps > 20 && c->count) {
+        injected++;
+        return -EBADFD;
+    }
     unsigned n = 0;
     while (n < max && c->count) {
         out[n++] = c->q[c->head];
@@ -168,6 +176,53 @@ static void faults(struct trex_store *s)
             CHECK(st.errors == 1, "mode %d: %llu errors", m, (unsigned long long)st.errors);
         trex_reader_destroy(r);
     }
+}
+
+/* A broken engine (reap fails) stops the whole reader: no buffer is read
+ * into again while the kernel might still own it, every acquire from then
+ * on reports the failure at once (no hang), destroy returns. */
+static void broken_engine(struct trex_store *s)
+{
+    const struct trex_geom *g = trex_store_geom(s);
+    uint32_t steps = trex_store_manifest(s)->steps;
+    struct trex_err e;
+    mode = F_BREAK;
+    reaps = 0;
+    injected = 0;
+    struct trex_reader_opts o = {.engine_ops = &fault_ops, .buffered = 1, .queue_depth = 4,
+                                 .request_bytes = 8192};
+    struct trex_reader *r;
+    REQUIRE(trex_reader_create(s, &o, &r, &e) == 0, "%s", e.msg);
+    trex_reader_schedule(r, 0, 1, 0, 0, steps - 1);
+    unsigned ok = 0, failed = 0, other = 0;
+    for (uint32_t t = 0; t < steps; t++) {
+        for (uint32_t b = 0; b < g->nbricks; b++) {
+            struct trex_brick_view v;
+            int rc = trex_reader_acquire(r, t, b, 0, &v, &e);
+            if (rc == 0) {
+                CHECK(failed == 0, "step %u brick %u delivered after the engine failed", t, b);
+                CHECK(XXH3_64bits(v.data, g->payload_bytes) == trex_store_rec(s, t, b)->checksum,
+                      "step %u brick %u data", t, b);
+                trex_reader_release(r, &v);
+                ok++;
+            } else if (rc == -EBADFD && strstr(e.msg, "engine failed") &&
+                       strstr(e.msg, "fault")) {
+                failed++;
+            } else if (rc == -EBADFD) {
+                /* the brick in flight when it broke: failed with the engine's error */
+                other++;
+            } else {
+                CHECK(0, "step %u brick %u: %d %s", t, b, rc, e.msg);
+            }
+        }
+        trex_reader_step_done(r, t);
+    }
+    /* how many bricks the consumer got before the failure depends on
+     * timing; that none came after it, and that it was reported, does not */
+    CHECK(injected > 0 && failed > 0, "broken engine: %u delivered, %u failed (%u other)", ok,
+          failed, other);
+    trex_reader_destroy(r);
+    mode = F_ABSORB;
 }
 
 /* ---- io_uring and libaio made unavailable by seccomp -------------------- */
@@ -311,6 +366,7 @@ int main(int argc, char **argv)
     struct trex_err e;
     REQUIRE(trex_store_open(t_tmp("%s/s", dir), &s, &e) == 0, "%s", e.msg);
     faults(s);
+    broken_engine(s);
     trex_store_close(s);
 
     int uring[] = {__NR_io_uring_setup};
