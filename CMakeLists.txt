@@ -90,7 +90,7 @@ target_link_libraries(trex PRIVATE trex_cli)
 
 # ---- bench: measuring tools (not installed, not part of trex) ---------------
 add_executable(ioprobe bench/ioprobe.c)
-target_link_libraries(ioprobe PRIVATE trex_io)
+target_link_libraries(ioprobe PRIVATE trex_cli)
 
 enable_testing()
 add_subdirectory(tests)

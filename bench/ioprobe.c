@@ -20,9 +20,11 @@
  *
  * Not part of trex: a measuring tool for bench/bench_read.sh --probe and
  * bench/bench_footprint.sh. */
+#include "cli.h"
 #include "trex_io.h"
 
 #include <errno.h>
+#include <stdarg.h>
 #include <fcntl.h>
 #include <liburing.h>
 #include <stdint.h>
@@ -45,32 +47,16 @@ static const char usage[] =
     "buffer bytes.  Defaults: --qd 16 --request-size 1m --buffers ring --ring 2\n"
     "--runs 1.  SIZE takes k/m/g suffixes (powers of 1024).\n";
 
-static int die(const char *fmt, const char *a, const char *b)
+static int die(const char *fmt, ...) __attribute__((format(printf, 1, 2)));
+static int die(const char *fmt, ...)
 {
-    fprintf(stderr, "ioprobe: ");
-    fprintf(stderr, fmt, a, b);
+    va_list ap;
+    va_start(ap, fmt);
+    fputs("ioprobe: ", stderr);
+    vfprintf(stderr, fmt, ap);
     fputc('\n', stderr);
+    va_end(ap);
     return 1;
-}
-
-static int parse_size(const char *s, uint64_t *out)
-{
-    char *end;
-    if (*s < '0' || *s > '9')
-        return -1; /* strtoull would take "-1" and " 1" */
-    errno = 0;
-    unsigned long long v = strtoull(s, &end, 10);
-    uint64_t m = 1;
-    if (*end == 'k' || *end == 'K')
-        m = 1ull << 10, end++;
-    else if (*end == 'm' || *end == 'M')
-        m = 1ull << 20, end++;
-    else if (*end == 'g' || *end == 'G')
-        m = 1ull << 30, end++;
-    if (errno || end == s || *end || v == 0 || v > UINT64_MAX / m)
-        return -1;
-    *out = v * m;
-    return 0;
 }
 
 struct buf {
@@ -81,7 +67,8 @@ struct buf {
 int main(int argc, char **argv)
 {
     const char *store = NULL, *bufarg = "ring";
-    uint64_t qd = 16, req = 1u << 20, ring = 2, runs = 1, bufsize = 0;
+    uint32_t qd = 16, ring = 2, runs = 1;
+    uint64_t req = 1u << 20, bufsize = 0;
     int verify = 1;
     for (int i = 1; i < argc; i++) {
         const char *a = argv[i], *v = i + 1 < argc ? argv[i + 1] : NULL;
@@ -91,33 +78,32 @@ int main(int argc, char **argv)
         } else if (!strcmp(a, "--no-verify")) {
             verify = 0;
         } else if (a[0] == '-' && !v) {
-            return die("%s needs a value%s", a, "");
+            return die("%s needs a value", a);
         } else if (!strcmp(a, "--qd")) {
-            if (parse_size(v, &qd) || qd > 4096)
-                return die("--qd: expected 1..4096, got '%s'%s", v, "");
+            if (parse_u32(v, 1, 4096, &qd) < 0)
+                return die("--qd: expected 1..4096, got '%s'", v);
             i++;
         } else if (!strcmp(a, "--request-size")) {
-            if (parse_size(v, &req) || req % TREX_ALIGN || req > (1u << 30))
-                return die("--request-size: expected a multiple of 4096 up to 1g, got '%s'%s", v,
-                           "");
+            if (parse_size(v, 0, &req) < 0 || !req || req % TREX_ALIGN || req > (1u << 30))
+                return die("--request-size: expected a multiple of 4096 up to 1g, got '%s'", v);
             i++;
         } else if (!strcmp(a, "--buffers")) {
             bufarg = v;
             if (strcmp(v, "ring") && strcmp(v, "min") &&
-                (parse_size(v, &bufsize) || bufsize > (1ull << 40)))
-                return die("--buffers: expected ring, min or a size, got '%s'%s", v, "");
+                (parse_size(v, 0, &bufsize) < 0 || !bufsize || bufsize > (1ull << 40)))
+                return die("--buffers: expected ring, min or a size, got '%s'", v);
             i++;
         } else if (!strcmp(a, "--ring")) {
-            if (parse_size(v, &ring) || ring > 255)
-                return die("--ring: expected 1..255, got '%s'%s", v, "");
+            if (parse_u32(v, 1, 255, &ring) < 0)
+                return die("--ring: expected 1..255, got '%s'", v);
             i++;
         } else if (!strcmp(a, "--runs")) {
-            if (parse_size(v, &runs) || runs > 1000)
-                return die("--runs: expected 1..1000, got '%s'%s", v, "");
+            if (parse_u32(v, 1, 1000, &runs) < 0)
+                return die("--runs: expected 1..1000, got '%s'", v);
             i++;
         } else if (a[0] == '-' || store) {
             fputs(usage, stderr);
-            return die("unexpected argument '%s'%s", a, "");
+            return die("unexpected argument '%s'", a);
         } else {
             store = a;
         }
@@ -129,7 +115,7 @@ int main(int argc, char **argv)
     struct trex_err e = {{0}};
     struct trex_store *s;
     if (trex_store_open(store, &s, &e) < 0)
-        return die("%s%s", e.msg, "");
+        return die("%s", e.msg);
     const struct trex_geom *g = trex_store_geom(s);
     uint32_t nsteps = trex_store_manifest(s)->steps, nb = g->nbricks;
     uint64_t slot = g->slot_bytes;
@@ -157,7 +143,7 @@ int main(int argc, char **argv)
     struct buf *bf = calloc(nbuf, sizeof *bf);
     uint32_t *ready = malloc(nbuf * sizeof *ready);
     if (!fds || !bf || !ready) {
-        die("out of memory%s%s", "", "");
+        die("out of memory");
         goto out;
     }
     for (; nopen < nb; nopen++)
@@ -168,7 +154,7 @@ int main(int argc, char **argv)
     /* as the reader's slot memory: 2 MiB-aligned, huge pages where the
      * kernel gives them, faulted in now */
     if (!(mem = trex_alloc_huge(bytes))) {
-        die("out of memory for %s%s", bufarg, " buffers");
+        die("out of memory for %s buffers", bufarg);
         goto out;
     }
     if (madvise(mem, bytes, MADV_POPULATE_WRITE))
@@ -179,12 +165,12 @@ int main(int argc, char **argv)
         entries *= 2;
     int rc = io_uring_queue_init(entries, &r, 0);
     if (rc < 0) {
-        die("io_uring_queue_init: %s%s", strerror(-rc), "");
+        die("io_uring_queue_init: %s", strerror(-rc));
         goto out;
     }
     ring_up = 1;
     if ((rc = io_uring_register_files(&r, fds, nb)) < 0) {
-        die("registering files: %s%s", strerror(-rc), "");
+        die("registering files: %s", strerror(-rc));
         goto out;
     }
     /* registered as the reader does: buffers of at most 1 GiB (the
@@ -196,7 +182,7 @@ int main(int argc, char **argv)
         uint64_t niov = (nbuf + per_iov - 1) / per_iov;
         struct iovec *iov = calloc(niov, sizeof *iov);
         if (!iov) {
-            die("out of memory%s%s", "", "");
+            die("out of memory");
             goto out;
         }
         for (uint64_t i = 0; i < niov; i++) {
@@ -251,7 +237,7 @@ int main(int argc, char **argv)
                     cur = UINT64_MAX;
             }
             if (queued && (rc = io_uring_submit(&r)) < 0) {
-                die("io_uring_submit: %s%s", strerror(-rc), "");
+                die("io_uring_submit: %s", strerror(-rc));
                 goto out;
             }
             /* verify what completed, after the queue is full again */
@@ -268,7 +254,7 @@ int main(int argc, char **argv)
                 continue;
             struct io_uring_cqe *cqe;
             if ((rc = io_uring_wait_cqe(&r, &cqe)) < 0) {
-                die("io_uring_wait_cqe: %s%s", strerror(-rc), "");
+                die("io_uring_wait_cqe: %s", strerror(-rc));
                 goto out;
             }
             unsigned head, n = 0;
@@ -276,9 +262,7 @@ int main(int argc, char **argv)
             {
                 uint64_t d = io_uring_cqe_get_data64(cqe);
                 if (cqe->res != (int)(d & 0xffffffffu)) {
-                    char what[64];
-                    snprintf(what, sizeof what, "%d", cqe->res);
-                    die("a read returned %s (short reads are not retried here)%s", what, "");
+                    die("a read returned %d (short reads are not retried here)", cqe->res);
                     goto out;
                 }
                 struct buf *p = &bf[d >> 32];

@@ -22,6 +22,9 @@ void cli_warn(const char *fmt, ...) __attribute__((format(printf, 1, 2)));
 int parse_u32(const char *s, uint32_t lo, uint32_t hi, uint32_t *out);
 int parse_u64(const char *s, uint64_t *out);
 int parse_double(const char *s, double *out);
+/* Bytes: "4096", "256k", "1m", "1.5g" (k/m/g/t are powers of 1024; "kib"
+ * and "kb" spellings too); fractions only when frac_ok. */
+int parse_size(const char *s, int frac_ok, uint64_t *out);
 /* "N" or "NxNxN" or "N,N,N". */
 int parse_dims(const char *s, uint32_t dims[3]);
 /* "a,b,c" doubles. */

@@ -118,40 +118,6 @@ static void usage(FILE *f)
 #define MAX_LIST 32
 #define MAX_RUNS 1000
 
-/* "256k", "1m", "4096", "1.5g" -> bytes (powers of 1024). */
-static int parse_size(const char *s, int frac_ok, uint64_t *out)
-{
-    char *end;
-    if (!s || !*s || *s == '-' || *s == '+')
-        return -EINVAL;
-    errno = 0;
-    double v = strtod(s, &end);
-    if (errno || end == s || !(v >= 0))
-        return -EINVAL;
-    double mul = 1;
-    switch (*end) {
-    case 'k': case 'K': mul = 1024.0; end++; break;
-    case 'm': case 'M': mul = 1048576.0; end++; break;
-    case 'g': case 'G': mul = 1073741824.0; end++; break;
-    case 't': case 'T': mul = 1099511627776.0; end++; break;
-    default: break;
-    }
-    if (*end == 'i' && mul > 1)
-        end++;
-    if (*end == 'b' || *end == 'B')
-        end++;
-    if (*end)
-        return -EINVAL;
-    double b = v * mul;
-    if (b >= 18446744073709551615.0)
-        return -EINVAL;
-    uint64_t n = (uint64_t)b;
-    if (!frac_ok && (double)n != b)
-        return -EINVAL;
-    *out = n;
-    return 0;
-}
-
 static void fmt_size(char *buf, size_t n, uint64_t v)
 {
     if (v && v % (1ull << 30) == 0)
