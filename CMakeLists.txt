@@ -43,7 +43,7 @@ endif()
 
 # ---- io: the brick store -------------------------------------------------
 add_library(trex_io STATIC
-  io/util.c io/quant.c io/geom.c io/format.c io/store.c io/writer.c
+  io/util.c io/quant.c io/geom.c io/format.c io/store.c io/txn.c io/writer.c
   io/nrrd.c io/source.c io/reader.c io/backend_uring.c io/backend_aio.c io/backend_sync.c
   io/hash.c io/hash_avx2.c)
 target_include_directories(trex_io PUBLIC io)

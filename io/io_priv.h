@@ -51,4 +51,39 @@ char *trex_brick_file_path(const char *store_dir, const char *stripe, uint32_t b
  * manifest with store-id 0. */
 uint64_t trex_store_id(const void *index, size_t index_len, const struct trex_manifest *m);
 
+/* The manifest and index of the store at dir, checked against each other
+ * (store id); brick files are not opened.  *recs: steps * nbricks. */
+int trex_store_load_meta(const char *dir, struct trex_manifest *m,
+                         struct trex_brick_rec **recs, struct trex_err *e);
+
+/* ---- the directory transaction (txn.c) ------------------------------ */
+/* Split "a/b/c/" into parent "a/b" and base "c" (malloc'd). */
+int trex_split_path(const char *path, char **parent, char **base);
+/* The exact files and directories a store consists of (directories
+ * deepest first, the store directory last). */
+struct trex_owned {
+    char **file;
+    size_t nfile;
+    char **dir;
+    size_t ndir;
+};
+/* Claims what is at dir: an empty directory, or a trex store (manifest and
+ * index agree) whose directories hold nothing but its own files.  Else an
+ * error naming the first foreign file, or saying it is not a store. */
+int trex_owned_claim(const char *dir, struct trex_owned *o, struct trex_err *e);
+/* 0 if this process may remove every file and directory of o but the top
+ * one; else an error naming `what` and the directory that refuses. */
+int trex_owned_removable(const struct trex_owned *o, const char *what, struct trex_err *e);
+/* Unlinks the files, then rmdirs the directories (never a non-empty one). */
+int trex_owned_remove(const struct trex_owned *o, struct trex_err *e);
+void trex_owned_free(struct trex_owned *o);
+/* Removes a temporary tree by the names the writer gives its files. */
+void trex_tmp_remove(const char *dir);
+/* Removes leftovers of dead writers of BASE in parent (".BASE.tmp-PID",
+ * ".BASE.sK-T.tmp-PID", and the ".old-PID" of earlier versions). */
+void trex_clean_stale(const char *parent, const char *base);
+/* An exclusive flock on a directory (a file descriptor) and its release. */
+int trex_dir_lock(const char *dir);
+void trex_dir_unlock(int fd);
+
 #endif

@@ -74,14 +74,73 @@ uint64_t trex_store_id(const void *index, size_t index_len, const struct trex_ma
     return XXH3_64bits_withSeed(index, index_len, seed);
 }
 
-int trex_store_open(const char *dir, struct trex_store **out, struct trex_err *e)
+int trex_store_load_meta(const char *dir, struct trex_manifest *m,
+                         struct trex_brick_rec **recs, struct trex_err *e)
 {
-    struct trex_store *s = calloc(1, sizeof *s);
+    memset(m, 0, sizeof *m);
+    *recs = NULL;
     char *mpath = trex_path_join(dir, "manifest"), *ipath = trex_path_join(dir, "index");
     char *buf = NULL;
     size_t len = 0;
     int r = -ENOMEM;
-    if (!s || !mpath || !ipath || !(s->dir = strdup(dir))) {
+    if (!mpath || !ipath) {
+        trex_err_set(e, r, "%s: out of memory", dir);
+        goto fail;
+    }
+    r = trex_read_file(mpath, MANIFEST_MAX, &buf, &len, e);
+    if (r < 0)
+        goto fail;
+    r = trex_manifest_parse(buf, len, mpath, m, e);
+    free(buf);
+    buf = NULL;
+    if (r < 0)
+        goto fail;
+    const struct trex_geom *g = &m->geom;
+    size_t isize = trex_index_size(m->steps, g->nbricks);
+    if (isize == 0 || isize > (1ull << 40)) {
+        r = trex_err_set(e, -EOVERFLOW, "%s: index would be absurdly large", mpath);
+        goto fail;
+    }
+    r = trex_read_file(ipath, isize, &buf, &len, e);
+    if (r == -EFBIG)
+        r = trex_err_set(e, -EINVAL, "%s: index is too long (expected %zu bytes)", ipath,
+                         isize);
+    if (r < 0)
+        goto fail;
+    *recs = malloc((size_t)m->steps * g->nbricks * sizeof **recs);
+    if (!*recs) {
+        r = trex_err_set(e, -ENOMEM, "%s: out of memory", ipath);
+        goto fail;
+    }
+    r = trex_index_parse(buf, len, ipath, m->steps, g->nbricks, *recs, e);
+    if (r < 0)
+        goto fail;
+    if (trex_store_id(buf, len, m) != m->store_id) {
+        r = trex_err_set(e, -EBADMSG,
+                         "%s: does not match %s (store id): the manifest was changed or the "
+                         "index belongs to another store",
+                         mpath, ipath);
+        goto fail;
+    }
+    free(buf);
+    free(mpath);
+    free(ipath);
+    return 0;
+fail:
+    free(buf);
+    free(mpath);
+    free(ipath);
+    free(*recs);
+    *recs = NULL;
+    trex_manifest_free(m);
+    return r;
+}
+
+int trex_store_open(const char *dir, struct trex_store **out, struct trex_err *e)
+{
+    struct trex_store *s = calloc(1, sizeof *s);
+    int r = -ENOMEM;
+    if (!s || !(s->dir = strdup(dir))) {
         trex_err_set(e, r, "%s: out of memory", dir);
         goto fail;
     }
@@ -94,43 +153,10 @@ int trex_store_open(const char *dir, struct trex_store **out, struct trex_err *e
         r = trex_err_set(e, -ENOTDIR, "%s: not a store (not a directory)", dir);
         goto fail;
     }
-    r = trex_read_file(mpath, MANIFEST_MAX, &buf, &len, e);
-    if (r < 0)
-        goto fail;
-    r = trex_manifest_parse(buf, len, mpath, &s->m, e);
-    free(buf);
-    buf = NULL;
+    r = trex_store_load_meta(dir, &s->m, &s->recs, e);
     if (r < 0)
         goto fail;
     const struct trex_geom *g = &s->m.geom;
-    size_t isize = trex_index_size(s->m.steps, g->nbricks);
-    if (isize == 0 || isize > (1ull << 40)) {
-        r = trex_err_set(e, -EOVERFLOW, "%s: index would be absurdly large", mpath);
-        goto fail;
-    }
-    r = trex_read_file(ipath, isize, &buf, &len, e);
-    if (r == -EFBIG)
-        r = trex_err_set(e, -EINVAL, "%s: index is too long (expected %zu bytes)", ipath,
-                         isize);
-    if (r < 0)
-        goto fail;
-    s->recs = malloc((size_t)s->m.steps * g->nbricks * sizeof *s->recs);
-    if (!s->recs) {
-        r = trex_err_set(e, -ENOMEM, "%s: out of memory", ipath);
-        goto fail;
-    }
-    r = trex_index_parse(buf, len, ipath, s->m.steps, g->nbricks, s->recs, e);
-    if (r < 0)
-        goto fail;
-    if (trex_store_id(buf, len, &s->m) != s->m.store_id) {
-        r = trex_err_set(e, -EBADMSG,
-                         "%s: does not match %s (store id): the manifest was changed or the "
-                         "index belongs to another store",
-                         mpath, ipath);
-        goto fail;
-    }
-    free(buf);
-    buf = NULL;
 
     s->fd = malloc(g->nbricks * sizeof *s->fd);
     s->path = calloc(g->nbricks, sizeof *s->path);
@@ -202,14 +228,9 @@ int trex_store_open(const char *dir, struct trex_store **out, struct trex_err *e
     free(hdr);
     if (r < 0)
         goto fail;
-    free(mpath);
-    free(ipath);
     *out = s;
     return 0;
 fail:
-    free(buf);
-    free(mpath);
-    free(ipath);
     trex_store_close(s);
     *out = NULL;
     return r;

@@ -288,6 +288,12 @@ uint64_t trex_writer_bytes(const struct trex_writer *w);
 /* Removes everything not committed.  Accepts NULL. */
 void trex_writer_destroy(struct trex_writer *w);
 
+/* Removes the store at dir: exactly the files its manifest and index list
+ * (brick files in every stripe, inside or outside, index, manifest) and
+ * the directories that held them.  A directory holding anything else is
+ * refused, naming the first foreign file, and nothing is removed. */
+int trex_store_remove(const char *dir, struct trex_err *e);
+
 /* Removes stale temporary directories left next to `dir` by a writer that
  * was killed (their pid no longer runs). */
 void trex_writer_clean_stale(const char *dir);

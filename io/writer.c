@@ -20,9 +20,7 @@
  * and queued work is dropped, so nobody waits forever. */
 #include "io_priv.h"
 
-#include <dirent.h>
 #include <errno.h>
-#include <ftw.h>
 #include <limits.h>
 #include <pthread.h>
 #include <signal.h>
@@ -30,13 +28,13 @@
 #include <stdatomic.h>
 #include <stdio.h>
 #include <string.h>
+#include <sys/random.h>
 
 struct stripe_dir {
-    char *final;   /* absolute or relative-to-cwd path of the finished stripe */
+    char *final;   /* absolute path of the finished stripe, a name of its own */
     char *tmp;     /* where it is being written */
-    char *old;     /* where a replaced one is moved at commit */
     int inside;    /* lives inside the store directory */
-    int state;     /* swap_in() progress */
+    int renamed;   /* tmp was renamed to final at commit */
 };
 
 struct wjob {
@@ -46,7 +44,9 @@ struct wjob {
 };
 
 struct trex_writer {
-    char *final, *tmp, *old;      /* the store directory */
+    char *final, *tmp;            /* the store directory */
+    char *parent;                 /* the directory it is in */
+    int force;
     int direct;
     unsigned nio, nbuf;
     pthread_t *io;
@@ -66,24 +66,8 @@ struct trex_writer {
     char **path;
     struct trex_brick_rec *recs;
     atomic_uint_fast64_t bytes;
-    int state;                    /* swap_in() progress of the store dir */
     int committed;
 };
-
-static void swap_out(const char *final, const char *old, int state);
-
-static int rm_entry(const char *p, const struct stat *sb, int flag, struct FTW *ftw)
-{
-    (void)sb;
-    (void)ftw;
-    return (flag == FTW_DP ? rmdir(p) : unlink(p)) < 0 && errno != ENOENT ? -1 : 0;
-}
-
-static void rm_rf(const char *p)
-{
-    if (p)
-        nftw(p, rm_entry, 16, FTW_DEPTH | FTW_PHYS);
-}
 
 static char *xasprintf(const char *fmt, ...) __attribute__((format(printf, 1, 2)));
 static char *xasprintf(const char *fmt, ...)
@@ -97,96 +81,48 @@ static char *xasprintf(const char *fmt, ...)
     return s;
 }
 
-/* Split "a/b/c/" into parent "a/b" and base "c" (malloc'd). */
-static int split_path(const char *path, char **parent, char **base)
-{
-    size_t n = strlen(path);
-    while (n > 1 && path[n - 1] == '/')
-        n--;
-    size_t i = n;
-    while (i > 0 && path[i - 1] != '/')
-        i--;
-    *base = strndup(path + i, n - i);
-    *parent = i == 0 ? strdup(".") : i == 1 ? strdup("/") : strndup(path, i - 1);
-    if (!*base || !*parent) {
-        free(*base);
-        free(*parent);
-        return -ENOMEM;
-    }
-    return 0;
-}
+static int dot_name(const char *n) { return !strcmp(n, ".") || !strcmp(n, ".."); }
 
-/* Remove ".PREFIX.tmp-PID" and ".PREFIX.old-PID" entries of dead PIDs. */
-static void clean_stale_in(const char *parent, const char *prefix)
+/* Test hook: TREX_TEST_STOP_AT=STEP stops the process (SIGSTOP) when the
+ * commit reaches STEP, so a test can look at the path, kill it there, or
+ * let it go on.  Steps: commit (before anything is renamed), stripes (the
+ * outside stripes are in place, the store directory not yet), switch (the
+ * new store is in place, the old one not yet removed), done. */
+static void stop_at(const char *step)
 {
-    DIR *d = opendir(parent);
-    if (!d)
-        return;
-    size_t pl = strlen(prefix);
-    struct dirent *de;
-    while ((de = readdir(d))) {
-        const char *n = de->d_name;
-        if (n[0] != '.' || strncmp(n + 1, prefix, pl))
-            continue;
-        const char *t = n + 1 + pl;
-        if (strncmp(t, ".tmp-", 5) && strncmp(t, ".old-", 5))
-            continue;
-        char *end;
-        long pid = strtol(t + 5, &end, 10);
-        if (*end || pid <= 0 || pid == getpid() || (kill((pid_t)pid, 0) == 0 || errno != ESRCH))
-            continue;
-        char *p = trex_path_join(parent, n);
-        rm_rf(p);
-        free(p);
-    }
-    closedir(d);
+    const char *want = getenv("TREX_TEST_STOP_AT");
+    if (want && !strcmp(want, step))
+        raise(SIGSTOP);
 }
 
 void trex_writer_clean_stale(const char *dir)
 {
     char *parent, *base;
-    if (split_path(dir, &parent, &base) < 0)
+    if (trex_split_path(dir, &parent, &base) < 0)
         return;
-    clean_stale_in(parent, base);
+    trex_clean_stale(parent, base);
     free(parent);
     free(base);
 }
 
-/* Is `p` something force may replace: a trex store, or an empty dir? */
-static int replaceable(const char *p, int want_manifest)
-{
-    DIR *d = opendir(p);
-    if (!d)
-        return 0;
-    int ok = 1;
-    struct dirent *de;
-    while ((de = readdir(d)) && ok) {
-        const char *n = de->d_name;
-        if (!strcmp(n, ".") || !strcmp(n, ".."))
-            continue;
-        size_t l = strlen(n);
-        if (want_manifest)
-            ok = !strcmp(n, "manifest") || !strcmp(n, "index") || !strcmp(n, "s0");
-        else
-            ok = l > 6 && !strcmp(n + l - 6, ".brick");
-    }
-    closedir(d);
-    return ok;
-}
-
-static int check_target(const char *p, int force, int is_store, struct trex_err *e)
+/* What is at the store's path may be replaced: nothing, or (with force) a
+ * trex store or an empty directory whose files this process can remove. */
+static int check_target(const char *p, int force, struct trex_err *e)
 {
     struct stat st;
     if (lstat(p, &st) < 0)
         return errno == ENOENT ? 0
                                : trex_err_set(e, -errno, "%s: %s", p, strerror(errno));
+    struct trex_owned o;
+    int r = trex_owned_claim(p, &o, e);
+    if (r < 0)
+        return r;
     if (!force)
-        return trex_err_set(e, -EEXIST, "%s: already exists (use --force to replace it)", p);
-    if (!S_ISDIR(st.st_mode) || !replaceable(p, is_store))
-        return trex_err_set(e, -EEXIST,
-                            "%s: exists and is not a trex %s; refusing to replace it", p,
-                            is_store ? "store" : "stripe");
-    return 0;
+        r = trex_err_set(e, -EEXIST, "%s: already exists (use --force to replace it)", p);
+    else
+        r = trex_owned_removable(&o, "the old store", e);
+    trex_owned_free(&o);
+    return r;
 }
 
 static int make_dir(const char *p, struct trex_err *e)
@@ -228,18 +164,15 @@ void trex_writer_destroy(struct trex_writer *w)
         if (w->fd[b] >= 0)
             close(w->fd[b]);
     if (!w->committed) {
+        /* Only what this run made, by the names it gave them. */
         for (uint32_t i = 0; i < w->nstripes; i++)
-            if (!w->sd[i].inside) {
-                swap_out(w->sd[i].final, w->sd[i].old, w->sd[i].state);
-                if (!w->sd[i].state)
-                    rm_rf(w->sd[i].tmp);
-            }
-        rm_rf(w->tmp);
+            if (!w->sd[i].inside)
+                trex_tmp_remove(w->sd[i].renamed ? w->sd[i].final : w->sd[i].tmp);
+        trex_tmp_remove(w->tmp);
     }
     for (uint32_t i = 0; i < w->nstripes; i++) {
         free(w->sd[i].final);
         free(w->sd[i].tmp);
-        free(w->sd[i].old);
     }
     for (uint32_t b = 0; w->path && b < w->m.geom.nbricks; b++)
         free(w->path[b]);
@@ -248,7 +181,7 @@ void trex_writer_destroy(struct trex_writer *w)
     free(w->recs);
     free(w->final);
     free(w->tmp);
-    free(w->old);
+    free(w->parent);
     trex_manifest_free(&w->m);
     free(w);
 }
@@ -388,8 +321,12 @@ int trex_writer_create(const char *dir, const struct trex_store_params *p,
     struct trex_writer *w = calloc(1, sizeof *w);
     char *parent = NULL, *base = NULL;
     int r = -ENOMEM;
-    if (!w || split_path(dir, &parent, &base) < 0)
+    if (!w || trex_split_path(dir, &parent, &base) < 0)
         goto oom;
+    if (!base[0] || dot_name(base)) {
+        r = trex_err_set(e, -EINVAL, "'%s': not a name a store can be written to", dir);
+        goto fail;
+    }
     w->m.version = TREX_FORMAT_VERSION;
     uint32_t edge = p->brick ? p->brick : trex_default_brick(p->bits), brick[3];
     for (int a = 0; a < 3; a++)
@@ -423,19 +360,27 @@ int trex_writer_create(const char *dir, const struct trex_store_params *p,
     }
 
     w->final = strdup(dir);
+    w->parent = strdup(parent);
+    w->force = p->force;
     w->tmp = xasprintf("%s/.%s.tmp-%d", parent, base, (int)getpid());
-    w->old = xasprintf("%s/.%s.old-%d", parent, base, (int)getpid());
-    if (!w->final || !w->tmp || !w->old)
+    if (!w->final || !w->tmp || !w->parent)
         goto oom;
     struct stat pst;
     if (stat(parent, &pst) < 0 || !S_ISDIR(pst.st_mode)) {
         r = trex_err_set(e, -ENOENT, "%s: directory '%s' does not exist", dir, parent);
         goto fail;
     }
-    r = check_target(w->final, p->force, 1, e);
+    r = check_target(w->final, p->force, e);
     if (r < 0)
         goto fail;
-    clean_stale_in(parent, base);
+    trex_clean_stale(parent, base);
+    /* Outside stripes get a name of their own for this store, so a new
+     * store never writes where an old one (or another writer) has its
+     * bricks: the store directory's switch is the one point of commit. */
+    uint32_t token = 0;
+    while (getrandom(&token, sizeof token, 0) < 0 && errno == EINTR)
+        ;
+    struct stat sdst[TREX_MAX_STRIPES];
 
     w->nstripes = p->nstripes ? p->nstripes : 1;
     w->m.nstripes = w->nstripes;
@@ -465,24 +410,20 @@ int trex_writer_create(const char *dir, const struct trex_store_params *p,
                              p->stripe[i], strerror(errno));
             goto fail;
         }
-        s->final = xasprintf("%s/%s.s%u", real, base, i);
-        s->tmp = xasprintf("%s/.%s.s%u.tmp-%d", real, base, i, (int)getpid());
-        s->old = xasprintf("%s/.%s.s%u.old-%d", real, base, i, (int)getpid());
-        if (!s->final || !s->tmp || !s->old || !(w->m.stripe[i] = strdup(s->final)))
-            goto oom;
+        /* The same directory twice, under any name (by device and inode). */
+        sdst[i] = sst;
         for (uint32_t j = 0; j < i; j++)
-            if (!strcmp(w->sd[j].final, s->final)) {
-                r = trex_err_set(e, -EINVAL, "%s: stripe directory given twice", p->stripe[i]);
+            if (sdst[j].st_dev == sst.st_dev && sdst[j].st_ino == sst.st_ino) {
+                r = trex_err_set(e, -EINVAL, "%s: stripe directory given twice (as %s too)",
+                                 p->stripe[i], p->stripe[j]);
                 goto fail;
             }
-        r = check_target(s->final, p->force, 0, e);
-        if (r < 0)
-            goto fail;
-        char *pfx = xasprintf("%s.s%u", base, i);
-        if (!pfx)
+        s->final = xasprintf("%s/%s.s%u-%08x", real, base, i, (unsigned)token);
+        s->tmp = xasprintf("%s/.%s.s%u-%08x.tmp-%d", real, base, i, (unsigned)token,
+                           (int)getpid());
+        if (!s->final || !s->tmp || !(w->m.stripe[i] = strdup(s->final)))
             goto oom;
-        clean_stale_in(real, pfx);
-        free(pfx);
+        trex_clean_stale(real, base);
     }
 
     r = make_dir(w->tmp, e);
@@ -680,38 +621,84 @@ static void fsync_dir(const char *p)
     }
 }
 
-/* Rename tmp to final; a forced replacement first moves the existing
- * final to `old`, removed only once the whole store is in place.  *state:
- * 1 renamed, 2 renamed over a moved-aside old one. */
-static int swap_in(const char *tmp, const char *final, const char *old, int *state,
-                   struct trex_err *e)
+/* Puts the finished store at its path, atomically: a path that holds
+ * nothing gets it with RENAME_NOREPLACE, so anything that appeared there
+ * during the run (a user's directory, another writer's store) is never
+ * overwritten; with force, a trex store there is swapped with the new one
+ * by RENAME_EXCHANGE and then removed file by file from the temporary
+ * name.  At every instant the path holds the old store or the new one,
+ * whole.  Writers of one directory take turns (flock on it), so two
+ * forced writers cannot interleave their checks and switches. */
+static int switch_in(struct trex_writer *w, struct trex_err *e)
 {
-    struct stat st;
-    int moved = 0;
-    if (lstat(final, &st) == 0) {
-        if (rename(final, old) < 0)
-            return trex_err_set(e, -errno, "%s: cannot move aside: %s", final,
-                                strerror(errno));
-        moved = 1;
-    }
-    if (rename(tmp, final) < 0) {
-        int r = trex_err_set(e, -errno, "%s: cannot rename into place: %s", final,
+    int lk = trex_dir_lock(w->parent);
+    if (lk < 0)
+        return trex_err_set(e, lk, "%s: cannot lock its directory %s: %s", w->final,
+                            w->parent, strerror(-lk));
+    int r = 0;
+    for (uint32_t i = 0; i < w->nstripes && r == 0; i++) {
+        struct stripe_dir *s = &w->sd[i];
+        if (s->inside)
+            continue;
+        if (renameat2(AT_FDCWD, s->tmp, AT_FDCWD, s->final, RENAME_NOREPLACE) < 0)
+            r = trex_err_set(e, -errno, "%s: cannot rename into place: %s", s->final,
                              strerror(errno));
-        if (moved)
-            rename(old, final);
-        return r;
+        else
+            s->renamed = 1;
     }
-    *state = moved ? 2 : 1;
-    return 0;
-}
-
-/* Undo a swap_in of a commit that failed later. */
-static void swap_out(const char *final, const char *old, int state)
-{
-    if (state >= 1)
-        rm_rf(final);
-    if (state == 2)
-        rename(old, final);
+    if (r == 0)
+        stop_at("stripes");
+    if (r == 0 && renameat2(AT_FDCWD, w->tmp, AT_FDCWD, w->final, RENAME_NOREPLACE) == 0) {
+        w->committed = 1;
+        fsync_dir(w->parent);
+        stop_at("switch");
+    } else if (r == 0 && errno != EEXIST && errno != ENOTEMPTY) {
+        r = trex_err_set(e, -errno, "%s: cannot rename into place: %s", w->final,
+                         strerror(errno));
+    } else if (r == 0 && !w->force) {
+        r = trex_err_set(e, -EEXIST,
+                         "%s: appeared while this run was writing it; left as it is, nothing "
+                         "written (use --force to replace a trex store)",
+                         w->final);
+    } else if (r == 0) {
+        struct trex_owned old;
+        r = trex_owned_claim(w->final, &old, e);
+        if (r == 0) {
+            r = trex_owned_removable(&old, "the old store", e);
+            trex_owned_free(&old);
+        }
+        if (r == 0 && renameat2(AT_FDCWD, w->tmp, AT_FDCWD, w->final, RENAME_EXCHANGE) < 0)
+            r = trex_err_set(e, -errno, "%s: cannot swap the new store in: %s", w->final,
+                             strerror(errno));
+        if (r == 0) {
+            /* The old store is now at w->tmp.  Claim it again there: what
+             * was swapped out is what gets removed, nothing else. */
+            fsync_dir(w->parent);
+            stop_at("switch");
+            r = trex_owned_claim(w->tmp, &old, e);
+            if (r < 0) {
+                if (renameat2(AT_FDCWD, w->tmp, AT_FDCWD, w->final, RENAME_EXCHANGE) == 0)
+                    fsync_dir(w->parent);
+                else /* cannot happen short of a vanished directory */
+                    w->committed = 1;
+            } else {
+                w->committed = 1;
+                r = trex_owned_remove(&old, e);
+                trex_owned_free(&old);
+                if (r < 0) {
+                    char why[sizeof e->msg];
+                    snprintf(why, sizeof why, "%s", e->msg);
+                    trex_err_set(e, r, "%s: replaced, but the old store could not be removed "
+                                       "(it is left at %s): %s",
+                                 w->final, w->tmp, why);
+                }
+            }
+        }
+    }
+    if (r == 0)
+        stop_at("done");
+    trex_dir_unlock(lk);
+    return r;
 }
 
 int trex_writer_commit(struct trex_writer *w, struct trex_err *e)
@@ -799,30 +786,8 @@ int trex_writer_commit(struct trex_writer *w, struct trex_err *e)
         if (!w->sd[i].inside)
             fsync_dir(w->sd[i].tmp);
     fsync_dir(w->tmp);
-    /* Stripes first, the store directory last: the store exists only once
-     * everything it refers to does. */
-    for (uint32_t i = 0; i < w->nstripes; i++) {
-        if (w->sd[i].inside)
-            continue;
-        r = swap_in(w->sd[i].tmp, w->sd[i].final, w->sd[i].old, &w->sd[i].state, e);
-        if (r < 0)
-            goto out;
-    }
-    r = swap_in(w->tmp, w->final, w->old, &w->state, e);
-    if (r < 0)
-        goto out;
-    w->committed = 1;
-    char *parent, *base;
-    if (split_path(w->final, &parent, &base) == 0) {
-        fsync_dir(parent);
-        free(parent);
-        free(base);
-    }
-    if (w->state == 2)
-        rm_rf(w->old);
-    for (uint32_t i = 0; i < w->nstripes; i++)
-        if (w->sd[i].state == 2)
-            rm_rf(w->sd[i].old);
+    stop_at("commit");
+    r = switch_in(w, e);
 out:
     free(text);
     free(index);

@@ -217,4 +217,86 @@ static inline uint64_t t_rand(uint64_t *s)
     return z ^ (z >> 31);
 }
 
+/* A listing of a whole tree, one sorted line per entry below dir:
+ * "relative/path TYPE SIZE HASH" (HASH of a regular file's bytes, FNV-1a),
+ * malloc'd; compare two listings to see that nothing changed. */
+struct t_tree_acc {
+    char **line;
+    size_t n, cap, root;
+};
+static struct t_tree_acc *t_tree_cur;
+static int t_tree_entry(const char *p, const struct stat *sb, int flag, struct FTW *ftw)
+{
+    (void)ftw;
+    struct t_tree_acc *a = t_tree_cur;
+    if (strlen(p) <= a->root)
+        return 0; /* the root itself */
+    uint64_t h = 0xcbf29ce484222325ull;
+    if (flag == FTW_F && S_ISREG(sb->st_mode)) {
+        size_t n = 0;
+        unsigned char *b = t_read_file(p, &n);
+        for (size_t i = 0; b && i < n; i++)
+            h = (h ^ b[i]) * 0x100000001b3ull;
+        free(b);
+    }
+    char type = S_ISDIR(sb->st_mode) ? 'd' : S_ISREG(sb->st_mode) ? 'f' : S_ISLNK(sb->st_mode) ? 'l' : 'o';
+    if (a->n == a->cap) {
+        a->cap = a->cap ? 2 * a->cap : 64;
+        a->line = realloc(a->line, a->cap * sizeof *a->line);
+        REQUIRE(a->line, "out of memory");
+    }
+    a->line[a->n++] = t_fmt("%s %c %lld %016llx", p + a->root + 1, type,
+                            type == 'f' ? (long long)sb->st_size : 0LL, (unsigned long long)h);
+    return 0;
+}
+static int t_cmp_str(const void *a, const void *b)
+{
+    return strcmp(*(char *const *)a, *(char *const *)b);
+}
+static inline char *t_tree_list(const char *dir)
+{
+    struct t_tree_acc a = {.root = strlen(dir)};
+    t_tree_cur = &a;
+    if (nftw(dir, t_tree_entry, 16, FTW_PHYS) < 0) {
+        t_tree_cur = NULL;
+        return t_fmt("(cannot list %s: %s)", dir, strerror(errno));
+    }
+    t_tree_cur = NULL;
+    qsort(a.line, a.n, sizeof *a.line, t_cmp_str);
+    size_t len = 1;
+    for (size_t i = 0; i < a.n; i++)
+        len += strlen(a.line[i]) + 1;
+    char *out = malloc(len);
+    REQUIRE(out, "out of memory");
+    out[0] = 0;
+    char *o = out;
+    for (size_t i = 0; i < a.n; i++) {
+        o += sprintf(o, "%s\n", a.line[i]);
+        free(a.line[i]);
+    }
+    free(a.line);
+    return out;
+}
+
+/* Starts argv with `env` ("NAME=VALUE" or NULL) added, stdout to /dev/null
+ * and stderr to errpath. */
+static inline pid_t t_spawn(char *const argv[], const char *env, const char *errpath)
+{
+    pid_t pid = fork();
+    REQUIRE(pid >= 0, "fork: %s", strerror(errno));
+    if (pid == 0) {
+        int fd = open(errpath, O_WRONLY | O_CREAT | O_TRUNC, 0644);
+        int nul = open("/dev/null", O_WRONLY);
+        if (fd >= 0)
+            dup2(fd, 2);
+        if (nul >= 0)
+            dup2(nul, 1);
+        if (env)
+            putenv((char *)env);
+        execv(argv[0], argv);
+        _exit(127);
+    }
+    return pid;
+}
+
 #endif

@@ -817,7 +817,7 @@ static void test_full(void)
                       run(F("convert %s --dims 64,64,64 --type f32 --bits 16 --brick 32 "
                                 "-o '%s/fc' --stripes '%s'",
                                 list, D, F)),
-                      F("%s/.fc.s0.tmp-", F), "No space left on device");
+                      F("%s/.fc.s0-", F), "No space left on device");
     EXPECT_CLEAN("full stripe (convert)", D, "fc");
     CHECK(fs_untouched(F), "full stripe (convert): the tmpfs is not empty afterwards");
     CHECK(file_sig(ins[0]) == sig0, "full disk: input was modified");
@@ -1036,9 +1036,9 @@ static void test_existing(const char *good)
     mkdir(nd, 0755);
     REQUIRE(t_write_file(precious, "precious\n", 9) == 0, "write");
     a = F("%s --force -o '%s'", gen, nd);
-    EXPECT_FAIL("gen --force onto a non-store", run(a), nd, "not a trex store");
+    EXPECT_FAIL("gen --force onto a non-store", run(a), precious, "not a trex store");
     a = F("convert '%s' --dims 16,16,16 --type u8 --force -o '%s'", in, nd);
-    EXPECT_FAIL("convert --force onto a non-store", run(a), nd, "not a trex store");
+    EXPECT_FAIL("convert --force onto a non-store", run(a), precious, "not a trex store");
     {
         size_t n;
         char *b = read_text(precious, &n);

@@ -139,15 +139,25 @@ int main(int argc, char **argv)
         const struct trex_geom *g = trex_store_geom(s);
         CHECK(g->nbricks == 27, "bricks %u", g->nbricks);
         for (uint32_t b = 0; b < g->nbricks; b++) {
-            const char *want = t_tmp("/disk%u/striped.s%u/%08u.brick", b % 3, b % 3, b);
+            /* DIR/NAME.sK-TOKEN/: a stripe directory of this store's own */
+            const char *want = t_tmp("/disk%u/striped.s%u-", b % 3, b % 3);
+            const char *tail = t_tmp("/%08u.brick", b);
             const char *p = trex_store_brick_path(s, b);
-            CHECK(strstr(p, want) != NULL, "brick %u at %s, expected ...%s", b, p, want);
+            CHECK(strstr(p, want) != NULL && strlen(p) > strlen(tail) &&
+                      !strcmp(p + strlen(p) - strlen(tail), tail),
+                  "brick %u at %s, expected ...%s*%s", b, p, want, tail);
             CHECK(trex_store_brick_stripe(s, b) == b % 3, "stripe of %u", b);
         }
+        for (int i = 0; i < 3; i++) {
+            CHECK(t_count_entries(t_tmp("%s/disk%d", dir, i), "") == 1, "disk%d: one stripe",
+                  i);
+            char *sd = strdup(trex_store_brick_path(s, (uint32_t)i));
+            REQUIRE(sd, "oom");
+            *strrchr(sd, '/') = 0;
+            CHECK(t_count_entries(sd, "") == 9, "disk%d holds 9 bricks", i);
+            free(sd);
+        }
         trex_store_close(s);
-        for (int i = 0; i < 3; i++)
-            CHECK(t_count_entries(t_tmp("%s/disk%d/striped.s%d", dir, i, i), "") == 9,
-                  "disk%d holds 9 bricks", i);
     }
     CHECK(t_run("%s verify %s/striped", trex, dir) == 0, "verify striped: %s", t_last_err);
     /* Replacing a striped store with --force keeps it consistent. */
@@ -156,8 +166,11 @@ int main(int argc, char **argv)
                 trex, dir, dir, dir, dir) == 0,
           "force striped: %s", t_last_err);
     CHECK(t_run("%s verify %s/striped", trex, dir) == 0, "verify replaced: %s", t_last_err);
-    for (int i = 0; i < 3; i++)
+    for (int i = 0; i < 3; i++) {
         CHECK(t_count_entries(t_tmp("%s/disk%d", dir, i), ".") == 0, "disk%d has leftovers", i);
+        CHECK(t_count_entries(t_tmp("%s/disk%d", dir, i), "") == 1,
+              "disk%d: the old store's stripe was not removed", i);
+    }
 
     /* The writer API: an uncommitted writer leaves nothing behind, and a
      * commit with a missing payload is refused. */

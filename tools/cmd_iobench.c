@@ -8,7 +8,6 @@
 
 #include <errno.h>
 #include <fcntl.h>
-#include <ftw.h>
 #include <getopt.h>
 #include <inttypes.h>
 #include <signal.h>
@@ -233,18 +232,13 @@ static double resident_pct(struct trex_store *s, uint32_t nbricks)
 
 /* ---- scratch store ---------------------------------------------------------- */
 
-static int rm_entry(const char *p, const struct stat *st, int type, struct FTW *f)
-{
-    (void)st;
-    (void)type;
-    (void)f;
-    return remove(p) < 0 ? -1 : 0;
-}
-
+/* Removes the scratch store: exactly the files trex gen wrote for it. */
 static void remove_tree(const char *p)
 {
-    if (nftw(p, rm_entry, 16, FTW_DEPTH | FTW_PHYS) < 0 && errno != ENOENT)
-        cli_warn("%s: cannot remove the scratch store: %s", p, strerror(errno));
+    struct trex_err e;
+    int r = trex_store_remove(p, &e);
+    if (r < 0 && r != -ENOENT)
+        cli_warn("cannot remove the scratch store: %s", e.msg);
 }
 
 /* Writes DIR/iobench-scratch.trex with `trex gen box` (this binary) and
@@ -324,8 +318,7 @@ static int make_scratch(uint64_t size, const char *dir, int quiet, char **out)
             sent = 1;
         }
     }
-    if (cli_interrupted) {
-        remove_tree(path);
+    if (cli_interrupted) { /* gen removed what it wrote */
         free(path);
         return cli_error("interrupted while writing the scratch store");
     }
