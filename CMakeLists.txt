@@ -30,6 +30,7 @@ find_package(Threads REQUIRED)
 find_package(ZLIB REQUIRED)
 pkg_check_modules(XXHASH REQUIRED IMPORTED_TARGET libxxhash)
 pkg_check_modules(URING REQUIRED IMPORTED_TARGET liburing)
+pkg_check_modules(CJSON REQUIRED IMPORTED_TARGET libcjson)
 find_library(AIO_LIB aio REQUIRED)
 find_library(NUMA_LIB numa REQUIRED)
 find_path(AIO_INC libaio.h REQUIRED)
@@ -63,7 +64,7 @@ target_link_libraries(trex_io PUBLIC PkgConfig::XXHASH PkgConfig::URING ${AIO_LI
 add_library(trex_render STATIC render/tf.c render/camera.c render/raycast.c render/reference.c
   render/preint.c)
 target_include_directories(trex_render PUBLIC render)
-target_link_libraries(trex_render PUBLIC m)
+target_link_libraries(trex_render PUBLIC PkgConfig::CJSON m)
 set_source_files_properties(render/raycast.c PROPERTIES COMPILE_OPTIONS "-O3;-fno-trapping-math")
 
 add_library(trex_composite STATIC composite/composite.c)

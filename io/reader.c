@@ -932,12 +932,11 @@ static int open_stripe_files(struct trex_reader *r, struct stripe *sp, int direc
     for (uint32_t i = 0; i < sp->nb; i++) {
         uint32_t b = i * r->nstripes + sp->idx;
         const char *p = trex_store_brick_path(r->s, b);
-        int fd = open(p, O_RDONLY | O_CLOEXEC | (direct ? O_DIRECT : 0));
+        int fd = trex_open_input(p, direct ? O_DIRECT : 0, e);
         if (fd < 0) {
-            int err = errno;
-            if (direct && err == EINVAL)
+            if (direct && fd == -EINVAL)
                 return 1; /* no O_DIRECT here */
-            return trex_err_set(e, -err, "%s: cannot open: %s", p, strerror(err));
+            return fd;
         }
         sp->fds[i] = fd;
     }

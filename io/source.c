@@ -55,13 +55,15 @@ void trex_source_close(struct trex_source *s)
 
 static int open_ro(const char *path, uint64_t *size, struct trex_err *e)
 {
-    int fd = open(path, O_RDONLY | O_CLOEXEC);
+    *size = 0;
+    int fd = trex_open_input(path, 0, e);
     if (fd < 0)
-        return trex_err_set(e, -errno, "%s: cannot open: %s", path, strerror(errno));
+        return fd;
     struct stat st;
-    if (fstat(fd, &st) < 0 || !S_ISREG(st.st_mode)) {
+    if (fstat(fd, &st) < 0) {
+        int r = -errno;
         close(fd);
-        return trex_err_set(e, -EINVAL, "%s: not a regular file", path);
+        return trex_err_set(e, r, "%s: cannot stat: %s", path, strerror(-r));
     }
     *size = (uint64_t)st.st_size;
     return fd;

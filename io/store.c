@@ -179,9 +179,9 @@ int trex_store_open(const char *dir, struct trex_store **out, struct trex_err *e
             break;
         }
         s->path[b] = p;
-        int fd = open(p, O_RDONLY | O_CLOEXEC);
+        int fd = trex_open_input(p, 0, e);
         if (fd < 0) {
-            r = trex_err_set(e, -errno, "%s: cannot open brick file: %s", p, strerror(errno));
+            r = fd;
             break;
         }
         s->fd[b] = fd;

@@ -288,6 +288,18 @@ uint64_t trex_writer_bytes(const struct trex_writer *w);
 /* Removes everything not committed.  Accepts NULL. */
 void trex_writer_destroy(struct trex_writer *w);
 
+/* ---- inputs --------------------------------------------------------- */
+/* Opens an input file read-only (O_CLOEXEC | extra, e.g. O_DIRECT) without
+ * ever blocking in open(): a FIFO, device or socket in its place is refused
+ * with "PATH: not a regular file (a FIFO)" and -ESPIPE, as is a
+ * directory.  The file descriptor, or a negative errno with e filled
+ * (-EINVAL: the file system refuses `extra`, e.g. O_DIRECT). */
+int trex_open_input(const char *path, int extra, struct trex_err *e);
+/* A whole small input file (at most max bytes) into a malloc'd
+ * NUL-terminated buffer, opened as trex_open_input does. */
+int trex_read_file(const char *path, size_t max, char **out, size_t *len,
+                   struct trex_err *e);
+
 /* Removes the store at dir: exactly the files its manifest and index list
  * (brick files in every stripe, inside or outside, index, manifest) and
  * the directories that held them.  A directory holding anything else is

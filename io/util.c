@@ -100,21 +100,47 @@ int trex_full_pwrite(int fd, const void *buf, size_t n, uint64_t off)
     return 0;
 }
 
+static const char *file_kind(mode_t m)
+{
+    return S_ISFIFO(m) ? "a FIFO" : S_ISDIR(m) ? "a directory" : S_ISCHR(m) ? "a character device"
+         : S_ISBLK(m) ? "a block device" : S_ISSOCK(m) ? "a socket" : "not a plain file";
+}
+
+int trex_open_input(const char *path, int extra, struct trex_err *e)
+{
+    /* O_NONBLOCK: open() of a FIFO without a writer would wait forever.
+     * It is cleared again for the regular file (io_uring would otherwise
+     * answer -EAGAIN instead of waiting for the device). */
+    int fd = open(path, O_RDONLY | O_CLOEXEC | O_NONBLOCK | O_NOCTTY | extra);
+    if (fd < 0)
+        return trex_err_set(e, -errno, "%s: cannot open: %s", path, strerror(errno));
+    struct stat st;
+    int r = fstat(fd, &st) < 0 ? -errno : 0;
+    if (r == 0 && !S_ISREG(st.st_mode))
+        r = trex_err_set(e, -ESPIPE, "%s: not a regular file (%s)", path, file_kind(st.st_mode));
+    else if (r < 0)
+        trex_err_set(e, r, "%s: cannot stat: %s", path, strerror(-r));
+    int fl = r == 0 ? fcntl(fd, F_GETFL) : 0;
+    if (r == 0 && (fl < 0 || fcntl(fd, F_SETFL, fl & ~O_NONBLOCK) < 0))
+        r = trex_err_set(e, -errno, "%s: cannot open: %s", path, strerror(errno));
+    if (r < 0) {
+        close(fd);
+        return r;
+    }
+    return fd;
+}
+
 int trex_read_file(const char *path, size_t max, char **out, size_t *len,
                    struct trex_err *e)
 {
-    int fd = open(path, O_RDONLY | O_CLOEXEC);
+    int fd = trex_open_input(path, 0, e);
     if (fd < 0)
-        return trex_err_set(e, -errno, "%s: cannot open: %s", path, strerror(errno));
+        return fd;
     struct stat st;
     if (fstat(fd, &st) < 0) {
         int r = -errno;
         close(fd);
         return trex_err_set(e, r, "%s: cannot stat: %s", path, strerror(-r));
-    }
-    if (!S_ISREG(st.st_mode)) {
-        close(fd);
-        return trex_err_set(e, -EINVAL, "%s: not a regular file", path);
     }
     if ((uint64_t)st.st_size > max) {
         close(fd);

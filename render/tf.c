@@ -2,6 +2,7 @@
  * classification tables with opacity correction. */
 #include "trex_render.h"
 
+#include <cjson/cJSON.h>
 #include <ctype.h>
 #include <errno.h>
 #include <math.h>
@@ -141,197 +142,79 @@ static int finish(struct trex_tf *tf, const char *name, char *msg, size_t len)
     return 0;
 }
 
-/* ---- a small JSON reader: enough for ParaView's transfer-function files */
+/* ---- ParaView JSON, through libcjson ------------------------------------
+ * A file holds one colour map: an object, or an array of exactly one
+ * object, as ParaView's "Export" writes it.  Within it "RGBPoints"
+ * (x,r,g,b quadruples) and/or "Points" (x,alpha,midpoint,sharpness) are
+ * arrays of finite numbers.  Defined outcomes: a key of those two given
+ * twice, a wrong type, a non-finite number or several colour maps in one
+ * file are errors that say which. */
 
-struct js {
-    const char *p, *end;
-};
-
-static void js_ws(struct js *j)
+/* The array under `key` into a malloc'd buffer; 0 absent, 1 read, <0 error. */
+static int json_numbers(const cJSON *obj, const char *key, const char *name, double **out,
+                        size_t *n, char *msg, size_t mlen)
 {
-    while (j->p < j->end && isspace((unsigned char)*j->p))
-        j->p++;
-}
-
-static int js_skip(struct js *j, int depth);
-
-static int js_string(struct js *j, char *out, size_t cap)
-{
-    js_ws(j);
-    if (j->p >= j->end || *j->p != '"')
-        return -1;
-    j->p++;
-    size_t n = 0;
-    while (j->p < j->end && *j->p != '"') {
-        if (*j->p == '\\' && j->p + 1 < j->end)
-            j->p++;
-        if (out && n + 1 < cap)
-            out[n++] = *j->p;
-        j->p++;
-    }
-    if (j->p >= j->end)
-        return -1;
-    j->p++;
-    if (out)
-        out[n] = 0;
-    return 0;
-}
-
-static int js_number(struct js *j, double *v)
-{
-    js_ws(j);
-    char buf[64];
-    size_t n = 0;
-    while (j->p < j->end && n + 1 < sizeof buf && strchr("+-0123456789.eE", *j->p))
-        buf[n++] = *j->p++;
-    buf[n] = 0;
-    char *e;
-    if (!n)
-        return -1;
-    *v = strtod(buf, &e);
-    return *e ? -1 : 0;
-}
-
-static int js_skip(struct js *j, int depth)
-{
-    if (depth > 64)
-        return -1;
-    js_ws(j);
-    if (j->p >= j->end)
-        return -1;
-    char c = *j->p;
-    if (c == '"')
-        return js_string(j, NULL, 0);
-    if (c == '{' || c == '[') {
-        char close = c == '{' ? '}' : ']';
-        j->p++;
-        js_ws(j);
-        if (j->p < j->end && *j->p == close) {
-            j->p++;
-            return 0;
+    const cJSON *arr = NULL;
+    for (const cJSON *it = obj->child; it; it = it->next)
+        if (it->string && !strcmp(it->string, key)) {
+            if (arr)
+                return fail(msg, mlen, -EINVAL, "%s: \"%s\" is given twice", name, key);
+            arr = it;
         }
-        for (;;) {
-            if (c == '{') {
-                if (js_string(j, NULL, 0) < 0)
-                    return -1;
-                js_ws(j);
-                if (j->p >= j->end || *j->p != ':')
-                    return -1;
-                j->p++;
-            }
-            if (js_skip(j, depth + 1) < 0)
-                return -1;
-            js_ws(j);
-            if (j->p < j->end && *j->p == ',') {
-                j->p++;
-                continue;
-            }
-            if (j->p < j->end && *j->p == close) {
-                j->p++;
-                return 0;
-            }
-            return -1;
-        }
-    }
-    if (j->end - j->p >= 4 && !memcmp(j->p, "true", 4)) {
-        j->p += 4;
+    if (!arr)
         return 0;
+    if (!cJSON_IsArray(arr))
+        return fail(msg, mlen, -EINVAL, "%s: \"%s\" must be an array of numbers", name, key);
+    size_t cnt = (size_t)cJSON_GetArraySize(arr);
+    *out = malloc((cnt ? cnt : 1) * sizeof **out);
+    if (!*out)
+        return -ENOMEM;
+    size_t i = 0;
+    for (const cJSON *v = arr->child; v; v = v->next, i++) {
+        if (!cJSON_IsNumber(v) || !isfinite(v->valuedouble)) {
+            free(*out);
+            *out = NULL;
+            return fail(msg, mlen, -EINVAL, "%s: \"%s\" element %zu is not a finite number",
+                        name, key, i);
+        }
+        (*out)[i] = v->valuedouble;
     }
-    if (j->end - j->p >= 5 && !memcmp(j->p, "false", 5)) {
-        j->p += 5;
-        return 0;
-    }
-    if (j->end - j->p >= 4 && !memcmp(j->p, "null", 4)) {
-        j->p += 4;
-        return 0;
-    }
-    double v;
-    return js_number(j, &v);
+    *n = i;
+    return 1;
 }
 
-/* Reads an array of numbers into a malloc'd buffer. */
-static int js_numbers(struct js *j, double **out, size_t *n)
-{
-    js_ws(j);
-    if (j->p >= j->end || *j->p != '[')
-        return -1;
-    j->p++;
-    size_t cap = 0;
-    *out = NULL;
-    *n = 0;
-    js_ws(j);
-    if (j->p < j->end && *j->p == ']') {
-        j->p++;
-        return 0;
-    }
-    for (;;) {
-        double v;
-        if (js_number(j, &v) < 0)
-            return -1;
-        if (*n == cap) {
-            cap = cap ? 2 * cap : 64;
-            void *p = realloc(*out, cap * sizeof **out);
-            if (!p)
-                return -1;
-            *out = p;
-        }
-        (*out)[(*n)++] = v;
-        js_ws(j);
-        if (j->p < j->end && *j->p == ',') {
-            j->p++;
-            continue;
-        }
-        if (j->p < j->end && *j->p == ']') {
-            j->p++;
-            return 0;
-        }
-        return -1;
-    }
-}
-
-/* The first object (top level, or first element of a top-level array)
- * holding RGBPoints and/or Points. */
 static int parse_json(const char *buf, size_t len, const char *name, struct trex_tf *tf, char *msg,
                       size_t mlen)
 {
-    struct js j = {buf, buf + len};
-    js_ws(&j);
-    if (j.p < j.end && *j.p == '[') {
-        j.p++;
-        js_ws(&j);
+    cJSON *root = cJSON_ParseWithLength(buf, len);
+    if (!root) {
+        const char *at = cJSON_GetErrorPtr();
+        size_t off = at && at >= buf && at <= buf + len ? (size_t)(at - buf) : 0;
+        return fail(msg, mlen, -EINVAL, "%s: malformed JSON near byte %zu", name, off);
     }
-    if (j.p >= j.end || *j.p != '{')
-        return fail(msg, mlen, -EINVAL, "%s: not a ParaView transfer function (no object)", name);
-    j.p++;
+    const cJSON *obj = root;
+    int rc = 0;
     double *rgb = NULL, *pts = NULL;
     size_t nrgb = 0, npts = 0;
-    int rc = 0;
-    for (;;) {
-        char key[64];
-        if (js_string(&j, key, sizeof key) < 0)
-            goto bad;
-        js_ws(&j);
-        if (j.p >= j.end || *j.p != ':')
-            goto bad;
-        j.p++;
-        if (!strcmp(key, "RGBPoints")) {
-            free(rgb);
-            if (js_numbers(&j, &rgb, &nrgb) < 0)
-                goto bad;
-        } else if (!strcmp(key, "Points")) {
-            free(pts);
-            if (js_numbers(&j, &pts, &npts) < 0)
-                goto bad;
-        } else if (js_skip(&j, 0) < 0)
-            goto bad;
-        js_ws(&j);
-        if (j.p < j.end && *j.p == ',') {
-            j.p++;
-            continue;
+    if (cJSON_IsArray(root)) {
+        int n = cJSON_GetArraySize(root);
+        if (n != 1) {
+            rc = n ? fail(msg, mlen, -EINVAL, "%s: holds %d colour maps; trex reads a file of one",
+                          name, n)
+                   : fail(msg, mlen, -EINVAL, "%s: an empty array, no colour map", name);
+            goto out;
         }
-        if (j.p < j.end && *j.p == '}')
-            break;
-        goto bad;
+        obj = root->child;
+    }
+    if (!cJSON_IsObject(obj)) {
+        rc = fail(msg, mlen, -EINVAL, "%s: not a ParaView transfer function (no object)", name);
+        goto out;
+    }
+    int hr = json_numbers(obj, "RGBPoints", name, &rgb, &nrgb, msg, mlen);
+    int hp = hr < 0 ? 0 : json_numbers(obj, "Points", name, &pts, &npts, msg, mlen);
+    if (hr < 0 || hp < 0) {
+        rc = hr < 0 ? hr : hp;
+        goto out;
     }
     if (!nrgb && !npts) {
         rc = fail(msg, mlen, -EINVAL, "%s: no \"RGBPoints\" or \"Points\"", name);
@@ -344,22 +227,14 @@ static int parse_json(const char *buf, size_t len, const char *name, struct trex
         goto out;
     }
     size_t cc = 0, ca = 0;
-    for (size_t i = 0; i < nrgb; i += 4)
-        if (push_color(tf, &cc, rgb[i], rgb[i + 1], rgb[i + 2], rgb[i + 3]) < 0) {
-            rc = -ENOMEM;
-            goto out;
-        }
-    for (size_t i = 0; i < npts; i += 4)
-        if (push_alpha(tf, &ca, pts[i], pts[i + 1]) < 0) {
-            rc = -ENOMEM;
-            goto out;
-        }
-    goto out;
-bad:
-    rc = fail(msg, mlen, -EINVAL, "%s: malformed JSON near byte %zu", name, (size_t)(j.p - buf));
+    for (size_t i = 0; i < nrgb && rc == 0; i += 4)
+        rc = push_color(tf, &cc, rgb[i], rgb[i + 1], rgb[i + 2], rgb[i + 3]) < 0 ? -ENOMEM : 0;
+    for (size_t i = 0; i < npts && rc == 0; i += 4)
+        rc = push_alpha(tf, &ca, pts[i], pts[i + 1]) < 0 ? -ENOMEM : 0;
 out:
     free(rgb);
     free(pts);
+    cJSON_Delete(root);
     return rc;
 }
 
@@ -422,45 +297,6 @@ int trex_tf_parse(const char *buf, size_t len, const char *name, struct trex_tf 
         trex_tf_free(tf);
     if (rc == -ENOMEM)
         fail(msg, msglen, rc, "%s: out of memory", name);
-    return rc;
-}
-
-int trex_tf_load(const char *path, struct trex_tf *tf, char *msg, size_t msglen)
-{
-    FILE *f = fopen(path, "rb");
-    if (!f)
-        return fail(msg, msglen, -errno, "%s: cannot open: %s", path, strerror(errno));
-    char *buf = NULL;
-    size_t len = 0, cap = 0;
-    for (;;) {
-        if (len == cap) {
-            cap = cap ? 2 * cap : 65536;
-            if (cap > (64u << 20)) {
-                free(buf);
-                fclose(f);
-                return fail(msg, msglen, -EFBIG, "%s: too large for a transfer function", path);
-            }
-            char *nb = realloc(buf, cap);
-            if (!nb) {
-                free(buf);
-                fclose(f);
-                return fail(msg, msglen, -ENOMEM, "%s: out of memory", path);
-            }
-            buf = nb;
-        }
-        size_t got = fread(buf + len, 1, cap - len, f);
-        len += got;
-        if (got == 0)
-            break;
-    }
-    int err = ferror(f);
-    fclose(f);
-    if (err) {
-        free(buf);
-        return fail(msg, msglen, -EIO, "%s: read error", path);
-    }
-    int rc = trex_tf_parse(buf, len, path, tf, msg, msglen);
-    free(buf);
     return rc;
 }
 

@@ -41,9 +41,10 @@ struct trex_tf {
     struct trex_tf_color *color;
     struct trex_tf_alpha *alpha;
 };
-/* Reads the text format (docs/TRANSFER.md) or a ParaView JSON
- * colormap/transfer function ("RGBPoints", and "Points" for opacity). */
-int trex_tf_load(const char *path, struct trex_tf *tf, char *msg, size_t msglen);
+/* Parses the text format (docs/TRANSFER.md) or a ParaView JSON
+ * colormap/transfer function ("RGBPoints", and "Points" for opacity) held
+ * in buf; `name` (the file) starts every message.  Reading the file is the
+ * caller's (render/ opens no files). */
 int trex_tf_parse(const char *buf, size_t len, const char *name, struct trex_tf *tf, char *msg,
                   size_t msglen);
 /* A default: grey ramp colour, linear opacity from 0 at lo to `amax` at hi. */

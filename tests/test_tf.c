@@ -73,9 +73,33 @@ int main(void)
         else
             trex_tf_free(&tf);
     }
-    CHECK(trex_tf_load("/nonexistent/tf", &tf, msg, sizeof msg) < 0 &&
-              strstr(msg, "/nonexistent/tf"),
-          "missing file: %s", msg);
+    /* JSON's defined outcomes: each an error that says which */
+    static const struct {
+        const char *text, *says;
+    } js[] = {
+        /* a repeated key (the hand-written parser freed twice on the second) */
+        {"{\"Points\": [0, 0, 0.5, 0], \"Points\": [1]}", "\"Points\" is given twice"},
+        {"{\"RGBPoints\": [0, 1, 1, 1], \"RGBPoints\": [0, 1, 1, 1]}", "given twice"},
+        {"{\"RGBPoints\": {\"a\": 1}}", "must be an array of numbers"},
+        {"{\"RGBPoints\": [0, 1, \"1\", 1]}", "element 2 is not a finite number"},
+        {"{\"RGBPoints\": [0, 1, true, 1]}", "element 2 is not a finite number"},
+        {"{\"Points\": [0, 1e999, 0.5, 0]}", "element 1 is not a finite number"},
+        {"[{\"Points\": [0, 0, 0.5, 0]}, {\"Points\": [0, 1, 0.5, 0]}]", "holds 2 colour maps"},
+        {"[]", "no colour map"},
+        {"{\"Points\": [0, 0, 0.5, 0] trailing", "malformed JSON"},
+    };
+    for (size_t i = 0; i < sizeof js / sizeof js[0]; i++) {
+        int r = parse(js[i].text, &tf, msg);
+        CHECK(r < 0 && strstr(msg, js[i].says) && !strncmp(msg, "tf.txt: ", 8),
+              "JSON %zu: %d '%s', want '%s'", i, r, msg, js[i].says);
+        if (r == 0)
+            trex_tf_free(&tf);
+    }
+    /* keys it does not read may repeat; a one-map array is the same as the map */
+    CHECK(parse("[{\"Name\": \"a\", \"Name\": \"b\", \"Points\": [0, 0, 0.5, 0, 9, 1, 0.5, 0]}]",
+                &tf, msg) == 0 && tf.nalpha == 2,
+          "repeated Name: %s", msg);
+    trex_tf_free(&tf);
 
     /* classification table: premultiplied, opacity corrected, visibility */
     CHECK(parse("color 0 1 0.5 0.25\nopacity 0 0\nopacity 100 0\nopacity 101 0.5\nopacity 255 0.5\n",

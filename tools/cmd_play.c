@@ -1,6 +1,7 @@
 /* trex play: time-varying playback through the four-stage pipeline, with
  * the per-stage timing report and the bottleneck named. */
 #include "commands.h"
+#include <cjson/cJSON.h>
 #include "pngout.h"
 #include "scene.h"
 #include "trex_pipeline.h"
@@ -173,37 +174,76 @@ struct acc_row {
     int pre, bits;
 };
 
+/* The rows of `trex accuracy --json`: {"results": [{"step_voxels": V,
+ * "ert": E, "preintegrate": B, "bits": N, "rmse": R, ...}, ...]}, read with
+ * libcjson in any key order; a missing, repeated or mistyped key of a row
+ * is an error naming the row. */
+static int acc_row_parse(const cJSON *o, struct acc_row *a)
+{
+    static const char *const keys[] = {"step_voxels", "ert", "preintegrate", "bits", "rmse"};
+    unsigned seen = 0;
+    if (!cJSON_IsObject(o))
+        return -1;
+    for (const cJSON *it = o->child; it; it = it->next)
+        for (unsigned k = 0; k < 5; k++) {
+            if (!it->string || strcmp(it->string, keys[k]))
+                continue;
+            if (seen & (1u << k))
+                return -1;
+            seen |= 1u << k;
+            if (k == 2 ? !cJSON_IsBool(it) : !cJSON_IsNumber(it) || !isfinite(it->valuedouble))
+                return -1;
+            double v = it->valuedouble;
+            if (k == 0)
+                a->vox = v;
+            else if (k == 1)
+                a->ert = v;
+            else if (k == 2)
+                a->pre = cJSON_IsTrue(it);
+            else if (k == 3)
+                a->bits = v >= 1 && v <= 16 ? (int)v : -1;
+            else
+                a->rmse = v;
+        }
+    return seen == 31 && a->vox > 0 && a->bits > 0 && a->rmse >= 0 ? 0 : -1;
+}
+
 static int load_accuracy(const char *path, struct acc_row **rows, size_t *n)
 {
-    FILE *f = fopen(path, "r");
-    if (!f)
-        return cli_error("%s: cannot open: %s", path, strerror(errno)), -1;
-    char *line = NULL;
-    size_t cap = 0, nr = 0, rc = 0;
-    struct acc_row *r = NULL;
-    while (getline(&line, &cap, f) > 0) {
-        struct acc_row a;
-        char pre[8];
-        double ms;
-        if (sscanf(line, " {\"step_voxels\": %lf, \"ert\": %lf, \"preintegrate\": %7[a-z], "
-                         "\"bits\": %d, \"ms\": %lf, \"rmse\": %lf",
-                   &a.vox, &a.ert, pre, &a.bits, &ms, &a.rmse) != 6)
-            continue;
-        a.pre = !strcmp(pre, "true");
-        struct acc_row *nrp = realloc(r, (nr + 1) * sizeof *r);
-        if (!nrp)
-            break;
-        r = nrp;
-        r[nr++] = a;
-    }
-    free(line);
-    fclose(f);
-    if (!nr) {
-        free(r);
-        cli_error("%s: no rows of `trex accuracy --json` in it", path);
+    char *buf = NULL;
+    size_t len = 0;
+    struct trex_err e;
+    if (trex_read_file(path, 64u << 20, &buf, &len, &e) < 0)
+        return cli_error("%s", e.msg), -1;
+    cJSON *root = cJSON_ParseWithLength(buf, len);
+    free(buf);
+    const cJSON *res = NULL;
+    for (const cJSON *it = root && cJSON_IsObject(root) ? root->child : NULL; it; it = it->next)
+        if (it->string && !strcmp(it->string, "results"))
+            res = res ? NULL : it; /* twice: refused below */
+    if (!root || !cJSON_IsArray(res) || !res->child) {
+        cli_error("%s: %s", path,
+                  !root ? "not JSON (write it with `trex accuracy --json`)"
+                        : "no \"results\" rows of `trex accuracy --json` in it");
+        cJSON_Delete(root);
         return -1;
     }
-    (void)rc;
+    size_t nr = (size_t)cJSON_GetArraySize(res), i = 0;
+    struct acc_row *r = calloc(nr, sizeof *r);
+    if (!r) {
+        cJSON_Delete(root);
+        return cli_error("%s: out of memory", path), -1;
+    }
+    for (const cJSON *it = res->child; it; it = it->next, i++)
+        if (acc_row_parse(it, &r[i]) < 0) {
+            cli_error("%s: results row %zu: needs step_voxels > 0, ert, preintegrate (true or "
+                      "false), bits and rmse >= 0, each once",
+                      path, i);
+            free(r);
+            cJSON_Delete(root);
+            return -1;
+        }
+    cJSON_Delete(root);
     *rows = r;
     *n = nr;
     return 0;

@@ -137,6 +137,22 @@ void scene_free(struct scene *sc)
     trex_frame_free(&sc->frame);
     memset(sc, 0, sizeof *sc);
 }
+/* A transfer-function file (64 MiB at most), read as any input is. */
+static int tf_load(const char *path, struct trex_tf *tf, char *msg, size_t msglen)
+{
+    char *buf = NULL;
+    size_t len = 0;
+    struct trex_err e;
+    int r = trex_read_file(path, 64u << 20, &buf, &len, &e);
+    if (r < 0) {
+        snprintf(msg, msglen, "%s", e.msg);
+        return r;
+    }
+    r = trex_tf_parse(buf, len, path, tf, msg, msglen);
+    free(buf);
+    return r;
+}
+
 
 int scene_init(struct scene *sc, struct trex_store *s, const struct scene_opts *o, char *msg,
                size_t msglen)
@@ -183,7 +199,7 @@ int scene_init(struct scene *sc, struct trex_store *s, const struct scene_opts *
     if (trex_camera_init(cam, msg, msglen) < 0)
         return -EINVAL;
     /* transfer function */
-    int r = o->tf_path ? trex_tf_load(o->tf_path, &sc->tf, msg, msglen)
+    int r = o->tf_path ? tf_load(o->tf_path, &sc->tf, msg, msglen)
                        : trex_tf_default(&sc->tf, sc->m->map.lo, sc->m->map.hi, 0.2);
     if (r < 0) {
         if (!o->tf_path)
