@@ -25,6 +25,20 @@ elseif(TREX_SANITIZE STREQUAL "thread")
   add_link_options(-fsanitize=thread)
 endif()
 
+# Fuzzing sees the code it reaches: every library (and the trex binary) is
+# built with libFuzzer's coverage instrumentation, and the targets in
+# tests/ link libFuzzer itself.  Other programs of such a build get the
+# sanitizer runtime's no-op coverage hooks.
+if(TREX_FUZZ)
+  if(NOT CMAKE_C_COMPILER_ID STREQUAL "Clang")
+    message(FATAL_ERROR "TREX_FUZZ needs clang (CC=clang)")
+  endif()
+  if(NOT TREX_SANITIZE)
+    message(FATAL_ERROR "TREX_FUZZ needs TREX_SANITIZE=address (the coverage hooks' runtime)")
+  endif()
+  add_compile_options(-fsanitize=fuzzer-no-link)
+endif()
+
 find_package(PkgConfig REQUIRED)
 find_package(Threads REQUIRED)
 find_package(ZLIB REQUIRED)
@@ -80,7 +94,7 @@ find_package(PNG REQUIRED)
 
 # ---- tools: the trex command ---------------------------------------------
 add_library(trex_cli STATIC tools/cli.c tools/store_cli.c tools/fields.c tools/scene.c
-  tools/pngout.c)
+  tools/pngout.c tools/playfiles.c)
 target_include_directories(trex_cli PUBLIC tools)
 target_link_libraries(trex_cli PUBLIC trex_io trex_render trex_composite trex_pipeline PNG::PNG)
 

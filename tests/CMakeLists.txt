@@ -29,19 +29,22 @@ add_test(NAME test_bench_tools COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/test_bench
   $<TARGET_FILE:trex> $<TARGET_FILE:ioprobe>)
 set_tests_properties(test_bench_tools PROPERTIES LABELS io TIMEOUT 120 SKIP_RETURN_CODE 77)
 
-# Fuzz targets: libFuzzer needs clang.  Each runs for a bounded time.
+# Fuzz targets (libFuzzer; the libraries they reach are instrumented, see
+# the top CMakeLists.txt).  Each starts from its committed seed corpus in
+# tests/corpus/NAME/ and writes what it finds to the build directory, never
+# to the source tree, and runs for a bounded time.
 if(TREX_FUZZ)
-  if(NOT CMAKE_C_COMPILER_ID STREQUAL "Clang")
-    message(FATAL_ERROR "TREX_FUZZ needs clang (CC=clang)")
-  endif()
   set(TREX_FUZZ_SECONDS 30 CACHE STRING "seconds each fuzz target runs in the suite")
-  foreach(f fuzz_nrrd fuzz_store fuzz_tf)
+  foreach(f fuzz_nrrd fuzz_store fuzz_tf fuzz_playfiles)
     add_executable(${f} ${f}.c)
     target_link_libraries(${f} PRIVATE trex_io trex_render)
-    target_compile_options(${f} PRIVATE -fsanitize=fuzzer)
     target_link_options(${f} PRIVATE -fsanitize=fuzzer)
+    set(work ${CMAKE_CURRENT_BINARY_DIR}/corpus/${f})
+    file(MAKE_DIRECTORY ${work})
     add_test(NAME ${f} COMMAND ${f} -max_total_time=${TREX_FUZZ_SECONDS} -max_len=8192
-      -timeout=10 -rss_limit_mb=2048)
+      -timeout=10 -rss_limit_mb=2048 -print_final_stats=1 ${work}
+      ${CMAKE_CURRENT_SOURCE_DIR}/corpus/${f})
     set_tests_properties(${f} PROPERTIES LABELS "slow" TIMEOUT 300)
   endforeach()
+  target_link_libraries(fuzz_playfiles PRIVATE trex_cli)
 endif()

@@ -1,7 +1,7 @@
 /* trex play: time-varying playback through the four-stage pipeline, with
  * the per-stage timing report and the bottleneck named. */
 #include "commands.h"
-#include <cjson/cJSON.h>
+#include "playfiles.h"
 #include "pngout.h"
 #include "scene.h"
 #include "trex_pipeline.h"
@@ -73,10 +73,6 @@ static const char usage_text2[] =
     "  --read-only           the read stage alone: bricks are read (and checked) as\n"
     "                        for playback, nothing is rendered or written\n"
     "  --test-slow STAGE:MS  make read, render, composite or sink sleep MS per frame\n";
-
-struct key {
-    double eye[3], at[3], up[3];
-};
 
 struct play {
     const char *outdir;
@@ -169,87 +165,7 @@ static int sink(void *ctx, const struct trex_pipe_out *o, char *msg, size_t msgl
  * interpolation between the sweep's distances, clamped at its ends; NAN
  * when the file has no matching rows.  The rows of the store's own bit
  * depth (the highest in the file) are used. */
-struct acc_row {
-    double vox, ert, rmse;
-    int pre, bits;
-};
-
-/* The rows of `trex accuracy --json`: {"results": [{"step_voxels": V,
- * "ert": E, "preintegrate": B, "bits": N, "rmse": R, ...}, ...]}, read with
- * libcjson in any key order; a missing, repeated or mistyped key of a row
- * is an error naming the row. */
-static int acc_row_parse(const cJSON *o, struct acc_row *a)
-{
-    static const char *const keys[] = {"step_voxels", "ert", "preintegrate", "bits", "rmse"};
-    unsigned seen = 0;
-    if (!cJSON_IsObject(o))
-        return -1;
-    for (const cJSON *it = o->child; it; it = it->next)
-        for (unsigned k = 0; k < 5; k++) {
-            if (!it->string || strcmp(it->string, keys[k]))
-                continue;
-            if (seen & (1u << k))
-                return -1;
-            seen |= 1u << k;
-            if (k == 2 ? !cJSON_IsBool(it) : !cJSON_IsNumber(it) || !isfinite(it->valuedouble))
-                return -1;
-            double v = it->valuedouble;
-            if (k == 0)
-                a->vox = v;
-            else if (k == 1)
-                a->ert = v;
-            else if (k == 2)
-                a->pre = cJSON_IsTrue(it);
-            else if (k == 3)
-                a->bits = v >= 1 && v <= 16 ? (int)v : -1;
-            else
-                a->rmse = v;
-        }
-    return seen == 31 && a->vox > 0 && a->bits > 0 && a->rmse >= 0 ? 0 : -1;
-}
-
-static int load_accuracy(const char *path, struct acc_row **rows, size_t *n)
-{
-    char *buf = NULL;
-    size_t len = 0;
-    struct trex_err e;
-    if (trex_read_file(path, 64u << 20, &buf, &len, &e) < 0)
-        return cli_error("%s", e.msg), -1;
-    cJSON *root = cJSON_ParseWithLength(buf, len);
-    free(buf);
-    const cJSON *res = NULL;
-    for (const cJSON *it = root && cJSON_IsObject(root) ? root->child : NULL; it; it = it->next)
-        if (it->string && !strcmp(it->string, "results"))
-            res = res ? NULL : it; /* twice: refused below */
-    if (!root || !cJSON_IsArray(res) || !res->child) {
-        cli_error("%s: %s", path,
-                  !root ? "not JSON (write it with `trex accuracy --json`)"
-                        : "no \"results\" rows of `trex accuracy --json` in it");
-        cJSON_Delete(root);
-        return -1;
-    }
-    size_t nr = (size_t)cJSON_GetArraySize(res), i = 0;
-    struct acc_row *r = calloc(nr, sizeof *r);
-    if (!r) {
-        cJSON_Delete(root);
-        return cli_error("%s: out of memory", path), -1;
-    }
-    for (const cJSON *it = res->child; it; it = it->next, i++)
-        if (acc_row_parse(it, &r[i]) < 0) {
-            cli_error("%s: results row %zu: needs step_voxels > 0, ert, preintegrate (true or "
-                      "false), bits and rmse >= 0, each once",
-                      path, i);
-            free(r);
-            cJSON_Delete(root);
-            return -1;
-        }
-    cJSON_Delete(root);
-    *rows = r;
-    *n = nr;
-    return 0;
-}
-
-static double acc_rmse(const struct acc_row *r, size_t n, double vox, double ert, int pre)
+static double acc_rmse(const struct cli_acc_row *r, size_t n, double vox, double ert, int pre)
 {
     int bits = 0;
     double best_ert = INFINITY;
@@ -340,78 +256,6 @@ static int parse_steps(const char *s, uint32_t last, uint32_t **list, uint64_t *
     return rc;
 }
 
-static int read_path(const char *path, const struct trex_camera *base, struct key **out,
-                     size_t *n)
-{
-    FILE *f = fopen(path, "r");
-    if (!f)
-        return cli_error("%s: cannot open: %s", path, strerror(errno)), -1;
-    struct key *k = NULL;
-    size_t nk = 0, cap = 0;
-    char *line = NULL;
-    size_t lcap = 0;
-    unsigned ln = 0;
-    int rc = 0;
-    while (getline(&line, &lcap, f) > 0) {
-        ln++;
-        char *h = strchr(line, '#');
-        if (h)
-            *h = 0;
-        struct key kk;
-        memcpy(kk.at, nk ? k[nk - 1].at : base->at, sizeof kk.at);
-        memcpy(kk.up, nk ? k[nk - 1].up : base->up, sizeof kk.up);
-        int have_eye = 0, words = 0;
-        char *save = NULL;
-        for (char *w = strtok_r(line, " \t\r\n", &save); w; w = strtok_r(NULL, " \t\r\n", &save)) {
-            char *v = strtok_r(NULL, " \t\r\n", &save);
-            double *dst = !strcmp(w, "eye") ? kk.eye : !strcmp(w, "at") ? kk.at
-                                                   : !strcmp(w, "up") ? kk.up : NULL;
-            words++;
-            if (!dst || !v || parse_vec3(v, dst) < 0) {
-                cli_error("%s:%u: expected 'eye X,Y,Z [at X,Y,Z] [up X,Y,Z]'", path, ln);
-                rc = -1;
-                goto done;
-            }
-            have_eye |= dst == kk.eye;
-        }
-        if (!words)
-            continue;
-        if (!have_eye) {
-            cli_error("%s:%u: a keyframe needs 'eye X,Y,Z'", path, ln);
-            rc = -1;
-            goto done;
-        }
-        if (nk == cap) {
-            cap = cap ? 2 * cap : 16;
-            struct key *nkp = realloc(k, cap * sizeof *k);
-            if (!nkp) {
-                cli_error("out of memory");
-                rc = -1;
-                goto done;
-            }
-            k = nkp;
-        }
-        k[nk++] = kk;
-    }
-    if (ferror(f)) {
-        cli_error("%s: cannot read: %s", path, strerror(errno));
-        rc = -1;
-    } else if (!nk) {
-        cli_error("%s: no keyframes", path);
-        rc = -1;
-    }
-done:
-    free(line);
-    fclose(f);
-    if (rc < 0) {
-        free(k);
-        return -1;
-    }
-    *out = k;
-    *n = nk;
-    return 0;
-}
-
 /* Rotates v about the unit axis u by angle a (radians). */
 static void rotate(double v[3], const double u[3], double a)
 {
@@ -436,7 +280,7 @@ struct adapt {
 };
 
 static void adapt_summary(struct adapt *a, const struct play *pl, uint64_t n, double target,
-                          double base, double smin_spacing, const struct acc_row *acc,
+                          double base, double smin_spacing, const struct cli_acc_row *acc,
                           size_t nacc, const char *from, double ert, int pre)
 {
     memset(a, 0, sizeof *a);
@@ -633,7 +477,7 @@ int cmd_play(int argc, char **argv)
     uint32_t loop = 1, ring = 2, inflight = 3;
     double orbit = 0, istep = 0;
     const char *acc_path = NULL;
-    struct acc_row *acc = NULL;
+    struct cli_acc_row *acc = NULL;
     size_t nacc = 0;
     int reverse = 0, quiet = 0, c;
     while ((c = getopt_long(argc, argv, "ho:q", opts, NULL)) != -1) {
@@ -742,7 +586,7 @@ int cmd_play(int argc, char **argv)
         return cli_error("--drop needs --fps");
     if (acc_path && !(po.target_ms > 0))
         return cli_error("--accuracy needs --target-ms");
-    if (acc_path && load_accuracy(acc_path, &acc, &nacc) < 0)
+    if (acc_path && cli_accuracy_load(acc_path, &acc, &nacc) < 0)
         return 1;
     if (orbit != 0 && path_arg)
         return cli_error("--orbit and --camera-path exclude each other");
@@ -758,7 +602,7 @@ int cmd_play(int argc, char **argv)
     char msg[1024];
     struct scene sc;
     struct trex_pipe_frame *frames = NULL;
-    struct key *keys = NULL;
+    struct cli_key *keys = NULL;
     size_t nkeys = 0;
     struct play pl = {0};
     struct trex_pipe_report rep = {0};
@@ -781,7 +625,7 @@ int cmd_play(int argc, char **argv)
         cli_error("%s", msg);
         goto out;
     }
-    if (path_arg && read_path(path_arg, &sc.cam, &keys, &nkeys) < 0)
+    if (path_arg && cli_camera_path_load(path_arg, &sc.cam, &keys, &nkeys) < 0)
         goto out;
     /* the frames: steps x loops, cameras, refinement */
     uint64_t n = nsteps * loop;

@@ -1,0 +1,52 @@
+/* libFuzzer target for play's input files: the camera path (first byte
+ * even) and the accuracy sweep JSON (odd).  Besides "no crash": errors are
+ * one line naming the file; accepted camera paths have finite keyframes,
+ * accepted sweeps rows with step_voxels > 0 and rmse >= 0. */
+#include "playfiles.h"
+
+#include <math.h>
+#include <stdlib.h>
+#include <string.h>
+
+int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size);
+
+int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
+{
+    if (size < 1)
+        return 0;
+    const char *buf = (const char *)data + 1;
+    size_t len = size - 1;
+    char msg[1024];
+    if (data[0] % 2 == 0) {
+        struct trex_camera base = {.at = {1, 2, 3}, .up = {0, 0, 1}};
+        struct cli_key *k;
+        size_t n;
+        if (cli_camera_path_parse(buf, len, "p", &base, &k, &n, msg, sizeof msg) < 0) {
+            if (strncmp(msg, "p:", 2) || strchr(msg, '\n'))
+                abort();
+            return 0;
+        }
+        if (!n)
+            abort();
+        for (size_t i = 0; i < n; i++)
+            for (int a = 0; a < 3; a++)
+                if (!isfinite(k[i].eye[a]) || !isfinite(k[i].at[a]) || !isfinite(k[i].up[a]))
+                    abort();
+        free(k);
+    } else {
+        struct cli_acc_row *r;
+        size_t n;
+        if (cli_accuracy_parse(buf, len, "a", &r, &n, msg, sizeof msg) < 0) {
+            if (strncmp(msg, "a: ", 3) || strchr(msg, '\n'))
+                abort();
+            return 0;
+        }
+        if (!n)
+            abort();
+        for (size_t i = 0; i < n; i++)
+            if (!(r[i].vox > 0) || !(r[i].rmse >= 0) || r[i].bits < 1 || r[i].bits > 16)
+                abort();
+        free(r);
+    }
+    return 0;
+}

@@ -1,0 +1,207 @@
+/* The input files of `trex play` besides the store (playfiles.h). */
+#include "playfiles.h"
+
+#include "cli.h"
+
+#include <cjson/cJSON.h>
+#include <errno.h>
+#include <math.h>
+#include <stdarg.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+static int say(char *msg, size_t len, int code, const char *fmt, ...)
+    __attribute__((format(printf, 4, 5)));
+static int say(char *msg, size_t len, int code, const char *fmt, ...)
+{
+    va_list ap;
+    va_start(ap, fmt);
+    vsnprintf(msg, len, fmt, ap);
+    va_end(ap);
+    return code;
+}
+
+/* ---- camera paths ---------------------------------------------------------- */
+
+int cli_camera_path_parse(const char *buf, size_t len, const char *name,
+                          const struct trex_camera *base, struct cli_key **out, size_t *n,
+                          char *msg, size_t msglen)
+{
+    struct cli_key *k = NULL;
+    size_t nk = 0, cap = 0;
+    unsigned ln = 0;
+    int rc = 0;
+    const char *p = buf, *end = buf + len;
+    char line[1024];
+    if (memchr(buf, 0, len))
+        return say(msg, msglen, -EINVAL, "%s: contains a NUL byte (not a camera path)", name);
+    while (p < end && rc == 0) {
+        const char *nl = memchr(p, '\n', (size_t)(end - p));
+        size_t ll = nl ? (size_t)(nl - p) : (size_t)(end - p);
+        ln++;
+        if (ll >= sizeof line) {
+            rc = say(msg, msglen, -EINVAL, "%s:%u: line is too long", name, ln);
+            break;
+        }
+        memcpy(line, p, ll);
+        line[ll] = 0;
+        p += ll + (nl != NULL);
+        char *h = strchr(line, '#');
+        if (h)
+            *h = 0;
+        struct cli_key kk;
+        memcpy(kk.at, nk ? k[nk - 1].at : base->at, sizeof kk.at);
+        memcpy(kk.up, nk ? k[nk - 1].up : base->up, sizeof kk.up);
+        int have_eye = 0, words = 0;
+        char *save = NULL;
+        for (char *w = strtok_r(line, " \t\r", &save); w && rc == 0;
+             w = strtok_r(NULL, " \t\r", &save)) {
+            char *v = strtok_r(NULL, " \t\r", &save);
+            double *dst = !strcmp(w, "eye") ? kk.eye : !strcmp(w, "at") ? kk.at
+                                                   : !strcmp(w, "up") ? kk.up : NULL;
+            words++;
+            if (!dst || !v || parse_vec3(v, dst) < 0)
+                rc = say(msg, msglen, -EINVAL,
+                         "%s:%u: expected 'eye X,Y,Z [at X,Y,Z] [up X,Y,Z]' (finite numbers)",
+                         name, ln);
+            have_eye |= dst == kk.eye;
+        }
+        if (rc < 0 || !words)
+            continue;
+        if (!have_eye) {
+            rc = say(msg, msglen, -EINVAL, "%s:%u: a keyframe needs 'eye X,Y,Z'", name, ln);
+            break;
+        }
+        if (nk == cap) {
+            cap = cap ? 2 * cap : 16;
+            struct cli_key *nkp = realloc(k, cap * sizeof *k);
+            if (!nkp) {
+                rc = say(msg, msglen, -ENOMEM, "%s: out of memory", name);
+                break;
+            }
+            k = nkp;
+        }
+        k[nk++] = kk;
+    }
+    if (rc == 0 && !nk)
+        rc = say(msg, msglen, -EINVAL, "%s: no keyframes", name);
+    if (rc < 0) {
+        free(k);
+        return rc;
+    }
+    *out = k;
+    *n = nk;
+    return 0;
+}
+
+/* A whole input file (at most 64 MiB), as every input is read; prints. */
+static char *slurp(const char *path, size_t *len)
+{
+    char *buf = NULL;
+    struct trex_err e;
+    if (trex_read_file(path, 64u << 20, &buf, len, &e) < 0) {
+        cli_error("%s", e.msg);
+        return NULL;
+    }
+    return buf;
+}
+
+int cli_camera_path_load(const char *path, const struct trex_camera *base,
+                         struct cli_key **out, size_t *n)
+{
+    size_t len;
+    char *buf = slurp(path, &len), msg[1024];
+    if (!buf)
+        return -1;
+    int r = cli_camera_path_parse(buf, len, path, base, out, n, msg, sizeof msg);
+    free(buf);
+    if (r < 0)
+        cli_error("%s", msg);
+    return r < 0 ? -1 : 0;
+}
+
+/* ---- the accuracy sweep ---------------------------------------------------- */
+
+static int acc_row_parse(const cJSON *o, struct cli_acc_row *a)
+{
+    static const char *const keys[] = {"step_voxels", "ert", "preintegrate", "bits", "rmse"};
+    unsigned seen = 0;
+    if (!cJSON_IsObject(o))
+        return -1;
+    for (const cJSON *it = o->child; it; it = it->next)
+        for (unsigned k = 0; k < 5; k++) {
+            if (!it->string || strcmp(it->string, keys[k]))
+                continue;
+            if (seen & (1u << k))
+                return -1;
+            seen |= 1u << k;
+            if (k == 2 ? !cJSON_IsBool(it) : !cJSON_IsNumber(it) || !isfinite(it->valuedouble))
+                return -1;
+            double v = it->valuedouble;
+            if (k == 0)
+                a->vox = v;
+            else if (k == 1)
+                a->ert = v;
+            else if (k == 2)
+                a->pre = cJSON_IsTrue(it);
+            else if (k == 3)
+                a->bits = v >= 1 && v <= 16 ? (int)v : -1;
+            else
+                a->rmse = v;
+        }
+    return seen == 31 && a->vox > 0 && a->bits > 0 && a->rmse >= 0 ? 0 : -1;
+}
+
+int cli_accuracy_parse(const char *buf, size_t len, const char *name,
+                       struct cli_acc_row **rows, size_t *n, char *msg, size_t msglen)
+{
+    cJSON *root = cJSON_ParseWithLength(buf, len);
+    const cJSON *res = NULL;
+    int twice = 0;
+    for (const cJSON *it = root && cJSON_IsObject(root) ? root->child : NULL; it; it = it->next)
+        if (it->string && !strcmp(it->string, "results")) {
+            twice |= res != NULL;
+            res = it;
+        }
+    int rc = 0;
+    if (!root)
+        rc = say(msg, msglen, -EINVAL, "%s: not JSON (write it with `trex accuracy --json`)",
+                 name);
+    else if (twice)
+        rc = say(msg, msglen, -EINVAL, "%s: \"results\" is given twice", name);
+    else if (!cJSON_IsArray(res) || !res->child)
+        rc = say(msg, msglen, -EINVAL, "%s: no \"results\" rows of `trex accuracy --json` in it",
+                 name);
+    size_t nr = rc ? 0 : (size_t)cJSON_GetArraySize(res), i = 0;
+    struct cli_acc_row *r = rc ? NULL : calloc(nr, sizeof *r);
+    if (rc == 0 && !r)
+        rc = say(msg, msglen, -ENOMEM, "%s: out of memory", name);
+    for (const cJSON *it = r ? res->child : NULL; it && rc == 0; it = it->next, i++)
+        if (acc_row_parse(it, &r[i]) < 0)
+            rc = say(msg, msglen, -EINVAL,
+                     "%s: results row %zu: needs step_voxels > 0, ert, preintegrate (true or "
+                     "false), bits 1..16 and rmse >= 0, each once",
+                     name, i);
+    cJSON_Delete(root);
+    if (rc < 0) {
+        free(r);
+        return rc;
+    }
+    *rows = r;
+    *n = nr;
+    return 0;
+}
+
+int cli_accuracy_load(const char *path, struct cli_acc_row **rows, size_t *n)
+{
+    size_t len;
+    char *buf = slurp(path, &len), msg[1024];
+    if (!buf)
+        return -1;
+    int r = cli_accuracy_parse(buf, len, path, rows, n, msg, sizeof msg);
+    free(buf);
+    if (r < 0)
+        cli_error("%s", msg);
+    return r < 0 ? -1 : 0;
+}

@@ -1,0 +1,38 @@
+/* The input files of `trex play` besides the store: camera paths and the
+ * accuracy sweep that --target-ms reads.  Each has a parser over a buffer
+ * (no printing: an error is one line in msg, naming the file, and the
+ * parsers are fuzzed) and a loader that reads the file as every input is
+ * read and prints the error. */
+#ifndef TREX_PLAYFILES_H
+#define TREX_PLAYFILES_H
+
+#include <stddef.h>
+
+#include "trex_render.h"
+
+/* A camera keyframe. */
+struct cli_key {
+    double eye[3], at[3], up[3];
+};
+/* Lines "eye X,Y,Z [at X,Y,Z] [up X,Y,Z]", '#' comments; at and up default
+ * to the previous keyframe's (the first one's to base's).  At least one
+ * keyframe, every coordinate finite.  0, or -EINVAL / -ENOMEM. */
+int cli_camera_path_parse(const char *buf, size_t len, const char *name,
+                          const struct trex_camera *base, struct cli_key **out, size_t *n,
+                          char *msg, size_t msglen);
+int cli_camera_path_load(const char *path, const struct trex_camera *base,
+                         struct cli_key **out, size_t *n);
+
+/* A row of `trex accuracy --json`. */
+struct cli_acc_row {
+    double vox, ert, rmse;
+    int pre, bits;
+};
+/* {"results": [{"step_voxels": V, "ert": E, "preintegrate": B, "bits": N,
+ * "rmse": R, ...}, ...]} in any key order (libcjson); a missing, repeated
+ * or mistyped key of a row is an error naming the row. */
+int cli_accuracy_parse(const char *buf, size_t len, const char *name,
+                       struct cli_acc_row **rows, size_t *n, char *msg, size_t msglen);
+int cli_accuracy_load(const char *path, struct cli_acc_row **rows, size_t *n);
+
+#endif
