@@ -390,3 +390,18 @@ void trex_range_merge(struct trex_range *acc, const struct trex_range *r)
     acc->ninf += r->ninf;
     acc->voxels += r->voxels;
 }
+
+uint64_t trex_codes_above(const void *payload, size_t n, unsigned vbytes, uint32_t qmax)
+{
+    uint64_t c = 0;
+    if (vbytes == 1) {
+        const uint8_t *v = payload;
+        for (size_t i = 0; i < n; i++)
+            c += v[i] > qmax;
+    } else {
+        const uint16_t *v = payload;
+        for (size_t i = 0; i < n; i++)
+            c += v[i] > qmax;
+    }
+    return c;
+}

@@ -85,6 +85,11 @@ int trex_qmap_init(struct trex_qmap *m, enum trex_map_kind kind, unsigned bits,
                    double lo, double hi);
 /* Code for one value; no counting. */
 uint32_t trex_qmap_code(const struct trex_qmap *m, double v);
+/* How many of the n stored words (vbytes 1 or 2) are codes above qmax: a
+ * 12-bit store's payload can hold any 16-bit word, and a checksum only
+ * says the bytes are the ones written.  Readers saturate such codes to
+ * qmax; `trex verify` reports them. */
+uint64_t trex_codes_above(const void *payload, size_t n, unsigned vbytes, uint32_t qmax);
 /* Physical value of code q (the centre of its bin). */
 double trex_qmap_value(const struct trex_qmap *m, uint32_t q);
 

@@ -152,10 +152,11 @@ void trex_preint_segment(const struct trex_preint *p, double sf, double sb, floa
 
 int trex_preint_visible(const struct trex_preint *p, uint32_t qmin, uint32_t qmax)
 {
-    if (qmin > qmax || qmin >= p->n)
+    if (qmin > qmax || !p->n)
         return 0;
-    if (qmax >= p->n)
-        qmax = p->n - 1;
+    /* codes past the table saturate to its last entry */
+    qmin = qmin < p->n ? qmin : p->n - 1;
+    qmax = qmax < p->n ? qmax : p->n - 1;
     if (qmin == qmax) /* a flat brick: the local slope around its one code */
         return p->T[qmin + (qmin + 1 < p->n)] > p->T[qmin - (qmin > 0 && qmin + 1 >= p->n)];
     return p->T[qmax] > p->T[qmin];

@@ -305,6 +305,9 @@ struct ray {
     double smax[3];        /* largest stored coordinate a cell may start at */
     const float *tab;
     int nmax;
+    float qtop;            /* the last code of the table: codes above it (a
+                              store's payload may hold any 16-bit word)
+                              saturate to it, as everywhere in trex */
     float ert;
     const struct trex_preint *pre;
     float ka, kd, ks, shin;
@@ -372,6 +375,7 @@ static inline int64_t skip_empty(const struct ray *r, const double s[3], int64_t
 
 static inline void classify(const struct ray *r, float q, float e[4])
 {
+    q = q < r->qtop ? q : r->qtop;
     int qi = (int)q;
     if (qi > r->nmax)
         qi = r->nmax;
@@ -509,6 +513,7 @@ __attribute__((target("avx2"))) static uint64_t march8(const struct ray *r,
     const __m256 ert = _mm256_loadu_ps(pk->ert), one = _mm256_set1_ps(1), zf = _mm256_setzero_ps();
     const __m256i vmask = _mm256_set1_epi32(vbytes == 1 ? 0xff : 0xffff);
     const __m256i nmax = _mm256_set1_epi32(r->nmax);
+    const __m256 qtop = _mm256_set1_ps(r->qtop);
     const __m256i osx = _mm256_set1_epi32((int)r->sx), osy = _mm256_set1_epi32((int)r->sy),
                   osz = _mm256_set1_epi32((int)r->sz);
     const int sx = (int)r->sx, sy = (int)r->sy, sz = (int)r->sz;
@@ -576,6 +581,7 @@ __attribute__((target("avx2"))) static uint64_t march8(const struct ray *r,
         __m256 b0 = _mm256_add_ps(a00, _mm256_mul_ps(fy, _mm256_sub_ps(a10, a00)));
         __m256 b1 = _mm256_add_ps(a01, _mm256_mul_ps(fy, _mm256_sub_ps(a11, a01)));
         __m256 q = _mm256_add_ps(b0, _mm256_mul_ps(fz, _mm256_sub_ps(b1, b0)));
+        q = _mm256_min_ps(q, qtop);
         __m256i qi = _mm256_min_epi32(_mm256_cvttps_epi32(q), nmax);
         __m256 fq = _mm256_sub_ps(q, _mm256_cvtepi32_ps(qi));
         __m256i ti = _mm256_slli_epi32(qi, 2);
@@ -629,6 +635,7 @@ __attribute__((target("avx512f"))) static uint64_t march16(const struct ray *r,
     const __m512 ert = _mm512_loadu_ps(pk->ert), one = _mm512_set1_ps(1), zf = _mm512_setzero_ps();
     const __m512i vmask = _mm512_set1_epi32(vbytes == 1 ? 0xff : 0xffff);
     const __m512i nmax = _mm512_set1_epi32(r->nmax), zi = _mm512_setzero_si512();
+    const __m512 qtop = _mm512_set1_ps(r->qtop);
     const __m512i osx = _mm512_set1_epi32((int)r->sx), osy = _mm512_set1_epi32((int)r->sy),
                   osz = _mm512_set1_epi32((int)r->sz);
     const int sx = (int)r->sx, sy = (int)r->sy, sz = (int)r->sz;
@@ -730,6 +737,7 @@ __attribute__((target("avx512f"))) static uint64_t march16(const struct ray *r,
         __m512 b0 = _mm512_add_ps(a00, _mm512_mul_ps(fy, _mm512_sub_ps(a10, a00)));
         __m512 b1 = _mm512_add_ps(a01, _mm512_mul_ps(fy, _mm512_sub_ps(a11, a01)));
         __m512 q = _mm512_add_ps(b0, _mm512_mul_ps(fz, _mm512_sub_ps(b1, b0)));
+        q = _mm512_min_ps(q, qtop);
         __m512i qi = _mm512_min_epi32(_mm512_cvttps_epi32(q), nmax);
         __m512 fq = _mm512_sub_ps(q, _mm512_cvtepi32_ps(qi));
         __m512i ti = _mm512_slli_epi32(qi, 2);
@@ -792,6 +800,7 @@ uint64_t trex_render_brick(const struct trex_render_params *p, const struct trex
     }
     /* the table holds n entries: interpolation reads entry qi + 1 */
     r.nmax = (int)p->tf->n - 2 < 0 ? 0 : (int)p->tf->n - 2;
+    r.qtop = p->tf->n ? (float)(p->tf->n - 1) : 0;
     static const march_fn fns[2][2][2] = {
         {{march_u8, march_u8_p}, {march_u8_s, march_u8_sp}},
         {{march_u16, march_u16_p}, {march_u16_s, march_u16_sp}}};

@@ -380,9 +380,10 @@ int trex_tf_table_build(struct trex_tf_table *t, const struct trex_tf *tf, const
 
 int trex_tf_table_visible(const struct trex_tf_table *t, uint32_t qmin, uint32_t qmax)
 {
-    if (qmin > qmax || qmin >= t->n)
+    if (qmin > qmax || !t->n)
         return 0;
-    if (qmax >= t->n)
-        qmax = t->n - 1;
+    /* codes past the table saturate to its last entry */
+    qmin = qmin < t->n ? qmin : t->n - 1;
+    qmax = qmax < t->n ? qmax : t->n - 1;
     return t->nonzero[qmax + 1] - t->nonzero[qmin] > 0;
 }

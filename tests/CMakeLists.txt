@@ -23,6 +23,7 @@ target_link_libraries(test_tf PRIVATE trex_render)
 trex_test(test_render render 300 $<TARGET_FILE:trex>)
 trex_test(test_render_cli render 300 $<TARGET_FILE:trex>)
 target_link_libraries(test_render PRIVATE trex_cli)
+trex_test(test_codes render 120 $<TARGET_FILE:trex>)
 trex_test(test_play render 300 $<TARGET_FILE:trex>)
 # the read benchmark's tools (bench/ioprobe, iobench --no-verify)
 add_test(NAME test_bench_tools COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/test_bench_tools.sh

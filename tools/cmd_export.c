@@ -205,6 +205,7 @@ int cmd_export(int argc, char **argv)
                         for (uint32_t x = 0; x < x1 - x0; x++) {
                             uint32_t q = g->vbytes == 1 ? payload[si + x]
                                                         : ((const uint16_t *)payload)[si + x];
+                            q = q <= m->map.qmax ? q : m->map.qmax; /* see verify */
                             if (ot == OUT_U8)
                                 d[x] = (unsigned char)q;
                             else if (ot == OUT_U16) {

@@ -13,14 +13,17 @@ static const char usage_text[] =
     "\n"
     "Opens the store (which checks manifest, index and every brick header),\n"
     "then reads every (step, brick) payload and compares its XXH3 checksum with\n"
-    "the index.  Each bad payload is named as 'step T brick B (FILE)'.  Exits 0\n"
-    "when all are intact, 1 otherwise.\n";
+    "the index, and that it holds no code above the store's bit depth (a 12-bit\n"
+    "store's 16-bit words could; other commands read such codes as the largest\n"
+    "one).  Each bad payload is named as 'step T brick B (FILE)'.  Exits 0 when\n"
+    "all are intact, 1 otherwise.\n";
 
 struct vctx {
     struct trex_store *s;
     uint32_t steps, nbricks;
     void **buf;
     uint64_t bad;
+    uint32_t qmax;
     int quiet;
 };
 
@@ -32,6 +35,18 @@ static int verify_one(void *p, size_t i, unsigned worker)
         return -1;
     struct trex_err e;
     int r = trex_store_read(v->s, t, b, v->buf[worker], 1, &e);
+    const struct trex_geom *g = trex_store_geom(v->s);
+    uint64_t above = r < 0 ? 0
+                           : trex_codes_above(v->buf[worker], g->payload_bytes / g->vbytes,
+                                              g->vbytes, v->qmax);
+    if (above) {
+        __atomic_add_fetch(&v->bad, 1, __ATOMIC_RELAXED);
+        fprintf(stderr,
+                "trex: step %u brick %u (%s): %llu codes above %u, the largest a %u-bit store "
+                "holds (they are read as %u)\n",
+                t, b, trex_store_brick_path(v->s, b), (unsigned long long)above, v->qmax,
+                g->bits, v->qmax);
+    }
     if (r < 0) {
         __atomic_add_fetch(&v->bad, 1, __ATOMIC_RELAXED);
         if (r == -EBADMSG)
@@ -82,6 +97,7 @@ int cmd_verify(int argc, char **argv)
     const struct trex_geom *g = trex_store_geom(v.s);
     v.steps = trex_store_manifest(v.s)->steps;
     v.nbricks = g->nbricks;
+    v.qmax = trex_store_manifest(v.s)->map.qmax;
     v.buf = calloc(threads, sizeof *v.buf);
     for (unsigned i = 0; v.buf && i < threads; i++)
         if (!(v.buf[i] = malloc(g->payload_bytes))) {
