@@ -31,6 +31,7 @@
 #include <errno.h>
 #include <math.h>
 #include <pthread.h>
+#include <stdatomic.h>
 #include <stdarg.h>
 #include <stdlib.h>
 #include <string.h>
@@ -213,6 +214,7 @@ struct pipe {
     pthread_cond_t cv_down;   /* band threads, the sink, the watcher: a frame moved on */
     uint64_t next_admit, frames_sunk;
     int stop, interrupted, err;
+    atomic_int cancel;        /* stop, for the ray casters in flight */
     char msg[512];
     struct tacc *tw;          /* N render workers, M band threads, the sink */
     struct tacc *tr;          /* the reader's threads (events only) */
@@ -234,6 +236,7 @@ static void fail(struct pipe *p, int err, const char *fmt, ...)
         va_end(ap);
     }
     p->stop = 1;
+    atomic_store(&p->cancel, 1);
     pthread_cond_broadcast(&p->cv);
     pthread_cond_broadcast(&p->cv_down);
 }
@@ -248,7 +251,8 @@ static void frame_params(const struct pipe *p, uint64_t i, int tab, struct trex_
                                       .step = t->sample, .ert = o->ert,
                                       .preint = o->preint ? &t->pre : NULL, .shade = o->shade,
                                       .ka = o->ka, .kd = o->kd, .ks = o->ks,
-                                      .shininess = o->shininess, .no_simd = o->no_simd};
+                                      .shininess = o->shininess, .no_simd = o->no_simd,
+                                      .cancel = &p->cancel};
 }
 
 /* What frame i needs of brick b (TREX_BRICK_*), its footprint in fp. */
@@ -986,8 +990,9 @@ static int setup(struct pipe *p, char *msg, size_t msglen)
                      f->cam.width, f->cam.height, c0->width, c0->height);
             return -EINVAL;
         }
-        if (!(f->sample > 0) || !isfinite(f->sample)) {
-            snprintf(msg, msglen, "frame %zu: sample distance %g is not positive", i, f->sample);
+        char why[400];
+        if (trex_step_check(&p->vol, f->sample, "sample distance", why, sizeof why) < 0) {
+            snprintf(msg, msglen, "frame %zu: %s", i, why);
             return -EINVAL;
         }
         /* the frame's own distance (adaptive: and its ladder) */
@@ -1234,6 +1239,7 @@ int trex_pipe_run(struct trex_store *s, const struct trex_pipe_frame *frames, si
         if (o->should_stop && o->should_stop(o->stop_ctx)) {
             p->interrupted = 1;
             p->stop = 1;
+            atomic_store(&p->cancel, 1);
             pthread_cond_broadcast(&p->cv);
             pthread_cond_broadcast(&p->cv_down);
         }

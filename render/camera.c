@@ -102,3 +102,26 @@ int trex_camera_project(const struct trex_camera *c, const double p[3], double *
     *py = (1 - v / c->half_h) / 2 * c->height - 0.5;
     return 1;
 }
+
+int trex_step_check(const struct trex_volume *vol, double step, const char *what, char *msg,
+                    size_t msglen)
+{
+    double d2 = 0;
+    for (int a = 0; a < 3; a++) {
+        double e = (vol->dims[a] ? vol->dims[a] - 1.0 : 0) * vol->spacing[a];
+        d2 += e * e;
+    }
+    double diag = sqrt(d2), least = diag / TREX_MAX_RAY_SAMPLES;
+    if (!(step > 0) || !isfinite(step)) {
+        snprintf(msg, msglen, "%s %g: the sample distance must be a positive number", what, step);
+        return -EINVAL;
+    }
+    if (step < least) {
+        snprintf(msg, msglen,
+                 "%s %g: a ray through the volume (diagonal %g) would take %.3g samples, more "
+                 "than the %u allowed; use %s %.3g or more",
+                 what, step, diag, diag / step, TREX_MAX_RAY_SAMPLES, what, least);
+        return -EINVAL;
+    }
+    return 0;
+}

@@ -817,6 +817,8 @@ uint64_t trex_render_brick(const struct trex_render_params *p, const struct trex
         const int tw = 4, th = lanes / 4;
         for (int32_t y0 = fp[1]; y0 < fp[3]; y0 += th)
             for (int32_t x0 = fp[0]; x0 < fp[2]; x0 += tw) {
+                if (p->cancel && atomic_load_explicit(p->cancel, memory_order_relaxed))
+                    return n;
                 struct packet pk;
                 float *outp[PACKET_MAX];
                 int64_t k0s[PACKET_MAX], k1s[PACKET_MAX];
@@ -897,6 +899,8 @@ uint64_t trex_render_brick(const struct trex_render_params *p, const struct trex
 #endif
     for (int32_t y = fp[1]; y < fp[3]; y++)
         for (int32_t x = fp[0]; x < fp[2]; x++) {
+            if (p->cancel && atomic_load_explicit(p->cancel, memory_order_relaxed))
+                return n;
             float *acc = out + 4 * ((size_t)(y - fp[1]) * fw + (uint32_t)(x - fp[0]));
             acc[0] = acc[1] = acc[2] = acc[3] = 0;
             if (p->alpha_in && p->ert < 1) {

@@ -63,6 +63,8 @@ int trex_render_reference(const struct trex_reference_params *p, const double *c
     uint32_t ylo = p->y1 ? p->y0 : 0, yhi = p->y1 ? p->y1 : c->height;
     for (uint32_t y = ylo; y < yhi; y++)
         for (uint32_t x = 0; x < c->width; x++) {
+            if (p->cancel && atomic_load_explicit(p->cancel, memory_order_relaxed))
+                return -EINTR;
             double *acc = out + 4 * ((size_t)y * c->width + x);
             acc[0] = acc[1] = acc[2] = acc[3] = 0;
             double o[3], d[3], ov[3], sv[3];

@@ -11,6 +11,7 @@
 #ifndef TREX_RENDER_H
 #define TREX_RENDER_H
 
+#include <stdatomic.h>
 #include <stddef.h>
 #include <stdint.h>
 
@@ -178,7 +179,19 @@ struct trex_render_params {
     const float *alpha_in;
     uint32_t alpha_stride;
     int no_simd;           /* 1: the scalar loop; 2: AVX2 even where AVX-512 is available */
+    /* optional: non-zero stops the brick within a packet of rays (the
+     * rest of out is left unwritten; the caller discards the frame) */
+    const atomic_int *cancel;
 };
+
+/* The most samples a ray through the whole volume may take: a --step below
+ * diagonal / TREX_MAX_RAY_SAMPLES is refused (it would run for hours, or,
+ * far below, take no samples at all). */
+#define TREX_MAX_RAY_SAMPLES (1u << 20)
+/* 0 if `step` (world units) is a usable sample distance for vol; else
+ * -EINVAL and a message naming `what` (the option) and the limit. */
+int trex_step_check(const struct trex_volume *vol, double step, const char *what, char *msg,
+                    size_t msglen);
 
 /* Screen rectangle [x0, x1) x [y0, y1) that brick box may cover, clipped
  * to the image; returns 0 if empty. */
@@ -214,6 +227,7 @@ struct trex_reference_params {
     double step, unit;     /* sample distance and opacity unit (world) */
     unsigned substeps;     /* reference step = step / substeps (>= 1) */
     uint32_t y0, y1;       /* rows to render (y1 == 0: all) */
+    const atomic_int *cancel; /* optional: non-zero stops it (-EINTR) */
 };
 int trex_render_reference(const struct trex_reference_params *p, const double *codes,
                           double *out);

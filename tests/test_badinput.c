@@ -966,7 +966,7 @@ static void test_signals(void)
             CHECK(t_exists(tmpname), "SIGKILL: no %s left (was a write interrupted?)",
                   tmpname);
         } else {
-            CHECK(WIFEXITED(st) && WEXITSTATUS(st) == 1, "SIGINT: exit status %#x (want 1)",
+            CHECK(WIFEXITED(st) && WEXITSTATUS(st) == 130, "SIGINT: exit status %#x (want 130)",
                   st);
             CHECK(err && count_lines(err) == 1 && strstr(err, "interrupted") &&
                       strstr(err, F("%s: ", out)) && !strncmp(err, "trex: ", 6),

@@ -181,8 +181,20 @@ int split_list(const char *s, char **out, int max)
 
 static void on_signal(int sig)
 {
-    (void)sig;
-    atomic_store(&cli_interrupted, 1);
+    int none = 0; /* the first signal is the one the exit status names */
+    atomic_compare_exchange_strong(&cli_interrupted, &none, sig);
+}
+
+int cli_stdout_close(void)
+{
+    int bad = ferror(stdout);
+    errno = 0;
+    if (fclose(stdout) != 0 || bad) {
+        int err = errno ? errno : EIO;
+        fprintf(stderr, "trex: standard output: write failed: %s\n", strerror(err));
+        return -1;
+    }
+    return 0;
 }
 
 void cli_catch_signals(void)

@@ -37,8 +37,12 @@ int split_list(const char *s, char **out, int max);
 /* SIGINT/SIGTERM set this; long loops (on any thread) poll it and unwind
  * cleanly.  An atomic, not a volatile sig_atomic_t, because worker
  * threads read it; lock-free atomics are async-signal-safe. */
-extern atomic_int cli_interrupted;
+extern atomic_int cli_interrupted; /* the signal's number, 0 before one */
 void cli_catch_signals(void);
+/* Flushes and closes standard output; -1 after printing
+ * "trex: standard output: write failed: WHY" when anything written to it
+ * was lost (a full disk, a closed descriptor, a broken pipe). */
+int cli_stdout_close(void);
 
 /* Progress on stderr when it is a terminal; silent otherwise. */
 struct progress {

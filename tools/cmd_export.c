@@ -144,6 +144,7 @@ int cmd_export(int argc, char **argv)
         cli_error("out of memory");
         goto done;
     }
+    cli_catch_signals(); /* from here on, an interrupt removes the temporary */
     fd = open(tmp, O_WRONLY | O_CREAT | O_EXCL | O_CLOEXEC, 0666);
     if (fd < 0) {
         cli_error("%s: cannot create: %s", out, strerror(errno));
@@ -186,6 +187,12 @@ int cmd_export(int argc, char **argv)
         for (uint32_t ky = b0[1] / g->brick[1]; ky * g->brick[1] < b1[1] && !err; ky++)
             for (uint32_t kx = b0[0] / g->brick[0]; kx * g->brick[0] < b1[0] && !err; kx++) {
                 uint32_t b = trex_geom_brick_id(g, kx, ky, kz), lo[3], hi[3];
+                if (cli_interrupted) {
+                    fclose(f);
+                    cli_error("%s: interrupted; nothing written", out);
+                    err = 1;
+                    break;
+                }
                 if (trex_store_read(s, step, b, payload, 1, &e) < 0) {
                     fclose(f);
                     cli_error("%s", e.msg);

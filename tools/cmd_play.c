@@ -674,6 +674,10 @@ int cmd_play(int argc, char **argv)
             goto out;
         }
     }
+    if (istep > 0 && trex_step_check(&sc.vol, istep, "--interactive-step", msg, sizeof msg) < 0) {
+        cli_error("%s", msg);
+        goto out;
+    }
     if (istep > 0) {
         /* progressive refinement: moving frames at the interactive step,
          * and where the camera stops, the same view at full quality */

@@ -174,6 +174,8 @@ int scene_init(struct scene *sc, struct trex_store *s, const struct scene_opts *
     double smin = fmin(sc->vol.spacing[0], fmin(sc->vol.spacing[1], sc->vol.spacing[2]));
     sc->step = o->step > 0 ? o->step : smin / 2;
     sc->unit = o->unit > 0 ? o->unit : smin;
+    if (trex_step_check(&sc->vol, sc->step, "--step", msg, msglen) < 0)
+        return -EINVAL;
     /* camera: frame the whole volume by default */
     double c[3], r2 = 0;
     for (int a = 0; a < 3; a++) {
@@ -250,6 +252,7 @@ int scene_init(struct scene *sc, struct trex_store *s, const struct scene_opts *
     if (sc->rp.ert >= 1)
         sc->rp.ert = 2; /* never reached */
     sc->rp.shade = o->shade;
+    sc->rp.cancel = &cli_interrupted;
     sc->no_skip = o->no_skip;
     sc->rp.no_simd = o->no_simd; /* 1: scalar, 2: AVX2 only (tests) */
     if (o->preint) {
@@ -624,13 +627,20 @@ int scene_reference(struct scene *sc, uint32_t t, unsigned substeps, double *out
     for (uint32_t q = 0; q < n; q++)
         values[q] = trex_qmap_value(&sc->m->map, q);
     struct refjob rj = {{&sc->cam, &sc->vol, &sc->tf, values, n, sc->step, sc->unit, substeps,
-                         0, 0},
+                         0, 0, &cli_interrupted},
                         codes, out};
-    int r = par_for(sc->threads, sc->cam.height, ref_row, &rj);
+    int r = -EINVAL;
+    if (!substeps) {
+        snprintf(msg, msglen, "reference renderer: invalid parameters");
+    } else if ((r = trex_step_check(&sc->vol, sc->step / substeps, "the reference step", msg,
+                                    msglen)) == 0) {
+        r = par_for(sc->threads, sc->cam.height, ref_row, &rj);
+        if (r < 0)
+            snprintf(msg, msglen, "%s",
+                     r == -EINTR ? "interrupted" : "reference renderer: invalid parameters");
+    }
     free(values);
     free(codes);
-    if (r < 0)
-        snprintf(msg, msglen, "reference renderer: invalid parameters");
     return r;
 }
 

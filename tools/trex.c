@@ -29,7 +29,7 @@ static void usage(FILE *f)
     fprintf(f, "\n'trex COMMAND --help' describes one command.\n");
 }
 
-int main(int argc, char **argv)
+static int run(int argc, char **argv)
 {
     if (argc < 2) {
         usage(stderr);
@@ -51,4 +51,17 @@ int main(int argc, char **argv)
         }
     cli_error("'%s' is not a trex command (see 'trex --help')", c);
     return 2;
+}
+
+int main(int argc, char **argv)
+{
+    int rc = run(argc, argv);
+    /* What went to standard output must have arrived: a full disk, a closed
+     * descriptor or a broken pipe is an error of the command, not silence. */
+    if (cli_stdout_close() < 0 && rc == 0)
+        rc = 1;
+    /* Stopped by a signal (SIGINT, SIGTERM, SIGHUP): the shell's 128 + N,
+     * whatever the command had finished (it has removed its temporaries). */
+    int sig = atomic_load(&cli_interrupted);
+    return sig > 0 ? 128 + sig : rc;
 }
