@@ -704,6 +704,20 @@ static int parse_dirs(const struct ctx *c, struct state *st, unsigned *sd)
                               "%s: vector of axis %u has length %g (must be finite "
                               "and positive)",
                               what, a, norm);
+            /* Until orientation is supported, only axis-aligned, positive
+             * directions: a flipped, permuted or oblique axis would be
+             * silently drawn wrong if only its length were kept.  Rounding
+             * noise (a relative 1e-6) in the other components is allowed. */
+            int off = 0;
+            for (unsigned j = 0; j < 3; j++)
+                off |= j != a && fabs(comp[j]) > 1e-6 * norm;
+            if (off || !(comp[a] > 0))
+                return err_at(c, line, -ENOTSUP,
+                              "%s: axis %u is (%g,%g,%g), which %s; only positive "
+                              "axis-aligned directions are supported (no orientation yet)",
+                              what, a, comp[0], comp[1], comp[2],
+                              off ? "is not along its own axis (oblique or permuted)"
+                                  : "points backwards (a flipped axis)");
             st->r.spacing[a] = norm;
         }
     }

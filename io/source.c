@@ -258,7 +258,14 @@ int trex_source_open(const char *const *paths, size_t n, const struct trex_raw_d
                 s->step_bytes = v;
             }
             uint64_t want = raw->header_bytes + s->step_bytes;
-            if (want < raw->header_bytes || size != want) {
+            if (want < raw->header_bytes || raw->header_bytes > size) {
+                r = trex_err_set(e, -EINVAL,
+                                 "%s: --header-bytes %llu is more than the whole file (%llu bytes)",
+                                 in->path, (unsigned long long)raw->header_bytes,
+                                 (unsigned long long)size);
+                goto fail;
+            }
+            if (size != want) {
                 r = trex_err_set(e, -EINVAL,
                                  "%s: file is %llu bytes but %ux%ux%u %s%s needs %llu%s", in->path,
                                  (unsigned long long)size, s->dims[0], s->dims[1], s->dims[2],

@@ -215,6 +215,7 @@ struct pipe {
     uint64_t next_admit, frames_sunk;
     int stop, interrupted, err;
     atomic_int cancel;        /* stop, for the ray casters in flight */
+    char ring_note[128];      /* --ring was capped */
     char msg[512];
     struct tacc *tw;          /* N render workers, M band threads, the sink */
     struct tacc *tr;          /* the reader's threads (events only) */
@@ -939,11 +940,26 @@ static void make_report(struct pipe *p, struct trex_pipe_report *rep, const stru
         snprintf(rate, sizeof rate, "%.2f GB/s", wall > 0 ? rep->bytes_read / wall / 1e9 : 0);
     else
         snprintf(rate, sizeof rate, "%.2f frames/s", wall > 0 ? p->frames_sunk / wall : 0);
-    snprintf(rep->verdict, sizeof rep->verdict,
-             "%s: %.0f%% busy at %s (next: %s %.0f%%) -- %s", stage_names[best],
-             100 * rep->busy_frac[best], rate, stage_names[second], 100 * rep->busy_frac[second],
-             advice[best]);
-    snprintf(rep->notes, sizeof rep->notes, "%s", trex_reader_notes(p->r));
+    /* Paced (--fps): the sink's blocked time is waiting for frames' due
+     * times.  When that is most of the run, no stage limits playback; say
+     * so, and which stage would without pacing. */
+    double pace = wall > 0 ? rep->st[TREX_STAGE_SINK].blocked / wall : 0;
+    rep->paced = p->o->fps > 0 && pace > 0.5;
+    if (rep->paced)
+        snprintf(rep->verdict, sizeof rep->verdict,
+                 "paced: playback runs at the requested %g frames/s (the sink waited for the "
+                 "clock %.0f%% of the time); without pacing %s would limit it, %.0f%% busy "
+                 "(next: %s %.0f%%) -- %s",
+                 p->o->fps, 100 * pace, stage_names[best], 100 * rep->busy_frac[best],
+                 stage_names[second], 100 * rep->busy_frac[second], advice[best]);
+    else
+        snprintf(rep->verdict, sizeof rep->verdict,
+                 "%s: %.0f%% busy at %s (next: %s %.0f%%) -- %s", stage_names[best],
+                 100 * rep->busy_frac[best], rate, stage_names[second],
+                 100 * rep->busy_frac[second], advice[best]);
+    const char *rn = trex_reader_notes(p->r);
+    snprintf(rep->notes, sizeof rep->notes, "%s%s%s", p->ring_note, p->ring_note[0] && rn[0] ? "; " : "",
+             rn);
 }
 
 static int setup(struct pipe *p, char *msg, size_t msglen)
@@ -1150,6 +1166,17 @@ int trex_pipe_run(struct trex_store *s, const struct trex_pipe_frame *frames, si
     }
     if ((rc = setup(p, msg, msglen)) < 0)
         goto out;
+    /* A ring of more steps than the series has positions holds memory for
+     * nothing (64 steps of an 8-step store: 1.15 GB): capped, and said. */
+    if (p->npos && p->K + 1 > p->npos) {
+        unsigned k = p->npos > 1 ? (unsigned)p->npos - 1 : 1;
+        if (k < p->K && o->reader.ring_steps) /* asked for, not the default */
+            snprintf(p->ring_note, sizeof p->ring_note,
+                     "--ring %u capped at %u: playback has only %llu time step position%s",
+                     p->K, k, (unsigned long long)p->npos, p->npos == 1 ? "" : "s");
+        p->K = k;
+        p->nlive_max = p->K + 1;
+    }
     tw = calloc(nthreads, sizeof *tw);
     wk = calloc(nthreads, sizeof *wk);
     tid = calloc(nthreads, sizeof *tid);

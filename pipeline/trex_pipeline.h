@@ -96,7 +96,10 @@ struct trex_pipe_report {
     struct trex_pipe_stage_report st[TREX_STAGES];
     double busy_frac[TREX_STAGES];   /* busy / (threads * wall) */
     int bottleneck;                  /* the stage with the highest busy fraction */
-    char verdict[320];               /* one line: which, by how much, what would move it */
+    char verdict[480];               /* one line: which, by how much, what would move it */
+    int paced;                       /* --fps held playback back: the sink waited on the
+                                        clock most of the run (the verdict says so, and
+                                        names the stage that would limit it unpaced) */
     uint64_t frames_total, frames_done, frames_late, frames_dropped, frames_damaged;
     uint64_t bytes_read, samples;
     double wall;                     /* seconds from start to the last frame */

@@ -17,26 +17,54 @@ static void cross(const double a[3], const double b[3], double o[3])
     o[2] = a[0] * b[1] - a[1] * b[0];
 }
 
+/* v / |v|, scaled first by its largest component so that |v| cannot
+ * overflow or underflow; -1 for a zero (or non-finite) vector. */
 static int normalize(double v[3])
 {
-    double n = sqrt(dot(v, v));
-    if (!(n > 0) || !isfinite(n))
+    double m = fmax(fabs(v[0]), fmax(fabs(v[1]), fabs(v[2])));
+    if (!(m > 0) || !isfinite(m))
         return -1;
+    for (int i = 0; i < 3; i++)
+        v[i] /= m;
+    double n = sqrt(dot(v, v));
     for (int i = 0; i < 3; i++)
         v[i] /= n;
     return 0;
 }
 
+/* Coordinates beyond this lose sub-unit precision in double and make a
+ * ray's sample index overflow: such a camera is refused, not drawn black. */
+#define COORD_MAX 1e15
+
+static int far_out(const double p[3])
+{
+    return !(fabs(p[0]) <= COORD_MAX && fabs(p[1]) <= COORD_MAX && fabs(p[2]) <= COORD_MAX);
+}
+
 int trex_camera_init(struct trex_camera *c, char *msg, size_t msglen)
 {
+    const double *bad = far_out(c->eye) ? c->eye : far_out(c->at) ? c->at : NULL;
+    if (bad) {
+        snprintf(msg, msglen,
+                 "camera: the %s at %g,%g,%g is too far out (coordinates up to %g are supported)",
+                 bad == c->eye ? "eye" : "point looked at", bad[0], bad[1], bad[2], COORD_MAX);
+        return -EINVAL;
+    }
     for (int i = 0; i < 3; i++)
         c->fwd[i] = c->at[i] - c->eye[i];
     if (normalize(c->fwd) < 0) {
         snprintf(msg, msglen, "camera: the eye and the point looked at coincide");
         return -EINVAL;
     }
-    cross(c->fwd, c->up, c->right);
-    if (normalize(c->right) < 0) {
+    double up[3] = {c->up[0], c->up[1], c->up[2]};
+    if (normalize(up) < 0) {
+        snprintf(msg, msglen, "camera: 'up' %g,%g,%g is not a direction", c->up[0], c->up[1],
+                 c->up[2]);
+        return -EINVAL;
+    }
+    cross(c->fwd, up, c->right);
+    /* both are unit vectors: |right| = sin of the angle between them */
+    if (sqrt(dot(c->right, c->right)) < 1e-9 || normalize(c->right) < 0) {
         snprintf(msg, msglen, "camera: 'up' is parallel to the view direction");
         return -EINVAL;
     }
@@ -57,8 +85,9 @@ int trex_camera_init(struct trex_camera *c, char *msg, size_t msglen)
         c->half_w = c->ortho / 2;
         c->half_h = c->half_w / aspect;
     } else {
-        if (!(c->fov > 0 && c->fov < 180)) {
-            snprintf(msg, msglen, "camera: field of view %g is not in (0, 180) degrees", c->fov);
+        if (!(c->fov >= 1e-4 && c->fov < 180)) {
+            snprintf(msg, msglen, "camera: field of view %g is not in [0.0001, 180) degrees",
+                     c->fov);
             return -EINVAL;
         }
         c->half_h = tan(c->fov * M_PI / 360);

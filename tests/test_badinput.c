@@ -865,6 +865,30 @@ static void test_full(void)
     for (int i = 0; i < 4; i++) {
         unlink(ins[i]);
     }
+
+    /* play's outputs on a full disk: each names its file and says why */
+    char *ps = P("fullplay");
+    REQUIRE(run(F("gen rt -o '%s' --dims 64 --steps 4 --brick 16", ps)) == 0, "gen: %s",
+            t_last_err);
+    EXPECT_FAIL_NAMES("full disk (play PNG frames)",
+                      run(F("play '%s' --size 1024x1024 --steps 3 --loop 30 -q -o '%s/frames' --shade", ps,
+                            F)),
+                      F("%s/frames/frame_", F), "No space left on device");
+    t_rm_rf(F("%s/frames", F));
+    EXPECT_FAIL_NAMES("full disk (play y4m)",
+                      run(F("play '%s' --size 512x512 -q --y4m '%s/v.y4m'", ps, F)),
+                      F("%s/v.y4m", F), "No space left on device");
+    EXPECT_FAIL_NAMES("full disk (play trace)",
+                      run(F("play '%s' --size 8x8 --loop 1500 -q --trace '%s/t.json'", ps, F)),
+                      F("%s/t.json", F), "No space left on device");
+    EXPECT_FAIL_NAMES("full disk (play report)",
+                      t_run("dd if=/dev/zero of='%s/fill' bs=64k 2>/dev/null; %s'%s' play '%s' "
+                            "--size 8x8 -q --report '%s/r.json'",
+                            F, tmo, trex, ps, F),
+                      F("%s/r.json", F), "No space left on device");
+    unlink(F("%s/fill", F));
+    CHECK(fs_untouched(F), "full disk (play): the tmpfs is not empty afterwards");
+    t_rm_rf(ps);
 }
 
 /* ---- 7. signals -------------------------------------------------------- */

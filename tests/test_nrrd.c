@@ -95,15 +95,29 @@ static const struct tcase cases[] = {
        "dimension: 3\n"
        "space: left-posterior-superior\n"
        "sizes: 3 3 3\n"
-       "space directions: (0,3,4) (2,0,0)  ( 0 , 0 , -0.5 )\n"
+       "space directions: (3,0,1e-12) (0,2,0)  ( 0 , 0 , 0.5 )\n"
        "space origin: (-1.5,2,3e1)\n"
        "space units: \"mm\" \"mm\" \"mm\"\n"
        "measurement frame: (1,0,0) (0,1,0) (0,0,1)\n"
        "endian: little\n"
        "encoding: raw\n"
        "\n"),
-     .dim = 3, .sizes = {3, 3, 3, 1}, .type = TREX_DT_F64, .spacing = {5, 2, 0.5},
+     .dim = 3, .sizes = {3, 3, 3, 1}, .type = TREX_DT_F64, .spacing = {3, 2, 0.5},
      .origin = {-1.5, 2, 30}},
+    /* orientation is not supported yet: flipped, permuted and oblique axes
+     * are refused, never silently reduced to their lengths */
+    {.name = "oblique.nrrd",
+     H("NRRD0005\ntype: uchar\ndimension: 3\nsizes: 3 3 3\n"
+       "space directions: (0,3,4) (0,2,0) (0,0,1)\nencoding: raw\n\n"),
+     .rc = -ENOTSUP, .msg = "axis 0 is (0,3,4), which is not along its own axis"},
+    {.name = "flipped.nrrd",
+     H("NRRD0005\ntype: uchar\ndimension: 3\nsizes: 3 3 3\n"
+       "space directions: (1,0,0) (0,1,0) (0,0,-0.5)\nencoding: raw\n\n"),
+     .rc = -ENOTSUP, .msg = "axis 2 is (0,0,-0.5), which points backwards"},
+    {.name = "permuted.nrrd",
+     H("NRRD0005\ntype: uchar\ndimension: 3\nsizes: 3 3 3\n"
+       "space directions: (0,2,0) (2,0,0) (0,0,1)\nencoding: raw\n\n"),
+     .rc = -ENOTSUP, .msg = "not along its own axis (oblique or permuted)"},
     {.name = "dirs4.nrrd",
      H("NRRD0005\n"
        "type: int\n"

@@ -1,6 +1,7 @@
 #include "cli.h"
 
 #include <errno.h>
+#include <fcntl.h>
 #include <math.h>
 #include <pthread.h>
 #include <stdarg.h>
@@ -118,6 +119,14 @@ int parse_dims(const char *s, uint32_t dims[3])
         if (parse_u32(parts[n == 1 ? 0 : a], 1, UINT32_MAX, &dims[a]) < 0)
             return -EINVAL;
     return 0;
+}
+
+int cli_path_arg(const char *opt, const char *arg)
+{
+    if (arg && *arg)
+        return 0;
+    cli_error("%s: expected a path, got ''", opt);
+    return -1;
 }
 
 int parse_vec3(const char *s, double v[3])
@@ -320,17 +329,49 @@ void cli_raise_nofile(void)
     }
 }
 
-void cli_json_str(FILE *f, const char *s)
+/* The length of the well-formed UTF-8 sequence at s (RFC 3629: no
+ * overlong forms, no surrogates, nothing past U+10FFFF), or 0. */
+static size_t utf8_len(const unsigned char *s)
 {
+    unsigned char c = s[0];
+    size_t n = c < 0x80 ? 1 : c >= 0xc2 && c <= 0xdf ? 2 : c >= 0xe0 && c <= 0xef ? 3
+             : c >= 0xf0 && c <= 0xf4 ? 4 : 0;
+    if (n <= 1)
+        return n;
+    unsigned char lo = 0x80, hi = 0xbf; /* the second byte's range */
+    if (c == 0xe0)
+        lo = 0xa0;
+    else if (c == 0xed)
+        hi = 0x9f;
+    else if (c == 0xf0)
+        lo = 0x90;
+    else if (c == 0xf4)
+        hi = 0x8f;
+    if (s[1] < lo || s[1] > hi)
+        return 0;
+    for (size_t i = 2; i < n; i++)
+        if (s[i] < 0x80 || s[i] > 0xbf)
+            return 0;
+    return n;
+}
+
+void cli_json_str(FILE *f, const char *str)
+{
+    const unsigned char *s = (const unsigned char *)str;
     fputc('"', f);
-    for (; *s; s++) {
-        unsigned char c = (unsigned char)*s;
-        if (c == '"' || c == '\\')
-            fprintf(f, "\\%c", c);
-        else if (c < 0x20)
-            fprintf(f, "\\u%04x", c);
-        else
-            fputc(c, f);
+    while (*s) {
+        size_t n = utf8_len(s);
+        if (n == 0) { /* a byte that is not UTF-8 (a file name's, say) */
+            fputs("\\ufffd", f);
+            s++;
+        } else if (*s == '"' || *s == '\\') {
+            fprintf(f, "\\%c", *s++);
+        } else if (*s < 0x20 || *s == 0x7f) {
+            fprintf(f, "\\u%04x", *s++);
+        } else {
+            fwrite(s, 1, n, f);
+            s += n;
+        }
     }
     fputc('"', f);
 }
@@ -347,26 +388,94 @@ double cli_median(double *v, size_t n)
     return n % 2 ? v[n / 2] : (v[n / 2 - 1] + v[n / 2]) / 2;
 }
 
+/* Outputs are stdio streams over a file descriptor that remember the first
+ * write error (fopencookie), so that a full disk is reported as "No space
+ * left on device" however long ago the failing write was buffered. */
+struct out_ck {
+    int fd, err;
+    FILE *f;
+    struct out_ck *next;
+};
+static struct out_ck *outs; /* the open outputs (the main thread's) */
+
+static ssize_t out_write(void *c, const char *buf, size_t n)
+{
+    struct out_ck *o = c;
+    size_t done = 0;
+    while (done < n) {
+        ssize_t w = write(o->fd, buf + done, n - done);
+        if (w < 0 && errno == EINTR)
+            continue;
+        if (w <= 0) {
+            if (!o->err)
+                o->err = w < 0 ? errno : ENOSPC;
+            return done ? (ssize_t)done : -1;
+        }
+        done += (size_t)w;
+    }
+    return (ssize_t)done;
+}
+
+static int out_close(void *c)
+{
+    struct out_ck *o = c;
+    if (fsync(o->fd) < 0 && !o->err && errno != EINVAL)
+        o->err = errno;
+    if (close(o->fd) < 0 && !o->err)
+        o->err = errno;
+    return o->err ? -1 : 0;
+}
+
 FILE *cli_out_open(const char *path, char **tmp)
 {
     *tmp = NULL;
-    FILE *f = asprintf(tmp, "%s.tmp-%d", path, (int)getpid()) < 0 ? NULL : fopen(*tmp, "w");
+    struct out_ck *o = calloc(1, sizeof *o);
+    if (!o || asprintf(tmp, "%s.tmp-%d", path, (int)getpid()) < 0) {
+        free(o);
+        *tmp = NULL;
+        cli_error("%s: out of memory", path);
+        return NULL;
+    }
+    o->fd = open(*tmp, O_WRONLY | O_CREAT | O_EXCL | O_CLOEXEC, 0666);
+    cookie_io_functions_t io = {.write = out_write, .close = out_close};
+    FILE *f = o->fd < 0 ? NULL : fopencookie(o, "w", io);
     if (!f) {
         cli_error("%s: cannot write: %s", path, strerror(errno));
+        if (o->fd >= 0) {
+            close(o->fd);
+            unlink(*tmp);
+        }
+        free(o);
         free(*tmp);
         *tmp = NULL;
+        return NULL;
     }
+    o->f = f;
+    o->next = outs;
+    outs = o;
     return f;
 }
 
 int cli_out_commit(FILE *f, char *tmp, const char *path, int ok)
 {
+    struct out_ck **pp = &outs, *o = NULL;
+    for (; *pp; pp = &(*pp)->next)
+        if ((*pp)->f == f) {
+            o = *pp;
+            *pp = o->next;
+            break;
+        }
     int bad = ferror(f) != 0;
+    errno = 0;
     int closed = fclose(f) == 0;
+    int err = o && o->err ? o->err : errno ? errno : EIO;
+    free(o);
     int rc = 0;
-    if (!ok || bad || !closed || rename(tmp, path) < 0) {
+    if (ok && !bad && closed && rename(tmp, path) < 0)
+        err = errno, closed = 0;
+    if (!ok || bad || !closed) {
         if (ok)
-            cli_error("%s: cannot write: %s", path, strerror(errno ? errno : EIO));
+            cli_error("%s: cannot write: %s", path, strerror(err));
         unlink(tmp);
         rc = -1;
     }

@@ -133,6 +133,8 @@ int cmd_accuracy(int argc, char **argv)
             break;
         case O_PLOT:
             plot = optarg;
+            if (cli_path_arg("--plot", optarg) < 0)
+                return 2;
             break;
         case O_RUNS:
             if (parse_u32(optarg, 1, 1000, &runs) < 0)
@@ -243,9 +245,11 @@ int cmd_accuracy(int argc, char **argv)
                 res[i].pareto = 0;
     }
     if (json) {
-        printf("{\"store\": \"%s\", \"step\": %u, \"size\": [%u, %u], \"runs\": %u, "
+        printf("{\"store\": ");
+        cli_json_str(stdout, argv[optind]);
+        printf(", \"step\": %u, \"size\": [%u, %u], \"runs\": %u, "
                "\"reference_step\": %g, \"threads\": %u, \"results\": [",
-               argv[optind], step, sc.cam.width, sc.cam.height, runs,
+               step, sc.cam.width, sc.cam.height, runs,
                steps[nsteps - 1] * smin / 4, sc.threads);
         for (size_t i = 0; i < n; i++)
             printf("%s\n  {\"step_voxels\": %g, \"ert\": %g, \"preintegrate\": %s, \"bits\": %d, "

@@ -47,6 +47,8 @@ int cmd_export(int argc, char **argv)
             break;
         case 'o':
             out = optarg;
+            if (cli_path_arg("-o", optarg) < 0)
+                return 2;
             break;
         case 'b':
             box_arg = optarg;

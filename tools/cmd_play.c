@@ -77,6 +77,7 @@ static const char usage_text2[] =
 struct play {
     const char *outdir;
     FILE *y4m;
+    const char *y4m_path; /* for messages */
     uint8_t *yuv;
     int y4m_head;
     uint32_t W, H;
@@ -110,7 +111,7 @@ static int write_y4m(struct play *pl, const uint8_t *rgb, char *msg, size_t msgl
     }
     if (fputs("FRAME\n", pl->y4m) < 0 || fwrite(pl->yuv, 1, 3 * n, pl->y4m) != 3 * n ||
         fflush(pl->y4m) != 0) {
-        snprintf(msg, msglen, "y4m: cannot write: %s", strerror(errno));
+        snprintf(msg, msglen, "%s: cannot write: %s", pl->y4m_path, strerror(errno));
         return -EIO;
     }
     return 0;
@@ -360,7 +361,8 @@ static int write_report(const char *path, const char *store, const struct trex_p
         json_stage(f, r, s);
         fprintf(f, s + 1 < TREX_STAGES ? ",\n" : "\n");
     }
-    fprintf(f, "  },\n  \"bottleneck\": \"%s\",\n  \"verdict\": ", trex_stage_name(r->bottleneck));
+    fprintf(f, "  },\n  \"bottleneck\": \"%s\",\n  \"paced\": %s,\n  \"verdict\": ",
+            trex_stage_name(r->bottleneck), r->paced ? "true" : "false");
     cli_json_str(f, r->verdict);
     fprintf(f, ",\n  \"notes\": ");
     cli_json_str(f, r->notes);
@@ -406,9 +408,11 @@ static int write_trace(const char *path, const struct trex_pipe_report *r)
     if (!f)
         return -1;
     int rc = trex_pipe_write_trace(r, f);
-    if (rc < 0)
+    if (rc < 0 && rc != -EIO) { /* a write error: the commit says which */
         cli_error("%s: cannot write the trace: %s", path, strerror(-rc));
-    return cli_out_commit(f, tmp, path, rc == 0);
+        return cli_out_commit(f, tmp, path, 0);
+    }
+    return cli_out_commit(f, tmp, path, 1);
 }
 
 static void print_table(FILE *f, const struct trex_pipe_report *r)
@@ -474,7 +478,7 @@ int cmd_play(int argc, char **argv)
     struct trex_pipe_opts po = {0};
     const char *steps_arg = NULL, *path_arg = NULL, *outdir = NULL, *y4m = NULL, *report = NULL,
                *trace = NULL;
-    uint32_t loop = 1, ring = 2, inflight = 3;
+    uint32_t loop = 1, ring = 0 /* the pipeline's default, 2 */, inflight = 3;
     double orbit = 0, istep = 0;
     const char *acc_path = NULL;
     struct cli_acc_row *acc = NULL;
@@ -537,15 +541,23 @@ int cmd_play(int argc, char **argv)
             break;
         case 'o':
             outdir = optarg;
+            if (cli_path_arg("-o", optarg) < 0)
+                return 2;
             break;
         case O_Y4M:
             y4m = optarg;
+            if (cli_path_arg("--y4m", optarg) < 0)
+                return 2;
             break;
         case O_REPORT:
             report = optarg;
+            if (cli_path_arg("--report", optarg) < 0)
+                return 2;
             break;
         case O_TRACE:
             trace = optarg;
+            if (cli_path_arg("--trace", optarg) < 0)
+                return 2;
             break;
         case 'q':
             quiet = 1;
@@ -608,6 +620,7 @@ int cmd_play(int argc, char **argv)
     struct trex_pipe_report rep = {0};
     FILE *y4m_f = NULL;
     char *y4m_tmp = NULL;
+    int made_dir = 0;
     int scene_ok = 0;
     uint32_t *seq = NULL;
     uint64_t nsteps = 0;
@@ -706,9 +719,13 @@ int cmd_play(int argc, char **argv)
         frames = g;
         n = m2;
     }
-    if (outdir && mkdir(outdir, 0777) < 0 && errno != EEXIST) {
-        cli_error("%s: cannot create: %s", outdir, strerror(errno));
-        goto out;
+    if (outdir) {
+        if (mkdir(outdir, 0777) == 0) {
+            made_dir = 1; /* a failed run removes it again if it stays empty */
+        } else if (errno != EEXIST) {
+            cli_error("%s: cannot create: %s", outdir, strerror(errno));
+            goto out;
+        }
     }
     if (y4m) {
         if (!strcmp(y4m, "-"))
@@ -723,6 +740,7 @@ int cmd_play(int argc, char **argv)
     }
     pl.outdir = outdir;
     pl.y4m = y4m_f;
+    pl.y4m_path = y4m && strcmp(y4m, "-") ? y4m : "standard output";
     pl.W = sc.cam.width;
     pl.H = sc.cam.height;
     pl.fps = po.fps;
@@ -804,6 +822,8 @@ int cmd_play(int argc, char **argv)
 out:
     if (y4m_tmp)
         cli_out_commit(y4m_f, y4m_tmp, y4m, 0); /* an error before playback: removed */
+    if (made_dir && rc != 0)
+        rmdir(outdir); /* only if no frame was written into it */
     trex_pipe_report_free(&rep);
     free(pl.yuv);
     free(pl.sample);

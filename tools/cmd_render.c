@@ -58,6 +58,8 @@ int cmd_render(int argc, char **argv)
             break;
         case 'o':
             out = optarg;
+            if (cli_path_arg("-o", optarg) < 0)
+                return 2;
             break;
         case O_PNG16:
             png16 = 1;

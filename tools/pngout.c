@@ -7,10 +7,30 @@
 #include <string.h>
 #include <unistd.h>
 
+/* libpng writes through this, so that a failed write keeps its errno
+ * (libpng itself only says "Write Error"). */
 struct wctx {
     FILE *f;
-    int failed;
+    int err;
 };
+
+static void on_write(png_structp p, png_bytep data, size_t n)
+{
+    struct wctx *w = png_get_io_ptr(p);
+    if (fwrite(data, 1, n, w->f) != n) {
+        w->err = errno ? errno : EIO;
+        png_error(p, "write failed");
+    }
+}
+
+static void on_flush(png_structp p)
+{
+    struct wctx *w = png_get_io_ptr(p);
+    if (fflush(w->f) != 0) {
+        w->err = errno ? errno : EIO;
+        png_error(p, "write failed");
+    }
+}
 
 static void on_error(png_structp p, png_const_charp what)
 {
@@ -43,15 +63,16 @@ int png_write_rgb(const char *path, uint32_t width, uint32_t height, int depth16
     png_infop info = png ? png_create_info_struct(png) : NULL;
     uint16_t *row16 = NULL;
     int rc = 0;
+    struct wctx wc = {f, 0};
     if (!png || !info) {
         rc = -ENOMEM;
         goto out;
     }
     if (setjmp(png_jmpbuf(png))) {
-        rc = -EIO;
+        rc = wc.err ? -wc.err : -EIO;
         goto out;
     }
-    png_init_io(png, f);
+    png_set_write_fn(png, &wc, on_write, on_flush);
     png_set_IHDR(png, info, width, height, depth16 ? 16 : 8, PNG_COLOR_TYPE_RGB,
                  PNG_INTERLACE_NONE, PNG_COMPRESSION_TYPE_DEFAULT, PNG_FILTER_TYPE_DEFAULT);
     png_write_info(png, info);
@@ -72,17 +93,16 @@ int png_write_rgb(const char *path, uint32_t width, uint32_t height, int depth16
 out:
     png_destroy_write_struct(png ? &png : NULL, info ? &info : NULL);
     free(row16);
-    if (fflush(f) != 0 || ferror(f))
-        rc = rc ? rc : -EIO;
+    if ((fflush(f) != 0 || ferror(f)) && rc == 0)
+        rc = errno ? -errno : -EIO;
     if (rc == 0 && fsync(fileno(f)) < 0)
         rc = -errno;
     if (fclose(f) != 0 && rc == 0)
-        rc = -EIO;
+        rc = errno ? -errno : -EIO;
     if (rc == 0 && rename(tmp, path) < 0)
         rc = -errno;
     if (rc < 0) {
-        snprintf(msg, msglen, "%s: cannot write PNG: %s", path,
-                 rc == -EIO ? "write failed" : strerror(-rc));
+        snprintf(msg, msglen, "%s: cannot write PNG: %s", path, strerror(-rc));
         unlink(tmp);
     }
     free(tmp);

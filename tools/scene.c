@@ -45,8 +45,8 @@ int scene_opts_parse(struct scene_opts *o, int c, const char *arg)
         return 1;
     }
     case SO_FOV:
-        if (parse_double(arg, &o->fov) < 0 || !(o->fov > 0 && o->fov < 180)) {
-            cli_error("--fov: expected degrees in (0, 180), got '%s'", arg);
+        if (parse_double(arg, &o->fov) < 0 || !(o->fov >= 1e-4 && o->fov < 180)) {
+            cli_error("--fov: expected degrees in [0.0001, 180), got '%s'", arg);
             return -1;
         }
         return 1;

@@ -26,7 +26,7 @@ int write_opts_parse(struct write_opts *w, int c, const char *arg)
     switch (c) {
     case OPT_OUT:
         w->out = arg;
-        return 1;
+        return cli_path_arg("-o", arg) < 0 ? -1 : 1;
     case OPT_BRICK:
         if (parse_u32(arg, 1, 4096, &v) < 0) {
             cli_error("--brick: expected an edge of 1..4096 voxels, got '%s'", arg);
