@@ -459,8 +459,11 @@ int trex_writer_create(const char *dir, const struct trex_store_params *p,
         int flags = O_WRONLY | O_CREAT | O_EXCL | O_CLOEXEC;
         int fd = open(w->path[b], flags | (w->direct ? O_DIRECT : 0), 0666);
         if (fd < 0 && errno == EINVAL && w->direct) {
-            /* This file system refuses O_DIRECT: buffered for all. */
+            /* This file system refuses O_DIRECT: buffered for all.  Some
+             * kernels (tmpfs on 6.1) create the file before they refuse
+             * the flag; it is ours, in our own temporary directory. */
             w->direct = 0;
+            unlink(w->path[b]);
             fd = open(w->path[b], flags, 0666);
         }
         if (fd < 0) {

@@ -548,7 +548,10 @@ __attribute__((target("avx2"))) static uint64_t march8(const struct ray *r,
             ff[a] = _mm256_set_m128(fhi, flo);
         }
         if (r->empty) {
-            __m256i ci = cells_of(r, ii[0], ii[1], ii[2]);
+            /* inactive lanes point at cell 0: a gather must not need its
+             * mask to stay inside memory (qemu's TCG, for one, reads
+             * masked-off lanes) */
+            __m256i ci = _mm256_and_si256(cells_of(r, ii[0], ii[1], ii[2]), act);
             __m256i e = _mm256_and_si256(
                 _mm256_mask_i32gather_epi32(_mm256_setzero_si256(), (const int *)r->empty, ci, act,
                                             1),
@@ -558,9 +561,11 @@ __attribute__((target("avx2"))) static uint64_t march8(const struct ray *r,
                 continue;
         }
         ns += (uint64_t)__builtin_popcount((unsigned)_mm256_movemask_ps(_mm256_castsi256_ps(act)));
-        __m256i off = _mm256_add_epi32(
-            _mm256_add_epi32(_mm256_mullo_epi32(ii[0], osx), _mm256_mullo_epi32(ii[1], osy)),
-            _mm256_mullo_epi32(ii[2], osz));
+        __m256i off = _mm256_and_si256(
+            _mm256_add_epi32(
+                _mm256_add_epi32(_mm256_mullo_epi32(ii[0], osx), _mm256_mullo_epi32(ii[1], osy)),
+                _mm256_mullo_epi32(ii[2], osz)),
+            act); /* inactive lanes at voxel 0, as above */
         const __m256i z = _mm256_setzero_si256();
         /* one 32-bit gather holds a voxel and its x neighbour (sx is the
          * voxel size): four gathers for the eight corners */
@@ -584,7 +589,7 @@ __attribute__((target("avx2"))) static uint64_t march8(const struct ray *r,
         q = _mm256_min_ps(q, qtop);
         __m256i qi = _mm256_min_epi32(_mm256_cvttps_epi32(q), nmax);
         __m256 fq = _mm256_sub_ps(q, _mm256_cvtepi32_ps(qi));
-        __m256i ti = _mm256_slli_epi32(qi, 2);
+        __m256i ti = _mm256_and_si256(_mm256_slli_epi32(qi, 2), act);
         __m256 actf = _mm256_castsi256_ps(act);
         __m256 e[4];
         for (int ch = 0; ch < 4; ch++) {
@@ -717,9 +722,11 @@ __attribute__((target("avx512f"))) static uint64_t march16(const struct ray *r,
         }
         kv = _mm512_add_epi32(kv, step);
         ns += (uint64_t)__builtin_popcount((unsigned)act);
-        __m512i off = _mm512_add_epi32(_mm512_add_epi32(_mm512_mullo_epi32(ii[0], osx),
-                                                        _mm512_mullo_epi32(ii[1], osy)),
-                                       _mm512_mullo_epi32(ii[2], osz));
+        /* inactive lanes at voxel 0 (see march8) */
+        __m512i off = _mm512_maskz_mov_epi32(
+            act, _mm512_add_epi32(_mm512_add_epi32(_mm512_mullo_epi32(ii[0], osx),
+                                                   _mm512_mullo_epi32(ii[1], osy)),
+                                  _mm512_mullo_epi32(ii[2], osz)));
 #define W(O) _mm512_mask_i32gather_epi32(zi, act, _mm512_add_epi32(off, _mm512_set1_epi32(O)), data, 1)
 #define LO(w) _mm512_cvtepi32_ps(_mm512_and_si512((w), vmask))
 #define HI(w) _mm512_cvtepi32_ps(_mm512_and_si512(_mm512_srli_epi32((w), 8 * sx), vmask))
@@ -740,7 +747,7 @@ __attribute__((target("avx512f"))) static uint64_t march16(const struct ray *r,
         q = _mm512_min_ps(q, qtop);
         __m512i qi = _mm512_min_epi32(_mm512_cvttps_epi32(q), nmax);
         __m512 fq = _mm512_sub_ps(q, _mm512_cvtepi32_ps(qi));
-        __m512i ti = _mm512_slli_epi32(qi, 2);
+        __m512i ti = _mm512_maskz_slli_epi32(act, qi, 2); /* inactive lanes: entry 0 */
         __m512 e[4];
         for (int ch = 0; ch < 4; ch++) {
             __m512 t0 = _mm512_mask_i32gather_ps(zf, act, ti, r->tab + ch, 4);

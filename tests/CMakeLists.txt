@@ -33,6 +33,13 @@ add_test(NAME test_bench_tools COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/test_bench
   $<TARGET_FILE:trex> $<TARGET_FILE:ioprobe>)
 set_tests_properties(test_bench_tools PROPERTIES LABELS io TIMEOUT 120 SKIP_RETURN_CODE 77)
 
+# Debian 12's own kernel (6.1) in a qemu guest: tmpfs without O_DIRECT, the
+# io_uring of 6.1, two NUMA nodes (tests/kernel/guest.sh; skipped, 77,
+# without qemu, the kernel image or a static busybox)
+add_test(NAME test_kernel COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/kernel/guest.sh
+  $<TARGET_FILE:trex>)
+set_tests_properties(test_kernel PROPERTIES LABELS kernel TIMEOUT 900 SKIP_RETURN_CODE 77)
+
 # Fuzz targets (libFuzzer; the libraries they reach are instrumented, see
 # the top CMakeLists.txt).  Each starts from its committed seed corpus in
 # tests/corpus/NAME/ and writes what it finds to the build directory, never
