@@ -1039,6 +1039,17 @@ static int setup(struct pipe *p, char *msg, size_t msglen)
         p->pos[p->npos - 1].nframes++;
         p->frame_pos[i] = p->npos - 1;
     }
+    /* A ring of more steps than the series has positions holds memory for
+     * nothing (64 steps of an 8-step store: 1.15 GB): capped, and said. */
+    if (p->npos && p->K + 1 > p->npos) {
+        unsigned k = p->npos > 1 ? (unsigned)p->npos - 1 : 1;
+        if (k < p->K && o->reader.ring_steps) /* asked for, not the default */
+            snprintf(p->ring_note, sizeof p->ring_note,
+                     "--ring %u capped at %u: playback has only %llu time step position%s",
+                     p->K, k, (unsigned long long)p->npos, p->npos == 1 ? "" : "s");
+        p->K = k;
+        p->nlive_max = p->K + 1;
+    }
     /* frame slots and live positions */
     p->slots = calloc(p->F, sizeof *p->slots);
     p->lives = calloc(p->nlive_max, sizeof *p->lives);
@@ -1166,17 +1177,6 @@ int trex_pipe_run(struct trex_store *s, const struct trex_pipe_frame *frames, si
     }
     if ((rc = setup(p, msg, msglen)) < 0)
         goto out;
-    /* A ring of more steps than the series has positions holds memory for
-     * nothing (64 steps of an 8-step store: 1.15 GB): capped, and said. */
-    if (p->npos && p->K + 1 > p->npos) {
-        unsigned k = p->npos > 1 ? (unsigned)p->npos - 1 : 1;
-        if (k < p->K && o->reader.ring_steps) /* asked for, not the default */
-            snprintf(p->ring_note, sizeof p->ring_note,
-                     "--ring %u capped at %u: playback has only %llu time step position%s",
-                     p->K, k, (unsigned long long)p->npos, p->npos == 1 ? "" : "s");
-        p->K = k;
-        p->nlive_max = p->K + 1;
-    }
     tw = calloc(nthreads, sizeof *tw);
     wk = calloc(nthreads, sizeof *wk);
     tid = calloc(nthreads, sizeof *tid);

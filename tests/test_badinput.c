@@ -866,28 +866,26 @@ static void test_full(void)
         unlink(ins[i]);
     }
 
-    /* play's outputs on a full disk: each names its file and says why */
+    /* play's outputs on a full disk (filled first, so that the first write
+     * fails, however small): each names its file and says why */
     char *ps = P("fullplay");
-    REQUIRE(run(F("gen rt -o '%s' --dims 64 --steps 4 --brick 16", ps)) == 0, "gen: %s",
+    REQUIRE(run(F("gen shell -o '%s' --dims 24 --steps 2 --brick 8", ps)) == 0, "gen: %s",
             t_last_err);
-    EXPECT_FAIL_NAMES("full disk (play PNG frames)",
-                      run(F("play '%s' --size 1024x1024 --steps 3 --loop 30 -q -o '%s/frames' --shade", ps,
-                            F)),
-                      F("%s/frames/frame_", F), "No space left on device");
-    t_rm_rf(F("%s/frames", F));
-    EXPECT_FAIL_NAMES("full disk (play y4m)",
-                      run(F("play '%s' --size 512x512 -q --y4m '%s/v.y4m'", ps, F)),
-                      F("%s/v.y4m", F), "No space left on device");
-    EXPECT_FAIL_NAMES("full disk (play trace)",
-                      run(F("play '%s' --size 8x8 --loop 1500 -q --trace '%s/t.json'", ps, F)),
-                      F("%s/t.json", F), "No space left on device");
-    EXPECT_FAIL_NAMES("full disk (play report)",
-                      t_run("dd if=/dev/zero of='%s/fill' bs=64k 2>/dev/null; %s'%s' play '%s' "
-                            "--size 8x8 -q --report '%s/r.json'",
-                            F, tmo, trex, ps, F),
-                      F("%s/r.json", F), "No space left on device");
-    unlink(F("%s/fill", F));
-    CHECK(fs_untouched(F), "full disk (play): the tmpfs is not empty afterwards");
+    static const char *outs[][2] = {
+        {"play PNG frames", "-o '%s/frames'"}, {"play y4m", "--y4m '%s/v.y4m'"},
+        {"play trace", "--trace '%s/t.json'"}, {"play report", "--report '%s/r.json'"}};
+    static const char *named[] = {"frames/frame_000000.png", "v.y4m", "t.json", "r.json"};
+    for (int i = 0; i < 4; i++) {
+        char *label = F("full disk (%s)", outs[i][0]), *opt = F(outs[i][1], F);
+        EXPECT_FAIL_NAMES(label,
+                          t_run("dd if=/dev/zero of='%s/fill' bs=64k 2>/dev/null; %s'%s' play "
+                                "'%s' --size 16x16 -q %s",
+                                F, tmo, trex, ps, opt),
+                          F("%s/%s", F, named[i]), "No space left on device");
+        unlink(F("%s/fill", F));
+        t_rm_rf(F("%s/frames", F));
+        CHECK(fs_untouched(F), "%s: the tmpfs is not empty afterwards", label);
+    }
     t_rm_rf(ps);
 }
 

@@ -38,7 +38,7 @@ static void sleep_s(double s)
 static char **split(const char *cmd)
 {
     static char *v[64];
-    char *s = t_fmt("%s %s", trex, cmd);
+    char *s = (char *)t_keep(t_fmt("%s %s", trex, cmd));
     int n = 0;
     for (char *tok = strtok(s, " "); tok && n < 63; tok = strtok(NULL, " "))
         v[n++] = tok;
@@ -202,7 +202,10 @@ int main(int argc, char **argv)
     REQUIRE(!strchr(T, ' '), "spaces in %s", T);
     /* the store the readers use; its own write is the gen case */
     const char *st = t_tmp("%s/s", T);
-    REQUIRE(t_run("%s gen box -o %s --dims 256 --steps 64 --bits 16", trex, st) == 0, "gen: %s",
+    /* sizes: long enough to interrupt, smaller under the sanitizers' slowdown */
+    const int n = SLOW > 1 ? 128 : 256, nsteps = SLOW > 1 ? 16 : 64;
+    REQUIRE(t_run("%s gen box -o %s --dims %d --steps %d --bits 16", trex, st, n, nsteps) == 0,
+            "gen: %s",
             t_last_err);
     /* gen wrote with O_DIRECT: read it once so that timed runs are warm */
     REQUIRE(t_run("cat %s/s0/* >/dev/null", st) == 0, "cat");
@@ -210,13 +213,13 @@ int main(int argc, char **argv)
     const char *raw = t_tmp("%s/in.raw", T);
     REQUIRE(t_run("truncate -s %d %s && printf 'ramp' | dd of=%s bs=1 seek=1000 conv=notrunc "
                   "2>/dev/null",
-                  256 * 256 * 256 * 4, raw, raw) == 0,
+                  n * n * n * 4, raw, raw) == 0,
             "raw input");
     char *many = t_fmt("%s %s %s %s %s %s %s %s", raw, raw, raw, raw, raw, raw, raw, raw);
 
-    stop_case("gen", t_tmp("gen box -o %s/g --dims 256 --steps 24 --bits 16", T), "g",
+    stop_case("gen", t_tmp("gen box -o %s/g --dims %d --steps %d --bits 16", T, n, nsteps / 2), "g",
               t_tmp("rm -rf %s/g", T), SIGINT);
-    stop_case("convert", t_tmp("convert %s --dims 256,256,256 --type f32 -o %s/c", many, T),
+    stop_case("convert", t_tmp("convert %s --dims %d,%d,%d --type f32 -o %s/c", many, n, n, n, T),
               "c", t_tmp("rm -rf %s/c", T), SIGTERM);
     stop_case("verify", t_tmp("verify %s --threads 1", st), NULL, NULL, SIGINT);
     stop_case("export", t_tmp("export %s -t 2 --type f32 -o %s/x.raw", st, T), "x.raw",

@@ -1,0 +1,58 @@
+#!/usr/bin/env bash
+# bench_ab.sh: two trex binaries side by side on one store, interleaved
+# round by round: read bandwidth (trex iobench, O_DIRECT, page cache
+# dropped) and render time (trex render --repeat, median per frame).
+# Prints each binary's medians over the rounds and the ratio B / A, for
+# checking that a change did not make the reader or the ray caster slower.
+#
+#   bench/bench_ab.sh --a OLD/trex --b build/trex [--rounds 7] [--dims 384]
+#                     [--steps 8] [--size 768x768] [--dir DIR] [--keep]
+set -euo pipefail
+REPO=$(cd "$(dirname "$0")/.." && pwd)
+# shellcheck source=common.sh
+. "$REPO/bench/common.sh"
+A="" B="$REPO/build/trex" ROUNDS=7 DIMS=384 STEPS=8 SIZE=768x768 KEEP=0 PARENT=""
+while [ $# -gt 0 ]; do
+    case $1 in
+    --a) A=$2; shift 2 ;;
+    --b) B=$2; shift 2 ;;
+    --rounds) ROUNDS=$2; shift 2 ;;
+    --dims) DIMS=$2; shift 2 ;;
+    --steps) STEPS=$2; shift 2 ;;
+    --size) SIZE=$2; shift 2 ;;
+    --dir) PARENT=$2; shift 2 ;;
+    --keep) KEEP=1; shift ;;
+    -h | --help) sed -n '2,9p' "$0"; exit 0 ;;
+    *) echo "bench_ab: unknown option $1" >&2; exit 2 ;;
+    esac
+done
+[ -x "$A" ] && [ -x "$B" ] || { echo "bench_ab: --a and --b must be trex binaries" >&2; exit 2; }
+isint "$ROUNDS" && isint "$DIMS" && isint "$STEPS" || { echo "bench_ab: bad number" >&2; exit 2; }
+bench_workdir trex-ab
+bench_machine
+bench_disk "$W"
+echo "binaries    A = $A"
+echo "            B = $B"
+"$B" gen rt -o "$W/s" --dims "$DIMS" --steps "$STEPS" --bits 8 > /dev/null
+echo "store       rt ${DIMS}^3 x $STEPS steps, 8 bits ($(du -sh "$W/s" | cut -f1)); render $SIZE (the SIMD ray caster), step 1; $ROUNDS rounds, A and B alternating"
+read_mbps() { "$1" iobench "$W/s" --runs 1 --json | sed -n 's/.*"mbps_median": \([0-9.]*\).*/\1/p' | head -n 1; }
+render_ms() { "$1" render "$W/s" -t 3 --size "$SIZE" --step 1 --repeat 5 -o "$W/x.png" |
+    sed -n 's/^repeat 5: median \([0-9.]*\) ms.*/\1/p'; }
+: > "$W/ra"; : > "$W/rb"; : > "$W/ma"; : > "$W/mb"
+for ((i = 0; i < ROUNDS; i++)); do
+    if ((i % 2)); then first=B; else first=A; fi # alternate who goes first
+    for who in $first $([ $first = A ] && echo B || echo A); do
+        bin=$A; [ $who = B ] && bin=$B
+        low=$(echo $who | tr AB ab)
+        read_mbps "$bin" >> "$W/r$low"
+        render_ms "$bin" >> "$W/m$low"
+    done
+done
+ra=$(median < "$W/ra") rb=$(median < "$W/rb") ma=$(median < "$W/ma") mb=$(median < "$W/mb")
+printf '%-26s %12s %12s %10s\n' "" "A" "B" "B / A"
+printf '%-26s %12s %12s %10s\n' "read MB/s (median)" "$ra" "$rb" "$(calc %.3f "$rb / $ra")"
+printf '%-26s %12s %12s %10s\n' "render ms/frame (median)" "$ma" "$mb" "$(calc %.3f "$mb / $ma")"
+echo "read  A: $(tr '\n' ' ' < "$W/ra")"
+echo "read  B: $(tr '\n' ' ' < "$W/rb")"
+echo "render A: $(tr '\n' ' ' < "$W/ma")"
+echo "render B: $(tr '\n' ' ' < "$W/mb")"
