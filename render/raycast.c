@@ -303,10 +303,9 @@ struct ray {
     size_t sx, sy, sz;
     double base[3], ov[3], sv[3];
     double smax[3];        /* largest stored coordinate a cell may start at */
-    const float *tab;
-    int nmax;
-    float qtop;            /* the last code of the table: codes above it (a
-                              store's payload may hold any 16-bit word)
+    const float *tab;      /* n + 1 entries, the last a copy (trex_tf_table) */
+    float qtop;            /* n - 1, the last code of the table: samples above
+                              it (a store's payload may hold any 16-bit word)
                               saturate to it, as everywhere in trex */
     float ert;
     const struct trex_preint *pre;
@@ -375,10 +374,8 @@ static inline int64_t skip_empty(const struct ray *r, const double s[3], int64_t
 
 static inline void classify(const struct ray *r, float q, float e[4])
 {
-    q = q < r->qtop ? q : r->qtop;
-    int qi = (int)q;
-    if (qi > r->nmax)
-        qi = r->nmax;
+    q = q < r->qtop ? q : r->qtop; /* q >= 0: an interpolation of codes */
+    int qi = (int)q;               /* <= n - 1; entry qi + 1 exists */
     float fq = q - (float)qi;
     const float *t = r->tab + 4 * qi;
     for (int c = 0; c < 4; c++)
@@ -512,7 +509,6 @@ __attribute__((target("avx2"))) static uint64_t march8(const struct ray *r,
                   k1 = _mm256_loadu_si256((const __m256i *)pk->k1);
     const __m256 ert = _mm256_loadu_ps(pk->ert), one = _mm256_set1_ps(1), zf = _mm256_setzero_ps();
     const __m256i vmask = _mm256_set1_epi32(vbytes == 1 ? 0xff : 0xffff);
-    const __m256i nmax = _mm256_set1_epi32(r->nmax);
     const __m256 qtop = _mm256_set1_ps(r->qtop);
     const __m256i osx = _mm256_set1_epi32((int)r->sx), osy = _mm256_set1_epi32((int)r->sy),
                   osz = _mm256_set1_epi32((int)r->sz);
@@ -586,8 +582,8 @@ __attribute__((target("avx2"))) static uint64_t march8(const struct ray *r,
         __m256 b0 = _mm256_add_ps(a00, _mm256_mul_ps(fy, _mm256_sub_ps(a10, a00)));
         __m256 b1 = _mm256_add_ps(a01, _mm256_mul_ps(fy, _mm256_sub_ps(a11, a01)));
         __m256 q = _mm256_add_ps(b0, _mm256_mul_ps(fz, _mm256_sub_ps(b1, b0)));
-        q = _mm256_min_ps(q, qtop);
-        __m256i qi = _mm256_min_epi32(_mm256_cvttps_epi32(q), nmax);
+        q = _mm256_min_ps(q, qtop); /* see classify() */
+        __m256i qi = _mm256_cvttps_epi32(q);
         __m256 fq = _mm256_sub_ps(q, _mm256_cvtepi32_ps(qi));
         __m256i ti = _mm256_and_si256(_mm256_slli_epi32(qi, 2), act);
         __m256 actf = _mm256_castsi256_ps(act);
@@ -639,7 +635,7 @@ __attribute__((target("avx512f"))) static uint64_t march16(const struct ray *r,
     const __m512i k0 = _mm512_loadu_si512(pk->k0), k1 = _mm512_loadu_si512(pk->k1);
     const __m512 ert = _mm512_loadu_ps(pk->ert), one = _mm512_set1_ps(1), zf = _mm512_setzero_ps();
     const __m512i vmask = _mm512_set1_epi32(vbytes == 1 ? 0xff : 0xffff);
-    const __m512i nmax = _mm512_set1_epi32(r->nmax), zi = _mm512_setzero_si512();
+    const __m512i zi = _mm512_setzero_si512();
     const __m512 qtop = _mm512_set1_ps(r->qtop);
     const __m512i osx = _mm512_set1_epi32((int)r->sx), osy = _mm512_set1_epi32((int)r->sy),
                   osz = _mm512_set1_epi32((int)r->sz);
@@ -722,11 +718,11 @@ __attribute__((target("avx512f"))) static uint64_t march16(const struct ray *r,
         }
         kv = _mm512_add_epi32(kv, step);
         ns += (uint64_t)__builtin_popcount((unsigned)act);
-        /* inactive lanes at voxel 0 (see march8) */
-        __m512i off = _mm512_maskz_mov_epi32(
-            act, _mm512_add_epi32(_mm512_add_epi32(_mm512_mullo_epi32(ii[0], osx),
-                                                   _mm512_mullo_epi32(ii[1], osy)),
-                                  _mm512_mullo_epi32(ii[2], osz)));
+        /* inactive lanes at voxel 0 (see march8), for free: a masked add */
+        __m512i off = _mm512_maskz_add_epi32(act,
+                                             _mm512_add_epi32(_mm512_mullo_epi32(ii[0], osx),
+                                                              _mm512_mullo_epi32(ii[1], osy)),
+                                             _mm512_mullo_epi32(ii[2], osz));
 #define W(O) _mm512_mask_i32gather_epi32(zi, act, _mm512_add_epi32(off, _mm512_set1_epi32(O)), data, 1)
 #define LO(w) _mm512_cvtepi32_ps(_mm512_and_si512((w), vmask))
 #define HI(w) _mm512_cvtepi32_ps(_mm512_and_si512(_mm512_srli_epi32((w), 8 * sx), vmask))
@@ -744,8 +740,8 @@ __attribute__((target("avx512f"))) static uint64_t march16(const struct ray *r,
         __m512 b0 = _mm512_add_ps(a00, _mm512_mul_ps(fy, _mm512_sub_ps(a10, a00)));
         __m512 b1 = _mm512_add_ps(a01, _mm512_mul_ps(fy, _mm512_sub_ps(a11, a01)));
         __m512 q = _mm512_add_ps(b0, _mm512_mul_ps(fz, _mm512_sub_ps(b1, b0)));
-        q = _mm512_min_ps(q, qtop);
-        __m512i qi = _mm512_min_epi32(_mm512_cvttps_epi32(q), nmax);
+        q = _mm512_min_ps(q, qtop); /* see classify() */
+        __m512i qi = _mm512_cvttps_epi32(q);
         __m512 fq = _mm512_sub_ps(q, _mm512_cvtepi32_ps(qi));
         __m512i ti = _mm512_maskz_slli_epi32(act, qi, 2); /* inactive lanes: entry 0 */
         __m512 e[4];
@@ -805,8 +801,6 @@ uint64_t trex_render_brick(const struct trex_render_params *p, const struct trex
         r.smax[a] = b->sdims[a] - 1.000001;
         r.gscale[a] = (float)(1 / v->spacing[a]);
     }
-    /* the table holds n entries: interpolation reads entry qi + 1 */
-    r.nmax = (int)p->tf->n - 2 < 0 ? 0 : (int)p->tf->n - 2;
     r.qtop = p->tf->n ? (float)(p->tf->n - 1) : 0;
     static const march_fn fns[2][2][2] = {
         {{march_u8, march_u8_p}, {march_u8_s, march_u8_sp}},

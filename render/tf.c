@@ -348,7 +348,7 @@ int trex_tf_table_build(struct trex_tf_table *t, const struct trex_tf *tf, const
     memset(t, 0, sizeof *t);
     if (n == 0 || n > (1u << 16))
         return -EINVAL;
-    t->rgba = malloc(sizeof(float) * 4 * n);
+    t->rgba = malloc(sizeof(float) * 4 * (n + 1)); /* + a copy of the last entry */
     t->nonzero = malloc(sizeof(uint32_t) * (n + 1));
     if (!t->rgba || !t->nonzero) {
         trex_tf_table_free(t);
@@ -375,6 +375,9 @@ int trex_tf_table_build(struct trex_tf_table *t, const struct trex_tf *tf, const
             t->last = q;
         }
     }
+    /* Interpolation at the last code reads entry n with weight 0: a copy
+     * of entry n - 1, so the ray caster needs no clamp below the top. */
+    memcpy(&t->rgba[4 * n], &t->rgba[4 * (n - 1)], 4 * sizeof(float));
     return 0;
 }
 

@@ -59,7 +59,7 @@ void trex_tf_eval(const struct trex_tf *tf, double x, double rgba[4]);
  * 12-bit, 65536 for 16-bit). */
 struct trex_tf_table {
     uint32_t n;
-    float *rgba;        /* 4 * n */
+    float *rgba;        /* 4 * (n + 1): entry n repeats entry n - 1 */
     double ratio;
     /* For skipping: the least and greatest code with non-zero opacity
      * (first > last when the whole table is transparent). */

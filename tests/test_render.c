@@ -570,7 +570,7 @@ static void skipping(void)
     uint8_t *e = malloc(n);
     struct trex_tf_table tab = {0};
     tab.n = 256;
-    tab.rgba = calloc(4 * 256, sizeof(float));
+    tab.rgba = calloc(4 * 257, sizeof(float)); /* n + 1, as trex_tf_table_build makes it */
     tab.nonzero = calloc(257, sizeof(uint32_t));
     REQUIRE(mm && e && tab.rgba && tab.nonzero, "out of memory");
     for (int i = 0; i < 256; i++) {
