@@ -6,6 +6,7 @@
 #include <errno.h>
 #include <fcntl.h>
 #include <ftw.h>
+#include <signal.h>
 #include <stdarg.h>
 #include <stdint.h>
 #include <stdio.h>
@@ -285,6 +286,7 @@ static inline pid_t t_spawn(char *const argv[], const char *env, const char *err
     pid_t pid = fork();
     REQUIRE(pid >= 0, "fork: %s", strerror(errno));
     if (pid == 0) {
+        signal(SIGINT, SIG_DFL); /* a background parent may have it ignored */
         int fd = open(errpath, O_WRONLY | O_CREAT | O_TRUNC, 0644);
         int nul = open("/dev/null", O_WRONLY);
         if (fd >= 0)

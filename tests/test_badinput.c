@@ -891,23 +891,7 @@ static void test_full(void)
 
 /* ---- 7. signals -------------------------------------------------------- */
 
-static pid_t spawn(char *const argv[], const char *errpath)
-{
-    pid_t pid = fork();
-    REQUIRE(pid >= 0, "fork: %s", strerror(errno));
-    if (pid == 0) {
-        signal(SIGINT, SIG_DFL); /* a background parent may have it ignored */
-        int fd = open(errpath, O_WRONLY | O_CREAT | O_TRUNC, 0644);
-        int nul = open("/dev/null", O_WRONLY);
-        if (fd >= 0)
-            dup2(fd, 2);
-        if (nul >= 0)
-            dup2(nul, 1);
-        execv(argv[0], argv);
-        _exit(127);
-    }
-    return pid;
-}
+static pid_t spawn(char *const argv[], const char *errpath) { return t_spawn(argv, NULL, errpath); }
 
 /* Wait for pid up to `secs`; kill -9 and reap it if it is still there. */
 static int wait_for(pid_t pid, double secs, int *st)

@@ -114,6 +114,16 @@ static void stop_case(const char *label, const char *cmd, const char *out, const
     kill(pid, sig);
     rc = wait_exit(pid, 1.0 * SLOW, &took);
     char *msg = t_read_file(err, NULL);
+    if (rc == 0 && (!out || leftovers(out) == 1)) {
+        /* it finished its work before it looked at the flag: whole output,
+         * exit 0, which is allowed; nothing was tested */
+        fprintf(stderr, "note: %s finished before the signal took effect (%.2f s run)\n",
+                label, full);
+        free(msg);
+        if (cleanup)
+            t_run("%s", cleanup);
+        return;
+    }
     CHECK(rc == 128 + sig, "%s: exit %d after signal %d, want %d: %s", label, rc, sig, 128 + sig,
           msg ? msg : "");
     CHECK(took <= 1.0 * SLOW, "%s: took %.2f s to stop (a full run takes %.2f s)", label, took,

@@ -245,6 +245,10 @@ int cmd_export(int argc, char **argv)
         goto done;
     }
     fd = -1;
+    if (cli_interrupted) { /* the last moment to stop without an output */
+        cli_error("%s: interrupted; nothing written", out);
+        goto done;
+    }
     if (rename(tmp, out) < 0) {
         cli_error("%s: cannot rename into place: %s", out, strerror(errno));
         goto done;

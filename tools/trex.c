@@ -60,8 +60,9 @@ int main(int argc, char **argv)
      * descriptor or a broken pipe is an error of the command, not silence. */
     if (cli_stdout_close() < 0 && rc == 0)
         rc = 1;
-    /* Stopped by a signal (SIGINT, SIGTERM, SIGHUP): the shell's 128 + N,
-     * whatever the command had finished (it has removed its temporaries). */
+    /* Stopped by a signal (SIGINT, SIGTERM, SIGHUP): the shell's 128 + N
+     * (the command has removed its temporaries).  A command that finished
+     * its work before it saw the signal keeps its 0: its output is whole. */
     int sig = atomic_load(&cli_interrupted);
-    return sig > 0 ? 128 + sig : rc;
+    return sig > 0 && rc != 0 ? 128 + sig : rc;
 }
