@@ -33,6 +33,12 @@ add_test(NAME test_bench_tools COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/test_bench
   $<TARGET_FILE:trex> $<TARGET_FILE:ioprobe>)
 set_tests_properties(test_bench_tools PROPERTIES LABELS io TIMEOUT 120 SKIP_RETURN_CODE 77)
 
+# The golden frames: render and play outputs byte-identical to the sums
+# made before the renderer table (issue 11); gcc builds only
+add_test(NAME test_golden COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/golden/frames.sh
+  $<TARGET_FILE:trex> --check-compiler ${CMAKE_C_COMPILER_ID})
+set_tests_properties(test_golden PROPERTIES LABELS render TIMEOUT 120 SKIP_RETURN_CODE 77)
+
 # Debian 12's own kernel (6.1) in a qemu guest: tmpfs without O_DIRECT, the
 # io_uring of 6.1, two NUMA nodes (tests/kernel/guest.sh; skipped, 77,
 # without qemu, the kernel image or a static busybox)
