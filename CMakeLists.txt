@@ -75,11 +75,21 @@ target_link_libraries(trex_io PUBLIC PkgConfig::XXHASH PkgConfig::URING ${AIO_LI
   ZLIB::ZLIB Threads::Threads m)
 
 # ---- render and composite --------------------------------------------------
-add_library(trex_render STATIC render/tf.c render/camera.c render/raycast.c render/reference.c
-  render/preint.c)
+add_library(trex_render STATIC render/tf.c render/camera.c render/footprint.c render/cells.c
+  render/raycast.c render/march_scalar.c render/reference.c render/preint.c)
 target_include_directories(trex_render PUBLIC render)
 target_link_libraries(trex_render PUBLIC PkgConfig::CJSON m)
-set_source_files_properties(render/raycast.c PROPERTIES COMPILE_OPTIONS "-O3;-fno-trapping-math")
+# The ray caster's hot loops; the SIMD ones in files of their own, built
+# for their instruction set and called only where the CPU has it.
+set_source_files_properties(render/raycast.c render/march_scalar.c render/cells.c
+  PROPERTIES COMPILE_OPTIONS "-O3;-fno-trapping-math")
+if(CMAKE_SYSTEM_PROCESSOR MATCHES "x86_64|AMD64")
+  target_sources(trex_render PRIVATE render/march_avx2.c render/march_avx512.c)
+  set_source_files_properties(render/march_avx2.c PROPERTIES COMPILE_OPTIONS
+    "-O3;-fno-trapping-math;-mavx2")
+  set_source_files_properties(render/march_avx512.c PROPERTIES COMPILE_OPTIONS
+    "-O3;-fno-trapping-math;-mavx512f")
+endif()
 
 add_library(trex_composite STATIC composite/composite.c)
 target_include_directories(trex_composite PUBLIC composite)

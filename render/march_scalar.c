@@ -1,0 +1,150 @@
+/* The scalar ray loops: one ray at a time, every feature (shading,
+ * pre-integration, empty-space skipping, early termination); one
+ * instantiation per voxel type, shading and pre-integration. */
+#include "raycast_priv.h"
+
+#include <math.h>
+#include <string.h>
+
+/* If the sample at stored coordinate s lies in an empty macro-cell, the
+ * first k after it that leaves the cell; else k itself. */
+static inline int64_t skip_empty(const struct ray *r, const double s[3], int64_t k)
+{
+    uint32_t c[3];
+    for (int a = 0; a < 3; a++) {
+        double u = (s[a] - r->ghost) * (1.0 / TREX_CELL);
+        c[a] = u <= 0 ? 0 : (uint32_t)u;
+        if (c[a] >= r->ncell[a])
+            c[a] = r->ncell[a] - 1;
+    }
+    if (!r->empty[((size_t)c[2] * r->ncell[1] + c[1]) * r->ncell[0] + c[0]])
+        return k;
+    /* the ray parameter (in samples) where it leaves the cell */
+    double kexit = INFINITY;
+    for (int a = 0; a < 3; a++) {
+        if (r->sv[a] == 0)
+            continue;
+        double face = r->ghost + (double)(c[a] + (r->sv[a] > 0)) * TREX_CELL;
+        double dk = (face - s[a]) / r->sv[a];
+        kexit = dk < kexit ? dk : kexit;
+    }
+    /* samples up to kexit are in the cell (on its far face included) */
+    int64_t next = k + (int64_t)floor(kexit) + 1;
+    return next > k ? next : k + 1;
+}
+
+/* Trilinear interpolation at stored coordinate s; also the gradient of
+ * the trilinear field (per voxel) when g != NULL. */
+#define SAMPLE(T, R, S, Q, WANT_G, G)                                                               \
+    do {                                                                                    \
+        int ix_ = (int)(S)[0], iy_ = (int)(S)[1], iz_ = (int)(S)[2];                        \
+        float fx = (float)((S)[0] - ix_), fy = (float)((S)[1] - iy_),                       \
+              fz = (float)((S)[2] - iz_);                                                   \
+        const unsigned char *c0 = (R)->data + ix_ * (R)->sx + iy_ * (R)->sy + iz_ * (R)->sz; \
+        size_t sx_ = (R)->sx, sy_ = (R)->sy, sz_ = (R)->sz;                                 \
+        float v000 = *(const T *)c0, v100 = *(const T *)(c0 + sx_);                         \
+        float v010 = *(const T *)(c0 + sy_), v110 = *(const T *)(c0 + sx_ + sy_);           \
+        float v001 = *(const T *)(c0 + sz_), v101 = *(const T *)(c0 + sx_ + sz_);           \
+        float v011 = *(const T *)(c0 + sy_ + sz_), v111 = *(const T *)(c0 + sx_ + sy_ + sz_); \
+        float a00 = v000 + fx * (v100 - v000), a10 = v010 + fx * (v110 - v010);             \
+        float a01 = v001 + fx * (v101 - v001), a11 = v011 + fx * (v111 - v011);             \
+        float b0 = a00 + fy * (a10 - a00), b1 = a01 + fy * (a11 - a01);                     \
+        (Q) = b0 + fz * (b1 - b0);                                                          \
+        if (WANT_G) {                                                                       \
+            float *g_ = (G);                                                                \
+            float dx00 = v100 - v000, dx10 = v110 - v010, dx01 = v101 - v001,               \
+                  dx11 = v111 - v011;                                                       \
+            float dx0 = dx00 + fy * (dx10 - dx00), dx1 = dx01 + fy * (dx11 - dx01);         \
+            g_[0] = dx0 + fz * (dx1 - dx0);                                                 \
+            g_[1] = (a10 - a00) + fz * ((a11 - a01) - (a10 - a00));                         \
+            g_[2] = b1 - b0;                                                                \
+        }                                                                                   \
+    } while (0)
+
+static inline void classify(const struct ray *r, float q, float e[4])
+{
+    q = q < r->qtop ? q : r->qtop; /* q >= 0: an interpolation of codes */
+    int qi = (int)q;               /* <= n - 1; entry qi + 1 exists */
+    float fq = q - (float)qi;
+    const float *t = r->tab + 4 * qi;
+    for (int c = 0; c < 4; c++)
+        e[c] = t[c] + fq * (t[4 + c] - t[c]);
+}
+
+/* Blinn-Phong with the light at the eye: the half vector is the view
+ * direction, so diffuse and specular both use |n . d|. */
+static inline void shade(const struct ray *r, const float g[3], float e[4])
+{
+    float n[3] = {g[0] * r->gscale[0], g[1] * r->gscale[1], g[2] * r->gscale[2]};
+    float len2 = n[0] * n[0] + n[1] * n[1] + n[2] * n[2];
+    float ndl = len2 > 1e-12f
+                    ? fabsf(n[0] * r->dir[0] + n[1] * r->dir[1] + n[2] * r->dir[2]) / sqrtf(len2)
+                    : 1.0f; /* no gradient: lit as if facing the light */
+    float lit = r->ka + r->kd * ndl, spec = r->ks * powf(ndl, r->shin) * e[3];
+    for (int c = 0; c < 3; c++)
+        e[c] = e[c] * lit + spec;
+}
+
+/* One loop per (voxel type, shading, pre-integration): the options cost
+ * nothing when off. */
+#define DEFINE_MARCH(NAME, T, SHADE, PREINT)                                                \
+    static uint64_t NAME(const struct ray *r, int64_t k0, int64_t k1, float acc[4])         \
+    {                                                                                       \
+        float prev = 0;                                                                     \
+        uint64_t ns = 0;                                                                    \
+        if (PREINT) {                                                                       \
+            /* the value at the sample before k0, on this ray, clamped into the brick */    \
+            double s[3];                                                                    \
+            for (int i = 0; i < 3; i++) {                                                   \
+                s[i] = r->ov[i] + (double)(k0 - 1) * r->sv[i] - r->base[i];                 \
+                s[i] = s[i] < 0 ? 0 : s[i] > r->smax[i] ? r->smax[i] : s[i];                \
+            }                                                                               \
+            SAMPLE(T, r, s, prev, 0, (float *)NULL);                                           \
+        }                                                                                   \
+        for (int64_t k = k0; k <= k1; k++) {                                                \
+            double s[3];                                                                    \
+            for (int i = 0; i < 3; i++)                                                     \
+                s[i] = r->ov[i] + (double)k * r->sv[i] - r->base[i];                        \
+            if (!PREINT && r->empty) {                                                      \
+                int64_t kn = skip_empty(r, s, k);                                           \
+                if (kn != k) {                                                              \
+                    k = kn - 1; /* the samples skipped have no opacity */                   \
+                    continue;                                                               \
+                }                                                                           \
+            }                                                                               \
+            float q, g[3], e[4];                                                            \
+            ns++;                                                                           \
+            SAMPLE(T, r, s, q, SHADE, g);                                  \
+            if (PREINT) {                                                                   \
+                trex_preint_segment(r->pre, prev, q, e);                                    \
+                prev = q;                                                                   \
+            } else                                                                          \
+                classify(r, q, e);                                                          \
+            if (e[3] > 0) {                                                                 \
+                if (SHADE)                                                                  \
+                    shade(r, g, e);                                                         \
+                float w = 1 - acc[3];                                                       \
+                acc[0] += w * e[0];                                                         \
+                acc[1] += w * e[1];                                                         \
+                acc[2] += w * e[2];                                                         \
+                acc[3] += w * e[3];                                                         \
+                if (acc[3] >= r->ert)                                                       \
+                    return ns;                                                              \
+            }                                                                               \
+        }                                                                                   \
+        return ns;                                                                          \
+    }
+
+DEFINE_MARCH(march_u8, uint8_t, 0, 0)
+DEFINE_MARCH(march_u16, uint16_t, 0, 0)
+DEFINE_MARCH(march_u8_s, uint8_t, 1, 0)
+DEFINE_MARCH(march_u16_s, uint16_t, 1, 0)
+DEFINE_MARCH(march_u8_p, uint8_t, 0, 1)
+DEFINE_MARCH(march_u16_p, uint16_t, 0, 1)
+DEFINE_MARCH(march_u8_sp, uint8_t, 1, 1)
+DEFINE_MARCH(march_u16_sp, uint16_t, 1, 1)
+
+
+const trex_march_fn trex_march_scalar[2][2][2] = {
+    {{march_u8, march_u8_p}, {march_u8_s, march_u8_sp}},
+    {{march_u16, march_u16_p}, {march_u16_s, march_u16_sp}}};

@@ -1,0 +1,65 @@
+/* Internals of the ray caster shared by its files: the per-ray state,
+ * the packets of the SIMD loops, and the loops themselves.  raycast.c
+ * dispatches one brick to them; march_scalar.c, march_avx2.c (built with
+ * -mavx2) and march_avx512.c (built with -mavx512f) hold one loop family
+ * each; cells.c the macro-cells; footprint.c where a brick lands on
+ * screen. */
+#ifndef TREX_RAYCAST_PRIV_H
+#define TREX_RAYCAST_PRIV_H
+
+#include "trex_render.h"
+
+#if defined(__x86_64__) && (defined(__GNUC__) || defined(__clang__))
+#define TREX_HAVE_SIMD_PATHS 1 /* march_avx2.c and march_avx512.c are built */
+#endif
+
+/* Everything a ray needs, set once per brick and ray. */
+struct ray {
+    const unsigned char *data;
+    size_t sx, sy, sz;
+    double base[3], ov[3], sv[3];
+    double smax[3];        /* largest stored coordinate a cell may start at */
+    const float *tab;      /* n + 1 entries, the last a copy (trex_tf_table) */
+    float qtop;            /* n - 1, the last code of the table: samples above
+                              it (a store's payload may hold any 16-bit word)
+                              saturate to it, as everywhere in trex */
+    float ert;
+    const struct trex_preint *pre;
+    float ka, kd, ks, shin;
+    float gscale[3];       /* code gradient per voxel -> per world unit */
+    float dir[3];          /* ray direction (world) */
+    const uint8_t *empty;  /* macro-cells, or NULL */
+    uint32_t ncell[3];
+    double ghost;
+};
+
+
+/* One ray from sample k0 to k1 (inclusive) into acc (premultiplied RGBA);
+ * the number of samples evaluated.  [u16][shade][preint] */
+typedef uint64_t (*trex_march_fn)(const struct ray *, int64_t, int64_t, float *);
+extern const trex_march_fn trex_march_scalar[2][2][2];
+
+/* Eight rays at a time (AVX2), for the plain path: post-classification,
+ * no shading, no pre-integration.  Every operation is the scalar loop's,
+ * in the same order and precision (positions in double, interpolation in
+ * float, no fused multiply-add), so the image is bit-identical to the
+ * scalar one; lanes march in lockstep, each active between its own k0 and
+ * k1 until it terminates.  Samples in empty macro-cells are not evaluated
+ * (they have no opacity), like in the scalar loop. */
+#define PACKET_MAX 16
+struct packet {
+    double ov[3][PACKET_MAX], sv[3][PACKET_MAX];
+    int32_t k0[PACKET_MAX], k1[PACKET_MAX]; /* relative to kmin */
+    float ert[PACKET_MAX];
+    float jinv[PACKET_MAX]; /* 1 / the largest |sv| component: samples per voxel */
+    float inv[3][PACKET_MAX]; /* 1 / sv per axis (1e30 where sv == 0) */
+    float up[3][PACKET_MAX];  /* 1 where sv >= 0: the cell's far face is its upper one */
+    int64_t kmin;
+};
+
+/* The plain path's packets: eight rays (AVX2) and sixteen (AVX-512); the
+ * number of samples evaluated.  out[l] is lane l's pixel, NULL for none. */
+uint64_t trex_march8(const struct ray *r, const struct packet *pk, int vbytes, float *out[8]);
+uint64_t trex_march16(const struct ray *r, const struct packet *pk, int vbytes, float *out[16]);
+
+#endif
