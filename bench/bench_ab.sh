@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # bench_ab.sh: two trex binaries side by side on one store, interleaved
 # round by round: read bandwidth (trex iobench, O_DIRECT, page cache
-# dropped) and render time (trex render --repeat, median per frame).
+# dropped), render time (trex render --repeat, median per frame) and
+# playback rate (trex play of the whole series through the pipeline).
 # Prints each binary's medians over the rounds and the ratio B / A, for
 # checking that a change did not make the reader or the ray caster slower.
 #
@@ -36,9 +37,11 @@ echo "            B = $B"
 "$B" gen rt -o "$W/s" --dims "$DIMS" --steps "$STEPS" --bits 8 > /dev/null
 echo "store       rt ${DIMS}^3 x $STEPS steps, 8 bits ($(du -sh "$W/s" | cut -f1)); render $SIZE (the SIMD ray caster), step 1; $ROUNDS rounds, A and B alternating"
 read_mbps() { "$1" iobench "$W/s" --runs 1 --json | sed -n 's/.*"mbps_median": \([0-9.]*\).*/\1/p' | head -n 1; }
+play_fps() { "$1" play "$W/s" --size "$SIZE" --step 1 -q --report "$W/r.json" > /dev/null &&
+    sed -n 's/.*"frames_per_s": \([0-9.]*\).*/\1/p' "$W/r.json"; }
 render_ms() { "$1" render "$W/s" -t 3 --size "$SIZE" --step 1 --repeat 5 -o "$W/x.png" |
     sed -n 's/^repeat 5: median \([0-9.]*\) ms.*/\1/p'; }
-: > "$W/ra"; : > "$W/rb"; : > "$W/ma"; : > "$W/mb"
+: > "$W/ra"; : > "$W/rb"; : > "$W/ma"; : > "$W/mb"; : > "$W/pa"; : > "$W/pb"
 for ((i = 0; i < ROUNDS; i++)); do
     if ((i % 2)); then first=B; else first=A; fi # alternate who goes first
     for who in $first $([ $first = A ] && echo B || echo A); do
@@ -46,13 +49,18 @@ for ((i = 0; i < ROUNDS; i++)); do
         low=$(echo $who | tr AB ab)
         read_mbps "$bin" >> "$W/r$low"
         render_ms "$bin" >> "$W/m$low"
+        play_fps "$bin" >> "$W/p$low"
     done
 done
 ra=$(median < "$W/ra") rb=$(median < "$W/rb") ma=$(median < "$W/ma") mb=$(median < "$W/mb")
+pa=$(median < "$W/pa") pb=$(median < "$W/pb")
 printf '%-26s %12s %12s %10s\n' "" "A" "B" "B / A"
 printf '%-26s %12s %12s %10s\n' "read MB/s (median)" "$ra" "$rb" "$(calc %.3f "$rb / $ra")"
 printf '%-26s %12s %12s %10s\n' "render ms/frame (median)" "$ma" "$mb" "$(calc %.3f "$mb / $ma")"
+printf '%-26s %12s %12s %10s\n' "play frames/s (median)" "$pa" "$pb" "$(calc %.3f "$pb / $pa")"
 echo "read  A: $(tr '\n' ' ' < "$W/ra")"
 echo "read  B: $(tr '\n' ' ' < "$W/rb")"
 echo "render A: $(tr '\n' ' ' < "$W/ma")"
 echo "render B: $(tr '\n' ' ' < "$W/mb")"
+echo "play A: $(tr '\n' ' ' < "$W/pa")"
+echo "play B: $(tr '\n' ' ' < "$W/pb")"

@@ -1,0 +1,222 @@
+/* Internals of the pipeline shared by its files (see pipeline.c for the
+ * threads and their ordering): the per-thread time accounts, the state of
+ * a run, and the functions one file calls in another.
+ *   pipeline.c  set-up, the run (threads, the watcher), tear-down
+ *   plan.c      what each frame needs: tables, bricks, row items
+ *   stages.c    the render, composite and sink threads
+ *   report.c    the report and the bottleneck verdict
+ *   trace.c     the Perfetto trace */
+#ifndef TREX_PIPELINE_PRIV_H
+#define TREX_PIPELINE_PRIV_H
+
+#include "trex_pipeline.h"
+
+#include <errno.h>
+#include <math.h>
+#include <pthread.h>
+#include <stdatomic.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <time.h>
+
+#define ROWS_PER_ITEM 8
+#define MAX_TABLES 20
+#define LADDER 16            /* adaptive: 2^(k/4) x the frame's distance, k < LADDER */
+
+static inline void sleep_s(double s)
+{
+    if (s <= 0)
+        return;
+    struct timespec ts = {(time_t)s, (long)((s - floor(s)) * 1e9)};
+    while (nanosleep(&ts, &ts) < 0 && errno == EINTR) {
+    }
+}
+/* ---- time accounting and trace events (each owned by one thread) ------ */
+
+enum { T_BUSY, T_STARVED, T_BLOCKED };
+
+struct tev {
+    double t0, t1;
+    uint32_t kind, frame, brick, step;
+};
+
+enum { EV_READ, EV_PREP, EV_RENDER, EV_COMPOSITE, EV_SINK, EV_LATE };
+
+struct tacc {
+    char name[24];
+    int stage;
+    double acc[3], mark;
+    int state;
+    struct tev *ev;
+    size_t nev, cap;
+    int trace;
+};
+
+static inline void tacc_start(struct tacc *t, int stage, const char *name, int trace)
+{
+    memset(t, 0, sizeof *t);
+    snprintf(t->name, sizeof t->name, "%s", name);
+    t->stage = stage;
+    t->trace = trace;
+    t->mark = trex_now();
+}
+
+static inline double tacc_set(struct tacc *t, int state)
+{
+    double n = trex_now();
+    t->acc[t->state] += n - t->mark;
+    t->mark = n;
+    t->state = state;
+    return n;
+}
+
+static inline void tacc_event(struct tacc *t, int kind, double t0, double t1, uint32_t frame,
+                       uint32_t brick, uint32_t step)
+{
+    if (!t->trace)
+        return;
+    if (t->nev == t->cap) {
+        size_t cap = t->cap ? 2 * t->cap : 256;
+        struct tev *e = realloc(t->ev, cap * sizeof *e);
+        if (!e)
+            return; /* the trace loses events, playback goes on */
+        t->ev = e;
+        t->cap = cap;
+    }
+    t->ev[t->nev++] = (struct tev){t0, t1, (uint32_t)kind, frame, brick, step};
+}
+
+struct trex_pipe_trace {
+    struct tacc *threads;
+    size_t n;
+    double t0;
+};
+/* ---- the pipeline's state ----------------------------------------------- */
+
+/* GIVEN: its view released and the brick given back to the reader early
+ * (no frame will draw it again at this position) */
+enum { B_NONE, B_PENDING, B_PREPPING, B_READY, B_FAILED, B_GIVEN };
+enum { S_FREE, S_RENDER, S_RENDERED, S_COMPOSITED };
+
+struct table {
+    double sample;
+    struct trex_tf_table tab;
+    struct trex_preint pre;
+};
+
+struct posinfo {
+    uint32_t step;
+    uint64_t first, nframes;  /* the frames that show it */
+};
+
+struct live {                 /* a live read position */
+    int64_t pos;              /* -1: free */
+    uint8_t *state;           /* per brick */
+    struct trex_brick_view *views;
+    uint16_t **cellmm;        /* per brick, kept for reuse */
+    uint8_t **empty;          /* per brick x table */
+    uint32_t next_prep;       /* bricks below this are taken */
+    uint64_t frames_left;     /* frames not yet through the render stage */
+    char why[320];            /* the first failure */
+    int32_t failed_brick;
+};
+
+struct item {
+    uint32_t b, wave;
+    int32_t y0, y1;
+};
+
+struct fslot {
+    int state;
+    uint64_t index;
+    const struct trex_pipe_frame *fr;
+    struct live *lv;
+    int tab;
+    struct trex_render_params rp;
+    int32_t (*fp)[4];
+    uint32_t *order;          /* back to front, every brick */
+    struct item *items;
+    size_t nitems, next_item, items_done;
+    uint32_t *wave_left;      /* per wave (a visible brick, front to back) */
+    uint32_t nwaves, cur_wave;
+    struct trex_tile *tiles;
+    float **tile_mem;
+    size_t *tile_cap;
+    float *alpha;
+    struct trex_frame img;
+    uint8_t *rgb;
+    unsigned bands_done;
+    double busy[TREX_STAGES]; /* thread-seconds spent on this frame */
+    int damaged;
+    char why[320];
+    uint64_t samples;
+    uint32_t rendered, transparent, offscreen;
+};
+
+struct pipe {
+    struct trex_store *s;
+    const struct trex_manifest *m;
+    const struct trex_geom *g;
+    const struct trex_pipe_opts *o;
+    const struct trex_pipe_frame *frames;
+    size_t n;
+    struct trex_volume vol;
+    double *values;
+    double *planes[3];
+    uint32_t ncells, ncell[3];
+    struct table tabs[MAX_TABLES];
+    int ntabs;
+    int *frame_tab;           /* per frame (adaptive: chosen at admission) */
+    int *base_tab;            /* per frame: the table of its own sample distance */
+    int level;                /* adaptive: the current rung */
+    double last_ms;           /* adaptive: the last rendered frame's render ms */
+    int last_level, have_last;
+    uint64_t *frame_pos;      /* per frame: its read position */
+    struct posinfo *pos;
+    uint64_t npos;
+    double (*span)[2];        /* per position: first take, last arrival */
+    pthread_mutex_t span_mu;
+    struct trex_reader *r;
+    unsigned K, F, M, N;
+    struct fslot *slots;
+    struct live *lives;
+    unsigned nlive_max;
+    pthread_mutex_t mu;
+    pthread_cond_t cv;        /* render workers: a task may be there */
+    pthread_cond_t cv_down;   /* band threads, the sink, the watcher: a frame moved on */
+    uint64_t next_admit, frames_sunk;
+    int stop, interrupted, err;
+    atomic_int cancel;        /* stop, for the ray casters in flight */
+    char ring_note[128];      /* --ring was capped */
+    char msg[512];
+    struct tacc *tw;          /* N render workers, M band threads, the sink */
+    struct tacc *tr;          /* the reader's threads (events only) */
+    unsigned nreader;
+    uint64_t late, dropped, damaged, samples;
+    double t_start, t_first_sink, t_end;
+    double *frame_busy;       /* per frame x stage: busy thread-seconds */
+};
+
+struct worker {
+    struct pipe *p;
+    struct tacc *me;
+    unsigned idx;
+};
+
+
+/* The first error wins and stops everything (under mu). */
+void pl_fail(struct pipe *p, int err, const char *fmt, ...) __attribute__((format(printf, 3, 4)));
+/* plan.c: the reader's callbacks, and a frame's plan at admission */
+void pl_needed_pos(void *ctx, uint64_t pos, uint32_t step, uint8_t *mask);
+void pl_on_read(void *ctx, unsigned stripe, uint64_t pos, uint32_t step, uint32_t brick,
+                double t0, double t1, int ok);
+int pl_plan_frame(struct pipe *p, struct fslot *f, uint64_t i);
+/* stages.c: the threads (arg: a struct worker) */
+void *pl_render_thread(void *arg);
+void *pl_band_thread(void *arg);
+void *pl_sink_thread(void *arg);
+/* report.c */
+void pl_make_report(struct pipe *p, struct trex_pipe_report *rep, const struct tacc *tw);
+
+#endif

@@ -1,0 +1,138 @@
+/* What each frame needs: its classification table, the bricks it draws
+ * (and the reader need not read), their footprints and row items. */
+#include "pipeline_priv.h"
+
+/* ---- per-frame planning (outside the lock) ----------------------------- */
+
+static void frame_params(const struct pipe *p, uint64_t i, int tab, struct trex_render_params *rp)
+{
+    const struct trex_pipe_opts *o = p->o;
+    const struct table *t = &p->tabs[tab];
+    *rp = (struct trex_render_params){.cam = &p->frames[i].cam, .vol = &p->vol, .tf = &t->tab,
+                                      .step = t->sample, .ert = o->ert,
+                                      .preint = o->preint ? &t->pre : NULL, .shade = o->shade,
+                                      .ka = o->ka, .kd = o->kd, .ks = o->ks,
+                                      .shininess = o->shininess, .no_simd = o->no_simd,
+                                      .cancel = &p->cancel};
+}
+
+/* What frame i needs of brick b (TREX_BRICK_*), its footprint in fp. */
+static int brick_need(const struct pipe *p, uint64_t i, const struct trex_render_params *rp,
+                      uint32_t b, int32_t fp[4])
+{
+    const struct trex_brick_rec *rec = trex_store_rec(p->s, p->frames[i].step, b);
+    uint32_t lo[3], hi[3];
+    trex_geom_brick_box(p->g, b, lo, hi);
+    return trex_brick_classify(rp, rec->qmin, rec->qmax, lo, hi, fp);
+}
+
+/* The reader asks which bricks a position needs: those any of its frames
+ * shows (called under the reader's lock, in position order). */
+void pl_needed_pos(void *ctx, uint64_t pos, uint32_t step, uint8_t *mask)
+{
+    struct pipe *p = ctx;
+    (void)step;
+    const struct posinfo *pi = &p->pos[pos];
+    for (uint64_t i = pi->first; i < pi->first + pi->nframes; i++) {
+        struct trex_render_params rp;
+        frame_params(p, i, p->base_tab[i], &rp); /* the adaptive choice is not made yet */
+        for (uint32_t b = 0; b < p->g->nbricks; b++) {
+            int32_t fp[4];
+            if (!mask[b] && brick_need(p, i, &rp, b, fp) == TREX_BRICK_VISIBLE)
+                mask[b] = 1;
+        }
+    }
+}
+
+void pl_on_read(void *ctx, unsigned stripe, uint64_t pos, uint32_t step, uint32_t brick,
+                    double t0, double t1, int err)
+{
+    struct pipe *p = ctx;
+    (void)err;
+    if (pos >= p->npos)
+        return;
+    pthread_mutex_lock(&p->span_mu);
+    double *sp = p->span[pos];
+    if (sp[0] == 0 || t0 < sp[0])
+        sp[0] = t0;
+    if (t1 > sp[1])
+        sp[1] = t1;
+    pthread_mutex_unlock(&p->span_mu);
+    if (stripe < p->nreader)
+        tacc_event(&p->tr[stripe], EV_READ, t0, t1, (uint32_t)pos, brick, step);
+    double slow = p->o->slow_ms[TREX_STAGE_READ];
+    if (slow > 0) {
+        /* tests: the read stage made slow, per step, in the reader thread */
+        uint32_t nb = p->g->nbricks / p->nreader ? p->g->nbricks / p->nreader : 1;
+        sleep_s(slow * 1e-3 / nb);
+    }
+}
+
+/* Lays out frame i in slot f: visible bricks, footprints, tiles, items. */
+int pl_plan_frame(struct pipe *p, struct fslot *f, uint64_t i)
+{
+    const struct trex_geom *g = p->g;
+    f->fr = &p->frames[i];
+    frame_params(p, i, f->tab, &f->rp);
+    f->nitems = f->next_item = f->items_done = 0;
+    f->nwaves = f->cur_wave = 0;
+    f->bands_done = 0;
+    f->damaged = 0;
+    f->why[0] = 0;
+    f->samples = 0;
+    f->rendered = f->transparent = f->offscreen = 0;
+    memset(f->busy, 0, sizeof f->busy);
+    const struct trex_camera *c = &f->fr->cam;
+    const double *planes[3] = {p->planes[0], p->planes[1], p->planes[2]};
+    trex_visibility_order(g->nb, planes, c->eye, c->ortho > 0, c->fwd, f->order);
+    size_t nitems = 0;
+    for (uint32_t b = 0; b < g->nbricks; b++) {
+        f->tiles[b].rgba = NULL;
+        int v = brick_need(p, i, &f->rp, b, f->fp[b]);
+        if (v == TREX_BRICK_TRANSPARENT) {
+            f->transparent++;
+            f->fp[b][0] = f->fp[b][2] = 0;
+        } else if (v == TREX_BRICK_OFFSCREEN) {
+            f->offscreen++;
+            f->fp[b][0] = f->fp[b][2] = 0;
+        } else {
+            f->rendered++;
+            nitems += (size_t)(f->fp[b][3] - f->fp[b][1] + ROWS_PER_ITEM - 1) / ROWS_PER_ITEM;
+        }
+    }
+    struct item *it = realloc(f->items, (nitems ? nitems : 1) * sizeof *it);
+    if (!it)
+        return -ENOMEM;
+    f->items = it;
+    /* items front to back, grouped by brick: wave w is the w-th visible
+     * brick from the front */
+    for (uint32_t n = g->nbricks; n-- > 0;) {
+        uint32_t b = f->order[n];
+        const int32_t *fp = f->fp[b];
+        if (fp[2] <= fp[0])
+            continue;
+        size_t need = (size_t)(fp[2] - fp[0]) * (size_t)(fp[3] - fp[1]) * 4;
+        if (need > f->tile_cap[b]) {
+            free(f->tile_mem[b]);
+            f->tile_cap[b] = 0;
+            if (!(f->tile_mem[b] = malloc(need * sizeof(float))))
+                return -ENOMEM;
+            f->tile_cap[b] = need;
+        }
+        f->tiles[b] = (struct trex_tile){fp[0], fp[1], fp[2], fp[3], f->tile_mem[b]};
+        uint32_t first = (uint32_t)f->nitems;
+        if (p->o->read_only) /* one empty task per brick: it waits for the read */
+            f->items[f->nitems++] = (struct item){b, f->nwaves, fp[1], fp[1]};
+        for (int32_t y = fp[1]; y < fp[3] && !p->o->read_only; y += ROWS_PER_ITEM)
+            f->items[f->nitems++] = (struct item){b, f->nwaves, y,
+                                                  y + ROWS_PER_ITEM < fp[3] ? y + ROWS_PER_ITEM
+                                                                            : fp[3]};
+        f->wave_left[f->nwaves++] = (uint32_t)f->nitems - first;
+    }
+    if (f->rp.ert < 1) {
+        memset(f->alpha, 0, sizeof(float) * c->width * c->height);
+        f->rp.alpha_in = f->alpha;
+        f->rp.alpha_stride = c->width;
+    }
+    return 0;
+}

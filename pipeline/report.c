@@ -1,0 +1,133 @@
+/* The report of a run: per-stage times, the bottleneck and its verdict. */
+#include "pipeline_priv.h"
+
+static const char *const stage_names[TREX_STAGES] = {"read", "render", "composite", "sink"};
+
+const char *trex_stage_name(int stage)
+{
+    return stage >= 0 && stage < TREX_STAGES ? stage_names[stage] : "?";
+}
+
+/* ---- setup, run, report ------------------------------------------------------------ */
+
+static int cmp_double(const void *a, const void *b)
+{
+    double x = *(const double *)a, y = *(const double *)b;
+    return x < y ? -1 : x > y;
+}
+
+/* Median and 95th percentile (nearest rank) of v[0..n); sorts v. */
+static void med_p95(double *v, size_t n, double *med, double *p95)
+{
+    *med = *p95 = 0;
+    if (!n)
+        return;
+    qsort(v, n, sizeof *v, cmp_double);
+    *med = n % 2 ? v[n / 2] : (v[n / 2 - 1] + v[n / 2]) / 2;
+    size_t k = (size_t)ceil(0.95 * (double)n);
+    *p95 = v[(k ? k : 1) - 1];
+}
+
+static const char *const advice[TREX_STAGES] = {
+    ("I/O bound; more stripes, a faster disk, or fewer bytes per step (a tighter transfer "
+     "function leaves more bricks unread)"),
+    "compute bound; more --threads, a larger --step, or a lower --ert",
+    "composite bound; more --compositors or a smaller --size",
+    "output bound; writing frames (PNG encoding, the disk under -o, or the pipe)"};
+
+void pl_make_report(struct pipe *p, struct trex_pipe_report *rep, const struct tacc *tw)
+{
+    double wall = p->t_end > p->t_start ? p->t_end - p->t_start : 0;
+    rep->wall = wall;
+    rep->frames_done = p->frames_sunk - p->dropped;
+    rep->frames_late = p->late;
+    rep->frames_dropped = p->dropped;
+    rep->frames_damaged = p->damaged;
+    rep->samples = p->samples;
+    rep->ring_steps = p->K;
+    rep->interrupted = p->interrupted;
+    unsigned nthr[TREX_STAGES] = {p->nreader, p->N, p->M, 1};
+    for (int s = 0; s < TREX_STAGES; s++)
+        rep->st[s].threads = nthr[s];
+    for (unsigned i = 0; i < p->nreader; i++) {
+        struct trex_reader_times t;
+        trex_reader_thread_times(p->r, i, p->t_end, &t);
+        rep->st[TREX_STAGE_READ].busy += t.busy;
+        rep->st[TREX_STAGE_READ].starved += t.starved;
+        rep->st[TREX_STAGE_READ].blocked += t.blocked;
+    }
+    for (unsigned i = 0; i < p->N + p->M + 1; i++) {
+        struct trex_pipe_stage_report *sr = &rep->st[tw[i].stage];
+        sr->busy += tw[i].acc[T_BUSY];
+        sr->starved += tw[i].acc[T_STARVED];
+        sr->blocked += tw[i].acc[T_BLOCKED];
+    }
+    struct trex_reader_stats rs;
+    trex_reader_stats(p->r, &rs);
+    rep->bytes_read = rs.bytes;
+    /* per frame */
+    size_t nf = p->frames_sunk, cap = nf > p->npos ? nf : p->npos;
+    double *v = malloc((cap ? cap : 1) * sizeof *v);
+    if (v) {
+        for (int s = TREX_STAGE_RENDER; s < TREX_STAGES; s++) {
+            for (size_t i = 0; i < nf; i++)
+                v[i] = p->frame_busy[i * TREX_STAGES + s] / nthr[s] * 1e3;
+            med_p95(v, nf, &rep->st[s].ms_median, &rep->st[s].ms_p95);
+            rep->st[s].frames = nf;
+        }
+        size_t k = 0;
+        for (uint64_t q = 0; q < p->npos; q++)
+            if (p->span[q][1] > 0)
+                v[k++] = (p->span[q][1] - p->span[q][0]) * 1e3;
+        med_p95(v, k, &rep->st[TREX_STAGE_READ].ms_median, &rep->st[TREX_STAGE_READ].ms_p95);
+        rep->st[TREX_STAGE_READ].frames = k;
+        free(v);
+    }
+    int best = 0, second = -1;
+    for (int s = 0; s < TREX_STAGES; s++) {
+        double denom = (double)nthr[s] * wall;
+        rep->busy_frac[s] = denom > 0 ? rep->st[s].busy / denom : 0;
+        if (rep->busy_frac[s] > rep->busy_frac[best])
+            best = s;
+    }
+    for (int s = 0; s < TREX_STAGES; s++)
+        if (s != best && (second < 0 || rep->busy_frac[s] > rep->busy_frac[second]))
+            second = s;
+    rep->bottleneck = best;
+    char rate[64];
+    if (best == TREX_STAGE_READ)
+        snprintf(rate, sizeof rate, "%.2f GB/s", wall > 0 ? rep->bytes_read / wall / 1e9 : 0);
+    else
+        snprintf(rate, sizeof rate, "%.2f frames/s", wall > 0 ? p->frames_sunk / wall : 0);
+    /* Paced (--fps): the sink's blocked time is waiting for frames' due
+     * times.  When that is most of the run, no stage limits playback; say
+     * so, and which stage would without pacing. */
+    double pace = wall > 0 ? rep->st[TREX_STAGE_SINK].blocked / wall : 0;
+    rep->paced = p->o->fps > 0 && pace > 0.5;
+    if (rep->paced)
+        snprintf(rep->verdict, sizeof rep->verdict,
+                 "paced: playback runs at the requested %g frames/s (the sink waited for the "
+                 "clock %.0f%% of the time); without pacing %s would limit it, %.0f%% busy "
+                 "(next: %s %.0f%%) -- %s",
+                 p->o->fps, 100 * pace, stage_names[best], 100 * rep->busy_frac[best],
+                 stage_names[second], 100 * rep->busy_frac[second], advice[best]);
+    else
+        snprintf(rep->verdict, sizeof rep->verdict,
+                 "%s: %.0f%% busy at %s (next: %s %.0f%%) -- %s", stage_names[best],
+                 100 * rep->busy_frac[best], rate, stage_names[second],
+                 100 * rep->busy_frac[second], advice[best]);
+    const char *rn = trex_reader_notes(p->r);
+    snprintf(rep->notes, sizeof rep->notes, "%s%s%s", p->ring_note, p->ring_note[0] && rn[0] ? "; " : "",
+             rn);
+}
+
+void trex_pipe_report_free(struct trex_pipe_report *rep)
+{
+    if (!rep || !rep->trace)
+        return;
+    for (size_t i = 0; i < rep->trace->n; i++)
+        free(rep->trace->threads[i].ev);
+    free(rep->trace->threads);
+    free(rep->trace);
+    rep->trace = NULL;
+}

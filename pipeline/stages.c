@@ -1,0 +1,468 @@
+/* The render, composite and sink stages: one function per thread. */
+#include "pipeline_priv.h"
+
+/* ---- the render stage ------------------------------------------------------ */
+
+struct task {
+    int kind;                 /* 0 none, 1 prepare (lv, brick), 2 rows (f, item) */
+    struct live *lv;
+    struct fslot *f;
+    uint32_t brick;
+    size_t item;
+};
+
+static struct live *live_of(struct pipe *p, uint64_t pos)
+{
+    for (unsigned k = 0; k < p->nlive_max; k++)
+        if (p->lives[k].pos == (int64_t)pos)
+            return &p->lives[k];
+    return NULL;
+}
+
+static unsigned live_count(const struct pipe *p)
+{
+    unsigned n = 0;
+    for (unsigned k = 0; k < p->nlive_max; k++)
+        n += p->lives[k].pos >= 0;
+    return n;
+}
+
+/* Can frame p->next_admit enter the render stage now? (under mu) */
+static int can_admit(struct pipe *p)
+{
+    if (p->stop || p->next_admit >= p->n)
+        return 0;
+    struct fslot *f = &p->slots[p->next_admit % p->F];
+    if (f->state != S_FREE)
+        return 0;
+    uint64_t pos = p->frame_pos[p->next_admit];
+    return live_of(p, pos) || live_count(p) < p->K + 1;
+}
+
+static void frame_rendered(struct pipe *p, struct fslot *f);
+
+/* Admit the next frame (under mu; plans it with the lock dropped). */
+static int admit(struct pipe *p)
+{
+    uint64_t i = p->next_admit++;
+    struct fslot *f = &p->slots[i % p->F];
+    uint64_t pos = p->frame_pos[i];
+    struct live *lv = live_of(p, pos);
+    if (!lv) {
+        for (unsigned k = 0; k < p->nlive_max && !lv; k++)
+            if (p->lives[k].pos < 0)
+                lv = &p->lives[k];
+        lv->pos = (int64_t)pos;
+        lv->next_prep = 0;
+        lv->frames_left = p->pos[pos].nframes;
+        lv->why[0] = 0;
+        lv->failed_brick = -1;
+        memset(lv->state, B_NONE, p->g->nbricks);
+    }
+    f->lv = lv;
+    f->index = i;
+    f->tab = p->frame_tab[i];
+    if (p->o->target_ms > 0) {
+        if (p->have_last && p->last_ms > 0) {
+            /* the rung whose distance would have made the last frame take
+             * target_ms: time ~ 1 / distance */
+            double k = p->last_level + 4 * log2(p->last_ms / p->o->target_ms);
+            int want = (int)lrint(k), lo = p->level - 2, hi = p->level + 2;
+            want = want < lo ? lo : want > hi ? hi : want;
+            p->level = want < 0 ? 0 : want >= LADDER ? LADDER - 1 : want;
+            p->have_last = 0;
+        }
+        f->tab = p->base_tab[i] + p->level; /* its ladder follows its own distance */
+        p->frame_tab[i] = f->tab;
+    }
+    f->state = -1; /* being planned */
+    pthread_mutex_unlock(&p->mu);
+    int rc = pl_plan_frame(p, f, i);
+    pthread_mutex_lock(&p->mu);
+    if (rc < 0) {
+        pl_fail(p, rc, "out of memory");
+        return rc;
+    }
+    /* the bricks this frame shows that its position has not prepared */
+    for (size_t k = 0; k < f->nitems; k++)
+        if (lv->state[f->items[k].b] == B_NONE)
+            lv->state[f->items[k].b] = B_PENDING;
+    f->state = S_RENDER;
+    if (!f->nitems)
+        frame_rendered(p, f); /* nothing visible: no row task will finish it */
+    pthread_cond_broadcast(&p->cv);
+    return 0;
+}
+
+/* Is row task k of frame f runnable? (under mu) */
+static int item_ready(const struct pipe *p, const struct fslot *f, size_t k)
+{
+    const struct item *it = &f->items[k];
+    uint8_t st = f->lv->state[it->b];
+    if (st != B_READY && st != B_FAILED)
+        return 0;
+    return f->rp.ert >= 1 || it->wave == f->cur_wave;
+}
+
+/* The next task, oldest frame first: its runnable rows, else a brick of
+ * its position to prepare. (under mu) */
+static int take_task(struct pipe *p, struct task *t)
+{
+    for (uint64_t i = p->frames_sunk; i < p->next_admit; i++) {
+        struct fslot *f = &p->slots[i % p->F];
+        if (f->state != S_RENDER || f->index != i)
+            continue;
+        if (f->next_item < f->nitems && item_ready(p, f, f->next_item)) {
+            *t = (struct task){.kind = 2, .f = f, .item = f->next_item++};
+            return 1;
+        }
+        struct live *lv = f->lv;
+        while (lv->next_prep < p->g->nbricks && lv->state[lv->next_prep] != B_PENDING)
+            lv->next_prep++;
+        if (lv->next_prep < p->g->nbricks) {
+            uint32_t b = lv->next_prep++;
+            lv->state[b] = B_PREPPING;
+            *t = (struct task){.kind = 1, .lv = lv, .f = f, .brick = b};
+            return 1;
+        }
+    }
+    return 0;
+}
+
+/* Prepare brick b of a live position: acquire it and classify its
+ * macro-cells under every table.  (outside the lock) */
+static int prepare(struct pipe *p, struct live *lv, uint32_t b, struct tacc *me, double *waited,
+                   char *why, size_t whylen)
+{
+    struct trex_brick_view v;
+    struct trex_err e = {0};
+    int rc = trex_reader_acquire_at(p->r, (uint64_t)lv->pos, b, TREX_NONBLOCK, &v, &e);
+    *waited = 0;
+    if (rc == -EAGAIN) {
+        double t = tacc_set(me, T_STARVED); /* waiting for the read stage */
+        rc = trex_reader_acquire_at(p->r, (uint64_t)lv->pos, b, 0, &v, &e);
+        *waited = tacc_set(me, T_BUSY) - t;
+    }
+    if (rc < 0) {
+        snprintf(why, whylen, "%.300s", e.msg);
+        return rc;
+    }
+    lv->views[b] = v;
+    if (p->o->read_only)
+        return 0;
+    const struct trex_geom *g = p->g;
+    if (!lv->cellmm[b] && !(lv->cellmm[b] = malloc(sizeof(uint16_t) * 2 * p->ncells)))
+        goto nomem;
+    trex_cells_minmax(v.data, g->sdims, g->ghost, g->vbytes, lv->cellmm[b]);
+    for (int t = 0; t < p->ntabs; t++) {
+        uint8_t **e8 = &lv->empty[(size_t)b * p->ntabs + t];
+        if (!*e8 && !(*e8 = calloc(p->ncells + 4, 1)))
+            goto nomem;
+        trex_cells_classify(lv->cellmm[b], p->ncell, &p->tabs[t].tab,
+                            p->o->preint ? &p->tabs[t].pre : NULL, *e8);
+    }
+    return 0;
+nomem:
+    trex_reader_release(p->r, &v);
+    snprintf(why, whylen, "out of memory");
+    return -ENOMEM;
+}
+
+static uint64_t render_item(struct pipe *p, struct fslot *f, const struct item *it)
+{
+    const struct trex_geom *g = p->g;
+    const struct trex_brick_view *v = &f->lv->views[it->b];
+    const int32_t *fp = f->fp[it->b];
+    int32_t sub[4] = {fp[0], it->y0, fp[2], it->y1};
+    struct trex_brick_data bd = {.data = v->data, .ghost = g->ghost, .vbytes = g->vbytes,
+                                 .empty = p->o->no_skip
+                                              ? NULL
+                                              : f->lv->empty[(size_t)it->b * p->ntabs + f->tab]};
+    memcpy(bd.ncell, p->ncell, sizeof bd.ncell);
+    for (int a = 0; a < 3; a++) {
+        bd.sdims[a] = g->sdims[a];
+        bd.lo[a] = v->lo[a];
+        bd.hi[a] = v->hi[a];
+        bd.stride[a] = v->stride[a];
+    }
+    float *out = f->tile_mem[it->b] + 4 * (size_t)(it->y0 - fp[1]) * (size_t)(fp[2] - fp[0]);
+    uint64_t n = trex_render_brick(&f->rp, &bd, sub, out);
+    if (f->rp.alpha_in)
+        trex_tile_accumulate_alpha(&f->tiles[it->b], f->alpha, f->fr->cam.width, it->y0, it->y1);
+    return n;
+}
+
+/* The last rows of frame f are done (under mu): release its position if
+ * this was its last frame, and pass the frame on. */
+static void frame_rendered(struct pipe *p, struct fslot *f)
+{
+    struct live *lv = f->lv;
+    if (p->o->target_ms > 0) {
+        p->last_ms = f->busy[TREX_STAGE_RENDER] / p->N * 1e3;
+        p->last_level = f->tab % LADDER;
+        p->have_last = 1;
+    }
+    if (p->o->slow_ms[TREX_STAGE_RENDER] > 0) {
+        pthread_mutex_unlock(&p->mu);
+        double t0 = trex_now();
+        sleep_s(p->o->slow_ms[TREX_STAGE_RENDER] * 1e-3);
+        pthread_mutex_lock(&p->mu);
+        f->busy[TREX_STAGE_RENDER] += trex_now() - t0;
+    }
+    if (--lv->frames_left == 0) {
+        for (uint32_t b = 0; b < p->g->nbricks; b++)
+            if (lv->state[b] == B_READY)
+                trex_reader_release(p->r, &lv->views[b]);
+        trex_reader_pos_done(p->r, (uint64_t)lv->pos);
+        lv->pos = -1;
+    }
+    f->lv = NULL;
+    f->state = S_RENDERED;
+    pthread_cond_broadcast(&p->cv); /* a position may be free: admission */
+    pthread_cond_broadcast(&p->cv_down);
+}
+
+void *pl_render_thread(void *arg)
+{
+    struct worker *w = arg;
+    struct pipe *p = w->p;
+    struct tacc *me = w->me;
+    char name[16];
+    snprintf(name, sizeof name, "trex-render-%u", w->idx);
+    pthread_setname_np(pthread_self(), name);
+    tacc_set(me, T_BUSY);
+    pthread_mutex_lock(&p->mu);
+    for (;;) {
+        if (p->stop)
+            break;
+        struct task t;
+        if (!take_task(p, &t)) {
+            if (can_admit(p)) {
+                admit(p);
+                continue;
+            }
+            if (p->next_admit >= p->n && p->frames_sunk >= p->n)
+                break;
+            /* nothing to do: input not there (starved), or every slot
+             * waits for the stages downstream (blocked) */
+            int downstream = p->next_admit < p->n &&
+                             p->slots[p->next_admit % p->F].state != S_FREE;
+            for (uint64_t i = p->frames_sunk; i < p->next_admit && downstream; i++)
+                if (p->slots[i % p->F].state == S_RENDER)
+                    downstream = 0;
+            if (p->next_admit >= p->n) {
+                /* nothing more to admit: only wait for the end */
+                downstream = 0;
+            }
+            tacc_set(me, downstream ? T_BLOCKED : T_STARVED);
+            pthread_cond_wait(&p->cv, &p->mu);
+            tacc_set(me, T_BUSY);
+            continue;
+        }
+        pthread_mutex_unlock(&p->mu);
+        double t0 = trex_now(), waited = 0;
+        uint64_t ns = 0;
+        int rc = 0;
+        char why[320] = "";
+        if (t.kind == 1)
+            rc = prepare(p, t.lv, t.brick, me, &waited, why, sizeof why);
+        else {
+            const struct item *it = &t.f->items[t.item];
+            if (t.f->lv->state[it->b] == B_READY && !p->o->read_only)
+                ns = render_item(p, t.f, it);
+        }
+        double t1 = trex_now();
+        pthread_mutex_lock(&p->mu);
+        if (t.kind == 1) {
+            /* the slice starts when the brick is there */
+            tacc_event(me, EV_PREP, t0 + waited, t1, (uint32_t)t.f->index, t.brick,
+                       p->pos[t.lv->pos].step);
+            t.f->busy[TREX_STAGE_RENDER] += t1 - t0 - waited;
+            if (rc == -ECANCELED) {
+                t.lv->state[t.brick] = B_FAILED;
+            } else if (rc < 0) {
+                t.lv->state[t.brick] = B_FAILED;
+                if (!t.lv->why[0])
+                    snprintf(t.lv->why, sizeof t.lv->why, "%s", why);
+                if (!p->o->keep_going || rc == -ENOMEM)
+                    pl_fail(p, rc, "%s", why);
+            } else
+                t.lv->state[t.brick] = B_READY;
+            pthread_cond_broadcast(&p->cv);
+            continue;
+        }
+        struct fslot *f = t.f;
+        const struct item *it = &f->items[t.item];
+        tacc_event(me, EV_RENDER, t0, t1, (uint32_t)f->index, it->b, f->fr->step);
+        f->busy[TREX_STAGE_RENDER] += t1 - t0;
+        f->samples += ns;
+        if (f->lv->state[it->b] == B_FAILED && !f->damaged) {
+            f->damaged = 1;
+            snprintf(f->why, sizeof f->why, "%s", f->lv->why[0] ? f->lv->why : "a brick failed");
+            f->tiles[it->b].rgba = NULL;
+        } else if (f->lv->state[it->b] == B_FAILED)
+            f->tiles[it->b].rgba = NULL;
+        f->items_done++;
+        int advanced = 0;
+        if (--f->wave_left[it->wave] == 0) {
+            /* the brick's rows of this frame are done (a wave is one
+             * brick); if this is its position's last frame, nothing reads
+             * the brick again: give its memory back now, for the reads to
+             * come, instead of with the position */
+            struct live *lv = f->lv;
+            if (lv->frames_left == 1 && lv->state[it->b] == B_READY) {
+                trex_reader_release(p->r, &lv->views[it->b]);
+                lv->state[it->b] = B_GIVEN;
+                trex_reader_brick_done_at(p->r, (uint64_t)lv->pos, it->b);
+            }
+            while (f->cur_wave < f->nwaves && f->wave_left[f->cur_wave] == 0) {
+                f->cur_wave++;
+                advanced = 1;
+            }
+        }
+        if (f->items_done == f->nitems)
+            frame_rendered(p, f);
+        else if (advanced && f->rp.ert < 1)
+            pthread_cond_broadcast(&p->cv); /* the next brick's rows are runnable */
+    }
+    pthread_cond_broadcast(&p->cv);
+    pthread_mutex_unlock(&p->mu);
+    tacc_set(me, T_STARVED); /* idle until the end; closed at t_end */
+    return NULL;
+}
+
+/* ---- the composite stage ----------------------------------------------------- */
+
+void *pl_band_thread(void *arg)
+{
+    struct worker *w = arg;
+    struct pipe *p = w->p;
+    struct tacc *me = w->me;
+    char name[16];
+    snprintf(name, sizeof name, "trex-comp-%u", w->idx);
+    pthread_setname_np(pthread_self(), name);
+    tacc_set(me, T_BUSY);
+    uint32_t H = p->frames[0].cam.height;
+    uint32_t y0 = (uint32_t)((uint64_t)H * w->idx / p->M),
+             y1 = (uint32_t)((uint64_t)H * (w->idx + 1) / p->M);
+    const float bg[3] = {0, 0, 0};
+    pthread_mutex_lock(&p->mu);
+    for (uint64_t i = 0; i < p->n; i++) {
+        struct fslot *f = &p->slots[i % p->F];
+        tacc_set(me, T_STARVED);
+        while (!p->stop && !(f->index == i && f->state == S_RENDERED))
+            pthread_cond_wait(&p->cv_down, &p->mu);
+        tacc_set(me, T_BUSY);
+        if (p->stop)
+            break;
+        pthread_mutex_unlock(&p->mu);
+        double t0 = trex_now();
+        uint32_t W = f->img.width;
+        if (!p->o->read_only) {
+            memset(f->img.rgba + 4 * (size_t)W * y0, 0, sizeof(float) * 4 * (size_t)W * (y1 - y0));
+            trex_composite_rows(&f->img, f->tiles, f->order, p->g->nbricks, y0, y1);
+            trex_frame_rows_to_rgb(&f->img, bg, 0, y0, y1, f->rgb);
+        }
+        sleep_s(p->o->slow_ms[TREX_STAGE_COMPOSITE] * 1e-3);
+        double t1 = trex_now();
+        tacc_event(me, EV_COMPOSITE, t0, t1, (uint32_t)i, y0, f->fr->step);
+        pthread_mutex_lock(&p->mu);
+        f->busy[TREX_STAGE_COMPOSITE] += t1 - t0;
+        if (++f->bands_done == p->M) {
+            f->state = S_COMPOSITED;
+            pthread_cond_broadcast(&p->cv_down);
+        }
+    }
+    pthread_mutex_unlock(&p->mu);
+    tacc_set(me, T_STARVED); /* idle until the end; closed at t_end */
+    return NULL;
+}
+
+/* ---- the sink stage -------------------------------------------------------------- */
+
+static int stopping(struct pipe *p)
+{
+    pthread_mutex_lock(&p->mu);
+    int st = p->stop;
+    pthread_mutex_unlock(&p->mu);
+    return st;
+}
+
+void *pl_sink_thread(void *arg)
+{
+    struct worker *w = arg;
+    struct pipe *p = w->p;
+    struct tacc *me = w->me;
+    pthread_setname_np(pthread_self(), "trex-sink");
+    tacc_set(me, T_BUSY);
+    double period = p->o->fps > 0 ? 1 / p->o->fps : 0;
+    pthread_mutex_lock(&p->mu);
+    for (uint64_t i = 0; i < p->n; i++) {
+        struct fslot *f = &p->slots[i % p->F];
+        tacc_set(me, T_STARVED);
+        while (!p->stop && !(f->index == i && f->state == S_COMPOSITED))
+            pthread_cond_wait(&p->cv_down, &p->mu);
+        tacc_set(me, T_BUSY);
+        if (p->stop)
+            break;
+        pthread_mutex_unlock(&p->mu);
+        double t = trex_now();
+        int hand = 1;
+        if (i == 0)
+            p->t_first_sink = t;
+        if (period > 0) {
+            double due = p->t_first_sink + (double)i * period;
+            if (t > due + period) {
+                tacc_event(me, EV_LATE, t, t, (uint32_t)i, 0, f->fr->step);
+                pthread_mutex_lock(&p->mu);
+                p->late++;
+                if (p->o->drop) {
+                    p->dropped++;
+                    hand = 0;
+                }
+                pthread_mutex_unlock(&p->mu);
+            } else if (t < due) {
+                tacc_set(me, T_BLOCKED); /* paced: the clock is not there yet */
+                /* in slices, so that a stop is seen within 50 ms */
+                for (double left = due - t; left > 0 && !stopping(p); left = due - trex_now())
+                    sleep_s(left < 0.05 ? left : 0.05);
+                tacc_set(me, T_BUSY);
+            }
+        }
+        double t0 = trex_now();
+        int rc = 0;
+        char msg[512] = "";
+        if (hand && p->o->sink && !p->o->read_only) {
+            struct trex_pipe_out out = {.index = i, .frame = f->fr, .sample = f->rp.step,
+                                        .render_ms = f->busy[TREX_STAGE_RENDER] / p->N * 1e3,
+                                        .img = &f->img, .rgb = f->rgb,
+                                        .damaged = f->damaged, .why = f->why,
+                                        .rendered = f->rendered, .transparent = f->transparent,
+                                        .offscreen = f->offscreen, .samples = f->samples};
+            struct trex_reader_stats rs;
+            trex_reader_stats(p->r, &rs);
+            out.bytes_read = rs.bytes;
+            rc = p->o->sink(p->o->sink_ctx, &out, msg, sizeof msg);
+        }
+        sleep_s(p->o->slow_ms[TREX_STAGE_SINK] * 1e-3);
+        double t1 = trex_now();
+        tacc_event(me, EV_SINK, t0, t1, (uint32_t)i, 0, f->fr->step);
+        pthread_mutex_lock(&p->mu);
+        f->busy[TREX_STAGE_SINK] += t1 - t0;
+        p->samples += f->samples;
+        p->damaged += f->damaged != 0;
+        if (rc < 0) {
+            pl_fail(p, rc, "%s", msg);
+            break;
+        }
+        p->frames_sunk = i + 1;
+        p->t_end = t1;
+        memcpy(&p->frame_busy[i * TREX_STAGES], f->busy, sizeof f->busy);
+        f->state = S_FREE;
+        pthread_cond_broadcast(&p->cv); /* a slot for the render stage */
+        pthread_cond_broadcast(&p->cv_down);
+    }
+    pthread_mutex_unlock(&p->mu);
+    tacc_set(me, T_STARVED); /* idle until the end; closed at t_end */
+    return NULL;
+}
