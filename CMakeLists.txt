@@ -56,6 +56,11 @@ if(TREX_BIG_ENDIAN)
   message(FATAL_ERROR "trex stores are little-endian and this code assumes a little-endian host")
 endif()
 
+# ---- common: the error type, the clock, statistics, input files -----------
+add_library(trex_common STATIC common/err.c common/clock.c common/stats.c common/file.c)
+target_include_directories(trex_common PUBLIC common)
+target_link_libraries(trex_common PUBLIC m)
+
 # ---- io: the brick store -------------------------------------------------
 add_library(trex_io STATIC
   io/util.c io/quant.c io/geom.c io/format.c io/store.c io/txn.c io/writer.c
@@ -71,8 +76,8 @@ if(CMAKE_SYSTEM_PROCESSOR MATCHES "x86_64|AMD64")
   set_source_files_properties(io/hash_avx2.c PROPERTIES COMPILE_OPTIONS "-O3;-mavx2")
 endif()
 target_include_directories(trex_io PRIVATE ${AIO_INC} ${NUMA_INC})
-target_link_libraries(trex_io PUBLIC PkgConfig::XXHASH PkgConfig::URING ${AIO_LIB} ${NUMA_LIB}
-  ZLIB::ZLIB Threads::Threads m)
+target_link_libraries(trex_io PUBLIC trex_common PkgConfig::XXHASH PkgConfig::URING ${AIO_LIB}
+  ${NUMA_LIB} ZLIB::ZLIB Threads::Threads m)
 
 # ---- render and composite --------------------------------------------------
 add_library(trex_render STATIC render/tf.c render/camera.c render/footprint.c render/cells.c

@@ -9,10 +9,6 @@
 #include <sys/stat.h>
 #include <unistd.h>
 
-/* pread/pwrite until n bytes or an error; EINTR retried.
- * 0, -ENODATA at end of file (read), or -errno. */
-int trex_full_pread(int fd, void *buf, size_t n, uint64_t off);
-int trex_full_pwrite(int fd, const void *buf, size_t n, uint64_t off);
 int trex_mul_u64(uint64_t *out, uint64_t a, uint64_t b);
 
 static inline void trex_put_le32(unsigned char *p, uint32_t v)

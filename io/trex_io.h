@@ -13,6 +13,8 @@
 #include <stddef.h>
 #include <stdint.h>
 
+#include "trex_common.h" /* the error type, the clock, input files */
+
 #ifdef __cplusplus
 extern "C" {
 #endif
@@ -23,22 +25,12 @@ extern "C" {
 #define TREX_MAX_DIM (1u << 20)  /* per-axis limit, voxels */
 #define TREX_MAX_STEPS (1u << 20)
 
-/* One-line error text naming the file and the problem. */
-struct trex_err {
-    char msg[1024];
-};
-/* Fill e (if not NULL) printf-style; returns `code` so callers can write
- * `return trex_err_set(e, -EINVAL, "%s: bad", path);`. */
-int trex_err_set(struct trex_err *e, int code, const char *fmt, ...)
-    __attribute__((format(printf, 3, 4)));
 
 /* ---- big buffers --------------------------------------------------- */
 /* n bytes of zeroed memory, 2 MiB-aligned and marked for transparent huge
  * pages (fewer page faults and TLB misses for the hot buffers); NULL on
  * failure.  Free only with trex_free_huge(p, n). */
 void *trex_alloc_huge(size_t n);
-/* CLOCK_MONOTONIC seconds, for every timing in trex */
-double trex_now(void);
 void trex_free_huge(void *p, size_t n);
 
 /* ---- payload checksums --------------------------------------------- */
@@ -292,18 +284,6 @@ int trex_writer_commit(struct trex_writer *w, struct trex_err *e);
 uint64_t trex_writer_bytes(const struct trex_writer *w);
 /* Removes everything not committed.  Accepts NULL. */
 void trex_writer_destroy(struct trex_writer *w);
-
-/* ---- inputs --------------------------------------------------------- */
-/* Opens an input file read-only (O_CLOEXEC | extra, e.g. O_DIRECT) without
- * ever blocking in open(): a FIFO, device or socket in its place is refused
- * with "PATH: not a regular file (a FIFO)" and -ESPIPE, as is a
- * directory.  The file descriptor, or a negative errno with e filled
- * (-EINVAL: the file system refuses `extra`, e.g. O_DIRECT). */
-int trex_open_input(const char *path, int extra, struct trex_err *e);
-/* A whole small input file (at most max bytes) into a malloc'd
- * NUL-terminated buffer, opened as trex_open_input does. */
-int trex_read_file(const char *path, size_t max, char **out, size_t *len,
-                   struct trex_err *e);
 
 /* Removes the store at dir: exactly the files its manifest and index list
  * (brick files in every stripe, inside or outside, index, manifest) and

@@ -10,22 +10,13 @@ const char *trex_stage_name(int stage)
 
 /* ---- setup, run, report ------------------------------------------------------------ */
 
-static int cmp_double(const void *a, const void *b)
-{
-    double x = *(const double *)a, y = *(const double *)b;
-    return x < y ? -1 : x > y;
-}
-
-/* Median and 95th percentile (nearest rank) of v[0..n); sorts v. */
 static void med_p95(double *v, size_t n, double *med, double *p95)
 {
     *med = *p95 = 0;
     if (!n)
         return;
-    qsort(v, n, sizeof *v, cmp_double);
-    *med = n % 2 ? v[n / 2] : (v[n / 2 - 1] + v[n / 2]) / 2;
-    size_t k = (size_t)ceil(0.95 * (double)n);
-    *p95 = v[(k ? k : 1) - 1];
+    *med = trex_median(v, n); /* sorts v */
+    *p95 = trex_percentile_sorted(v, n, 95);
 }
 
 static const char *const advice[TREX_STAGES] = {

@@ -376,18 +376,6 @@ void cli_json_str(FILE *f, const char *str)
     fputc('"', f);
 }
 
-static int cmp_double(const void *a, const void *b)
-{
-    double x = *(const double *)a, y = *(const double *)b;
-    return x < y ? -1 : x > y;
-}
-
-double cli_median(double *v, size_t n)
-{
-    qsort(v, n, sizeof *v, cmp_double);
-    return n % 2 ? v[n / 2] : (v[n / 2 - 1] + v[n / 2]) / 2;
-}
-
 /* Outputs are stdio streams over a file descriptor that remember the first
  * write error (fopencookie), so that a full disk is reported as "No space
  * left on device" however long ago the failing write was buffered. */

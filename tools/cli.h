@@ -68,8 +68,6 @@ unsigned cli_default_threads(void);
 
 /* A JSON string literal of s, quoted and escaped. */
 void cli_json_str(FILE *f, const char *s);
-/* Sorts v in place and returns its median (n >= 1). */
-double cli_median(double *v, size_t n);
 
 /* Outputs that appear whole or not at all: cli_out_open opens PATH.tmp-PID
  * for writing (NULL after printing an error); cli_out_commit closes it and

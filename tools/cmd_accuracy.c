@@ -224,7 +224,7 @@ int cmd_accuracy(int argc, char **argv)
                         scene_render(&sc, step, &st, msg, sizeof msg);
                         ms[i] = (trex_now() - a) * 1e3;
                     }
-                    r->ms = cli_median(ms, runs);
+                    r->ms = trex_median(ms, runs);
                     r->samples = st.samples;
                     double se = 0, mx = 0;
                     for (size_t i = 0; i < np; i++) {

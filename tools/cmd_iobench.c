@@ -133,7 +133,7 @@ static double median(const double *v, unsigned n)
 {
     double tmp[MAX_RUNS];
     memcpy(tmp, v, n * sizeof *v);
-    return cli_median(tmp, n);
+    return trex_median(tmp, n);
 }
 
 /* ---- the reader's notes, each line once -------------------------------- */

@@ -308,9 +308,9 @@ static void adapt_summary(struct adapt *a, const struct play *pl, uint64_t n, do
             a->smax = v[i] > a->smax ? v[i] : a->smax;
             a->emax = i == 0 || e[i] > a->emax ? e[i] : a->emax;
         }
-        a->smed = cli_median(v, k);
-        a->rmed = cli_median(r, k);
-        a->emed = acc ? cli_median(e, k) : NAN;
+        a->smed = trex_median(v, k);
+        a->rmed = trex_median(r, k);
+        a->emed = acc ? trex_median(e, k) : NAN;
     }
     free(v);
 }

@@ -151,14 +151,14 @@ int cmd_render(int argc, char **argv)
             pms[i] = st.read_ms;
             samples += st.samples;
         }
-        double med = cli_median(ms, repeat);
+        double med = trex_median(ms, repeat);
         printf("repeat %u: median %.2f ms, min %.2f, max %.2f per frame; %.1f M samples/s "
                "(%u threads); render %.2f ms, composite %.2f ms",
                repeat, med, ms[0], ms[repeat - 1],
-               samples / (double)repeat / (med / 1e3) / 1e6, sc.threads, cli_median(rms, repeat),
-               cli_median(cms, repeat));
+               samples / (double)repeat / (med / 1e3) / 1e6, sc.threads, trex_median(rms, repeat),
+               trex_median(cms, repeat));
         if (reprep)
-            printf(", prepare %.2f ms", cli_median(pms, repeat));
+            printf(", prepare %.2f ms", trex_median(pms, repeat));
         printf(" (medians)\n");
         sc.reprepare = 0;
         free(ms);

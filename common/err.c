@@ -1,0 +1,17 @@
+/* The error type. */
+#include "trex_common.h"
+
+#include <stdarg.h>
+#include <stdio.h>
+
+int trex_err_set(struct trex_err *e, int code, const char *fmt, ...)
+{
+    if (e) {
+        va_list ap;
+        va_start(ap, fmt);
+        vsnprintf(e->msg, sizeof e->msg, fmt, ap);
+        va_end(ap);
+    }
+    return code;
+}
+

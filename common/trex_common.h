@@ -1,0 +1,53 @@
+/* trex common: what every module needs once.  The error type, the clock,
+ * medians and percentiles, and reading an input file without blocking.
+ * Every other library may include this; it includes nothing of trex. */
+#ifndef TREX_COMMON_H
+#define TREX_COMMON_H
+
+#include <stddef.h>
+#include <stdint.h>
+
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+/* One-line error text naming the file and the problem. */
+struct trex_err {
+    char msg[1024];
+};
+/* Fill e (if not NULL) printf-style; returns `code` so callers can write
+ * `return trex_err_set(e, -EINVAL, "%s: bad", path);`. */
+int trex_err_set(struct trex_err *e, int code, const char *fmt, ...)
+    __attribute__((format(printf, 3, 4)));
+
+/* CLOCK_MONOTONIC seconds, for every timing in trex */
+double trex_now(void);
+
+/* Sorts v (n >= 1) in place and returns its median (the mean of the two
+ * middle values for even n); NAN for n == 0. */
+double trex_median(double *v, size_t n);
+/* Of v sorted ascending (n >= 1): the p-th percentile by nearest rank,
+ * p in (0, 100]; NAN for n == 0. */
+double trex_percentile_sorted(const double *v, size_t n, double p);
+
+/* pread/pwrite until n bytes or an error; EINTR retried.  0, -ENODATA at
+ * the end of the file (read), -ENOSPC when nothing more is written, or
+ * -errno. */
+int trex_full_pread(int fd, void *buf, size_t n, uint64_t off);
+int trex_full_pwrite(int fd, const void *buf, size_t n, uint64_t off);
+
+/* Opens an input file read-only (O_CLOEXEC | extra, e.g. O_DIRECT) without
+ * ever blocking in open(): a FIFO, device or socket in its place is refused
+ * with "PATH: not a regular file (a FIFO)" and -ESPIPE, as is a
+ * directory.  The file descriptor, or a negative errno with e filled
+ * (-EINVAL: the file system refuses `extra`, e.g. O_DIRECT). */
+int trex_open_input(const char *path, int extra, struct trex_err *e);
+/* A whole small input file (at most max bytes) into a malloc'd
+ * NUL-terminated buffer, opened as trex_open_input does. */
+int trex_read_file(const char *path, size_t max, char **out, size_t *len,
+                   struct trex_err *e);
+
+#ifdef __cplusplus
+}
+#endif
+#endif
