@@ -23,6 +23,41 @@ int trex_err_set(struct trex_err *e, int code, const char *fmt, ...)
 /* CLOCK_MONOTONIC seconds, for every timing in trex */
 double trex_now(void);
 
+/* A thread's time account, as every stage reports it: seconds busy,
+ * starved (waiting for work from upstream) and blocked (waiting for room
+ * downstream), and the state it is in since `mark`.  Owned by one thread,
+ * or read under its owner's lock. */
+enum trex_acct_state { TREX_BUSY, TREX_STARVED, TREX_BLOCKED };
+struct trex_acct {
+    double sec[3];
+    double mark;
+    int state;
+};
+/* Starts the account at time t in state s. */
+static inline void trex_acct_start(struct trex_acct *a, double t, int s)
+{
+    a->sec[0] = a->sec[1] = a->sec[2] = 0;
+    a->mark = t;
+    a->state = s;
+}
+/* Switches to state s now; returns now. */
+static inline double trex_acct_set(struct trex_acct *a, int s)
+{
+    double t = trex_now();
+    a->sec[a->state] += t - a->mark;
+    a->mark = t;
+    a->state = s;
+    return t;
+}
+/* The totals until time `until`, the state it is in counted up to then. */
+static inline void trex_acct_totals(const struct trex_acct *a, double until, double out[3])
+{
+    for (int i = 0; i < 3; i++)
+        out[i] = a->sec[i];
+    if (a->mark > 0 && until > a->mark)
+        out[a->state] += until - a->mark;
+}
+
 /* Sorts v (n >= 1) in place and returns its median (the mean of the two
  * middle values for even n); NAN for n == 0. */
 double trex_median(double *v, size_t n);

@@ -99,22 +99,11 @@ struct stripe {
     struct payload *pl;
     struct req *rq;
     struct trex_io_cqe *cq;
-    /* time accounting (under mu): seconds busy / starved / blocked, the
-     * current state and since when */
-    double acc[3], mark;
-    int state;
+    struct trex_acct acct; /* busy / starved / blocked (under mu) */
 };
 
-enum { T_BUSY, T_STARVED, T_BLOCKED };
-
 /* Switch the stripe's state (under mu). */
-static void set_state(struct stripe *sp, int state)
-{
-    double t = trex_now();
-    sp->acc[sp->state] += t - sp->mark;
-    sp->mark = t;
-    sp->state = state;
-}
+static void set_state(struct stripe *sp, int state) { trex_acct_set(&sp->acct, state); }
 
 struct trex_reader {
     struct trex_store *s;
@@ -600,14 +589,12 @@ void trex_reader_thread_times(struct trex_reader *r, unsigned i, double until,
         return;
     pthread_mutex_lock(&r->mu);
     struct stripe *sp = &r->st[i];
-    double acc[3] = {sp->acc[0], sp->acc[1], sp->acc[2]};
-    double end = until > 0 ? until : trex_now();
-    if (sp->mark > 0 && end > sp->mark)
-        acc[sp->state] += end - sp->mark;
+    double acc[3];
+    trex_acct_totals(&sp->acct, until > 0 ? until : trex_now(), acc);
     pthread_mutex_unlock(&r->mu);
-    t->busy = acc[T_BUSY];
-    t->starved = acc[T_STARVED];
-    t->blocked = acc[T_BLOCKED];
+    t->busy = acc[TREX_BUSY];
+    t->starved = acc[TREX_STARVED];
+    t->blocked = acc[TREX_BLOCKED];
 }
 
 void trex_reader_stats(struct trex_reader *r, struct trex_reader_stats *st)
@@ -717,7 +704,7 @@ static void *stripe_thread(void *arg)
     uint64_t part_max = r->o.request_bytes;
     struct trex_io_req batch[64];
     pthread_mutex_lock(&r->mu);
-    set_state(sp, T_BUSY); /* from its creation until now it waited to run */
+    set_state(sp, TREX_BUSY); /* from its creation until now it waited to run */
     for (;;) {
         /* 1. new payloads, only as many as the free queue entries need:
          * each takes a buffer, and the fewer buffers are in use, the more
@@ -769,9 +756,9 @@ static void *stripe_thread(void *arg)
                 break;
             /* nothing to read: the ring is full (the consumer holds every
              * slot: blocked) or the schedule has nothing more (starved) */
-            set_state(sp, r->planned && !r->end ? T_BLOCKED : T_STARVED);
+            set_state(sp, r->planned && !r->end ? TREX_BLOCKED : TREX_STARVED);
             pthread_cond_wait(&r->cv, &r->mu);
-            set_state(sp, T_BUSY);
+            set_state(sp, TREX_BUSY);
             continue;
         }
         pthread_mutex_unlock(&r->mu);
@@ -1236,8 +1223,7 @@ int trex_reader_create(struct trex_store *s, const struct trex_reader_opts *o,
         /* the thread's account starts now, waiting, as the pipeline's
          * threads' do: a thread the scheduler starts late has not lost
          * that time from its busy + starved + blocked */
-        r->st[i].mark = trex_now();
-        r->st[i].state = T_STARVED;
+        trex_acct_start(&r->st[i].acct, trex_now(), TREX_STARVED);
         int t = pthread_create(&r->st[i].tid, NULL, stripe_thread, &r->st[i]);
         if (t) {
             rc = trex_err_set(e, -t, "cannot start reader threads: %s", strerror(t));

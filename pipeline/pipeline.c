@@ -322,8 +322,7 @@ int trex_pipe_run(struct trex_store *s, const struct trex_pipe_frame *frames, si
                      stage == TREX_STAGE_RENDER ? "render" : "comp", idx);
         tacc_start(&tw[i], stage, name, o->trace);
         /* every account starts with playback; until the thread runs, it waits */
-        tw[i].mark = p->t_start;
-        tw[i].state = T_STARVED;
+        trex_acct_start(&tw[i].acct, p->t_start, TREX_STARVED);
         wk[i] = (struct worker){p, &tw[i], idx};
         void *(*fn)(void *) = stage == TREX_STAGE_RENDER      ? pl_render_thread
                               : stage == TREX_STAGE_COMPOSITE ? pl_band_thread
@@ -365,9 +364,10 @@ int trex_pipe_run(struct trex_store *s, const struct trex_pipe_frame *frames, si
     if (p->t_end < p->t_start || p->interrupted || p->err)
         p->t_end = trex_now();
     /* every thread's account ends at t_end, in the state it was left in */
-    for (unsigned i = 0; i < started; i++)
-        if (p->t_end > tw[i].mark)
-            tw[i].acc[tw[i].state] += p->t_end - tw[i].mark;
+    for (unsigned i = 0; i < started; i++) {
+        trex_acct_totals(&tw[i].acct, p->t_end, tw[i].acct.sec);
+        tw[i].acct.mark = p->t_end;
+    }
     pl_make_report(p, rep, tw);
     /* the reader's threads may still be finishing reads (after a stop):
      * join them before their event buffers move into the trace */

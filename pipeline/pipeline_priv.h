@@ -34,7 +34,6 @@ static inline void sleep_s(double s)
 }
 /* ---- time accounting and trace events (each owned by one thread) ------ */
 
-enum { T_BUSY, T_STARVED, T_BLOCKED };
 
 struct tev {
     double t0, t1;
@@ -46,8 +45,7 @@ enum { EV_READ, EV_PREP, EV_RENDER, EV_COMPOSITE, EV_SINK, EV_LATE };
 struct tacc {
     char name[24];
     int stage;
-    double acc[3], mark;
-    int state;
+    struct trex_acct acct;
     struct tev *ev;
     size_t nev, cap;
     int trace;
@@ -59,17 +57,10 @@ static inline void tacc_start(struct tacc *t, int stage, const char *name, int t
     snprintf(t->name, sizeof t->name, "%s", name);
     t->stage = stage;
     t->trace = trace;
-    t->mark = trex_now();
+    trex_acct_start(&t->acct, trex_now(), TREX_BUSY);
 }
 
-static inline double tacc_set(struct tacc *t, int state)
-{
-    double n = trex_now();
-    t->acc[t->state] += n - t->mark;
-    t->mark = n;
-    t->state = state;
-    return n;
-}
+static inline double tacc_set(struct tacc *t, int state) { return trex_acct_set(&t->acct, state); }
 
 static inline void tacc_event(struct tacc *t, int kind, double t0, double t1, uint32_t frame,
                        uint32_t brick, uint32_t step)

@@ -49,9 +49,9 @@ void pl_make_report(struct pipe *p, struct trex_pipe_report *rep, const struct t
     }
     for (unsigned i = 0; i < p->N + p->M + 1; i++) {
         struct trex_pipe_stage_report *sr = &rep->st[tw[i].stage];
-        sr->busy += tw[i].acc[T_BUSY];
-        sr->starved += tw[i].acc[T_STARVED];
-        sr->blocked += tw[i].acc[T_BLOCKED];
+        sr->busy += tw[i].acct.sec[TREX_BUSY];
+        sr->starved += tw[i].acct.sec[TREX_STARVED];
+        sr->blocked += tw[i].acct.sec[TREX_BLOCKED];
     }
     struct trex_reader_stats rs;
     trex_reader_stats(p->r, &rs);

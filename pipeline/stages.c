@@ -139,9 +139,9 @@ static int prepare(struct pipe *p, struct live *lv, uint32_t b, struct tacc *me,
     int rc = trex_reader_acquire_at(p->r, (uint64_t)lv->pos, b, TREX_NONBLOCK, &v, &e);
     *waited = 0;
     if (rc == -EAGAIN) {
-        double t = tacc_set(me, T_STARVED); /* waiting for the read stage */
+        double t = tacc_set(me, TREX_STARVED); /* waiting for the read stage */
         rc = trex_reader_acquire_at(p->r, (uint64_t)lv->pos, b, 0, &v, &e);
-        *waited = tacc_set(me, T_BUSY) - t;
+        *waited = tacc_set(me, TREX_BUSY) - t;
     }
     if (rc < 0) {
         snprintf(why, whylen, "%.300s", e.msg);
@@ -230,7 +230,7 @@ void *pl_render_thread(void *arg)
     char name[16];
     snprintf(name, sizeof name, "trex-render-%u", w->idx);
     pthread_setname_np(pthread_self(), name);
-    tacc_set(me, T_BUSY);
+    tacc_set(me, TREX_BUSY);
     pthread_mutex_lock(&p->mu);
     for (;;) {
         if (p->stop)
@@ -254,9 +254,9 @@ void *pl_render_thread(void *arg)
                 /* nothing more to admit: only wait for the end */
                 downstream = 0;
             }
-            tacc_set(me, downstream ? T_BLOCKED : T_STARVED);
+            tacc_set(me, downstream ? TREX_BLOCKED : TREX_STARVED);
             pthread_cond_wait(&p->cv, &p->mu);
-            tacc_set(me, T_BUSY);
+            tacc_set(me, TREX_BUSY);
             continue;
         }
         pthread_mutex_unlock(&p->mu);
@@ -327,7 +327,7 @@ void *pl_render_thread(void *arg)
     }
     pthread_cond_broadcast(&p->cv);
     pthread_mutex_unlock(&p->mu);
-    tacc_set(me, T_STARVED); /* idle until the end; closed at t_end */
+    tacc_set(me, TREX_STARVED); /* idle until the end; closed at t_end */
     return NULL;
 }
 
@@ -341,7 +341,7 @@ void *pl_band_thread(void *arg)
     char name[16];
     snprintf(name, sizeof name, "trex-comp-%u", w->idx);
     pthread_setname_np(pthread_self(), name);
-    tacc_set(me, T_BUSY);
+    tacc_set(me, TREX_BUSY);
     uint32_t H = p->frames[0].cam.height;
     uint32_t y0 = (uint32_t)((uint64_t)H * w->idx / p->M),
              y1 = (uint32_t)((uint64_t)H * (w->idx + 1) / p->M);
@@ -349,10 +349,10 @@ void *pl_band_thread(void *arg)
     pthread_mutex_lock(&p->mu);
     for (uint64_t i = 0; i < p->n; i++) {
         struct fslot *f = &p->slots[i % p->F];
-        tacc_set(me, T_STARVED);
+        tacc_set(me, TREX_STARVED);
         while (!p->stop && !(f->index == i && f->state == S_RENDERED))
             pthread_cond_wait(&p->cv_down, &p->mu);
-        tacc_set(me, T_BUSY);
+        tacc_set(me, TREX_BUSY);
         if (p->stop)
             break;
         pthread_mutex_unlock(&p->mu);
@@ -374,7 +374,7 @@ void *pl_band_thread(void *arg)
         }
     }
     pthread_mutex_unlock(&p->mu);
-    tacc_set(me, T_STARVED); /* idle until the end; closed at t_end */
+    tacc_set(me, TREX_STARVED); /* idle until the end; closed at t_end */
     return NULL;
 }
 
@@ -394,15 +394,15 @@ void *pl_sink_thread(void *arg)
     struct pipe *p = w->p;
     struct tacc *me = w->me;
     pthread_setname_np(pthread_self(), "trex-sink");
-    tacc_set(me, T_BUSY);
+    tacc_set(me, TREX_BUSY);
     double period = p->o->fps > 0 ? 1 / p->o->fps : 0;
     pthread_mutex_lock(&p->mu);
     for (uint64_t i = 0; i < p->n; i++) {
         struct fslot *f = &p->slots[i % p->F];
-        tacc_set(me, T_STARVED);
+        tacc_set(me, TREX_STARVED);
         while (!p->stop && !(f->index == i && f->state == S_COMPOSITED))
             pthread_cond_wait(&p->cv_down, &p->mu);
-        tacc_set(me, T_BUSY);
+        tacc_set(me, TREX_BUSY);
         if (p->stop)
             break;
         pthread_mutex_unlock(&p->mu);
@@ -422,11 +422,11 @@ void *pl_sink_thread(void *arg)
                 }
                 pthread_mutex_unlock(&p->mu);
             } else if (t < due) {
-                tacc_set(me, T_BLOCKED); /* paced: the clock is not there yet */
+                tacc_set(me, TREX_BLOCKED); /* paced: the clock is not there yet */
                 /* in slices, so that a stop is seen within 50 ms */
                 for (double left = due - t; left > 0 && !stopping(p); left = due - trex_now())
                     sleep_s(left < 0.05 ? left : 0.05);
-                tacc_set(me, T_BUSY);
+                tacc_set(me, TREX_BUSY);
             }
         }
         double t0 = trex_now();
@@ -463,6 +463,6 @@ void *pl_sink_thread(void *arg)
         pthread_cond_broadcast(&p->cv_down);
     }
     pthread_mutex_unlock(&p->mu);
-    tacc_set(me, T_STARVED); /* idle until the end; closed at t_end */
+    tacc_set(me, TREX_STARVED); /* idle until the end; closed at t_end */
     return NULL;
 }
