@@ -5,7 +5,7 @@
  * broadcast when they change: p->cv wakes the render workers (a task may
  * be there), p->cv_down the band threads, the sink and the watcher (a
  * frame moved on).  Frame i lives in slot
- * i % F from its admission to the render stage until the sink has handed
+ * i % nslots from its admission to the render stage until the sink has handed
  * it on, so the stages meet only through slot states:
  *
  *   FREE -> RENDER (workers: prepare bricks, render rows of bricks)
@@ -20,7 +20,7 @@
  * run); a brick is released and given back to the reader when its rows
  * of the position's last frame are done, the rest when that frame is,
  * and then the reader is told the position is done.  A frame is admitted
- * only while at most K+1 positions are
+ * only while at most ring_steps + 1 positions are
  * live, so every live position has a ring slot and a worker blocked in
  * acquire always wakes up.
  *
@@ -126,22 +126,22 @@ static int setup(struct pipe *p, char *msg, size_t msglen)
     }
     /* A ring of more steps than the series has positions holds memory for
      * nothing (64 steps of an 8-step store: 1.15 GB): capped, and said. */
-    if (p->npos && p->K + 1 > p->npos) {
+    if (p->npos && p->ring_steps + 1 > p->npos) {
         unsigned k = p->npos > 1 ? (unsigned)p->npos - 1 : 1;
-        if (k < p->K && o->reader.ring_steps) /* asked for, not the default */
+        if (k < p->ring_steps && o->reader.ring_steps) /* asked for, not the default */
             snprintf(p->ring_note, sizeof p->ring_note,
                      "--ring %u capped at %u: playback has only %llu time step position%s",
-                     p->K, k, (unsigned long long)p->npos, p->npos == 1 ? "" : "s");
-        p->K = k;
-        p->nlive_max = p->K + 1;
+                     p->ring_steps, k, (unsigned long long)p->npos, p->npos == 1 ? "" : "s");
+        p->ring_steps = k;
+        p->nlive_max = p->ring_steps + 1;
     }
     /* frame slots and live positions */
-    p->slots = calloc(p->F, sizeof *p->slots);
+    p->slots = calloc(p->nslots, sizeof *p->slots);
     p->lives = calloc(p->nlive_max, sizeof *p->lives);
     if (!p->slots || !p->lives)
         goto nomem;
     size_t px = (size_t)c0->width * c0->height;
-    for (unsigned k = 0; k < p->F; k++) {
+    for (unsigned k = 0; k < p->nslots; k++) {
         struct fslot *f = &p->slots[k];
         f->index = UINT64_MAX;
         f->fp = malloc(g->nbricks * sizeof *f->fp);
@@ -174,7 +174,7 @@ nomem:
 
 static void teardown(struct pipe *p)
 {
-    for (unsigned k = 0; p->slots && k < p->F; k++) {
+    for (unsigned k = 0; p->slots && k < p->nslots; k++) {
         struct fslot *f = &p->slots[k];
         for (uint32_t b = 0; f->tile_mem && b < p->g->nbricks; b++)
             free(f->tile_mem[b]);
@@ -238,13 +238,13 @@ int trex_pipe_run(struct trex_store *s, const struct trex_pipe_frame *frames, si
     p->o = o;
     p->frames = frames;
     p->n = n;
-    p->K = o->reader.ring_steps ? o->reader.ring_steps : 2;
-    p->F = o->frames ? o->frames : 3;
-    p->N = o->threads ? o->threads : 1;
-    p->M = o->compositors ? o->compositors : 1;
-    if (p->M > frames[0].cam.height)
-        p->M = frames[0].cam.height;
-    p->nlive_max = p->K + 1;
+    p->ring_steps = o->reader.ring_steps ? o->reader.ring_steps : 2;
+    p->nslots = o->frames ? o->frames : 3;
+    p->nworkers = o->threads ? o->threads : 1;
+    p->nbands = o->compositors ? o->compositors : 1;
+    if (p->nbands > frames[0].cam.height)
+        p->nbands = frames[0].cam.height;
+    p->nlive_max = p->ring_steps + 1;
     pthread_mutex_init(&p->mu, NULL);
     pthread_cond_init(&p->cv, NULL);
     pthread_cond_init(&p->cv_down, NULL);
@@ -253,7 +253,7 @@ int trex_pipe_run(struct trex_store *s, const struct trex_pipe_frame *frames, si
     struct tacc *tw = NULL;
     struct worker *wk = NULL;
     pthread_t *tid = NULL;
-    unsigned nthreads = p->N + p->M + 1, started = 0;
+    unsigned nthreads = p->nworkers + p->nbands + 1, started = 0;
     if (p->g->ghost < 1) {
         snprintf(msg, msglen, "%s: bricks have no ghost voxels; rendering needs --ghost 1 or more",
                  trex_store_brick_path(s, 0));
@@ -271,7 +271,7 @@ int trex_pipe_run(struct trex_store *s, const struct trex_pipe_frame *frames, si
         goto out;
     }
     struct trex_reader_opts ro = o->reader;
-    ro.ring_steps = p->K;
+    ro.ring_steps = p->ring_steps;
     ro.needed = NULL;
     ro.needed_pos = pl_needed_pos;
     ro.needed_ctx = p;
@@ -312,9 +312,9 @@ int trex_pipe_run(struct trex_store *s, const struct trex_pipe_frame *frames, si
     }
     for (unsigned i = 0; i < nthreads; i++) {
         char name[24];
-        int stage = i < p->N ? TREX_STAGE_RENDER
-                             : i < p->N + p->M ? TREX_STAGE_COMPOSITE : TREX_STAGE_SINK;
-        unsigned idx = i < p->N ? i : i < p->N + p->M ? i - p->N : 0;
+        int stage = i < p->nworkers ? TREX_STAGE_RENDER
+                             : i < p->nworkers + p->nbands ? TREX_STAGE_COMPOSITE : TREX_STAGE_SINK;
+        unsigned idx = i < p->nworkers ? i : i < p->nworkers + p->nbands ? i - p->nworkers : 0;
         if (stage == TREX_STAGE_SINK)
             snprintf(name, sizeof name, "trex-sink");
         else

@@ -169,7 +169,10 @@ struct pipe {
     double (*span)[2];        /* per position: first take, last arrival */
     pthread_mutex_t span_mu;
     struct trex_reader *r;
-    unsigned K, F, M, N;
+    unsigned ring_steps;      /* the reader holds ring_steps + 1 positions */
+    unsigned nslots;          /* frame slots: frames in flight */
+    unsigned nbands;          /* composite (band) threads */
+    unsigned nworkers;        /* render workers */
     struct fslot *slots;
     struct live *lives;
     unsigned nlive_max;

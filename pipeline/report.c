@@ -35,9 +35,9 @@ void pl_make_report(struct pipe *p, struct trex_pipe_report *rep, const struct t
     rep->frames_dropped = p->dropped;
     rep->frames_damaged = p->damaged;
     rep->samples = p->samples;
-    rep->ring_steps = p->K;
+    rep->ring_steps = p->ring_steps;
     rep->interrupted = p->interrupted;
-    unsigned nthr[TREX_STAGES] = {p->nreader, p->N, p->M, 1};
+    unsigned nthr[TREX_STAGES] = {p->nreader, p->nworkers, p->nbands, 1};
     for (int s = 0; s < TREX_STAGES; s++)
         rep->st[s].threads = nthr[s];
     for (unsigned i = 0; i < p->nreader; i++) {
@@ -47,7 +47,7 @@ void pl_make_report(struct pipe *p, struct trex_pipe_report *rep, const struct t
         rep->st[TREX_STAGE_READ].starved += t.starved;
         rep->st[TREX_STAGE_READ].blocked += t.blocked;
     }
-    for (unsigned i = 0; i < p->N + p->M + 1; i++) {
+    for (unsigned i = 0; i < p->nworkers + p->nbands + 1; i++) {
         struct trex_pipe_stage_report *sr = &rep->st[tw[i].stage];
         sr->busy += tw[i].acct.sec[TREX_BUSY];
         sr->starved += tw[i].acct.sec[TREX_STARVED];

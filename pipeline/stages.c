@@ -3,8 +3,9 @@
 
 /* ---- the render stage ------------------------------------------------------ */
 
+enum task_kind { TASK_NONE, TASK_PREPARE, TASK_ROWS };
 struct task {
-    int kind;                 /* 0 none, 1 prepare (lv, brick), 2 rows (f, item) */
+    enum task_kind kind;      /* PREPARE: lv, brick; ROWS: f, item */
     struct live *lv;
     struct fslot *f;
     uint32_t brick;
@@ -32,11 +33,11 @@ static int can_admit(struct pipe *p)
 {
     if (p->stop || p->next_admit >= p->n)
         return 0;
-    struct fslot *f = &p->slots[p->next_admit % p->F];
+    struct fslot *f = &p->slots[p->next_admit % p->nslots];
     if (f->state != S_FREE)
         return 0;
     uint64_t pos = p->frame_pos[p->next_admit];
-    return live_of(p, pos) || live_count(p) < p->K + 1;
+    return live_of(p, pos) || live_count(p) < p->ring_steps + 1;
 }
 
 static void frame_rendered(struct pipe *p, struct fslot *f);
@@ -45,7 +46,7 @@ static void frame_rendered(struct pipe *p, struct fslot *f);
 static int admit(struct pipe *p)
 {
     uint64_t i = p->next_admit++;
-    struct fslot *f = &p->slots[i % p->F];
+    struct fslot *f = &p->slots[i % p->nslots];
     uint64_t pos = p->frame_pos[i];
     struct live *lv = live_of(p, pos);
     if (!lv) {
@@ -109,11 +110,11 @@ static int item_ready(const struct pipe *p, const struct fslot *f, size_t k)
 static int take_task(struct pipe *p, struct task *t)
 {
     for (uint64_t i = p->frames_sunk; i < p->next_admit; i++) {
-        struct fslot *f = &p->slots[i % p->F];
+        struct fslot *f = &p->slots[i % p->nslots];
         if (f->state != S_RENDER || f->index != i)
             continue;
         if (f->next_item < f->nitems && item_ready(p, f, f->next_item)) {
-            *t = (struct task){.kind = 2, .f = f, .item = f->next_item++};
+            *t = (struct task){.kind = TASK_ROWS, .f = f, .item = f->next_item++};
             return 1;
         }
         struct live *lv = f->lv;
@@ -122,7 +123,7 @@ static int take_task(struct pipe *p, struct task *t)
         if (lv->next_prep < p->g->nbricks) {
             uint32_t b = lv->next_prep++;
             lv->state[b] = B_PREPPING;
-            *t = (struct task){.kind = 1, .lv = lv, .f = f, .brick = b};
+            *t = (struct task){.kind = TASK_PREPARE, .lv = lv, .f = f, .brick = b};
             return 1;
         }
     }
@@ -198,7 +199,7 @@ static void frame_rendered(struct pipe *p, struct fslot *f)
 {
     struct live *lv = f->lv;
     if (p->o->target_ms > 0) {
-        p->last_ms = f->busy[TREX_STAGE_RENDER] / p->N * 1e3;
+        p->last_ms = f->busy[TREX_STAGE_RENDER] / p->nworkers * 1e3;
         p->last_level = f->tab % LADDER;
         p->have_last = 1;
     }
@@ -246,9 +247,9 @@ void *pl_render_thread(void *arg)
             /* nothing to do: input not there (starved), or every slot
              * waits for the stages downstream (blocked) */
             int downstream = p->next_admit < p->n &&
-                             p->slots[p->next_admit % p->F].state != S_FREE;
+                             p->slots[p->next_admit % p->nslots].state != S_FREE;
             for (uint64_t i = p->frames_sunk; i < p->next_admit && downstream; i++)
-                if (p->slots[i % p->F].state == S_RENDER)
+                if (p->slots[i % p->nslots].state == S_RENDER)
                     downstream = 0;
             if (p->next_admit >= p->n) {
                 /* nothing more to admit: only wait for the end */
@@ -264,7 +265,7 @@ void *pl_render_thread(void *arg)
         uint64_t ns = 0;
         int rc = 0;
         char why[320] = "";
-        if (t.kind == 1)
+        if (t.kind == TASK_PREPARE)
             rc = prepare(p, t.lv, t.brick, me, &waited, why, sizeof why);
         else {
             const struct item *it = &t.f->items[t.item];
@@ -273,7 +274,7 @@ void *pl_render_thread(void *arg)
         }
         double t1 = trex_now();
         pthread_mutex_lock(&p->mu);
-        if (t.kind == 1) {
+        if (t.kind == TASK_PREPARE) {
             /* the slice starts when the brick is there */
             tacc_event(me, EV_PREP, t0 + waited, t1, (uint32_t)t.f->index, t.brick,
                        p->pos[t.lv->pos].step);
@@ -343,12 +344,12 @@ void *pl_band_thread(void *arg)
     pthread_setname_np(pthread_self(), name);
     tacc_set(me, TREX_BUSY);
     uint32_t H = p->frames[0].cam.height;
-    uint32_t y0 = (uint32_t)((uint64_t)H * w->idx / p->M),
-             y1 = (uint32_t)((uint64_t)H * (w->idx + 1) / p->M);
+    uint32_t y0 = (uint32_t)((uint64_t)H * w->idx / p->nbands),
+             y1 = (uint32_t)((uint64_t)H * (w->idx + 1) / p->nbands);
     const float bg[3] = {0, 0, 0};
     pthread_mutex_lock(&p->mu);
     for (uint64_t i = 0; i < p->n; i++) {
-        struct fslot *f = &p->slots[i % p->F];
+        struct fslot *f = &p->slots[i % p->nslots];
         tacc_set(me, TREX_STARVED);
         while (!p->stop && !(f->index == i && f->state == S_RENDERED))
             pthread_cond_wait(&p->cv_down, &p->mu);
@@ -368,7 +369,7 @@ void *pl_band_thread(void *arg)
         tacc_event(me, EV_COMPOSITE, t0, t1, (uint32_t)i, y0, f->fr->step);
         pthread_mutex_lock(&p->mu);
         f->busy[TREX_STAGE_COMPOSITE] += t1 - t0;
-        if (++f->bands_done == p->M) {
+        if (++f->bands_done == p->nbands) {
             f->state = S_COMPOSITED;
             pthread_cond_broadcast(&p->cv_down);
         }
@@ -398,7 +399,7 @@ void *pl_sink_thread(void *arg)
     double period = p->o->fps > 0 ? 1 / p->o->fps : 0;
     pthread_mutex_lock(&p->mu);
     for (uint64_t i = 0; i < p->n; i++) {
-        struct fslot *f = &p->slots[i % p->F];
+        struct fslot *f = &p->slots[i % p->nslots];
         tacc_set(me, TREX_STARVED);
         while (!p->stop && !(f->index == i && f->state == S_COMPOSITED))
             pthread_cond_wait(&p->cv_down, &p->mu);
@@ -434,7 +435,7 @@ void *pl_sink_thread(void *arg)
         char msg[512] = "";
         if (hand && p->o->sink && !p->o->read_only) {
             struct trex_pipe_out out = {.index = i, .frame = f->fr, .sample = f->rp.step,
-                                        .render_ms = f->busy[TREX_STAGE_RENDER] / p->N * 1e3,
+                                        .render_ms = f->busy[TREX_STAGE_RENDER] / p->nworkers * 1e3,
                                         .img = &f->img, .rgb = f->rgb,
                                         .damaged = f->damaged, .why = f->why,
                                         .rendered = f->rendered, .transparent = f->transparent,
