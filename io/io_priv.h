@@ -2,6 +2,7 @@
 #ifndef TREX_IO_PRIV_H
 #define TREX_IO_PRIV_H
 
+#include "format.h"
 #include "trex_io.h"
 
 #include <fcntl.h>

@@ -1,7 +1,7 @@
 /* Manifest, index and brick header: round trips and rejection of damage;
  * the payload checksum against libxxhash. */
 #include "harness.h"
-#include "trex_io.h"
+#include "format.h"
 
 #include <math.h>
 #include <xxhash.h>
