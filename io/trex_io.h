@@ -138,6 +138,15 @@ void trex_geom_brick_coord(const struct trex_geom *g, uint32_t b, uint32_t c[3])
 /* Interior voxel box [lo, hi) of brick b, clipped to the volume. */
 void trex_geom_brick_box(const struct trex_geom *g, uint32_t b, uint32_t lo[3],
                          uint32_t hi[3]);
+/* The volume voxel that stored voxel s (0 .. sdims - 1) of a brick whose
+ * interior starts at voxel lo holds, on one axis of n voxels: lo - ghost
+ * + s clamped to [0, n - 1] (ghosts repeat their neighbours; edges repeat
+ * the edge voxel).  docs/FORMAT.md, "Geometry". */
+static inline uint32_t trex_geom_source(int64_t lo, uint32_t ghost, int64_t s, uint32_t n)
+{
+    int64_t v = lo - (int64_t)ghost + s;
+    return v < 0 ? 0 : v >= (int64_t)n ? n - 1 : (uint32_t)v;
+}
 
 /* ---- manifest ----------------------------------------------------- */
 struct trex_manifest {

@@ -84,11 +84,6 @@ struct conv {
     uint32_t step;
 };
 
-static uint32_t clampi(int64_t v, uint32_t n)
-{
-    return v < 0 ? 0 : v >= (int64_t)n ? n - 1 : (uint32_t)v;
-}
-
 /* Quantize one input row (y of plane z) into codes, one segment per brick
  * column, counting special values per brick. */
 static void quant_one_row(struct conv *c, const unsigned char *src, unsigned char *dst,
@@ -147,18 +142,18 @@ static int load_layer(struct conv *c, uint32_t kz, struct trex_err *e)
 {
     const struct trex_geom *g = c->g;
     uint32_t n = g->sdims[2];
-    int64_t first = (int64_t)kz * g->brick[2] - g->ghost;
+    int64_t first = (int64_t)kz * g->brick[2]; /* the layer's interior starts here */
     for (uint32_t s = 0; s < c->npool; s++) {
         int64_t z = c->pool_z[s];
         int used = 0;
         for (uint32_t j = 0; j < n && !used; j++)
-            used = clampi(first + j, c->Z) == z;
+            used = trex_geom_source(first, g->ghost, j, c->Z) == z;
         if (!used)
             c->pool_z[s] = -1;
     }
     c->nmiss = 0;
     for (uint32_t j = 0; j < n; j++) {
-        uint32_t z = clampi(first + j, c->Z);
+        uint32_t z = trex_geom_source(first, g->ghost, j, c->Z);
         uint32_t s, fr = UINT32_MAX;
         for (s = 0; s < c->npool; s++) {
             if (c->pool_z[s] == z)
@@ -219,7 +214,7 @@ static int put_brick(void *p, size_t i, unsigned worker)
     for (uint32_t z = 0; z < g->sdims[2]; z++) {
         const unsigned char *plane = c->layer[z];
         for (uint32_t y = 0; y < g->sdims[1]; y++) {
-            uint32_t yy = clampi((int64_t)lo[1] - gh + y, c->Y);
+            uint32_t yy = trex_geom_source(lo[1], (uint32_t)gh, y, c->Y);
             const unsigned char *row = plane + (size_t)yy * c->X * vb;
             unsigned char *o = out + ((size_t)z * g->sdims[1] + y) * sx * vb;
             for (uint32_t x = 0; x < lead; x++)

@@ -54,11 +54,6 @@ struct gen_ctx {
     uint64_t all_nan_steps;
 };
 
-static uint32_t clampi(int64_t v, uint32_t n)
-{
-    return v < 0 ? 0 : v >= (int64_t)n ? n - 1 : (uint32_t)v;
-}
-
 static int gen_brick(void *p, size_t item, unsigned worker)
 {
     struct gen_ctx *c = p;
@@ -77,13 +72,13 @@ static int gen_brick(void *p, size_t item, unsigned worker)
     struct trex_qstats in = {0}, junk = {0};
     uint32_t nin = hi[0] - lo[0];
     for (uint32_t z = 0; z < g->sdims[2]; z++) {
-        uint32_t k = clampi((int64_t)lo[2] - gh + z, g->dims[2]);
+        uint32_t k = trex_geom_source(lo[2], gh, z, g->dims[2]);
         int zin = z >= gh && z < gh + (hi[2] - lo[2]);
         for (uint32_t y = 0; y < g->sdims[1]; y++) {
-            uint32_t j = clampi((int64_t)lo[1] - gh + y, g->dims[1]);
+            uint32_t j = trex_geom_source(lo[1], gh, y, g->dims[1]);
             int yin = y >= gh && y < gh + (hi[1] - lo[1]);
             for (uint32_t x = 0; x < sx; x++)
-                row[x] = field_value(f, clampi((int64_t)lo[0] - gh + x, g->dims[0]), j, k);
+                row[x] = field_value(f, trex_geom_source(lo[0], gh, x, g->dims[0]), j, k);
             unsigned char *o = out + ((size_t)z * g->sdims[1] + y) * sx * vb;
             if (zin && yin) {
                 trex_quantize(c->map, TREX_DT_F64, 0, row, o, gh, &junk);
