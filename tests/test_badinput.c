@@ -909,7 +909,7 @@ static int wait_for(pid_t pid, double secs, int *st)
 
 static void test_signals(void)
 {
-    enum { NF = 4, MAXREP = 8 };
+    enum { NF = 4, MAXREP = 16 };
     char *in[NF];
     for (int i = 0; i < NF; i++) {
         in[i] = F("%s/big%d.raw", D, i);
@@ -937,12 +937,15 @@ static void test_signals(void)
                 "signals: the timing conversion failed (status %#x)", st);
         T = now() - t0;
         t_rm_rf(base);
-        if (T >= 0.6 || reps >= MAXREP)
+        if (T >= 1.0 || reps >= MAXREP)
             break;
         reps *= 2;
     }
-    /* interrupt well inside the read/convert passes, before the commit */
-    double at = T / 4 < 0.3 ? T / 4 : 0.3;
+    /* interrupt well inside the read/convert passes, before the commit: at
+     * a fifth of a run of a second or more, so that a run that goes faster
+     * than the timing one (a machine less loaded than it was) is still
+     * busy (under parallel ctest it was not, once in a while) */
+    double at = T / 5 < 0.2 ? T / 5 : 0.2;
     for (int k = 0; argv[k]; k++)
         if (argv[k] == base)
             argv[k] = out;
