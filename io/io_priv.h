@@ -76,6 +76,28 @@ void trex_tmp_remove(const char *dir);
 /* Removes leftovers of dead writers of BASE in parent (".BASE.tmp-PID",
  * ".BASE.sK-T.tmp-PID", and the ".old-PID" of earlier versions). */
 void trex_clean_stale(const char *parent, const char *base);
+/* The commit of a written store: its temporary directory `tmp` (beside
+ * `final`, in `parent`) and its outside stripes' temporaries become the
+ * store at `final` (docs/FORMAT.md, "How a store is written").  Sets
+ * `renamed` per stripe and `committed` once the new store is in place,
+ * also when the removal of a replaced one fails (then an error). */
+struct trex_txn_stripe {
+    const char *tmp, *final;
+    int renamed;
+};
+struct trex_txn {
+    const char *parent, *tmp, *final;
+    int force;
+    struct trex_txn_stripe *stripe;
+    uint32_t nstripes;
+    int committed;
+};
+int trex_txn_switch(struct trex_txn *t, struct trex_err *e);
+/* fsync of a directory (its entries); errors ignored */
+void trex_fsync_dir(const char *p);
+/* Test hook: TREX_TEST_STOP_AT=STEP stops the process at that step of
+ * the commit (commit, stripes, switch, done). */
+void trex_txn_stop_at(const char *step);
 /* An exclusive flock on a directory (a file descriptor) and its release. */
 int trex_dir_lock(const char *dir);
 void trex_dir_unlock(int fd);

@@ -1,6 +1,6 @@
 /* The directory transaction of a store write: what a store consists of,
  * removing exactly that, the leftovers of killed runs, and the atomic
- * switch into place.
+ * switch into place at commit (trex_txn_switch).
  *
  * Nothing here removes a tree wholesale.  A store is "claimed" by reading
  * its manifest and index: that gives the exact list of files it consists
@@ -20,6 +20,7 @@
 #include <stdio.h>
 #include <string.h>
 #include <sys/file.h>
+#include <sys/stat.h>
 
 static int push(char ***v, size_t *n, char *s)
 {
@@ -426,3 +427,103 @@ void trex_dir_unlock(int fd)
     if (fd >= 0)
         close(fd); /* releases the lock */
 }
+
+void trex_fsync_dir(const char *p)
+{
+    int fd = open(p, O_RDONLY | O_DIRECTORY | O_CLOEXEC);
+    if (fd >= 0) {
+        fsync(fd);
+        close(fd);
+    }
+}
+
+/* Test hook: TREX_TEST_STOP_AT=STEP stops the process (SIGSTOP) when the
+ * commit reaches STEP, so a test can look at the path, kill it there, or
+ * let it go on.  Steps: commit (before anything is renamed), stripes (the
+ * outside stripes are in place, the store directory not yet), switch (the
+ * new store is in place, the old one not yet removed), done. */
+void trex_txn_stop_at(const char *step)
+{
+    const char *want = getenv("TREX_TEST_STOP_AT");
+    if (want && !strcmp(want, step))
+        raise(SIGSTOP);
+}
+
+/* Puts the finished store at its path, atomically: a path that holds
+ * nothing gets it with RENAME_NOREPLACE, so anything that appeared there
+ * during the run (a user's directory, another writer's store) is never
+ * overwritten; with force, a trex store there is swapped with the new one
+ * by RENAME_EXCHANGE and then removed file by file from the temporary
+ * name.  At every instant the path holds the old store or the new one,
+ * whole.  Writers of one directory take turns (flock on it), so two
+ * forced writers cannot interleave their checks and switches. */
+int trex_txn_switch(struct trex_txn *w, struct trex_err *e)
+{
+    int lk = trex_dir_lock(w->parent);
+    if (lk < 0)
+        return trex_err_set(e, lk, "%s: cannot lock its directory %s: %s", w->final,
+                            w->parent, strerror(-lk));
+    int r = 0;
+    for (uint32_t i = 0; i < w->nstripes && r == 0; i++) {
+        struct trex_txn_stripe *s = &w->stripe[i];
+        if (renameat2(AT_FDCWD, s->tmp, AT_FDCWD, s->final, RENAME_NOREPLACE) < 0)
+            r = trex_err_set(e, -errno, "%s: cannot rename into place: %s", s->final,
+                             strerror(errno));
+        else
+            s->renamed = 1;
+    }
+    if (r == 0)
+        trex_txn_stop_at("stripes");
+    if (r == 0 && renameat2(AT_FDCWD, w->tmp, AT_FDCWD, w->final, RENAME_NOREPLACE) == 0) {
+        w->committed = 1;
+        trex_fsync_dir(w->parent);
+        trex_txn_stop_at("switch");
+    } else if (r == 0 && errno != EEXIST && errno != ENOTEMPTY) {
+        r = trex_err_set(e, -errno, "%s: cannot rename into place: %s", w->final,
+                         strerror(errno));
+    } else if (r == 0 && !w->force) {
+        r = trex_err_set(e, -EEXIST,
+                         "%s: appeared while this run was writing it; left as it is, nothing "
+                         "written (use --force to replace a trex store)",
+                         w->final);
+    } else if (r == 0) {
+        struct trex_owned old;
+        r = trex_owned_claim(w->final, &old, e);
+        if (r == 0) {
+            r = trex_owned_removable(&old, "the old store", e);
+            trex_owned_free(&old);
+        }
+        if (r == 0 && renameat2(AT_FDCWD, w->tmp, AT_FDCWD, w->final, RENAME_EXCHANGE) < 0)
+            r = trex_err_set(e, -errno, "%s: cannot swap the new store in: %s", w->final,
+                             strerror(errno));
+        if (r == 0) {
+            /* The old store is now at w->tmp.  Claim it again there: what
+             * was swapped out is what gets removed, nothing else. */
+            trex_fsync_dir(w->parent);
+            trex_txn_stop_at("switch");
+            r = trex_owned_claim(w->tmp, &old, e);
+            if (r < 0) {
+                if (renameat2(AT_FDCWD, w->tmp, AT_FDCWD, w->final, RENAME_EXCHANGE) == 0)
+                    trex_fsync_dir(w->parent);
+                else /* cannot happen short of a vanished directory */
+                    w->committed = 1;
+            } else {
+                w->committed = 1;
+                r = trex_owned_remove(&old, e);
+                trex_owned_free(&old);
+                if (r < 0) {
+                    char why[sizeof e->msg];
+                    snprintf(why, sizeof why, "%s", e->msg);
+                    trex_err_set(e, r, "%s: replaced, but the old store could not be removed "
+                                       "(it is left at %s): %s",
+                                 w->final, w->tmp, why);
+                }
+            }
+        }
+    }
+    if (r == 0)
+        trex_txn_stop_at("done");
+    trex_dir_unlock(lk);
+    return r;
+}
+

@@ -1,10 +1,10 @@
 /* The write side of a brick store.
  *
  * Everything is written under temporary names next to the final ones
- * (".NAME.tmp-PID"), and the store appears only at commit, by rename: an
- * interrupted or failed run leaves no half store behind, and an existing
- * store is replaced only when asked (force) and only once the new one is
- * complete.  Payloads may be put from several threads in any order; each
+ * (".NAME.tmp-PID"), and the store appears only at commit, by the
+ * directory transaction of txn.c: an interrupted or failed run leaves no
+ * half store behind, and an existing store is replaced only when asked
+ * (force), only if it is trex's, and only once the new one is complete.  Payloads may be put from several threads in any order; each
  * lands at its computed offset, so the result does not depend on the
  * order or the thread count.  The store id is a hash of the content, so
  * the same input gives byte-identical stores.
@@ -23,7 +23,6 @@
 #include <errno.h>
 #include <limits.h>
 #include <pthread.h>
-#include <signal.h>
 #include <stdarg.h>
 #include <stdatomic.h>
 #include <stdio.h>
@@ -82,18 +81,6 @@ static char *xasprintf(const char *fmt, ...)
 }
 
 static int dot_name(const char *n) { return !strcmp(n, ".") || !strcmp(n, ".."); }
-
-/* Test hook: TREX_TEST_STOP_AT=STEP stops the process (SIGSTOP) when the
- * commit reaches STEP, so a test can look at the path, kill it there, or
- * let it go on.  Steps: commit (before anything is renamed), stripes (the
- * outside stripes are in place, the store directory not yet), switch (the
- * new store is in place, the old one not yet removed), done. */
-static void stop_at(const char *step)
-{
-    const char *want = getenv("TREX_TEST_STOP_AT");
-    if (want && !strcmp(want, step))
-        raise(SIGSTOP);
-}
 
 void trex_writer_clean_stale(const char *dir)
 {
@@ -615,95 +602,6 @@ static int write_small(const char *path, const void *buf, size_t n, struct trex_
     return 0;
 }
 
-static void fsync_dir(const char *p)
-{
-    int fd = open(p, O_RDONLY | O_DIRECTORY | O_CLOEXEC);
-    if (fd >= 0) {
-        fsync(fd);
-        close(fd);
-    }
-}
-
-/* Puts the finished store at its path, atomically: a path that holds
- * nothing gets it with RENAME_NOREPLACE, so anything that appeared there
- * during the run (a user's directory, another writer's store) is never
- * overwritten; with force, a trex store there is swapped with the new one
- * by RENAME_EXCHANGE and then removed file by file from the temporary
- * name.  At every instant the path holds the old store or the new one,
- * whole.  Writers of one directory take turns (flock on it), so two
- * forced writers cannot interleave their checks and switches. */
-static int switch_in(struct trex_writer *w, struct trex_err *e)
-{
-    int lk = trex_dir_lock(w->parent);
-    if (lk < 0)
-        return trex_err_set(e, lk, "%s: cannot lock its directory %s: %s", w->final,
-                            w->parent, strerror(-lk));
-    int r = 0;
-    for (uint32_t i = 0; i < w->nstripes && r == 0; i++) {
-        struct stripe_dir *s = &w->sd[i];
-        if (s->inside)
-            continue;
-        if (renameat2(AT_FDCWD, s->tmp, AT_FDCWD, s->final, RENAME_NOREPLACE) < 0)
-            r = trex_err_set(e, -errno, "%s: cannot rename into place: %s", s->final,
-                             strerror(errno));
-        else
-            s->renamed = 1;
-    }
-    if (r == 0)
-        stop_at("stripes");
-    if (r == 0 && renameat2(AT_FDCWD, w->tmp, AT_FDCWD, w->final, RENAME_NOREPLACE) == 0) {
-        w->committed = 1;
-        fsync_dir(w->parent);
-        stop_at("switch");
-    } else if (r == 0 && errno != EEXIST && errno != ENOTEMPTY) {
-        r = trex_err_set(e, -errno, "%s: cannot rename into place: %s", w->final,
-                         strerror(errno));
-    } else if (r == 0 && !w->force) {
-        r = trex_err_set(e, -EEXIST,
-                         "%s: appeared while this run was writing it; left as it is, nothing "
-                         "written (use --force to replace a trex store)",
-                         w->final);
-    } else if (r == 0) {
-        struct trex_owned old;
-        r = trex_owned_claim(w->final, &old, e);
-        if (r == 0) {
-            r = trex_owned_removable(&old, "the old store", e);
-            trex_owned_free(&old);
-        }
-        if (r == 0 && renameat2(AT_FDCWD, w->tmp, AT_FDCWD, w->final, RENAME_EXCHANGE) < 0)
-            r = trex_err_set(e, -errno, "%s: cannot swap the new store in: %s", w->final,
-                             strerror(errno));
-        if (r == 0) {
-            /* The old store is now at w->tmp.  Claim it again there: what
-             * was swapped out is what gets removed, nothing else. */
-            fsync_dir(w->parent);
-            stop_at("switch");
-            r = trex_owned_claim(w->tmp, &old, e);
-            if (r < 0) {
-                if (renameat2(AT_FDCWD, w->tmp, AT_FDCWD, w->final, RENAME_EXCHANGE) == 0)
-                    fsync_dir(w->parent);
-                else /* cannot happen short of a vanished directory */
-                    w->committed = 1;
-            } else {
-                w->committed = 1;
-                r = trex_owned_remove(&old, e);
-                trex_owned_free(&old);
-                if (r < 0) {
-                    char why[sizeof e->msg];
-                    snprintf(why, sizeof why, "%s", e->msg);
-                    trex_err_set(e, r, "%s: replaced, but the old store could not be removed "
-                                       "(it is left at %s): %s",
-                                 w->final, w->tmp, why);
-                }
-            }
-        }
-    }
-    if (r == 0)
-        stop_at("done");
-    trex_dir_unlock(lk);
-    return r;
-}
-
 int trex_writer_commit(struct trex_writer *w, struct trex_err *e)
 {
     const struct trex_geom *g = &w->m.geom;
@@ -787,10 +685,20 @@ int trex_writer_commit(struct trex_writer *w, struct trex_err *e)
         goto out;
     for (uint32_t i = 0; i < w->nstripes; i++)
         if (!w->sd[i].inside)
-            fsync_dir(w->sd[i].tmp);
-    fsync_dir(w->tmp);
-    stop_at("commit");
-    r = switch_in(w, e);
+            trex_fsync_dir(w->sd[i].tmp);
+    trex_fsync_dir(w->tmp);
+    trex_txn_stop_at("commit");
+    struct trex_txn_stripe ts[TREX_MAX_STRIPES];
+    uint32_t nts = 0;
+    for (uint32_t i = 0; i < w->nstripes; i++)
+        if (!w->sd[i].inside)
+            ts[nts++] = (struct trex_txn_stripe){w->sd[i].tmp, w->sd[i].final, 0};
+    struct trex_txn txn = {w->parent, w->tmp, w->final, w->force, ts, nts, 0};
+    r = trex_txn_switch(&txn, e);
+    for (uint32_t i = 0, k = 0; i < w->nstripes; i++)
+        if (!w->sd[i].inside)
+            w->sd[i].renamed = ts[k++].renamed;
+    w->committed = txn.committed;
 out:
     free(text);
     free(index);
