@@ -907,6 +907,8 @@ static void *stripe_thread(void *arg)
 
 /* ---- setup ----------------------------------------------------------------- */
 
+/* The errors with which an engine's init says "not here" (the next one is
+ * tried); reader_priv.h lists them for the engines. */
 static int unavailable(int err)
 {
     return err == -ENOSYS || err == -EPERM || err == -EOPNOTSUPP || err == -EACCES ||

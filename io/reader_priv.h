@@ -41,7 +41,8 @@ struct trex_io_ops {
     const char *name;
     /* Set up.  *fixed = 1 if reads may name a registered buffer.  An
      * engine the system cannot provide returns -ENOSYS, -EPERM,
-     * -EOPNOTSUPP or -EACCES (the reader then tries the next one); *why,
+     * -EOPNOTSUPP, -EACCES or -EINVAL (the reader then tries the next
+     * one: reader.c's unavailable()); *why,
      * if set, says what failed (e.g. "registering buffers: ENOMEM"). */
     int (*init)(void **ctx, const struct trex_io_params *p, int *fixed, const char **why);
     void (*exit)(void *ctx);
