@@ -49,8 +49,10 @@ static const char *file_kind(mode_t m)
          : S_ISBLK(m) ? "a block device" : S_ISSOCK(m) ? "a socket" : "not a plain file";
 }
 
-int trex_open_input(const char *path, int extra, struct trex_err *e)
+int trex_open_input(const char *path, int extra, uint64_t *size, struct trex_err *e)
 {
+    if (size)
+        *size = 0;
     /* O_NONBLOCK: open() of a FIFO without a writer would wait forever.
      * It is cleared again for the regular file (io_uring would otherwise
      * answer -EAGAIN instead of waiting for the device). */
@@ -70,27 +72,24 @@ int trex_open_input(const char *path, int extra, struct trex_err *e)
         close(fd);
         return r;
     }
+    if (size)
+        *size = (uint64_t)st.st_size;
     return fd;
 }
 
 int trex_read_file(const char *path, size_t max, char **out, size_t *len,
                    struct trex_err *e)
 {
-    int fd = trex_open_input(path, 0, e);
+    uint64_t size;
+    int fd = trex_open_input(path, 0, &size, e);
     if (fd < 0)
         return fd;
-    struct stat st;
-    if (fstat(fd, &st) < 0) {
-        int r = -errno;
+    if (size > max) {
         close(fd);
-        return trex_err_set(e, r, "%s: cannot stat: %s", path, strerror(-r));
+        return trex_err_set(e, -EFBIG, "%s: too large (%llu bytes, limit %zu)", path,
+                            (unsigned long long)size, max);
     }
-    if ((uint64_t)st.st_size > max) {
-        close(fd);
-        return trex_err_set(e, -EFBIG, "%s: too large (%lld bytes, limit %zu)", path,
-                            (long long)st.st_size, max);
-    }
-    size_t n = (size_t)st.st_size;
+    size_t n = (size_t)size;
     char *buf = malloc(n + 1);
     if (!buf) {
         close(fd);

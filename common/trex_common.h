@@ -74,9 +74,10 @@ int trex_full_pwrite(int fd, const void *buf, size_t n, uint64_t off);
 /* Opens an input file read-only (O_CLOEXEC | extra, e.g. O_DIRECT) without
  * ever blocking in open(): a FIFO, device or socket in its place is refused
  * with "PATH: not a regular file (a FIFO)" and -ESPIPE, as is a
- * directory.  The file descriptor, or a negative errno with e filled
- * (-EINVAL: the file system refuses `extra`, e.g. O_DIRECT). */
-int trex_open_input(const char *path, int extra, struct trex_err *e);
+ * directory.  The file descriptor (and the file's size in *size, if not
+ * NULL), or a negative errno with e filled (-EINVAL: the file system
+ * refuses `extra`, e.g. O_DIRECT). */
+int trex_open_input(const char *path, int extra, uint64_t *size, struct trex_err *e);
 /* A whole small input file (at most max bytes) into a malloc'd
  * NUL-terminated buffer, opened as trex_open_input does. */
 int trex_read_file(const char *path, size_t max, char **out, size_t *len,

@@ -921,7 +921,7 @@ static int open_stripe_files(struct trex_reader *r, struct stripe *sp, int direc
     for (uint32_t i = 0; i < sp->nb; i++) {
         uint32_t b = i * r->nstripes + sp->idx;
         const char *p = trex_store_brick_path(r->s, b);
-        int fd = trex_open_input(p, direct ? O_DIRECT : 0, e);
+        int fd = trex_open_input(p, direct ? O_DIRECT : 0, NULL, e);
         if (fd < 0) {
             if (direct && fd == -EINVAL)
                 return 1; /* no O_DIRECT here */

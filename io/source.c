@@ -55,18 +55,7 @@ void trex_source_close(struct trex_source *s)
 
 static int open_ro(const char *path, uint64_t *size, struct trex_err *e)
 {
-    *size = 0;
-    int fd = trex_open_input(path, 0, e);
-    if (fd < 0)
-        return fd;
-    struct stat st;
-    if (fstat(fd, &st) < 0) {
-        int r = -errno;
-        close(fd);
-        return trex_err_set(e, r, "%s: cannot stat: %s", path, strerror(-r));
-    }
-    *size = (uint64_t)st.st_size;
-    return fd;
+    return trex_open_input(path, 0, size, e);
 }
 
 /* Byte offset after skipping `lines` lines starting at `off`. */

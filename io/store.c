@@ -179,7 +179,7 @@ int trex_store_open(const char *dir, struct trex_store **out, struct trex_err *e
             break;
         }
         s->path[b] = p;
-        int fd = trex_open_input(p, 0, e);
+        int fd = trex_open_input(p, 0, NULL, e);
         if (fd < 0) {
             r = fd;
             break;
