@@ -12,7 +12,7 @@ static void frame_params(const struct pipe *p, uint64_t i, int tab, struct trex_
                                       .step = t->sample, .ert = o->ert,
                                       .preint = o->preint ? &t->pre : NULL, .shade = o->shade,
                                       .ka = o->ka, .kd = o->kd, .ks = o->ks,
-                                      .shininess = o->shininess, .no_simd = o->no_simd,
+                                      .shininess = o->shininess, .simd = o->simd,
                                       .cancel = &p->cancel};
 }
 

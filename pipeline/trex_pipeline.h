@@ -60,7 +60,8 @@ struct trex_pipe_opts {
     const struct trex_tf *tf;
     double unit;               /* opacity unit distance (world) */
     float ert;                 /* early ray termination opacity (>= 1: off) */
-    int shade, preint, no_skip, no_simd;
+    int shade, preint, no_skip;
+    enum trex_simd simd;
     float ka, kd, ks, shininess;
     trex_pipe_sink_fn sink;
     void *sink_ctx;

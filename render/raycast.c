@@ -109,9 +109,10 @@ uint64_t trex_render_brick(const struct trex_render_params *p, const struct trex
     uint32_t fw = (uint32_t)(fp[2] - fp[0]);
     uint64_t n = 0;
 #ifdef TREX_HAVE_SIMD_PATHS
-    int simd = !p->shade && !p->preint && !p->no_simd && __builtin_cpu_supports("avx2") &&
+    int simd = !p->shade && !p->preint && p->simd != TREX_SIMD_SCALAR &&
+               __builtin_cpu_supports("avx2") &&
                b->stride[2] * b->sdims[2] < (1u << 30);
-    int lanes = simd && p->no_simd != 2 && __builtin_cpu_supports("avx512f") ? 16 : 8;
+    int lanes = simd && p->simd != TREX_SIMD_AVX2 && __builtin_cpu_supports("avx512f") ? 16 : 8;
     if (simd) {
         /* a packet is a tile of 4 x (lanes / 4) pixels: neighbouring rays
          * cross the same macro-cells, so the lanes stay busy together */

@@ -162,6 +162,13 @@ int trex_preint_visible(const struct trex_preint *p, uint32_t qmin, uint32_t qma
 /* Premultiplied RGBA of the segment between codes sf and sb. */
 void trex_preint_segment(const struct trex_preint *p, double sf, double sb, float rgba[4]);
 
+/* Which ray loop the caster uses; every one gives the same image. */
+enum trex_simd {
+    TREX_SIMD_AUTO = 0,   /* the best the CPU has: AVX-512, AVX2, else scalar */
+    TREX_SIMD_SCALAR = 1, /* one ray at a time (--no-simd) */
+    TREX_SIMD_AVX2 = 2,   /* AVX2 even where AVX-512 is available (tests) */
+};
+
 struct trex_render_params {
     const struct trex_camera *cam;
     const struct trex_volume *vol;
@@ -178,7 +185,7 @@ struct trex_render_params {
      * opacity over what is in front reaches `ert`.  NULL: none. */
     const float *alpha_in;
     uint32_t alpha_stride;
-    int no_simd;           /* 1: the scalar loop; 2: AVX2 even where AVX-512 is available */
+    enum trex_simd simd;   /* which ray loop (the image is the same with each) */
     /* optional: non-zero stops the brick within a packet of rays (the
      * rest of out is left unwritten; the caller discards the frame) */
     const atomic_int *cancel;

@@ -400,11 +400,11 @@ static void seams(void)
         float *a3 = render("rt8", &o, 1, NULL);
         CHECK(!memcmp(a1, a, n * sizeof(float)) && !memcmp(a3, a, n * sizeof(float)),
               "%s: 1, 2 and 3 threads give different images", views[v].what);
-        o.no_simd = 1;
+        o.simd = TREX_SIMD_SCALAR;
         float *sc1 = render("rt8", &o, 1, NULL);
-        o.no_simd = 2; /* AVX2 even where AVX-512 is there */
+        o.simd = TREX_SIMD_AVX2; /* AVX2 even where AVX-512 is there */
         float *sc2 = render("rt8", &o, 1, NULL);
-        o.no_simd = 0;
+        o.simd = TREX_SIMD_AUTO;
         CHECK(!memcmp(sc1, a, n * sizeof(float)), "%s: vector and scalar loops differ (%g)",
               views[v].what, max_diff(sc1, a, n));
         CHECK(!memcmp(sc2, a, n * sizeof(float)), "%s: AVX2 and default loops differ (%g)",
@@ -687,7 +687,7 @@ static void skipping(void)
             sum += ref[i];
         CHECK(sum > 1, "%s: the view shows nothing", views[v].what);
         for (int simd = 0; simd < 3; simd++) {
-            o.no_simd = simd; /* 0: the best the CPU has, 1: scalar, 2: AVX2 */
+            o.simd = (enum trex_simd)simd; /* AUTO, SCALAR, AVX2 */
             float *img = render("shell97", &o, 0, &st[simd]);
             CHECK(!memcmp(img, ref, np * sizeof(float)),
                   "%s, loop %d: skipping changes the image (%g)", views[v].what, simd,

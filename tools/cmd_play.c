@@ -766,7 +766,7 @@ int cmd_play(int argc, char **argv)
     po.shade = so.shade;
     po.preint = so.preint;
     po.no_skip = so.no_skip;
-    po.no_simd = so.no_simd;
+    po.simd = so.simd;
     po.ka = sc.rp.ka;
     po.kd = sc.rp.kd;
     po.ks = sc.rp.ks;

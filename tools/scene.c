@@ -86,7 +86,7 @@ int scene_opts_parse(struct scene_opts *o, int c, const char *arg)
         o->no_skip = 1;
         return 1;
     case SO_NOSIMD:
-        o->no_simd = 1;
+        o->simd = TREX_SIMD_SCALAR;
         return 1;
     case SO_THREADS:
     case SO_COMPOSITORS:
@@ -254,7 +254,7 @@ int scene_init(struct scene *sc, struct trex_store *s, const struct scene_opts *
     sc->rp.shade = o->shade;
     sc->rp.cancel = &cli_interrupted;
     sc->no_skip = o->no_skip;
-    sc->rp.no_simd = o->no_simd; /* 1: scalar, 2: AVX2 only (tests) */
+    sc->rp.simd = o->simd;
     if (o->preint) {
         if (trex_preint_build(&sc->preint, &sc->tf, sc->values, sc->ncodes, sc->step / sc->unit) <
             0) {

@@ -19,7 +19,7 @@ struct scene_opts {
     unsigned threads, compositors;
     int shade, preint;
     int no_skip;            /* no empty-space skipping inside bricks */
-    int no_simd;            /* the scalar ray loop even where AVX2 is available */
+    enum trex_simd simd;    /* --no-simd: TREX_SIMD_SCALAR */
 };
 void scene_opts_init(struct scene_opts *o);
 /* Handles the view/quality options shared by render-like commands.
