@@ -51,6 +51,8 @@ int trex_store_load_meta(const char *dir, struct trex_manifest *m,
                          struct trex_brick_rec **recs, struct trex_err *e);
 
 /* ---- the directory transaction (txn.c) ------------------------------ */
+/* Is n "." or ".."? */
+int trex_dot_name(const char *n);
 /* Split "a/b/c/" into parent "a/b" and base "c" (malloc'd). */
 int trex_split_path(const char *path, char **parent, char **base);
 /* The exact files and directories a store consists of (directories

@@ -62,7 +62,7 @@ static int brick_name(const char *n, uint32_t *b)
     return 1;
 }
 
-static int dot(const char *n) { return !strcmp(n, ".") || !strcmp(n, ".."); }
+int trex_dot_name(const char *n) { return !strcmp(n, ".") || !strcmp(n, ".."); }
 
 /* The names of dir's entries, sorted (so "the first foreign file" is the
  * same every time); NULL-terminated, malloc'd. */
@@ -77,7 +77,7 @@ static int list_dir(const char *dir, char ***out, size_t *n)
     int r = 0;
     errno = 0;
     while ((de = readdir(d)))
-        if (!dot(de->d_name) && (r = push(out, n, strdup(de->d_name))) < 0)
+        if (!trex_dot_name(de->d_name) && (r = push(out, n, strdup(de->d_name))) < 0)
             break;
     if (!r && errno)
         r = -errno;
@@ -130,7 +130,7 @@ static char *stripe_dir(const char *dir, const char *stripe)
 {
     if (stripe[0] == '/')
         return strdup(stripe);
-    if (!stripe[0] || strchr(stripe, '/') || dot(stripe))
+    if (!stripe[0] || strchr(stripe, '/') || trex_dot_name(stripe))
         return NULL;
     return trex_path_join(dir, stripe);
 }

@@ -4,10 +4,12 @@
  * (".NAME.tmp-PID"), and the store appears only at commit, by the
  * directory transaction of txn.c: an interrupted or failed run leaves no
  * half store behind, and an existing store is replaced only when asked
- * (force), only if it is trex's, and only once the new one is complete.  Payloads may be put from several threads in any order; each
+ * (force), only if it is trex's, and only once the new one is complete.
+ * Payloads may be put from several threads in any order; each
  * lands at its computed offset, so the result does not depend on the
  * order or the thread count.  The store id is a hash of the content, so
- * the same input gives byte-identical stores.
+ * the same input gives byte-identical stores (striped ones differ in the
+ * random part of their outside stripes' names).
  *
  * Writes are asynchronous: producers take a slot buffer from the pool,
  * fill it and submit it; io_threads threads pwrite submitted slots
@@ -79,8 +81,6 @@ static char *xasprintf(const char *fmt, ...)
     va_end(ap);
     return s;
 }
-
-static int dot_name(const char *n) { return !strcmp(n, ".") || !strcmp(n, ".."); }
 
 void trex_writer_clean_stale(const char *dir)
 {
@@ -310,7 +310,7 @@ int trex_writer_create(const char *dir, const struct trex_store_params *p,
     int r = -ENOMEM;
     if (!w || trex_split_path(dir, &parent, &base) < 0)
         goto oom;
-    if (!base[0] || dot_name(base)) {
+    if (!base[0] || trex_dot_name(base)) {
         r = trex_err_set(e, -EINVAL, "'%s': not a name a store can be written to", dir);
         goto fail;
     }
@@ -365,8 +365,11 @@ int trex_writer_create(const char *dir, const struct trex_store_params *p,
      * store never writes where an old one (or another writer) has its
      * bricks: the store directory's switch is the one point of commit. */
     uint32_t token = 0;
-    while (getrandom(&token, sizeof token, 0) < 0 && errno == EINTR)
+    ssize_t got;
+    while ((got = getrandom(&token, sizeof token, 0)) < 0 && errno == EINTR)
         ;
+    if (got != (ssize_t)sizeof token) /* no getrandom: still distinct per writer */
+        token = (uint32_t)getpid() * 2654435761u ^ (uint32_t)(trex_now() * 1e6);
     struct stat sdst[TREX_MAX_STRIPES];
 
     w->nstripes = p->nstripes ? p->nstripes : 1;
