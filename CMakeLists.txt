@@ -57,9 +57,10 @@ if(TREX_BIG_ENDIAN)
 endif()
 
 # ---- common: the error type, the clock, statistics, input files -----------
-add_library(trex_common STATIC common/err.c common/clock.c common/stats.c common/file.c)
+add_library(trex_common STATIC common/err.c common/clock.c common/stats.c common/file.c
+  common/par.c)
 target_include_directories(trex_common PUBLIC common)
-target_link_libraries(trex_common PUBLIC m)
+target_link_libraries(trex_common PUBLIC Threads::Threads m)
 
 # ---- io: the brick store -------------------------------------------------
 add_library(trex_io STATIC
@@ -81,7 +82,8 @@ target_link_libraries(trex_io PUBLIC trex_common PkgConfig::XXHASH PkgConfig::UR
 
 # ---- render and composite --------------------------------------------------
 add_library(trex_render STATIC render/tf.c render/camera.c render/footprint.c render/cells.c
-  render/raycast.c render/march_scalar.c render/reference.c render/preint.c)
+  render/raycast.c render/march_scalar.c render/reference.c render/preint.c render/renderer.c
+  render/raycaster.c)
 target_include_directories(trex_render PUBLIC render)
 target_link_libraries(trex_render PUBLIC PkgConfig::CJSON m)
 # The ray caster's hot loops; the SIMD ones in files of their own, built
@@ -102,7 +104,7 @@ target_link_libraries(trex_composite PUBLIC Threads::Threads m)
 
 # ---- pipeline: the four stages ------------------------------------------------
 add_library(trex_pipeline STATIC pipeline/pipeline.c pipeline/plan.c pipeline/stages.c
-  pipeline/report.c pipeline/trace.c)
+  pipeline/report.c pipeline/trace.c pipeline/still.c pipeline/reference.c)
 target_include_directories(trex_pipeline PUBLIC pipeline)
 target_link_libraries(trex_pipeline PUBLIC trex_io trex_render trex_composite Threads::Threads m)
 

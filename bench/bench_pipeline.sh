@@ -369,12 +369,15 @@ for ((r = 1; r <= PAIRS; r++)); do
             > "$W/render.log" 2>&1 ||
             { cat "$W/render.log" >&2; die "trex render -t $s failed"; }
         line=$(grep -m1 '^repeat ' "$W/render.log") || { cat "$W/render.log" >&2; die "no 'repeat' line from trex render"; }
-        # the render stage's work per frame is the ray casting plus the
-        # brick preparation play does for every new step (--reprepare)
-        vals=$(echo "$line" | awk '{ for (i = 1; i < NF; i++) {
+        # the render stage's work per frame: the ray casting plus the brick
+        # preparation play does for every new step (--reprepare reads and
+        # prepares every frame's bricks again; its render time includes the
+        # preparation -- binaries before the one frame path printed it
+        # apart, as "prepare X ms")
+        vals=$(echo "$line" | awk '{ pre = 0; for (i = 1; i < NF; i++) {
                 if ($i == "median") tot = $(i + 1); if ($i == "render") ren = $(i + 1)
                 if ($i == "composite") com = $(i + 1); if ($i == "prepare") pre = $(i + 1) } }
-            END { if (tot == "" || ren == "" || com == "" || pre == "") exit 1
+            END { if (tot == "" || ren == "" || com == "") exit 1
                   print tot, ren + pre, com }') ||
             die "cannot read trex render's line: $line"
         echo "$vals" >> "$W/r.$r.steps"

@@ -83,6 +83,12 @@ int trex_open_input(const char *path, int extra, uint64_t *size, struct trex_err
 int trex_read_file(const char *path, size_t max, char **out, size_t *len,
                    struct trex_err *e);
 
+/* Runs fn(ctx, i, worker) for i in [0, n) on up to `threads` threads (the
+ * caller's among them; worker < threads names the thread).  Stops taking
+ * items at the first non-zero return, which it returns; else 0. */
+typedef int (*trex_par_fn)(void *ctx, size_t i, unsigned worker);
+int trex_par_for(unsigned threads, size_t n, trex_par_fn fn, void *ctx);
+
 #ifdef __cplusplus
 }
 #endif

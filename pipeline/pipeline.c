@@ -56,7 +56,19 @@ static int setup(struct pipe *p, char *msg, size_t msglen)
         p->vol.spacing[a] = p->m->spacing[a];
         p->vol.origin[a] = p->m->origin[a];
     }
-    uint32_t ncodes = p->m->map.qmax + 1;
+    /* the codes as drawn: the store's, or 8-bit ones requantized from them */
+    const struct trex_qmap *map = &p->m->map;
+    p->vbytes = g->vbytes;
+    if (o->requant8) {
+        if (g->vbytes != 2) {
+            snprintf(msg, msglen, "the store already has 8-bit codes");
+            return -EINVAL;
+        }
+        trex_qmap_init(&p->map8, map->kind, 8, map->lo, map->hi);
+        map = &p->map8;
+        p->vbytes = 1;
+    }
+    uint32_t ncodes = map->qmax + 1;
     p->values = malloc(sizeof(double) * ncodes);
     p->frame_tab = malloc(p->n * sizeof *p->frame_tab);
     p->base_tab = malloc(p->n * sizeof *p->base_tab);
@@ -67,7 +79,7 @@ static int setup(struct pipe *p, char *msg, size_t msglen)
     if (!p->values || !p->frame_tab || !p->base_tab || !p->frame_pos || !p->pos || !p->span || !p->frame_busy)
         goto nomem;
     for (uint32_t q = 0; q < ncodes; q++)
-        p->values[q] = trex_qmap_value(&p->m->map, q);
+        p->values[q] = trex_qmap_value(map, q);
     for (int a = 0; a < 3; a++) {
         if (!(p->planes[a] = malloc(sizeof(double) * (g->nb[a] + 1))))
             goto nomem;
@@ -76,7 +88,6 @@ static int setup(struct pipe *p, char *msg, size_t msglen)
             p->planes[a][i] = p->vol.origin[a] + v * p->vol.spacing[a];
         }
     }
-    p->ncells = trex_cells_count(g->sdims, g->ghost, p->ncell);
     /* one table per distinct sample distance; positions */
     const struct trex_camera *c0 = &p->frames[0].cam;
     for (size_t i = 0; i < p->n; i++) {
@@ -111,13 +122,13 @@ static int setup(struct pipe *p, char *msg, size_t msglen)
                 p->tabs[t + k].sample = d;
                 p->ntabs++;
                 if (trex_tf_table_build(&p->tabs[t + k].tab, o->tf, p->values, ncodes, ratio) < 0 ||
-                    (o->preint &&
+                    (o->q.preint &&
                      trex_preint_build(&p->tabs[t + k].pre, o->tf, p->values, ncodes, ratio) < 0))
                     goto nomem;
             }
         }
         p->frame_tab[i] = p->base_tab[i] = t;
-        if (i == 0 || f->step != p->frames[i - 1].step) {
+        if (i == 0 || f->step != p->frames[i - 1].step || p->kn.reread) {
             p->pos[p->npos] = (struct posinfo){f->step, i, 0};
             p->npos++;
         }
@@ -161,12 +172,24 @@ static int setup(struct pipe *p, char *msg, size_t msglen)
         lv->pos = -1;
         lv->state = calloc(g->nbricks, 1);
         lv->views = calloc(g->nbricks, sizeof *lv->views);
-        lv->cellmm = calloc(g->nbricks, sizeof *lv->cellmm);
-        lv->empty = calloc((size_t)g->nbricks * p->ntabs, sizeof *lv->empty);
-        if (!lv->state || !lv->views || !lv->cellmm || !lv->empty)
+        lv->rstate = calloc(g->nbricks, sizeof *lv->rstate);
+        lv->codes8 = calloc(g->nbricks, sizeof *lv->codes8);
+        if (!lv->state || !lv->views || !lv->rstate || !lv->codes8)
             goto nomem;
     }
-    return 0;
+    /* the renderer, told the run's tables */
+    const struct trex_tf_table *tf[MAX_TABLES];
+    const struct trex_preint *pre[MAX_TABLES];
+    for (int t = 0; t < p->ntabs; t++) {
+        tf[t] = &p->tabs[t].tab;
+        pre[t] = o->q.preint ? &p->tabs[t].pre : NULL;
+    }
+    struct trex_renderer_setup su = {.vol = &p->vol, .ghost = g->ghost, .vbytes = p->vbytes,
+                                     .ntables = (unsigned)p->ntabs, .tf = tf, .pre = pre,
+                                     .quality = &o->q, .threads = p->nworkers,
+                                     .frames = p->nslots};
+    memcpy(su.sdims, g->sdims, sizeof su.sdims);
+    return p->ops->create(&su, &p->rctx, msg, msglen);
 nomem:
     snprintf(msg, msglen, "out of memory");
     return -ENOMEM;
@@ -191,15 +214,18 @@ static void teardown(struct pipe *p)
     }
     for (unsigned k = 0; p->lives && k < p->nlive_max; k++) {
         struct live *lv = &p->lives[k];
-        for (uint32_t b = 0; lv->cellmm && b < p->g->nbricks; b++)
-            free(lv->cellmm[b]);
-        for (size_t b = 0; lv->empty && b < (size_t)p->g->nbricks * p->ntabs; b++)
-            free(lv->empty[b]);
+        for (uint32_t b = 0; lv->rstate && b < p->g->nbricks; b++)
+            if (lv->rstate[b])
+                p->ops->release(p->rctx, lv->rstate[b]);
+        for (uint32_t b = 0; lv->codes8 && b < p->g->nbricks; b++)
+            free(lv->codes8[b]);
         free(lv->state);
         free(lv->views);
-        free(lv->cellmm);
-        free(lv->empty);
+        free(lv->rstate);
+        free(lv->codes8);
     }
+    if (p->rctx)
+        p->ops->destroy(p->rctx);
     free(p->slots);
     free(p->lives);
     for (int t = 0; t < p->ntabs; t++) {
@@ -215,6 +241,16 @@ static void teardown(struct pipe *p)
     free(p->pos);
     free(p->span);
     free(p->frame_busy);
+}
+
+int trex_pipe_check_store(struct trex_store *s, char *msg, size_t msglen)
+{
+    if (trex_store_geom(s)->ghost < 1) {
+        snprintf(msg, msglen, "%s: bricks have no ghost voxels; rendering needs --ghost 1 or more",
+                 trex_store_brick_path(s, 0));
+        return -EINVAL;
+    }
+    return 0;
 }
 
 int trex_pipe_run(struct trex_store *s, const struct trex_pipe_frame *frames, size_t n,
@@ -236,6 +272,9 @@ int trex_pipe_run(struct trex_store *s, const struct trex_pipe_frame *frames, si
     p->m = trex_store_manifest(s);
     p->g = trex_store_geom(s);
     p->o = o;
+    if (o->knobs)
+        p->kn = *o->knobs;
+    p->ops = o->renderer ? o->renderer : trex_renderers[0];
     p->frames = frames;
     p->n = n;
     p->ring_steps = o->reader.ring_steps ? o->reader.ring_steps : 2;
@@ -254,12 +293,8 @@ int trex_pipe_run(struct trex_store *s, const struct trex_pipe_frame *frames, si
     struct worker *wk = NULL;
     pthread_t *tid = NULL;
     unsigned nthreads = p->nworkers + p->nbands + 1, started = 0;
-    if (p->g->ghost < 1) {
-        snprintf(msg, msglen, "%s: bricks have no ghost voxels; rendering needs --ghost 1 or more",
-                 trex_store_brick_path(s, 0));
-        rc = -EINVAL;
+    if ((rc = trex_pipe_check_store(s, msg, msglen)) < 0)
         goto out;
-    }
     if ((rc = setup(p, msg, msglen)) < 0)
         goto out;
     tw = calloc(nthreads, sizeof *tw);

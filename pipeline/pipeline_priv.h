@@ -105,8 +105,8 @@ struct live {                 /* a live read position */
     int64_t pos;              /* -1: free */
     uint8_t *state;           /* per brick */
     struct trex_brick_view *views;
-    uint16_t **cellmm;        /* per brick, kept for reuse */
-    uint8_t **empty;          /* per brick x table */
+    void **rstate;            /* per brick: the renderer's prepared state (reused) */
+    uint8_t **codes8;         /* per brick, with requant8: its 8-bit codes */
     uint32_t next_prep;       /* bricks below this are taken */
     uint64_t frames_left;     /* frames not yet through the render stage */
     char why[320];            /* the first failure */
@@ -150,12 +150,16 @@ struct pipe {
     const struct trex_manifest *m;
     const struct trex_geom *g;
     const struct trex_pipe_opts *o;
+    struct trex_pipe_knobs kn;    /* o->knobs, or none */
+    const struct trex_renderer_ops *ops;
+    void *rctx;               /* the renderer's, from ops->create */
+    struct trex_qmap map8;    /* requant8: the 8-bit map the bricks are drawn with */
+    uint32_t vbytes;          /* bytes per code as drawn (1 with requant8) */
     const struct trex_pipe_frame *frames;
     size_t n;
     struct trex_volume vol;
     double *values;
     double *planes[3];
-    uint32_t ncells, ncell[3];
     struct table tabs[MAX_TABLES];
     int ntabs;
     int *frame_tab;           /* per frame (adaptive: chosen at admission) */

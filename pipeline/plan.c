@@ -9,10 +9,8 @@ static void frame_params(const struct pipe *p, uint64_t i, int tab, struct trex_
     const struct trex_pipe_opts *o = p->o;
     const struct table *t = &p->tabs[tab];
     *rp = (struct trex_render_params){.cam = &p->frames[i].cam, .vol = &p->vol, .tf = &t->tab,
-                                      .step = t->sample, .ert = o->ert,
-                                      .preint = o->preint ? &t->pre : NULL, .shade = o->shade,
-                                      .ka = o->ka, .kd = o->kd, .ks = o->ks,
-                                      .shininess = o->shininess, .simd = o->simd,
+                                      .step = t->sample, .q = o->q,
+                                      .preint = o->q.preint ? &t->pre : NULL,
                                       .cancel = &p->cancel};
 }
 
@@ -23,7 +21,12 @@ static int brick_need(const struct pipe *p, uint64_t i, const struct trex_render
     const struct trex_brick_rec *rec = trex_store_rec(p->s, p->frames[i].step, b);
     uint32_t lo[3], hi[3];
     trex_geom_brick_box(p->g, b, lo, hi);
-    return trex_brick_classify(rp, rec->qmin, rec->qmax, lo, hi, fp);
+    uint32_t qlo = rec->qmin, qhi = rec->qmax;
+    if (p->o->requant8) { /* the range of its 8-bit codes */
+        qlo = (uint32_t)lrint(qlo * 255.0 / p->m->map.qmax);
+        qhi = (uint32_t)lrint(qhi * 255.0 / p->m->map.qmax);
+    }
+    return trex_brick_classify(rp, qlo, qhi, lo, hi, fp);
 }
 
 /* The reader asks which bricks a position needs: those any of its frames
@@ -60,7 +63,7 @@ void pl_on_read(void *ctx, unsigned stripe, uint64_t pos, uint32_t step, uint32_
     pthread_mutex_unlock(&p->span_mu);
     if (stripe < p->nreader)
         tacc_event(&p->tr[stripe], EV_READ, t0, t1, (uint32_t)pos, brick, step);
-    double slow = p->o->slow_ms[TREX_STAGE_READ];
+    double slow = p->kn.slow_ms[TREX_STAGE_READ];
     if (slow > 0) {
         /* tests: the read stage made slow, per step, in the reader thread */
         uint32_t nb = p->g->nbricks / p->nreader ? p->g->nbricks / p->nreader : 1;
@@ -121,15 +124,15 @@ int pl_plan_frame(struct pipe *p, struct fslot *f, uint64_t i)
         }
         f->tiles[b] = (struct trex_tile){fp[0], fp[1], fp[2], fp[3], f->tile_mem[b]};
         uint32_t first = (uint32_t)f->nitems;
-        if (p->o->read_only) /* one empty task per brick: it waits for the read */
+        if (p->kn.read_only) /* one empty task per brick: it waits for the read */
             f->items[f->nitems++] = (struct item){b, f->nwaves, fp[1], fp[1]};
-        for (int32_t y = fp[1]; y < fp[3] && !p->o->read_only; y += ROWS_PER_ITEM)
+        for (int32_t y = fp[1]; y < fp[3] && !p->kn.read_only; y += ROWS_PER_ITEM)
             f->items[f->nitems++] = (struct item){b, f->nwaves, y,
                                                   y + ROWS_PER_ITEM < fp[3] ? y + ROWS_PER_ITEM
                                                                             : fp[3]};
         f->wave_left[f->nwaves++] = (uint32_t)f->nitems - first;
     }
-    if (f->rp.ert < 1) {
+    if (f->rp.q.ert < 1) {
         memset(f->alpha, 0, sizeof(float) * c->width * c->height);
         f->rp.alpha_in = f->alpha;
         f->rp.alpha_stride = c->width;

@@ -78,10 +78,13 @@ static int admit(struct pipe *p)
     }
     f->state = -1; /* being planned */
     pthread_mutex_unlock(&p->mu);
+    char why[320] = "out of memory";
     int rc = pl_plan_frame(p, f, i);
+    if (rc == 0 && p->ops->frame_begin)
+        rc = p->ops->frame_begin(p->rctx, i, &f->rp, (unsigned)f->tab, why, sizeof why);
     pthread_mutex_lock(&p->mu);
     if (rc < 0) {
-        pl_fail(p, rc, "out of memory");
+        pl_fail(p, rc, "%s", why);
         return rc;
     }
     /* the bricks this frame shows that its position has not prepared */
@@ -102,7 +105,7 @@ static int item_ready(const struct pipe *p, const struct fslot *f, size_t k)
     uint8_t st = f->lv->state[it->b];
     if (st != B_READY && st != B_FAILED)
         return 0;
-    return f->rp.ert >= 1 || it->wave == f->cur_wave;
+    return f->rp.q.ert >= 1 || it->wave == f->cur_wave;
 }
 
 /* The next task, oldest frame first: its runnable rows, else a brick of
@@ -130,10 +133,54 @@ static int take_task(struct pipe *p, struct task *t)
     return 0;
 }
 
-/* Prepare brick b of a live position: acquire it and classify its
- * macro-cells under every table.  (outside the lock) */
-static int prepare(struct pipe *p, struct live *lv, uint32_t b, struct tacc *me, double *waited,
-                   char *why, size_t whylen)
+/* The renderer's view of brick b of a live position: the reader's
+ * memory, or its 8-bit codes (requant8). */
+static struct trex_brick_data brick_data(const struct pipe *p, const struct live *lv, uint32_t b)
+{
+    const struct trex_brick_view *v = &lv->views[b];
+    struct trex_brick_data bd = {.data = v->data, .ghost = v->ghost, .vbytes = v->vbytes};
+    for (int a = 0; a < 3; a++) {
+        bd.sdims[a] = v->dims[a];
+        bd.lo[a] = v->lo[a];
+        bd.hi[a] = v->hi[a];
+        bd.stride[a] = v->stride[a];
+    }
+    if (p->o->requant8) {
+        bd.data = lv->codes8[b];
+        bd.vbytes = 1;
+        bd.stride[0] = 1;
+        bd.stride[1] = v->dims[0];
+        bd.stride[2] = (size_t)v->dims[0] * v->dims[1];
+    }
+    return bd;
+}
+
+/* 16-bit codes -> the 8-bit map's codes over the same range (codes above
+ * the store's bit depth saturate, as everywhere). */
+static int requantize(const struct pipe *p, struct live *lv, uint32_t b)
+{
+    const struct trex_brick_view *v = &lv->views[b];
+    size_t n = (size_t)v->dims[0] * v->dims[1] * v->dims[2];
+    /* + 64: the vector loops' gathers read a word at the last voxel */
+    if (!lv->codes8[b] && !(lv->codes8[b] = malloc(n + 64)))
+        return -ENOMEM;
+    uint8_t *dst = lv->codes8[b];
+    uint32_t qmax = p->m->map.qmax;
+    double f = 255.0 / qmax;
+    for (uint32_t z = 0; z < v->dims[2]; z++)
+        for (uint32_t y = 0; y < v->dims[1]; y++) {
+            const uint16_t *src =
+                (const uint16_t *)((const char *)v->data + z * v->stride[2] + y * v->stride[1]);
+            for (uint32_t x = 0; x < v->dims[0]; x++)
+                *dst++ = (uint8_t)lrint((src[x] < qmax ? src[x] : qmax) * f);
+        }
+    return 0;
+}
+
+/* Prepare brick b of a live position: acquire it and hand it to the
+ * renderer's prepare.  (outside the lock) */
+static int prepare(struct pipe *p, struct live *lv, uint32_t b, unsigned worker, struct tacc *me,
+                   double *waited, char *why, size_t whylen)
 {
     struct trex_brick_view v;
     struct trex_err e = {0};
@@ -149,48 +196,34 @@ static int prepare(struct pipe *p, struct live *lv, uint32_t b, struct tacc *me,
         return rc;
     }
     lv->views[b] = v;
-    if (p->o->read_only)
+    if (p->kn.read_only)
         return 0;
-    const struct trex_geom *g = p->g;
-    if (!lv->cellmm[b] && !(lv->cellmm[b] = malloc(sizeof(uint16_t) * 2 * p->ncells)))
-        goto nomem;
-    trex_cells_minmax(v.data, g->sdims, g->ghost, g->vbytes, lv->cellmm[b]);
-    for (int t = 0; t < p->ntabs; t++) {
-        uint8_t **e8 = &lv->empty[(size_t)b * p->ntabs + t];
-        if (!*e8 && !(*e8 = calloc(p->ncells + 4, 1)))
-            goto nomem;
-        trex_cells_classify(lv->cellmm[b], p->ncell, &p->tabs[t].tab,
-                            p->o->preint ? &p->tabs[t].pre : NULL, *e8);
+    if (p->o->requant8 && (rc = requantize(p, lv, b)) < 0) {
+        snprintf(why, whylen, "out of memory");
+    } else {
+        struct trex_brick_data bd = brick_data(p, lv, b);
+        char m[300] = "";
+        if ((rc = p->ops->prepare(p->rctx, worker, &bd, &lv->rstate[b], m, sizeof m)) == 0)
+            return 0;
+        snprintf(why, whylen, "%s: step %u, brick %u: %s", trex_store_brick_path(p->s, b),
+                 v.step, b, m);
     }
-    return 0;
-nomem:
     trex_reader_release(p->r, &v);
-    snprintf(why, whylen, "out of memory");
-    return -ENOMEM;
+    return rc;
 }
 
-static uint64_t render_item(struct pipe *p, struct fslot *f, const struct item *it)
+static int render_item(struct pipe *p, struct fslot *f, const struct item *it, unsigned worker,
+                       uint64_t *samples, char *why, size_t whylen)
 {
-    const struct trex_geom *g = p->g;
-    const struct trex_brick_view *v = &f->lv->views[it->b];
     const int32_t *fp = f->fp[it->b];
     int32_t sub[4] = {fp[0], it->y0, fp[2], it->y1};
-    struct trex_brick_data bd = {.data = v->data, .ghost = g->ghost, .vbytes = g->vbytes,
-                                 .empty = p->o->no_skip
-                                              ? NULL
-                                              : f->lv->empty[(size_t)it->b * p->ntabs + f->tab]};
-    memcpy(bd.ncell, p->ncell, sizeof bd.ncell);
-    for (int a = 0; a < 3; a++) {
-        bd.sdims[a] = g->sdims[a];
-        bd.lo[a] = v->lo[a];
-        bd.hi[a] = v->hi[a];
-        bd.stride[a] = v->stride[a];
-    }
+    struct trex_brick_data bd = brick_data(p, f->lv, it->b);
     float *out = f->tile_mem[it->b] + 4 * (size_t)(it->y0 - fp[1]) * (size_t)(fp[2] - fp[0]);
-    uint64_t n = trex_render_brick(&f->rp, &bd, sub, out);
-    if (f->rp.alpha_in)
+    int rc = p->ops->draw(p->rctx, worker, &f->rp, (unsigned)f->tab, &bd, f->lv->rstate[it->b],
+                          sub, out, samples, why, whylen);
+    if (rc == 0 && f->rp.alpha_in)
         trex_tile_accumulate_alpha(&f->tiles[it->b], f->alpha, f->fr->cam.width, it->y0, it->y1);
-    return n;
+    return rc;
 }
 
 /* The last rows of frame f are done (under mu): release its position if
@@ -203,10 +236,10 @@ static void frame_rendered(struct pipe *p, struct fslot *f)
         p->last_level = f->tab % LADDER;
         p->have_last = 1;
     }
-    if (p->o->slow_ms[TREX_STAGE_RENDER] > 0) {
+    if (p->kn.slow_ms[TREX_STAGE_RENDER] > 0) {
         pthread_mutex_unlock(&p->mu);
         double t0 = trex_now();
-        sleep_s(p->o->slow_ms[TREX_STAGE_RENDER] * 1e-3);
+        sleep_s(p->kn.slow_ms[TREX_STAGE_RENDER] * 1e-3);
         pthread_mutex_lock(&p->mu);
         f->busy[TREX_STAGE_RENDER] += trex_now() - t0;
     }
@@ -217,6 +250,8 @@ static void frame_rendered(struct pipe *p, struct fslot *f)
         trex_reader_pos_done(p->r, (uint64_t)lv->pos);
         lv->pos = -1;
     }
+    if (p->ops->frame_end)
+        p->ops->frame_end(p->rctx, f->index);
     f->lv = NULL;
     f->state = S_RENDERED;
     pthread_cond_broadcast(&p->cv); /* a position may be free: admission */
@@ -266,11 +301,11 @@ void *pl_render_thread(void *arg)
         int rc = 0;
         char why[320] = "";
         if (t.kind == TASK_PREPARE)
-            rc = prepare(p, t.lv, t.brick, me, &waited, why, sizeof why);
+            rc = prepare(p, t.lv, t.brick, w->idx, me, &waited, why, sizeof why);
         else {
             const struct item *it = &t.f->items[t.item];
-            if (t.f->lv->state[it->b] == B_READY && !p->o->read_only)
-                ns = render_item(p, t.f, it);
+            if (t.f->lv->state[it->b] == B_READY && !p->kn.read_only)
+                rc = render_item(p, t.f, it, w->idx, &ns, why, sizeof why);
         }
         double t1 = trex_now();
         pthread_mutex_lock(&p->mu);
@@ -297,6 +332,8 @@ void *pl_render_thread(void *arg)
         tacc_event(me, EV_RENDER, t0, t1, (uint32_t)f->index, it->b, f->fr->step);
         f->busy[TREX_STAGE_RENDER] += t1 - t0;
         f->samples += ns;
+        if (rc < 0)
+            pl_fail(p, rc, "%s", why); /* the renderer failed: stop */
         if (f->lv->state[it->b] == B_FAILED && !f->damaged) {
             f->damaged = 1;
             snprintf(f->why, sizeof f->why, "%s", f->lv->why[0] ? f->lv->why : "a brick failed");
@@ -323,7 +360,7 @@ void *pl_render_thread(void *arg)
         }
         if (f->items_done == f->nitems)
             frame_rendered(p, f);
-        else if (advanced && f->rp.ert < 1)
+        else if (advanced && f->rp.q.ert < 1)
             pthread_cond_broadcast(&p->cv); /* the next brick's rows are runnable */
     }
     pthread_cond_broadcast(&p->cv);
@@ -359,12 +396,12 @@ void *pl_band_thread(void *arg)
         pthread_mutex_unlock(&p->mu);
         double t0 = trex_now();
         uint32_t W = f->img.width;
-        if (!p->o->read_only) {
+        if (!p->kn.read_only) {
             memset(f->img.rgba + 4 * (size_t)W * y0, 0, sizeof(float) * 4 * (size_t)W * (y1 - y0));
             trex_composite_rows(&f->img, f->tiles, f->order, p->g->nbricks, y0, y1);
             trex_frame_rows_to_rgb(&f->img, bg, 0, y0, y1, f->rgb);
         }
-        sleep_s(p->o->slow_ms[TREX_STAGE_COMPOSITE] * 1e-3);
+        sleep_s(p->kn.slow_ms[TREX_STAGE_COMPOSITE] * 1e-3);
         double t1 = trex_now();
         tacc_event(me, EV_COMPOSITE, t0, t1, (uint32_t)i, y0, f->fr->step);
         pthread_mutex_lock(&p->mu);
@@ -433,9 +470,11 @@ void *pl_sink_thread(void *arg)
         double t0 = trex_now();
         int rc = 0;
         char msg[512] = "";
-        if (hand && p->o->sink && !p->o->read_only) {
+        if (hand && p->o->sink && !p->kn.read_only) {
             struct trex_pipe_out out = {.index = i, .frame = f->fr, .sample = f->rp.step,
                                         .render_ms = f->busy[TREX_STAGE_RENDER] / p->nworkers * 1e3,
+                                        .composite_ms =
+                                            f->busy[TREX_STAGE_COMPOSITE] / p->nbands * 1e3,
                                         .img = &f->img, .rgb = f->rgb,
                                         .damaged = f->damaged, .why = f->why,
                                         .rendered = f->rendered, .transparent = f->transparent,
@@ -445,7 +484,7 @@ void *pl_sink_thread(void *arg)
             out.bytes_read = rs.bytes;
             rc = p->o->sink(p->o->sink_ctx, &out, msg, sizeof msg);
         }
-        sleep_s(p->o->slow_ms[TREX_STAGE_SINK] * 1e-3);
+        sleep_s(p->kn.slow_ms[TREX_STAGE_SINK] * 1e-3);
         double t1 = trex_now();
         tacc_event(me, EV_SINK, t0, t1, (uint32_t)i, 0, f->fr->step);
         pthread_mutex_lock(&p->mu);

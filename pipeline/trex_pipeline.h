@@ -15,6 +15,7 @@
 #include "trex_composite.h"
 #include "trex_io.h"
 #include "trex_render.h"
+#include "trex_renderer.h"
 
 #include <stdio.h>
 
@@ -40,6 +41,7 @@ struct trex_pipe_out {
     const struct trex_pipe_frame *frame;
     double sample;             /* the sample distance it was rendered with */
     double render_ms;          /* its render-stage time (busy thread-seconds / threads) */
+    double composite_ms;       /* its composite-stage time (busy thread-seconds / threads) */
     const struct trex_frame *img;  /* premultiplied float RGBA */
     const uint8_t *rgb;        /* 8-bit RGB over black, row 0 at the top */
     int damaged;               /* a brick failed and was left out (keep_going) */
@@ -52,6 +54,18 @@ struct trex_pipe_out {
 typedef int (*trex_pipe_sink_fn)(void *ctx, const struct trex_pipe_out *o, char *msg,
                                  size_t msglen);
 
+/* Knobs that change what a run measures, not what it shows: for tests and
+ * benchmarks only. */
+struct trex_pipe_knobs {
+    double slow_ms[TREX_STAGES]; /* each stage sleeps this long per frame */
+    int read_only;             /* the read stage alone: bricks are acquired and
+                                  released, nothing is rendered, composited or
+                                  handed to the sink */
+    int reread;                /* every frame is a read position of its own, even
+                                  where the frame before shows the same step: each
+                                  frame reads and prepares its bricks again */
+};
+
 struct trex_pipe_opts {
     unsigned threads;          /* render workers (0: 1) */
     unsigned compositors;      /* composite band threads (0: 1) */
@@ -59,10 +73,10 @@ struct trex_pipe_opts {
     struct trex_reader_opts reader; /* needed, needed_pos and on_read are the pipeline's */
     const struct trex_tf *tf;
     double unit;               /* opacity unit distance (world) */
-    float ert;                 /* early ray termination opacity (>= 1: off) */
-    int shade, preint, no_skip;
-    enum trex_simd simd;
-    float ka, kd, ks, shininess;
+    struct trex_quality q;     /* trex_quality_default, then as asked */
+    const struct trex_renderer_ops *renderer; /* NULL: the first of trex_renderers */
+    int requant8;              /* draw 8-bit codes requantized from a 12/16-bit store's
+                                  (what an 8-bit store would give; accuracy's sweep) */
     trex_pipe_sink_fn sink;
     void *sink_ctx;
     double fps;                /* > 0: hand frames to the sink no faster than this */
@@ -70,7 +84,6 @@ struct trex_pipe_opts {
     int keep_going;            /* a failed brick marks its frame instead of stopping */
     int (*should_stop)(void *ctx); /* polled; non-zero: stop soon (SIGINT) */
     void *stop_ctx;
-    double slow_ms[TREX_STAGES]; /* tests: each stage sleeps this long per frame */
     int trace;                 /* record a trace of every task */
     /* > 0: adaptive sample distance.  Each frame entering the render stage
      * takes the sample distance that would have made the last rendered
@@ -79,9 +92,7 @@ struct trex_pipe_opts {
      * k = 0..15, moving at most 2 rungs per frame and never finer than the
      * frame's own distance. */
     double target_ms;
-    int read_only;             /* benchmarks: the read stage alone -- bricks are
-                                  acquired and released, nothing is rendered,
-                                  composited or handed to the sink */
+    const struct trex_pipe_knobs *knobs; /* tests and benchmarks; NULL: none */
 };
 
 struct trex_pipe_stage_report {
@@ -118,10 +129,42 @@ int trex_pipe_run(struct trex_store *s, const struct trex_pipe_frame *frames, si
                   const struct trex_pipe_opts *o, struct trex_pipe_report *rep, char *msg,
                   size_t msglen);
 void trex_pipe_report_free(struct trex_pipe_report *rep);
+/* 0 if the store can be drawn (its bricks have ghost voxels), else
+ * -EINVAL and a message naming it. */
+int trex_pipe_check_store(struct trex_store *s, char *msg, size_t msglen);
 /* A Chrome trace-event JSON file (opens in Perfetto and chrome://tracing):
  * one track per thread, one slice per task.  -EINVAL if no trace was
  * recorded, -EIO if writing failed. */
 int trex_pipe_write_trace(const struct trex_pipe_report *rep, FILE *f);
+
+/* One view drawn 1 + repeat times in a row, one frame in flight, through
+ * trex_pipe_run (the frame path of `trex render` and `trex accuracy`): the
+ * first frame reads the bricks, the repeats draw them from memory (or read
+ * them again with knobs->reread).  img gets a copy of the last frame. */
+struct trex_pipe_still {
+    struct trex_frame img;     /* trex_frame_free it */
+    uint32_t rendered, transparent, offscreen; /* bricks of the frame */
+    uint64_t samples;          /* of the last frame */
+    uint64_t bytes_read;
+    /* per frame, 1 + repeat entries (malloc'ed; trex_pipe_still_free):
+     * wall time -- for frame 0 from the call, reading included, for the
+     * others from the frame before -- and its render and composite time */
+    double *wall_ms, *render_ms, *composite_ms;
+    unsigned repeat;
+};
+int trex_pipe_still(struct trex_store *s, const struct trex_pipe_frame *f, unsigned repeat,
+                    const struct trex_pipe_opts *o, struct trex_pipe_still *out, char *msg,
+                    size_t msglen);
+void trex_pipe_still_free(struct trex_pipe_still *st);
+
+/* The float64 reference of step `step` (trex_render_reference over the
+ * whole step, gathered from its bricks), rows on `threads` threads: out is
+ * cam->width * cam->height * 4 premultiplied RGBA doubles.  The sample
+ * distance is sample / substeps. */
+int trex_pipe_reference(struct trex_store *s, uint32_t step, const struct trex_camera *cam,
+                        const struct trex_tf *tf, double sample, double unit, unsigned substeps,
+                        unsigned threads, const atomic_int *cancel, double *out, char *msg,
+                        size_t msglen);
 
 #ifdef __cplusplus
 }

@@ -93,8 +93,8 @@ uint64_t trex_render_brick(const struct trex_render_params *p, const struct trex
     double blo[3], bhi[3];
     trex_brick_extent(v, b->lo, b->hi, blo, bhi);
     struct ray r = {.data = b->data, .sx = b->stride[0], .sy = b->stride[1], .sz = b->stride[2],
-                    .tab = p->tf->rgba, .ert = p->ert, .pre = p->preint, .ka = p->ka, .kd = p->kd,
-                    .ks = p->ks, .shin = p->shininess, .empty = b->empty,
+                    .tab = p->tf->rgba, .ert = p->q.ert, .pre = p->preint, .ka = p->q.ka, .kd = p->q.kd,
+                    .ks = p->q.ks, .shin = p->q.shininess, .empty = b->empty,
                     .ghost = b->ghost};
     memcpy(r.ncell, b->ncell, sizeof r.ncell);
     double vinv[3];
@@ -105,14 +105,14 @@ uint64_t trex_render_brick(const struct trex_render_params *p, const struct trex
         r.gscale[a] = (float)(1 / v->spacing[a]);
     }
     r.qtop = p->tf->n ? (float)(p->tf->n - 1) : 0;
-    trex_march_fn march = trex_march_scalar[b->vbytes == 2][p->shade != 0][p->preint != NULL];
+    trex_march_fn march = trex_march_scalar[b->vbytes == 2][p->q.shade != 0][p->preint != NULL];
     uint32_t fw = (uint32_t)(fp[2] - fp[0]);
     uint64_t n = 0;
 #ifdef TREX_HAVE_SIMD_PATHS
-    int simd = !p->shade && !p->preint && p->simd != TREX_SIMD_SCALAR &&
+    int simd = !p->q.shade && !p->preint && p->q.simd != TREX_SIMD_SCALAR &&
                __builtin_cpu_supports("avx2") &&
                b->stride[2] * b->sdims[2] < (1u << 30);
-    int lanes = simd && p->simd != TREX_SIMD_AVX2 && __builtin_cpu_supports("avx512f") ? 16 : 8;
+    int lanes = simd && p->q.simd != TREX_SIMD_AVX2 && __builtin_cpu_supports("avx512f") ? 16 : 8;
     if (simd) {
         /* a packet is a tile of 4 x (lanes / 4) pixels: neighbouring rays
          * cross the same macro-cells, so the lanes stay busy together */
@@ -130,7 +130,7 @@ uint64_t trex_render_brick(const struct trex_render_params *p, const struct trex
                     int32_t x = x0 + l % tw, y = y0 + l / tw;
                     outp[l] = NULL;
                     k0s[l] = 1, k1s[l] = 0; /* empty */
-                    pk.ert[l] = p->ert;
+                    pk.ert[l] = p->q.ert;
                     pk.jinv[l] = 0;
                     for (int a = 0; a < 3; a++)
                         pk.inv[a][l] = pk.up[a][l] = 0;
@@ -140,11 +140,11 @@ uint64_t trex_render_brick(const struct trex_render_params *p, const struct trex
                         continue;
                     float *acc = out + 4 * ((size_t)(y - fp[1]) * fw + (uint32_t)(x - fp[0]));
                     acc[0] = acc[1] = acc[2] = acc[3] = 0;
-                    if (p->alpha_in && p->ert < 1) {
+                    if (p->alpha_in && p->q.ert < 1) {
                         float a0 = p->alpha_in[(size_t)y * p->alpha_stride + (uint32_t)x];
-                        if (a0 >= p->ert)
+                        if (a0 >= p->q.ert)
                             continue;
-                        pk.ert[l] = (p->ert - a0) / (1 - a0);
+                        pk.ert[l] = (p->q.ert - a0) / (1 - a0);
                     }
                     double o[3], d[3], ovl[3], svl[3];
                     trex_camera_ray(c, x, y, o, d);
@@ -205,11 +205,11 @@ uint64_t trex_render_brick(const struct trex_render_params *p, const struct trex
                 return n;
             float *acc = out + 4 * ((size_t)(y - fp[1]) * fw + (uint32_t)(x - fp[0]));
             acc[0] = acc[1] = acc[2] = acc[3] = 0;
-            if (p->alpha_in && p->ert < 1) {
+            if (p->alpha_in && p->q.ert < 1) {
                 float a0 = p->alpha_in[(size_t)y * p->alpha_stride + (uint32_t)x];
-                if (a0 >= p->ert)
+                if (a0 >= p->q.ert)
                     continue; /* hidden behind what is in front */
-                r.ert = (p->ert - a0) / (1 - a0);
+                r.ert = (p->q.ert - a0) / (1 - a0);
             }
             double o[3], d[3];
             trex_camera_ray(c, x, y, o, d);

@@ -169,23 +169,35 @@ enum trex_simd {
     TREX_SIMD_AVX2 = 2,   /* AVX2 even where AVX-512 is available (tests) */
 };
 
+/* How a frame is drawn: everything that trades time for image quality.
+ * Defined once; the renderers, the pipeline and the commands embed it.
+ * Start from trex_quality_default. */
+struct trex_quality {
+    float ert;             /* early ray termination opacity (>= 1: off) */
+    int shade;             /* Blinn-Phong, headlight, gradient of the trilinear field */
+    float ka, kd, ks, shininess;
+    int preint;            /* pre-integrated classification */
+    int skip;              /* skip empty macro-cells inside bricks (same image, faster) */
+    enum trex_simd simd;   /* which ray loop (the image is the same with each) */
+};
+/* ert 0.99, ka 0.3, kd 0.7, ks 0.3, shininess 24, skipping on, no shading,
+ * no pre-integration, the best SIMD loop. */
+void trex_quality_default(struct trex_quality *q);
+
 struct trex_render_params {
     const struct trex_camera *cam;
     const struct trex_volume *vol;
     const struct trex_tf_table *tf;  /* corrected for `step` */
     double step;           /* world distance between samples */
-    float ert;             /* early ray termination opacity (>= 1: off) */
-    /* optional; they cost nothing when off */
-    const struct trex_preint *preint; /* non-NULL: pre-integrated segments */
-    int shade;             /* Blinn-Phong, headlight, gradient of the trilinear field */
-    float ka, kd, ks, shininess;
+    struct trex_quality q; /* q.preint and q.skip are read through the two below */
+    /* pre-integrated segments (the tables for `step`), when q.preint */
+    const struct trex_preint *preint;
     /* optional occlusion: the opacity already accumulated in front of this
      * brick, per frame pixel (row stride alpha_stride floats).  A ray whose
-     * pixel is already at `ert` is not cast, and a ray stops once its
-     * opacity over what is in front reaches `ert`.  NULL: none. */
+     * pixel is already at q.ert is not cast, and a ray stops once its
+     * opacity over what is in front reaches q.ert.  NULL: none. */
     const float *alpha_in;
     uint32_t alpha_stride;
-    enum trex_simd simd;   /* which ray loop (the image is the same with each) */
     /* optional: non-zero stops the brick within a packet of rays (the
      * rest of out is left unwritten; the caller discards the frame) */
     const atomic_int *cancel;

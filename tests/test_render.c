@@ -210,22 +210,42 @@ static struct trex_store *open_store(const char *name)
     return s;
 }
 
+/* What the tests read of a render. */
+struct scene_stats {
+    uint64_t samples;
+};
+
 /* Render a store with the given options into a newly allocated float
- * RGBA copy of the frame. */
+ * RGBA copy of the frame: one frame through the pipeline, as `trex
+ * render` draws it. */
 static float *render(const char *store, struct scene_opts *o, uint32_t t, struct scene_stats *st)
 {
     struct trex_store *s = open_store(store);
     struct scene sc;
     char msg[1024];
     REQUIRE(scene_init(&sc, s, o, msg, sizeof msg) == 0, "%s", msg);
-    struct scene_stats tmp;
-    REQUIRE(scene_render(&sc, t, st ? st : &tmp, msg, sizeof msg) == 0, "%s", msg);
-    size_t n = (size_t)sc.frame.width * sc.frame.height * 4;
+    struct trex_pipe_opts po = {0};
+    scene_pipe_opts(&sc, &po);
+    struct trex_pipe_frame fr = scene_frame(&sc, t);
+    struct trex_pipe_still still;
+    REQUIRE(trex_pipe_still(s, &fr, 0, &po, &still, msg, sizeof msg) == 0, "%s", msg);
+    if (st)
+        st->samples = still.samples;
+    size_t n = (size_t)still.img.width * still.img.height * 4;
     float *img = malloc(n * sizeof(float));
-    memcpy(img, sc.frame.rgba, n * sizeof(float));
+    memcpy(img, still.img.rgba, n * sizeof(float));
+    trex_pipe_still_free(&still);
     scene_free(&sc);
     trex_store_close(s);
     return img;
+}
+
+/* The float64 reference of the scene's view of step t. */
+static int reference(struct scene *sc, uint32_t t, unsigned substeps, double *out, char *msg,
+                     size_t msglen)
+{
+    return trex_pipe_reference(sc->s, t, &sc->cam, &sc->tf, sc->step, sc->unit, substeps,
+                               sc->threads, NULL, out, msg, msglen);
 }
 
 static double max_diff(const float *a, const float *b, size_t n)
@@ -258,7 +278,7 @@ static void closed_forms(void)
     o.tf_path = tf;
     o.step = 0.5;
     o.unit = 1;
-    o.ert = 1;
+    o.q.ert = 1;
     double expect = 1 - pow(1 - 0.05, 32.0);
     const char *stores[] = {"box8", "box1"};
     float *img[2];
@@ -284,7 +304,7 @@ static void closed_forms(void)
     write_tf(tf, "color 0 1 1 1\nopacity 0 0\nopacity 1 1\n");
     REQUIRE(t_run("%s gen ramp -o %s/ramp --dims 33 --steps 1 --brick 8", trex, dir) == 0, "%s",
             t_last_err);
-    o.ert = 1;
+    o.q.ert = 1;
     float *r = render("ramp", &o, 0, NULL);
     for (int x = 0; x < 33; x++) {
         double q = round(255.0 * x / 32), a = q / 255;
@@ -312,7 +332,7 @@ static void closed_forms(void)
     o.tf_path = tf;
     o.step = 0.25;
     o.unit = 1;
-    o.ert = 1;
+    o.q.ert = 1;
     float *sh = render("shell", &o, 0, NULL);
     /* the shell is 1 where | r / 32.5 - 0.6 | <= 0.05: along the centre axis
      * two crossings of 0.1 * 32.5 = 3.25 voxels each; the trilinear field
@@ -339,7 +359,7 @@ static void closed_forms(void)
         REQUIRE(scene_init(&sc, st, &o, msg, sizeof msg) == 0, "%s", msg);
         size_t n = (size_t)65 * 65 * 4;
         double *ref = malloc(sizeof(double) * n), worst = 0;
-        REQUIRE(scene_reference(&sc, 0, 1, ref, msg, sizeof msg) == 0, "%s", msg);
+        REQUIRE(reference(&sc, 0, 1, ref, msg, sizeof msg) == 0, "%s", msg);
         for (size_t i = 0; i < n; i++)
             worst = fmax(worst, fabs(ref[i] - fimg[i]));
         CHECK(worst < 2e-3, "%s: bricked render vs float64 reference at the same step: %g",
@@ -390,7 +410,7 @@ static void seams(void)
         if (views[v].eye[0] == 80)
             o.up[0] = 0, o.up[1] = 0, o.up[2] = 1;
         o.tf_path = tf;
-        o.ert = 1;
+        o.q.ert = 1;
         float *a = render("rt8", &o, 1, NULL), *b = render("rt1", &o, 1, NULL);
         size_t n = (size_t)o.width * o.height * 4;
         o.threads = 1;
@@ -400,21 +420,21 @@ static void seams(void)
         float *a3 = render("rt8", &o, 1, NULL);
         CHECK(!memcmp(a1, a, n * sizeof(float)) && !memcmp(a3, a, n * sizeof(float)),
               "%s: 1, 2 and 3 threads give different images", views[v].what);
-        o.simd = TREX_SIMD_SCALAR;
+        o.q.simd = TREX_SIMD_SCALAR;
         float *sc1 = render("rt8", &o, 1, NULL);
-        o.simd = TREX_SIMD_AVX2; /* AVX2 even where AVX-512 is there */
+        o.q.simd = TREX_SIMD_AVX2; /* AVX2 even where AVX-512 is there */
         float *sc2 = render("rt8", &o, 1, NULL);
-        o.simd = TREX_SIMD_AUTO;
+        o.q.simd = TREX_SIMD_AUTO;
         CHECK(!memcmp(sc1, a, n * sizeof(float)), "%s: vector and scalar loops differ (%g)",
               views[v].what, max_diff(sc1, a, n));
         CHECK(!memcmp(sc2, a, n * sizeof(float)), "%s: AVX2 and default loops differ (%g)",
               views[v].what, max_diff(sc2, a, n));
         free(sc1);
         free(sc2);
-        o.no_skip = 1;
+        o.q.skip = 0;
         struct scene_stats s_skip, s_all;
         float *ns = render("rt8", &o, 1, &s_all);
-        o.no_skip = 0;
+        o.q.skip = 1;
         free(render("rt8", &o, 1, &s_skip));
         CHECK(!memcmp(ns, a, n * sizeof(float)), "%s: empty-space skipping changes the image",
               views[v].what);
@@ -423,14 +443,14 @@ static void seams(void)
         free(ns);
         /* early termination across bricks (occlusion): within 1 - ert of
          * the full integral, for bricked and unbricked alike */
-        o.ert = 0.99;
+        o.q.ert = 0.99;
         float *ea = render("rt8", &o, 1, NULL), *eb = render("rt1", &o, 1, NULL);
         CHECK(max_diff(ea, a, n) <= 0.0101 && max_diff(eb, b, n) <= 0.0101,
               "%s: early termination costs more than 1 - ert (%g, %g)", views[v].what,
               max_diff(ea, a, n), max_diff(eb, b, n));
         free(ea);
         free(eb);
-        o.ert = 1;
+        o.q.ert = 1;
         free(a1);
         free(a3);
         double d = max_diff(a, b, n), sum = 0;
@@ -444,7 +464,7 @@ static void seams(void)
         char msg[1024];
         REQUIRE(scene_init(&sc, s, &o, msg, sizeof msg) == 0, "%s", msg);
         double *ref = malloc(sizeof(double) * n);
-        REQUIRE(scene_reference(&sc, 1, 1, ref, msg, sizeof msg) == 0, "%s", msg);
+        REQUIRE(reference(&sc, 1, 1, ref, msg, sizeof msg) == 0, "%s", msg);
         double worst = 0;
         for (size_t i = 0; i < n; i++)
             worst = fmax(worst, fabs(ref[i] - b[i]));
@@ -535,8 +555,8 @@ static void spike(void)
             o.tf_path = tf;
             o.step = steps[si];
             o.unit = 1;
-            o.ert = 1;
-            o.preint = pi;
+            o.q.ert = 1;
+            o.q.preint = pi;
             float *img = render("ramp256", &o, 0, NULL);
             double a = img[4 * 4 + 3]; /* centre pixel */
             free(img);
@@ -678,16 +698,16 @@ static void skipping(void)
         o.tf_path = tf;
         o.step = 0.3;
         size_t np = (size_t)o.width * o.height * 4;
-        o.no_skip = 1;
+        o.q.skip = 0;
         struct scene_stats all, st[3];
         float *ref = render("shell97", &o, 0, &all);
-        o.no_skip = 0;
+        o.q.skip = 1;
         double sum = 0;
         for (size_t i = 0; i < np; i++)
             sum += ref[i];
         CHECK(sum > 1, "%s: the view shows nothing", views[v].what);
         for (int simd = 0; simd < 3; simd++) {
-            o.simd = (enum trex_simd)simd; /* AUTO, SCALAR, AVX2 */
+            o.q.simd = (enum trex_simd)simd; /* AUTO, SCALAR, AVX2 */
             float *img = render("shell97", &o, 0, &st[simd]);
             CHECK(!memcmp(img, ref, np * sizeof(float)),
                   "%s, loop %d: skipping changes the image (%g)", views[v].what, simd,

@@ -42,6 +42,8 @@ int split_list(const char *s, char **out, int max);
  * threads read it; lock-free atomics are async-signal-safe. */
 extern atomic_int cli_interrupted; /* the signal's number, 0 before one */
 void cli_catch_signals(void);
+/* Non-zero once a signal was caught (the pipeline's should_stop). */
+int cli_should_stop(void *ctx);
 /* Flushes and closes standard output; -1 after printing
  * "trex: standard output: write failed: WHY" when anything written to it
  * was lost (a full disk, a closed descriptor, a broken pipe). */
@@ -61,8 +63,6 @@ void progress_done(struct progress *p);
  * is one of them; threads <= 1 runs inline).  Stops handing out work once
  * any call returns non-zero and returns the first non-zero result (by the
  * order of failure). */
-typedef int (*par_fn)(void *ctx, size_t i, unsigned worker);
-int par_for(unsigned threads, size_t n, par_fn fn, void *ctx);
 /* Default thread count: online CPUs. */
 unsigned cli_default_threads(void);
 

@@ -20,8 +20,8 @@ static const char usage_text[] =
     "  early termination at opacity 0.95, 0.99, and off\n"
     "  pre-integration   off and on\n"
     "  bits              the store's, and 8 requantized from it for 12/16-bit stores\n"
-    "For each it prints ms per frame (median of --runs, default 3, render and\n"
-    "composite from memory), RMSE, max abs error and PSNR over premultiplied\n"
+    "For each it prints ms per frame (median of --runs, default 3, drawn from\n"
+    "memory through the pipeline, one frame at a time), RMSE, max abs error and PSNR over premultiplied\n"
     "RGBA in [0, 1], and marks the Pareto front (no other setting is both\n"
     "faster and more accurate).  --plot writes the error-vs-time plot as SVG.\n"
     "Defaults: --size 128x128, and --step/--ert ignored (they are swept).\n"
@@ -165,7 +165,7 @@ int cmd_accuracy(int argc, char **argv)
     struct scene sc;
     int rc = 1;
     struct result *res = NULL;
-    double *ref = NULL, *ms = NULL;
+    double *ref = NULL;
     if (scene_init(&sc, s, &so, msg, sizeof msg) < 0) {
         cli_error("%s", msg);
         goto out;
@@ -180,58 +180,53 @@ int cmd_accuracy(int argc, char **argv)
     size_t n = nsteps * nerts * 2 * (size_t)nbits, np = (size_t)sc.cam.width * sc.cam.height * 4;
     res = calloc(n, sizeof *res);
     ref = malloc(sizeof(double) * np);
-    ms = malloc(sizeof(double) * runs);
-    if (!res || !ref || !ms) {
+    if (!res || !ref) {
         cli_error("out of memory");
         goto out;
     }
     /* the reference: the finest step of the sweep / 4 */
     double t0 = trex_now();
-    sc.step = steps[nsteps - 1] * smin;
-    if (scene_reference(&sc, step, 4, ref, msg, sizeof msg) < 0) {
+    double rstep = steps[nsteps - 1] * smin;
+    if (trex_pipe_reference(s, step, &sc.cam, &sc.tf, rstep, sc.unit, 4, sc.threads,
+                            &cli_interrupted, ref, msg, sizeof msg) < 0) {
         cli_error("%s", msg);
         goto out;
     }
     if (!json)
-        fprintf(stderr, "reference: step %g / 4, %.1f s\n", sc.step, trex_now() - t0);
+        fprintf(stderr, "reference: step %g / 4, %.1f s\n", rstep, trex_now() - t0);
     size_t k = 0;
     for (int bi = 0; bi < nbits; bi++)
         for (int pre = 0; pre < 2; pre++)
             for (size_t si = 0; si < nsteps; si++)
                 for (size_t ei = 0; ei < nerts; ei++) {
-                    if (cli_interrupted) {
-                        cli_error("interrupted");
-                        goto out;
-                    }
                     struct result *r = &res[k++];
                     r->step = steps[si];
                     r->ert = erts[ei];
                     r->preint = pre;
                     r->bits = bi ? 8 : (int)g->bits;
-                    sc.step = steps[si] * smin;
-                    sc.rp.ert = erts[ei] >= 1 ? 2 : (float)erts[ei];
-                    if (scene_set_requant8(&sc, bi, pre, msg, sizeof msg) < 0) {
+                    /* one setting: a warm-up frame that reads, then `runs` from memory */
+                    struct trex_pipe_opts po = {0};
+                    scene_pipe_opts(&sc, &po);
+                    po.should_stop = cli_should_stop;
+                    po.q.ert = erts[ei] >= 1 ? 2 : (float)erts[ei];
+                    po.q.preint = pre;
+                    po.requant8 = bi;
+                    struct trex_pipe_frame fr = scene_frame(&sc, step);
+                    fr.sample = steps[si] * smin;
+                    struct trex_pipe_still st;
+                    if (trex_pipe_still(s, &fr, runs, &po, &st, msg, sizeof msg) < 0) {
                         cli_error("%s", msg);
                         goto out;
                     }
-                    struct scene_stats st;
-                    if (scene_render(&sc, step, &st, msg, sizeof msg) < 0) { /* warm-up, loads */
-                        cli_error("%s", msg);
-                        goto out;
-                    }
-                    for (uint32_t i = 0; i < runs; i++) {
-                        double a = trex_now();
-                        scene_render(&sc, step, &st, msg, sizeof msg);
-                        ms[i] = (trex_now() - a) * 1e3;
-                    }
-                    r->ms = trex_median(ms, runs);
+                    r->ms = trex_median(st.wall_ms + 1, runs);
                     r->samples = st.samples;
                     double se = 0, mx = 0;
                     for (size_t i = 0; i < np; i++) {
-                        double d = fabs((double)sc.frame.rgba[i] - ref[i]);
+                        double d = fabs((double)st.img.rgba[i] - ref[i]);
                         se += d * d;
                         mx = d > mx ? d : mx;
                     }
+                    trex_pipe_still_free(&st);
                     r->rmse = sqrt(se / np);
                     r->maxerr = mx;
                     r->psnr = r->rmse > 0 ? 20 * log10(1 / r->rmse) : INFINITY;
@@ -283,7 +278,6 @@ int cmd_accuracy(int argc, char **argv)
 out:
     free(res);
     free(ref);
-    free(ms);
     scene_free(&sc);
     trex_store_close(s);
     return rc;

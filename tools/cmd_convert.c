@@ -171,7 +171,7 @@ static int load_layer(struct conv *c, uint32_t kz, struct trex_err *e)
     }
     c->layer_kz = kz;
     if (c->seekable) {
-        int r = par_for(c->nt, (size_t)c->nmiss * c->chunks, load_chunk, c);
+        int r = trex_par_for(c->nt, (size_t)c->nmiss * c->chunks, load_chunk, c);
         if (r < 0)
             for (unsigned i = 0; i < c->nt; i++)
                 if (c->err[i].msg[0]) {
@@ -186,7 +186,7 @@ static int load_layer(struct conv *c, uint32_t kz, struct trex_err *e)
             return r;
         c->cur_q = c->pool[c->miss_slot[k]];
         c->cur_z = c->miss_z[k];
-        par_for(c->nt, c->Y, quant_row, c);
+        trex_par_for(c->nt, c->Y, quant_row, c);
     }
     return 0;
 }
@@ -287,7 +287,7 @@ static int scan_range(struct conv *c, struct trex_range *out, struct trex_err *e
         for (unsigned i = 0; i < c->nt; i++)
             trex_range_init(&c->ranges[i]);
         if (ok)
-            r = par_for(c->nt, (size_t)trex_source_steps(c->src) * c->Z * ps.chunks, scan_chunk,
+            r = trex_par_for(c->nt, (size_t)trex_source_steps(c->src) * c->Z * ps.chunks, scan_chunk,
                         &ps);
         if (r == -EIO)
             for (unsigned i = 0; i < c->nt; i++)
@@ -327,7 +327,7 @@ static int scan_range(struct conv *c, struct trex_range *out, struct trex_err *e
             s.nz = z + chunk > c->Z ? c->Z - z : chunk;
             if ((r = trex_source_read_planes(c->src, t, z, s.nz, s.buf, e)) < 0)
                 break;
-            par_for(c->nt, s.nz, scan_plane, &s);
+            trex_par_for(c->nt, s.nz, scan_plane, &s);
             progress_update(&pr, (uint64_t)t * c->Z + z + s.nz, (uint64_t)steps * c->Z,
                             ((uint64_t)t * c->Z + z + s.nz) * plane);
         }
@@ -603,7 +603,7 @@ int cmd_convert(int argc, char **argv)
             }
             if ((r = load_layer(&cv, kz, &e)) < 0)
                 break;
-            r = par_for(cv.nt, (size_t)g->nb[0] * g->nb[1], put_brick, &cv);
+            r = trex_par_for(cv.nt, (size_t)g->nb[0] * g->nb[1], put_brick, &cv);
             progress_update(&pr, (uint64_t)t * g->nb[2] + kz + 1, (uint64_t)steps * g->nb[2],
                             trex_writer_bytes(cv.w));
         }

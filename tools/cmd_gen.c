@@ -217,7 +217,7 @@ int cmd_gen(int argc, char **argv)
                 cli_error("%s: out of memory", wo.out);
                 goto done;
             }
-        r = par_for(nt, (size_t)g.nbatch * g.g->nbricks, gen_brick, &g);
+        r = trex_par_for(nt, (size_t)g.nbatch * g.g->nbricks, gen_brick, &g);
         progress_update(&pr, t + g.nbatch, steps, trex_writer_bytes(g.w));
     }
     progress_done(&pr);

@@ -193,12 +193,6 @@ static double acc_rmse(const struct cli_acc_row *r, size_t n, double vox, double
     return exp(log(lo_e) + u * (log(hi_e) - log(lo_e)));
 }
 
-static int should_stop(void *ctx)
-{
-    (void)ctx;
-    return atomic_load(&cli_interrupted) != 0;
-}
-
 static int parse_slow(const char *s, double slow[TREX_STAGES])
 {
     const char *colon = strchr(s, ':');
@@ -476,6 +470,7 @@ int cmd_play(int argc, char **argv)
     struct scene_opts so;
     scene_opts_init(&so);
     struct trex_pipe_opts po = {0};
+    struct trex_pipe_knobs kn = {0};
     const char *steps_arg = NULL, *path_arg = NULL, *outdir = NULL, *y4m = NULL, *report = NULL,
                *trace = NULL;
     uint32_t loop = 1, ring = 0 /* the pipeline's default, 2 */, inflight = 3;
@@ -563,7 +558,7 @@ int cmd_play(int argc, char **argv)
             quiet = 1;
             break;
         case O_SLOW:
-            if (parse_slow(optarg, po.slow_ms) < 0)
+            if (parse_slow(optarg, kn.slow_ms) < 0)
                 return cli_error("--test-slow: expected STAGE:MS with STAGE read, render, "
                                  "composite or sink, got '%s'",
                                  optarg);
@@ -577,7 +572,7 @@ int cmd_play(int argc, char **argv)
             acc_path = optarg;
             break;
         case O_READONLY:
-            po.read_only = 1;
+            kn.read_only = 1;
             break;
         case 'h':
             fputs(usage_text, stdout);
@@ -756,24 +751,13 @@ int cmd_play(int argc, char **argv)
     for (uint64_t i = 0; i < 2 * n; i++)
         pl.sample[i] = NAN;
     pl.t0 = trex_now();
-    po.threads = sc.threads;
-    po.compositors = sc.compositors;
+    scene_pipe_opts(&sc, &po);
     po.frames = inflight;
     po.reader.ring_steps = ring;
-    po.tf = &sc.tf;
-    po.unit = sc.unit;
-    po.ert = sc.rp.ert;
-    po.shade = so.shade;
-    po.preint = so.preint;
-    po.no_skip = so.no_skip;
-    po.simd = so.simd;
-    po.ka = sc.rp.ka;
-    po.kd = sc.rp.kd;
-    po.ks = sc.rp.ks;
-    po.shininess = sc.rp.shininess;
+    po.knobs = &kn;
     po.sink = sink;
     po.sink_ctx = &pl;
-    po.should_stop = should_stop;
+    po.should_stop = cli_should_stop;
     po.trace = trace != NULL;
     cli_catch_signals();
     signal(SIGPIPE, SIG_IGN); /* a closed pipe is a write error, not a kill */
@@ -785,8 +769,8 @@ int cmd_play(int argc, char **argv)
     FILE *tf = y4m_f == stdout ? stderr : stdout;
     struct adapt ad;
     double smin_sp = fmin(m->spacing[0], fmin(m->spacing[1], m->spacing[2]));
-    adapt_summary(&ad, &pl, n, po.target_ms, sc.step, smin_sp, acc, nacc, acc_path, po.ert,
-                  po.preint);
+    adapt_summary(&ad, &pl, n, po.target_ms, sc.step, smin_sp, acc, nacc, acc_path, po.q.ert,
+                  po.q.preint);
     if (!quiet) {
         print_table(tf, &rep);
         if (ad.on) {

@@ -10,8 +10,9 @@
 static const char usage_text[] =
     "usage: trex render STORE -t STEP -o FRAME.png [options]\n"
     "\n"
-    "Ray casts step STEP of the store, brick by brick, composites the bricks\n"
-    "back to front and writes an RGB PNG over black (row 0 at the top).\n"
+    "Draws step STEP of the store, brick by brick, composites the bricks\n"
+    "back to front and writes an RGB PNG over black (row 0 at the top): one\n"
+    "frame through the same pipeline as `trex play`.\n"
     "Bricks that the transfer function makes transparent (from the index's\n"
     "min/max) or that are off-screen are neither read nor rendered.\n"
     "\n" SCENE_USAGE
@@ -22,10 +23,10 @@ static const char usage_text[] =
     "                        (unbricked, no early termination, step / 4)\n"
     "  --repeat N            render N more times after a warm-up and print the\n"
     "                        median, min and max ms per frame of those N\n"
-    "  --reprepare           with --repeat: redo every brick's preparation (the\n"
-    "                        macro-cells' min/max and classification) in each\n"
-    "                        frame, as playback does for each new step, and\n"
-    "                        print its median\n";
+    "  --reprepare           with --repeat: read and prepare every brick again\n"
+    "                        in each frame (the macro-cells' min/max and\n"
+    "                        classification), as playback does for each new\n"
+    "                        step; its render time includes the preparation\n";
 
 int cmd_render(int argc, char **argv)
 {
@@ -107,13 +108,15 @@ int cmd_render(int argc, char **argv)
     cli_catch_signals();
     if (ref) {
         double *img = malloc(sizeof(double) * 4 * sc.cam.width * sc.cam.height);
+        struct trex_frame fr = {.width = sc.cam.width, .height = sc.cam.height};
         if (!img) {
             cli_error("out of memory");
             goto out;
         }
         double t0 = trex_now();
-        if (scene_reference(&sc, step, 4, img, msg, sizeof msg) < 0 ||
-            scene_write_png(&sc, img, out, png16, msg, sizeof msg) < 0) {
+        if (trex_pipe_reference(s, step, &sc.cam, &sc.tf, sc.step, sc.unit, 4, sc.threads,
+                                &cli_interrupted, img, msg, sizeof msg) < 0 ||
+            scene_write_png(&fr, img, out, png16, msg, sizeof msg) < 0) {
             cli_error("%s", msg);
             free(img);
             goto out;
@@ -124,53 +127,37 @@ int cmd_render(int argc, char **argv)
         rc = 0;
         goto out;
     }
-    struct scene_stats st;
-    if (scene_render(&sc, step, &st, msg, sizeof msg) < 0) {
+    struct trex_pipe_opts po = {0};
+    scene_pipe_opts(&sc, &po);
+    po.should_stop = cli_should_stop;
+    struct trex_pipe_knobs kn = {.reread = reprep};
+    po.knobs = &kn;
+    struct trex_pipe_frame fr = scene_frame(&sc, step);
+    struct trex_pipe_still st;
+    if (trex_pipe_still(s, &fr, repeat, &po, &st, msg, sizeof msg) < 0) {
         cli_error("%s", msg);
         goto out;
     }
     if (repeat) {
-        double *ms = malloc(sizeof(double) * 4 * repeat), *rms = ms + repeat, *cms = rms + repeat,
-               *pms = cms + repeat;
-        sc.reprepare = reprep;
-        if (!ms) {
-            cli_error("out of memory");
-            goto out;
-        }
-        uint64_t samples = 0;
-        for (uint32_t i = 0; i < repeat; i++) {
-            double t0 = trex_now();
-            if (scene_render(&sc, step, &st, msg, sizeof msg) < 0) {
-                cli_error("%s", msg);
-                free(ms);
-                goto out;
-            }
-            ms[i] = (trex_now() - t0) * 1e3;
-            rms[i] = st.render_ms;
-            cms[i] = st.composite_ms;
-            pms[i] = st.read_ms;
-            samples += st.samples;
-        }
+        /* the repeats: entries 1..repeat */
+        double *ms = st.wall_ms + 1, rms = trex_median(st.render_ms + 1, repeat),
+               cms = trex_median(st.composite_ms + 1, repeat);
         double med = trex_median(ms, repeat);
         printf("repeat %u: median %.2f ms, min %.2f, max %.2f per frame; %.1f M samples/s "
-               "(%u threads); render %.2f ms, composite %.2f ms",
-               repeat, med, ms[0], ms[repeat - 1],
-               samples / (double)repeat / (med / 1e3) / 1e6, sc.threads, trex_median(rms, repeat),
-               trex_median(cms, repeat));
-        if (reprep)
-            printf(", prepare %.2f ms", trex_median(pms, repeat));
-        printf(" (medians)\n");
-        sc.reprepare = 0;
-        free(ms);
+               "(%u threads); render %.2f ms, composite %.2f ms (medians%s)\n",
+               repeat, med, ms[0], ms[repeat - 1], st.samples / (med / 1e3) / 1e6, sc.threads,
+               rms, cms, reprep ? "; render includes preparing every brick" : "");
     }
-    if (scene_write_png(&sc, NULL, out, png16, msg, sizeof msg) < 0) {
+    if (scene_write_png(&st.img, NULL, out, png16, msg, sizeof msg) < 0) {
         cli_error("%s", msg);
+        trex_pipe_still_free(&st);
         goto out;
     }
     printf("%s: step %u, %ux%u; %u of %u bricks rendered (%u transparent, %u off-screen); "
            "%.1f M samples; render %.1f ms, composite %.1f ms\n",
-           out, step, sc.cam.width, sc.cam.height, st.rendered, st.bricks, st.transparent,
-           st.offscreen, st.samples / 1e6, st.render_ms, st.composite_ms);
+           out, step, sc.cam.width, sc.cam.height, st.rendered, sc.g->nbricks, st.transparent,
+           st.offscreen, st.samples / 1e6, st.render_ms[repeat], st.composite_ms[repeat]);
+    trex_pipe_still_free(&st);
     rc = 0;
 out:
     scene_free(&sc);

@@ -112,7 +112,7 @@ int cmd_verify(int argc, char **argv)
     }
     cli_catch_signals();
     double t0 = trex_now();
-    par_for(threads, (size_t)v.steps * v.nbricks, verify_one, &v);
+    trex_par_for(threads, (size_t)v.steps * v.nbricks, verify_one, &v);
     double dt = trex_now() - t0;
     uint64_t total = (uint64_t)v.steps * v.nbricks;
     int rc = 0;

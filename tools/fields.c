@@ -173,7 +173,7 @@ int field_begin_step(struct field *f, uint32_t t, unsigned threads)
         c.amp[m] = grow < cap ? grow : cap;
     }
     f->width = 0.01 + 0.2 * f->tau * f->tau;
-    return par_for(threads, f->dims[1], rt_row, &c);
+    return trex_par_for(threads, f->dims[1], rt_row, &c);
 }
 
 void field_free(struct field *f)

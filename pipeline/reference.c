@@ -1,0 +1,99 @@
+/* The float64 reference of one step: its bricks gathered into one
+ * unbricked array of codes, then render/'s reference ray caster, a band
+ * of rows per task.  Slow and obviously correct: what `trex accuracy` and
+ * `trex render --reference` measure the frame path against. */
+#include "pipeline_priv.h"
+
+struct refjob {
+    struct trex_reference_params p;
+    const double *codes;
+    double *out;
+};
+
+static int ref_row(void *ctx, size_t y, unsigned worker)
+{
+    (void)worker;
+    struct refjob *j = ctx;
+    if (j->p.cancel && atomic_load(j->p.cancel))
+        return -EINTR;
+    struct trex_reference_params rp = j->p;
+    rp.y0 = (uint32_t)y;
+    rp.y1 = (uint32_t)y + 1;
+    return trex_render_reference(&rp, j->codes, j->out);
+}
+
+/* Step t's codes, x fastest, as doubles (the store's own codes). */
+static int gather(struct trex_store *s, uint32_t t, double *codes, char *msg, size_t msglen)
+{
+    const struct trex_geom *g = trex_store_geom(s);
+    void *pl = malloc(g->payload_bytes);
+    if (!pl) {
+        snprintf(msg, msglen, "out of memory");
+        return -ENOMEM;
+    }
+    for (uint32_t b = 0; b < g->nbricks; b++) {
+        struct trex_err e;
+        if (trex_store_read(s, t, b, pl, 1, &e) < 0) {
+            snprintf(msg, msglen, "%s", e.msg);
+            free(pl);
+            return -EIO;
+        }
+        uint32_t lo[3], hi[3];
+        trex_geom_brick_box(g, b, lo, hi);
+        for (uint32_t z = lo[2]; z < hi[2]; z++)
+            for (uint32_t y = lo[1]; y < hi[1]; y++)
+                for (uint32_t x = lo[0]; x < hi[0]; x++) {
+                    size_t si = (((size_t)(z - lo[2] + g->ghost) * g->sdims[1]) +
+                                 (y - lo[1] + g->ghost)) * g->sdims[0] + (x - lo[0] + g->ghost);
+                    codes[((size_t)z * g->dims[1] + y) * g->dims[0] + x] =
+                        g->vbytes == 1 ? ((uint8_t *)pl)[si] : ((uint16_t *)pl)[si];
+                }
+    }
+    free(pl);
+    return 0;
+}
+
+int trex_pipe_reference(struct trex_store *s, uint32_t step, const struct trex_camera *cam,
+                        const struct trex_tf *tf, double sample, double unit, unsigned substeps,
+                        unsigned threads, const atomic_int *cancel, double *out, char *msg,
+                        size_t msglen)
+{
+    const struct trex_geom *g = trex_store_geom(s);
+    const struct trex_manifest *m = trex_store_manifest(s);
+    struct trex_volume vol;
+    for (int a = 0; a < 3; a++) {
+        vol.dims[a] = g->dims[a];
+        vol.spacing[a] = m->spacing[a];
+        vol.origin[a] = m->origin[a];
+    }
+    if (!substeps) {
+        snprintf(msg, msglen, "reference renderer: invalid parameters");
+        return -EINVAL;
+    }
+    int r = trex_step_check(&vol, sample / substeps, "the reference step", msg, msglen);
+    if (r < 0)
+        return r;
+    size_t nvox = (size_t)g->dims[0] * g->dims[1] * g->dims[2];
+    uint32_t n = m->map.qmax + 1;
+    double *codes = malloc(nvox * sizeof(double));
+    double *values = malloc(sizeof(double) * n);
+    if (!codes || !values) {
+        free(codes);
+        free(values);
+        snprintf(msg, msglen, "out of memory for the reference (%zu voxels)", nvox);
+        return -ENOMEM;
+    }
+    for (uint32_t q = 0; q < n; q++)
+        values[q] = trex_qmap_value(&m->map, q);
+    if ((r = gather(s, step, codes, msg, msglen)) == 0) {
+        struct refjob rj = {{cam, &vol, tf, values, n, sample, unit, substeps, 0, 0, cancel},
+                            codes, out};
+        r = trex_par_for(threads ? threads : 1, cam->height, ref_row, &rj);
+        if (r < 0)
+            snprintf(msg, msglen, "%s",
+                     r == -EINTR ? "interrupted" : "reference renderer: invalid parameters");
+    }
+    free(values);
+    free(codes);
+    return r;
+}

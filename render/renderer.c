@@ -1,0 +1,36 @@
+/* The renderer table, and the quality settings every renderer reads. */
+#include "trex_renderer.h"
+
+#include <stdio.h>
+#include <string.h>
+
+extern const struct trex_renderer_ops trex_renderer_raycast;
+
+/* One line per renderer; the first is the default. */
+const struct trex_renderer_ops *const trex_renderers[] = {
+    &trex_renderer_raycast,
+    NULL,
+};
+
+const struct trex_renderer_ops *trex_renderer_find(const char *name)
+{
+    for (size_t i = 0; trex_renderers[i]; i++)
+        if (!strcmp(trex_renderers[i]->name, name))
+            return trex_renderers[i];
+    return NULL;
+}
+
+const char *trex_renderer_names(char *buf, size_t len)
+{
+    size_t n = 0;
+    buf[0] = 0;
+    for (size_t i = 0; trex_renderers[i] && n < len; i++)
+        n += (size_t)snprintf(buf + n, len - n, "%s%s", i ? "|" : "", trex_renderers[i]->name);
+    return buf;
+}
+
+void trex_quality_default(struct trex_quality *q)
+{
+    *q = (struct trex_quality){.ert = 0.99f, .ka = 0.3f, .kd = 0.7f, .ks = 0.3f,
+                               .shininess = 24, .skip = 1, .simd = TREX_SIMD_AUTO};
+}
