@@ -1,0 +1,358 @@
+/* The pipeline library from C, without the trex command: the renderer
+ * table's contract (a counting renderer checks the order of its hooks and
+ * how often each is called), a renderer's failure stopping the run with its
+ * message, trex_pipe_still against trex_pipe_run, the reread knob, and
+ * requant8's refusal on an 8-bit store. */
+#include "harness.h"
+#include "trex_pipeline.h"
+
+#include <math.h>
+#include <pthread.h>
+
+static const char *trex, *dir;
+
+/* ---- a renderer that counts -------------------------------------------- */
+
+struct counted {
+    pthread_mutex_t mu;
+    int created, destroyed;
+    unsigned ntables, threads, frames;
+    int prepares, draws, releases, begins, ends, bad;
+    uint64_t open_frames;       /* bit i: frame i between begin and end (i < 64) */
+    int fail_draw, fail_prepare;
+    char why[256];
+};
+static struct counted C = {.mu = PTHREAD_MUTEX_INITIALIZER};
+
+struct cstate {
+    int prepared;               /* prepare returned for it */
+    uint32_t lo[3];             /* the brick it holds */
+};
+
+static void bad(const char *what)
+{
+    pthread_mutex_lock(&C.mu);
+    if (!C.bad)
+        snprintf(C.why, sizeof C.why, "%s", what);
+    C.bad++;
+    pthread_mutex_unlock(&C.mu);
+}
+
+static int c_create(const struct trex_renderer_setup *su, void **ctx, char *msg, size_t msglen)
+{
+    (void)msg, (void)msglen;
+    C.created++;
+    C.ntables = su->ntables;
+    C.threads = su->threads;
+    C.frames = su->frames;
+    if (!su->ntables || !su->tf[0] || !su->quality || su->ghost < 1)
+        bad("create: incomplete setup");
+    *ctx = &C;
+    return 0;
+}
+
+static void c_destroy(void *ctx)
+{
+    if (ctx != &C)
+        bad("destroy: wrong context");
+    C.destroyed++;
+}
+
+static int c_prepare(void *ctx, unsigned worker, const struct trex_brick_data *b, void **state,
+                     char *msg, size_t msglen)
+{
+    if (ctx != &C || worker >= C.threads)
+        bad("prepare: wrong context or worker");
+    if (C.fail_prepare) {
+        snprintf(msg, msglen, "the test renderer refuses to prepare");
+        return -EIO;
+    }
+    struct cstate *st = *state;
+    if (!st && !(st = *state = calloc(1, sizeof *st)))
+        return -ENOMEM;
+    memcpy(st->lo, b->lo, sizeof st->lo);
+    st->prepared = 1;
+    pthread_mutex_lock(&C.mu);
+    C.prepares++;
+    pthread_mutex_unlock(&C.mu);
+    return 0;
+}
+
+static void c_release(void *ctx, void *state)
+{
+    (void)ctx;
+    pthread_mutex_lock(&C.mu);
+    C.releases++;
+    pthread_mutex_unlock(&C.mu);
+    free(state);
+}
+
+static int c_begin(void *ctx, uint64_t frame, const struct trex_render_params *rp, unsigned table,
+                   char *msg, size_t msglen)
+{
+    (void)ctx, (void)msg, (void)msglen;
+    pthread_mutex_lock(&C.mu);
+    C.begins++;
+    if (table >= C.ntables || !rp->tf || frame >= 64 || (C.open_frames >> frame & 1))
+        C.bad++;
+    else
+        C.open_frames |= 1ull << frame;
+    pthread_mutex_unlock(&C.mu);
+    return 0;
+}
+
+static void c_end(void *ctx, uint64_t frame)
+{
+    (void)ctx;
+    pthread_mutex_lock(&C.mu);
+    C.ends++;
+    if (frame >= 64 || !(C.open_frames >> frame & 1))
+        C.bad++;
+    else
+        C.open_frames &= ~(1ull << frame);
+    pthread_mutex_unlock(&C.mu);
+}
+
+/* Every pixel of the footprint: premultiplied (0.25, 0.5, 0.125, 0.5). */
+static int c_draw(void *ctx, unsigned worker, const struct trex_render_params *rp, unsigned table,
+                  const struct trex_brick_data *b, void *state, const int32_t fp[4], float *out,
+                  uint64_t *samples, char *msg, size_t msglen)
+{
+    (void)rp;
+    const struct cstate *st = state;
+    if (ctx != &C || worker >= C.threads || table >= C.ntables)
+        bad("draw: wrong context, worker or table");
+    if (!st || !st->prepared || memcmp(st->lo, b->lo, sizeof st->lo))
+        bad("draw: a state that was not prepared for this brick");
+    if (C.fail_draw) {
+        snprintf(msg, msglen, "the test renderer cannot draw");
+        return -EPROTO;
+    }
+    size_t n = (size_t)(fp[2] - fp[0]) * (size_t)(fp[3] - fp[1]);
+    for (size_t i = 0; i < n; i++) {
+        out[4 * i] = 0.25f;
+        out[4 * i + 1] = 0.5f;
+        out[4 * i + 2] = 0.125f;
+        out[4 * i + 3] = 0.5f;
+    }
+    *samples = n;
+    pthread_mutex_lock(&C.mu);
+    C.draws++;
+    pthread_mutex_unlock(&C.mu);
+    return 0;
+}
+
+static const struct trex_renderer_ops counting = {
+    .name = "counting", .create = c_create, .destroy = c_destroy, .prepare = c_prepare,
+    .release = c_release, .frame_begin = c_begin, .frame_end = c_end, .draw = c_draw,
+};
+
+static void counted_reset(void)
+{
+    pthread_mutex_destroy(&C.mu);
+    memset(&C, 0, sizeof C);
+    pthread_mutex_init(&C.mu, NULL);
+}
+
+/* ---- set-up -------------------------------------------------------------- */
+
+static struct trex_store *open_store(const char *name)
+{
+    struct trex_store *s;
+    struct trex_err e;
+    REQUIRE(trex_store_open(t_fmt("%s/%s", dir, name), &s, &e) == 0, "%s", e.msg);
+    return s;
+}
+
+/* The whole volume in view from +z, 48x40 pixels. */
+static struct trex_pipe_frame view(struct trex_store *s, uint32_t step)
+{
+    const struct trex_geom *g = trex_store_geom(s);
+    const struct trex_manifest *m = trex_store_manifest(s);
+    struct trex_pipe_frame f = {.step = step, .sample = 0.5};
+    for (int a = 0; a < 3; a++)
+        f.cam.at[a] = m->origin[a] + (g->dims[a] - 1) * m->spacing[a] / 2;
+    memcpy(f.cam.eye, f.cam.at, sizeof f.cam.eye);
+    f.cam.eye[2] += 4.0 * g->dims[0];
+    f.cam.eye[0] += 0.3 * g->dims[0];
+    f.cam.up[1] = 1;
+    f.cam.fov = 30;
+    f.cam.width = 48;
+    f.cam.height = 40;
+    char msg[256];
+    REQUIRE(trex_camera_init(&f.cam, msg, sizeof msg) == 0, "%s", msg);
+    return f;
+}
+
+struct collect {
+    uint64_t frames;
+    struct trex_frame last;
+    uint32_t rendered;
+};
+
+static int collect(void *ctx, const struct trex_pipe_out *o, char *msg, size_t msglen)
+{
+    (void)msg, (void)msglen;
+    struct collect *c = ctx;
+    c->frames++;
+    c->rendered = o->rendered;
+    memcpy(c->last.rgba, o->img->rgba, sizeof(float) * 4 * o->img->width * o->img->height);
+    return 0;
+}
+
+static void opts(struct trex_pipe_opts *po, const struct trex_tf *tf)
+{
+    memset(po, 0, sizeof *po);
+    po->threads = 2;
+    po->compositors = 2;
+    po->tf = tf;
+    po->unit = 1;
+    trex_quality_default(&po->q);
+}
+
+/* ---- the tests ------------------------------------------------------------- */
+
+static void renderer_contract(struct trex_store *s, const struct trex_tf *tf)
+{
+    /* 5 frames over steps 0 0 1 2 2: three positions */
+    struct trex_pipe_frame fr[5];
+    const uint32_t steps[5] = {0, 0, 1, 2, 2};
+    for (int i = 0; i < 5; i++)
+        fr[i] = view(s, steps[i]);
+    counted_reset();
+    struct trex_pipe_opts po;
+    opts(&po, tf);
+    po.renderer = &counting;
+    struct collect c = {0};
+    REQUIRE(trex_frame_init(&c.last, 48, 40) == 0, "oom");
+    po.sink = collect;
+    po.sink_ctx = &c;
+    struct trex_pipe_report rep;
+    char msg[512];
+    int rc = trex_pipe_run(s, fr, 5, &po, &rep, msg, sizeof msg);
+    CHECK(rc == 0, "run: %s", msg);
+    CHECK(c.frames == 5, "%llu frames handed on", (unsigned long long)c.frames);
+    CHECK(!C.bad, "hook order: %s (%d)", C.why[0] ? C.why : "begin/end", C.bad);
+    CHECK(C.created == 1 && C.destroyed == 1, "create %d, destroy %d", C.created, C.destroyed);
+    CHECK(C.begins == 5 && C.ends == 5 && !C.open_frames, "begin %d, end %d", C.begins, C.ends);
+    CHECK(C.threads == 2 && C.frames == 3, "setup: %u threads, %u frames", C.threads, C.frames);
+    /* every visible brick prepared once per position, not per frame */
+    uint32_t nb = trex_store_geom(s)->nbricks;
+    CHECK(c.rendered > 0 && c.rendered <= nb, "%u bricks rendered", c.rendered);
+    CHECK(C.prepares >= 3 && C.prepares <= 3 * (int)nb,
+          "%d prepares for 3 positions of %u bricks", C.prepares, nb);
+    CHECK(C.releases > 0 && C.releases <= C.prepares, "%d releases, %d prepares", C.releases,
+          C.prepares);
+    CHECK(C.draws >= 5 * (int)c.rendered, "%d draws for 5 frames of %u bricks", C.draws,
+          c.rendered);
+    /* the composite of layers of constant colour: OVER of k copies of
+     * (0.25, 0.5, 0.125, 0.5) has alpha 1 - 0.5^k, colour in proportion */
+    int covered = 0;
+    for (size_t i = 0; i < (size_t)48 * 40; i++) {
+        const float *p = &c.last.rgba[4 * i];
+        if (p[3] == 0)
+            continue;
+        covered++;
+        double k = -log2(1 - p[3]);
+        CHECK(fabs(k - lrint(k)) < 1e-4 && k >= 1 && k <= nb, "pixel %zu: alpha %g is not 1 - 0.5^k",
+              i, p[3]);
+        CHECK(fabs(p[0] - 0.5f * p[3]) < 1e-6 && fabs(p[1] - p[3]) < 1e-6 &&
+                  fabs(p[2] - 0.25f * p[3]) < 1e-6,
+              "pixel %zu: colour (%g %g %g) is not in proportion to alpha %g", i, p[0], p[1], p[2],
+              p[3]);
+        if (t_failures > 5)
+            break;
+    }
+    CHECK(covered > 48 * 40 / 10, "only %d pixels covered", covered);
+    trex_pipe_report_free(&rep);
+
+    /* reread: every frame its own position, so five times the preparations
+     * of one frame's bricks */
+    counted_reset();
+    struct trex_pipe_knobs kn = {.reread = 1};
+    po.knobs = &kn;
+    fr[1] = fr[0];
+    for (int i = 0; i < 5; i++)
+        fr[i] = fr[0];
+    c.frames = 0;
+    rc = trex_pipe_run(s, fr, 5, &po, &rep, msg, sizeof msg);
+    CHECK(rc == 0, "reread: %s", msg);
+    CHECK(C.prepares == 5 * (int)c.rendered, "reread: %d prepares for 5 frames of %u bricks",
+          C.prepares, c.rendered);
+    trex_pipe_report_free(&rep);
+    po.knobs = NULL;
+
+    /* a renderer that fails: the run stops with its message */
+    counted_reset();
+    C.fail_draw = 1;
+    rc = trex_pipe_run(s, fr, 5, &po, &rep, msg, sizeof msg);
+    CHECK(rc == -EPROTO && strstr(msg, "the test renderer cannot draw"), "draw failure: %d %s",
+          rc, msg);
+    CHECK(C.created == 1 && C.destroyed == 1, "after a failure: create %d, destroy %d",
+          C.created, C.destroyed);
+    trex_pipe_report_free(&rep);
+    counted_reset();
+    C.fail_prepare = 1;
+    rc = trex_pipe_run(s, fr, 5, &po, &rep, msg, sizeof msg);
+    CHECK(rc == -EIO && strstr(msg, "the test renderer refuses to prepare") &&
+              strstr(msg, "brick"),
+          "prepare failure: %d %s", rc, msg);
+    trex_pipe_report_free(&rep);
+    trex_frame_free(&c.last);
+}
+
+static void still_is_run(struct trex_store *s, const struct trex_tf *tf)
+{
+    /* the ray caster: the still's last repeat equals a plain run's frame */
+    struct trex_pipe_frame f = view(s, 1);
+    struct trex_pipe_opts po;
+    opts(&po, tf);
+    struct collect c = {0};
+    REQUIRE(trex_frame_init(&c.last, 48, 40) == 0, "oom");
+    po.sink = collect;
+    po.sink_ctx = &c;
+    struct trex_pipe_report rep;
+    char msg[512];
+    REQUIRE(trex_pipe_run(s, &f, 1, &po, &rep, msg, sizeof msg) == 0, "run: %s", msg);
+    trex_pipe_report_free(&rep);
+    po.sink = NULL;
+    struct trex_pipe_still st;
+    REQUIRE(trex_pipe_still(s, &f, 3, &po, &st, msg, sizeof msg) == 0, "still: %s", msg);
+    CHECK(!memcmp(st.img.rgba, c.last.rgba, sizeof(float) * 4 * 48 * 40),
+          "trex_pipe_still's frame differs from trex_pipe_run's");
+    double sum = 0;
+    for (size_t i = 0; i < (size_t)4 * 48 * 40; i++)
+        sum += st.img.rgba[i];
+    CHECK(sum > 1, "the view shows nothing (sum %g)", sum);
+    CHECK(st.repeat == 3 && st.samples > 0 && st.rendered > 0, "still: %u repeats, %llu samples",
+          st.repeat, (unsigned long long)st.samples);
+    for (unsigned i = 0; i <= 3; i++)
+        CHECK(st.wall_ms[i] >= 0 && st.render_ms[i] >= 0 && st.composite_ms[i] >= 0,
+              "frame %u: negative times", i);
+    trex_pipe_still_free(&st);
+    /* an 8-bit store has nothing to requantize */
+    po.requant8 = 1;
+    CHECK(trex_pipe_still(s, &f, 0, &po, &st, msg, sizeof msg) == -EINVAL &&
+              strstr(msg, "8-bit"),
+          "requant8 on an 8-bit store: %s", msg);
+    trex_frame_free(&c.last);
+}
+
+int main(int argc, char **argv)
+{
+    REQUIRE(argc == 2, "usage: test_pipeline TREX");
+    trex = argv[1];
+    dir = t_tmpdir("pipeline");
+    REQUIRE(t_run("%s gen rt -o %s/s --dims 40x36x32 --steps 3 --brick 16 --bits 8", trex, dir) == 0,
+            "gen: %s", t_last_err);
+    struct trex_store *s = open_store("s");
+    const struct trex_manifest *m = trex_store_manifest(s);
+    struct trex_tf tf;
+    REQUIRE(trex_tf_default(&tf, m->map.lo, m->map.hi, 0.5) == 0, "tf");
+    renderer_contract(s, &tf);
+    still_is_run(s, &tf);
+    trex_tf_free(&tf);
+    trex_store_close(s);
+    t_cleanup();
+    return t_done();
+}
