@@ -104,7 +104,7 @@ target_link_libraries(trex_composite PUBLIC Threads::Threads m)
 
 # ---- pipeline: the four stages ------------------------------------------------
 add_library(trex_pipeline STATIC pipeline/pipeline.c pipeline/plan.c pipeline/stages.c
-  pipeline/report.c pipeline/trace.c pipeline/still.c pipeline/reference.c)
+  pipeline/report.c pipeline/trace.c pipeline/still.c pipeline/reference.c pipeline/frames.c)
 target_include_directories(trex_pipeline PUBLIC pipeline)
 target_link_libraries(trex_pipeline PUBLIC trex_io trex_render trex_composite Threads::Threads m)
 

@@ -137,6 +137,33 @@ int trex_pipe_check_store(struct trex_store *s, char *msg, size_t msglen);
  * recorded, -EIO if writing failed. */
 int trex_pipe_write_trace(const struct trex_pipe_report *rep, FILE *f);
 
+/* ---- frame lists ------------------------------------------------------------ */
+/* A camera keyframe of a camera path. */
+struct trex_camera_key {
+    double eye[3], at[3], up[3];
+};
+/* What to play: steps, repeats, a camera motion, refinement. */
+struct trex_frames_spec {
+    const uint32_t *steps;     /* the steps in order */
+    uint64_t nsteps;
+    uint32_t loop;             /* the list this many times (0: once) */
+    int reverse;               /* the same steps, last first */
+    struct trex_camera cam;    /* the view (trex_camera_init'ed) */
+    double sample;             /* the sample distance */
+    double orbit;              /* != 0: frame i turned i * orbit degrees about the up
+                                  axis through cam.at */
+    const struct trex_camera_key *keys; /* else a camera path, or NULL: interpolated */
+    size_t nkeys;              /* linearly over the frames, first key to last */
+    double interactive;        /* > 0: progressive refinement -- frames whose view moves
+                                  take this sample distance, and where the camera
+                                  stops, the same view follows at `sample` (refined) */
+};
+/* The frame list (at most TREX_MAX_FRAMES frames, malloc'ed into *out).
+ * 0, or -EINVAL / -E2BIG / -ENOMEM with a message naming the frame. */
+#define TREX_MAX_FRAMES 1000000
+int trex_frames_build(const struct trex_frames_spec *sp, struct trex_pipe_frame **out,
+                      uint64_t *n, char *msg, size_t msglen);
+
 /* One view drawn 1 + repeat times in a row, one frame in flight, through
  * trex_pipe_run (the frame path of `trex render` and `trex accuracy`): the
  * first frame reads the bricks, the repeats draw them from memory (or read

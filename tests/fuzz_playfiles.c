@@ -19,7 +19,7 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
     char msg[1024];
     if (data[0] % 2 == 0) {
         struct trex_camera base = {.at = {1, 2, 3}, .up = {0, 0, 1}};
-        struct cli_key *k;
+        struct trex_camera_key *k;
         size_t n;
         if (cli_camera_path_parse(buf, len, "p", &base, &k, &n, msg, sizeof msg) < 0) {
             if (strncmp(msg, "p:", 2) || strchr(msg, '\n'))

@@ -1,8 +1,9 @@
 /* The pipeline library from C, without the trex command: the renderer
  * table's contract (a counting renderer checks the order of its hooks and
  * how often each is called), a renderer's failure stopping the run with its
- * message, trex_pipe_still against trex_pipe_run, the reread knob, and
- * requant8's refusal on an 8-bit store. */
+ * message, trex_pipe_still against trex_pipe_run, the reread knob,
+ * requant8's refusal on an 8-bit store, and the frame lists of
+ * trex_frames_build (loop, reverse, orbit, camera path, refinement). */
 #include "harness.h"
 #include "trex_pipeline.h"
 
@@ -338,6 +339,76 @@ static void still_is_run(struct trex_store *s, const struct trex_tf *tf)
     trex_frame_free(&c.last);
 }
 
+static void frame_lists(struct trex_store *s)
+{
+    struct trex_pipe_frame base = view(s, 0), *f;
+    uint64_t n;
+    char msg[256];
+    const uint32_t steps[3] = {2, 0, 1};
+    /* loop and reverse */
+    struct trex_frames_spec sp = {.steps = steps, .nsteps = 3, .loop = 2, .reverse = 1,
+                                  .cam = base.cam, .sample = 0.5};
+    REQUIRE(trex_frames_build(&sp, &f, &n, msg, sizeof msg) == 0, "%s", msg);
+    const uint32_t want[6] = {1, 0, 2, 1, 0, 2};
+    CHECK(n == 6, "loop 2 of 3 steps: %llu frames", (unsigned long long)n);
+    for (uint64_t i = 0; i < n && i < 6; i++)
+        CHECK(f[i].step == want[i] && f[i].sample == 0.5 && !f[i].refined, "frame %llu: step %u",
+              (unsigned long long)i, f[i].step);
+    free(f);
+    /* an orbit of 90 degrees a frame is back where it started after 4 */
+    sp = (struct trex_frames_spec){.steps = steps, .nsteps = 1, .loop = 5, .cam = base.cam,
+                                   .sample = 0.5, .orbit = 90};
+    REQUIRE(trex_frames_build(&sp, &f, &n, msg, sizeof msg) == 0, "%s", msg);
+    double d0 = 0, d2 = 0, dist[5];
+    for (int i = 0; i < 5; i++) {
+        dist[i] = 0;
+        for (int a = 0; a < 3; a++)
+            dist[i] += pow(f[i].cam.eye[a] - f[i].cam.at[a], 2);
+    }
+    for (int a = 0; a < 3; a++) {
+        d0 += fabs(f[4].cam.eye[a] - base.cam.eye[a]);
+        d2 += fabs(f[2].cam.eye[a] - base.cam.eye[a]);
+    }
+    CHECK(d0 < 1e-9 && d2 > 1, "orbit: frame 4 off the start by %g, frame 2 by %g", d0, d2);
+    for (int i = 1; i < 5; i++)
+        CHECK(fabs(dist[i] - dist[0]) < 1e-9 * dist[0], "orbit: frame %d changed the distance", i);
+    free(f);
+    /* a camera path: the first and last frames sit on the first and last
+     * keys; refinement adds the full-quality view where the camera stops */
+    struct trex_camera_key keys[2];
+    memcpy(keys[0].eye, base.cam.eye, sizeof keys[0].eye);
+    memcpy(keys[0].at, base.cam.at, sizeof keys[0].at);
+    memcpy(keys[0].up, base.cam.up, sizeof keys[0].up);
+    keys[1] = keys[0];
+    keys[1].eye[0] += 10;
+    sp = (struct trex_frames_spec){.steps = steps, .nsteps = 1, .loop = 3, .cam = base.cam,
+                                   .sample = 0.5, .keys = keys, .nkeys = 2,
+                                   .interactive = 2};
+    REQUIRE(trex_frames_build(&sp, &f, &n, msg, sizeof msg) == 0, "%s", msg);
+    CHECK(n == 4, "path of 3 moving frames + the refined stop: %llu frames", (unsigned long long)n);
+    if (n == 4) {
+        CHECK(f[0].cam.eye[0] == keys[0].eye[0] && f[2].cam.eye[0] == keys[1].eye[0] &&
+                  f[1].cam.eye[0] == keys[0].eye[0] + 5,
+              "path: eye x %g %g %g", f[0].cam.eye[0], f[1].cam.eye[0], f[2].cam.eye[0]);
+        CHECK(f[0].sample == 2 && f[2].sample == 2 && !f[2].refined, "moving frames' sample");
+        CHECK(f[3].refined && f[3].sample == 0.5 && f[3].cam.eye[0] == keys[1].eye[0],
+              "the refined stop: refined %d sample %g", f[3].refined, f[3].sample);
+    }
+    free(f);
+    /* too many */
+    sp = (struct trex_frames_spec){.steps = steps, .nsteps = 3, .loop = 1000000,
+                                   .cam = base.cam, .sample = 0.5};
+    CHECK(trex_frames_build(&sp, &f, &n, msg, sizeof msg) == -E2BIG && strstr(msg, "too many"),
+          "3 000 000 frames: %s", msg);
+    /* a path key that makes a degenerate view names the frame */
+    keys[1] = keys[0];
+    memcpy(keys[1].eye, keys[1].at, sizeof keys[1].eye);
+    sp = (struct trex_frames_spec){.steps = steps, .nsteps = 1, .loop = 2, .cam = base.cam,
+                                   .sample = 0.5, .keys = keys, .nkeys = 2};
+    CHECK(trex_frames_build(&sp, &f, &n, msg, sizeof msg) == -EINVAL && strstr(msg, "frame 1"),
+          "eye on at: %s", msg);
+}
+
 int main(int argc, char **argv)
 {
     REQUIRE(argc == 2, "usage: test_pipeline TREX");
@@ -351,6 +422,7 @@ int main(int argc, char **argv)
     REQUIRE(trex_tf_default(&tf, m->map.lo, m->map.hi, 0.5) == 0, "tf");
     renderer_contract(s, &tf);
     still_is_run(s, &tf);
+    frame_lists(s);
     trex_tf_free(&tf);
     trex_store_close(s);
     t_cleanup();

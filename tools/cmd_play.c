@@ -251,22 +251,6 @@ static int parse_steps(const char *s, uint32_t last, uint32_t **list, uint64_t *
     return rc;
 }
 
-/* Rotates v about the unit axis u by angle a (radians). */
-static void rotate(double v[3], const double u[3], double a)
-{
-    double c = cos(a), s = sin(a), d = u[0] * v[0] + u[1] * v[1] + u[2] * v[2];
-    double x[3] = {u[1] * v[2] - u[2] * v[1], u[2] * v[0] - u[0] * v[2],
-                   u[0] * v[1] - u[1] * v[0]};
-    for (int i = 0; i < 3; i++)
-        v[i] = v[i] * c + x[i] * s + u[i] * d * (1 - c);
-}
-
-static int same_view(const struct trex_camera *a, const struct trex_camera *b)
-{
-    return !memcmp(a->eye, b->eye, sizeof a->eye) && !memcmp(a->at, b->at, sizeof a->at) &&
-           !memcmp(a->up, b->up, sizeof a->up);
-}
-
 /* Adaptive playback: what the sample distances were and cost. */
 struct adapt {
     int on;
@@ -609,7 +593,7 @@ int cmd_play(int argc, char **argv)
     char msg[1024];
     struct scene sc;
     struct trex_pipe_frame *frames = NULL;
-    struct cli_key *keys = NULL;
+    struct trex_camera_key *keys = NULL;
     size_t nkeys = 0;
     struct play pl = {0};
     struct trex_pipe_report rep = {0};
@@ -635,84 +619,19 @@ int cmd_play(int argc, char **argv)
     }
     if (path_arg && cli_camera_path_load(path_arg, &sc.cam, &keys, &nkeys) < 0)
         goto out;
-    /* the frames: steps x loops, cameras, refinement */
-    uint64_t n = nsteps * loop;
-    if (n > 1000000) {
-        cli_error("%llu frames is too many (at most 1 000 000)", (unsigned long long)n);
-        goto out;
-    }
-    frames = calloc(n, sizeof *frames);
-    if (!frames) {
-        cli_error("out of memory");
-        goto out;
-    }
-    double up[3], ul = 0;
-    memcpy(up, sc.cam.up, sizeof up);
-    for (int i = 0; i < 3; i++)
-        ul += up[i] * up[i];
-    ul = sqrt(ul);
-    for (int i = 0; i < 3; i++)
-        up[i] /= ul > 0 ? ul : 1;
-    for (uint64_t i = 0; i < n; i++) {
-        struct trex_pipe_frame *f = &frames[i];
-        uint64_t k = i % nsteps;
-        /* reverse: the same steps, last first */
-        f->step = seq[reverse ? nsteps - 1 - k : k];
-        f->cam = sc.cam;
-        f->sample = sc.step;
-        if (orbit != 0) {
-            double v[3];
-            for (int j = 0; j < 3; j++)
-                v[j] = f->cam.eye[j] - f->cam.at[j];
-            rotate(v, up, (double)i * orbit * M_PI / 180);
-            for (int j = 0; j < 3; j++)
-                f->cam.eye[j] = f->cam.at[j] + v[j];
-        } else if (keys) {
-            double t = n > 1 ? (double)i * (double)(nkeys - 1) / (double)(n - 1) : 0;
-            size_t k0 = (size_t)t, k1 = k0 + 1 < nkeys ? k0 + 1 : k0;
-            double u = t - (double)k0;
-            for (int j = 0; j < 3; j++) {
-                f->cam.eye[j] = keys[k0].eye[j] + u * (keys[k1].eye[j] - keys[k0].eye[j]);
-                f->cam.at[j] = keys[k0].at[j] + u * (keys[k1].at[j] - keys[k0].at[j]);
-                f->cam.up[j] = keys[k0].up[j] + u * (keys[k1].up[j] - keys[k0].up[j]);
-            }
-        }
-        if (trex_camera_init(&f->cam, msg, sizeof msg) < 0) {
-            cli_error("frame %llu: %s", (unsigned long long)i, msg);
-            goto out;
-        }
-    }
     if (istep > 0 && trex_step_check(&sc.vol, istep, "--interactive-step", msg, sizeof msg) < 0) {
         cli_error("%s", msg);
         goto out;
     }
-    if (istep > 0) {
-        /* progressive refinement: moving frames at the interactive step,
-         * and where the camera stops, the same view at full quality */
-        uint64_t m2 = 0;
-        struct trex_pipe_frame *g = calloc(2 * n, sizeof *g);
-        if (!g) {
-            cli_error("out of memory");
-            goto out;
-        }
-        for (uint64_t i = 0; i < n; i++) {
-            int moved_in = i > 0 && !same_view(&frames[i].cam, &frames[i - 1].cam);
-            int moves_on = i + 1 < n && !same_view(&frames[i].cam, &frames[i + 1].cam);
-            g[m2] = frames[i];
-            if (moved_in || moves_on) {
-                g[m2].sample = istep;
-                m2++;
-                if (!moves_on) {
-                    g[m2] = frames[i];
-                    g[m2].refined = 1;
-                    m2++;
-                }
-            } else
-                m2++;
-        }
-        free(frames);
-        frames = g;
-        n = m2;
+    /* the frames: steps x loops, cameras, refinement */
+    struct trex_frames_spec spec = {.steps = seq, .nsteps = nsteps, .loop = loop,
+                                    .reverse = reverse, .cam = sc.cam, .sample = sc.step,
+                                    .orbit = orbit, .keys = keys, .nkeys = nkeys,
+                                    .interactive = istep};
+    uint64_t n;
+    if (trex_frames_build(&spec, &frames, &n, msg, sizeof msg) < 0) {
+        cli_error("%s", msg);
+        goto out;
     }
     if (outdir) {
         if (mkdir(outdir, 0777) == 0) {

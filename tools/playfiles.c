@@ -25,10 +25,10 @@ static int say(char *msg, size_t len, int code, const char *fmt, ...)
 /* ---- camera paths ---------------------------------------------------------- */
 
 int cli_camera_path_parse(const char *buf, size_t len, const char *name,
-                          const struct trex_camera *base, struct cli_key **out, size_t *n,
+                          const struct trex_camera *base, struct trex_camera_key **out, size_t *n,
                           char *msg, size_t msglen)
 {
-    struct cli_key *k = NULL;
+    struct trex_camera_key *k = NULL;
     size_t nk = 0, cap = 0;
     unsigned ln = 0;
     int rc = 0;
@@ -50,7 +50,7 @@ int cli_camera_path_parse(const char *buf, size_t len, const char *name,
         char *h = strchr(line, '#');
         if (h)
             *h = 0;
-        struct cli_key kk;
+        struct trex_camera_key kk;
         memcpy(kk.at, nk ? k[nk - 1].at : base->at, sizeof kk.at);
         memcpy(kk.up, nk ? k[nk - 1].up : base->up, sizeof kk.up);
         int have_eye = 0, words = 0;
@@ -75,7 +75,7 @@ int cli_camera_path_parse(const char *buf, size_t len, const char *name,
         }
         if (nk == cap) {
             cap = cap ? 2 * cap : 16;
-            struct cli_key *nkp = realloc(k, cap * sizeof *k);
+            struct trex_camera_key *nkp = realloc(k, cap * sizeof *k);
             if (!nkp) {
                 rc = say(msg, msglen, -ENOMEM, "%s: out of memory", name);
                 break;
@@ -108,7 +108,7 @@ static char *slurp(const char *path, size_t *len)
 }
 
 int cli_camera_path_load(const char *path, const struct trex_camera *base,
-                         struct cli_key **out, size_t *n)
+                         struct trex_camera_key **out, size_t *n)
 {
     size_t len;
     char *buf = slurp(path, &len), msg[1024];

@@ -8,20 +8,16 @@
 
 #include <stddef.h>
 
-#include "trex_render.h"
+#include "trex_pipeline.h"
 
-/* A camera keyframe. */
-struct cli_key {
-    double eye[3], at[3], up[3];
-};
 /* Lines "eye X,Y,Z [at X,Y,Z] [up X,Y,Z]", '#' comments; at and up default
  * to the previous keyframe's (the first one's to base's).  At least one
  * keyframe, every coordinate finite.  0, or -EINVAL / -ENOMEM. */
 int cli_camera_path_parse(const char *buf, size_t len, const char *name,
-                          const struct trex_camera *base, struct cli_key **out, size_t *n,
+                          const struct trex_camera *base, struct trex_camera_key **out, size_t *n,
                           char *msg, size_t msglen);
 int cli_camera_path_load(const char *path, const struct trex_camera *base,
-                         struct cli_key **out, size_t *n);
+                         struct trex_camera_key **out, size_t *n);
 
 /* A row of `trex accuracy --json`. */
 struct cli_acc_row {
