@@ -66,7 +66,7 @@ target_link_libraries(trex_common PUBLIC Threads::Threads m)
 add_library(trex_io STATIC
   io/util.c io/quant.c io/geom.c io/format.c io/store.c io/txn.c io/writer.c
   io/nrrd.c io/source.c io/reader.c io/backend_uring.c io/backend_aio.c io/backend_sync.c
-  io/hash.c io/hash_avx2.c)
+  io/hash.c io/hash_avx2.c io/convert.c)
 target_include_directories(trex_io PUBLIC io)
 # The quantization loops are the hot path of convert; let them vectorize
 # (select-by-compare needs -fno-trapping-math; trex never reads FP flags).

@@ -29,6 +29,7 @@ struct trex_source {
     uint64_t plane_bytes, step_bytes;
     size_t n;
     struct input *in;
+    struct trex_source_fn fn;  /* fn.rows != NULL: a function source */
 };
 
 static int host_big(void)
@@ -318,11 +319,50 @@ static int gz_fail(struct input *in, const char *what, struct trex_err *e)
     return trex_err_set(e, -EINVAL, "%s: gzip data is corrupted: %s", dp, msg ? msg : "?");
 }
 
+int trex_source_open_fn(const struct trex_source_fn *fn, struct trex_source **out,
+                        struct trex_err *e)
+{
+    *out = NULL;
+    if (!fn->rows || !fn->steps || !fn->dims[0] || !fn->dims[1] || !fn->dims[2] ||
+        !trex_dtype_size(fn->type))
+        return trex_err_set(e, -EINVAL, "a function source needs rows, steps, dims and a type");
+    struct trex_source *s = calloc(1, sizeof *s);
+    if (!s)
+        return trex_err_set(e, -ENOMEM, "out of memory");
+    s->fn = *fn;
+    memcpy(s->dims, fn->dims, sizeof s->dims);
+    s->steps = fn->steps;
+    s->type = fn->type;
+    s->have_spacing = 1;
+    for (int a = 0; a < 3; a++) {
+        s->spacing[a] = fn->spacing[a] > 0 ? fn->spacing[a] : 1;
+        s->origin[a] = fn->origin[a];
+    }
+    s->plane_bytes = (uint64_t)s->dims[0] * s->dims[1] * trex_dtype_size(s->type);
+    s->step_bytes = s->plane_bytes * s->dims[2];
+    *out = s;
+    return 0;
+}
+
+int trex_source_begin_step(struct trex_source *s, uint32_t t, struct trex_err *e)
+{
+    return s->fn.begin_step ? s->fn.begin_step(s->fn.ctx, t, e) : 0;
+}
+
 int trex_source_read_planes(struct trex_source *s, uint32_t step, uint32_t z, uint32_t nz,
                             void *buf, struct trex_err *e)
 {
     if (step >= s->steps || z > s->dims[2] || nz > s->dims[2] - z)
         return trex_err_set(e, -ERANGE, "planes %u+%u of step %u out of range", z, nz, step);
+    if (s->fn.rows) {
+        for (uint32_t k = 0; k < nz; k++) {
+            int r = s->fn.rows(s->fn.ctx, step, z + k, 0, s->dims[1],
+                               (char *)buf + k * s->plane_bytes, e);
+            if (r < 0)
+                return r;
+        }
+        return 0;
+    }
     size_t i = 0;
     while (i + 1 < s->n && step >= s->in[i + 1].first_step)
         i++;
@@ -388,6 +428,8 @@ int trex_source_read_rows(struct trex_source *s, uint32_t step, uint32_t z, uint
     if (step >= s->steps || z >= s->dims[2] || y > s->dims[1] || ny > s->dims[1] - y)
         return trex_err_set(e, -ERANGE, "rows %u+%u of plane %u of step %u out of range", y, ny,
                             z, step);
+    if (s->fn.rows)
+        return s->fn.rows(s->fn.ctx, step, z, y, ny, buf, e);
     size_t i = 0;
     while (i + 1 < s->n && step >= s->in[i + 1].first_step)
         i++;

@@ -431,6 +431,26 @@ int trex_source_seekable(const struct trex_source *s);
 int trex_source_read_rows(struct trex_source *s, uint32_t step, uint32_t z, uint32_t y,
                           uint32_t ny, void *buf, struct trex_err *e);
 
+/* A source whose values a function makes (trex gen's fields, tests). */
+struct trex_source_fn {
+    uint32_t dims[3], steps;
+    enum trex_dtype type;      /* of the values rows() writes, host byte order */
+    /* Rows [y, y + ny) of plane z of step t into buf, x fastest; called
+     * from several threads at once. */
+    int (*rows)(void *ctx, uint32_t t, uint32_t z, uint32_t y, uint32_t ny, void *buf,
+                struct trex_err *e);
+    /* Optional: called from one thread, steps in increasing order, before
+     * rows() is asked for any row of step t. */
+    int (*begin_step)(void *ctx, uint32_t t, struct trex_err *e);
+    void *ctx;
+    double spacing[3], origin[3]; /* 0 spacing: 1 */
+};
+int trex_source_open_fn(const struct trex_source_fn *fn, struct trex_source **out,
+                        struct trex_err *e);
+/* Readers of a source call this before the planes or rows of step t, in
+ * increasing t: the function source's begin_step (files: nothing). */
+int trex_source_begin_step(struct trex_source *s, uint32_t t, struct trex_err *e);
+
 #ifdef __cplusplus
 }
 #endif
