@@ -1,9 +1,11 @@
-/* trex gen: synthetic datasets written straight into a brick store, brick
- * by brick (memory: one stored brick of codes and one row of doubles per
- * thread, plus rt's interface height map of X*Y doubles). */
+/* trex gen: synthetic datasets written into a brick store through the
+ * bricking engine, the field being the source (memory: the engine's layer
+ * of planes of codes, rows of doubles, plus rt's interface height map of
+ * X*Y doubles). */
 #include "commands.h"
 #include "fields.h"
 #include "store_cli.h"
+#include "trex_convert.h"
 
 #include <errno.h>
 #include <getopt.h>
@@ -38,65 +40,39 @@ static const char usage_text[] =
     "  --threads N          worker threads (default: online CPUs)\n"
     "  --force              replace an existing store\n";
 
-/* Work is (step, brick) pairs; with fewer bricks than threads several
- * steps are made at once, each with its own field state. */
-#define MAX_BATCH 64
+/* The field as a source of float64 rows: the bricking engine (io/convert.c)
+ * quantizes them and gathers the bricks, as it does for `trex convert`. */
 struct gen_ctx {
-    struct field f;               /* the series; template of fs[] */
-    struct field fs[MAX_BATCH];   /* steps batch .. batch + nbatch - 1 */
-    uint32_t nbatch;
-    struct trex_writer *w;
-    const struct trex_geom *g;
-    const struct trex_qmap *map;
-    double **row;
-    struct trex_qstats *stats; /* per worker */
-    struct trex_err *err;      /* per worker */
-    uint64_t all_nan_steps;
+    struct field f;
+    unsigned threads;
 };
 
-static int gen_brick(void *p, size_t item, unsigned worker)
+static int gen_rows(void *ctx, uint32_t t, uint32_t z, uint32_t y, uint32_t ny, void *buf,
+                    struct trex_err *e)
 {
-    struct gen_ctx *c = p;
-    size_t b = item % c->g->nbricks;
-    const struct field *f = &c->fs[item / c->g->nbricks];
-    if (cli_interrupted)
-        return -EINTR;
-    const struct trex_geom *g = c->g;
-    uint32_t lo[3], hi[3], gh = g->ghost;
-    trex_geom_brick_box(g, (uint32_t)b, lo, hi);
-    size_t vb = g->vbytes, sx = g->sdims[0];
-    unsigned char *out = trex_writer_buffer(c->w);
-    if (!out)
-        return trex_writer_error(c->w, &c->err[worker]), -EIO;
-    double *row = c->row[worker];
-    struct trex_qstats in = {0}, junk = {0};
-    uint32_t nin = hi[0] - lo[0];
-    for (uint32_t z = 0; z < g->sdims[2]; z++) {
-        uint32_t k = trex_geom_source(lo[2], gh, z, g->dims[2]);
-        int zin = z >= gh && z < gh + (hi[2] - lo[2]);
-        for (uint32_t y = 0; y < g->sdims[1]; y++) {
-            uint32_t j = trex_geom_source(lo[1], gh, y, g->dims[1]);
-            int yin = y >= gh && y < gh + (hi[1] - lo[1]);
-            for (uint32_t x = 0; x < sx; x++)
-                row[x] = field_value(f, trex_geom_source(lo[0], gh, x, g->dims[0]), j, k);
-            unsigned char *o = out + ((size_t)z * g->sdims[1] + y) * sx * vb;
-            if (zin && yin) {
-                trex_quantize(c->map, TREX_DT_F64, 0, row, o, gh, &junk);
-                trex_quantize(c->map, TREX_DT_F64, 0, row + gh, o + gh * vb, nin, &in);
-                trex_quantize(c->map, TREX_DT_F64, 0, row + gh + nin, o + (gh + nin) * vb,
-                              sx - gh - nin, &junk);
-            } else {
-                trex_quantize(c->map, TREX_DT_F64, 0, row, o, sx, &junk);
-            }
-        }
-    }
-    trex_qstats_add(&c->stats[worker], &in);
-    uint64_t inf = in.pinf + in.ninf;
-    return trex_writer_submit(c->w, f->step, (uint32_t)b, out,
-                           in.nan > UINT32_MAX ? UINT32_MAX : (uint32_t)in.nan,
-                           inf > UINT32_MAX ? UINT32_MAX : (uint32_t)inf, &c->err[worker]) < 0
-               ? -EIO
-               : 0;
+    (void)e;
+    const struct gen_ctx *g = ctx;
+    double *out = buf;
+    if (t != g->f.step)
+        return trex_err_set(e, -EINVAL, "gen: step %u asked for while making step %u", t,
+                            g->f.step);
+    for (uint32_t j = y; j < y + ny; j++)
+        for (uint32_t i = 0; i < g->f.dims[0]; i++)
+            *out++ = field_value(&g->f, i, j, z);
+    return 0;
+}
+
+static int gen_begin_step(void *ctx, uint32_t t, struct trex_err *e)
+{
+    struct gen_ctx *g = ctx;
+    if (field_begin_step(&g->f, t, g->threads) < 0)
+        return trex_err_set(e, -ENOMEM, "out of memory");
+    return 0;
+}
+
+static void on_progress(void *ctx, uint64_t done, uint64_t total, uint64_t bytes)
+{
+    progress_update(ctx, done, total, bytes);
 }
 
 int cmd_gen(int argc, char **argv)
@@ -182,78 +158,47 @@ int cmd_gen(int argc, char **argv)
     p.source = source;
 
     struct trex_err e;
+    struct trex_source *src = NULL;
+    struct trex_writer *w = NULL;
+    g.threads = wo.threads;
+    struct trex_source_fn fn = {.dims = {dims[0], dims[1], dims[2]}, .steps = steps,
+                                .type = TREX_DT_F64, .rows = gen_rows,
+                                .begin_step = gen_begin_step, .ctx = &g};
     cli_catch_signals();
-    if (trex_writer_create(wo.out, &p, &g.w, &e) < 0) {
+    if (trex_source_open_fn(&fn, &src, &e) < 0 || trex_writer_create(wo.out, &p, &w, &e) < 0) {
         cli_error("%s", e.msg);
-        goto out;
-    }
-    note_buffered(g.w, wo.out);
-    g.g = trex_writer_geom(g.w);
-    g.map = &map;
-    unsigned nt = wo.threads;
-    g.row = calloc(nt, sizeof *g.row);
-    g.stats = calloc(nt, sizeof *g.stats);
-    g.err = calloc(nt, sizeof *g.err);
-    int ok = g.row && g.stats && g.err;
-    for (unsigned i = 0; ok && i < nt; i++)
-        ok = (g.row[i] = malloc(sizeof(double) * g.g->sdims[0])) != NULL;
-    if (!ok) {
-        cli_error("%s: out of memory", wo.out);
         goto done;
     }
+    note_buffered(w, wo.out);
     struct progress pr;
     progress_init(&pr, "gen");
     double t0 = trex_now();
-    int r = 0;
-    uint32_t batch = g.g->nbricks >= nt ? 1 : (nt + g.g->nbricks - 1) / g.g->nbricks;
-    if (batch > MAX_BATCH)
-        batch = MAX_BATCH;
-    for (uint32_t i = 0; i < batch; i++)
-        g.fs[i] = g.f;
-    for (uint32_t t = 0; t < steps && !r; t += batch) {
-        g.nbatch = steps - t < batch ? steps - t : batch;
-        for (uint32_t i = 0; i < g.nbatch; i++)
-            if (field_begin_step(&g.fs[i], t + i, nt) < 0) {
-                cli_error("%s: out of memory", wo.out);
-                goto done;
-            }
-        r = trex_par_for(nt, (size_t)g.nbatch * g.g->nbricks, gen_brick, &g);
-        progress_update(&pr, t + g.nbatch, steps, trex_writer_bytes(g.w));
-    }
+    struct trex_convert co = {.threads = wo.threads, .cancel = &cli_interrupted,
+                              .progress = on_progress, .progress_ctx = &pr};
+    struct trex_qstats st;
+    uint64_t all_nan;
+    int r = trex_convert_steps(src, w, &map, &co, &st, &all_nan, &e);
     progress_done(&pr);
-    struct trex_qstats st = {0};
-    for (unsigned i = 0; i < nt; i++)
-        trex_qstats_add(&st, &g.stats[i]);
     if (cli_interrupted || r == -EINTR) {
         cli_error("%s: interrupted; nothing was written", wo.out);
         goto done;
     }
-    if (r) {
-        for (unsigned i = 0; i < nt; i++)
-            if (g.err[i].msg[0]) {
-                cli_error("%s", g.err[i].msg);
-                break;
-            }
+    if (r < 0) {
+        cli_error("%s%s%s", r == -ENOMEM ? wo.out : "", r == -ENOMEM ? ": " : "", e.msg);
         goto done;
     }
-    trex_writer_set_stats(g.w, &st);
-    if (trex_writer_commit(g.w, &e) < 0) {
+    trex_writer_set_stats(w, &st);
+    if (trex_writer_commit(w, &e) < 0) {
         cli_error("%s", e.msg);
         goto done;
     }
-    g.all_nan_steps = g.f.kind == FIELD_EXTREME && steps > 3;
-    print_write_summary(wo.out, g.g, steps, &st, trex_writer_bytes(g.w), g.all_nan_steps,
+    print_write_summary(wo.out, trex_writer_geom(w), steps, &st, trex_writer_bytes(w), all_nan,
                         trex_now() - t0);
     rc = 0;
 done:
-    for (unsigned i = 0; g.row && i < nt; i++)
-        free(g.row[i]);
-    free(g.row);
-    free(g.stats);
-    free(g.err);
-    for (uint32_t i = 0; i < MAX_BATCH; i++)
-        field_free(&g.fs[i]);
-    trex_writer_destroy(g.w);
+    field_free(&g.f);
+    trex_writer_destroy(w);
+    trex_source_close(src);
 out:
     write_opts_free(&wo);
     return rc;
