@@ -5,7 +5,8 @@
 #ifndef TREX_CONVERT_H
 #define TREX_CONVERT_H
 
-#include "trex_io.h"
+#include "trex_writer.h"
+#include "trex_source.h"
 
 #include <stdatomic.h>
 

@@ -1,0 +1,70 @@
+/* trex io: sources, the input of a conversion -- raw and NRRD files, or a
+ * function of the voxel coordinates. */
+#ifndef TREX_SOURCE_H
+#define TREX_SOURCE_H
+
+#include "trex_quant.h"
+#include "trex_common.h"
+
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+/* ---- sources: the input of a conversion --------------------------- */
+/* Describes raw input files (all alike); NULL selects NRRD. */
+struct trex_raw_desc {
+    uint32_t dims[3];
+    enum trex_dtype type;
+    int big_endian;
+    uint64_t header_bytes;
+};
+struct trex_source;
+/* Opens n input files forming a time series: one step per file, or one
+ * 4-D NRRD whose last axis is time (or several, concatenated).  Checks
+ * every file's size against its header or description up front. */
+int trex_source_open(const char *const *paths, size_t n, const struct trex_raw_desc *raw,
+                     struct trex_source **out, struct trex_err *e);
+void trex_source_close(struct trex_source *s);
+const uint32_t *trex_source_dims(const struct trex_source *s);
+uint32_t trex_source_steps(const struct trex_source *s);
+enum trex_dtype trex_source_dtype(const struct trex_source *s);
+int trex_source_swap(const struct trex_source *s);  /* file order != host */
+/* spacing/origin from NRRD headers (1 and 0 for raw); returns 1 if known */
+int trex_source_spacing(const struct trex_source *s, double spacing[3], double origin[3]);
+/* Bytes of all input data. */
+uint64_t trex_source_bytes(const struct trex_source *s);
+/* Reads planes [z, z + nz) of `step` (raw bytes in file order) into buf.
+ * Gzip inputs are cheapest read in increasing order. */
+int trex_source_read_planes(struct trex_source *s, uint32_t step, uint32_t z, uint32_t nz,
+                            void *buf, struct trex_err *e);
+/* 1 unless some input is gzip (which must be read in order). */
+int trex_source_seekable(const struct trex_source *s);
+/* Rows [y, y + ny) of plane z of `step`, for seekable sources; safe to
+ * call from several threads at once. */
+int trex_source_read_rows(struct trex_source *s, uint32_t step, uint32_t z, uint32_t y,
+                          uint32_t ny, void *buf, struct trex_err *e);
+
+/* A source whose values a function makes (trex gen's fields, tests). */
+struct trex_source_fn {
+    uint32_t dims[3], steps;
+    enum trex_dtype type;      /* of the values rows() writes, host byte order */
+    /* Rows [y, y + ny) of plane z of step t into buf, x fastest; called
+     * from several threads at once. */
+    int (*rows)(void *ctx, uint32_t t, uint32_t z, uint32_t y, uint32_t ny, void *buf,
+                struct trex_err *e);
+    /* Optional: called from one thread, steps in increasing order, before
+     * rows() is asked for any row of step t. */
+    int (*begin_step)(void *ctx, uint32_t t, struct trex_err *e);
+    void *ctx;
+    double spacing[3], origin[3]; /* 0 spacing: 1 */
+};
+int trex_source_open_fn(const struct trex_source_fn *fn, struct trex_source **out,
+                        struct trex_err *e);
+/* Readers of a source call this before the planes or rows of step t, in
+ * increasing t: the function source's begin_step (files: nothing). */
+int trex_source_begin_step(struct trex_source *s, uint32_t t, struct trex_err *e);
+
+#ifdef __cplusplus
+}
+#endif
+#endif
