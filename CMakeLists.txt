@@ -50,80 +50,50 @@ find_library(NUMA_LIB numa REQUIRED)
 find_path(AIO_INC libaio.h REQUIRED)
 find_path(NUMA_INC numa.h REQUIRED)
 include(CheckSymbolExists)
+include(GNUInstallDirs)
+include(CMakePackageConfigHelpers)
 include(TestBigEndian)
 test_big_endian(TREX_BIG_ENDIAN)
 if(TREX_BIG_ENDIAN)
   message(FATAL_ERROR "trex stores are little-endian and this code assumes a little-endian host")
 endif()
 
-# ---- common: the error type, the clock, statistics, input files -----------
-add_library(trex_common STATIC common/err.c common/clock.c common/stats.c common/file.c
-  common/par.c)
-target_include_directories(trex_common PUBLIC common)
-target_link_libraries(trex_common PUBLIC Threads::Threads m)
+# Headers install into include/trex; a consumer sees only the public ones
+# (trex_*.h), through the installed targets or pkg-config (below).
+set(TREX_INCLUDE_INSTALL ${CMAKE_INSTALL_INCLUDEDIR}/trex)
+# trex_add_library(NAME SOURCES... HEADERS h...): a static library of one
+# folder, its public headers installed, exported as trex::NAME.
+function(trex_add_library name)
+  cmake_parse_arguments(A "" "" "SOURCES;HEADERS" ${ARGN})
+  add_library(${name} STATIC ${A_SOURCES})
+  add_library(trex::${name} ALIAS ${name})
+  target_include_directories(${name} PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}>
+    $<INSTALL_INTERFACE:${TREX_INCLUDE_INSTALL}>)
+  set_target_properties(${name} PROPERTIES EXPORT_NAME ${name})
+  install(TARGETS ${name} EXPORT trexTargets ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR})
+  install(FILES ${A_HEADERS} DESTINATION ${TREX_INCLUDE_INSTALL})
+endfunction()
 
-# ---- io: the brick store -------------------------------------------------
-add_library(trex_io STATIC
-  io/util.c io/quant.c io/geom.c io/format.c io/store.c io/txn.c io/writer.c
-  io/nrrd.c io/source.c io/reader.c io/backend_uring.c io/backend_aio.c io/backend_sync.c
-  io/hash.c io/hash_avx2.c io/convert.c)
-target_include_directories(trex_io PUBLIC io)
-# The quantization loops are the hot path of convert; let them vectorize
-# (select-by-compare needs -fno-trapping-math; trex never reads FP flags).
-set_source_files_properties(io/quant.c PROPERTIES COMPILE_OPTIONS "-O3;-fno-trapping-math")
-# Payload checksums: an AVX2 build of XXH3 beside libxxhash's baseline one,
-# picked at run time (io/hash.c)
-if(CMAKE_SYSTEM_PROCESSOR MATCHES "x86_64|AMD64")
-  set_source_files_properties(io/hash_avx2.c PROPERTIES COMPILE_OPTIONS "-O3;-mavx2")
-endif()
-target_include_directories(trex_io PRIVATE ${AIO_INC} ${NUMA_INC})
-target_link_libraries(trex_io PUBLIC trex_common PkgConfig::XXHASH PkgConfig::URING ${AIO_LIB}
-  ${NUMA_LIB} ZLIB::ZLIB Threads::Threads m)
+# One folder, one CMakeLists.txt; the order is the order of dependency.
+add_subdirectory(common)
+add_subdirectory(io)
+add_subdirectory(render)
+add_subdirectory(composite)
+add_subdirectory(pipeline)
+add_subdirectory(tools)
+add_subdirectory(bench)
 
-# ---- render and composite --------------------------------------------------
-add_library(trex_render STATIC render/tf.c render/camera.c render/footprint.c render/cells.c
-  render/raycast.c render/march_scalar.c render/reference.c render/preint.c render/renderer.c
-  render/raycaster.c)
-target_include_directories(trex_render PUBLIC render)
-target_link_libraries(trex_render PUBLIC PkgConfig::CJSON m)
-# The ray caster's hot loops; the SIMD ones in files of their own, built
-# for their instruction set and called only where the CPU has it.
-set_source_files_properties(render/raycast.c render/march_scalar.c render/cells.c
-  PROPERTIES COMPILE_OPTIONS "-O3;-fno-trapping-math")
-if(CMAKE_SYSTEM_PROCESSOR MATCHES "x86_64|AMD64")
-  target_sources(trex_render PRIVATE render/march_avx2.c render/march_avx512.c)
-  set_source_files_properties(render/march_avx2.c PROPERTIES COMPILE_OPTIONS
-    "-O3;-fno-trapping-math;-mavx2")
-  set_source_files_properties(render/march_avx512.c PROPERTIES COMPILE_OPTIONS
-    "-O3;-fno-trapping-math;-mavx512f")
-endif()
-
-add_library(trex_composite STATIC composite/composite.c)
-target_include_directories(trex_composite PUBLIC composite)
-target_link_libraries(trex_composite PUBLIC Threads::Threads m)
-
-# ---- pipeline: the four stages ------------------------------------------------
-add_library(trex_pipeline STATIC pipeline/pipeline.c pipeline/plan.c pipeline/stages.c
-  pipeline/report.c pipeline/trace.c pipeline/still.c pipeline/reference.c pipeline/frames.c)
-target_include_directories(trex_pipeline PUBLIC pipeline)
-target_link_libraries(trex_pipeline PUBLIC trex_io trex_render trex_composite Threads::Threads m)
-
-find_package(PNG REQUIRED)
-
-# ---- tools: the trex command ---------------------------------------------
-add_library(trex_cli STATIC tools/cli.c tools/store_cli.c tools/fields.c tools/scene.c
-  tools/pngout.c tools/playfiles.c)
-target_include_directories(trex_cli PUBLIC tools)
-target_link_libraries(trex_cli PUBLIC trex_io trex_render trex_composite trex_pipeline PNG::PNG)
-
-add_executable(trex tools/trex.c tools/cmd_gen.c tools/cmd_convert.c tools/cmd_info.c
-  tools/cmd_verify.c tools/cmd_export.c tools/cmd_render.c tools/cmd_accuracy.c tools/cmd_iobench.c
-  tools/cmd_play.c)
-target_link_libraries(trex PRIVATE trex_cli)
-
-# ---- bench: measuring tools (not installed, not part of trex) ---------------
-add_executable(ioprobe bench/ioprobe.c)
-target_link_libraries(ioprobe PRIVATE trex_cli)
+# ---- the package: trexConfig.cmake (find_package(trex)) and trex.pc -------
+install(EXPORT trexTargets NAMESPACE trex:: DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/trex)
+configure_package_config_file(cmake/trexConfig.cmake.in ${CMAKE_CURRENT_BINARY_DIR}/trexConfig.cmake
+  INSTALL_DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/trex)
+write_basic_package_version_file(${CMAKE_CURRENT_BINARY_DIR}/trexConfigVersion.cmake
+  COMPATIBILITY SameMinorVersion)
+install(FILES ${CMAKE_CURRENT_BINARY_DIR}/trexConfig.cmake
+  ${CMAKE_CURRENT_BINARY_DIR}/trexConfigVersion.cmake DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/trex)
+file(RELATIVE_PATH TREX_PC_TO_PREFIX /p/${CMAKE_INSTALL_LIBDIR}/pkgconfig /p)
+configure_file(cmake/trex.pc.in ${CMAKE_CURRENT_BINARY_DIR}/trex.pc @ONLY)
+install(FILES ${CMAKE_CURRENT_BINARY_DIR}/trex.pc DESTINATION ${CMAKE_INSTALL_LIBDIR}/pkgconfig)
 
 enable_testing()
 add_subdirectory(tests)

@@ -36,6 +36,16 @@ add_test(NAME test_bench_tools COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/test_bench
   $<TARGET_FILE:trex> $<TARGET_FILE:ioprobe>)
 set_tests_properties(test_bench_tools PROPERTIES LABELS io TIMEOUT 120 SKIP_RETURN_CODE 77)
 
+# The libraries as others link them: installed into a temporary prefix, a
+# small program built against them (find_package and pkg-config) plays
+# three frames (tests/consumer/run.sh).  Not in sanitizer builds: the
+# consumer would need their runtimes.
+if(NOT TREX_SANITIZE)
+  add_test(NAME test_consumer COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/consumer/run.sh
+    ${CMAKE_BINARY_DIR} $<TARGET_FILE:trex> ${CMAKE_C_COMPILER})
+  set_tests_properties(test_consumer PROPERTIES LABELS render TIMEOUT 300 SKIP_RETURN_CODE 77)
+endif()
+
 # The golden frames: render and play outputs byte-identical to the sums
 # made before the renderer table (issue 11); gcc builds only
 add_test(NAME test_golden COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/golden/frames.sh

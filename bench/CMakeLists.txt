@@ -1,0 +1,4 @@
+# bench: measuring tools (not installed, not part of trex)
+add_executable(ioprobe ioprobe.c)
+target_link_libraries(ioprobe PRIVATE trex_cli)
+set_target_properties(ioprobe PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR})

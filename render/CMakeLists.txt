@@ -1,0 +1,19 @@
+# render: transfer functions, the camera, the renderer table and the CPU ray
+# caster, pre-integration, the float64 reference.  Reads voxels only
+# through struct trex_brick_data; opens no files.
+trex_add_library(trex_render
+  SOURCES tf.c camera.c footprint.c cells.c raycast.c march_scalar.c reference.c preint.c
+    renderer.c raycaster.c
+  HEADERS trex_render.h trex_renderer.h)
+target_link_libraries(trex_render PRIVATE PkgConfig::CJSON PUBLIC m)
+# The ray caster's hot loops; the SIMD ones in files of their own, built
+# for their instruction set and called only where the CPU has it.
+set_source_files_properties(raycast.c march_scalar.c cells.c
+  PROPERTIES COMPILE_OPTIONS "-O3;-fno-trapping-math")
+if(CMAKE_SYSTEM_PROCESSOR MATCHES "x86_64|AMD64")
+  target_sources(trex_render PRIVATE march_avx2.c march_avx512.c)
+  set_source_files_properties(march_avx2.c PROPERTIES COMPILE_OPTIONS
+    "-O3;-fno-trapping-math;-mavx2")
+  set_source_files_properties(march_avx512.c PROPERTIES COMPILE_OPTIONS
+    "-O3;-fno-trapping-math;-mavx512f")
+endif()
