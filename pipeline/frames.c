@@ -21,7 +21,7 @@ static int same_view(const struct trex_camera *a, const struct trex_camera *b)
 
 /* Frame i's camera: the base view, orbited or on the path. */
 static int camera_of(const struct trex_frames_spec *sp, uint64_t i, uint64_t n, const double up[3],
-                     struct trex_camera *cam, char *msg, size_t msglen)
+                     struct trex_camera *cam, struct trex_err *e)
 {
     *cam = sp->cam;
     if (sp->orbit != 0) {
@@ -42,9 +42,9 @@ static int camera_of(const struct trex_frames_spec *sp, uint64_t i, uint64_t n, 
             cam->up[j] = k[k0].up[j] + u * (k[k1].up[j] - k[k0].up[j]);
         }
     }
-    char why[256];
-    if (trex_camera_init(cam, why, sizeof why) < 0) {
-        snprintf(msg, msglen, "frame %llu: %s", (unsigned long long)i, why);
+    struct trex_err why;
+    if (trex_camera_init(cam, &why) < 0) {
+        trex_err_set(e, 0, "frame %llu: %s", (unsigned long long)i, why.msg);
         return -EINVAL;
     }
     return 0;
@@ -78,23 +78,23 @@ static int refine(struct trex_pipe_frame **frames, uint64_t *n, double interacti
 }
 
 int trex_frames_build(const struct trex_frames_spec *sp, struct trex_pipe_frame **out,
-                      uint64_t *nout, char *msg, size_t msglen)
+                      uint64_t *nout, struct trex_err *e)
 {
     *out = NULL;
     *nout = 0;
     uint64_t loop = sp->loop ? sp->loop : 1, n = sp->nsteps * loop;
     if (!sp->nsteps) {
-        snprintf(msg, msglen, "no steps to play");
+        trex_err_set(e, 0, "no steps to play");
         return -EINVAL;
     }
     if (n > TREX_MAX_FRAMES || n / loop != sp->nsteps) {
-        snprintf(msg, msglen, "%llu frames is too many (at most 1 000 000)",
-                 (unsigned long long)n);
+        trex_err_set(e, 0, "%llu frames is too many (at most 1 000 000)",
+                     (unsigned long long)n);
         return -E2BIG;
     }
     struct trex_pipe_frame *frames = calloc(n, sizeof *frames);
     if (!frames) {
-        snprintf(msg, msglen, "out of memory");
+        trex_err_set(e, 0, "out of memory");
         return -ENOMEM;
     }
     /* the orbit's axis: the view's up, made unit */
@@ -109,7 +109,7 @@ int trex_frames_build(const struct trex_frames_spec *sp, struct trex_pipe_frame 
         uint64_t k = i % sp->nsteps;
         frames[i].step = sp->steps[sp->reverse ? sp->nsteps - 1 - k : k];
         frames[i].sample = sp->sample;
-        int rc = camera_of(sp, i, n, up, &frames[i].cam, msg, msglen);
+        int rc = camera_of(sp, i, n, up, &frames[i].cam, e);
         if (rc < 0) {
             free(frames);
             return rc;
@@ -117,7 +117,7 @@ int trex_frames_build(const struct trex_frames_spec *sp, struct trex_pipe_frame 
     }
     if (sp->interactive > 0 && refine(&frames, &n, sp->interactive) < 0) {
         free(frames);
-        snprintf(msg, msglen, "out of memory");
+        trex_err_set(e, 0, "out of memory");
         return -ENOMEM;
     }
     *out = frames;

@@ -47,7 +47,7 @@ void pl_fail(struct pipe *p, int err, const char *fmt, ...)
     pthread_cond_broadcast(&p->cv_down);
 }
 
-static int setup(struct pipe *p, char *msg, size_t msglen)
+static int setup(struct pipe *p, struct trex_err *e)
 {
     const struct trex_geom *g = p->g;
     const struct trex_pipe_opts *o = p->o;
@@ -61,7 +61,7 @@ static int setup(struct pipe *p, char *msg, size_t msglen)
     p->vbytes = g->vbytes;
     if (o->requant8) {
         if (g->vbytes != 2) {
-            snprintf(msg, msglen, "the store already has 8-bit codes");
+            trex_err_set(e, 0, "the store already has 8-bit codes");
             return -EINVAL;
         }
         trex_qmap_init(&p->map8, map->kind, 8, map->lo, map->hi);
@@ -93,18 +93,18 @@ static int setup(struct pipe *p, char *msg, size_t msglen)
     for (size_t i = 0; i < p->n; i++) {
         const struct trex_pipe_frame *f = &p->frames[i];
         if (f->step >= p->m->steps) {
-            snprintf(msg, msglen, "frame %zu: step %u is past the store's last step %u", i,
-                     f->step, p->m->steps - 1);
+            trex_err_set(e, 0, "frame %zu: step %u is past the store's last step %u", i,
+                         f->step, p->m->steps - 1);
             return -EINVAL;
         }
         if (f->cam.width != c0->width || f->cam.height != c0->height) {
-            snprintf(msg, msglen, "frame %zu: %ux%u differs from the first frame's %ux%u", i,
-                     f->cam.width, f->cam.height, c0->width, c0->height);
+            trex_err_set(e, 0, "frame %zu: %ux%u differs from the first frame's %ux%u", i,
+                         f->cam.width, f->cam.height, c0->width, c0->height);
             return -EINVAL;
         }
-        char why[400];
-        if (trex_step_check(&p->vol, f->sample, "sample distance", why, sizeof why) < 0) {
-            snprintf(msg, msglen, "frame %zu: %s", i, why);
+        struct trex_err why;
+        if (trex_step_check(&p->vol, f->sample, "sample distance", &why) < 0) {
+            trex_err_set(e, 0, "frame %zu: %s", i, why.msg);
             return -EINVAL;
         }
         /* the frame's own distance (adaptive: and its ladder) */
@@ -113,8 +113,8 @@ static int setup(struct pipe *p, char *msg, size_t msglen)
             t += per;
         if (t == p->ntabs) {
             if (t + per > MAX_TABLES) {
-                snprintf(msg, msglen, "too many distinct sample distances (at most %d)",
-                         MAX_TABLES / per);
+                trex_err_set(e, 0, "too many distinct sample distances (at most %d)",
+                             MAX_TABLES / per);
                 return -EINVAL;
             }
             for (int k = 0; k < per; k++) {
@@ -189,9 +189,9 @@ static int setup(struct pipe *p, char *msg, size_t msglen)
                                      .quality = &o->q, .threads = p->nworkers,
                                      .frames = p->nslots};
     memcpy(su.sdims, g->sdims, sizeof su.sdims);
-    return p->ops->create(&su, &p->rctx, msg, msglen);
+    return p->ops->create(&su, &p->rctx, e);
 nomem:
-    snprintf(msg, msglen, "out of memory");
+    trex_err_set(e, 0, "out of memory");
     return -ENOMEM;
 }
 
@@ -243,29 +243,28 @@ static void teardown(struct pipe *p)
     free(p->frame_busy);
 }
 
-int trex_pipe_check_store(struct trex_store *s, char *msg, size_t msglen)
+int trex_pipe_check_store(struct trex_store *s, struct trex_err *e)
 {
     if (trex_store_geom(s)->ghost < 1) {
-        snprintf(msg, msglen, "%s: bricks have no ghost voxels; rendering needs --ghost 1 or more",
-                 trex_store_brick_path(s, 0));
+        trex_err_set(e, 0, "%s: bricks have no ghost voxels; rendering needs --ghost 1 or more",
+                     trex_store_brick_path(s, 0));
         return -EINVAL;
     }
     return 0;
 }
 
 int trex_pipe_run(struct trex_store *s, const struct trex_pipe_frame *frames, size_t n,
-                  const struct trex_pipe_opts *o, struct trex_pipe_report *rep, char *msg,
-                  size_t msglen)
+                  const struct trex_pipe_opts *o, struct trex_pipe_report *rep, struct trex_err *e)
 {
     memset(rep, 0, sizeof *rep);
     rep->frames_total = n;
     if (!n) {
-        snprintf(msg, msglen, "no frames to play");
+        trex_err_set(e, 0, "no frames to play");
         return -EINVAL;
     }
     struct pipe *p = calloc(1, sizeof *p);
     if (!p) {
-        snprintf(msg, msglen, "out of memory");
+        trex_err_set(e, 0, "out of memory");
         return -ENOMEM;
     }
     p->s = s;
@@ -293,15 +292,15 @@ int trex_pipe_run(struct trex_store *s, const struct trex_pipe_frame *frames, si
     struct worker *wk = NULL;
     pthread_t *tid = NULL;
     unsigned nthreads = p->nworkers + p->nbands + 1, started = 0;
-    if ((rc = trex_pipe_check_store(s, msg, msglen)) < 0)
+    if ((rc = trex_pipe_check_store(s, e)) < 0)
         goto out;
-    if ((rc = setup(p, msg, msglen)) < 0)
+    if ((rc = setup(p, e)) < 0)
         goto out;
     tw = calloc(nthreads, sizeof *tw);
     wk = calloc(nthreads, sizeof *wk);
     tid = calloc(nthreads, sizeof *tid);
     if (!tw || !wk || !tid) {
-        snprintf(msg, msglen, "out of memory");
+        trex_err_set(e, 0, "out of memory");
         rc = -ENOMEM;
         goto out;
     }
@@ -316,7 +315,7 @@ int trex_pipe_run(struct trex_store *s, const struct trex_pipe_frame *frames, si
     p->nreader = p->m->nstripes;
     p->tr = calloc(p->nreader, sizeof *p->tr);
     if (!p->tr) {
-        snprintf(msg, msglen, "out of memory");
+        trex_err_set(e, 0, "out of memory");
         rc = -ENOMEM;
         goto out;
     }
@@ -325,15 +324,12 @@ int trex_pipe_run(struct trex_store *s, const struct trex_pipe_frame *frames, si
         snprintf(name, sizeof name, "trex-read-%u", i);
         tacc_start(&p->tr[i], TREX_STAGE_READ, name, o->trace);
     }
-    struct trex_err e = {0};
-    if ((rc = trex_reader_create(s, &ro, &p->r, &e)) < 0) {
-        snprintf(msg, msglen, "%s", e.msg);
+    if ((rc = trex_reader_create(s, &ro, &p->r, e)) < 0)
         goto out;
-    }
     p->t_start = trex_now(); /* playback starts once the ring's memory is there */
     uint32_t *list = malloc(p->npos * sizeof *list);
     if (!list) {
-        snprintf(msg, msglen, "out of memory");
+        trex_err_set(e, 0, "out of memory");
         rc = -ENOMEM;
         goto out;
     }
@@ -342,7 +338,7 @@ int trex_pipe_run(struct trex_store *s, const struct trex_pipe_frame *frames, si
     rc = trex_reader_schedule_list(p->r, list, p->npos);
     free(list);
     if (rc < 0) {
-        snprintf(msg, msglen, "cannot schedule the steps: %s", strerror(-rc));
+        trex_err_set(e, 0, "cannot schedule the steps: %s", strerror(-rc));
         goto out;
     }
     for (unsigned i = 0; i < nthreads; i++) {
@@ -410,11 +406,11 @@ int trex_pipe_run(struct trex_store *s, const struct trex_pipe_frame *frames, si
     p->r = NULL;
     if (p->err) {
         rc = p->err;
-        snprintf(msg, msglen, "%s", p->msg);
+        trex_err_set(e, 0, "%s", p->msg);
     } else if (p->interrupted) {
         rc = -EINTR;
-        snprintf(msg, msglen, "interrupted after %llu of %zu frames",
-                 (unsigned long long)p->frames_sunk, n);
+        trex_err_set(e, 0, "interrupted after %llu of %zu frames",
+                     (unsigned long long)p->frames_sunk, n);
     }
     if (o->trace) {
         struct trex_pipe_trace *tr = calloc(1, sizeof *tr);

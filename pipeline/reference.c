@@ -23,18 +23,16 @@ static int ref_row(void *ctx, size_t y, unsigned worker)
 }
 
 /* Step t's codes, x fastest, as doubles (the store's own codes). */
-static int gather(struct trex_store *s, uint32_t t, double *codes, char *msg, size_t msglen)
+static int gather(struct trex_store *s, uint32_t t, double *codes, struct trex_err *e)
 {
     const struct trex_geom *g = trex_store_geom(s);
     void *pl = malloc(g->payload_bytes);
     if (!pl) {
-        snprintf(msg, msglen, "out of memory");
+        trex_err_set(e, 0, "out of memory");
         return -ENOMEM;
     }
     for (uint32_t b = 0; b < g->nbricks; b++) {
-        struct trex_err e;
-        if (trex_store_read(s, t, b, pl, 1, &e) < 0) {
-            snprintf(msg, msglen, "%s", e.msg);
+        if (trex_store_read(s, t, b, pl, 1, e) < 0) {
             free(pl);
             return -EIO;
         }
@@ -55,8 +53,7 @@ static int gather(struct trex_store *s, uint32_t t, double *codes, char *msg, si
 
 int trex_pipe_reference(struct trex_store *s, uint32_t step, const struct trex_camera *cam,
                         const struct trex_tf *tf, double sample, double unit, unsigned substeps,
-                        unsigned threads, const atomic_int *cancel, double *out, char *msg,
-                        size_t msglen)
+                        unsigned threads, const atomic_int *cancel, double *out, struct trex_err *e)
 {
     const struct trex_geom *g = trex_store_geom(s);
     const struct trex_manifest *m = trex_store_manifest(s);
@@ -67,10 +64,10 @@ int trex_pipe_reference(struct trex_store *s, uint32_t step, const struct trex_c
         vol.origin[a] = m->origin[a];
     }
     if (!substeps) {
-        snprintf(msg, msglen, "reference renderer: invalid parameters");
+        trex_err_set(e, 0, "reference renderer: invalid parameters");
         return -EINVAL;
     }
-    int r = trex_step_check(&vol, sample / substeps, "the reference step", msg, msglen);
+    int r = trex_step_check(&vol, sample / substeps, "the reference step", e);
     if (r < 0)
         return r;
     size_t nvox = (size_t)g->dims[0] * g->dims[1] * g->dims[2];
@@ -80,18 +77,18 @@ int trex_pipe_reference(struct trex_store *s, uint32_t step, const struct trex_c
     if (!codes || !values) {
         free(codes);
         free(values);
-        snprintf(msg, msglen, "out of memory for the reference (%zu voxels)", nvox);
+        trex_err_set(e, 0, "out of memory for the reference (%zu voxels)", nvox);
         return -ENOMEM;
     }
     for (uint32_t q = 0; q < n; q++)
         values[q] = trex_qmap_value(&m->map, q);
-    if ((r = gather(s, step, codes, msg, msglen)) == 0) {
+    if ((r = gather(s, step, codes, e)) == 0) {
         struct refjob rj = {{cam, &vol, tf, values, n, sample, unit, substeps, 0, 0, cancel},
                             codes, out};
         r = trex_par_for(threads ? threads : 1, cam->height, ref_row, &rj);
         if (r < 0)
-            snprintf(msg, msglen, "%s",
-                     r == -EINTR ? "interrupted" : "reference renderer: invalid parameters");
+            trex_err_set(e, 0, "%s",
+                         r == -EINTR ? "interrupted" : "reference renderer: invalid parameters");
     }
     free(values);
     free(codes);

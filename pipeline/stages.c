@@ -78,13 +78,13 @@ static int admit(struct pipe *p)
     }
     f->state = -1; /* being planned */
     pthread_mutex_unlock(&p->mu);
-    char why[320] = "out of memory";
+    struct trex_err why = {"out of memory"};
     int rc = pl_plan_frame(p, f, i);
     if (rc == 0 && p->ops->frame_begin)
-        rc = p->ops->frame_begin(p->rctx, i, &f->rp, (unsigned)f->tab, why, sizeof why);
+        rc = p->ops->frame_begin(p->rctx, i, &f->rp, (unsigned)f->tab, &why);
     pthread_mutex_lock(&p->mu);
     if (rc < 0) {
-        pl_fail(p, rc, "%s", why);
+        pl_fail(p, rc, "%s", why.msg);
         return rc;
     }
     /* the bricks this frame shows that its position has not prepared */
@@ -180,7 +180,7 @@ static int requantize(const struct pipe *p, struct live *lv, uint32_t b)
 /* Prepare brick b of a live position: acquire it and hand it to the
  * renderer's prepare.  (outside the lock) */
 static int prepare(struct pipe *p, struct live *lv, uint32_t b, unsigned worker, struct tacc *me,
-                   double *waited, char *why, size_t whylen)
+                   double *waited, struct trex_err *why)
 {
     struct trex_brick_view v;
     struct trex_err e = {0};
@@ -192,35 +192,35 @@ static int prepare(struct pipe *p, struct live *lv, uint32_t b, unsigned worker,
         *waited = tacc_set(me, TREX_BUSY) - t;
     }
     if (rc < 0) {
-        snprintf(why, whylen, "%.300s", e.msg);
+        *why = e;
         return rc;
     }
     lv->views[b] = v;
     if (p->kn.read_only)
         return 0;
     if (p->o->requant8 && (rc = requantize(p, lv, b)) < 0) {
-        snprintf(why, whylen, "out of memory");
+        trex_err_set(why, 0, "out of memory");
     } else {
         struct trex_brick_data bd = brick_data(p, lv, b);
-        char m[300] = "";
-        if ((rc = p->ops->prepare(p->rctx, worker, &bd, &lv->rstate[b], m, sizeof m)) == 0)
+        struct trex_err m = {""};
+        if ((rc = p->ops->prepare(p->rctx, worker, &bd, &lv->rstate[b], &m)) == 0)
             return 0;
-        snprintf(why, whylen, "%s: step %u, brick %u: %s", trex_store_brick_path(p->s, b),
-                 v.step, b, m);
+        trex_err_set(why, 0, "%s: step %u, brick %u: %s", trex_store_brick_path(p->s, b),
+                     v.step, b, m.msg);
     }
     trex_reader_release(p->r, &v);
     return rc;
 }
 
 static int render_item(struct pipe *p, struct fslot *f, const struct item *it, unsigned worker,
-                       uint64_t *samples, char *why, size_t whylen)
+                       uint64_t *samples, struct trex_err *why)
 {
     const int32_t *fp = f->fp[it->b];
     int32_t sub[4] = {fp[0], it->y0, fp[2], it->y1};
     struct trex_brick_data bd = brick_data(p, f->lv, it->b);
     float *out = f->tile_mem[it->b] + 4 * (size_t)(it->y0 - fp[1]) * (size_t)(fp[2] - fp[0]);
     int rc = p->ops->draw(p->rctx, worker, &f->rp, (unsigned)f->tab, &bd, f->lv->rstate[it->b],
-                          sub, out, samples, why, whylen);
+                          sub, out, samples, why);
     if (rc == 0 && f->rp.alpha_in)
         trex_tile_accumulate_alpha(&f->tiles[it->b], f->alpha, f->fr->cam.width, it->y0, it->y1);
     return rc;
@@ -299,13 +299,13 @@ void *pl_render_thread(void *arg)
         double t0 = trex_now(), waited = 0;
         uint64_t ns = 0;
         int rc = 0;
-        char why[320] = "";
+        struct trex_err why = {""};
         if (t.kind == TASK_PREPARE)
-            rc = prepare(p, t.lv, t.brick, w->idx, me, &waited, why, sizeof why);
+            rc = prepare(p, t.lv, t.brick, w->idx, me, &waited, &why);
         else {
             const struct item *it = &t.f->items[t.item];
             if (t.f->lv->state[it->b] == B_READY && !p->kn.read_only)
-                rc = render_item(p, t.f, it, w->idx, &ns, why, sizeof why);
+                rc = render_item(p, t.f, it, w->idx, &ns, &why);
         }
         double t1 = trex_now();
         pthread_mutex_lock(&p->mu);
@@ -319,9 +319,9 @@ void *pl_render_thread(void *arg)
             } else if (rc < 0) {
                 t.lv->state[t.brick] = B_FAILED;
                 if (!t.lv->why[0])
-                    snprintf(t.lv->why, sizeof t.lv->why, "%s", why);
+                    snprintf(t.lv->why, sizeof t.lv->why, "%s", why.msg);
                 if (!p->o->keep_going || rc == -ENOMEM)
-                    pl_fail(p, rc, "%s", why);
+                    pl_fail(p, rc, "%s", why.msg);
             } else
                 t.lv->state[t.brick] = B_READY;
             pthread_cond_broadcast(&p->cv);
@@ -333,7 +333,7 @@ void *pl_render_thread(void *arg)
         f->busy[TREX_STAGE_RENDER] += t1 - t0;
         f->samples += ns;
         if (rc < 0)
-            pl_fail(p, rc, "%s", why); /* the renderer failed: stop */
+            pl_fail(p, rc, "%s", why.msg); /* the renderer failed: stop */
         if (f->lv->state[it->b] == B_FAILED && !f->damaged) {
             f->damaged = 1;
             snprintf(f->why, sizeof f->why, "%s", f->lv->why[0] ? f->lv->why : "a brick failed");
@@ -469,7 +469,7 @@ void *pl_sink_thread(void *arg)
         }
         double t0 = trex_now();
         int rc = 0;
-        char msg[512] = "";
+        struct trex_err msg = {""};
         if (hand && p->o->sink && !p->kn.read_only) {
             struct trex_pipe_out out = {.index = i, .frame = f->fr, .sample = f->rp.step,
                                         .render_ms = f->busy[TREX_STAGE_RENDER] / p->nworkers * 1e3,
@@ -482,7 +482,7 @@ void *pl_sink_thread(void *arg)
             struct trex_reader_stats rs;
             trex_reader_stats(p->r, &rs);
             out.bytes_read = rs.bytes;
-            rc = p->o->sink(p->o->sink_ctx, &out, msg, sizeof msg);
+            rc = p->o->sink(p->o->sink_ctx, &out, &msg);
         }
         sleep_s(p->kn.slow_ms[TREX_STAGE_SINK] * 1e-3);
         double t1 = trex_now();
@@ -492,7 +492,7 @@ void *pl_sink_thread(void *arg)
         p->samples += f->samples;
         p->damaged += f->damaged != 0;
         if (rc < 0) {
-            pl_fail(p, rc, "%s", msg);
+            pl_fail(p, rc, "%s", msg.msg);
             break;
         }
         p->frames_sunk = i + 1;

@@ -8,7 +8,7 @@ struct still_ctx {
     double last;               /* when the frame before was handed on */
 };
 
-static int still_sink(void *ctx, const struct trex_pipe_out *o, char *msg, size_t msglen)
+static int still_sink(void *ctx, const struct trex_pipe_out *o, struct trex_err *e)
 {
     struct still_ctx *c = ctx;
     struct trex_pipe_still *st = c->st;
@@ -23,7 +23,7 @@ static int still_sink(void *ctx, const struct trex_pipe_out *o, char *msg, size_
     st->samples = o->samples;
     st->bytes_read = o->bytes_read;
     if (o->damaged) {
-        snprintf(msg, msglen, "%s", o->why);
+        trex_err_set(e, 0, "%s", o->why);
         return -EIO;
     }
     if (o->index == st->repeat) /* the last */
@@ -39,8 +39,7 @@ void trex_pipe_still_free(struct trex_pipe_still *st)
 }
 
 int trex_pipe_still(struct trex_store *s, const struct trex_pipe_frame *f, unsigned repeat,
-                    const struct trex_pipe_opts *o, struct trex_pipe_still *out, char *msg,
-                    size_t msglen)
+                    const struct trex_pipe_opts *o, struct trex_pipe_still *out, struct trex_err *e)
 {
     memset(out, 0, sizeof *out);
     out->repeat = repeat;
@@ -50,7 +49,7 @@ int trex_pipe_still(struct trex_store *s, const struct trex_pipe_frame *f, unsig
     if (!frames || !out->wall_ms || trex_frame_init(&out->img, f->cam.width, f->cam.height) < 0) {
         free(frames);
         trex_pipe_still_free(out);
-        snprintf(msg, msglen, "out of memory");
+        trex_err_set(e, 0, "out of memory");
         return -ENOMEM;
     }
     out->render_ms = out->wall_ms + n;
@@ -64,7 +63,7 @@ int trex_pipe_still(struct trex_store *s, const struct trex_pipe_frame *f, unsig
     po.sink = still_sink;
     po.sink_ctx = &c;
     struct trex_pipe_report rep;
-    int rc = trex_pipe_run(s, frames, n, &po, &rep, msg, msglen);
+    int rc = trex_pipe_run(s, frames, n, &po, &rep, e);
     trex_pipe_report_free(&rep);
     free(frames);
     if (rc < 0)

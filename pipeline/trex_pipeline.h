@@ -51,8 +51,7 @@ struct trex_pipe_out {
     uint64_t bytes_read;       /* by the reader so far (for progress) */
 };
 /* 0, or -errno with a message: playback stops with that error. */
-typedef int (*trex_pipe_sink_fn)(void *ctx, const struct trex_pipe_out *o, char *msg,
-                                 size_t msglen);
+typedef int (*trex_pipe_sink_fn)(void *ctx, const struct trex_pipe_out *o, struct trex_err *e);
 
 /* Knobs that change what a run measures, not what it shows: for tests and
  * benchmarks only. */
@@ -126,12 +125,11 @@ struct trex_pipe_report {
  * else -errno with a one-line message naming the file, step and brick.
  * The report is filled in every case; free it with trex_pipe_report_free. */
 int trex_pipe_run(struct trex_store *s, const struct trex_pipe_frame *frames, size_t n,
-                  const struct trex_pipe_opts *o, struct trex_pipe_report *rep, char *msg,
-                  size_t msglen);
+                  const struct trex_pipe_opts *o, struct trex_pipe_report *rep, struct trex_err *e);
 void trex_pipe_report_free(struct trex_pipe_report *rep);
 /* 0 if the store can be drawn (its bricks have ghost voxels), else
  * -EINVAL and a message naming it. */
-int trex_pipe_check_store(struct trex_store *s, char *msg, size_t msglen);
+int trex_pipe_check_store(struct trex_store *s, struct trex_err *e);
 /* A Chrome trace-event JSON file (opens in Perfetto and chrome://tracing):
  * one track per thread, one slice per task.  -EINVAL if no trace was
  * recorded, -EIO if writing failed. */
@@ -162,7 +160,7 @@ struct trex_frames_spec {
  * 0, or -EINVAL / -E2BIG / -ENOMEM with a message naming the frame. */
 #define TREX_MAX_FRAMES 1000000
 int trex_frames_build(const struct trex_frames_spec *sp, struct trex_pipe_frame **out,
-                      uint64_t *n, char *msg, size_t msglen);
+                      uint64_t *n, struct trex_err *e);
 
 /* One view drawn 1 + repeat times in a row, one frame in flight, through
  * trex_pipe_run (the frame path of `trex render` and `trex accuracy`): the
@@ -180,8 +178,7 @@ struct trex_pipe_still {
     unsigned repeat;
 };
 int trex_pipe_still(struct trex_store *s, const struct trex_pipe_frame *f, unsigned repeat,
-                    const struct trex_pipe_opts *o, struct trex_pipe_still *out, char *msg,
-                    size_t msglen);
+                    const struct trex_pipe_opts *o, struct trex_pipe_still *out, struct trex_err *e);
 void trex_pipe_still_free(struct trex_pipe_still *st);
 
 /* The float64 reference of step `step` (trex_render_reference over the
@@ -190,8 +187,7 @@ void trex_pipe_still_free(struct trex_pipe_still *st);
  * distance is sample / substeps. */
 int trex_pipe_reference(struct trex_store *s, uint32_t step, const struct trex_camera *cam,
                         const struct trex_tf *tf, double sample, double unit, unsigned substeps,
-                        unsigned threads, const atomic_int *cancel, double *out, char *msg,
-                        size_t msglen);
+                        unsigned threads, const atomic_int *cancel, double *out, struct trex_err *e);
 
 #ifdef __cplusplus
 }

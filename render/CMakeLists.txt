@@ -5,7 +5,7 @@ trex_add_library(trex_render
   SOURCES tf.c camera.c footprint.c cells.c raycast.c march_scalar.c reference.c preint.c
     renderer.c raycaster.c
   HEADERS trex_render.h trex_renderer.h)
-target_link_libraries(trex_render PRIVATE PkgConfig::CJSON PUBLIC m)
+target_link_libraries(trex_render PUBLIC trex_common m PRIVATE PkgConfig::CJSON)
 # The ray caster's hot loops; the SIMD ones in files of their own, built
 # for their instruction set and called only where the CPU has it.
 set_source_files_properties(raycast.c march_scalar.c cells.c

@@ -41,37 +41,37 @@ static int far_out(const double p[3])
     return !(fabs(p[0]) <= COORD_MAX && fabs(p[1]) <= COORD_MAX && fabs(p[2]) <= COORD_MAX);
 }
 
-int trex_camera_init(struct trex_camera *c, char *msg, size_t msglen)
+int trex_camera_init(struct trex_camera *c, struct trex_err *e)
 {
     const double *bad = far_out(c->eye) ? c->eye : far_out(c->at) ? c->at : NULL;
     if (bad) {
-        snprintf(msg, msglen,
-                 "camera: the %s at %g,%g,%g is too far out (coordinates up to %g are supported)",
-                 bad == c->eye ? "eye" : "point looked at", bad[0], bad[1], bad[2], COORD_MAX);
-        return -EINVAL;
+        return trex_err_set(
+            e, -EINVAL, "camera: the %s at %g,%g,%g is too far out (coordinates up to %g are "
+                        "supported)",
+            bad == c->eye ? "eye" : "point looked at", bad[0], bad[1], bad[2], COORD_MAX);
     }
     for (int i = 0; i < 3; i++)
         c->fwd[i] = c->at[i] - c->eye[i];
     if (normalize(c->fwd) < 0) {
-        snprintf(msg, msglen, "camera: the eye and the point looked at coincide");
+        trex_err_set(e, 0, "camera: the eye and the point looked at coincide");
         return -EINVAL;
     }
     double up[3] = {c->up[0], c->up[1], c->up[2]};
     if (normalize(up) < 0) {
-        snprintf(msg, msglen, "camera: 'up' %g,%g,%g is not a direction", c->up[0], c->up[1],
-                 c->up[2]);
+        trex_err_set(e, 0, "camera: 'up' %g,%g,%g is not a direction", c->up[0], c->up[1],
+                     c->up[2]);
         return -EINVAL;
     }
     cross(c->fwd, up, c->right);
     /* both are unit vectors: |right| = sin of the angle between them */
     if (sqrt(dot(c->right, c->right)) < 1e-9 || normalize(c->right) < 0) {
-        snprintf(msg, msglen, "camera: 'up' is parallel to the view direction");
+        trex_err_set(e, 0, "camera: 'up' is parallel to the view direction");
         return -EINVAL;
     }
     cross(c->right, c->fwd, c->upv);
     if (c->width < 1 || c->height < 1 || c->width > 32768 || c->height > 32768) {
-        snprintf(msg, msglen, "camera: image size %ux%u is out of range (1..32768)", c->width,
-                 c->height);
+        trex_err_set(e, 0, "camera: image size %ux%u is out of range (1..32768)", c->width,
+                     c->height);
         return -EINVAL;
     }
     double aspect = (double)c->width / c->height;
@@ -79,15 +79,15 @@ int trex_camera_init(struct trex_camera *c, char *msg, size_t msglen)
     c->dv = 2.0 / c->height;
     if (c->ortho > 0) {
         if (!isfinite(c->ortho)) {
-            snprintf(msg, msglen, "camera: orthographic width must be finite");
+            trex_err_set(e, 0, "camera: orthographic width must be finite");
             return -EINVAL;
         }
         c->half_w = c->ortho / 2;
         c->half_h = c->half_w / aspect;
     } else {
         if (!(c->fov >= 1e-4 && c->fov < 180)) {
-            snprintf(msg, msglen, "camera: field of view %g is not in [0.0001, 180) degrees",
-                     c->fov);
+            trex_err_set(e, 0, "camera: field of view %g is not in [0.0001, 180) degrees",
+                         c->fov);
             return -EINVAL;
         }
         c->half_h = tan(c->fov * M_PI / 360);
@@ -132,24 +132,24 @@ int trex_camera_project(const struct trex_camera *c, const double p[3], double *
     return 1;
 }
 
-int trex_step_check(const struct trex_volume *vol, double step, const char *what, char *msg,
-                    size_t msglen)
+int trex_step_check(const struct trex_volume *vol, double step, const char *what,
+                    struct trex_err *e)
 {
     double d2 = 0;
     for (int a = 0; a < 3; a++) {
-        double e = (vol->dims[a] ? vol->dims[a] - 1.0 : 0) * vol->spacing[a];
-        d2 += e * e;
+        double ext = (vol->dims[a] ? vol->dims[a] - 1.0 : 0) * vol->spacing[a];
+        d2 += ext * ext;
     }
     double diag = sqrt(d2), least = diag / TREX_MAX_RAY_SAMPLES;
     if (!(step > 0) || !isfinite(step)) {
-        snprintf(msg, msglen, "%s %g: the sample distance must be a positive number", what, step);
+        trex_err_set(e, 0, "%s %g: the sample distance must be a positive number", what, step);
         return -EINVAL;
     }
     if (step < least) {
-        snprintf(msg, msglen,
-                 "%s %g: a ray through the volume (diagonal %g) would take %.3g samples, more "
-                 "than the %u allowed; use %s %.3g or more",
-                 what, step, diag, diag / step, TREX_MAX_RAY_SAMPLES, what, least);
+        trex_err_set(e, 0,
+                     "%s %g: a ray through the volume (diagonal %g) would take %.3g samples, more "
+                     "than the %u allowed; use %s %.3g or more",
+                     what, step, diag, diag / step, TREX_MAX_RAY_SAMPLES, what, least);
         return -EINVAL;
     }
     return 0;

@@ -21,11 +21,11 @@ struct rc_brick {
     uint8_t **empty;           /* per table: trex_cells_classify's map */
 };
 
-static int rc_create(const struct trex_renderer_setup *su, void **ctx, char *msg, size_t msglen)
+static int rc_create(const struct trex_renderer_setup *su, void **ctx, struct trex_err *e)
 {
     struct rc *r = calloc(1, sizeof *r);
     if (!r) {
-        snprintf(msg, msglen, "out of memory");
+        trex_err_set(e, 0, "out of memory");
         return -ENOMEM;
     }
     r->su = *su;
@@ -35,7 +35,7 @@ static int rc_create(const struct trex_renderer_setup *su, void **ctx, char *msg
         free(r->tf);
         free(r->pre);
         free(r);
-        snprintf(msg, msglen, "out of memory");
+        trex_err_set(e, 0, "out of memory");
         return -ENOMEM;
     }
     for (unsigned t = 0; t < su->ntables; t++) {
@@ -71,7 +71,7 @@ static void rc_release(void *ctx, void *state)
 }
 
 static int rc_prepare(void *ctx, unsigned worker, const struct trex_brick_data *b, void **state,
-                      char *msg, size_t msglen)
+                      struct trex_err *e)
 {
     (void)worker;
     struct rc *r = ctx;
@@ -92,15 +92,15 @@ static int rc_prepare(void *ctx, unsigned worker, const struct trex_brick_data *
     return 0;
 nomem:
     rc_release(r, st);
-    snprintf(msg, msglen, "out of memory");
+    trex_err_set(e, 0, "out of memory");
     return -ENOMEM;
 }
 
 static int rc_draw(void *ctx, unsigned worker, const struct trex_render_params *rp, unsigned table,
                    const struct trex_brick_data *b, void *state, const int32_t fp[4], float *out,
-                   uint64_t *samples, char *msg, size_t msglen)
+                   uint64_t *samples, struct trex_err *e)
 {
-    (void)worker, (void)msg, (void)msglen;
+    (void)worker, (void)e;
     struct rc *r = ctx;
     const struct rc_brick *st = state;
     struct trex_brick_data bd = *b;

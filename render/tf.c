@@ -11,19 +11,6 @@
 #include <stdlib.h>
 #include <string.h>
 
-static int fail(char *msg, size_t len, int code, const char *fmt, ...)
-    __attribute__((format(printf, 4, 5)));
-static int fail(char *msg, size_t len, int code, const char *fmt, ...)
-{
-    if (msg && len) {
-        va_list ap;
-        va_start(ap, fmt);
-        vsnprintf(msg, len, fmt, ap);
-        va_end(ap);
-    }
-    return code;
-}
-
 double trex_opacity_correct(double alpha, double ratio)
 {
     if (!(alpha > 0) || !(ratio > 0))
@@ -106,22 +93,22 @@ static int push_alpha(struct trex_tf *tf, size_t *cap, double x, double a)
 
 /* Both lists non-empty, finite, in range, sorted (stable for equal x,
  * which makes a step). */
-static int finish(struct trex_tf *tf, const char *name, char *msg, size_t len)
+static int finish(struct trex_tf *tf, const char *name, struct trex_err *e)
 {
     if (!tf->ncolor && !tf->nalpha)
-        return fail(msg, len, -EINVAL, "%s: no colour or opacity points", name);
+        return trex_err_set(e, -EINVAL, "%s: no colour or opacity points", name);
     for (size_t i = 0; i < tf->ncolor; i++) {
         const struct trex_tf_color *c = &tf->color[i];
         if (!isfinite(c->x) || !(c->r >= 0 && c->r <= 1 && c->g >= 0 && c->g <= 1 && c->b >= 0 &&
                                  c->b <= 1))
-            return fail(msg, len, -EINVAL,
-                        "%s: colour point %zu (%g: %g %g %g) is not finite or not in [0, 1]", name,
-                        i, c->x, c->r, c->g, c->b);
+            return trex_err_set(e, -EINVAL,
+                                "%s: colour point %zu (%g: %g %g %g) is not finite or not in [0, 1]", name,
+                                i, c->x, c->r, c->g, c->b);
     }
     for (size_t i = 0; i < tf->nalpha; i++)
         if (!isfinite(tf->alpha[i].x) || !(tf->alpha[i].a >= 0 && tf->alpha[i].a <= 1))
-            return fail(msg, len, -EINVAL, "%s: opacity point %zu (%g: %g) is not in [0, 1]", name,
-                        i, tf->alpha[i].x, tf->alpha[i].a);
+            return trex_err_set(e, -EINVAL, "%s: opacity point %zu (%g: %g) is not in [0, 1]", name,
+                                i, tf->alpha[i].x, tf->alpha[i].a);
     /* insertion sort keeps equal x in file order (a step) */
     for (size_t i = 1; i < tf->ncolor; i++)
         for (size_t j = i; j > 0 && cmp_color(&tf->color[j - 1], &tf->color[j]) > 0; j--) {
@@ -152,19 +139,19 @@ static int finish(struct trex_tf *tf, const char *name, char *msg, size_t len)
 
 /* The array under `key` into a malloc'd buffer; 0 absent, 1 read, <0 error. */
 static int json_numbers(const cJSON *obj, const char *key, const char *name, double **out,
-                        size_t *n, char *msg, size_t mlen)
+                        size_t *n, struct trex_err *e)
 {
     const cJSON *arr = NULL;
     for (const cJSON *it = obj->child; it; it = it->next)
         if (it->string && !strcmp(it->string, key)) {
             if (arr)
-                return fail(msg, mlen, -EINVAL, "%s: \"%s\" is given twice", name, key);
+                return trex_err_set(e, -EINVAL, "%s: \"%s\" is given twice", name, key);
             arr = it;
         }
     if (!arr)
         return 0;
     if (!cJSON_IsArray(arr))
-        return fail(msg, mlen, -EINVAL, "%s: \"%s\" must be an array of numbers", name, key);
+        return trex_err_set(e, -EINVAL, "%s: \"%s\" must be an array of numbers", name, key);
     size_t cnt = (size_t)cJSON_GetArraySize(arr);
     *out = malloc((cnt ? cnt : 1) * sizeof **out);
     if (!*out)
@@ -174,8 +161,8 @@ static int json_numbers(const cJSON *obj, const char *key, const char *name, dou
         if (!cJSON_IsNumber(v) || !isfinite(v->valuedouble)) {
             free(*out);
             *out = NULL;
-            return fail(msg, mlen, -EINVAL, "%s: \"%s\" element %zu is not a finite number",
-                        name, key, i);
+            return trex_err_set(e, -EINVAL, "%s: \"%s\" element %zu is not a finite number",
+                                name, key, i);
         }
         (*out)[i] = v->valuedouble;
     }
@@ -183,14 +170,13 @@ static int json_numbers(const cJSON *obj, const char *key, const char *name, dou
     return 1;
 }
 
-static int parse_json(const char *buf, size_t len, const char *name, struct trex_tf *tf, char *msg,
-                      size_t mlen)
+static int parse_json(const char *buf, size_t len, const char *name, struct trex_tf *tf, struct trex_err *e)
 {
     cJSON *root = cJSON_ParseWithLength(buf, len);
     if (!root) {
         const char *at = cJSON_GetErrorPtr();
         size_t off = at && at >= buf && at <= buf + len ? (size_t)(at - buf) : 0;
-        return fail(msg, mlen, -EINVAL, "%s: malformed JSON near byte %zu", name, off);
+        return trex_err_set(e, -EINVAL, "%s: malformed JSON near byte %zu", name, off);
     }
     const cJSON *obj = root;
     int rc = 0;
@@ -199,31 +185,31 @@ static int parse_json(const char *buf, size_t len, const char *name, struct trex
     if (cJSON_IsArray(root)) {
         int n = cJSON_GetArraySize(root);
         if (n != 1) {
-            rc = n ? fail(msg, mlen, -EINVAL, "%s: holds %d colour maps; trex reads a file of one",
-                          name, n)
-                   : fail(msg, mlen, -EINVAL, "%s: an empty array, no colour map", name);
+            rc = n ? trex_err_set(e, -EINVAL, "%s: holds %d colour maps; trex reads a file of one",
+                                  name, n)
+                   : trex_err_set(e, -EINVAL, "%s: an empty array, no colour map", name);
             goto out;
         }
         obj = root->child;
     }
     if (!cJSON_IsObject(obj)) {
-        rc = fail(msg, mlen, -EINVAL, "%s: not a ParaView transfer function (no object)", name);
+        rc = trex_err_set(e, -EINVAL, "%s: not a ParaView transfer function (no object)", name);
         goto out;
     }
-    int hr = json_numbers(obj, "RGBPoints", name, &rgb, &nrgb, msg, mlen);
-    int hp = hr < 0 ? 0 : json_numbers(obj, "Points", name, &pts, &npts, msg, mlen);
+    int hr = json_numbers(obj, "RGBPoints", name, &rgb, &nrgb, e);
+    int hp = hr < 0 ? 0 : json_numbers(obj, "Points", name, &pts, &npts, e);
     if (hr < 0 || hp < 0) {
         rc = hr < 0 ? hr : hp;
         goto out;
     }
     if (!nrgb && !npts) {
-        rc = fail(msg, mlen, -EINVAL, "%s: no \"RGBPoints\" or \"Points\"", name);
+        rc = trex_err_set(e, -EINVAL, "%s: no \"RGBPoints\" or \"Points\"", name);
         goto out;
     }
     if (nrgb % 4 || npts % 4) {
-        rc = fail(msg, mlen, -EINVAL,
-                  "%s: \"RGBPoints\" needs x,r,g,b quadruples and \"Points\" x,a,mid,sharp ones",
-                  name);
+        rc = trex_err_set(e, -EINVAL,
+                          "%s: \"RGBPoints\" needs x,r,g,b quadruples and \"Points\" x,a,mid,sharp ones",
+                          name);
         goto out;
     }
     size_t cc = 0, ca = 0;
@@ -238,8 +224,7 @@ out:
     return rc;
 }
 
-static int parse_text(const char *buf, size_t len, const char *name, struct trex_tf *tf, char *msg,
-                      size_t mlen)
+static int parse_text(const char *buf, size_t len, const char *name, struct trex_tf *tf, struct trex_err *e)
 {
     size_t cc = 0, ca = 0;
     const char *p = buf, *end = buf + len;
@@ -250,7 +235,7 @@ static int parse_text(const char *buf, size_t len, const char *name, struct trex
         char l[512];
         line++;
         if (n >= sizeof l)
-            return fail(msg, mlen, -EINVAL, "%s: line %d is too long", name, line);
+            return trex_err_set(e, -EINVAL, "%s: line %d is too long", name, line);
         memcpy(l, p, n);
         l[n] = 0;
         p += n + (nl != NULL);
@@ -274,29 +259,28 @@ static int parse_text(const char *buf, size_t len, const char *name, struct trex
             if (push_alpha(tf, &ca, v[0], v[1]) < 0)
                 return -ENOMEM;
         } else
-            return fail(msg, mlen, -EINVAL,
-                        "%s: line %d: expected 'color VALUE R G B' or 'opacity VALUE A'", name,
-                        line);
+            return trex_err_set(e, -EINVAL,
+                                "%s: line %d: expected 'color VALUE R G B' or 'opacity VALUE A'", name,
+                                line);
     }
     return 0;
 }
 
-int trex_tf_parse(const char *buf, size_t len, const char *name, struct trex_tf *tf, char *msg,
-                  size_t msglen)
+int trex_tf_parse(const char *buf, size_t len, const char *name, struct trex_tf *tf, struct trex_err *e)
 {
     memset(tf, 0, sizeof *tf);
     size_t i = 0;
     while (i < len && isspace((unsigned char)buf[i]))
         i++;
     int rc = i < len && (buf[i] == '{' || buf[i] == '[')
-                 ? parse_json(buf, len, name, tf, msg, msglen)
-                 : parse_text(buf, len, name, tf, msg, msglen);
+                 ? parse_json(buf, len, name, tf, e)
+                 : parse_text(buf, len, name, tf, e);
     if (rc == 0)
-        rc = finish(tf, name, msg, msglen);
+        rc = finish(tf, name, e);
     if (rc < 0)
         trex_tf_free(tf);
     if (rc == -ENOMEM)
-        fail(msg, msglen, rc, "%s: out of memory", name);
+        trex_err_set(e, rc, "%s: out of memory", name);
     return rc;
 }
 

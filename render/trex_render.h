@@ -7,13 +7,16 @@
  * VTK's image data: voxel (i, j, k) sits at origin + (i, j, k) * spacing,
  * and the volume spans the voxel centres, [origin, origin + (dims-1) *
  * spacing].  Functions return 0 or a count, or a negative errno; those
- * that can fail for a reason worth naming write one line into `msg`. */
+ * that can fail for a reason worth naming fill a `struct trex_err` with
+ * one line, as every trex library does. */
 #ifndef TREX_RENDER_H
 #define TREX_RENDER_H
 
 #include <stdatomic.h>
 #include <stddef.h>
 #include <stdint.h>
+
+#include "trex_common.h" /* the error type */
 
 #ifdef __cplusplus
 extern "C" {
@@ -46,8 +49,7 @@ struct trex_tf {
  * colormap/transfer function ("RGBPoints", and "Points" for opacity) held
  * in buf; `name` (the file) starts every message.  Reading the file is the
  * caller's (render/ opens no files). */
-int trex_tf_parse(const char *buf, size_t len, const char *name, struct trex_tf *tf, char *msg,
-                  size_t msglen);
+int trex_tf_parse(const char *buf, size_t len, const char *name, struct trex_tf *tf, struct trex_err *e);
 /* A default: grey ramp colour, linear opacity from 0 at lo to `amax` at hi. */
 int trex_tf_default(struct trex_tf *tf, double lo, double hi, double amax);
 void trex_tf_free(struct trex_tf *tf);
@@ -87,7 +89,7 @@ struct trex_camera {
 };
 /* Validates (eye != at, up not parallel to the view, fov in (0, 180),
  * sizes >= 1) and derives the frame.  -EINVAL with a message. */
-int trex_camera_init(struct trex_camera *c, char *msg, size_t msglen);
+int trex_camera_init(struct trex_camera *c, struct trex_err *e);
 /* The ray through the centre of pixel (px, py), row 0 at the top:
  * origin o, unit direction d; samples sit at o + k * step * d, k >= 0. */
 void trex_camera_ray(const struct trex_camera *c, double px, double py, double o[3], double d[3]);
@@ -209,8 +211,7 @@ struct trex_render_params {
 #define TREX_MAX_RAY_SAMPLES (1u << 20)
 /* 0 if `step` (world units) is a usable sample distance for vol; else
  * -EINVAL and a message naming `what` (the option) and the limit. */
-int trex_step_check(const struct trex_volume *vol, double step, const char *what, char *msg,
-                    size_t msglen);
+int trex_step_check(const struct trex_volume *vol, double step, const char *what, struct trex_err *e);
 
 /* Screen rectangle [x0, x1) x [y0, y1) that brick box may cover, clipped
  * to the image; returns 0 if empty. */

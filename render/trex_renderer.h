@@ -20,7 +20,7 @@
  * frame_begin and frame_end at the same time, told apart by their index;
  * frame_end is called under the pipeline's lock, so it must be short.
  * Every hook that can fail returns 0 or a negative errno with one line in
- * msg. */
+ * e (struct trex_err, as everywhere in trex). */
 #ifndef TREX_RENDERER_H
 #define TREX_RENDERER_H
 
@@ -48,17 +48,17 @@ struct trex_renderer_setup {
 
 struct trex_renderer_ops {
     const char *name;                   /* as --renderer spells it */
-    int (*create)(const struct trex_renderer_setup *su, void **ctx, char *msg, size_t msglen);
+    int (*create)(const struct trex_renderer_setup *su, void **ctx, struct trex_err *e);
     void (*destroy)(void *ctx);
     /* A brick arrived (b->data is valid until release or the next prepare
      * into the same state): make what draw needs.  *state is NULL the
      * first time; later it is a state this hook made before, for another
      * brick, to be reused. */
     int (*prepare)(void *ctx, unsigned worker, const struct trex_brick_data *b, void **state,
-                   char *msg, size_t msglen);
+                   struct trex_err *e);
     void (*release)(void *ctx, void *state);
     int (*frame_begin)(void *ctx, uint64_t frame, const struct trex_render_params *rp,
-                       unsigned table, char *msg, size_t msglen);
+                       unsigned table, struct trex_err *e);
     void (*frame_end)(void *ctx, uint64_t frame);
     /* Rows fp[1]..fp[3] of the brick's footprint (columns fp[0]..fp[2])
      * into out, premultiplied float RGBA, row after row; *samples gets the
@@ -66,7 +66,7 @@ struct trex_renderer_ops {
      * front of the brick (occlusion); rp->cancel asks it to stop early. */
     int (*draw)(void *ctx, unsigned worker, const struct trex_render_params *rp, unsigned table,
                 const struct trex_brick_data *b, void *state, const int32_t fp[4], float *out,
-                uint64_t *samples, char *msg, size_t msglen);
+                uint64_t *samples, struct trex_err *e);
 };
 
 /* The renderers built in, first the default; NULL-terminated. */

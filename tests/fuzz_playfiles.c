@@ -16,13 +16,13 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
         return 0;
     const char *buf = (const char *)data + 1;
     size_t len = size - 1;
-    char msg[1024];
+    struct trex_err msg;
     if (data[0] % 2 == 0) {
         struct trex_camera base = {.at = {1, 2, 3}, .up = {0, 0, 1}};
         struct trex_camera_key *k;
         size_t n;
-        if (cli_camera_path_parse(buf, len, "p", &base, &k, &n, msg, sizeof msg) < 0) {
-            if (strncmp(msg, "p:", 2) || strchr(msg, '\n'))
+        if (cli_camera_path_parse(buf, len, "p", &base, &k, &n, &msg) < 0) {
+            if (strncmp(msg.msg, "p:", 2) || strchr(msg.msg, '\n'))
                 abort();
             return 0;
         }
@@ -36,8 +36,8 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
     } else {
         struct cli_acc_row *r;
         size_t n;
-        if (cli_accuracy_parse(buf, len, "a", &r, &n, msg, sizeof msg) < 0) {
-            if (strncmp(msg, "a: ", 3) || strchr(msg, '\n'))
+        if (cli_accuracy_parse(buf, len, "a", &r, &n, &msg) < 0) {
+            if (strncmp(msg.msg, "a: ", 3) || strchr(msg.msg, '\n'))
                 abort();
             return 0;
         }

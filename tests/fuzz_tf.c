@@ -12,9 +12,9 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size);
 int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
 {
     struct trex_tf tf;
-    char msg[512];
-    if (trex_tf_parse((const char *)data, size, "f", &tf, msg, sizeof msg) < 0) {
-        if (strncmp(msg, "f: ", 3) || strchr(msg, '\n'))
+    struct trex_err msg;
+    if (trex_tf_parse((const char *)data, size, "f", &tf, &msg) < 0) {
+        if (strncmp(msg.msg, "f: ", 3) || strchr(msg.msg, '\n'))
             abort();
         return 0;
     }

@@ -39,9 +39,9 @@ static void bad(const char *what)
     pthread_mutex_unlock(&C.mu);
 }
 
-static int c_create(const struct trex_renderer_setup *su, void **ctx, char *msg, size_t msglen)
+static int c_create(const struct trex_renderer_setup *su, void **ctx, struct trex_err *e)
 {
-    (void)msg, (void)msglen;
+    (void)e;
     C.created++;
     C.ntables = su->ntables;
     C.threads = su->threads;
@@ -60,12 +60,12 @@ static void c_destroy(void *ctx)
 }
 
 static int c_prepare(void *ctx, unsigned worker, const struct trex_brick_data *b, void **state,
-                     char *msg, size_t msglen)
+                     struct trex_err *e)
 {
     if (ctx != &C || worker >= C.threads)
         bad("prepare: wrong context or worker");
     if (C.fail_prepare) {
-        snprintf(msg, msglen, "the test renderer refuses to prepare");
+        trex_err_set(e, 0, "the test renderer refuses to prepare");
         return -EIO;
     }
     struct cstate *st = *state;
@@ -89,9 +89,9 @@ static void c_release(void *ctx, void *state)
 }
 
 static int c_begin(void *ctx, uint64_t frame, const struct trex_render_params *rp, unsigned table,
-                   char *msg, size_t msglen)
+                   struct trex_err *e)
 {
-    (void)ctx, (void)msg, (void)msglen;
+    (void)ctx, (void)e;
     pthread_mutex_lock(&C.mu);
     C.begins++;
     if (table >= C.ntables || !rp->tf || frame >= 64 || (C.open_frames >> frame & 1))
@@ -117,7 +117,7 @@ static void c_end(void *ctx, uint64_t frame)
 /* Every pixel of the footprint: premultiplied (0.25, 0.5, 0.125, 0.5). */
 static int c_draw(void *ctx, unsigned worker, const struct trex_render_params *rp, unsigned table,
                   const struct trex_brick_data *b, void *state, const int32_t fp[4], float *out,
-                  uint64_t *samples, char *msg, size_t msglen)
+                  uint64_t *samples, struct trex_err *e)
 {
     (void)rp;
     const struct cstate *st = state;
@@ -126,7 +126,7 @@ static int c_draw(void *ctx, unsigned worker, const struct trex_render_params *r
     if (!st || !st->prepared || memcmp(st->lo, b->lo, sizeof st->lo))
         bad("draw: a state that was not prepared for this brick");
     if (C.fail_draw) {
-        snprintf(msg, msglen, "the test renderer cannot draw");
+        trex_err_set(e, 0, "the test renderer cannot draw");
         return -EPROTO;
     }
     size_t n = (size_t)(fp[2] - fp[0]) * (size_t)(fp[3] - fp[1]);
@@ -180,8 +180,8 @@ static struct trex_pipe_frame view(struct trex_store *s, uint32_t step)
     f.cam.fov = 30;
     f.cam.width = 48;
     f.cam.height = 40;
-    char msg[256];
-    REQUIRE(trex_camera_init(&f.cam, msg, sizeof msg) == 0, "%s", msg);
+    struct trex_err msg;
+    REQUIRE(trex_camera_init(&f.cam, &msg) == 0, "%s", msg.msg);
     return f;
 }
 
@@ -191,9 +191,9 @@ struct collect {
     uint32_t rendered;
 };
 
-static int collect(void *ctx, const struct trex_pipe_out *o, char *msg, size_t msglen)
+static int collect(void *ctx, const struct trex_pipe_out *o, struct trex_err *e)
 {
-    (void)msg, (void)msglen;
+    (void)e;
     struct collect *c = ctx;
     c->frames++;
     c->rendered = o->rendered;
@@ -229,9 +229,9 @@ static void renderer_contract(struct trex_store *s, const struct trex_tf *tf)
     po.sink = collect;
     po.sink_ctx = &c;
     struct trex_pipe_report rep;
-    char msg[512];
-    int rc = trex_pipe_run(s, fr, 5, &po, &rep, msg, sizeof msg);
-    CHECK(rc == 0, "run: %s", msg);
+    struct trex_err msg;
+    int rc = trex_pipe_run(s, fr, 5, &po, &rep, &msg);
+    CHECK(rc == 0, "run: %s", msg.msg);
     CHECK(c.frames == 5, "%llu frames handed on", (unsigned long long)c.frames);
     CHECK(!C.bad, "hook order: %s (%d)", C.why[0] ? C.why : "begin/end", C.bad);
     CHECK(C.created == 1 && C.destroyed == 1, "create %d, destroy %d", C.created, C.destroyed);
@@ -276,8 +276,8 @@ static void renderer_contract(struct trex_store *s, const struct trex_tf *tf)
     for (int i = 0; i < 5; i++)
         fr[i] = fr[0];
     c.frames = 0;
-    rc = trex_pipe_run(s, fr, 5, &po, &rep, msg, sizeof msg);
-    CHECK(rc == 0, "reread: %s", msg);
+    rc = trex_pipe_run(s, fr, 5, &po, &rep, &msg);
+    CHECK(rc == 0, "reread: %s", msg.msg);
     CHECK(C.prepares == 5 * (int)c.rendered, "reread: %d prepares for 5 frames of %u bricks",
           C.prepares, c.rendered);
     trex_pipe_report_free(&rep);
@@ -286,18 +286,18 @@ static void renderer_contract(struct trex_store *s, const struct trex_tf *tf)
     /* a renderer that fails: the run stops with its message */
     counted_reset();
     C.fail_draw = 1;
-    rc = trex_pipe_run(s, fr, 5, &po, &rep, msg, sizeof msg);
-    CHECK(rc == -EPROTO && strstr(msg, "the test renderer cannot draw"), "draw failure: %d %s",
-          rc, msg);
+    rc = trex_pipe_run(s, fr, 5, &po, &rep, &msg);
+    CHECK(rc == -EPROTO && strstr(msg.msg, "the test renderer cannot draw"), "draw failure: %d %s",
+          rc, msg.msg);
     CHECK(C.created == 1 && C.destroyed == 1, "after a failure: create %d, destroy %d",
           C.created, C.destroyed);
     trex_pipe_report_free(&rep);
     counted_reset();
     C.fail_prepare = 1;
-    rc = trex_pipe_run(s, fr, 5, &po, &rep, msg, sizeof msg);
-    CHECK(rc == -EIO && strstr(msg, "the test renderer refuses to prepare") &&
-              strstr(msg, "brick"),
-          "prepare failure: %d %s", rc, msg);
+    rc = trex_pipe_run(s, fr, 5, &po, &rep, &msg);
+    CHECK(rc == -EIO && strstr(msg.msg, "the test renderer refuses to prepare") &&
+              strstr(msg.msg, "brick"),
+          "prepare failure: %d %s", rc, msg.msg);
     trex_pipe_report_free(&rep);
     trex_frame_free(&c.last);
 }
@@ -313,12 +313,12 @@ static void still_is_run(struct trex_store *s, const struct trex_tf *tf)
     po.sink = collect;
     po.sink_ctx = &c;
     struct trex_pipe_report rep;
-    char msg[512];
-    REQUIRE(trex_pipe_run(s, &f, 1, &po, &rep, msg, sizeof msg) == 0, "run: %s", msg);
+    struct trex_err msg;
+    REQUIRE(trex_pipe_run(s, &f, 1, &po, &rep, &msg) == 0, "run: %s", msg.msg);
     trex_pipe_report_free(&rep);
     po.sink = NULL;
     struct trex_pipe_still st;
-    REQUIRE(trex_pipe_still(s, &f, 3, &po, &st, msg, sizeof msg) == 0, "still: %s", msg);
+    REQUIRE(trex_pipe_still(s, &f, 3, &po, &st, &msg) == 0, "still: %s", msg.msg);
     CHECK(!memcmp(st.img.rgba, c.last.rgba, sizeof(float) * 4 * 48 * 40),
           "trex_pipe_still's frame differs from trex_pipe_run's");
     double sum = 0;
@@ -333,9 +333,9 @@ static void still_is_run(struct trex_store *s, const struct trex_tf *tf)
     trex_pipe_still_free(&st);
     /* an 8-bit store has nothing to requantize */
     po.requant8 = 1;
-    CHECK(trex_pipe_still(s, &f, 0, &po, &st, msg, sizeof msg) == -EINVAL &&
-              strstr(msg, "8-bit"),
-          "requant8 on an 8-bit store: %s", msg);
+    CHECK(trex_pipe_still(s, &f, 0, &po, &st, &msg) == -EINVAL &&
+              strstr(msg.msg, "8-bit"),
+          "requant8 on an 8-bit store: %s", msg.msg);
     trex_frame_free(&c.last);
 }
 
@@ -343,12 +343,12 @@ static void frame_lists(struct trex_store *s)
 {
     struct trex_pipe_frame base = view(s, 0), *f;
     uint64_t n;
-    char msg[256];
+    struct trex_err msg;
     const uint32_t steps[3] = {2, 0, 1};
     /* loop and reverse */
     struct trex_frames_spec sp = {.steps = steps, .nsteps = 3, .loop = 2, .reverse = 1,
                                   .cam = base.cam, .sample = 0.5};
-    REQUIRE(trex_frames_build(&sp, &f, &n, msg, sizeof msg) == 0, "%s", msg);
+    REQUIRE(trex_frames_build(&sp, &f, &n, &msg) == 0, "%s", msg.msg);
     const uint32_t want[6] = {1, 0, 2, 1, 0, 2};
     CHECK(n == 6, "loop 2 of 3 steps: %llu frames", (unsigned long long)n);
     for (uint64_t i = 0; i < n && i < 6; i++)
@@ -358,7 +358,7 @@ static void frame_lists(struct trex_store *s)
     /* an orbit of 90 degrees a frame is back where it started after 4 */
     sp = (struct trex_frames_spec){.steps = steps, .nsteps = 1, .loop = 5, .cam = base.cam,
                                    .sample = 0.5, .orbit = 90};
-    REQUIRE(trex_frames_build(&sp, &f, &n, msg, sizeof msg) == 0, "%s", msg);
+    REQUIRE(trex_frames_build(&sp, &f, &n, &msg) == 0, "%s", msg.msg);
     double d0 = 0, d2 = 0, dist[5];
     for (int i = 0; i < 5; i++) {
         dist[i] = 0;
@@ -384,7 +384,7 @@ static void frame_lists(struct trex_store *s)
     sp = (struct trex_frames_spec){.steps = steps, .nsteps = 1, .loop = 3, .cam = base.cam,
                                    .sample = 0.5, .keys = keys, .nkeys = 2,
                                    .interactive = 2};
-    REQUIRE(trex_frames_build(&sp, &f, &n, msg, sizeof msg) == 0, "%s", msg);
+    REQUIRE(trex_frames_build(&sp, &f, &n, &msg) == 0, "%s", msg.msg);
     CHECK(n == 4, "path of 3 moving frames + the refined stop: %llu frames", (unsigned long long)n);
     if (n == 4) {
         CHECK(f[0].cam.eye[0] == keys[0].eye[0] && f[2].cam.eye[0] == keys[1].eye[0] &&
@@ -398,15 +398,15 @@ static void frame_lists(struct trex_store *s)
     /* too many */
     sp = (struct trex_frames_spec){.steps = steps, .nsteps = 3, .loop = 1000000,
                                    .cam = base.cam, .sample = 0.5};
-    CHECK(trex_frames_build(&sp, &f, &n, msg, sizeof msg) == -E2BIG && strstr(msg, "too many"),
-          "3 000 000 frames: %s", msg);
+    CHECK(trex_frames_build(&sp, &f, &n, &msg) == -E2BIG && strstr(msg.msg, "too many"),
+          "3 000 000 frames: %s", msg.msg);
     /* a path key that makes a degenerate view names the frame */
     keys[1] = keys[0];
     memcpy(keys[1].eye, keys[1].at, sizeof keys[1].eye);
     sp = (struct trex_frames_spec){.steps = steps, .nsteps = 1, .loop = 2, .cam = base.cam,
                                    .sample = 0.5, .keys = keys, .nkeys = 2};
-    CHECK(trex_frames_build(&sp, &f, &n, msg, sizeof msg) == -EINVAL && strstr(msg, "frame 1"),
-          "eye on at: %s", msg);
+    CHECK(trex_frames_build(&sp, &f, &n, &msg) == -EINVAL && strstr(msg.msg, "frame 1"),
+          "eye on at: %s", msg.msg);
 }
 
 int main(int argc, char **argv)

@@ -222,13 +222,13 @@ static float *render(const char *store, struct scene_opts *o, uint32_t t, struct
 {
     struct trex_store *s = open_store(store);
     struct scene sc;
-    char msg[1024];
-    REQUIRE(scene_init(&sc, s, o, msg, sizeof msg) == 0, "%s", msg);
+    struct trex_err msg;
+    REQUIRE(scene_init(&sc, s, o, &msg) == 0, "%s", msg.msg);
     struct trex_pipe_opts po = {0};
     scene_pipe_opts(&sc, &po);
     struct trex_pipe_frame fr = scene_frame(&sc, t);
     struct trex_pipe_still still;
-    REQUIRE(trex_pipe_still(s, &fr, 0, &po, &still, msg, sizeof msg) == 0, "%s", msg);
+    REQUIRE(trex_pipe_still(s, &fr, 0, &po, &still, &msg) == 0, "%s", msg.msg);
     if (st)
         st->samples = still.samples;
     size_t n = (size_t)still.img.width * still.img.height * 4;
@@ -241,11 +241,10 @@ static float *render(const char *store, struct scene_opts *o, uint32_t t, struct
 }
 
 /* The float64 reference of the scene's view of step t. */
-static int reference(struct scene *sc, uint32_t t, unsigned substeps, double *out, char *msg,
-                     size_t msglen)
+static int reference(struct scene *sc, uint32_t t, unsigned substeps, double *out, struct trex_err *e)
 {
     return trex_pipe_reference(sc->s, t, &sc->cam, &sc->tf, sc->step, sc->unit, substeps,
-                               sc->threads, NULL, out, msg, msglen);
+                               sc->threads, NULL, out, e);
 }
 
 static double max_diff(const float *a, const float *b, size_t n)
@@ -355,11 +354,11 @@ static void closed_forms(void)
         float *fimg = render(fields[f], &o, 0, NULL);
         struct trex_store *st = open_store(fields[f]);
         struct scene sc;
-        char msg[1024];
-        REQUIRE(scene_init(&sc, st, &o, msg, sizeof msg) == 0, "%s", msg);
+        struct trex_err msg;
+        REQUIRE(scene_init(&sc, st, &o, &msg) == 0, "%s", msg.msg);
         size_t n = (size_t)65 * 65 * 4;
         double *ref = malloc(sizeof(double) * n), worst = 0;
-        REQUIRE(reference(&sc, 0, 1, ref, msg, sizeof msg) == 0, "%s", msg);
+        REQUIRE(reference(&sc, 0, 1, ref, &msg) == 0, "%s", msg.msg);
         for (size_t i = 0; i < n; i++)
             worst = fmax(worst, fabs(ref[i] - fimg[i]));
         CHECK(worst < 2e-3, "%s: bricked render vs float64 reference at the same step: %g",
@@ -461,10 +460,10 @@ static void seams(void)
         /* the float64 reference at the same sample positions */
         struct trex_store *s = open_store("rt1");
         struct scene sc;
-        char msg[1024];
-        REQUIRE(scene_init(&sc, s, &o, msg, sizeof msg) == 0, "%s", msg);
+        struct trex_err msg;
+        REQUIRE(scene_init(&sc, s, &o, &msg) == 0, "%s", msg.msg);
         double *ref = malloc(sizeof(double) * n);
-        REQUIRE(reference(&sc, 1, 1, ref, msg, sizeof msg) == 0, "%s", msg);
+        REQUIRE(reference(&sc, 1, 1, ref, &msg) == 0, "%s", msg.msg);
         double worst = 0;
         for (size_t i = 0; i < n; i++)
             worst = fmax(worst, fabs(ref[i] - b[i]));

@@ -8,7 +8,10 @@
 
 static int parse(const char *text, struct trex_tf *tf, char *msg)
 {
-    return trex_tf_parse(text, strlen(text), "tf.txt", tf, msg, 512);
+    struct trex_err e = {""};
+    int r = trex_tf_parse(text, strlen(text), "tf.txt", tf, &e);
+    snprintf(msg, 512, "%s", e.msg);
+    return r;
 }
 
 int main(void)

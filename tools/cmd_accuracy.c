@@ -161,13 +161,13 @@ int cmd_accuracy(int argc, char **argv)
         return cli_error("%s: step %u does not exist", argv[optind], step);
     }
     cli_catch_signals();
-    char msg[1024];
+    struct trex_err msg;
     struct scene sc;
     int rc = 1;
     struct result *res = NULL;
     double *ref = NULL;
-    if (scene_init(&sc, s, &so, msg, sizeof msg) < 0) {
-        cli_error("%s", msg);
+    if (scene_init(&sc, s, &so, &msg) < 0) {
+        cli_error("%s", msg.msg);
         goto out;
     }
     const struct trex_geom *g = sc.g;
@@ -188,8 +188,8 @@ int cmd_accuracy(int argc, char **argv)
     double t0 = trex_now();
     double rstep = steps[nsteps - 1] * smin;
     if (trex_pipe_reference(s, step, &sc.cam, &sc.tf, rstep, sc.unit, 4, sc.threads,
-                            &cli_interrupted, ref, msg, sizeof msg) < 0) {
-        cli_error("%s", msg);
+                            &cli_interrupted, ref, &msg) < 0) {
+        cli_error("%s", msg.msg);
         goto out;
     }
     if (!json)
@@ -214,8 +214,8 @@ int cmd_accuracy(int argc, char **argv)
                     struct trex_pipe_frame fr = scene_frame(&sc, step);
                     fr.sample = steps[si] * smin;
                     struct trex_pipe_still st;
-                    if (trex_pipe_still(s, &fr, runs, &po, &st, msg, sizeof msg) < 0) {
-                        cli_error("%s", msg);
+                    if (trex_pipe_still(s, &fr, runs, &po, &st, &msg) < 0) {
+                        cli_error("%s", msg.msg);
                         goto out;
                     }
                     r->ms = trex_median(st.wall_ms + 1, runs);

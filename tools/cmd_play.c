@@ -94,7 +94,7 @@ struct play {
     size_t ndmg;
 };
 
-static int write_y4m(struct play *pl, const uint8_t *rgb, char *msg, size_t msglen)
+static int write_y4m(struct play *pl, const uint8_t *rgb, struct trex_err *e)
 {
     size_t n = (size_t)pl->W * pl->H;
     if (!pl->y4m_head) {
@@ -111,13 +111,13 @@ static int write_y4m(struct play *pl, const uint8_t *rgb, char *msg, size_t msgl
     }
     if (fputs("FRAME\n", pl->y4m) < 0 || fwrite(pl->yuv, 1, 3 * n, pl->y4m) != 3 * n ||
         fflush(pl->y4m) != 0) {
-        snprintf(msg, msglen, "%s: cannot write: %s", pl->y4m_path, strerror(errno));
+        trex_err_set(e, 0, "%s: cannot write: %s", pl->y4m_path, strerror(errno));
         return -EIO;
     }
     return 0;
 }
 
-static int sink(void *ctx, const struct trex_pipe_out *o, char *msg, size_t msglen)
+static int sink(void *ctx, const struct trex_pipe_out *o, struct trex_err *e)
 {
     struct play *pl = ctx;
     if (o->damaged) {
@@ -136,12 +136,12 @@ static int sink(void *ctx, const struct trex_pipe_out *o, char *msg, size_t msgl
         char path[4096];
         snprintf(path, sizeof path, "%s/frame_%06llu.png", pl->outdir,
                  (unsigned long long)o->index);
-        int rc = png_write_rgb(path, pl->W, pl->H, 0, o->rgb, msg, msglen);
+        int rc = png_write_rgb(path, pl->W, pl->H, 0, o->rgb, e);
         if (rc < 0)
             return rc;
     }
     if (pl->y4m) {
-        int rc = write_y4m(pl, o->rgb, msg, msglen);
+        int rc = write_y4m(pl, o->rgb, e);
         if (rc < 0)
             return rc;
     }
@@ -590,7 +590,7 @@ int cmd_play(int argc, char **argv)
     }
     const struct trex_manifest *m = trex_store_manifest(s);
     int rc = 1;
-    char msg[1024];
+    struct trex_err msg;
     struct scene sc;
     struct trex_pipe_frame *frames = NULL;
     struct trex_camera_key *keys = NULL;
@@ -613,14 +613,14 @@ int cmd_play(int argc, char **argv)
         goto out;
     }
     scene_ok = 1; /* scene_init clears it first: scene_free is safe either way */
-    if (scene_init(&sc, s, &so, msg, sizeof msg) < 0) {
-        cli_error("%s", msg);
+    if (scene_init(&sc, s, &so, &msg) < 0) {
+        cli_error("%s", msg.msg);
         goto out;
     }
     if (path_arg && cli_camera_path_load(path_arg, &sc.cam, &keys, &nkeys) < 0)
         goto out;
-    if (istep > 0 && trex_step_check(&sc.vol, istep, "--interactive-step", msg, sizeof msg) < 0) {
-        cli_error("%s", msg);
+    if (istep > 0 && trex_step_check(&sc.vol, istep, "--interactive-step", &msg) < 0) {
+        cli_error("%s", msg.msg);
         goto out;
     }
     /* the frames: steps x loops, cameras, refinement */
@@ -629,8 +629,8 @@ int cmd_play(int argc, char **argv)
                                     .orbit = orbit, .keys = keys, .nkeys = nkeys,
                                     .interactive = istep};
     uint64_t n;
-    if (trex_frames_build(&spec, &frames, &n, msg, sizeof msg) < 0) {
-        cli_error("%s", msg);
+    if (trex_frames_build(&spec, &frames, &n, &msg) < 0) {
+        cli_error("%s", msg.msg);
         goto out;
     }
     if (outdir) {
@@ -680,7 +680,7 @@ int cmd_play(int argc, char **argv)
     po.trace = trace != NULL;
     cli_catch_signals();
     signal(SIGPIPE, SIG_IGN); /* a closed pipe is a write error, not a kill */
-    int r = trex_pipe_run(s, frames, n, &po, &rep, msg, sizeof msg);
+    int r = trex_pipe_run(s, frames, n, &po, &rep, &msg);
     if (pl.tty && !quiet)
         fputc('\n', stderr);
     if (rep.notes[0])
@@ -716,10 +716,10 @@ int cmd_play(int argc, char **argv)
         y4m_tmp = NULL;
     }
     if (r == -EINTR) {
-        cli_error("%s", msg);
+        cli_error("%s", msg.msg);
         rc = 130;
     } else if (r < 0)
-        cli_error("%s", msg);
+        cli_error("%s", msg.msg);
     else
         rc = wrote ? 1 : 0;
 out:

@@ -93,7 +93,7 @@ int cmd_render(int argc, char **argv)
     if (trex_store_open(dir, &s, &e) < 0)
         return cli_error("%s", e.msg);
     int rc = 1;
-    char msg[1024];
+    struct trex_err msg;
     struct scene sc;
     const struct trex_manifest *m = trex_store_manifest(s);
     if (step >= m->steps) {
@@ -101,8 +101,8 @@ int cmd_render(int argc, char **argv)
         trex_store_close(s);
         return 1;
     }
-    if (scene_init(&sc, s, &so, msg, sizeof msg) < 0) {
-        cli_error("%s", msg);
+    if (scene_init(&sc, s, &so, &msg) < 0) {
+        cli_error("%s", msg.msg);
         goto out;
     }
     cli_catch_signals();
@@ -115,9 +115,9 @@ int cmd_render(int argc, char **argv)
         }
         double t0 = trex_now();
         if (trex_pipe_reference(s, step, &sc.cam, &sc.tf, sc.step, sc.unit, 4, sc.threads,
-                                &cli_interrupted, img, msg, sizeof msg) < 0 ||
-            scene_write_png(&fr, img, out, png16, msg, sizeof msg) < 0) {
-            cli_error("%s", msg);
+                                &cli_interrupted, img, &msg) < 0 ||
+            scene_write_png(&fr, img, out, png16, &msg) < 0) {
+            cli_error("%s", msg.msg);
             free(img);
             goto out;
         }
@@ -134,8 +134,8 @@ int cmd_render(int argc, char **argv)
     po.knobs = &kn;
     struct trex_pipe_frame fr = scene_frame(&sc, step);
     struct trex_pipe_still st;
-    if (trex_pipe_still(s, &fr, repeat, &po, &st, msg, sizeof msg) < 0) {
-        cli_error("%s", msg);
+    if (trex_pipe_still(s, &fr, repeat, &po, &st, &msg) < 0) {
+        cli_error("%s", msg.msg);
         goto out;
     }
     if (repeat) {
@@ -148,8 +148,8 @@ int cmd_render(int argc, char **argv)
                repeat, med, ms[0], ms[repeat - 1], st.samples / (med / 1e3) / 1e6, sc.threads,
                rms, cms, reprep ? "; render includes preparing every brick" : "");
     }
-    if (scene_write_png(&st.img, NULL, out, png16, msg, sizeof msg) < 0) {
-        cli_error("%s", msg);
+    if (scene_write_png(&st.img, NULL, out, png16, &msg) < 0) {
+        cli_error("%s", msg.msg);
         trex_pipe_still_free(&st);
         goto out;
     }

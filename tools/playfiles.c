@@ -11,22 +11,11 @@
 #include <stdlib.h>
 #include <string.h>
 
-static int say(char *msg, size_t len, int code, const char *fmt, ...)
-    __attribute__((format(printf, 4, 5)));
-static int say(char *msg, size_t len, int code, const char *fmt, ...)
-{
-    va_list ap;
-    va_start(ap, fmt);
-    vsnprintf(msg, len, fmt, ap);
-    va_end(ap);
-    return code;
-}
-
 /* ---- camera paths ---------------------------------------------------------- */
 
 int cli_camera_path_parse(const char *buf, size_t len, const char *name,
                           const struct trex_camera *base, struct trex_camera_key **out, size_t *n,
-                          char *msg, size_t msglen)
+                          struct trex_err *e)
 {
     struct trex_camera_key *k = NULL;
     size_t nk = 0, cap = 0;
@@ -35,13 +24,13 @@ int cli_camera_path_parse(const char *buf, size_t len, const char *name,
     const char *p = buf, *end = buf + len;
     char line[1024];
     if (memchr(buf, 0, len))
-        return say(msg, msglen, -EINVAL, "%s: contains a NUL byte (not a camera path)", name);
+        return trex_err_set(e, -EINVAL, "%s: contains a NUL byte (not a camera path)", name);
     while (p < end && rc == 0) {
         const char *nl = memchr(p, '\n', (size_t)(end - p));
         size_t ll = nl ? (size_t)(nl - p) : (size_t)(end - p);
         ln++;
         if (ll >= sizeof line) {
-            rc = say(msg, msglen, -EINVAL, "%s:%u: line is too long", name, ln);
+            rc = trex_err_set(e, -EINVAL, "%s:%u: line is too long", name, ln);
             break;
         }
         memcpy(line, p, ll);
@@ -62,22 +51,22 @@ int cli_camera_path_parse(const char *buf, size_t len, const char *name,
                                                    : !strcmp(w, "up") ? kk.up : NULL;
             words++;
             if (!dst || !v || parse_vec3(v, dst) < 0)
-                rc = say(msg, msglen, -EINVAL,
-                         "%s:%u: expected 'eye X,Y,Z [at X,Y,Z] [up X,Y,Z]' (finite numbers)",
-                         name, ln);
+                rc = trex_err_set(e, -EINVAL,
+                                  "%s:%u: expected 'eye X,Y,Z [at X,Y,Z] [up X,Y,Z]' (finite numbers)",
+                                  name, ln);
             have_eye |= dst == kk.eye;
         }
         if (rc < 0 || !words)
             continue;
         if (!have_eye) {
-            rc = say(msg, msglen, -EINVAL, "%s:%u: a keyframe needs 'eye X,Y,Z'", name, ln);
+            rc = trex_err_set(e, -EINVAL, "%s:%u: a keyframe needs 'eye X,Y,Z'", name, ln);
             break;
         }
         if (nk == cap) {
             cap = cap ? 2 * cap : 16;
             struct trex_camera_key *nkp = realloc(k, cap * sizeof *k);
             if (!nkp) {
-                rc = say(msg, msglen, -ENOMEM, "%s: out of memory", name);
+                rc = trex_err_set(e, -ENOMEM, "%s: out of memory", name);
                 break;
             }
             k = nkp;
@@ -85,7 +74,7 @@ int cli_camera_path_parse(const char *buf, size_t len, const char *name,
         k[nk++] = kk;
     }
     if (rc == 0 && !nk)
-        rc = say(msg, msglen, -EINVAL, "%s: no keyframes", name);
+        rc = trex_err_set(e, -EINVAL, "%s: no keyframes", name);
     if (rc < 0) {
         free(k);
         return rc;
@@ -111,13 +100,14 @@ int cli_camera_path_load(const char *path, const struct trex_camera *base,
                          struct trex_camera_key **out, size_t *n)
 {
     size_t len;
-    char *buf = slurp(path, &len), msg[1024];
+    char *buf = slurp(path, &len);
+    struct trex_err msg;
     if (!buf)
         return -1;
-    int r = cli_camera_path_parse(buf, len, path, base, out, n, msg, sizeof msg);
+    int r = cli_camera_path_parse(buf, len, path, base, out, n, &msg);
     free(buf);
     if (r < 0)
-        cli_error("%s", msg);
+        cli_error("%s", msg.msg);
     return r < 0 ? -1 : 0;
 }
 
@@ -154,7 +144,7 @@ static int acc_row_parse(const cJSON *o, struct cli_acc_row *a)
 }
 
 int cli_accuracy_parse(const char *buf, size_t len, const char *name,
-                       struct cli_acc_row **rows, size_t *n, char *msg, size_t msglen)
+                       struct cli_acc_row **rows, size_t *n, struct trex_err *e)
 {
     cJSON *root = cJSON_ParseWithLength(buf, len);
     const cJSON *res = NULL;
@@ -166,23 +156,23 @@ int cli_accuracy_parse(const char *buf, size_t len, const char *name,
         }
     int rc = 0;
     if (!root)
-        rc = say(msg, msglen, -EINVAL, "%s: not JSON (write it with `trex accuracy --json`)",
-                 name);
+        rc = trex_err_set(e, -EINVAL, "%s: not JSON (write it with `trex accuracy --json`)",
+                          name);
     else if (twice)
-        rc = say(msg, msglen, -EINVAL, "%s: \"results\" is given twice", name);
+        rc = trex_err_set(e, -EINVAL, "%s: \"results\" is given twice", name);
     else if (!cJSON_IsArray(res) || !res->child)
-        rc = say(msg, msglen, -EINVAL, "%s: no \"results\" rows of `trex accuracy --json` in it",
-                 name);
+        rc = trex_err_set(e, -EINVAL, "%s: no \"results\" rows of `trex accuracy --json` in it",
+                          name);
     size_t nr = rc ? 0 : (size_t)cJSON_GetArraySize(res), i = 0;
     struct cli_acc_row *r = rc ? NULL : calloc(nr, sizeof *r);
     if (rc == 0 && !r)
-        rc = say(msg, msglen, -ENOMEM, "%s: out of memory", name);
+        rc = trex_err_set(e, -ENOMEM, "%s: out of memory", name);
     for (const cJSON *it = r ? res->child : NULL; it && rc == 0; it = it->next, i++)
         if (acc_row_parse(it, &r[i]) < 0)
-            rc = say(msg, msglen, -EINVAL,
-                     "%s: results row %zu: needs step_voxels > 0, ert, preintegrate (true or "
-                     "false), bits 1..16 and rmse >= 0, each once",
-                     name, i);
+            rc = trex_err_set(e, -EINVAL,
+                              "%s: results row %zu: needs step_voxels > 0, ert, preintegrate (true or "
+                              "false), bits 1..16 and rmse >= 0, each once",
+                              name, i);
     cJSON_Delete(root);
     if (rc < 0) {
         free(r);
@@ -196,12 +186,13 @@ int cli_accuracy_parse(const char *buf, size_t len, const char *name,
 int cli_accuracy_load(const char *path, struct cli_acc_row **rows, size_t *n)
 {
     size_t len;
-    char *buf = slurp(path, &len), msg[1024];
+    char *buf = slurp(path, &len);
+    struct trex_err msg;
     if (!buf)
         return -1;
-    int r = cli_accuracy_parse(buf, len, path, rows, n, msg, sizeof msg);
+    int r = cli_accuracy_parse(buf, len, path, rows, n, &msg);
     free(buf);
     if (r < 0)
-        cli_error("%s", msg);
+        cli_error("%s", msg.msg);
     return r < 0 ? -1 : 0;
 }

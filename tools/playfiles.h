@@ -15,7 +15,7 @@
  * keyframe, every coordinate finite.  0, or -EINVAL / -ENOMEM. */
 int cli_camera_path_parse(const char *buf, size_t len, const char *name,
                           const struct trex_camera *base, struct trex_camera_key **out, size_t *n,
-                          char *msg, size_t msglen);
+                          struct trex_err *e);
 int cli_camera_path_load(const char *path, const struct trex_camera *base,
                          struct trex_camera_key **out, size_t *n);
 
@@ -28,7 +28,7 @@ struct cli_acc_row {
  * "rmse": R, ...}, ...]} in any key order (libcjson); a missing, repeated
  * or mistyped key of a row is an error naming the row. */
 int cli_accuracy_parse(const char *buf, size_t len, const char *name,
-                       struct cli_acc_row **rows, size_t *n, char *msg, size_t msglen);
+                       struct cli_acc_row **rows, size_t *n, struct trex_err *e);
 int cli_accuracy_load(const char *path, struct cli_acc_row **rows, size_t *n);
 
 #endif

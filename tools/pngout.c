@@ -45,19 +45,19 @@ static void on_warning(png_structp p, png_const_charp what)
 }
 
 int png_write_rgb(const char *path, uint32_t width, uint32_t height, int depth16,
-                  const void *rgb, char *msg, size_t msglen)
+                  const void *rgb, struct trex_err *e)
 {
     char *tmp = NULL;
     if (asprintf(&tmp, "%s.tmp-%d", path, (int)getpid()) < 0) {
-        snprintf(msg, msglen, "%s: out of memory", path);
+        trex_err_set(e, 0, "%s: out of memory", path);
         return -ENOMEM;
     }
     FILE *f = fopen(tmp, "wb");
     if (!f) {
-        int e = errno;
-        snprintf(msg, msglen, "%s: cannot create: %s", path, strerror(e));
+        int err = errno;
+        trex_err_set(e, 0, "%s: cannot create: %s", path, strerror(err));
         free(tmp);
-        return -e;
+        return -err;
     }
     png_structp png = png_create_write_struct(PNG_LIBPNG_VER_STRING, NULL, on_error, on_warning);
     png_infop info = png ? png_create_info_struct(png) : NULL;
@@ -102,7 +102,7 @@ out:
     if (rc == 0 && rename(tmp, path) < 0)
         rc = -errno;
     if (rc < 0) {
-        snprintf(msg, msglen, "%s: cannot write PNG: %s", path, strerror(-rc));
+        trex_err_set(e, 0, "%s: cannot write PNG: %s", path, strerror(-rc));
         unlink(tmp);
     }
     free(tmp);

@@ -5,9 +5,11 @@
 #include <stddef.h>
 #include <stdint.h>
 
+#include "trex_common.h"
+
 /* rgb: width * height * 3 samples, 8-bit or (depth16) 16-bit in host
- * order, row 0 at the top.  0 or -errno with a message in msg. */
+ * order, row 0 at the top.  0 or -errno with a message in e. */
 int png_write_rgb(const char *path, uint32_t width, uint32_t height, int depth16,
-                  const void *rgb, char *msg, size_t msglen);
+                  const void *rgb, struct trex_err *e);
 
 #endif

@@ -121,24 +121,20 @@ void scene_free(struct scene *sc)
 }
 
 /* A transfer-function file (64 MiB at most), read as any input is. */
-static int tf_load(const char *path, struct trex_tf *tf, char *msg, size_t msglen)
+static int tf_load(const char *path, struct trex_tf *tf, struct trex_err *e)
 {
     char *buf = NULL;
     size_t len = 0;
-    struct trex_err e;
-    int r = trex_read_file(path, 64u << 20, &buf, &len, &e);
-    if (r < 0) {
-        snprintf(msg, msglen, "%s", e.msg);
+    int r = trex_read_file(path, 64u << 20, &buf, &len, e);
+    if (r < 0)
         return r;
-    }
-    r = trex_tf_parse(buf, len, path, tf, msg, msglen);
+    r = trex_tf_parse(buf, len, path, tf, e);
     free(buf);
     return r;
 }
 
 
-int scene_init(struct scene *sc, struct trex_store *s, const struct scene_opts *o, char *msg,
-               size_t msglen)
+int scene_init(struct scene *sc, struct trex_store *s, const struct scene_opts *o, struct trex_err *e)
 {
     memset(sc, 0, sizeof *sc);
     sc->s = s;
@@ -149,12 +145,12 @@ int scene_init(struct scene *sc, struct trex_store *s, const struct scene_opts *
         sc->vol.spacing[a] = sc->m->spacing[a];
         sc->vol.origin[a] = sc->m->origin[a];
     }
-    if (trex_pipe_check_store(s, msg, msglen) < 0)
+    if (trex_pipe_check_store(s, e) < 0)
         return -EINVAL;
     double smin = fmin(sc->vol.spacing[0], fmin(sc->vol.spacing[1], sc->vol.spacing[2]));
     sc->step = o->step > 0 ? o->step : smin / 2;
     sc->unit = o->unit > 0 ? o->unit : smin;
-    if (trex_step_check(&sc->vol, sc->step, "--step", msg, msglen) < 0)
+    if (trex_step_check(&sc->vol, sc->step, "--step", e) < 0)
         return -EINVAL;
     /* camera: frame the whole volume by default */
     double c[3], r2 = 0;
@@ -178,14 +174,14 @@ int scene_init(struct scene *sc, struct trex_store *s, const struct scene_opts *
         memcpy(cam->eye, cam->at, sizeof cam->eye);
         cam->eye[2] += dist;
     }
-    if (trex_camera_init(cam, msg, msglen) < 0)
+    if (trex_camera_init(cam, e) < 0)
         return -EINVAL;
     /* transfer function */
-    int r = o->tf_path ? tf_load(o->tf_path, &sc->tf, msg, msglen)
+    int r = o->tf_path ? tf_load(o->tf_path, &sc->tf, e)
                        : trex_tf_default(&sc->tf, sc->m->map.lo, sc->m->map.hi, 0.2);
     if (r < 0) {
         if (!o->tf_path)
-            snprintf(msg, msglen, "out of memory");
+            trex_err_set(e, 0, "out of memory");
         return r;
     }
     sc->g = g;
@@ -214,7 +210,7 @@ struct trex_pipe_frame scene_frame(const struct scene *sc, uint32_t t)
 }
 
 int scene_write_png(const struct trex_frame *frame, const double *img, const char *path,
-                    int depth16, char *msg, size_t msglen)
+                    int depth16, struct trex_err *e)
 {
     struct trex_frame f = *frame;
     float *tmp = NULL;
@@ -222,7 +218,7 @@ int scene_write_png(const struct trex_frame *frame, const double *img, const cha
     if (img) {
         tmp = malloc(n * 4 * sizeof(float));
         if (!tmp) {
-            snprintf(msg, msglen, "out of memory");
+            trex_err_set(e, 0, "out of memory");
             return -ENOMEM;
         }
         for (size_t i = 0; i < 4 * n; i++)
@@ -232,12 +228,12 @@ int scene_write_png(const struct trex_frame *frame, const double *img, const cha
     void *rgb = malloc(n * 3 * (depth16 ? 2 : 1));
     if (!rgb) {
         free(tmp);
-        snprintf(msg, msglen, "out of memory");
+        trex_err_set(e, 0, "out of memory");
         return -ENOMEM;
     }
     const float bg[3] = {0, 0, 0};
     trex_frame_to_rgb(&f, bg, depth16, rgb);
-    int r = png_write_rgb(path, f.width, f.height, depth16, rgb, msg, msglen);
+    int r = png_write_rgb(path, f.width, f.height, depth16, rgb, e);
     free(rgb);
     free(tmp);
     return r;

@@ -85,8 +85,7 @@ struct scene {
 };
 
 /* Opens the scene on an open store; the message is printed by the caller. */
-int scene_init(struct scene *sc, struct trex_store *s, const struct scene_opts *o, char *msg,
-               size_t msglen);
+int scene_init(struct scene *sc, struct trex_store *s, const struct scene_opts *o, struct trex_err *e);
 void scene_free(struct scene *sc);
 /* Sets the scene's part of the pipeline's options (threads, compositors,
  * tf, unit, quality, renderer); the rest of po is left as it is. */
@@ -96,6 +95,6 @@ struct trex_pipe_frame scene_frame(const struct scene *sc, uint32_t t);
 /* Writes a float frame (or a double image, when img != NULL) as 8/16-bit
  * PNG over a black background. */
 int scene_write_png(const struct trex_frame *frame, const double *img, const char *path,
-                    int depth16, char *msg, size_t msglen);
+                    int depth16, struct trex_err *e);
 
 #endif

@@ -8,7 +8,7 @@
 #include <stdlib.h>
 #include <string.h>
 
-static int sink(void *ctx, const struct trex_pipe_out *o, char *msg, size_t msglen)
+static int sink(void *ctx, const struct trex_pipe_out *o, struct trex_err *e)
 {
     unsigned *frames = ctx;
     size_t covered = 0, n = (size_t)o->img->width * o->img->height;
@@ -17,7 +17,7 @@ static int sink(void *ctx, const struct trex_pipe_out *o, char *msg, size_t msgl
     printf("frame %llu: step %u, %zu of %zu pixels covered, %u bricks drawn\n",
            (unsigned long long)o->index, o->frame->step, covered, n, o->rendered);
     if (!covered) {
-        snprintf(msg, msglen, "frame %llu is empty", (unsigned long long)o->index);
+        trex_err_set(e, 0, "frame %llu is empty", (unsigned long long)o->index);
         return -1;
     }
     ++*frames;
@@ -44,9 +44,9 @@ int main(int argc, char **argv)
         cam.at[a] = m->origin[a] + (g->dims[a] - 1) * m->spacing[a] / 2;
     memcpy(cam.eye, cam.at, sizeof cam.eye);
     cam.eye[2] += 4.0 * g->dims[2] * m->spacing[2];
-    char msg[512];
-    if (trex_camera_init(&cam, msg, sizeof msg) < 0) {
-        fprintf(stderr, "consumer: %s\n", msg);
+    struct trex_err msg;
+    if (trex_camera_init(&cam, &msg) < 0) {
+        fprintf(stderr, "consumer: %s\n", msg.msg);
         return 1;
     }
     uint32_t steps[3] = {0, 1 % m->steps, 2 % m->steps};
@@ -54,8 +54,8 @@ int main(int argc, char **argv)
                                     .sample = m->spacing[0] / 2, .orbit = 20};
     struct trex_pipe_frame *frames;
     uint64_t n;
-    if (trex_frames_build(&spec, &frames, &n, msg, sizeof msg) < 0) {
-        fprintf(stderr, "consumer: %s\n", msg);
+    if (trex_frames_build(&spec, &frames, &n, &msg) < 0) {
+        fprintf(stderr, "consumer: %s\n", msg.msg);
         return 1;
     }
     struct trex_tf tf;
@@ -66,9 +66,9 @@ int main(int argc, char **argv)
                                .unit = m->spacing[0], .sink = sink, .sink_ctx = &done};
     trex_quality_default(&o.q);
     struct trex_pipe_report rep;
-    int rc = trex_pipe_run(s, frames, n, &o, &rep, msg, sizeof msg);
+    int rc = trex_pipe_run(s, frames, n, &o, &rep, &msg);
     if (rc < 0)
-        fprintf(stderr, "consumer: %s\n", msg);
+        fprintf(stderr, "consumer: %s\n", msg.msg);
     else
         printf("%u frames; bottleneck: %s\n", done, trex_stage_name(rep.bottleneck));
     trex_pipe_report_free(&rep);

@@ -30,6 +30,9 @@ flags=$(pkg-config --static --cflags --libs trex) || fail "pkg-config trex"
   { cat "$w/pc.log"; fail "build the consumer (pkg-config: $flags)"; }
 "$w/consumer-pc" "$w/store" > "$w/out2.txt" 2>&1 || { cat "$w/out2.txt"; fail "consumer (pkg-config)"; }
 grep -q '^3 frames' "$w/out2.txt" || { cat "$w/out2.txt"; fail "consumer (pkg-config) did not play 3 frames"; }
-cmp -s "$w/out1.txt" "$w/out2.txt" || fail "the two consumers printed different things"
+# the frames are the same (the bottleneck line depends on timing)
+grep '^frame' "$w/out1.txt" > "$w/f1.txt"
+grep '^frame' "$w/out2.txt" > "$w/f2.txt"
+cmp -s "$w/f1.txt" "$w/f2.txt" || fail "the two consumers drew different frames"
 cat "$w/out1.txt"
 echo "consumer: find_package and pkg-config builds each played 3 frames"
