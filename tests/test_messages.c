@@ -3,7 +3,7 @@
  * arguments reported as what they are, empty paths refused up front, one
  * stripe directory given twice, a failed `play -o DIR` leaving no empty
  * DIR, the verdict under --fps pacing, and --ring capped at the series.
- * (Full-disk messages of every output are in test_badinput.)
+ * (Full-disk messages of every output are in test_bad_full.)
  *
  * usage: test_messages PATH-TO-TREX */
 #include "harness.h"

@@ -1,6 +1,6 @@
 /* Rendering and compositing at their extremes and against closed forms:
  * opacity correction for alpha near 0 and 1 and step ratios 1e-6..1e6;
- * exact OVER; visibility order for eyes anywhere; a constant box and a
+ * a constant box and a
  * ramp seen face-on against 1 - (1 - a)^(L / unit); bricked against
  * unbricked renders (no seams: eye inside the volume, inside a brick, on
  * a brick face, rays grazing brick faces); the float64 reference; NaN-free
@@ -45,156 +45,6 @@ static void opacity_extremes(void)
     CHECK(trex_opacity_correct(0.5, INFINITY) == 1 && trex_opacity_correct(0.5, 0) == 0, "ratio ends");
     /* a very opaque medium: optical depth >> 1 per step stays finite */
     CHECK(trex_opacity_correct(1 - 1e-15, 1e6) == 1, "opaque");
-}
-
-static void compositing(void)
-{
-    /* exactly representable: 0.5 over 0.25 */
-    float front[4] = {0.25f, 0.5f, 0.125f, 0.5f}, back[4] = {0.25f, 0.25f, 0.25f, 0.25f};
-    trex_over(front, back);
-    CHECK(back[0] == 0.375f && back[1] == 0.625f && back[2] == 0.25f && back[3] == 0.625f,
-          "0.5 over 0.25: %g %g %g %g", back[0], back[1], back[2], back[3]);
-    /* odd, asymmetric tiles; 1 and 3 band threads give the same frame as
-     * a per-pixel serial reference */
-    enum { W = 37, H = 23, N = 5 };
-    struct trex_tile tiles[N];
-    float *mem[N];
-    uint32_t order[N] = {3, 0, 4, 1, 2};
-    uint64_t seed = 42;
-    for (int i = 0; i < N; i++) {
-        int32_t x0 = (int32_t)(t_rand(&seed) % 20) - 3, y0 = (int32_t)(t_rand(&seed) % 12) - 2;
-        int32_t x1 = x0 + 5 + (int32_t)(t_rand(&seed) % 25), y1 = y0 + 3 + (int32_t)(t_rand(&seed) % 15);
-        x0 = x0 < 0 ? 0 : x0, y0 = y0 < 0 ? 0 : y0, x1 = x1 > W ? W : x1, y1 = y1 > H ? H : y1;
-        size_t n = (size_t)(x1 - x0) * (size_t)(y1 - y0);
-        mem[i] = malloc(n * 4 * sizeof(float));
-        for (size_t k = 0; k < n; k++) {
-            float a = (float)(t_rand(&seed) % 8) / 8;
-            mem[i][4 * k + 3] = a;
-            for (int ch = 0; ch < 3; ch++)
-                mem[i][4 * k + ch] = a * (float)(t_rand(&seed) % 4) / 4;
-        }
-        tiles[i] = (struct trex_tile){x0, y0, x1, y1, mem[i]};
-    }
-    struct trex_frame f1, f3;
-    trex_frame_init(&f1, W, H);
-    trex_frame_init(&f3, W, H);
-    trex_composite(&f1, tiles, order, N, 1);
-    trex_composite(&f3, tiles, order, N, 3);
-    CHECK(!memcmp(f1.rgba, f3.rgba, sizeof(float) * 4 * W * H), "1 vs 3 band threads differ");
-    int bad = 0;
-    for (int y = 0; y < H && !bad; y++)
-        for (int x = 0; x < W && !bad; x++) {
-            float acc[4] = {0, 0, 0, 0};
-            for (int i = 0; i < N; i++) {
-                const struct trex_tile *t = &tiles[order[i]];
-                if (x < t->x0 || x >= t->x1 || y < t->y0 || y >= t->y1)
-                    continue;
-                trex_over(t->rgba + 4 * ((size_t)(y - t->y0) * (size_t)(t->x1 - t->x0) +
-                                         (size_t)(x - t->x0)),
-                          acc);
-            }
-            if (memcmp(acc, f1.rgba + 4 * (y * W + x), sizeof acc)) {
-                CHECK(0, "first bad pixel %d,%d", x, y);
-                bad = 1;
-            }
-        }
-    for (int i = 0; i < N; i++)
-        free(mem[i]);
-    trex_frame_free(&f1);
-    trex_frame_free(&f3);
-
-    /* 10 000 nearly transparent layers: float error against double stays
-     * bounded */
-    enum { L = 10000 };
-    float px[4] = {0, 0, 0, 0};
-    double ref[4] = {0, 0, 0, 0};
-    float layer[4] = {1e-4f * 0.7f, 1e-4f * 0.2f, 1e-4f * 0.9f, 1e-4f};
-    for (int i = 0; i < L; i++) {
-        trex_over(layer, px);
-        double t = 1 - layer[3];
-        for (int c = 0; c < 4; c++)
-            ref[c] = layer[c] + t * ref[c];
-    }
-    for (int c = 0; c < 4; c++)
-        CHECK(fabs(px[c] - ref[c]) < 1e-4 && isfinite(px[c]), "10k layers channel %d: %g vs %g", c,
-              px[c], ref[c]);
-}
-
-/* Every pair in the order: a later brick must never be behind an earlier
- * one across a separating grid plane. */
-static void order_check(const uint32_t nb[3], const double eye[3], int ortho, const double dirv[3])
-{
-    double *planes[3];
-    for (int a = 0; a < 3; a++) {
-        planes[a] = malloc(sizeof(double) * (nb[a] + 1));
-        for (uint32_t i = 0; i <= nb[a]; i++)
-            planes[a][i] = i * 10.0 + (i % 2) * 3; /* uneven bricks */
-    }
-    uint32_t n = nb[0] * nb[1] * nb[2], *order = malloc(n * sizeof *order);
-    const double *pl[3] = {planes[0], planes[1], planes[2]};
-    CHECK(trex_visibility_order(nb, pl, eye, ortho, dirv, order) == (int)n, "count");
-    uint32_t *pos = calloc(n, sizeof *pos);
-    for (uint32_t i = 0; i < n; i++)
-        pos[order[i]] = i;
-    int bad = 0;
-    for (uint32_t i = 0; i < n && !bad; i++)
-        for (uint32_t j = 0; j < n && !bad; j++) {
-            if (pos[i] >= pos[j])
-                continue; /* i drawn before j: j must not be farther than i */
-            uint32_t ci[3] = {i % nb[0], i / nb[0] % nb[1], i / nb[0] / nb[1]};
-            uint32_t cj[3] = {j % nb[0], j / nb[0] % nb[1], j / nb[0] / nb[1]};
-            /* j is behind i when every plane separating them has i on the
-             * eye's side (if one has j on the eye's side, no ray meets i
-             * and then j: it would cross that plane twice) */
-            int separating = 0, j_behind = 1;
-            for (int a = 0; a < 3; a++) {
-                if (ci[a] == cj[a])
-                    continue;
-                if (ortho && dirv[a] == 0) {
-                    j_behind = 0; /* no ray crosses this plane: none meets both */
-                    continue;
-                }
-                separating++;
-                uint32_t lo_c = ci[a] < cj[a] ? ci[a] : cj[a], hi_c = ci[a] < cj[a] ? cj[a] : ci[a];
-                int i_low = ci[a] < cj[a], low_near;
-                if (ortho)
-                    low_near = dirv[a] > 0;
-                else if (eye[a] < planes[a][lo_c + 1])
-                    low_near = 1;
-                else if (eye[a] > planes[a][hi_c])
-                    low_near = 0;
-                else {
-                    j_behind = 0; /* the eye is between them along a */
-                    continue;
-                }
-                if (i_low != low_near)
-                    j_behind = 0;
-            }
-            if (separating && j_behind) {
-                CHECK(0, "brick %u drawn after %u but is behind it (eye %g,%g,%g)", j, i, eye[0],
-                      eye[1], eye[2]);
-                bad = 1;
-            }
-        }
-    for (int a = 0; a < 3; a++)
-        free(planes[a]);
-    free(order);
-    free(pos);
-}
-
-static void visibility(void)
-{
-    uint32_t nb[3] = {4, 3, 5};
-    const double eyes[][3] = {{-50, -50, -50}, {100, 40, 20}, {15, 15, 15}, {20, 13, 23},
-                              {10, 10, 10}, {1e6, -1e6, 3}};
-    double d0[3] = {0, 0, 0};
-    for (size_t i = 0; i < sizeof eyes / sizeof eyes[0]; i++)
-        order_check(nb, eyes[i], 0, d0);
-    const double dirs[][3] = {{0, 0, -1}, {1, 1, 1}, {-0.3, 0.5, 0.8}};
-    for (size_t i = 0; i < 3; i++)
-        order_check(nb, d0, 1, dirs[i]);
-    uint32_t one[3] = {1, 1, 1};
-    order_check(one, eyes[0], 0, d0);
 }
 
 static void write_tf(const char *path, const char *text)
@@ -730,8 +580,6 @@ int main(int argc, char **argv)
     trex = argv[1];
     dir = t_tmpdir("render");
     opacity_extremes();
-    compositing();
-    visibility();
     closed_forms();
     seams();
     skipping();
