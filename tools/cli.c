@@ -244,6 +244,11 @@ void progress_update(struct progress *p, uint64_t done, uint64_t total, uint64_t
             el > 0 ? bytes / el / 1e6 : 0.0, eta);
 }
 
+void progress_cb(void *ctx, uint64_t done, uint64_t total, uint64_t bytes)
+{
+    progress_update(ctx, done, total, bytes);
+}
+
 void progress_done(struct progress *p)
 {
     if (p->tty)

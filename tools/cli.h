@@ -58,6 +58,8 @@ struct progress {
 void progress_init(struct progress *p, const char *what);
 void progress_update(struct progress *p, uint64_t done, uint64_t total, uint64_t bytes);
 void progress_done(struct progress *p);
+/* progress_update as a callback of the libraries (ctx: a struct progress). */
+void progress_cb(void *ctx, uint64_t done, uint64_t total, uint64_t bytes);
 
 /* Runs fn(ctx, i, worker) for i in [0, n) on `threads` threads (the caller
  * is one of them; threads <= 1 runs inline).  Stops handing out work once

@@ -48,12 +48,6 @@ static const char usage_text[] =
     "NaN maps to code 0, +Inf to the top code, -Inf to 0, out-of-range values\n"
     "clamp; each is counted in the summary and in the store (see docs/FORMAT.md).\n";
 
-/* The engine's progress, on the command's bar. */
-static void on_progress(void *ctx, uint64_t done, uint64_t total, uint64_t bytes)
-{
-    progress_update(ctx, done, total, bytes);
-}
-
 /* Enough write buffers to hold a whole layer of bricks, so the disk stays
  * busy while the next layer is read and quantized (at most 512 MiB of
  * them). */
@@ -214,10 +208,10 @@ int cmd_convert(int argc, char **argv)
     }
     note_buffered(w, wo.out);
     double t0 = trex_now();
-    struct progress pr;
-    struct trex_convert co = {.threads = wo.threads, .cancel = &cli_interrupted,
-                              .progress = on_progress, .progress_ctx = &pr};
     if (!have_range) {
+        struct progress pr;
+        struct trex_convert co = {.threads = wo.threads, .cancel = &cli_interrupted,
+                                  .progress = progress_cb, .progress_ctx = &pr};
         struct trex_range rg;
         progress_init(&pr, "range");
         int r = trex_convert_range(src, &co, &rg, &e);
@@ -253,27 +247,10 @@ int cmd_convert(int argc, char **argv)
     }
     /* The writer keeps the map it was created with in its manifest. */
     trex_writer_set_map(w, &map);
-    struct trex_qstats st;
     uint64_t all_nan;
-    progress_init(&pr, "convert");
-    int r = trex_convert_steps(src, w, &map, &co, &st, &all_nan, &e);
-    progress_done(&pr);
-    if (r == -EINTR || cli_interrupted) {
-        cli_error("%s: interrupted; nothing was written", wo.out);
+    if (write_steps(src, w, &map, &wo, "convert", t0, &all_nan) < 0)
         goto out;
-    }
-    if (r < 0) {
-        cli_error("%s%s%s", r == -ENOMEM ? wo.out : "", r == -ENOMEM ? ": " : "", e.msg);
-        goto out;
-    }
-    trex_writer_set_stats(w, &st);
-    if (trex_writer_commit(w, &e) < 0) {
-        cli_error("%s", e.msg);
-        goto out;
-    }
     double dt = trex_now() - t0;
-    print_write_summary(wo.out, trex_writer_geom(w), steps, &st, trex_writer_bytes(w), all_nan,
-                        dt);
     printf("  value map: %s [%.9g, %.9g]%s; read %.1f MB of input (%.1f MB/s)\n",
            use_log ? "log" : "linear", map.lo, map.hi,
            have_range ? " (given)" : " (automatic: finite min and max over all steps)",

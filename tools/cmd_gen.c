@@ -70,11 +70,6 @@ static int gen_begin_step(void *ctx, uint32_t t, struct trex_err *e)
     return 0;
 }
 
-static void on_progress(void *ctx, uint64_t done, uint64_t total, uint64_t bytes)
-{
-    progress_update(ctx, done, total, bytes);
-}
-
 int cmd_gen(int argc, char **argv)
 {
     static const struct option opts[] = {WRITE_LONG_OPTS,
@@ -170,31 +165,8 @@ int cmd_gen(int argc, char **argv)
         goto done;
     }
     note_buffered(w, wo.out);
-    struct progress pr;
-    progress_init(&pr, "gen");
-    double t0 = trex_now();
-    struct trex_convert co = {.threads = wo.threads, .cancel = &cli_interrupted,
-                              .progress = on_progress, .progress_ctx = &pr};
-    struct trex_qstats st;
-    uint64_t all_nan;
-    int r = trex_convert_steps(src, w, &map, &co, &st, &all_nan, &e);
-    progress_done(&pr);
-    if (cli_interrupted || r == -EINTR) {
-        cli_error("%s: interrupted; nothing was written", wo.out);
-        goto done;
-    }
-    if (r < 0) {
-        cli_error("%s%s%s", r == -ENOMEM ? wo.out : "", r == -ENOMEM ? ": " : "", e.msg);
-        goto done;
-    }
-    trex_writer_set_stats(w, &st);
-    if (trex_writer_commit(w, &e) < 0) {
-        cli_error("%s", e.msg);
-        goto done;
-    }
-    print_write_summary(wo.out, trex_writer_geom(w), steps, &st, trex_writer_bytes(w), all_nan,
-                        trex_now() - t0);
-    rc = 0;
+    if (write_steps(src, w, &map, &wo, "gen", trex_now(), NULL) == 0)
+        rc = 0;
 done:
     field_free(&g.f);
     trex_writer_destroy(w);

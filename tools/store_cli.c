@@ -1,5 +1,7 @@
 #include "store_cli.h"
+#include "trex_convert.h"
 
+#include <errno.h>
 #include <inttypes.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -105,4 +107,37 @@ void note_buffered(const struct trex_writer *w, const char *out)
     if (!trex_writer_direct(w))
         fprintf(stderr, "trex: note: %s: the file system does not support direct I/O; "
                         "writing through the page cache\n", out);
+}
+
+int write_steps(struct trex_source *src, struct trex_writer *w, const struct trex_qmap *map,
+                const struct write_opts *wo, const char *bar, double t0,
+                uint64_t *all_nan_steps)
+{
+    struct progress pr;
+    struct trex_convert co = {.threads = wo->threads, .cancel = &cli_interrupted,
+                              .progress = progress_cb, .progress_ctx = &pr};
+    struct trex_qstats st;
+    struct trex_err e;
+    uint64_t all_nan;
+    progress_init(&pr, bar);
+    int r = trex_convert_steps(src, w, map, &co, &st, &all_nan, &e);
+    progress_done(&pr);
+    if (r == -EINTR || cli_interrupted) {
+        cli_error("%s: interrupted; nothing was written", wo->out);
+        return -1;
+    }
+    if (r < 0) {
+        cli_error("%s%s%s", r == -ENOMEM ? wo->out : "", r == -ENOMEM ? ": " : "", e.msg);
+        return -1;
+    }
+    trex_writer_set_stats(w, &st);
+    if (trex_writer_commit(w, &e) < 0) {
+        cli_error("%s", e.msg);
+        return -1;
+    }
+    print_write_summary(wo->out, trex_writer_geom(w), trex_source_steps(src), &st,
+                        trex_writer_bytes(w), all_nan, trex_now() - t0);
+    if (all_nan_steps)
+        *all_nan_steps = all_nan;
+    return 0;
 }

@@ -40,4 +40,13 @@ void print_write_summary(const char *what, const struct trex_geom *g, uint32_t s
                          const struct trex_qstats *st, uint64_t bytes, uint64_t all_nan_steps,
                          double seconds);
 
+/* Bricks every step of src into w (the bricking engine, with a progress
+ * bar named `bar`), commits the store and prints the summary; t0 is when
+ * the write began; *all_nan_steps (if not NULL) gets the steps that are
+ * NaN throughout.  0, or -1 after printing the error ("interrupted;
+ * nothing was written" on a signal).  w is not destroyed. */
+int write_steps(struct trex_source *src, struct trex_writer *w, const struct trex_qmap *map,
+                const struct write_opts *wo, const char *bar, double t0,
+                uint64_t *all_nan_steps);
+
 #endif
