@@ -122,6 +122,23 @@ int trex_store_read(struct trex_store *s, uint32_t step, uint32_t brick,
 /* Total bytes of all brick files. */
 uint64_t trex_store_bytes(const struct trex_store *s);
 
+/* ---- what the system says about a store's files (io/probe.c) ------ */
+/* Drops the page cache of every brick file (posix_fadvise DONTNEED): the
+ * next reads come from the device.  0 or -errno with the file named. */
+int trex_store_drop_cache(struct trex_store *s, struct trex_err *e);
+/* Percent of the brick files' pages in the page cache (mincore), or -1
+ * when it cannot be known (a file neither owned nor writable by the
+ * caller reads as all resident, so it is not asked). */
+double trex_store_resident(struct trex_store *s);
+/* /sys/dev/block/MAJ:MIN/stat of the device holding brick 0 (malloc'd),
+ * or NULL (not a block device: tmpfs, overlay, ...). */
+char *trex_store_devstat_path(const struct trex_store *s);
+struct trex_devstat {
+    int ok;
+    uint64_t ios, sectors, ticks; /* reads completed, sectors read, ms spent by reads */
+};
+void trex_devstat_read(const char *path, struct trex_devstat *d);
+
 /* Removes the store at dir: exactly the files its manifest and index list
  * (brick files in every stripe, inside or outside, index, manifest) and
  * the directories that held them.  A directory holding anything else is

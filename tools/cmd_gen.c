@@ -1,7 +1,5 @@
-/* trex gen: synthetic datasets written into a brick store through the
- * bricking engine, the field being the source (memory: the engine's layer
- * of planes of codes, rows of doubles, plus rt's interface height map of
- * X*Y doubles). */
+/* trex gen: synthetic datasets written into a brick store (fields.c's
+ * field_write: the bricking engine with the field as its source). */
 #include "commands.h"
 #include "fields.h"
 #include "store_cli.h"
@@ -39,36 +37,6 @@ static const char usage_text[] =
     "  --seed S             seed of the random modes (default 1)\n"
     "  --threads N          worker threads (default: online CPUs)\n"
     "  --force              replace an existing store\n";
-
-/* The field as a source of float64 rows: the bricking engine (io/convert.c)
- * quantizes them and gathers the bricks, as it does for `trex convert`. */
-struct gen_ctx {
-    struct field f;
-    unsigned threads;
-};
-
-static int gen_rows(void *ctx, uint32_t t, uint32_t z, uint32_t y, uint32_t ny, void *buf,
-                    struct trex_err *e)
-{
-    (void)e;
-    const struct gen_ctx *g = ctx;
-    double *out = buf;
-    if (t != g->f.step)
-        return trex_err_set(e, -EINVAL, "gen: step %u asked for while making step %u", t,
-                            g->f.step);
-    for (uint32_t j = y; j < y + ny; j++)
-        for (uint32_t i = 0; i < g->f.dims[0]; i++)
-            *out++ = field_value(&g->f, i, j, z);
-    return 0;
-}
-
-static int gen_begin_step(void *ctx, uint32_t t, struct trex_err *e)
-{
-    struct gen_ctx *g = ctx;
-    if (field_begin_step(&g->f, t, g->threads) < 0)
-        return trex_err_set(e, -ENOMEM, "out of memory");
-    return 0;
-}
 
 int cmd_gen(int argc, char **argv)
 {
@@ -123,54 +91,19 @@ int cmd_gen(int argc, char **argv)
         rc = 2;
         goto out;
     }
-    struct gen_ctx g = {0};
-    if (field_parse_kind(argv[optind], &g.f.kind) < 0) {
+    enum field_kind kind;
+    if (field_parse_kind(argv[optind], &kind) < 0) {
         cli_error("'%s' is not a kind of dataset (rt, box, ramp, shell, extreme)", argv[optind]);
         goto out;
     }
     if (!dims[0]) {
-        uint32_t n = g.f.kind == FIELD_RT ? 256 : 128;
+        uint32_t n = kind == FIELD_RT ? 256 : 128;
         dims[0] = dims[1] = dims[2] = n;
     }
     if (!steps)
-        steps = g.f.kind == FIELD_RT ? 8 : 4;
-    memcpy(g.f.dims, dims, sizeof dims);
-    g.f.steps = steps;
-    g.f.seed = seed;
-
-    struct trex_store_params p = {0};
-    write_opts_to_params(&wo, &p);
-    memcpy(p.dims, dims, sizeof dims);
-    p.steps = steps;
-    for (int a = 0; a < 3; a++)
-        p.spacing[a] = 1;
-    struct trex_qmap map;
-    field_map(g.f.kind, wo.bits, &map);
-    p.map = map;
-    char source[128];
-    snprintf(source, sizeof source, "trex gen %s seed %llu", field_kind_name(g.f.kind),
-             (unsigned long long)seed);
-    p.source = source;
-
-    struct trex_err e;
-    struct trex_source *src = NULL;
-    struct trex_writer *w = NULL;
-    g.threads = wo.threads;
-    struct trex_source_fn fn = {.dims = {dims[0], dims[1], dims[2]}, .steps = steps,
-                                .type = TREX_DT_F64, .rows = gen_rows,
-                                .begin_step = gen_begin_step, .ctx = &g};
+        steps = kind == FIELD_RT ? 8 : 4;
     cli_catch_signals();
-    if (trex_source_open_fn(&fn, &src, &e) < 0 || trex_writer_create(wo.out, &p, &w, &e) < 0) {
-        cli_error("%s", e.msg);
-        goto done;
-    }
-    note_buffered(w, wo.out);
-    if (write_steps(src, w, &map, &wo, "gen", trex_now(), NULL) == 0)
-        rc = 0;
-done:
-    field_free(&g.f);
-    trex_writer_destroy(w);
-    trex_source_close(src);
+    rc = field_write(kind, dims, steps, seed, &wo) < 0;
 out:
     write_opts_free(&wo);
     return rc;

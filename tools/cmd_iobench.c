@@ -5,6 +5,7 @@
  * every combination of engine, queue depth and request size. */
 #include "cli.h"
 #include "commands.h"
+#include "fields.h"
 
 #include <errno.h>
 #include <fcntl.h>
@@ -174,62 +175,6 @@ static void print_notes(const char *notes)
     }
 }
 
-/* ---- page cache --------------------------------------------------------- */
-
-/* Drops the cached pages of every brick file; returns 0 or -errno with
- * the file named in e. */
-static int drop_cache(struct trex_store *s, uint32_t nbricks, struct trex_err *e)
-{
-    for (uint32_t b = 0; b < nbricks; b++) {
-        const char *p = trex_store_brick_path(s, b);
-        int fd = open(p, O_RDONLY | O_CLOEXEC);
-        if (fd < 0)
-            return trex_err_set(e, -errno, "%s: cannot open: %s", p, strerror(errno));
-        int r = posix_fadvise(fd, 0, 0, POSIX_FADV_DONTNEED);
-        close(fd);
-        if (r)
-            return trex_err_set(e, -r, "%s: cannot drop its page cache: %s", p, strerror(r));
-    }
-    return 0;
-}
-
-/* Percent of the brick files' pages in the page cache (mincore), or -1. */
-static double resident_pct(struct trex_store *s, uint32_t nbricks)
-{
-    long pg = sysconf(_SC_PAGESIZE);
-    uint64_t pages = 0, in = 0;
-    if (pg <= 0)
-        return -1;
-    for (uint32_t b = 0; b < nbricks; b++) {
-        int fd = open(trex_store_brick_path(s, b), O_RDONLY | O_CLOEXEC);
-        struct stat st;
-        if (fd < 0)
-            return -1;
-        /* mincore reports every page resident for a file the caller
-         * neither owns nor may write: no answer is better than that */
-        if (fstat(fd, &st) < 0 || st.st_size <= 0 ||
-            (st.st_uid != geteuid() && access(trex_store_brick_path(s, b), W_OK) < 0)) {
-            close(fd);
-            return -1;
-        }
-        size_t len = (size_t)st.st_size, np = (len + (size_t)pg - 1) / (size_t)pg;
-        void *m = mmap(NULL, len, PROT_READ, MAP_SHARED, fd, 0);
-        close(fd);
-        if (m == MAP_FAILED)
-            return -1;
-        unsigned char *vec = malloc(np);
-        int ok = vec && mincore(m, len, vec) == 0;
-        for (size_t i = 0; ok && i < np; i++)
-            in += vec[i] & 1;
-        pages += np;
-        free(vec);
-        munmap(m, len);
-        if (!ok)
-            return -1;
-    }
-    return pages ? 100.0 * (double)in / (double)pages : 0;
-}
-
 /* ---- scratch store ---------------------------------------------------------- */
 
 /* Removes the scratch store: exactly the files trex gen wrote for it. */
@@ -241,8 +186,8 @@ static void remove_tree(const char *p)
         cli_warn("cannot remove the scratch store: %s", e.msg);
 }
 
-/* Writes DIR/iobench-scratch.trex with `trex gen box` (this binary) and
- * returns its path (malloc'd) in *out; 0 or 1 (error printed). */
+/* Writes DIR/iobench-scratch.trex as `trex gen box` would and returns its
+ * path (malloc'd) in *out; 0 or 1 (error printed). */
 static int make_scratch(uint64_t size, const char *dir, int quiet, char **out)
 {
     struct stat st;
@@ -280,102 +225,33 @@ static int make_scratch(uint64_t size, const char *dir, int quiet, char **out)
     if (!path)
         return cli_error("--scratch: out of memory");
     snprintf(path, plen, "%s/iobench-scratch.trex", dir);
-    char nbuf[16], tbuf[24];
-    snprintf(nbuf, sizeof nbuf, "%u", n);
-    snprintf(tbuf, sizeof tbuf, "%" PRIu64, steps);
     if (!quiet)
         fprintf(stderr,
-                "trex: iobench: writing a scratch store of %.1f MB: trex gen box -o %s --dims %s "
-                "--steps %s --bits 8\n",
-                (double)(steps * per_step) / 1e6, path, nbuf, tbuf);
-    char *args[] = {"trex", "gen", "box", "-o", path, "--dims", nbuf, "--steps", tbuf,
-                    "--bits", "8", "--force", NULL};
-    fflush(NULL);
-    pid_t pid = fork();
-    if (pid < 0) {
+                "trex: iobench: writing a scratch store of %.1f MB: trex gen box -o %s --dims %u "
+                "--steps %" PRIu64 " --bits 8\n",
+                (double)(steps * per_step) / 1e6, path, n, steps);
+    /* trex gen box, in this process */
+    struct write_opts wo;
+    write_opts_init(&wo, 8);
+    wo.out = path;
+    wo.force = 1;
+    wo.quiet = 1;
+    uint32_t dims[3] = {n, n, n};
+    int r = field_write(FIELD_BOX, dims, (uint32_t)steps, 1, &wo);
+    write_opts_free(&wo);
+    if (r < 0) {
         free(path);
-        return cli_error("--scratch: cannot start trex gen: %s", strerror(errno));
-    }
-    if (pid == 0) {
-        int nul = open("/dev/null", O_WRONLY);
-        if (nul >= 0)
-            dup2(nul, STDOUT_FILENO);
-        execv("/proc/self/exe", args);
-        fprintf(stderr, "trex: --scratch: cannot run /proc/self/exe: %s\n", strerror(errno));
-        _exit(127);
-    }
-    int status = 0, sent = 0;
-    for (;;) {
-        pid_t w = waitpid(pid, &status, 0);
-        if (w == pid)
-            break;
-        if (w < 0 && errno != EINTR) {
-            free(path);
-            return cli_error("--scratch: waiting for trex gen: %s", strerror(errno));
-        }
-        if (cli_interrupted && !sent) {
-            kill(pid, SIGTERM); /* it also cleans up after itself */
-            sent = 1;
-        }
-    }
-    if (cli_interrupted) { /* gen removed what it wrote */
-        free(path);
-        return cli_error("interrupted while writing the scratch store");
-    }
-    if (!WIFEXITED(status) || WEXITSTATUS(status) != 0) {
-        free(path);
-        if (WIFSIGNALED(status))
-            return cli_error("--scratch: trex gen box was killed by signal %d", WTERMSIG(status));
-        return cli_error("--scratch: trex gen box failed (exit %d)", WEXITSTATUS(status));
+        return 1; /* said: interrupted, or why it failed */
     }
     *out = path;
     return 0;
-}
-
-/* ---- the block device under the store ------------------------------------------ */
-
-/* /sys/dev/block/MAJ:MIN/stat of the device holding brick 0 (malloc'd),
- * or NULL (not a block device: tmpfs, overlay, ...). */
-static char *dev_stat_path(struct trex_store *s)
-{
-    struct stat st;
-    if (stat(trex_store_brick_path(s, 0), &st) < 0 || major(st.st_dev) == 0)
-        return NULL;
-    char *p = malloc(64);
-    if (!p)
-        return NULL;
-    snprintf(p, 64, "/sys/dev/block/%u:%u/stat", major(st.st_dev), minor(st.st_dev));
-    if (access(p, R_OK) < 0) {
-        free(p);
-        return NULL;
-    }
-    return p;
-}
-
-struct devstat {
-    int ok;
-    uint64_t ios, sectors, ticks; /* reads completed, sectors read, ms spent by reads */
-};
-
-static void dev_read(const char *path, struct devstat *d)
-{
-    d->ok = 0;
-    FILE *f = path ? fopen(path, "r") : NULL;
-    if (!f)
-        return;
-    unsigned long long ios, merges, sectors, ticks;
-    d->ok = fscanf(f, "%llu %llu %llu %llu", &ios, &merges, &sectors, &ticks) == 4;
-    fclose(f);
-    d->ios = ios;
-    d->sectors = sectors;
-    d->ticks = ticks;
 }
 
 /* ---- one run ------------------------------------------------------------------ */
 
 struct run {
     double sec, cpu;
-    struct devstat d0, d1;
+    struct trex_devstat d0, d1;
     struct trex_reader_stats st;
     enum trex_engine engine;
     int direct, fixed;
@@ -403,7 +279,7 @@ static int one_run(struct trex_store *s, const struct trex_reader_opts *o, uint3
     out->engine = trex_reader_engine(r);
     out->direct = trex_reader_direct(r);
     out->fixed = trex_reader_fixed(r);
-    dev_read(devpath, &out->d0);
+    trex_devstat_read(devpath, &out->d0);
     double c0 = cpu_seconds(), t0 = trex_now();
     rc = trex_reader_schedule(r, a, 1, 0, a, b);
     if (rc < 0)
@@ -425,7 +301,7 @@ static int one_run(struct trex_store *s, const struct trex_reader_opts *o, uint3
             trex_reader_step_done(r, t);
     }
     double t1 = trex_now(), c1 = cpu_seconds();
-    dev_read(devpath, &out->d1);
+    trex_devstat_read(devpath, &out->d1);
     trex_reader_stats(r, &out->st);
     trex_reader_destroy(r);
     out->sec = t1 - t0;
@@ -731,7 +607,7 @@ int cmd_iobench(int argc, char **argv)
     uint64_t bytes = (uint64_t)(sb - sa + 1) * g->nbricks * g->payload_bytes;
     uint64_t dev_bytes = (uint64_t)(sb - sa + 1) * g->nbricks * g->slot_bytes;
     unsigned ncfg = (unsigned)(neng * nqd * nreq);
-    devpath = dev_stat_path(s);
+    devpath = trex_store_devstat_path(s);
     cfg = calloc(ncfg, sizeof *cfg);
     results = calloc((size_t)ncfg * runs * 3, sizeof *results);
     if (!cfg || !results) {
@@ -792,10 +668,10 @@ int cmd_iobench(int argc, char **argv)
                                              .no_verify = no_verify};
                 for (unsigned k = cached ? 0 : 1; k <= runs && !rc; k++) {
                     struct run r = {0};
-                    if (!cached && (rc = drop_cache(s, g->nbricks, &e)) < 0)
+                    if (!cached && (rc = trex_store_drop_cache(s, &e)) < 0)
                         break;
                     if (k > 0) {
-                        double p = resident_pct(s, g->nbricks);
+                        double p = trex_store_resident(s);
                         if (p < 0)
                             res_unknown = 1;
                         else {

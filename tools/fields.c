@@ -242,3 +242,75 @@ double field_value(const struct field *f, uint32_t i, uint32_t j, uint32_t k)
         return NAN;
     }
 }
+
+/* ---- the field as a store ------------------------------------------------ */
+
+/* The field as a source of float64 rows: the bricking engine (io/convert.c)
+ * quantizes them and gathers the bricks, as it does for `trex convert`
+ * (memory: the engine's layer of planes of codes, rows of doubles, plus
+ * rt's interface height map of X*Y doubles). */
+struct gen_ctx {
+    struct field f;
+    unsigned threads;
+};
+
+static int gen_rows(void *ctx, uint32_t t, uint32_t z, uint32_t y, uint32_t ny, void *buf,
+                    struct trex_err *e)
+{
+    (void)e;
+    const struct gen_ctx *g = ctx;
+    double *out = buf;
+    if (t != g->f.step)
+        return trex_err_set(e, -EINVAL, "gen: step %u asked for while making step %u", t,
+                            g->f.step);
+    for (uint32_t j = y; j < y + ny; j++)
+        for (uint32_t i = 0; i < g->f.dims[0]; i++)
+            *out++ = field_value(&g->f, i, j, z);
+    return 0;
+}
+
+static int gen_begin_step(void *ctx, uint32_t t, struct trex_err *e)
+{
+    struct gen_ctx *g = ctx;
+    if (field_begin_step(&g->f, t, g->threads) < 0)
+        return trex_err_set(e, -ENOMEM, "out of memory");
+    return 0;
+}
+
+int field_write(enum field_kind kind, const uint32_t dims[3], uint32_t steps, uint64_t seed,
+                const struct write_opts *wo)
+{
+    struct gen_ctx g = {.f = {.kind = kind, .steps = steps, .seed = seed},
+                        .threads = wo->threads};
+    memcpy(g.f.dims, dims, sizeof g.f.dims);
+    struct trex_store_params p = {0};
+    write_opts_to_params(wo, &p);
+    memcpy(p.dims, dims, sizeof p.dims);
+    p.steps = steps;
+    for (int a = 0; a < 3; a++)
+        p.spacing[a] = 1;
+    struct trex_qmap map;
+    field_map(kind, wo->bits, &map);
+    p.map = map;
+    char source[128];
+    snprintf(source, sizeof source, "trex gen %s seed %llu", field_kind_name(kind),
+             (unsigned long long)seed);
+    p.source = source;
+    struct trex_err e;
+    struct trex_source *src = NULL;
+    struct trex_writer *w = NULL;
+    struct trex_source_fn fn = {.dims = {dims[0], dims[1], dims[2]}, .steps = steps,
+                                .type = TREX_DT_F64, .rows = gen_rows,
+                                .begin_step = gen_begin_step, .ctx = &g};
+    int rc = -1;
+    if (trex_source_open_fn(&fn, &src, &e) < 0 || trex_writer_create(wo->out, &p, &w, &e) < 0)
+        cli_error("%s", e.msg);
+    else {
+        note_buffered(w, wo->out);
+        rc = write_steps(src, w, &map, wo, "gen", trex_now(), NULL);
+    }
+    field_free(&g.f);
+    trex_writer_destroy(w);
+    trex_source_close(src);
+    return rc;
+}

@@ -5,6 +5,7 @@
 
 #include <stdint.h>
 
+#include "store_cli.h"
 #include "trex_io.h"
 
 enum field_kind { FIELD_RT, FIELD_BOX, FIELD_RAMP, FIELD_SHELL, FIELD_EXTREME, FIELD_COUNT };
@@ -40,5 +41,11 @@ int field_begin_step(struct field *f, uint32_t t, unsigned threads);
 void field_free(struct field *f);
 /* Value at voxel (i, j, k) of the current step; coordinates in range. */
 double field_value(const struct field *f, uint32_t i, uint32_t j, uint32_t k);
+
+/* Writes the field's series as the store wo->out (wo: layout, threads,
+ * force, quiet) through the bricking engine; 0, or -1 with the error
+ * printed. */
+int field_write(enum field_kind kind, const uint32_t dims[3], uint32_t steps, uint64_t seed,
+                const struct write_opts *wo);
 
 #endif

@@ -119,9 +119,13 @@ int write_steps(struct trex_source *src, struct trex_writer *w, const struct tre
     struct trex_qstats st;
     struct trex_err e;
     uint64_t all_nan;
-    progress_init(&pr, bar);
+    if (wo->quiet)
+        co.progress = NULL;
+    else
+        progress_init(&pr, bar);
     int r = trex_convert_steps(src, w, map, &co, &st, &all_nan, &e);
-    progress_done(&pr);
+    if (!wo->quiet)
+        progress_done(&pr);
     if (r == -EINTR || cli_interrupted) {
         cli_error("%s: interrupted; nothing was written", wo->out);
         return -1;
@@ -135,8 +139,9 @@ int write_steps(struct trex_source *src, struct trex_writer *w, const struct tre
         cli_error("%s", e.msg);
         return -1;
     }
-    print_write_summary(wo->out, trex_writer_geom(w), trex_source_steps(src), &st,
-                        trex_writer_bytes(w), all_nan, trex_now() - t0);
+    if (!wo->quiet)
+        print_write_summary(wo->out, trex_writer_geom(w), trex_source_steps(src), &st,
+                            trex_writer_bytes(w), all_nan, trex_now() - t0);
     if (all_nan_steps)
         *all_nan_steps = all_nan;
     return 0;

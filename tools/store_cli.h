@@ -10,6 +10,7 @@ struct write_opts {
     uint32_t brick, ghost;
     unsigned bits, threads;
     int force;
+    int quiet;              /* no progress bar, no summary (a store made on the side) */
     int nstripes;
     char *stripe[TREX_MAX_STRIPES];
 };
