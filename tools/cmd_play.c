@@ -421,7 +421,19 @@ static void print_table(FILE *f, const struct trex_pipe_report *r)
     fprintf(f, "bottleneck: %s\n", r->verdict);
 }
 
-int cmd_play(int argc, char **argv)
+/* What the command line asks for. */
+struct play_args {
+    struct scene_opts so;
+    struct trex_pipe_opts po;  /* fps, drop, keep_going, reader, target_ms */
+    struct trex_pipe_knobs kn;
+    const char *store, *steps_arg, *path_arg, *outdir, *y4m, *report, *trace, *acc_path;
+    uint32_t loop, ring, inflight;
+    double orbit, istep;
+    int reverse, quiet;
+};
+
+/* -1: go on; else the exit status (after --help, or a message). */
+static int play_parse(int argc, char **argv, struct play_args *a)
 {
     enum { O_STEPS = SO_LAST + 1, O_REVERSE, O_LOOP, O_ORBIT, O_PATH, O_ISTEP, O_FPS, O_DROP,
            O_KEEP, O_RING, O_INFLIGHT, O_ENGINE, O_BUFFERED, O_Y4M, O_REPORT, O_TRACE, O_SLOW,
@@ -451,112 +463,105 @@ int cmd_play(int argc, char **argv)
                                          {"accuracy", required_argument, NULL, O_ACCURACY},
                                          {"help", no_argument, NULL, 'h'},
                                          {0}};
-    struct scene_opts so;
-    scene_opts_init(&so);
-    struct trex_pipe_opts po = {0};
-    struct trex_pipe_knobs kn = {0};
-    const char *steps_arg = NULL, *path_arg = NULL, *outdir = NULL, *y4m = NULL, *report = NULL,
-               *trace = NULL;
-    uint32_t loop = 1, ring = 0 /* the pipeline's default, 2 */, inflight = 3;
-    double orbit = 0, istep = 0;
-    const char *acc_path = NULL;
-    struct cli_acc_row *acc = NULL;
-    size_t nacc = 0;
-    int reverse = 0, quiet = 0, c;
+    memset(a, 0, sizeof *a);
+    scene_opts_init(&a->so);
+    a->loop = 1;
+    a->inflight = 3; /* ring 0: the pipeline's default, 2 */
+    int c;
     while ((c = getopt_long(argc, argv, "ho:q", opts, NULL)) != -1) {
-        int h = scene_opts_parse(&so, c, optarg);
+        int h = scene_opts_parse(&a->so, c, optarg);
         if (h < 0)
             return 1;
         if (h)
             continue;
         switch (c) {
         case O_STEPS:
-            steps_arg = optarg;
+            a->steps_arg = optarg;
             break;
         case O_REVERSE:
-            reverse = 1;
+            a->reverse = 1;
             break;
         case O_LOOP:
-            if (parse_u32(optarg, 1, 1000000, &loop) < 0)
+            if (parse_u32(optarg, 1, 1000000, &a->loop) < 0)
                 return cli_error("--loop: expected 1..1000000, got '%s'", optarg);
             break;
         case O_ORBIT:
-            if (parse_double(optarg, &orbit) < 0 || !isfinite(orbit))
+            if (parse_double(optarg, &a->orbit) < 0 || !isfinite(a->orbit))
                 return cli_error("--orbit: expected degrees per frame, got '%s'", optarg);
             break;
         case O_PATH:
-            path_arg = optarg;
+            a->path_arg = optarg;
             break;
         case O_ISTEP:
-            if (parse_double(optarg, &istep) < 0 || !(istep > 0) || !isfinite(istep))
+            if (parse_double(optarg, &a->istep) < 0 || !(a->istep > 0) || !isfinite(a->istep))
                 return cli_error("--interactive-step: expected a positive distance, got '%s'",
                                  optarg);
             break;
         case O_FPS:
-            if (parse_double(optarg, &po.fps) < 0 || !(po.fps > 0) || po.fps > 1e4)
+            if (parse_double(optarg, &a->po.fps) < 0 || !(a->po.fps > 0) || a->po.fps > 1e4)
                 return cli_error("--fps: expected a rate in (0, 10000], got '%s'", optarg);
             break;
         case O_DROP:
-            po.drop = 1;
+            a->po.drop = 1;
             break;
         case O_KEEP:
-            po.keep_going = 1;
+            a->po.keep_going = 1;
             break;
         case O_RING:
-            if (parse_u32(optarg, 1, 64, &ring) < 0)
+            if (parse_u32(optarg, 1, 64, &a->ring) < 0)
                 return cli_error("--ring: expected 1..64, got '%s'", optarg);
             break;
         case O_INFLIGHT:
-            if (parse_u32(optarg, 1, 64, &inflight) < 0)
+            if (parse_u32(optarg, 1, 64, &a->inflight) < 0)
                 return cli_error("--in-flight: expected 1..64, got '%s'", optarg);
             break;
         case O_ENGINE:
-            if (trex_engine_parse(optarg, &po.reader.engine) < 0)
+            if (trex_engine_parse(optarg, &a->po.reader.engine) < 0)
                 return cli_error("--io-engine: expected io_uring, libaio or pread, got '%s'",
                                  optarg);
             break;
         case O_BUFFERED:
-            po.reader.buffered = 1;
+            a->po.reader.buffered = 1;
             break;
         case 'o':
-            outdir = optarg;
+            a->outdir = optarg;
             if (cli_path_arg("-o", optarg) < 0)
                 return 2;
             break;
         case O_Y4M:
-            y4m = optarg;
+            a->y4m = optarg;
             if (cli_path_arg("--y4m", optarg) < 0)
                 return 2;
             break;
         case O_REPORT:
-            report = optarg;
+            a->report = optarg;
             if (cli_path_arg("--report", optarg) < 0)
                 return 2;
             break;
         case O_TRACE:
-            trace = optarg;
+            a->trace = optarg;
             if (cli_path_arg("--trace", optarg) < 0)
                 return 2;
             break;
         case 'q':
-            quiet = 1;
+            a->quiet = 1;
             break;
         case O_SLOW:
-            if (parse_slow(optarg, kn.slow_ms) < 0)
+            if (parse_slow(optarg, a->kn.slow_ms) < 0)
                 return cli_error("--test-slow: expected STAGE:MS with STAGE read, render, "
                                  "composite or sink, got '%s'",
                                  optarg);
             break;
         case O_TARGET:
-            if (parse_double(optarg, &po.target_ms) < 0 || !(po.target_ms > 0) ||
-                po.target_ms > 1e6)
+            if (parse_double(optarg, &a->po.target_ms) < 0 || !(a->po.target_ms > 0) ||
+                a->po.target_ms > 1e6)
                 return cli_error("--target-ms: expected a positive time, got '%s'", optarg);
             break;
         case O_ACCURACY:
-            acc_path = optarg;
+            a->acc_path = optarg;
             break;
         case O_READONLY:
-            kn.read_only = 1;
+            a->kn.read_only = 1;
             break;
         case 'h':
             fputs(usage_text, stdout);
@@ -573,170 +578,207 @@ int cmd_play(int argc, char **argv)
         fputs(usage_text2, stderr);
         return 2;
     }
-    if (po.drop && !(po.fps > 0))
+    if (a->po.drop && !(a->po.fps > 0))
         return cli_error("--drop needs --fps");
-    if (acc_path && !(po.target_ms > 0))
+    if (a->acc_path && !(a->po.target_ms > 0))
         return cli_error("--accuracy needs --target-ms");
-    if (acc_path && cli_accuracy_load(acc_path, &acc, &nacc) < 0)
-        return 1;
-    if (orbit != 0 && path_arg)
+    if (a->orbit != 0 && a->path_arg)
         return cli_error("--orbit and --camera-path exclude each other");
-    const char *dir = argv[optind];
-    struct trex_err e;
+    a->store = argv[optind];
+    return -1;
+}
+
+/* What a playback holds, from the store to the report. */
+struct play_state {
     struct trex_store *s;
-    if (trex_store_open(dir, &s, &e) < 0) {
-        free(acc);
-        return cli_error("%s", e.msg);
-    }
-    const struct trex_manifest *m = trex_store_manifest(s);
-    int rc = 1;
-    struct trex_err msg;
     struct scene sc;
-    struct trex_pipe_frame *frames = NULL;
-    struct trex_camera_key *keys = NULL;
-    size_t nkeys = 0;
-    struct play pl = {0};
-    struct trex_pipe_report rep = {0};
-    FILE *y4m_f = NULL;
-    char *y4m_tmp = NULL;
-    int made_dir = 0;
-    int scene_ok = 0;
-    uint32_t *seq = NULL;
-    uint64_t nsteps = 0;
+    int scene_ok;
+    uint32_t *seq;             /* the steps of --steps */
+    uint64_t nsteps;
+    struct trex_camera_key *keys;
+    size_t nkeys;
+    struct trex_pipe_frame *frames;
+    uint64_t n;
+    struct cli_acc_row *acc;
+    size_t nacc;
+    struct play pl;
+    struct trex_pipe_report rep;
+    FILE *y4m_f;
+    char *y4m_tmp;
+    int made_dir;
+};
+
+/* The scene and the frame list.  0, or -1 after printing the error. */
+static int play_frames(const struct play_args *a, struct play_state *st)
+{
+    const struct trex_manifest *m = trex_store_manifest(st->s);
+    struct trex_err msg;
     char all[32];
     snprintf(all, sizeof all, "0:%u", m->steps - 1);
-    int pr = parse_steps(steps_arg ? steps_arg : all, m->steps - 1, &seq, &nsteps);
+    int pr = parse_steps(a->steps_arg ? a->steps_arg : all, m->steps - 1, &st->seq, &st->nsteps);
     if (pr < 0) {
         cli_error("--steps: expected a list of A[:B[:S]] with steps in 0..%u and S >= 1%s, "
                   "got '%s'",
-                  m->steps - 1, pr == -E2BIG ? " (at most 1 000 000 frames)" : "", steps_arg);
-        goto out;
+                  m->steps - 1, pr == -E2BIG ? " (at most 1 000 000 frames)" : "", a->steps_arg);
+        return -1;
     }
-    scene_ok = 1; /* scene_init clears it first: scene_free is safe either way */
-    if (scene_init(&sc, s, &so, &msg) < 0) {
-        cli_error("%s", msg.msg);
-        goto out;
-    }
-    if (path_arg && cli_camera_path_load(path_arg, &sc.cam, &keys, &nkeys) < 0)
-        goto out;
-    if (istep > 0 && trex_step_check(&sc.vol, istep, "--interactive-step", &msg) < 0) {
-        cli_error("%s", msg.msg);
-        goto out;
-    }
+    st->scene_ok = 1; /* scene_init clears it first: scene_free is safe either way */
+    if (scene_init(&st->sc, st->s, &a->so, &msg) < 0)
+        return cli_error("%s", msg.msg), -1;
+    if (a->path_arg &&
+        cli_camera_path_load(a->path_arg, &st->sc.cam, &st->keys, &st->nkeys) < 0)
+        return -1;
+    if (a->istep > 0 &&
+        trex_step_check(&st->sc.vol, a->istep, "--interactive-step", &msg) < 0)
+        return cli_error("%s", msg.msg), -1;
     /* the frames: steps x loops, cameras, refinement */
-    struct trex_frames_spec spec = {.steps = seq, .nsteps = nsteps, .loop = loop,
-                                    .reverse = reverse, .cam = sc.cam, .sample = sc.step,
-                                    .orbit = orbit, .keys = keys, .nkeys = nkeys,
-                                    .interactive = istep};
-    uint64_t n;
-    if (trex_frames_build(&spec, &frames, &n, &msg) < 0) {
-        cli_error("%s", msg.msg);
-        goto out;
-    }
-    if (outdir) {
-        if (mkdir(outdir, 0777) == 0) {
-            made_dir = 1; /* a failed run removes it again if it stays empty */
+    struct trex_frames_spec spec = {.steps = st->seq, .nsteps = st->nsteps, .loop = a->loop,
+                                    .reverse = a->reverse, .cam = st->sc.cam,
+                                    .sample = st->sc.step, .orbit = a->orbit, .keys = st->keys,
+                                    .nkeys = st->nkeys, .interactive = a->istep};
+    if (trex_frames_build(&spec, &st->frames, &st->n, &msg) < 0)
+        return cli_error("%s", msg.msg), -1;
+    return 0;
+}
+
+/* The outputs (-o, --y4m) and the sink's state.  0, or -1 (printed). */
+static int play_outputs(const struct play_args *a, struct play_state *st)
+{
+    struct play *pl = &st->pl;
+    if (a->outdir) {
+        if (mkdir(a->outdir, 0777) == 0) {
+            st->made_dir = 1; /* a failed run removes it again if it stays empty */
         } else if (errno != EEXIST) {
-            cli_error("%s: cannot create: %s", outdir, strerror(errno));
-            goto out;
+            cli_error("%s: cannot create: %s", a->outdir, strerror(errno));
+            return -1;
         }
     }
-    if (y4m) {
-        if (!strcmp(y4m, "-"))
-            y4m_f = stdout;
-        else if (!(y4m_f = cli_out_open(y4m, &y4m_tmp)))
-            goto out;
-        pl.yuv = malloc((size_t)sc.cam.width * sc.cam.height * 3);
-        if (!pl.yuv) {
-            cli_error("out of memory");
-            goto out;
-        }
+    if (a->y4m) {
+        if (!strcmp(a->y4m, "-"))
+            st->y4m_f = stdout;
+        else if (!(st->y4m_f = cli_out_open(a->y4m, &st->y4m_tmp)))
+            return -1;
+        if (!(pl->yuv = malloc((size_t)st->sc.cam.width * st->sc.cam.height * 3)))
+            return cli_error("out of memory"), -1;
     }
-    pl.outdir = outdir;
-    pl.y4m = y4m_f;
-    pl.y4m_path = y4m && strcmp(y4m, "-") ? y4m : "standard output";
-    pl.W = sc.cam.width;
-    pl.H = sc.cam.height;
-    pl.fps = po.fps;
-    pl.tty = isatty(2);
-    pl.quiet = quiet;
-    pl.total = n;
-    pl.sample = malloc(2 * n * sizeof *pl.sample);
-    if (!pl.sample) {
-        cli_error("out of memory");
-        goto out;
-    }
-    pl.render_ms = pl.sample + n;
-    for (uint64_t i = 0; i < 2 * n; i++)
-        pl.sample[i] = NAN;
-    pl.t0 = trex_now();
-    scene_pipe_opts(&sc, &po);
-    po.frames = inflight;
-    po.reader.ring_steps = ring;
-    po.knobs = &kn;
-    po.sink = sink;
-    po.sink_ctx = &pl;
-    po.should_stop = cli_should_stop;
-    po.trace = trace != NULL;
-    cli_catch_signals();
-    signal(SIGPIPE, SIG_IGN); /* a closed pipe is a write error, not a kill */
-    int r = trex_pipe_run(s, frames, n, &po, &rep, &msg);
-    if (pl.tty && !quiet)
+    pl->outdir = a->outdir;
+    pl->y4m = st->y4m_f;
+    pl->y4m_path = a->y4m && strcmp(a->y4m, "-") ? a->y4m : "standard output";
+    pl->W = st->sc.cam.width;
+    pl->H = st->sc.cam.height;
+    pl->fps = a->po.fps;
+    pl->tty = isatty(2);
+    pl->quiet = a->quiet;
+    pl->total = st->n;
+    if (!(pl->sample = malloc(2 * st->n * sizeof *pl->sample)))
+        return cli_error("out of memory"), -1;
+    pl->render_ms = pl->sample + st->n;
+    for (uint64_t i = 0; i < 2 * st->n; i++)
+        pl->sample[i] = NAN;
+    pl->t0 = trex_now();
+    return 0;
+}
+
+/* After the run: notes, the table, the adaptive summary, the report and
+ * trace files, the y4m file whole or not at all.  The exit status. */
+static int play_finish(const struct play_args *a, struct play_state *st,
+                       const struct trex_pipe_opts *po, int r, const struct trex_err *msg)
+{
+    const struct trex_manifest *m = trex_store_manifest(st->s);
+    if (st->pl.tty && !a->quiet)
         fputc('\n', stderr);
-    if (rep.notes[0])
-        cli_warn("%s", rep.notes);
-    FILE *tf = y4m_f == stdout ? stderr : stdout;
+    if (st->rep.notes[0])
+        cli_warn("%s", st->rep.notes);
+    FILE *tf = st->y4m_f == stdout ? stderr : stdout;
     struct adapt ad;
     double smin_sp = fmin(m->spacing[0], fmin(m->spacing[1], m->spacing[2]));
-    adapt_summary(&ad, &pl, n, po.target_ms, sc.step, smin_sp, acc, nacc, acc_path, po.q.ert,
-                  po.q.preint);
-    if (!quiet) {
-        print_table(tf, &rep);
+    adapt_summary(&ad, &st->pl, st->n, po->target_ms, st->sc.step, smin_sp, st->acc, st->nacc,
+                  a->acc_path, po->q.ert, po->q.preint);
+    if (!a->quiet) {
+        print_table(tf, &st->rep);
         if (ad.on) {
             fprintf(tf,
                     "adaptive: target %.3g ms; sample distance median %.4g (%.2fx --step), "
                     "%.4g..%.4g; render median %.3g ms per frame",
                     ad.target, ad.smed, ad.smed / ad.base, ad.smin, ad.smax, ad.rmed);
-            if (acc)
+            if (st->acc)
                 fprintf(tf, "; RMSE median %.3g, max %.3g (interpolated from %s)\n", ad.emed,
-                        ad.emax, acc_path);
+                        ad.emax, a->acc_path);
             else
                 fprintf(tf, "; give --accuracy for the error this costs\n");
         }
     }
     int wrote = 0;
-    if (report)
-        wrote |= write_report(report, dir, &rep, &pl, frames, &ad) < 0;
-    if (trace)
-        wrote |= write_trace(trace, &rep) < 0;
-    if (y4m_tmp) {
+    if (a->report)
+        wrote |= write_report(a->report, a->store, &st->rep, &st->pl, st->frames, &ad) < 0;
+    if (a->trace)
+        wrote |= write_trace(a->trace, &st->rep) < 0;
+    if (st->y4m_tmp) {
         /* whole, or not at all when playback failed */
-        wrote |= cli_out_commit(y4m_f, y4m_tmp, y4m, r == 0) < 0;
-        y4m_f = NULL;
-        y4m_tmp = NULL;
+        wrote |= cli_out_commit(st->y4m_f, st->y4m_tmp, a->y4m, r == 0) < 0;
+        st->y4m_f = NULL;
+        st->y4m_tmp = NULL;
     }
     if (r == -EINTR) {
-        cli_error("%s", msg.msg);
-        rc = 130;
-    } else if (r < 0)
-        cli_error("%s", msg.msg);
-    else
-        rc = wrote ? 1 : 0;
-out:
-    if (y4m_tmp)
-        cli_out_commit(y4m_f, y4m_tmp, y4m, 0); /* an error before playback: removed */
-    if (made_dir && rc != 0)
-        rmdir(outdir); /* only if no frame was written into it */
-    trex_pipe_report_free(&rep);
-    free(pl.yuv);
-    free(pl.sample);
-    free(acc);
-    free(pl.dmg);
-    free(keys);
-    free(frames);
-    free(seq);
-    if (scene_ok)
-        scene_free(&sc);
-    trex_store_close(s);
+        cli_error("%s", msg->msg);
+        return 130;
+    }
+    if (r < 0) {
+        cli_error("%s", msg->msg);
+        return 1;
+    }
+    return wrote ? 1 : 0;
+}
+
+static void play_free(const struct play_args *a, struct play_state *st, int rc)
+{
+    if (st->y4m_tmp)
+        cli_out_commit(st->y4m_f, st->y4m_tmp, a->y4m, 0); /* an error before playback */
+    if (st->made_dir && rc != 0)
+        rmdir(a->outdir); /* only if no frame was written into it */
+    trex_pipe_report_free(&st->rep);
+    free(st->pl.yuv);
+    free(st->pl.sample);
+    free(st->pl.dmg);
+    free(st->acc);
+    free(st->keys);
+    free(st->frames);
+    free(st->seq);
+    if (st->scene_ok)
+        scene_free(&st->sc);
+    trex_store_close(st->s);
+}
+
+int cmd_play(int argc, char **argv)
+{
+    struct play_args a;
+    int rc = play_parse(argc, argv, &a);
+    if (rc >= 0)
+        return rc;
+    struct play_state st = {0};
+    if (a.acc_path && cli_accuracy_load(a.acc_path, &st.acc, &st.nacc) < 0)
+        return 1;
+    struct trex_err e;
+    if (trex_store_open(a.store, &st.s, &e) < 0) {
+        free(st.acc);
+        return cli_error("%s", e.msg);
+    }
+    rc = 1;
+    if (play_frames(&a, &st) == 0 && play_outputs(&a, &st) == 0) {
+        struct trex_pipe_opts po = a.po;
+        scene_pipe_opts(&st.sc, &po);
+        po.frames = a.inflight;
+        po.reader.ring_steps = a.ring;
+        po.knobs = &a.kn;
+        po.sink = sink;
+        po.sink_ctx = &st.pl;
+        po.should_stop = cli_should_stop;
+        po.trace = a.trace != NULL;
+        cli_catch_signals();
+        signal(SIGPIPE, SIG_IGN); /* a closed pipe is a write error, not a kill */
+        int r = trex_pipe_run(st.s, st.frames, st.n, &po, &st.rep, &e);
+        rc = play_finish(&a, &st, &po, r, &e);
+    }
+    play_free(&a, &st, rc);
     return rc;
 }
