@@ -428,7 +428,19 @@ static void print_json_config(const struct config *c, int last)
 enum { IB_ENGINE = 1100, IB_DIRECT, IB_BUFFERED, IB_QD, IB_REQ, IB_RUNS, IB_STEPS, IB_RING, IB_JSON,
        IB_CACHED, IB_SCRATCH, IB_NO_VERIFY, IB_HOLD };
 
-int cmd_iobench(int argc, char **argv)
+/* What the command line asks for. */
+struct ib_args {
+    enum trex_engine engines[MAX_LIST];
+    uint32_t qds[MAX_LIST], reqs[MAX_LIST];
+    int neng, nqd, nreq;
+    uint32_t runs, ring, sa, sb;
+    int buffered, json, cached, have_steps, no_verify, hold;
+    const char *scratch_dir, *steps_arg, *store;
+    uint64_t scratch_size;
+};
+
+/* -1: go on; else the exit status (after --help, or a message). */
+static int ib_parse(int argc, char **argv, struct ib_args *ib)
 {
     static const struct option opts[] = {{"io-engine", required_argument, NULL, IB_ENGINE},
                                          {"direct", no_argument, NULL, IB_DIRECT},
@@ -445,13 +457,9 @@ int cmd_iobench(int argc, char **argv)
                                          {"hold", no_argument, NULL, IB_HOLD},
                                          {"help", no_argument, NULL, 'h'},
                                          {0}};
-    enum trex_engine engines[MAX_LIST] = {TREX_ENGINE_URING};
-    uint32_t qds[MAX_LIST] = {16}, reqs[MAX_LIST] = {1u << 20};
-    int neng = 1, nqd = 1, nreq = 1;
-    uint32_t runs = 5, ring = 2, sa = 0, sb = UINT32_MAX;
-    int buffered = 0, json = 0, cached = 0, have_steps = 0, no_verify = 0, hold = 0;
-    const char *scratch_dir = NULL, *steps_arg = NULL;
-    uint64_t scratch_size = 0;
+    *ib = (struct ib_args){.engines = {TREX_ENGINE_URING}, .qds = {16}, .reqs = {1u << 20},
+                           .neng = 1, .nqd = 1, .nreq = 1, .runs = 5, .ring = 2,
+                           .sb = UINT32_MAX};
     char *list[MAX_LIST];
     int c, n;
     optind = 1;
@@ -463,7 +471,7 @@ int cmd_iobench(int argc, char **argv)
                                  "got '%s'",
                                  optarg);
             for (int i = 0; i < n; i++) {
-                int bad = trex_engine_parse(list[i], &engines[i]) < 0;
+                int bad = trex_engine_parse(list[i], &ib->engines[i]) < 0;
                 if (bad)
                     cli_error("--io-engine: '%s' is not io_uring, libaio or pread", list[i]);
                 for (int k = i; bad && k < n; k++)
@@ -472,20 +480,20 @@ int cmd_iobench(int argc, char **argv)
                     return 1;
                 free(list[i]);
             }
-            neng = n;
+            ib->neng = n;
             break;
         case IB_DIRECT:
-            buffered = 0;
+            ib->buffered = 0;
             break;
         case IB_BUFFERED:
-            buffered = 1;
+            ib->buffered = 1;
             break;
         case IB_QD:
             if ((n = split_list(optarg, list, MAX_LIST)) <= 0)
                 return cli_error("--qd: expected a list of 1..4096 (at most %d), got '%s'",
                                  MAX_LIST, optarg);
             for (int i = 0; i < n; i++) {
-                int bad = parse_u32(list[i], 1, 4096, &qds[i]) < 0;
+                int bad = parse_u32(list[i], 1, 4096, &ib->qds[i]) < 0;
                 if (bad)
                     cli_error("--qd: expected 1..4096, got '%s'", list[i]);
                 for (int k = i; bad && k < n; k++)
@@ -494,7 +502,7 @@ int cmd_iobench(int argc, char **argv)
                     return 1;
                 free(list[i]);
             }
-            nqd = n;
+            ib->nqd = n;
             break;
         case IB_REQ:
             if ((n = split_list(optarg, list, MAX_LIST)) <= 0)
@@ -513,13 +521,13 @@ int cmd_iobench(int argc, char **argv)
                     free(list[k]);
                 if (bad)
                     return 1;
-                reqs[i] = (uint32_t)v;
+                ib->reqs[i] = (uint32_t)v;
                 free(list[i]);
             }
-            nreq = n;
+            ib->nreq = n;
             break;
         case IB_RUNS:
-            if (parse_u32(optarg, 1, MAX_RUNS, &runs) < 0)
+            if (parse_u32(optarg, 1, MAX_RUNS, &ib->runs) < 0)
                 return cli_error("--runs: expected 1..%d, got '%s'", MAX_RUNS, optarg);
             break;
         case IB_STEPS: {
@@ -530,28 +538,28 @@ int cmd_iobench(int argc, char **argv)
                 return cli_error("--steps: expected A:B, got '%s'", optarg);
             memcpy(a, optarg, l);
             a[l] = 0;
-            if (parse_u32(a, 0, UINT32_MAX, &sa) < 0 ||
-                parse_u32(colon ? colon + 1 : a, 0, UINT32_MAX, &sb) < 0 || sa > sb)
+            if (parse_u32(a, 0, UINT32_MAX, &ib->sa) < 0 ||
+                parse_u32(colon ? colon + 1 : a, 0, UINT32_MAX, &ib->sb) < 0 || ib->sa > ib->sb)
                 return cli_error("--steps: expected A:B with A <= B, got '%s'", optarg);
-            have_steps = 1;
-            steps_arg = optarg;
+            ib->have_steps = 1;
+            ib->steps_arg = optarg;
             break;
         }
         case IB_RING:
-            if (parse_u32(optarg, 1, 255, &ring) < 0)
+            if (parse_u32(optarg, 1, 255, &ib->ring) < 0)
                 return cli_error("--ring: expected 1..255, got '%s'", optarg);
             break;
         case IB_JSON:
-            json = 1;
+            ib->json = 1;
             break;
         case IB_CACHED:
-            cached = 1;
+            ib->cached = 1;
             break;
         case IB_NO_VERIFY:
-            no_verify = 1;
+            ib->no_verify = 1;
             break;
         case IB_HOLD:
-            hold = 1;
+            ib->hold = 1;
             break;
         case IB_SCRATCH:
             if (optind >= argc || argv[optind][0] == '-') {
@@ -559,10 +567,10 @@ int cmd_iobench(int argc, char **argv)
                 usage(stderr);
                 return 2;
             }
-            if (parse_size(optarg, 1, &scratch_size) < 0 || scratch_size == 0)
+            if (parse_size(optarg, 1, &ib->scratch_size) < 0 || ib->scratch_size == 0)
                 return cli_error("--scratch: expected a size such as 500m or 2g, got '%s'",
                                  optarg);
-            scratch_dir = argv[optind++];
+            ib->scratch_dir = argv[optind++];
             break;
         case 'h':
             usage(stdout);
@@ -572,193 +580,222 @@ int cmd_iobench(int argc, char **argv)
             return 2;
         }
     }
-    if (optind + (scratch_dir ? 0 : 1) != argc) {
-        if (scratch_dir && optind < argc)
+    if (optind + (ib->scratch_dir ? 0 : 1) != argc) {
+        if (ib->scratch_dir && optind < argc)
             fputs("trex: iobench: STORE and --scratch exclude each other\n", stderr);
         usage(stderr);
         return 2;
     }
-    cli_catch_signals();
-    char *scratch = NULL;
-    if (scratch_dir && make_scratch(scratch_size, scratch_dir, 0, &scratch))
-        return 1;
-    const char *dir = scratch ? scratch : argv[optind];
+    ib->store = ib->scratch_dir ? NULL : argv[optind];
+    return -1;
+}
 
-    struct trex_err e;
-    struct trex_store *s = NULL;
-    int rc = 0;
-    struct config *cfg = NULL;
-    double *results = NULL;
-    char *devpath = NULL;
-    if (trex_store_open(dir, &s, &e) < 0) {
-        rc = cli_error("%s", e.msg);
-        goto out;
-    }
+/* The text header: the store, what a run reads, the page cache. */
+static void ib_header(const struct ib_args *ib, struct trex_store *s, const char *dir,
+                      int scratch, uint64_t bytes, uint64_t dev_bytes)
+{
     const struct trex_manifest *m = trex_store_manifest(s);
     const struct trex_geom *g = trex_store_geom(s);
-    if (!have_steps) {
-        sa = 0;
-        sb = m->steps - 1;
-    } else if (sb >= m->steps) {
-        rc = cli_error("--steps %s: %s has %u steps (0:%u)", steps_arg, dir, m->steps,
-                       m->steps - 1);
-        goto out;
-    }
-    uint64_t bytes = (uint64_t)(sb - sa + 1) * g->nbricks * g->payload_bytes;
-    uint64_t dev_bytes = (uint64_t)(sb - sa + 1) * g->nbricks * g->slot_bytes;
-    unsigned ncfg = (unsigned)(neng * nqd * nreq);
-    devpath = trex_store_devstat_path(s);
-    cfg = calloc(ncfg, sizeof *cfg);
-    results = calloc((size_t)ncfg * runs * 3, sizeof *results);
-    if (!cfg || !results) {
-        rc = cli_error("out of memory");
-        goto out;
-    }
-    for (unsigned i = 0; i < ncfg; i++) {
-        cfg[i].mbps = results + (size_t)i * runs * 3;
-        cfg[i].sec = cfg[i].mbps + runs;
-        cfg[i].cpu = cfg[i].sec + runs;
-    }
-    if (cached && !buffered)
-        cli_warn("--cached with O_DIRECT reads: they bypass the page cache and still measure "
-                 "the device");
+    printf("store       %s%s: %u x %u x %u, steps %u:%u of %u, %u brick%s of %" PRIu64
+           " bytes (slot %" PRIu64 "), %u stripe%s\n",
+           dir, scratch ? " (scratch, removed at the end)" : "", g->dims[0], g->dims[1],
+           g->dims[2], ib->sa, ib->sb, m->steps, g->nbricks, g->nbricks == 1 ? "" : "s",
+           g->payload_bytes, g->slot_bytes, m->nstripes, m->nstripes == 1 ? "" : "s");
+    printf("per run     %.1f MB of payload (%.1f MB read from the files incl. slot "
+           "padding); ring %u; %u run%s per configuration\n",
+           (double)bytes / 1e6, (double)dev_bytes / 1e6, ib->ring, ib->runs,
+           ib->runs == 1 ? "" : "s");
+    if (ib->cached)
+        printf("page cache  NOT dropped (--cached): one warm-up pass per configuration; "
+               "buffered runs measure memory\n");
+    else
+        printf("page cache  dropped before every run (posix_fadvise DONTNEED on each brick "
+               "file): runs measure the device\n");
+    if (ib->no_verify)
+        printf("checksums   NOT verified (--no-verify)\n");
+    printf("consumer    %s\n", ib->hold ? "holds every brick until its step is done (--hold)"
+                                        : "gives each brick back once it has it (brick_done)");
+    printf("units       MB = 10^6 bytes; CPU = user+sys of the process from schedule to "
+           "the last step_done\n\n");
+    printf("%-9s %-8s %-5s %5s %7s %9s %8s %8s %9s %8s %6s %8s %8s %9s\n", "engine", "I/O",
+           "fixed", "qd", "request", "MB/s med", "min", "max", "CPU s/GB", "inflight", "dev q",
+           "per reap", "req KiB", "resubmits");
+    fflush(stdout);
+}
 
-    if (!json) {
-        printf("store       %s%s: %u x %u x %u, steps %u:%u of %u, %u brick%s of %" PRIu64
-               " bytes (slot %" PRIu64 "), %u stripe%s\n",
-               dir, scratch ? " (scratch, removed at the end)" : "", g->dims[0], g->dims[1],
-               g->dims[2], sa, sb, m->steps, g->nbricks, g->nbricks == 1 ? "" : "s",
-               g->payload_bytes, g->slot_bytes, m->nstripes, m->nstripes == 1 ? "" : "s");
-        printf("per run     %.1f MB of payload (%.1f MB read from the files incl. slot "
-               "padding); ring %u; %u run%s per configuration\n",
-               (double)bytes / 1e6, (double)dev_bytes / 1e6, ring, runs, runs == 1 ? "" : "s");
-        if (cached)
-            printf("page cache  NOT dropped (--cached): one warm-up pass per configuration; "
-                   "buffered runs measure memory\n");
-        else
-            printf("page cache  dropped before every run (posix_fadvise DONTNEED on each brick "
-                   "file): runs measure the device\n");
-        if (no_verify)
-            printf("checksums   NOT verified (--no-verify)\n");
-        printf("consumer    %s\n", hold ? "holds every brick until its step is done (--hold)"
-                                          : "gives each brick back once it has it (brick_done)");
-        printf("units       MB = 10^6 bytes; CPU = user+sys of the process from schedule to "
-               "the last step_done\n\n");
-        printf("%-9s %-8s %-5s %5s %7s %9s %8s %8s %9s %8s %6s %8s %8s %9s\n", "engine", "I/O",
-               "fixed", "qd", "request", "MB/s med", "min", "max", "CPU s/GB", "inflight",
-               "dev q", "per reap", "req KiB", "resubmits");
-        fflush(stdout);
-    }
+/* The page cache's residency at the start of the runs (mincore). */
+struct residency {
+    double min, max;
+    int unknown;
+};
 
-    double res_min = 101, res_max = -1;
-    int res_unknown = 0;
-    unsigned ci = 0;
-    for (int ie = 0; ie < neng && !rc; ie++)
-        for (int iq = 0; iq < nqd && !rc; iq++)
-            for (int ir = 0; ir < nreq && !rc; ir++) {
-                struct config *cf = &cfg[ci++];
-                cf->asked = engines[ie];
-                cf->qd = qds[iq];
-                cf->req = reqs[ir];
-                cf->bytes = bytes;
-                cf->dev_bytes = dev_bytes;
-                struct trex_reader_opts o = {.engine = engines[ie], .buffered = buffered,
-                                             .ring_steps = ring, .queue_depth = qds[iq],
-                                             .request_bytes = reqs[ir],
-                                             .no_verify = no_verify};
-                for (unsigned k = cached ? 0 : 1; k <= runs && !rc; k++) {
-                    struct run r = {0};
-                    if (!cached && (rc = trex_store_drop_cache(s, &e)) < 0)
-                        break;
-                    if (k > 0) {
-                        double p = trex_store_resident(s);
-                        if (p < 0)
-                            res_unknown = 1;
-                        else {
-                            res_min = p < res_min ? p : res_min;
-                            res_max = p > res_max ? p : res_max;
-                        }
-                    }
-                    if ((rc = one_run(s, &o, sa, sb, hold, devpath, &r, &e)) < 0)
-                        break;
-                    cf->engine = r.engine;
-                    cf->direct = r.direct;
-                    cf->fixed = r.fixed;
-                    if (k == 0)
-                        continue; /* the warm-up pass of --cached */
-                    cf->sec[cf->nruns] = r.sec;
-                    cf->cpu[cf->nruns] = r.cpu;
-                    cf->mbps[cf->nruns] = r.sec > 0 ? (double)r.st.bytes / 1e6 / r.sec : 0;
-                    cf->nruns++;
-                    if (cf->nruns == 1)
-                        cf->dev_ok = 1;
-                    if (r.d0.ok && r.d1.ok) {
-                        cf->dev_ios += r.d1.ios - r.d0.ios;
-                        cf->dev_sectors += r.d1.sectors - r.d0.sectors;
-                        cf->dev_ticks += r.d1.ticks - r.d0.ticks;
-                        cf->dev_sec += r.sec;
-                    } else {
-                        cf->dev_ok = 0;
-                    }
-                    cf->requests += r.st.requests;
-                    cf->resubmits += r.st.resubmits;
-                    cf->cancelled += r.st.cancelled;
-                    cf->infl_sum += r.st.inflight_sum;
-                    cf->infl_samples += r.st.inflight_samples;
-                    if (r.st.max_steps_held > cf->max_held)
-                        cf->max_held = r.st.max_steps_held;
-                    if (r.st.max_bufs_held > cf->max_bufs)
-                        cf->max_bufs = r.st.max_bufs_held;
-                }
-                if (rc == -EINTR || (rc < 0 && cli_interrupted)) {
-                    rc = cli_error("%s: interrupted", dir);
-                    break;
-                }
-                if (rc < 0) {
-                    rc = cli_error("%s", e.msg);
-                    break;
-                }
-                if (!json)
-                    print_row(cf);
+/* The runs of one configuration into cf.  0, or -errno with e filled. */
+static int ib_config(const struct ib_args *ib, struct trex_store *s, const char *devpath,
+                     struct config *cf, struct residency *res, struct trex_err *e)
+{
+    struct trex_reader_opts o = {.engine = cf->asked, .buffered = ib->buffered,
+                                 .ring_steps = ib->ring, .queue_depth = cf->qd,
+                                 .request_bytes = cf->req, .no_verify = ib->no_verify};
+    int rc = 0;
+    for (unsigned k = ib->cached ? 0 : 1; k <= ib->runs && !rc; k++) {
+        struct run r = {0};
+        if (!ib->cached && (rc = trex_store_drop_cache(s, e)) < 0)
+            break;
+        if (k > 0) {
+            double p = trex_store_resident(s);
+            if (p < 0)
+                res->unknown = 1;
+            else {
+                res->min = p < res->min ? p : res->min;
+                res->max = p > res->max ? p : res->max;
             }
-    if (rc)
-        goto out;
+        }
+        if ((rc = one_run(s, &o, ib->sa, ib->sb, ib->hold, devpath, &r, e)) < 0)
+            break;
+        cf->engine = r.engine;
+        cf->direct = r.direct;
+        cf->fixed = r.fixed;
+        if (k == 0)
+            continue; /* the warm-up pass of --cached */
+        cf->sec[cf->nruns] = r.sec;
+        cf->cpu[cf->nruns] = r.cpu;
+        cf->mbps[cf->nruns] = r.sec > 0 ? (double)r.st.bytes / 1e6 / r.sec : 0;
+        cf->nruns++;
+        if (cf->nruns == 1)
+            cf->dev_ok = 1;
+        if (r.d0.ok && r.d1.ok) {
+            cf->dev_ios += r.d1.ios - r.d0.ios;
+            cf->dev_sectors += r.d1.sectors - r.d0.sectors;
+            cf->dev_ticks += r.d1.ticks - r.d0.ticks;
+            cf->dev_sec += r.sec;
+        } else {
+            cf->dev_ok = 0;
+        }
+        cf->requests += r.st.requests;
+        cf->resubmits += r.st.resubmits;
+        cf->cancelled += r.st.cancelled;
+        cf->infl_sum += r.st.inflight_sum;
+        cf->infl_samples += r.st.inflight_samples;
+        if (r.st.max_steps_held > cf->max_held)
+            cf->max_held = r.st.max_steps_held;
+        if (r.st.max_bufs_held > cf->max_bufs)
+            cf->max_bufs = r.st.max_bufs_held;
+    }
+    return rc;
+}
 
-    if (json) {
+/* The closing lines: JSON, or the text notes. */
+static void ib_summary(const struct ib_args *ib, struct trex_store *s, const char *dir,
+                       int scratch, const struct config *cfg, unsigned ncfg,
+                       const struct residency *res)
+{
+    const struct trex_manifest *m = trex_store_manifest(s);
+    const struct trex_geom *g = trex_store_geom(s);
+    if (ib->json) {
         printf("{\"store\": ");
         cli_json_str(stdout, dir);
         printf(", \"scratch\": %s, \"dims\": [%u, %u, %u], \"steps\": [%u, %u], \"bricks\": %u, "
                "\"stripes\": %u, \"payload_bytes\": %" PRIu64 ", \"slot_bytes\": %" PRIu64
-               ", \"ring\": %u, \"runs\": %u, \"verify\": %s, \"hold\": %s, \"page_cache\": \"%s\", "
-               "\"resident_pct_min\": %.3f, \"resident_pct_max\": %.3f,\n \"configurations\": [\n",
-               scratch ? "true" : "false", g->dims[0], g->dims[1], g->dims[2], sa, sb,
-               g->nbricks, m->nstripes, g->payload_bytes, g->slot_bytes, ring, runs,
-               no_verify ? "false" : "true", hold ? "true" : "false", cached ? "cached" : "dropped", res_unknown ? -1.0 : res_min,
-               res_unknown ? -1.0 : res_max);
+               ", \"ring\": %u, \"runs\": %u, \"verify\": %s, \"hold\": %s, \"page_cache\": "
+               "\"%s\", \"resident_pct_min\": %.3f, \"resident_pct_max\": %.3f,\n"
+               " \"configurations\": [\n",
+               scratch ? "true" : "false", g->dims[0], g->dims[1], g->dims[2], ib->sa, ib->sb,
+               g->nbricks, m->nstripes, g->payload_bytes, g->slot_bytes, ib->ring, ib->runs,
+               ib->no_verify ? "false" : "true", ib->hold ? "true" : "false",
+               ib->cached ? "cached" : "dropped", res->unknown ? -1.0 : res->min,
+               res->unknown ? -1.0 : res->max);
         for (unsigned i = 0; i < ncfg; i++)
             print_json_config(&cfg[i], i + 1 == ncfg);
         printf(" ]}\n");
-    } else {
-        int fell = 0;
-        for (unsigned i = 0; i < ncfg; i++)
-            fell |= cfg[i].engine != cfg[i].asked;
-        printf("\n");
-        if (fell)
-            printf("* the reader fell back from the engine asked for (see the notes on "
-                   "stderr)\n");
-        if (res_unknown)
-            printf("page cache  residency at the start of a run: unknown (mincore needs files "
-                   "this user owns or may write)\n");
-        else
-            printf("page cache  %.1f%% .. %.1f%% of the brick files' pages were resident at the "
-                   "start of a run (mincore)\n",
-                   res_min, res_max);
+        return;
     }
-out:
+    int fell = 0;
+    for (unsigned i = 0; i < ncfg; i++)
+        fell |= cfg[i].engine != cfg[i].asked;
+    printf("\n");
+    if (fell)
+        printf("* the reader fell back from the engine asked for (see the notes on stderr)\n");
+    if (res->unknown)
+        printf("page cache  residency at the start of a run: unknown (mincore needs files "
+               "this user owns or may write)\n");
+    else
+        printf("page cache  %.1f%% .. %.1f%% of the brick files' pages were resident at the "
+               "start of a run (mincore)\n",
+               res->min, res->max);
+}
+
+/* Every configuration (engine x queue depth x request size) of the store
+ * at dir.  The exit status. */
+static int ib_measure(const struct ib_args *ib, const char *dir, int scratch)
+{
+    struct trex_err e;
+    struct trex_store *s = NULL;
+    if (trex_store_open(dir, &s, &e) < 0)
+        return cli_error("%s", e.msg);
+    const struct trex_manifest *m = trex_store_manifest(s);
+    const struct trex_geom *g = trex_store_geom(s);
+    uint32_t sa = ib->have_steps ? ib->sa : 0, sb = ib->have_steps ? ib->sb : m->steps - 1;
+    if (sb >= m->steps) {
+        trex_store_close(s);
+        return cli_error("--steps %s: %s has %u steps (0:%u)", ib->steps_arg, dir, m->steps,
+                         m->steps - 1);
+    }
+    struct ib_args a = *ib;
+    a.sa = sa;
+    a.sb = sb;
+    uint64_t bytes = (uint64_t)(sb - sa + 1) * g->nbricks * g->payload_bytes;
+    uint64_t dev_bytes = (uint64_t)(sb - sa + 1) * g->nbricks * g->slot_bytes;
+    unsigned ncfg = (unsigned)(a.neng * a.nqd * a.nreq);
+    char *devpath = trex_store_devstat_path(s);
+    struct config *cfg = calloc(ncfg, sizeof *cfg);
+    double *results = calloc((size_t)ncfg * a.runs * 3, sizeof *results);
+    int rc = 0;
+    if (!cfg || !results)
+        rc = cli_error("out of memory");
+    if (!rc && a.cached && !a.buffered)
+        cli_warn("--cached with O_DIRECT reads: they bypass the page cache and still measure "
+                 "the device");
+    if (!rc && !a.json)
+        ib_header(&a, s, dir, scratch, bytes, dev_bytes);
+    struct residency res = {101, -1, 0};
+    for (unsigned ci = 0; !rc && ci < ncfg; ci++) {
+        struct config *cf = &cfg[ci];
+        cf->mbps = results + (size_t)ci * a.runs * 3;
+        cf->sec = cf->mbps + a.runs;
+        cf->cpu = cf->sec + a.runs;
+        cf->asked = a.engines[ci / (unsigned)(a.nqd * a.nreq)];
+        cf->qd = a.qds[ci / (unsigned)a.nreq % (unsigned)a.nqd];
+        cf->req = a.reqs[ci % (unsigned)a.nreq];
+        cf->bytes = bytes;
+        cf->dev_bytes = dev_bytes;
+        int r = ib_config(&a, s, devpath, cf, &res, &e);
+        if (r == -EINTR || (r < 0 && cli_interrupted))
+            rc = cli_error("%s: interrupted", dir);
+        else if (r < 0)
+            rc = cli_error("%s", e.msg);
+        else if (!a.json)
+            print_row(cf);
+    }
+    if (!rc)
+        ib_summary(&a, s, dir, scratch, cfg, ncfg, &res);
     trex_store_close(s);
     free(cfg);
     free(results);
     free(devpath);
+    return rc;
+}
+
+int cmd_iobench(int argc, char **argv)
+{
+    struct ib_args ib;
+    int rc = ib_parse(argc, argv, &ib);
+    if (rc >= 0)
+        return rc;
+    cli_catch_signals();
+    char *scratch = NULL;
+    if (ib.scratch_dir && make_scratch(ib.scratch_size, ib.scratch_dir, 0, &scratch))
+        return 1;
+    rc = ib_measure(&ib, scratch ? scratch : ib.store, scratch != NULL);
     if (scratch) {
         remove_tree(scratch);
         free(scratch);
