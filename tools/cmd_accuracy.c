@@ -101,7 +101,16 @@ static void svg(FILE *f, const struct result *r, size_t n)
 #undef PY
 }
 
-int cmd_accuracy(int argc, char **argv)
+/* What the command line asks for. */
+struct acc_args {
+    struct scene_opts so;
+    const char *store, *plot;
+    uint32_t step, runs;
+    int have_step, json;
+};
+
+/* -1: go on; else the exit status. */
+static int acc_parse(int argc, char **argv, struct acc_args *a)
 {
     enum { O_JSON = SO_LAST + 1, O_PLOT, O_RUNS };
     static const struct option opts[] = {SCENE_LONG_OPTS,
@@ -110,34 +119,33 @@ int cmd_accuracy(int argc, char **argv)
                                          {"runs", required_argument, NULL, O_RUNS},
                                          {"help", no_argument, NULL, 'h'},
                                          {0}};
-    struct scene_opts so;
-    scene_opts_init(&so);
-    so.width = so.height = 128;
-    const char *plot = NULL;
-    uint32_t step = 0, runs = 3;
-    int have_step = 0, json = 0, c;
+    memset(a, 0, sizeof *a);
+    scene_opts_init(&a->so);
+    a->so.width = a->so.height = 128;
+    a->runs = 3;
+    int c;
     while ((c = getopt_long(argc, argv, "ht:", opts, NULL)) != -1) {
-        int h = scene_opts_parse(&so, c, optarg);
+        int h = scene_opts_parse(&a->so, c, optarg);
         if (h < 0)
             return 1;
         if (h)
             continue;
         switch (c) {
         case 't':
-            if (parse_u32(optarg, 0, UINT32_MAX, &step) < 0)
+            if (parse_u32(optarg, 0, UINT32_MAX, &a->step) < 0)
                 return cli_error("-t: expected a step number, got '%s'", optarg);
-            have_step = 1;
+            a->have_step = 1;
             break;
         case O_JSON:
-            json = 1;
+            a->json = 1;
             break;
         case O_PLOT:
-            plot = optarg;
+            a->plot = optarg;
             if (cli_path_arg("--plot", optarg) < 0)
                 return 2;
             break;
         case O_RUNS:
-            if (parse_u32(optarg, 1, 1000, &runs) < 0)
+            if (parse_u32(optarg, 1, 1000, &a->runs) < 0)
                 return cli_error("--runs: expected 1..1000, got '%s'", optarg);
             break;
         case 'h':
@@ -148,90 +156,96 @@ int cmd_accuracy(int argc, char **argv)
             return 2;
         }
     }
-    if (optind + 1 != argc || !have_step) {
+    if (optind + 1 != argc || !a->have_step) {
         fputs(usage_text, stderr);
         return 2;
     }
-    struct trex_err e;
-    struct trex_store *s;
-    if (trex_store_open(argv[optind], &s, &e) < 0)
-        return cli_error("%s", e.msg);
-    if (step >= trex_store_manifest(s)->steps) {
-        trex_store_close(s);
-        return cli_error("%s: step %u does not exist", argv[optind], step);
-    }
-    cli_catch_signals();
+    a->store = argv[optind];
+    return -1;
+}
+
+/* The sweep's settings. */
+static const double sweep_steps[] = {4, 2, 1, 0.5, 0.25, 0.125}; /* x the smallest spacing */
+static const double sweep_erts[] = {0.95, 0.99, 1};
+#define NSTEPS (sizeof sweep_steps / sizeof sweep_steps[0])
+#define NERTS (sizeof sweep_erts / sizeof sweep_erts[0])
+
+static double smallest_spacing(const struct scene *sc)
+{
+    const double *sp = sc->vol.spacing;
+    return fmin(sp[0], fmin(sp[1], sp[2]));
+}
+
+/* One setting of the sweep, measured against ref: a warm-up frame that
+ * reads, then `runs` from memory.  0, or -1 after printing the error. */
+static int acc_one(const struct acc_args *a, const struct scene *sc, const double *ref,
+                   struct result *r)
+{
+    struct trex_pipe_opts po = {0};
+    scene_pipe_opts(sc, &po);
+    po.should_stop = cli_should_stop;
+    po.q.ert = r->ert >= 1 ? 2 : (float)r->ert;
+    po.q.preint = r->preint;
+    po.requant8 = r->bits == 8 && sc->g->bits > 8;
+    struct trex_pipe_frame fr = scene_frame(sc, a->step);
+    fr.sample = r->step * smallest_spacing(sc);
+    struct trex_pipe_still st;
     struct trex_err msg;
-    struct scene sc;
-    int rc = 1;
-    struct result *res = NULL;
-    double *ref = NULL;
-    if (scene_init(&sc, s, &so, &msg) < 0) {
+    if (trex_pipe_still(sc->s, &fr, a->runs, &po, &st, &msg) < 0)
+        return cli_error("%s", msg.msg), -1;
+    r->ms = trex_median(st.wall_ms + 1, a->runs);
+    r->samples = st.samples;
+    size_t np = (size_t)sc->cam.width * sc->cam.height * 4;
+    double se = 0, mx = 0;
+    for (size_t i = 0; i < np; i++) {
+        double d = fabs((double)st.img.rgba[i] - ref[i]);
+        se += d * d;
+        mx = d > mx ? d : mx;
+    }
+    trex_pipe_still_free(&st);
+    r->rmse = sqrt(se / np);
+    r->maxerr = mx;
+    r->psnr = r->rmse > 0 ? 20 * log10(1 / r->rmse) : INFINITY;
+    return 0;
+}
+
+/* The reference (the finest step of the sweep / 4), then every setting,
+ * into res (n entries).  0, or -1 after printing the error. */
+static int acc_sweep(const struct acc_args *a, const struct scene *sc, struct result *res,
+                     size_t n)
+{
+    size_t np = (size_t)sc->cam.width * sc->cam.height * 4;
+    double *ref = malloc(sizeof(double) * np);
+    if (!ref)
+        return cli_error("out of memory"), -1;
+    double t0 = trex_now(), rstep = sweep_steps[NSTEPS - 1] * smallest_spacing(sc);
+    struct trex_err msg;
+    int rc = trex_pipe_reference(sc->s, a->step, &sc->cam, &sc->tf, rstep, sc->unit, 4,
+                                 sc->threads, &cli_interrupted, ref, &msg);
+    if (rc < 0)
         cli_error("%s", msg.msg);
-        goto out;
-    }
-    const struct trex_geom *g = sc.g;
-    const double *sp = sc.vol.spacing;
-    double smin = fmin(sp[0], fmin(sp[1], sp[2]));
-    static const double steps[] = {4, 2, 1, 0.5, 0.25, 0.125};
-    static const double erts[] = {0.95, 0.99, 1};
-    size_t nsteps = sizeof steps / sizeof steps[0], nerts = sizeof erts / sizeof erts[0];
-    int nbits = g->bits > 8 ? 2 : 1;
-    size_t n = nsteps * nerts * 2 * (size_t)nbits, np = (size_t)sc.cam.width * sc.cam.height * 4;
-    res = calloc(n, sizeof *res);
-    ref = malloc(sizeof(double) * np);
-    if (!res || !ref) {
-        cli_error("out of memory");
-        goto out;
-    }
-    /* the reference: the finest step of the sweep / 4 */
-    double t0 = trex_now();
-    double rstep = steps[nsteps - 1] * smin;
-    if (trex_pipe_reference(s, step, &sc.cam, &sc.tf, rstep, sc.unit, 4, sc.threads,
-                            &cli_interrupted, ref, &msg) < 0) {
-        cli_error("%s", msg.msg);
-        goto out;
-    }
-    if (!json)
+    else if (!a->json)
         fprintf(stderr, "reference: step %g / 4, %.1f s\n", rstep, trex_now() - t0);
-    size_t k = 0;
-    for (int bi = 0; bi < nbits; bi++)
-        for (int pre = 0; pre < 2; pre++)
-            for (size_t si = 0; si < nsteps; si++)
-                for (size_t ei = 0; ei < nerts; ei++) {
-                    struct result *r = &res[k++];
-                    r->step = steps[si];
-                    r->ert = erts[ei];
-                    r->preint = pre;
-                    r->bits = bi ? 8 : (int)g->bits;
-                    /* one setting: a warm-up frame that reads, then `runs` from memory */
-                    struct trex_pipe_opts po = {0};
-                    scene_pipe_opts(&sc, &po);
-                    po.should_stop = cli_should_stop;
-                    po.q.ert = erts[ei] >= 1 ? 2 : (float)erts[ei];
-                    po.q.preint = pre;
-                    po.requant8 = bi;
-                    struct trex_pipe_frame fr = scene_frame(&sc, step);
-                    fr.sample = steps[si] * smin;
-                    struct trex_pipe_still st;
-                    if (trex_pipe_still(s, &fr, runs, &po, &st, &msg) < 0) {
-                        cli_error("%s", msg.msg);
-                        goto out;
-                    }
-                    r->ms = trex_median(st.wall_ms + 1, runs);
-                    r->samples = st.samples;
-                    double se = 0, mx = 0;
-                    for (size_t i = 0; i < np; i++) {
-                        double d = fabs((double)st.img.rgba[i] - ref[i]);
-                        se += d * d;
-                        mx = d > mx ? d : mx;
-                    }
-                    trex_pipe_still_free(&st);
-                    r->rmse = sqrt(se / np);
-                    r->maxerr = mx;
-                    r->psnr = r->rmse > 0 ? 20 * log10(1 / r->rmse) : INFINITY;
-                    r->is_default = steps[si] == 0.5 && erts[ei] == 0.99 && !pre && !bi;
-                }
+    for (size_t k = 0; rc == 0 && k < n; k++) {
+        /* bits, then classification, then step, then ert, ert fastest */
+        struct result *r = &res[k];
+        size_t ei = k % NERTS, si = k / NERTS % NSTEPS, pre = k / NERTS / NSTEPS % 2,
+               bi = k / NERTS / NSTEPS / 2;
+        r->step = sweep_steps[si];
+        r->ert = sweep_erts[ei];
+        r->preint = (int)pre;
+        r->bits = bi ? 8 : (int)sc->g->bits;
+        r->is_default = sweep_steps[si] == 0.5 && sweep_erts[ei] == 0.99 && !pre && !bi;
+        rc = acc_one(a, sc, ref, r);
+    }
+    free(ref);
+    return rc < 0 ? -1 : 0;
+}
+
+/* A setting is on the Pareto front when no other is both faster and more
+ * accurate. */
+static void acc_pareto(struct result *res, size_t n)
+{
     for (size_t i = 0; i < n; i++) {
         res[i].pareto = 1;
         for (size_t j = 0; j < n; j++)
@@ -239,13 +253,19 @@ int cmd_accuracy(int argc, char **argv)
                 (res[j].ms < res[i].ms || res[j].rmse < res[i].rmse))
                 res[i].pareto = 0;
     }
-    if (json) {
+}
+
+static void acc_print(const struct acc_args *a, const struct scene *sc, const struct result *res,
+                      size_t n)
+{
+    double smin = smallest_spacing(sc);
+    if (a->json) {
         printf("{\"store\": ");
-        cli_json_str(stdout, argv[optind]);
+        cli_json_str(stdout, a->store);
         printf(", \"step\": %u, \"size\": [%u, %u], \"runs\": %u, "
                "\"reference_step\": %g, \"threads\": %u, \"results\": [",
-               step, sc.cam.width, sc.cam.height, runs,
-               steps[nsteps - 1] * smin / 4, sc.threads);
+               a->step, sc->cam.width, sc->cam.height, a->runs,
+               sweep_steps[NSTEPS - 1] * smin / 4, sc->threads);
         for (size_t i = 0; i < n; i++)
             printf("%s\n  {\"step_voxels\": %g, \"ert\": %g, \"preintegrate\": %s, \"bits\": %d, "
                    "\"ms\": %.3f, \"rmse\": %.6g, \"max_abs\": %.6g, \"psnr\": %.2f, "
@@ -265,19 +285,51 @@ int cmd_accuracy(int argc, char **argv)
                    res[i].maxerr, res[i].psnr, res[i].pareto ? "pareto" : "",
                    res[i].is_default ? " default" : "");
     }
-    if (plot) {
+}
+
+int cmd_accuracy(int argc, char **argv)
+{
+    struct acc_args a;
+    int rc = acc_parse(argc, argv, &a);
+    if (rc >= 0)
+        return rc;
+    struct trex_err e;
+    struct trex_store *s;
+    if (trex_store_open(a.store, &s, &e) < 0)
+        return cli_error("%s", e.msg);
+    if (a.step >= trex_store_manifest(s)->steps) {
+        trex_store_close(s);
+        return cli_error("%s: step %u does not exist", a.store, a.step);
+    }
+    cli_catch_signals();
+    struct scene sc;
+    struct result *res = NULL;
+    rc = 1;
+    if (scene_init(&sc, s, &a.so, &e) < 0) {
+        cli_error("%s", e.msg);
+        goto out;
+    }
+    size_t n = NSTEPS * NERTS * 2 * (sc.g->bits > 8 ? 2 : 1);
+    if (!(res = calloc(n, sizeof *res))) {
+        cli_error("out of memory");
+        goto out;
+    }
+    if (acc_sweep(&a, &sc, res, n) < 0)
+        goto out;
+    acc_pareto(res, n);
+    acc_print(&a, &sc, res, n);
+    if (a.plot) {
         char *tmp;
-        FILE *f = cli_out_open(plot, &tmp);
+        FILE *f = cli_out_open(a.plot, &tmp);
         if (!f)
             goto out;
         svg(f, res, n);
-        if (cli_out_commit(f, tmp, plot, 1) < 0)
+        if (cli_out_commit(f, tmp, a.plot, 1) < 0)
             goto out;
     }
     rc = 0;
 out:
     free(res);
-    free(ref);
     scene_free(&sc);
     trex_store_close(s);
     return rc;
