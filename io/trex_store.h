@@ -4,6 +4,7 @@
 #ifndef TREX_STORE_H
 #define TREX_STORE_H
 
+#include <stdatomic.h>
 #include <stddef.h>
 #include <stdint.h>
 
@@ -121,6 +122,14 @@ int trex_store_read(struct trex_store *s, uint32_t step, uint32_t brick,
                     void *buf, int verify, struct trex_err *e);
 /* Total bytes of all brick files. */
 uint64_t trex_store_bytes(const struct trex_store *s);
+/* The voxels of step `step` in the box [lo, hi) (volume voxels), gathered
+ * from every brick that overlaps it (each read and checked once), into
+ * codes: (hi - lo) product entries, x fastest, codes above the bit depth
+ * saturated to the top code.  0, -EINTR once *cancel is set, or -errno
+ * with e naming the file. */
+int trex_store_read_box(struct trex_store *s, uint32_t step, const uint32_t lo[3],
+                        const uint32_t hi[3], uint16_t *codes, const atomic_int *cancel,
+                        struct trex_err *e);
 
 /* ---- what the system says about a store's files (io/probe.c) ------ */
 /* Drops the page cache of every brick file (posix_fadvise DONTNEED): the

@@ -23,32 +23,20 @@ static int ref_row(void *ctx, size_t y, unsigned worker)
 }
 
 /* Step t's codes, x fastest, as doubles (the store's own codes). */
-static int gather(struct trex_store *s, uint32_t t, double *codes, struct trex_err *e)
+static int gather(struct trex_store *s, uint32_t t, double *codes, const atomic_int *cancel,
+                  struct trex_err *e)
 {
     const struct trex_geom *g = trex_store_geom(s);
-    void *pl = malloc(g->payload_bytes);
-    if (!pl) {
-        trex_err_set(e, 0, "out of memory");
-        return -ENOMEM;
-    }
-    for (uint32_t b = 0; b < g->nbricks; b++) {
-        if (trex_store_read(s, t, b, pl, 1, e) < 0) {
-            free(pl);
-            return -EIO;
-        }
-        uint32_t lo[3], hi[3];
-        trex_geom_brick_box(g, b, lo, hi);
-        for (uint32_t z = lo[2]; z < hi[2]; z++)
-            for (uint32_t y = lo[1]; y < hi[1]; y++)
-                for (uint32_t x = lo[0]; x < hi[0]; x++) {
-                    size_t si = (((size_t)(z - lo[2] + g->ghost) * g->sdims[1]) +
-                                 (y - lo[1] + g->ghost)) * g->sdims[0] + (x - lo[0] + g->ghost);
-                    codes[((size_t)z * g->dims[1] + y) * g->dims[0] + x] =
-                        g->vbytes == 1 ? ((uint8_t *)pl)[si] : ((uint16_t *)pl)[si];
-                }
-    }
-    free(pl);
-    return 0;
+    size_t nvox = (size_t)g->dims[0] * g->dims[1] * g->dims[2];
+    uint16_t *q = malloc(nvox * sizeof *q);
+    if (!q)
+        return trex_err_set(e, -ENOMEM, "out of memory for the reference (%zu voxels)", nvox);
+    const uint32_t lo[3] = {0, 0, 0};
+    int rc = trex_store_read_box(s, t, lo, g->dims, q, cancel, e);
+    for (size_t i = 0; rc == 0 && i < nvox; i++)
+        codes[i] = q[i];
+    free(q);
+    return rc;
 }
 
 int trex_pipe_reference(struct trex_store *s, uint32_t step, const struct trex_camera *cam,
@@ -82,7 +70,7 @@ int trex_pipe_reference(struct trex_store *s, uint32_t step, const struct trex_c
     }
     for (uint32_t q = 0; q < n; q++)
         values[q] = trex_qmap_value(&m->map, q);
-    if ((r = gather(s, step, codes, e)) == 0) {
+    if ((r = gather(s, step, codes, cancel, e)) == 0) {
         struct refjob rj = {{cam, &vol, tf, values, n, sample, unit, substeps, 0, 0, cancel},
                             codes, out};
         r = trex_par_for(threads ? threads : 1, cam->height, ref_row, &rj);

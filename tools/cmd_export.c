@@ -80,7 +80,8 @@ int cmd_export(int argc, char **argv)
     const struct trex_geom *g = &m->geom;
     int rc = 1;
     char *tmp = NULL;
-    unsigned char *slab = NULL, *payload = NULL;
+    unsigned char *slab = NULL;
+    uint16_t *codes = NULL;
     float *lut = NULL;
     int fd = -1;
     if (step >= m->steps) {
@@ -174,58 +175,37 @@ int cmd_export(int argc, char **argv)
                 m->spacing[0], m->spacing[1], m->spacing[2], o[0], o[1], o[2]);
     }
     /* One layer of bricks at a time, z ascending. */
-    size_t row = (size_t)bx * osz, plane = row * by;
+    size_t row = (size_t)bx * osz, plane = row * by, lvox = (size_t)bx * by * g->brick[2];
     slab = malloc(plane * g->brick[2]);
-    payload = malloc(g->payload_bytes);
-    if (!slab || !payload) {
+    codes = malloc(lvox * sizeof *codes);
+    if (!slab || !codes) {
         fclose(f);
         cli_error("%s: out of memory", out);
         goto done;
     }
     int err = 0;
     for (uint32_t kz = b0[2] / g->brick[2]; kz * g->brick[2] < b1[2] && !err; kz++) {
-        uint32_t z0 = kz * g->brick[2] > b0[2] ? kz * g->brick[2] : b0[2];
-        uint32_t z1 = (kz + 1) * g->brick[2] < b1[2] ? (kz + 1) * g->brick[2] : b1[2];
-        for (uint32_t ky = b0[1] / g->brick[1]; ky * g->brick[1] < b1[1] && !err; ky++)
-            for (uint32_t kx = b0[0] / g->brick[0]; kx * g->brick[0] < b1[0] && !err; kx++) {
-                uint32_t b = trex_geom_brick_id(g, kx, ky, kz), lo[3], hi[3];
-                if (cli_interrupted) {
-                    fclose(f);
-                    cli_error("%s: interrupted; nothing written", out);
-                    err = 1;
-                    break;
-                }
-                if (trex_store_read(s, step, b, payload, 1, &e) < 0) {
-                    fclose(f);
-                    cli_error("%s", e.msg);
-                    err = 1;
-                    break;
-                }
-                trex_geom_brick_box(g, b, lo, hi);
-                uint32_t x0 = lo[0] > b0[0] ? lo[0] : b0[0], x1 = hi[0] < b1[0] ? hi[0] : b1[0];
-                uint32_t y0 = lo[1] > b0[1] ? lo[1] : b0[1], y1 = hi[1] < b1[1] ? hi[1] : b1[1];
-                for (uint32_t z = z0; z < z1; z++)
-                    for (uint32_t y = y0; y < y1; y++) {
-                        size_t si = (((size_t)(z - lo[2] + g->ghost) * g->sdims[1]) +
-                                     (y - lo[1] + g->ghost)) * g->sdims[0] +
-                                    (x0 - lo[0] + g->ghost);
-                        unsigned char *d = slab + (z - z0) * plane + (y - b0[1]) * row +
-                                           (size_t)(x0 - b0[0]) * osz;
-                        for (uint32_t x = 0; x < x1 - x0; x++) {
-                            uint32_t q = g->vbytes == 1 ? payload[si + x]
-                                                        : ((const uint16_t *)payload)[si + x];
-                            q = q <= m->map.qmax ? q : m->map.qmax; /* see verify */
-                            if (ot == OUT_U8)
-                                d[x] = (unsigned char)q;
-                            else if (ot == OUT_U16) {
-                                uint16_t v = (uint16_t)q;
-                                memcpy(d + 2 * x, &v, 2);
-                            } else
-                                memcpy(d + 4 * x, &lut[q], 4);
-                        }
-                    }
-            }
-        if (!err && fwrite(slab, plane, z1 - z0, f) != z1 - z0) {
+        uint32_t lo[3] = {b0[0], b0[1], kz * g->brick[2] > b0[2] ? kz * g->brick[2] : b0[2]};
+        uint32_t hi[3] = {b1[0], b1[1],
+                          (kz + 1) * g->brick[2] < b1[2] ? (kz + 1) * g->brick[2] : b1[2]};
+        int r = trex_store_read_box(s, step, lo, hi, codes, &cli_interrupted, &e);
+        if (r == -EINTR)
+            cli_error("%s: interrupted; nothing written", out);
+        else if (r < 0)
+            cli_error("%s", e.msg);
+        size_t n = (size_t)bx * by * (hi[2] - lo[2]);
+        for (size_t i = 0; r == 0 && i < n; i++) {
+            if (ot == OUT_U8)
+                slab[i] = (unsigned char)codes[i];
+            else if (ot == OUT_U16)
+                memcpy(slab + 2 * i, &codes[i], 2);
+            else
+                memcpy(slab + 4 * i, &lut[codes[i]], 4);
+        }
+        if (r < 0) {
+            fclose(f);
+            err = 1;
+        } else if (fwrite(slab, plane, hi[2] - lo[2], f) != hi[2] - lo[2]) {
             cli_error("%s: write failed: %s", out, strerror(errno));
             fclose(f);
             err = 1;
@@ -264,7 +244,7 @@ done:
         free(tmp);
     }
     free(slab);
-    free(payload);
+    free(codes);
     free(lut);
     trex_store_close(s);
     return rc;
