@@ -26,7 +26,15 @@ static const char usage_text[] =
 
 enum out_type { OUT_U8, OUT_U16, OUT_F32 };
 
-int cmd_export(int argc, char **argv)
+/* What the command line asks for. */
+struct export_args {
+    const char *store, *out, *type, *box;
+    uint32_t step;
+    int force;
+};
+
+/* -1: go on; else the exit status. */
+static int export_parse(int argc, char **argv, struct export_args *x)
 {
     static const struct option opts[] = {{"step", required_argument, NULL, 't'},
                                          {"output", required_argument, NULL, 'o'},
@@ -35,29 +43,28 @@ int cmd_export(int argc, char **argv)
                                          {"force", no_argument, NULL, 'f'},
                                          {"help", no_argument, NULL, 'h'},
                                          {0}};
-    const char *out = NULL, *type = NULL, *box_arg = NULL;
-    uint32_t step = 0;
-    int have_step = 0, force = 0, c;
+    memset(x, 0, sizeof *x);
+    int have_step = 0, c;
     while ((c = getopt_long(argc, argv, "ht:o:", opts, NULL)) != -1) {
         switch (c) {
         case 't':
-            if (parse_u32(optarg, 0, UINT32_MAX, &step) < 0)
+            if (parse_u32(optarg, 0, UINT32_MAX, &x->step) < 0)
                 return cli_error("-t: expected a step number, got '%s'", optarg);
             have_step = 1;
             break;
         case 'o':
-            out = optarg;
+            x->out = optarg;
             if (cli_path_arg("-o", optarg) < 0)
                 return 2;
             break;
         case 'b':
-            box_arg = optarg;
+            x->box = optarg;
             break;
         case 'T':
-            type = optarg;
+            x->type = optarg;
             break;
         case 'f':
-            force = 1;
+            x->force = 1;
             break;
         case 'h':
             fputs(usage_text, stdout);
@@ -67,27 +74,33 @@ int cmd_export(int argc, char **argv)
             return 2;
         }
     }
-    if (optind + 1 != argc || !out || !have_step) {
+    if (optind + 1 != argc || !x->out || !have_step) {
         fputs(usage_text, stderr);
         return 2;
     }
-    const char *dir = argv[optind];
-    struct trex_err e;
-    struct trex_store *s;
-    if (trex_store_open(dir, &s, &e) < 0)
-        return cli_error("%s", e.msg);
-    const struct trex_manifest *m = trex_store_manifest(s);
+    x->store = argv[optind];
+    return -1;
+}
+
+/* What is written: the box [b0, b1), the output type, the f32 values. */
+struct export_plan {
+    uint32_t b0[3], b1[3];
+    enum out_type ot;
+    size_t osz;
+    float *lut;                /* f32: the value of each code */
+};
+
+/* 0, or -1 after printing the error. */
+static int export_plan(const struct export_args *x, const struct trex_manifest *m,
+                       struct export_plan *pl)
+{
     const struct trex_geom *g = &m->geom;
-    int rc = 1;
-    char *tmp = NULL;
-    unsigned char *slab = NULL;
-    uint16_t *codes = NULL;
-    float *lut = NULL;
-    int fd = -1;
-    if (step >= m->steps) {
-        cli_error("%s: step %u does not exist (the store has steps 0..%u)", dir, step,
+    const char *dir = x->store, *box_arg = x->box, *type = x->type;
+    memset(pl, 0, sizeof *pl);
+    if (x->step >= m->steps) {
+        cli_error("%s: step %u does not exist (the store has steps 0..%u)", dir, x->step,
                   m->steps - 1);
-        goto done;
+        return -1;
     }
     uint32_t b0[3] = {0, 0, 0}, b1[3] = {g->dims[0], g->dims[1], g->dims[2]};
     if (box_arg) {
@@ -105,7 +118,7 @@ int cmd_export(int argc, char **argv)
             cli_error("--box: expected X0,Y0,Z0,X1,Y1,Z1 with 0 <= X0 < X1 <= %u, "
                       "Y0 < Y1 <= %u, Z0 < Z1 <= %u; got '%s'",
                       g->dims[0], g->dims[1], g->dims[2], box_arg);
-            goto done;
+            return -1;
         }
     }
     enum out_type ot = g->bits == 8 ? OUT_U8 : OUT_U16;
@@ -118,49 +131,45 @@ int cmd_export(int argc, char **argv)
             ot = OUT_F32;
         else {
             cli_error("--type: expected u8, u16 or f32, got '%s'", type);
-            goto done;
+            return -1;
         }
         if (ot == OUT_U8 && g->bits > 8) {
             cli_error("--type u8: the store has %u-bit codes; use u16 or f32", g->bits);
-            goto done;
+            return -1;
         }
     }
-    size_t osz = ot == OUT_U8 ? 1 : ot == OUT_U16 ? 2 : 4;
-    uint32_t bx = b1[0] - b0[0], by = b1[1] - b0[1], bz = b1[2] - b0[2];
+    pl->ot = ot;
+    pl->osz = ot == OUT_U8 ? 1 : ot == OUT_U16 ? 2 : 4;
+    memcpy(pl->b0, b0, sizeof b0);
+    memcpy(pl->b1, b1, sizeof b1);
     if (ot == OUT_F32) {
-        lut = malloc(sizeof(float) * (m->map.qmax + 1));
-        if (!lut) {
-            cli_error("out of memory");
-            goto done;
-        }
+        if (!(pl->lut = malloc(sizeof(float) * (m->map.qmax + 1))))
+            return cli_error("out of memory"), -1;
         for (uint32_t q = 0; q <= m->map.qmax; q++)
-            lut[q] = (float)trex_qmap_value(&m->map, q);
+            pl->lut[q] = (float)trex_qmap_value(&m->map, q);
     }
+    return 0;
+}
+
+/* The header (NRRD) and the box, layer by layer, into f.  0, or -1 after
+ * printing the error (f is closed in every case). */
+static int export_body(const struct export_args *x, struct trex_store *s,
+                       const struct export_plan *pl, FILE *f)
+{
+    const struct trex_manifest *m = trex_store_manifest(s);
+    const struct trex_geom *g = &m->geom;
+    const char *dir = x->store, *out = x->out;
+    uint32_t step = x->step;
+    const uint32_t *b0 = pl->b0, *b1 = pl->b1;
+    enum out_type ot = pl->ot;
+    size_t osz = pl->osz;
+    const float *lut = pl->lut;
+    uint32_t bx = b1[0] - b0[0], by = b1[1] - b0[1], bz = b1[2] - b0[2];
     size_t len = strlen(out);
     int nrrd = len >= 5 && !strcmp(out + len - 5, ".nrrd");
-    if (!force && access(out, F_OK) == 0) {
-        cli_error("%s: already exists (use --force to replace it)", out);
-        goto done;
-    }
-    if (asprintf(&tmp, "%s.tmp-%d", out, (int)getpid()) < 0) {
-        tmp = NULL;
-        cli_error("out of memory");
-        goto done;
-    }
-    cli_catch_signals(); /* from here on, an interrupt removes the temporary */
-    fd = open(tmp, O_WRONLY | O_CREAT | O_EXCL | O_CLOEXEC, 0666);
-    if (fd < 0) {
-        cli_error("%s: cannot create: %s", out, strerror(errno));
-        free(tmp);
-        tmp = NULL;
-        goto done;
-    }
-    FILE *f = fdopen(dup(fd), "wb");
-    if (!f) {
-        cli_error("%s: out of memory", out);
-        goto done;
-    }
-    setvbuf(f, NULL, _IOFBF, 1 << 20);
+    struct trex_err e;
+    unsigned char *slab;
+    uint16_t *codes;
     if (nrrd) {
         double o[3];
         for (int a = 0; a < 3; a++)
@@ -178,12 +187,12 @@ int cmd_export(int argc, char **argv)
     size_t row = (size_t)bx * osz, plane = row * by, lvox = (size_t)bx * by * g->brick[2];
     slab = malloc(plane * g->brick[2]);
     codes = malloc(lvox * sizeof *codes);
-    if (!slab || !codes) {
-        fclose(f);
-        cli_error("%s: out of memory", out);
-        goto done;
-    }
     int err = 0;
+    if (!slab || !codes) {
+        cli_error("%s: out of memory", out);
+        fclose(f);
+        err = 1;
+    }
     for (uint32_t kz = b0[2] / g->brick[2]; kz * g->brick[2] < b1[2] && !err; kz++) {
         uint32_t lo[3] = {b0[0], b0[1], kz * g->brick[2] > b0[2] ? kz * g->brick[2] : b0[2]};
         uint32_t hi[3] = {b1[0], b1[1],
@@ -211,26 +220,72 @@ int cmd_export(int argc, char **argv)
             err = 1;
         }
     }
+    free(slab);
+    free(codes);
     if (err)
-        goto done;
+        return -1;
     if (fflush(f) != 0 || ferror(f)) {
         cli_error("%s: write failed: %s", out, strerror(errno));
         fclose(f);
-        goto done;
+        return -1;
     }
     fclose(f);
+    return 0;
+}
+
+int cmd_export(int argc, char **argv)
+{
+    struct export_args x;
+    int rc = export_parse(argc, argv, &x);
+    if (rc >= 0)
+        return rc;
+    struct trex_err e;
+    struct trex_store *s;
+    if (trex_store_open(x.store, &s, &e) < 0)
+        return cli_error("%s", e.msg);
+    struct export_plan pl;
+    char *tmp = NULL;
+    int fd = -1;
+    rc = 1;
+    if (export_plan(&x, trex_store_manifest(s), &pl) < 0)
+        goto done;
+    if (!x.force && access(x.out, F_OK) == 0) {
+        cli_error("%s: already exists (use --force to replace it)", x.out);
+        goto done;
+    }
+    if (asprintf(&tmp, "%s.tmp-%d", x.out, (int)getpid()) < 0) {
+        tmp = NULL;
+        cli_error("out of memory");
+        goto done;
+    }
+    cli_catch_signals(); /* from here on, an interrupt removes the temporary */
+    fd = open(tmp, O_WRONLY | O_CREAT | O_EXCL | O_CLOEXEC, 0666);
+    if (fd < 0) {
+        cli_error("%s: cannot create: %s", x.out, strerror(errno));
+        free(tmp);
+        tmp = NULL;
+        goto done;
+    }
+    FILE *f = fdopen(dup(fd), "wb");
+    if (!f) {
+        cli_error("%s: out of memory", x.out);
+        goto done;
+    }
+    setvbuf(f, NULL, _IOFBF, 1 << 20);
+    if (export_body(&x, s, &pl, f) < 0)
+        goto done;
     if (fsync(fd) < 0 || close(fd) < 0) {
         fd = -1;
-        cli_error("%s: write failed: %s", out, strerror(errno));
+        cli_error("%s: write failed: %s", x.out, strerror(errno));
         goto done;
     }
     fd = -1;
     if (cli_interrupted) { /* the last moment to stop without an output */
-        cli_error("%s: interrupted; nothing written", out);
+        cli_error("%s: interrupted; nothing written", x.out);
         goto done;
     }
-    if (rename(tmp, out) < 0) {
-        cli_error("%s: cannot rename into place: %s", out, strerror(errno));
+    if (rename(tmp, x.out) < 0) {
+        cli_error("%s: cannot rename into place: %s", x.out, strerror(errno));
         goto done;
     }
     free(tmp);
@@ -243,9 +298,7 @@ done:
         unlink(tmp);
         free(tmp);
     }
-    free(slab);
-    free(codes);
-    free(lut);
+    free(pl.lut);
     trex_store_close(s);
     return rc;
 }
