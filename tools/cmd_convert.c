@@ -68,7 +68,18 @@ static unsigned default_bits(enum trex_dtype t)
     return s == 1 ? 8 : (t == TREX_DT_U16 || t == TREX_DT_I16) ? 16 : 12;
 }
 
-int cmd_convert(int argc, char **argv)
+/* What the command line asks for. */
+struct conv_args {
+    struct write_opts wo;
+    struct trex_raw_desc raw;
+    int have_dims, have_type, have_range, use_log, have_spacing, have_origin;
+    double lo, hi, spacing[3], origin[3];
+    const char *const *inputs;
+    size_t ninputs;
+};
+
+/* -1: go on; else the exit status.  cv->wo is freed by the caller. */
+static int conv_parse(int argc, char **argv, struct conv_args *cv)
 {
     enum { O_DIMS = OPT_WRITE_LAST + 1, O_TYPE, O_ENDIAN, O_HDR, O_RANGE, O_LOG, O_SPACING,
            O_ORIGIN };
@@ -83,185 +94,192 @@ int cmd_convert(int argc, char **argv)
                                          {"origin", required_argument, NULL, O_ORIGIN},
                                          {"help", no_argument, NULL, 'h'},
                                          {0}};
-    struct write_opts wo;
-    write_opts_init(&wo, 0);
-    struct trex_raw_desc raw = {0};
-    int have_dims = 0, have_type = 0, have_range = 0, use_log = 0, have_spacing = 0,
-        have_origin = 0, c, rc = 1;
-    double lo = 0, hi = 0, spacing[3], origin[3];
-    struct trex_source *src = NULL;
-    struct trex_writer *w = NULL;
+    memset(cv, 0, sizeof *cv);
+    write_opts_init(&cv->wo, 0);
+    int c;
     while ((c = getopt_long(argc, argv, "ho:", opts, NULL)) != -1) {
-        int h = write_opts_parse(&wo, c, optarg);
+        int h = write_opts_parse(&cv->wo, c, optarg);
         if (h < 0)
-            goto out;
+            return 1;
         if (h)
             continue;
         switch (c) {
         case O_DIMS:
-            if (parse_dims(optarg, raw.dims) < 0) {
+            if (parse_dims(optarg, cv->raw.dims) < 0) {
                 cli_error("--dims: expected X,Y,Z, got '%s'", optarg);
-                goto out;
+                return 1;
             }
-            have_dims = 1;
+            cv->have_dims = 1;
             break;
         case O_TYPE:
-            if (trex_dtype_parse(optarg, &raw.type) < 0) {
+            if (trex_dtype_parse(optarg, &cv->raw.type) < 0) {
                 cli_error("--type: expected u8 i8 u16 i16 u32 i32 f32 f64, got '%s'", optarg);
-                goto out;
+                return 1;
             }
-            have_type = 1;
+            cv->have_type = 1;
             break;
         case O_ENDIAN:
             if (strcmp(optarg, "little") && strcmp(optarg, "big")) {
                 cli_error("--endian: expected little or big, got '%s'", optarg);
-                goto out;
+                return 1;
             }
-            raw.big_endian = !strcmp(optarg, "big");
+            cv->raw.big_endian = !strcmp(optarg, "big");
             break;
         case O_HDR:
-            if (parse_u64(optarg, &raw.header_bytes) < 0) {
+            if (parse_u64(optarg, &cv->raw.header_bytes) < 0) {
                 cli_error("--header-bytes: expected a byte count, got '%s'", optarg);
-                goto out;
+                return 1;
             }
             break;
         case O_RANGE:
-            if (parse_range(optarg, &lo, &hi) < 0) {
+            if (parse_range(optarg, &cv->lo, &cv->hi) < 0) {
                 cli_error("--range: expected MIN:MAX with MIN <= MAX, got '%s'", optarg);
-                goto out;
+                return 1;
             }
-            have_range = 1;
+            cv->have_range = 1;
             break;
         case O_LOG:
-            use_log = 1;
+            cv->use_log = 1;
             break;
         case O_SPACING:
-            if (parse_vec3(optarg, spacing) < 0 || !(spacing[0] > 0 && spacing[1] > 0 &&
-                                                     spacing[2] > 0)) {
+            if (parse_vec3(optarg, cv->spacing) < 0 || !(cv->spacing[0] > 0 && cv->spacing[1] > 0 &&
+                                                     cv->spacing[2] > 0)) {
                 cli_error("--spacing: expected three positive numbers X,Y,Z, got '%s'", optarg);
-                goto out;
+                return 1;
             }
-            have_spacing = 1;
+            cv->have_spacing = 1;
             break;
         case O_ORIGIN:
-            if (parse_vec3(optarg, origin) < 0) {
+            if (parse_vec3(optarg, cv->origin) < 0) {
                 cli_error("--origin: expected X,Y,Z, got '%s'", optarg);
-                goto out;
+                return 1;
             }
-            have_origin = 1;
+            cv->have_origin = 1;
             break;
         case 'h':
             fputs(usage_text, stdout);
-            rc = 0;
-            goto out;
+            return 0;
         default:
             fputs(usage_text, stderr);
-            rc = 2;
-            goto out;
+            return 2;
         }
     }
-    if (optind >= argc || !wo.out) {
+    if (optind >= argc || !cv->wo.out) {
         fputs(usage_text, stderr);
-        rc = 2;
-        goto out;
+        return 2;
     }
-    if (have_dims != have_type) {
+    if (cv->have_dims != cv->have_type) {
         cli_error("raw input needs both --dims and --type");
-        goto out;
+        return 1;
     }
-    struct trex_err e;
-    if (trex_source_open((const char *const *)argv + optind, (size_t)(argc - optind),
-                         have_type ? &raw : NULL, &src, &e) < 0) {
-        cli_error("%s", e.msg);
-        goto out;
-    }
-    const uint32_t *dims = trex_source_dims(src);
-    enum trex_dtype type = trex_source_dtype(src);
-    if (!wo.bits)
-        wo.bits = default_bits(type);
-    uint32_t steps = trex_source_steps(src);
+    cv->inputs = (const char *const *)argv + optind;
+    cv->ninputs = (size_t)(argc - optind);
+    return -1;
+}
 
+/* The source and the writer (created first: it fails fast on an existing
+ * store, an unwritable stripe or a full disk, before the range pass).
+ * 0, or -1 after printing the error. */
+static int conv_open(struct conv_args *cv, struct trex_source **src, struct trex_writer **w)
+{
+    struct trex_err e;
+    if (trex_source_open(cv->inputs, cv->ninputs, cv->have_type ? &cv->raw : NULL, src, &e) < 0)
+        return cli_error("%s", e.msg), -1;
+    const uint32_t *dims = trex_source_dims(*src);
+    enum trex_dtype type = trex_source_dtype(*src);
+    if (!cv->wo.bits)
+        cv->wo.bits = default_bits(type);
     struct trex_store_params p = {0};
-    write_opts_to_params(&wo, &p);
+    write_opts_to_params(&cv->wo, &p);
     memcpy(p.dims, dims, sizeof p.dims);
-    p.steps = steps;
+    p.steps = trex_source_steps(*src);
     double sp[3], org[3];
-    trex_source_spacing(src, sp, org);
-    memcpy(p.spacing, have_spacing ? spacing : sp, sizeof p.spacing);
-    memcpy(p.origin, have_origin ? origin : org, sizeof p.origin);
+    trex_source_spacing(*src, sp, org);
+    memcpy(p.spacing, cv->have_spacing ? cv->spacing : sp, sizeof p.spacing);
+    memcpy(p.origin, cv->have_origin ? cv->origin : org, sizeof p.origin);
     char source[256];
     snprintf(source, sizeof source, "trex convert %s %s%s, %u file(s), first %s",
-             have_type ? "raw" : "nrrd", trex_dtype_name(type),
-             trex_source_swap(src) ? " byte-swapped" : "", (unsigned)(argc - optind),
-             argv[optind]);
+             cv->have_type ? "raw" : "nrrd", trex_dtype_name(type),
+             trex_source_swap(*src) ? " byte-swapped" : "", (unsigned)cv->ninputs,
+             cv->inputs[0]);
     p.source = source;
-    /* Create the writer first: it fails fast on an existing store, an
-     * unwritable stripe or a full disk, before the range pass. */
-    struct trex_qmap map;
-    trex_qmap_init(&map, TREX_MAP_LINEAR, wo.bits, 0, 0);
-    p.map = map;
-    p.buffers = layer_buffers(&wo, dims);
-    cli_catch_signals();
-    if (trex_writer_create(wo.out, &p, &w, &e) < 0) {
-        cli_error("%s", e.msg);
-        goto out;
-    }
-    note_buffered(w, wo.out);
-    double t0 = trex_now();
-    if (!have_range) {
-        struct progress pr;
-        struct trex_convert co = {.threads = wo.threads, .cancel = &cli_interrupted,
-                                  .progress = progress_cb, .progress_ctx = &pr};
+    trex_qmap_init(&p.map, TREX_MAP_LINEAR, cv->wo.bits, 0, 0); /* set_map replaces it */
+    p.buffers = layer_buffers(&cv->wo, dims);
+    if (trex_writer_create(cv->wo.out, &p, w, &e) < 0)
+        return cli_error("%s", e.msg), -1;
+    note_buffered(*w, cv->wo.out);
+    return 0;
+}
+
+/* The value map: given, or from a first pass over every step.  0, or -1
+ * after printing the error. */
+static int conv_map(struct conv_args *cv, struct trex_source *src, struct trex_qmap *map)
+{
+    if (!cv->have_range) {
+        struct trex_err e;
         struct trex_range rg;
+        struct progress pr;
+        struct trex_convert co = {.threads = cv->wo.threads, .cancel = &cli_interrupted,
+                                  .progress = progress_cb, .progress_ctx = &pr};
         progress_init(&pr, "range");
         int r = trex_convert_range(src, &co, &rg, &e);
         progress_done(&pr);
-        if (r == -EINTR || cli_interrupted) {
-            cli_error("%s: interrupted; nothing was written", wo.out);
-            goto out;
-        }
-        if (r < 0) {
-            cli_error("%s", e.msg);
-            goto out;
-        }
-        if (use_log) {
-            if (!(rg.max > 0)) {
-                cli_error("%s: --log needs positive values, and there are none", argv[optind]);
-                goto out;
-            }
-            lo = rg.min_pos;
-            hi = rg.max;
+        if (r == -EINTR || cli_interrupted)
+            return cli_error("%s: interrupted; nothing was written", cv->wo.out), -1;
+        if (r < 0)
+            return cli_error("%s", e.msg), -1;
+        if (cv->use_log) {
+            if (!(rg.max > 0))
+                return cli_error("%s: --log needs positive values, and there are none",
+                                 cv->inputs[0]),
+                       -1;
+            cv->lo = rg.min_pos;
+            cv->hi = rg.max;
         } else if (rg.min <= rg.max) {
-            lo = rg.min;
-            hi = rg.max;
+            cv->lo = rg.min;
+            cv->hi = rg.max;
         } /* else: no finite value at all; map [0, 0] */
     }
-    int qr = trex_qmap_init(&map, use_log ? TREX_MAP_LOG : TREX_MAP_LINEAR, wo.bits, lo, hi);
-    if (qr == -EDOM) {
-        cli_error("--range: a log map needs MIN > 0 (got %g)", lo);
-        goto out;
+    int qr = trex_qmap_init(map, cv->use_log ? TREX_MAP_LOG : TREX_MAP_LINEAR, cv->wo.bits,
+                            cv->lo, cv->hi);
+    if (qr == -EDOM)
+        return cli_error("--range: a log map needs MIN > 0 (got %g)", cv->lo), -1;
+    if (qr < 0)
+        return cli_error("--range %g:%g is not usable", cv->lo, cv->hi), -1;
+    return 0;
+}
+
+int cmd_convert(int argc, char **argv)
+{
+    struct conv_args cv;
+    int rc = conv_parse(argc, argv, &cv);
+    if (rc >= 0) {
+        write_opts_free(&cv.wo);
+        return rc;
     }
-    if (qr < 0) {
-        cli_error("--range %g:%g is not usable", lo, hi);
-        goto out;
-    }
-    /* The writer keeps the map it was created with in its manifest. */
-    trex_writer_set_map(w, &map);
+    rc = 1;
+    struct trex_source *src = NULL;
+    struct trex_writer *w = NULL;
+    struct trex_qmap map;
     uint64_t all_nan;
-    if (write_steps(src, w, &map, &wo, "convert", t0, &all_nan) < 0)
-        goto out;
-    double dt = trex_now() - t0;
-    printf("  value map: %s [%.9g, %.9g]%s; read %.1f MB of input (%.1f MB/s)\n",
-           use_log ? "log" : "linear", map.lo, map.hi,
-           have_range ? " (given)" : " (automatic: finite min and max over all steps)",
-           trex_source_bytes(src) / 1e6, trex_source_bytes(src) / 1e6 / dt);
-    if (all_nan)
-        cli_warn("%llu step(s) are entirely NaN; they are stored as code 0",
-                 (unsigned long long)all_nan);
-    rc = 0;
-out:
+    cli_catch_signals();
+    double t0 = 0;
+    if (conv_open(&cv, &src, &w) == 0 && (t0 = trex_now(), conv_map(&cv, src, &map) == 0)) {
+        trex_writer_set_map(w, &map); /* the manifest keeps the map */
+        if (write_steps(src, w, &map, &cv.wo, "convert", t0, &all_nan) == 0) {
+            double dt = trex_now() - t0;
+            printf("  value map: %s [%.9g, %.9g]%s; read %.1f MB of input (%.1f MB/s)\n",
+                   cv.use_log ? "log" : "linear", map.lo, map.hi,
+                   cv.have_range ? " (given)" : " (automatic: finite min and max over all steps)",
+                   trex_source_bytes(src) / 1e6, trex_source_bytes(src) / 1e6 / dt);
+            if (all_nan)
+                cli_warn("%llu step(s) are entirely NaN; they are stored as code 0",
+                         (unsigned long long)all_nan);
+            rc = 0;
+        }
+    }
     trex_writer_destroy(w);
     trex_source_close(src);
-    write_opts_free(&wo);
+    write_opts_free(&cv.wo);
     return rc;
 }
