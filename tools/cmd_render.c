@@ -28,7 +28,16 @@ static const char usage_text[] =
     "                        classification), as playback does for each new\n"
     "                        step; its render time includes the preparation\n";
 
-int cmd_render(int argc, char **argv)
+/* What the command line asks for. */
+struct render_args {
+    struct scene_opts so;
+    const char *store, *out;
+    uint32_t step, repeat;
+    int have_step, png16, ref, reprep;
+};
+
+/* -1: go on; else the exit status. */
+static int render_parse(int argc, char **argv, struct render_args *a)
 {
     enum { O_PNG16 = SO_LAST + 1, O_REF, O_REPEAT, O_REPREP };
     static const struct option opts[] = {SCENE_LONG_OPTS,
@@ -40,39 +49,37 @@ int cmd_render(int argc, char **argv)
                                          {"reprepare", no_argument, NULL, O_REPREP},
                                          {"help", no_argument, NULL, 'h'},
                                          {0}};
-    struct scene_opts so;
-    scene_opts_init(&so);
-    const char *out = NULL;
-    uint32_t step = 0, repeat = 0;
-    int have_step = 0, png16 = 0, ref = 0, reprep = 0, c;
+    memset(a, 0, sizeof *a);
+    scene_opts_init(&a->so);
+    int c;
     while ((c = getopt_long(argc, argv, "ht:o:", opts, NULL)) != -1) {
-        int h = scene_opts_parse(&so, c, optarg);
+        int h = scene_opts_parse(&a->so, c, optarg);
         if (h < 0)
             return 1;
         if (h)
             continue;
         switch (c) {
         case 't':
-            if (parse_u32(optarg, 0, UINT32_MAX, &step) < 0)
+            if (parse_u32(optarg, 0, UINT32_MAX, &a->step) < 0)
                 return cli_error("-t: expected a step number, got '%s'", optarg);
-            have_step = 1;
+            a->have_step = 1;
             break;
         case 'o':
-            out = optarg;
+            a->out = optarg;
             if (cli_path_arg("-o", optarg) < 0)
                 return 2;
             break;
         case O_PNG16:
-            png16 = 1;
+            a->png16 = 1;
             break;
         case O_REF:
-            ref = 1;
+            a->ref = 1;
             break;
         case O_REPREP:
-            reprep = 1;
+            a->reprep = 1;
             break;
         case O_REPEAT:
-            if (parse_u32(optarg, 1, 100000, &repeat) < 0)
+            if (parse_u32(optarg, 1, 100000, &a->repeat) < 0)
                 return cli_error("--repeat: expected 1..100000, got '%s'", optarg);
             break;
         case 'h':
@@ -83,61 +90,50 @@ int cmd_render(int argc, char **argv)
             return 2;
         }
     }
-    if (optind + 1 != argc || !out || !have_step) {
+    if (optind + 1 != argc || !a->out || !a->have_step) {
         fputs(usage_text, stderr);
         return 2;
     }
-    const char *dir = argv[optind];
-    struct trex_err e;
-    struct trex_store *s;
-    if (trex_store_open(dir, &s, &e) < 0)
-        return cli_error("%s", e.msg);
-    int rc = 1;
+    a->store = argv[optind];
+    return -1;
+}
+
+/* The float64 reference of the scene's view, to PNG.  The exit status. */
+static int render_reference(const struct render_args *a, struct scene *sc)
+{
     struct trex_err msg;
-    struct scene sc;
-    const struct trex_manifest *m = trex_store_manifest(s);
-    if (step >= m->steps) {
-        cli_error("%s: step %u does not exist (the store has steps 0..%u)", dir, step, m->steps - 1);
-        trex_store_close(s);
-        return 1;
-    }
-    if (scene_init(&sc, s, &so, &msg) < 0) {
-        cli_error("%s", msg.msg);
-        goto out;
-    }
-    cli_catch_signals();
-    if (ref) {
-        double *img = malloc(sizeof(double) * 4 * sc.cam.width * sc.cam.height);
-        struct trex_frame fr = {.width = sc.cam.width, .height = sc.cam.height};
-        if (!img) {
-            cli_error("out of memory");
-            goto out;
-        }
-        double t0 = trex_now();
-        if (trex_pipe_reference(s, step, &sc.cam, &sc.tf, sc.step, sc.unit, 4, sc.threads,
-                                &cli_interrupted, img, &msg) < 0 ||
-            scene_write_png(&fr, img, out, png16, &msg) < 0) {
-            cli_error("%s", msg.msg);
-            free(img);
-            goto out;
-        }
-        printf("%s: reference render of step %u, %ux%u, step %g / 4, in %.1f ms\n", out, step,
-               sc.cam.width, sc.cam.height, sc.step, (trex_now() - t0) * 1e3);
+    double *img = malloc(sizeof(double) * 4 * sc->cam.width * sc->cam.height);
+    struct trex_frame fr = {.width = sc->cam.width, .height = sc->cam.height};
+    if (!img)
+        return cli_error("out of memory");
+    double t0 = trex_now();
+    if (trex_pipe_reference(sc->s, a->step, &sc->cam, &sc->tf, sc->step, sc->unit, 4,
+                            sc->threads, &cli_interrupted, img, &msg) < 0 ||
+        scene_write_png(&fr, img, a->out, a->png16, &msg) < 0) {
         free(img);
-        rc = 0;
-        goto out;
+        return cli_error("%s", msg.msg);
     }
+    printf("%s: reference render of step %u, %ux%u, step %g / 4, in %.1f ms\n", a->out,
+           a->step, sc->cam.width, sc->cam.height, sc->step, (trex_now() - t0) * 1e3);
+    free(img);
+    return 0;
+}
+
+/* The frame through the pipeline (1 + --repeat times), to PNG.  The exit
+ * status. */
+static int render_frame(const struct render_args *a, struct scene *sc)
+{
+    struct trex_err msg;
     struct trex_pipe_opts po = {0};
-    scene_pipe_opts(&sc, &po);
+    scene_pipe_opts(sc, &po);
     po.should_stop = cli_should_stop;
-    struct trex_pipe_knobs kn = {.reread = reprep};
+    struct trex_pipe_knobs kn = {.reread = a->reprep};
     po.knobs = &kn;
-    struct trex_pipe_frame fr = scene_frame(&sc, step);
+    struct trex_pipe_frame fr = scene_frame(sc, a->step);
     struct trex_pipe_still st;
-    if (trex_pipe_still(s, &fr, repeat, &po, &st, &msg) < 0) {
-        cli_error("%s", msg.msg);
-        goto out;
-    }
+    if (trex_pipe_still(sc->s, &fr, a->repeat, &po, &st, &msg) < 0)
+        return cli_error("%s", msg.msg);
+    uint32_t repeat = a->repeat;
     if (repeat) {
         /* the repeats: entries 1..repeat */
         double *ms = st.wall_ms + 1, rms = trex_median(st.render_ms + 1, repeat),
@@ -145,22 +141,46 @@ int cmd_render(int argc, char **argv)
         double med = trex_median(ms, repeat);
         printf("repeat %u: median %.2f ms, min %.2f, max %.2f per frame; %.1f M samples/s "
                "(%u threads); render %.2f ms, composite %.2f ms (medians%s)\n",
-               repeat, med, ms[0], ms[repeat - 1], st.samples / (med / 1e3) / 1e6, sc.threads,
-               rms, cms, reprep ? "; render includes preparing every brick" : "");
+               repeat, med, ms[0], ms[repeat - 1], st.samples / (med / 1e3) / 1e6, sc->threads,
+               rms, cms, a->reprep ? "; render includes preparing every brick" : "");
     }
-    if (scene_write_png(&st.img, NULL, out, png16, &msg) < 0) {
-        cli_error("%s", msg.msg);
-        trex_pipe_still_free(&st);
-        goto out;
-    }
-    printf("%s: step %u, %ux%u; %u of %u bricks rendered (%u transparent, %u off-screen); "
-           "%.1f M samples; render %.1f ms, composite %.1f ms\n",
-           out, step, sc.cam.width, sc.cam.height, st.rendered, sc.g->nbricks, st.transparent,
-           st.offscreen, st.samples / 1e6, st.render_ms[repeat], st.composite_ms[repeat]);
+    int rc = 0;
+    if (scene_write_png(&st.img, NULL, a->out, a->png16, &msg) < 0)
+        rc = cli_error("%s", msg.msg);
+    else
+        printf("%s: step %u, %ux%u; %u of %u bricks rendered (%u transparent, %u off-screen); "
+               "%.1f M samples; render %.1f ms, composite %.1f ms\n",
+               a->out, a->step, sc->cam.width, sc->cam.height, st.rendered, sc->g->nbricks,
+               st.transparent, st.offscreen, st.samples / 1e6, st.render_ms[repeat],
+               st.composite_ms[repeat]);
     trex_pipe_still_free(&st);
-    rc = 0;
-out:
-    scene_free(&sc);
+    return rc;
+}
+
+int cmd_render(int argc, char **argv)
+{
+    struct render_args a;
+    int rc = render_parse(argc, argv, &a);
+    if (rc >= 0)
+        return rc;
+    struct trex_err e;
+    struct trex_store *s;
+    if (trex_store_open(a.store, &s, &e) < 0)
+        return cli_error("%s", e.msg);
+    const struct trex_manifest *m = trex_store_manifest(s);
+    struct scene sc;
+    rc = 1;
+    if (a.step >= m->steps)
+        cli_error("%s: step %u does not exist (the store has steps 0..%u)", a.store, a.step,
+                  m->steps - 1);
+    else if (scene_init(&sc, s, &a.so, &e) < 0) {
+        cli_error("%s", e.msg);
+        scene_free(&sc);
+    } else {
+        cli_catch_signals();
+        rc = a.ref ? render_reference(&a, &sc) : render_frame(&a, &sc);
+        scene_free(&sc);
+    }
     trex_store_close(s);
     return rc;
 }
