@@ -42,7 +42,7 @@ struct trex_io_ops {
     /* Set up.  *fixed = 1 if reads may name a registered buffer.  An
      * engine the system cannot provide returns -ENOSYS, -EPERM,
      * -EOPNOTSUPP, -EACCES or -EINVAL (the reader then tries the next
-     * one: reader.c's unavailable()); *why,
+     * one: engine.c's unavailable()); *why,
      * if set, says what failed (e.g. "registering buffers: ENOMEM"). */
     int (*init)(void **ctx, const struct trex_io_params *p, int *fixed, const char **why);
     void (*exit)(void *ctx);
@@ -60,5 +60,137 @@ struct trex_io_ops {
 extern const struct trex_io_ops trex_io_uring_ops;
 extern const struct trex_io_ops trex_io_aio_ops;
 extern const struct trex_io_ops trex_io_sync_ops;
+
+/* ---- the reader's state, shared by reader.c, ring.c, stripe.c, slotmem.c
+ * and engine.c (reader.c's header comment says who holds what lock) ---- */
+
+#include <pthread.h>
+
+/* GONE: read, then given back by the consumer (trex_reader_brick_done) */
+enum { B_IDLE, B_PENDING, B_INFLIGHT, B_READY, B_ERROR, B_GONE };
+
+#define NO_BUF UINT32_MAX
+
+struct rslot {
+    int64_t step;            /* -1: free */
+    uint64_t key;            /* the step, or its position in a list schedule */
+    uint64_t seq;            /* order given out */
+    uint32_t gen;
+    int done;                /* consumer finished, or dropped by a seek */
+    unsigned refs, outstanding;
+    uint8_t *state;          /* per brick */
+    int *err;                /* per brick: -errno of a failed read */
+    uint32_t *cursor;        /* per stripe: next brick index to look at */
+    uint32_t *buf;           /* per brick: its stripe's buffer, or NO_BUF */
+    unsigned *brefs;         /* per brick: views held */
+    uint8_t *bdone;          /* per brick: the consumer is done with it */
+};
+
+struct payload {
+    int used, cancel_sent, complete; /* complete: all parts back, to publish */
+    uint32_t slot, brick, gen, buf;
+    uint64_t issued, total;  /* bytes handed to requests / to read */
+    uint64_t part;           /* request size for this payload */
+    unsigned parts;          /* requests in flight */
+    int err;
+    uint64_t file_off;
+    unsigned char *mem;
+    double t_take;           /* when it was taken (seconds, CLOCK_MONOTONIC) */
+    uint64_t seq;            /* taking order: requests are issued oldest payload first */
+};
+
+struct req {
+    int used;
+    unsigned pl;             /* payload index */
+    struct trex_io_req io;
+};
+
+struct stripe {
+    struct trex_reader *r;
+    unsigned idx;
+    pthread_t tid;
+    int started;
+    const struct trex_io_ops *ops;
+    void *eng;
+    int fixed, direct;
+    int *fds;                /* bricks idx, idx + S, ... */
+    uint32_t nb;
+    /* Slot memory: a pool of nbuf slot-sized buffers (K+1 per brick of
+     * the stripe), in groups: one per NUMA node its bricks are on, or one.
+     * A (slot, brick) takes a buffer of its brick's group when its read
+     * starts and gives it back when the slot is freed or the consumer is
+     * done with the brick.  Each group's free buffers are a stack, so the
+     * buffer given back last is the next one read into: with a consumer
+     * that keeps up, the reads land in memory still in the caches. */
+    unsigned char *mem;
+    size_t mem_bytes;
+    uint32_t nbuf, ngrp;
+    uint32_t *grp_of;        /* local brick i (brick i*S + idx) -> group */
+    uint32_t *gbase, *gsize; /* group g: buffers gbase[g] .. + gsize[g] */
+    uint32_t *fstack, *nfree;/* group g's free buffers: fstack[gbase[g] ..], nfree[g] of them */
+    struct iovec *iov;
+    unsigned niov;
+    uint32_t bufs_per_iov;
+    unsigned depth, npl, inflight, rq_hint;
+    uint64_t take_seq;
+    struct payload *pl;
+    struct req *rq;
+    struct trex_io_cqe *cq;
+    struct trex_acct acct; /* busy / starved / blocked (under mu) */
+};
+
+/* Switch the stripe's state (under mu). */
+static inline void rd_set_state(struct stripe *sp, int state) { trex_acct_set(&sp->acct, state); }
+
+struct trex_reader {
+    struct trex_store *s;
+    const struct trex_geom *g;
+    uint32_t steps, nstripes, nslots;
+    struct trex_reader_opts o;
+    pthread_mutex_t mu;
+    pthread_cond_t cv;
+    struct rslot *slot;
+    uint8_t *mask;           /* scratch for needed() */
+    uint64_t seqctr;
+    /* schedule: a range (dir, loop, lo, hi; keys are steps) or a list
+     * (keys are positions in it) */
+    int planned, end;
+    uint64_t cursor;
+    uint32_t lo, hi;
+    int dir, loop;
+    uint32_t *list;
+    uint64_t nlist;
+    int stop;
+    struct stripe *st;
+    enum trex_engine engine;
+    int direct, fixed;
+    char notes[1024];
+    struct trex_reader_stats stats;
+    unsigned bufs_held;      /* slot buffers in use, all stripes */
+    int fail;                /* -errno of a broken engine: everything stops */
+    char fail_msg[512];
+};
+
+/* reader.c */
+void rd_note(struct trex_reader *r, const char *fmt, ...) __attribute__((format(printf, 2, 3)));
+/* ring.c (under mu) */
+uint32_t rd_key_step(const struct trex_reader *r, uint64_t key);
+int rd_plan_next(const struct trex_reader *r, uint64_t t, uint64_t *out);
+struct rslot *rd_slot_of(struct trex_reader *r, uint64_t key);
+void rd_try_free(struct trex_reader *r, struct rslot *sl);
+void rd_brick_try_free(struct trex_reader *r, struct rslot *sl, uint32_t b);
+void rd_assign(struct trex_reader *r);
+void rd_drop(struct trex_reader *r, struct rslot *sl);
+/* slotmem.c */
+int rd_slotmem_init(struct trex_reader *r, struct stripe *sp, struct trex_err *e);
+void rd_slotmem_free(struct stripe *sp);
+uint32_t rd_buf_take(struct trex_reader *r, uint32_t b);
+void rd_buf_give(struct trex_reader *r, struct rslot *sl, uint32_t b);
+/* stripe.c */
+void *rd_stripe_thread(void *arg);
+/* engine.c */
+int rd_files_open(struct trex_reader *r, struct stripe *sp, struct trex_err *e);
+void rd_close_files(struct stripe *sp);
+int rd_engine_init(struct trex_reader *r, struct stripe *sp, struct trex_err *e);
 
 #endif

@@ -1,0 +1,135 @@
+/* The reader's slot memory: per stripe, a pool of slot-sized buffers
+ * (K+1 per brick of the stripe) in groups, one per NUMA node its bricks
+ * are on (or one), each group's free buffers a stack; the huge-page
+ * allocation, its placement on the nodes, faulting it in, and the ranges
+ * io_uring registers. */
+#include "reader_priv.h"
+
+#include <errno.h>
+#include <numa.h>
+#include <string.h>
+#include <sys/mman.h>
+
+uint32_t rd_buf_take(struct trex_reader *r, uint32_t b)
+{
+    struct stripe *sp = &r->st[b % r->nstripes];
+    uint32_t gi = sp->grp_of[b / r->nstripes];
+    if (++r->bufs_held > r->stats.max_bufs_held)
+        r->stats.max_bufs_held = r->bufs_held;
+    return sp->fstack[sp->gbase[gi] + --sp->nfree[gi]];
+}
+
+/* Brick b of sl gives its buffer back, if it has one (under mu). */
+void rd_buf_give(struct trex_reader *r, struct rslot *sl, uint32_t b)
+{
+    uint32_t k = sl->buf[b];
+    if (k == NO_BUF)
+        return;
+    struct stripe *sp = &r->st[b % r->nstripes];
+    uint32_t gi = sp->grp_of[b / r->nstripes];
+    sp->fstack[sp->gbase[gi] + sp->nfree[gi]++] = k;
+    sl->buf[b] = NO_BUF;
+    r->bufs_held--;
+}
+
+/* Free the slot once nothing uses it (under mu). */
+
+int rd_slotmem_init(struct trex_reader *r, struct stripe *sp, struct trex_err *e)
+{
+    const struct trex_geom *g = r->g;
+    /* slot memory: K+1 buffers per brick, grouped by the NUMA node of the
+     * brick (one group without NUMA), each group one range */
+    sp->nbuf = r->nslots * sp->nb;
+    sp->grp_of = calloc(sp->nb ? sp->nb : 1, sizeof *sp->grp_of);
+    int *gnode = malloc((sp->nb ? sp->nb : 1) * sizeof *gnode);
+    if (!sp->grp_of || !gnode) {
+        free(gnode);
+        return trex_err_set(e, -ENOMEM, "out of memory");
+    }
+    sp->ngrp = 1;
+    gnode[0] = -1;
+    if (r->o.brick_node && numa_available() >= 0 && numa_num_configured_nodes() > 1) {
+        sp->ngrp = 0;
+        for (uint32_t i = 0; i < sp->nb; i++) {
+            int node = r->o.brick_node(r->o.node_ctx, i * r->nstripes + sp->idx);
+            uint32_t gi = 0;
+            while (gi < sp->ngrp && gnode[gi] != node)
+                gi++;
+            if (gi == sp->ngrp)
+                gnode[sp->ngrp++] = node;
+            sp->grp_of[i] = gi;
+        }
+        if (!sp->ngrp)
+            sp->ngrp = 1;
+    }
+    sp->gbase = calloc(sp->ngrp, sizeof *sp->gbase);
+    sp->gsize = calloc(sp->ngrp, sizeof *sp->gsize);
+    sp->nfree = calloc(sp->ngrp, sizeof *sp->nfree);
+    sp->fstack = malloc((sp->nbuf ? sp->nbuf : 1) * sizeof *sp->fstack);
+    if (!sp->gbase || !sp->gsize || !sp->nfree || !sp->fstack) {
+        free(gnode);
+        return trex_err_set(e, -ENOMEM, "out of memory");
+    }
+    for (uint32_t i = 0; i < sp->nb; i++)
+        sp->gsize[sp->grp_of[i]] += r->nslots;
+    for (uint32_t gi = 1; gi < sp->ngrp; gi++)
+        sp->gbase[gi] = sp->gbase[gi - 1] + sp->gsize[gi - 1];
+    for (uint32_t gi = 0; gi < sp->ngrp; gi++) {
+        /* reversed, so the first reads take the lowest buffers */
+        for (uint32_t j = 0; j < sp->gsize[gi]; j++)
+            sp->fstack[sp->gbase[gi] + j] = sp->gbase[gi] + sp->gsize[gi] - 1 - j;
+        sp->nfree[gi] = sp->gsize[gi];
+    }
+    /* + 64: vector loops may read a word past a brick's last voxel */
+    sp->mem_bytes = (size_t)g->slot_bytes * (sp->nbuf ? sp->nbuf : 1) + 64;
+    /* whole huge pages: a partial last one would be small pages, and
+     * io_uring registers a buffer as huge-page segments only when every
+     * page of it is in a folio of the same size */
+    sp->mem_bytes = (sp->mem_bytes + (2u << 20) - 1) & ~(size_t)((2u << 20) - 1);
+    sp->mem = trex_alloc_huge(sp->mem_bytes);
+    if (!sp->mem) {
+        free(gnode);
+        return trex_err_set(e, -ENOMEM, "out of memory for %zu bytes of slot memory",
+                            sp->mem_bytes);
+    }
+    for (uint32_t gi = 0; gi < sp->ngrp; gi++)
+        if (gnode[gi] >= 0)
+            numa_tonode_memory(sp->mem + (size_t)sp->gbase[gi] * g->slot_bytes,
+                               (size_t)sp->gsize[gi] * g->slot_bytes, gnode[gi]);
+    free(gnode);
+    /* fault the memory in now (huge pages where the kernel gives them),
+     * not during the first reads; the kernel zeroes it, so no second
+     * pass over it is needed where MADV_POPULATE_WRITE exists (5.14) */
+#ifndef MADV_POPULATE_WRITE
+#define MADV_POPULATE_WRITE 23
+#endif
+    if (madvise(sp->mem, sp->mem_bytes, MADV_POPULATE_WRITE) != 0)
+        memset(sp->mem, 0, sp->mem_bytes);
+    /* registered buffers: <= 1 GiB each, on slot-buffer boundaries */
+    sp->bufs_per_iov = (uint32_t)((1ull << 30) / g->slot_bytes);
+    if (!r->o.no_fixed && sp->bufs_per_iov > 0 && sp->nbuf) {
+        sp->niov = (sp->nbuf + sp->bufs_per_iov - 1) / sp->bufs_per_iov;
+        sp->iov = calloc(sp->niov, sizeof *sp->iov);
+        if (!sp->iov)
+            return trex_err_set(e, -ENOMEM, "out of memory");
+        for (unsigned i = 0; i < sp->niov; i++) {
+            uint32_t n = sp->nbuf - i * sp->bufs_per_iov;
+            if (n > sp->bufs_per_iov)
+                n = sp->bufs_per_iov;
+            sp->iov[i].iov_base = sp->mem + (size_t)i * sp->bufs_per_iov * g->slot_bytes;
+            sp->iov[i].iov_len = (size_t)n * g->slot_bytes;
+        }
+    }
+    return 0;
+}
+
+void rd_slotmem_free(struct stripe *sp)
+{
+    free(sp->iov);
+    free(sp->grp_of);
+    free(sp->gbase);
+    free(sp->gsize);
+    free(sp->fstack);
+    free(sp->nfree);
+    trex_free_huge(sp->mem, sp->mem_bytes);
+}
