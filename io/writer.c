@@ -11,20 +11,17 @@
  * the same input gives byte-identical stores (striped ones differ in the
  * random part of their outside stripes' names).
  *
- * Writes are asynchronous: producers take a slot buffer from the pool,
- * fill it and submit it; io_threads threads pwrite submitted slots
- * (O_DIRECT where the file system allows, so nothing is copied and
- * nothing is left to flush at commit) and put the buffers back.  One
- * mutex guards the free list, the work queue and the error; `cv_free`
- * wakes producers waiting for a buffer, `cv_work` wakes writers, and
- * `cv_idle` wakes commit waiting for the queue to drain.  A failed write
- * is recorded once (first error wins); from then on buffer() returns NULL
- * and queued work is dropped, so nobody waits forever. */
+ * Writes are asynchronous: producers take a slot buffer from the
+ * write-behind pool (wpool.c), fill it and submit it; the pool's threads
+ * pwrite submitted slots (O_DIRECT where the file system allows, so
+ * nothing is copied and nothing is left to flush at commit) and put the
+ * buffers back.  This file is the store's assembly: the temporaries, the
+ * brick files, the index and manifest, and the commit. */
 #include "io_priv.h"
+#include "wpool.h"
 
 #include <errno.h>
 #include <limits.h>
-#include <pthread.h>
 #include <stdarg.h>
 #include <stdatomic.h>
 #include <stdio.h>
@@ -38,28 +35,12 @@ struct stripe_dir {
     int renamed;   /* tmp was renamed to final at commit */
 };
 
-struct wjob {
-    struct wjob *next;
-    uint32_t step, brick;
-    unsigned char *mem;           /* slot_bytes, 4096-aligned */
-};
-
 struct trex_writer {
     char *final, *tmp;            /* the store directory */
     char *parent;                 /* the directory it is in */
     int force;
     int direct;
-    unsigned nio, nbuf;
-    pthread_t *io;
-    unsigned io_started;
-    unsigned char *bufmem;
-    struct wjob *jobs;            /* nbuf, jobs[i].mem = bufmem + i * slot */
-    pthread_mutex_t mu;
-    pthread_cond_t cv_free, cv_work, cv_idle;
-    struct wjob *free_list, *head, *tail;
-    unsigned inflight;            /* submitted, not yet written */
-    int stop, failed;
-    struct trex_err err;
+    struct wpool pool;            /* the write-behind buffers and threads */
     struct trex_manifest m;
     uint32_t nstripes;
     struct stripe_dir sd[TREX_MAX_STRIPES];
@@ -120,33 +101,11 @@ static int make_dir(const char *p, struct trex_err *e)
     return 0;
 }
 
-static void stop_io(struct trex_writer *w)
-{
-    if (!w->io_started)
-        return;
-    pthread_mutex_lock(&w->mu);
-    w->stop = 1;
-    pthread_cond_broadcast(&w->cv_work);
-    pthread_mutex_unlock(&w->mu);
-    for (unsigned i = 0; i < w->io_started; i++)
-        pthread_join(w->io[i], NULL);
-    w->io_started = 0;
-}
-
 void trex_writer_destroy(struct trex_writer *w)
 {
     if (!w)
         return;
-    stop_io(w);
-    if (w->jobs) {
-        pthread_mutex_destroy(&w->mu);
-        pthread_cond_destroy(&w->cv_free);
-        pthread_cond_destroy(&w->cv_work);
-        pthread_cond_destroy(&w->cv_idle);
-    }
-    free(w->io);
-    free(w->jobs);
-    trex_free_huge(w->bufmem, (size_t)w->m.geom.slot_bytes * w->nbuf);
+    wpool_free(&w->pool);
     for (uint32_t b = 0; w->fd && b < w->m.geom.nbricks; b++)
         if (w->fd[b] >= 0)
             close(w->fd[b]);
@@ -173,130 +132,33 @@ void trex_writer_destroy(struct trex_writer *w)
     free(w);
 }
 
-static void set_failed(struct trex_writer *w, int code, const char *path, int fatal_errno)
+/* The pool's write: job j's slot at its offset in its brick file, and the
+ * record that it was written. */
+static int write_job(void *ctx, const struct wjob *j, const char **what)
 {
-    /* under w->mu */
-    if (!w->failed) {
-        w->failed = code;
-        trex_err_set(&w->err, code, "%s: write failed: %s", path, strerror(fatal_errno));
-    }
-}
-
-static void *io_thread(void *arg)
-{
-    struct trex_writer *w = arg;
+    struct trex_writer *w = ctx;
     const struct trex_geom *g = &w->m.geom;
-    pthread_setname_np(pthread_self(), "trex-write");
-    pthread_mutex_lock(&w->mu);
-    for (;;) {
-        while (!w->head && !w->stop)
-            pthread_cond_wait(&w->cv_work, &w->mu);
-        if (!w->head)
-            break; /* stop, and nothing left */
-        struct wjob *j = w->head;
-        w->head = j->next;
-        if (!w->head)
-            w->tail = NULL;
-        int failed = w->failed;
-        pthread_mutex_unlock(&w->mu);
-        int r = 0;
-        uint64_t off = TREX_ALIGN + (uint64_t)j->step * g->slot_bytes;
-        if (!failed) {
-            r = trex_full_pwrite(w->fd[j->brick], j->mem, g->slot_bytes, off);
-            if (r == 0 && !w->direct)
-                sync_file_range(w->fd[j->brick], (off_t)off, (off_t)g->slot_bytes,
-                                SYNC_FILE_RANGE_WRITE); /* start writeback now */
-        }
-        pthread_mutex_lock(&w->mu);
-        if (r < 0)
-            set_failed(w, r, w->path[j->brick], -r);
-        else if (!failed) {
-            w->recs[(size_t)j->step * g->nbricks + j->brick].flags = TREX_REC_WRITTEN;
-            atomic_fetch_add(&w->bytes, g->slot_bytes);
-        }
-        j->next = w->free_list;
-        w->free_list = j;
-        if (--w->inflight == 0)
-            pthread_cond_broadcast(&w->cv_idle);
-        pthread_cond_signal(&w->cv_free);
-        if (w->failed)
-            pthread_cond_broadcast(&w->cv_free);
+    uint64_t off = TREX_ALIGN + (uint64_t)j->step * g->slot_bytes;
+    int r = trex_full_pwrite(w->fd[j->brick], j->mem, g->slot_bytes, off);
+    if (r < 0) {
+        *what = w->path[j->brick];
+        return r;
     }
-    pthread_mutex_unlock(&w->mu);
-    return NULL;
-}
-
-static int start_io(struct trex_writer *w, const struct trex_store_params *p,
-                    struct trex_err *e)
-{
-    const struct trex_geom *g = &w->m.geom;
-    w->nio = p->io_threads ? p->io_threads : 4;
-    if (w->nio > 64)
-        w->nio = 64;
-    w->nbuf = p->buffers ? p->buffers : 2 * w->nio + 8;
-    uint64_t total;
-    if (trex_mul_u64(&total, g->slot_bytes, w->nbuf) < 0 || total > SIZE_MAX ||
-        !(w->bufmem = trex_alloc_huge((size_t)total))) {
-        return trex_err_set(e, -ENOMEM, "%s: out of memory for %u write buffers", w->final,
-                            w->nbuf);
-    }
-    w->jobs = calloc(w->nbuf, sizeof *w->jobs);
-    w->io = calloc(w->nio, sizeof *w->io);
-    if (!w->jobs || !w->io) {
-        free(w->jobs);
-        w->jobs = NULL; /* destroy() tears the locks down only with jobs */
-        return trex_err_set(e, -ENOMEM, "%s: out of memory", w->final);
-    }
-    pthread_mutex_init(&w->mu, NULL);
-    pthread_cond_init(&w->cv_free, NULL);
-    pthread_cond_init(&w->cv_work, NULL);
-    pthread_cond_init(&w->cv_idle, NULL);
-    for (unsigned i = 0; i < w->nbuf; i++) {
-        w->jobs[i].mem = w->bufmem + (size_t)i * g->slot_bytes;
-        w->jobs[i].next = w->free_list;
-        w->free_list = &w->jobs[i];
-    }
-    for (unsigned i = 0; i < w->nio; i++) {
-        int r = pthread_create(&w->io[i], NULL, io_thread, w);
-        if (r)
-            return trex_err_set(e, -r, "%s: cannot start writer threads: %s", w->final,
-                                strerror(r));
-        w->io_started++;
-    }
+    if (!w->direct)
+        sync_file_range(w->fd[j->brick], (off_t)off, (off_t)g->slot_bytes,
+                        SYNC_FILE_RANGE_WRITE); /* start writeback now */
+    w->recs[(size_t)j->step * g->nbricks + j->brick].flags = TREX_REC_WRITTEN;
+    atomic_fetch_add(&w->bytes, g->slot_bytes);
     return 0;
 }
 
-static struct wjob *job_of(struct trex_writer *w, const void *buf)
-{
-    const unsigned char *b = buf;
-    size_t slot = (size_t)w->m.geom.slot_bytes;
-    if (b < w->bufmem || b >= w->bufmem + slot * w->nbuf || (size_t)(b - w->bufmem) % slot)
-        return NULL;
-    return &w->jobs[(size_t)(b - w->bufmem) / slot];
-}
-
-void *trex_writer_buffer(struct trex_writer *w)
-{
-    pthread_mutex_lock(&w->mu);
-    while (!w->free_list && !w->failed)
-        pthread_cond_wait(&w->cv_free, &w->mu);
-    struct wjob *j = w->failed ? NULL : w->free_list;
-    if (j)
-        w->free_list = j->next;
-    pthread_mutex_unlock(&w->mu);
-    return j ? j->mem : NULL;
-}
+void *trex_writer_buffer(struct trex_writer *w) { return wpool_take(&w->pool); }
 
 void trex_writer_release(struct trex_writer *w, void *buf)
 {
-    struct wjob *j = job_of(w, buf);
-    if (!j)
-        return;
-    pthread_mutex_lock(&w->mu);
-    j->next = w->free_list;
-    w->free_list = j;
-    pthread_cond_signal(&w->cv_free);
-    pthread_mutex_unlock(&w->mu);
+    struct wjob *j = wpool_job(&w->pool, buf);
+    if (j)
+        wpool_give_back(&w->pool, j);
 }
 
 int trex_writer_direct(const struct trex_writer *w) { return w->direct; }
@@ -471,7 +333,8 @@ int trex_writer_create(const char *dir, const struct trex_store_params *p,
             goto fail;
         }
     }
-    r = start_io(w, p, e);
+    r = wpool_start(&w->pool, (size_t)w->m.geom.slot_bytes, p->io_threads, p->buffers,
+                    write_job, w, w->final, e);
     if (r < 0)
         goto fail;
     free(parent);
@@ -510,7 +373,7 @@ int trex_writer_submit(struct trex_writer *w, uint32_t step, uint32_t brick, voi
                        uint32_t nan, uint32_t inf, struct trex_err *e)
 {
     const struct trex_geom *g = &w->m.geom;
-    struct wjob *j = job_of(w, buf);
+    struct wjob *j = wpool_job(&w->pool, buf);
     if (!j)
         return trex_err_set(e, -EINVAL, "%s: submit of a buffer the writer did not give",
                             w->final);
@@ -549,35 +412,12 @@ int trex_writer_submit(struct trex_writer *w, uint32_t step, uint32_t brick, voi
     rec->inf = inf;
     j->step = step;
     j->brick = brick;
-    j->next = NULL;
-    pthread_mutex_lock(&w->mu);
-    int failed = w->failed;
-    if (failed) {
-        trex_err_set(e, failed, "%s", w->err.msg);
-        j->next = w->free_list;
-        w->free_list = j;
-        pthread_cond_signal(&w->cv_free);
-    } else {
-        if (w->tail)
-            w->tail->next = j;
-        else
-            w->head = j;
-        w->tail = j;
-        w->inflight++;
-        pthread_cond_signal(&w->cv_work);
-    }
-    pthread_mutex_unlock(&w->mu);
-    return failed;
+    return wpool_submit(&w->pool, j, e);
 }
 
 int trex_writer_error(struct trex_writer *w, struct trex_err *e)
 {
-    pthread_mutex_lock(&w->mu);
-    int r = w->failed;
-    if (r)
-        trex_err_set(e, r, "%s", w->err.msg);
-    pthread_mutex_unlock(&w->mu);
-    return r;
+    return wpool_error(&w->pool, e);
 }
 
 int trex_writer_put(struct trex_writer *w, uint32_t step, uint32_t brick,
@@ -608,14 +448,7 @@ static int write_small(const char *path, const void *buf, size_t n, struct trex_
 int trex_writer_commit(struct trex_writer *w, struct trex_err *e)
 {
     const struct trex_geom *g = &w->m.geom;
-    pthread_mutex_lock(&w->mu);
-    while (w->inflight)
-        pthread_cond_wait(&w->cv_idle, &w->mu);
-    int failed = w->failed;
-    if (failed)
-        trex_err_set(e, failed, "%s", w->err.msg);
-    pthread_mutex_unlock(&w->mu);
-    stop_io(w);
+    int failed = wpool_drain(&w->pool, e);
     if (failed)
         return failed;
     size_t nrec = (size_t)w->m.steps * g->nbricks;
