@@ -107,26 +107,9 @@ static int setup(struct pipe *p, struct trex_err *e)
             trex_err_set(e, 0, "frame %zu: %s", i, why.msg);
             return -EINVAL;
         }
-        /* the frame's own distance (adaptive: and its ladder) */
-        int t = 0, per = o->target_ms > 0 ? LADDER : 1;
-        while (t < p->ntabs && p->tabs[t].sample != f->sample)
-            t += per;
-        if (t == p->ntabs) {
-            if (t + per > MAX_TABLES) {
-                trex_err_set(e, 0, "too many distinct sample distances (at most %d)",
-                             MAX_TABLES / per);
-                return -EINVAL;
-            }
-            for (int k = 0; k < per; k++) {
-                double d = f->sample * (k ? pow(2, k / 4.0) : 1), ratio = d / o->unit;
-                p->tabs[t + k].sample = d;
-                p->ntabs++;
-                if (trex_tf_table_build(&p->tabs[t + k].tab, o->tf, p->values, ncodes, ratio) < 0 ||
-                    (o->q.preint &&
-                     trex_preint_build(&p->tabs[t + k].pre, o->tf, p->values, ncodes, ratio) < 0))
-                    goto nomem;
-            }
-        }
+        int t = pl_tables_for(p, f->sample, ncodes, e);
+        if (t < 0)
+            return t;
         p->frame_tab[i] = p->base_tab[i] = t;
         if (i == 0 || f->step != p->frames[i - 1].step || p->kn.reread) {
             p->pos[p->npos] = (struct posinfo){f->step, i, 0};

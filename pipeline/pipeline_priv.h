@@ -4,6 +4,7 @@
  *   pipeline.c  set-up, the run (threads, the watcher), tear-down
  *   plan.c      what each frame needs: tables, bricks, row items
  *   stages.c    the render, composite and sink threads
+ *   adaptive.c  the classification tables and the adaptive sample ladder
  *   report.c    the report and the bottleneck verdict
  *   trace.c     the Perfetto trace */
 #ifndef TREX_PIPELINE_PRIV_H
@@ -214,6 +215,12 @@ int pl_plan_frame(struct pipe *p, struct fslot *f, uint64_t i);
 void *pl_render_thread(void *arg);
 void *pl_band_thread(void *arg);
 void *pl_sink_thread(void *arg);
+/* adaptive.c: the tables of a sample distance (its ladder when adaptive;
+ * the index of the first, or -errno), the rung frame i takes at admission
+ * (under mu), and a rendered frame's time (under mu) */
+int pl_tables_for(struct pipe *p, double sample, uint32_t ncodes, struct trex_err *e);
+int pl_adapt_choose(struct pipe *p, uint64_t i);
+void pl_adapt_rendered(struct pipe *p, const struct fslot *f);
 /* report.c */
 void pl_make_report(struct pipe *p, struct trex_pipe_report *rep, const struct tacc *tw);
 

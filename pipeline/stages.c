@@ -63,19 +63,8 @@ static int admit(struct pipe *p)
     f->lv = lv;
     f->index = i;
     f->tab = p->frame_tab[i];
-    if (p->o->target_ms > 0) {
-        if (p->have_last && p->last_ms > 0) {
-            /* the rung whose distance would have made the last frame take
-             * target_ms: time ~ 1 / distance */
-            double k = p->last_level + 4 * log2(p->last_ms / p->o->target_ms);
-            int want = (int)lrint(k), lo = p->level - 2, hi = p->level + 2;
-            want = want < lo ? lo : want > hi ? hi : want;
-            p->level = want < 0 ? 0 : want >= LADDER ? LADDER - 1 : want;
-            p->have_last = 0;
-        }
-        f->tab = p->base_tab[i] + p->level; /* its ladder follows its own distance */
-        p->frame_tab[i] = f->tab;
-    }
+    if (p->o->target_ms > 0)
+        f->tab = p->frame_tab[i] = pl_adapt_choose(p, i);
     f->state = -1; /* being planned */
     pthread_mutex_unlock(&p->mu);
     struct trex_err why = {"out of memory"};
@@ -231,11 +220,8 @@ static int render_item(struct pipe *p, struct fslot *f, const struct item *it, u
 static void frame_rendered(struct pipe *p, struct fslot *f)
 {
     struct live *lv = f->lv;
-    if (p->o->target_ms > 0) {
-        p->last_ms = f->busy[TREX_STAGE_RENDER] / p->nworkers * 1e3;
-        p->last_level = f->tab % LADDER;
-        p->have_last = 1;
-    }
+    if (p->o->target_ms > 0)
+        pl_adapt_rendered(p, f);
     if (p->kn.slow_ms[TREX_STAGE_RENDER] > 0) {
         pthread_mutex_unlock(&p->mu);
         double t0 = trex_now();
