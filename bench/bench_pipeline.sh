@@ -7,7 +7,7 @@
 # scale check (a 1024^3 x 8-step 8-bit series plays to the end within the
 # ring's memory bound).
 #
-# See bench/README.md.  Needs: bash, awk, coreutils, python3 or jq (to read
+# See bench/README.md.  Needs: bash, awk, coreutils, python3 (bench/benchlib.py, to read
 # trex's JSON); --scale also needs GNU time (/usr/bin/time).  Not run by the CI.
 set -euo pipefail
 
@@ -150,15 +150,7 @@ if [ -n "$STORE" ]; then
     STORE=$(cd "$STORE" && pwd)
 fi
 command -v awk >/dev/null 2>&1 || die "awk not found"
-PY=""
-# TREX_BENCH_NO_PYTHON=1: read the JSON with jq even when python3 is there
-[ -n "${TREX_BENCH_NO_PYTHON:-}" ] ||
-for p in /usr/bin/python3 python3; do
-    if command -v "$p" >/dev/null 2>&1 && "$p" -c 'import json' >/dev/null 2>&1; then PY=$(command -v "$p"); break; fi
-done
-HAVE_JQ=0
-command -v jq >/dev/null 2>&1 && HAVE_JQ=1
-[ -n "$PY" ] || [ "$HAVE_JQ" = 1 ] || die "need python3 or jq to read trex's JSON (apt-get install python3)"
+command -v python3 >/dev/null 2>&1 || die "python3 not found (bench/benchlib.py reads trex's JSON)"
 TIMEV=/usr/bin/time
 if [ "$SCALE" = 1 ]; then
     if ! { [ -x "$TIMEV" ] && "$TIMEV" -v true > /dev/null 2>&1; }; then
@@ -177,32 +169,6 @@ cp -- "$TREX_SRC" "$W/trex"
 TREX="$W/trex"
 
 # ---- helpers ----------------------------------------------------------------
-# jget FILE PATH...: the values at dotted paths (stages.read.busy_fraction,
-# configurations.0.mbps_median), space-separated on one line
-jget() {
-    local f=$1
-    shift
-    if [ -n "$PY" ]; then
-        "$PY" -c 'import json, sys
-d = json.load(open(sys.argv[1]))
-out = []
-for p in sys.argv[2:]:
-    v = d
-    for k in p.split("."):
-        v = v[int(k)] if isinstance(v, list) else v[k]
-    out.append(str(v).lower() if isinstance(v, bool) else str(v))
-print(" ".join(out))' "$f" "$@"
-    else
-        jq -r '. as $d | [$ARGS.positional[] | split(".") | map(tonumber? // .) as $p
-               | $d | getpath($p) | tostring] | join(" ")' "$f" --args "$@"
-    fi
-}
-# median min max of the numbers in a file (or stdin), one per line
-stats() { sort -g "${1:-/dev/stdin}" | awk '{ v[NR] = $1 } END {
-    if (NR == 0) { print "nan nan nan"; exit }
-    m = (NR % 2) ? v[(NR + 1) / 2] : (v[NR / 2] + v[NR / 2 + 1]) / 2
-    printf "%.6f %.6f %.6f\n", m, v[1], v[NR] }'; }
-med() { stats "$@" | awk '{ print $1 }'; }
 # the most frequent line of a file, and how often: "WORD N"
 mode() { sort "$1" | uniq -c | sort -k1,1nr -k2 | awk 'NR == 1 { print $2, $1 }'; }
 # fraction of all CPUs busy over 2 s (nothing of ours runs meanwhile)
@@ -237,7 +203,6 @@ echo "dir         $W${STORE:+ (store: $STORE)}"
 bench_disk "${STORE:-$W}"
 echo "trex        $TREX_SRC: $("$TREX" --version 2>&1 | head -n 1)$(git -C "$REPO" rev-parse --short HEAD 2>/dev/null | sed 's/^/, repository HEAD /' || true)"
 echo "            built $(date -u -r "$TREX_SRC" '+%Y-%m-%d %H:%M:%S UTC'), sha256 $(sha256sum "$TREX" | cut -c1-16) (a copy of it is what runs)"
-echo "json        $([ -n "$PY" ] && echo "python3 $PY" || echo "jq $(jq --version 2>&1)")"
 echo "load        $(cut -d" " -f1-3 /proc/loadavg) (1/5/15 min load average at start)"
 
 # ============================================================================

@@ -4,8 +4,8 @@
 # the same engine (io_uring, O_DIRECT), queue depth and request size, run in
 # alternation (fio, trex, fio, trex, ...).
 #
-# See bench/README.md.  Needs: bash, fio, awk, coreutils; jq is used when
-# present (otherwise grep/sed read the few JSON fields).
+# See bench/README.md.  Needs: bash, fio, awk, coreutils, python3 (the JSON
+# fields, through bench/benchlib.py).
 set -euo pipefail
 
 usage() {
@@ -102,8 +102,7 @@ if [ "$PROBE" = 1 ]; then
     [ -x "$PROBE_BIN" ] || die "--probe: no ioprobe next to trex ($PROBE_BIN; make -C build ioprobe)"
 fi
 command -v awk >/dev/null 2>&1 || die "awk not found"
-HAVE_JQ=0
-if [ -z "${TREX_BENCH_NO_JQ:-}" ] && command -v jq >/dev/null 2>&1; then HAVE_JQ=1; fi
+command -v python3 >/dev/null 2>&1 || die "python3 not found (bench/benchlib.py reads the JSON)"
 if [ -n "$STORE" ]; then
     [ -f "$STORE/manifest" ] || die "--store $STORE: not a trex store (no manifest)"
     STORE=$(cd "$STORE" && pwd)
@@ -114,17 +113,6 @@ bench_workdir trex-bench
 START=$(date +%s)
 
 # ---- helpers ----------------------------------------------------------------
-# jget FILE JQ-PATH GREP-KEY: a number or string from JSON.  Without jq the
-# first occurrence of "GREP-KEY": is taken (the files read here have the
-# wanted one first).
-jget() {
-    if [ "$HAVE_JQ" = 1 ]; then
-        jq -r "$2" "$1"
-    else
-        grep -o "\"$3\": *\[\?\(\"[^\"]*\"\|[-0-9.eE+]*\|true\|false\)" "$1" | head -n 1 |
-            sed 's/^[^:]*: *//; s/[]["]//g'
-    fi
-}
 minmax() { sort -g | awk 'NR == 1 { lo = $1 } { hi = $1 } END { printf "%.1f %.1f\n", lo, hi }'; }
 
 # ---- machine ----------------------------------------------------------------
@@ -142,7 +130,6 @@ if command -v lsblk >/dev/null 2>&1 && [ -b "$FSDEV" ]; then
 fi
 echo "trex        $TREX: $("$TREX" --version 2>&1 | head -n 1)$(git -C "$REPO" rev-parse --short HEAD 2>/dev/null | sed 's/^/, commit /' || true)"
 echo "fio         $(fio --version)"
-echo "json        $([ "$HAVE_JQ" = 1 ] && echo "jq $(jq --version 2>&1)" || echo "no jq: grep/sed parser")"
 echo "load        $(cut -d" " -f1-3 /proc/loadavg) (1/5/15 min load average at start; other work on the machine adds noise)"
 
 DROP=0
@@ -162,16 +149,11 @@ if [ -z "$STORE" ]; then
     echo "store       trex gen rt --dims 512 --steps 8 --bits 8: $(calc '%.1f' "$t1 - $t0") s"
 fi
 "$TREX" info "$STORE" --json > "$W/info.json" || die "trex info $STORE failed"
-NB=$(jget "$W/info.json" .bricks bricks)
-STEPS=$(jget "$W/info.json" .steps steps)
-SLOT=$(jget "$W/info.json" .slot_bytes slot_bytes)
-PAYLOAD=$(jget "$W/info.json" .payload_bytes payload_bytes)
-if [ "$HAVE_JQ" = 1 ]; then
-    mapfile -t STRIPES < <(jq -r '.stripes[]' "$W/info.json")
-else
-    mapfile -t STRIPES < <(sed -n 's/.*"stripes": *\[\([^]]*\)\].*/\1/p' "$W/info.json" |
-                           tr ',' '\n' | sed 's/^ *"//; s/" *$//')
-fi
+NB=$(jget "$W/info.json" bricks)
+STEPS=$(jget "$W/info.json" steps)
+SLOT=$(jget "$W/info.json" slot_bytes)
+PAYLOAD=$(jget "$W/info.json" payload_bytes)
+mapfile -t STRIPES < <(jeval "$W/info.json" '"\n".join(d["stripes"])')
 [ ${#STRIPES[@]} -gt 0 ] || die "could not read the stripes from trex info --json"
 [ ${#STRIPES[@]} = 1 ] ||
     echo "note        ${#STRIPES[@]} stripes: trex reads them with one thread each (qd per stripe); fio with one job (qd in total)"
@@ -289,29 +271,13 @@ run_fio() {
     prep
     fio --output-format=json --output="$o" ${extra:+"$extra"} "$j" > "$W/fio.log" 2>&1 ||
         { cat "$W/fio.log" >&2; die "fio failed ($j)"; }
-    if [ "$HAVE_JQ" = 1 ]; then
-        n=$(jq '.jobs | length' "$o")
-        for ((k = 0; k < n; k++)); do
-            read -r err io bw rt usr sys < <(jq -r ".jobs[$k] | \"\(.error) \(.read.io_bytes) \(.read.bw_bytes) \(.job_runtime) \(.usr_cpu) \(.sys_cpu)\"" "$o")
-            [ "$err" = 0 ] || die "fio reported error $err (see $o)"
-            bytes=$((bytes + io))
-            sec=$(calc '%.9f' "$sec + $io / $bw")
-            cpu=$(calc '%.9f' "$cpu + ($usr + $sys) / 100 * $rt / 1000")
-        done
-    else
-        # the awk fallback: per job, the first io_bytes/bw_bytes after "read"
-        read -r bytes sec cpu < <(awk '
-            /"jobname"/ { job++ }
-            /"read" *: *\{/ { inr = 1 }
-            /"write" *: *\{/ { inr = 0 }
-            inr && /"io_bytes"/ && !io[job] { v = $0; sub(/.*: */, "", v); gsub(/[^0-9.]/, "", v); io[job] = v }
-            inr && /"bw_bytes"/ && !bw[job] { v = $0; sub(/.*: */, "", v); gsub(/[^0-9.]/, "", v); bw[job] = v }
-            /"job_runtime"/ { v = $0; sub(/.*: */, "", v); gsub(/[^0-9.]/, "", v); rt[job] = v }
-            /"usr_cpu"/ { v = $0; sub(/.*: */, "", v); gsub(/[^0-9.]/, "", v); us[job] = v }
-            /"sys_cpu"/ { v = $0; sub(/.*: */, "", v); gsub(/[^0-9.]/, "", v); sy[job] = v }
-            END { for (k = 1; k <= job; k++) { b += io[k]; s += io[k] / bw[k]; c += (us[k] + sy[k]) / 100 * rt[k] / 1000 }
-                  printf "%d %.9f %.9f\n", b, s, c }' "$o")
-    fi
+    # per job: bytes read, seconds (bytes / bandwidth), CPU seconds; any error
+    read -r err bytes sec cpu < <(jeval "$o" '"%d %d %.9f %.9f" % (
+        max(abs(j["error"]) for j in d["jobs"]),
+        sum(j["read"]["io_bytes"] for j in d["jobs"]),
+        sum(j["read"]["io_bytes"] / j["read"]["bw_bytes"] for j in d["jobs"]),
+        sum((j["usr_cpu"] + j["sys_cpu"]) / 100 * j["job_runtime"] / 1000 for j in d["jobs"]))')
+    [ "$err" = 0 ] || die "fio reported error $err (see $o)"
     [ "$bytes" = "$TOTAL" ] || die "fio read $bytes bytes, expected $TOTAL (see $o)"
     FM=$(calc '%.3f' "$bytes / 1e6 / $sec")
     FC=$(calc '%.4f' "$cpu / ($bytes / 1e9)")
@@ -327,15 +293,15 @@ run_trex() {
     "$TREX" iobench "$STORE" --qd "$qd" --request-size "$bs" --runs 1 --json > "$o" 2> "$W/trex.log" ||
         { cat "$W/trex.log" >&2; die "trex iobench failed (qd $qd, bs $bs)"; }
     if [ -s "$W/trex.log" ]; then sed 's/^/  stderr: /' "$W/trex.log" >&2; fi
-    sec=$(jget "$o" '.configurations[0].seconds[0]' seconds)
-    dev=$(jget "$o" '.configurations[0].device_bytes' device_bytes)
-    cpu=$(jget "$o" '.configurations[0].cpu_s_per_gb' cpu_s_per_gb)
-    infl=$(jget "$o" '.configurations[0].inflight_mean' inflight_mean)
-    devq=$(jget "$o" '.configurations[0].device_queue_mean' device_queue_mean)
-    reap=$(jget "$o" '.configurations[0].completions_per_reap' completions_per_reap)
-    eng=$(jget "$o" '.configurations[0].engine' engine)
-    fixed=$(jget "$o" '.configurations[0].fixed' fixed)
-    direct=$(jget "$o" '.configurations[0].direct' direct)
+    sec=$(jget "$o" configurations.0.seconds.0)
+    dev=$(jget "$o" configurations.0.device_bytes)
+    cpu=$(jget "$o" configurations.0.cpu_s_per_gb)
+    infl=$(jget "$o" configurations.0.inflight_mean)
+    devq=$(jget "$o" configurations.0.device_queue_mean)
+    reap=$(jget "$o" configurations.0.completions_per_reap)
+    eng=$(jget "$o" configurations.0.engine)
+    fixed=$(jget "$o" configurations.0.fixed)
+    direct=$(jget "$o" configurations.0.direct)
     [ "$dev" = "$TOTAL" ] || die "trex read $dev bytes, expected $TOTAL (see $o)"
     [ "$eng" = io_uring ] && [ "$direct" = true ] ||
         echo "  note: trex used $eng, direct=$direct (not io_uring O_DIRECT)" >&2

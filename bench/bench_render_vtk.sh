@@ -184,13 +184,7 @@ cp -- "$TREX_SRC" "$W/trex"
 TREX="$W/trex"
 
 # ---- helpers ----------------------------------------------------------------
-# value of a key in a JSON file: jget FILE EXPR (python expression on `d`)
-jget() { "$PY" -c 'import json, sys; d = json.load(open(sys.argv[1])); print(eval(sys.argv[2]))' "$1" "$2"; }
-# median min max of the numbers in a file, one per line
-stats() { sort -g "$1" | awk '{ v[NR] = $1 } END {
-    if (NR == 0) { print "nan nan nan"; exit }
-    m = (NR % 2) ? v[(NR + 1) / 2] : (v[NR / 2] + v[NR / 2 + 1]) / 2
-    printf "%.2f %.2f %.2f\n", m, v[1], v[NR] }'; }
+STATS_FMT=%.2f # stats: median min max, two decimals
 # fraction of all CPUs busy over 2 s (nothing of ours runs meanwhile)
 # wait (up to 15 min) until the others use less than MAXBUSY of the CPUs
 
@@ -216,14 +210,14 @@ else
     echo "store       $STORE (given)"
 fi
 "$TREX" info "$STORE" --json > "$W/info.json" || die "trex info failed on $STORE"
-BITS=$(jget "$W/info.json" 'd["bits"]')
-NSTEPS=$(jget "$W/info.json" 'd["steps"]')
-DIMS3=$(jget "$W/info.json" '",".join(str(v) for v in d["dims"])')
-SPACING=$(jget "$W/info.json" '",".join(repr(float(v)) for v in d["spacing"])')
-ORIGIN=$(jget "$W/info.json" '",".join(repr(float(v)) for v in d["origin"])')
-MAPKIND=$(jget "$W/info.json" 'd["map"]["kind"]')
-MAP=$(jget "$W/info.json" 'repr(float(d["map"]["min"])) + "," + repr(float(d["map"]["max"]))')
-CENTRE=$(jget "$W/info.json" '",".join(repr(o + (n - 1) * s / 2) for o, n, s in zip(d["origin"], d["dims"], d["spacing"]))')
+BITS=$(jeval "$W/info.json" 'd["bits"]')
+NSTEPS=$(jeval "$W/info.json" 'd["steps"]')
+DIMS3=$(jeval "$W/info.json" '",".join(str(v) for v in d["dims"])')
+SPACING=$(jeval "$W/info.json" '",".join(repr(float(v)) for v in d["spacing"])')
+ORIGIN=$(jeval "$W/info.json" '",".join(repr(float(v)) for v in d["origin"])')
+MAPKIND=$(jeval "$W/info.json" 'd["map"]["kind"]')
+MAP=$(jeval "$W/info.json" 'repr(float(d["map"]["min"])) + "," + repr(float(d["map"]["max"]))')
+CENTRE=$(jeval "$W/info.json" '",".join(repr(o + (n - 1) * s / 2) for o, n, s in zip(d["origin"], d["dims"], d["spacing"]))')
 [ "$MAPKIND" = linear ] ||
     die "the store's value map is $MAPKIND; VTK would interpolate codes, not values: only linear maps compare"
 [ -n "$TSTEP" ] || TSTEP=$((NSTEPS - 1))
@@ -267,7 +261,7 @@ run_vtk() { # $1 = run number
     "${XVFB[@]}" "$PY" "$VTKPY" "${VTK_ARGS[@]}" --warmup "$WARMUP" --repeat "$REPEAT" \
         -o "$W/vtk.png" --json "$W/vtk.$1.json" > "$W/vtk.$1.log" 2>&1 ||
         { cat "$W/vtk.$1.log" >&2; die "VTK render failed (log above)"; }
-    jget "$W/vtk.$1.json" '"%.2f %.2f %.2f %.2f %.2f %d %.0f" % (d["wall_median_ms"], min(d["wall_ms"]), max(d["wall_ms"]), d["draw_median_ms"], d["cpu_over_wall"], d["threads"], d["nominal_samples"])'
+    jeval "$W/vtk.$1.json" '"%.2f %.2f %.2f %.2f %.2f %d %.0f" % (d["wall_median_ms"], min(d["wall_ms"]), max(d["wall_ms"]), d["draw_median_ms"], d["cpu_over_wall"], d["threads"], d["nominal_samples"])'
 }
 
 echo
@@ -295,18 +289,18 @@ echo "== accuracy against the float64 reference (8-bit PNGs over black, RGB in [
 "$PY" "$VTKPY" compare "$W/ref.png" "trex=$W/trex.png" "vtk=$W/vtk.png" --json "$W/err.json" |
     sed 's/^/  /'
 "$PY" "$VTKPY" compare "$W/trex.png" "vtk=$W/vtk.png" | sed 's/vs reference/vs trex     /; s/^/  /'
-TRMSE=$(jget "$W/err.json" '"%.5f" % d[0]["rmse"]')
-VRMSE=$(jget "$W/err.json" '"%.5f" % d[1]["rmse"]')
-TMAX=$(jget "$W/err.json" '"%.4f" % d[0]["max"]')
-VMAX=$(jget "$W/err.json" '"%.4f" % d[1]["max"]')
-ALIGNED=$(jget "$W/err.json" '"yes" if d[0]["aligned"] and d[1]["aligned"] else "NO"')
+TRMSE=$(jeval "$W/err.json" '"%.5f" % d[0]["rmse"]')
+VRMSE=$(jeval "$W/err.json" '"%.5f" % d[1]["rmse"]')
+TMAX=$(jeval "$W/err.json" '"%.4f" % d[0]["max"]')
+VMAX=$(jeval "$W/err.json" '"%.4f" % d[1]["max"]')
+ALIGNED=$(jeval "$W/err.json" '"yes" if d[0]["aligned"] and d[1]["aligned"] else "NO"')
 
 # ---- summary -----------------------------------------------------------------------
 read -r TMED TLO THI < <(stats "$W/trex.ms")
 read -r VMED VLO VHI < <(stats "$W/vtk.ms")
 read -r VDMED _ _ < <(stats "$W/vtk.draw")
 read -r TSPS _ _ < <(stats "$W/trex.msps")
-NOM=$(jget "$W/vtk.1.json" '"%.0f" % d["nominal_samples"]')
+NOM=$(jeval "$W/vtk.1.json" '"%.0f" % d["nominal_samples"]')
 RATIO=$(calc '%.2f' "$VMED / $TMED")
 RATIO_D=$(calc '%.2f' "$VDMED / $TMED")
 echo
@@ -335,7 +329,7 @@ for f in 1.5 2 3 4; do
         { cat "$W/trex_eq.log" >&2; die "trex render --step $st failed"; }
     ms=$(awk '/^repeat / { for (i = 1; i <= NF; i++) if ($i == "median") print $(i + 1) }' "$W/trex_eq.log")
     "$PY" "$VTKPY" compare "$W/ref.png" "trex=$W/trex_eq.png" --json "$W/err_eq.json" > /dev/null
-    e=$(jget "$W/err_eq.json" '"%.5f" % d[0]["rmse"]')
+    e=$(jeval "$W/err_eq.json" '"%.5f" % d[0]["rmse"]')
     ok=$(awk -v a="$e" -v b="$VRMSE" 'BEGIN { print (a <= b) ? "at or below" : "above" }')
     printf 'step %-7s trex %8.2f ms per frame, RMSE %s: %s VTK'"'"'s %s\n' "$st" "$ms" "$e" "$ok" "$VRMSE"
     if [ "$ok" = "at or below" ]; then EQ="$st $ms $e"; fi

@@ -3,8 +3,8 @@
 # against the sequential write bandwidth of the same disk, measured by fio
 # in the same run, interleaved (fio, trex, fio, trex, ...).
 #
-# See bench/README.md.  Needs: bash, fio, awk, coreutils; jq is used when
-# present (otherwise a small awk/sed parser reads the few JSON fields).
+# See bench/README.md.  Needs: bash, fio, awk, coreutils, python3 (the JSON
+# fields, through bench/benchlib.py).
 set -euo pipefail
 
 usage() {
@@ -69,44 +69,15 @@ case "$BITS" in 8|12|16) ;; *) die "--bits must be 8, 12 or 16" ;; esac
 TREX=$(cd "$(dirname "$TREX")" && pwd)/$(basename "$TREX")
 command -v fio >/dev/null 2>&1 || die "fio not found (apt-get install fio)"
 command -v awk >/dev/null 2>&1 || die "awk not found"
-HAVE_JQ=0
-if [ -z "${TREX_BENCH_NO_JQ:-}" ] && command -v jq >/dev/null 2>&1; then HAVE_JQ=1; fi
+command -v python3 >/dev/null 2>&1 || die "python3 not found (bench/benchlib.py reads the JSON)"
 
 # ---- work directory and cleanup -------------------------------------------
 bench_workdir trex-bench
 START=$(date +%s)
 
 # ---- helpers ----------------------------------------------------------------
-# number in trex info --json: json_num FILE KEY (top-level numeric key)
-json_num() {
-    if [ "$HAVE_JQ" = 1 ]; then
-        jq -r ".$2" "$1"
-    else
-        grep -o "\"$2\": *[-0-9.eE+]*" "$1" | head -n 1 | sed 's/.*: *//'
-    fi
-}
-# field of the write section of fio's JSON: fio_num FILE KEY
-fio_num() {
-    if [ "$HAVE_JQ" = 1 ]; then
-        jq -r ".jobs[0].write.$2" "$1"
-    else
-        awk -v k="\"$2\"" '/"write" *: *\{/ { f = 1 }
-            f && index($0, k) { sub(/.*: */, ""); gsub(/[^0-9.]/, ""); print; exit }' "$1"
-    fi
-}
-fio_err() {
-    if [ "$HAVE_JQ" = 1 ]; then
-        jq -r '.jobs[0].error' "$1"
-    else
-        grep -o '"error" *: *[0-9]*' "$1" | head -n 1 | sed 's/.*: *//'
-    fi
-}
 now() { date +%s.%N; }
-# median min max of the numbers in a file, one per line
-stats() { sort -g "$1" | awk '{ v[NR] = $1 } END {
-    if (NR == 0) { print "nan nan nan"; exit }
-    m = (NR % 2) ? v[(NR + 1) / 2] : (v[NR / 2] + v[NR / 2 + 1]) / 2
-    printf "%.1f %.1f %.1f\n", m, v[1], v[NR] }'; }
+STATS_FMT=%.1f # stats: median min max, one decimal
 
 # ---- machine ----------------------------------------------------------------
 echo "== machine"
@@ -118,7 +89,6 @@ echo "dir         $W"
 bench_disk "$W"
 echo "trex        $TREX: $("$TREX" --version 2>&1 | head -n 1)$(git -C "$REPO" rev-parse --short HEAD 2>/dev/null | sed 's/^/, commit /' || true)"
 echo "fio         $(fio --version)"
-echo "json        $([ "$HAVE_JQ" = 1 ] && echo "jq $(jq --version 2>&1)" || echo "no jq: awk/sed parser")"
 echo "load        $(cut -d" " -f1-3 /proc/loadavg) (1/5/15 min load average at start; other work on the machine adds noise)"
 
 # ---- space and memory checks ----------------------------------------------
@@ -160,11 +130,7 @@ t0=$(now)
 "$TREX" gen rt -o "$W/src16" --dims "$DIMS" --steps "$STEPS" --bits 16 > "$W/setup.log" 2>&1 ||
     { cat "$W/setup.log" >&2; die "trex gen rt (16-bit source) failed"; }
 "$TREX" info "$W/src16" --json > "$W/src16.json"
-if [ "$HAVE_JQ" = 1 ]; then
-    RANGE=$(jq -r '.values_present | "\(.[0]):\(.[1])"' "$W/src16.json")
-else
-    RANGE=$(sed -n 's/.*"values_present": *\[ *\([^], ]*\) *, *\([^] ]*\) *\].*/\1:\2/p' "$W/src16.json")
-fi
+RANGE=$(jeval "$W/src16.json" '"%r:%r" % tuple(d["values_present"])')
 [ -n "$RANGE" ] || die "could not read values_present from trex info --json"
 t1=$(now)
 echo "source      trex gen rt --bits 16: $(calc '%.1f' "$t1 - $t0") s; value range $RANGE"
@@ -185,7 +151,7 @@ echo "inputs      ${#INPUTS[@]} x trex export --type f32: $(calc '%.1f' "$t2 - $
 "$TREX" gen box -o "$W/size.trex" --dims "$DIMS" --steps "$STEPS" --bits "$BITS" >> "$W/setup.log" 2>&1 ||
     { cat "$W/setup.log" >&2; die "trex gen box failed"; }
 "$TREX" info "$W/size.trex" --json > "$W/size.json"
-STORE_BYTES=$(json_num "$W/size.json" bytes)
+STORE_BYTES=$(jget "$W/size.json" bytes)
 rm -rf -- "$W/size.trex"
 MIB=1048576
 FIO_SIZE=$(( (STORE_BYTES + MIB - 1) / MIB * MIB ))
@@ -221,8 +187,8 @@ run_fio() {
         --filename="$W/fio.tmp" --output-format=json --output="$j" "$@" > "$W/fio.log" 2>&1 ||
         { cat "$W/fio.log" >&2; die "fio failed"; }
     t1=$(now)
-    err=$(fio_err "$j"); [ "$err" = 0 ] || die "fio reported error $err (see $j)"
-    bw=$(fio_num "$j" bw_bytes); io=$(fio_num "$j" io_bytes)
+    read -r err bw io < <(jget "$j" jobs.0.error jobs.0.write.bw_bytes jobs.0.write.io_bytes)
+    [ "$err" = 0 ] || die "fio reported error $err (see $j)"
     calc '%.3f\n' "$bw / 1e6" >> "$res"
     wall=$(calc '%.3f' "$t1 - $t0")
     [ "$res" = "$W/r.fio" ] && calc '%.3f\n' "$io / 1e6 / $wall" >> "$W/r.fiowall"
@@ -243,7 +209,7 @@ run_trex() {
     fi
     t1=$(now)
     "$TREX" info "$W/out.trex" --json > "$W/out.json"
-    bytes=$(json_num "$W/out.json" bytes)
+    bytes=$(jget "$W/out.json" bytes)
     if [ "$bytes" != "$STORE_BYTES" ]; then
         echo "  note: $label wrote $bytes bytes, the fio size is based on $STORE_BYTES"
     fi

@@ -65,11 +65,16 @@ isint() { case "$1" in ''|*[!0-9]*) return 1 ;; *) [ "$1" -gt 0 ] ;; esac; }
 istriple() { awk -v v="$1" 'BEGIN { n = split(v, p, ","); if (n != 3) exit 1
     for (i = 1; i <= 3; i++) if (p[i] !~ /^[-+]?[0-9]*\.?[0-9]+([eE][-+]?[0-9]+)?$/) exit 1 }'; }
 calc() { awk "BEGIN { printf \"$1\", $2 }"; }
-# median of the numbers on stdin, one per line ("nan" if none)
-median() { sort -g | awk '{ v[NR] = $1 } END {
-    if (NR == 0) { print "nan"; exit }
-    m = (NR % 2) ? v[(NR + 1) / 2] : (v[NR / 2] + v[NR / 2 + 1]) / 2
-    printf "%.3f\n", m }'; }
+# JSON fields and statistics: bench/benchlib.py, the one helper (stdlib
+# Python).  jget FILE PATH... (dotted paths); jeval FILE EXPR (Python over
+# `d`); stats [FILE] -> "median min max" in STATS_FMT (default %.6f); med
+# [FILE] -> the median alone; median (stdin) -> the median, %.3f.
+BENCHLIB="$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)/benchlib.py"
+jget() { python3 "$BENCHLIB" jget "$@"; }
+jeval() { python3 "$BENCHLIB" jeval "$@"; }
+stats() { python3 "$BENCHLIB" stats "${1:--}" "${STATS_FMT:-%.6f}"; }
+med() { stats "$@" | awk '{ print $1 }'; }
+median() { python3 "$BENCHLIB" median; }
 
 # busy: the fraction of all CPUs that other processes used over 2 s.
 busy() {
