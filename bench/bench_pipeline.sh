@@ -340,8 +340,11 @@ for ((r = 1; r <= PAIRS; r++)); do
         # preparation -- binaries before the one frame path printed it
         # apart, as "prepare X ms")
         vals=$(echo "$line" | awk '{ pre = 0; for (i = 1; i < NF; i++) {
-                if ($i == "median") tot = $(i + 1); if ($i == "render") ren = $(i + 1)
-                if ($i == "composite") com = $(i + 1); if ($i == "prepare") pre = $(i + 1) } }
+                # the first of each word: the line's note may say "render" again
+                if ($i == "median" && tot == "") tot = $(i + 1)
+                if ($i == "render" && ren == "") ren = $(i + 1)
+                if ($i == "composite" && com == "") com = $(i + 1)
+                if ($i == "prepare" && pre == 0) pre = $(i + 1) } }
             END { if (tot == "" || ren == "" || com == "") exit 1
                   print tot, ren + pre, com }') ||
             die "cannot read trex render's line: $line"

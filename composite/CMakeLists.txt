@@ -2,4 +2,4 @@
 trex_add_library(trex_composite
   SOURCES composite.c
   HEADERS trex_composite.h)
-target_link_libraries(trex_composite PUBLIC Threads::Threads m)
+target_link_libraries(trex_composite PUBLIC trex_common m)

@@ -1,10 +1,10 @@
 /* Back-to-front OVER of brick tiles in bands of rows, and the visibility
  * order of a brick grid. */
 #include "trex_composite.h"
+#include "trex_common.h"
 
 #include <errno.h>
 #include <math.h>
-#include <pthread.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -137,10 +137,22 @@ static void composite_band(const struct band *b)
     }
 }
 
-static void *band_thread(void *p)
+/* The frame in `bands` equal bands of rows, one per trex_par_for item. */
+struct banded {
+    struct band whole;
+    uint32_t bands;
+};
+
+static int band_item(void *ctx, size_t i, unsigned worker)
 {
-    composite_band(p);
-    return NULL;
+    (void)worker;
+    const struct banded *j = ctx;
+    struct band b = j->whole;
+    uint32_t H = b.f->height;
+    b.y0 = (uint32_t)((uint64_t)H * i / j->bands);
+    b.y1 = (uint32_t)((uint64_t)H * (i + 1) / j->bands);
+    composite_band(&b);
+    return 0;
 }
 
 int trex_composite(struct trex_frame *f, const struct trex_tile *tiles, const uint32_t *order,
@@ -152,22 +164,8 @@ int trex_composite(struct trex_frame *f, const struct trex_tile *tiles, const ui
         threads = f->height;
     if (threads > 64)
         threads = 64;
-    struct band b[64];
-    pthread_t tid[64];
-    for (unsigned i = 0; i < threads; i++)
-        b[i] = (struct band){f, tiles, order, n, (uint32_t)((uint64_t)f->height * i / threads),
-                             (uint32_t)((uint64_t)f->height * (i + 1) / threads)};
-    int started[64] = {0};
-    for (unsigned i = 1; i < threads; i++)
-        started[i] = pthread_create(&tid[i], NULL, band_thread, &b[i]) == 0;
-    composite_band(&b[0]);
-    for (unsigned i = 1; i < threads; i++) {
-        if (started[i])
-            pthread_join(tid[i], NULL);
-        else
-            composite_band(&b[i]); /* no thread for it: do it here */
-    }
-    return 0;
+    struct banded j = {{f, tiles, order, n, 0, f->height}, threads};
+    return trex_par_for(threads, threads, band_item, &j);
 }
 
 void trex_frame_to_rgb(const struct trex_frame *f, const float bg[3], int depth16, void *out)

@@ -18,73 +18,71 @@ static const char usage_text[] =
 struct present {
     uint32_t qlo, qhi;
     double vlo, vhi;
+    const char *mk;            /* the map's kind */
+    uint64_t bytes;            /* of the brick files */
 };
 
-static void info_json(const struct trex_store *s, const struct present *pr)
+/* The summary, as JSON or as text. */
+static void info_print(const struct trex_store *s, const char *dir, const struct present *pr,
+                       int json)
 {
     const struct trex_manifest *m = trex_store_manifest(s);
     const struct trex_geom *g = &m->geom;
-    const char *mk = m->map.kind == TREX_MAP_LOG ? "log" : "linear";
-    uint64_t bytes = trex_store_bytes(s);
+    const char *mk = pr->mk;
+    uint64_t bytes = pr->bytes;
     uint32_t qlo = pr->qlo, qhi = pr->qhi;
     double vlo = pr->vlo, vhi = pr->vhi;
-    printf("{\"format_version\": %u, \"dims\": [%u, %u, %u], \"spacing\": [%.17g, %.17g, %.17g], "
-           "\"origin\": [%.17g, %.17g, %.17g], \"steps\": %u, \"bricks\": %u, "
-           "\"bricks_per_axis\": [%u, %u, %u], \"brick\": [%u, %u, %u], \"ghost\": %u, "
-           "\"stored_brick\": [%u, %u, %u], \"bits\": %u, \"bytes_per_voxel\": %u, "
-           "\"map\": {\"kind\": \"%s\", \"min\": %.17g, \"max\": %.17g}, "
-           "\"codes_present\": [%u, %u], \"values_present\": [%.17g, %.17g], "
-           "\"payload_bytes\": %" PRIu64 ", \"slot_bytes\": %" PRIu64 ", \"bytes\": %" PRIu64
-           ", \"store_id\": \"%016" PRIx64 "\", \"stripes\": [",
-           m->version, g->dims[0], g->dims[1], g->dims[2], m->spacing[0], m->spacing[1],
-           m->spacing[2], m->origin[0], m->origin[1], m->origin[2], m->steps, g->nbricks,
-           g->nb[0], g->nb[1], g->nb[2], g->brick[0], g->brick[1], g->brick[2], g->ghost,
-           g->sdims[0], g->sdims[1], g->sdims[2], g->bits, g->vbytes, mk, m->map.lo,
-           m->map.hi, qlo, qhi, vlo, vhi, g->payload_bytes, g->slot_bytes, bytes,
-           m->store_id);
-    for (uint32_t i = 0; i < m->nstripes; i++) {
-        if (i)
-            fputs(", ", stdout);
-        cli_json_str(stdout, m->stripe[i]);
+    if (json) {
+        printf("{\"format_version\": %u, \"dims\": [%u, %u, %u], "
+               "\"spacing\": [%.17g, %.17g, %.17g], "
+               "\"origin\": [%.17g, %.17g, %.17g], \"steps\": %u, \"bricks\": %u, "
+               "\"bricks_per_axis\": [%u, %u, %u], \"brick\": [%u, %u, %u], \"ghost\": %u, "
+               "\"stored_brick\": [%u, %u, %u], \"bits\": %u, \"bytes_per_voxel\": %u, "
+               "\"map\": {\"kind\": \"%s\", \"min\": %.17g, \"max\": %.17g}, "
+               "\"codes_present\": [%u, %u], \"values_present\": [%.17g, %.17g], "
+               "\"payload_bytes\": %" PRIu64 ", \"slot_bytes\": %" PRIu64 ", \"bytes\": %" PRIu64
+               ", \"store_id\": \"%016" PRIx64 "\", \"stripes\": [",
+               m->version, g->dims[0], g->dims[1], g->dims[2], m->spacing[0], m->spacing[1],
+               m->spacing[2], m->origin[0], m->origin[1], m->origin[2], m->steps, g->nbricks,
+               g->nb[0], g->nb[1], g->nb[2], g->brick[0], g->brick[1], g->brick[2], g->ghost,
+               g->sdims[0], g->sdims[1], g->sdims[2], g->bits, g->vbytes, mk, m->map.lo,
+               m->map.hi, qlo, qhi, vlo, vhi, g->payload_bytes, g->slot_bytes, bytes,
+               m->store_id);
+        for (uint32_t i = 0; i < m->nstripes; i++) {
+            if (i)
+                fputs(", ", stdout);
+            cli_json_str(stdout, m->stripe[i]);
+        }
+        printf("], \"source\": ");
+        cli_json_str(stdout, m->source);
+        printf(", \"counts\": {\"nan\": %" PRIu64 ", \"pinf\": %" PRIu64 ", \"ninf\": %" PRIu64
+               ", \"below\": %" PRIu64 ", \"above\": %" PRIu64 ", \"nonpos\": %" PRIu64 "}}\n",
+               m->nan, m->pinf, m->ninf, m->below, m->above, m->nonpos);
+    } else {
+        printf("store       %s (format %u, id %016" PRIx64 ")\n", dir, m->version, m->store_id);
+        if (m->source[0])
+            printf("source      %s\n", m->source);
+        printf("dims        %u x %u x %u voxels\n", g->dims[0], g->dims[1], g->dims[2]);
+        printf("spacing     %g %g %g   origin %g %g %g\n", m->spacing[0], m->spacing[1],
+               m->spacing[2], m->origin[0], m->origin[1], m->origin[2]);
+        printf("steps       %u\n", m->steps);
+        printf("bricks      %u (%u x %u x %u), %u x %u x %u + ghost %u = %u x %u x %u stored\n",
+               g->nbricks, g->nb[0], g->nb[1], g->nb[2], g->brick[0], g->brick[1], g->brick[2],
+               g->ghost, g->sdims[0], g->sdims[1], g->sdims[2]);
+        printf("values      %u bits in %u byte(s), %s map [%.9g, %.9g]\n", g->bits, g->vbytes,
+               mk, m->map.lo, m->map.hi);
+        printf("present     codes %u..%u = values %.9g .. %.9g\n", qlo, qhi, vlo, vhi);
+        printf("special     nan %" PRIu64 ", +inf %" PRIu64 ", -inf %" PRIu64
+               ", below range %" PRIu64 ", above range %" PRIu64 ", non-positive (log) %" PRIu64
+               "\n",
+               m->nan, m->pinf, m->ninf, m->below, m->above, m->nonpos);
+        printf("stripes     %u:", m->nstripes);
+        for (uint32_t i = 0; i < m->nstripes; i++)
+            printf(" %s", m->stripe[i]);
+        printf("\nbytes       %" PRIu64 " (%.1f MiB; payload %" PRIu64
+               " per brick-step, slot %" PRIu64 ")\n",
+               bytes, bytes / 1048576.0, g->payload_bytes, g->slot_bytes);
     }
-    printf("], \"source\": ");
-    cli_json_str(stdout, m->source);
-    printf(", \"counts\": {\"nan\": %" PRIu64 ", \"pinf\": %" PRIu64 ", \"ninf\": %" PRIu64
-           ", \"below\": %" PRIu64 ", \"above\": %" PRIu64 ", \"nonpos\": %" PRIu64 "}}\n",
-           m->nan, m->pinf, m->ninf, m->below, m->above, m->nonpos);
-}
-
-static void info_text(const struct trex_store *s, const char *dir, const struct present *pr)
-{
-    const struct trex_manifest *m = trex_store_manifest(s);
-    const struct trex_geom *g = &m->geom;
-    const char *mk = m->map.kind == TREX_MAP_LOG ? "log" : "linear";
-    uint64_t bytes = trex_store_bytes(s);
-    uint32_t qlo = pr->qlo, qhi = pr->qhi;
-    double vlo = pr->vlo, vhi = pr->vhi;
-    printf("store       %s (format %u, id %016" PRIx64 ")\n", dir, m->version, m->store_id);
-    if (m->source[0])
-        printf("source      %s\n", m->source);
-    printf("dims        %u x %u x %u voxels\n", g->dims[0], g->dims[1], g->dims[2]);
-    printf("spacing     %g %g %g   origin %g %g %g\n", m->spacing[0], m->spacing[1],
-           m->spacing[2], m->origin[0], m->origin[1], m->origin[2]);
-    printf("steps       %u\n", m->steps);
-    printf("bricks      %u (%u x %u x %u), %u x %u x %u + ghost %u = %u x %u x %u stored\n",
-           g->nbricks, g->nb[0], g->nb[1], g->nb[2], g->brick[0], g->brick[1], g->brick[2],
-           g->ghost, g->sdims[0], g->sdims[1], g->sdims[2]);
-    printf("values      %u bits in %u byte(s), %s map [%.9g, %.9g]\n", g->bits, g->vbytes,
-           mk, m->map.lo, m->map.hi);
-    printf("present     codes %u..%u = values %.9g .. %.9g\n", qlo, qhi, vlo, vhi);
-    printf("special     nan %" PRIu64 ", +inf %" PRIu64 ", -inf %" PRIu64
-           ", below range %" PRIu64 ", above range %" PRIu64 ", non-positive (log) %" PRIu64
-           "\n",
-           m->nan, m->pinf, m->ninf, m->below, m->above, m->nonpos);
-    printf("stripes     %u:", m->nstripes);
-    for (uint32_t i = 0; i < m->nstripes; i++)
-        printf(" %s", m->stripe[i]);
-    printf("\nbytes       %" PRIu64 " (%.1f MiB; payload %" PRIu64 " per brick-step, slot %" PRIu64
-           ")\n",
-           bytes, bytes / 1048576.0, g->payload_bytes, g->slot_bytes);
 }
 
 int cmd_info(int argc, char **argv)
@@ -123,11 +121,9 @@ int cmd_info(int argc, char **argv)
             qhi = r->qmax > qhi ? r->qmax : qhi;
         }
     double vlo = trex_qmap_value(&m->map, qlo), vhi = trex_qmap_value(&m->map, qhi);
-    struct present pr = {qlo, qhi, vlo, vhi};
-    if (json)
-        info_json(s, &pr);
-    else
-        info_text(s, dir, &pr);
+    struct present pr = {qlo, qhi, vlo, vhi, m->map.kind == TREX_MAP_LOG ? "log" : "linear",
+                         trex_store_bytes(s)};
+    info_print(s, dir, &pr, json);
     trex_store_close(s);
     return 0;
 }

@@ -142,7 +142,7 @@ static int render_frame(const struct render_args *a, struct scene *sc)
         printf("repeat %u: median %.2f ms, min %.2f, max %.2f per frame; %.1f M samples/s "
                "(%u threads); render %.2f ms, composite %.2f ms (medians%s)\n",
                repeat, med, ms[0], ms[repeat - 1], st.samples / (med / 1e3) / 1e6, sc->threads,
-               rms, cms, a->reprep ? "; render includes preparing every brick" : "");
+               rms, cms, a->reprep ? "; preparation included" : "");
     }
     int rc = 0;
     if (scene_write_png(&st.img, NULL, a->out, a->png16, &msg) < 0)
