@@ -340,7 +340,7 @@ for ((r = 1; r <= PAIRS; r++)); do
         # preparation -- binaries before the one frame path printed it
         # apart, as "prepare X ms")
         vals=$(echo "$line" | awk '{ pre = 0; for (i = 1; i < NF; i++) {
-                # the first of each word: the line's note may say "render" again
+                # the first of each word: the note at the end may say render again
                 if ($i == "median" && tot == "") tot = $(i + 1)
                 if ($i == "render" && ren == "") ren = $(i + 1)
                 if ($i == "composite" && com == "") com = $(i + 1)
