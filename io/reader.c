@@ -185,16 +185,20 @@ static void brick_done_key(struct trex_reader *r, uint64_t key, uint32_t brick)
     pthread_mutex_unlock(&r->mu);
 }
 
-void trex_reader_brick_done(struct trex_reader *r, uint32_t step, uint32_t brick)
+int trex_reader_brick_done(struct trex_reader *r, uint32_t step, uint32_t brick)
 {
-    if (!r->list)
-        brick_done_key(r, step, brick);
+    if (!(!r->list))
+        return -EINVAL; /* the other schedule's key */
+    brick_done_key(r, step, brick);
+    return 0;
 }
 
-void trex_reader_brick_done_at(struct trex_reader *r, uint64_t pos, uint32_t brick)
+int trex_reader_brick_done_at(struct trex_reader *r, uint64_t pos, uint32_t brick)
 {
-    if (r->list)
-        brick_done_key(r, pos, brick);
+    if (!(r->list))
+        return -EINVAL; /* the other schedule's key */
+    brick_done_key(r, pos, brick);
+    return 0;
 }
 
 static void done_key(struct trex_reader *r, uint64_t key)
@@ -212,16 +216,20 @@ static void done_key(struct trex_reader *r, uint64_t key)
     pthread_mutex_unlock(&r->mu);
 }
 
-void trex_reader_step_done(struct trex_reader *r, uint32_t step)
+int trex_reader_step_done(struct trex_reader *r, uint32_t step)
 {
-    if (!r->list)
-        done_key(r, step);
+    if (!(!r->list))
+        return -EINVAL; /* the other schedule's key */
+    done_key(r, step);
+    return 0;
 }
 
-void trex_reader_pos_done(struct trex_reader *r, uint64_t pos)
+int trex_reader_pos_done(struct trex_reader *r, uint64_t pos)
 {
-    if (r->list)
-        done_key(r, pos);
+    if (!(r->list))
+        return -EINVAL; /* the other schedule's key */
+    done_key(r, pos);
+    return 0;
 }
 
 void trex_reader_interrupt(struct trex_reader *r)

@@ -78,7 +78,14 @@ enum trex_engine trex_reader_engine(const struct trex_reader *r);
 int trex_reader_direct(const struct trex_reader *r);
 int trex_reader_fixed(const struct trex_reader *r);
 
-/* Playback order: from `first`, stepping by `dir` (+1 or -1) through
+/* Two schedules, two keys.  A range schedule (scrubbing: seek to any
+ * step, forward or back, looping) is keyed by step: acquire, brick_done,
+ * step_done.  A list schedule (a frame list, where a step may come more
+ * than once) is keyed by position in the list: acquire_at, brick_done_at,
+ * pos_done.  A call with the other schedule's key is refused with
+ * -EINVAL and changes nothing (docs/DECISIONS.md).
+ *
+ * Playback order: from `first`, stepping by `dir` (+1 or -1) through
  * [lo, hi], wrapping around if `loop`, else ending at the bound.  Steps
  * already in the ring that come next in the new order are kept; the
  * others are dropped and their in-flight reads cancelled (a seek). */
@@ -104,15 +111,15 @@ void trex_reader_release(struct trex_reader *r, const struct trex_brick_view *v)
  * disk keeps the reads in memory still in the caches (docs/READER.md).
  * Once its memory is given back, acquiring it returns -ENODATA.  A step
  * (position) that has no slot yet is not affected. */
-void trex_reader_brick_done(struct trex_reader *r, uint32_t step, uint32_t brick);
-void trex_reader_brick_done_at(struct trex_reader *r, uint64_t pos, uint32_t brick);
+int trex_reader_brick_done(struct trex_reader *r, uint32_t step, uint32_t brick);
+int trex_reader_brick_done_at(struct trex_reader *r, uint64_t pos, uint32_t brick);
 /* The consumer is finished with `step`: its slot is reused once every
  * view of it is released. */
-void trex_reader_step_done(struct trex_reader *r, uint32_t step);
+int trex_reader_step_done(struct trex_reader *r, uint32_t step);
 /* The same for a list schedule, by position in the list. */
 int trex_reader_acquire_at(struct trex_reader *r, uint64_t pos, uint32_t brick, int flags,
                            struct trex_brick_view *v, struct trex_err *e);
-void trex_reader_pos_done(struct trex_reader *r, uint64_t pos);
+int trex_reader_pos_done(struct trex_reader *r, uint64_t pos);
 
 struct trex_reader_stats {
     uint64_t bytes;            /* payload bytes read */

@@ -235,6 +235,10 @@ static void order(struct trex_store *s)
     /* a step outside the schedule is refused, without blocking */
     struct trex_brick_view v;
     CHECK(trex_reader_acquire(r, 0, 0, 0, &v, &e) == -ENOENT, "step 0 not scheduled");
+    /* the position-keyed calls are refused under a range schedule */
+    CHECK(trex_reader_acquire_at(r, 0, 0, TREX_NONBLOCK, &v, &e) == -ERANGE &&
+              trex_reader_pos_done(r, 2) == -EINVAL && trex_reader_brick_done_at(r, 2, 0) == -EINVAL,
+          "position-keyed calls under a range schedule");
     /* seek: forward from the last step, no loop */
     trex_reader_schedule(r, steps - 1, 1, 0, 0, steps - 1);
     CHECK(trex_reader_acquire(r, steps - 1, 0, 0, &v, &e) == 0, "after seek: %s", e.msg);
@@ -365,6 +369,11 @@ static void list_order(struct trex_store *s)
     REQUIRE(trex_reader_schedule_list(r, list, n) == 0, "schedule_list");
     struct trex_brick_view v;
     CHECK(trex_reader_acquire(r, 4, 0, 0, &v, &e) == -EINVAL, "acquire by step in a list");
+    /* the step-keyed calls are refused under a list schedule, and change
+     * nothing: step 1 is position 1 and 2 -- a step_done(1) taken as a
+     * position would free position 1 before it is read */
+    CHECK(trex_reader_step_done(r, 1) == -EINVAL && trex_reader_brick_done(r, 1, 0) == -EINVAL,
+          "step-keyed calls under a list schedule");
     for (size_t i = 0; i < n; i++) {
         for (uint32_t b = 0; b < g->nbricks; b++) {
             int rc = trex_reader_acquire_at(r, i, b, 0, &v, &e);
@@ -377,7 +386,7 @@ static void list_order(struct trex_store *s)
                   "position %zu brick %u: wrong bytes", i, b);
             trex_reader_release(r, &v);
         }
-        trex_reader_pos_done(r, i);
+        CHECK(trex_reader_pos_done(r, i) == 0, "pos_done %zu", i);
     }
     CHECK(trex_reader_acquire_at(r, 0, 0, TREX_NONBLOCK, &v, &e) == -ENOENT, "position 0 again");
     struct trex_reader_stats st;
