@@ -161,7 +161,7 @@ static struct trex_store *open_store(const char *name)
 {
     struct trex_store *s;
     struct trex_err e;
-    REQUIRE(trex_store_open(t_fmt("%s/%s", dir, name), &s, &e) == 0, "%s", e.msg);
+    REQUIRE(trex_store_open(t_tmp("%s/%s", dir, name), &s, &e) == 0, "%s", e.msg);
     return s;
 }
 
