@@ -84,8 +84,11 @@ int trex_read_file(const char *path, size_t max, char **out, size_t *len,
                    struct trex_err *e);
 
 /* Runs fn(ctx, i, worker) for i in [0, n) on up to `threads` threads (the
- * caller's among them; worker < threads names the thread).  Stops taking
- * items at the first non-zero return, which it returns; else 0. */
+ * caller's among them; worker < threads names the thread, each running
+ * one at a time).  Stops taking items at the first non-zero return, which
+ * it returns; else 0.  The helper threads are a pool that lives for the
+ * process; a call made while the pool is busy (another thread's, or one
+ * from inside an item) gets threads of its own. */
 typedef int (*trex_par_fn)(void *ctx, size_t i, unsigned worker);
 int trex_par_for(unsigned threads, size_t n, trex_par_fn fn, void *ctx);
 
