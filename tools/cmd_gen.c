@@ -38,7 +38,16 @@ static const char usage_text[] =
     "  --threads N          worker threads (default: online CPUs)\n"
     "  --force              replace an existing store\n";
 
-int cmd_gen(int argc, char **argv)
+/* What the command line asks for. */
+struct gen_args {
+    struct write_opts wo;
+    uint32_t dims[3], steps;
+    uint64_t seed;
+    const char *kind;
+};
+
+/* -1: go on; else the exit status.  g->wo is freed by the caller. */
+static int gen_parse(int argc, char **argv, struct gen_args *g)
 {
     static const struct option opts[] = {WRITE_LONG_OPTS,
                                          {"dims", required_argument, NULL, 'd'},
@@ -46,65 +55,72 @@ int cmd_gen(int argc, char **argv)
                                          {"seed", required_argument, NULL, 'S'},
                                          {"help", no_argument, NULL, 'h'},
                                          {0}};
-    struct write_opts wo;
-    write_opts_init(&wo, 8);
-    uint32_t dims[3] = {0}, steps = 0;
-    uint64_t seed = 1;
-    int c, rc = 1;
+    memset(g, 0, sizeof *g);
+    write_opts_init(&g->wo, 8);
+    g->seed = 1;
+    int c;
     while ((c = getopt_long(argc, argv, "ho:", opts, NULL)) != -1) {
-        int h = write_opts_parse(&wo, c, optarg);
+        int h = write_opts_parse(&g->wo, c, optarg);
         if (h < 0)
-            goto out;
+            return 1;
         if (h)
             continue;
         switch (c) {
         case 'd':
-            if (parse_dims(optarg, dims) < 0) {
+            if (parse_dims(optarg, g->dims) < 0) {
                 cli_error("--dims: expected N or NxNxN, got '%s'", optarg);
-                goto out;
+                return 1;
             }
             break;
         case 's':
-            if (parse_u32(optarg, 1, TREX_MAX_STEPS, &steps) < 0) {
+            if (parse_u32(optarg, 1, TREX_MAX_STEPS, &g->steps) < 0) {
                 cli_error("--steps: expected 1..%u, got '%s'", TREX_MAX_STEPS, optarg);
-                goto out;
+                return 1;
             }
             break;
         case 'S':
-            if (parse_u64(optarg, &seed) < 0) {
+            if (parse_u64(optarg, &g->seed) < 0) {
                 cli_error("--seed: expected an unsigned integer, got '%s'", optarg);
-                goto out;
+                return 1;
             }
             break;
         case 'h':
             fputs(usage_text, stdout);
-            rc = 0;
-            goto out;
+            return 0;
         default:
             fputs(usage_text, stderr);
-            rc = 2;
-            goto out;
+            return 2;
         }
     }
-    if (optind + 1 != argc || !wo.out) {
+    if (optind + 1 != argc || !g->wo.out) {
         fputs(usage_text, stderr);
-        rc = 2;
-        goto out;
+        return 2;
     }
+    g->kind = argv[optind];
+    return -1;
+}
+
+int cmd_gen(int argc, char **argv)
+{
+    struct gen_args a;
+    int rc = gen_parse(argc, argv, &a);
+    if (rc >= 0)
+        goto out;
+    rc = 1;
     enum field_kind kind;
-    if (field_parse_kind(argv[optind], &kind) < 0) {
-        cli_error("'%s' is not a kind of dataset (rt, box, ramp, shell, extreme)", argv[optind]);
+    if (field_parse_kind(a.kind, &kind) < 0) {
+        cli_error("'%s' is not a kind of dataset (rt, box, ramp, shell, extreme)", a.kind);
         goto out;
     }
-    if (!dims[0]) {
+    if (!a.dims[0]) {
         uint32_t n = kind == FIELD_RT ? 256 : 128;
-        dims[0] = dims[1] = dims[2] = n;
+        a.dims[0] = a.dims[1] = a.dims[2] = n;
     }
-    if (!steps)
-        steps = kind == FIELD_RT ? 8 : 4;
+    if (!a.steps)
+        a.steps = kind == FIELD_RT ? 8 : 4;
     cli_catch_signals();
-    rc = field_write(kind, dims, steps, seed, &wo) < 0;
+    rc = field_write(kind, a.dims, a.steps, a.seed, &a.wo) < 0;
 out:
-    write_opts_free(&wo);
+    write_opts_free(&a.wo);
     return rc;
 }

@@ -58,24 +58,26 @@ static int verify_one(void *p, size_t i, unsigned worker)
     return 0;
 }
 
-int cmd_verify(int argc, char **argv)
+/* -1: go on; else the exit status.  The store is argv[optind]. */
+static int verify_parse(int argc, char **argv, unsigned *threads, int *quiet)
 {
     static const struct option opts[] = {{"threads", required_argument, NULL, 't'},
                                          {"quiet", no_argument, NULL, 'q'},
                                          {"help", no_argument, NULL, 'h'},
                                          {0}};
-    unsigned threads = cli_default_threads();
-    int c, quiet = 0;
+    *threads = cli_default_threads();
+    *quiet = 0;
+    int c;
     uint32_t n;
     while ((c = getopt_long(argc, argv, "hq", opts, NULL)) != -1) {
         switch (c) {
         case 't':
             if (parse_u32(optarg, 1, 256, &n) < 0)
                 return cli_error("--threads: expected 1..256, got '%s'", optarg);
-            threads = n;
+            *threads = n;
             break;
         case 'q':
-            quiet = 1;
+            *quiet = 1;
             break;
         case 'h':
             fputs(usage_text, stdout);
@@ -89,6 +91,29 @@ int cmd_verify(int argc, char **argv)
         fputs(usage_text, stderr);
         return 2;
     }
+    return -1;
+}
+
+/* One payload buffer per thread. */
+static int vctx_buffers(struct vctx *v, unsigned threads, uint64_t bytes)
+{
+    v->buf = calloc(threads, sizeof *v->buf);
+    for (unsigned i = 0; v->buf && i < threads; i++)
+        if (!(v->buf[i] = malloc(bytes))) {
+            for (unsigned k = 0; k < i; k++)
+                free(v->buf[k]);
+            free(v->buf);
+            v->buf = NULL;
+        }
+    return v->buf ? 0 : -1;
+}
+
+int cmd_verify(int argc, char **argv)
+{
+    unsigned threads;
+    int quiet, rc = verify_parse(argc, argv, &threads, &quiet);
+    if (rc >= 0)
+        return rc;
     const char *dir = argv[optind];
     struct trex_err e;
     struct vctx v = {.quiet = quiet};
@@ -98,15 +123,7 @@ int cmd_verify(int argc, char **argv)
     v.steps = trex_store_manifest(v.s)->steps;
     v.nbricks = g->nbricks;
     v.qmax = trex_store_manifest(v.s)->map.qmax;
-    v.buf = calloc(threads, sizeof *v.buf);
-    for (unsigned i = 0; v.buf && i < threads; i++)
-        if (!(v.buf[i] = malloc(g->payload_bytes))) {
-            for (unsigned k = 0; k < i; k++)
-                free(v.buf[k]);
-            free(v.buf);
-            v.buf = NULL;
-        }
-    if (!v.buf) {
+    if (vctx_buffers(&v, threads, g->payload_bytes) < 0) {
         trex_store_close(v.s);
         return cli_error("%s: out of memory", dir);
     }
@@ -115,7 +132,7 @@ int cmd_verify(int argc, char **argv)
     trex_par_for(threads, (size_t)v.steps * v.nbricks, verify_one, &v);
     double dt = trex_now() - t0;
     uint64_t total = (uint64_t)v.steps * v.nbricks;
-    int rc = 0;
+    rc = 0;
     if (cli_interrupted)
         rc = cli_error("%s: interrupted; verification incomplete", dir);
     else if (v.bad)
