@@ -233,6 +233,56 @@ static int export_body(const struct export_args *x, struct trex_store *s,
     return 0;
 }
 
+/* Writes the export under a temporary name next to x->out and renames it
+ * into place: the file appears whole or not at all.  The exit status. */
+static int export_file(const struct export_args *x, struct trex_store *s,
+                       const struct export_plan *pl)
+{
+    char *tmp = NULL;
+    if (!x->force && access(x->out, F_OK) == 0)
+        return cli_error("%s: already exists (use --force to replace it)", x->out);
+    if (asprintf(&tmp, "%s.tmp-%d", x->out, (int)getpid()) < 0)
+        return cli_error("out of memory");
+    cli_catch_signals(); /* from here on, an interrupt removes the temporary */
+    int rc = 1, fd = open(tmp, O_WRONLY | O_CREAT | O_EXCL | O_CLOEXEC, 0666);
+    if (fd < 0) {
+        cli_error("%s: cannot create: %s", x->out, strerror(errno));
+        free(tmp);
+        return 1;
+    }
+    FILE *f = fdopen(dup(fd), "wb");
+    if (!f) {
+        cli_error("%s: out of memory", x->out);
+        goto done;
+    }
+    setvbuf(f, NULL, _IOFBF, 1 << 20);
+    if (export_body(x, s, pl, f) < 0) /* closes f */
+        goto done;
+    int synced = fsync(fd) == 0;
+    int closed = close(fd) == 0;
+    fd = -1;
+    if (!synced || !closed) {
+        cli_error("%s: write failed: %s", x->out, strerror(errno));
+        goto done;
+    }
+    if (cli_interrupted) { /* the last moment to stop without an output */
+        cli_error("%s: interrupted; nothing written", x->out);
+        goto done;
+    }
+    if (rename(tmp, x->out) < 0) {
+        cli_error("%s: cannot rename into place: %s", x->out, strerror(errno));
+        goto done;
+    }
+    rc = 0;
+done:
+    if (fd >= 0)
+        close(fd);
+    if (rc)
+        unlink(tmp);
+    free(tmp);
+    return rc;
+}
+
 int cmd_export(int argc, char **argv)
 {
     struct export_args x;
@@ -244,60 +294,7 @@ int cmd_export(int argc, char **argv)
     if (trex_store_open(x.store, &s, &e) < 0)
         return cli_error("%s", e.msg);
     struct export_plan pl;
-    char *tmp = NULL;
-    int fd = -1;
-    rc = 1;
-    if (export_plan(&x, trex_store_manifest(s), &pl) < 0)
-        goto done;
-    if (!x.force && access(x.out, F_OK) == 0) {
-        cli_error("%s: already exists (use --force to replace it)", x.out);
-        goto done;
-    }
-    if (asprintf(&tmp, "%s.tmp-%d", x.out, (int)getpid()) < 0) {
-        tmp = NULL;
-        cli_error("out of memory");
-        goto done;
-    }
-    cli_catch_signals(); /* from here on, an interrupt removes the temporary */
-    fd = open(tmp, O_WRONLY | O_CREAT | O_EXCL | O_CLOEXEC, 0666);
-    if (fd < 0) {
-        cli_error("%s: cannot create: %s", x.out, strerror(errno));
-        free(tmp);
-        tmp = NULL;
-        goto done;
-    }
-    FILE *f = fdopen(dup(fd), "wb");
-    if (!f) {
-        cli_error("%s: out of memory", x.out);
-        goto done;
-    }
-    setvbuf(f, NULL, _IOFBF, 1 << 20);
-    if (export_body(&x, s, &pl, f) < 0)
-        goto done;
-    if (fsync(fd) < 0 || close(fd) < 0) {
-        fd = -1;
-        cli_error("%s: write failed: %s", x.out, strerror(errno));
-        goto done;
-    }
-    fd = -1;
-    if (cli_interrupted) { /* the last moment to stop without an output */
-        cli_error("%s: interrupted; nothing written", x.out);
-        goto done;
-    }
-    if (rename(tmp, x.out) < 0) {
-        cli_error("%s: cannot rename into place: %s", x.out, strerror(errno));
-        goto done;
-    }
-    free(tmp);
-    tmp = NULL;
-    rc = 0;
-done:
-    if (fd >= 0)
-        close(fd);
-    if (tmp) {
-        unlink(tmp);
-        free(tmp);
-    }
+    rc = export_plan(&x, trex_store_manifest(s), &pl) < 0 ? 1 : export_file(&x, s, &pl);
     free(pl.lut);
     trex_store_close(s);
     return rc;
