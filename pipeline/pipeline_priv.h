@@ -204,6 +204,13 @@ struct worker {
 };
 
 
+/* requant8: the 8-bit code of store code q (codes above the store's bit
+ * depth saturate, as everywhere). */
+static inline uint8_t pl_code8(uint32_t q, uint32_t qmax)
+{
+    return (uint8_t)lrint((q < qmax ? q : qmax) * (255.0 / qmax));
+}
+
 /* The first error wins and stops everything (under mu). */
 void pl_fail(struct pipe *p, int err, const char *fmt, ...) __attribute__((format(printf, 3, 4)));
 /* plan.c: the reader's callbacks, and a frame's plan at admission */

@@ -23,8 +23,8 @@ static int brick_need(const struct pipe *p, uint64_t i, const struct trex_render
     trex_geom_brick_box(p->g, b, lo, hi);
     uint32_t qlo = rec->qmin, qhi = rec->qmax;
     if (p->o->requant8) { /* the range of its 8-bit codes */
-        qlo = (uint32_t)lrint(qlo * 255.0 / p->m->map.qmax);
-        qhi = (uint32_t)lrint(qhi * 255.0 / p->m->map.qmax);
+        qlo = pl_code8(qlo, p->m->map.qmax);
+        qhi = pl_code8(qhi, p->m->map.qmax);
     }
     return trex_brick_classify(rp, qlo, qhi, lo, hi, fp);
 }

@@ -144,8 +144,7 @@ static struct trex_brick_data brick_data(const struct pipe *p, const struct live
     return bd;
 }
 
-/* 16-bit codes -> the 8-bit map's codes over the same range (codes above
- * the store's bit depth saturate, as everywhere). */
+/* 16-bit codes -> the 8-bit map's codes over the same range (pl_code8). */
 static int requantize(const struct pipe *p, struct live *lv, uint32_t b)
 {
     const struct trex_brick_view *v = &lv->views[b];
@@ -155,13 +154,12 @@ static int requantize(const struct pipe *p, struct live *lv, uint32_t b)
         return -ENOMEM;
     uint8_t *dst = lv->codes8[b];
     uint32_t qmax = p->m->map.qmax;
-    double f = 255.0 / qmax;
     for (uint32_t z = 0; z < v->dims[2]; z++)
         for (uint32_t y = 0; y < v->dims[1]; y++) {
             const uint16_t *src =
                 (const uint16_t *)((const char *)v->data + z * v->stride[2] + y * v->stride[1]);
             for (uint32_t x = 0; x < v->dims[0]; x++)
-                *dst++ = (uint8_t)lrint((src[x] < qmax ? src[x] : qmax) * f);
+                *dst++ = pl_code8(src[x], qmax);
         }
     return 0;
 }

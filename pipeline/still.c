@@ -1,21 +1,25 @@
-/* One view, drawn again and again through the pipeline: the frame path of
- * `trex render` and `trex accuracy`.  One frame in flight, so that each
- * repeat's wall time is that frame's alone. */
+/* Views, each drawn again and again through the pipeline in one run: the
+ * frame path of `trex render` (one view) and `trex accuracy` (one view
+ * per sample distance of a setting, so that the step is read and its
+ * bricks prepared once).  One frame in flight, so that each repeat's wall
+ * time is that frame's alone. */
 #include "pipeline_priv.h"
 
 struct still_ctx {
-    struct trex_pipe_still *st;
+    struct trex_pipe_still *st; /* per view */
+    unsigned per;              /* frames per view: 1 + repeat */
     double last;               /* when the frame before was handed on */
 };
 
 static int still_sink(void *ctx, const struct trex_pipe_out *o, struct trex_err *e)
 {
     struct still_ctx *c = ctx;
-    struct trex_pipe_still *st = c->st;
+    struct trex_pipe_still *st = &c->st[o->index / c->per];
+    unsigned k = (unsigned)(o->index % c->per);
     double now = trex_now();
-    st->wall_ms[o->index] = (now - c->last) * 1e3;
-    st->render_ms[o->index] = o->render_ms;
-    st->composite_ms[o->index] = o->composite_ms;
+    st->wall_ms[k] = (now - c->last) * 1e3;
+    st->render_ms[k] = o->render_ms;
+    st->composite_ms[k] = o->composite_ms;
     c->last = now;
     st->rendered = o->rendered;
     st->transparent = o->transparent;
@@ -26,7 +30,7 @@ static int still_sink(void *ctx, const struct trex_pipe_out *o, struct trex_err 
         trex_err_set(e, 0, "%s", o->why);
         return -EIO;
     }
-    if (o->index == st->repeat) /* the last */
+    if (k == st->repeat) /* the view's last */
         memcpy(st->img.rgba, o->img->rgba, sizeof(float) * 4 * o->img->width * o->img->height);
     return 0;
 }
@@ -38,35 +42,44 @@ void trex_pipe_still_free(struct trex_pipe_still *st)
     memset(st, 0, sizeof *st);
 }
 
-int trex_pipe_still(struct trex_store *s, const struct trex_pipe_frame *f, unsigned repeat,
-                    const struct trex_pipe_opts *o, struct trex_pipe_still *out, struct trex_err *e)
+int trex_pipe_still(struct trex_store *s, const struct trex_pipe_frame *views, size_t nviews,
+                    unsigned repeat, const struct trex_pipe_opts *o, struct trex_pipe_still *out,
+                    struct trex_err *e)
 {
-    memset(out, 0, sizeof *out);
-    out->repeat = repeat;
-    size_t n = (size_t)repeat + 1;
-    struct trex_pipe_frame *frames = malloc(n * sizeof *frames);
-    out->wall_ms = malloc(sizeof(double) * 3 * n);
-    if (!frames || !out->wall_ms || trex_frame_init(&out->img, f->cam.width, f->cam.height) < 0) {
-        free(frames);
-        trex_pipe_still_free(out);
-        trex_err_set(e, 0, "out of memory");
-        return -ENOMEM;
+    size_t per = (size_t)repeat + 1, n = nviews * per;
+    struct trex_pipe_frame *frames = malloc((n ? n : 1) * sizeof *frames);
+    int ok = frames != NULL;
+    for (size_t v = 0; v < nviews; v++) {
+        struct trex_pipe_still *st = &out[v];
+        memset(st, 0, sizeof *st);
+        st->repeat = repeat;
+        st->wall_ms = malloc(sizeof(double) * 3 * per);
+        if (!st->wall_ms ||
+            trex_frame_init(&st->img, views[v].cam.width, views[v].cam.height) < 0)
+            ok = 0;
+        else {
+            st->render_ms = st->wall_ms + per;
+            st->composite_ms = st->render_ms + per;
+        }
+        for (size_t k = 0; frames && k < per; k++)
+            frames[v * per + k] = views[v];
     }
-    out->render_ms = out->wall_ms + n;
-    out->composite_ms = out->render_ms + n;
-    for (size_t i = 0; i < n; i++)
-        frames[i] = *f;
-    struct trex_pipe_opts po = *o;
-    po.frames = 1;
-    po.fps = 0;
-    struct still_ctx c = {.st = out, .last = trex_now()};
-    po.sink = still_sink;
-    po.sink_ctx = &c;
-    struct trex_pipe_report rep;
-    int rc = trex_pipe_run(s, frames, n, &po, &rep, e);
-    trex_pipe_report_free(&rep);
+    int rc = -ENOMEM;
+    if (!ok)
+        trex_err_set(e, rc, "out of memory");
+    else {
+        struct trex_pipe_opts po = *o;
+        po.frames = 1;
+        po.fps = 0;
+        struct still_ctx c = {.st = out, .per = (unsigned)per, .last = trex_now()};
+        po.sink = still_sink;
+        po.sink_ctx = &c;
+        struct trex_pipe_report rep;
+        rc = trex_pipe_run(s, frames, n, &po, &rep, e);
+        trex_pipe_report_free(&rep);
+    }
     free(frames);
-    if (rc < 0)
-        trex_pipe_still_free(out);
+    for (size_t v = 0; rc < 0 && v < nviews; v++)
+        trex_pipe_still_free(&out[v]);
     return rc;
 }

@@ -162,23 +162,26 @@ struct trex_frames_spec {
 int trex_frames_build(const struct trex_frames_spec *sp, struct trex_pipe_frame **out,
                       uint64_t *n, struct trex_err *e);
 
-/* One view drawn 1 + repeat times in a row, one frame in flight, through
- * trex_pipe_run (the frame path of `trex render` and `trex accuracy`): the
- * first frame reads the bricks, the repeats draw them from memory (or read
- * them again with knobs->reread).  img gets a copy of the last frame. */
+/* Views drawn one after another, each 1 + repeat times in a row, one
+ * frame in flight, in one trex_pipe_run (the frame path of `trex render`
+ * and `trex accuracy`): the first frame of a step reads its bricks, the
+ * others draw them from memory (or read them again with knobs->reread).
+ * out[v] (nviews entries) is view v's: img a copy of its last frame. */
 struct trex_pipe_still {
     struct trex_frame img;     /* trex_frame_free it */
     uint32_t rendered, transparent, offscreen; /* bricks of the frame */
     uint64_t samples;          /* of the last frame */
-    uint64_t bytes_read;
-    /* per frame, 1 + repeat entries (malloc'ed; trex_pipe_still_free):
-     * wall time -- for frame 0 from the call, reading included, for the
-     * others from the frame before -- and its render and composite time */
+    uint64_t bytes_read;       /* by the reader, until the view's last frame */
+    /* per frame of the view, 1 + repeat entries (malloc'ed;
+     * trex_pipe_still_free): wall time from the frame before (for the
+     * first frame of the first view, from the call, reading included), and
+     * its render and composite time */
     double *wall_ms, *render_ms, *composite_ms;
     unsigned repeat;
 };
-int trex_pipe_still(struct trex_store *s, const struct trex_pipe_frame *f, unsigned repeat,
-                    const struct trex_pipe_opts *o, struct trex_pipe_still *out, struct trex_err *e);
+int trex_pipe_still(struct trex_store *s, const struct trex_pipe_frame *views, size_t nviews,
+                    unsigned repeat, const struct trex_pipe_opts *o, struct trex_pipe_still *out,
+                    struct trex_err *e);
 void trex_pipe_still_free(struct trex_pipe_still *st);
 
 /* The float64 reference of step `step` (trex_render_reference over the

@@ -250,8 +250,8 @@ static void conversion(void)
     /* NaN and Inf give defined bytes, not garbage: each channel is one of
      * the values a finite neighbour in [0, 1] could give */
     for (int i = 0; i < N * 3; i++)
-        CHECK(rgb16[i] <= 65535 && (rgb8[i] == (uint8_t)((rgb16[i] + 128) / 257) ||
-                                    rgb8[i] == (uint8_t)(rgb16[i] / 257)),
+        CHECK(rgb8[i] == (uint8_t)((rgb16[i] + 128) / 257) ||
+                  rgb8[i] == (uint8_t)(rgb16[i] / 257),
               "channel %d: 8-bit %u and 16-bit %u disagree", i, rgb8[i], rgb16[i]);
     trex_frame_free(&f);
 }

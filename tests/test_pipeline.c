@@ -201,7 +201,8 @@ static int collect(void *ctx, const struct trex_pipe_out *o, struct trex_err *e)
     return 0;
 }
 
-static void opts(struct trex_pipe_opts *po, const struct trex_tf *tf)
+/* The tests' options, handing every frame to collect() into c. */
+static void opts(struct trex_pipe_opts *po, const struct trex_tf *tf, struct collect *c)
 {
     memset(po, 0, sizeof *po);
     po->threads = 2;
@@ -209,6 +210,10 @@ static void opts(struct trex_pipe_opts *po, const struct trex_tf *tf)
     po->tf = tf;
     po->unit = 1;
     trex_quality_default(&po->q);
+    memset(c, 0, sizeof *c);
+    REQUIRE(trex_frame_init(&c->last, 48, 40) == 0, "oom");
+    po->sink = collect;
+    po->sink_ctx = c;
 }
 
 /* ---- the tests ------------------------------------------------------------- */
@@ -222,12 +227,9 @@ static void renderer_contract(struct trex_store *s, const struct trex_tf *tf)
         fr[i] = view(s, steps[i]);
     counted_reset();
     struct trex_pipe_opts po;
-    opts(&po, tf);
+    struct collect c;
+    opts(&po, tf, &c);
     po.renderer = &counting;
-    struct collect c = {0};
-    REQUIRE(trex_frame_init(&c.last, 48, 40) == 0, "oom");
-    po.sink = collect;
-    po.sink_ctx = &c;
     struct trex_pipe_report rep;
     struct trex_err msg;
     int rc = trex_pipe_run(s, fr, 5, &po, &rep, &msg);
@@ -307,18 +309,15 @@ static void still_is_run(struct trex_store *s, const struct trex_tf *tf)
     /* the ray caster: the still's last repeat equals a plain run's frame */
     struct trex_pipe_frame f = view(s, 1);
     struct trex_pipe_opts po;
-    opts(&po, tf);
-    struct collect c = {0};
-    REQUIRE(trex_frame_init(&c.last, 48, 40) == 0, "oom");
-    po.sink = collect;
-    po.sink_ctx = &c;
+    struct collect c;
+    opts(&po, tf, &c);
     struct trex_pipe_report rep;
     struct trex_err msg;
     REQUIRE(trex_pipe_run(s, &f, 1, &po, &rep, &msg) == 0, "run: %s", msg.msg);
     trex_pipe_report_free(&rep);
     po.sink = NULL;
     struct trex_pipe_still st;
-    REQUIRE(trex_pipe_still(s, &f, 3, &po, &st, &msg) == 0, "still: %s", msg.msg);
+    REQUIRE(trex_pipe_still(s, &f, 1, 3, &po, &st, &msg) == 0, "still: %s", msg.msg);
     CHECK(!memcmp(st.img.rgba, c.last.rgba, sizeof(float) * 4 * 48 * 40),
           "trex_pipe_still's frame differs from trex_pipe_run's");
     double sum = 0;
@@ -333,7 +332,7 @@ static void still_is_run(struct trex_store *s, const struct trex_tf *tf)
     trex_pipe_still_free(&st);
     /* an 8-bit store has nothing to requantize */
     po.requant8 = 1;
-    CHECK(trex_pipe_still(s, &f, 0, &po, &st, &msg) == -EINVAL &&
+    CHECK(trex_pipe_still(s, &f, 1, 0, &po, &st, &msg) == -EINVAL &&
               strstr(msg.msg, "8-bit"),
           "requant8 on an 8-bit store: %s", msg.msg);
     trex_frame_free(&c.last);

@@ -78,7 +78,7 @@ static float *render(const char *store, struct scene_opts *o, uint32_t t, struct
     scene_pipe_opts(&sc, &po);
     struct trex_pipe_frame fr = scene_frame(&sc, t);
     struct trex_pipe_still still;
-    REQUIRE(trex_pipe_still(s, &fr, 0, &po, &still, &msg) == 0, "%s", msg.msg);
+    REQUIRE(trex_pipe_still(s, &fr, 1, 0, &po, &still, &msg) == 0, "%s", msg.msg);
     if (st)
         st->samples = still.samples;
     size_t n = (size_t)still.img.width * still.img.height * 4;

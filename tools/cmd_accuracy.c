@@ -176,10 +176,27 @@ static double smallest_spacing(const struct scene *sc)
     return fmin(sp[0], fmin(sp[1], sp[2]));
 }
 
-/* One setting of the sweep, measured against ref: a warm-up frame that
- * reads, then `runs` from memory.  0, or -1 after printing the error. */
-static int acc_one(const struct acc_args *a, const struct scene *sc, const double *ref,
-                   struct result *r)
+/* The error of img against ref into r. */
+static void acc_error(const struct trex_frame *img, const double *ref, struct result *r)
+{
+    size_t np = (size_t)img->width * img->height * 4;
+    double se = 0, mx = 0;
+    for (size_t i = 0; i < np; i++) {
+        double d = fabs((double)img->rgba[i] - ref[i]);
+        se += d * d;
+        mx = d > mx ? d : mx;
+    }
+    r->rmse = sqrt(se / np);
+    r->maxerr = mx;
+    r->psnr = r->rmse > 0 ? 20 * log10(1 / r->rmse) : INFINITY;
+}
+
+/* The settings that share bits, classification and ert -- one per sample
+ * distance, r[si * NERTS] -- in one pipeline run, so that the step is read
+ * and its bricks prepared once: each view a warm-up frame, then `runs`
+ * from memory.  0, or -1 after printing the error. */
+static int acc_group(const struct acc_args *a, const struct scene *sc, const double *ref,
+                     struct result *r)
 {
     struct trex_pipe_opts po = {0};
     scene_pipe_opts(sc, &po);
@@ -187,25 +204,22 @@ static int acc_one(const struct acc_args *a, const struct scene *sc, const doubl
     po.q.ert = r->ert >= 1 ? 2 : (float)r->ert;
     po.q.preint = r->preint;
     po.requant8 = r->bits == 8 && sc->g->bits > 8;
-    struct trex_pipe_frame fr = scene_frame(sc, a->step);
-    fr.sample = r->step * smallest_spacing(sc);
-    struct trex_pipe_still st;
-    struct trex_err msg;
-    if (trex_pipe_still(sc->s, &fr, a->runs, &po, &st, &msg) < 0)
-        return cli_error("%s", msg.msg), -1;
-    r->ms = trex_median(st.wall_ms + 1, a->runs);
-    r->samples = st.samples;
-    size_t np = (size_t)sc->cam.width * sc->cam.height * 4;
-    double se = 0, mx = 0;
-    for (size_t i = 0; i < np; i++) {
-        double d = fabs((double)st.img.rgba[i] - ref[i]);
-        se += d * d;
-        mx = d > mx ? d : mx;
+    struct trex_pipe_frame views[NSTEPS];
+    struct trex_pipe_still st[NSTEPS];
+    for (size_t si = 0; si < NSTEPS; si++) {
+        views[si] = scene_frame(sc, a->step);
+        views[si].sample = r[si * NERTS].step * smallest_spacing(sc);
     }
-    trex_pipe_still_free(&st);
-    r->rmse = sqrt(se / np);
-    r->maxerr = mx;
-    r->psnr = r->rmse > 0 ? 20 * log10(1 / r->rmse) : INFINITY;
+    struct trex_err msg;
+    if (trex_pipe_still(sc->s, views, NSTEPS, a->runs, &po, st, &msg) < 0)
+        return cli_error("%s", msg.msg), -1;
+    for (size_t si = 0; si < NSTEPS; si++) {
+        struct result *rs = &r[si * NERTS];
+        rs->ms = trex_median(st[si].wall_ms + 1, a->runs);
+        rs->samples = st[si].samples;
+        acc_error(&st[si].img, ref, rs);
+        trex_pipe_still_free(&st[si]);
+    }
     return 0;
 }
 
@@ -226,7 +240,7 @@ static int acc_sweep(const struct acc_args *a, const struct scene *sc, struct re
         cli_error("%s", msg.msg);
     else if (!a->json)
         fprintf(stderr, "reference: step %g / 4, %.1f s\n", rstep, trex_now() - t0);
-    for (size_t k = 0; rc == 0 && k < n; k++) {
+    for (size_t k = 0; k < n; k++) {
         /* bits, then classification, then step, then ert, ert fastest */
         struct result *r = &res[k];
         size_t ei = k % NERTS, si = k / NERTS % NSTEPS, pre = k / NERTS / NSTEPS % 2,
@@ -236,8 +250,12 @@ static int acc_sweep(const struct acc_args *a, const struct scene *sc, struct re
         r->preint = (int)pre;
         r->bits = bi ? 8 : (int)sc->g->bits;
         r->is_default = sweep_steps[si] == 0.5 && sweep_erts[ei] == 0.99 && !pre && !bi;
-        rc = acc_one(a, sc, ref, r);
     }
+    /* one run per (bits, classification, ert): its first setting is at
+     * step index 0, the others NERTS apart */
+    for (size_t k = 0; rc == 0 && k < n; k += NSTEPS * NERTS)
+        for (size_t ei = 0; rc == 0 && ei < NERTS; ei++)
+            rc = acc_group(a, sc, ref, &res[k + ei]);
     free(ref);
     return rc < 0 ? -1 : 0;
 }

@@ -131,7 +131,7 @@ static int render_frame(const struct render_args *a, struct scene *sc)
     po.knobs = &kn;
     struct trex_pipe_frame fr = scene_frame(sc, a->step);
     struct trex_pipe_still st;
-    if (trex_pipe_still(sc->s, &fr, a->repeat, &po, &st, &msg) < 0)
+    if (trex_pipe_still(sc->s, &fr, 1, a->repeat, &po, &st, &msg) < 0)
         return cli_error("%s", msg.msg);
     uint32_t repeat = a->repeat;
     if (repeat) {

@@ -138,12 +138,12 @@ int scene_init(struct scene *sc, struct trex_store *s, const struct scene_opts *
 {
     memset(sc, 0, sizeof *sc);
     sc->s = s;
-    sc->m = trex_store_manifest(s);
+    const struct trex_manifest *m = trex_store_manifest(s);
     const struct trex_geom *g = trex_store_geom(s);
     for (int a = 0; a < 3; a++) {
         sc->vol.dims[a] = g->dims[a];
-        sc->vol.spacing[a] = sc->m->spacing[a];
-        sc->vol.origin[a] = sc->m->origin[a];
+        sc->vol.spacing[a] = m->spacing[a];
+        sc->vol.origin[a] = m->origin[a];
     }
     if (trex_pipe_check_store(s, e) < 0)
         return -EINVAL;
@@ -178,7 +178,7 @@ int scene_init(struct scene *sc, struct trex_store *s, const struct scene_opts *
         return -EINVAL;
     /* transfer function */
     int r = o->tf_path ? tf_load(o->tf_path, &sc->tf, e)
-                       : trex_tf_default(&sc->tf, sc->m->map.lo, sc->m->map.hi, 0.2);
+                       : trex_tf_default(&sc->tf, m->map.lo, m->map.hi, 0.2);
     if (r < 0) {
         if (!o->tf_path)
             trex_err_set(e, 0, "out of memory");

@@ -73,7 +73,6 @@ int scene_opts_parse(struct scene_opts *o, int c, const char *arg);
  * everything the frame path (pipeline/) is given. */
 struct scene {
     struct trex_store *s;
-    const struct trex_manifest *m;
     const struct trex_geom *g;
     struct trex_volume vol;
     struct trex_camera cam;
