@@ -214,7 +214,7 @@ echo "            to its end in bs requests, plus a stonewalled job for the last
 echo "            file when bs does not divide FLEN; MB/s = bytes / sum of the jobs' times (io_bytes / bw_bytes)"
 echo "trex        trex iobench STORE --qd QD --request-size BS --runs 1 --json (io_uring, O_DIRECT, ring 2,"
 echo "            checksums verified); MB/s = file bytes read (slot bytes, = fio's) / time from schedule to"
-echo "            the last step_done.  trex reads in playback order (step by step: each brick's slot of that"
+echo "            the last trex_reader_done.  trex reads in playback order (step by step: each brick's slot of that"
 echo "            step, in requests of at most BS), not file by file; fio does not verify anything"
 if [ "$DROP" = 1 ]; then
     echo "page cache  sync; echo 1 > /proc/sys/vm/drop_caches before every run (and iobench drops the brick files itself)"

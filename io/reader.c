@@ -45,27 +45,18 @@ void rd_note(struct trex_reader *r, const char *fmt, ...)
 
 /* ---- consumer ---------------------------------------------------------- */
 
-/* Will `key` be given a slot later in the schedule? (under mu) */
-static int coming(const struct trex_reader *r, uint64_t key)
+/* Will `pos` be given a slot later in the schedule? (under mu) */
+static int coming(const struct trex_reader *r, uint64_t pos)
 {
-    if (!r->planned || r->end)
-        return 0;
-    if (r->list)
-        return key >= r->cursor && key < r->nlist;
-    uint64_t c = r->cursor;
-    for (uint32_t n = 0; n < r->steps; n++) {
-        if (c == key)
-            return 1;
-        if (!rd_plan_next(r, c, &c) || c == r->cursor)
-            return 0;
-    }
-    return 0;
+    return rd_more(r) && pos >= r->cursor && pos - r->base < r->count;
 }
 
-static int acquire_key(struct trex_reader *r, uint64_t key, uint32_t brick, int flags,
-                       struct trex_brick_view *v, struct trex_err *e)
+int trex_reader_acquire(struct trex_reader *r, uint64_t pos, uint32_t brick, int flags,
+                        struct trex_brick_view *v, struct trex_err *e)
 {
     const struct trex_geom *g = r->g;
+    if (brick >= g->nbricks)
+        return trex_err_set(e, -ERANGE, "brick %u out of range (%u bricks)", brick, g->nbricks);
     pthread_mutex_lock(&r->mu);
     int rc;
     for (;;) {
@@ -76,7 +67,7 @@ static int acquire_key(struct trex_reader *r, uint64_t key, uint32_t brick, int 
                 rc = trex_err_set(e, -ECANCELED, "the reader was interrupted");
             break;
         }
-        struct rslot *sl = rd_slot_of(r, key);
+        struct rslot *sl = rd_slot_of(r, pos);
         uint32_t step = sl ? (uint32_t)sl->step : 0;
         if (sl && !sl->done) {
             uint8_t st = sl->state[brick];
@@ -97,7 +88,7 @@ static int acquire_key(struct trex_reader *r, uint64_t key, uint32_t brick, int 
                 v->brick = brick;
                 trex_geom_brick_box(g, brick, v->lo, v->hi);
                 v->slot_ = k;
-                v->key_ = key;
+                v->id_ = sl->id;
                 rc = 0;
                 break;
             }
@@ -116,13 +107,9 @@ static int acquire_key(struct trex_reader *r, uint64_t key, uint32_t brick, int 
                                                   : strerror(-err));
                 break;
             }
-        } else if (!coming(r, key) || r->stop) {
-            if (r->list)
-                rc = trex_err_set(e, -ENOENT, "position %llu is not coming in the schedule",
-                                  (unsigned long long)key);
-            else
-                rc = trex_err_set(e, -ENOENT, "step %u is not coming in the schedule",
-                                  (uint32_t)key);
+        } else if (!coming(r, pos) || r->stop) {
+            rc = trex_err_set(e, -ENOENT, "position %llu is not coming in the schedule",
+                              (unsigned long long)pos);
             break;
         }
         if (flags & TREX_NONBLOCK) {
@@ -135,30 +122,11 @@ static int acquire_key(struct trex_reader *r, uint64_t key, uint32_t brick, int 
     return rc;
 }
 
-int trex_reader_acquire(struct trex_reader *r, uint32_t step, uint32_t brick, int flags,
-                        struct trex_brick_view *v, struct trex_err *e)
-{
-    if (step >= r->steps || brick >= r->g->nbricks)
-        return trex_err_set(e, -ERANGE, "step %u brick %u out of range", step, brick);
-    if (r->list)
-        return trex_err_set(e, -EINVAL, "a list schedule: acquire by position");
-    return acquire_key(r, step, brick, flags, v, e);
-}
-
-int trex_reader_acquire_at(struct trex_reader *r, uint64_t pos, uint32_t brick, int flags,
-                           struct trex_brick_view *v, struct trex_err *e)
-{
-    if (!r->list || pos >= r->nlist || brick >= r->g->nbricks)
-        return trex_err_set(e, -ERANGE, "position %llu brick %u out of range",
-                            (unsigned long long)pos, brick);
-    return acquire_key(r, pos, brick, flags, v, e);
-}
-
 void trex_reader_release(struct trex_reader *r, const struct trex_brick_view *v)
 {
     pthread_mutex_lock(&r->mu);
     struct rslot *sl = &r->slot[v->slot_];
-    if (sl->refs && sl->step == (int64_t)v->step && sl->key == v->key_ &&
+    if (sl->refs && sl->step == (int64_t)v->step && sl->id == v->id_ &&
         v->brick < r->g->nbricks && sl->brefs[v->brick]) {
         sl->refs--;
         sl->brefs[v->brick]--;
@@ -169,42 +137,30 @@ void trex_reader_release(struct trex_reader *r, const struct trex_brick_view *v)
     pthread_mutex_unlock(&r->mu);
 }
 
-static void brick_done_key(struct trex_reader *r, uint64_t key, uint32_t brick)
+int trex_reader_brick_done(struct trex_reader *r, uint64_t pos, uint32_t brick)
 {
     if (brick >= r->g->nbricks)
-        return;
+        return -ERANGE;
     pthread_mutex_lock(&r->mu);
-    struct rslot *sl = rd_slot_of(r, key);
+    struct rslot *sl = rd_slot_of(r, pos);
+    int rc = -ENOENT;
     if (sl && !sl->done) {
         uint8_t was = sl->state[brick];
         sl->bdone[brick] = 1;
         rd_brick_try_free(r, sl, brick);
         if (sl->state[brick] != was)
             pthread_cond_broadcast(&r->cv); /* a waiter for it gets -ENODATA now */
+        rc = 0;
     }
     pthread_mutex_unlock(&r->mu);
+    return rc;
 }
 
-int trex_reader_brick_done(struct trex_reader *r, uint32_t step, uint32_t brick)
-{
-    if (!(!r->list))
-        return -EINVAL; /* the other schedule's key */
-    brick_done_key(r, step, brick);
-    return 0;
-}
-
-int trex_reader_brick_done_at(struct trex_reader *r, uint64_t pos, uint32_t brick)
-{
-    if (!(r->list))
-        return -EINVAL; /* the other schedule's key */
-    brick_done_key(r, pos, brick);
-    return 0;
-}
-
-static void done_key(struct trex_reader *r, uint64_t key)
+int trex_reader_done(struct trex_reader *r, uint64_t pos)
 {
     pthread_mutex_lock(&r->mu);
-    struct rslot *sl = rd_slot_of(r, key);
+    struct rslot *sl = rd_slot_of(r, pos);
+    int rc = -ENOENT;
     if (sl && !sl->done) {
         sl->done = 1;
         for (uint32_t b = 0; b < r->g->nbricks; b++)
@@ -212,24 +168,10 @@ static void done_key(struct trex_reader *r, uint64_t key)
                 sl->state[b] = B_IDLE;
         rd_try_free(r, sl);
         rd_assign(r);
+        rc = 0;
     }
     pthread_mutex_unlock(&r->mu);
-}
-
-int trex_reader_step_done(struct trex_reader *r, uint32_t step)
-{
-    if (!(!r->list))
-        return -EINVAL; /* the other schedule's key */
-    done_key(r, step);
-    return 0;
-}
-
-int trex_reader_pos_done(struct trex_reader *r, uint64_t pos)
-{
-    if (!(r->list))
-        return -EINVAL; /* the other schedule's key */
-    done_key(r, pos);
-    return 0;
+    return rc;
 }
 
 void trex_reader_interrupt(struct trex_reader *r)

@@ -73,8 +73,9 @@ enum { B_IDLE, B_PENDING, B_INFLIGHT, B_READY, B_ERROR, B_GONE };
 
 struct rslot {
     int64_t step;            /* -1: free */
-    uint64_t key;            /* the step, or its position in a list schedule */
-    uint64_t seq;            /* order given out */
+    uint64_t key;            /* its position in the schedule */
+    uint64_t seq;            /* order to read in: given out, or kept by a seek */
+    uint64_t id;             /* this occupancy of the slot (views name it) */
     uint32_t gen;
     int done;                /* consumer finished, or dropped by a seek */
     unsigned refs, outstanding;
@@ -152,14 +153,15 @@ struct trex_reader {
     struct rslot *slot;
     uint8_t *mask;           /* scratch for needed() */
     uint64_t seqctr;
-    /* schedule: a range (dir, loop, lo, hi; keys are steps) or a list
-     * (keys are positions in it) */
-    int planned, end;
-    uint64_t cursor;
-    uint32_t lo, hi;
-    int dir, loop;
+    /* the schedule: positions base .. base + count - 1 (count UINT64_MAX:
+     * a loop), cursor the next one to be given a slot; positions are never
+     * reused.  A position's step: list[pos - base], or the range
+     * (first, dir, lo, hi) stepped pos - base times. */
+    int planned;
+    uint64_t base, count, cursor;
+    uint32_t first, lo, hi;
+    int dir;
     uint32_t *list;
-    uint64_t nlist;
     int stop;
     struct stripe *st;
     enum trex_engine engine;
@@ -171,11 +173,16 @@ struct trex_reader {
     char fail_msg[512];
 };
 
+/* Has the schedule positions not given a slot yet? (under mu) */
+static inline int rd_more(const struct trex_reader *r)
+{
+    return r->planned && r->cursor - r->base < r->count;
+}
+
 /* reader.c */
 void rd_note(struct trex_reader *r, const char *fmt, ...) __attribute__((format(printf, 2, 3)));
 /* ring.c (under mu) */
-uint32_t rd_key_step(const struct trex_reader *r, uint64_t key);
-int rd_plan_next(const struct trex_reader *r, uint64_t t, uint64_t *out);
+uint32_t rd_pos_step(const struct trex_reader *r, uint64_t pos);
 struct rslot *rd_slot_of(struct trex_reader *r, uint64_t key);
 void rd_try_free(struct trex_reader *r, struct rslot *sl);
 void rd_brick_try_free(struct trex_reader *r, struct rslot *sl, uint32_t b);

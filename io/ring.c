@@ -1,36 +1,21 @@
-/* The reader's ring and schedule (under r->mu): which step or list
- * position each of the K+1 slots holds, the order they are given out in,
- * a seek dropping what no longer comes, and when a slot or a brick's
- * buffer is free again. */
+/* The reader's ring and schedule (under r->mu): which position of the
+ * schedule (and so which step) each of the K+1 slots holds, the order
+ * they are given out in, a seek keeping what still comes and dropping the
+ * rest, and when a slot or a brick's buffer is free again. */
 #include "reader_priv.h"
 
 #include <errno.h>
 #include <string.h>
 
-uint32_t rd_key_step(const struct trex_reader *r, uint64_t key)
+uint32_t rd_pos_step(const struct trex_reader *r, uint64_t pos)
 {
-    return r->list ? r->list[key] : (uint32_t)key;
-}
-
-int rd_plan_next(const struct trex_reader *r, uint64_t t, uint64_t *out)
-{
-    if (r->list) {
-        *out = t + 1;
-        return t + 1 < r->nlist;
-    }
-    if (r->dir > 0) {
-        if (t < r->hi) {
-            *out = t + 1;
-            return 1;
-        }
-    } else if (t > r->lo) {
-        *out = t - 1;
-        return 1;
-    }
-    if (!r->loop)
-        return 0;
-    *out = r->dir > 0 ? r->lo : r->hi;
-    return 1;
+    uint64_t i = pos - r->base;
+    if (r->list)
+        return r->list[i];
+    uint64_t span = (uint64_t)r->hi - r->lo + 1;
+    if (r->dir > 0)
+        return r->lo + (uint32_t)((r->first - r->lo + i % span) % span);
+    return r->hi - (uint32_t)((r->hi - r->first + i % span) % span);
 }
 
 struct rslot *rd_slot_of(struct trex_reader *r, uint64_t key)
@@ -68,34 +53,29 @@ void rd_brick_try_free(struct trex_reader *r, struct rslot *sl, uint32_t b)
     }
 }
 
-/* Give free slots to the next steps of the schedule. */
+/* Give free slots to the next positions of the schedule. */
 void rd_assign(struct trex_reader *r)
 {
     const struct trex_geom *g = r->g;
-    while (r->planned && !r->end && !r->stop) {
-        uint64_t key = r->cursor;
-        uint32_t t = rd_key_step(r, key);
-        if (rd_slot_of(r, key))
-            break; /* still held from the previous lap */
+    while (rd_more(r) && !r->stop) {
         struct rslot *sl = NULL;
         for (uint32_t k = 0; k < r->nslots && !sl; k++)
             if (r->slot[k].step < 0)
                 sl = &r->slot[k];
         if (!sl)
             break;
+        uint64_t pos = r->cursor++;
+        uint32_t t = rd_pos_step(r, pos);
         sl->step = t;
-        sl->key = key;
-        sl->seq = ++r->seqctr;
+        sl->key = pos;
+        sl->seq = sl->id = ++r->seqctr;
         sl->gen++;
         sl->done = 0;
         sl->refs = 0;
         sl->outstanding = 0;
-        if (r->list && r->o.needed_pos) {
+        if (r->o.needed) {
             memset(r->mask, 0, g->nbricks);
-            r->o.needed_pos(r->o.needed_ctx, key, t, r->mask);
-        } else if (r->o.needed) {
-            memset(r->mask, 0, g->nbricks);
-            r->o.needed(r->o.needed_ctx, t, r->mask);
+            r->o.needed(r->o.needed_ctx, pos, t, r->mask);
         } else {
             memset(r->mask, 1, g->nbricks);
         }
@@ -111,8 +91,6 @@ void rd_assign(struct trex_reader *r)
             held += r->slot[k].step >= 0;
         if (held > r->stats.max_steps_held)
             r->stats.max_steps_held = held;
-        if (!rd_plan_next(r, key, &r->cursor))
-            r->end = 1;
     }
     pthread_cond_broadcast(&r->cv);
 }
@@ -131,49 +109,68 @@ void rd_drop(struct trex_reader *r, struct rslot *sl)
     rd_try_free(r, sl);
 }
 
-int trex_reader_schedule(struct trex_reader *r, uint32_t first, int dir, int loop, uint32_t lo,
-                         uint32_t hi)
+/* The slot holding the next occurrence of step t from before the
+ * schedule that starts at r->base, if it is still live and not kept
+ * already (under mu). */
+static struct rslot *held_step(struct trex_reader *r, uint32_t t, const uint8_t *keep)
 {
-    if (lo > hi || hi >= r->steps || first < lo || first > hi || (dir != 1 && dir != -1))
-        return -EINVAL;
-    pthread_mutex_lock(&r->mu);
-    if (r->list) {
-        /* keys were list positions: nothing carries over */
-        for (uint32_t k = 0; k < r->nslots; k++)
-            rd_drop(r, &r->slot[k]);
-        free(r->list);
-        r->list = NULL;
+    struct rslot *best = NULL;
+    for (uint32_t k = 0; k < r->nslots; k++) {
+        struct rslot *sl = &r->slot[k];
+        if (sl->step == (int64_t)t && !sl->done && !keep[k] && sl->key < r->base &&
+            (!best || sl->key < best->key))
+            best = sl;
     }
+    return best;
+}
+
+/* Start a schedule of `count` positions from the next unused one.  The
+ * live slots that hold its first positions' steps, in order, are kept and
+ * given those positions (and read first); the others are dropped. */
+static void start(struct trex_reader *r, uint64_t count, uint64_t *pos)
+{
     r->planned = 1;
-    r->end = 0;
-    r->dir = dir;
-    r->loop = loop;
-    r->lo = lo;
-    r->hi = hi;
-    /* Keep the slots that hold what comes next, in order. */
+    r->base = r->cursor;
+    r->count = count;
+    if (pos)
+        *pos = r->base; /* before any needed() of the new schedule runs */
     uint8_t keep[256] = {0};
-    uint64_t c = first;
-    int more = 1;
-    for (uint32_t n = 0; more && n < r->nslots; n++) {
-        struct rslot *sl = rd_slot_of(r, c);
-        if (!sl || sl->done)
+    uint64_t n = 0;
+    for (; n < r->nslots && n < count; n++) {
+        struct rslot *sl = held_step(r, rd_pos_step(r, r->base + n), keep);
+        if (!sl)
             break;
         keep[sl - r->slot] = 1;
-        more = rd_plan_next(r, c, &c);
-        if (more && c == first)
-            more = 0; /* the whole loop is in the ring */
+        sl->key = r->base + n;
+        sl->seq = ++r->seqctr;
     }
-    r->cursor = c;
-    r->end = !more;
+    r->cursor = r->base + n;
     for (uint32_t k = 0; k < r->nslots; k++)
         if (!keep[k])
             rd_drop(r, &r->slot[k]);
     rd_assign(r);
+}
+
+int trex_reader_schedule(struct trex_reader *r, uint32_t first, int dir, int loop, uint32_t lo,
+                         uint32_t hi, uint64_t *pos)
+{
+    if (lo > hi || hi >= r->steps || first < lo || first > hi || (dir != 1 && dir != -1))
+        return -EINVAL;
+    pthread_mutex_lock(&r->mu);
+    free(r->list);
+    r->list = NULL;
+    r->first = first;
+    r->dir = dir;
+    r->lo = lo;
+    r->hi = hi;
+    start(r, loop ? UINT64_MAX : dir > 0 ? (uint64_t)hi - first + 1 : (uint64_t)first - lo + 1,
+          pos);
     pthread_mutex_unlock(&r->mu);
     return 0;
 }
 
-int trex_reader_schedule_list(struct trex_reader *r, const uint32_t *steps, size_t n)
+int trex_reader_schedule_list(struct trex_reader *r, const uint32_t *steps, size_t n,
+                              uint64_t *pos)
 {
     if (!n)
         return -EINVAL;
@@ -185,15 +182,9 @@ int trex_reader_schedule_list(struct trex_reader *r, const uint32_t *steps, size
         return -ENOMEM;
     memcpy(l, steps, n * sizeof *l);
     pthread_mutex_lock(&r->mu);
-    for (uint32_t k = 0; k < r->nslots; k++)
-        rd_drop(r, &r->slot[k]);
     free(r->list);
     r->list = l;
-    r->nlist = n;
-    r->planned = 1;
-    r->end = 0;
-    r->cursor = 0;
-    rd_assign(r);
+    start(r, n, pos);
     pthread_mutex_unlock(&r->mu);
     return 0;
 }

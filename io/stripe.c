@@ -152,7 +152,7 @@ void *rd_stripe_thread(void *arg)
                 break;
             /* nothing to read: the ring is full (the consumer holds every
              * slot: blocked) or the schedule has nothing more (starved) */
-            rd_set_state(sp, r->planned && !r->end ? TREX_BLOCKED : TREX_STARVED);
+            rd_set_state(sp, rd_more(r) ? TREX_BLOCKED : TREX_STARVED);
             pthread_cond_wait(&r->cv, &r->mu);
             rd_set_state(sp, TREX_BUSY);
             continue;

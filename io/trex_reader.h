@@ -13,10 +13,11 @@ extern "C" {
 /* One reader thread per stripe, each with its own I/O engine, reads the
  * payloads a playback needs into a ring of K+1 time steps of slot memory
  * (K ready, one being read), verifying checksums as they arrive.  The
- * consumer says in which order it will want steps (schedule) and which
- * bricks of each step (needed); it acquires read-only views of bricks,
- * releases them, and says when it is done with a step, which frees its
- * slot for the next step of the schedule. */
+ * consumer says in which order it will want steps (a schedule: a range or
+ * a list, whose entries are positions) and which bricks of each (needed);
+ * it acquires read-only views of bricks by position, releases them, and
+ * says when it is done with a position, which frees its slot for the next
+ * position of the schedule. */
 enum trex_engine { TREX_ENGINE_URING, TREX_ENGINE_AIO, TREX_ENGINE_PREAD, TREX_ENGINE_COUNT };
 const char *trex_engine_name(enum trex_engine e);
 int trex_engine_parse(const char *s, enum trex_engine *out);
@@ -34,20 +35,17 @@ struct trex_reader_opts {
     /* NUMA node of the cores that will use brick b, or -1 (0: all -1). */
     int (*brick_node)(void *ctx, uint32_t brick);
     void *node_ctx;
-    /* Which bricks of `step` to read: set mask[b] = 1 for each.  NULL:
-     * all.  Called when a step is given a slot. */
-    void (*needed)(void *ctx, uint32_t step, uint8_t *mask);
+    /* Which bricks the schedule's position `pos` (of step `step`) needs:
+     * set mask[b] = 1 for each.  NULL: all.  Called, under the reader's
+     * lock, when the position is given a slot. */
+    void (*needed)(void *ctx, uint64_t pos, uint32_t step, uint8_t *mask);
     void *needed_ctx;
     const struct trex_io_ops *engine_ops; /* tests: use this engine only */
     /* Called by stripe thread `stripe` when a brick has arrived (err 0) or
      * failed, with the CLOCK_MONOTONIC seconds it was taken and finished:
-     * for traces.  pos: the position in a list schedule (else the step).
-     * NULL: none. */
+     * for traces.  NULL: none. */
     void (*on_read)(void *ctx, unsigned stripe, uint64_t pos, uint32_t step, uint32_t brick,
                     double t0, double t1, int err);
-    /* In a list schedule, instead of `needed`: which bricks the
-     * occurrence at list position pos needs (mask as for `needed`). */
-    void (*needed_pos)(void *ctx, uint64_t pos, uint32_t step, uint8_t *mask);
     void *on_read_ctx;
 };
 
@@ -60,7 +58,7 @@ struct trex_brick_view {
     uint32_t step, brick;
     uint32_t lo[3], hi[3];     /* interior voxel box in the volume */
     uint32_t slot_;            /* private */
-    uint64_t key_;             /* private */
+    uint64_t id_;              /* private */
 };
 
 struct trex_reader;
@@ -78,48 +76,48 @@ enum trex_engine trex_reader_engine(const struct trex_reader *r);
 int trex_reader_direct(const struct trex_reader *r);
 int trex_reader_fixed(const struct trex_reader *r);
 
-/* Two schedules, two keys.  A range schedule (scrubbing: seek to any
- * step, forward or back, looping) is keyed by step: acquire, brick_done,
- * step_done.  A list schedule (a frame list, where a step may come more
- * than once) is keyed by position in the list: acquire_at, brick_done_at,
- * pos_done.  A call with the other schedule's key is refused with
- * -EINVAL and changes nothing (docs/DECISIONS.md).
+/* The schedule is a sequence of positions, each naming a step; every
+ * keyed call takes a position.  Positions are never reused: a schedule
+ * starts at the position after the last one the previous schedule gave a
+ * slot (the first schedule at 0) and *pos (NULL: not wanted) says where,
+ * set before any `needed` of it runs.  A position from an earlier
+ * schedule is not coming (-ENOENT), so a late call can never touch the
+ * new schedule's slots.
  *
- * Playback order: from `first`, stepping by `dir` (+1 or -1) through
- * [lo, hi], wrapping around if `loop`, else ending at the bound.  Steps
- * already in the ring that come next in the new order are kept; the
- * others are dropped and their in-flight reads cancelled (a seek). */
+ * A range (scrubbing): from `first`, stepping by `dir` (+1 or -1) through
+ * [lo, hi], wrapping around if `loop` (endless), else ending at the
+ * bound; the k-th step of that order is at position *pos + k. */
 int trex_reader_schedule(struct trex_reader *r, uint32_t first, int dir, int loop,
-                         uint32_t lo, uint32_t hi);
-/* Playback order as an explicit list of steps (a step may come more than
- * once; each occurrence is read into its own slot, in order).  Replaces
- * any earlier schedule and drops what the ring holds.  Consumers then use
- * the positions in the list: trex_reader_acquire_at / trex_reader_pos_done. */
-int trex_reader_schedule_list(struct trex_reader *r, const uint32_t *steps, size_t n);
+                         uint32_t lo, uint32_t hi, uint64_t *pos);
+/* A list: steps[i] at position *pos + i (a step may come more than once;
+ * each occurrence is read into its own slot, in order). */
+int trex_reader_schedule_list(struct trex_reader *r, const uint32_t *steps, size_t n,
+                              uint64_t *pos);
+/* Either call again is a seek: the ring's slots that hold the steps of
+ * the new schedule's first positions, in order, are kept (with the bricks
+ * `needed` chose for them) and read first; the others are dropped and
+ * their in-flight reads cancelled. */
 #define TREX_NONBLOCK 1
-/* A view of (step, brick).  Blocks until it is read unless TREX_NONBLOCK
- * (then -EAGAIN).  -ENOENT: the step is not coming in the schedule;
- * -ENODATA: the brick was not needed; other: the read failed, e.msg names
- * file, step, brick and the error. */
-int trex_reader_acquire(struct trex_reader *r, uint32_t step, uint32_t brick, int flags,
+/* A view of brick `brick` at position `pos`.  Blocks until it is read
+ * unless TREX_NONBLOCK (then -EAGAIN).  -ENOENT: the position is not
+ * coming in the schedule (or its slot is done); -ENODATA: the brick was
+ * not needed or was given back; other: the read failed, e.msg names file,
+ * step, brick and the error. */
+int trex_reader_acquire(struct trex_reader *r, uint64_t pos, uint32_t brick, int flags,
                         struct trex_brick_view *v, struct trex_err *e);
 void trex_reader_release(struct trex_reader *r, const struct trex_brick_view *v);
-/* The consumer will not acquire this brick of this step (position) again:
- * once its views are released, its memory is given back at once instead
- * of with the step, and a brick not read yet is not read.  The memory
+/* The consumer will not acquire this brick of this position again: once
+ * its views are released, its memory is given back at once instead of
+ * with the position, and a brick not read yet is not read.  The memory
  * given back last is read into next, so a consumer that keeps up with the
  * disk keeps the reads in memory still in the caches (docs/READER.md).
- * Once its memory is given back, acquiring it returns -ENODATA.  A step
- * (position) that has no slot yet is not affected. */
-int trex_reader_brick_done(struct trex_reader *r, uint32_t step, uint32_t brick);
-int trex_reader_brick_done_at(struct trex_reader *r, uint64_t pos, uint32_t brick);
-/* The consumer is finished with `step`: its slot is reused once every
- * view of it is released. */
-int trex_reader_step_done(struct trex_reader *r, uint32_t step);
-/* The same for a list schedule, by position in the list. */
-int trex_reader_acquire_at(struct trex_reader *r, uint64_t pos, uint32_t brick, int flags,
-                           struct trex_brick_view *v, struct trex_err *e);
-int trex_reader_pos_done(struct trex_reader *r, uint64_t pos);
+ * Once its memory is given back, acquiring it returns -ENODATA.
+ * -ENOENT: the position holds no slot (not yet, or no longer): nothing
+ * changes. */
+int trex_reader_brick_done(struct trex_reader *r, uint64_t pos, uint32_t brick);
+/* The consumer is finished with position `pos`: its slot is reused once
+ * every view of it is released.  -ENOENT as for brick_done. */
+int trex_reader_done(struct trex_reader *r, uint64_t pos);
 
 struct trex_reader_stats {
     uint64_t bytes;            /* payload bytes read */

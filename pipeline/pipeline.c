@@ -289,8 +289,7 @@ int trex_pipe_run(struct trex_store *s, const struct trex_pipe_frame *frames, si
     }
     struct trex_reader_opts ro = o->reader;
     ro.ring_steps = p->ring_steps;
-    ro.needed = NULL;
-    ro.needed_pos = pl_needed_pos;
+    ro.needed = pl_needed;
     ro.needed_ctx = p;
     ro.on_read = pl_on_read;
     ro.on_read_ctx = p;
@@ -318,7 +317,7 @@ int trex_pipe_run(struct trex_store *s, const struct trex_pipe_frame *frames, si
     }
     for (uint64_t q = 0; q < p->npos; q++)
         list[q] = p->pos[q].step;
-    rc = trex_reader_schedule_list(p->r, list, p->npos);
+    rc = trex_reader_schedule_list(p->r, list, p->npos, &p->pos_base);
     free(list);
     if (rc < 0) {
         trex_err_set(e, 0, "cannot schedule the steps: %s", strerror(-rc));

@@ -168,9 +168,10 @@ struct pipe {
     int level;                /* adaptive: the current rung */
     double last_ms;           /* adaptive: the last rendered frame's render ms */
     int last_level, have_last;
-    uint64_t *frame_pos;      /* per frame: its read position */
+    uint64_t *frame_pos;      /* per frame: its position (index into pos) */
     struct posinfo *pos;
     uint64_t npos;
+    uint64_t pos_base;        /* the reader's position of pos[0] */
     double (*span)[2];        /* per position: first take, last arrival */
     pthread_mutex_t span_mu;
     struct trex_reader *r;
@@ -214,7 +215,7 @@ static inline uint8_t pl_code8(uint32_t q, uint32_t qmax)
 /* The first error wins and stops everything (under mu). */
 void pl_fail(struct pipe *p, int err, const char *fmt, ...) __attribute__((format(printf, 3, 4)));
 /* plan.c: the reader's callbacks, and a frame's plan at admission */
-void pl_needed_pos(void *ctx, uint64_t pos, uint32_t step, uint8_t *mask);
+void pl_needed(void *ctx, uint64_t pos, uint32_t step, uint8_t *mask);
 void pl_on_read(void *ctx, unsigned stripe, uint64_t pos, uint32_t step, uint32_t brick,
                 double t0, double t1, int ok);
 int pl_plan_frame(struct pipe *p, struct fslot *f, uint64_t i);

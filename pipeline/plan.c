@@ -31,11 +31,11 @@ static int brick_need(const struct pipe *p, uint64_t i, const struct trex_render
 
 /* The reader asks which bricks a position needs: those any of its frames
  * shows (called under the reader's lock, in position order). */
-void pl_needed_pos(void *ctx, uint64_t pos, uint32_t step, uint8_t *mask)
+void pl_needed(void *ctx, uint64_t pos, uint32_t step, uint8_t *mask)
 {
     struct pipe *p = ctx;
     (void)step;
-    const struct posinfo *pi = &p->pos[pos];
+    const struct posinfo *pi = &p->pos[pos - p->pos_base];
     for (uint64_t i = pi->first; i < pi->first + pi->nframes; i++) {
         struct trex_render_params rp;
         frame_params(p, i, p->base_tab[i], &rp); /* the adaptive choice is not made yet */
@@ -52,6 +52,7 @@ void pl_on_read(void *ctx, unsigned stripe, uint64_t pos, uint32_t step, uint32_
 {
     struct pipe *p = ctx;
     (void)err;
+    pos -= p->pos_base;
     if (pos >= p->npos)
         return;
     pthread_mutex_lock(&p->span_mu);

@@ -171,11 +171,11 @@ static int prepare(struct pipe *p, struct live *lv, uint32_t b, unsigned worker,
 {
     struct trex_brick_view v;
     struct trex_err e = {0};
-    int rc = trex_reader_acquire_at(p->r, (uint64_t)lv->pos, b, TREX_NONBLOCK, &v, &e);
+    int rc = trex_reader_acquire(p->r, p->pos_base + (uint64_t)lv->pos, b, TREX_NONBLOCK, &v, &e);
     *waited = 0;
     if (rc == -EAGAIN) {
         double t = tacc_set(me, TREX_STARVED); /* waiting for the read stage */
-        rc = trex_reader_acquire_at(p->r, (uint64_t)lv->pos, b, 0, &v, &e);
+        rc = trex_reader_acquire(p->r, p->pos_base + (uint64_t)lv->pos, b, 0, &v, &e);
         *waited = tacc_set(me, TREX_BUSY) - t;
     }
     if (rc < 0) {
@@ -231,7 +231,7 @@ static void frame_rendered(struct pipe *p, struct fslot *f)
         for (uint32_t b = 0; b < p->g->nbricks; b++)
             if (lv->state[b] == B_READY)
                 trex_reader_release(p->r, &lv->views[b]);
-        trex_reader_pos_done(p->r, (uint64_t)lv->pos);
+        trex_reader_done(p->r, p->pos_base + (uint64_t)lv->pos);
         lv->pos = -1;
     }
     if (p->ops->frame_end)
@@ -335,7 +335,7 @@ void *pl_render_thread(void *arg)
             if (lv->frames_left == 1 && lv->state[it->b] == B_READY) {
                 trex_reader_release(p->r, &lv->views[it->b]);
                 lv->state[it->b] = B_GIVEN;
-                trex_reader_brick_done_at(p->r, (uint64_t)lv->pos, it->b);
+                trex_reader_brick_done(p->r, p->pos_base + (uint64_t)lv->pos, it->b);
             }
             while (f->cur_wave < f->nwaves && f->wave_left[f->cur_wave] == 0) {
                 f->cur_wave++;

@@ -69,7 +69,7 @@ struct trex_pipe_opts {
     unsigned threads;          /* render workers (0: 1) */
     unsigned compositors;      /* composite band threads (0: 1) */
     unsigned frames;           /* frame slots (frames in flight; 0: 3) */
-    struct trex_reader_opts reader; /* needed, needed_pos and on_read are the pipeline's */
+    struct trex_reader_opts reader; /* needed and on_read are the pipeline's */
     const struct trex_tf *tf;
     double unit;               /* opacity unit distance (world) */
     struct trex_quality q;     /* trex_quality_default, then as asked */

@@ -11,9 +11,10 @@
 
 static const char *trex;
 
-static void needed_even(void *ctx, uint32_t step, uint8_t *mask)
+static void needed_even(void *ctx, uint64_t pos, uint32_t step, uint8_t *mask)
 {
     const struct trex_geom *g = ctx;
+    (void)pos;
     for (uint32_t b = 0; b < g->nbricks; b++)
         mask[b] = (b + step) % 2 == 0;
 }
@@ -32,7 +33,8 @@ static void play_all(struct trex_store *s, enum trex_engine eng, int buffered, u
           trex_engine_name(trex_reader_engine(r)), trex_reader_notes(r));
     CHECK(trex_reader_direct(r) == !buffered || strstr(trex_reader_notes(r), "O_DIRECT"),
           "direct flag");
-    REQUIRE(trex_reader_schedule(r, dir > 0 ? 0 : steps - 1, dir, 0, 0, steps - 1) == 0,
+    uint64_t p0;
+    REQUIRE(trex_reader_schedule(r, dir > 0 ? 0 : steps - 1, dir, 0, 0, steps - 1, &p0) == 0,
             "schedule");
     void *ref = malloc(g->payload_bytes);
     size_t bad = 0;
@@ -40,7 +42,7 @@ static void play_all(struct trex_store *s, enum trex_engine eng, int buffered, u
         uint32_t t = dir > 0 ? n : steps - 1 - n;
         for (uint32_t b = 0; b < g->nbricks; b++) {
             struct trex_brick_view v;
-            int rc = trex_reader_acquire(r, t, b, 0, &v, &e);
+            int rc = trex_reader_acquire(r, p0 + n, b, 0, &v, &e);
             CHECK(rc == 0, "acquire %u/%u: %s", t, b, e.msg);
             if (rc)
                 continue;
@@ -53,10 +55,11 @@ static void play_all(struct trex_store *s, enum trex_engine eng, int buffered, u
                   "view fields");
             trex_reader_release(r, &v);
         }
-        trex_reader_step_done(r, t);
+        trex_reader_done(r, p0 + n);
     }
     struct trex_brick_view v;
-    CHECK(trex_reader_acquire(r, dir > 0 ? 0 : steps - 1, 0, 0, &v, &e) == -ENOENT,
+    CHECK(trex_reader_acquire(r, p0, 0, 0, &v, &e) == -ENOENT &&
+              trex_reader_acquire(r, p0 + steps, 0, 0, &v, &e) == -ENOENT,
           "past the end");
     struct trex_reader_stats st;
     trex_reader_stats(r, &st);
@@ -77,12 +80,13 @@ static void needed_only(struct trex_store *s)
     struct trex_reader *r;
     struct trex_err e;
     REQUIRE(trex_reader_create(s, &o, &r, &e) == 0, "%s", e.msg);
-    trex_reader_schedule(r, 0, 1, 0, 0, steps - 1);
+    uint64_t p0;
+    REQUIRE(trex_reader_schedule(r, 0, 1, 0, 0, steps - 1, &p0) == 0, "schedule");
     uint64_t want = 0;
     for (uint32_t t = 0; t < steps; t++) {
         for (uint32_t b = 0; b < g->nbricks; b++) {
             struct trex_brick_view v;
-            int rc = trex_reader_acquire(r, t, b, 0, &v, &e);
+            int rc = trex_reader_acquire(r, p0 + t, b, 0, &v, &e);
             if ((b + t) % 2 == 0) {
                 CHECK(rc == 0, "needed %u/%u: %s", t, b, e.msg);
                 if (rc == 0) {
@@ -95,7 +99,7 @@ static void needed_only(struct trex_store *s)
                 CHECK(rc == -ENODATA, "unneeded %u/%u gave %d", t, b, rc);
             }
         }
-        trex_reader_step_done(r, t);
+        trex_reader_done(r, p0 + t);
     }
     struct trex_reader_stats st;
     trex_reader_stats(r, &st);
@@ -106,6 +110,13 @@ static void needed_only(struct trex_store *s)
 
 /* Several consumer threads, random acquire/release, seeks and direction
  * changes: every view holds the right payload, the ring holds <= K+1. */
+struct playhead {
+    pthread_mutex_t mu;
+    uint64_t pos;              /* the reader's position of the head */
+    uint32_t step;
+    int dir;
+};
+
 struct stress {
     struct trex_store *s;
     struct trex_reader *r;
@@ -113,8 +124,7 @@ struct stress {
     uint64_t seed;
     int id;
     size_t checked, bad;
-    _Atomic uint32_t *playhead;
-    _Atomic int *dir;
+    struct playhead *head;
 };
 
 static uint32_t wrap(int64_t t, uint32_t n)
@@ -123,21 +133,25 @@ static uint32_t wrap(int64_t t, uint32_t n)
 }
 
 /* Thread 0 moves a playhead (and now and then seeks and turns around);
- * all threads read random bricks of the steps just ahead of it. */
+ * all threads read random bricks of the positions just ahead of it.  A
+ * position taken before a seek is refused or still right, never another
+ * step's. */
 static void *stress_thread(void *p)
 {
     struct stress *c = p;
     const struct trex_geom *g = trex_store_geom(c->s);
     for (int i = 0; i < 600; i++) {
-        int d = atomic_load(c->dir);
-        uint32_t head = atomic_load(c->playhead);
-        uint32_t t = wrap((int64_t)head + d * (int64_t)(t_rand(&c->seed) % (c->ring + 1)), c->steps);
+        pthread_mutex_lock(&c->head->mu);
+        struct playhead h = *c->head;
+        pthread_mutex_unlock(&c->head->mu);
+        uint32_t k = (uint32_t)(t_rand(&c->seed) % (c->ring + 1));
+        uint32_t t = wrap((int64_t)h.step + h.dir * (int64_t)k, c->steps);
         uint32_t b = (uint32_t)(t_rand(&c->seed) % c->nbricks);
         struct trex_brick_view v;
         struct trex_err e;
         int rc = -EAGAIN;
-        for (int k = 0; k < 400 && rc == -EAGAIN; k++) {
-            rc = trex_reader_acquire(c->r, t, b, TREX_NONBLOCK, &v, &e);
+        for (int n = 0; n < 400 && rc == -EAGAIN; n++) {
+            rc = trex_reader_acquire(c->r, h.pos + k, b, TREX_NONBLOCK, &v, &e);
             if (rc == -EAGAIN)
                 usleep(50);
         }
@@ -152,21 +166,23 @@ static void *stress_thread(void *p)
             /* sometimes give it back: other threads may still hold or
              * want it; what they get must still be right */
             if (t_rand(&c->seed) % 8 == 0)
-                trex_reader_brick_done(c->r, t, b);
+                trex_reader_brick_done(c->r, h.pos + k, b);
         }
         if (c->id != 0)
             continue;
         uint64_t x = t_rand(&c->seed) % 100;
+        pthread_mutex_lock(&c->head->mu);
         if (x < 3) {
-            uint32_t nh = (uint32_t)(t_rand(&c->seed) % c->steps);
-            int nd = t_rand(&c->seed) % 2 ? 1 : -1;
-            atomic_store(c->dir, nd);
-            atomic_store(c->playhead, nh);
-            trex_reader_schedule(c->r, nh, nd, 1, 0, c->steps - 1);
+            c->head->step = (uint32_t)(t_rand(&c->seed) % c->steps);
+            c->head->dir = t_rand(&c->seed) % 2 ? 1 : -1;
+            trex_reader_schedule(c->r, c->head->step, c->head->dir, 1, 0, c->steps - 1,
+                                 &c->head->pos);
         } else if (x < 10) {
-            trex_reader_step_done(c->r, head);
-            atomic_store(c->playhead, wrap((int64_t)head + d, c->steps));
+            trex_reader_done(c->r, c->head->pos);
+            c->head->pos++;
+            c->head->step = wrap((int64_t)c->head->step + c->head->dir, c->steps);
         }
+        pthread_mutex_unlock(&c->head->mu);
     }
     return NULL;
 }
@@ -179,19 +195,18 @@ static void stress(struct trex_store *s, unsigned ring)
     struct trex_reader *r;
     struct trex_err e;
     REQUIRE(trex_reader_create(s, &o, &r, &e) == 0, "%s", e.msg);
-    trex_reader_schedule(r, 0, 1, 1, 0, steps - 1);
+    struct playhead head = {.mu = PTHREAD_MUTEX_INITIALIZER, .step = 0, .dir = 1};
+    REQUIRE(trex_reader_schedule(r, 0, 1, 1, 0, steps - 1, &head.pos) == 0, "schedule");
     struct stress c[4];
     pthread_t tid[4];
     uint64_t seed = 1000 + ring;
     if (getenv("TREX_SEED"))
         seed = strtoull(getenv("TREX_SEED"), NULL, 10);
     fprintf(stderr, "stress: ring %u seed %llu\n", ring, (unsigned long long)seed);
-    _Atomic uint32_t head = 0;
-    _Atomic int dir = 1;
     for (int i = 0; i < 4; i++) {
         c[i] = (struct stress){.s = s, .r = r, .steps = steps, .nbricks = g->nbricks,
                                .ring = ring, .seed = seed * 7 + (uint64_t)i, .id = i,
-                               .playhead = &head, .dir = &dir};
+                               .head = &head};
         pthread_create(&tid[i], NULL, stress_thread, &c[i]);
     }
     size_t checked = 0;
@@ -218,33 +233,89 @@ static void order(struct trex_store *s)
     struct trex_err e;
     REQUIRE(trex_reader_create(s, NULL, &r, &e) == 0, "%s", e.msg);
     /* loop over [1, 3] starting at 2, backward: 2 1 3 2 1 3 ... */
-    trex_reader_schedule(r, 2, -1, 1, 1, 3);
+    uint64_t p0, p1;
+    REQUIRE(trex_reader_schedule(r, 2, -1, 1, 1, 3, &p0) == 0 && p0 == 0, "schedule");
     uint32_t expect[] = {2, 1, 3, 2, 1, 3, 2};
     for (size_t i = 0; i < sizeof expect / sizeof expect[0]; i++) {
         struct trex_brick_view v;
-        int rc = trex_reader_acquire(r, expect[i], 0, 0, &v, &e);
-        CHECK(rc == 0, "loop step %u: %s", expect[i], e.msg);
+        int rc = trex_reader_acquire(r, p0 + i, 0, 0, &v, &e);
+        CHECK(rc == 0 && v.step == expect[i], "loop step %u: %s", expect[i], e.msg);
         if (!rc) {
             CHECK(XXH3_64bits(v.data, g->payload_bytes) ==
                       trex_store_rec(s, expect[i], 0)->checksum,
                   "loop data");
             trex_reader_release(r, &v);
         }
-        trex_reader_step_done(r, expect[i]);
+        CHECK(trex_reader_done(r, p0 + i) == 0, "done %zu", i);
     }
-    /* a step outside the schedule is refused, without blocking */
+    /* a position already done is refused, without blocking */
     struct trex_brick_view v;
-    CHECK(trex_reader_acquire(r, 0, 0, 0, &v, &e) == -ENOENT, "step 0 not scheduled");
-    /* the position-keyed calls are refused under a range schedule */
-    CHECK(trex_reader_acquire_at(r, 0, 0, TREX_NONBLOCK, &v, &e) == -ERANGE &&
-              trex_reader_pos_done(r, 2) == -EINVAL && trex_reader_brick_done_at(r, 2, 0) == -EINVAL,
-          "position-keyed calls under a range schedule");
-    /* seek: forward from the last step, no loop */
-    trex_reader_schedule(r, steps - 1, 1, 0, 0, steps - 1);
-    CHECK(trex_reader_acquire(r, steps - 1, 0, 0, &v, &e) == 0, "after seek: %s", e.msg);
+    CHECK(trex_reader_acquire(r, p0, 0, 0, &v, &e) == -ENOENT && trex_reader_done(r, p0) == -ENOENT,
+          "position 0 again");
+    /* seek: forward from the last step, no loop; nothing of the ring is
+     * kept (it holds 1 3 2), and the positions do not start over */
+    REQUIRE(trex_reader_schedule(r, steps - 1, 1, 0, 0, steps - 1, &p1) == 0, "seek");
+    CHECK(p1 >= p0 + 7, "after 7 positions done, the seek starts at %llu",
+          (unsigned long long)p1);
+    CHECK(trex_reader_acquire(r, p0 + 7, 0, TREX_NONBLOCK, &v, &e) == -ENOENT &&
+              trex_reader_done(r, p0 + 7) == -ENOENT && trex_reader_brick_done(r, p0 + 8, 0) == -ENOENT,
+          "positions of the schedule before the seek");
+    CHECK(trex_reader_acquire(r, p1, 0, 0, &v, &e) == 0 && v.step == steps - 1, "after seek: %s",
+          e.msg);
     trex_reader_release(r, &v);
-    trex_reader_step_done(r, steps - 1);
-    CHECK(trex_reader_acquire(r, steps - 1, 0, 0, &v, &e) == -ENOENT, "end of schedule");
+    trex_reader_done(r, p1);
+    CHECK(trex_reader_acquire(r, p1 + 1, 0, 0, &v, &e) == -ENOENT, "end of schedule");
+    trex_reader_destroy(r);
+}
+
+/* A seek keeps the slots that hold what comes next, in the new order:
+ * forward 0.. with step 0 done leaves 1 2 3 in the ring; seeking back
+ * from 3 keeps all three (as positions p, p+1, p+2) and reads only 0
+ * again: five steps read in all. */
+static void seek_keeps(struct trex_store *s)
+{
+    const struct trex_geom *g = trex_store_geom(s);
+    uint32_t steps = trex_store_manifest(s)->steps;
+    struct trex_reader *r;
+    struct trex_err e;
+    struct trex_brick_view v;
+    REQUIRE(steps >= 4, "test store: %u steps", steps);
+    REQUIRE(trex_reader_create(s, NULL, &r, &e) == 0, "%s", e.msg);
+    uint64_t p0, p1;
+    REQUIRE(trex_reader_schedule(r, 0, 1, 0, 0, steps - 1, &p0) == 0, "schedule");
+    for (uint32_t b = 0; b < g->nbricks; b++) {
+        REQUIRE(trex_reader_acquire(r, p0, b, 0, &v, &e) == 0, "0/%u: %s", b, e.msg);
+        trex_reader_release(r, &v);
+    }
+    trex_reader_done(r, p0);
+    /* wait until 1 2 3 are all in (held by a view of their last brick) */
+    struct trex_brick_view held[3];
+    for (uint32_t t = 1; t <= 3; t++)
+        REQUIRE(trex_reader_acquire(r, p0 + t, g->nbricks - 1, 0, &held[t - 1], &e) == 0,
+                "%u: %s", t, e.msg);
+    REQUIRE(trex_reader_schedule(r, 3, -1, 0, 0, steps - 1, &p1) == 0, "seek back");
+    CHECK(p1 == p0 + 4, "the seek starts at %llu", (unsigned long long)p1);
+    CHECK(trex_reader_acquire(r, p0 + 1, 0, TREX_NONBLOCK, &v, &e) == -ENOENT,
+          "a kept slot under its old position");
+    for (int i = 0; i < 3; i++)
+        trex_reader_release(r, &held[i]);
+    for (uint32_t k = 0; k < 4; k++) {
+        for (uint32_t b = 0; b < g->nbricks; b++) {
+            int rc = trex_reader_acquire(r, p1 + k, b, 0, &v, &e);
+            CHECK(rc == 0 && v.step == 3 - k, "position %u: step %u (want %u): %s", k,
+                  rc ? 0 : v.step, 3 - k, rc ? e.msg : "");
+            if (rc)
+                continue;
+            CHECK(XXH3_64bits(v.data, g->payload_bytes) == trex_store_rec(s, 3 - k, b)->checksum,
+                  "%u/%u: wrong bytes", 3 - k, b);
+            trex_reader_release(r, &v);
+        }
+        trex_reader_done(r, p1 + k);
+    }
+    struct trex_reader_stats st;
+    trex_reader_stats(r, &st);
+    CHECK(st.bytes == 5ull * g->nbricks * g->payload_bytes,
+          "read %llu bytes: a kept step was read again", (unsigned long long)st.bytes);
     trex_reader_destroy(r);
 }
 
@@ -293,25 +364,26 @@ static void give_back(struct trex_store *s)
     struct trex_err e;
     REQUIRE(ns <= 16 && nb > 2 * ns, "test store: %u stripes, %u bricks", ns, nb);
     REQUIRE(trex_reader_create(s, &o, &r, &e) == 0, "%s", e.msg);
-    REQUIRE(trex_reader_schedule(r, 0, 1, 0, 0, 2) == 0, "schedule");
+    uint64_t p0;
+    REQUIRE(trex_reader_schedule(r, 0, 1, 0, 0, 2, &p0) == 0, "schedule");
     /* every stripe thread stops in its first completion: step 0's last
      * brick is not taken yet; give it back */
     pthread_mutex_lock(&gt.mu);
     while (gt.waiting < (int)ns)
         pthread_cond_wait(&gt.cv, &gt.mu);
     pthread_mutex_unlock(&gt.mu);
-    trex_reader_brick_done(r, 0, nb - 1);
+    trex_reader_brick_done(r, p0, nb - 1);
     pthread_mutex_lock(&gt.mu);
     gt.open = 1;
     pthread_cond_broadcast(&gt.cv);
     pthread_mutex_unlock(&gt.mu);
     struct trex_brick_view v;
-    CHECK(trex_reader_acquire(r, 0, nb - 1, 0, &v, &e) == -ENODATA,
+    CHECK(trex_reader_acquire(r, p0, nb - 1, 0, &v, &e) == -ENODATA,
           "a brick given back before it was read was acquired: %s", e.msg);
     /* steps 0 and 1 fill the ring of 2; wait until all of them is there */
     for (uint32_t t = 0; t < 2; t++)
         for (uint32_t b = 0; b < nb - (t == 0); b++) {
-            CHECK(trex_reader_acquire(r, t, b, 0, &v, &e) == 0, "%u/%u: %s", t, b, e.msg);
+            CHECK(trex_reader_acquire(r, p0 + t, b, 0, &v, &e) == 0, "%u/%u: %s", t, b, e.msg);
             trex_reader_release(r, &v);
         }
     struct trex_reader_stats st;
@@ -320,10 +392,10 @@ static void give_back(struct trex_store *s)
           2 * nb - 1);
     /* step 0 given back brick by brick: its memory returns at once */
     for (uint32_t b = 0; b + 1 < nb; b++) {
-        CHECK(trex_reader_acquire(r, 0, b, 0, &v, &e) == 0, "0/%u again: %s", b, e.msg);
+        CHECK(trex_reader_acquire(r, p0, b, 0, &v, &e) == 0, "0/%u again: %s", b, e.msg);
         CHECK(XXH3_64bits(v.data, g->payload_bytes) == trex_store_rec(s, 0, b)->checksum,
               "0/%u data", b);
-        trex_reader_brick_done(r, 0, b); /* while the view is held: waits for the release */
+        trex_reader_brick_done(r, p0, b); /* while the view is held: waits for the release */
         trex_reader_stats(r, &st);
         CHECK(st.bufs_held == 2 * nb - 1 - b, "brick %u given back while held: %u buffers", b,
               st.bufs_held);
@@ -331,20 +403,20 @@ static void give_back(struct trex_store *s)
         trex_reader_stats(r, &st);
         CHECK(st.bufs_held == 2 * nb - 2 - b, "brick %u released: %u buffers held", b,
               st.bufs_held);
-        int rc = trex_reader_acquire(r, 0, b, 0, &v, &e);
+        int rc = trex_reader_acquire(r, p0, b, 0, &v, &e);
         CHECK(rc == -ENODATA && strstr(e.msg, "given back"), "0/%u after brick_done: %d %s", b,
               rc, e.msg);
     }
-    trex_reader_step_done(r, 0);
+    trex_reader_done(r, p0);
     /* step 2 takes step 0's place and its memory; step 1 is held whole */
     for (uint32_t t = 1; t <= 2; t++) {
         for (uint32_t b = 0; b < nb; b++) {
-            CHECK(trex_reader_acquire(r, t, b, 0, &v, &e) == 0, "%u/%u: %s", t, b, e.msg);
+            CHECK(trex_reader_acquire(r, p0 + t, b, 0, &v, &e) == 0, "%u/%u: %s", t, b, e.msg);
             CHECK(XXH3_64bits(v.data, g->payload_bytes) == trex_store_rec(s, t, b)->checksum,
                   "%u/%u data", t, b);
             trex_reader_release(r, &v);
         }
-        trex_reader_step_done(r, t);
+        trex_reader_done(r, p0 + t);
     }
     trex_reader_stats(r, &st);
     CHECK(st.bufs_held == 0, "all steps done, %u buffers held", st.bufs_held);
@@ -366,17 +438,14 @@ static void list_order(struct trex_store *s)
     REQUIRE(trex_reader_create(s, NULL, &r, &e) == 0, "%s", e.msg);
     static const uint32_t list[] = {4, 1, 1, 5, 0, 4, 2, 2, 2, 3};
     size_t n = sizeof list / sizeof list[0];
-    REQUIRE(trex_reader_schedule_list(r, list, n) == 0, "schedule_list");
+    uint64_t p0;
+    REQUIRE(trex_reader_schedule_list(r, list, n, &p0) == 0, "schedule_list");
     struct trex_brick_view v;
-    CHECK(trex_reader_acquire(r, 4, 0, 0, &v, &e) == -EINVAL, "acquire by step in a list");
-    /* the step-keyed calls are refused under a list schedule, and change
-     * nothing: step 1 is position 1 and 2 -- a step_done(1) taken as a
-     * position would free position 1 before it is read */
-    CHECK(trex_reader_step_done(r, 1) == -EINVAL && trex_reader_brick_done(r, 1, 0) == -EINVAL,
-          "step-keyed calls under a list schedule");
+    /* past the list: refused, without blocking */
+    CHECK(trex_reader_acquire(r, p0 + n, 0, 0, &v, &e) == -ENOENT, "position past the list");
     for (size_t i = 0; i < n; i++) {
         for (uint32_t b = 0; b < g->nbricks; b++) {
-            int rc = trex_reader_acquire_at(r, i, b, 0, &v, &e);
+            int rc = trex_reader_acquire(r, p0 + i, b, 0, &v, &e);
             CHECK(rc == 0, "position %zu brick %u: %s", i, b, e.msg);
             if (rc)
                 continue;
@@ -386,9 +455,9 @@ static void list_order(struct trex_store *s)
                   "position %zu brick %u: wrong bytes", i, b);
             trex_reader_release(r, &v);
         }
-        CHECK(trex_reader_pos_done(r, i) == 0, "pos_done %zu", i);
+        CHECK(trex_reader_done(r, p0 + i) == 0, "done %zu", i);
     }
-    CHECK(trex_reader_acquire_at(r, 0, 0, TREX_NONBLOCK, &v, &e) == -ENOENT, "position 0 again");
+    CHECK(trex_reader_acquire(r, p0, 0, TREX_NONBLOCK, &v, &e) == -ENOENT, "position 0 again");
     struct trex_reader_stats st;
     trex_reader_stats(r, &st);
     CHECK(st.max_steps_held <= 3, "ring held %u steps", st.max_steps_held);
@@ -427,6 +496,7 @@ int main(int argc, char **argv)
         }
     needed_only(s);
     order(s);
+    seek_keeps(s);
     give_back(s);
     list_order(s);
     stress(s, 1);

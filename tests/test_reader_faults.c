@@ -135,11 +135,12 @@ static void faults(struct trex_store *s)
                                      .request_bytes = 8192};
         struct trex_reader *r;
         REQUIRE(trex_reader_create(s, &o, &r, &e) == 0, "%s", e.msg);
-        trex_reader_schedule(r, 0, 1, 0, 0, steps - 1);
+        uint64_t p0;
+        REQUIRE(trex_reader_schedule(r, 0, 1, 0, 0, steps - 1, &p0) == 0, "schedule");
         for (uint32_t t = 0; t < steps; t++) {
             for (uint32_t b = 0; b < g->nbricks; b++) {
                 struct trex_brick_view v;
-                int rc = trex_reader_acquire(r, t, b, 0, &v, &e);
+                int rc = trex_reader_acquire(r, p0 + t, b, 0, &v, &e);
                 int hit = m != F_ABSORB && t == 1 && b == 3;
                 if (!hit) {
                     CHECK(rc == 0, "mode %d step %u brick %u: %s", m, t, b, e.msg);
@@ -164,7 +165,7 @@ static void faults(struct trex_store *s)
                 if (rc == 0)
                     trex_reader_release(r, &v);
             }
-            trex_reader_step_done(r, t);
+            trex_reader_done(r, p0 + t);
         }
         struct trex_reader_stats st;
         trex_reader_stats(r, &st);
@@ -193,12 +194,13 @@ static void broken_engine(struct trex_store *s)
                                  .request_bytes = 8192};
     struct trex_reader *r;
     REQUIRE(trex_reader_create(s, &o, &r, &e) == 0, "%s", e.msg);
-    trex_reader_schedule(r, 0, 1, 0, 0, steps - 1);
+    uint64_t p0;
+    REQUIRE(trex_reader_schedule(r, 0, 1, 0, 0, steps - 1, &p0) == 0, "schedule");
     unsigned ok = 0, failed = 0, other = 0;
     for (uint32_t t = 0; t < steps; t++) {
         for (uint32_t b = 0; b < g->nbricks; b++) {
             struct trex_brick_view v;
-            int rc = trex_reader_acquire(r, t, b, 0, &v, &e);
+            int rc = trex_reader_acquire(r, p0 + t, b, 0, &v, &e);
             if (rc == 0) {
                 CHECK(failed == 0, "step %u brick %u delivered after the engine failed", t, b);
                 CHECK(XXH3_64bits(v.data, g->payload_bytes) == trex_store_rec(s, t, b)->checksum,
@@ -215,7 +217,7 @@ static void broken_engine(struct trex_store *s)
                 CHECK(0, "step %u brick %u: %d %s", t, b, rc, e.msg);
             }
         }
-        trex_reader_step_done(r, t);
+        trex_reader_done(r, p0 + t);
     }
     /* how many bricks the consumer got before the failure depends on
      * timing; that none came after it, and that it was reported, does not */
@@ -256,10 +258,11 @@ static int read_step0(struct trex_reader *r, struct trex_store *s, int hash)
     const struct trex_geom *g = trex_store_geom(s);
     struct trex_err e;
     int ok = 1;
-    trex_reader_schedule(r, 0, 1, 0, 0, 0);
+    uint64_t p0;
+    REQUIRE(trex_reader_schedule(r, 0, 1, 0, 0, 0, &p0) == 0, "schedule");
     for (uint32_t b = 0; b < g->nbricks && ok; b++) {
         struct trex_brick_view v;
-        ok = trex_reader_acquire(r, 0, b, 0, &v, &e) == 0 &&
+        ok = trex_reader_acquire(r, p0, b, 0, &v, &e) == 0 &&
              (!hash || XXH3_64bits(v.data, g->payload_bytes) == trex_store_rec(s, 0, b)->checksum);
         if (ok)
             trex_reader_release(r, &v);
@@ -413,14 +416,15 @@ int main(int argc, char **argv)
         uint64_t step_bytes = (uint64_t)g->nbricks * g->slot_bytes;
         struct trex_reader *r;
         REQUIRE(trex_reader_create(s, NULL, &r, &e) == 0, "%s", e.msg);
-        trex_reader_schedule(r, 0, 1, 0, 0, 15);
+        uint64_t p0;
+        REQUIRE(trex_reader_schedule(r, 0, 1, 0, 0, 15, &p0) == 0, "schedule");
         for (uint32_t t = 0; t < 16; t++) {
             for (uint32_t b = 0; b < g->nbricks; b++) {
                 struct trex_brick_view v;
-                REQUIRE(trex_reader_acquire(r, t, b, 0, &v, &e) == 0, "%s", e.msg);
+                REQUIRE(trex_reader_acquire(r, p0 + t, b, 0, &v, &e) == 0, "%s", e.msg);
                 trex_reader_release(r, &v);
             }
-            trex_reader_step_done(r, t);
+            trex_reader_done(r, p0 + t);
         }
         long hwm = vm_hwm_kb();
         uint64_t limit = 3 * step_bytes + (64ull << 20);

@@ -1,7 +1,7 @@
 /* trex iobench: read bandwidth of the streaming reader.  Streams a whole
  * series (or a range of steps) through trex_reader_* exactly as a player
  * would: schedule forward, acquire every brick of a step (blocking),
- * release it, step_done; checksums verified.  One reader per run, for
+ * release it, done with the step; checksums verified.  One reader per run, for
  * every combination of engine, queue depth and request size. */
 #include "cli.h"
 #include "commands.h"
@@ -33,9 +33,9 @@ static const char *const usage_text[] = {
     "combination of engine, queue depth and request size it makes N runs; each\n"
     "run creates a reader, schedules steps A..B forward, acquires (blocking),\n"
     "releases and gives back (trex_reader_brick_done) every brick of every step\n"
-    "in order and calls step_done, with checksums verified (unless\n"
-    "--no-verify), then destroys the reader: a consumer done with each brick\n"
-    "once it has it.  LIST is comma-separated.\n"
+    "in order and is done with each step (trex_reader_done), with checksums\n"
+    "verified (unless --no-verify), then destroys the reader: a consumer done\n"
+    "with each brick once it has it.  LIST is comma-separated.\n"
     "\n"
     "  --io-engine LIST     io_uring, libaio, pread (default io_uring); the\n"
     "                       reader falls back down that chain if an engine is\n"
@@ -67,7 +67,7 @@ static const char *const usage_text[] = {
     "\n"
     "Unless --cached, the page cache of every brick file is dropped before each\n"
     "run (posix_fadvise DONTNEED), so that buffered runs measure the device too.\n",
-    "Timing: CLOCK_MONOTONIC from schedule to the last step_done (reader create\n"
+    "Timing: CLOCK_MONOTONIC from schedule to the last trex_reader_done (reader create\n"
     "and destroy are outside); CPU: user + sys of the whole process\n"
     "(getrusage RUSAGE_SELF, all threads) over the same interval.  MB = 10^6\n"
     "bytes; bytes are the payload bytes the reader delivered (stats.bytes; the\n"
@@ -281,24 +281,25 @@ static int one_run(struct trex_store *s, const struct trex_reader_opts *o, uint3
     out->fixed = trex_reader_fixed(r);
     trex_devstat_read(devpath, &out->d0);
     double c0 = cpu_seconds(), t0 = trex_now();
-    rc = trex_reader_schedule(r, a, 1, 0, a, b);
+    uint64_t pos0 = 0; /* steps a..b are positions pos0 + (t - a) */
+    rc = trex_reader_schedule(r, a, 1, 0, a, b, &pos0);
     if (rc < 0)
         trex_err_set(e, rc, "cannot schedule steps %u..%u: %s", a, b, strerror(-rc));
-    for (uint32_t t = a; rc == 0 && t <= b; t++) {
+    for (uint64_t pos = pos0; rc == 0 && pos <= pos0 + (b - a); pos++) {
         for (uint32_t k = 0; k < g->nbricks; k++) {
             struct trex_brick_view v;
-            if ((rc = trex_reader_acquire(r, t, k, 0, &v, e)) < 0)
+            if ((rc = trex_reader_acquire(r, pos, k, 0, &v, e)) < 0)
                 break;
             trex_reader_release(r, &v);
             if (!hold)
-                trex_reader_brick_done(r, t, k);
+                trex_reader_brick_done(r, pos, k);
             if (cli_interrupted) {
                 rc = -EINTR;
                 break;
             }
         }
         if (rc == 0)
-            trex_reader_step_done(r, t);
+            trex_reader_done(r, pos);
     }
     double t1 = trex_now(), c1 = cpu_seconds();
     trex_devstat_read(devpath, &out->d1);
@@ -616,7 +617,7 @@ static void ib_header(const struct ib_args *ib, struct trex_store *s, const char
     printf("consumer    %s\n", ib->hold ? "holds every brick until its step is done (--hold)"
                                         : "gives each brick back once it has it (brick_done)");
     printf("units       MB = 10^6 bytes; CPU = user+sys of the process from schedule to "
-           "the last step_done\n\n");
+           "the last trex_reader_done\n\n");
     printf("%-9s %-8s %-5s %5s %7s %9s %8s %8s %9s %8s %6s %8s %8s %9s\n", "engine", "I/O",
            "fixed", "qd", "request", "MB/s med", "min", "max", "CPU s/GB", "inflight", "dev q",
            "per reap", "req KiB", "resubmits");
