@@ -172,7 +172,9 @@ static int setup(struct pipe *p, struct trex_err *e)
                                      .quality = &o->q, .threads = p->nworkers,
                                      .frames = p->nslots};
     memcpy(su.sdims, g->sdims, sizeof su.sdims);
-    return p->ops->create(&su, &p->rctx, e);
+    int rc = trex_renderer_create(&p->ops, &su, &p->rctx, p->render_note, sizeof p->render_note, e);
+    p->rows_per_item = p->ops->rows ? p->ops->rows : ROWS_PER_ITEM;
+    return rc;
 nomem:
     trex_err_set(e, 0, "out of memory");
     return -ENOMEM;

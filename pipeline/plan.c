@@ -101,7 +101,7 @@ int pl_plan_frame(struct pipe *p, struct fslot *f, uint64_t i)
             f->fp[b][0] = f->fp[b][2] = 0;
         } else {
             f->rendered++;
-            nitems += (size_t)(f->fp[b][3] - f->fp[b][1] + ROWS_PER_ITEM - 1) / ROWS_PER_ITEM;
+            nitems += ((size_t)(f->fp[b][3] - f->fp[b][1]) + p->rows_per_item - 1) / p->rows_per_item;
         }
     }
     struct item *it = realloc(f->items, (nitems ? nitems : 1) * sizeof *it);
@@ -127,10 +127,12 @@ int pl_plan_frame(struct pipe *p, struct fslot *f, uint64_t i)
         uint32_t first = (uint32_t)f->nitems;
         if (p->kn.read_only) /* one empty task per brick: it waits for the read */
             f->items[f->nitems++] = (struct item){b, f->nwaves, fp[1], fp[1]};
-        for (int32_t y = fp[1]; y < fp[3] && !p->kn.read_only; y += ROWS_PER_ITEM)
-            f->items[f->nitems++] = (struct item){b, f->nwaves, y,
-                                                  y + ROWS_PER_ITEM < fp[3] ? y + ROWS_PER_ITEM
-                                                                            : fp[3]};
+        for (int32_t y = fp[1]; y < fp[3] && !p->kn.read_only;) {
+            int32_t y1 = (uint32_t)(fp[3] - y) > p->rows_per_item ? y + (int32_t)p->rows_per_item
+                                                                    : fp[3];
+            f->items[f->nitems++] = (struct item){b, f->nwaves, y, y1};
+            y = y1;
+        }
         f->wave_left[f->nwaves++] = (uint32_t)f->nitems - first;
     }
     if (f->rp.q.ert < 1) {

@@ -108,8 +108,12 @@ void pl_make_report(struct pipe *p, struct trex_pipe_report *rep, const struct t
                  100 * rep->busy_frac[best], rate, stage_names[second],
                  100 * rep->busy_frac[second], advice[best]);
     const char *rn = trex_reader_notes(p->r);
-    snprintf(rep->notes, sizeof rep->notes, "%s%s%s", p->ring_note, p->ring_note[0] && rn[0] ? "; " : "",
-             rn);
+    snprintf(rep->notes, sizeof rep->notes, "%s%s%s%s%s", p->render_note,
+             p->render_note[0] && (p->ring_note[0] || rn[0]) ? "; " : "", p->ring_note,
+             p->ring_note[0] && rn[0] ? "; " : "", rn);
+    snprintf(rep->renderer, sizeof rep->renderer, "%s", p->ops->name);
+    if (p->ops->counters && p->rctx)
+        p->ops->counters(p->rctx, &rep->rcount);
 }
 
 void trex_pipe_report_free(struct trex_pipe_report *rep)

@@ -76,6 +76,12 @@ int trex_pipe_still(struct trex_store *s, const struct trex_pipe_frame *views, s
         po.sink_ctx = &c;
         struct trex_pipe_report rep;
         rc = trex_pipe_run(s, frames, n, &po, &rep, e);
+        for (size_t v = 0; v < nviews; v++) {
+            snprintf(out[v].notes, sizeof out[v].notes, "%s", v ? "" : rep.notes);
+            snprintf(out[v].renderer, sizeof out[v].renderer, "%s", rep.renderer);
+            if (!v)
+                out[v].rcount = rep.rcount;
+        }
         trex_pipe_report_free(&rep);
     }
     free(frames);

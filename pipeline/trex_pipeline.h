@@ -115,7 +115,9 @@ struct trex_pipe_report {
     uint64_t bytes_read, samples;
     double wall;                     /* seconds from start to the last frame */
     unsigned ring_steps;
-    char notes[1024];                /* the reader's fallbacks, once each */
+    char notes[1024];                /* the renderer's and the reader's fallbacks, once each */
+    char renderer[32];               /* the renderer that drew */
+    struct trex_renderer_counters rcount;
     int interrupted;
     struct trex_pipe_trace *trace;
 };
@@ -178,6 +180,9 @@ struct trex_pipe_still {
      * its render and composite time */
     double *wall_ms, *render_ms, *composite_ms;
     unsigned repeat;
+    char notes[1024];          /* the run's (trex_pipe_report.notes), in the first view's */
+    char renderer[32];         /* the renderer that drew */
+    struct trex_renderer_counters rcount; /* the run's, in the first view's */
 };
 int trex_pipe_still(struct trex_store *s, const struct trex_pipe_frame *views, size_t nviews,
                     unsigned repeat, const struct trex_pipe_opts *o, struct trex_pipe_still *out,

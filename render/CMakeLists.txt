@@ -6,6 +6,18 @@ trex_add_library(trex_render
     renderer.c raycaster.c
   HEADERS trex_render.h trex_renderer.h)
 target_link_libraries(trex_render PUBLIC trex_common m PRIVATE PkgConfig::CJSON)
+# The texture slicer: GL through a context back end opened at run time
+# (gl_osmesa.c: dlopen of libOSMesa), so only GL's header is needed to
+# build it; without the header it is left out of the table.
+include(CheckIncludeFile)
+check_include_file(GL/glcorearb.h TREX_HAVE_GLCOREARB)
+if(TREX_HAVE_GLCOREARB)
+  target_sources(trex_render PRIVATE slicer.c gl.c gl_osmesa.c)
+  target_compile_definitions(trex_render PRIVATE TREX_HAVE_SLICER=1)
+  target_link_libraries(trex_render PRIVATE ${CMAKE_DL_LIBS} Threads::Threads)
+else()
+  message(STATUS "GL/glcorearb.h not found: building without the slicer")
+endif()
 # The ray caster's hot loops; the SIMD ones in files of their own, built
 # for their instruction set and called only where the CPU has it.
 set_source_files_properties(raycast.c march_scalar.c cells.c

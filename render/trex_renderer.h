@@ -20,7 +20,10 @@
  * frame_begin and frame_end at the same time, told apart by their index;
  * frame_end is called under the pipeline's lock, so it must be short.
  * Every hook that can fail returns 0 or a negative errno with one line in
- * e (struct trex_err, as everywhere in trex). */
+ * e (struct trex_err, as everywhere in trex).  A renderer that cannot run
+ * on this machine (a library missing) fails create with -ENOSYS: the frame
+ * path then draws with the default renderer and says so once
+ * (trex_renderer_create). */
 #ifndef TREX_RENDERER_H
 #define TREX_RENDERER_H
 
@@ -46,8 +49,19 @@ struct trex_renderer_setup {
     unsigned threads, frames;           /* render workers, frames in flight */
 };
 
+/* What a renderer counts over a run (all zero where it has nothing to
+ * count): brick uploads to a graphics pipe, their bytes, slices drawn. */
+struct trex_renderer_counters {
+    uint64_t uploads, upload_bytes, slices;
+};
+
+#define TREX_RENDERER_WHOLE UINT32_MAX /* rows: whole footprints only */
+
 struct trex_renderer_ops {
     const char *name;                   /* as --renderer spells it */
+    /* Rows of a footprint per draw: 0 the frame path's choice (a few, for
+     * load balance), TREX_RENDERER_WHOLE one draw per brick and frame. */
+    uint32_t rows;
     int (*create)(const struct trex_renderer_setup *su, void **ctx, struct trex_err *e);
     void (*destroy)(void *ctx);
     /* A brick arrived (b->data is valid until release or the next prepare
@@ -67,6 +81,7 @@ struct trex_renderer_ops {
     int (*draw)(void *ctx, unsigned worker, const struct trex_render_params *rp, unsigned table,
                 const struct trex_brick_data *b, void *state, const int32_t fp[4], float *out,
                 uint64_t *samples, struct trex_err *e);
+    void (*counters)(void *ctx, struct trex_renderer_counters *c); /* optional */
 };
 
 /* The renderers built in, first the default; NULL-terminated. */
@@ -75,6 +90,11 @@ extern const struct trex_renderer_ops *const trex_renderers[];
 const struct trex_renderer_ops *trex_renderer_find(const char *name);
 /* "raycast|..." into buf (for --help and messages); returns buf. */
 const char *trex_renderer_names(char *buf, size_t len);
+/* Create *ops (NULL: the default).  If it cannot run here (-ENOSYS), the
+ * default is created instead, *ops set to it and note (len bytes) says
+ * why in one line; else note is "". */
+int trex_renderer_create(const struct trex_renderer_ops **ops, const struct trex_renderer_setup *su,
+                         void **ctx, char *note, size_t len, struct trex_err *e);
 
 #ifdef __cplusplus
 }

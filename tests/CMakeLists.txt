@@ -36,7 +36,9 @@ trex_test(test_codes render 120 $<TARGET_FILE:trex>)
 trex_test(test_play render 300 $<TARGET_FILE:trex>)
 # the pipeline library from C, with its own renderer behind the table
 trex_test(test_pipeline render 120 $<TARGET_FILE:trex>)
+trex_test(test_slicer gl 300 $<TARGET_FILE:trex>)
 target_link_libraries(test_pipeline PRIVATE trex_pipeline)
+target_link_libraries(test_slicer PRIVATE trex_pipeline)
 # the read benchmark's tools (bench/ioprobe, iobench --no-verify)
 add_test(NAME test_bench_tools COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/test_bench_tools.sh
   $<TARGET_FILE:trex> $<TARGET_FILE:ioprobe>)

@@ -213,6 +213,11 @@ static int acc_group(const struct acc_args *a, const struct scene *sc, const dou
     struct trex_err msg;
     if (trex_pipe_still(sc->s, views, NSTEPS, a->runs, &po, st, &msg) < 0)
         return cli_error("%s", msg.msg), -1;
+    static char said[1024]; /* each note once, not once per run */
+    if (st[0].notes[0] && strcmp(said, st[0].notes)) {
+        cli_warn("%s", st[0].notes);
+        snprintf(said, sizeof said, "%s", st[0].notes);
+    }
     for (size_t si = 0; si < NSTEPS; si++) {
         struct result *rs = &r[si * NERTS];
         rs->ms = trex_median(st[si].wall_ms + 1, a->runs);

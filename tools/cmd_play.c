@@ -344,6 +344,11 @@ static int write_report(const char *path, const char *store, const struct trex_p
     cli_json_str(f, r->verdict);
     fprintf(f, ",\n  \"notes\": ");
     cli_json_str(f, r->notes);
+    fprintf(f, ",\n  \"renderer\": {\"name\": ");
+    cli_json_str(f, r->renderer);
+    fprintf(f, ", \"uploads\": %llu, \"upload_bytes\": %llu, \"slices\": %llu}",
+            (unsigned long long)r->rcount.uploads, (unsigned long long)r->rcount.upload_bytes,
+            (unsigned long long)r->rcount.slices);
     fprintf(f, ",\n  \"damaged\": [");
     for (size_t i = 0; i < pl->ndmg; i++) {
         fprintf(f, "%s\n    {\"frame\": %llu, \"step\": %u, \"why\": ", i ? "," : "",

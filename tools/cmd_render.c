@@ -133,6 +133,8 @@ static int render_frame(const struct render_args *a, struct scene *sc)
     struct trex_pipe_still st;
     if (trex_pipe_still(sc->s, &fr, 1, a->repeat, &po, &st, &msg) < 0)
         return cli_error("%s", msg.msg);
+    if (st.notes[0])
+        cli_warn("%s", st.notes);
     uint32_t repeat = a->repeat;
     if (repeat) {
         /* the repeats: entries 1..repeat */

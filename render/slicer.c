@@ -1,0 +1,654 @@
+/* The texture slicer behind the renderer table (trex_renderer.h): TRex's
+ * own renderer.  Each brick is a 3D texture (R8 or R16, as stored, ghost
+ * voxels included, so trilinear filtering is seamless across bricks),
+ * uploaded once per brick and read position (prepare); a draw cuts the
+ * brick's own box (not its ghost margin) with view-aligned planes at the
+ * globally fixed depths k * step, so slices line up across bricks, and
+ * blends them back to front (ONE, ONE_MINUS_SRC_ALPHA) into a float
+ * framebuffer the size of the brick's footprint, read back as its
+ * premultiplied partial image.
+ *
+ * Classification is the ray caster's: the code, interpolated by the
+ * texture unit, indexes the same opacity-corrected table (a float
+ * texture, read with texelFetch and interpolated between codes as
+ * classify() does).  Perspective: planar slices cross a ray at angle t to
+ * the view direction every step / cos t, not every step; each fragment's
+ * opacity is corrected for that ratio (1 / cos t = |q| / z for its
+ * camera-space point q), so the opacity per unit length along every ray
+ * is right (docs/SLICER.md gives the choice and its error).
+ *
+ * Threads: one GL context per render worker, all sharing the textures and
+ * the tables of a root context made in create (each has a program of its
+ * own: uniforms belong to the shared program object); each hook makes its
+ * worker's context current and releases it before it returns. */
+#include "gl_priv.h"
+#include "trex_renderer.h"
+
+#include <errno.h>
+#include <math.h>
+#include <pthread.h>
+#include <stdatomic.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#define TF_W 256 /* the table texture's width: code q at (q % 256, q / 256) */
+
+struct sl_worker {
+    void *ctx;
+    /* a program of its own: uniforms are a program's state, and programs
+     * are shared between the contexts */
+    GLuint prog;
+    GLint u_clip, u_cam, u_tcs, u_tco, u_vol, u_tf, u_qscale, u_qtop, u_persp;
+    GLuint fbo, color, vao, vbo, query;
+    int32_t w, h;            /* the color texture's size */
+    float *verts;            /* 3 floats (voxel coordinates) per vertex */
+    GLint *first;
+    GLsizei *count;
+    size_t vcap, pcap;
+};
+
+struct slicer {
+    struct trex_renderer_setup su;
+    const struct trex_tf_table **tf;
+    struct trex_gl gl;
+    const struct trex_glctx_ops *cops;
+    void *root;
+    pthread_mutex_t root_mu; /* the root context is current in one thread at a time */
+    GLuint *tftex;           /* per table */
+    GLint maxdim;            /* largest framebuffer side */
+    struct sl_worker *w;
+    atomic_ullong uploads, upload_bytes, fragments, slices;
+};
+
+struct sl_brick {
+    GLuint tex;
+};
+
+static const char *vs_src =
+    "#version 330 core\n"
+    "layout(location = 0) in vec3 vox;\n"
+    "uniform mat4 clip_from_vox, cam_from_vox;\n"
+    "uniform vec3 tc_scale, tc_off;\n"
+    "out vec3 tc, cam;\n"
+    "void main() {\n"
+    "    gl_Position = clip_from_vox * vec4(vox, 1.0);\n"
+    "    tc = vox * tc_scale + tc_off;\n"
+    "    cam = (cam_from_vox * vec4(vox, 1.0)).xyz;\n"
+    "}\n";
+
+static const char *fs_src =
+    "#version 330 core\n"
+    "uniform sampler3D vol;\n"
+    "uniform sampler2D tf;\n"
+    "uniform float qscale, qtop;\n"
+    "uniform int persp;\n"
+    "in vec3 tc, cam;\n"
+    "out vec4 color;\n"
+    "void main() {\n"
+    "    float q = clamp(texture(vol, tc).r * qscale, 0.0, qtop);\n"
+    "    int qi = int(q);\n"
+    "    float fq = q - float(qi);\n"
+    "    vec4 a = texelFetch(tf, ivec2(qi % 256, qi / 256), 0);\n"
+    "    vec4 b = texelFetch(tf, ivec2((qi + 1) % 256, (qi + 1) / 256), 0);\n"
+    "    vec4 e = a + fq * (b - a);\n"
+    "    if (persp != 0 && e.a > 0.0 && e.a < 1.0) {\n"
+    "        /* a step of |cam| / cam.z steps along this ray */\n"
+    "        float a2 = 1.0 - exp2(length(cam) / cam.z * log2(1.0 - e.a));\n"
+    "        e = vec4(e.rgb * (a2 / e.a), a2);\n"
+    "    }\n"
+    "    color = e;\n"
+    "}\n";
+
+/* ---- contexts ------------------------------------------------------------ */
+
+static int bind(struct slicer *s, void *ctx, struct trex_err *e)
+{
+    if (s->cops->make_current(ctx) < 0)
+        return trex_err_set(e, -EIO, "slicer: cannot make the %s context current",
+                            s->cops->name);
+    return 0;
+}
+
+static void unbind(struct slicer *s) { s->cops->make_current(NULL); }
+
+static int gl_check(struct slicer *s, const char *what, struct trex_err *e)
+{
+    GLenum err = s->gl.GetError();
+    if (err == GL_NO_ERROR)
+        return 0;
+    while (s->gl.GetError() != GL_NO_ERROR)
+        ;
+    return trex_err_set(e, err == GL_OUT_OF_MEMORY ? -ENOMEM : -EIO,
+                        "slicer: %s: GL error 0x%04x", what, err);
+}
+
+static GLuint shader(struct slicer *s, GLenum kind, const char *src, struct trex_err *e)
+{
+    const struct trex_gl *gl = &s->gl;
+    GLuint sh = gl->CreateShader(kind);
+    gl->ShaderSource(sh, 1, &src, NULL);
+    gl->CompileShader(sh);
+    GLint ok = 0;
+    gl->GetShaderiv(sh, GL_COMPILE_STATUS, &ok);
+    if (!ok) {
+        char log[512] = "";
+        gl->GetShaderInfoLog(sh, sizeof log, NULL, log);
+        log[strcspn(log, "\n")] = 0;
+        trex_err_set(e, -EIO, "slicer: compiling its %s shader: %s",
+                     kind == GL_VERTEX_SHADER ? "vertex" : "fragment", log);
+        gl->DeleteShader(sh);
+        return 0;
+    }
+    return sh;
+}
+
+/* A worker's program (its context current). */
+static int program(struct slicer *s, struct sl_worker *w, struct trex_err *e)
+{
+    const struct trex_gl *gl = &s->gl;
+    GLuint vs = shader(s, GL_VERTEX_SHADER, vs_src, e), fs = vs ? shader(s, GL_FRAGMENT_SHADER, fs_src, e) : 0;
+    if (!vs || !fs) {
+        if (vs)
+            gl->DeleteShader(vs);
+        return -EIO;
+    }
+    w->prog = gl->CreateProgram();
+    gl->AttachShader(w->prog, vs);
+    gl->AttachShader(w->prog, fs);
+    gl->LinkProgram(w->prog);
+    gl->DeleteShader(vs);
+    gl->DeleteShader(fs);
+    GLint ok = 0;
+    gl->GetProgramiv(w->prog, GL_LINK_STATUS, &ok);
+    if (!ok) {
+        char log[512] = "";
+        gl->GetProgramInfoLog(w->prog, sizeof log, NULL, log);
+        log[strcspn(log, "\n")] = 0;
+        return trex_err_set(e, -EIO, "slicer: linking its program: %s", log);
+    }
+#define U(name) w->u_##name = gl->GetUniformLocation(w->prog, #name)
+    w->u_clip = gl->GetUniformLocation(w->prog, "clip_from_vox");
+    w->u_cam = gl->GetUniformLocation(w->prog, "cam_from_vox");
+    w->u_tcs = gl->GetUniformLocation(w->prog, "tc_scale");
+    w->u_tco = gl->GetUniformLocation(w->prog, "tc_off");
+    U(vol);
+    U(tf);
+    U(qscale);
+    U(qtop);
+    U(persp);
+#undef U
+    return 0;
+}
+
+/* The tables, in the root context (current). */
+static int root_objects(struct slicer *s, struct trex_err *e)
+{
+    const struct trex_gl *gl = &s->gl;
+    gl->GetIntegerv(GL_MAX_TEXTURE_SIZE, &s->maxdim);
+    /* the classification tables: n + 1 premultiplied RGBA entries each */
+    s->tftex = calloc(s->su.ntables ? s->su.ntables : 1, sizeof *s->tftex);
+    if (!s->tftex)
+        return trex_err_set(e, -ENOMEM, "out of memory");
+    gl->GenTextures((GLsizei)s->su.ntables, s->tftex);
+    for (unsigned t = 0; t < s->su.ntables; t++) {
+        const struct trex_tf_table *tab = s->tf[t];
+        uint32_t ent = tab->n + 1, rows = (ent + TF_W - 1) / TF_W;
+        float *img = calloc((size_t)rows * TF_W * 4, sizeof *img);
+        if (!img)
+            return trex_err_set(e, -ENOMEM, "out of memory");
+        memcpy(img, tab->rgba, (size_t)ent * 4 * sizeof *img);
+        gl->BindTexture(GL_TEXTURE_2D, s->tftex[t]);
+        gl->TexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MIN_FILTER, GL_NEAREST);
+        gl->TexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MAG_FILTER, GL_NEAREST);
+        gl->TexImage2D(GL_TEXTURE_2D, 0, GL_RGBA32F, TF_W, (GLsizei)rows, 0, GL_RGBA, GL_FLOAT,
+                       img);
+        free(img);
+    }
+    gl->Finish();
+    return gl_check(s, "making the tables", e);
+}
+
+/* A worker's framebuffer, vertex array and query, in its context
+ * (current). */
+static int worker_objects(struct slicer *s, struct sl_worker *w, struct trex_err *e)
+{
+    const struct trex_gl *gl = &s->gl;
+    int rc = program(s, w, e);
+    if (rc < 0)
+        return rc;
+    gl->GenFramebuffers(1, &w->fbo);
+    gl->GenTextures(1, &w->color);
+    gl->GenVertexArrays(1, &w->vao);
+    gl->GenBuffers(1, &w->vbo);
+    gl->GenQueries(1, &w->query);
+    gl->BindVertexArray(w->vao);
+    gl->BindBuffer(GL_ARRAY_BUFFER, w->vbo);
+    gl->VertexAttribPointer(0, 3, GL_FLOAT, GL_FALSE, 3 * sizeof(float), NULL);
+    gl->EnableVertexAttribArray(0);
+    return gl_check(s, "making a worker's framebuffer", e);
+}
+
+static void sl_destroy(void *ctx)
+{
+    struct slicer *s = ctx;
+    if (!s)
+        return;
+    for (unsigned i = 0; s->w && i < s->su.threads; i++) {
+        struct sl_worker *w = &s->w[i];
+        if (w->ctx && s->cops->make_current(w->ctx) == 0) {
+            s->gl.DeleteFramebuffers(1, &w->fbo);
+            s->gl.DeleteTextures(1, &w->color);
+            s->gl.DeleteVertexArrays(1, &w->vao);
+            s->gl.DeleteBuffers(1, &w->vbo);
+            s->gl.DeleteQueries(1, &w->query);
+            if (w->prog)
+                s->gl.DeleteProgram(w->prog);
+            unbind(s);
+        }
+        if (w->ctx)
+            s->cops->destroy(w->ctx);
+        free(w->verts);
+        free(w->first);
+        free(w->count);
+    }
+    if (s->root && s->cops->make_current(s->root) == 0) {
+        if (s->tftex)
+            s->gl.DeleteTextures((GLsizei)s->su.ntables, s->tftex);
+        unbind(s);
+    }
+    if (s->root)
+        s->cops->destroy(s->root);
+    pthread_mutex_destroy(&s->root_mu);
+    free(s->tftex);
+    free(s->w);
+    free(s->tf);
+    free(s);
+}
+
+static int sl_create(const struct trex_renderer_setup *su, void **ctx, struct trex_err *e)
+{
+    if (su->quality->shade || su->quality->preint)
+        return trex_err_set(e, -ENOTSUP, "slicer: %s is not implemented yet (use --renderer raycast)",
+                            su->quality->shade ? "shading" : "pre-integration");
+    struct slicer *s = calloc(1, sizeof *s);
+    if (!s)
+        return trex_err_set(e, -ENOMEM, "out of memory");
+    pthread_mutex_init(&s->root_mu, NULL);
+    s->su = *su;
+    s->cops = &trex_glctx_osmesa;
+    s->tf = malloc(sizeof *s->tf * (su->ntables ? su->ntables : 1));
+    s->w = calloc(su->threads ? su->threads : 1, sizeof *s->w);
+    if (!s->tf || !s->w) {
+        sl_destroy(s);
+        return trex_err_set(e, -ENOMEM, "out of memory");
+    }
+    for (unsigned t = 0; t < su->ntables; t++)
+        s->tf[t] = su->tf[t];
+    s->su.tf = s->tf;
+    s->su.pre = NULL;
+    int rc = trex_gl_load(s->cops, &s->gl, e);
+    char why[256] = "";
+    if (rc == 0 && !(s->root = s->cops->create(NULL, why, sizeof why)))
+        rc = trex_err_set(e, -ENOSYS, "slicer: %s", why);
+    if (rc == 0 && (rc = bind(s, s->root, e)) == 0) {
+        rc = root_objects(s, e);
+        unbind(s);
+    }
+    for (unsigned i = 0; rc == 0 && i < su->threads; i++) {
+        struct sl_worker *w = &s->w[i];
+        if (!(w->ctx = s->cops->create(s->root, why, sizeof why)))
+            rc = trex_err_set(e, -ENOSYS, "slicer: %s", why);
+        else if ((rc = bind(s, w->ctx, e)) == 0) {
+            rc = worker_objects(s, w, e);
+            unbind(s);
+        }
+    }
+    if (rc < 0) {
+        sl_destroy(s);
+        return rc;
+    }
+    *ctx = s;
+    return 0;
+}
+
+/* ---- bricks ----------------------------------------------------------------- */
+
+static int sl_prepare(void *ctx, unsigned worker, const struct trex_brick_data *b, void **state,
+                      struct trex_err *e)
+{
+    struct slicer *s = ctx;
+    const struct trex_gl *gl = &s->gl;
+    struct sl_brick *st = *state;
+    if (!st) {
+        if (!(st = calloc(1, sizeof *st)))
+            return trex_err_set(e, -ENOMEM, "out of memory");
+        *state = st;
+    }
+    int rc = bind(s, s->w[worker].ctx, e);
+    if (rc < 0)
+        return rc;
+    GLenum fmt = b->vbytes == 2 ? GL_R16 : GL_R8, type = b->vbytes == 2 ? GL_UNSIGNED_SHORT : GL_UNSIGNED_BYTE;
+    int fresh = !st->tex;
+    if (fresh)
+        gl->GenTextures(1, &st->tex);
+    gl->BindTexture(GL_TEXTURE_3D, st->tex);
+    gl->PixelStorei(GL_UNPACK_ALIGNMENT, 1);
+    if (fresh) {
+        gl->TexParameteri(GL_TEXTURE_3D, GL_TEXTURE_MIN_FILTER, GL_LINEAR);
+        gl->TexParameteri(GL_TEXTURE_3D, GL_TEXTURE_MAG_FILTER, GL_LINEAR);
+        gl->TexParameteri(GL_TEXTURE_3D, GL_TEXTURE_WRAP_S, GL_CLAMP_TO_EDGE);
+        gl->TexParameteri(GL_TEXTURE_3D, GL_TEXTURE_WRAP_T, GL_CLAMP_TO_EDGE);
+        gl->TexParameteri(GL_TEXTURE_3D, GL_TEXTURE_WRAP_R, GL_CLAMP_TO_EDGE);
+        gl->TexParameteri(GL_TEXTURE_3D, GL_TEXTURE_MAX_LEVEL, 0);
+        gl->TexImage3D(GL_TEXTURE_3D, 0, (GLint)fmt, (GLsizei)b->sdims[0], (GLsizei)b->sdims[1],
+                       (GLsizei)b->sdims[2], 0, GL_RED, type, b->data);
+    } else {
+        gl->TexSubImage3D(GL_TEXTURE_3D, 0, 0, 0, 0, (GLsizei)b->sdims[0], (GLsizei)b->sdims[1],
+                          (GLsizei)b->sdims[2], GL_RED, type, b->data);
+    }
+    gl->BindTexture(GL_TEXTURE_3D, 0);
+    gl->Finish(); /* another worker's context may draw it next */
+    rc = gl_check(s, "uploading a brick", e);
+    unbind(s);
+    atomic_fetch_add(&s->uploads, 1);
+    atomic_fetch_add(&s->upload_bytes,
+                     (unsigned long long)b->sdims[0] * b->sdims[1] * b->sdims[2] * b->vbytes);
+    return rc;
+}
+
+static void sl_release(void *ctx, void *state)
+{
+    struct slicer *s = ctx;
+    struct sl_brick *st = state;
+    if (!st)
+        return;
+    if (st->tex) {
+        pthread_mutex_lock(&s->root_mu);
+        if (s->cops->make_current(s->root) == 0) {
+            s->gl.DeleteTextures(1, &st->tex);
+            unbind(s);
+        }
+        pthread_mutex_unlock(&s->root_mu);
+    }
+    free(st);
+}
+
+/* ---- slices -------------------------------------------------------------------- */
+
+/* The polygon where the plane at depth z (depth(p) = n . p + d0 for voxel
+ * coordinates p) cuts the box [lo, hi]: up to 6 points into out (3 each),
+ * in order around the polygon as seen along the view (su, sv: the screen
+ * axes in voxel coordinates).  Each point is computed from its edge's
+ * lower corner, so two boxes sharing a face share the points on it. */
+static int slice_polygon(const double lo[3], const double hi[3], const double n[3], double d0,
+                         const double su[3], const double sv[3], double z, float *out)
+{
+    static const int edges[12][2] = {{0, 1}, {2, 3}, {4, 5}, {6, 7}, {0, 2}, {1, 3},
+                                     {4, 6}, {5, 7}, {0, 4}, {1, 5}, {2, 6}, {3, 7}};
+    double c[8][3], dep[8];
+    for (int i = 0; i < 8; i++) {
+        dep[i] = d0;
+        for (int a = 0; a < 3; a++) {
+            c[i][a] = (i >> a) & 1 ? hi[a] : lo[a];
+            dep[i] += n[a] * c[i][a];
+        }
+    }
+    double p[12][3], ang[12];
+    int np = 0;
+    for (int k = 0; k < 12; k++) {
+        int i = edges[k][0], j = edges[k][1];
+        double da = dep[i], db = dep[j];
+        if (!((da <= z && z < db) || (db <= z && z < da)))
+            continue;
+        double t = (z - da) / (db - da);
+        double q[3];
+        for (int a = 0; a < 3; a++)
+            q[a] = c[i][a] + t * (c[j][a] - c[i][a]);
+        int dup = 0;
+        for (int m = 0; m < np && !dup; m++)
+            dup = q[0] == p[m][0] && q[1] == p[m][1] && q[2] == p[m][2];
+        if (!dup) {
+            memcpy(p[np], q, sizeof q);
+            np++;
+        }
+    }
+    if (np < 3)
+        return 0;
+    double cu = 0, cv = 0;
+    for (int m = 0; m < np; m++)
+        for (int a = 0; a < 3; a++)
+            cu += su[a] * p[m][a] / np, cv += sv[a] * p[m][a] / np;
+    for (int m = 0; m < np; m++) {
+        double u = -cu, v = -cv;
+        for (int a = 0; a < 3; a++)
+            u += su[a] * p[m][a], v += sv[a] * p[m][a];
+        ang[m] = atan2(v, u);
+    }
+    for (int m = 1; m < np; m++) /* insertion sort by angle */
+        for (int k = m; k > 0 && ang[k] < ang[k - 1]; k--) {
+            double t = ang[k];
+            ang[k] = ang[k - 1], ang[k - 1] = t;
+            for (int a = 0; a < 3; a++) {
+                t = p[k][a];
+                p[k][a] = p[k - 1][a], p[k - 1][a] = t;
+            }
+        }
+    for (int m = 0; m < np; m++)
+        for (int a = 0; a < 3; a++)
+            out[3 * m + a] = (float)p[m][a];
+    return np;
+}
+
+static int grow(struct sl_worker *w, size_t nslices)
+{
+    if (nslices <= w->pcap)
+        return 0;
+    size_t cap = nslices + nslices / 2 + 16;
+    float *v = realloc(w->verts, cap * 6 * 3 * sizeof *v);
+    if (v)
+        w->verts = v;
+    GLint *f = realloc(w->first, cap * sizeof *f);
+    if (f)
+        w->first = f;
+    GLsizei *c = realloc(w->count, cap * sizeof *c);
+    if (c)
+        w->count = c;
+    if (!v || !f || !c)
+        return -ENOMEM;
+    w->pcap = cap;
+    return 0;
+}
+
+/* Column-major 4x4 from rows r[4][4] (double) into m. */
+static void mat_gl(double r[4][4], float m[16])
+{
+    for (int i = 0; i < 4; i++)
+        for (int j = 0; j < 4; j++)
+            m[4 * j + i] = (float)r[i][j];
+}
+
+static int sl_draw(void *ctx, unsigned worker, const struct trex_render_params *rp, unsigned table,
+                   const struct trex_brick_data *b, void *state, const int32_t fp[4], float *out,
+                   uint64_t *samples, struct trex_err *e)
+{
+    struct slicer *s = ctx;
+    const struct trex_gl *gl = &s->gl;
+    struct sl_worker *w = &s->w[worker];
+    const struct sl_brick *st = state;
+    const struct trex_camera *c = rp->cam;
+    const struct trex_volume *v = rp->vol;
+    int32_t W = fp[2] - fp[0], H = fp[3] - fp[1];
+    *samples = 0;
+    if (W <= 0 || H <= 0)
+        return 0;
+    if (W > s->maxdim || H > s->maxdim)
+        return trex_err_set(e, -E2BIG, "slicer: a brick footprint of %dx%d is larger than GL's "
+                            "%d pixels", W, H, s->maxdim);
+    int persp = !(c->ortho > 0);
+    /* camera space (u, v, z) of voxel coordinates p: rows . p + offset */
+    double rows[3][3], off[3];
+    const double *axes[3] = {c->right, c->upv, c->fwd};
+    for (int r = 0; r < 3; r++) {
+        off[r] = 0;
+        for (int a = 0; a < 3; a++) {
+            rows[r][a] = axes[r][a] * v->spacing[a];
+            off[r] += axes[r][a] * (v->origin[a] - c->eye[a]);
+        }
+    }
+    /* clip coordinates: x, y as in trex_camera_project, shifted to the
+     * footprint (pixel x's centre at window x - fp[0] + 0.5), w = z */
+    double sx = c->width / (W * c->half_w), sy = c->height / (H * c->half_h);
+    double kx = (double)c->width / W - 1 - 2.0 * fp[0] / W;
+    double ky = (double)c->height / H - 1 - 2.0 * fp[1] / H;
+    double clip[4][4] = {{0}}, cam[4][4] = {{0}};
+    for (int a = 0; a < 3; a++) {
+        if (persp) {
+            clip[0][a] = sx * rows[0][a] + kx * rows[2][a];
+            clip[1][a] = -sy * rows[1][a] + ky * rows[2][a];
+            clip[3][a] = rows[2][a];
+        } else {
+            clip[0][a] = sx * rows[0][a];
+            clip[1][a] = -sy * rows[1][a];
+        }
+        for (int r = 0; r < 3; r++)
+            cam[r][a] = rows[r][a];
+    }
+    if (persp) {
+        clip[0][3] = sx * off[0] + kx * off[2];
+        clip[1][3] = -sy * off[1] + ky * off[2];
+        clip[3][3] = off[2];
+    } else {
+        clip[0][3] = sx * off[0] + kx;
+        clip[1][3] = -sy * off[1] + ky;
+        clip[3][3] = 1;
+    }
+    for (int r = 0; r < 3; r++)
+        cam[r][3] = off[r];
+    cam[3][3] = 1;
+    /* the slices through the brick's extent, back to front */
+    double blo[3], bhi[3];
+    trex_brick_extent(v, b->lo, b->hi, blo, bhi);
+    double zmin = INFINITY, zmax = -INFINITY;
+    for (int i = 0; i < 8; i++) {
+        double z = off[2];
+        for (int a = 0; a < 3; a++)
+            z += rows[2][a] * ((i >> a) & 1 ? bhi[a] : blo[a]);
+        zmin = z < zmin ? z : zmin;
+        zmax = z > zmax ? z : zmax;
+    }
+    double step = rp->step;
+    int64_t k0 = (int64_t)ceil(zmin / step), k1 = (int64_t)ceil(zmax / step) - 1;
+    int64_t kfirst = persp ? 1 : 0;
+    if (k0 < kfirst)
+        k0 = kfirst;
+    if (!(zmax > zmin) || k1 < k0)
+        k1 = k0 - 1;
+    size_t ns = k1 >= k0 ? (size_t)(k1 - k0 + 1) : 0;
+    if (grow(w, ns) < 0)
+        return trex_err_set(e, -ENOMEM, "out of memory");
+    size_t nv = 0, np = 0;
+    for (int64_t k = k1; k >= k0; k--) {
+        int n = slice_polygon(blo, bhi, rows[2], off[2], rows[0], rows[1], (double)k * step,
+                              w->verts + 3 * nv);
+        if (n < 3)
+            continue;
+        w->first[np] = (GLint)nv;
+        w->count[np] = n;
+        np++;
+        nv += (size_t)n;
+    }
+    int rc = bind(s, w->ctx, e);
+    if (rc < 0)
+        return rc;
+    if (W > w->w || H > w->h) {
+        w->w = W > w->w ? W : w->w;
+        w->h = H > w->h ? H : w->h;
+        gl->BindTexture(GL_TEXTURE_2D, w->color);
+        gl->TexImage2D(GL_TEXTURE_2D, 0, GL_RGBA32F, w->w, w->h, 0, GL_RGBA, GL_FLOAT, NULL);
+        gl->BindFramebuffer(GL_FRAMEBUFFER, w->fbo);
+        gl->FramebufferTexture2D(GL_FRAMEBUFFER, GL_COLOR_ATTACHMENT0, GL_TEXTURE_2D, w->color, 0);
+        if (gl->CheckFramebufferStatus(GL_FRAMEBUFFER) != GL_FRAMEBUFFER_COMPLETE) {
+            unbind(s);
+            return trex_err_set(e, -EIO, "slicer: a %dx%d float framebuffer is incomplete", w->w,
+                                w->h);
+        }
+    }
+    gl->BindFramebuffer(GL_FRAMEBUFFER, w->fbo);
+    gl->Viewport(0, 0, W, H);
+    gl->Disable(GL_DEPTH_TEST);
+    gl->ClearColor(0, 0, 0, 0);
+    gl->Clear(GL_COLOR_BUFFER_BIT);
+    if (np) {
+        float m[16];
+        gl->UseProgram(w->prog);
+        mat_gl(clip, m);
+        gl->UniformMatrix4fv(w->u_clip, 1, GL_FALSE, m);
+        mat_gl(cam, m);
+        gl->UniformMatrix4fv(w->u_cam, 1, GL_FALSE, m);
+        /* texel centre of stored voxel i at (i + 0.5) / sdims; voxel
+         * coordinate p is stored voxel p - lo + ghost */
+        float tcs[3], tco[3];
+        for (int a = 0; a < 3; a++) {
+            tcs[a] = (float)(1.0 / b->sdims[a]);
+            tco[a] = (float)(((double)b->ghost - b->lo[a] + 0.5) / b->sdims[a]);
+        }
+        gl->Uniform3f(w->u_tcs, tcs[0], tcs[1], tcs[2]);
+        gl->Uniform3f(w->u_tco, tco[0], tco[1], tco[2]);
+        gl->Uniform1f(w->u_qscale, b->vbytes == 2 ? 65535.0f : 255.0f);
+        gl->Uniform1f(w->u_qtop, s->tf[table]->n ? (float)(s->tf[table]->n - 1) : 0);
+        gl->Uniform1i(w->u_persp, persp);
+        gl->Uniform1i(w->u_vol, 0);
+        gl->Uniform1i(w->u_tf, 1);
+        gl->ActiveTexture(GL_TEXTURE0);
+        gl->BindTexture(GL_TEXTURE_3D, st->tex);
+        gl->ActiveTexture(GL_TEXTURE1);
+        gl->BindTexture(GL_TEXTURE_2D, s->tftex[table]);
+        gl->BindVertexArray(w->vao);
+        gl->BindBuffer(GL_ARRAY_BUFFER, w->vbo);
+        gl->BufferData(GL_ARRAY_BUFFER, (GLsizeiptr)(nv * 3 * sizeof(float)), w->verts,
+                       GL_STREAM_DRAW);
+        gl->Enable(GL_BLEND);
+        gl->BlendFunc(GL_ONE, GL_ONE_MINUS_SRC_ALPHA);
+        gl->BeginQuery(GL_SAMPLES_PASSED, w->query);
+        gl->MultiDrawArrays(GL_TRIANGLE_FAN, w->first, w->count, (GLsizei)np);
+        gl->EndQuery(GL_SAMPLES_PASSED);
+        gl->Disable(GL_BLEND);
+    }
+    gl->PixelStorei(GL_PACK_ALIGNMENT, 4);
+    gl->ReadPixels(0, 0, W, H, GL_RGBA, GL_FLOAT, out);
+    if (np) {
+        GLuint64 frags = 0;
+        gl->GetQueryObjectui64v(w->query, GL_QUERY_RESULT, &frags);
+        *samples = frags;
+        atomic_fetch_add(&s->fragments, (unsigned long long)frags);
+        atomic_fetch_add(&s->slices, (unsigned long long)np);
+    }
+    gl->ActiveTexture(GL_TEXTURE0);
+    gl->BindTexture(GL_TEXTURE_3D, 0);
+    gl->ActiveTexture(GL_TEXTURE1);
+    gl->BindTexture(GL_TEXTURE_2D, 0);
+    gl->BindFramebuffer(GL_FRAMEBUFFER, 0);
+    rc = gl_check(s, "drawing a brick", e);
+    unbind(s);
+    return rc;
+}
+
+static void sl_counters(void *ctx, struct trex_renderer_counters *k)
+{
+    struct slicer *s = ctx;
+    k->uploads = atomic_load(&s->uploads);
+    k->upload_bytes = atomic_load(&s->upload_bytes);
+    k->slices = atomic_load(&s->slices);
+}
+
+const struct trex_renderer_ops trex_renderer_slicer = {
+    .name = "slicer",
+    .rows = TREX_RENDERER_WHOLE,
+    .create = sl_create,
+    .destroy = sl_destroy,
+    .prepare = sl_prepare,
+    .release = sl_release,
+    .draw = sl_draw,
+    .counters = sl_counters,
+};

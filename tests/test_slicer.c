@@ -1,0 +1,228 @@
+/* The texture slicer (render/slicer.c) against the ray caster, through
+ * the pipeline: box, ramp, shell and rt scenes, bricked and unbricked,
+ * 8 and 12 bits, the eye outside, close to and inside the volume, and an
+ * orthographic view, agree within the tolerances below; bricked and
+ * unbricked slicer images agree (no seams); bricks are uploaded once per
+ * read position, not once per frame; play draws with it what render
+ * draws, byte for byte; without OSMesa, --renderer slicer says so in one
+ * line and draws with the ray caster.  Skipped (77) where OSMesa cannot
+ * be opened. */
+#include "harness.h"
+#include "trex_io.h"
+#include "trex_pipeline.h"
+
+#include <math.h>
+
+static const char *trex, *dir;
+
+/* The mean and largest absolute difference over every channel. */
+static void diff(const struct trex_frame *a, const struct trex_frame *b, double *mean, double *max)
+{
+    size_t n = (size_t)a->width * a->height * 4;
+    double s = 0, m = 0;
+    for (size_t i = 0; i < n; i++) {
+        double d = fabs((double)a->rgba[i] - b->rgba[i]);
+        s += d;
+        m = d > m ? d : m;
+    }
+    *mean = s / n;
+    *max = m;
+}
+
+enum where { OUTSIDE, CLOSE, INSIDE, ORTHO };
+static const char *where_name[] = {"outside", "close", "inside", "ortho"};
+
+static struct trex_pipe_frame view(struct trex_store *s, enum where w)
+{
+    const struct trex_geom *g = trex_store_geom(s);
+    const struct trex_manifest *m = trex_store_manifest(s);
+    struct trex_pipe_frame f = {.step = 1, .sample = 0.5};
+    double r = 0;
+    for (int a = 0; a < 3; a++) {
+        double ext = (g->dims[a] - 1) * m->spacing[a];
+        f.cam.at[a] = m->origin[a] + ext / 2;
+        r += ext * ext / 4;
+    }
+    r = sqrt(r);
+    static const double dirs[4][3] = {{0.5, -0.4, 0.77}, {0.3, 0.2, 0.93}, {0.1, 0.05, 1},
+                                      {0.4, 0.3, 0.87}};
+    static const double dist[4] = {3.2, 1.25, 0.15, 3};
+    for (int a = 0; a < 3; a++)
+        f.cam.eye[a] = f.cam.at[a] + dist[w] * r * dirs[w][a];
+    f.cam.up[1] = 1;
+    f.cam.fov = w == INSIDE ? 60 : 30;
+    f.cam.ortho = w == ORTHO ? 2.2 * r : 0;
+    f.cam.width = 96;
+    f.cam.height = 80;
+    struct trex_err msg;
+    REQUIRE(trex_camera_init(&f.cam, &msg) == 0, "%s", msg.msg);
+    return f;
+}
+
+/* One frame of view v with renderer `name`; 0, or the still's error. */
+static int still(struct trex_store *s, const struct trex_tf *tf, const char *name,
+                 const struct trex_pipe_frame *v, unsigned repeat, struct trex_pipe_still *st,
+                 struct trex_err *e)
+{
+    struct trex_pipe_opts po = {.threads = 2, .compositors = 2, .tf = tf, .unit = 1};
+    trex_quality_default(&po.q);
+    po.renderer = trex_renderer_find(name);
+    REQUIRE(po.renderer, "no renderer %s", name);
+    return trex_pipe_still(s, v, 1, repeat, &po, st, e);
+}
+
+static struct trex_store *open_store(const char *name)
+{
+    struct trex_store *s;
+    struct trex_err e;
+    REQUIRE(trex_store_open(t_tmp("%s/%s", dir, name), &s, &e) == 0, "%s", e.msg);
+    return s;
+}
+
+/* Tolerances (premultiplied RGBA in [0, 1]): mean over the image and
+ * largest single channel, from the differences measured (docs/SLICER.md:
+ * means up to 0.0101, largest channel 0.31).  The mean catches a missing
+ * perspective correction: without it the box seen from inside differs by
+ * 0.050, the shell by 0.021. */
+#define TOL_MEAN 0.015
+#define TOL_MAX 0.35
+
+static void agree(const char *kind, const char *gen, double amax)
+{
+    REQUIRE(t_run("%s gen %s -o %s/%s-b --dims 41x37x33 --steps 2 --brick 16 %s", trex, kind, dir,
+                  kind, gen) == 0 &&
+                t_run("%s gen %s -o %s/%s-u --dims 41x37x33 --steps 2 --brick 64 %s", trex, kind,
+                      dir, kind, gen) == 0,
+            "gen %s: %s", kind, t_last_err);
+    char nb[64], nu[64];
+    snprintf(nb, sizeof nb, "%s-b", kind);
+    snprintf(nu, sizeof nu, "%s-u", kind);
+    struct trex_store *sb = open_store(nb), *su = open_store(nu);
+    const struct trex_manifest *m = trex_store_manifest(sb);
+    struct trex_tf tf;
+    double lo = m->map.lo, hi = m->map.hi > m->map.lo ? m->map.hi : m->map.lo + 1;
+    REQUIRE(trex_tf_default(&tf, lo - (hi - lo) * 0.1, hi, amax) == 0, "tf");
+    for (int w = OUTSIDE; w <= ORTHO; w++) {
+        struct trex_pipe_frame v = view(sb, (enum where)w);
+        struct trex_pipe_still rc, sl, slu;
+        struct trex_err e;
+        REQUIRE(still(sb, &tf, "raycast", &v, 0, &rc, &e) == 0, "%s", e.msg);
+        REQUIRE(still(sb, &tf, "slicer", &v, 0, &sl, &e) == 0, "%s", e.msg);
+        REQUIRE(still(su, &tf, "slicer", &v, 0, &slu, &e) == 0, "%s", e.msg);
+        double mean, max, bmean, bmax;
+        diff(&rc.img, &sl.img, &mean, &max);
+        diff(&sl.img, &slu.img, &bmean, &bmax);
+        fprintf(stderr, "%-6s %-8s %s: slicer vs raycast mean %.5f max %.4f; bricked vs unbricked "
+                "mean %.5f max %.4f\n", kind, where_name[w], gen, mean, max, bmean, bmax);
+        CHECK(mean <= TOL_MEAN && max <= TOL_MAX,
+              "%s %s %s: slicer vs raycast differ by %.5f mean, %.4f max", kind, where_name[w],
+              gen, mean, max);
+        CHECK(bmean <= 0.0005 && bmax <= 0.08,
+              "%s %s %s: bricked vs unbricked slicer differ by %.5f mean, %.4f max", kind,
+              where_name[w], gen, bmean, bmax);
+        CHECK(!strcmp(sl.renderer, "slicer") && !sl.notes[0], "drew with %s (%s)", sl.renderer,
+              sl.notes);
+        trex_pipe_still_free(&rc);
+        trex_pipe_still_free(&sl);
+        trex_pipe_still_free(&slu);
+    }
+    trex_tf_free(&tf);
+    trex_store_close(sb);
+    trex_store_close(su);
+}
+
+/* A brick is uploaded once per read position: four frames of one step
+ * upload each visible brick once. */
+static void uploads(void)
+{
+    struct trex_store *s = open_store("rt-b");
+    const struct trex_manifest *m = trex_store_manifest(s);
+    struct trex_tf tf;
+    REQUIRE(trex_tf_default(&tf, m->map.lo, m->map.hi, 0.5) == 0, "tf");
+    struct trex_pipe_frame v = view(s, OUTSIDE);
+    struct trex_pipe_still st;
+    struct trex_err e;
+    REQUIRE(still(s, &tf, "slicer", &v, 3, &st, &e) == 0, "%s", e.msg);
+    CHECK(st.rendered > 1 && st.rcount.uploads == st.rendered,
+          "4 frames of %u bricks made %llu uploads", st.rendered,
+          (unsigned long long)st.rcount.uploads);
+    CHECK(st.rcount.slices > 0, "no slices counted");
+    trex_pipe_still_free(&st);
+    trex_tf_free(&tf);
+    trex_store_close(s);
+}
+
+static int same_file(const char *a, const char *b)
+{
+    return t_run("cmp -s %s %s", a, b) == 0;
+}
+
+/* The command line: play's frames are render's; without OSMesa, one line
+ * and the ray caster's picture. */
+static void cli(void)
+{
+    char st[512];
+    snprintf(st, sizeof st, "%s/rt-b", dir);
+    const char *view = "--size 64x48";
+    REQUIRE(t_run("%s play %s %s --renderer slicer -o %s/frames -q", trex, st, view, dir) == 0,
+            "play: %s", t_last_err);
+    for (int t = 0; t < 2; t++) {
+        REQUIRE(t_run("%s render %s -t %d %s --renderer slicer -o %s/r%d.png", trex, st, t, view,
+                      dir, t) == 0,
+                "render: %s", t_last_err);
+        CHECK(same_file(t_tmp("%s/r%d.png", dir, t), t_tmp("%s/frames/frame_%06d.png", dir, t)),
+              "play frame %d differs from render -t %d", t, t);
+    }
+    REQUIRE(t_run("%s render %s -t 1 %s -o %s/ray.png", trex, st, view, dir) == 0, "%s",
+            t_last_err);
+    int rc = t_run("TREX_OSMESA=%s/no-such-libOSMesa.so %s render %s -t 1 %s --renderer slicer "
+                   "-o %s/fallback.png",
+                   dir, trex, st, view, dir);
+    CHECK(rc == 0, "render without OSMesa failed: %s", t_last_err);
+    CHECK(strstr(t_last_err, "slicer: OSMesa:") && strstr(t_last_err, "no-such-libOSMesa.so") &&
+              strstr(t_last_err, "drawing with the raycast instead"),
+          "the fallback was not said: '%s'", t_last_err);
+    CHECK(same_file(t_tmp("%s/ray.png", dir), t_tmp("%s/fallback.png", dir)),
+          "without OSMesa the picture is not the ray caster's");
+}
+
+int main(int argc, char **argv)
+{
+    REQUIRE(argc == 2, "usage: test_slicer TREX");
+    trex = argv[1];
+    if (!trex_renderer_find("slicer")) {
+        fprintf(stderr, "built without the slicer: skipped\n");
+        return SKIP_CODE;
+    }
+    dir = t_tmpdir("slicer");
+    /* can OSMesa be opened here? */
+    REQUIRE(t_run("%s gen box -o %s/probe --dims 8 --steps 1", trex, dir) == 0, "%s", t_last_err);
+    {
+        struct trex_store *s = open_store("probe");
+        struct trex_tf tf;
+        REQUIRE(trex_tf_default(&tf, 0, 2, 0.5) == 0, "tf");
+        struct trex_pipe_frame v = view(s, OUTSIDE);
+        v.step = 0;
+        struct trex_pipe_still st;
+        struct trex_err e;
+        REQUIRE(still(s, &tf, "slicer", &v, 0, &st, &e) == 0, "%s", e.msg);
+        int skip = strcmp(st.renderer, "slicer") != 0;
+        if (skip)
+            fprintf(stderr, "no OSMesa here (%s): skipped\n", st.notes);
+        trex_pipe_still_free(&st);
+        trex_tf_free(&tf);
+        trex_store_close(s);
+        if (skip) {
+            t_cleanup();
+            return SKIP_CODE;
+        }
+    }
+    agree("box", "--bits 8", 0.05);
+    agree("ramp", "--bits 12", 0.3);
+    agree("shell", "--bits 8", 0.9);
+    agree("rt", "--bits 8", 0.5);
+    uploads();
+    cli();
+    t_cleanup();
+    return t_done();
+}
