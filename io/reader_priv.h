@@ -153,8 +153,9 @@ struct trex_reader {
     struct rslot *slot;
     uint8_t *mask;           /* scratch for needed() */
     uint64_t seqctr;
-    /* the schedule: positions base .. base + count - 1 (count UINT64_MAX:
-     * a loop), cursor the next one to be given a slot; positions are never
+    /* the schedule: positions base .. base + count - 1 (count RD_EPOCH:
+     * a loop), cursor the next one to be given a slot; each schedule's
+     * base is the next multiple of RD_EPOCH, so positions are never
      * reused.  A position's step: list[pos - base], or the range
      * (first, dir, lo, hi) stepped pos - base times. */
     int planned;
@@ -172,6 +173,9 @@ struct trex_reader {
     int fail;                /* -errno of a broken engine: everything stops */
     char fail_msg[512];
 };
+
+#define RD_EPOCH_BITS 40
+#define RD_EPOCH (1ull << RD_EPOCH_BITS) /* the most positions of one schedule */
 
 /* Has the schedule positions not given a slot yet? (under mu) */
 static inline int rd_more(const struct trex_reader *r)

@@ -129,8 +129,10 @@ static struct rslot *held_step(struct trex_reader *r, uint32_t t, const uint8_t 
  * given those positions (and read first); the others are dropped. */
 static void start(struct trex_reader *r, uint64_t count, uint64_t *pos)
 {
+    /* each schedule has positions of its own: a consumer may name any
+     * position of the old one, given a slot yet or not */
+    r->base = r->planned ? ((r->base >> RD_EPOCH_BITS) + 1) << RD_EPOCH_BITS : 0;
     r->planned = 1;
-    r->base = r->cursor;
     r->count = count;
     if (pos)
         *pos = r->base; /* before any needed() of the new schedule runs */
@@ -163,7 +165,7 @@ int trex_reader_schedule(struct trex_reader *r, uint32_t first, int dir, int loo
     r->dir = dir;
     r->lo = lo;
     r->hi = hi;
-    start(r, loop ? UINT64_MAX : dir > 0 ? (uint64_t)hi - first + 1 : (uint64_t)first - lo + 1,
+    start(r, loop ? RD_EPOCH : dir > 0 ? (uint64_t)hi - first + 1 : (uint64_t)first - lo + 1,
           pos);
     pthread_mutex_unlock(&r->mu);
     return 0;
@@ -172,7 +174,7 @@ int trex_reader_schedule(struct trex_reader *r, uint32_t first, int dir, int loo
 int trex_reader_schedule_list(struct trex_reader *r, const uint32_t *steps, size_t n,
                               uint64_t *pos)
 {
-    if (!n)
+    if (!n || n > RD_EPOCH)
         return -EINVAL;
     for (size_t i = 0; i < n; i++)
         if (steps[i] >= r->steps)

@@ -77,12 +77,12 @@ int trex_reader_direct(const struct trex_reader *r);
 int trex_reader_fixed(const struct trex_reader *r);
 
 /* The schedule is a sequence of positions, each naming a step; every
- * keyed call takes a position.  Positions are never reused: a schedule
- * starts at the position after the last one the previous schedule gave a
- * slot (the first schedule at 0) and *pos (NULL: not wanted) says where,
- * set before any `needed` of it runs.  A position from an earlier
- * schedule is not coming (-ENOENT), so a late call can never touch the
- * new schedule's slots.
+ * keyed call takes a position.  Positions are never reused: each schedule
+ * has a range of 2^40 of its own (the first starts at 0; a loop ends
+ * after 2^40 positions, a list may not be longer) and *pos (NULL: not
+ * wanted) says where it starts, set before any `needed` of it runs.  A
+ * position of an earlier schedule, given a slot yet or not, is not coming
+ * (-ENOENT), so a late call can never touch the new schedule's slots.
  *
  * A range (scrubbing): from `first`, stepping by `dir` (+1 or -1) through
  * [lo, hi], wrapping around if `loop` (endless), else ending at the

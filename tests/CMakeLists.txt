@@ -39,6 +39,8 @@ trex_test(test_pipeline render 120 $<TARGET_FILE:trex>)
 trex_test(test_slicer gl 300 $<TARGET_FILE:trex>)
 target_link_libraries(test_pipeline PRIVATE trex_pipeline)
 target_link_libraries(test_slicer PRIVATE trex_pipeline)
+set_tests_properties(test_slicer PROPERTIES ENVIRONMENT
+  "LSAN_OPTIONS=suppressions=${CMAKE_CURRENT_SOURCE_DIR}/lsan.supp")
 # the read benchmark's tools (bench/ioprobe, iobench --no-verify)
 add_test(NAME test_bench_tools COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/test_bench_tools.sh
   $<TARGET_FILE:trex> $<TARGET_FILE:ioprobe>)

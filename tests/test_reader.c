@@ -294,7 +294,7 @@ static void seek_keeps(struct trex_store *s)
         REQUIRE(trex_reader_acquire(r, p0 + t, g->nbricks - 1, 0, &held[t - 1], &e) == 0,
                 "%u: %s", t, e.msg);
     REQUIRE(trex_reader_schedule(r, 3, -1, 0, 0, steps - 1, &p1) == 0, "seek back");
-    CHECK(p1 == p0 + 4, "the seek starts at %llu", (unsigned long long)p1);
+    CHECK(p1 >= p0 + 4, "the seek starts at %llu", (unsigned long long)p1);
     CHECK(trex_reader_acquire(r, p0 + 1, 0, TREX_NONBLOCK, &v, &e) == -ENOENT,
           "a kept slot under its old position");
     for (int i = 0; i < 3; i++)
