@@ -4,7 +4,6 @@
 #include "trex_common.h"
 
 #include <errno.h>
-#include <pthread.h>
 
 int trex_gl_load(const struct trex_glctx_ops *ops, struct trex_gl *gl, struct trex_err *e)
 {

@@ -38,7 +38,6 @@ extern const struct trex_glctx_ops trex_glctx_osmesa;
 /* The GL entry points trex uses: X(type, name). */
 #define TREX_GL_FUNCS(X)                                                                       \
     X(PFNGLGETERRORPROC, GetError)                                                             \
-    X(PFNGLGETSTRINGPROC, GetString)                                                           \
     X(PFNGLGETINTEGERVPROC, GetIntegerv)                                                       \
     X(PFNGLVIEWPORTPROC, Viewport)                                                             \
     X(PFNGLENABLEPROC, Enable)                                                                 \

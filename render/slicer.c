@@ -167,16 +167,16 @@ static int program(struct slicer *s, struct sl_worker *w, struct trex_err *e)
         log[strcspn(log, "\n")] = 0;
         return trex_err_set(e, -EIO, "slicer: linking its program: %s", log);
     }
-#define U(name) w->u_##name = gl->GetUniformLocation(w->prog, #name)
-    w->u_clip = gl->GetUniformLocation(w->prog, "clip_from_vox");
-    w->u_cam = gl->GetUniformLocation(w->prog, "cam_from_vox");
-    w->u_tcs = gl->GetUniformLocation(w->prog, "tc_scale");
-    w->u_tco = gl->GetUniformLocation(w->prog, "tc_off");
-    U(vol);
-    U(tf);
-    U(qscale);
-    U(qtop);
-    U(persp);
+#define U(member, name) w->u_##member = gl->GetUniformLocation(w->prog, name)
+    U(clip, "clip_from_vox");
+    U(cam, "cam_from_vox");
+    U(tcs, "tc_scale");
+    U(tco, "tc_off");
+    U(vol, "vol");
+    U(tf, "tf");
+    U(qscale, "qscale");
+    U(qtop, "qtop");
+    U(persp, "persp");
 #undef U
     return 0;
 }

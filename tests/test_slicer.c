@@ -80,10 +80,9 @@ static struct trex_store *open_store(const char *name)
 }
 
 /* Tolerances (premultiplied RGBA in [0, 1]): mean over the image and
- * largest single channel, from the differences measured (docs/SLICER.md:
- * means up to 0.0101, largest channel 0.31).  The mean catches a missing
- * perspective correction: without it the box seen from inside differs by
- * 0.050, the shell by 0.021. */
+ * largest single channel, from the differences this test prints
+ * (docs/SLICER.md).  The mean catches a missing perspective correction in
+ * the views from inside (checked once by switching it off in the shader). */
 #define TOL_MEAN 0.015
 #define TOL_MAX 0.35
 
