@@ -88,6 +88,7 @@ extern const struct trex_glctx_ops trex_glctx_osmesa;
     X(PFNGLUNIFORM1IPROC, Uniform1i)                                                           \
     X(PFNGLUNIFORM1FPROC, Uniform1f)                                                           \
     X(PFNGLUNIFORM3FPROC, Uniform3f)                                                           \
+    X(PFNGLUNIFORM3IPROC, Uniform3i)                                                           \
     X(PFNGLUNIFORMMATRIX4FVPROC, UniformMatrix4fv)                                             \
     X(PFNGLGENQUERIESPROC, GenQueries)                                                         \
     X(PFNGLDELETEQUERIESPROC, DeleteQueries)                                                   \

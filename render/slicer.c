@@ -39,7 +39,9 @@ struct sl_worker {
     /* a program of its own: uniforms are a program's state, and programs
      * are shared between the contexts */
     GLuint prog;
-    GLint u_clip, u_cam, u_tcs, u_tco, u_vol, u_tf, u_qscale, u_qtop, u_persp;
+    GLint u_clip, u_cam, u_st_off, u_wscale, u_woff, u_prev_vox, u_step, u_persp, u_vol, u_tf,
+        u_pre, u_inv_sdims, u_gscale, u_fwd, u_cmax, u_qscale, u_qtop, u_ratio, u_ka, u_kd, u_ks,
+        u_shin, u_plast;
     GLuint fbo, color, vao, vbo, query;
     int32_t w, h;            /* the color texture's size */
     float *verts;            /* 3 floats (voxel coordinates) per vertex */
@@ -51,12 +53,14 @@ struct sl_worker {
 struct slicer {
     struct trex_renderer_setup su;
     const struct trex_tf_table **tf;
+    const struct trex_preint **pre; /* per table, when pre-integrating */
     struct trex_gl gl;
     const struct trex_glctx_ops *cops;
     void *root;
     pthread_mutex_t root_mu; /* the root context is current in one thread at a time */
     GLuint *tftex;           /* per table */
-    GLint maxdim;            /* largest framebuffer side */
+    GLuint *pretex;          /* per table: T and K (pre-integration) */
+    GLint maxdim;            /* largest image side */
     struct sl_worker *w;
     atomic_ullong uploads, upload_bytes, fragments, slices;
 };
@@ -65,38 +69,132 @@ struct sl_brick {
     GLuint tex;
 };
 
+/* The shaders.  Positions are voxel coordinates (world = origin + p *
+ * spacing); sc is the stored coordinate of the brick's payload (p - lo +
+ * ghost), scp the stored coordinate of the sample before it on the same
+ * ray (pre-integration: one step nearer the eye), cam the camera-space
+ * point, wrel the world point minus the eye (shading's view direction). */
 static const char *vs_src =
-    "#version 330 core\n"
     "layout(location = 0) in vec3 vox;\n"
     "uniform mat4 clip_from_vox, cam_from_vox;\n"
-    "uniform vec3 tc_scale, tc_off;\n"
-    "out vec3 tc, cam;\n"
+    "uniform vec3 st_off, wscale, woff, prev_vox;\n"
+    "uniform float step;\n"
+    "uniform int persp;\n"
+    "out vec3 sc, scp, cam, wrel;\n"
     "void main() {\n"
     "    gl_Position = clip_from_vox * vec4(vox, 1.0);\n"
-    "    tc = vox * tc_scale + tc_off;\n"
     "    cam = (cam_from_vox * vec4(vox, 1.0)).xyz;\n"
+    "    sc = vox + st_off;\n"
+    "    /* perspective: prev_vox is the eye, the point before is on the\n"
+    "     * plane one step nearer; orthographic: one step along the view */\n"
+    "    vec3 pv = persp != 0 ? vox - (vox - prev_vox) * (step / cam.z) : vox - prev_vox;\n"
+    "    scp = pv + st_off;\n"
+    "    wrel = vox * wscale + woff;\n"
     "}\n";
 
+/* SHADE and PREINT are defined (0 or 1) before this text. */
 static const char *fs_src =
-    "#version 330 core\n"
     "uniform sampler3D vol;\n"
-    "uniform sampler2D tf;\n"
-    "uniform float qscale, qtop;\n"
-    "uniform int persp;\n"
-    "in vec3 tc, cam;\n"
+    "uniform sampler2D tf, pre;\n"
+    "uniform vec3 inv_sdims, gscale, fwd;\n"
+    "uniform ivec3 cmax;\n"
+    "uniform float qscale, qtop, ratio, ka, kd, ks, shin;\n"
+    "uniform int persp, plast;\n"
+    "in vec3 sc, scp, cam, wrel;\n"
     "out vec4 color;\n"
-    "void main() {\n"
-    "    float q = clamp(texture(vol, tc).r * qscale, 0.0, qtop);\n"
+    "float value(vec3 s) { return texture(vol, (s + 0.5) * inv_sdims).r * qscale; }\n"
+    "#if SHADE\n"
+    "/* the value and gradient (per voxel) of the trilinear field at s, as the\n"
+    " * ray caster's SAMPLE computes them, from the eight codes around s */\n"
+    "float value_grad(vec3 s, out vec3 g) {\n"
+    "    ivec3 i = min(ivec3(s), cmax);\n"
+    "    vec3 f = s - vec3(i);\n"
+    "#define V(x, y, z) (texelFetch(vol, i + ivec3(x, y, z), 0).r * qscale)\n"
+    "    float v000 = V(0, 0, 0), v100 = V(1, 0, 0), v010 = V(0, 1, 0), v110 = V(1, 1, 0);\n"
+    "    float v001 = V(0, 0, 1), v101 = V(1, 0, 1), v011 = V(0, 1, 1), v111 = V(1, 1, 1);\n"
+    "    float a00 = v000 + f.x * (v100 - v000), a10 = v010 + f.x * (v110 - v010);\n"
+    "    float a01 = v001 + f.x * (v101 - v001), a11 = v011 + f.x * (v111 - v011);\n"
+    "    float b0 = a00 + f.y * (a10 - a00), b1 = a01 + f.y * (a11 - a01);\n"
+    "    float dx0 = (v100 - v000) + f.y * ((v110 - v010) - (v100 - v000));\n"
+    "    float dx1 = (v101 - v001) + f.y * ((v111 - v011) - (v101 - v001));\n"
+    "    g = vec3(dx0 + f.z * (dx1 - dx0), (a10 - a00) + f.z * ((a11 - a01) - (a10 - a00)),\n"
+    "             b1 - b0);\n"
+    "    return b0 + f.z * (b1 - b0);\n"
+    "}\n"
+    "/* Blinn-Phong with the light at the eye, as the ray caster's shade() */\n"
+    "vec4 shade(vec4 e, vec3 g) {\n"
+    "    vec3 n = g * gscale;\n"
+    "    float len2 = dot(n, n);\n"
+    "    vec3 d = persp != 0 ? normalize(wrel) : fwd;\n"
+    "    float ndl = len2 > 1e-12 ? abs(dot(n, d)) / sqrt(len2) : 1.0;\n"
+    "    float lit = ka + kd * ndl, spec = ks * pow(ndl, shin) * e.a;\n"
+    "    return vec4(e.rgb * lit + spec, e.a);\n"
+    "}\n"
+    "#endif\n"
+    "#if PREINT\n"
+    "/* The integral functions T and K (trex_preint) of code i: three texels\n"
+    " * per code, j = 0 the float nearest (T, K), 1 what it leaves over, 2 the\n"
+    " * increment to code i + 1, so that a difference keeps double's digits */\n"
+    "vec4 P(int i, int j) { int x = 3 * i + j; return texelFetch(pre, ivec2(x % 768, x / 768), 0); }\n"
+    "/* the premultiplied segment from code sf (front) to sb (back), its\n"
+    " * optical depth scaled by corr, as trex_preint_segment */\n"
+    "vec4 segment(float sf, float sb, float corr) {\n"
+    "    vec4 d;\n"
+    "    float len;\n"
+    "    if (abs(sb - sf) < 1e-3) {\n"
+    "        float s = 0.5 * (sf + sb);\n"
+    "        int i = s <= 0.0 ? 0 : s >= float(plast) ? plast - 1 : int(s);\n"
+    "        d = P(i, 2);\n"
+    "        len = 1.0;\n"
+    "    } else {\n"
+    "        float cf = clamp(sf, 0.0, float(plast)), cb = clamp(sb, 0.0, float(plast));\n"
+    "        int f = min(int(cf), plast), b = min(int(cb), plast);\n"
+    "        d = (P(b, 0) - P(f, 0)) + (P(b, 1) - P(f, 1)) +\n"
+    "            ((cb - float(b)) * P(b, 2) - (cf - float(f)) * P(f, 2));\n"
+    "        len = sb - sf;\n"
+    "    }\n"
+    "    float tau = d.x / len * ratio * corr;\n"
+    "    if (!(tau > 0.0))\n"
+    "        return vec4(0.0);\n"
+    "    float a = tau < 1e-3 ? tau * (1.0 - tau * (0.5 - tau / 6.0)) : 1.0 - exp(-tau);\n"
+    "    vec3 c = d.x != 0.0 ? clamp(d.yzw / d.x, 0.0, 1.0) : vec3(0.0);\n"
+    "    return vec4(c * a, min(a, 1.0));\n"
+    "}\n"
+    "#else\n"
+    "/* the ray caster's classify(): the two codes around q, interpolated */\n"
+    "vec4 classify(float q) {\n"
+    "    q = clamp(q, 0.0, qtop);\n"
     "    int qi = int(q);\n"
     "    float fq = q - float(qi);\n"
     "    vec4 a = texelFetch(tf, ivec2(qi % 256, qi / 256), 0);\n"
     "    vec4 b = texelFetch(tf, ivec2((qi + 1) % 256, (qi + 1) / 256), 0);\n"
-    "    vec4 e = a + fq * (b - a);\n"
+    "    return a + fq * (b - a);\n"
+    "}\n"
+    "#endif\n"
+    "void main() {\n"
+    "    /* planar slices: a step of |cam| / cam.z steps along this ray */\n"
+    "    float corr = persp != 0 ? length(cam) / cam.z : 1.0;\n"
+    "#if SHADE\n"
+    "    vec3 g;\n"
+    "    float q = value_grad(sc, g);\n"
+    "#else\n"
+    "    float q = value(sc);\n"
+    "#endif\n"
+    "#if PREINT\n"
+    "    vec4 e = segment(value(scp), q, corr);\n"
+    "#else\n"
+    "    vec4 e = classify(q);\n"
+    "#endif\n"
+    "#if SHADE\n"
+    "    if (e.a > 0.0)\n"
+    "        e = shade(e, g);\n"
+    "#endif\n"
+    "#if !PREINT\n"
     "    if (persp != 0 && e.a > 0.0 && e.a < 1.0) {\n"
-    "        /* a step of |cam| / cam.z steps along this ray */\n"
-    "        float a2 = 1.0 - exp2(length(cam) / cam.z * log2(1.0 - e.a));\n"
-    "        e = vec4(e.rgb * (a2 / e.a), a2);\n"
+    "        float a2 = 1.0 - exp2(corr * log2(1.0 - e.a));\n"
+    "        e *= a2 / e.a;\n"
     "    }\n"
+    "#endif\n"
     "    color = e;\n"
     "}\n";
 
@@ -123,11 +221,13 @@ static int gl_check(struct slicer *s, const char *what, struct trex_err *e)
                         "slicer: %s: GL error 0x%04x", what, err);
 }
 
-static GLuint shader(struct slicer *s, GLenum kind, const char *src, struct trex_err *e)
+static GLuint shader(struct slicer *s, GLenum kind, const char *head, const char *src,
+                     struct trex_err *e)
 {
     const struct trex_gl *gl = &s->gl;
     GLuint sh = gl->CreateShader(kind);
-    gl->ShaderSource(sh, 1, &src, NULL);
+    const char *parts[2] = {head, src};
+    gl->ShaderSource(sh, 2, parts, NULL);
     gl->CompileShader(sh);
     GLint ok = 0;
     gl->GetShaderiv(sh, GL_COMPILE_STATUS, &ok);
@@ -147,7 +247,11 @@ static GLuint shader(struct slicer *s, GLenum kind, const char *src, struct trex
 static int program(struct slicer *s, struct sl_worker *w, struct trex_err *e)
 {
     const struct trex_gl *gl = &s->gl;
-    GLuint vs = shader(s, GL_VERTEX_SHADER, vs_src, e), fs = vs ? shader(s, GL_FRAGMENT_SHADER, fs_src, e) : 0;
+    char head[96];
+    snprintf(head, sizeof head, "#version 330 core\n#define SHADE %d\n#define PREINT %d\n",
+             s->su.quality->shade != 0, s->su.quality->preint != 0);
+    GLuint vs = shader(s, GL_VERTEX_SHADER, "#version 330 core\n", vs_src, e),
+           fs = vs ? shader(s, GL_FRAGMENT_SHADER, head, fs_src, e) : 0;
     if (!vs || !fs) {
         if (vs)
             gl->DeleteShader(vs);
@@ -170,13 +274,27 @@ static int program(struct slicer *s, struct sl_worker *w, struct trex_err *e)
 #define U(member, name) w->u_##member = gl->GetUniformLocation(w->prog, name)
     U(clip, "clip_from_vox");
     U(cam, "cam_from_vox");
-    U(tcs, "tc_scale");
-    U(tco, "tc_off");
+    U(st_off, "st_off");
+    U(wscale, "wscale");
+    U(woff, "woff");
+    U(prev_vox, "prev_vox");
+    U(step, "step");
+    U(persp, "persp");
     U(vol, "vol");
     U(tf, "tf");
+    U(pre, "pre");
+    U(inv_sdims, "inv_sdims");
+    U(gscale, "gscale");
+    U(fwd, "fwd");
+    U(cmax, "cmax");
     U(qscale, "qscale");
     U(qtop, "qtop");
-    U(persp, "persp");
+    U(ratio, "ratio");
+    U(ka, "ka");
+    U(kd, "kd");
+    U(ks, "ks");
+    U(shin, "shin");
+    U(plast, "plast");
 #undef U
     return 0;
 }
@@ -185,12 +303,20 @@ static int program(struct slicer *s, struct sl_worker *w, struct trex_err *e)
 static int root_objects(struct slicer *s, struct trex_err *e)
 {
     const struct trex_gl *gl = &s->gl;
+    /* the largest image: a framebuffer side and a viewport side */
+    GLint vp[2] = {0, 0};
     gl->GetIntegerv(GL_MAX_TEXTURE_SIZE, &s->maxdim);
+    gl->GetIntegerv(GL_MAX_VIEWPORT_DIMS, vp);
+    s->maxdim = vp[0] < s->maxdim ? vp[0] : s->maxdim;
+    s->maxdim = vp[1] < s->maxdim ? vp[1] : s->maxdim;
     /* the classification tables: n + 1 premultiplied RGBA entries each */
     s->tftex = calloc(s->su.ntables ? s->su.ntables : 1, sizeof *s->tftex);
-    if (!s->tftex)
+    s->pretex = calloc(s->su.ntables ? s->su.ntables : 1, sizeof *s->pretex);
+    if (!s->tftex || !s->pretex)
         return trex_err_set(e, -ENOMEM, "out of memory");
     gl->GenTextures((GLsizei)s->su.ntables, s->tftex);
+    if (s->pre)
+        gl->GenTextures((GLsizei)s->su.ntables, s->pretex);
     for (unsigned t = 0; t < s->su.ntables; t++) {
         const struct trex_tf_table *tab = s->tf[t];
         uint32_t ent = tab->n + 1, rows = (ent + TF_W - 1) / TF_W;
@@ -205,6 +331,32 @@ static int root_objects(struct slicer *s, struct trex_err *e)
                        img);
         free(img);
     }
+    /* pre-integration: T and K of each code as three RGBA texels (the
+     * float nearest, the rest, the increment to the next code), 256 codes
+     * per row of 768 texels */
+    for (unsigned t = 0; s->pre && t < s->su.ntables; t++) {
+        const struct trex_preint *pr = s->pre[t];
+        uint32_t rows = (pr->n + 255) / 256;
+        float *img = calloc((size_t)rows * 768 * 4, sizeof *img);
+        if (!img)
+            return trex_err_set(e, -ENOMEM, "out of memory");
+        for (uint32_t q = 0; q < pr->n; q++) {
+            float *px = img + 12 * (size_t)q;
+            for (int c = 0; c < 4; c++) {
+                double v = c ? pr->K[3 * q + c - 1] : pr->T[q];
+                double next = q + 1 < pr->n ? (c ? pr->K[3 * (q + 1) + c - 1] : pr->T[q + 1]) : v;
+                px[c] = (float)v;
+                px[4 + c] = (float)(v - (double)px[c]);
+                px[8 + c] = (float)(next - v);
+            }
+        }
+        gl->BindTexture(GL_TEXTURE_2D, s->pretex[t]);
+        gl->TexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MIN_FILTER, GL_NEAREST);
+        gl->TexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MAG_FILTER, GL_NEAREST);
+        gl->TexImage2D(GL_TEXTURE_2D, 0, GL_RGBA32F, 768, (GLsizei)rows, 0, GL_RGBA, GL_FLOAT, img);
+        free(img);
+    }
+    gl->BindTexture(GL_TEXTURE_2D, 0);
     gl->Finish();
     return gl_check(s, "making the tables", e);
 }
@@ -255,22 +407,23 @@ static void sl_destroy(void *ctx)
     if (s->root && s->cops->make_current(s->root) == 0) {
         if (s->tftex)
             s->gl.DeleteTextures((GLsizei)s->su.ntables, s->tftex);
+        if (s->pre && s->pretex)
+            s->gl.DeleteTextures((GLsizei)s->su.ntables, s->pretex);
         unbind(s);
     }
     if (s->root)
         s->cops->destroy(s->root);
     pthread_mutex_destroy(&s->root_mu);
     free(s->tftex);
+    free(s->pretex);
     free(s->w);
     free(s->tf);
+    free(s->pre);
     free(s);
 }
 
 static int sl_create(const struct trex_renderer_setup *su, void **ctx, struct trex_err *e)
 {
-    if (su->quality->shade || su->quality->preint)
-        return trex_err_set(e, -ENOTSUP, "slicer: %s is not implemented yet (use --renderer raycast)",
-                            su->quality->shade ? "shading" : "pre-integration");
     struct slicer *s = calloc(1, sizeof *s);
     if (!s)
         return trex_err_set(e, -ENOMEM, "out of memory");
@@ -279,14 +432,21 @@ static int sl_create(const struct trex_renderer_setup *su, void **ctx, struct tr
     s->cops = &trex_glctx_osmesa;
     s->tf = malloc(sizeof *s->tf * (su->ntables ? su->ntables : 1));
     s->w = calloc(su->threads ? su->threads : 1, sizeof *s->w);
+    if (su->quality->preint && !(s->pre = malloc(sizeof *s->pre * (su->ntables ? su->ntables : 1)))) {
+        sl_destroy(s);
+        return trex_err_set(e, -ENOMEM, "out of memory");
+    }
     if (!s->tf || !s->w) {
         sl_destroy(s);
         return trex_err_set(e, -ENOMEM, "out of memory");
     }
-    for (unsigned t = 0; t < su->ntables; t++)
+    for (unsigned t = 0; t < su->ntables; t++) {
         s->tf[t] = su->tf[t];
+        if (s->pre)
+            s->pre[t] = su->pre[t];
+    }
     s->su.tf = s->tf;
-    s->su.pre = NULL;
+    s->su.pre = s->pre;
     int rc = trex_gl_load(s->cops, &s->gl, e);
     char why[256] = "";
     if (rc == 0 && !(s->root = s->cops->create(NULL, why, sizeof why)))
@@ -482,9 +642,9 @@ static int sl_draw(void *ctx, unsigned worker, const struct trex_render_params *
     *samples = 0;
     if (W <= 0 || H <= 0)
         return 0;
-    if (W > s->maxdim || H > s->maxdim)
-        return trex_err_set(e, -E2BIG, "slicer: a brick footprint of %dx%d is larger than GL's "
-                            "%d pixels", W, H, s->maxdim);
+    if (c->width > (uint32_t)s->maxdim || c->height > (uint32_t)s->maxdim)
+        return trex_err_set(e, -E2BIG, "slicer: a %ux%u image is larger than GL's %d pixels",
+                            c->width, c->height, s->maxdim);
     int persp = !(c->ortho > 0);
     /* camera space (u, v, z) of voxel coordinates p: rows . p + offset */
     double rows[3][3], off[3];
@@ -496,33 +656,24 @@ static int sl_draw(void *ctx, unsigned worker, const struct trex_render_params *
             off[r] += axes[r][a] * (v->origin[a] - c->eye[a]);
         }
     }
-    /* clip coordinates: x, y as in trex_camera_project, shifted to the
-     * footprint (pixel x's centre at window x - fp[0] + 0.5), w = z */
-    double sx = c->width / (W * c->half_w), sy = c->height / (H * c->half_h);
-    double kx = (double)c->width / W - 1 - 2.0 * fp[0] / W;
-    double ky = (double)c->height / H - 1 - 2.0 * fp[1] / H;
+    /* clip coordinates of the whole image, x and y as in
+     * trex_camera_project (window row y is image row y), w = z; the
+     * viewport puts the footprint's corner at the framebuffer's.  Every
+     * brick of a frame has the same transform, so the points of a face
+     * two bricks share land on the same window coordinates and each pixel
+     * centre on it is drawn by one of them (no seams). */
+    double sx = 1 / c->half_w, sy = 1 / c->half_h;
     double clip[4][4] = {{0}}, cam[4][4] = {{0}};
     for (int a = 0; a < 3; a++) {
-        if (persp) {
-            clip[0][a] = sx * rows[0][a] + kx * rows[2][a];
-            clip[1][a] = -sy * rows[1][a] + ky * rows[2][a];
-            clip[3][a] = rows[2][a];
-        } else {
-            clip[0][a] = sx * rows[0][a];
-            clip[1][a] = -sy * rows[1][a];
-        }
+        clip[0][a] = sx * rows[0][a];
+        clip[1][a] = -sy * rows[1][a];
+        clip[3][a] = persp ? rows[2][a] : 0;
         for (int r = 0; r < 3; r++)
             cam[r][a] = rows[r][a];
     }
-    if (persp) {
-        clip[0][3] = sx * off[0] + kx * off[2];
-        clip[1][3] = -sy * off[1] + ky * off[2];
-        clip[3][3] = off[2];
-    } else {
-        clip[0][3] = sx * off[0] + kx;
-        clip[1][3] = -sy * off[1] + ky;
-        clip[3][3] = 1;
-    }
+    clip[0][3] = sx * off[0];
+    clip[1][3] = -sy * off[1];
+    clip[3][3] = persp ? off[2] : 1;
     for (int r = 0; r < 3; r++)
         cam[r][3] = off[r];
     cam[3][3] = 1;
@@ -575,7 +726,7 @@ static int sl_draw(void *ctx, unsigned worker, const struct trex_render_params *
         }
     }
     gl->BindFramebuffer(GL_FRAMEBUFFER, w->fbo);
-    gl->Viewport(0, 0, W, H);
+    gl->Viewport(-fp[0], -fp[1], (GLsizei)c->width, (GLsizei)c->height);
     gl->Disable(GL_DEPTH_TEST);
     gl->ClearColor(0, 0, 0, 0);
     gl->Clear(GL_COLOR_BUFFER_BIT);
@@ -586,20 +737,44 @@ static int sl_draw(void *ctx, unsigned worker, const struct trex_render_params *
         gl->UniformMatrix4fv(w->u_clip, 1, GL_FALSE, m);
         mat_gl(cam, m);
         gl->UniformMatrix4fv(w->u_cam, 1, GL_FALSE, m);
-        /* texel centre of stored voxel i at (i + 0.5) / sdims; voxel
-         * coordinate p is stored voxel p - lo + ghost */
-        float tcs[3], tco[3];
-        for (int a = 0; a < 3; a++) {
-            tcs[a] = (float)(1.0 / b->sdims[a]);
-            tco[a] = (float)(((double)b->ghost - b->lo[a] + 0.5) / b->sdims[a]);
-        }
-        gl->Uniform3f(w->u_tcs, tcs[0], tcs[1], tcs[2]);
-        gl->Uniform3f(w->u_tco, tco[0], tco[1], tco[2]);
+        /* stored coordinate of voxel coordinate p: p - lo + ghost */
+        gl->Uniform3f(w->u_st_off, (float)((double)b->ghost - b->lo[0]),
+                      (float)((double)b->ghost - b->lo[1]), (float)((double)b->ghost - b->lo[2]));
+        gl->Uniform3f(w->u_inv_sdims, (float)(1.0 / b->sdims[0]), (float)(1.0 / b->sdims[1]),
+                      (float)(1.0 / b->sdims[2]));
+        gl->Uniform3i(w->u_cmax, (GLint)b->sdims[0] - 2, (GLint)b->sdims[1] - 2,
+                      (GLint)b->sdims[2] - 2);
+        gl->Uniform1i(w->u_persp, persp);
+        gl->Uniform1f(w->u_step, (float)step);
+        /* the sample before: perspective, towards the eye (in voxel
+         * coordinates); orthographic, one step back along the view */
+        double pv[3];
+        for (int a = 0; a < 3; a++)
+            pv[a] = persp ? (c->eye[a] - v->origin[a]) / v->spacing[a]
+                          : step * c->fwd[a] / v->spacing[a];
+        gl->Uniform3f(w->u_prev_vox, (float)pv[0], (float)pv[1], (float)pv[2]);
+        gl->Uniform3f(w->u_wscale, (float)v->spacing[0], (float)v->spacing[1],
+                      (float)v->spacing[2]);
+        gl->Uniform3f(w->u_woff, (float)(v->origin[0] - c->eye[0]),
+                      (float)(v->origin[1] - c->eye[1]), (float)(v->origin[2] - c->eye[2]));
+        gl->Uniform3f(w->u_fwd, (float)c->fwd[0], (float)c->fwd[1], (float)c->fwd[2]);
+        gl->Uniform3f(w->u_gscale, (float)(1 / v->spacing[0]), (float)(1 / v->spacing[1]),
+                      (float)(1 / v->spacing[2]));
+        gl->Uniform1f(w->u_ka, rp->q.ka);
+        gl->Uniform1f(w->u_kd, rp->q.kd);
+        gl->Uniform1f(w->u_ks, rp->q.ks);
+        gl->Uniform1f(w->u_shin, rp->q.shininess);
         gl->Uniform1f(w->u_qscale, b->vbytes == 2 ? 65535.0f : 255.0f);
         gl->Uniform1f(w->u_qtop, s->tf[table]->n ? (float)(s->tf[table]->n - 1) : 0);
-        gl->Uniform1i(w->u_persp, persp);
         gl->Uniform1i(w->u_vol, 0);
         gl->Uniform1i(w->u_tf, 1);
+        gl->Uniform1i(w->u_pre, 2);
+        if (s->pre) {
+            gl->Uniform1f(w->u_ratio, (float)s->pre[table]->ratio);
+            gl->Uniform1i(w->u_plast, (GLint)s->pre[table]->n - 1);
+            gl->ActiveTexture(GL_TEXTURE2);
+            gl->BindTexture(GL_TEXTURE_2D, s->pretex[table]);
+        }
         gl->ActiveTexture(GL_TEXTURE0);
         gl->BindTexture(GL_TEXTURE_3D, st->tex);
         gl->ActiveTexture(GL_TEXTURE1);
@@ -627,6 +802,8 @@ static int sl_draw(void *ctx, unsigned worker, const struct trex_render_params *
     gl->ActiveTexture(GL_TEXTURE0);
     gl->BindTexture(GL_TEXTURE_3D, 0);
     gl->ActiveTexture(GL_TEXTURE1);
+    gl->BindTexture(GL_TEXTURE_2D, 0);
+    gl->ActiveTexture(GL_TEXTURE2);
     gl->BindTexture(GL_TEXTURE_2D, 0);
     gl->BindFramebuffer(GL_FRAMEBUFFER, 0);
     rc = gl_check(s, "drawing a brick", e);

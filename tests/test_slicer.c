@@ -15,6 +15,12 @@
 
 static const char *trex, *dir;
 
+/* The classification and lighting every still of the test is drawn with
+ * (agree() runs the scenes under each). */
+enum mode { PLAIN, SHADED, PREINT, NMODES };
+static const char *mode_name[] = {"plain", "shaded", "preint"};
+static enum mode mode = PLAIN;
+
 /* The mean and largest absolute difference over every channel. */
 static void diff(const struct trex_frame *a, const struct trex_frame *b, double *mean, double *max)
 {
@@ -66,6 +72,9 @@ static int still(struct trex_store *s, const struct trex_tf *tf, const char *nam
 {
     struct trex_pipe_opts po = {.threads = 2, .compositors = 2, .tf = tf, .unit = 1};
     trex_quality_default(&po.q);
+    po.q.ert = 1; /* the slicer terminates between bricks only */
+    po.q.shade = mode == SHADED;
+    po.q.preint = mode == PREINT;
     po.renderer = trex_renderer_find(name);
     REQUIRE(po.renderer, "no renderer %s", name);
     return trex_pipe_still(s, v, 1, repeat, &po, st, e);
@@ -79,20 +88,37 @@ static struct trex_store *open_store(const char *name)
     return s;
 }
 
-/* Tolerances (premultiplied RGBA in [0, 1]): mean over the image and
- * largest single channel, from the differences this test prints
- * (docs/SLICER.md).  The mean catches a missing perspective correction in
- * the views from inside (checked once by switching it off in the shader). */
-#define TOL_MEAN 0.015
-#define TOL_MAX 0.35
+/* Tolerances (premultiplied RGBA in [0, 1]), without early termination
+ * (the slicer stops between bricks only, the ray caster within them):
+ * - the largest single difference: two samples at the transfer
+ *   function's greatest opacity (times 1.3, the most shading can
+ *   brighten), plus 0.01.  A sample that lies on the volume's outer faces
+ *   is inside for one renderer and outside for the other (GL decides it
+ *   with its rasterizer's fixed-point edges, the ray caster in double),
+ *   and a ray crosses those faces twice.  (It halves with the step.)
+ * - the mean: orthographic views sample the same points in both, so it is
+ *   small (0.001); perspective views sample planes, not spheres, and the
+ *   difference in where samples sit is what is left (0.01; 0.04 shaded,
+ *   where the gradient of the trilinear field jumps at voxel faces).
+ *   converge() checks that this part shrinks with the step. */
+static double tol_max(double amax, double step)
+{
+    return (mode == SHADED ? 1.3 : 1.0) * 2 * (1 - pow(1 - amax, step)) + 0.01;
+}
+
+static double tol_mean(enum where w)
+{
+    return w == ORTHO ? 0.001 : mode == SHADED ? 0.04 : 0.01;
+}
 
 static void agree(const char *kind, const char *gen, double amax)
 {
-    REQUIRE(t_run("%s gen %s -o %s/%s-b --dims 41x37x33 --steps 2 --brick 16 %s", trex, kind, dir,
-                  kind, gen) == 0 &&
-                t_run("%s gen %s -o %s/%s-u --dims 41x37x33 --steps 2 --brick 64 %s", trex, kind,
-                      dir, kind, gen) == 0,
-            "gen %s: %s", kind, t_last_err);
+    if (mode == PLAIN)
+        REQUIRE(t_run("%s gen %s -o %s/%s-b --dims 41x37x33 --steps 2 --brick 16 %s", trex, kind,
+                      dir, kind, gen) == 0 &&
+                    t_run("%s gen %s -o %s/%s-u --dims 41x37x33 --steps 2 --brick 64 %s", trex,
+                          kind, dir, kind, gen) == 0,
+                "gen %s: %s", kind, t_last_err);
     char nb[64], nu[64];
     snprintf(nb, sizeof nb, "%s-b", kind);
     snprintf(nu, sizeof nu, "%s-u", kind);
@@ -108,17 +134,18 @@ static void agree(const char *kind, const char *gen, double amax)
         REQUIRE(still(sb, &tf, "raycast", &v, 0, &rc, &e) == 0, "%s", e.msg);
         REQUIRE(still(sb, &tf, "slicer", &v, 0, &sl, &e) == 0, "%s", e.msg);
         REQUIRE(still(su, &tf, "slicer", &v, 0, &slu, &e) == 0, "%s", e.msg);
-        double mean, max, bmean, bmax;
+        double mean, max, bmean, bmax, tmax = tol_max(amax, v.sample), tmean = tol_mean(w);
         diff(&rc.img, &sl.img, &mean, &max);
         diff(&sl.img, &slu.img, &bmean, &bmax);
-        fprintf(stderr, "%-6s %-8s %s: slicer vs raycast mean %.5f max %.4f; bricked vs unbricked "
-                "mean %.5f max %.4f\n", kind, where_name[w], gen, mean, max, bmean, bmax);
-        CHECK(mean <= TOL_MEAN && max <= TOL_MAX,
-              "%s %s %s: slicer vs raycast differ by %.5f mean, %.4f max", kind, where_name[w],
-              gen, mean, max);
-        CHECK(bmean <= 0.0005 && bmax <= 0.08,
-              "%s %s %s: bricked vs unbricked slicer differ by %.5f mean, %.4f max", kind,
-              where_name[w], gen, bmean, bmax);
+        fprintf(stderr, "%-6s %-6s %-8s %s: slicer vs raycast mean %.5f max %.4f; bricked vs "
+                "unbricked mean %.5f max %.4f (tolerances: mean %.3f, max %.3f)\n", kind,
+                mode_name[mode], where_name[w], gen, mean, max, bmean, bmax, tmean, tmax);
+        CHECK(mean <= tmean && max <= tmax,
+              "%s %s %s %s: slicer vs raycast differ by %.5f mean, %.4f max", kind,
+              mode_name[mode], where_name[w], gen, mean, max);
+        CHECK(bmean <= 0.0005 && bmax <= tmax,
+              "%s %s %s %s: bricked vs unbricked slicer differ by %.5f mean, %.4f max", kind,
+              mode_name[mode], where_name[w], gen, bmean, bmax);
         CHECK(!strcmp(sl.renderer, "slicer") && !sl.notes[0], "drew with %s (%s)", sl.renderer,
               sl.notes);
         trex_pipe_still_free(&rc);
@@ -128,6 +155,96 @@ static void agree(const char *kind, const char *gen, double amax)
     trex_tf_free(&tf);
     trex_store_close(sb);
     trex_store_close(su);
+}
+
+/* What is left between the two in perspective is where the samples sit:
+ * it shrinks with the step (shaded rt from inside, the largest mean). */
+static void converge(void)
+{
+    struct trex_store *s = open_store("rt-b");
+    const struct trex_manifest *m = trex_store_manifest(s);
+    struct trex_tf tf;
+    double lo = m->map.lo, hi = m->map.hi;
+    REQUIRE(trex_tf_default(&tf, lo - (hi - lo) * 0.1, hi, 0.5) == 0, "tf");
+    mode = SHADED;
+    double prev = 0;
+    for (int i = 0; i < 2; i++) {
+        struct trex_pipe_frame v = view(s, INSIDE);
+        v.sample = i ? 0.125 : 0.5;
+        struct trex_pipe_still rc, sl;
+        struct trex_err e;
+        REQUIRE(still(s, &tf, "raycast", &v, 0, &rc, &e) == 0, "%s", e.msg);
+        REQUIRE(still(s, &tf, "slicer", &v, 0, &sl, &e) == 0, "%s", e.msg);
+        double mean, max;
+        diff(&rc.img, &sl.img, &mean, &max);
+        fprintf(stderr, "rt shaded inside, step %g: slicer vs raycast mean %.5f max %.4f\n",
+                v.sample, mean, max);
+        if (i)
+            CHECK(mean < 0.5 * prev, "the difference does not shrink with the step: %.5f, then "
+                  "%.5f at a quarter of the step", prev, mean);
+        prev = mean;
+        trex_pipe_still_free(&rc);
+        trex_pipe_still_free(&sl);
+    }
+    mode = PLAIN;
+    trex_tf_free(&tf);
+    trex_store_close(s);
+}
+
+/* Pre-integrated slicing of a spike in opacity narrower than one code
+ * (test_render's spike, through the slicer): at every step the pixel's
+ * opacity is the closed form's, and it converges as the step shrinks;
+ * post-classification misses the spike. */
+static void spike(void)
+{
+    REQUIRE(t_run("%s gen ramp -o %s/ramp256 --dims 256x4x4 --steps 1 --brick 64", trex, dir) == 0,
+            "%s", t_last_err);
+    struct trex_store *s = open_store("ramp256");
+    const double w = 0.0005, peak = 0.9; /* half-width in value; codes are 1/255 apart */
+    char text[256];
+    snprintf(text, sizeof text, "color 0 1 1 1\nopacity 0 0\nopacity %.9f 0\nopacity 0.5 %g\n"
+                                "opacity %.9f 0\nopacity 1 0\n", 0.5 - w, peak, 0.5 + w);
+    struct trex_tf tf;
+    struct trex_err e;
+    REQUIRE(trex_tf_parse(text, strlen(text), "spike.tf", &tf, &e) == 0, "%s", e.msg);
+    double integral = 0; /* optical depth = path per unit value * integral of tau */
+    enum { M = 200000 };
+    for (int i = 0; i < M; i++) {
+        double v = 0.5 - w + 2 * w * (i + 0.5) / M;
+        double a = peak * (1 - fabs(v - 0.5) / w);
+        integral += -log1p(-a) * (2 * w / M);
+    }
+    double expect = 1 - exp(-255.0 * integral), prev = -1;
+    const double steps[] = {1, 0.5, 0.25, 0.125};
+    for (int pi = 0; pi < 2; pi++)
+        for (size_t si = 0; si < sizeof steps / sizeof steps[0]; si++) {
+            struct trex_pipe_frame v = {.step = 0, .sample = steps[si]};
+            v.cam = (struct trex_camera){.eye = {-8, 1.5, 1.5}, .at = {100, 1.5, 1.5},
+                                         .up = {0, 0, 1}, .fov = 30, .ortho = 3, .width = 3,
+                                         .height = 3};
+            REQUIRE(trex_camera_init(&v.cam, &e) == 0, "%s", e.msg);
+            struct trex_pipe_still st;
+            mode = pi ? PREINT : PLAIN;
+            REQUIRE(still(s, &tf, "slicer", &v, 0, &st, &e) == 0, "%s", e.msg);
+            double a = st.img.rgba[4 * 4 + 3]; /* the centre pixel */
+            trex_pipe_still_free(&st);
+            fprintf(stderr, "spike, %s, step %g: alpha %.6f, closed form %.6f\n",
+                    pi ? "pre-integrated" : "post-classified", steps[si], a, expect);
+            if (pi) {
+                CHECK(fabs(a - expect) < 2e-3, "pre-integrated spike, step %g: alpha %.6f vs %.6f",
+                      steps[si], a, expect);
+                if (prev >= 0)
+                    CHECK(fabs(a - expect) <= fabs(prev - expect) + 1e-4,
+                          "pre-integration does not converge at step %g", steps[si]);
+                prev = a;
+            } else {
+                CHECK(a < 0.1 * expect, "post-classification should miss the spike (%g vs %g)", a,
+                      expect);
+            }
+        }
+    mode = PLAIN;
+    trex_tf_free(&tf);
+    trex_store_close(s);
 }
 
 /* A brick is uploaded once per read position: four frames of one step
@@ -216,10 +333,15 @@ int main(int argc, char **argv)
             return SKIP_CODE;
         }
     }
-    agree("box", "--bits 8", 0.05);
-    agree("ramp", "--bits 12", 0.3);
-    agree("shell", "--bits 8", 0.9);
-    agree("rt", "--bits 8", 0.5);
+    for (mode = PLAIN; mode < NMODES; mode++) {
+        agree("box", "--bits 8", 0.05);
+        agree("ramp", "--bits 12", 0.3);
+        agree("shell", "--bits 8", 0.9);
+        agree("rt", "--bits 8", 0.5);
+    }
+    mode = PLAIN;
+    converge();
+    spike();
     uploads();
     cli();
     t_cleanup();

@@ -66,8 +66,8 @@ int scene_opts_parse(struct scene_opts *o, int c, const char *arg);
     "  --no-simd             the scalar ray loop, not AVX2 (same image, slower)\n"          \
     "  --renderer NAME       how bricks are drawn: raycast (the CPU ray caster, default)\n" \
     "                        or slicer (3D-texture slices on OSMesa, in builds with\n" \
-    "                        GL's header; no --shade or --preintegrate yet; without\n" \
-    "                        OSMesa at run time: the ray caster, said)\n" \
+    "                        GL's header; without OSMesa at run time: the ray\n" \
+    "                        caster, said)\n" \
     "  --threads N           render threads (default: online CPUs)\n"                     \
     "  --compositors M       compositing threads (default: as --threads)\n"
 
