@@ -48,6 +48,12 @@ struct sl_worker {
     GLint *first;
     GLsizei *count;
     size_t vcap, pcap;
+    /* the boxes a draw slices: the brick's extent, or the runs of its
+     * non-empty macro-cells (6 doubles each: lo, hi) and their slices */
+    double *box;
+    int64_t *bk;             /* first and last slice index per box */
+    uint8_t *used;           /* per cell, while the boxes are made */
+    size_t bcap;
 };
 
 struct slicer {
@@ -62,11 +68,16 @@ struct slicer {
     GLuint *pretex;          /* per table: T and K (pre-integration) */
     GLint maxdim;            /* largest image side */
     struct sl_worker *w;
+    uint32_t ncells, ncell[3];
     atomic_ullong uploads, upload_bytes, fragments, slices;
 };
 
 struct sl_brick {
     GLuint tex;
+    /* empty-space skipping: the macro-cells' code min/max and, per table,
+     * which are empty (trex_cells_classify), as the ray caster keeps them */
+    uint16_t *minmax;
+    uint8_t **empty;
 };
 
 /* The shaders.  Positions are voxel coordinates (world = origin + p *
@@ -403,6 +414,9 @@ static void sl_destroy(void *ctx)
         free(w->verts);
         free(w->first);
         free(w->count);
+        free(w->box);
+        free(w->bk);
+        free(w->used);
     }
     if (s->root && s->cops->make_current(s->root) == 0) {
         if (s->tftex)
@@ -447,6 +461,7 @@ static int sl_create(const struct trex_renderer_setup *su, void **ctx, struct tr
     }
     s->su.tf = s->tf;
     s->su.pre = s->pre;
+    s->ncells = trex_cells_count(su->sdims, su->ghost, s->ncell);
     int rc = trex_gl_load(s->cops, &s->gl, e);
     char why[256] = "";
     if (rc == 0 && !(s->root = s->cops->create(NULL, why, sizeof why)))
@@ -511,6 +526,20 @@ static int sl_prepare(void *ctx, unsigned worker, const struct trex_brick_data *
     gl->Finish(); /* another worker's context may draw it next */
     rc = gl_check(s, "uploading a brick", e);
     unbind(s);
+    if (rc == 0 && s->su.quality->skip && !s->pre) {
+        if (!st->minmax) {
+            st->minmax = malloc(sizeof(uint16_t) * 2 * s->ncells);
+            st->empty = calloc(s->su.ntables, sizeof *st->empty);
+            for (unsigned t = 0; st->empty && t < s->su.ntables; t++)
+                if (!(st->empty[t] = calloc(s->ncells + 4, 1)))
+                    return trex_err_set(e, -ENOMEM, "out of memory");
+            if (!st->minmax || !st->empty)
+                return trex_err_set(e, -ENOMEM, "out of memory");
+        }
+        trex_cells_minmax(b->data, s->su.sdims, s->su.ghost, b->vbytes, st->minmax);
+        for (unsigned t = 0; t < s->su.ntables; t++)
+            trex_cells_classify(st->minmax, s->ncell, s->tf[t], NULL, st->empty[t]);
+    }
     atomic_fetch_add(&s->uploads, 1);
     atomic_fetch_add(&s->upload_bytes,
                      (unsigned long long)b->sdims[0] * b->sdims[1] * b->sdims[2] * b->vbytes);
@@ -531,6 +560,10 @@ static void sl_release(void *ctx, void *state)
         }
         pthread_mutex_unlock(&s->root_mu);
     }
+    for (unsigned t = 0; st->empty && t < s->su.ntables; t++)
+        free(st->empty[t]);
+    free(st->empty);
+    free(st->minmax);
     free(st);
 }
 
@@ -598,6 +631,72 @@ static int slice_polygon(const double lo[3], const double hi[3], const double n[
         for (int a = 0; a < 3; a++)
             out[3 * m + a] = (float)p[m][a];
     return np;
+}
+
+/* The boxes to slice, into w->box: the extent [blo, bhi] when empty is
+ * NULL; else the non-empty macro-cells of the brick (cell c spans voxel
+ * coordinates lo + c * TREX_CELL to the next cell's, or bhi), merged
+ * greedily into boxes along x, then y, then z.  Slices through empty
+ * cells have no opacity (trex_cells_classify), so leaving them out
+ * changes nothing but the fragments.  The number of boxes, or -ENOMEM. */
+static int64_t boxes(struct sl_worker *w, const struct slicer *s, const uint32_t lo[3],
+                     const double blo[3], const double bhi[3], const uint8_t *empty)
+{
+    size_t need = empty ? s->ncells : 1;
+    if (need > w->bcap) {
+        double *bx = realloc(w->box, need * 6 * sizeof *bx);
+        if (bx)
+            w->box = bx;
+        int64_t *bk = realloc(w->bk, need * 2 * sizeof *bk);
+        if (bk)
+            w->bk = bk;
+        uint8_t *u = realloc(w->used, need);
+        if (u)
+            w->used = u;
+        if (!bx || !bk || !u)
+            return -ENOMEM;
+        w->bcap = need;
+    }
+    if (!empty) {
+        memcpy(w->box, blo, 3 * sizeof *blo);
+        memcpy(w->box + 3, bhi, 3 * sizeof *bhi);
+        return 1;
+    }
+    const uint32_t *n = s->ncell;
+#define CELL(x, y, z) (((size_t)(z) * n[1] + (y)) * n[0] + (x))
+#define FREE(x, y, z) (!empty[CELL(x, y, z)] && !w->used[CELL(x, y, z)])
+    memset(w->used, 0, s->ncells);
+    int64_t nb = 0;
+    for (uint32_t z = 0; z < n[2]; z++)
+        for (uint32_t y = 0; y < n[1]; y++)
+            for (uint32_t x = 0; x < n[0]; x++) {
+                if (!FREE(x, y, z))
+                    continue;
+                uint32_t x1 = x + 1, y1 = y + 1, z1 = z + 1;
+                while (x1 < n[0] && FREE(x1, y, z))
+                    x1++;
+                for (int ok = 1; ok && y1 < n[1]; y1 += ok)
+                    for (uint32_t i = x; i < x1 && ok; i++)
+                        ok = FREE(i, y1, z);
+                for (int ok = 1; ok && z1 < n[2]; z1 += ok)
+                    for (uint32_t j = y; j < y1 && ok; j++)
+                        for (uint32_t i = x; i < x1 && ok; i++)
+                            ok = FREE(i, j, z1);
+                for (uint32_t k = z; k < z1; k++)
+                    for (uint32_t j = y; j < y1; j++)
+                        memset(w->used + CELL(x, j, k), 1, x1 - x);
+                const uint32_t c0[3] = {x, y, z}, c1[3] = {x1, y1, z1};
+                double *bx = w->box + 6 * nb++;
+                for (int a = 0; a < 3; a++) {
+                    double l = (double)lo[a] + (double)c0[a] * TREX_CELL;
+                    double h = (double)lo[a] + (double)c1[a] * TREX_CELL;
+                    bx[a] = l > blo[a] ? l : blo[a];
+                    bx[3 + a] = h < bhi[a] ? h : bhi[a];
+                }
+            }
+#undef FREE
+#undef CELL
+    return nb;
 }
 
 static int grow(struct sl_worker *w, size_t nslices)
@@ -677,38 +776,57 @@ static int sl_draw(void *ctx, unsigned worker, const struct trex_render_params *
     for (int r = 0; r < 3; r++)
         cam[r][3] = off[r];
     cam[3][3] = 1;
-    /* the slices through the brick's extent, back to front */
+    /* the slices through the brick's extent (or its non-empty cells),
+     * back to front: plane k at depth k * step cuts box b when
+     * zmin_b <= k * step < zmax_b, so a plane through a face two boxes
+     * share is drawn once */
     double blo[3], bhi[3];
     trex_brick_extent(v, b->lo, b->hi, blo, bhi);
-    double zmin = INFINITY, zmax = -INFINITY;
-    for (int i = 0; i < 8; i++) {
-        double z = off[2];
-        for (int a = 0; a < 3; a++)
-            z += rows[2][a] * ((i >> a) & 1 ? bhi[a] : blo[a]);
-        zmin = z < zmin ? z : zmin;
-        zmax = z > zmax ? z : zmax;
-    }
+    const uint8_t *empty = rp->q.skip && st->empty ? st->empty[table] : NULL;
+    int64_t nb = boxes(w, s, b->lo, blo, bhi, empty);
+    if (nb < 0)
+        return trex_err_set(e, -ENOMEM, "out of memory");
     double step = rp->step;
-    int64_t k0 = (int64_t)ceil(zmin / step), k1 = (int64_t)ceil(zmax / step) - 1;
-    int64_t kfirst = persp ? 1 : 0;
-    if (k0 < kfirst)
-        k0 = kfirst;
-    if (!(zmax > zmin) || k1 < k0)
-        k1 = k0 - 1;
-    size_t ns = k1 >= k0 ? (size_t)(k1 - k0 + 1) : 0;
+    int64_t kfirst = persp ? 1 : 0, k0 = INT64_MAX, k1 = INT64_MIN;
+    size_t ns = 0;
+    for (int64_t i = 0; i < nb; i++) {
+        const double *bx = w->box + 6 * i;
+        double zmin = INFINITY, zmax = -INFINITY;
+        for (int c8 = 0; c8 < 8; c8++) {
+            double z = off[2];
+            for (int a = 0; a < 3; a++)
+                z += rows[2][a] * bx[(c8 >> a) & 1 ? 3 + a : a];
+            zmin = z < zmin ? z : zmin;
+            zmax = z > zmax ? z : zmax;
+        }
+        int64_t b0 = (int64_t)ceil(zmin / step), b1 = (int64_t)ceil(zmax / step) - 1;
+        b0 = b0 < kfirst ? kfirst : b0;
+        if (!(zmax > zmin) || b1 < b0)
+            b1 = b0 - 1;
+        w->bk[2 * i] = b0;
+        w->bk[2 * i + 1] = b1;
+        if (b1 >= b0) {
+            ns += (size_t)(b1 - b0 + 1);
+            k0 = b0 < k0 ? b0 : k0;
+            k1 = b1 > k1 ? b1 : k1;
+        }
+    }
     if (grow(w, ns) < 0)
         return trex_err_set(e, -ENOMEM, "out of memory");
     size_t nv = 0, np = 0;
-    for (int64_t k = k1; k >= k0; k--) {
-        int n = slice_polygon(blo, bhi, rows[2], off[2], rows[0], rows[1], (double)k * step,
-                              w->verts + 3 * nv);
-        if (n < 3)
-            continue;
-        w->first[np] = (GLint)nv;
-        w->count[np] = n;
-        np++;
-        nv += (size_t)n;
-    }
+    for (int64_t k = k1; ns && k >= k0; k--)
+        for (int64_t i = 0; i < nb; i++) {
+            if (k < w->bk[2 * i] || k > w->bk[2 * i + 1])
+                continue;
+            int n = slice_polygon(w->box + 6 * i, w->box + 6 * i + 3, rows[2], off[2], rows[0],
+                                  rows[1], (double)k * step, w->verts + 3 * nv);
+            if (n < 3)
+                continue;
+            w->first[np] = (GLint)nv;
+            w->count[np] = n;
+            np++;
+            nv += (size_t)n;
+        }
     int rc = bind(s, w->ctx, e);
     if (rc < 0)
         return rc;

@@ -20,6 +20,7 @@ static const char *trex, *dir;
 enum mode { PLAIN, SHADED, PREINT, NMODES };
 static const char *mode_name[] = {"plain", "shaded", "preint"};
 static enum mode mode = PLAIN;
+static int noskip; /* draw through empty macro-cells too */
 
 /* The mean and largest absolute difference over every channel. */
 static void diff(const struct trex_frame *a, const struct trex_frame *b, double *mean, double *max)
@@ -75,6 +76,7 @@ static int still(struct trex_store *s, const struct trex_tf *tf, const char *nam
     po.q.ert = 1; /* the slicer terminates between bricks only */
     po.q.shade = mode == SHADED;
     po.q.preint = mode == PREINT;
+    po.q.skip = !noskip;
     po.renderer = trex_renderer_find(name);
     REQUIRE(po.renderer, "no renderer %s", name);
     return trex_pipe_still(s, v, 1, repeat, &po, st, e);
@@ -247,6 +249,41 @@ static void spike(void)
     trex_store_close(s);
 }
 
+/* Empty-space skipping: slices are cut from the boxes of non-empty
+ * macro-cells only; the picture is the same with fewer fragments, up to
+ * float rounding (the polygons are split differently) and the samples on
+ * the volume's outer faces (their edges are other points: see tol_max). */
+static void skipping(const char *name)
+{
+    struct trex_store *s = open_store(name);
+    const struct trex_manifest *m = trex_store_manifest(s);
+    struct trex_tf tf; /* the lower half of the range is transparent */
+    REQUIRE(trex_tf_default(&tf, (m->map.lo + m->map.hi) / 2, m->map.hi, 0.8) == 0, "tf");
+    for (int w = OUTSIDE; w <= ORTHO; w += INSIDE - OUTSIDE) {
+        struct trex_pipe_frame v = view(s, (enum where)w);
+        struct trex_pipe_still on, off;
+        struct trex_err e;
+        REQUIRE(still(s, &tf, "slicer", &v, 0, &on, &e) == 0, "%s", e.msg);
+        noskip = 1;
+        REQUIRE(still(s, &tf, "slicer", &v, 0, &off, &e) == 0, "%s", e.msg);
+        noskip = 0;
+        double mean, max;
+        diff(&on.img, &off.img, &mean, &max);
+        fprintf(stderr, "skipping, %s %s: %llu fragments, %llu without (%.1f %%); images differ "
+                "by %.2g mean, %.2g max\n", name, where_name[w], (unsigned long long)on.samples,
+                (unsigned long long)off.samples, 100.0 * on.samples / off.samples, mean, max);
+        CHECK(on.samples < off.samples, "%s %s: skipping drew %llu fragments, not fewer than %llu",
+              name, where_name[w], (unsigned long long)on.samples,
+              (unsigned long long)off.samples);
+        CHECK(mean <= 1e-5 && max <= tol_max(0.8, v.sample), "%s %s: skipping changed the image by %g mean, %g max",
+              name, where_name[w], mean, max);
+        trex_pipe_still_free(&on);
+        trex_pipe_still_free(&off);
+    }
+    trex_tf_free(&tf);
+    trex_store_close(s);
+}
+
 /* A brick is uploaded once per read position: four frames of one step
  * upload each visible brick once. */
 static void uploads(void)
@@ -342,6 +379,8 @@ int main(int argc, char **argv)
     mode = PLAIN;
     converge();
     spike();
+    skipping("shell-b");
+    skipping("rt-u");
     uploads();
     cli();
     t_cleanup();
