@@ -61,6 +61,17 @@ extern const struct trex_glctx_ops trex_glctx_osmesa;
     X(PFNGLBINDFRAMEBUFFERPROC, BindFramebuffer)                                               \
     X(PFNGLFRAMEBUFFERTEXTURE2DPROC, FramebufferTexture2D)                                     \
     X(PFNGLCHECKFRAMEBUFFERSTATUSPROC, CheckFramebufferStatus)                                 \
+    X(PFNGLGENRENDERBUFFERSPROC, GenRenderbuffers)                                             \
+    X(PFNGLDELETERENDERBUFFERSPROC, DeleteRenderbuffers)                                       \
+    X(PFNGLBINDRENDERBUFFERPROC, BindRenderbuffer)                                             \
+    X(PFNGLRENDERBUFFERSTORAGEPROC, RenderbufferStorage)                                       \
+    X(PFNGLFRAMEBUFFERRENDERBUFFERPROC, FramebufferRenderbuffer)                               \
+    X(PFNGLSTENCILFUNCPROC, StencilFunc)                                                       \
+    X(PFNGLSTENCILOPPROC, StencilOp)                                                           \
+    X(PFNGLCOLORMASKPROC, ColorMask)                                                           \
+    X(PFNGLCLEARSTENCILPROC, ClearStencil)                                                     \
+    X(PFNGLTEXSUBIMAGE2DPROC, TexSubImage2D)                                                   \
+    X(PFNGLDRAWARRAYSPROC, DrawArrays)                                                         \
     X(PFNGLGENVERTEXARRAYSPROC, GenVertexArrays)                                               \
     X(PFNGLDELETEVERTEXARRAYSPROC, DeleteVertexArrays)                                         \
     X(PFNGLBINDVERTEXARRAYPROC, BindVertexArray)                                               \

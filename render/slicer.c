@@ -44,6 +44,14 @@ struct sl_worker {
         u_shin, u_plast;
     GLuint fbo, color, vao, vbo, query;
     int32_t w, h;            /* the color texture's size */
+    /* early termination: pixels already opaque in front of the brick are
+     * marked in the stencil buffer from a mask texture, and no slice
+     * fragment is shaded there */
+    GLuint mask_prog, stencil, mask;
+    GLint u_mask;
+    int32_t mw, mh;          /* the mask texture's size */
+    uint8_t *maskbuf;
+    size_t maskcap;
     float *verts;            /* 3 floats (voxel coordinates) per vertex */
     GLint *first;
     GLsizei *count;
@@ -209,6 +217,22 @@ static const char *fs_src =
     "    color = e;\n"
     "}\n";
 
+/* The occlusion mask: one triangle over the whole viewport that keeps
+ * the fragments whose pixel the mask marks (each then sets the stencil). */
+static const char *mask_vs_src =
+    "void main() {\n"
+    "    gl_Position = vec4(float((gl_VertexID & 1) * 4 - 1), float((gl_VertexID >> 1) * 4 - 1),\n"
+    "                       0.0, 1.0);\n"
+    "}\n";
+static const char *mask_fs_src =
+    "uniform sampler2D mask;\n"
+    "out vec4 color;\n"
+    "void main() {\n"
+    "    if (texelFetch(mask, ivec2(gl_FragCoord.xy), 0).r < 0.5)\n"
+    "        discard;\n"
+    "    color = vec4(0.0);\n"
+    "}\n";
+
 /* ---- contexts ------------------------------------------------------------ */
 
 static int bind(struct slicer *s, void *ctx, struct trex_err *e)
@@ -254,34 +278,51 @@ static GLuint shader(struct slicer *s, GLenum kind, const char *head, const char
     return sh;
 }
 
-/* A worker's program (its context current). */
-static int program(struct slicer *s, struct sl_worker *w, struct trex_err *e)
+/* A program of the vertex and fragment texts (each after its head), in
+ * the current context; 0 with e set on failure. */
+static GLuint link(struct slicer *s, const char *vhead, const char *vsrc, const char *fhead,
+                   const char *fsrc, struct trex_err *e)
 {
     const struct trex_gl *gl = &s->gl;
-    char head[96];
-    snprintf(head, sizeof head, "#version 330 core\n#define SHADE %d\n#define PREINT %d\n",
-             s->su.quality->shade != 0, s->su.quality->preint != 0);
-    GLuint vs = shader(s, GL_VERTEX_SHADER, "#version 330 core\n", vs_src, e),
-           fs = vs ? shader(s, GL_FRAGMENT_SHADER, head, fs_src, e) : 0;
+    GLuint vs = shader(s, GL_VERTEX_SHADER, vhead, vsrc, e),
+           fs = vs ? shader(s, GL_FRAGMENT_SHADER, fhead, fsrc, e) : 0;
     if (!vs || !fs) {
         if (vs)
             gl->DeleteShader(vs);
-        return -EIO;
+        return 0;
     }
-    w->prog = gl->CreateProgram();
-    gl->AttachShader(w->prog, vs);
-    gl->AttachShader(w->prog, fs);
-    gl->LinkProgram(w->prog);
+    GLuint prog = gl->CreateProgram();
+    gl->AttachShader(prog, vs);
+    gl->AttachShader(prog, fs);
+    gl->LinkProgram(prog);
     gl->DeleteShader(vs);
     gl->DeleteShader(fs);
     GLint ok = 0;
-    gl->GetProgramiv(w->prog, GL_LINK_STATUS, &ok);
+    gl->GetProgramiv(prog, GL_LINK_STATUS, &ok);
     if (!ok) {
         char log[512] = "";
-        gl->GetProgramInfoLog(w->prog, sizeof log, NULL, log);
+        gl->GetProgramInfoLog(prog, sizeof log, NULL, log);
         log[strcspn(log, "\n")] = 0;
-        return trex_err_set(e, -EIO, "slicer: linking its program: %s", log);
+        trex_err_set(e, -EIO, "slicer: linking its program: %s", log);
+        gl->DeleteProgram(prog);
+        return 0;
     }
+    return prog;
+}
+
+/* A worker's programs (its context current): the slices', built for the
+ * run's shading and classification, and the occlusion mask's. */
+static int program(struct slicer *s, struct sl_worker *w, struct trex_err *e)
+{
+    const struct trex_gl *gl = &s->gl;
+    const char *v330 = "#version 330 core\n";
+    char head[96];
+    snprintf(head, sizeof head, "%s#define SHADE %d\n#define PREINT %d\n", v330,
+             s->su.quality->shade != 0, s->su.quality->preint != 0);
+    if (!(w->prog = link(s, v330, vs_src, head, fs_src, e)) ||
+        !(w->mask_prog = link(s, v330, mask_vs_src, v330, mask_fs_src, e)))
+        return -EIO;
+    w->u_mask = gl->GetUniformLocation(w->mask_prog, "mask");
 #define U(member, name) w->u_##member = gl->GetUniformLocation(w->prog, name)
     U(clip, "clip_from_vox");
     U(cam, "cam_from_vox");
@@ -385,6 +426,8 @@ static int worker_objects(struct slicer *s, struct sl_worker *w, struct trex_err
     gl->GenVertexArrays(1, &w->vao);
     gl->GenBuffers(1, &w->vbo);
     gl->GenQueries(1, &w->query);
+    gl->GenRenderbuffers(1, &w->stencil);
+    gl->GenTextures(1, &w->mask);
     gl->BindVertexArray(w->vao);
     gl->BindBuffer(GL_ARRAY_BUFFER, w->vbo);
     gl->VertexAttribPointer(0, 3, GL_FLOAT, GL_FALSE, 3 * sizeof(float), NULL);
@@ -405,8 +448,12 @@ static void sl_destroy(void *ctx)
             s->gl.DeleteVertexArrays(1, &w->vao);
             s->gl.DeleteBuffers(1, &w->vbo);
             s->gl.DeleteQueries(1, &w->query);
+            s->gl.DeleteRenderbuffers(1, &w->stencil);
+            s->gl.DeleteTextures(1, &w->mask);
             if (w->prog)
                 s->gl.DeleteProgram(w->prog);
+            if (w->mask_prog)
+                s->gl.DeleteProgram(w->mask_prog);
             unbind(s);
         }
         if (w->ctx)
@@ -415,6 +462,7 @@ static void sl_destroy(void *ctx)
         free(w->first);
         free(w->count);
         free(w->box);
+        free(w->maskbuf);
         free(w->bk);
         free(w->used);
     }
@@ -776,6 +824,32 @@ static int sl_draw(void *ctx, unsigned worker, const struct trex_render_params *
     for (int r = 0; r < 3; r++)
         cam[r][3] = off[r];
     cam[3][3] = 1;
+    /* early termination between bricks: the pixels of the footprint whose
+     * opacity in front is already at q.ert are left empty, as the ray
+     * caster leaves their rays uncast (within a brick, slices are drawn
+     * back to front: nothing to stop) */
+    size_t covered = 0;
+    if (rp->alpha_in && rp->q.ert < 1) {
+        if ((size_t)W * H > w->maskcap) {
+            uint8_t *mb = realloc(w->maskbuf, (size_t)W * H);
+            if (!mb)
+                return trex_err_set(e, -ENOMEM, "out of memory");
+            w->maskbuf = mb;
+            w->maskcap = (size_t)W * H;
+        }
+        for (int32_t y = 0; y < H; y++) {
+            const float *a = rp->alpha_in + (size_t)(fp[1] + y) * rp->alpha_stride + fp[0];
+            uint8_t *m = w->maskbuf + (size_t)y * W;
+            for (int32_t x = 0; x < W; x++) {
+                m[x] = a[x] >= rp->q.ert ? 255 : 0;
+                covered += m[x] != 0;
+            }
+        }
+        if (covered == (size_t)W * H) {
+            memset(out, 0, sizeof(float) * 4 * (size_t)W * H);
+            return 0;
+        }
+    }
     /* the slices through the brick's extent (or its non-empty cells),
      * back to front: plane k at depth k * step cuts box b when
      * zmin_b <= k * step < zmax_b, so a plane through a face two boxes
@@ -837,6 +911,10 @@ static int sl_draw(void *ctx, unsigned worker, const struct trex_render_params *
         gl->TexImage2D(GL_TEXTURE_2D, 0, GL_RGBA32F, w->w, w->h, 0, GL_RGBA, GL_FLOAT, NULL);
         gl->BindFramebuffer(GL_FRAMEBUFFER, w->fbo);
         gl->FramebufferTexture2D(GL_FRAMEBUFFER, GL_COLOR_ATTACHMENT0, GL_TEXTURE_2D, w->color, 0);
+        gl->BindRenderbuffer(GL_RENDERBUFFER, w->stencil);
+        gl->RenderbufferStorage(GL_RENDERBUFFER, GL_DEPTH24_STENCIL8, w->w, w->h);
+        gl->FramebufferRenderbuffer(GL_FRAMEBUFFER, GL_DEPTH_STENCIL_ATTACHMENT, GL_RENDERBUFFER,
+                                    w->stencil);
         if (gl->CheckFramebufferStatus(GL_FRAMEBUFFER) != GL_FRAMEBUFFER_COMPLETE) {
             unbind(s);
             return trex_err_set(e, -EIO, "slicer: a %dx%d float framebuffer is incomplete", w->w,
@@ -847,7 +925,35 @@ static int sl_draw(void *ctx, unsigned worker, const struct trex_render_params *
     gl->Viewport(-fp[0], -fp[1], (GLsizei)c->width, (GLsizei)c->height);
     gl->Disable(GL_DEPTH_TEST);
     gl->ClearColor(0, 0, 0, 0);
-    gl->Clear(GL_COLOR_BUFFER_BIT);
+    gl->ClearStencil(0);
+    gl->Clear(GL_COLOR_BUFFER_BIT | GL_STENCIL_BUFFER_BIT);
+    if (np && covered) {
+        /* stencil 1 where the mask says opaque; slices drawn where it is 0 */
+        gl->ActiveTexture(GL_TEXTURE0);
+        gl->BindTexture(GL_TEXTURE_2D, w->mask);
+        gl->PixelStorei(GL_UNPACK_ALIGNMENT, 1);
+        if (W > w->mw || H > w->mh) {
+            w->mw = W > w->mw ? W : w->mw;
+            w->mh = H > w->mh ? H : w->mh;
+            gl->TexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MIN_FILTER, GL_NEAREST);
+            gl->TexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MAG_FILTER, GL_NEAREST);
+            gl->TexImage2D(GL_TEXTURE_2D, 0, GL_R8, w->mw, w->mh, 0, GL_RED, GL_UNSIGNED_BYTE,
+                           NULL);
+        }
+        gl->TexSubImage2D(GL_TEXTURE_2D, 0, 0, 0, W, H, GL_RED, GL_UNSIGNED_BYTE, w->maskbuf);
+        gl->UseProgram(w->mask_prog);
+        gl->Uniform1i(w->u_mask, 0);
+        gl->Enable(GL_STENCIL_TEST);
+        gl->StencilFunc(GL_ALWAYS, 1, 0xff);
+        gl->StencilOp(GL_KEEP, GL_KEEP, GL_REPLACE);
+        gl->ColorMask(GL_FALSE, GL_FALSE, GL_FALSE, GL_FALSE);
+        gl->BindVertexArray(w->vao);
+        gl->DrawArrays(GL_TRIANGLES, 0, 3);
+        gl->ColorMask(GL_TRUE, GL_TRUE, GL_TRUE, GL_TRUE);
+        gl->StencilFunc(GL_EQUAL, 0, 0xff);
+        gl->StencilOp(GL_KEEP, GL_KEEP, GL_KEEP);
+        gl->BindTexture(GL_TEXTURE_2D, 0);
+    }
     if (np) {
         float m[16];
         gl->UseProgram(w->prog);
@@ -907,6 +1013,7 @@ static int sl_draw(void *ctx, unsigned worker, const struct trex_render_params *
         gl->MultiDrawArrays(GL_TRIANGLE_FAN, w->first, w->count, (GLsizei)np);
         gl->EndQuery(GL_SAMPLES_PASSED);
         gl->Disable(GL_BLEND);
+        gl->Disable(GL_STENCIL_TEST);
     }
     gl->PixelStorei(GL_PACK_ALIGNMENT, 4);
     gl->ReadPixels(0, 0, W, H, GL_RGBA, GL_FLOAT, out);

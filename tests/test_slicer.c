@@ -21,6 +21,7 @@ enum mode { PLAIN, SHADED, PREINT, NMODES };
 static const char *mode_name[] = {"plain", "shaded", "preint"};
 static enum mode mode = PLAIN;
 static int noskip; /* draw through empty macro-cells too */
+static float ert = 1; /* early termination: off unless termination() asks */
 
 /* The mean and largest absolute difference over every channel. */
 static void diff(const struct trex_frame *a, const struct trex_frame *b, double *mean, double *max)
@@ -73,7 +74,7 @@ static int still(struct trex_store *s, const struct trex_tf *tf, const char *nam
 {
     struct trex_pipe_opts po = {.threads = 2, .compositors = 2, .tf = tf, .unit = 1};
     trex_quality_default(&po.q);
-    po.q.ert = 1; /* the slicer terminates between bricks only */
+    po.q.ert = ert; /* the slicer terminates between bricks only */
     po.q.shade = mode == SHADED;
     po.q.preint = mode == PREINT;
     po.q.skip = !noskip;
@@ -284,6 +285,41 @@ static void skipping(const char *name)
     trex_store_close(s);
 }
 
+/* Early termination between bricks: where the bricks in front are
+ * already opaque (q.ert), a brick's fragments are not shaded (stencil)
+ * and a brick entirely behind them is not drawn at all.  What is dropped
+ * is at most 1 - ert of each channel; fewer fragments are drawn. */
+static void termination(void)
+{
+    struct trex_store *s = open_store("shell-b");
+    const struct trex_manifest *m = trex_store_manifest(s);
+    struct trex_tf tf;
+    REQUIRE(trex_tf_default(&tf, m->map.lo - 1, m->map.hi, 0.9) == 0, "tf");
+    for (int w = OUTSIDE; w <= ORTHO; w++) {
+        struct trex_pipe_frame v = view(s, (enum where)w);
+        struct trex_pipe_still on, off;
+        struct trex_err e;
+        ert = 0.95f;
+        REQUIRE(still(s, &tf, "slicer", &v, 0, &on, &e) == 0, "%s", e.msg);
+        ert = 1;
+        REQUIRE(still(s, &tf, "slicer", &v, 0, &off, &e) == 0, "%s", e.msg);
+        double mean, max;
+        diff(&on.img, &off.img, &mean, &max);
+        fprintf(stderr, "termination at 0.95, %s: %llu fragments, %llu without (%.1f %%); images "
+                "differ by %.2g mean, %.2g max\n", where_name[w], (unsigned long long)on.samples,
+                (unsigned long long)off.samples, 100.0 * on.samples / off.samples, mean, max);
+        CHECK(on.samples < off.samples, "%s: early termination drew %llu fragments, not fewer "
+              "than %llu", where_name[w], (unsigned long long)on.samples,
+              (unsigned long long)off.samples);
+        CHECK(max <= 0.05 + 1e-4, "%s: early termination at 0.95 changed a pixel by %g",
+              where_name[w], max);
+        trex_pipe_still_free(&on);
+        trex_pipe_still_free(&off);
+    }
+    trex_tf_free(&tf);
+    trex_store_close(s);
+}
+
 /* A brick is uploaded once per read position: four frames of one step
  * upload each visible brick once. */
 static void uploads(void)
@@ -381,6 +417,7 @@ int main(int argc, char **argv)
     spike();
     skipping("shell-b");
     skipping("rt-u");
+    termination();
     uploads();
     cli();
     t_cleanup();
