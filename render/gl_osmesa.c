@@ -122,6 +122,8 @@ static void osm_destroy(void *ctx)
 
 static void (*osm_proc(const char *name))(void) { return osm.proc(name); }
 
+static const char *osm_device(void) { return "OSMesa"; }
+
 const struct trex_glctx_ops trex_glctx_osmesa = {
     .name = "osmesa",
     .open = osm_open,
@@ -129,4 +131,5 @@ const struct trex_glctx_ops trex_glctx_osmesa = {
     .make_current = osm_make_current,
     .destroy = osm_destroy,
     .proc = osm_proc,
+    .device = osm_device,
 };

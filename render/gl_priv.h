@@ -31,14 +31,20 @@ struct trex_glctx_ops {
     void (*destroy)(void *ctx);
     /* A GL entry point, once open. */
     void (*(*proc)(const char *name))(void);
+    /* Where it draws, once open ("EGL device 0 (NVIDIA)"); optional. */
+    const char *(*device)(void);
 };
 
 extern const struct trex_glctx_ops trex_glctx_osmesa;
+#ifdef TREX_HAVE_EGL
+extern const struct trex_glctx_ops trex_glctx_egl;
+#endif
 
 /* The GL entry points trex uses: X(type, name). */
 #define TREX_GL_FUNCS(X)                                                                       \
     X(PFNGLGETERRORPROC, GetError)                                                             \
     X(PFNGLGETINTEGERVPROC, GetIntegerv)                                                       \
+    X(PFNGLGETSTRINGPROC, GetString)                                                           \
     X(PFNGLVIEWPORTPROC, Viewport)                                                             \
     X(PFNGLENABLEPROC, Enable)                                                                 \
     X(PFNGLDISABLEPROC, Disable)                                                               \
@@ -117,5 +123,11 @@ struct trex_gl {
  * process per back end).  0, or -ENOSYS with e naming the library. */
 struct trex_err;
 int trex_gl_load(const struct trex_glctx_ops *ops, struct trex_gl *gl, struct trex_err *e);
+
+/* The back end to draw with, opened and loaded: TREX_GL=egl or osmesa
+ * asks for one; else EGL when it finds a GPU, else OSMesa.  0 with *ops
+ * set, -ENOSYS with e saying why (the OSMesa back end's reason when
+ * neither opens), -EINVAL for a TREX_GL that names none. */
+int trex_gl_choose(const struct trex_glctx_ops **ops, struct trex_gl *gl, struct trex_err *e);
 
 #endif

@@ -77,6 +77,7 @@ struct slicer {
     GLint maxdim;            /* largest image side */
     struct sl_worker *w;
     uint32_t ncells, ncell[3];
+    char device[160];        /* where it draws: back end, GL renderer and version */
     atomic_ullong uploads, upload_bytes, fragments, slices;
 };
 
@@ -491,7 +492,6 @@ static int sl_create(const struct trex_renderer_setup *su, void **ctx, struct tr
         return trex_err_set(e, -ENOMEM, "out of memory");
     pthread_mutex_init(&s->root_mu, NULL);
     s->su = *su;
-    s->cops = &trex_glctx_osmesa;
     s->tf = malloc(sizeof *s->tf * (su->ntables ? su->ntables : 1));
     s->w = calloc(su->threads ? su->threads : 1, sizeof *s->w);
     if (su->quality->preint && !(s->pre = malloc(sizeof *s->pre * (su->ntables ? su->ntables : 1)))) {
@@ -510,11 +510,15 @@ static int sl_create(const struct trex_renderer_setup *su, void **ctx, struct tr
     s->su.tf = s->tf;
     s->su.pre = s->pre;
     s->ncells = trex_cells_count(su->sdims, su->ghost, s->ncell);
-    int rc = trex_gl_load(s->cops, &s->gl, e);
+    int rc = trex_gl_choose(&s->cops, &s->gl, e);
     char why[256] = "";
     if (rc == 0 && !(s->root = s->cops->create(NULL, why, sizeof why)))
         rc = trex_err_set(e, -ENOSYS, "slicer: %s", why);
     if (rc == 0 && (rc = bind(s, s->root, e)) == 0) {
+        const char *r = (const char *)s->gl.GetString(GL_RENDERER);
+        const char *v = (const char *)s->gl.GetString(GL_VERSION);
+        snprintf(s->device, sizeof s->device, "%s: %s, OpenGL %s", s->cops->device(),
+                 r ? r : "?", v ? v : "?");
         rc = root_objects(s, e);
         unbind(s);
     }
@@ -1042,6 +1046,7 @@ static void sl_counters(void *ctx, struct trex_renderer_counters *k)
     k->uploads = atomic_load(&s->uploads);
     k->upload_bytes = atomic_load(&s->upload_bytes);
     k->slices = atomic_load(&s->slices);
+    snprintf(k->device, sizeof k->device, "%s", s->device);
 }
 
 const struct trex_renderer_ops trex_renderer_slicer = {

@@ -50,9 +50,11 @@ struct trex_renderer_setup {
 };
 
 /* What a renderer counts over a run (all zero where it has nothing to
- * count): brick uploads to a graphics pipe, their bytes, slices drawn. */
+ * count): brick uploads to a graphics pipe, their bytes, slice polygons
+ * drawn; and where it draws ("" for the CPU). */
 struct trex_renderer_counters {
     uint64_t uploads, upload_bytes, slices;
+    char device[160];
 };
 
 #define TREX_RENDERER_WHOLE UINT32_MAX /* rows: whole footprints only */

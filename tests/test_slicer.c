@@ -373,6 +373,33 @@ static void cli(void)
           "the fallback was not said: '%s'", t_last_err);
     CHECK(same_file(t_tmp("%s/ray.png", dir), t_tmp("%s/fallback.png", dir)),
           "without OSMesa the picture is not the ray caster's");
+    /* the EGL back end, on Mesa's software device here (a GPU where there
+     * is one): the same llvmpipe draws the same bytes as OSMesa's */
+    const char *shade = "--shade --preintegrate";
+    REQUIRE(t_run("TREX_GL=osmesa %s render %s -t 1 %s %s --renderer slicer -o %s/osmesa.png",
+                  trex, st, view, shade, dir) == 0,
+            "%s", t_last_err);
+    rc = t_run("TREX_GL=egl TREX_EGL_DEVICE=0 %s render %s -t 1 %s %s --renderer slicer -o "
+               "%s/egl.png", trex, st, view, shade, dir);
+    CHECK(rc == 0, "render with EGL failed: %s", t_last_err);
+    if (strstr(t_last_err, "slicer: EGL:"))
+        fprintf(stderr, "EGL cannot draw here (%s): its check is skipped\n", t_last_err);
+    else
+        CHECK(same_file(t_tmp("%s/osmesa.png", dir), t_tmp("%s/egl.png", dir)),
+              "EGL's picture on the software device is not OSMesa's");
+    rc = t_run("TREX_GL=egl TREX_EGL=%s/no-such-libEGL.so %s render %s -t 1 %s --renderer slicer "
+               "-o %s/fallback-egl.png", dir, trex, st, view, dir);
+    CHECK(rc == 0 && strstr(t_last_err, "slicer: EGL:") &&
+              strstr(t_last_err, "no-such-libEGL.so") &&
+              strstr(t_last_err, "drawing with the raycast instead"),
+          "without libEGL (rc %d): '%s'", rc, t_last_err);
+    CHECK(same_file(t_tmp("%s/ray.png", dir), t_tmp("%s/fallback-egl.png", dir)),
+          "without libEGL the picture is not the ray caster's");
+    rc = t_run("TREX_GL=vulkan %s render %s -t 1 %s --renderer slicer -o %s/bad.png", trex, st,
+               view, dir);
+    CHECK(rc == 1 && strstr(t_last_err, "TREX_GL=vulkan: not a GL back end") &&
+              !t_exists(t_tmp("%s/bad.png", dir)),
+          "TREX_GL=vulkan: rc %d, '%s'", rc, t_last_err);
 }
 
 int main(int argc, char **argv)

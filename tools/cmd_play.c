@@ -346,6 +346,8 @@ static int write_report(const char *path, const char *store, const struct trex_p
     cli_json_str(f, r->notes);
     fprintf(f, ",\n  \"renderer\": {\"name\": ");
     cli_json_str(f, r->renderer);
+    fprintf(f, ", \"device\": ");
+    cli_json_str(f, r->rcount.device);
     fprintf(f, ", \"uploads\": %llu, \"upload_bytes\": %llu, \"slices\": %llu}",
             (unsigned long long)r->rcount.uploads, (unsigned long long)r->rcount.upload_bytes,
             (unsigned long long)r->rcount.slices);

@@ -65,8 +65,9 @@ int scene_opts_parse(struct scene_opts *o, int c, const char *arg);
     "  --no-skip             do not skip empty 8^3 cells inside bricks (same image, slower)\n" \
     "  --no-simd             the scalar ray loop, not AVX2 (same image, slower)\n"          \
     "  --renderer NAME       how bricks are drawn: raycast (the CPU ray caster, default)\n" \
-    "                        or slicer (3D-texture slices on OSMesa, in builds with\n" \
-    "                        GL's header; without OSMesa at run time: the ray\n" \
+    "                        or slicer (3D-texture slices in GL, in builds with GL's\n" \
+    "                        header: EGL on a GPU, else OSMesa; TREX_GL=egl|osmesa\n" \
+    "                        picks one; without either at run time: the ray\n" \
     "                        caster, said)\n" \
     "  --threads N           render threads (default: online CPUs)\n"                     \
     "  --compositors M       compositing threads (default: as --threads)\n"
