@@ -402,6 +402,55 @@ static void cli(void)
           "TREX_GL=vulkan: rc %d, '%s'", rc, t_last_err);
 }
 
+static size_t count(const char *hay, const char *needle)
+{
+    size_t n = 0;
+    for (const char *p = strstr(hay, needle); p; p = strstr(p + 1, needle))
+        n++;
+    return n;
+}
+
+/* trex accuracy --renderer raycast,slicer: both renderers' sweeps in one
+ * table and chart, one Pareto front over them; play --accuracy takes the
+ * rows of the renderer it plays with. */
+static void accuracy(void)
+{
+    const char *st = t_tmp("%s/rt-b", dir);
+    REQUIRE(t_run("%s accuracy %s -t 0 --size 24x20 --runs 1 --json > %s/one.json", trex, st,
+                  dir) == 0 &&
+                t_run("%s accuracy %s -t 0 --size 24x20 --runs 1 --json --renderer "
+                      "raycast,slicer --plot %s/acc.svg > %s/both.json", trex, st, dir, dir) == 0,
+            "accuracy: %s", t_last_err);
+    size_t n1, n2, ns;
+    char *one = t_read_file(t_tmp("%s/one.json", dir), &n1);
+    char *both = t_read_file(t_tmp("%s/both.json", dir), &n2);
+    char *svg = t_read_file(t_tmp("%s/acc.svg", dir), &ns);
+    REQUIRE(one && both && svg, "accuracy's outputs are missing");
+    size_t rows = count(one, "\"step_voxels\"");
+    CHECK(rows > 0 && count(one, "\"renderer\": \"raycast\"") == rows,
+          "one renderer: %zu rows, not all raycast", rows);
+    CHECK(count(both, "\"renderer\": \"raycast\"") == rows &&
+              count(both, "\"renderer\": \"slicer\"") == rows,
+          "two renderers: %zu raycast and %zu slicer rows, expected %zu each",
+          count(both, "\"renderer\": \"raycast\""), count(both, "\"renderer\": \"slicer\""),
+          rows);
+    CHECK(count(both, "\"pareto\": true") >= 1 && count(both, "\"default\": true") == 1,
+          "no Pareto front, or not one default");
+    CHECK(count(svg, "<rect x=") == rows && count(svg, "<circle") == rows,
+          "the chart has %zu squares and %zu circles for %zu rows each", count(svg, "<rect x="),
+          count(svg, "<circle"), rows);
+    free(one);
+    free(both);
+    free(svg);
+    int rc = t_run("%s play %s --size 24x20 --target-ms 1000 --accuracy %s/both.json -q "
+                   "--renderer slicer", trex, st, dir);
+    CHECK(rc == 0, "play --accuracy with the slicer's rows: %s", t_last_err);
+    rc = t_run("%s play %s --size 24x20 --target-ms 1000 --accuracy %s/one.json -q "
+               "--renderer slicer", trex, st, dir);
+    CHECK(rc == 1 && strstr(t_last_err, "no rows for the slicer renderer"),
+          "play --accuracy without the slicer's rows: rc %d, '%s'", rc, t_last_err);
+}
+
 int main(int argc, char **argv)
 {
     REQUIRE(argc == 2, "usage: test_slicer TREX");
@@ -447,6 +496,7 @@ int main(int argc, char **argv)
     termination();
     uploads();
     cli();
+    accuracy();
     t_cleanup();
     return t_done();
 }

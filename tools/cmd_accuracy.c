@@ -11,7 +11,7 @@
 
 static const char usage_text[] =
     "usage: trex accuracy STORE -t STEP [view and tf options] [--runs N] [--json]\n"
-    "                     [--plot FILE.svg]\n"
+    "                     [--plot FILE.svg] [--renderer NAME[,NAME...]]\n"
     "\n"
     "Renders one view at a sweep of settings and measures each against the\n"
     "float64 reference (unbricked, no early termination, step = the finest\n"
@@ -20,6 +20,8 @@ static const char usage_text[] =
     "  early termination at opacity 0.95, 0.99, and off\n"
     "  pre-integration   off and on\n"
     "  bits              the store's, and 8 requantized from it for 12/16-bit stores\n"
+    "  renderer          each of --renderer's list (default: the ray caster), e.g.\n"
+    "                    --renderer raycast,slicer: one chart, one Pareto front\n"
     "For each it prints ms per frame (median of --runs, default 3, drawn from\n"
     "memory through the pipeline, one frame at a time), RMSE, max abs error and PSNR over premultiplied\n"
     "RGBA in [0, 1], and marks the Pareto front (no other setting is both\n"
@@ -27,7 +29,11 @@ static const char usage_text[] =
     "Defaults: --size 128x128, and --step/--ert ignored (they are swept).\n"
     "\n" SCENE_USAGE;
 
+#define MAX_RENDERERS 4
+
 struct result {
+    const struct trex_renderer_ops *rops; /* as asked */
+    char renderer[32];                    /* as it drew (a fallback says so) */
     double step;      /* in units of the smallest spacing */
     double ert;
     int preint, bits;
@@ -86,17 +92,25 @@ static void svg(FILE *f, const struct result *r, size_t n)
     free(idx);
     for (size_t i = 0; i < n; i++) {
         const char *col = r[i].preint ? "#2a6" : "#36c";
-        fprintf(f, "<circle cx=\"%.1f\" cy=\"%.1f\" r=\"%d\" fill=\"%s\" stroke=\"%s\">"
-                   "<title>step %g ert %g %s %d bits: %.2f ms, RMSE %.3g</title></circle>\n",
-                PX(r[i].ms), PY(r[i].rmse), r[i].bits == 8 ? 3 : 5, r[i].pareto ? col : "none", col,
-                r[i].step, r[i].ert, r[i].preint ? "preint" : "post", r[i].bits, r[i].ms,
-                r[i].rmse);
+        int rad = r[i].bits == 8 ? 3 : 5, square = strcmp(r[i].renderer, "raycast") != 0;
+        if (square)
+            fprintf(f, "<rect x=\"%.1f\" y=\"%.1f\" width=\"%d\" height=\"%d\" ",
+                    PX(r[i].ms) - rad, PY(r[i].rmse) - rad, 2 * rad, 2 * rad);
+        else
+            fprintf(f, "<circle cx=\"%.1f\" cy=\"%.1f\" r=\"%d\" ", PX(r[i].ms), PY(r[i].rmse),
+                    rad);
+        fprintf(f, "fill=\"%s\" stroke=\"%s\"><title>%s step %g ert %g %s %d bits: %.2f ms, "
+                   "RMSE %.3g</title></%s>\n",
+                r[i].pareto ? col : "none", col, r[i].renderer, r[i].step, r[i].ert,
+                r[i].preint ? "preint" : "post", r[i].bits, r[i].ms, r[i].rmse,
+                square ? "rect" : "circle");
         if (r[i].is_default)
             fprintf(f, "<text x=\"%.1f\" y=\"%.1f\">default</text>\n", PX(r[i].ms) + 7,
                     PY(r[i].rmse) - 7);
     }
     fprintf(f, "<text x=\"%g\" y=\"18\">filled: on the Pareto front (red line); blue: "
-               "post-classification, green: pre-integrated; small: 8-bit</text>\n</svg>\n", L);
+               "post-classification, green: pre-integrated; small: 8-bit; circle: raycast, "
+               "square: another renderer (title)</text>\n</svg>\n", L);
 #undef PX
 #undef PY
 }
@@ -104,6 +118,8 @@ static void svg(FILE *f, const struct result *r, size_t n)
 /* What the command line asks for. */
 struct acc_args {
     struct scene_opts so;
+    const struct trex_renderer_ops *rend[MAX_RENDERERS];
+    unsigned nrend;
     const char *store, *plot;
     uint32_t step, runs;
     int have_step, json;
@@ -125,6 +141,26 @@ static int acc_parse(int argc, char **argv, struct acc_args *a)
     a->runs = 3;
     int c;
     while ((c = getopt_long(argc, argv, "ht:", opts, NULL)) != -1) {
+        if (c == SO_RENDERER) { /* a list: each name through the scene's parser */
+            a->nrend = 0;
+            for (const char *p = optarg;; p++) {
+                size_t len = strcspn(p, ",");
+                char name[64];
+                snprintf(name, sizeof name, "%.*s", (int)(len < 63 ? len : 63), p);
+                if (a->nrend == MAX_RENDERERS)
+                    return cli_error("--renderer: at most %d renderers", MAX_RENDERERS);
+                if (scene_opts_parse(&a->so, c, name) < 0)
+                    return 2;
+                for (unsigned i = 0; i < a->nrend; i++)
+                    if (a->rend[i] == a->so.renderer)
+                        return cli_error("--renderer: %s is named twice", name);
+                a->rend[a->nrend++] = a->so.renderer;
+                p += len;
+                if (!*p)
+                    break;
+            }
+            continue;
+        }
         int h = scene_opts_parse(&a->so, c, optarg);
         if (h < 0)
             return 1;
@@ -161,6 +197,9 @@ static int acc_parse(int argc, char **argv, struct acc_args *a)
         return 2;
     }
     a->store = argv[optind];
+    if (!a->nrend)
+        a->rend[a->nrend++] = trex_renderers[0];
+    a->so.renderer = a->rend[0];
     return -1;
 }
 
@@ -201,6 +240,7 @@ static int acc_group(const struct acc_args *a, const struct scene *sc, const dou
     struct trex_pipe_opts po = {0};
     scene_pipe_opts(sc, &po);
     po.should_stop = cli_should_stop;
+    po.renderer = r->rops;
     po.q.ert = r->ert >= 1 ? 2 : (float)r->ert;
     po.q.preint = r->preint;
     po.requant8 = r->bits == 8 && sc->g->bits > 8;
@@ -220,6 +260,7 @@ static int acc_group(const struct acc_args *a, const struct scene *sc, const dou
     }
     for (size_t si = 0; si < NSTEPS; si++) {
         struct result *rs = &r[si * NERTS];
+        snprintf(rs->renderer, sizeof rs->renderer, "%s", st[si].renderer);
         rs->ms = trex_median(st[si].wall_ms + 1, a->runs);
         rs->samples = st[si].samples;
         acc_error(&st[si].img, ref, rs);
@@ -246,15 +287,17 @@ static int acc_sweep(const struct acc_args *a, const struct scene *sc, struct re
     else if (!a->json)
         fprintf(stderr, "reference: step %g / 4, %.1f s\n", rstep, trex_now() - t0);
     for (size_t k = 0; k < n; k++) {
-        /* bits, then classification, then step, then ert, ert fastest */
+        /* renderer, then bits, then classification, then step, then ert,
+         * ert fastest */
         struct result *r = &res[k];
-        size_t ei = k % NERTS, si = k / NERTS % NSTEPS, pre = k / NERTS / NSTEPS % 2,
-               bi = k / NERTS / NSTEPS / 2;
+        size_t per = n / a->nrend, ri = k / per, ei = k % NERTS, si = k / NERTS % NSTEPS,
+               pre = k / NERTS / NSTEPS % 2, bi = k % per / NERTS / NSTEPS / 2;
+        r->rops = a->rend[ri];
         r->step = sweep_steps[si];
         r->ert = sweep_erts[ei];
         r->preint = (int)pre;
         r->bits = bi ? 8 : (int)sc->g->bits;
-        r->is_default = sweep_steps[si] == 0.5 && sweep_erts[ei] == 0.99 && !pre && !bi;
+        r->is_default = sweep_steps[si] == 0.5 && sweep_erts[ei] == 0.99 && !pre && !bi && !ri;
     }
     /* one run per (bits, classification, ert): its first setting is at
      * step index 0, the others NERTS apart */
@@ -290,20 +333,23 @@ static void acc_print(const struct acc_args *a, const struct scene *sc, const st
                a->step, sc->cam.width, sc->cam.height, a->runs,
                sweep_steps[NSTEPS - 1] * smin / 4, sc->threads);
         for (size_t i = 0; i < n; i++)
-            printf("%s\n  {\"step_voxels\": %g, \"ert\": %g, \"preintegrate\": %s, \"bits\": %d, "
+            printf("%s\n  {\"renderer\": \"%s\", \"step_voxels\": %g, \"ert\": %g, "
+                   "\"preintegrate\": %s, \"bits\": %d, "
                    "\"ms\": %.3f, \"rmse\": %.6g, \"max_abs\": %.6g, \"psnr\": %.2f, "
                    "\"samples\": %llu, \"pareto\": %s, \"default\": %s}",
-                   i ? "," : "", res[i].step, res[i].ert, res[i].preint ? "true" : "false",
+                   i ? "," : "", res[i].renderer, res[i].step, res[i].ert,
+                   res[i].preint ? "true" : "false",
                    res[i].bits, res[i].ms, res[i].rmse, res[i].maxerr,
                    isfinite(res[i].psnr) ? res[i].psnr : 999.0,
                    (unsigned long long)res[i].samples, res[i].pareto ? "true" : "false",
                    res[i].is_default ? "true" : "false");
         printf("\n]}\n");
     } else {
-        printf("%-8s %-5s %-7s %-4s %10s %10s %10s %8s %s\n", "step/vx", "ert", "class", "bits",
-               "ms/frame", "RMSE", "max abs", "PSNR", "");
+        printf("%-8s %-8s %-5s %-7s %-4s %10s %10s %10s %8s %s\n", "renderer", "step/vx", "ert",
+               "class", "bits", "ms/frame", "RMSE", "max abs", "PSNR", "");
         for (size_t i = 0; i < n; i++)
-            printf("%-8g %-5g %-7s %-4d %10.2f %10.3g %10.3g %8.2f %s%s\n", res[i].step, res[i].ert,
+            printf("%-8s %-8g %-5g %-7s %-4d %10.2f %10.3g %10.3g %8.2f %s%s\n", res[i].renderer,
+                   res[i].step, res[i].ert,
                    res[i].preint ? "preint" : "post", res[i].bits, res[i].ms, res[i].rmse,
                    res[i].maxerr, res[i].psnr, res[i].pareto ? "pareto" : "",
                    res[i].is_default ? " default" : "");
@@ -332,7 +378,7 @@ int cmd_accuracy(int argc, char **argv)
         cli_error("%s", e.msg);
         goto out;
     }
-    size_t n = NSTEPS * NERTS * 2 * (sc.g->bits > 8 ? 2 : 1);
+    size_t n = NSTEPS * NERTS * 2 * (sc.g->bits > 8 ? 2 : 1) * a.nrend;
     if (!(res = calloc(n, sizeof *res))) {
         cli_error("out of memory");
         goto out;

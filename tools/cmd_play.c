@@ -765,6 +765,17 @@ int cmd_play(int argc, char **argv)
     struct play_state st = {0};
     if (a.acc_path && cli_accuracy_load(a.acc_path, &st.acc, &st.nacc) < 0)
         return 1;
+    /* the rows of the renderer that plays (rows that name none: any) */
+    const char *rname = (a.so.renderer ? a.so.renderer : trex_renderers[0])->name;
+    size_t kept = 0;
+    for (size_t i = 0; i < st.nacc; i++)
+        if (!st.acc[i].renderer[0] || !strcmp(st.acc[i].renderer, rname))
+            st.acc[kept++] = st.acc[i];
+    if (a.acc_path && !kept) {
+        free(st.acc);
+        return cli_error("%s: no rows for the %s renderer", a.acc_path, rname);
+    }
+    st.nacc = kept;
     struct trex_err e;
     if (trex_store_open(a.store, &st.s, &e) < 0) {
         free(st.acc);

@@ -119,7 +119,14 @@ static int acc_row_parse(const cJSON *o, struct cli_acc_row *a)
     unsigned seen = 0;
     if (!cJSON_IsObject(o))
         return -1;
-    for (const cJSON *it = o->child; it; it = it->next)
+    for (const cJSON *it = o->child; it; it = it->next) {
+        if (it->string && !strcmp(it->string, "renderer")) { /* optional */
+            if (!cJSON_IsString(it) || a->renderer[0] || !it->valuestring[0] ||
+                strlen(it->valuestring) >= sizeof a->renderer)
+                return -1;
+            snprintf(a->renderer, sizeof a->renderer, "%s", it->valuestring);
+            continue;
+        }
         for (unsigned k = 0; k < 5; k++) {
             if (!it->string || strcmp(it->string, keys[k]))
                 continue;
@@ -140,6 +147,7 @@ static int acc_row_parse(const cJSON *o, struct cli_acc_row *a)
             else
                 a->rmse = v;
         }
+    }
     return seen == 31 && a->vox > 0 && a->bits > 0 && a->rmse >= 0 ? 0 : -1;
 }
 
@@ -171,7 +179,8 @@ int cli_accuracy_parse(const char *buf, size_t len, const char *name,
         if (acc_row_parse(it, &r[i]) < 0)
             rc = trex_err_set(e, -EINVAL,
                               "%s: results row %zu: needs step_voxels > 0, ert, preintegrate (true or "
-                              "false), bits 1..16 and rmse >= 0, each once",
+                              "false), bits 1..16 and rmse >= 0, each once (and renderer, a name, "
+                              "at most once)",
                               name, i);
     cJSON_Delete(root);
     if (rc < 0) {

@@ -23,10 +23,12 @@ int cli_camera_path_load(const char *path, const struct trex_camera *base,
 struct cli_acc_row {
     double vox, ert, rmse;
     int pre, bits;
+    char renderer[32]; /* "" when the row does not say */
 };
 /* {"results": [{"step_voxels": V, "ert": E, "preintegrate": B, "bits": N,
- * "rmse": R, ...}, ...]} in any key order (libcjson); a missing, repeated
- * or mistyped key of a row is an error naming the row. */
+ * "rmse": R, "renderer": NAME (optional), ...}, ...]} in any key order
+ * (libcjson); a missing, repeated or mistyped key of a row is an error
+ * naming the row. */
 int cli_accuracy_parse(const char *buf, size_t len, const char *name,
                        struct cli_acc_row **rows, size_t *n, struct trex_err *e);
 int cli_accuracy_load(const char *path, struct cli_acc_row **rows, size_t *n);
