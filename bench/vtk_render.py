@@ -1,14 +1,18 @@
 #!/usr/bin/env python3
 """bench/vtk_render.py - the VTK side of bench/bench_render_vtk.sh.
 
-Two subcommands:
+Three subcommands:
 
-  render   ray cast a raw u8/u16 volume with vtkFixedPointVolumeRayCastMapper
-           under trex's conventions (docs/RENDER.md, docs/TRANSFER.md), time
-           N frames after a warm-up and write the last frame as a PNG.
-  compare  RMSE / max abs error of PNGs against a reference PNG (all in [0,1]
-           RGB), plus an alignment check (silhouette overlap and the best
-           integer shift / flip against the reference).
+  render    ray cast a raw u8/u16 volume with vtkFixedPointVolumeRayCastMapper
+            (--mapper fixed, the CPU) or vtkOpenGLGPUVolumeRayCastMapper
+            (--mapper gpu, on whatever GL the display has: llvmpipe under
+            Xvfb) under trex's conventions (docs/RENDER.md, docs/TRANSFER.md),
+            time N frames after a warm-up and write the last frame as a PNG.
+  compare   RMSE / mean / max abs error of PNGs against a reference PNG (all
+            in [0,1] RGB), plus an alignment check (silhouette overlap and
+            the best integer shift / flip against the reference).
+  nifti2raw the voxels of a NIfTI-1 file (.nii or .nii.gz, u8/i16/u16) as a
+            raw file, x fastest; prints "dims X,Y,Z spacing X,Y,Z type T".
 
 Needs python3-vtk9 and python3-numpy (Debian); `render` needs an X display
 (run it under xvfb-run) or a VTK built for offscreen rendering.  See
@@ -184,6 +188,7 @@ def cmd_render(a):
                                              vtkRenderWindow, vtkVolume,
                                              vtkVolumeProperty, vtkWindowToImageFilter)
     from vtkmodules.vtkRenderingVolume import vtkFixedPointVolumeRayCastMapper
+    from vtkmodules.vtkRenderingVolumeOpenGL2 import vtkOpenGLGPUVolumeRayCastMapper
 
     nx, ny, nz = a.dims
     dtype = {"u8": np.uint8, "u16": np.dtype("<u2")}[a.type]
@@ -227,19 +232,23 @@ def cmd_render(a):
     prop.ShadeOff()
     prop.IndependentComponentsOn()
 
-    mapper = vtkFixedPointVolumeRayCastMapper()
+    if a.mapper == "gpu":
+        mapper = vtkOpenGLGPUVolumeRayCastMapper()
+        mapper.SetUseJittering(0)
+    else:
+        mapper = vtkFixedPointVolumeRayCastMapper()
+        mapper.SetInteractiveSampleDistance(a.step)
+        mapper.SetMinimumImageSampleDistance(1.0)
+        mapper.SetMaximumImageSampleDistance(1.0)
+        mapper.SetNumberOfThreads(a.threads)
+        # No geometry to intermix; on, it reads the z buffer back every frame.
+        mapper.SetIntermixIntersectingGeometry(0 if a.no_intermix else 1)
     mapper.SetInputData(img)
     mapper.SetBlendModeToComposite()
     mapper.AutoAdjustSampleDistancesOff()
     mapper.LockSampleDistanceToInputSpacingOff()
     mapper.SetSampleDistance(a.step)
-    mapper.SetInteractiveSampleDistance(a.step)
     mapper.SetImageSampleDistance(1.0)
-    mapper.SetMinimumImageSampleDistance(1.0)
-    mapper.SetMaximumImageSampleDistance(1.0)
-    mapper.SetNumberOfThreads(a.threads)
-    # No geometry to intermix; on, it reads the z buffer back every frame.
-    mapper.SetIntermixIntersectingGeometry(0 if a.no_intermix else 1)
 
     vol = vtkVolume()
     vol.SetMapper(mapper)
@@ -268,6 +277,7 @@ def cmd_render(a):
         c0 = time.process_time()
         t0 = time.perf_counter()
         win.Render()
+        win.WaitForCompletion()  # glFinish: the GPU mapper's frame is drawn
         t1 = time.perf_counter()
         c1 = time.process_time()
         return (t1 - t0) * 1e3, mapper.GetTimeToDraw() * 1e3, (c1 - c0) * 1e3
@@ -298,7 +308,9 @@ def cmd_render(a):
     info = {
         "vtk": vtkVersion.GetVTKVersion(),
         "gl_renderer": gl_renderer(win),
-        "threads": mapper.GetNumberOfThreads(),
+        "mapper": mapper.GetClassName(),
+        "threads": mapper.GetNumberOfThreads() if a.mapper == "fixed" else
+        int(os.environ.get("LP_NUM_THREADS", "0") or 0),
         "global_max_threads": vtkMultiThreader.GetGlobalMaximumNumberOfThreads(),
         "scalar_range": list(rng),
         "sample_distance": mapper.GetSampleDistance(),
@@ -364,6 +376,7 @@ def cmd_compare(a):
                                                         ref.shape[1], ref.shape[0]))
         d = img - ref
         rmse = math.sqrt(float(np.mean(d * d)))
+        mad = float(np.mean(np.abs(d)))
         mx = float(np.max(np.abs(d)))
         p99 = float(np.percentile(np.abs(d).max(axis=2), 99))
         sr, si = silhouette(ref, a.threshold), silhouette(img, a.threshold)
@@ -371,18 +384,58 @@ def cmd_compare(a):
         best = alignment(ref, img, a.threshold, a.max_shift)
         aligned = best[1] == "none" and best[2] == 0 and best[3] == 0
         ok = ok and aligned
-        rows.append({"name": name, "rmse": rmse, "max": mx, "p99": p99, "iou": iou,
+        rows.append({"name": name, "rmse": rmse, "mad": mad, "max": mx, "p99": p99, "iou": iou,
                      "best_rmse": best[0], "best_flip": best[1], "best_dx": best[2],
                      "best_dy": best[3], "aligned": aligned})
-        print("%-5s vs reference: RMSE %.5f, max abs %.4f, 99th pct %.4f (RGB in [0,1]); "
-              "silhouette IoU %.4f; best of flips x shifts +-%d px: flip %s, dx %+d, dy %+d "
-              "(RMSE %.5f) -> %s"
-              % (name, rmse, mx, p99, iou, a.max_shift, best[1], best[2], best[3], best[0],
+        print("%-5s vs reference: RMSE %.5f, mean abs %.5f (%.2f/255), max abs %.4f, 99th pct "
+              "%.4f (RGB in [0,1]); silhouette IoU %.4f; best of flips x shifts +-%d px: flip %s, "
+              "dx %+d, dy %+d (RMSE %.5f) -> %s"
+              % (name, rmse, mad, mad * 255, mx, p99, iou, a.max_shift, best[1], best[2], best[3],
+                 best[0],
                  "aligned" if aligned else "NOT ALIGNED"))
     if a.json:
         with open(a.json, "w", encoding="utf-8") as f:
             json.dump(rows, f)
     return 0 if ok or not a.strict else 2
+
+
+# ---- NIfTI-1 to raw ------------------------------------------------------------
+def cmd_nifti2raw(a):
+    """The header fields trex needs (NIfTI-1: sizeof_hdr 348, dim at 40,
+    datatype at 70, pixdim at 76, vox_offset at 108); no orientation (both
+    renderers are given the same voxels, x fastest as stored)."""
+    import gzip
+    import struct
+    opener = gzip.open if a.nifti.endswith(".gz") else open
+    with opener(a.nifti, "rb") as f:
+        data = f.read()
+    if len(data) < 352:
+        die("%s: %d bytes, too short for a NIfTI-1 header" % (a.nifti, len(data)))
+    end = "<" if struct.unpack("<i", data[:4])[0] == 348 else ">"
+    if struct.unpack(end + "i", data[:4])[0] != 348:
+        die("%s: not a NIfTI-1 file (sizeof_hdr is not 348)" % a.nifti)
+    dim = struct.unpack(end + "8h", data[40:56])
+    dtype = struct.unpack(end + "h", data[70:72])[0]
+    pixdim = struct.unpack(end + "8f", data[76:108])
+    off = int(struct.unpack(end + "f", data[108:112])[0])
+    types = {2: ("u8", 1), 4: ("i16", 2), 512: ("u16", 2)}
+    if dtype not in types:
+        die("%s: datatype %d (only u8, i16, u16)" % (a.nifti, dtype))
+    if dim[0] < 3 or any(d < 1 for d in dim[1:4]) or (dim[0] > 3 and dim[4] > 1):
+        die("%s: dims %s (one 3-D volume only)" % (a.nifti, dim))
+    t, nb = types[dtype]
+    n = dim[1] * dim[2] * dim[3] * nb
+    if len(data) < off + n:
+        die("%s: truncated (%d bytes of voxels, %d needed)" % (a.nifti, len(data) - off, n))
+    vox = data[off:off + n]
+    if nb == 2 and end == ">":
+        import numpy as np
+        vox = np.frombuffer(vox, dtype=">u2").astype("<u2").tobytes()
+    with open(a.raw, "wb") as f:
+        f.write(vox)
+    print("dims %d,%d,%d spacing %g,%g,%g type %s"
+          % (dim[1], dim[2], dim[3], abs(pixdim[1]), abs(pixdim[2]), abs(pixdim[3]), t))
+    return 0
 
 
 def main():
@@ -409,6 +462,9 @@ def main():
     r.add_argument("--opacity-unit", type=float, default=1.0,
                    help="ScalarOpacityUnitDistance")
     r.add_argument("--threads", type=int, default=2)
+    r.add_argument("--mapper", choices=("fixed", "gpu"), default="fixed",
+                   help="vtkFixedPointVolumeRayCastMapper (CPU) or "
+                        "vtkOpenGLGPUVolumeRayCastMapper (GL; llvmpipe under Xvfb)")
     r.add_argument("--warmup", type=int, default=2)
     r.add_argument("--repeat", type=int, default=5)
     r.add_argument("--intermix", dest="no_intermix", action="store_false",
@@ -425,7 +481,13 @@ def main():
     c.add_argument("--strict", action="store_true", help="exit 2 if an image is not aligned")
     c.add_argument("--json")
 
+    n = sub.add_parser("nifti2raw", help="the voxels of a NIfTI-1 file as raw")
+    n.add_argument("nifti")
+    n.add_argument("raw")
+
     a = ap.parse_args()
+    if a.cmd == "nifti2raw":
+        return cmd_nifti2raw(a)
     if a.cmd == "render":
         if a.repeat < 1 or a.warmup < 0 or a.threads < 1 or a.step <= 0 or a.opacity_unit <= 0:
             die("--repeat, --threads, --step, --opacity-unit must be positive")

@@ -33,6 +33,18 @@
 #include <string.h>
 
 #define TF_W 256 /* the table texture's width: code q at (q % 256, q / 256) */
+/* Perspective: the table corrected for step ratios from 1 to the view's
+ * largest, CORR_DC apart (fewer where GL's texture height or CORR_NMAX
+ * stops it); a fragment takes the nearest (docs/SLICER.md: its error). */
+#define CORR_DC 0.002
+#define CORR_NMAX 1024
+
+struct sl_corr {
+    GLuint tex;              /* 0: none yet */
+    double cmax;             /* the step ratio of its last block */
+    uint32_t rows;           /* texture rows per ratio: ceil((n + 1) / 256) */
+    uint32_t nblocks;        /* ratios */
+};
 
 struct sl_worker {
     void *ctx;
@@ -41,7 +53,7 @@ struct sl_worker {
     GLuint prog;
     GLint u_clip, u_cam, u_st_off, u_wscale, u_woff, u_prev_vox, u_step, u_persp, u_vol, u_tf,
         u_pre, u_inv_sdims, u_gscale, u_fwd, u_cmax, u_qscale, u_qtop, u_ratio, u_ka, u_kd, u_ks,
-        u_shin, u_plast;
+        u_shin, u_plast, u_corr_k, u_corr_rows;
     GLuint fbo, color, vao, vbo, query;
     int32_t w, h;            /* the color texture's size */
     /* early termination: pixels already opaque in front of the brick are
@@ -74,6 +86,10 @@ struct slicer {
     pthread_mutex_t root_mu; /* the root context is current in one thread at a time */
     GLuint *tftex;           /* per table */
     GLuint *pretex;          /* per table: T and K (pre-integration) */
+    struct sl_corr *corr;    /* per table (under root_mu) */
+    GLuint *retired;         /* corrected tables replaced, deleted at destroy */
+    size_t nretired;
+    int r16;                 /* upload 8-bit bricks as R16 (faster on llvmpipe) */
     GLint maxdim;            /* largest image side */
     struct sl_worker *w;
     uint32_t ncells, ncell[3];
@@ -119,7 +135,8 @@ static const char *fs_src =
     "uniform vec3 inv_sdims, gscale, fwd;\n"
     "uniform ivec3 cmax;\n"
     "uniform float qscale, qtop, ratio, ka, kd, ks, shin;\n"
-    "uniform int persp, plast;\n"
+    "uniform int persp, plast, corr_rows;\n"
+    "uniform float corr_k;\n"
     "in vec3 sc, scp, cam, wrel;\n"
     "out vec4 color;\n"
     "float value(vec3 s) { return texture(vol, (s + 0.5) * inv_sdims).r * qscale; }\n"
@@ -151,6 +168,9 @@ static const char *fs_src =
     "    return vec4(e.rgb * lit + spec, e.a);\n"
     "}\n"
     "#endif\n"
+    ;
+/* ... the classification and main (a second text: C99 strings stop at 4095) */
+static const char *fs_cls_src =
     "#if PREINT\n"
     "/* The integral functions T and K (trex_preint) of code i: three texels\n"
     " * per code, j = 0 the float nearest (T, K), 1 what it leaves over, 2 the\n"
@@ -182,12 +202,12 @@ static const char *fs_src =
     "}\n"
     "#else\n"
     "/* the ray caster's classify(): the two codes around q, interpolated */\n"
-    "vec4 classify(float q) {\n"
+    "vec4 classify(float q, int row) {\n"
     "    q = clamp(q, 0.0, qtop);\n"
     "    int qi = int(q);\n"
     "    float fq = q - float(qi);\n"
-    "    vec4 a = texelFetch(tf, ivec2(qi % 256, qi / 256), 0);\n"
-    "    vec4 b = texelFetch(tf, ivec2((qi + 1) % 256, (qi + 1) / 256), 0);\n"
+    "    vec4 a = texelFetch(tf, ivec2(qi & 255, (qi >> 8) + row), 0);\n"
+    "    vec4 b = texelFetch(tf, ivec2((qi + 1) & 255, ((qi + 1) >> 8) + row), 0);\n"
     "    return a + fq * (b - a);\n"
     "}\n"
     "#endif\n"
@@ -203,17 +223,13 @@ static const char *fs_src =
     "#if PREINT\n"
     "    vec4 e = segment(value(scp), q, corr);\n"
     "#else\n"
-    "    vec4 e = classify(q);\n"
+    "    /* perspective: the table corrected for the nearest of its step\n"
+    "     * ratios to corr (orthographic: the table, row 0) */\n"
+    "    vec4 e = classify(q, int((corr - 1.0) * corr_k + 0.5) * corr_rows);\n"
     "#endif\n"
     "#if SHADE\n"
     "    if (e.a > 0.0)\n"
     "        e = shade(e, g);\n"
-    "#endif\n"
-    "#if !PREINT\n"
-    "    if (persp != 0 && e.a > 0.0 && e.a < 1.0) {\n"
-    "        float a2 = 1.0 - exp2(corr * log2(1.0 - e.a));\n"
-    "        e *= a2 / e.a;\n"
-    "    }\n"
     "#endif\n"
     "    color = e;\n"
     "}\n";
@@ -258,12 +274,12 @@ static int gl_check(struct slicer *s, const char *what, struct trex_err *e)
 }
 
 static GLuint shader(struct slicer *s, GLenum kind, const char *head, const char *src,
-                     struct trex_err *e)
+                     const char *src2, struct trex_err *e)
 {
     const struct trex_gl *gl = &s->gl;
     GLuint sh = gl->CreateShader(kind);
-    const char *parts[2] = {head, src};
-    gl->ShaderSource(sh, 2, parts, NULL);
+    const char *parts[3] = {head, src, src2 ? src2 : ""};
+    gl->ShaderSource(sh, 3, parts, NULL);
     gl->CompileShader(sh);
     GLint ok = 0;
     gl->GetShaderiv(sh, GL_COMPILE_STATUS, &ok);
@@ -282,11 +298,11 @@ static GLuint shader(struct slicer *s, GLenum kind, const char *head, const char
 /* A program of the vertex and fragment texts (each after its head), in
  * the current context; 0 with e set on failure. */
 static GLuint link(struct slicer *s, const char *vhead, const char *vsrc, const char *fhead,
-                   const char *fsrc, struct trex_err *e)
+                   const char *fsrc, const char *fsrc2, struct trex_err *e)
 {
     const struct trex_gl *gl = &s->gl;
-    GLuint vs = shader(s, GL_VERTEX_SHADER, vhead, vsrc, e),
-           fs = vs ? shader(s, GL_FRAGMENT_SHADER, fhead, fsrc, e) : 0;
+    GLuint vs = shader(s, GL_VERTEX_SHADER, vhead, vsrc, NULL, e),
+           fs = vs ? shader(s, GL_FRAGMENT_SHADER, fhead, fsrc, fsrc2, e) : 0;
     if (!vs || !fs) {
         if (vs)
             gl->DeleteShader(vs);
@@ -317,11 +333,11 @@ static int program(struct slicer *s, struct sl_worker *w, struct trex_err *e)
 {
     const struct trex_gl *gl = &s->gl;
     const char *v330 = "#version 330 core\n";
-    char head[96];
+    char head[128];
     snprintf(head, sizeof head, "%s#define SHADE %d\n#define PREINT %d\n", v330,
              s->su.quality->shade != 0, s->su.quality->preint != 0);
-    if (!(w->prog = link(s, v330, vs_src, head, fs_src, e)) ||
-        !(w->mask_prog = link(s, v330, mask_vs_src, v330, mask_fs_src, e)))
+    if (!(w->prog = link(s, v330, vs_src, head, fs_src, fs_cls_src, e)) ||
+        !(w->mask_prog = link(s, v330, mask_vs_src, v330, mask_fs_src, NULL, e)))
         return -EIO;
     w->u_mask = gl->GetUniformLocation(w->mask_prog, "mask");
 #define U(member, name) w->u_##member = gl->GetUniformLocation(w->prog, name)
@@ -348,6 +364,8 @@ static int program(struct slicer *s, struct sl_worker *w, struct trex_err *e)
     U(ks, "ks");
     U(shin, "shin");
     U(plast, "plast");
+    U(corr_k, "corr_k");
+    U(corr_rows, "corr_rows");
 #undef U
     return 0;
 }
@@ -365,7 +383,8 @@ static int root_objects(struct slicer *s, struct trex_err *e)
     /* the classification tables: n + 1 premultiplied RGBA entries each */
     s->tftex = calloc(s->su.ntables ? s->su.ntables : 1, sizeof *s->tftex);
     s->pretex = calloc(s->su.ntables ? s->su.ntables : 1, sizeof *s->pretex);
-    if (!s->tftex || !s->pretex)
+    s->corr = calloc(s->su.ntables ? s->su.ntables : 1, sizeof *s->corr);
+    if (!s->tftex || !s->pretex || !s->corr)
         return trex_err_set(e, -ENOMEM, "out of memory");
     gl->GenTextures((GLsizei)s->su.ntables, s->tftex);
     if (s->pre)
@@ -472,6 +491,11 @@ static void sl_destroy(void *ctx)
             s->gl.DeleteTextures((GLsizei)s->su.ntables, s->tftex);
         if (s->pre && s->pretex)
             s->gl.DeleteTextures((GLsizei)s->su.ntables, s->pretex);
+        for (unsigned t = 0; s->corr && t < s->su.ntables; t++)
+            if (s->corr[t].tex)
+                s->gl.DeleteTextures(1, &s->corr[t].tex);
+        if (s->nretired)
+            s->gl.DeleteTextures((GLsizei)s->nretired, s->retired);
         unbind(s);
     }
     if (s->root)
@@ -479,6 +503,8 @@ static void sl_destroy(void *ctx)
     pthread_mutex_destroy(&s->root_mu);
     free(s->tftex);
     free(s->pretex);
+    free(s->corr);
+    free(s->retired);
     free(s->w);
     free(s->tf);
     free(s->pre);
@@ -519,6 +545,8 @@ static int sl_create(const struct trex_renderer_setup *su, void **ctx, struct tr
         const char *v = (const char *)s->gl.GetString(GL_VERSION);
         snprintf(s->device, sizeof s->device, "%s: %s, OpenGL %s", s->cops->device(),
                  r ? r : "?", v ? v : "?");
+        /* llvmpipe filters R16 textures faster than R8 ones (docs/SLICER.md) */
+        s->r16 = r && strstr(r, "llvmpipe") != NULL && !getenv("TREX_SLICER_R8");
         rc = root_objects(s, e);
         unbind(s);
     }
@@ -555,7 +583,7 @@ static int sl_prepare(void *ctx, unsigned worker, const struct trex_brick_data *
     int rc = bind(s, s->w[worker].ctx, e);
     if (rc < 0)
         return rc;
-    GLenum fmt = b->vbytes == 2 ? GL_R16 : GL_R8, type = b->vbytes == 2 ? GL_UNSIGNED_SHORT : GL_UNSIGNED_BYTE;
+    GLenum fmt = b->vbytes == 2 || s->r16 ? GL_R16 : GL_R8, type = b->vbytes == 2 ? GL_UNSIGNED_SHORT : GL_UNSIGNED_BYTE;
     int fresh = !st->tex;
     if (fresh)
         gl->GenTextures(1, &st->tex);
@@ -779,6 +807,56 @@ static void mat_gl(double r[4][4], float m[16])
             m[4 * j + i] = (float)r[i][j];
 }
 
+/* Table t corrected for perspective up to step ratio cmax (> 1), in the
+ * calling worker's context, under root_mu: block r of `rows` texture rows
+ * holds the table for the ratio 1 + r (cmax - 1) / (nblocks - 1).  A
+ * table another worker may be drawing with is retired, not deleted.
+ * 0, or -ENOMEM / -EIO. */
+static int corr_build(struct slicer *s, unsigned t, double cmax, struct trex_err *e)
+{
+    const struct trex_gl *gl = &s->gl;
+    const struct trex_tf_table *tab = s->tf[t];
+    struct sl_corr *k = &s->corr[t];
+    uint32_t ent = tab->n + 1, rows = (ent + TF_W - 1) / TF_W;
+    double want = ceil((cmax - 1) / CORR_DC) + 1;
+    uint32_t nb = want < CORR_NMAX ? (uint32_t)want : CORR_NMAX;
+    if (nb > (uint32_t)s->maxdim / rows)
+        nb = (uint32_t)s->maxdim / rows;
+    nb = nb < 2 ? 2 : nb;
+    float *img = calloc((size_t)rows * nb * TF_W * 4, sizeof *img);
+    GLuint *ret = k->tex ? realloc(s->retired, (s->nretired + 1) * sizeof *ret) : s->retired;
+    if (!img || (k->tex && !ret)) {
+        free(img);
+        return trex_err_set(e, -ENOMEM, "out of memory");
+    }
+    s->retired = ret;
+    for (uint32_t r = 0; r < nb; r++) {
+        double c = 1 + r * (cmax - 1) / (nb - 1);
+        for (uint32_t q = 0; q < ent; q++) {
+            const float *in = tab->rgba + 4 * (size_t)q;
+            float *o = img + 4 * ((size_t)r * rows * TF_W + q);
+            double a = in[3], f = a > 0 && a < 1 ? trex_opacity_correct(a, c) / a : 1;
+            for (int ch = 0; ch < 4; ch++)
+                o[ch] = (float)(in[ch] * f);
+        }
+    }
+    if (k->tex)
+        s->retired[s->nretired++] = k->tex;
+    gl->GenTextures(1, &k->tex);
+    gl->BindTexture(GL_TEXTURE_2D, k->tex);
+    gl->TexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MIN_FILTER, GL_NEAREST);
+    gl->TexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MAG_FILTER, GL_NEAREST);
+    gl->TexImage2D(GL_TEXTURE_2D, 0, GL_RGBA32F, TF_W, (GLsizei)(rows * nb), 0, GL_RGBA,
+                   GL_FLOAT, img);
+    gl->BindTexture(GL_TEXTURE_2D, 0);
+    gl->Finish(); /* whole before another context draws with it */
+    free(img);
+    k->cmax = cmax;
+    k->rows = rows;
+    k->nblocks = nb;
+    return gl_check(s, "making a corrected table", e);
+}
+
 static int sl_draw(void *ctx, unsigned worker, const struct trex_render_params *rp, unsigned table,
                    const struct trex_brick_data *b, void *state, const int32_t fp[4], float *out,
                    uint64_t *samples, struct trex_err *e)
@@ -994,6 +1072,30 @@ static int sl_draw(void *ctx, unsigned worker, const struct trex_render_params *
         gl->Uniform1f(w->u_shin, rp->q.shininess);
         gl->Uniform1f(w->u_qscale, b->vbytes == 2 ? 65535.0f : 255.0f);
         gl->Uniform1f(w->u_qtop, s->tf[table]->n ? (float)(s->tf[table]->n - 1) : 0);
+        /* perspective: the corrected table, made again when the view needs
+         * more than it holds or much less (its rows would be coarse) */
+        GLuint tftex = s->tftex[table];
+        float corr_k = 0;
+        GLint corr_rows = 0;
+        double cneed = sqrt(1 + c->half_w * c->half_w + c->half_h * c->half_h);
+        if (persp && !s->pre) {
+            pthread_mutex_lock(&s->root_mu);
+            struct sl_corr *k = &s->corr[table];
+            if (!k->tex || cneed > k->cmax || cneed - 1 < (k->cmax - 1) / 2)
+                rc = corr_build(s, table, cneed * 1.01, e);
+            if (rc == 0) {
+                tftex = k->tex;
+                corr_k = (float)((k->nblocks - 1) / (k->cmax - 1));
+                corr_rows = (GLint)k->rows;
+            }
+            pthread_mutex_unlock(&s->root_mu);
+            if (rc < 0) {
+                unbind(s);
+                return rc;
+            }
+        }
+        gl->Uniform1f(w->u_corr_k, corr_k);
+        gl->Uniform1i(w->u_corr_rows, corr_rows);
         gl->Uniform1i(w->u_vol, 0);
         gl->Uniform1i(w->u_tf, 1);
         gl->Uniform1i(w->u_pre, 2);
@@ -1006,7 +1108,7 @@ static int sl_draw(void *ctx, unsigned worker, const struct trex_render_params *
         gl->ActiveTexture(GL_TEXTURE0);
         gl->BindTexture(GL_TEXTURE_3D, st->tex);
         gl->ActiveTexture(GL_TEXTURE1);
-        gl->BindTexture(GL_TEXTURE_2D, s->tftex[table]);
+        gl->BindTexture(GL_TEXTURE_2D, tftex);
         gl->BindVertexArray(w->vao);
         gl->BindBuffer(GL_ARRAY_BUFFER, w->vbo);
         gl->BufferData(GL_ARRAY_BUFFER, (GLsizeiptr)(nv * 3 * sizeof(float)), w->verts,
