@@ -1,14 +1,19 @@
 #!/usr/bin/env bash
-# bench/bench_render_vtk.sh - trex's CPU ray caster against VTK's
-# vtkFixedPointVolumeRayCastMapper: same volume, view, transfer function,
-# image size, sample distance and thread count; runs alternate (trex, VTK,
-# trex, VTK, ...); ms per frame, the ratio, samples per second, and the
-# error of both images against trex's float64 reference renderer.
+# bench/bench_render_vtk.sh - a trex renderer against a VTK mapper: trex's
+# CPU ray caster against vtkFixedPointVolumeRayCastMapper (the default), or
+# trex's texture slicer against vtkOpenGLGPUVolumeRayCastMapper on the same
+# GL (--renderer slicer --mapper gpu: llvmpipe here); same volume, view,
+# transfer function, image size, sample distance and thread count; runs
+# alternate (trex, VTK, trex, VTK, ...); ms per frame, the ratio, samples
+# (or fragments) per second, and the error of both images against trex's
+# float64 reference renderer and against each other.
 #
 # See bench/README.md.  Needs: bash, awk, coreutils, python3 with VTK 9 and
-# numpy, xvfb-run + xauth (Debian: python3-vtk9 python3-numpy xvfb xauth).
-# Not run by the CI.
+# numpy, xvfb-run + xauth (Debian: python3-vtk9 python3-numpy xvfb xauth;
+# installed when missing and run as root, unless --no-install).  Not run by
+# the CI.
 set -euo pipefail
+ARGS=("$@")
 
 usage() {
     cat <<'EOF'
@@ -17,15 +22,17 @@ usage: bench/bench_render_vtk.sh [--dir DIR] [--store STORE] [--dims N] [--steps
                                  [--size WxH] [--step D] [--opacity-unit U]
                                  [--threads N] [--pairs P] [--repeat R] [--warmup W]
                                  [--trex PATH] [--python PY] [--max-busy F]
-                                 [--no-wait] [--keep]
+                                 [--renderer NAME] [--mapper fixed|gpu]
+                                 [--nifti FILE] [--colin27] [--lp-threads]
+                                 [--no-install] [--no-wait] [--keep]
 
-Renders one step of a store with `trex render` and with VTK's
-vtkFixedPointVolumeRayCastMapper (bench/vtk_render.py, offscreen under
-xvfb-run), alternating P times; each run renders a warm-up frame and then
-R timed frames and reports their median.  Prints the machine, every run,
-the medians, the ratio VTK / trex, samples per second, the error of both
-frames against `trex render --reference`, an alignment check, and the
-targets with PASS / MISS.
+Renders one step of a store with `trex render` and with a VTK mapper
+(bench/vtk_render.py, offscreen under xvfb-run), alternating P times; each
+run renders a warm-up frame and then R timed frames and reports their
+median.  Prints the machine, every run, the medians, the ratio VTK / trex,
+samples per second, the error of both frames against `trex render
+--reference` and between them, an alignment check, and the targets with
+PASS / MISS.
 
   --dir DIR          parent of the work directory (default $TMPDIR or /tmp)
   --store STORE      render this store (8-bit: u8 codes; 12/16-bit: u16)
@@ -48,6 +55,19 @@ targets with PASS / MISS.
                      first of /usr/bin/python3, python3 that has both)
   --max-busy F       before each pair, wait until the other processes use
                      less than this fraction of all CPUs (default 0.10)
+  --renderer NAME    trex's renderer (default raycast; slicer: the GL slicer)
+  --mapper M         VTK's: fixed (vtkFixedPointVolumeRayCastMapper, default)
+                     or gpu (vtkOpenGLGPUVolumeRayCastMapper, on Xvfb's GL)
+  --nifti FILE       render this NIfTI-1 volume (u8/i16/u16), converted to a
+                     store with its codes kept, instead of generating one
+  --colin27          the anchor of the slicer issue: --nifti MRIcron's ch2
+                     (the Colin27 MRI, 181x217x181; Debian mricron-data),
+                     --tf data/mri.tf, --eye 400,-250,200, --renderer slicer,
+                     --mapper gpu (each may be overridden after it)
+  --lp-threads       also time trex at --threads 1 and 2 under LP_NUM_THREADS
+                     1 and 2 (llvmpipe's threads; information only)
+  --no-install       do not install missing Debian packages (default: as
+                     root with apt-get, install them)
   --no-wait          do not wait for an idle machine
   --keep             keep the work directory (store, raw, PNGs, logs)
   -h, --help         this text
@@ -79,11 +99,17 @@ PY="${PYTHON:-}"
 MAXBUSY=0.10
 WAIT=1
 KEEP=0
+RENDERER=raycast
+MAPPER=fixed
+NIFTI=""
+LPM=0
+INSTALL=1
+COLIN=/usr/share/mricron/templates/ch2.nii.gz
 
 while [ $# -gt 0 ]; do
     case "$1" in
         --dir|--store|--dims|--steps|-t|--tf|--eye|--up|--size|--step|--opacity-unit|--threads|\
-        --pairs|--repeat|--warmup|--trex|--python|--max-busy)
+        --pairs|--repeat|--warmup|--trex|--python|--max-busy|--renderer|--mapper|--nifti)
             [ $# -ge 2 ] || die "$1 needs a value" ;;
     esac
     case "$1" in
@@ -105,6 +131,13 @@ while [ $# -gt 0 ]; do
         --trex) TREX=$2; shift 2 ;;
         --python) PY=$2; shift 2 ;;
         --max-busy) MAXBUSY=$2; shift 2 ;;
+        --renderer) RENDERER=$2; shift 2 ;;
+        --mapper) MAPPER=$2; shift 2 ;;
+        --nifti) NIFTI=$2; shift 2 ;;
+        --colin27) NIFTI=$COLIN; TF="$REPO/data/mri.tf"; EYE="400,-250,200"; UP="0,0,1"
+                   RENDERER=slicer; MAPPER=gpu; shift ;;
+        --lp-threads) LPM=1; shift ;;
+        --no-install) INSTALL=0; shift ;;
         --no-wait) WAIT=0; shift ;;
         --keep) KEEP=1; shift ;;
         -h|--help) usage; exit 0 ;;
@@ -131,6 +164,9 @@ case "$SIZE" in *[0-9]x[0-9]*) ;; *) die "--size: expected WxH" ;; esac
 TF=$(cd "$(dirname "$TF")" && pwd)/$(basename "$TF")
 [ -x "$TREX" ] || die "no trex binary at $TREX (build it, or pass --trex PATH)"
 TREX=$(cd "$(dirname "$TREX")" && pwd)/$(basename "$TREX")
+case "$RENDERER" in raycast|slicer) ;; *) die "--renderer: raycast or slicer" ;; esac
+case "$MAPPER" in fixed|gpu) ;; *) die "--mapper: fixed or gpu" ;; esac
+[ -z "$STORE" ] || [ -z "$NIFTI" ] || die "--store and --nifti: one or the other"
 [ -z "$STORE" ] || [ -d "$STORE" ] || die "no store at $STORE"
 [ -z "$STORE" ] || STORE=$(cd "$STORE" && pwd)
 VTKPY="$REPO/bench/vtk_render.py"
@@ -163,6 +199,16 @@ command -v xvfb-run >/dev/null 2>&1 || { MISSING+=("xvfb-run"); PKGS+=(xvfb); }
 command -v Xvfb >/dev/null 2>&1 || { MISSING+=("Xvfb"); PKGS+=(xvfb); }
 command -v xauth >/dev/null 2>&1 || { MISSING+=("xauth (xvfb-run needs it)"); PKGS+=(xauth); }
 command -v awk >/dev/null 2>&1 || { MISSING+=("awk"); PKGS+=(gawk); }
+if [ "$NIFTI" = "$COLIN" ] && [ ! -r "$COLIN" ]; then
+    MISSING+=("$COLIN (the Colin27 MRI)"); PKGS+=(mricron-data)
+fi
+if [ ${#MISSING[@]} -gt 0 ] && [ "$INSTALL" = 1 ] && [ "$(id -u)" = 0 ] &&
+    command -v apt-get >/dev/null 2>&1; then
+    echo "bench_render_vtk: installing: $(printf '%s\n' "${PKGS[@]}" | sort -u | tr '\n' ' ')" >&2
+    DEBIAN_FRONTEND=noninteractive apt-get install -y -q --no-install-recommends \
+        $(printf '%s\n' "${PKGS[@]}" | sort -u) >&2 || die "apt-get install failed"
+    exec "$0" ${ARGS[@]+"${ARGS[@]}"} --no-install # once more, with what is now there
+fi
 if [ ${#MISSING[@]} -gt 0 ]; then
     echo "bench_render_vtk: missing:" >&2
     for m in "${MISSING[@]}"; do echo "  - $m" >&2; done
@@ -200,7 +246,17 @@ echo "load        $(cut -d" " -f1-3 /proc/loadavg) (1/5/15 min load average at s
 # ---- data -------------------------------------------------------------------
 echo
 echo "== setup (not measured)"
-if [ -z "$STORE" ]; then
+if [ -n "$NIFTI" ]; then
+    STORE="$W/nifti.trex"
+    NI=$("$PY" "$VTKPY" nifti2raw "$NIFTI" "$W/nifti.raw") || die "cannot read $NIFTI"
+    read -r _ NDIMS _ NSP _ NTYPE <<< "$NI"
+    case "$NTYPE" in u8) NR=0:255 ;; *) NR="" ;; esac
+    "$TREX" convert "$W/nifti.raw" --dims "$NDIMS" --type "$NTYPE" --spacing "$NSP" \
+        ${NR:+--range "$NR"} -o "$STORE" > "$W/convert.log" 2>&1 ||
+        { cat "$W/convert.log" >&2; die "trex convert failed"; }
+    rm -f "$W/nifti.raw"
+    echo "store       $NIFTI: $NI, converted with its codes kept (trex convert${NR:+ --range $NR})"
+elif [ -z "$STORE" ]; then
     STORE="$W/rt.trex"
     t0=$(date +%s.%N)
     "$TREX" gen rt -o "$STORE" --dims "$DIMS" --steps "$STEPS" --bits 8 > "$W/gen.log" 2>&1 ||
@@ -232,17 +288,22 @@ echo "view        eye $EYE, at $CENTRE (the volume's centre, trex's default), up
      "vertical view angle 30, $SIZE"
 echo "sampling    sample distance $STEP, opacity unit $UNIT, trilinear, unshaded, post-classified," \
      "$THREADS threads each; transfer function $TF (VTK gets its points at code = (x - lo) / (hi - lo) * $QMAX)"
+echo "renderers   trex --renderer $RENDERER, VTK --mapper $MAPPER ($([ "$MAPPER" = gpu ] &&
+     echo vtkOpenGLGPUVolumeRayCastMapper || echo vtkFixedPointVolumeRayCastMapper)); LP_NUM_THREADS" \
+     "${LP_NUM_THREADS:-unset (llvmpipe: one thread per CPU)}"
 
 TREX_VIEW=(render "$STORE" -t "$TSTEP" --tf "$TF" --eye "$EYE" --up "$UP" --size "$SIZE"
-           --step "$STEP" --opacity-unit "$UNIT" --threads "$THREADS")
+           --step "$STEP" --opacity-unit "$UNIT" --threads "$THREADS" --renderer "$RENDERER")
+TREX_REF=(render "$STORE" -t "$TSTEP" --tf "$TF" --eye "$EYE" --up "$UP" --size "$SIZE"
+          --step "$STEP" --opacity-unit "$UNIT" --threads "$THREADS")
 VTK_ARGS=(render "$W/step.raw" --type "$RTYPE" --dims "$DIMS3" --spacing "$SPACING"
           --origin "$ORIGIN" --map "$MAP" --qmax "$QMAX" --tf "$TF" --eye "$EYE"
           --at "$CENTRE" --up "$UP" --fov 30 --size "$SIZE" --step "$STEP"
-          --opacity-unit "$UNIT" --threads "$THREADS")
+          --opacity-unit "$UNIT" --threads "$THREADS" --mapper "$MAPPER")
 XVFB=(xvfb-run -a -s "-screen 0 1280x1024x24 -nolisten tcp")
 
 t0=$(date +%s.%N)
-"$TREX" "${TREX_VIEW[@]}" --reference -o "$W/ref.png" > "$W/ref.log" 2>&1 ||
+"$TREX" "${TREX_REF[@]}" --reference -o "$W/ref.png" > "$W/ref.log" 2>&1 ||
     { cat "$W/ref.log" >&2; die "trex render --reference failed"; }
 echo "reference   trex render --reference (float64, unbricked, step / 4, no early termination)" \
      "in $(calc '%.1f' "$(date +%s.%N) - $t0") s"
@@ -251,6 +312,8 @@ echo "reference   trex render --reference (float64, unbricked, step / 4, no earl
 run_trex() { # $1 = run number
     "$TREX" "${TREX_VIEW[@]}" --repeat "$REPEAT" -o "$W/trex.png" > "$W/trex.$1.log" 2>&1 ||
         { cat "$W/trex.$1.log" >&2; die "trex render failed"; }
+    ! grep -q "instead" "$W/trex.$1.log" ||
+        { cat "$W/trex.$1.log" >&2; die "trex could not draw with $RENDERER (above)"; }
     awk '/^repeat / { for (i = 1; i <= NF; i++) {
             if ($i == "median") med = $(i + 1); if ($i == "min") mn = $(i + 1)
             if ($i == "max") mx = $(i + 1); if ($i == "samples/s") sps = $(i - 2) } }
@@ -288,7 +351,10 @@ echo
 echo "== accuracy against the float64 reference (8-bit PNGs over black, RGB in [0, 1]; last frame of the last runs)"
 "$PY" "$VTKPY" compare "$W/ref.png" "trex=$W/trex.png" "vtk=$W/vtk.png" --json "$W/err.json" |
     sed 's/^/  /'
-"$PY" "$VTKPY" compare "$W/trex.png" "vtk=$W/vtk.png" | sed 's/vs reference/vs trex     /; s/^/  /'
+"$PY" "$VTKPY" compare "$W/trex.png" "vtk=$W/vtk.png" --json "$W/pair.json" |
+    sed 's/vs reference/vs trex     /; s/^/  /'
+PMAD=$(jeval "$W/pair.json" '"%.5f" % d[0]["mad"]')
+PMAD255=$(jeval "$W/pair.json" '"%.2f" % (d[0]["mad"] * 255)')
 TRMSE=$(jeval "$W/err.json" '"%.5f" % d[0]["rmse"]')
 VRMSE=$(jeval "$W/err.json" '"%.5f" % d[1]["rmse"]')
 TMAX=$(jeval "$W/err.json" '"%.4f" % d[0]["max"]')
@@ -314,6 +380,10 @@ echo "            nominal: $(calc '%.1f' "$NOM / 1e6") M samples per frame = pat
      "(no skipping, no early termination; the same for both):"
 echo "            trex $(calc '%.1f' "$NOM / ($TMED / 1e3) / 1e6") M/s, VTK $(calc '%.1f' "$NOM / ($VMED / 1e3) / 1e6") M/s on that basis"
 echo "error       RMSE trex $TRMSE, VTK $VRMSE; max abs trex $TMAX, VTK $VMAX; images aligned: $ALIGNED"
+echo "same image  mean abs difference trex vs VTK $PMAD ($PMAD255/255 per channel)"
+if [ "$RENDERER" = slicer ]; then
+    echo "fragments   trex $TSPS M fragments/s (slice fragments GL drew, counted by an occlusion query)"
+fi
 
 # ---- at equal error: information only -------------------------------------------
 # The target compares both at the same sample distance.  Here trex takes
@@ -340,9 +410,30 @@ if [ -n "$EQ" ]; then
 else
     echo "equal error no larger step keeps trex's RMSE at or below VTK's"
 fi
+# ---- llvmpipe's threads against trex's: information only ----------------------
+if [ "$LPM" = 1 ]; then
+    echo
+    echo "== trex render threads x LP_NUM_THREADS (llvmpipe's; one run of $REPEAT frames each)"
+    for lp in 1 2; do
+        for th in 1 2; do
+            LP_NUM_THREADS=$lp "$TREX" "${TREX_VIEW[@]}" --threads "$th" --repeat "$REPEAT" \
+                -o "$W/lp.png" > "$W/lp.log" 2>&1 || { cat "$W/lp.log" >&2; die "trex render failed"; }
+            awk -v lp="$lp" -v th="$th" '/^repeat / { for (i = 1; i <= NF; i++) {
+                    if ($i == "median") med = $(i + 1); if ($i == "samples/s") sps = $(i - 2) } }
+                 END { printf "LP_NUM_THREADS %s  --threads %s  median %8.2f ms  %s M samples/s\n", lp, th, med, sps }' \
+                "$W/lp.log"
+        done
+    done
+fi
 echo
-T1=$(awk -v r="$RATIO" -v a="$TRMSE" -v b="$VRMSE" 'BEGIN { if (r >= 3 && a <= b) print "PASS"; else print "MISS" }')
-T2=$(awk -v s="$TSPS" 'BEGIN { if (s >= 150) print "PASS"; else print "MISS" }')
-echo "target: trex >= 3x faster than VTK fixed-point at equal or lower error" \
-     "(VTK/trex $RATIO, RMSE $TRMSE vs $VRMSE): $T1"
-echo "target: trex >= 150 M samples/s ($TSPS): $T2"
+if [ "$RENDERER" = slicer ] && [ "$MAPPER" = gpu ]; then
+    T1=$(awk -v r="$RATIO" -v m="$PMAD255" 'BEGIN { if (r >= 1.5 && m <= 3) print "PASS"; else print "MISS" }')
+    echo "target: the slicer >= 1.5x faster than VTK's GPU mapper on the same GL, same picture" \
+         "(VTK/trex $RATIO, mean abs difference $PMAD255/255 <= 3/255): $T1"
+else
+    T1=$(awk -v r="$RATIO" -v a="$TRMSE" -v b="$VRMSE" 'BEGIN { if (r >= 3 && a <= b) print "PASS"; else print "MISS" }')
+    T2=$(awk -v s="$TSPS" 'BEGIN { if (s >= 150) print "PASS"; else print "MISS" }')
+    echo "target: trex >= 3x faster than VTK fixed-point at equal or lower error" \
+         "(VTK/trex $RATIO, RMSE $TRMSE vs $VRMSE): $T1"
+    echo "target: trex >= 150 M samples/s ($TSPS): $T2"
+fi

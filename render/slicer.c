@@ -46,14 +46,28 @@ struct sl_corr {
     uint32_t nblocks;        /* ratios */
 };
 
+/* The slices' uniforms: X(member, name in GLSL). */
+#define SL_UNIFORMS(X)                                                                         \
+    X(clip, "clip_from_vox") X(cam, "cam_from_vox") X(st_off, "st_off") X(wscale, "wscale")   \
+    X(woff, "woff") X(prev_vox, "prev_vox") X(step, "step") X(vol, "vol") X(tf, "tf")         \
+    X(pre, "pre") X(inv_sdims, "inv_sdims") X(gscale, "gscale") X(fwd, "fwd")                \
+    X(cmax, "cmax") X(qscale, "qscale") X(qtop, "qtop") X(ratio, "ratio") X(ka, "ka")        \
+    X(kd, "kd") X(ks, "ks") X(shin, "shin") X(plast, "plast") X(corr_k, "corr_k")            \
+    X(corr_rows, "corr_rows")
+
+/* A slice program, for one projection, and its uniforms. */
+struct sl_prog {
+    GLuint id;
+#define SL_U_MEMBER(member, name) GLint u_##member;
+    SL_UNIFORMS(SL_U_MEMBER)
+#undef SL_U_MEMBER
+};
+
 struct sl_worker {
     void *ctx;
-    /* a program of its own: uniforms are a program's state, and programs
-     * are shared between the contexts */
-    GLuint prog;
-    GLint u_clip, u_cam, u_st_off, u_wscale, u_woff, u_prev_vox, u_step, u_persp, u_vol, u_tf,
-        u_pre, u_inv_sdims, u_gscale, u_fwd, u_cmax, u_qscale, u_qtop, u_ratio, u_ka, u_kd, u_ks,
-        u_shin, u_plast, u_corr_k, u_corr_rows;
+    /* programs of its own (uniforms are a program's state, and programs
+     * are shared between the contexts): [0] orthographic, [1] perspective */
+    struct sl_prog prog[2];
     GLuint fbo, color, vao, vbo, query;
     int32_t w, h;            /* the color texture's size */
     /* early termination: pixels already opaque in front of the brick are
@@ -115,15 +129,20 @@ static const char *vs_src =
     "uniform mat4 clip_from_vox, cam_from_vox;\n"
     "uniform vec3 st_off, wscale, woff, prev_vox;\n"
     "uniform float step;\n"
-    "uniform int persp;\n"
-    "out vec3 sc, scp, cam, wrel;\n"
+    "uniform vec3 inv_sdims;\n"
+    "out vec3 sc, scp, cam, wrel, tc;\n"
     "void main() {\n"
     "    gl_Position = clip_from_vox * vec4(vox, 1.0);\n"
     "    cam = (cam_from_vox * vec4(vox, 1.0)).xyz;\n"
     "    sc = vox + st_off;\n"
+    "    tc = (sc + 0.5) * inv_sdims;\n"
     "    /* perspective: prev_vox is the eye, the point before is on the\n"
     "     * plane one step nearer; orthographic: one step along the view */\n"
-    "    vec3 pv = persp != 0 ? vox - (vox - prev_vox) * (step / cam.z) : vox - prev_vox;\n"
+    "#if PERSP\n"
+    "    vec3 pv = vox - (vox - prev_vox) * (step / cam.z);\n"
+    "#else\n"
+    "    vec3 pv = vox - prev_vox;\n"
+    "#endif\n"
     "    scp = pv + st_off;\n"
     "    wrel = vox * wscale + woff;\n"
     "}\n";
@@ -135,9 +154,9 @@ static const char *fs_src =
     "uniform vec3 inv_sdims, gscale, fwd;\n"
     "uniform ivec3 cmax;\n"
     "uniform float qscale, qtop, ratio, ka, kd, ks, shin;\n"
-    "uniform int persp, plast, corr_rows;\n"
+    "uniform int plast, corr_rows;\n"
     "uniform float corr_k;\n"
-    "in vec3 sc, scp, cam, wrel;\n"
+    "in vec3 sc, scp, cam, wrel, tc;\n"
     "out vec4 color;\n"
     "float value(vec3 s) { return texture(vol, (s + 0.5) * inv_sdims).r * qscale; }\n"
     "#if SHADE\n"
@@ -162,7 +181,11 @@ static const char *fs_src =
     "vec4 shade(vec4 e, vec3 g) {\n"
     "    vec3 n = g * gscale;\n"
     "    float len2 = dot(n, n);\n"
-    "    vec3 d = persp != 0 ? normalize(wrel) : fwd;\n"
+    "#if PERSP\n"
+    "    vec3 d = normalize(wrel);\n"
+    "#else\n"
+    "    vec3 d = fwd;\n"
+    "#endif\n"
     "    float ndl = len2 > 1e-12 ? abs(dot(n, d)) / sqrt(len2) : 1.0;\n"
     "    float lit = ka + kd * ndl, spec = ks * pow(ndl, shin) * e.a;\n"
     "    return vec4(e.rgb * lit + spec, e.a);\n"
@@ -213,12 +236,16 @@ static const char *fs_cls_src =
     "#endif\n"
     "void main() {\n"
     "    /* planar slices: a step of |cam| / cam.z steps along this ray */\n"
-    "    float corr = persp != 0 ? length(cam) / cam.z : 1.0;\n"
+    "#if PERSP\n"
+    "    float corr = length(cam) / cam.z;\n"
+    "#else\n"
+    "    float corr = 1.0;\n"
+    "#endif\n"
     "#if SHADE\n"
     "    vec3 g;\n"
     "    float q = value_grad(sc, g);\n"
     "#else\n"
-    "    float q = value(sc);\n"
+    "    float q = texture(vol, tc).r * qscale;\n"
     "#endif\n"
     "#if PREINT\n"
     "    vec4 e = segment(value(scp), q, corr);\n"
@@ -328,45 +355,26 @@ static GLuint link(struct slicer *s, const char *vhead, const char *vsrc, const 
 }
 
 /* A worker's programs (its context current): the slices', built for the
- * run's shading and classification, and the occlusion mask's. */
+ * run's shading and classification, one per projection, and the
+ * occlusion mask's. */
 static int program(struct slicer *s, struct sl_worker *w, struct trex_err *e)
 {
     const struct trex_gl *gl = &s->gl;
     const char *v330 = "#version 330 core\n";
-    char head[128];
-    snprintf(head, sizeof head, "%s#define SHADE %d\n#define PREINT %d\n", v330,
-             s->su.quality->shade != 0, s->su.quality->preint != 0);
-    if (!(w->prog = link(s, v330, vs_src, head, fs_src, fs_cls_src, e)) ||
-        !(w->mask_prog = link(s, v330, mask_vs_src, v330, mask_fs_src, NULL, e)))
+    for (int persp = 0; persp < 2; persp++) {
+        struct sl_prog *pr = &w->prog[persp];
+        char head[128];
+        snprintf(head, sizeof head, "%s#define SHADE %d\n#define PREINT %d\n#define PERSP %d\n",
+                 v330, s->su.quality->shade != 0, s->su.quality->preint != 0, persp);
+        if (!(pr->id = link(s, head, vs_src, head, fs_src, fs_cls_src, e)))
+            return -EIO;
+#define SL_U_LOOKUP(member, name) pr->u_##member = gl->GetUniformLocation(pr->id, name);
+        SL_UNIFORMS(SL_U_LOOKUP)
+#undef SL_U_LOOKUP
+    }
+    if (!(w->mask_prog = link(s, v330, mask_vs_src, v330, mask_fs_src, NULL, e)))
         return -EIO;
     w->u_mask = gl->GetUniformLocation(w->mask_prog, "mask");
-#define U(member, name) w->u_##member = gl->GetUniformLocation(w->prog, name)
-    U(clip, "clip_from_vox");
-    U(cam, "cam_from_vox");
-    U(st_off, "st_off");
-    U(wscale, "wscale");
-    U(woff, "woff");
-    U(prev_vox, "prev_vox");
-    U(step, "step");
-    U(persp, "persp");
-    U(vol, "vol");
-    U(tf, "tf");
-    U(pre, "pre");
-    U(inv_sdims, "inv_sdims");
-    U(gscale, "gscale");
-    U(fwd, "fwd");
-    U(cmax, "cmax");
-    U(qscale, "qscale");
-    U(qtop, "qtop");
-    U(ratio, "ratio");
-    U(ka, "ka");
-    U(kd, "kd");
-    U(ks, "ks");
-    U(shin, "shin");
-    U(plast, "plast");
-    U(corr_k, "corr_k");
-    U(corr_rows, "corr_rows");
-#undef U
     return 0;
 }
 
@@ -470,8 +478,9 @@ static void sl_destroy(void *ctx)
             s->gl.DeleteQueries(1, &w->query);
             s->gl.DeleteRenderbuffers(1, &w->stencil);
             s->gl.DeleteTextures(1, &w->mask);
-            if (w->prog)
-                s->gl.DeleteProgram(w->prog);
+            for (int k = 0; k < 2; k++)
+                if (w->prog[k].id)
+                    s->gl.DeleteProgram(w->prog[k].id);
             if (w->mask_prog)
                 s->gl.DeleteProgram(w->mask_prog);
             unbind(s);
@@ -1038,40 +1047,40 @@ static int sl_draw(void *ctx, unsigned worker, const struct trex_render_params *
     }
     if (np) {
         float m[16];
-        gl->UseProgram(w->prog);
+        const struct sl_prog *pr = &w->prog[persp];
+        gl->UseProgram(pr->id);
         mat_gl(clip, m);
-        gl->UniformMatrix4fv(w->u_clip, 1, GL_FALSE, m);
+        gl->UniformMatrix4fv(pr->u_clip, 1, GL_FALSE, m);
         mat_gl(cam, m);
-        gl->UniformMatrix4fv(w->u_cam, 1, GL_FALSE, m);
+        gl->UniformMatrix4fv(pr->u_cam, 1, GL_FALSE, m);
         /* stored coordinate of voxel coordinate p: p - lo + ghost */
-        gl->Uniform3f(w->u_st_off, (float)((double)b->ghost - b->lo[0]),
+        gl->Uniform3f(pr->u_st_off, (float)((double)b->ghost - b->lo[0]),
                       (float)((double)b->ghost - b->lo[1]), (float)((double)b->ghost - b->lo[2]));
-        gl->Uniform3f(w->u_inv_sdims, (float)(1.0 / b->sdims[0]), (float)(1.0 / b->sdims[1]),
+        gl->Uniform3f(pr->u_inv_sdims, (float)(1.0 / b->sdims[0]), (float)(1.0 / b->sdims[1]),
                       (float)(1.0 / b->sdims[2]));
-        gl->Uniform3i(w->u_cmax, (GLint)b->sdims[0] - 2, (GLint)b->sdims[1] - 2,
+        gl->Uniform3i(pr->u_cmax, (GLint)b->sdims[0] - 2, (GLint)b->sdims[1] - 2,
                       (GLint)b->sdims[2] - 2);
-        gl->Uniform1i(w->u_persp, persp);
-        gl->Uniform1f(w->u_step, (float)step);
+        gl->Uniform1f(pr->u_step, (float)step);
         /* the sample before: perspective, towards the eye (in voxel
          * coordinates); orthographic, one step back along the view */
         double pv[3];
         for (int a = 0; a < 3; a++)
             pv[a] = persp ? (c->eye[a] - v->origin[a]) / v->spacing[a]
                           : step * c->fwd[a] / v->spacing[a];
-        gl->Uniform3f(w->u_prev_vox, (float)pv[0], (float)pv[1], (float)pv[2]);
-        gl->Uniform3f(w->u_wscale, (float)v->spacing[0], (float)v->spacing[1],
+        gl->Uniform3f(pr->u_prev_vox, (float)pv[0], (float)pv[1], (float)pv[2]);
+        gl->Uniform3f(pr->u_wscale, (float)v->spacing[0], (float)v->spacing[1],
                       (float)v->spacing[2]);
-        gl->Uniform3f(w->u_woff, (float)(v->origin[0] - c->eye[0]),
+        gl->Uniform3f(pr->u_woff, (float)(v->origin[0] - c->eye[0]),
                       (float)(v->origin[1] - c->eye[1]), (float)(v->origin[2] - c->eye[2]));
-        gl->Uniform3f(w->u_fwd, (float)c->fwd[0], (float)c->fwd[1], (float)c->fwd[2]);
-        gl->Uniform3f(w->u_gscale, (float)(1 / v->spacing[0]), (float)(1 / v->spacing[1]),
+        gl->Uniform3f(pr->u_fwd, (float)c->fwd[0], (float)c->fwd[1], (float)c->fwd[2]);
+        gl->Uniform3f(pr->u_gscale, (float)(1 / v->spacing[0]), (float)(1 / v->spacing[1]),
                       (float)(1 / v->spacing[2]));
-        gl->Uniform1f(w->u_ka, rp->q.ka);
-        gl->Uniform1f(w->u_kd, rp->q.kd);
-        gl->Uniform1f(w->u_ks, rp->q.ks);
-        gl->Uniform1f(w->u_shin, rp->q.shininess);
-        gl->Uniform1f(w->u_qscale, b->vbytes == 2 ? 65535.0f : 255.0f);
-        gl->Uniform1f(w->u_qtop, s->tf[table]->n ? (float)(s->tf[table]->n - 1) : 0);
+        gl->Uniform1f(pr->u_ka, rp->q.ka);
+        gl->Uniform1f(pr->u_kd, rp->q.kd);
+        gl->Uniform1f(pr->u_ks, rp->q.ks);
+        gl->Uniform1f(pr->u_shin, rp->q.shininess);
+        gl->Uniform1f(pr->u_qscale, b->vbytes == 2 ? 65535.0f : 255.0f);
+        gl->Uniform1f(pr->u_qtop, s->tf[table]->n ? (float)(s->tf[table]->n - 1) : 0);
         /* perspective: the corrected table, made again when the view needs
          * more than it holds or much less (its rows would be coarse) */
         GLuint tftex = s->tftex[table];
@@ -1094,14 +1103,14 @@ static int sl_draw(void *ctx, unsigned worker, const struct trex_render_params *
                 return rc;
             }
         }
-        gl->Uniform1f(w->u_corr_k, corr_k);
-        gl->Uniform1i(w->u_corr_rows, corr_rows);
-        gl->Uniform1i(w->u_vol, 0);
-        gl->Uniform1i(w->u_tf, 1);
-        gl->Uniform1i(w->u_pre, 2);
+        gl->Uniform1f(pr->u_corr_k, corr_k);
+        gl->Uniform1i(pr->u_corr_rows, corr_rows);
+        gl->Uniform1i(pr->u_vol, 0);
+        gl->Uniform1i(pr->u_tf, 1);
+        gl->Uniform1i(pr->u_pre, 2);
         if (s->pre) {
-            gl->Uniform1f(w->u_ratio, (float)s->pre[table]->ratio);
-            gl->Uniform1i(w->u_plast, (GLint)s->pre[table]->n - 1);
+            gl->Uniform1f(pr->u_ratio, (float)s->pre[table]->ratio);
+            gl->Uniform1i(pr->u_plast, (GLint)s->pre[table]->n - 1);
             gl->ActiveTexture(GL_TEXTURE2);
             gl->BindTexture(GL_TEXTURE_2D, s->pretex[table]);
         }
