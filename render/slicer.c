@@ -38,6 +38,10 @@
  * stops it); a fragment takes the nearest (docs/SLICER.md: its error). */
 #define CORR_DC 0.002
 #define CORR_NMAX 1024
+#define CORR_BYTES (16u << 20) /* and at most 16 MiB */
+/* 8-bit tables are read at every 1/16 of a code, nearest: one fetch, not
+ * two and an interpolation (9 % fewer ms per frame on llvmpipe). */
+#define TF_FINE 16
 
 struct sl_corr {
     GLuint tex;              /* 0: none yet */
@@ -104,6 +108,7 @@ struct slicer {
     GLuint *retired;         /* corrected tables replaced, deleted at destroy */
     size_t nretired;
     int r16;                 /* upload 8-bit bricks as R16 (faster on llvmpipe) */
+    unsigned fine;           /* entries per code of the tables read (table_image) */
     GLint maxdim;            /* largest image side */
     struct sl_worker *w;
     uint32_t ncells, ncell[3];
@@ -224,8 +229,13 @@ static const char *fs_cls_src =
     "    return vec4(c * a, min(a, 1.0));\n"
     "}\n"
     "#else\n"
-    "/* the ray caster's classify(): the two codes around q, interpolated */\n"
+    "/* the ray caster's classify(): the two codes around q, interpolated (8-bit:\n"
+    " * the table at every 1 / FINE of a code, the nearest) */\n"
     "vec4 classify(float q, int row) {\n"
+    "#if FINE > 1\n"
+    "    int qf = int(clamp(q, 0.0, qtop) * float(FINE) + 0.5);\n"
+    "    return texelFetch(tf, ivec2(qf & 255, (qf >> 8) + row), 0);\n"
+    "#endif\n"
     "    q = clamp(q, 0.0, qtop);\n"
     "    int qi = int(q);\n"
     "    float fq = q - float(qi);\n"
@@ -364,8 +374,9 @@ static int program(struct slicer *s, struct sl_worker *w, struct trex_err *e)
     for (int persp = 0; persp < 2; persp++) {
         struct sl_prog *pr = &w->prog[persp];
         char head[128];
-        snprintf(head, sizeof head, "%s#define SHADE %d\n#define PREINT %d\n#define PERSP %d\n",
-                 v330, s->su.quality->shade != 0, s->su.quality->preint != 0, persp);
+        snprintf(head, sizeof head,
+                 "%s#define SHADE %d\n#define PREINT %d\n#define PERSP %d\n#define FINE %u\n", v330,
+                 s->su.quality->shade != 0, s->su.quality->preint != 0, persp, s->fine);
         if (!(pr->id = link(s, head, vs_src, head, fs_src, fs_cls_src, e)))
             return -EIO;
 #define SL_U_LOOKUP(member, name) pr->u_##member = gl->GetUniformLocation(pr->id, name);
@@ -376,6 +387,37 @@ static int program(struct slicer *s, struct sl_worker *w, struct trex_err *e)
         return -EIO;
     w->u_mask = gl->GetUniformLocation(w->mask_prog, "mask");
     return 0;
+}
+
+/* The table a fragment reads (premultiplied RGBA, 256 entries per
+ * texture row) for table tab: nb blocks of *rows rows, block r corrected
+ * for the step ratio 1 + r (cmax - 1) / (nb - 1) (nb 1: uncorrected).
+ * With fine > 1 a block holds the table at every 1 / fine of a code,
+ * (n - 1) fine + 1 entries interpolated as classify() does, read nearest
+ * (one fetch); else its n + 1 entries, read as classify() reads them.
+ * NULL when out of memory. */
+static float *table_image(const struct trex_tf_table *tab, unsigned fine, double cmax, uint32_t nb,
+                          uint32_t *rows)
+{
+    uint32_t ent = fine > 1 ? (tab->n - 1) * fine + 1 : tab->n + 1;
+    *rows = (ent + TF_W - 1) / TF_W;
+    float *img = calloc((size_t)*rows * nb * TF_W * 4, sizeof *img);
+    for (uint32_t r = 0; img && r < nb; r++) {
+        double c = nb > 1 ? 1 + r * (cmax - 1) / (nb - 1) : 1;
+        for (uint32_t i = 0; i < ent; i++) {
+            float in[4];
+            uint32_t q = fine > 1 ? i / fine : i;
+            float fq = fine > 1 ? (float)(i % fine) / (float)fine : 0;
+            const float *t0 = tab->rgba + 4 * (size_t)q;
+            for (int ch = 0; ch < 4; ch++)
+                in[ch] = fq > 0 ? t0[ch] + fq * (t0[4 + ch] - t0[ch]) : t0[ch];
+            float *o = img + 4 * ((size_t)r * *rows * TF_W + i);
+            double a = in[3], f = c > 1 && a > 0 && a < 1 ? trex_opacity_correct(a, c) / a : 1;
+            for (int ch = 0; ch < 4; ch++)
+                o[ch] = (float)(in[ch] * f);
+        }
+    }
+    return img;
 }
 
 /* The tables, in the root context (current). */
@@ -398,12 +440,10 @@ static int root_objects(struct slicer *s, struct trex_err *e)
     if (s->pre)
         gl->GenTextures((GLsizei)s->su.ntables, s->pretex);
     for (unsigned t = 0; t < s->su.ntables; t++) {
-        const struct trex_tf_table *tab = s->tf[t];
-        uint32_t ent = tab->n + 1, rows = (ent + TF_W - 1) / TF_W;
-        float *img = calloc((size_t)rows * TF_W * 4, sizeof *img);
+        uint32_t rows;
+        float *img = table_image(s->tf[t], s->fine, 1, 1, &rows);
         if (!img)
             return trex_err_set(e, -ENOMEM, "out of memory");
-        memcpy(img, tab->rgba, (size_t)ent * 4 * sizeof *img);
         gl->BindTexture(GL_TEXTURE_2D, s->tftex[t]);
         gl->TexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MIN_FILTER, GL_NEAREST);
         gl->TexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MAG_FILTER, GL_NEAREST);
@@ -545,6 +585,10 @@ static int sl_create(const struct trex_renderer_setup *su, void **ctx, struct tr
     s->su.tf = s->tf;
     s->su.pre = s->pre;
     s->ncells = trex_cells_count(su->sdims, su->ghost, s->ncell);
+    s->fine = TF_FINE;
+    for (unsigned t = 0; t < su->ntables; t++)
+        if (su->tf[t]->n > 256 || su->tf[t]->n < 2)
+            s->fine = 1;
     int rc = trex_gl_choose(&s->cops, &s->gl, e);
     char why[256] = "";
     if (rc == 0 && !(s->root = s->cops->create(NULL, why, sizeof why)))
@@ -826,29 +870,22 @@ static int corr_build(struct slicer *s, unsigned t, double cmax, struct trex_err
     const struct trex_gl *gl = &s->gl;
     const struct trex_tf_table *tab = s->tf[t];
     struct sl_corr *k = &s->corr[t];
-    uint32_t ent = tab->n + 1, rows = (ent + TF_W - 1) / TF_W;
+    uint32_t ent = s->fine > 1 ? (tab->n - 1) * s->fine + 1 : tab->n + 1;
+    uint32_t rows = (ent + TF_W - 1) / TF_W;
     double want = ceil((cmax - 1) / CORR_DC) + 1;
     uint32_t nb = want < CORR_NMAX ? (uint32_t)want : CORR_NMAX;
     if (nb > (uint32_t)s->maxdim / rows)
         nb = (uint32_t)s->maxdim / rows;
+    if (nb > CORR_BYTES / ((size_t)rows * TF_W * 16))
+        nb = (uint32_t)(CORR_BYTES / ((size_t)rows * TF_W * 16));
     nb = nb < 2 ? 2 : nb;
-    float *img = calloc((size_t)rows * nb * TF_W * 4, sizeof *img);
+    float *img = table_image(tab, s->fine, cmax, nb, &rows);
     GLuint *ret = k->tex ? realloc(s->retired, (s->nretired + 1) * sizeof *ret) : s->retired;
     if (!img || (k->tex && !ret)) {
         free(img);
         return trex_err_set(e, -ENOMEM, "out of memory");
     }
     s->retired = ret;
-    for (uint32_t r = 0; r < nb; r++) {
-        double c = 1 + r * (cmax - 1) / (nb - 1);
-        for (uint32_t q = 0; q < ent; q++) {
-            const float *in = tab->rgba + 4 * (size_t)q;
-            float *o = img + 4 * ((size_t)r * rows * TF_W + q);
-            double a = in[3], f = a > 0 && a < 1 ? trex_opacity_correct(a, c) / a : 1;
-            for (int ch = 0; ch < 4; ch++)
-                o[ch] = (float)(in[ch] * f);
-        }
-    }
     if (k->tex)
         s->retired[s->nretired++] = k->tex;
     gl->GenTextures(1, &k->tex);
