@@ -795,8 +795,18 @@ static int64_t boxes(struct sl_worker *w, const struct slicer *s, const uint32_t
         memcpy(w->box + 3, bhi, 3 * sizeof *bhi);
         return 1;
     }
-    const uint32_t *n = s->ncell;
-#define CELL(x, y, z) (((size_t)(z) * n[1] + (y)) * n[0] + (x))
+    /* the cells that meet the extent (the last brick on an axis has fewer
+     * interior voxels than the stored layout's cells cover: the cells past
+     * its extent hold padding, which no sample reads) */
+    const uint32_t *nn = s->ncell;
+    uint32_t n[3];
+    for (int a = 0; a < 3; a++) {
+        double span = bhi[a] - (double)lo[a];
+        n[a] = span > 0 ? (uint32_t)ceil(span / TREX_CELL) : 0;
+        n[a] = n[a] > nn[a] ? nn[a] : n[a];
+        n[a] = n[a] ? n[a] : 1; /* a flat extent: its one cell (no slices cut it) */
+    }
+#define CELL(x, y, z) (((size_t)(z) * nn[1] + (y)) * nn[0] + (x))
 #define FREE(x, y, z) (!empty[CELL(x, y, z)] && !w->used[CELL(x, y, z)])
     memset(w->used, 0, s->ncells);
     int64_t nb = 0;

@@ -493,6 +493,13 @@ int main(int argc, char **argv)
     spike();
     skipping("shell-b");
     skipping("rt-u");
+    /* bricks of 32: the last on each axis is partial (41 x 37 x 33) and
+     * its cells past the extent hold the volume's clamped margin, which no
+     * sample may read (a box of them sliced there drew a frame's worth of
+     * garbage; the rt field is visible at the volume's faces) */
+    REQUIRE(t_run("%s gen rt -o %s/rt-32 --dims 41x37x33 --steps 2 --brick 32", trex, dir) == 0,
+            "%s", t_last_err);
+    skipping("rt-32");
     termination();
     uploads();
     cli();
