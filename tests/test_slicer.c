@@ -1,12 +1,18 @@
 /* The texture slicer (render/slicer.c) against the ray caster, through
  * the pipeline: box, ramp, shell and rt scenes, bricked and unbricked,
  * 8 and 12 bits, the eye outside, close to and inside the volume, and an
- * orthographic view, agree within the tolerances below; bricked and
- * unbricked slicer images agree (no seams); bricks are uploaded once per
- * read position, not once per frame; play draws with it what render
- * draws, byte for byte; without OSMesa, --renderer slicer says so in one
- * line and draws with the ray caster.  Skipped (77) where OSMesa cannot
- * be opened. */
+ * orthographic view, post-classified, shaded and pre-integrated, agree
+ * within the tolerances below, and what is left shrinks with the step;
+ * test_render's closed forms (box, ramp) and its spike narrower than a
+ * code (pre-integrated) hold for the slicer; bricked and unbricked slicer
+ * images agree (no seams); empty-space skipping and early termination
+ * change the picture by no more than they may and draw fewer fragments;
+ * bricks are uploaded once per read position, not once per frame; play
+ * draws with it what render draws, byte for byte; EGL on Mesa's software
+ * device draws OSMesa's bytes; without OSMesa or libEGL, --renderer
+ * slicer says so in one line and draws with the ray caster; accuracy
+ * --renderer raycast,slicer charts both.  Skipped (77) where OSMesa
+ * cannot be opened. */
 #include "harness.h"
 #include "trex_io.h"
 #include "trex_pipeline.h"
@@ -192,6 +198,64 @@ static void converge(void)
     mode = PLAIN;
     trex_tf_free(&tf);
     trex_store_close(s);
+}
+
+/* test_render's closed forms, through the slicer: a box of constant
+ * opacity seen along z (every interior pixel 1 - (1 - a)^L, bricked and
+ * not) and a ramp whose opacity is its value (each column its own). */
+static void closed_forms(void)
+{
+    REQUIRE(t_run("%s gen box -o %s/cbox8 --dims 33 --steps 1 --brick 8", trex, dir) == 0 &&
+                t_run("%s gen box -o %s/cbox1 --dims 33 --steps 1 --brick 64", trex, dir) == 0 &&
+                t_run("%s gen ramp -o %s/cramp --dims 33 --steps 1 --brick 8", trex, dir) == 0,
+            "%s", t_last_err);
+    struct trex_pipe_frame v = {.step = 0, .sample = 0.5};
+    /* orthographic, pixel centres on voxel centres, 4 steps above the top */
+    v.cam = (struct trex_camera){.eye = {16, 16, 34}, .at = {16, 16, 0}, .up = {0, 1, 0},
+                                 .fov = 30, .ortho = 33, .width = 33, .height = 33};
+    struct trex_err e;
+    REQUIRE(trex_camera_init(&v.cam, &e) == 0, "%s", e.msg);
+    const char *box_tf = "color 0 1 1 1\nopacity 0 0.05\nopacity 1 0.05\n";
+    const char *ramp_tf = "color 0 1 1 1\nopacity 0 0\nopacity 1 1\n";
+    struct trex_tf tf;
+    REQUIRE(trex_tf_parse(box_tf, strlen(box_tf), "const.tf", &tf, &e) == 0, "%s", e.msg);
+    double expect = 1 - pow(1 - 0.05, 32.0), worst = 0;
+    const char *boxes_[] = {"cbox8", "cbox1"};
+    for (int k = 0; k < 2; k++) {
+        struct trex_store *s = open_store(boxes_[k]);
+        struct trex_pipe_still st;
+        REQUIRE(still(s, &tf, "slicer", &v, 0, &st, &e) == 0, "%s", e.msg);
+        for (int y = 1; y < 32; y++)
+            for (int x = 1; x < 32; x++) {
+                const float *p = st.img.rgba + 4 * (y * 33 + x);
+                double d = fmax(fabs(p[3] - expect), fabs(p[0] - expect));
+                worst = d > worst ? d : worst;
+            }
+        trex_pipe_still_free(&st);
+        trex_store_close(s);
+    }
+    fprintf(stderr, "closed form, box: alpha 1 - 0.95^32 = %.9f, largest difference %.2g\n",
+            expect, worst);
+    CHECK(worst <= 1e-5, "box: a pixel differs from 1 - (1 - a)^L = %.9f by %g", expect, worst);
+    trex_tf_free(&tf);
+    REQUIRE(trex_tf_parse(ramp_tf, strlen(ramp_tf), "ramp.tf", &tf, &e) == 0, "%s", e.msg);
+    struct trex_store *s = open_store("cramp");
+    struct trex_pipe_still st;
+    REQUIRE(still(s, &tf, "slicer", &v, 0, &st, &e) == 0, "%s", e.msg);
+    worst = 0;
+    /* columns 0 and 32 are on the volume's faces: whether their centres
+     * are inside is GL's fill rule's (see tol_max) */
+    for (int x = 1; x < 32; x++) {
+        double q = round(255.0 * x / 32), a = q / 255;
+        double want = a >= 1 ? 1 : 1 - pow(1 - a, 32.0);
+        double d = fabs(st.img.rgba[4 * (16 * 33 + x) + 3] - want);
+        worst = d > worst ? d : worst;
+    }
+    fprintf(stderr, "closed form, ramp: largest difference over columns 1..31 %.2g\n", worst);
+    CHECK(worst <= 1e-5, "ramp: a column differs from 1 - (1 - a)^L by %g", worst);
+    trex_pipe_still_free(&st);
+    trex_store_close(s);
+    trex_tf_free(&tf);
 }
 
 /* Pre-integrated slicing of a spike in opacity narrower than one code
@@ -490,6 +554,7 @@ int main(int argc, char **argv)
     }
     mode = PLAIN;
     converge();
+    closed_forms();
     spike();
     skipping("shell-b");
     skipping("rt-u");
