@@ -7,6 +7,7 @@
  * renders of `gen extreme`; 10 000 nearly transparent layers; a 1x1 image
  * and a 1x1x1 volume. */
 #include "harness.h"
+#include "spike.h"
 #include "scene.h"
 
 #include <float.h>
@@ -375,20 +376,10 @@ static void spike(void)
     REQUIRE(t_run("%s gen ramp -o %s/ramp256 --dims 256x4x4 --steps 1 --brick 64", trex, dir) == 0,
             "%s", t_last_err);
     char *tf = t_fmt("%s/spike.tf", dir);
-    const double w = 0.0005, peak = 0.9; /* half-width in value; codes are 1/255 apart */
     char text[256];
-    snprintf(text, sizeof text, "color 0 1 1 1\nopacity 0 0\nopacity %.9f 0\nopacity 0.5 %g\n"
-                                "opacity %.9f 0\nopacity 1 0\n", 0.5 - w, peak, 0.5 + w);
+    spike_tf(text, sizeof text);
     write_tf(tf, text);
-    /* closed form: optical depth = path per unit value * integral of tau */
-    double integral = 0;
-    enum { M = 200000 };
-    for (int i = 0; i < M; i++) {
-        double v = 0.5 - w + 2 * w * (i + 0.5) / M;
-        double a = peak * (1 - fabs(v - 0.5) / w);
-        integral += -log1p(-a) * (2 * w / M);
-    }
-    double expect = 1 - exp(-255.0 * integral);
+    double expect = spike_closed_form();
     const double steps[] = {1, 0.5, 0.25, 0.125};
     double prev = -1;
     for (int pi = 0; pi < 2; pi++)
@@ -409,20 +400,7 @@ static void spike(void)
             float *img = render("ramp256", &o, 0, NULL);
             double a = img[4 * 4 + 3]; /* centre pixel */
             free(img);
-            if (pi) {
-                CHECK(fabs(a - expect) < 2e-3, "pre-integrated spike, step %g: alpha %.6f vs %.6f",
-                      steps[si], a, expect);
-                if (prev >= 0)
-                    CHECK(fabs(a - expect) <= fabs(prev - expect) + 1e-4,
-                          "pre-integration does not converge at step %g", steps[si]);
-                prev = a;
-            } else {
-                /* post-classification misses what falls between codes */
-                fprintf(stderr, "spike: post-classification step %g alpha %.6f, closed form %.6f "
-                                "(error %.6f)\n", steps[si], a, expect, fabs(a - expect));
-                CHECK(a < 0.1 * expect, "post-classification should miss the spike (%g vs %g)", a,
-                      expect);
-            }
+            spike_check("raycast", pi, steps[si], a, expect, &prev);
         }
     free(tf);
 }

@@ -14,6 +14,7 @@
  * --renderer raycast,slicer charts both.  Skipped (77) where OSMesa
  * cannot be opened. */
 #include "harness.h"
+#include "spike.h"
 #include "trex_io.h"
 #include "trex_pipeline.h"
 
@@ -267,21 +268,12 @@ static void spike(void)
     REQUIRE(t_run("%s gen ramp -o %s/ramp256 --dims 256x4x4 --steps 1 --brick 64", trex, dir) == 0,
             "%s", t_last_err);
     struct trex_store *s = open_store("ramp256");
-    const double w = 0.0005, peak = 0.9; /* half-width in value; codes are 1/255 apart */
     char text[256];
-    snprintf(text, sizeof text, "color 0 1 1 1\nopacity 0 0\nopacity %.9f 0\nopacity 0.5 %g\n"
-                                "opacity %.9f 0\nopacity 1 0\n", 0.5 - w, peak, 0.5 + w);
+    spike_tf(text, sizeof text);
     struct trex_tf tf;
     struct trex_err e;
     REQUIRE(trex_tf_parse(text, strlen(text), "spike.tf", &tf, &e) == 0, "%s", e.msg);
-    double integral = 0; /* optical depth = path per unit value * integral of tau */
-    enum { M = 200000 };
-    for (int i = 0; i < M; i++) {
-        double v = 0.5 - w + 2 * w * (i + 0.5) / M;
-        double a = peak * (1 - fabs(v - 0.5) / w);
-        integral += -log1p(-a) * (2 * w / M);
-    }
-    double expect = 1 - exp(-255.0 * integral), prev = -1;
+    double expect = spike_closed_form(), prev = -1;
     const double steps[] = {1, 0.5, 0.25, 0.125};
     for (int pi = 0; pi < 2; pi++)
         for (size_t si = 0; si < sizeof steps / sizeof steps[0]; si++) {
@@ -295,19 +287,7 @@ static void spike(void)
             REQUIRE(still(s, &tf, "slicer", &v, 0, &st, &e) == 0, "%s", e.msg);
             double a = st.img.rgba[4 * 4 + 3]; /* the centre pixel */
             trex_pipe_still_free(&st);
-            fprintf(stderr, "spike, %s, step %g: alpha %.6f, closed form %.6f\n",
-                    pi ? "pre-integrated" : "post-classified", steps[si], a, expect);
-            if (pi) {
-                CHECK(fabs(a - expect) < 2e-3, "pre-integrated spike, step %g: alpha %.6f vs %.6f",
-                      steps[si], a, expect);
-                if (prev >= 0)
-                    CHECK(fabs(a - expect) <= fabs(prev - expect) + 1e-4,
-                          "pre-integration does not converge at step %g", steps[si]);
-                prev = a;
-            } else {
-                CHECK(a < 0.1 * expect, "post-classification should miss the spike (%g vs %g)", a,
-                      expect);
-            }
+            spike_check("slicer", pi, steps[si], a, expect, &prev);
         }
     mode = PLAIN;
     trex_tf_free(&tf);
