@@ -100,9 +100,9 @@ static struct trex_store *open_store(const char *name)
 
 /* Tolerances (premultiplied RGBA in [0, 1]), without early termination
  * (the slicer stops between bricks only, the ray caster within them):
- * - the largest single difference: two samples at the transfer
- *   function's greatest opacity (times 1.3, the most shading can
- *   brighten), plus 0.01.  A sample that lies on the volume's outer faces
+ * - the largest single difference: the opacity of two samples at the
+ *   transfer function's greatest opacity, 1 - (1 - amax)^(2 step) (times
+ *   1.3, the most shading can brighten), plus 0.01.  A sample that lies on the volume's outer faces
  *   is inside for one renderer and outside for the other (GL decides it
  *   with its rasterizer's fixed-point edges, the ray caster in double),
  *   and a ray crosses those faces twice.  (It halves with the step.)
@@ -113,7 +113,7 @@ static struct trex_store *open_store(const char *name)
  *   converge() checks that this part shrinks with the step. */
 static double tol_max(double amax, double step)
 {
-    return (mode == SHADED ? 1.3 : 1.0) * 2 * (1 - pow(1 - amax, step)) + 0.01;
+    return (mode == SHADED ? 1.3 : 1.0) * (1 - pow(1 - amax, 2 * step)) + 0.01;
 }
 
 static double tol_mean(enum where w)
@@ -529,7 +529,7 @@ int main(int argc, char **argv)
     for (mode = PLAIN; mode < NMODES; mode++) {
         agree("box", "--bits 8", 0.05);
         agree("ramp", "--bits 12", 0.3);
-        agree("shell", "--bits 8", 0.9);
+        agree("shell", "--bits 8", 0.5);
         agree("rt", "--bits 8", 0.5);
     }
     mode = PLAIN;
