@@ -62,7 +62,9 @@ int trex_writer_put(struct trex_writer *w, uint32_t step, uint32_t brick,
  * refused by the file system: the caller may say so). */
 int trex_writer_direct(const struct trex_writer *w);
 /* Replaces the value map given at create (it may only be known after a
- * first pass over the data).  Call before commit. */
+ * first pass over the data), and with it the store's bits where the
+ * layout allows (12 and 16 bits: both 2 bytes per voxel).  Call before
+ * commit. */
 void trex_writer_set_map(struct trex_writer *w, const struct trex_qmap *map);
 /* Records conversion counts for the manifest. */
 void trex_writer_set_stats(struct trex_writer *w, const struct trex_qstats *st);

@@ -357,6 +357,9 @@ uint64_t trex_writer_bytes(const struct trex_writer *w) { return atomic_load(&w-
 void trex_writer_set_map(struct trex_writer *w, const struct trex_qmap *map)
 {
     w->m.map = *map;
+    /* 12 and 16 bits share the layout (2 bytes per voxel) */
+    if (map->bits > 8 && w->m.geom.bits > 8)
+        w->m.geom.bits = map->bits;
 }
 
 void trex_writer_set_stats(struct trex_writer *w, const struct trex_qstats *st)

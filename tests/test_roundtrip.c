@@ -308,6 +308,100 @@ static void half_step(unsigned bits)
     free(v);
 }
 
+/* Exact by default: integer input converted without --range (and
+ * without --bits) keeps its values -- code = value - lo -- in the widths
+ * convert picks (8 bits for 1-byte input, 12 when the range spans at most
+ * 4095, else 16), and export --type f32 gives them back bit for bit;
+ * where the type's whole range fits, the codes are the values.  Float
+ * input, or --bits too narrow for the range, is quantized and the summary
+ * says by how much at most. */
+struct exact_case {
+    enum trex_dtype dt;
+    double min, max;     /* the data's range */
+    const char *opts;    /* extra convert options */
+    unsigned bits;       /* what convert must pick */
+    double lo;           /* the map's lo (hi = lo + qmax) */
+    int exact;
+};
+
+static void exact_default(const struct exact_case *c, size_t k)
+{
+    const uint32_t nx = 23, ny = 9, nz = 7;
+    size_t n = (size_t)nx * ny * nz, vs = trex_dtype_size(c->dt);
+    unsigned char *buf = malloc(n * vs);
+    float *want = malloc(n * sizeof *want);
+    REQUIRE(buf && want, "out of memory");
+    for (size_t i = 0; i < n; i++) {
+        /* the range's ends and a spread between (integers) */
+        double v = i == 0 ? c->min : i == 1 ? c->max
+                   : c->min + (double)((i * 2654435761u) % (uint64_t)(c->max - c->min + 1));
+        put_value(c->dt, buf, i, v, 0);
+        want[i] = (float)v;
+    }
+    char *in = t_fmt("%s/exact-%zu.raw", dir, k);
+    char *store = t_fmt("%s/exact-%zu.trex", dir, k);
+    char *out = t_fmt("%s/exact-%zu.f32", dir, k);
+    REQUIRE(t_write_file(in, buf, n * vs) == 0, "write %s", in);
+    char *log = t_fmt("%s/exact.log", dir);
+    int rc = t_run("%s convert %s --dims %u,%u,%u --type %s %s -o %s > %s", trex, in, nx, ny, nz,
+                   trex_dtype_name(c->dt), c->opts, store, log);
+    CHECK(rc == 0, "%s: convert: %s", in, t_last_err);
+    size_t ln = 0;
+    char *summary = t_read_file(log, &ln);
+    REQUIRE(summary, "no summary");
+    struct trex_store *s;
+    struct trex_err e;
+    REQUIRE(trex_store_open(store, &s, &e) == 0, "%s", e.msg);
+    const struct trex_manifest *m = trex_store_manifest(s);
+    double qmax = (double)((1u << c->bits) - 1);
+    CHECK(m->geom.bits == c->bits && m->map.bits == c->bits, "%s: %u bits (map %u), expected %u",
+          trex_dtype_name(c->dt), m->geom.bits, m->map.bits, c->bits);
+    if (c->exact)
+        CHECK(m->map.lo == c->lo && m->map.hi == c->lo + qmax, "%s: map [%g, %g], expected [%g, %g]",
+              trex_dtype_name(c->dt), m->map.lo, m->map.hi, c->lo, c->lo + qmax);
+    CHECK(c->exact ? strstr(summary, "automatic: exact") && !strstr(summary, "largest error")
+                   : strstr(summary, "largest error") && !strstr(summary, "automatic: exact"),
+          "%s: the summary does not say %s: %s", trex_dtype_name(c->dt),
+          c->exact ? "exact" : "the largest error", summary);
+    trex_store_close(s);
+    REQUIRE(t_run("%s export %s -t 0 --type f32 -o %s", trex, store, out) == 0, "export: %s",
+            t_last_err);
+    size_t on = 0;
+    float *got = t_read_file(out, &on);
+    REQUIRE(got && on == n * sizeof(float), "export size %zu", on);
+    size_t bad = 0;
+    double worst = 0;
+    for (size_t i = 0; i < n; i++) {
+        bad += got[i] != want[i];
+        double d = fabs((double)got[i] - want[i]);
+        worst = d > worst ? d : worst;
+    }
+    if (c->exact)
+        CHECK(bad == 0, "%s [%g, %g]: %zu of %zu values differ after convert and export (worst %g)",
+              trex_dtype_name(c->dt), c->min, c->max, bad, n, worst);
+    else
+        CHECK(worst <= (c->max - c->min) / qmax / 2 * (1 + 1e-6) + 1e-6 * fabs(c->max),
+              "%s: lossy error %g is more than half a code", trex_dtype_name(c->dt), worst);
+    free(got);
+    free(summary);
+    free(buf);
+    free(want);
+}
+
+static const struct exact_case exact_cases[] = {
+    {TREX_DT_U8, 3, 200, "", 8, 0, 1},                 /* identity */
+    {TREX_DT_I8, -100, 90, "", 8, -128, 1},             /* shifted identity */
+    {TREX_DT_U16, 100, 3000, "", 12, 100, 1},          /* spans <= 4095: 12 bits */
+    {TREX_DT_U16, 0, 60000, "", 16, 0, 1},             /* identity */
+    {TREX_DT_I16, -1000, 2000, "", 12, -1000, 1},
+    {TREX_DT_I16, -30000, 30000, "", 16, -32768, 1},
+    {TREX_DT_U32, 100000, 150000, "", 16, 100000, 1},  /* 16 bits from min */
+    {TREX_DT_I32, -7, 4000, "", 12, -7, 1},
+    {TREX_DT_U16, 0, 60000, "--bits 8", 8, 0, 0},      /* too narrow: lossy */
+    {TREX_DT_U32, 0, 1000000, "", 16, 0, 0},           /* too wide: lossy */
+    {TREX_DT_F32, -5, 34, "", 12, 0, 0},               /* float: lossy */
+};
+
 int main(int argc, char **argv)
 {
     REQUIRE(argc == 2, "usage: test_roundtrip TREX");
@@ -330,6 +424,8 @@ int main(int argc, char **argv)
     half_step(8);
     half_step(12);
     half_step(16);
+    for (size_t i = 0; i < sizeof exact_cases / sizeof exact_cases[0]; i++)
+        exact_default(&exact_cases[i], i);
     t_cleanup();
     return t_done();
 }

@@ -29,10 +29,12 @@ static const char usage_text[] =
     "  --endian E           little (default) or big\n"
     "  --header-bytes N     bytes to skip at the start of every file\n"
     "values:\n"
-    "  --bits B             8, 12 or 16 (default: 8 for 8-bit input, 16 for\n"
-    "                       16-bit input, 12 otherwise)\n"
-    "  --range MIN:MAX      physical range mapped onto the codes (default: the\n"
-    "                       finite min and max over all steps)\n"
+    "  --bits B             8, 12 or 16 (default: 8 for 8-bit input; integer input\n"
+    "                       12 when its range spans at most 4095, else 16; float 12)\n"
+    "  --range MIN:MAX      physical range mapped onto the codes (default: integer\n"
+    "                       input whose range fits the codes is kept exactly,\n"
+    "                       code = value - lo; else the finite min and max over\n"
+    "                       all steps, and the summary gives the largest error)\n"
     "  --log                logarithmic map, for huge dynamic ranges (values <= 0\n"
     "                       map to code 0 and are counted)\n"
     "  --spacing X,Y,Z      voxel spacing (default: from NRRD, else 1,1,1)\n"
@@ -73,6 +75,9 @@ struct conv_args {
     struct write_opts wo;
     struct trex_raw_desc raw;
     int have_dims, have_type, have_range, use_log, have_spacing, have_origin;
+    int bits_given;           /* --bits was on the command line */
+    enum trex_dtype type;     /* the input's */
+    int exact;                /* the automatic map keeps integer input exactly */
     double lo, hi, spacing[3], origin[3];
     const char *const *inputs;
     size_t ninputs;
@@ -187,6 +192,8 @@ static int conv_open(struct conv_args *cv, struct trex_source **src, struct trex
         return cli_error("%s", e.msg), -1;
     const uint32_t *dims = trex_source_dims(*src);
     enum trex_dtype type = trex_source_dtype(*src);
+    cv->type = type;
+    cv->bits_given = cv->wo.bits != 0;
     if (!cv->wo.bits)
         cv->wo.bits = default_bits(type);
     struct trex_store_params p = {0};
@@ -209,6 +216,43 @@ static int conv_open(struct conv_args *cv, struct trex_source **src, struct trex
         return cli_error("%s", e.msg), -1;
     note_buffered(*w, cv->wo.out);
     return 0;
+}
+
+static int dtype_is_int(enum trex_dtype t) { return t != TREX_DT_F32 && t != TREX_DT_F64; }
+
+/* Integer input whose range [min, max] fits the codes is kept exactly: the
+ * map is [lo, lo + qmax], so a value v is the code v - lo and comes back
+ * bit for bit.  The width: --bits, else 8 for 1-byte input, else 12 when
+ * the range spans at most 4095, else 16.  Where the input type's whole
+ * range fits (u8, i8 in 8 bits; u16, i16 in 16), lo is the type's least
+ * value, so codes are the values (shifted for signed types); else lo is
+ * min.  A wider range stays [min, max] (lossy, in 16 bits unless --bits
+ * says otherwise).  The width changes only within the store's bytes per
+ * voxel (the writer was made with the default's). */
+static void exact_map(struct conv_args *cv, double min, double max)
+{
+    if (!dtype_is_int(cv->type))
+        return;
+    double span = max - min;
+    unsigned bits = cv->wo.bits;
+    if (!cv->bits_given && bits > 8)
+        bits = span <= 4095 ? 12 : 16;
+    double qmax = (double)((1u << bits) - 1);
+    cv->wo.bits = bits;
+    if (span > qmax)
+        return; /* lossy: [min, max] */
+    double lo = min;
+    if (bits == 8 && cv->type == TREX_DT_U8)
+        lo = 0;
+    else if (bits == 8 && cv->type == TREX_DT_I8)
+        lo = -128;
+    else if (bits == 16 && cv->type == TREX_DT_U16)
+        lo = 0;
+    else if (bits == 16 && cv->type == TREX_DT_I16)
+        lo = -32768;
+    cv->lo = lo;
+    cv->hi = lo + qmax;
+    cv->exact = 1;
 }
 
 /* The value map: given, or from a first pass over every step.  0, or -1
@@ -238,6 +282,7 @@ static int conv_map(struct conv_args *cv, struct trex_source *src, struct trex_q
         } else if (rg.min <= rg.max) {
             cv->lo = rg.min;
             cv->hi = rg.max;
+            exact_map(cv, rg.min, rg.max);
         } /* else: no finite value at all; map [0, 0] */
     }
     int qr = trex_qmap_init(map, cv->use_log ? TREX_MAP_LOG : TREX_MAP_LINEAR, cv->wo.bits,
@@ -268,10 +313,18 @@ int cmd_convert(int argc, char **argv)
         trex_writer_set_map(w, &map); /* the manifest keeps the map */
         if (write_steps(src, w, &map, &cv.wo, "convert", t0, &all_nan) == 0) {
             double dt = trex_now() - t0;
-            printf("  value map: %s [%.9g, %.9g]%s; read %.1f MB of input (%.1f MB/s)\n",
-                   cv.use_log ? "log" : "linear", map.lo, map.hi,
-                   cv.have_range ? " (given)" : " (automatic: finite min and max over all steps)",
-                   trex_source_bytes(src) / 1e6, trex_source_bytes(src) / 1e6 / dt);
+            char err[96] = "";
+            if (!cv.exact) /* half a code: the largest rounding error */
+                snprintf(err, sizeof err, "; largest error %s%.3g (half a code)",
+                         cv.use_log ? "a factor of " : "",
+                         cv.use_log ? pow(map.hi / map.lo, 0.5 / map.qmax)
+                                    : (map.hi - map.lo) / map.qmax / 2);
+            printf("  value map: %s [%.9g, %.9g], %u bits%s%s; read %.1f MB of input (%.1f MB/s)\n",
+                   cv.use_log ? "log" : "linear", map.lo, map.hi, map.bits,
+                   cv.have_range ? " (given)"
+                   : cv.exact    ? " (automatic: exact, code = value - lo for integer input)"
+                                 : " (automatic: finite min and max over all steps)",
+                   err, trex_source_bytes(src) / 1e6, trex_source_bytes(src) / 1e6 / dt);
             if (all_nan)
                 cli_warn("%llu step(s) are entirely NaN; they are stored as code 0",
                          (unsigned long long)all_nan);
