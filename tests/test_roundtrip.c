@@ -386,6 +386,10 @@ static void exact_default(const struct exact_case *c, size_t k)
     free(summary);
     free(buf);
     free(want);
+    free(in);
+    free(store);
+    free(out);
+    free(log);
 }
 
 static const struct exact_case exact_cases[] = {
