@@ -406,6 +406,34 @@ static const struct exact_case exact_cases[] = {
     {TREX_DT_F32, -5, 34, "", 12, 0, 0},               /* float: lossy */
 };
 
+/* info gives the world box of the voxel centres and its centre, so that
+ * a camera can be placed: origin + [0, dims - 1] * spacing per axis. */
+static void info_bounds(void)
+{
+    unsigned char buf[5 * 6 * 7] = {0};
+    char *in = t_fmt("%s/bounds.raw", dir), *store = t_fmt("%s/bounds.trex", dir);
+    char *json = t_fmt("%s/bounds.json", dir), *text = t_fmt("%s/bounds.txt", dir);
+    REQUIRE(t_write_file(in, buf, sizeof buf) == 0, "write");
+    REQUIRE(t_run("%s convert %s --dims 5,6,7 --type u8 --spacing 0.5,2,1 --origin -3,4,10 -o %s",
+                  trex, in, store) == 0 &&
+                t_run("%s info %s --json > %s", trex, store, json) == 0 &&
+                t_run("%s info %s > %s", trex, store, text) == 0,
+            "%s", t_last_err);
+    size_t n;
+    char *j = t_read_file(json, &n), *t = t_read_file(text, &n);
+    REQUIRE(j && t, "info output");
+    CHECK(strstr(j, "\"bounds\": [[-3, -1], [4, 14], [10, 16]], \"centre\": [-2, 9, 13]"),
+          "info --json bounds: %s", j);
+    CHECK(strstr(t, "bounds      x -3 .. -1, y 4 .. 14, z 10 .. 16") && strstr(t, "centre -2,9,13"),
+          "info bounds: %s", t);
+    free(j);
+    free(t);
+    free(in);
+    free(store);
+    free(json);
+    free(text);
+}
+
 int main(int argc, char **argv)
 {
     REQUIRE(argc == 2, "usage: test_roundtrip TREX");
@@ -430,6 +458,7 @@ int main(int argc, char **argv)
     half_step(16);
     for (size_t i = 0; i < sizeof exact_cases / sizeof exact_cases[0]; i++)
         exact_default(&exact_cases[i], i);
+    info_bounds();
     t_cleanup();
     return t_done();
 }

@@ -32,6 +32,15 @@ static void info_print(const struct trex_store *s, const char *dir, const struct
     uint64_t bytes = pr->bytes;
     uint32_t qlo = pr->qlo, qhi = pr->qhi;
     double vlo = pr->vlo, vhi = pr->vhi;
+    /* the world box of the voxel centres, and its centre (where trex's
+     * default camera looks) */
+    double wlo[3], whi[3], wc[3];
+    for (int a = 0; a < 3; a++) {
+        double e = (g->dims[a] - 1.0) * m->spacing[a];
+        wlo[a] = m->origin[a] + (e < 0 ? e : 0);
+        whi[a] = m->origin[a] + (e < 0 ? 0 : e);
+        wc[a] = (wlo[a] + whi[a]) / 2;
+    }
     if (json) {
         printf("{\"format_version\": %u, \"dims\": [%u, %u, %u], "
                "\"spacing\": [%.17g, %.17g, %.17g], "
@@ -53,7 +62,10 @@ static void info_print(const struct trex_store *s, const char *dir, const struct
                 fputs(", ", stdout);
             cli_json_str(stdout, m->stripe[i]);
         }
-        printf("], \"source\": ");
+        printf("], \"bounds\": [[%.17g, %.17g], [%.17g, %.17g], [%.17g, %.17g]], "
+               "\"centre\": [%.17g, %.17g, %.17g]",
+               wlo[0], whi[0], wlo[1], whi[1], wlo[2], whi[2], wc[0], wc[1], wc[2]);
+        printf(", \"source\": ");
         cli_json_str(stdout, m->source);
         printf(", \"counts\": {\"nan\": %" PRIu64 ", \"pinf\": %" PRIu64 ", \"ninf\": %" PRIu64
                ", \"below\": %" PRIu64 ", \"above\": %" PRIu64 ", \"nonpos\": %" PRIu64 "}}\n",
@@ -65,6 +77,9 @@ static void info_print(const struct trex_store *s, const char *dir, const struct
         printf("dims        %u x %u x %u voxels\n", g->dims[0], g->dims[1], g->dims[2]);
         printf("spacing     %g %g %g   origin %g %g %g\n", m->spacing[0], m->spacing[1],
                m->spacing[2], m->origin[0], m->origin[1], m->origin[2]);
+        printf("bounds      x %g .. %g, y %g .. %g, z %g .. %g (world, voxel centres); "
+               "centre %g,%g,%g\n",
+               wlo[0], whi[0], wlo[1], whi[1], wlo[2], whi[2], wc[0], wc[1], wc[2]);
         printf("steps       %u\n", m->steps);
         printf("bricks      %u (%u x %u x %u), %u x %u x %u + ghost %u = %u x %u x %u stored\n",
                g->nbricks, g->nb[0], g->nb[1], g->nb[2], g->brick[0], g->brick[1], g->brick[2],
