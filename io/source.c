@@ -1,4 +1,5 @@
-/* Input sources of a conversion: raw files and NRRD files (raw or gzip,
+/* Input sources of a conversion: raw files (plain or gzip-compressed,
+ * told apart by gzip's magic) and NRRD files (raw or gzip,
  * attached or detached), one step per file or 4-D with time last.
  * Inputs are opened read-only and never modified. */
 #include "io_priv.h"
@@ -235,6 +236,15 @@ int trex_source_open(const char *const *paths, size_t n, const struct trex_raw_d
             in->fd = fd;
             in->offset = raw->header_bytes;
             in->nsteps = 1;
+            /* gzip-compressed raw: the magic 1f 8b; --header-bytes count
+             * in the uncompressed data */
+            unsigned char mg[2];
+            int gz = size >= 18 && pread(fd, mg, 2, 0) == 2 && mg[0] == 0x1f && mg[1] == 0x8b;
+            uint32_t isize = 0;
+            unsigned char tl[4];
+            if (gz && pread(fd, tl, 4, (off_t)size - 4) == 4)
+                isize = (uint32_t)tl[0] | (uint32_t)tl[1] << 8 | (uint32_t)tl[2] << 16 |
+                        (uint32_t)tl[3] << 24;
             if (i == 0) {
                 uint64_t v;
                 if (trex_mul_u64(&v, s->dims[0], s->dims[1]) < 0 ||
@@ -248,14 +258,36 @@ int trex_source_open(const char *const *paths, size_t n, const struct trex_raw_d
                 s->step_bytes = v;
             }
             uint64_t want = raw->header_bytes + s->step_bytes;
-            if (want < raw->header_bytes || raw->header_bytes > size) {
+            if (gz) {
+                /* the trailer holds the uncompressed size mod 2^32 */
+                if (isize != (uint32_t)want) {
+                    r = trex_err_set(e, -EINVAL,
+                                     "%s: gzip data is not the %llu bytes %ux%ux%u %s%s needs "
+                                     "(its trailer says %llu, mod 2^32): truncated, or wrong "
+                                     "--dims or --type?",
+                                     in->path, (unsigned long long)want, s->dims[0], s->dims[1],
+                                     s->dims[2], trex_dtype_name(s->type),
+                                     raw->header_bytes ? " plus header" : "",
+                                     (unsigned long long)isize);
+                    goto fail;
+                }
+                if (!(in->gz = gzdopen(fd, "rb"))) {
+                    r = trex_err_set(e, -ENOMEM, "%s: cannot start gzip decoding", in->path);
+                    goto fail;
+                }
+                gzbuffer(in->gz, 1 << 20);
+                in->fd = -1;
+                in->gz_skip = raw->header_bytes;
+                in->gz_pos = 0;
+                in->offset = 0;
+            } else if (want < raw->header_bytes || raw->header_bytes > size) {
                 r = trex_err_set(e, -EINVAL,
                                  "%s: --header-bytes %llu is more than the whole file (%llu bytes)",
                                  in->path, (unsigned long long)raw->header_bytes,
                                  (unsigned long long)size);
                 goto fail;
             }
-            if (size != want) {
+            if (!gz && size != want) {
                 r = trex_err_set(e, -EINVAL,
                                  "%s: file is %llu bytes but %ux%ux%u %s%s needs %llu%s", in->path,
                                  (unsigned long long)size, s->dims[0], s->dims[1], s->dims[2],

@@ -434,6 +434,75 @@ static void info_bounds(void)
     free(text);
 }
 
+/* gzip-compressed raw input (told by gzip's magic) converts as the plain
+ * file does, steps can come from a list file (@FILE, names relative to
+ * it), and each bad case is one line naming the file: a trailer that is
+ * not the size --dims needs, a truncated or corrupted stream, a list that
+ * is missing, empty or names another list. */
+static void gz_and_lists(void)
+{
+    enum { NX = 19, NY = 8, NZ = 5 };
+    uint16_t v[NX * NY * NZ];
+    for (size_t i = 0; i < sizeof v / sizeof v[0]; i++)
+        v[i] = (uint16_t)(1000 + (i * 2654435761u) % 3000);
+    char *raw = t_fmt("%s/gz.raw", dir), *gz = t_fmt("%s/gz.raw.gz", dir);
+    REQUIRE(t_write_file(raw, v, sizeof v) == 0, "write");
+    gzFile g = gzopen(gz, "wb");
+    REQUIRE(g && gzwrite(g, v, sizeof v) == (int)sizeof v && gzclose(g) == Z_OK, "gzip");
+    const char *d = "--dims 19,8,5 --type u16";
+    REQUIRE(t_run("mkdir -p %s/l && cp %s %s/l/a.raw && cp %s %s/l/b.raw.gz", dir, raw, dir, gz,
+                  dir) == 0 &&
+                t_write_file(t_keep(t_fmt("%s/l/steps.txt", dir)), "# two steps\na.raw\n\n  b.raw.gz \n",
+                             31) == 0,
+            "setup");
+    int rc = t_run("%s convert %s %s -o %s/gz.trex", trex, gz, d, dir);
+    CHECK(rc == 0, "gzip raw: %s", t_last_err);
+    rc = t_run("%s convert @%s/l/steps.txt %s -o %s/list.trex", trex, dir, d, dir);
+    CHECK(rc == 0, "list: %s", t_last_err);
+    for (int t = 0; t < 2 && rc == 0; t++) {
+        char *out = t_fmt("%s/list-%d.f32", dir, t);
+        REQUIRE(t_run("%s export %s/list.trex -t %d --type f32 -o %s", trex, dir, t, out) == 0,
+                "%s", t_last_err);
+        size_t n;
+        float *f = t_read_file(out, &n);
+        size_t bad = 0;
+        for (size_t i = 0; f && i < sizeof v / sizeof v[0]; i++)
+            bad += f[i] != (float)v[i];
+        CHECK(f && n == sizeof v * 2 && bad == 0, "list step %d: %zu values differ", t, bad);
+        free(f);
+        free(out);
+    }
+    /* bad inputs: one line naming the file */
+    size_t n;
+    unsigned char *z = t_read_file(gz, &n);
+    REQUIRE(z && n > 40, "read gz");
+    char *trunc = t_fmt("%s/trunc.raw.gz", dir), *bad = t_fmt("%s/bad.raw.gz", dir);
+    REQUIRE(t_write_file(trunc, z, n / 2) == 0, "write");
+    for (size_t i = 20; i < 28; i++)
+        z[i] ^= 0x5a;
+    REQUIRE(t_write_file(bad, z, n) == 0, "write");
+    free(z);
+    struct {
+        const char *args, *file, *says;
+    } bads[] = {
+        {t_keep(t_fmt("%s --dims 19,8,6 --type u16", gz)), gz, "trailer says"},
+        {t_keep(t_fmt("%s %s", trunc, d)), trunc, "truncated"},
+        {t_keep(t_fmt("%s %s", bad, d)), bad, "gzip data"},
+        {t_keep(t_fmt("@%s/l/none.txt %s", dir, d)), "none.txt", "cannot open the input list"},
+    };
+    for (size_t i = 0; i < sizeof bads / sizeof bads[0]; i++) {
+        rc = t_run("%s convert %s -o %s/bad%zu.trex", trex, bads[i].args, dir, i);
+        const char *nl = strchr(t_last_err, '\n');
+        CHECK(rc == 1 && strstr(t_last_err, bads[i].file) && strstr(t_last_err, bads[i].says) &&
+                  (!nl || !nl[1]) && !t_exists(t_tmp("%s/bad%zu.trex", dir, i)),
+              "%s: rc %d, '%s'", bads[i].args, rc, t_last_err);
+    }
+    free(raw);
+    free(gz);
+    free(trunc);
+    free(bad);
+}
+
 int main(int argc, char **argv)
 {
     REQUIRE(argc == 2, "usage: test_roundtrip TREX");
@@ -459,6 +528,7 @@ int main(int argc, char **argv)
     for (size_t i = 0; i < sizeof exact_cases / sizeof exact_cases[0]; i++)
         exact_default(&exact_cases[i], i);
     info_bounds();
+    gz_and_lists();
     t_cleanup();
     return t_done();
 }

@@ -21,7 +21,10 @@ static const char usage_text[] =
     "Turns a time series, one file per step in the order given (or a 4-D NRRD\n"
     "whose last axis is time), into a brick store.  Inputs are NRRD files\n"
     "(raw or gzip, attached or detached header) unless --type is given, in\n"
-    "which case they are raw files described by --dims and --type.\n"
+    "which case they are raw files (plain or gzip-compressed) described by\n"
+    "--dims and --type.  An input @LIST is a text file naming inputs, one per\n"
+    "line (blank lines and lines starting with # skipped; names relative to\n"
+    "the list's directory).\n"
     "\n"
     "raw input:\n"
     "  --dims X,Y,Z         voxels per axis (x fastest in the file)\n"
@@ -70,6 +73,9 @@ static unsigned default_bits(enum trex_dtype t)
     return s == 1 ? 8 : (t == TREX_DT_U16 || t == TREX_DT_I16) ? 16 : 12;
 }
 
+struct conv_args;
+static int expand_inputs(struct conv_args *cv, char *const *args, size_t n);
+
 /* What the command line asks for. */
 struct conv_args {
     struct write_opts wo;
@@ -81,6 +87,7 @@ struct conv_args {
     double lo, hi, spacing[3], origin[3];
     const char *const *inputs;
     size_t ninputs;
+    char **list;              /* the inputs after @FILE expansion (owned) */
 };
 
 /* -1: go on; else the exit status.  cv->wo is freed by the caller. */
@@ -177,8 +184,106 @@ static int conv_parse(int argc, char **argv, struct conv_args *cv)
         cli_error("raw input needs both --dims and --type");
         return 1;
     }
-    cv->inputs = (const char *const *)argv + optind;
-    cv->ninputs = (size_t)(argc - optind);
+    if (expand_inputs(cv, argv + optind, (size_t)(argc - optind)) < 0)
+        return 1;
+    return -1;
+}
+
+static void free_list(char **list, size_t n)
+{
+    for (size_t i = 0; list && i < n; i++)
+        free(list[i]);
+    free(list);
+}
+
+/* The inputs, each argument either a file or @LIST: a text file naming one
+ * input per line (blank lines and lines starting with '#' skipped, ends of
+ * lines trimmed; relative names are relative to the list's directory).
+ * 0, or -1 after printing the error. */
+static int expand_inputs(struct conv_args *cv, char *const *args, size_t n)
+{
+    size_t cap = n + 16, k = 0;
+    char **out = calloc(cap, sizeof *out);
+    if (!out)
+        return cli_error("out of memory"), -1;
+    for (size_t i = 0; i < n; i++) {
+        if (args[i][0] != '@') {
+            if (k == cap) {
+                char **t = realloc(out, 2 * cap * sizeof *out);
+                if (!t)
+                    goto nomem;
+                out = t, cap *= 2;
+            }
+            if (!(out[k] = strdup(args[i])))
+                goto nomem;
+            k++;
+            continue;
+        }
+        const char *lp = args[i] + 1;
+        FILE *f = fopen(lp, "r");
+        if (!f) {
+            cli_error("%s: cannot open the input list: %s", lp, strerror(errno));
+            goto fail;
+        }
+        const char *slash = strrchr(lp, '/');
+        size_t dlen = slash ? (size_t)(slash - lp) + 1 : 0, before = k, lineno = 0;
+        char *line = NULL;
+        size_t lcap = 0;
+        ssize_t len;
+        while ((len = getline(&line, &lcap, f)) >= 0) {
+            lineno++;
+            while (len > 0 && (line[len - 1] == '\n' || line[len - 1] == '\r' ||
+                               line[len - 1] == ' ' || line[len - 1] == '\t'))
+                line[--len] = 0;
+            char *p = line;
+            while (*p == ' ' || *p == '\t')
+                p++;
+            if (!*p || *p == '#')
+                continue;
+            if (*p == '@' || memchr(line, 0, (size_t)len)) {
+                cli_error("%s:%zu: %s", lp, lineno,
+                          *p == '@' ? "a list cannot name another list" : "a NUL byte in the line");
+                free(line);
+                fclose(f);
+                goto fail;
+            }
+            if (k == cap) {
+                char **t = realloc(out, 2 * cap * sizeof *out);
+                if (!t) {
+                    free(line);
+                    fclose(f);
+                    goto nomem;
+                }
+                out = t, cap *= 2;
+            }
+            if (asprintf(&out[k], "%.*s%s", *p == '/' ? 0 : (int)dlen, lp, p) < 0) {
+                out[k] = NULL;
+                free(line);
+                fclose(f);
+                goto nomem;
+            }
+            k++;
+        }
+        int rerr = ferror(f);
+        free(line);
+        fclose(f);
+        if (rerr) {
+            cli_error("%s: cannot read the input list", lp);
+            goto fail;
+        }
+        if (k == before) {
+            cli_error("%s: the input list names no files", lp);
+            goto fail;
+        }
+    }
+    cv->list = out;
+    cv->inputs = (const char *const *)out;
+    cv->ninputs = k;
+    return 0;
+nomem:
+    cli_error("out of memory");
+fail:
+    free_list(out, k);
     return -1;
 }
 
@@ -300,6 +405,7 @@ int cmd_convert(int argc, char **argv)
     int rc = conv_parse(argc, argv, &cv);
     if (rc >= 0) {
         write_opts_free(&cv.wo);
+        free_list(cv.list, cv.ninputs);
         return rc;
     }
     rc = 1;
@@ -334,5 +440,6 @@ int cmd_convert(int argc, char **argv)
     trex_writer_destroy(w);
     trex_source_close(src);
     write_opts_free(&cv.wo);
+    free_list(cv.list, cv.ninputs);
     return rc;
 }
