@@ -25,7 +25,7 @@ static void test_export(const char *good)
         {"export box garbage", good, "-t 0 --box a,b,c,d,e,f", "--box", NULL, 0},
         {"export box negative", good, "-t 0 --box -1,0,0,1,1,1", "--box", NULL, 0},
         {"export u8 from 12 bits", s12, "-t 0 --type u8", "--type u8", "12-bit", 1},
-        {"export bad type", good, "-t 0 --type f64", "--type", "'f64'", 1},
+        {"export bad type", good, "-t 0 --type f16", "--type", "'f16'", 1},
         {"export store missing", "NOSTORE", "-t 0", "NOSTORE", NULL, 0},
     };
     for (size_t i = 0; i < sizeof ec / sizeof ec[0]; i++) {

@@ -383,6 +383,26 @@ static void exact_default(const struct exact_case *c, size_t k)
         CHECK(worst <= (c->max - c->min) / qmax / 2 * (1 + 1e-6) + 1e-6 * fabs(c->max),
               "%s: lossy error %g is more than half a code", trex_dtype_name(c->dt), worst);
     free(got);
+    /* in the input's own type: the input file's bytes (exact), or refused
+     * with one line (lossy: the values are not integers) */
+    if (c->dt != TREX_DT_F32 && c->dt != TREX_DT_F64) {
+        char *own = t_fmt("%s/exact-%zu.own", dir, k);
+        rc = t_run("%s export %s -t 0 --type %s --values -o %s", trex, store,
+                   trex_dtype_name(c->dt), own);
+        if (c->exact) {
+            size_t bn = 0;
+            unsigned char *b = t_read_file(own, &bn);
+            CHECK(rc == 0 && b && bn == n * vs && !memcmp(b, buf, n * vs),
+                  "%s: export --type %s --values is not the input bit for bit (rc %d: %s)",
+                  trex_dtype_name(c->dt), trex_dtype_name(c->dt), rc, t_last_err);
+            free(b);
+        } else {
+            CHECK(rc == 1 && strstr(t_last_err, "not an integer") && !t_exists(own),
+                  "%s: a lossy store exported as %s: rc %d, '%s'", trex_dtype_name(c->dt),
+                  trex_dtype_name(c->dt), rc, t_last_err);
+        }
+        free(own);
+    }
     free(summary);
     free(buf);
     free(want);

@@ -7,30 +7,49 @@
 #include <fcntl.h>
 #include <getopt.h>
 #include <stdio.h>
+#include <math.h>
 #include <stdlib.h>
 #include <string.h>
 #include <unistd.h>
 
 static const char usage_text[] =
     "usage: trex export STORE -t STEP -o FILE.raw|FILE.nrrd [--box X0,Y0,Z0,X1,Y1,Z1]\n"
-    "                   [--type u8|u16|f32] [--force]\n"
+    "                   [--type u8|u16|f32|f64|i8|i16|u32|i32] [--values] [--force]\n"
     "\n"
     "Writes step STEP (0-based) of the store, or the box of voxels\n"
     "[X0,X1) x [Y0,Y1) x [Z0,Z1) of it, x fastest.  --type u8 or u16 writes the\n"
-    "stored codes (u8 only for 8-bit stores); f32 writes the dequantized\n"
-    "physical values (the centre of each code's bin).  Default: the store's own\n"
-    "code type.  A name ending in .nrrd gets an attached NRRD header with spacing\n"
-    "and origin; anything else is raw, little-endian.  The file is written under\n"
-    "a temporary name and renamed when complete; an existing file is replaced\n"
-    "only with --force.\n";
+    "stored codes (u8 only for 8-bit stores); f32 and f64 write the dequantized\n"
+    "physical values (the centre of each code's bin); i8, i16, u32 and i32 write\n"
+    "the values as integers, and only where every value present is an integer in\n"
+    "that type's range (a store converted exactly from integer input: its values\n"
+    "come back bit for bit); --values makes u8 and u16 values too.  Default: the\n"
+    "store's own code type.  A name ending in .nrrd gets an attached NRRD header\n"
+    "with spacing and origin; anything else is raw, little-endian.  The file is\n"
+    "written under a temporary name and renamed when complete; an existing file\n"
+    "is replaced only with --force.\n";
 
-enum out_type { OUT_U8, OUT_U16, OUT_F32 };
+/* Output types: u8 and u16 are the codes; the others the values. */
+enum out_type { OUT_U8, OUT_U16, OUT_F32, OUT_F64, OUT_I8, OUT_I16, OUT_U32, OUT_I32, OUT_N };
+static const struct {
+    const char *name, *nrrd;
+    size_t size;
+    double min, max; /* integer value types: their range (else 0, 0) */
+} out_types[OUT_N] = {
+    [OUT_U8] = {"u8", "uint8", 1, 0, 255},
+    [OUT_U16] = {"u16", "uint16", 2, 0, 65535},
+    [OUT_F32] = {"f32", "float", 4, 0, 0},
+    [OUT_F64] = {"f64", "double", 8, 0, 0},
+    [OUT_I8] = {"i8", "int8", 1, -128, 127},
+    [OUT_I16] = {"i16", "int16", 2, -32768, 32767},
+    [OUT_U32] = {"u32", "uint32", 4, 0, 4294967295.0},
+    [OUT_I32] = {"i32", "int32", 4, -2147483648.0, 2147483647},
+};
 
 /* What the command line asks for. */
 struct export_args {
     const char *store, *out, *type, *box;
     uint32_t step;
-    int force;
+    int force, values;
 };
 
 /* -1: go on; else the exit status. */
@@ -41,6 +60,7 @@ static int export_parse(int argc, char **argv, struct export_args *x)
                                          {"box", required_argument, NULL, 'b'},
                                          {"type", required_argument, NULL, 'T'},
                                          {"force", no_argument, NULL, 'f'},
+                                         {"values", no_argument, NULL, 'V'},
                                          {"help", no_argument, NULL, 'h'},
                                          {0}};
     memset(x, 0, sizeof *x);
@@ -66,6 +86,9 @@ static int export_parse(int argc, char **argv, struct export_args *x)
         case 'f':
             x->force = 1;
             break;
+        case 'V':
+            x->values = 1;
+            break;
         case 'h':
             fputs(usage_text, stdout);
             return 0;
@@ -87,12 +110,12 @@ struct export_plan {
     uint32_t b0[3], b1[3];
     enum out_type ot;
     size_t osz;
-    float *lut;                /* f32: the value of each code */
+    unsigned char *lut;        /* value types: each code's value, osz bytes each */
 };
 
 /* 0, or -1 after printing the error. */
-static int export_plan(const struct export_args *x, const struct trex_manifest *m,
-                       struct export_plan *pl)
+static int export_plan(const struct export_args *x, struct trex_store *s,
+                       const struct trex_manifest *m, struct export_plan *pl)
 {
     const struct trex_geom *g = &m->geom;
     const char *dir = x->store, *box_arg = x->box, *type = x->type;
@@ -123,30 +146,75 @@ static int export_plan(const struct export_args *x, const struct trex_manifest *
     }
     enum out_type ot = g->bits == 8 ? OUT_U8 : OUT_U16;
     if (type) {
-        if (!strcmp(type, "u8"))
-            ot = OUT_U8;
-        else if (!strcmp(type, "u16"))
-            ot = OUT_U16;
-        else if (!strcmp(type, "f32"))
-            ot = OUT_F32;
-        else {
-            cli_error("--type: expected u8, u16 or f32, got '%s'", type);
+        ot = OUT_N;
+        for (int i = 0; i < OUT_N; i++)
+            if (!strcmp(type, out_types[i].name))
+                ot = (enum out_type)i;
+        if (ot == OUT_N) {
+            cli_error("--type: expected u8, u16, f32, f64, i8, i16, u32 or i32, got '%s'", type);
             return -1;
         }
-        if (ot == OUT_U8 && g->bits > 8) {
+        if (ot == OUT_U8 && g->bits > 8 && !x->values) {
             cli_error("--type u8: the store has %u-bit codes; use u16 or f32", g->bits);
             return -1;
         }
     }
     pl->ot = ot;
-    pl->osz = ot == OUT_U8 ? 1 : ot == OUT_U16 ? 2 : 4;
+    pl->osz = out_types[ot].size;
     memcpy(pl->b0, b0, sizeof b0);
     memcpy(pl->b1, b1, sizeof b1);
-    if (ot == OUT_F32) {
-        if (!(pl->lut = malloc(sizeof(float) * (m->map.qmax + 1))))
-            return cli_error("out of memory"), -1;
-        for (uint32_t q = 0; q <= m->map.qmax; q++)
-            pl->lut[q] = (float)trex_qmap_value(&m->map, q);
+    if ((ot == OUT_U8 || ot == OUT_U16) && !x->values)
+        return 0; /* the codes */
+    if (!(pl->lut = calloc((size_t)m->map.qmax + 1, pl->osz)))
+        return cli_error("out of memory"), -1;
+    /* integer types: every code present must be an integer value in range */
+    uint32_t qlo = UINT32_MAX, qhi = 0;
+    for (uint32_t t = 0; t < m->steps; t++)
+        for (uint32_t b = 0; b < g->nbricks; b++) {
+            const struct trex_brick_rec *r = trex_store_rec(s, t, b);
+            qlo = r->qmin < qlo ? r->qmin : qlo;
+            qhi = r->qmax > qhi ? r->qmax : qhi;
+        }
+    for (uint32_t q = 0; q <= m->map.qmax; q++) {
+        double v = trex_qmap_value(&m->map, q);
+        unsigned char *o = pl->lut + (size_t)q * pl->osz;
+        if (ot == OUT_F32) {
+            float f = (float)v;
+            memcpy(o, &f, 4);
+            continue;
+        }
+        if (ot == OUT_F64) {
+            memcpy(o, &v, 8);
+            continue;
+        }
+        int present = q >= qlo && q <= qhi;
+        if (!(v == floor(v) && v >= out_types[ot].min && v <= out_types[ot].max)) {
+            if (!present)
+                continue; /* no voxel has it */
+            cli_error("%s: --type %s: code %u is the value %.17g, not an integer in %s's range "
+                      "(the store's map [%g, %g] over %u codes is not exact for it); use f32 or "
+                      "f64", dir, type, q, v, type, m->map.lo, m->map.hi, m->map.qmax + 1);
+            return -1;
+        }
+        if (ot == OUT_U8) {
+            uint8_t w = (uint8_t)v;
+            memcpy(o, &w, 1);
+        } else if (ot == OUT_U16) {
+            uint16_t w = (uint16_t)v;
+            memcpy(o, &w, 2);
+        } else if (ot == OUT_I8) {
+            int8_t w = (int8_t)v;
+            memcpy(o, &w, 1);
+        } else if (ot == OUT_I16) {
+            int16_t w = (int16_t)v;
+            memcpy(o, &w, 2);
+        } else if (ot == OUT_U32) {
+            uint32_t w = (uint32_t)v;
+            memcpy(o, &w, 4);
+        } else {
+            int32_t w = (int32_t)v;
+            memcpy(o, &w, 4);
+        }
     }
     return 0;
 }
@@ -163,7 +231,7 @@ static int export_body(const struct export_args *x, struct trex_store *s,
     const uint32_t *b0 = pl->b0, *b1 = pl->b1;
     enum out_type ot = pl->ot;
     size_t osz = pl->osz;
-    const float *lut = pl->lut;
+    const unsigned char *lut = pl->lut;
     uint32_t bx = b1[0] - b0[0], by = b1[1] - b0[1], bz = b1[2] - b0[2];
     size_t len = strlen(out);
     int nrrd = len >= 5 && !strcmp(out + len - 5, ".nrrd");
@@ -180,7 +248,7 @@ static int export_body(const struct export_args *x, struct trex_store *s,
                 "space dimension: 3\nspace directions: (%.17g,0,0) (0,%.17g,0) (0,0,%.17g)\n"
                 "space origin: (%.17g,%.17g,%.17g)\n\n",
                 dir, step, b0[0], b0[1], b0[2], b1[0], b1[1], b1[2],
-                ot == OUT_U8 ? "uint8" : ot == OUT_U16 ? "uint16" : "float", bx, by, bz,
+                out_types[ot].nrrd, bx, by, bz,
                 m->spacing[0], m->spacing[1], m->spacing[2], o[0], o[1], o[2]);
     }
     /* One layer of bricks at a time, z ascending. */
@@ -204,12 +272,12 @@ static int export_body(const struct export_args *x, struct trex_store *s,
             cli_error("%s", e.msg);
         size_t n = (size_t)bx * by * (hi[2] - lo[2]);
         for (size_t i = 0; r == 0 && i < n; i++) {
-            if (ot == OUT_U8)
+            if (lut)
+                memcpy(slab + osz * i, lut + osz * codes[i], osz);
+            else if (ot == OUT_U8)
                 slab[i] = (unsigned char)codes[i];
-            else if (ot == OUT_U16)
-                memcpy(slab + 2 * i, &codes[i], 2);
             else
-                memcpy(slab + 4 * i, &lut[codes[i]], 4);
+                memcpy(slab + 2 * i, &codes[i], 2);
         }
         if (r < 0) {
             fclose(f);
@@ -294,7 +362,7 @@ int cmd_export(int argc, char **argv)
     if (trex_store_open(x.store, &s, &e) < 0)
         return cli_error("%s", e.msg);
     struct export_plan pl;
-    rc = export_plan(&x, trex_store_manifest(s), &pl) < 0 ? 1 : export_file(&x, s, &pl);
+    rc = export_plan(&x, s, trex_store_manifest(s), &pl) < 0 ? 1 : export_file(&x, s, &pl);
     free(pl.lut);
     trex_store_close(s);
     return rc;
