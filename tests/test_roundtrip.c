@@ -508,7 +508,7 @@ static void gz_and_lists(void)
         {t_keep(t_fmt("%s --dims 19,8,6 --type u16", gz)), gz, "trailer says"},
         {t_keep(t_fmt("%s %s", trunc, d)), trunc, "truncated"},
         {t_keep(t_fmt("%s %s", bad, d)), bad, "gzip data"},
-        {t_keep(t_fmt("@%s/l/none.txt %s", dir, d)), "none.txt", "cannot open the input list"},
+        {t_keep(t_fmt("@%s/l/none.txt %s", dir, d)), "none.txt", "(an input list)"},
     };
     for (size_t i = 0; i < sizeof bads / sizeof bads[0]; i++) {
         rc = t_run("%s convert %s -o %s/bad%zu.trex", trex, bads[i].args, dir, i);

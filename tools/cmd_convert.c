@@ -3,6 +3,7 @@
  * reads every step for its min/max so that one value map covers the whole
  * series. */
 #include "commands.h"
+#include "playfiles.h"
 #include "store_cli.h"
 #include "trex_convert.h"
 
@@ -197,9 +198,8 @@ static void free_list(char **list, size_t n)
 }
 
 /* The inputs, each argument either a file or @LIST: a text file naming one
- * input per line (blank lines and lines starting with '#' skipped, ends of
- * lines trimmed; relative names are relative to the list's directory).
- * 0, or -1 after printing the error. */
+ * input per line (cli_input_list_parse).  0, or -1 after printing the
+ * error. */
 static int expand_inputs(struct conv_args *cv, char *const *args, size_t n)
 {
     size_t cap = n + 16, k = 0;
@@ -207,74 +207,29 @@ static int expand_inputs(struct conv_args *cv, char *const *args, size_t n)
     if (!out)
         return cli_error("out of memory"), -1;
     for (size_t i = 0; i < n; i++) {
-        if (args[i][0] != '@') {
-            if (k == cap) {
-                char **t = realloc(out, 2 * cap * sizeof *out);
-                if (!t)
-                    goto nomem;
-                out = t, cap *= 2;
-            }
-            if (!(out[k] = strdup(args[i])))
-                goto nomem;
-            k++;
-            continue;
-        }
-        const char *lp = args[i] + 1;
-        FILE *f = fopen(lp, "r");
-        if (!f) {
-            cli_error("%s: cannot open the input list: %s", lp, strerror(errno));
-            goto fail;
-        }
-        const char *slash = strrchr(lp, '/');
-        size_t dlen = slash ? (size_t)(slash - lp) + 1 : 0, before = k, lineno = 0;
-        char *line = NULL;
-        size_t lcap = 0;
-        ssize_t len;
-        while ((len = getline(&line, &lcap, f)) >= 0) {
-            lineno++;
-            while (len > 0 && (line[len - 1] == '\n' || line[len - 1] == '\r' ||
-                               line[len - 1] == ' ' || line[len - 1] == '\t'))
-                line[--len] = 0;
-            char *p = line;
-            while (*p == ' ' || *p == '\t')
-                p++;
-            if (!*p || *p == '#')
-                continue;
-            if (*p == '@' || memchr(line, 0, (size_t)len)) {
-                cli_error("%s:%zu: %s", lp, lineno,
-                          *p == '@' ? "a list cannot name another list" : "a NUL byte in the line");
-                free(line);
-                fclose(f);
+        char **names = NULL, *one[1];
+        size_t m = 1;
+        if (args[i][0] == '@') {
+            if (cli_input_list_load(args[i] + 1, &names, &m) < 0)
                 goto fail;
-            }
-            if (k == cap) {
-                char **t = realloc(out, 2 * cap * sizeof *out);
-                if (!t) {
-                    free(line);
-                    fclose(f);
-                    goto nomem;
-                }
-                out = t, cap *= 2;
-            }
-            if (asprintf(&out[k], "%.*s%s", *p == '/' ? 0 : (int)dlen, lp, p) < 0) {
-                out[k] = NULL;
-                free(line);
-                fclose(f);
+        } else if (!(one[0] = strdup(args[i]))) {
+            goto nomem;
+        }
+        char **src = names ? names : one;
+        if (k + m > cap) {
+            size_t nc = 2 * (k + m);
+            char **t = realloc(out, nc * sizeof *out);
+            if (!t) {
+                free_list(src == one ? NULL : names, m);
+                if (src == one)
+                    free(one[0]);
                 goto nomem;
             }
-            k++;
+            out = t, cap = nc;
         }
-        int rerr = ferror(f);
-        free(line);
-        fclose(f);
-        if (rerr) {
-            cli_error("%s: cannot read the input list", lp);
-            goto fail;
-        }
-        if (k == before) {
-            cli_error("%s: the input list names no files", lp);
-            goto fail;
-        }
+        memcpy(out + k, src, m * sizeof *src);
+        k += m;
+        free(names); /* the array; its names are out's now */
     }
     cv->list = out;
     cv->inputs = (const char *const *)out;

@@ -205,3 +205,78 @@ int cli_accuracy_load(const char *path, struct cli_acc_row **rows, size_t *n)
         cli_error("%s", msg.msg);
     return r < 0 ? -1 : 0;
 }
+
+/* ---- input lists ------------------------------------------------------------- */
+
+int cli_input_list_parse(const char *buf, size_t len, const char *name, char ***out, size_t *n,
+                         struct trex_err *e)
+{
+    const char *slash = strrchr(name, '/');
+    size_t dlen = slash ? (size_t)(slash - name) + 1 : 0, k = 0, cap = 16, lineno = 0;
+    char **v = malloc(cap * sizeof *v);
+    if (!v)
+        return trex_err_set(e, -ENOMEM, "%s: out of memory", name);
+    int rc = 0;
+    for (size_t at = 0; at < len && rc == 0;) {
+        const char *line = buf + at, *nl = memchr(line, '\n', len - at);
+        size_t ll = nl ? (size_t)(nl - line) : len - at;
+        at += ll + (nl != NULL);
+        lineno++;
+        while (ll > 0 && (line[ll - 1] == '\r' || line[ll - 1] == ' ' || line[ll - 1] == '\t'))
+            ll--;
+        while (ll > 0 && (*line == ' ' || *line == '\t'))
+            line++, ll--;
+        if (!ll || *line == '#')
+            continue;
+        if (*line == '@')
+            rc = trex_err_set(e, -EINVAL, "%s:%zu: a list cannot name another list", name, lineno);
+        else if (memchr(line, 0, ll))
+            rc = trex_err_set(e, -EINVAL, "%s:%zu: a NUL byte in the line", name, lineno);
+        if (rc)
+            break;
+        if (k == cap) {
+            char **t = realloc(v, 2 * cap * sizeof *v);
+            if (!t) {
+                rc = trex_err_set(e, -ENOMEM, "%s: out of memory", name);
+                break;
+            }
+            v = t, cap *= 2;
+        }
+        size_t pre = *line == '/' ? 0 : dlen;
+        if (!(v[k] = malloc(pre + ll + 1))) {
+            rc = trex_err_set(e, -ENOMEM, "%s: out of memory", name);
+            break;
+        }
+        memcpy(v[k], name, pre);
+        memcpy(v[k] + pre, line, ll);
+        v[k][pre + ll] = 0;
+        k++;
+    }
+    if (rc == 0 && k == 0)
+        rc = trex_err_set(e, -EINVAL, "%s: the input list names no files", name);
+    if (rc < 0) {
+        for (size_t i = 0; i < k; i++)
+            free(v[i]);
+        free(v);
+        return rc;
+    }
+    *out = v;
+    *n = k;
+    return 0;
+}
+
+int cli_input_list_load(const char *path, char ***out, size_t *n)
+{
+    size_t len;
+    char *buf = NULL;
+    struct trex_err e;
+    if (trex_read_file(path, 64u << 20, &buf, &len, &e) < 0) {
+        cli_error("%s (an input list)", e.msg);
+        return -1;
+    }
+    int r = cli_input_list_parse(buf, len, path, out, n, &e);
+    free(buf);
+    if (r < 0)
+        cli_error("%s", e.msg);
+    return r < 0 ? -1 : 0;
+}

@@ -33,4 +33,15 @@ int cli_accuracy_parse(const char *buf, size_t len, const char *name,
                        struct cli_acc_row **rows, size_t *n, struct trex_err *e);
 int cli_accuracy_load(const char *path, struct cli_acc_row **rows, size_t *n);
 
+/* The inputs an @LIST names (buf, len bytes; `name` the list's path): one
+ * per line, blank lines and lines starting with '#' skipped, each line's
+ * ends trimmed, relative names made relative to the list's directory.
+ * *out gets n malloc'd names in a malloc'd array; or -EINVAL / -ENOMEM
+ * with one line in e naming the file (and line): a line naming another
+ * list, a NUL byte, no names at all. */
+int cli_input_list_parse(const char *buf, size_t len, const char *name, char ***out, size_t *n,
+                         struct trex_err *e);
+/* Reads and parses the list at path; 0, or -1 after printing the error. */
+int cli_input_list_load(const char *path, char ***out, size_t *n);
+
 #endif
