@@ -1,24 +1,30 @@
 /* The texture slicer behind the renderer table (trex_renderer.h): TRex's
- * own renderer.  Each brick is a 3D texture (R8 or R16, as stored, ghost
- * voxels included, so trilinear filtering is seamless across bricks),
- * uploaded once per brick and read position (prepare); a draw cuts the
- * brick's own box (not its ghost margin) with view-aligned planes at the
- * globally fixed depths k * step, so slices line up across bricks, and
- * blends them back to front (ONE, ONE_MINUS_SRC_ALPHA) into a float
- * framebuffer the size of the brick's footprint, read back as its
- * premultiplied partial image.
+ * own renderer.  Each brick is a 3D texture (R8 or R16, ghost voxels
+ * included, so trilinear filtering is seamless across bricks), uploaded
+ * once per brick and read position (prepare); a draw cuts the brick's own
+ * box (not its ghost margin; with skipping, the boxes of its non-empty
+ * macro-cells) with view-aligned planes at the globally fixed depths
+ * k * step, so slices line up across bricks, and blends them back to
+ * front (ONE, ONE_MINUS_SRC_ALPHA) into a float framebuffer the size of
+ * the brick's footprint, read back as its premultiplied partial image.
+ * Every brick of a frame uses one transform (the viewport places the
+ * footprint), so points on a face two bricks share land on the same
+ * pixels and GL's fill rule draws each once.
  *
- * Classification is the ray caster's: the code, interpolated by the
- * texture unit, indexes the same opacity-corrected table (a float
- * texture, read with texelFetch and interpolated between codes as
- * classify() does).  Perspective: planar slices cross a ray at angle t to
- * the view direction every step / cos t, not every step; each fragment's
- * opacity is corrected for that ratio (1 / cos t = |q| / z for its
- * camera-space point q), so the opacity per unit length along every ray
- * is right (docs/SLICER.md gives the choice and its error).
+ * Classification is the ray caster's: its opacity-corrected table as a
+ * float texture (8-bit: at every 1/FINE of a code, read nearest; else
+ * read with texelFetch and interpolated between codes as classify()
+ * does).  Perspective: planar slices cross a ray at angle t to the view
+ * direction every step / cos t, not every step; each fragment reads the
+ * table corrected for that ratio (1 / cos t = |q| / z for its camera-
+ * space point q; corr_build), so the opacity per unit length along every
+ * ray is right (docs/SLICER.md gives the choice and its error).  Shading
+ * and pre-integration are the ray caster's (value_grad, shade, segment);
+ * early termination marks the pixels already opaque in front of a brick
+ * in a stencil buffer.
  *
  * Threads: one GL context per render worker, all sharing the textures and
- * the tables of a root context made in create (each has a program of its
+ * the tables of a root context made in create (each has programs of its
  * own: uniforms belong to the shared program object); each hook makes its
  * worker's context current and releases it before it returns. */
 #include "gl_priv.h"
