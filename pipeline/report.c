@@ -66,10 +66,15 @@ void pl_make_report(struct pipe *p, struct trex_pipe_report *rep, const struct t
             med_p95(v, nf, &rep->st[s].ms_median, &rep->st[s].ms_p95);
             rep->st[s].frames = nf;
         }
+        /* the reader's threads may still be finishing reads after a stop
+         * or an error (they are joined after the report): read the spans
+         * under their lock */
         size_t k = 0;
+        pthread_mutex_lock(&p->span_mu);
         for (uint64_t q = 0; q < p->npos; q++)
             if (p->span[q][1] > 0)
                 v[k++] = (p->span[q][1] - p->span[q][0]) * 1e3;
+        pthread_mutex_unlock(&p->span_mu);
         med_p95(v, k, &rep->st[TREX_STAGE_READ].ms_median, &rep->st[TREX_STAGE_READ].ms_p95);
         rep->st[TREX_STAGE_READ].frames = k;
         free(v);
