@@ -292,10 +292,9 @@ echo "renderers   trex --renderer $RENDERER, VTK --mapper $MAPPER ($([ "$MAPPER"
      echo vtkOpenGLGPUVolumeRayCastMapper || echo vtkFixedPointVolumeRayCastMapper)); LP_NUM_THREADS" \
      "${LP_NUM_THREADS:-unset (llvmpipe: one thread per CPU)}"
 
-TREX_VIEW=(render "$STORE" -t "$TSTEP" --tf "$TF" --eye "$EYE" --up "$UP" --size "$SIZE"
-           --step "$STEP" --opacity-unit "$UNIT" --threads "$THREADS" --renderer "$RENDERER")
 TREX_REF=(render "$STORE" -t "$TSTEP" --tf "$TF" --eye "$EYE" --up "$UP" --size "$SIZE"
           --step "$STEP" --opacity-unit "$UNIT" --threads "$THREADS")
+TREX_VIEW=("${TREX_REF[@]}" --renderer "$RENDERER")
 VTK_ARGS=(render "$W/step.raw" --type "$RTYPE" --dims "$DIMS3" --spacing "$SPACING"
           --origin "$ORIGIN" --map "$MAP" --qmax "$QMAX" --tf "$TF" --eye "$EYE"
           --at "$CENTRE" --up "$UP" --fov 30 --size "$SIZE" --step "$STEP"

@@ -245,6 +245,17 @@ const struct trex_brick_rec *trex_store_rec(const struct trex_store *s, uint32_t
     return &s->recs[(size_t)step * s->m.geom.nbricks + brick];
 }
 
+void trex_store_codes_present(const struct trex_store *s, uint32_t *qlo, uint32_t *qhi)
+{
+    size_t n = (size_t)s->m.steps * s->m.geom.nbricks;
+    *qlo = UINT32_MAX;
+    *qhi = 0;
+    for (size_t i = 0; i < n; i++) {
+        *qlo = s->recs[i].qmin < *qlo ? s->recs[i].qmin : *qlo;
+        *qhi = s->recs[i].qmax > *qhi ? s->recs[i].qmax : *qhi;
+    }
+}
+
 const char *trex_store_brick_path(const struct trex_store *s, uint32_t brick)
 {
     return s->path[brick];

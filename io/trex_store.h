@@ -111,6 +111,9 @@ const struct trex_manifest *trex_store_manifest(const struct trex_store *s);
 const struct trex_geom *trex_store_geom(const struct trex_store *s);
 const struct trex_brick_rec *trex_store_rec(const struct trex_store *s,
                                             uint32_t step, uint32_t brick);
+/* The least and greatest code present over every step and brick (from
+ * the index; *qlo > *qhi for a store without bricks). */
+void trex_store_codes_present(const struct trex_store *s, uint32_t *qlo, uint32_t *qhi);
 /* Path of brick b's file (valid while the store is open). */
 const char *trex_store_brick_path(const struct trex_store *s, uint32_t brick);
 uint32_t trex_store_brick_stripe(const struct trex_store *s, uint32_t brick);

@@ -3,6 +3,7 @@
  * how far from anything visible), for empty-space skipping. */
 #include "trex_render.h"
 
+#include <errno.h>
 #include <stdlib.h>
 #include <string.h>
 
@@ -172,3 +173,38 @@ void trex_cells_classify(const uint16_t *minmax, const uint32_t ncell[3],
     }
 }
 
+
+void trex_cell_maps_free(struct trex_cell_maps *c)
+{
+    for (unsigned t = 0; c->empty && t < c->ntables; t++)
+        free(c->empty[t]);
+    free(c->empty);
+    free(c->minmax);
+    memset(c, 0, sizeof *c);
+}
+
+int trex_cell_maps_update(struct trex_cell_maps *c, const void *data, const uint32_t sdims[3],
+                          uint32_t ghost, uint32_t vbytes, unsigned ntables,
+                          const struct trex_tf_table *const *tf,
+                          const struct trex_preint *const *pre)
+{
+    uint32_t nc[3], n = trex_cells_count(sdims, ghost, nc);
+    if (!c->minmax) {
+        /* the maps get 4 bytes of slack: the SIMD loops read ahead */
+        if (!(c->minmax = malloc(sizeof(uint16_t) * 2 * n)) ||
+            !(c->empty = calloc(ntables ? ntables : 1, sizeof *c->empty))) {
+            trex_cell_maps_free(c);
+            return -ENOMEM;
+        }
+        c->ntables = ntables;
+        for (unsigned t = 0; t < ntables; t++)
+            if (!(c->empty[t] = calloc((size_t)n + 4, 1))) {
+                trex_cell_maps_free(c);
+                return -ENOMEM;
+            }
+    }
+    trex_cells_minmax(data, sdims, ghost, vbytes, c->minmax);
+    for (unsigned t = 0; t < ntables; t++)
+        trex_cells_classify(c->minmax, nc, tf[t], pre ? pre[t] : NULL, c->empty[t]);
+    return 0;
+}

@@ -53,7 +53,9 @@ static int has(const char *list, const char *ext)
 /* dlsym returns functions as data pointers (POSIX) */
 #define SYM(dst, name) (*(void **)&(dst) = dlsym(egl.lib, name))
 
-static int egl_open_once_(void)
+/* Opens libEGL and the device's display into egl: 0, or -ENOSYS with
+ * egl.why set (fail). */
+static int egl_load(void)
 {
     const char *name = getenv("TREX_EGL") ? getenv("TREX_EGL") : "libEGL.so.1";
     if (!(egl.lib = dlopen(name, RTLD_NOW | RTLD_LOCAL)))
@@ -110,7 +112,7 @@ static int egl_open_once_(void)
     return 0;
 }
 
-static void egl_open_once(void) { egl_open_once_(); }
+static void egl_open_once(void) { egl_load(); }
 
 static int egl_open(char *why, size_t len)
 {

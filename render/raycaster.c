@@ -13,12 +13,11 @@ struct rc {
     struct trex_renderer_setup su;    /* su.tf and su.pre point at the two below */
     const struct trex_tf_table **tf;
     const struct trex_preint **pre;
-    uint32_t ncells, ncell[3];
+    uint32_t ncell[3];
 };
 
 struct rc_brick {
-    uint16_t *minmax;          /* 2 per cell */
-    uint8_t **empty;           /* per table: trex_cells_classify's map */
+    struct trex_cell_maps cells;
 };
 
 static int rc_create(const struct trex_renderer_setup *su, void **ctx, struct trex_err *e)
@@ -44,7 +43,7 @@ static int rc_create(const struct trex_renderer_setup *su, void **ctx, struct tr
     }
     r->su.tf = r->tf;
     r->su.pre = r->pre;
-    r->ncells = trex_cells_count(su->sdims, su->ghost, r->ncell);
+    trex_cells_count(su->sdims, su->ghost, r->ncell);
     *ctx = r;
     return 0;
 }
@@ -59,14 +58,11 @@ static void rc_destroy(void *ctx)
 
 static void rc_release(void *ctx, void *state)
 {
-    struct rc *r = ctx;
+    (void)ctx;
     struct rc_brick *st = state;
     if (!st)
         return;
-    for (unsigned t = 0; st->empty && t < r->su.ntables; t++)
-        free(st->empty[t]);
-    free(st->empty);
-    free(st->minmax);
+    trex_cell_maps_free(&st->cells);
     free(st);
 }
 
@@ -76,24 +72,12 @@ static int rc_prepare(void *ctx, unsigned worker, const struct trex_brick_data *
     (void)worker;
     struct rc *r = ctx;
     struct rc_brick *st = *state;
-    if (!st) {
-        st = calloc(1, sizeof *st);
-        if (!st || !(st->minmax = malloc(sizeof(uint16_t) * 2 * r->ncells)) ||
-            !(st->empty = calloc(r->su.ntables, sizeof *st->empty)))
-            goto nomem;
-        for (unsigned t = 0; t < r->su.ntables; t++)
-            if (!(st->empty[t] = calloc(r->ncells + 4, 1)))
-                goto nomem;
-        *state = st;
-    }
-    trex_cells_minmax(b->data, r->su.sdims, r->su.ghost, b->vbytes, st->minmax);
-    for (unsigned t = 0; t < r->su.ntables; t++)
-        trex_cells_classify(st->minmax, r->ncell, r->su.tf[t], r->su.pre[t], st->empty[t]);
+    if (!st && !(st = *state = calloc(1, sizeof *st)))
+        return trex_err_set(e, -ENOMEM, "out of memory");
+    if (trex_cell_maps_update(&st->cells, b->data, r->su.sdims, r->su.ghost, b->vbytes,
+                              r->su.ntables, r->su.tf, r->su.pre) < 0)
+        return trex_err_set(e, -ENOMEM, "out of memory");
     return 0;
-nomem:
-    rc_release(r, st);
-    trex_err_set(e, 0, "out of memory");
-    return -ENOMEM;
 }
 
 static int rc_draw(void *ctx, unsigned worker, const struct trex_render_params *rp, unsigned table,
@@ -104,7 +88,7 @@ static int rc_draw(void *ctx, unsigned worker, const struct trex_render_params *
     struct rc *r = ctx;
     const struct rc_brick *st = state;
     struct trex_brick_data bd = *b;
-    bd.empty = rp->q.skip ? st->empty[table] : NULL;
+    bd.empty = rp->q.skip ? st->cells.empty[table] : NULL;
     for (int a = 0; a < 3; a++)
         bd.ncell[a] = r->ncell[a];
     *samples = trex_render_brick(rp, &bd, fp, out);

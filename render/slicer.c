@@ -91,7 +91,7 @@ struct sl_worker {
     float *verts;            /* 3 floats (voxel coordinates) per vertex */
     GLint *first;
     GLsizei *count;
-    size_t vcap, pcap;
+    size_t pcap;
     /* the boxes a draw slices: the brick's extent, or the runs of its
      * non-empty macro-cells (6 doubles each: lo, hi) and their slices */
     double *box;
@@ -119,15 +119,13 @@ struct slicer {
     struct sl_worker *w;
     uint32_t ncells, ncell[3];
     char device[160];        /* where it draws: back end, GL renderer and version */
-    atomic_ullong uploads, upload_bytes, fragments, slices;
+    atomic_ullong uploads, upload_bytes, slices;
 };
 
 struct sl_brick {
     GLuint tex;
-    /* empty-space skipping: the macro-cells' code min/max and, per table,
-     * which are empty (trex_cells_classify), as the ray caster keeps them */
-    uint16_t *minmax;
-    uint8_t **empty;
+    /* empty-space skipping: the macro-cells, as the ray caster keeps them */
+    struct trex_cell_maps cells;
 };
 
 /* The shaders.  Positions are voxel coordinates (world = origin + p *
@@ -665,20 +663,10 @@ static int sl_prepare(void *ctx, unsigned worker, const struct trex_brick_data *
     gl->Finish(); /* another worker's context may draw it next */
     rc = gl_check(s, "uploading a brick", e);
     unbind(s);
-    if (rc == 0 && s->su.quality->skip && !s->pre) {
-        if (!st->minmax) {
-            st->minmax = malloc(sizeof(uint16_t) * 2 * s->ncells);
-            st->empty = calloc(s->su.ntables, sizeof *st->empty);
-            for (unsigned t = 0; st->empty && t < s->su.ntables; t++)
-                if (!(st->empty[t] = calloc(s->ncells + 4, 1)))
-                    return trex_err_set(e, -ENOMEM, "out of memory");
-            if (!st->minmax || !st->empty)
-                return trex_err_set(e, -ENOMEM, "out of memory");
-        }
-        trex_cells_minmax(b->data, s->su.sdims, s->su.ghost, b->vbytes, st->minmax);
-        for (unsigned t = 0; t < s->su.ntables; t++)
-            trex_cells_classify(st->minmax, s->ncell, s->tf[t], NULL, st->empty[t]);
-    }
+    if (rc == 0 && s->su.quality->skip && !s->pre &&
+        trex_cell_maps_update(&st->cells, b->data, s->su.sdims, s->su.ghost, b->vbytes,
+                              s->su.ntables, s->tf, NULL) < 0)
+        return trex_err_set(e, -ENOMEM, "out of memory");
     atomic_fetch_add(&s->uploads, 1);
     atomic_fetch_add(&s->upload_bytes,
                      (unsigned long long)b->sdims[0] * b->sdims[1] * b->sdims[2] * b->vbytes);
@@ -699,10 +687,7 @@ static void sl_release(void *ctx, void *state)
         }
         pthread_mutex_unlock(&s->root_mu);
     }
-    for (unsigned t = 0; st->empty && t < s->su.ntables; t++)
-        free(st->empty[t]);
-    free(st->empty);
-    free(st->minmax);
+    trex_cell_maps_free(&st->cells);
     free(st);
 }
 
@@ -1000,7 +985,7 @@ static int sl_draw(void *ctx, unsigned worker, const struct trex_render_params *
      * share is drawn once */
     double blo[3], bhi[3];
     trex_brick_extent(v, b->lo, b->hi, blo, bhi);
-    const uint8_t *empty = rp->q.skip && st->empty ? st->empty[table] : NULL;
+    const uint8_t *empty = rp->q.skip && st->cells.empty ? st->cells.empty[table] : NULL;
     int64_t nb = boxes(w, s, b->lo, blo, bhi, empty);
     if (nb < 0)
         return trex_err_set(e, -ENOMEM, "out of memory");
@@ -1189,7 +1174,6 @@ static int sl_draw(void *ctx, unsigned worker, const struct trex_render_params *
         GLuint64 frags = 0;
         gl->GetQueryObjectui64v(w->query, GL_QUERY_RESULT, &frags);
         *samples = frags;
-        atomic_fetch_add(&s->fragments, (unsigned long long)frags);
         atomic_fetch_add(&s->slices, (unsigned long long)np);
     }
     gl->ActiveTexture(GL_TEXTURE0);

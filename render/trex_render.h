@@ -134,6 +134,23 @@ void trex_cells_classify(const uint16_t *minmax, const uint32_t ncell[3],
                          const struct trex_tf_table *t, const struct trex_preint *pre,
                          uint8_t *empty);
 
+/* A brick's macro-cells under a run's tables, as a renderer keeps them
+ * per prepared brick: the min/max and, per table, trex_cells_classify's
+ * map.  Start from all zeros. */
+struct trex_cell_maps {
+    uint16_t *minmax;
+    uint8_t **empty;       /* ntables maps */
+    unsigned ntables;
+};
+/* Computes them for a brick's payload (stored dims sdims, ghost, vbytes)
+ * under tf[t] (and pre[t] when pre is not NULL), t < ntables; the memory
+ * is made on first use and reused.  0, or -ENOMEM. */
+int trex_cell_maps_update(struct trex_cell_maps *c, const void *data, const uint32_t sdims[3],
+                          uint32_t ghost, uint32_t vbytes, unsigned ntables,
+                          const struct trex_tf_table *const *tf,
+                          const struct trex_preint *const *pre);
+void trex_cell_maps_free(struct trex_cell_maps *c);
+
 /* The part of the volume a brick integrates, in voxel coordinates:
  * [lo, hi), except that the last brick on an axis ends at dims - 1 (the
  * last voxel centre).  Every extent is half-open, so the volume as a

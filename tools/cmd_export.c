@@ -28,22 +28,44 @@ static const char usage_text[] =
     "written under a temporary name and renamed when complete; an existing file\n"
     "is replaced only with --force.\n";
 
-/* Output types: u8 and u16 are the codes; the others the values. */
-enum out_type { OUT_U8, OUT_U16, OUT_F32, OUT_F64, OUT_I8, OUT_I16, OUT_U32, OUT_I32, OUT_N };
-static const struct {
-    const char *name, *nrrd;
-    size_t size;
-    double min, max; /* integer value types: their range (else 0, 0) */
-} out_types[OUT_N] = {
-    [OUT_U8] = {"u8", "uint8", 1, 0, 255},
-    [OUT_U16] = {"u16", "uint16", 2, 0, 65535},
-    [OUT_F32] = {"f32", "float", 4, 0, 0},
-    [OUT_F64] = {"f64", "double", 8, 0, 0},
-    [OUT_I8] = {"i8", "int8", 1, -128, 127},
-    [OUT_I16] = {"i16", "int16", 2, -32768, 32767},
-    [OUT_U32] = {"u32", "uint32", 4, 0, 4294967295.0},
-    [OUT_I32] = {"i32", "int32", 4, -2147483648.0, 2147483647},
-};
+/* The NRRD spelling of an output type. */
+static const char *nrrd_type(enum trex_dtype t)
+{
+    static const char *const names[TREX_DT_COUNT] = {
+        [TREX_DT_U8] = "uint8",   [TREX_DT_I8] = "int8",   [TREX_DT_U16] = "uint16",
+        [TREX_DT_I16] = "int16",  [TREX_DT_U32] = "uint32", [TREX_DT_I32] = "int32",
+        [TREX_DT_F32] = "float",  [TREX_DT_F64] = "double"};
+    return names[t];
+}
+
+/* Value v as type t into o; -1 (nothing written) when t is an integer
+ * type and v is not an integer in its range. */
+static int put_value(enum trex_dtype t, double v, unsigned char *o)
+{
+#define PUT(T, LO, HI)                                                                         \
+    do {                                                                                       \
+        if (!(v == floor(v) && v >= (LO) && v <= (HI)))                                        \
+            return -1;                                                                         \
+        T w_ = (T)v;                                                                           \
+        memcpy(o, &w_, sizeof w_);                                                             \
+    } while (0)
+    switch (t) {
+    case TREX_DT_U8: PUT(uint8_t, 0, UINT8_MAX); break;
+    case TREX_DT_I8: PUT(int8_t, INT8_MIN, INT8_MAX); break;
+    case TREX_DT_U16: PUT(uint16_t, 0, UINT16_MAX); break;
+    case TREX_DT_I16: PUT(int16_t, INT16_MIN, INT16_MAX); break;
+    case TREX_DT_U32: PUT(uint32_t, 0, UINT32_MAX); break;
+    case TREX_DT_I32: PUT(int32_t, INT32_MIN, INT32_MAX); break;
+    case TREX_DT_F32: {
+        float f = (float)v;
+        memcpy(o, &f, sizeof f);
+        break;
+    }
+    default: memcpy(o, &v, sizeof v); break;
+    }
+#undef PUT
+    return 0;
+}
 
 /* What the command line asks for. */
 struct export_args {
@@ -105,12 +127,12 @@ static int export_parse(int argc, char **argv, struct export_args *x)
     return -1;
 }
 
-/* What is written: the box [b0, b1), the output type, the f32 values. */
+/* What is written: the box [b0, b1), the output type, the values. */
 struct export_plan {
     uint32_t b0[3], b1[3];
-    enum out_type ot;
+    enum trex_dtype ot;        /* u8 and u16 without --values: the codes */
     size_t osz;
-    unsigned char *lut;        /* value types: each code's value, osz bytes each */
+    unsigned char *lut;        /* values: each code's value, osz bytes each; else NULL */
 };
 
 /* 0, or -1 after printing the error. */
@@ -144,76 +166,40 @@ static int export_plan(const struct export_args *x, struct trex_store *s,
             return -1;
         }
     }
-    enum out_type ot = g->bits == 8 ? OUT_U8 : OUT_U16;
+    enum trex_dtype ot = g->bits == 8 ? TREX_DT_U8 : TREX_DT_U16;
     if (type) {
-        ot = OUT_N;
-        for (int i = 0; i < OUT_N; i++)
-            if (!strcmp(type, out_types[i].name))
-                ot = (enum out_type)i;
-        if (ot == OUT_N) {
+        ot = TREX_DT_COUNT;
+        for (int i = 0; i < TREX_DT_COUNT; i++)
+            if (!strcmp(type, trex_dtype_name((enum trex_dtype)i)))
+                ot = (enum trex_dtype)i;
+        if (ot == TREX_DT_COUNT) {
             cli_error("--type: expected u8, u16, f32, f64, i8, i16, u32 or i32, got '%s'", type);
             return -1;
         }
-        if (ot == OUT_U8 && g->bits > 8 && !x->values) {
+        if (ot == TREX_DT_U8 && g->bits > 8 && !x->values) {
             cli_error("--type u8: the store has %u-bit codes; use u16 or f32", g->bits);
             return -1;
         }
     }
     pl->ot = ot;
-    pl->osz = out_types[ot].size;
+    pl->osz = trex_dtype_size(ot);
     memcpy(pl->b0, b0, sizeof b0);
     memcpy(pl->b1, b1, sizeof b1);
-    if ((ot == OUT_U8 || ot == OUT_U16) && !x->values)
+    if ((ot == TREX_DT_U8 || ot == TREX_DT_U16) && !x->values)
         return 0; /* the codes */
     if (!(pl->lut = calloc((size_t)m->map.qmax + 1, pl->osz)))
         return cli_error("out of memory"), -1;
-    /* integer types: every code present must be an integer value in range */
-    uint32_t qlo = UINT32_MAX, qhi = 0;
-    for (uint32_t t = 0; t < m->steps; t++)
-        for (uint32_t b = 0; b < g->nbricks; b++) {
-            const struct trex_brick_rec *r = trex_store_rec(s, t, b);
-            qlo = r->qmin < qlo ? r->qmin : qlo;
-            qhi = r->qmax > qhi ? r->qmax : qhi;
-        }
+    /* integer types: every code present must be an integer value in range
+     * (codes no voxel has are left 0) */
+    uint32_t qlo, qhi;
+    trex_store_codes_present(s, &qlo, &qhi);
     for (uint32_t q = 0; q <= m->map.qmax; q++) {
         double v = trex_qmap_value(&m->map, q);
-        unsigned char *o = pl->lut + (size_t)q * pl->osz;
-        if (ot == OUT_F32) {
-            float f = (float)v;
-            memcpy(o, &f, 4);
-            continue;
-        }
-        if (ot == OUT_F64) {
-            memcpy(o, &v, 8);
-            continue;
-        }
-        int present = q >= qlo && q <= qhi;
-        if (!(v == floor(v) && v >= out_types[ot].min && v <= out_types[ot].max)) {
-            if (!present)
-                continue; /* no voxel has it */
+        if (put_value(ot, v, pl->lut + (size_t)q * pl->osz) < 0 && q >= qlo && q <= qhi) {
             cli_error("%s: --type %s: code %u is the value %.17g, not an integer in %s's range "
                       "(the store's map [%g, %g] over %u codes is not exact for it); use f32 or "
                       "f64", dir, type, q, v, type, m->map.lo, m->map.hi, m->map.qmax + 1);
             return -1;
-        }
-        if (ot == OUT_U8) {
-            uint8_t w = (uint8_t)v;
-            memcpy(o, &w, 1);
-        } else if (ot == OUT_U16) {
-            uint16_t w = (uint16_t)v;
-            memcpy(o, &w, 2);
-        } else if (ot == OUT_I8) {
-            int8_t w = (int8_t)v;
-            memcpy(o, &w, 1);
-        } else if (ot == OUT_I16) {
-            int16_t w = (int16_t)v;
-            memcpy(o, &w, 2);
-        } else if (ot == OUT_U32) {
-            uint32_t w = (uint32_t)v;
-            memcpy(o, &w, 4);
-        } else {
-            int32_t w = (int32_t)v;
-            memcpy(o, &w, 4);
         }
     }
     return 0;
@@ -229,7 +215,7 @@ static int export_body(const struct export_args *x, struct trex_store *s,
     const char *dir = x->store, *out = x->out;
     uint32_t step = x->step;
     const uint32_t *b0 = pl->b0, *b1 = pl->b1;
-    enum out_type ot = pl->ot;
+    enum trex_dtype ot = pl->ot;
     size_t osz = pl->osz;
     const unsigned char *lut = pl->lut;
     uint32_t bx = b1[0] - b0[0], by = b1[1] - b0[1], bz = b1[2] - b0[2];
@@ -248,7 +234,7 @@ static int export_body(const struct export_args *x, struct trex_store *s,
                 "space dimension: 3\nspace directions: (%.17g,0,0) (0,%.17g,0) (0,0,%.17g)\n"
                 "space origin: (%.17g,%.17g,%.17g)\n\n",
                 dir, step, b0[0], b0[1], b0[2], b1[0], b1[1], b1[2],
-                out_types[ot].nrrd, bx, by, bz,
+                nrrd_type(ot), bx, by, bz,
                 m->spacing[0], m->spacing[1], m->spacing[2], o[0], o[1], o[2]);
     }
     /* One layer of bricks at a time, z ascending. */
@@ -274,7 +260,7 @@ static int export_body(const struct export_args *x, struct trex_store *s,
         for (size_t i = 0; r == 0 && i < n; i++) {
             if (lut)
                 memcpy(slab + osz * i, lut + osz * codes[i], osz);
-            else if (ot == OUT_U8)
+            else if (ot == TREX_DT_U8)
                 slab[i] = (unsigned char)codes[i];
             else
                 memcpy(slab + 2 * i, &codes[i], 2);

@@ -126,15 +126,9 @@ int cmd_info(int argc, char **argv)
     if (trex_store_open(dir, &s, &e) < 0)
         return cli_error("%s", e.msg);
     const struct trex_manifest *m = trex_store_manifest(s);
-    const struct trex_geom *g = &m->geom;
     /* The range of codes actually present, over all steps and bricks. */
-    uint32_t qlo = UINT32_MAX, qhi = 0;
-    for (uint32_t t = 0; t < m->steps; t++)
-        for (uint32_t b = 0; b < g->nbricks; b++) {
-            const struct trex_brick_rec *r = trex_store_rec(s, t, b);
-            qlo = r->qmin < qlo ? r->qmin : qlo;
-            qhi = r->qmax > qhi ? r->qmax : qhi;
-        }
+    uint32_t qlo, qhi;
+    trex_store_codes_present(s, &qlo, &qhi);
     double vlo = trex_qmap_value(&m->map, qlo), vhi = trex_qmap_value(&m->map, qhi);
     struct present pr = {qlo, qhi, vlo, vhi, m->map.kind == TREX_MAP_LOG ? "log" : "linear",
                          trex_store_bytes(s)};
