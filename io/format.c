@@ -73,11 +73,11 @@ static int line_done(struct words *w)
 }
 
 enum mkey {
-    K_DIMS, K_BRICK, K_GHOST, K_BITS, K_STEPS, K_SPACING, K_ORIGIN, K_MAP,
+    K_DIMS, K_BRICK, K_GHOST, K_BITS, K_STEPS, K_SPACING, K_ORIGIN, K_DIRECTION, K_MAP,
     K_ID, K_STRIPES, K_STRIPE, K_SOURCE, K_COUNTS, K_END, K_COUNT
 };
 static const char *const mkeys[K_COUNT] = {
-    "dims", "brick", "ghost", "bits", "steps", "spacing", "origin", "map",
+    "dims", "brick", "ghost", "bits", "steps", "spacing", "origin", "direction", "map",
     "store-id", "stripes", "stripe", "source", "counts", "end",
 };
 
@@ -182,6 +182,13 @@ int trex_manifest_parse(const char *buf, size_t len, const char *name,
                     if (!(m->spacing[a] > 0))
                         goto bad;
             break;
+        case K_DIRECTION:
+            for (int i = 0; i < 9; i++)
+                if (word_double(&w, &m->direction[i]) < 0)
+                    goto bad;
+            if (trex_direction_check(m->direction, NULL) < 0)
+                goto bad;
+            break;
         case K_MAP:
             if (next_word(&w, kind, sizeof kind) < 0 || word_double(&w, &lo) < 0 ||
                 word_double(&w, &hi) < 0)
@@ -258,6 +265,9 @@ int trex_manifest_parse(const char *buf, size_t len, const char *name,
     unsigned need = (1u << K_COUNT) - 1;
     need &= ~(1u << K_SOURCE);
     need &= ~(1u << K_COUNTS);
+    need &= ~(1u << K_DIRECTION);
+    if (!(seen & (1u << K_DIRECTION)))
+        trex_direction_identity(m->direction);
     if (!(seen & (1u << K_END))) {
         r = trex_err_set(e, -EINVAL, "%s: manifest is truncated (no 'end' line)", name);
         goto fail;
@@ -320,6 +330,12 @@ int trex_manifest_format(const struct trex_manifest *m, char **out)
     fprintf(f, "ghost %u\nbits %u\nsteps %u\n", g->ghost, g->bits, m->steps);
     fprintf(f, "spacing %.17g %.17g %.17g\n", m->spacing[0], m->spacing[1], m->spacing[2]);
     fprintf(f, "origin %.17g %.17g %.17g\n", m->origin[0], m->origin[1], m->origin[2]);
+    if (!trex_direction_is_identity(m->direction)) {
+        fprintf(f, "direction");
+        for (int i = 0; i < 9; i++)
+            fprintf(f, " %.17g", m->direction[i]);
+        fprintf(f, "\n");
+    }
     fprintf(f, "map %s %.17g %.17g\n", m->map.kind == TREX_MAP_LOG ? "log" : "linear",
             m->map.lo, m->map.hi);
     fprintf(f, "store-id %016" PRIx64 "\n", m->store_id);

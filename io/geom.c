@@ -2,6 +2,7 @@
 #include "io_priv.h"
 
 #include <errno.h>
+#include <math.h>
 #include <string.h>
 
 int trex_geom_init(struct trex_geom *g, const uint32_t dims[3],
@@ -69,4 +70,73 @@ uint32_t trex_default_brick(unsigned bits)
     while ((uint64_t)(2 * b + 2) * (2 * b + 2) * (2 * b + 2) * vb <= (8u << 20))
         b *= 2;
     return b;
+}
+
+/* ---- orientation ---------------------------------------------------- */
+void trex_direction_identity(double d[9])
+{
+    for (int i = 0; i < 9; i++)
+        d[i] = i % 4 == 0;
+}
+
+int trex_direction_is_identity(const double d[9])
+{
+    for (int i = 0; i < 9; i++)
+        if (d[i] != (i % 4 == 0))
+            return 0;
+    return 1;
+}
+
+int trex_direction_check(const double d[9], struct trex_err *e)
+{
+    for (int i = 0; i < 9; i++)
+        if (!isfinite(d[i]))
+            return trex_err_set(e, -EINVAL, "the direction matrix has a non-finite entry");
+    for (int a = 0; a < 3; a++)
+        for (int b = a; b < 3; b++) {
+            double dot = 0;
+            for (int r = 0; r < 3; r++)
+                dot += d[3 * r + a] * d[3 * r + b];
+            if (a == b && fabs(dot - 1) > 2e-6)
+                return trex_err_set(e, -EINVAL,
+                                    "direction of axis %d has length %g, not 1", a, sqrt(dot));
+            if (a != b && fabs(dot) > 1e-6)
+                return trex_err_set(e, -EINVAL,
+                                    "the directions of axes %d and %d are not orthogonal "
+                                    "(cosine %g): a sheared grid, which trex does not draw; "
+                                    "resample it onto an orthogonal grid first",
+                                    a, b, dot);
+        }
+    return 0;
+}
+
+void trex_index_to_world(const double spacing[3], const double origin[3], const double d[9],
+                         const double ijk[3], double w[3])
+{
+    for (int r = 0; r < 3; r++) {
+        w[r] = origin[r];
+        for (int a = 0; a < 3; a++)
+            w[r] += d[3 * r + a] * ijk[a] * spacing[a];
+    }
+}
+
+void trex_world_bounds(const uint32_t dims[3], const double spacing[3], const double origin[3],
+                       const double d[9], double lo[3], double hi[3], double centre[3])
+{
+    for (int r = 0; r < 3; r++) {
+        lo[r] = INFINITY;
+        hi[r] = -INFINITY;
+    }
+    for (int c = 0; c < 8; c++) {
+        double ijk[3], w[3];
+        for (int a = 0; a < 3; a++)
+            ijk[a] = (c >> a & 1) ? dims[a] - 1.0 : 0;
+        trex_index_to_world(spacing, origin, d, ijk, w);
+        for (int r = 0; r < 3; r++) {
+            lo[r] = fmin(lo[r], w[r]);
+            hi[r] = fmax(hi[r], w[r]);
+        }
+    }
+    double mid[3] = {(dims[0] - 1) / 2.0, (dims[1] - 1) / 2.0, (dims[2] - 1) / 2.0};
+    trex_index_to_world(spacing, origin, d, mid, centre);
 }

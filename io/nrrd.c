@@ -704,20 +704,8 @@ static int parse_dirs(const struct ctx *c, struct state *st, unsigned *sd)
                               "%s: vector of axis %u has length %g (must be finite "
                               "and positive)",
                               what, a, norm);
-            /* Until orientation is supported, only axis-aligned, positive
-             * directions: a flipped, permuted or oblique axis would be
-             * silently drawn wrong if only its length were kept.  Rounding
-             * noise (a relative 1e-6) in the other components is allowed. */
-            int off = 0;
             for (unsigned j = 0; j < 3; j++)
-                off |= j != a && fabs(comp[j]) > 1e-6 * norm;
-            if (off || !(comp[a] > 0))
-                return err_at(c, line, -ENOTSUP,
-                              "%s: axis %u is (%g,%g,%g), which %s; only positive "
-                              "axis-aligned directions are supported (no orientation yet)",
-                              what, a, comp[0], comp[1], comp[2],
-                              off ? "is not along its own axis (oblique or permuted)"
-                                  : "points backwards (a flipped axis)");
+                st->r.direction[3 * j + a] = comp[j] / norm;
             st->r.spacing[a] = norm;
         }
     }
@@ -850,6 +838,7 @@ int trex_nrrd_parse(const char *buf, size_t len, int at_eof, const char *name,
     memset(&st, 0, sizeof st);
     for (int i = 0; i < 3; i++)
         st.r.spacing[i] = 1;
+    trex_direction_identity(st.r.direction);
     st.r.sizes[3] = 1;
 
     if (!out || (!buf && len))
@@ -925,6 +914,9 @@ int trex_nrrd_parse(const char *buf, size_t len, int at_eof, const char *name,
     sd = st.space_dim;
     if (st.seen[F_DIRS] && (rc = parse_dirs(&c, &st, &sd)) < 0)
         return rc;
+    struct trex_err why;
+    if (st.seen[F_DIRS] && trex_direction_check(st.r.direction, &why) < 0)
+        return err_at(&c, st.seen[F_DIRS], -ENOTSUP, "space directions: %s", why.msg);
     if (st.seen[F_ORIGIN] && (rc = parse_origin(&c, &st, &sd)) < 0)
         return rc;
     if (st.seen[F_KINDS] && (rc = parse_kinds(&c, &st)) < 0)

@@ -30,6 +30,8 @@ struct trex_nrrd {
     double spacing[3];         /* from "spacings:" or the norms of "space
                                   directions:"; default 1 */
     double origin[3];          /* from "space origin:"; default 0 */
+    double direction[9];       /* unit "space directions" (column a: axis a,
+                                  as trex_manifest's); default identity */
     char data_file[4096];      /* "data file:"/"datafile:" value, "" when the
                                   data is attached */
     uint64_t header_bytes;     /* bytes of the header incl. the terminating

@@ -26,7 +26,7 @@ struct trex_source {
     uint32_t dims[3], steps;
     enum trex_dtype type;
     int swap, have_spacing;
-    double spacing[3], origin[3];
+    double spacing[3], origin[3], direction[9];
     uint64_t plane_bytes, step_bytes;
     size_t n;
     struct input *in;
@@ -122,6 +122,7 @@ static int open_nrrd(struct trex_source *s, struct input *in, int first,
         s->swap = trex_dtype_size(h.type) > 1 && h.big_endian != host_big();
         memcpy(s->spacing, h.spacing, sizeof s->spacing);
         memcpy(s->origin, h.origin, sizeof s->origin);
+        memcpy(s->direction, h.direction, sizeof s->direction);
         s->have_spacing = 1;
         s->plane_bytes = (uint64_t)dims[0] * dims[1] * trex_dtype_size(h.type);
         s->step_bytes = s->plane_bytes * dims[2]; /* the parser checked overflow */
@@ -220,6 +221,7 @@ int trex_source_open(const char *const *paths, size_t n, const struct trex_raw_d
         for (int a = 0; a < 3; a++)
             s->spacing[a] = 1;
     }
+    trex_direction_identity(s->direction);
     for (size_t i = 0; i < n; i++) {
         struct input *in = &s->in[i];
         if (!(in->path = strdup(paths[i]))) {
@@ -330,12 +332,14 @@ enum trex_dtype trex_source_dtype(const struct trex_source *s) { return s->type;
 int trex_source_swap(const struct trex_source *s) { return s->swap; }
 uint64_t trex_source_bytes(const struct trex_source *s) { return s->step_bytes * s->steps; }
 
-int trex_source_spacing(const struct trex_source *s, double spacing[3], double origin[3])
+int trex_source_geometry(const struct trex_source *s, double spacing[3], double origin[3],
+                         double direction[9])
 {
     for (int a = 0; a < 3; a++) {
         spacing[a] = s->have_spacing ? s->spacing[a] : 1;
         origin[a] = s->have_spacing ? s->origin[a] : 0;
     }
+    memcpy(direction, s->direction, sizeof s->direction);
     return s->have_spacing;
 }
 
@@ -370,6 +374,11 @@ int trex_source_open_fn(const struct trex_source_fn *fn, struct trex_source **ou
         s->spacing[a] = fn->spacing[a] > 0 ? fn->spacing[a] : 1;
         s->origin[a] = fn->origin[a];
     }
+    static const double zero[9];
+    if (memcmp(fn->direction, zero, sizeof zero))
+        memcpy(s->direction, fn->direction, sizeof s->direction);
+    else
+        trex_direction_identity(s->direction);
     s->plane_bytes = (uint64_t)s->dims[0] * s->dims[1] * trex_dtype_size(s->type);
     s->step_bytes = s->plane_bytes * s->dims[2];
     *out = s;

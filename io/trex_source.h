@@ -29,8 +29,10 @@ const uint32_t *trex_source_dims(const struct trex_source *s);
 uint32_t trex_source_steps(const struct trex_source *s);
 enum trex_dtype trex_source_dtype(const struct trex_source *s);
 int trex_source_swap(const struct trex_source *s);  /* file order != host */
-/* spacing/origin from NRRD headers (1 and 0 for raw); returns 1 if known */
-int trex_source_spacing(const struct trex_source *s, double spacing[3], double origin[3]);
+/* spacing, origin and direction (as trex_manifest's) from the headers:
+ * 1, 0 and the identity for raw; returns 1 if the files say them */
+int trex_source_geometry(const struct trex_source *s, double spacing[3], double origin[3],
+                         double direction[9]);
 /* Bytes of all input data. */
 uint64_t trex_source_bytes(const struct trex_source *s);
 /* Reads planes [z, z + nz) of `step` (raw bytes in file order) into buf.
@@ -57,6 +59,7 @@ struct trex_source_fn {
     int (*begin_step)(void *ctx, uint32_t t, struct trex_err *e);
     void *ctx;
     double spacing[3], origin[3]; /* 0 spacing: 1 */
+    double direction[9];          /* all zero: the identity */
 };
 int trex_source_open_fn(const struct trex_source_fn *fn, struct trex_source **out,
                         struct trex_err *e);

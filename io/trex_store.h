@@ -73,12 +73,33 @@ static inline uint32_t trex_geom_source(int64_t lo, uint32_t ghost, int64_t s, u
     return v < 0 ? 0 : v >= (int64_t)n ? n - 1 : (uint32_t)v;
 }
 
+/* ---- orientation -------------------------------------------------- */
+/* A direction matrix as in trex_manifest.direction.  An all-zero matrix
+ * (a parameter left unset) stands for the identity. */
+void trex_direction_identity(double d[9]);
+int trex_direction_is_identity(const double d[9]);
+/* 0 when the columns are unit vectors and orthogonal within 1e-6; else
+ * -EINVAL with the reason (a sheared or degenerate matrix). */
+int trex_direction_check(const double d[9], struct trex_err *e);
+/* World position of index coordinates ijk (fractional allowed). */
+void trex_index_to_world(const double spacing[3], const double origin[3], const double d[9],
+                         const double ijk[3], double w[3]);
+/* The world box of the volume's voxel centres (its eight corners), and
+ * their centre. */
+void trex_world_bounds(const uint32_t dims[3], const double spacing[3], const double origin[3],
+                       const double d[9], double lo[3], double hi[3], double centre[3]);
+
 /* ---- manifest ----------------------------------------------------- */
 struct trex_manifest {
     unsigned version;
     struct trex_geom geom;
     uint32_t steps;
     double spacing[3], origin[3];
+    /* orientation: column a (direction[3 * r + a], r = 0..2) is the unit
+     * world vector of index axis a; orthonormal (flips, permutations,
+     * rotations); the identity when the manifest has no direction line.
+     * World position of voxel (i, j, k): origin + D (spacing * ijk). */
+    double direction[9];
     struct trex_qmap map;
     uint64_t store_id;     /* content hash; also in every brick header */
     uint32_t nstripes;

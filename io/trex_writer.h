@@ -18,6 +18,7 @@ struct trex_store_params {
     unsigned bits;
     uint32_t steps;
     double spacing[3], origin[3];
+    double direction[9];   /* as trex_manifest's; all zero: the identity */
     struct trex_qmap map;
     uint32_t nstripes;     /* 0: one stripe inside the store */
     const char *stripe[TREX_MAX_STRIPES];

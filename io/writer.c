@@ -197,6 +197,16 @@ int trex_writer_create(const char *dir, const struct trex_store_params *p,
     w->m.steps = p->steps;
     memcpy(w->m.spacing, p->spacing, sizeof w->m.spacing);
     memcpy(w->m.origin, p->origin, sizeof w->m.origin);
+    static const double zero[9];
+    if (!memcmp(p->direction, zero, sizeof zero))
+        trex_direction_identity(w->m.direction);
+    else {
+        memcpy(w->m.direction, p->direction, sizeof w->m.direction);
+        if ((r = trex_direction_check(p->direction, &ge)) < 0) {
+            trex_err_set(e, r, "%s: %s", dir, ge.msg);
+            goto fail;
+        }
+    }
     w->m.map = p->map;
     if (p->source)
         snprintf(w->m.source, sizeof w->m.source, "%s", p->source);

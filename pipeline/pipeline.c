@@ -74,9 +74,10 @@ static int setup(struct pipe *p, struct trex_err *e)
     p->base_tab = malloc(p->n * sizeof *p->base_tab);
     p->frame_pos = malloc(p->n * sizeof *p->frame_pos);
     p->pos = malloc(p->n * sizeof *p->pos);
+    p->gcam = malloc(p->n * sizeof *p->gcam);
     p->span = calloc(p->n, sizeof *p->span);
     p->frame_busy = calloc(p->n * TREX_STAGES, sizeof *p->frame_busy);
-    if (!p->values || !p->frame_tab || !p->base_tab || !p->frame_pos || !p->pos || !p->span || !p->frame_busy)
+    if (!p->values || !p->frame_tab || !p->base_tab || !p->frame_pos || !p->pos || !p->gcam || !p->span || !p->frame_busy)
         goto nomem;
     for (uint32_t q = 0; q < ncodes; q++)
         p->values[q] = trex_qmap_value(map, q);
@@ -102,6 +103,9 @@ static int setup(struct pipe *p, struct trex_err *e)
                          f->cam.width, f->cam.height, c0->width, c0->height);
             return -EINVAL;
         }
+        /* the renderers see the camera in the grid's frame */
+        p->gcam[i] = f->cam;
+        trex_camera_to_grid(&p->gcam[i], p->m->direction, p->m->origin);
         struct trex_err why;
         if (trex_step_check(&p->vol, f->sample, "sample distance", &why) < 0) {
             trex_err_set(e, 0, "frame %zu: %s", i, why.msg);
@@ -224,6 +228,7 @@ static void teardown(struct pipe *p)
     free(p->base_tab);
     free(p->frame_pos);
     free(p->pos);
+    free(p->gcam);
     free(p->span);
     free(p->frame_busy);
 }

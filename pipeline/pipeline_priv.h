@@ -157,6 +157,7 @@ struct pipe {
     struct trex_qmap map8;    /* requant8: the 8-bit map the bricks are drawn with */
     uint32_t vbytes;          /* bytes per code as drawn (1 with requant8) */
     const struct trex_pipe_frame *frames;
+    struct trex_camera *gcam;       /* each frame's camera in the grid frame */
     size_t n;
     struct trex_volume vol;
     double *values;

@@ -8,7 +8,7 @@ static void frame_params(const struct pipe *p, uint64_t i, int tab, struct trex_
 {
     const struct trex_pipe_opts *o = p->o;
     const struct table *t = &p->tabs[tab];
-    *rp = (struct trex_render_params){.cam = &p->frames[i].cam, .vol = &p->vol, .tf = &t->tab,
+    *rp = (struct trex_render_params){.cam = &p->gcam[i], .vol = &p->vol, .tf = &t->tab,
                                       .step = t->sample, .q = o->q,
                                       .preint = o->q.preint ? &t->pre : NULL,
                                       .cancel = &p->cancel};
@@ -86,7 +86,7 @@ int pl_plan_frame(struct pipe *p, struct fslot *f, uint64_t i)
     f->samples = 0;
     f->rendered = f->transparent = f->offscreen = 0;
     memset(f->busy, 0, sizeof f->busy);
-    const struct trex_camera *c = &f->fr->cam;
+    const struct trex_camera *c = &p->gcam[i];
     const double *planes[3] = {p->planes[0], p->planes[1], p->planes[2]};
     trex_visibility_order(g->nb, planes, c->eye, c->ortho > 0, c->fwd, f->order);
     size_t nitems = 0;

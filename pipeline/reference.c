@@ -51,6 +51,9 @@ int trex_pipe_reference(struct trex_store *s, uint32_t step, const struct trex_c
         vol.spacing[a] = m->spacing[a];
         vol.origin[a] = m->origin[a];
     }
+    struct trex_camera gcam = *cam; /* in the grid's frame, as the pipeline's */
+    trex_camera_to_grid(&gcam, m->direction, m->origin);
+    cam = &gcam;
     if (!substeps) {
         trex_err_set(e, 0, "reference renderer: invalid parameters");
         return -EINVAL;

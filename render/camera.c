@@ -3,6 +3,7 @@
 
 #include <errno.h>
 #include <math.h>
+#include <string.h>
 #include <stdio.h>
 
 static double dot(const double a[3], const double b[3])
@@ -115,6 +116,27 @@ void trex_camera_ray(const struct trex_camera *c, double px, double py, double o
     double inv = 1 / sqrt(dot(d, d));
     for (int i = 0; i < 3; i++)
         d[i] *= inv;
+}
+
+static void dt_mul(const double d[9], const double v[3], double out[3])
+{
+    double t[3];
+    for (int a = 0; a < 3; a++)
+        t[a] = d[a] * v[0] + d[3 + a] * v[1] + d[6 + a] * v[2];
+    memcpy(out, t, sizeof t);
+}
+
+void trex_camera_to_grid(struct trex_camera *c, const double dir[9], const double origin[3])
+{
+    double *pts[] = {c->eye, c->at}, *vecs[] = {c->up, c->fwd, c->right, c->upv};
+    for (int i = 0; i < 2; i++) {
+        double q[3] = {pts[i][0] - origin[0], pts[i][1] - origin[1], pts[i][2] - origin[2]};
+        dt_mul(dir, q, q);
+        for (int a = 0; a < 3; a++)
+            pts[i][a] = origin[a] + q[a];
+    }
+    for (int i = 0; i < 4; i++)
+        dt_mul(dir, vecs[i], vecs[i]);
 }
 
 int trex_camera_project(const struct trex_camera *c, const double p[3], double *px, double *py)

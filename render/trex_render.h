@@ -93,6 +93,14 @@ int trex_camera_init(struct trex_camera *c, struct trex_err *e);
 /* The ray through the centre of pixel (px, py), row 0 at the top:
  * origin o, unit direction d; samples sit at o + k * step * d, k >= 0. */
 void trex_camera_ray(const struct trex_camera *c, double px, double py, double o[3], double d[3]);
+/* The same camera in the volume's grid frame, where its index axes are the
+ * coordinate axes: for an orthonormal direction matrix D (column a: world
+ * direction of index axis a) every point p goes to o + D^T (p - o) and
+ * every vector v to D^T v, so each ray meets the same voxels at the same
+ * distances.  The derived frame is mapped, not re-derived, so a flip
+ * (det D = -1) keeps the image unmirrored.  The renderers work in the grid
+ * frame; the pipeline maps each frame's camera once. */
+void trex_camera_to_grid(struct trex_camera *c, const double dir[9], const double origin[3]);
 /* Pixel coordinates of world point p; returns 0 if p is behind the eye
  * (perspective) or on its plane. */
 int trex_camera_project(const struct trex_camera *c, const double p[3], double *px, double *py);

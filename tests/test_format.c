@@ -46,6 +46,9 @@ static void make_manifest(struct trex_manifest *m)
     m->spacing[1] = 1.0 / 3;
     m->spacing[2] = 7;
     m->origin[0] = -1e-300;
+    /* a rotation by 90 degrees about z, then z flipped */
+    const double d[9] = {0, -1, 0, 1, 0, 0, 0, 0, -1};
+    memcpy(m->direction, d, sizeof d);
     REQUIRE(trex_qmap_init(&m->map, TREX_MAP_LOG, 12, 1e-30, 1e30) == 0, "map");
     m->store_id = 0x0123456789abcdefull;
     m->nstripes = 2;
@@ -90,6 +93,7 @@ int main(void)
         CHECK(!memcmp(&p.geom, &m.geom, sizeof p.geom), "geom");
         CHECK(p.steps == 3 && p.spacing[1] == m.spacing[1] && p.origin[0] == m.origin[0],
               "numbers round-trip exactly");
+        CHECK(!memcmp(p.direction, m.direction, sizeof p.direction), "direction");
         CHECK(p.map.kind == TREX_MAP_LOG && p.map.lo == 1e-30 && p.map.hi == 1e30, "map");
         CHECK(p.store_id == m.store_id, "id");
         CHECK(p.nstripes == 2 && !strcmp(p.stripe[1], "/mnt/disk two/x.s1"), "stripe with space");
@@ -131,6 +135,10 @@ int main(void)
         {"bits 12", "bits 10"},   {"ghost 2", "ghost 99"},  {"map log", "map cubic"},
         {"steps 3", "steps 0"},   {"stripes 2", "stripes 3"}, {"spacing 0.1", "spacing -0.1"},
         {"store-id 0123456789abcdef", "store-id 0123"}, {"brick 16 16 1", "brick 16 16 2"},
+        /* a sheared, a scaled and a short direction matrix */
+        {"direction 0 -1 0 1 0 0 0 0 -1", "direction 0 -1 0 1 0.5 0 0 0 -1"},
+        {"direction 0 -1 0 1 0 0 0 0 -1", "direction 0 -1 0 1 0 0 0 0 -2"},
+        {"direction 0 -1 0 1 0 0 0 0 -1", "direction 0 -1 0 1 0 0 0 0"},
     };
     for (size_t i = 0; i < sizeof subs / sizeof subs[0]; i++) {
         char *s = strstr(text, subs[i][0]);

@@ -31,6 +31,7 @@ struct tcase {
     int big_endian;
     enum trex_nrrd_encoding encoding;
     double spacing[3], origin[3];
+    double direction[9];   /* all zero: the identity */
     const char *data_file;
     size_t data_after;  /* bytes after the header (header_bytes = len - this) */
     uint64_t line_skip, byte_skip;
@@ -104,20 +105,29 @@ static const struct tcase cases[] = {
        "\n"),
      .dim = 3, .sizes = {3, 3, 3, 1}, .type = TREX_DT_F64, .spacing = {3, 2, 0.5},
      .origin = {-1.5, 2, 30}},
-    /* orientation is not supported yet: flipped, permuted and oblique axes
-     * are refused, never silently reduced to their lengths */
+    /* orientation: flipped, permuted and rotated axes are kept as unit
+     * directions (column a of the matrix is axis a) and their lengths as
+     * the spacing; a sheared grid is refused, never reduced to lengths */
     {.name = "oblique.nrrd",
      H("NRRD0005\ntype: uchar\ndimension: 3\nsizes: 3 3 3\n"
-       "space directions: (0,3,4) (0,2,0) (0,0,1)\nencoding: raw\n\n"),
-     .rc = -ENOTSUP, .msg = "axis 0 is (0,3,4), which is not along its own axis"},
+       "space directions: (0,3,4) (0,4,-3) (2,0,0)\nencoding: raw\n\n"),
+     .dim = 3, .sizes = {3, 3, 3, 1}, .spacing = {5, 5, 2},
+     .direction = {0, 0, 1, 0.6, 0.8, 0, 0.8, -0.6, 0}},
     {.name = "flipped.nrrd",
      H("NRRD0005\ntype: uchar\ndimension: 3\nsizes: 3 3 3\n"
        "space directions: (1,0,0) (0,1,0) (0,0,-0.5)\nencoding: raw\n\n"),
-     .rc = -ENOTSUP, .msg = "axis 2 is (0,0,-0.5), which points backwards"},
+     .dim = 3, .sizes = {3, 3, 3, 1}, .spacing = {1, 1, 0.5},
+     .direction = {1, 0, 0, 0, 1, 0, 0, 0, -1}},
     {.name = "permuted.nrrd",
      H("NRRD0005\ntype: uchar\ndimension: 3\nsizes: 3 3 3\n"
        "space directions: (0,2,0) (2,0,0) (0,0,1)\nencoding: raw\n\n"),
-     .rc = -ENOTSUP, .msg = "not along its own axis (oblique or permuted)"},
+     .dim = 3, .sizes = {3, 3, 3, 1}, .spacing = {2, 2, 1},
+     .direction = {0, 1, 0, 1, 0, 0, 0, 0, 1}},
+    {.name = "sheared.nrrd",
+     H("NRRD0005\ntype: uchar\ndimension: 3\nsizes: 3 3 3\n"
+       "space directions: (0,3,4) (0,2,0) (0,0,1)\nencoding: raw\n\n"),
+     .rc = -ENOTSUP, .msg = "line 5: space directions: the directions of axes 0 and 1 are not "
+                            "orthogonal (cosine 0.6)"},
     {.name = "dirs4.nrrd",
      H("NRRD0005\n"
        "type: int\n"
@@ -437,6 +447,11 @@ static void run_case(const struct tcase *t)
         CHECK(close_to(r.origin[i], t->origin[i]), "%s: origin[%d] = %g", t->name, i,
               r.origin[i]);
     }
+    static const double zero[9], ident[9] = {1, 0, 0, 0, 1, 0, 0, 0, 1};
+    const double *dir = memcmp(t->direction, zero, sizeof zero) ? t->direction : ident;
+    for (int i = 0; i < 9; i++)
+        CHECK(close_to(r.direction[i], dir[i]), "%s: direction[%d] = %g, want %g", t->name, i,
+              r.direction[i], dir[i]);
     CHECK(!strcmp(r.data_file, t->data_file ? t->data_file : ""), "%s: data file '%s'",
           t->name, r.data_file);
     CHECK(r.header_bytes == t->len - t->data_after, "%s: header_bytes %llu, want %zu",

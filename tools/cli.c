@@ -129,21 +129,23 @@ int cli_path_arg(const char *opt, const char *arg)
     return -1;
 }
 
-int parse_vec3(const char *s, double v[3])
+int parse_doubles(const char *s, double *v, int count)
 {
-    char buf[256];
+    char buf[512];
     if (strlen(s) >= sizeof buf)
         return -EINVAL;
     strcpy(buf, s);
     char *save = NULL;
     int n = 0;
     for (char *t = strtok_r(buf, ",", &save); t; t = strtok_r(NULL, ",", &save)) {
-        if (n >= 3 || parse_double(t, &v[n]) < 0)
+        if (n >= count || parse_double(t, &v[n]) < 0)
             return -EINVAL;
         n++;
     }
-    return n == 3 ? 0 : -EINVAL;
+    return n == count ? 0 : -EINVAL;
 }
+
+int parse_vec3(const char *s, double v[3]) { return parse_doubles(s, v, 3); }
 
 int parse_range(const char *s, double *lo, double *hi)
 {

@@ -29,6 +29,8 @@ int parse_size(const char *s, int frac_ok, uint64_t *out);
 int parse_dims(const char *s, uint32_t dims[3]);
 /* "a,b,c" doubles. */
 int parse_vec3(const char *s, double v[3]);
+/* exactly `count` comma-separated numbers */
+int parse_doubles(const char *s, double *v, int count);
 /* An output or input path given to option `opt`: -1 after printing an
  * error when it is empty (refused before any work is done), else 0. */
 int cli_path_arg(const char *opt, const char *arg);

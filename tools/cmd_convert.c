@@ -43,6 +43,11 @@ static const char usage_text[] =
     "                       map to code 0 and are counted)\n"
     "  --spacing X,Y,Z      voxel spacing (default: from NRRD, else 1,1,1)\n"
     "  --origin X,Y,Z       world position of voxel 0 (default: from NRRD, else 0)\n"
+    "  --direction X0,X1,X2,Y0,Y1,Y2,Z0,Z1,Z2\n"
+    "                       world directions of the x, y and z index axes, unit\n"
+    "                       and orthogonal: flips, permutations, rotations\n"
+    "                       (default: from NRRD 'space directions', else the\n"
+    "                       identity)\n"
     "layout:\n"
     "  -o, --output STORE   the store directory to create\n"
     "  --brick N            brick edge (default 128, clipped to dims)\n"
@@ -81,11 +86,11 @@ static int expand_inputs(struct conv_args *cv, char *const *args, size_t n);
 struct conv_args {
     struct write_opts wo;
     struct trex_raw_desc raw;
-    int have_dims, have_type, have_range, use_log, have_spacing, have_origin;
+    int have_dims, have_type, have_range, use_log, have_spacing, have_origin, have_dir;
     int bits_given;           /* --bits was on the command line */
     enum trex_dtype type;     /* the input's */
     int exact;                /* the automatic map keeps integer input exactly */
-    double lo, hi, spacing[3], origin[3];
+    double lo, hi, spacing[3], origin[3], dir[9];
     const char *const *inputs;
     size_t ninputs;
     char **list;              /* the inputs after @FILE expansion (owned) */
@@ -95,7 +100,7 @@ struct conv_args {
 static int conv_parse(int argc, char **argv, struct conv_args *cv)
 {
     enum { O_DIMS = OPT_WRITE_LAST + 1, O_TYPE, O_ENDIAN, O_HDR, O_RANGE, O_LOG, O_SPACING,
-           O_ORIGIN };
+           O_ORIGIN, O_DIRECTION };
     static const struct option opts[] = {WRITE_LONG_OPTS,
                                          {"dims", required_argument, NULL, O_DIMS},
                                          {"type", required_argument, NULL, O_TYPE},
@@ -105,6 +110,7 @@ static int conv_parse(int argc, char **argv, struct conv_args *cv)
                                          {"log", no_argument, NULL, O_LOG},
                                          {"spacing", required_argument, NULL, O_SPACING},
                                          {"origin", required_argument, NULL, O_ORIGIN},
+                                         {"direction", required_argument, NULL, O_DIRECTION},
                                          {"help", no_argument, NULL, 'h'},
                                          {0}};
     memset(cv, 0, sizeof *cv);
@@ -169,6 +175,25 @@ static int conv_parse(int argc, char **argv, struct conv_args *cv)
             }
             cv->have_origin = 1;
             break;
+        case O_DIRECTION: {
+            /* axis vectors, each a column of the matrix */
+            double v[9];
+            struct trex_err why;
+            if (parse_doubles(optarg, v, 9) < 0) {
+                cli_error("--direction: expected nine numbers X0,X1,X2,Y0,Y1,Y2,Z0,Z1,Z2, "
+                          "got '%s'", optarg);
+                return 1;
+            }
+            for (int a = 0; a < 3; a++)
+                for (int r = 0; r < 3; r++)
+                    cv->dir[3 * r + a] = v[3 * a + r];
+            if (trex_direction_check(cv->dir, &why) < 0) {
+                cli_error("--direction: %s", why.msg);
+                return 1;
+            }
+            cv->have_dir = 1;
+            break;
+        }
         case 'h':
             fputs(usage_text, stdout);
             return 0;
@@ -260,10 +285,11 @@ static int conv_open(struct conv_args *cv, struct trex_source **src, struct trex
     write_opts_to_params(&cv->wo, &p);
     memcpy(p.dims, dims, sizeof p.dims);
     p.steps = trex_source_steps(*src);
-    double sp[3], org[3];
-    trex_source_spacing(*src, sp, org);
+    double sp[3], org[3], dir[9];
+    trex_source_geometry(*src, sp, org, dir);
     memcpy(p.spacing, cv->have_spacing ? cv->spacing : sp, sizeof p.spacing);
     memcpy(p.origin, cv->have_origin ? cv->origin : org, sizeof p.origin);
+    memcpy(p.direction, cv->have_dir ? cv->dir : dir, sizeof p.direction);
     char source[256];
     snprintf(source, sizeof source, "trex convert %s %s%s, %u file(s), first %s",
              cv->have_type ? "raw" : "nrrd", trex_dtype_name(type),

@@ -225,17 +225,23 @@ static int export_body(const struct export_args *x, struct trex_store *s,
     unsigned char *slab;
     uint16_t *codes;
     if (nrrd) {
-        double o[3];
+        /* the box's voxel 0 in the world, and each axis's step as a
+         * vector (direction times spacing) */
+        double o[3], ijk[3] = {b0[0], b0[1], b0[2]}, v[3][3];
+        const double *d = m->direction;
+        trex_index_to_world(m->spacing, m->origin, d, ijk, o);
         for (int a = 0; a < 3; a++)
-            o[a] = m->origin[a] + b0[a] * m->spacing[a];
+            for (int r = 0; r < 3; r++)
+                v[a][r] = d[3 * r + a] * m->spacing[a];
         fprintf(f,
                 "NRRD0004\n# trex export of %s step %u box %u,%u,%u,%u,%u,%u\n"
                 "type: %s\ndimension: 3\nsizes: %u %u %u\nendian: little\nencoding: raw\n"
-                "space dimension: 3\nspace directions: (%.17g,0,0) (0,%.17g,0) (0,0,%.17g)\n"
+                "space dimension: 3\nspace directions: (%.17g,%.17g,%.17g) (%.17g,%.17g,%.17g) "
+                "(%.17g,%.17g,%.17g)\n"
                 "space origin: (%.17g,%.17g,%.17g)\n\n",
                 dir, step, b0[0], b0[1], b0[2], b1[0], b1[1], b1[2],
-                nrrd_type(ot), bx, by, bz,
-                m->spacing[0], m->spacing[1], m->spacing[2], o[0], o[1], o[2]);
+                nrrd_type(ot), bx, by, bz, v[0][0], v[0][1], v[0][2], v[1][0], v[1][1],
+                v[1][2], v[2][0], v[2][1], v[2][2], o[0], o[1], o[2]);
     }
     /* One layer of bricks at a time, z ascending. */
     size_t row = (size_t)bx * osz, plane = row * by, lvox = (size_t)bx * by * g->brick[2];

@@ -10,7 +10,8 @@
 static const char usage_text[] =
     "usage: trex info STORE [--json]\n"
     "\n"
-    "Prints the store's dims, spacing, origin, steps, bricks, brick and ghost\n"
+    "Prints the store's dims, spacing, origin, direction, world bounds and\n"
+    "centre, steps, bricks, brick and ghost\n"
     "size, bits, value map and range, stripes and bytes, and the special values\n"
     "counted when it was written.  --json prints the same as one JSON object.\n";
 
@@ -35,12 +36,8 @@ static void info_print(const struct trex_store *s, const char *dir, const struct
     /* the world box of the voxel centres, and its centre (where trex's
      * default camera looks) */
     double wlo[3], whi[3], wc[3];
-    for (int a = 0; a < 3; a++) {
-        double e = (g->dims[a] - 1.0) * m->spacing[a];
-        wlo[a] = m->origin[a] + (e < 0 ? e : 0);
-        whi[a] = m->origin[a] + (e < 0 ? 0 : e);
-        wc[a] = (wlo[a] + whi[a]) / 2;
-    }
+    const double *d = m->direction;
+    trex_world_bounds(g->dims, m->spacing, m->origin, d, wlo, whi, wc);
     if (json) {
         printf("{\"format_version\": %u, \"dims\": [%u, %u, %u], "
                "\"spacing\": [%.17g, %.17g, %.17g], "
@@ -62,7 +59,10 @@ static void info_print(const struct trex_store *s, const char *dir, const struct
                 fputs(", ", stdout);
             cli_json_str(stdout, m->stripe[i]);
         }
-        printf("], \"bounds\": [[%.17g, %.17g], [%.17g, %.17g], [%.17g, %.17g]], "
+        printf("], \"direction\": [[%.17g, %.17g, %.17g], [%.17g, %.17g, %.17g], "
+               "[%.17g, %.17g, %.17g]]",
+               d[0], d[3], d[6], d[1], d[4], d[7], d[2], d[5], d[8]);
+        printf(", \"bounds\": [[%.17g, %.17g], [%.17g, %.17g], [%.17g, %.17g]], "
                "\"centre\": [%.17g, %.17g, %.17g]",
                wlo[0], whi[0], wlo[1], whi[1], wlo[2], whi[2], wc[0], wc[1], wc[2]);
         printf(", \"source\": ");
@@ -77,6 +77,11 @@ static void info_print(const struct trex_store *s, const char *dir, const struct
         printf("dims        %u x %u x %u voxels\n", g->dims[0], g->dims[1], g->dims[2]);
         printf("spacing     %g %g %g   origin %g %g %g\n", m->spacing[0], m->spacing[1],
                m->spacing[2], m->origin[0], m->origin[1], m->origin[2]);
+        if (!trex_direction_is_identity(d))
+            printf("direction   x axis (%g,%g,%g), y axis (%g,%g,%g), z axis (%g,%g,%g)\n",
+                   d[0], d[3], d[6], d[1], d[4], d[7], d[2], d[5], d[8]);
+        else
+            printf("direction   identity (x, y, z axes along world x, y, z)\n");
         printf("bounds      x %g .. %g, y %g .. %g, z %g .. %g (world, voxel centres); "
                "centre %g,%g,%g\n",
                wlo[0], whi[0], wlo[1], whi[1], wlo[2], whi[2], wc[0], wc[1], wc[2]);

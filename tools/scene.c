@@ -153,10 +153,10 @@ int scene_init(struct scene *sc, struct trex_store *s, const struct scene_opts *
     if (trex_step_check(&sc->vol, sc->step, "--step", e) < 0)
         return -EINVAL;
     /* camera: frame the whole volume by default */
-    double c[3], r2 = 0;
+    double c[3], r2 = 0, blo[3], bhi[3];
+    trex_world_bounds(g->dims, m->spacing, m->origin, m->direction, blo, bhi, c);
     for (int a = 0; a < 3; a++) {
         double ext = (g->dims[a] - 1) * sc->vol.spacing[a];
-        c[a] = sc->vol.origin[a] + ext / 2;
         r2 += ext * ext / 4;
     }
     double R = sqrt(r2) > 0 ? sqrt(r2) : 1;
