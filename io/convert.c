@@ -424,7 +424,16 @@ int trex_convert_steps(struct trex_source *src, struct trex_writer *w, const str
     *all_nan = 0;
     int r = conv_init(&cv, src, o, e);
     cv.w = w;
+    /* map is over physical values; the quantizer reads stored ones */
     cv.map = *map;
+    double scale, shift;
+    if (r == 0 && trex_source_scale(src, &scale, &shift) &&
+        trex_qmap_unscale(map, scale, shift, &cv.map) < 0)
+        r = trex_err_set(e, -EDOM,
+                         "convert: the inputs' value scaling %g x + %g cannot be %s (a scale "
+                         "must be positive%s)",
+                         scale, shift, map->kind == TREX_MAP_LOG ? "logarithmic" : "applied",
+                         map->kind == TREX_MAP_LOG ? ", and a log map has no offset" : "");
     cv.g = trex_writer_geom(w);
     const struct trex_geom *g = cv.g;
     if (r == 0 && (cv.X != g->dims[0] || cv.Y != g->dims[1] || cv.Z != g->dims[2]))

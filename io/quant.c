@@ -66,6 +66,20 @@ static inline uint32_t code_in_range(const struct trex_qmap *m, double v)
     return round_code((double)(t * m->qmax), m->qmax);
 }
 
+int trex_qmap_unscale(const struct trex_qmap *m, double scale, double shift,
+                      struct trex_qmap *stored)
+{
+    if (!(scale > 0) || !isfinite(scale) || !isfinite(shift))
+        return -EDOM;
+    if (m->kind == TREX_MAP_LOG) {
+        if (shift != 0)
+            return -EDOM;
+        return trex_qmap_init(stored, m->kind, m->bits, m->lo / scale, m->hi / scale);
+    }
+    return trex_qmap_init(stored, m->kind, m->bits, (m->lo - shift) / scale,
+                          (m->hi - shift) / scale);
+}
+
 uint32_t trex_qmap_code(const struct trex_qmap *m, double v)
 {
     if (isnan(v))

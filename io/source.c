@@ -1,7 +1,9 @@
 /* Input sources of a conversion: raw files (plain or gzip-compressed,
- * told apart by gzip's magic) and NRRD files (raw or gzip,
- * attached or detached), one step per file or 4-D with time last.
+ * told apart by gzip's magic), NRRD files (raw or gzip, attached or
+ * detached) and NIfTI files (.nii, .nii.gz, .hdr/.img), one step per file
+ * or 4-D with time last.
  * Inputs are opened read-only and never modified. */
+#include "formats.h"
 #include "io_priv.h"
 #include "nrrd.h"
 
@@ -27,6 +29,9 @@ struct trex_source {
     enum trex_dtype type;
     int swap, have_spacing;
     double spacing[3], origin[3], direction[9];
+    double scale, shift;       /* value = scale * stored + shift */
+    char note[320];
+    const char *format;        /* of the first input */
     uint64_t plane_bytes, step_bytes;
     size_t n;
     struct input *in;
@@ -199,6 +204,98 @@ static int open_nrrd(struct trex_source *s, struct input *in, int first,
     return 0;
 }
 
+/* The uncompressed size mod 2^32 in a gzip file's trailer, or -1 if the
+ * file does not start with gzip's magic. */
+static int64_t gzip_isize(int fd, uint64_t size)
+{
+    unsigned char mg[2], tl[4];
+    if (size < 18 || pread(fd, mg, 2, 0) != 2 || mg[0] != 0x1f || mg[1] != 0x8b ||
+        pread(fd, tl, 4, (off_t)size - 4) != 4)
+        return -1;
+    return (int64_t)((uint32_t)tl[0] | (uint32_t)tl[1] << 8 | (uint32_t)tl[2] << 16 |
+                     (uint32_t)tl[3] << 24);
+}
+
+/* A header format's input (formats.h): the geometry of the first, the
+ * same dims, type and scaling for the others, and its data file opened
+ * (gzip or plain) with its size checked against the header. */
+static int open_header_input(struct trex_source *s, struct input *in, int first,
+                             struct trex_err *e)
+{
+    struct trex_hdr_info h;
+    int r = trex_nifti_header(in->path, &h, e);
+    if (r < 0)
+        return r;
+    in->data_path = h.data_path;
+    int swap = trex_dtype_size(h.type) > 1 && h.big_endian != host_big();
+    if (first) {
+        uint64_t v;
+        if (trex_mul_u64(&v, h.dims[0], h.dims[1]) < 0 || trex_mul_u64(&v, v, h.dims[2]) < 0 ||
+            trex_mul_u64(&v, v, trex_dtype_size(h.type)) < 0 ||
+            trex_mul_u64(&v, v, h.nsteps) < 0)
+            return trex_err_set(e, -EOVERFLOW, "%s: dims %ux%ux%ux%u overflow 64 bits", in->path,
+                                h.dims[0], h.dims[1], h.dims[2], h.nsteps);
+        memcpy(s->dims, h.dims, sizeof s->dims);
+        s->type = h.type;
+        s->swap = swap;
+        memcpy(s->spacing, h.spacing, sizeof s->spacing);
+        memcpy(s->origin, h.origin, sizeof s->origin);
+        memcpy(s->direction, h.direction, sizeof s->direction);
+        s->have_spacing = 1;
+        s->scale = h.scale;
+        s->shift = h.shift;
+        memcpy(s->note, h.note, sizeof s->note);
+        s->plane_bytes = (uint64_t)h.dims[0] * h.dims[1] * trex_dtype_size(h.type);
+        s->step_bytes = s->plane_bytes * h.dims[2];
+    } else if (memcmp(h.dims, s->dims, sizeof h.dims) || h.type != s->type || swap != s->swap) {
+        return trex_err_set(e, -EINVAL,
+                            "%s: dims or type (%ux%ux%u %s) differ from the first input's "
+                            "(%ux%ux%u %s)",
+                            in->path, h.dims[0], h.dims[1], h.dims[2], trex_dtype_name(h.type),
+                            s->dims[0], s->dims[1], s->dims[2], trex_dtype_name(s->type));
+    } else if (h.scale != s->scale || h.shift != s->shift) {
+        return trex_err_set(e, -EINVAL,
+                            "%s: its value scaling (%g x + %g) differs from the first input's "
+                            "(%g x + %g)",
+                            in->path, h.scale, h.shift, s->scale, s->shift);
+    }
+    in->nsteps = h.nsteps;
+    uint64_t size, want = h.offset + s->step_bytes * h.nsteps;
+    struct trex_err why;
+    int fd = open_ro(in->data_path, &size, &why);
+    if (fd < 0 && strcmp(in->data_path, in->path))
+        return trex_err_set(e, fd, "%s: its image file: %s", in->path, why.msg);
+    if (fd < 0)
+        return trex_err_set(e, fd, "%s", why.msg);
+    in->fd = fd;
+    int64_t isize = gzip_isize(fd, size);
+    if (isize >= 0) {
+        if ((uint32_t)isize != (uint32_t)want)
+            return trex_err_set(e, -EINVAL,
+                                "%s: gzip data is not the %llu bytes the header says (%ux%ux%ux%u "
+                                "%s after %llu; its trailer says %llu, mod 2^32): truncated?",
+                                in->data_path, (unsigned long long)want, s->dims[0], s->dims[1],
+                                s->dims[2], h.nsteps, trex_dtype_name(s->type),
+                                (unsigned long long)h.offset, (unsigned long long)isize);
+        if (!(in->gz = gzdopen(fd, "rb")))
+            return trex_err_set(e, -ENOMEM, "%s: cannot start gzip decoding", in->data_path);
+        gzbuffer(in->gz, 1 << 20);
+        in->fd = -1;
+        in->gz_skip = h.offset;
+        return 0;
+    }
+    if (size != want)
+        return trex_err_set(e, -EINVAL,
+                            "%s: data is %llu bytes but the header says %llu (%ux%ux%ux%u %s "
+                            "after %llu)%s",
+                            in->data_path, (unsigned long long)size, (unsigned long long)want,
+                            s->dims[0], s->dims[1], s->dims[2], h.nsteps,
+                            trex_dtype_name(s->type), (unsigned long long)h.offset,
+                            size < want ? ": truncated" : "");
+    in->offset = h.offset;
+    return 0;
+}
+
 int trex_source_open(const char *const *paths, size_t n, const struct trex_raw_desc *raw,
                      struct trex_source **out, struct trex_err *e)
 {
@@ -213,6 +310,8 @@ int trex_source_open(const char *const *paths, size_t n, const struct trex_raw_d
     for (size_t i = 0; i < n; i++)
         s->in[i].fd = -1;
     s->n = n;
+    s->scale = 1;
+    s->format = "raw";
     int r = 0;
     if (raw) {
         s->type = raw->type;
@@ -307,7 +406,13 @@ int trex_source_open(const char *const *paths, size_t n, const struct trex_raw_d
                 }
 
         } else {
-            r = open_nrrd(s, in, i == 0, e);
+            const char *fmt = trex_format_of(in->path);
+            if (i == 0)
+                s->format = fmt;
+            if (!strcmp(fmt, "nifti"))
+                r = open_header_input(s, in, i == 0, e);
+            else
+                r = open_nrrd(s, in, i == 0, e);
             if (r < 0)
                 goto fail;
         }
@@ -343,6 +448,17 @@ int trex_source_geometry(const struct trex_source *s, double spacing[3], double 
     return s->have_spacing;
 }
 
+int trex_source_scale(const struct trex_source *s, double *scale, double *shift)
+{
+    *scale = s->scale;
+    *shift = s->shift;
+    return s->scale != 1 || s->shift != 0;
+}
+
+const char *trex_source_format(const struct trex_source *s) { return s->format; }
+
+const char *trex_source_note(const struct trex_source *s) { return s->note[0] ? s->note : NULL; }
+
 static int gz_fail(struct input *in, const char *what, struct trex_err *e)
 {
     int zerr = 0;
@@ -366,6 +482,8 @@ int trex_source_open_fn(const struct trex_source_fn *fn, struct trex_source **ou
     if (!s)
         return trex_err_set(e, -ENOMEM, "out of memory");
     s->fn = *fn;
+    s->scale = 1;
+    s->format = "function";
     memcpy(s->dims, fn->dims, sizeof s->dims);
     s->steps = fn->steps;
     s->type = fn->type;

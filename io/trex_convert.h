@@ -23,10 +23,12 @@ struct trex_convert {
     void *progress_ctx;
 };
 
-/* The finite range (and NaN/Inf counts) over every step of src. */
+/* The finite range (and NaN/Inf counts) over every step of src, of the
+ * stored values (before trex_source_scale's scaling). */
 int trex_convert_range(struct trex_source *src, const struct trex_convert *o,
                        struct trex_range *out, struct trex_err *e);
-/* Every step of src, quantized with map, gathered into bricks of w's
+/* Every step of src, quantized with map (over physical values: the
+ * source's scaling is applied), gathered into bricks of w's
  * geometry (ghosts included) and submitted to w; w is neither committed
  * nor destroyed.  *st: the statistics of every input voxel; *all_nan: the
  * steps that are NaN throughout.  0, -EINTR when cancelled, else -errno

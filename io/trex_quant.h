@@ -46,6 +46,12 @@ struct trex_qmap {
 };
 int trex_qmap_init(struct trex_qmap *m, enum trex_map_kind kind, unsigned bits,
                    double lo, double hi);
+/* The map over stored values s whose physical values are scale * s +
+ * shift (NIfTI scl_slope/scl_inter, CF scale_factor/add_offset): the same
+ * codes for the same physical values.  -EDOM for scale <= 0, or a log map
+ * with a shift (log does not commute with it). */
+int trex_qmap_unscale(const struct trex_qmap *m, double scale, double shift,
+                      struct trex_qmap *stored);
 /* Code for one value; no counting. */
 uint32_t trex_qmap_code(const struct trex_qmap *m, double v);
 /* How many of the n stored words (vbytes 1 or 2) are codes above qmax: a

@@ -20,7 +20,9 @@ struct trex_raw_desc {
 };
 struct trex_source;
 /* Opens n input files forming a time series: one step per file, or one
- * 4-D NRRD whose last axis is time (or several, concatenated).  Checks
+ * 4-D NRRD or NIfTI whose last axis is time (or several, concatenated).
+ * Without raw, each file's format is told by its name (trex_format_of:
+ * .nii, .nii.gz, .hdr, .img are NIfTI) else NRRD.  Checks
  * every file's size against its header or description up front. */
 int trex_source_open(const char *const *paths, size_t n, const struct trex_raw_desc *raw,
                      struct trex_source **out, struct trex_err *e);
@@ -33,6 +35,14 @@ int trex_source_swap(const struct trex_source *s);  /* file order != host */
  * 1, 0 and the identity for raw; returns 1 if the files say them */
 int trex_source_geometry(const struct trex_source *s, double spacing[3], double origin[3],
                          double direction[9]);
+/* The header's value scaling (NIfTI scl_slope/scl_inter): value =
+ * scale * stored + shift; returns 1 unless it is the identity. */
+int trex_source_scale(const struct trex_source *s, double *scale, double *shift);
+/* "raw", "nrrd", "nifti" or "function": the first input's format. */
+const char *trex_source_format(const struct trex_source *s);
+/* NULL, or one line the user should see about how the inputs were read
+ * (for example a NIfTI sform that could not be used). */
+const char *trex_source_note(const struct trex_source *s);
 /* Bytes of all input data. */
 uint64_t trex_source_bytes(const struct trex_source *s);
 /* Reads planes [z, z + nz) of `step` (raw bytes in file order) into buf.
@@ -45,6 +55,16 @@ int trex_source_seekable(const struct trex_source *s);
  * call from several threads at once. */
 int trex_source_read_rows(struct trex_source *s, uint32_t step, uint32_t z, uint32_t y,
                           uint32_t ny, void *buf, struct trex_err *e);
+
+/* ---- writing users' formats --------------------------------------- */
+/* A single-file NIfTI-1 header (.nii, little-endian host) for a 3-D volume
+ * of `type`, its voxels to follow at byte TREX_NIFTI_HEADER_BYTES: spacing,
+ * origin and direction as the sform and the qform, values slope * stored
+ * + inter (slope 0: none). */
+#define TREX_NIFTI_HEADER_BYTES 352
+int trex_nifti_encode(const uint32_t dims[3], enum trex_dtype type, const double spacing[3],
+                      const double origin[3], const double dir[9], double slope, double inter,
+                      unsigned char out[TREX_NIFTI_HEADER_BYTES], struct trex_err *e);
 
 /* A source whose values a function makes (trex gen's fields, tests). */
 struct trex_source_fn {

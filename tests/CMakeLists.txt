@@ -66,6 +66,18 @@ add_test(NAME test_golden COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/golden/frames.s
   $<TARGET_FILE:trex> --check-compiler ${CMAKE_C_COMPILER_ID})
 set_tests_properties(test_golden PROPERTIES LABELS render TIMEOUT 120 SKIP_RETURN_CODE 77)
 
+# Users' formats against their reference writers (nibabel, h5py, libnetcdf's
+# ncgen, VTK): Debian's python3 with numpy and the writer; skipped (77)
+# when a writer is not installed
+find_program(TREX_PYTHON3 python3 PATHS /usr/bin NO_DEFAULT_PATH)
+if(TREX_PYTHON3)
+  foreach(f nifti)
+    add_test(NAME test_fmt_${f} COMMAND ${TREX_PYTHON3} ${CMAKE_CURRENT_SOURCE_DIR}/test_fmt_${f}.py
+      $<TARGET_FILE:trex>)
+    set_tests_properties(test_fmt_${f} PROPERTIES LABELS io TIMEOUT 300 SKIP_RETURN_CODE 77)
+  endforeach()
+endif()
+
 # Debian 12's own kernel (6.1) in a qemu guest: tmpfs without O_DIRECT, the
 # io_uring of 6.1, two NUMA nodes (tests/kernel/guest.sh; skipped, 77,
 # without qemu, the kernel image or a static busybox)
@@ -79,7 +91,7 @@ set_tests_properties(test_kernel PROPERTIES LABELS kernel TIMEOUT 900 SKIP_RETUR
 # to the source tree, and runs for a bounded time.
 if(TREX_FUZZ)
   set(TREX_FUZZ_SECONDS 30 CACHE STRING "seconds each fuzz target runs in the suite")
-  foreach(f fuzz_nrrd fuzz_store fuzz_tf fuzz_playfiles)
+  foreach(f fuzz_nrrd fuzz_store fuzz_tf fuzz_playfiles fuzz_sources)
     add_executable(${f} ${f}.c)
     target_link_libraries(${f} PRIVATE trex_io trex_render)
     target_link_options(${f} PRIVATE -fsanitize=fuzzer)

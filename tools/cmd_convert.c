@@ -1,4 +1,4 @@
-/* trex convert: raw or NRRD time series -> brick store, through the
+/* trex convert: raw, NRRD or NIfTI time series -> brick store, through the
  * bricking engine (io/convert.c).  With automatic range, a first pass
  * reads every step for its min/max so that one value map covers the whole
  * series. */
@@ -20,10 +20,12 @@ static const char usage_text[] =
     "usage: trex convert INPUT... -o STORE [options]\n"
     "\n"
     "Turns a time series, one file per step in the order given (or a 4-D NRRD\n"
-    "whose last axis is time), into a brick store.  Inputs are NRRD files\n"
-    "(raw or gzip, attached or detached header) unless --type is given, in\n"
-    "which case they are raw files (plain or gzip-compressed) described by\n"
-    "--dims and --type.  An input @LIST is a text file naming inputs, one per\n"
+    "or NIfTI whose last axis is time), into a brick store.  Inputs are NIfTI-1\n"
+    "or NIfTI-2 files (.nii, .nii.gz, .hdr/.img: scl_slope/scl_inter applied,\n"
+    "the sform, else the qform, as the orientation) and NRRD files (raw or\n"
+    "gzip, attached or detached header) unless --type is given, in which case\n"
+    "they are raw files (plain or gzip-compressed) described by --dims and\n"
+    "--type.  An input @LIST is a text file naming inputs, one per\n"
     "line (blank lines and lines starting with # skipped; names relative to\n"
     "the list's directory).\n"
     "\n"
@@ -41,13 +43,14 @@ static const char usage_text[] =
     "                       all steps, and the summary gives the largest error)\n"
     "  --log                logarithmic map, for huge dynamic ranges (values <= 0\n"
     "                       map to code 0 and are counted)\n"
-    "  --spacing X,Y,Z      voxel spacing (default: from NRRD, else 1,1,1)\n"
-    "  --origin X,Y,Z       world position of voxel 0 (default: from NRRD, else 0)\n"
+    "  --spacing X,Y,Z      voxel spacing (default: from the header, else 1,1,1)\n"
+    "  --origin X,Y,Z       world position of voxel 0 (default: from the header,\n"
+    "                       else 0)\n"
     "  --direction X0,X1,X2,Y0,Y1,Y2,Z0,Z1,Z2\n"
     "                       world directions of the x, y and z index axes, unit\n"
     "                       and orthogonal: flips, permutations, rotations\n"
-    "                       (default: from NRRD 'space directions', else the\n"
-    "                       identity)\n"
+    "                       (default: NRRD 'space directions', NIfTI sform or\n"
+    "                       qform, else the identity)\n"
     "layout:\n"
     "  -o, --output STORE   the store directory to create\n"
     "  --brick N            brick edge (default 128, clipped to dims)\n"
@@ -290,9 +293,17 @@ static int conv_open(struct conv_args *cv, struct trex_source **src, struct trex
     memcpy(p.spacing, cv->have_spacing ? cv->spacing : sp, sizeof p.spacing);
     memcpy(p.origin, cv->have_origin ? cv->origin : org, sizeof p.origin);
     memcpy(p.direction, cv->have_dir ? cv->dir : dir, sizeof p.direction);
+    double scale, shift;
+    if (trex_source_scale(*src, &scale, &shift) && !(scale > 0))
+        return cli_error("%s: value scaling %g x + %g: only a positive scale is supported",
+                         cv->inputs[0], scale, shift),
+               -1;
+    const char *note = trex_source_note(*src);
+    if (note)
+        cli_warn("%s", note);
     char source[256];
     snprintf(source, sizeof source, "trex convert %s %s%s, %u file(s), first %s",
-             cv->have_type ? "raw" : "nrrd", trex_dtype_name(type),
+             trex_source_format(*src), trex_dtype_name(type),
              trex_source_swap(*src) ? " byte-swapped" : "", (unsigned)cv->ninputs,
              cv->inputs[0]);
     p.source = source;
@@ -370,6 +381,12 @@ static int conv_map(struct conv_args *cv, struct trex_source *src, struct trex_q
             cv->hi = rg.max;
             exact_map(cv, rg.min, rg.max);
         } /* else: no finite value at all; map [0, 0] */
+        /* the range is of stored values; the map is of physical ones */
+        double a, b;
+        if (trex_source_scale(src, &a, &b) && a > 0) {
+            cv->lo = a * cv->lo + b;
+            cv->hi = a * cv->hi + b;
+        }
     }
     int qr = trex_qmap_init(map, cv->use_log ? TREX_MAP_LOG : TREX_MAP_LINEAR, cv->wo.bits,
                             cv->lo, cv->hi);
@@ -399,6 +416,8 @@ int cmd_convert(int argc, char **argv)
     if (conv_open(&cv, &src, &w) == 0 && (t0 = trex_now(), conv_map(&cv, src, &map) == 0)) {
         trex_writer_set_map(w, &map); /* the manifest keeps the map */
         if (write_steps(src, w, &map, &cv.wo, "convert", t0, &all_nan) == 0) {
+            double sa, sb;
+            int scaled = trex_source_scale(src, &sa, &sb);
             double dt = trex_now() - t0;
             char err[96] = "";
             if (!cv.exact) /* half a code: the largest rounding error */
@@ -409,8 +428,11 @@ int cmd_convert(int argc, char **argv)
             printf("  value map: %s [%.9g, %.9g], %u bits%s%s; read %.1f MB of input (%.1f MB/s)\n",
                    cv.use_log ? "log" : "linear", map.lo, map.hi, map.bits,
                    cv.have_range ? " (given)"
-                   : cv.exact    ? " (automatic: exact, code = value - lo for integer input)"
-                                 : " (automatic: finite min and max over all steps)",
+                   : cv.exact && scaled
+                       ? " (automatic: exact, code = stored integer - its least, the header's "
+                         "scaling applied)"
+                   : cv.exact ? " (automatic: exact, code = value - lo for integer input)"
+                              : " (automatic: finite min and max over all steps)",
                    err, trex_source_bytes(src) / 1e6, trex_source_bytes(src) / 1e6 / dt);
             if (all_nan)
                 cli_warn("%llu step(s) are entirely NaN; they are stored as code 0",

@@ -13,7 +13,8 @@
 #include <unistd.h>
 
 static const char usage_text[] =
-    "usage: trex export STORE -t STEP -o FILE.raw|FILE.nrrd [--box X0,Y0,Z0,X1,Y1,Z1]\n"
+    "usage: trex export STORE -t STEP -o FILE.raw|FILE.nrrd|FILE.nii\n"
+    "                   [--box X0,Y0,Z0,X1,Y1,Z1]\n"
     "                   [--type u8|u16|f32|f64|i8|i16|u32|i32] [--values] [--force]\n"
     "\n"
     "Writes step STEP (0-based) of the store, or the box of voxels\n"
@@ -24,7 +25,9 @@ static const char usage_text[] =
     "that type's range (a store converted exactly from integer input: its values\n"
     "come back bit for bit); --values makes u8 and u16 values too.  Default: the\n"
     "store's own code type.  A name ending in .nrrd gets an attached NRRD header\n"
-    "with spacing and origin; anything else is raw, little-endian.  The file is\n"
+    "with spacing, origin and directions; .nii a NIfTI-1 header with them as the\n"
+    "sform and qform (codes of a linear map carry it as scl_slope/scl_inter, so\n"
+    "readers see values); anything else is raw, little-endian.  The file is\n"
     "written under a temporary name and renamed when complete; an existing file\n"
     "is replaced only with --force.\n";
 
@@ -221,6 +224,7 @@ static int export_body(const struct export_args *x, struct trex_store *s,
     uint32_t bx = b1[0] - b0[0], by = b1[1] - b0[1], bz = b1[2] - b0[2];
     size_t len = strlen(out);
     int nrrd = len >= 5 && !strcmp(out + len - 5, ".nrrd");
+    int nifti = len >= 4 && !strcmp(out + len - 4, ".nii");
     struct trex_err e;
     unsigned char *slab;
     uint16_t *codes;
@@ -242,6 +246,26 @@ static int export_body(const struct export_args *x, struct trex_store *s,
                 dir, step, b0[0], b0[1], b0[2], b1[0], b1[1], b1[2],
                 nrrd_type(ot), bx, by, bz, v[0][0], v[0][1], v[0][2], v[1][0], v[1][1],
                 v[1][2], v[2][0], v[2][1], v[2][2], o[0], o[1], o[2]);
+    }
+    if (nifti) {
+        /* the box's geometry as sform and qform; codes carry the linear map
+         * as scl_slope/scl_inter, so readers see the values */
+        double o[3], ijk[3] = {b0[0], b0[1], b0[2]}, slope = 0, inter = 0;
+        trex_index_to_world(m->spacing, m->origin, m->direction, ijk, o);
+        if (!lut && m->map.kind == TREX_MAP_LINEAR) {
+            slope = (m->map.hi - m->map.lo) / m->map.qmax;
+            inter = m->map.lo;
+            if (slope == 0)
+                slope = 1; /* a constant map: every code is lo */
+        } else if (!lut)
+            cli_warn("%s: a log map cannot be NIfTI scaling; the file holds the codes", out);
+        const uint32_t bd[3] = {bx, by, bz};
+        unsigned char hdr[TREX_NIFTI_HEADER_BYTES];
+        if (trex_nifti_encode(bd, ot, m->spacing, o, m->direction, slope, inter, hdr, &e) < 0) {
+            fclose(f);
+            return cli_error("%s: %s", out, e.msg), -1;
+        }
+        fwrite(hdr, 1, sizeof hdr, f);
     }
     /* One layer of bricks at a time, z ascending. */
     size_t row = (size_t)bx * osz, plane = row * by, lvox = (size_t)bx * by * g->brick[2];

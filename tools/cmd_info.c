@@ -11,9 +11,9 @@ static const char usage_text[] =
     "usage: trex info STORE [--json]\n"
     "\n"
     "Prints the store's dims, spacing, origin, direction, world bounds and\n"
-    "centre, steps, bricks, brick and ghost\n"
-    "size, bits, value map and range, stripes and bytes, and the special values\n"
-    "counted when it was written.  --json prints the same as one JSON object.\n";
+    "centre, steps, bricks, brick and ghost size, bits, value map and range,\n"
+    "stripes and bytes, and the special values counted when it was written.\n"
+    "--json prints the same as one JSON object.\n";
 
 /* The codes actually present, over all steps and bricks (from the index). */
 struct present {
