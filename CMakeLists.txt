@@ -53,6 +53,8 @@ find_path(NUMA_INC numa.h REQUIRED)
 find_library(NIFTI2_LIB nifti2 REQUIRED)
 find_library(ZNZ_LIB znz REQUIRED)
 find_path(NIFTI_INC nifti2_io.h PATH_SUFFIXES nifti REQUIRED)
+# NetCDF (classic and netCDF-4) through libnetcdf
+pkg_check_modules(NETCDF REQUIRED IMPORTED_TARGET netcdf)
 include(CheckSymbolExists)
 include(GNUInstallDirs)
 include(CMakePackageConfigHelpers)

@@ -6,6 +6,16 @@
 
 #include "trex_io.h"
 
+/* A library that reads the voxels itself (NetCDF, HDF5): planes [z, z +
+ * nz) of step `step` (counted within the file) in host order; called from
+ * one thread, steps and planes in increasing order. */
+struct trex_lib_reader {
+    void *ctx;
+    int (*read)(void *ctx, uint32_t step, uint32_t z, uint32_t nz, void *buf,
+                struct trex_err *e, const char *path);
+    void (*close)(void *ctx);
+};
+
 struct trex_hdr_info {
     uint32_t dims[3], nsteps;  /* nsteps: the 4th axis (time), 1 if none */
     enum trex_dtype type;
@@ -15,6 +25,10 @@ struct trex_hdr_info {
     double spacing[3], origin[3], direction[9];
     double scale, shift;       /* value = scale * stored + shift */
     char note[320];            /* "" or one line worth telling the user */
+    struct trex_missing missing; /* in stored units */
+    char name[64], units[64];  /* the variable's, when the format says */
+    struct trex_lib_reader lib; /* lib.read != NULL: the library reads the
+                                   voxels (data_path, offset unused) */
 };
 
 /* NIfTI-1 or NIfTI-2 (.nii, .nii.gz, .hdr/.img, gzip or not), through
@@ -24,8 +38,14 @@ struct trex_hdr_info {
  * Errors name the file. */
 int trex_nifti_header(const char *path, struct trex_hdr_info *h, struct trex_err *e);
 
+/* NetCDF (classic or netCDF-4) through libnetcdf: the variable `var`, or
+ * the only one of 3 or more dimensions (else an error listing them). */
+int trex_netcdf_header(const char *path, const char *var, struct trex_hdr_info *h,
+                       struct trex_err *e);
+
 /* "nifti" for names ending .nii, .nii.gz, .hdr, .hdr.gz, .img, .img.gz;
- * "nrrd" otherwise. */
+ * "netcdf" for .nc, .nc4, .cdf, .netcdf or a file starting with CDF's
+ * magic; "nrrd" otherwise. */
 const char *trex_format_of(const char *path);
 
 #endif

@@ -100,6 +100,12 @@ void trex_fsync_dir(const char *p);
 /* Test hook: TREX_TEST_STOP_AT=STEP stops the process at that step of
  * the commit (commit, stripes, switch, done). */
 void trex_txn_stop_at(const char *step);
+/* n values of type st (byte-swapped when swap) at the start of buf become
+ * type `out` (f32 or f64, no narrower than st) in place, the missing ones
+ * (trex_missing) NaN. */
+void trex_missing_expand(const struct trex_missing *m, enum trex_dtype st, int swap, void *buf,
+                         size_t n, enum trex_dtype out);
+
 /* An exclusive flock on a directory (a file descriptor) and its release. */
 int trex_dir_lock(const char *dir);
 void trex_dir_unlock(int fd);

@@ -12,21 +12,6 @@
 
 #include <nifti2_io.h>
 
-static size_t ends_with(const char *s, const char *suffix)
-{
-    size_t n = strlen(s), k = strlen(suffix);
-    return n >= k && !strcasecmp(s + n - k, suffix);
-}
-
-const char *trex_format_of(const char *path)
-{
-    static const char *const nifti[] = {".nii", ".nii.gz", ".hdr", ".hdr.gz", ".img", ".img.gz"};
-    for (size_t i = 0; i < sizeof nifti / sizeof nifti[0]; i++)
-        if (ends_with(path, nifti[i]))
-            return "nifti";
-    return "nrrd";
-}
-
 static int dtype_of(int dt, enum trex_dtype *t)
 {
     switch (dt) {

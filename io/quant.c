@@ -382,6 +382,15 @@ void trex_range_scan(struct trex_range *r, enum trex_dtype t, int swap,
         npinf += (uint64_t)cpinf[k];
         nninf += (uint64_t)cninf[k];
     }
+    /* finite values that are not integers (float types; integers are) */
+    if (t == TREX_DT_F32 || t == TREX_DT_F64) {
+        uint64_t ni = 0;
+        for (size_t j = 0; j < n; j++) {
+            double v = load(t, swap, src, j);
+            ni += isfinite(v) && v != nearbyint(v);
+        }
+        r->nonint += ni;
+    }
     r->min = mn;
     r->max = mx;
     r->min_pos = mp;
@@ -402,6 +411,7 @@ void trex_range_merge(struct trex_range *acc, const struct trex_range *r)
     acc->nan += r->nan;
     acc->pinf += r->pinf;
     acc->ninf += r->ninf;
+    acc->nonint += r->nonint;
     acc->voxels += r->voxels;
 }
 
@@ -418,4 +428,29 @@ uint64_t trex_codes_above(const void *payload, size_t n, unsigned vbytes, uint32
             c += v[i] > qmax;
     }
     return c;
+}
+
+static int is_missing(const struct trex_missing *m, double v)
+{
+    if (v != v || v < m->lo || v > m->hi)
+        return 1;
+    for (unsigned k = 0; k < m->nvalues; k++)
+        if (v == m->values[k])
+            return 1;
+    return 0;
+}
+
+void trex_missing_expand(const struct trex_missing *m, enum trex_dtype st, int swap, void *buf,
+                         size_t n, enum trex_dtype out)
+{
+    for (size_t i = n; i-- > 0;) {
+        double v = load(st, swap, buf, i);
+        if (is_missing(m, v))
+            v = NAN;
+        if (out == TREX_DT_F32) {
+            float f = (float)v;
+            memcpy((char *)buf + i * sizeof f, &f, sizeof f);
+        } else
+            memcpy((char *)buf + i * sizeof v, &v, sizeof v);
+    }
 }

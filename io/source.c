@@ -9,6 +9,7 @@
 
 #include <errno.h>
 #include <limits.h>
+#include <math.h>
 #include <stdio.h>
 #include <string.h>
 #include <zlib.h>
@@ -22,12 +23,17 @@ struct input {
     uint64_t gz_pos;     /* uncompressed position (gzip) */
     uint64_t gz_skip;    /* uncompressed bytes before the first voxel */
     uint32_t first_step, nsteps;
+    struct trex_lib_reader lib; /* lib.read: a library reads the voxels */
 };
 
 struct trex_source {
     uint32_t dims[3], steps;
-    enum trex_dtype type;
+    enum trex_dtype type;      /* as read: stype, or float when expanding */
     int swap, have_spacing;
+    enum trex_dtype stype;     /* as stored in the files */
+    int sswap;
+    int expand;                /* missing values are read as NaN (type is float) */
+    struct trex_missing miss;  /* in stored units */
     double spacing[3], origin[3], direction[9];
     double scale, shift;       /* value = scale * stored + shift */
     char note[320];
@@ -49,6 +55,8 @@ void trex_source_close(struct trex_source *s)
     if (!s)
         return;
     for (size_t i = 0; i < s->n; i++) {
+        if (s->in[i].lib.close)
+            s->in[i].lib.close(s->in[i].lib.ctx);
         if (s->in[i].gz)
             gzclose(s->in[i].gz);
         if (s->in[i].fd >= 0)
@@ -220,13 +228,16 @@ static int64_t gzip_isize(int fd, uint64_t size)
  * same dims, type and scaling for the others, and its data file opened
  * (gzip or plain) with its size checked against the header. */
 static int open_header_input(struct trex_source *s, struct input *in, int first,
+                             const char *fmt, const struct trex_source_opts *o,
                              struct trex_err *e)
 {
     struct trex_hdr_info h;
-    int r = trex_nifti_header(in->path, &h, e);
+    int r = !strcmp(fmt, "netcdf") ? trex_netcdf_header(in->path, o->var, &h, e)
+                                   : trex_nifti_header(in->path, &h, e);
     if (r < 0)
         return r;
     in->data_path = h.data_path;
+    in->lib = h.lib;
     int swap = trex_dtype_size(h.type) > 1 && h.big_endian != host_big();
     if (first) {
         uint64_t v;
@@ -244,6 +255,7 @@ static int open_header_input(struct trex_source *s, struct input *in, int first,
         s->have_spacing = 1;
         s->scale = h.scale;
         s->shift = h.shift;
+        s->miss = h.missing;
         memcpy(s->note, h.note, sizeof s->note);
         s->plane_bytes = (uint64_t)h.dims[0] * h.dims[1] * trex_dtype_size(h.type);
         s->step_bytes = s->plane_bytes * h.dims[2];
@@ -260,6 +272,8 @@ static int open_header_input(struct trex_source *s, struct input *in, int first,
                             in->path, h.scale, h.shift, s->scale, s->shift);
     }
     in->nsteps = h.nsteps;
+    if (in->lib.read)
+        return 0;
     uint64_t size, want = h.offset + s->step_bytes * h.nsteps;
     struct trex_err why;
     int fd = open_ro(in->data_path, &size, &why);
@@ -296,9 +310,80 @@ static int open_header_input(struct trex_source *s, struct input *in, int first,
     return 0;
 }
 
+static size_t ends_with(const char *s, const char *suffix)
+{
+    size_t n = strlen(s), k = strlen(suffix);
+    return n >= k && !strcasecmp(s + n - k, suffix);
+}
+
+const char *trex_format_of(const char *path)
+{
+    static const char *const nifti[] = {".nii", ".nii.gz", ".hdr", ".hdr.gz", ".img", ".img.gz"};
+    static const char *const netcdf[] = {".nc", ".nc4", ".cdf", ".netcdf"};
+    for (size_t i = 0; i < sizeof nifti / sizeof nifti[0]; i++)
+        if (ends_with(path, nifti[i]))
+            return "nifti";
+    for (size_t i = 0; i < sizeof netcdf / sizeof netcdf[0]; i++)
+        if (ends_with(path, netcdf[i]))
+            return "netcdf";
+    unsigned char m[4] = {0};
+    int fd = open(path, O_RDONLY | O_CLOEXEC);
+    if (fd >= 0) {
+        if (pread(fd, m, 4, 0) != 4)
+            m[0] = 0;
+        close(fd);
+    }
+    if (!memcmp(m, "CDF", 3) && (m[3] == 1 || m[3] == 2 || m[3] == 5))
+        return "netcdf";
+    return "nrrd";
+}
+
+static int missing_rules(const struct trex_missing *m)
+{
+    return m->nvalues || m->lo > -INFINITY || m->hi < INFINITY;
+}
+
+/* After every input is open: what the user says is missing (physical
+ * units) joins what the files say (stored units), and with any rule the
+ * source reads floats, missing voxels as NaN. */
+static int settle_missing(struct trex_source *s, const struct trex_missing *user,
+                          struct trex_err *e)
+{
+    s->stype = s->type;
+    s->sswap = s->swap;
+    if (user) {
+        struct trex_missing *m = &s->miss;
+        for (unsigned i = 0; i < user->nvalues; i++) {
+            if (m->nvalues == TREX_MAX_MISSING)
+                return trex_err_set(e, -EINVAL, "more than %d missing values", TREX_MAX_MISSING);
+            m->values[m->nvalues++] = (user->values[i] - s->shift) / s->scale;
+        }
+        double lo = (user->lo - s->shift) / s->scale, hi = (user->hi - s->shift) / s->scale;
+        if (user->lo > -INFINITY)
+            m->lo = fmax(m->lo, lo);
+        if (user->hi < INFINITY)
+            m->hi = fmin(m->hi, hi);
+    }
+    if (!missing_rules(&s->miss))
+        return 0;
+    s->expand = 1;
+    s->type = trex_dtype_size(s->stype) <= 2 || s->stype == TREX_DT_F32 ? TREX_DT_F32
+                                                                           : TREX_DT_F64;
+    s->swap = 0;
+    return 0;
+}
+
 int trex_source_open(const char *const *paths, size_t n, const struct trex_raw_desc *raw,
                      struct trex_source **out, struct trex_err *e)
 {
+    struct trex_source_opts o = {.raw = raw};
+    return trex_source_open_opts(paths, n, &o, out, e);
+}
+
+int trex_source_open_opts(const char *const *paths, size_t n, const struct trex_source_opts *o,
+                          struct trex_source **out, struct trex_err *e)
+{
+    const struct trex_raw_desc *raw = o->raw;
     *out = NULL;
     if (n == 0)
         return trex_err_set(e, -EINVAL, "no input files");
@@ -312,6 +397,8 @@ int trex_source_open(const char *const *paths, size_t n, const struct trex_raw_d
     s->n = n;
     s->scale = 1;
     s->format = "raw";
+    s->miss.lo = -INFINITY;
+    s->miss.hi = INFINITY;
     int r = 0;
     if (raw) {
         s->type = raw->type;
@@ -409,8 +496,8 @@ int trex_source_open(const char *const *paths, size_t n, const struct trex_raw_d
             const char *fmt = trex_format_of(in->path);
             if (i == 0)
                 s->format = fmt;
-            if (!strcmp(fmt, "nifti"))
-                r = open_header_input(s, in, i == 0, e);
+            if (!strcmp(fmt, "nifti") || !strcmp(fmt, "netcdf"))
+                r = open_header_input(s, in, i == 0, fmt, o, e);
             else
                 r = open_nrrd(s, in, i == 0, e);
             if (r < 0)
@@ -424,6 +511,8 @@ int trex_source_open(const char *const *paths, size_t n, const struct trex_raw_d
         }
         s->steps += in->nsteps;
     }
+    if ((r = settle_missing(s, o->missing, e)) < 0)
+        goto fail;
     *out = s;
     return 0;
 fail:
@@ -434,6 +523,7 @@ fail:
 const uint32_t *trex_source_dims(const struct trex_source *s) { return s->dims; }
 uint32_t trex_source_steps(const struct trex_source *s) { return s->steps; }
 enum trex_dtype trex_source_dtype(const struct trex_source *s) { return s->type; }
+enum trex_dtype trex_source_stored_dtype(const struct trex_source *s) { return s->stype; }
 int trex_source_swap(const struct trex_source *s) { return s->swap; }
 uint64_t trex_source_bytes(const struct trex_source *s) { return s->step_bytes * s->steps; }
 
@@ -486,7 +576,9 @@ int trex_source_open_fn(const struct trex_source_fn *fn, struct trex_source **ou
     s->format = "function";
     memcpy(s->dims, fn->dims, sizeof s->dims);
     s->steps = fn->steps;
-    s->type = fn->type;
+    s->type = s->stype = fn->type;
+    s->miss.lo = -INFINITY;
+    s->miss.hi = INFINITY;
     s->have_spacing = 1;
     for (int a = 0; a < 3; a++) {
         s->spacing[a] = fn->spacing[a] > 0 ? fn->spacing[a] : 1;
@@ -508,8 +600,28 @@ int trex_source_begin_step(struct trex_source *s, uint32_t t, struct trex_err *e
     return s->fn.begin_step ? s->fn.begin_step(s->fn.ctx, t, e) : 0;
 }
 
+static int read_stored_planes(struct trex_source *s, uint32_t step, uint32_t z, uint32_t nz,
+                              void *buf, struct trex_err *e);
+
+/* The stored values at the start of buf become the type read, missing
+ * ones NaN (in place, from the end: the type read is at least as wide). */
+static void expand(const struct trex_source *s, void *buf, size_t n)
+{
+    if (s->expand)
+        trex_missing_expand(&s->miss, s->stype, s->sswap, buf, n, s->type);
+}
+
 int trex_source_read_planes(struct trex_source *s, uint32_t step, uint32_t z, uint32_t nz,
                             void *buf, struct trex_err *e)
+{
+    int r = read_stored_planes(s, step, z, nz, buf, e);
+    if (r == 0)
+        expand(s, buf, (size_t)nz * s->dims[0] * s->dims[1]);
+    return r;
+}
+
+static int read_stored_planes(struct trex_source *s, uint32_t step, uint32_t z, uint32_t nz,
+                              void *buf, struct trex_err *e)
 {
     if (step >= s->steps || z > s->dims[2] || nz > s->dims[2] - z)
         return trex_err_set(e, -ERANGE, "planes %u+%u of step %u out of range", z, nz, step);
@@ -526,6 +638,8 @@ int trex_source_read_planes(struct trex_source *s, uint32_t step, uint32_t z, ui
     while (i + 1 < s->n && step >= s->in[i + 1].first_step)
         i++;
     struct input *in = &s->in[i];
+    if (in->lib.read)
+        return in->lib.read(in->lib.ctx, step - in->first_step, z, nz, buf, e, in->path);
     uint64_t off = (uint64_t)(step - in->first_step) * s->step_bytes + z * s->plane_bytes;
     uint64_t len = nz * s->plane_bytes;
     if (in->gz) {
@@ -576,7 +690,7 @@ int trex_source_read_planes(struct trex_source *s, uint32_t step, uint32_t z, ui
 int trex_source_seekable(const struct trex_source *s)
 {
     for (size_t i = 0; i < s->n; i++)
-        if (s->in[i].gz)
+        if (s->in[i].gz || s->in[i].lib.read)
             return 0;
     return 1;
 }
@@ -593,13 +707,15 @@ int trex_source_read_rows(struct trex_source *s, uint32_t step, uint32_t z, uint
     while (i + 1 < s->n && step >= s->in[i + 1].first_step)
         i++;
     struct input *in = &s->in[i];
-    if (in->gz)
-        return trex_err_set(e, -ESPIPE, "%s: gzip data cannot be read out of order", in->path);
+    if (in->gz || in->lib.read)
+        return trex_err_set(e, -ESPIPE, "%s: %s cannot be read out of order", in->path,
+                            in->gz ? "gzip data" : "this format");
     uint64_t row = s->plane_bytes / s->dims[1];
     uint64_t off = (uint64_t)(step - in->first_step) * s->step_bytes + z * s->plane_bytes + y * row;
     int r = trex_full_pread(in->fd, buf, ny * row, in->offset + off);
     if (r < 0)
         return trex_err_set(e, r, "%s: read failed: %s", in->data_path ? in->data_path : in->path,
                             r == -ENODATA ? "file is truncated" : strerror(-r));
+    expand(s, buf, (size_t)ny * s->dims[0]);
     return 0;
 }

@@ -81,6 +81,7 @@ struct trex_range {
     double min, max;       /* of finite values; min > max when none */
     double min_pos;        /* least finite value > 0; +Inf when none */
     uint64_t nan, pinf, ninf, voxels;
+    uint64_t nonint;       /* finite values that are not integers */
 };
 void trex_range_init(struct trex_range *r);
 void trex_range_scan(struct trex_range *r, enum trex_dtype t, int swap,

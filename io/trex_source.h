@@ -18,7 +18,25 @@ struct trex_raw_desc {
     int big_endian;
     uint64_t header_bytes;
 };
+/* Values that are missing (no data): any of `values`, and any outside
+ * [lo, hi]; NaN always.  Missing voxels are read as NaN. */
+#define TREX_MAX_MISSING 8
+struct trex_missing {
+    unsigned nvalues;
+    double values[TREX_MAX_MISSING];
+    double lo, hi;
+};
+/* How to open inputs: raw != NULL describes raw files; var names a NetCDF
+ * variable; missing (in physical units, after a header's scaling) adds to
+ * what the files say is missing. */
+struct trex_source_opts {
+    const struct trex_raw_desc *raw;
+    const char *var;
+    const struct trex_missing *missing;
+};
 struct trex_source;
+int trex_source_open_opts(const char *const *paths, size_t n, const struct trex_source_opts *o,
+                          struct trex_source **out, struct trex_err *e);
 /* Opens n input files forming a time series: one step per file, or one
  * 4-D NRRD or NIfTI whose last axis is time (or several, concatenated).
  * Without raw, each file's format is told by its name (trex_format_of:
@@ -38,7 +56,10 @@ int trex_source_geometry(const struct trex_source *s, double spacing[3], double 
 /* The header's value scaling (NIfTI scl_slope/scl_inter): value =
  * scale * stored + shift; returns 1 unless it is the identity. */
 int trex_source_scale(const struct trex_source *s, double *scale, double *shift);
-/* "raw", "nrrd", "nifti" or "function": the first input's format. */
+/* The type of the files' voxels; trex_source_dtype is the type read, a
+ * float type when missing values are read as NaN. */
+enum trex_dtype trex_source_stored_dtype(const struct trex_source *s);
+/* "raw", "nrrd", "nifti", "netcdf" or "function": the first input's format. */
 const char *trex_source_format(const struct trex_source *s);
 /* NULL, or one line the user should see about how the inputs were read
  * (for example a NIfTI sform that could not be used). */

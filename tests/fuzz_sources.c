@@ -1,7 +1,8 @@
 /* libFuzzer target for the users'-format headers read through their
- * reference libraries (NIfTI through libnifti2) and trex's code around
- * them (io/nifti.c, io/source.c): the input's first byte picks the format
- * and whether the rest is stored gzip-compressed; the rest is written to a
+ * reference libraries (NIfTI through libnifti2, classic NetCDF through
+ * libnetcdf) and trex's code around them (io/nifti.c, io/netcdf.c with its
+ * walk of classic headers, io/source.c): the input's first byte picks the
+ * format and whether the rest is stored gzip-compressed; the rest is written to a
  * file of that format's name and opened as convert opens it.  Besides "no
  * crash", it checks what the source promises: a one-line message naming
  * the file on error; on success sane dims and steps, and every plane of the
@@ -17,7 +18,7 @@
 
 int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size);
 
-static const char *const suffix[] = {".nii", ".nii.gz"};
+static const char *const suffix[] = {".nii", ".nii.gz", ".nc"};
 
 static void one_line(const struct trex_err *e, const char *path)
 {
@@ -30,6 +31,10 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
     if (size < 1)
         return 0;
     unsigned mode = data[0] % (sizeof suffix / sizeof suffix[0]);
+    /* not netCDF-4: that is HDF5, whose own parser is not fuzzed here
+     * (docs/DECISIONS.md) */
+    if (mode == 2 && size >= 5 && !memcmp(data + 1, "\x89HDF", 4))
+        return 0;
     char path[64];
     snprintf(path, sizeof path, "/tmp/trex-fuzz-src-%d%s", (int)getpid(), suffix[mode]);
     if (mode == 1) {

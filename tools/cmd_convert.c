@@ -43,6 +43,11 @@ static const char usage_text[] =
     "                       all steps, and the summary gives the largest error)\n"
     "  --log                logarithmic map, for huge dynamic ranges (values <= 0\n"
     "                       map to code 0 and are counted)\n"
+    "  --missing V          a value that means no data (repeatable, up to 8), as\n"
+    "                       NaN is and a NetCDF _FillValue or missing_value\n"
+    "  --valid-range MIN:MAX  values outside are no data (NetCDF: valid_range)\n"
+    "NetCDF input:\n"
+    "  --var NAME           the variable (default: the only one of 3 or 4 dims)\n"
     "  --spacing X,Y,Z      voxel spacing (default: from the header, else 1,1,1)\n"
     "  --origin X,Y,Z       world position of voxel 0 (default: from the header,\n"
     "                       else 0)\n"
@@ -94,6 +99,9 @@ struct conv_args {
     enum trex_dtype type;     /* the input's */
     int exact;                /* the automatic map keeps integer input exactly */
     double lo, hi, spacing[3], origin[3], dir[9];
+    const char *var;          /* --var */
+    struct trex_missing miss; /* --missing, --valid-range */
+    int have_miss;
     const char *const *inputs;
     size_t ninputs;
     char **list;              /* the inputs after @FILE expansion (owned) */
@@ -103,7 +111,7 @@ struct conv_args {
 static int conv_parse(int argc, char **argv, struct conv_args *cv)
 {
     enum { O_DIMS = OPT_WRITE_LAST + 1, O_TYPE, O_ENDIAN, O_HDR, O_RANGE, O_LOG, O_SPACING,
-           O_ORIGIN, O_DIRECTION };
+           O_ORIGIN, O_DIRECTION, O_VAR, O_MISSING, O_VALID };
     static const struct option opts[] = {WRITE_LONG_OPTS,
                                          {"dims", required_argument, NULL, O_DIMS},
                                          {"type", required_argument, NULL, O_TYPE},
@@ -114,9 +122,14 @@ static int conv_parse(int argc, char **argv, struct conv_args *cv)
                                          {"spacing", required_argument, NULL, O_SPACING},
                                          {"origin", required_argument, NULL, O_ORIGIN},
                                          {"direction", required_argument, NULL, O_DIRECTION},
+                                         {"var", required_argument, NULL, O_VAR},
+                                         {"missing", required_argument, NULL, O_MISSING},
+                                         {"valid-range", required_argument, NULL, O_VALID},
                                          {"help", no_argument, NULL, 'h'},
                                          {0}};
     memset(cv, 0, sizeof *cv);
+    cv->miss.lo = -INFINITY;
+    cv->miss.hi = INFINITY;
     write_opts_init(&cv->wo, 0);
     int c;
     while ((c = getopt_long(argc, argv, "ho:", opts, NULL)) != -1) {
@@ -177,6 +190,30 @@ static int conv_parse(int argc, char **argv, struct conv_args *cv)
                 return 1;
             }
             cv->have_origin = 1;
+            break;
+        case O_VAR:
+            cv->var = optarg;
+            break;
+        case O_MISSING: {
+            double v;
+            if (parse_double(optarg, &v) < 0) {
+                cli_error("--missing: expected a number, got '%s'", optarg);
+                return 1;
+            }
+            if (cv->miss.nvalues == TREX_MAX_MISSING) {
+                cli_error("--missing: at most %d values", TREX_MAX_MISSING);
+                return 1;
+            }
+            cv->miss.values[cv->miss.nvalues++] = v;
+            cv->have_miss = 1;
+            break;
+        }
+        case O_VALID:
+            if (parse_range(optarg, &cv->miss.lo, &cv->miss.hi) < 0) {
+                cli_error("--valid-range: expected MIN:MAX with MIN <= MAX, got '%s'", optarg);
+                return 1;
+            }
+            cv->have_miss = 1;
             break;
         case O_DIRECTION: {
             /* axis vectors, each a column of the matrix */
@@ -276,10 +313,14 @@ fail:
 static int conv_open(struct conv_args *cv, struct trex_source **src, struct trex_writer **w)
 {
     struct trex_err e;
-    if (trex_source_open(cv->inputs, cv->ninputs, cv->have_type ? &cv->raw : NULL, src, &e) < 0)
+    struct trex_source_opts so = {.raw = cv->have_type ? &cv->raw : NULL, .var = cv->var,
+                                  .missing = cv->have_miss ? &cv->miss : NULL};
+    if (trex_source_open_opts(cv->inputs, cv->ninputs, &so, src, &e) < 0)
         return cli_error("%s", e.msg), -1;
     const uint32_t *dims = trex_source_dims(*src);
-    enum trex_dtype type = trex_source_dtype(*src);
+    /* the files' type: missing values are read as NaN in a float type,
+     * but integers stay exact */
+    enum trex_dtype type = trex_source_stored_dtype(*src);
     cv->type = type;
     cv->bits_given = cv->wo.bits != 0;
     if (!cv->wo.bits)
@@ -326,10 +367,12 @@ static int dtype_is_int(enum trex_dtype t) { return t != TREX_DT_F32 && t != TRE
  * min.  A wider range stays [min, max] (lossy, in 16 bits unless --bits
  * says otherwise).  The width changes only within the store's bytes per
  * voxel (the writer was made with the default's). */
-static void exact_map(struct conv_args *cv, double min, double max)
+static void exact_map(struct conv_args *cv, const struct trex_range *rg)
 {
-    if (!dtype_is_int(cv->type))
+    /* integer types, or float values that are all integers */
+    if (!dtype_is_int(cv->type) && rg->nonint)
         return;
+    double min = rg->min, max = rg->max;
     double span = max - min;
     unsigned bits = cv->wo.bits;
     if (!cv->bits_given && bits > 8)
@@ -379,7 +422,7 @@ static int conv_map(struct conv_args *cv, struct trex_source *src, struct trex_q
         } else if (rg.min <= rg.max) {
             cv->lo = rg.min;
             cv->hi = rg.max;
-            exact_map(cv, rg.min, rg.max);
+            exact_map(cv, &rg);
         } /* else: no finite value at all; map [0, 0] */
         /* the range is of stored values; the map is of physical ones */
         double a, b;

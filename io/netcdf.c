@@ -1,0 +1,535 @@
+/* NetCDF input (classic, 64-bit offset, CDF-5 and netCDF-4) through
+ * libnetcdf: one variable of 1 to 3 spatial dimensions, with an optional
+ * leading time dimension (the unlimited one, or one named "time" or whose
+ * coordinate's units say "since") as the steps.  CF conventions:
+ * scale_factor/add_offset scale the values; _FillValue, missing_value and
+ * valid_min/valid_max/valid_range (in stored units) mean missing;
+ * coordinate variables give spacing, origin and, where they decrease, a
+ * flipped axis.  The library reads (it is not thread-safe: source.c reads
+ * library inputs in order from one thread). */
+#include "formats.h"
+#include "io_priv.h"
+
+#include <errno.h>
+#include <math.h>
+#include <stdio.h>
+#include <string.h>
+
+#include <netcdf.h>
+
+struct ncin {
+    int ncid, varid;
+    int has_time;
+    size_t nsp;                /* spatial dimensions (1..3) */
+    size_t len[4];             /* the variable's dims, NetCDF order */
+};
+
+static int nc_read(void *ctx, uint32_t step, uint32_t z, uint32_t nz, void *buf,
+                   struct trex_err *e, const char *path)
+{
+    struct ncin *n = ctx;
+    size_t start[4] = {0}, count[4];
+    size_t k = 0;
+    if (n->has_time) {
+        start[k] = step;
+        count[k++] = 1;
+    }
+    /* the slowest spatial dim is z when there are three; with fewer, z is 0 */
+    for (size_t d = 0; d < n->nsp; d++, k++) {
+        count[k] = n->len[k];
+        if (d == 0 && n->nsp == 3) {
+            start[k] = z;
+            count[k] = nz;
+        }
+    }
+    int st = nc_get_vara(n->ncid, n->varid, start, count, buf);
+    if (st != NC_NOERR)
+        return trex_err_set(e, -EIO, "%s: reading step %u, planes %u..%u: %s", path, step, z,
+                            z + nz - 1, nc_strerror(st));
+    return 0;
+}
+
+static void nc_close_in(void *ctx)
+{
+    struct ncin *n = ctx;
+    if (n) {
+        nc_close(n->ncid);
+        free(n);
+    }
+}
+
+static int type_of(nc_type t, int is_unsigned, enum trex_dtype *out)
+{
+    switch (t) {
+    case NC_BYTE: *out = is_unsigned ? TREX_DT_U8 : TREX_DT_I8; return 0;
+    case NC_UBYTE: *out = TREX_DT_U8; return 0;
+    case NC_SHORT: *out = is_unsigned ? TREX_DT_U16 : TREX_DT_I16; return 0;
+    case NC_USHORT: *out = TREX_DT_U16; return 0;
+    case NC_INT: *out = is_unsigned ? TREX_DT_U32 : TREX_DT_I32; return 0;
+    case NC_UINT: *out = TREX_DT_U32; return 0;
+    case NC_FLOAT: *out = TREX_DT_F32; return 0;
+    case NC_DOUBLE: *out = TREX_DT_F64; return 0;
+    default: return -1;
+    }
+}
+
+/* A numeric attribute's values (at most cap); the count, 0 if absent. */
+static size_t att_doubles(int ncid, int varid, const char *name, double *v, size_t cap)
+{
+    nc_type t;
+    size_t len;
+    if (nc_inq_att(ncid, varid, name, &t, &len) != NC_NOERR || t == NC_CHAR || t == NC_STRING ||
+        len == 0 || len > 64)
+        return 0;
+    double tmp[64];
+    if (nc_get_att_double(ncid, varid, name, tmp) != NC_NOERR)
+        return 0;
+    size_t n = len < cap ? len : cap;
+    memcpy(v, tmp, n * sizeof *v);
+    return n;
+}
+
+/* A text attribute into buf ("" if absent or not text). */
+static void att_text(int ncid, int varid, const char *name, char *buf, size_t cap)
+{
+    nc_type t;
+    size_t len;
+    buf[0] = 0;
+    if (nc_inq_att(ncid, varid, name, &t, &len) != NC_NOERR || t != NC_CHAR || len >= cap)
+        return;
+    if (nc_get_att_text(ncid, varid, name, buf) != NC_NOERR)
+        len = 0;
+    buf[len] = 0;
+}
+
+/* The coordinate variable of dimension dim: 1-D, numeric, same name. */
+static int coord_var(int ncid, int dim, const char *dname)
+{
+    int v, nd, d0;
+    nc_type t;
+    if (nc_inq_varid(ncid, dname, &v) != NC_NOERR ||
+        nc_inq_var(ncid, v, NULL, &t, &nd, NULL, NULL) != NC_NOERR || nd != 1 ||
+        t == NC_CHAR || t == NC_STRING)
+        return -1;
+    nc_inq_vardimid(ncid, v, &d0);
+    return d0 == dim ? v : -1;
+}
+
+static int is_time_dim(int ncid, int dim, int unlim[], int nunlim)
+{
+    for (int i = 0; i < nunlim; i++)
+        if (unlim[i] == dim)
+            return 1;
+    char name[NC_MAX_NAME + 1];
+    if (nc_inq_dimname(ncid, dim, name) != NC_NOERR)
+        return 0;
+    if (!strcasecmp(name, "time") || !strcasecmp(name, "t"))
+        return 1;
+    int cv = coord_var(ncid, dim, name);
+    char units[256];
+    if (cv >= 0) {
+        att_text(ncid, cv, "units", units, sizeof units);
+        if (strstr(units, " since "))
+            return 1;
+    }
+    return 0;
+}
+
+/* Spacing, origin and direction sign of one axis from its coordinate
+ * variable; 0 (no coordinates: spacing 1), 1, or -EINVAL (uneven). */
+static int axis_geometry(int ncid, int dim, size_t n, const char *path, double *spacing,
+                         double *origin, double *sign, struct trex_err *e)
+{
+    char name[NC_MAX_NAME + 1];
+    *spacing = 1;
+    *origin = 0;
+    *sign = 1;
+    if (nc_inq_dimname(ncid, dim, name) != NC_NOERR)
+        return 0;
+    int cv = coord_var(ncid, dim, name);
+    if (cv < 0)
+        return 0;
+    double *c = malloc(n * sizeof *c);
+    if (!c)
+        return trex_err_set(e, -ENOMEM, "%s: out of memory", path);
+    if (nc_get_var_double(ncid, cv, c) != NC_NOERR) {
+        free(c);
+        return 0;
+    }
+    for (size_t i = 0; i < n; i++)
+        if (!isfinite(c[i])) {
+            free(c);
+            return trex_err_set(e, -EINVAL, "%s: coordinate variable '%s' has a non-finite value",
+                                path, name);
+        }
+    *origin = c[0];
+    if (n > 1) {
+        double d = (c[n - 1] - c[0]) / (double)(n - 1), worst = 0;
+        for (size_t i = 0; i < n; i++)
+            worst = fmax(worst, fabs(c[i] - (c[0] + d * (double)i)));
+        if (!(fabs(d) > 0) || worst > 1e-5 * fabs(d)) {
+            double d0 = c[1] - c[0];
+            free(c);
+            return trex_err_set(e, -ENOTSUP,
+                                "%s: coordinate '%s' is uneven (steps from %g; up to %g off a "
+                                "uniform grid): rectilinear axes are not supported yet",
+                                path, name, d0, worst);
+        }
+        *spacing = fabs(d);
+        *sign = d < 0 ? -1 : 1;
+    }
+    free(c);
+    return 1;
+}
+
+/* Every variable of 3 or more dimensions, or 2 with a time dimension:
+ * "a, b, c" for the message that asks for --var. */
+static void candidates(int ncid, char *buf, size_t cap, int *count, int *only)
+{
+    int nvars = 0;
+    buf[0] = 0;
+    *count = 0;
+    nc_inq_nvars(ncid, &nvars);
+    for (int v = 0; v < nvars; v++) {
+        int nd;
+        char name[NC_MAX_NAME + 1];
+        if (nc_inq_var(ncid, v, name, NULL, &nd, NULL, NULL) != NC_NOERR || nd < 3)
+            continue;
+        size_t k = strlen(buf);
+        snprintf(buf + k, cap - k, "%s%s", *count ? ", " : "", name);
+        *only = v;
+        ++*count;
+    }
+}
+
+/* ---- classic files: where a variable's data ends ----------------------
+ * libnetcdf reads the data of a truncated classic (CDF-1, CDF-2, CDF-5)
+ * file as zeros without an error, so the header is walked here (its format
+ * is the netCDF "classic format specification") for the variable's begin
+ * offset, and the file must reach the end of its last record. */
+struct cdf {
+    const unsigned char *p, *end;
+    int ver;                   /* 1, 2 or 5 */
+    int bad;
+};
+
+static uint64_t cdf_u(struct cdf *c, int bytes)
+{
+    uint64_t v = 0;
+    if (c->bad || c->end - c->p < bytes) {
+        c->bad = 1;
+        return 0;
+    }
+    for (int i = 0; i < bytes; i++)
+        v = v << 8 | *c->p++;
+    return v;
+}
+
+static uint64_t cdf_count(struct cdf *c) { return cdf_u(c, c->ver == 5 ? 8 : 4); }
+
+static void cdf_skip(struct cdf *c, uint64_t n)
+{
+    n = (n + 3) & ~(uint64_t)3;
+    if (c->bad || (uint64_t)(c->end - c->p) < n)
+        c->bad = 1;
+    else
+        c->p += n;
+}
+
+static size_t cdf_tsize(uint64_t t)
+{
+    static const size_t sz[] = {0, 1, 1, 2, 4, 4, 8, 1, 2, 4, 8, 8};
+    return t < sizeof sz / sizeof sz[0] ? sz[t] : 0;
+}
+
+/* name: count, then the bytes padded to 4; returns a pointer into the header */
+static const unsigned char *cdf_name(struct cdf *c, uint64_t *len)
+{
+    *len = cdf_count(c);
+    const unsigned char *s = c->p;
+    cdf_skip(c, *len);
+    return c->bad ? NULL : s;
+}
+
+static void cdf_atts(struct cdf *c)
+{
+    uint64_t tag = cdf_u(c, 4), n = cdf_count(c);
+    if (tag == 0 && n == 0)
+        return;
+    if (tag != 0x0C) {
+        c->bad = 1;
+        return;
+    }
+    for (uint64_t i = 0; i < n && !c->bad; i++) {
+        uint64_t len;
+        cdf_name(c, &len);
+        size_t ts = cdf_tsize(cdf_u(c, 4));
+        uint64_t ne = cdf_count(c);
+        if (!ts || ne > (uint64_t)(c->end - c->p)) {
+            c->bad = 1;
+            return;
+        }
+        cdf_skip(c, ne * ts);
+    }
+}
+
+/* The byte the file must reach for variable `var` (NULL: any) to be
+ * whole, in *need (0 when unknown: a streaming file, or var not found).
+ * -1 when the header is malformed: a count larger than the bytes left,
+ * which libnetcdf would trust with an allocation of that size; -2 when it
+ * runs past h[n) but `whole` says h is not the whole file. */
+static int classic_need(const unsigned char *h, size_t n, int whole, const char *var,
+                        uint64_t *need)
+{
+    struct cdf c = {h, h + n, 0, 0};
+    *need = 0;
+    if (n < 4 || memcmp(h, "CDF", 3) || (h[3] != 1 && h[3] != 2 && h[3] != 5))
+        return 0;
+    c.ver = h[3];
+    c.p += 4;
+    uint64_t numrecs = cdf_count(&c);
+    int streaming = numrecs == (c.ver == 5 ? UINT64_MAX : 0xFFFFFFFFu);
+    uint64_t *dlen = NULL, recsize = 0, begin = 0, per = 0;
+    int found = 0, isrec = 0, r = 0;
+    uint64_t tag = cdf_u(&c, 4), ndims = cdf_count(&c);
+    if (!(tag == 0 && ndims == 0) && (tag != 0x0A || ndims > (uint64_t)(c.end - c.p) / 8)) {
+        c.bad = 1;
+        goto out;
+    }
+    if (!(dlen = calloc(ndims ? ndims : 1, sizeof *dlen)))
+        return 0;
+    for (uint64_t i = 0; i < ndims && !c.bad; i++) {
+        uint64_t len;
+        cdf_name(&c, &len);
+        dlen[i] = cdf_count(&c);
+    }
+    cdf_atts(&c);
+    tag = cdf_u(&c, 4);
+    uint64_t nvars = cdf_count(&c);
+    if (c.bad || (tag != 0x0B && !(tag == 0 && nvars == 0)) ||
+        nvars > (uint64_t)(c.end - c.p) / 16) {
+        c.bad = 1;
+        goto out;
+    }
+    for (uint64_t v = 0; v < nvars && !c.bad; v++) {
+        uint64_t len;
+        const unsigned char *name = cdf_name(&c, &len);
+        uint64_t nd = cdf_count(&c), elems = 1;
+        if (nd > (uint64_t)(c.end - c.p) / 4) {
+            c.bad = 1;
+            break;
+        }
+        int rec = 0;
+        for (uint64_t d = 0; d < nd && !c.bad; d++) {
+            uint64_t id = cdf_count(&c);
+            if (id >= ndims) {
+                c.bad = 1;
+                break;
+            }
+            if (dlen[id] == 0 && d == 0)
+                rec = 1;
+            else
+                elems *= dlen[id] ? dlen[id] : 1;
+        }
+        cdf_atts(&c);
+        size_t ts = cdf_tsize(cdf_u(&c, 4));
+        uint64_t vsize = cdf_count(&c), b = cdf_u(&c, c.ver == 1 ? 4 : 8);
+        if (!ts)
+            c.bad = 1;
+        if (c.bad)
+            break;
+        if (rec)
+            recsize += vsize;
+        if (var && name && len == strlen(var) && !memcmp(name, var, len)) {
+            found = 1;
+            isrec = rec;
+            begin = b;
+            per = elems * ts;
+        }
+    }
+out:
+    free(dlen);
+    if (c.bad)
+        r = whole ? -1 : -2;
+    else if (found && !isrec)
+        *need = begin + per;
+    else if (found && !streaming && numrecs)
+        *need = begin + (numrecs - 1) * recsize + per;
+    return r;
+}
+
+/* The start of a file (up to 4 MiB) and whether that is all of it. */
+static unsigned char *file_head(const char *path, uint64_t size, size_t *n)
+{
+    *n = size < (4u << 20) ? (size_t)size : (4u << 20);
+    unsigned char *b = malloc(*n ? *n : 1);
+    int fd = b ? open(path, O_RDONLY | O_CLOEXEC) : -1;
+    ssize_t got = fd >= 0 ? pread(fd, b, *n, 0) : -1;
+    if (fd >= 0)
+        close(fd);
+    if (got < 0) {
+        free(b);
+        return NULL;
+    }
+    *n = (size_t)got;
+    return b;
+}
+
+int trex_netcdf_header(const char *path, const char *var, struct trex_hdr_info *h,
+                       struct trex_err *e)
+{
+    memset(h, 0, sizeof *h);
+    uint64_t size;
+    int fd = trex_open_input(path, 0, &size, e);
+    if (fd < 0)
+        return fd;
+    close(fd);
+    /* a classic header is walked before the library trusts its counts */
+    size_t hn;
+    unsigned char *hb = file_head(path, size, &hn);
+    uint64_t need;
+    int walk = hb ? classic_need(hb, hn, hn == size, NULL, &need) : 0;
+    free(hb);
+    if (walk == -1)
+        return trex_err_set(e, -EINVAL,
+                            "%s: malformed classic NetCDF header (a count exceeds the file)",
+                            path);
+    int ncid, st = nc_open(path, NC_NOWRITE, &ncid);
+    if (st != NC_NOERR)
+        return trex_err_set(e, -EINVAL, "%s: not a readable NetCDF file: %s", path,
+                            nc_strerror(st));
+    int r = 0, varid = -1;
+    struct ncin *n = NULL;
+    char vname[NC_MAX_NAME + 1] = "";
+    if (var) {
+        if (nc_inq_varid(ncid, var, &varid) != NC_NOERR) {
+            char list[512];
+            int count, only;
+            candidates(ncid, list, sizeof list, &count, &only);
+            r = trex_err_set(e, -EINVAL, "%s: no variable '%s'%s%s", path, var,
+                             count ? "; volumes in the file: " : "", list);
+            goto fail;
+        }
+    } else {
+        char list[512];
+        int count, only = -1;
+        candidates(ncid, list, sizeof list, &count, &only);
+        if (count != 1) {
+            r = trex_err_set(e, -EINVAL, count ? "%s: %d variables could be the volume (%s): "
+                                                 "pick one with --var"
+                                               : "%s: no variable of 3 or 4 dimensions%.0d%s",
+                             path, count, list);
+            goto fail;
+        }
+        varid = only;
+    }
+    int nd, dims[NC_MAX_VAR_DIMS];
+    nc_type t;
+    nc_inq_var(ncid, varid, vname, &t, &nd, dims, NULL);
+    char uns[16];
+    att_text(ncid, varid, "_Unsigned", uns, sizeof uns);
+    if (type_of(t, !strcasecmp(uns, "true"), &h->type) < 0) {
+        r = trex_err_set(e, -ENOTSUP,
+                         "%s: variable '%s' has NetCDF type %d, which is not supported (only "
+                         "8-, 16- and 32-bit integers, float and double)",
+                         path, vname, (int)t);
+        goto fail;
+    }
+    if (!(n = calloc(1, sizeof *n))) {
+        r = trex_err_set(e, -ENOMEM, "%s: out of memory", path);
+        goto fail;
+    }
+    int unlim[NC_MAX_DIMS], nunlim = 0;
+    nc_inq_unlimdims(ncid, &nunlim, unlim);
+    n->has_time = nd >= 2 && is_time_dim(ncid, dims[0], unlim, nunlim);
+    n->nsp = (size_t)nd - (size_t)n->has_time;
+    if (nd > 4 || n->nsp < 1 || n->nsp > 3) {
+        r = trex_err_set(e, -ENOTSUP,
+                         "%s: variable '%s' has %d dimensions%s: only 1 to 3 spatial ones, with "
+                         "time first, are supported",
+                         path, vname, nd, n->has_time ? " (time first)" : "");
+        goto fail;
+    }
+    for (int d = 0; d < nd; d++)
+        nc_inq_dimlen(ncid, dims[d], &n->len[d]);
+    h->nsteps = n->has_time ? (uint32_t)(n->len[0] > TREX_MAX_STEPS ? 0 : n->len[0]) : 1;
+    if (n->has_time && (n->len[0] == 0 || n->len[0] > TREX_MAX_STEPS)) {
+        r = trex_err_set(e, -EINVAL, "%s: variable '%s' has %zu time steps (1..%u)", path, vname,
+                         n->len[0], TREX_MAX_STEPS);
+        goto fail;
+    }
+    trex_direction_identity(h->direction);
+    /* trex's x is the fastest (last) NetCDF dimension */
+    for (int a = 0; a < 3; a++) {
+        h->dims[a] = 1;
+        h->spacing[a] = 1;
+    }
+    for (size_t s = 0; s < n->nsp; s++) {
+        int dim = dims[n->has_time + s];
+        size_t len = n->len[n->has_time + s];
+        int a = (int)(n->nsp - 1 - s);
+        if (len == 0 || len > TREX_MAX_DIM) {
+            r = trex_err_set(e, -EINVAL, "%s: variable '%s': dimension of size %zu (1..%u)",
+                             path, vname, len, TREX_MAX_DIM);
+            goto fail;
+        }
+        h->dims[a] = (uint32_t)len;
+        double sign;
+        int g = axis_geometry(ncid, dim, len, path, &h->spacing[a], &h->origin[a], &sign, e);
+        if (g < 0) {
+            r = g;
+            goto fail;
+        }
+        h->direction[3 * a + a] = sign;
+    }
+    /* CF packing and missing values, in stored units */
+    double v[8];
+    h->scale = att_doubles(ncid, varid, "scale_factor", v, 1) ? v[0] : 1;
+    h->shift = att_doubles(ncid, varid, "add_offset", v, 1) ? v[0] : 0;
+    struct trex_missing *m = &h->missing;
+    m->lo = -INFINITY;
+    m->hi = INFINITY;
+    size_t k = att_doubles(ncid, varid, "_FillValue", v, 1);
+    if (k)
+        m->values[m->nvalues++] = v[0];
+    else if (h->type == TREX_DT_F32 || h->type == TREX_DT_F64) /* the default fill */
+        m->values[m->nvalues++] = h->type == TREX_DT_F32 ? (double)NC_FILL_FLOAT : NC_FILL_DOUBLE;
+    k = att_doubles(ncid, varid, "missing_value", v, 8);
+    for (size_t i = 0; i < k && m->nvalues < TREX_MAX_MISSING; i++)
+        m->values[m->nvalues++] = v[i];
+    if (att_doubles(ncid, varid, "valid_range", v, 2) == 2) {
+        m->lo = v[0];
+        m->hi = v[1];
+    }
+    if (att_doubles(ncid, varid, "valid_min", v, 1))
+        m->lo = v[0];
+    if (att_doubles(ncid, varid, "valid_max", v, 1))
+        m->hi = v[0];
+    /* a classic file must hold the variable's last byte */
+    int fmt = 0;
+    nc_inq_format(ncid, &fmt);
+    if (fmt == NC_FORMAT_CLASSIC || fmt == NC_FORMAT_64BIT_OFFSET || fmt == NC_FORMAT_CDF5) {
+        hb = file_head(path, size, &hn);
+        if (!hb || classic_need(hb, hn, hn == size, vname, &need) < 0)
+            need = 0;
+        free(hb);
+        if (need > size) {
+            r = trex_err_set(e, -EINVAL,
+                             "%s: truncated: variable '%s' ends at byte %llu, the file has %llu",
+                             path, vname, (unsigned long long)need, (unsigned long long)size);
+            goto fail;
+        }
+    }
+    att_text(ncid, varid, "units", h->units, sizeof h->units);
+    snprintf(h->name, sizeof h->name, "%s", vname);
+    n->ncid = ncid;
+    n->varid = varid;
+    h->lib.ctx = n;
+    h->lib.read = nc_read;
+    h->lib.close = nc_close_in;
+    return 0;
+fail:
+    free(n);
+    nc_close(ncid);
+    return r;
+}
