@@ -25,7 +25,7 @@ struct trex_hdr_info {
     double spacing[3], origin[3], direction[9];
     double scale, shift;       /* value = scale * stored + shift */
     char note[320];            /* "" or one line worth telling the user */
-    struct trex_missing missing; /* in stored units */
+    struct trex_missing missing; /* in stored units (lo, hi: -Inf, +Inf for none) */
     char name[64], units[64];  /* the variable's, when the format says */
     struct trex_lib_reader lib; /* lib.read != NULL: the library reads the
                                    voxels (data_path, offset unused) */

@@ -123,6 +123,8 @@ out:
 int trex_nifti_header(const char *path, struct trex_hdr_info *h, struct trex_err *e)
 {
     memset(h, 0, sizeof *h);
+    h->missing.lo = -INFINITY; /* NIfTI has no missing values but NaN */
+    h->missing.hi = INFINITY;
     /* the library's own messages go to stderr; trex says one line itself */
     nifti_set_debug_level(0);
     uint64_t size;

@@ -326,10 +326,13 @@ const char *trex_format_of(const char *path)
     for (size_t i = 0; i < sizeof netcdf / sizeof netcdf[0]; i++)
         if (ends_with(path, netcdf[i]))
             return "netcdf";
+    /* the magic of a regular file (never blocking on a FIFO: the open
+     * that follows names what it is) */
     unsigned char m[4] = {0};
-    int fd = open(path, O_RDONLY | O_CLOEXEC);
+    int fd = open(path, O_RDONLY | O_CLOEXEC | O_NONBLOCK);
+    struct stat st;
     if (fd >= 0) {
-        if (pread(fd, m, 4, 0) != 4)
+        if (fstat(fd, &st) != 0 || !S_ISREG(st.st_mode) || pread(fd, m, 4, 0) != 4)
             m[0] = 0;
         close(fd);
     }

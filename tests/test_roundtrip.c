@@ -423,7 +423,8 @@ static const struct exact_case exact_cases[] = {
     {TREX_DT_I32, -7, 4000, "", 12, -7, 1},
     {TREX_DT_U16, 0, 60000, "--bits 8", 8, 0, 0},      /* too narrow: lossy */
     {TREX_DT_U32, 0, 1000000, "", 16, 0, 0},           /* too wide: lossy */
-    {TREX_DT_F32, -5, 34, "", 12, 0, 0},               /* float: lossy */
+    {TREX_DT_F32, -5, 34, "", 12, -5, 1},              /* float, all integers: exact */
+    {TREX_DT_F64, -5.5, 34.5, "", 12, 0, 0},           /* float, fractions: lossy */
 };
 
 /* info gives the world box of the voxel centres and its centre, so that
