@@ -55,6 +55,8 @@ find_library(ZNZ_LIB znz REQUIRED)
 find_path(NIFTI_INC nifti2_io.h PATH_SUFFIXES nifti REQUIRED)
 # NetCDF (classic and netCDF-4) through libnetcdf
 pkg_check_modules(NETCDF REQUIRED IMPORTED_TARGET netcdf)
+# HDF5 through libhdf5 (Debian's serial build)
+pkg_check_modules(HDF5 REQUIRED IMPORTED_TARGET hdf5)
 include(CheckSymbolExists)
 include(GNUInstallDirs)
 include(CMakePackageConfigHelpers)

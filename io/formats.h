@@ -43,7 +43,13 @@ int trex_nifti_header(const char *path, struct trex_hdr_info *h, struct trex_err
 int trex_netcdf_header(const char *path, const char *var, struct trex_hdr_info *h,
                        struct trex_err *e);
 
-/* "nifti" for names ending .nii, .nii.gz, .hdr, .hdr.gz, .img, .img.gz;
+/* HDF5 through libhdf5: the dataset `dataset` (a path in the file), or
+ * the only one of 3 or 4 dimensions (else an error listing them). */
+int trex_hdf5_header(const char *path, const char *dataset, struct trex_hdr_info *h,
+                     struct trex_err *e);
+
+/* "hdf5" for .h5, .hdf5, .he5, .hdf or HDF5's signature (but .nc files
+ * are netCDF-4, read through libnetcdf); "nifti" for names ending .nii, .nii.gz, .hdr, .hdr.gz, .img, .img.gz;
  * "netcdf" for .nc, .nc4, .cdf, .netcdf or a file starting with CDF's
  * magic; "nrrd" otherwise. */
 const char *trex_format_of(const char *path);

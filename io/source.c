@@ -233,6 +233,7 @@ static int open_header_input(struct trex_source *s, struct input *in, int first,
 {
     struct trex_hdr_info h;
     int r = !strcmp(fmt, "netcdf") ? trex_netcdf_header(in->path, o->var, &h, e)
+            : !strcmp(fmt, "hdf5") ? trex_hdf5_header(in->path, o->dataset, &h, e)
                                    : trex_nifti_header(in->path, &h, e);
     if (r < 0)
         return r;
@@ -320,6 +321,7 @@ const char *trex_format_of(const char *path)
 {
     static const char *const nifti[] = {".nii", ".nii.gz", ".hdr", ".hdr.gz", ".img", ".img.gz"};
     static const char *const netcdf[] = {".nc", ".nc4", ".cdf", ".netcdf"};
+    static const char *const hdf5[] = {".h5", ".hdf5", ".he5", ".hdf"};
     for (size_t i = 0; i < sizeof nifti / sizeof nifti[0]; i++)
         if (ends_with(path, nifti[i]))
             return "nifti";
@@ -328,16 +330,21 @@ const char *trex_format_of(const char *path)
             return "netcdf";
     /* the magic of a regular file (never blocking on a FIFO: the open
      * that follows names what it is) */
-    unsigned char m[4] = {0};
+    for (size_t i = 0; i < sizeof hdf5 / sizeof hdf5[0]; i++)
+        if (ends_with(path, hdf5[i]))
+            return "hdf5";
+    unsigned char m[8] = {0};
     int fd = open(path, O_RDONLY | O_CLOEXEC | O_NONBLOCK);
     struct stat st;
     if (fd >= 0) {
-        if (fstat(fd, &st) != 0 || !S_ISREG(st.st_mode) || pread(fd, m, 4, 0) != 4)
+        if (fstat(fd, &st) != 0 || !S_ISREG(st.st_mode) || pread(fd, m, 8, 0) != 8)
             m[0] = 0;
         close(fd);
     }
     if (!memcmp(m, "CDF", 3) && (m[3] == 1 || m[3] == 2 || m[3] == 5))
         return "netcdf";
+    if (!memcmp(m, "\x89HDF\r\n\x1a\n", 8))
+        return "hdf5";
     return "nrrd";
 }
 
@@ -499,7 +506,7 @@ int trex_source_open_opts(const char *const *paths, size_t n, const struct trex_
             const char *fmt = trex_format_of(in->path);
             if (i == 0)
                 s->format = fmt;
-            if (!strcmp(fmt, "nifti") || !strcmp(fmt, "netcdf"))
+            if (!strcmp(fmt, "nifti") || !strcmp(fmt, "netcdf") || !strcmp(fmt, "hdf5"))
                 r = open_header_input(s, in, i == 0, fmt, o, e);
             else
                 r = open_nrrd(s, in, i == 0, e);

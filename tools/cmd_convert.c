@@ -48,6 +48,10 @@ static const char usage_text[] =
     "  --valid-range MIN:MAX  values outside are no data (NetCDF: valid_range)\n"
     "NetCDF input:\n"
     "  --var NAME           the variable (default: the only one of 3 or 4 dims)\n"
+    "HDF5 input:\n"
+    "  --dataset PATH       the dataset, 3-D or 4-D with time first (default: the\n"
+    "                       only one); attributes spacing, origin, direction,\n"
+    "                       _FillValue give its geometry and missing value\n"
     "  --spacing X,Y,Z      voxel spacing (default: from the header, else 1,1,1)\n"
     "  --origin X,Y,Z       world position of voxel 0 (default: from the header,\n"
     "                       else 0)\n"
@@ -100,6 +104,7 @@ struct conv_args {
     int exact;                /* the automatic map keeps integer input exactly */
     double lo, hi, spacing[3], origin[3], dir[9];
     const char *var;          /* --var */
+    const char *dataset;      /* --dataset */
     struct trex_missing miss; /* --missing, --valid-range */
     int have_miss;
     const char *const *inputs;
@@ -111,7 +116,7 @@ struct conv_args {
 static int conv_parse(int argc, char **argv, struct conv_args *cv)
 {
     enum { O_DIMS = OPT_WRITE_LAST + 1, O_TYPE, O_ENDIAN, O_HDR, O_RANGE, O_LOG, O_SPACING,
-           O_ORIGIN, O_DIRECTION, O_VAR, O_MISSING, O_VALID };
+           O_ORIGIN, O_DIRECTION, O_VAR, O_MISSING, O_VALID, O_DATASET };
     static const struct option opts[] = {WRITE_LONG_OPTS,
                                          {"dims", required_argument, NULL, O_DIMS},
                                          {"type", required_argument, NULL, O_TYPE},
@@ -123,6 +128,7 @@ static int conv_parse(int argc, char **argv, struct conv_args *cv)
                                          {"origin", required_argument, NULL, O_ORIGIN},
                                          {"direction", required_argument, NULL, O_DIRECTION},
                                          {"var", required_argument, NULL, O_VAR},
+                                         {"dataset", required_argument, NULL, O_DATASET},
                                          {"missing", required_argument, NULL, O_MISSING},
                                          {"valid-range", required_argument, NULL, O_VALID},
                                          {"help", no_argument, NULL, 'h'},
@@ -193,6 +199,9 @@ static int conv_parse(int argc, char **argv, struct conv_args *cv)
             break;
         case O_VAR:
             cv->var = optarg;
+            break;
+        case O_DATASET:
+            cv->dataset = optarg;
             break;
         case O_MISSING: {
             double v;
@@ -314,6 +323,7 @@ static int conv_open(struct conv_args *cv, struct trex_source **src, struct trex
 {
     struct trex_err e;
     struct trex_source_opts so = {.raw = cv->have_type ? &cv->raw : NULL, .var = cv->var,
+                                  .dataset = cv->dataset,
                                   .missing = cv->have_miss ? &cv->miss : NULL};
     if (trex_source_open_opts(cv->inputs, cv->ninputs, &so, src, &e) < 0)
         return cli_error("%s", e.msg), -1;
