@@ -57,6 +57,8 @@ find_path(NIFTI_INC nifti2_io.h PATH_SUFFIXES nifti REQUIRED)
 pkg_check_modules(NETCDF REQUIRED IMPORTED_TARGET netcdf)
 # HDF5 through libhdf5 (Debian's serial build)
 pkg_check_modules(HDF5 REQUIRED IMPORTED_TARGET hdf5)
+# VTK XML image data and ParaView collections through expat
+pkg_check_modules(EXPAT REQUIRED IMPORTED_TARGET expat)
 include(CheckSymbolExists)
 include(GNUInstallDirs)
 include(CMakePackageConfigHelpers)

@@ -22,6 +22,8 @@ struct trex_hdr_info {
     int big_endian;
     char *data_path;           /* malloc'd: the file holding the voxels */
     uint64_t offset;           /* of the first voxel (uncompressed bytes) */
+    int more_after;            /* the file goes on after the voxels (VTK's
+                                  appended data: other arrays, closing tags) */
     double spacing[3], origin[3], direction[9];
     double scale, shift;       /* value = scale * stored + shift */
     char note[320];            /* "" or one line worth telling the user */
@@ -48,7 +50,15 @@ int trex_netcdf_header(const char *path, const char *var, struct trex_hdr_info *
 int trex_hdf5_header(const char *path, const char *dataset, struct trex_hdr_info *h,
                      struct trex_err *e);
 
-/* "hdf5" for .h5, .hdf5, .he5, .hdf or HDF5's signature (but .nc files
+/* VTK XML image data through expat: the point-data array `var`, else the
+ * Scalars one, else the only scalar one. */
+int trex_vti_header(const char *path, const char *var, struct trex_hdr_info *h,
+                    struct trex_err *e);
+/* The .vti files a ParaView collection lists, in the order of their
+ * timesteps (malloc'd, relative names made relative to the .pvd's folder). */
+int trex_pvd_list(const char *path, char ***files, size_t *n, struct trex_err *e);
+
+/* "vti", "pvd" by name; "hdf5" for .h5, .hdf5, .he5, .hdf or HDF5's signature (but .nc files
  * are netCDF-4, read through libnetcdf); "nifti" for names ending .nii, .nii.gz, .hdr, .hdr.gz, .img, .img.gz;
  * "netcdf" for .nc, .nc4, .cdf, .netcdf or a file starting with CDF's
  * magic; "nrrd" otherwise. */

@@ -229,6 +229,10 @@ static uint64_t cdf_count(struct cdf *c) { return cdf_u(c, c->ver == 5 ? 8 : 4);
 
 static void cdf_skip(struct cdf *c, uint64_t n)
 {
+    if (n > (uint64_t)(c->end - c->p)) { /* before the padding: n may be 2^64 - 1 */
+        c->bad = 1;
+        return;
+    }
     n = (n + 3) & ~(uint64_t)3;
     if (c->bad || (uint64_t)(c->end - c->p) < n)
         c->bad = 1;

@@ -233,6 +233,7 @@ static int open_header_input(struct trex_source *s, struct input *in, int first,
 {
     struct trex_hdr_info h;
     int r = !strcmp(fmt, "netcdf") ? trex_netcdf_header(in->path, o->var, &h, e)
+            : !strcmp(fmt, "vti")  ? trex_vti_header(in->path, o->var, &h, e)
             : !strcmp(fmt, "hdf5") ? trex_hdf5_header(in->path, o->dataset, &h, e)
                                    : trex_nifti_header(in->path, &h, e);
     if (r < 0)
@@ -299,7 +300,7 @@ static int open_header_input(struct trex_source *s, struct input *in, int first,
         in->gz_skip = h.offset;
         return 0;
     }
-    if (size != want)
+    if (size < want || (size != want && !h.more_after))
         return trex_err_set(e, -EINVAL,
                             "%s: data is %llu bytes but the header says %llu (%ux%ux%ux%u %s "
                             "after %llu)%s",
@@ -322,6 +323,10 @@ const char *trex_format_of(const char *path)
     static const char *const nifti[] = {".nii", ".nii.gz", ".hdr", ".hdr.gz", ".img", ".img.gz"};
     static const char *const netcdf[] = {".nc", ".nc4", ".cdf", ".netcdf"};
     static const char *const hdf5[] = {".h5", ".hdf5", ".he5", ".hdf"};
+    if (ends_with(path, ".vti"))
+        return "vti";
+    if (ends_with(path, ".pvd"))
+        return "pvd";
     for (size_t i = 0; i < sizeof nifti / sizeof nifti[0]; i++)
         if (ends_with(path, nifti[i]))
             return "nifti";
@@ -390,11 +395,70 @@ int trex_source_open(const char *const *paths, size_t n, const struct trex_raw_d
     return trex_source_open_opts(paths, n, &o, out, e);
 }
 
+/* ParaView collections among the inputs become the files they list. */
+static int expand_pvd(const char *const *paths, size_t n, char ***out, size_t *nout,
+                      struct trex_err *e)
+{
+    char **all = NULL;
+    size_t k = 0;
+    for (size_t i = 0; i < n; i++) {
+        char **f = NULL;
+        size_t m = 1;
+        int r = 0;
+        if (!strcmp(trex_format_of(paths[i]), "pvd"))
+            r = trex_pvd_list(paths[i], &f, &m, e);
+        char **na = r < 0 ? NULL : realloc(all, (k + m) * sizeof *all);
+        if (!na) {
+            if (r == 0)
+                r = trex_err_set(e, -ENOMEM, "out of memory");
+            for (size_t j = 0; f && j < m; j++)
+                free(f[j]);
+            free(f);
+            for (size_t j = 0; j < k; j++)
+                free(all[j]);
+            free(all);
+            return r;
+        }
+        all = na;
+        for (size_t j = 0; j < m; j++)
+            all[k++] = f ? f[j] : strdup(paths[i]);
+        free(f);
+    }
+    *out = all;
+    *nout = k;
+    return 0;
+}
+
 int trex_source_open_opts(const char *const *paths, size_t n, const struct trex_source_opts *o,
                           struct trex_source **out, struct trex_err *e)
 {
     const struct trex_raw_desc *raw = o->raw;
     *out = NULL;
+    int any_pvd = 0;
+    for (size_t i = 0; !raw && i < n; i++)
+        any_pvd |= !strcmp(trex_format_of(paths[i]), "pvd");
+    if (any_pvd) {
+        char **list = NULL;
+        size_t m = 0;
+        int r = expand_pvd(paths, n, &list, &m, e);
+        if (r < 0)
+            return r;
+        struct trex_err why;
+        r = trex_source_open_opts((const char *const *)list, m, o, out, &why);
+        if (r < 0) { /* the collection the file came from, then the file */
+            const char *pvd = NULL;
+            for (size_t i = 0; i < n && !pvd; i++)
+                if (!strcmp(trex_format_of(paths[i]), "pvd"))
+                    pvd = paths[i];
+            trex_err_set(e, r, "%s: %s", pvd, why.msg);
+        }
+        for (size_t i = 0; i < m; i++)
+            free(list[i]);
+        free(list);
+        if (r == 0)
+            (*out)->format = "pvd";
+        return r;
+    }
     if (n == 0)
         return trex_err_set(e, -EINVAL, "no input files");
     struct trex_source *s = calloc(1, sizeof *s);
@@ -506,7 +570,8 @@ int trex_source_open_opts(const char *const *paths, size_t n, const struct trex_
             const char *fmt = trex_format_of(in->path);
             if (i == 0)
                 s->format = fmt;
-            if (!strcmp(fmt, "nifti") || !strcmp(fmt, "netcdf") || !strcmp(fmt, "hdf5"))
+            if (!strcmp(fmt, "nifti") || !strcmp(fmt, "netcdf") || !strcmp(fmt, "hdf5") ||
+                !strcmp(fmt, "vti"))
                 r = open_header_input(s, in, i == 0, fmt, o, e);
             else
                 r = open_nrrd(s, in, i == 0, e);

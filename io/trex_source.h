@@ -31,7 +31,7 @@ struct trex_missing {
  * what the files say is missing. */
 struct trex_source_opts {
     const struct trex_raw_desc *raw;
-    const char *var;           /* NetCDF */
+    const char *var;           /* NetCDF variable, VTK point-data array */
     const char *dataset;       /* HDF5 */
     const struct trex_missing *missing;
 };
@@ -60,7 +60,7 @@ int trex_source_scale(const struct trex_source *s, double *scale, double *shift)
 /* The type of the files' voxels; trex_source_dtype is the type read, a
  * float type when missing values are read as NaN. */
 enum trex_dtype trex_source_stored_dtype(const struct trex_source *s);
-/* "raw", "nrrd", "nifti", "netcdf", "hdf5" or "function": the first input's format. */
+/* "raw", "nrrd", "nifti", "netcdf", "hdf5", "vti", "pvd" or "function": the first input's format. */
 const char *trex_source_format(const struct trex_source *s);
 /* NULL, or one line the user should see about how the inputs were read
  * (for example a NIfTI sform that could not be used). */

@@ -1,7 +1,9 @@
 /* libFuzzer target for the users'-format headers read through their
  * reference libraries (NIfTI through libnifti2, classic NetCDF through
- * libnetcdf) and trex's code around them (io/nifti.c, io/netcdf.c with its
- * walk of classic headers, io/source.c): the input's first byte picks the
+ * libnetcdf, VTK XML image data and ParaView collections through expat)
+ * and trex's code around them (io/nifti.c, io/netcdf.c with its walk of
+ * classic headers, io/vti.c with its base64, zlib-block and ascii
+ * streams, io/source.c): the input's first byte picks the
  * format and whether the rest is stored gzip-compressed; the rest is written to a
  * file of that format's name and opened as convert opens it.  Besides "no
  * crash", it checks what the source promises: a one-line message naming
@@ -18,7 +20,7 @@
 
 int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size);
 
-static const char *const suffix[] = {".nii", ".nii.gz", ".nc"};
+static const char *const suffix[] = {".nii", ".nii.gz", ".nc", ".vti", ".pvd"};
 
 static void one_line(const struct trex_err *e, const char *path)
 {
