@@ -74,10 +74,10 @@ static int line_done(struct words *w)
 
 enum mkey {
     K_DIMS, K_BRICK, K_GHOST, K_BITS, K_STEPS, K_SPACING, K_ORIGIN, K_DIRECTION, K_MAP,
-    K_ID, K_STRIPES, K_STRIPE, K_SOURCE, K_COUNTS, K_END, K_COUNT
+    K_MISSING, K_ID, K_STRIPES, K_STRIPE, K_SOURCE, K_COUNTS, K_END, K_COUNT
 };
 static const char *const mkeys[K_COUNT] = {
-    "dims", "brick", "ghost", "bits", "steps", "spacing", "origin", "direction", "map",
+    "dims", "brick", "ghost", "bits", "steps", "spacing", "origin", "direction", "map", "missing",
     "store-id", "stripes", "stripe", "source", "counts", "end",
 };
 
@@ -182,6 +182,12 @@ int trex_manifest_parse(const char *buf, size_t len, const char *name,
                     if (!(m->spacing[a] > 0))
                         goto bad;
             break;
+        case K_MISSING: {
+            uint32_t code;
+            if (word_u32(&w, 0, &code) < 0) /* the code: 0, the only one defined */
+                goto bad;
+            break;
+        }
         case K_DIRECTION:
             for (int i = 0; i < 9; i++)
                 if (word_double(&w, &m->direction[i]) < 0)
@@ -266,6 +272,7 @@ int trex_manifest_parse(const char *buf, size_t len, const char *name,
     need &= ~(1u << K_SOURCE);
     need &= ~(1u << K_COUNTS);
     need &= ~(1u << K_DIRECTION);
+    need &= ~(1u << K_MISSING);
     if (!(seen & (1u << K_DIRECTION)))
         trex_direction_identity(m->direction);
     if (!(seen & (1u << K_END))) {
@@ -300,7 +307,7 @@ int trex_manifest_parse(const char *buf, size_t len, const char *name,
         r = trex_err_set(e, -EINVAL, "%s: unknown map kind '%s'", name, kind);
         goto fail;
     }
-    if (trex_qmap_init(&m->map, mk, bits, lo, hi) < 0) {
+    if (trex_qmap_init_first(&m->map, mk, bits, lo, hi, (seen >> K_MISSING) & 1) < 0) {
         r = trex_err_set(e, -EINVAL, "%s: invalid value map %s %g %g", name, kind, lo, hi);
         goto fail;
     }
@@ -338,6 +345,8 @@ int trex_manifest_format(const struct trex_manifest *m, char **out)
     }
     fprintf(f, "map %s %.17g %.17g\n", m->map.kind == TREX_MAP_LOG ? "log" : "linear",
             m->map.lo, m->map.hi);
+    if (m->map.first)
+        fprintf(f, "missing 0\n");
     fprintf(f, "store-id %016" PRIx64 "\n", m->store_id);
     fprintf(f, "stripes %u\n", m->nstripes);
     for (uint32_t i = 0; i < m->nstripes; i++)

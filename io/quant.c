@@ -13,13 +13,13 @@
 #include <math.h>
 #include <string.h>
 
-int trex_qmap_init(struct trex_qmap *m, enum trex_map_kind kind, unsigned bits,
-                   double lo, double hi)
+int trex_qmap_init_first(struct trex_qmap *m, enum trex_map_kind kind, unsigned bits,
+                         double lo, double hi, uint32_t first)
 {
     memset(m, 0, sizeof *m);
     if (bits != 8 && bits != 12 && bits != 16)
         return -EINVAL;
-    if (!isfinite(lo) || !isfinite(hi) || lo > hi)
+    if (!isfinite(lo) || !isfinite(hi) || lo > hi || first > 1)
         return -EINVAL;
     if (kind == TREX_MAP_LOG && !(lo > 0))
         return -EDOM;
@@ -30,19 +30,25 @@ int trex_qmap_init(struct trex_qmap *m, enum trex_map_kind kind, unsigned bits,
     m->lo = lo;
     m->hi = hi;
     m->qmax = (1u << bits) - 1;
+    m->first = first;
+    double span = m->qmax - first;
     if (kind == TREX_MAP_LOG) {
         m->a = log10(lo);
         double d = log10(hi) - m->a;
-        m->s = d > 0 ? m->qmax / d : 0;
+        m->s = d > 0 ? span / d : 0;
     } else {
         m->a = lo;
         double d = hi - lo;
         /* s == 0 selects the exact path (constant map or unsafe scale). */
-        m->s = (isfinite(d) && d >= DBL_MIN * 0x1p60 && isfinite(m->qmax / d))
-                   ? m->qmax / d
-                   : 0;
+        m->s = (isfinite(d) && d >= DBL_MIN * 0x1p60 && isfinite(span / d)) ? span / d : 0;
     }
     return 0;
+}
+
+int trex_qmap_init(struct trex_qmap *m, enum trex_map_kind kind, unsigned bits, double lo,
+                   double hi)
+{
+    return trex_qmap_init_first(m, kind, bits, lo, hi, 0);
 }
 
 static inline uint32_t round_code(double x, uint32_t qmax)
@@ -56,14 +62,15 @@ static inline uint32_t round_code(double x, uint32_t qmax)
 /* Code of a finite value already known to lie in [lo, hi]. */
 static inline uint32_t code_in_range(const struct trex_qmap *m, double v)
 {
+    uint32_t span = m->qmax - m->first;
     if (m->kind == TREX_MAP_LOG)
-        return round_code((log10(v) - m->a) * m->s, m->qmax);
+        return m->first + round_code((log10(v) - m->a) * m->s, span);
     if (m->s != 0)
-        return round_code((v - m->a) * m->s, m->qmax);
+        return m->first + round_code((v - m->a) * m->s, span);
     if (m->hi == m->lo)
-        return 0;
+        return m->first;
     long double t = ((long double)v - m->lo) / ((long double)m->hi - m->lo);
-    return round_code((double)(t * m->qmax), m->qmax);
+    return m->first + round_code((double)(t * span), span);
 }
 
 int trex_qmap_unscale(const struct trex_qmap *m, double scale, double shift,
@@ -74,20 +81,21 @@ int trex_qmap_unscale(const struct trex_qmap *m, double scale, double shift,
     if (m->kind == TREX_MAP_LOG) {
         if (shift != 0)
             return -EDOM;
-        return trex_qmap_init(stored, m->kind, m->bits, m->lo / scale, m->hi / scale);
+        return trex_qmap_init_first(stored, m->kind, m->bits, m->lo / scale, m->hi / scale,
+                                    m->first);
     }
-    return trex_qmap_init(stored, m->kind, m->bits, (m->lo - shift) / scale,
-                          (m->hi - shift) / scale);
+    return trex_qmap_init_first(stored, m->kind, m->bits, (m->lo - shift) / scale,
+                                (m->hi - shift) / scale, m->first);
 }
 
 uint32_t trex_qmap_code(const struct trex_qmap *m, double v)
 {
     if (isnan(v))
-        return 0;
+        return 0; /* the missing code, when the map has one */
     if (m->kind == TREX_MAP_LOG && v <= 0)
-        return 0;
+        return m->first;
     if (v < m->lo)
-        return 0;
+        return m->first;
     if (v > m->hi)
         return m->qmax;
     return code_in_range(m, v);
@@ -97,7 +105,10 @@ double trex_qmap_value(const struct trex_qmap *m, uint32_t q)
 {
     if (q > m->qmax)
         q = m->qmax;
-    long double t = m->qmax ? (long double)q / m->qmax : 0;
+    if (q < m->first)
+        return NAN; /* missing */
+    uint32_t span = m->qmax - m->first;
+    long double t = span ? (long double)(q - m->first) / span : 0;
     if (m->kind == TREX_MAP_LOG) {
         long double la = log10l((long double)m->lo), lb = log10l((long double)m->hi);
         double v = (double)powl(10.0L, la + t * (lb - la));
@@ -135,15 +146,15 @@ static inline uint32_t code_count(const struct trex_qmap *m, double v,
             return m->qmax;
         }
         st->ninf++;
-        return 0;
+        return m->first;
     }
     if (m->kind == TREX_MAP_LOG && v <= 0) {
         st->nonpos++;
-        return 0;
+        return m->first;
     }
     if (v < m->lo) {
         st->below++;
-        return 0;
+        return m->first;
     }
     st->above++;
     return m->qmax;
@@ -229,8 +240,8 @@ static inline double load(enum trex_dtype t, int swap, const void *src, size_t i
         for (size_t i = 0; i < n; i++) {                                     \
             double v = load(T, 0, src, i);                                   \
             int isn = v != v, lo_ = v < lo, hi_ = v > hi;                    \
-            double x = (v - a) * sc;                                         \
-            x = lo_ ? 0.0 : x;                                               \
+            double x = (v - a) * sc + f0;                                    \
+            x = lo_ ? f0 : x;                                                \
             x = hi_ ? qm : x;                                                \
             x = isn ? 0.0 : x;                                               \
             o[i] = (OUT)(int32_t)(x + 0.5);                                  \
@@ -256,7 +267,7 @@ __attribute__((target_clones("avx2", "default")))
 static void quantize_fast(const struct trex_qmap *m, enum trex_dtype t, const void *src,
                           void *dst, size_t n, struct trex_qstats *st)
 {
-    const double lo = m->lo, hi = m->hi, a = m->a, sc = m->s, qm = m->qmax;
+    const double lo = m->lo, hi = m->hi, a = m->a, sc = m->s, qm = m->qmax, f0 = m->first;
     uint64_t nnan = 0, nlo = 0, nhi = 0, npinf = 0, nninf = 0;
     switch (t) {
         FAST_TYPE(TREX_DT_U8);

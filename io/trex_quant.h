@@ -40,12 +40,18 @@ struct trex_qmap {
     enum trex_map_kind kind;
     unsigned bits;   /* 8, 12 or 16 */
     double lo, hi;   /* physical range (log: both > 0) */
+    uint32_t first;  /* 1: code 0 is "missing" (no data) and the values use
+                        codes 1..qmax; 0: no missing code (trex_qmap_init) */
     /* derived by trex_qmap_init: */
     uint32_t qmax;
     double a, s;     /* q = (f(v) - a) * s, f = identity or log10 */
 };
 int trex_qmap_init(struct trex_qmap *m, enum trex_map_kind kind, unsigned bits,
                    double lo, double hi);
+/* The same with code 0 reserved for missing voxels when first == 1: the
+ * values map onto codes 1..qmax, NaN (a missing voxel) onto 0. */
+int trex_qmap_init_first(struct trex_qmap *m, enum trex_map_kind kind, unsigned bits,
+                         double lo, double hi, uint32_t first);
 /* The map over stored values s whose physical values are scale * s +
  * shift (NIfTI scl_slope/scl_inter, CF scale_factor/add_offset): the same
  * codes for the same physical values.  -EDOM for scale <= 0, or a log map
@@ -59,7 +65,8 @@ uint32_t trex_qmap_code(const struct trex_qmap *m, double v);
  * says the bytes are the ones written.  Readers saturate such codes to
  * qmax; `trex verify` reports them. */
 uint64_t trex_codes_above(const void *payload, size_t n, unsigned vbytes, uint32_t qmax);
-/* Physical value of code q (the centre of its bin). */
+/* Physical value of code q (the centre of its bin); NaN for the missing
+ * code. */
 double trex_qmap_value(const struct trex_qmap *m, uint32_t q);
 
 struct trex_qstats {

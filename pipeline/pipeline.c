@@ -60,6 +60,11 @@ static int setup(struct pipe *p, struct trex_err *e)
     const struct trex_qmap *map = &p->m->map;
     p->vbytes = g->vbytes;
     if (o->requant8) {
+        if (map->first) {
+            trex_err_set(e, 0, "the store has missing values: 8-bit requantization is not "
+                               "supported for it");
+            return -EINVAL;
+        }
         if (g->vbytes != 2) {
             trex_err_set(e, 0, "the store already has 8-bit codes");
             return -EINVAL;
@@ -174,7 +179,7 @@ static int setup(struct pipe *p, struct trex_err *e)
     struct trex_renderer_setup su = {.vol = &p->vol, .ghost = g->ghost, .vbytes = p->vbytes,
                                      .ntables = (unsigned)p->ntabs, .tf = tf, .pre = pre,
                                      .quality = &o->q, .threads = p->nworkers,
-                                     .frames = p->nslots};
+                                     .frames = p->nslots, .missing = p->m->map.first != 0};
     memcpy(su.sdims, g->sdims, sizeof su.sdims);
     int rc = trex_renderer_create(&p->ops, &su, &p->rctx, p->render_note, sizeof p->render_note, e);
     p->rows_per_item = p->ops->rows ? p->ops->rows : ROWS_PER_ITEM;

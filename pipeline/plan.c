@@ -22,6 +22,8 @@ static int brick_need(const struct pipe *p, uint64_t i, const struct trex_render
     uint32_t lo[3], hi[3];
     trex_geom_brick_box(p->g, b, lo, hi);
     uint32_t qlo = rec->qmin, qhi = rec->qmax;
+    if (qlo < p->m->map.first) /* missing voxels: their code has no data */
+        qlo = p->m->map.first; /* all missing: qlo > qhi, transparent */
     if (p->o->requant8) { /* the range of its 8-bit codes */
         qlo = pl_code8(qlo, p->m->map.qmax);
         qhi = pl_code8(qhi, p->m->map.qmax);

@@ -74,7 +74,8 @@ int trex_pipe_reference(struct trex_store *s, uint32_t step, const struct trex_c
     for (uint32_t q = 0; q < n; q++)
         values[q] = trex_qmap_value(&m->map, q);
     if ((r = gather(s, step, codes, cancel, e)) == 0) {
-        struct refjob rj = {{cam, &vol, tf, values, n, sample, unit, substeps, 0, 0, cancel},
+        struct refjob rj = {{cam, &vol, tf, values, n, sample, unit, substeps, 0, 0, cancel,
+                             m->map.first},
                             codes, out};
         r = trex_par_for(threads ? threads : 1, cam->height, ref_row, &rj);
         if (r < 0)

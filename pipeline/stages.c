@@ -128,6 +128,9 @@ static struct trex_brick_data brick_data(const struct pipe *p, const struct live
 {
     const struct trex_brick_view *v = &lv->views[b];
     struct trex_brick_data bd = {.data = v->data, .ghost = v->ghost, .vbytes = v->vbytes};
+    /* its payload (ghosts included) holds the missing code */
+    bd.missing = p->m->map.first &&
+                 trex_store_rec(p->s, p->pos[lv->pos].step, b)->qmin < p->m->map.first;
     for (int a = 0; a < 3; a++) {
         bd.sdims[a] = v->dims[a];
         bd.lo[a] = v->lo[a];

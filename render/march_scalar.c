@@ -61,6 +61,50 @@ static inline int64_t skip_empty(const struct ray *r, const double s[3], int64_t
         }                                                                                   \
     } while (0)
 
+/* The same over a brick with missing voxels (code 0, no data): the
+ * weights of the valid corners are renormalised (the value is their
+ * weighted mean), and the sample is missing (OK = 0) when they sum below
+ * one half: nearer missing data than valid data.  The gradient is the
+ * trilinear one with every missing corner taking the sample's value.
+ * docs/RENDER.md, "Missing values". */
+#define SAMPLE_MISSING(T, R, S, Q, OK, WANT_G, G)                                           \
+    do {                                                                                    \
+        int ix_ = (int)(S)[0], iy_ = (int)(S)[1], iz_ = (int)(S)[2];                        \
+        float fx = (float)((S)[0] - ix_), fy = (float)((S)[1] - iy_),                       \
+              fz = (float)((S)[2] - iz_);                                                   \
+        const unsigned char *c0 = (R)->data + ix_ * (R)->sx + iy_ * (R)->sy + iz_ * (R)->sz; \
+        size_t sx_ = (R)->sx, sy_ = (R)->sy, sz_ = (R)->sz;                                 \
+        float v_[8] = {*(const T *)c0, *(const T *)(c0 + sx_), *(const T *)(c0 + sy_),      \
+                       *(const T *)(c0 + sx_ + sy_), *(const T *)(c0 + sz_),                 \
+                       *(const T *)(c0 + sx_ + sz_), *(const T *)(c0 + sy_ + sz_),           \
+                       *(const T *)(c0 + sx_ + sy_ + sz_)};                                  \
+        float wx_[2] = {1 - fx, fx}, wy_[2] = {1 - fy, fy}, wz_[2] = {1 - fz, fz};          \
+        float wsum_ = 0, vsum_ = 0;                                                         \
+        for (int c_ = 0; c_ < 8; c_++) {                                                    \
+            float w_ = wx_[c_ & 1] * wy_[(c_ >> 1) & 1] * wz_[c_ >> 2];                     \
+            if (v_[c_] != 0) {                                                              \
+                wsum_ += w_;                                                                \
+                vsum_ += w_ * v_[c_];                                                       \
+            }                                                                               \
+        }                                                                                   \
+        (OK) = wsum_ >= 0.5f;                                                               \
+        (Q) = (OK) ? vsum_ / wsum_ : 0;                                                     \
+        if ((OK) && (WANT_G)) {                                                             \
+            for (int c_ = 0; c_ < 8; c_++)                                                  \
+                v_[c_] = v_[c_] != 0 ? v_[c_] : (Q);                                        \
+            float *g_ = (G);                                                                \
+            float a00 = v_[0] + fx * (v_[1] - v_[0]), a10 = v_[2] + fx * (v_[3] - v_[2]);   \
+            float a01 = v_[4] + fx * (v_[5] - v_[4]), a11 = v_[6] + fx * (v_[7] - v_[6]);   \
+            float b0 = a00 + fy * (a10 - a00), b1 = a01 + fy * (a11 - a01);                 \
+            float dx00 = v_[1] - v_[0], dx10 = v_[3] - v_[2], dx01 = v_[5] - v_[4],         \
+                  dx11 = v_[7] - v_[6];                                                     \
+            float dx0 = dx00 + fy * (dx10 - dx00), dx1 = dx01 + fy * (dx11 - dx01);         \
+            g_[0] = dx0 + fz * (dx1 - dx0);                                                 \
+            g_[1] = (a10 - a00) + fz * ((a11 - a01) - (a10 - a00));                         \
+            g_[2] = b1 - b0;                                                                \
+        }                                                                                   \
+    } while (0)
+
 static inline void classify(const struct ray *r, float q, float e[4])
 {
     q = q < r->qtop ? q : r->qtop; /* q >= 0: an interpolation of codes */
@@ -144,6 +188,77 @@ DEFINE_MARCH(march_u16_p, uint16_t, 0, 1)
 DEFINE_MARCH(march_u8_sp, uint8_t, 1, 1)
 DEFINE_MARCH(march_u16_sp, uint16_t, 1, 1)
 
+
+/* Bricks with missing voxels: the same loops over SAMPLE_MISSING; a missing
+ * sample has no opacity, and a pre-integrated segment with a missing end
+ * none either. */
+#define DEFINE_MARCH_MISSING(NAME, T, SHADE, PREINT)                                        \
+    static uint64_t NAME(const struct ray *r, int64_t k0, int64_t k1, float acc[4])         \
+    {                                                                                       \
+        float prev = 0;                                                                     \
+        int prev_ok = 0;                                                                    \
+        uint64_t ns = 0;                                                                    \
+        if (PREINT) {                                                                       \
+            double s[3];                                                                    \
+            for (int i = 0; i < 3; i++) {                                                   \
+                s[i] = r->ov[i] + (double)(k0 - 1) * r->sv[i] - r->base[i];                 \
+                s[i] = s[i] < 0 ? 0 : s[i] > r->smax[i] ? r->smax[i] : s[i];                \
+            }                                                                               \
+            SAMPLE_MISSING(T, r, s, prev, prev_ok, 0, (float *)NULL);                       \
+        }                                                                                   \
+        for (int64_t k = k0; k <= k1; k++) {                                                \
+            double s[3];                                                                    \
+            for (int i = 0; i < 3; i++)                                                     \
+                s[i] = r->ov[i] + (double)k * r->sv[i] - r->base[i];                        \
+            if (!PREINT && r->empty) {                                                      \
+                int64_t kn = skip_empty(r, s, k);                                           \
+                if (kn != k) {                                                              \
+                    k = kn - 1;                                                             \
+                    continue;                                                               \
+                }                                                                           \
+            }                                                                               \
+            float q, g[3], e[4];                                                            \
+            int ok;                                                                         \
+            ns++;                                                                           \
+            SAMPLE_MISSING(T, r, s, q, ok, SHADE, g);                                       \
+            if (PREINT) {                                                                   \
+                if (ok && prev_ok)                                                          \
+                    trex_preint_segment(r->pre, prev, q, e);                                \
+                else                                                                        \
+                    e[3] = 0;                                                               \
+                prev = q;                                                                   \
+                prev_ok = ok;                                                               \
+            } else if (ok)                                                                  \
+                classify(r, q, e);                                                          \
+            else                                                                            \
+                e[3] = 0;                                                                   \
+            if (e[3] > 0) {                                                                 \
+                if (SHADE)                                                                  \
+                    shade(r, g, e);                                                         \
+                float w = 1 - acc[3];                                                       \
+                acc[0] += w * e[0];                                                         \
+                acc[1] += w * e[1];                                                         \
+                acc[2] += w * e[2];                                                         \
+                acc[3] += w * e[3];                                                         \
+                if (acc[3] >= r->ert)                                                       \
+                    return ns;                                                              \
+            }                                                                               \
+        }                                                                                   \
+        return ns;                                                                          \
+    }
+
+DEFINE_MARCH_MISSING(march_u8_m, uint8_t, 0, 0)
+DEFINE_MARCH_MISSING(march_u16_m, uint16_t, 0, 0)
+DEFINE_MARCH_MISSING(march_u8_sm, uint8_t, 1, 0)
+DEFINE_MARCH_MISSING(march_u16_sm, uint16_t, 1, 0)
+DEFINE_MARCH_MISSING(march_u8_pm, uint8_t, 0, 1)
+DEFINE_MARCH_MISSING(march_u16_pm, uint16_t, 0, 1)
+DEFINE_MARCH_MISSING(march_u8_spm, uint8_t, 1, 1)
+DEFINE_MARCH_MISSING(march_u16_spm, uint16_t, 1, 1)
+
+const trex_march_fn trex_march_scalar_missing[2][2][2] = {
+    {{march_u8_m, march_u8_pm}, {march_u8_sm, march_u8_spm}},
+    {{march_u16_m, march_u16_pm}, {march_u16_sm, march_u16_spm}}};
 
 const trex_march_fn trex_march_scalar[2][2][2] = {
     {{march_u8, march_u8_p}, {march_u8_s, march_u8_sp}},

@@ -57,6 +57,8 @@ int trex_preint_build(struct trex_preint *p, const struct trex_tf *tf, const dou
          * the transfer function's points, Simpson on each piece */
         double x0 = value[q], x1 = value[q + 1];
         size_t m = 0;
+        if (isnan(x0) || isnan(x1)) /* the missing code: no data, no opacity */
+            goto next;
         bp[m++] = 0;
         for (size_t i = 0; i < tf->ncolor; i++) {
             double u = (tf->color[i].x - x0) / (x1 - x0);
@@ -92,6 +94,7 @@ int trex_preint_build(struct trex_preint *p, const struct trex_tf *tf, const dou
             for (int ch = 0; ch < 3; ch++)
                 K[ch] += sc[ch] * f;
         }
+    next:
         p->T[q + 1] = T;
         for (int ch = 0; ch < 3; ch++)
             p->K[3 * (q + 1) + ch] = K[ch];

@@ -105,11 +105,12 @@ uint64_t trex_render_brick(const struct trex_render_params *p, const struct trex
         r.gscale[a] = (float)(1 / v->spacing[a]);
     }
     r.qtop = p->tf->n ? (float)(p->tf->n - 1) : 0;
-    trex_march_fn march = trex_march_scalar[b->vbytes == 2][p->q.shade != 0][p->preint != NULL];
+    trex_march_fn march = (b->missing ? trex_march_scalar_missing : trex_march_scalar)
+        [b->vbytes == 2][p->q.shade != 0][p->preint != NULL];
     uint32_t fw = (uint32_t)(fp[2] - fp[0]);
     uint64_t n = 0;
 #ifdef TREX_HAVE_SIMD_PATHS
-    int simd = !p->q.shade && !p->preint && p->q.simd != TREX_SIMD_SCALAR &&
+    int simd = !p->q.shade && !p->preint && !b->missing && p->q.simd != TREX_SIMD_SCALAR &&
                __builtin_cpu_supports("avx2") &&
                b->stride[2] * b->sdims[2] < (1u << 30);
     int lanes = simd && p->q.simd != TREX_SIMD_AVX2 && __builtin_cpu_supports("avx512f") ? 16 : 8;

@@ -38,6 +38,8 @@ struct ray {
  * the number of samples evaluated.  [u16][shade][preint] */
 typedef uint64_t (*trex_march_fn)(const struct ray *, int64_t, int64_t, float *);
 extern const trex_march_fn trex_march_scalar[2][2][2];
+/* The same for bricks with missing voxels (trex_brick_data.missing). */
+extern const trex_march_fn trex_march_scalar_missing[2][2][2];
 
 /* Eight rays at a time (AVX2), for the plain path: post-classification,
  * no shading, no pre-integration.  Every operation is the scalar loop's,

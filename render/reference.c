@@ -18,7 +18,11 @@ static double code_value(const struct trex_reference_params *p, double q)
     return p->value[i] + f * (p->value[i + 1] - p->value[i]);
 }
 
-static double trilinear(const struct trex_volume *v, const double *codes, const double s[3])
+/* The code at s; with missing codes (below `first`), the valid corners'
+ * weighted mean, or NaN when their weights sum below one half -- the rule
+ * of every renderer (docs/RENDER.md, "Missing values"). */
+static double trilinear(const struct trex_volume *v, const double *codes, const double s[3],
+                        uint32_t first)
 {
     int64_t i[3];
     double f[3];
@@ -31,7 +35,7 @@ static double trilinear(const struct trex_volume *v, const double *codes, const 
             f[a] = 0;
         }
     }
-    double acc = 0;
+    double acc = 0, wsum = 0;
     for (int c = 0; c < 8; c++) {
         int64_t j[3];
         double w = 1;
@@ -44,9 +48,15 @@ static double trilinear(const struct trex_volume *v, const double *codes, const 
         }
         if (w == 0)
             continue;
-        acc += w * codes[((size_t)j[2] * v->dims[1] + (size_t)j[1]) * v->dims[0] + (size_t)j[0]];
+        double q = codes[((size_t)j[2] * v->dims[1] + (size_t)j[1]) * v->dims[0] + (size_t)j[0]];
+        if (q < first)
+            continue;
+        acc += w * q;
+        wsum += w;
     }
-    return acc;
+    if (!first)
+        return acc;
+    return wsum >= 0.5 ? acc / wsum : NAN;
 }
 
 int trex_render_reference(const struct trex_reference_params *p, const double *codes,
@@ -98,8 +108,10 @@ int trex_render_reference(const struct trex_reference_params *p, const double *c
                 }
                 if (!in)
                     continue;
-                double rgba[4];
-                trex_tf_eval(p->tf, code_value(p, trilinear(v, codes, s)), rgba);
+                double rgba[4], q = trilinear(v, codes, s, p->first);
+                if (isnan(q))
+                    continue; /* missing: no data, no opacity */
+                trex_tf_eval(p->tf, code_value(p, q), rgba);
                 double a = trex_opacity_correct(rgba[3], ratio), w = 1 - acc[3];
                 acc[0] += w * a * rgba[0];
                 acc[1] += w * a * rgba[1];

@@ -77,7 +77,7 @@ struct sl_worker {
     void *ctx;
     /* programs of its own (uniforms are a program's state, and programs
      * are shared between the contexts): [0] orthographic, [1] perspective */
-    struct sl_prog prog[2];
+    struct sl_prog prog[2][2]; /* [bricks with missing voxels][perspective] */
     GLuint fbo, color, vao, vbo, query;
     int32_t w, h;            /* the color texture's size */
     /* early termination: pixels already opaque in front of the brick are
@@ -200,6 +200,36 @@ static const char *fs_src =
     "    return vec4(e.rgb * lit + spec, e.a);\n"
     "}\n"
     "#endif\n"
+    "#if MISSING\n"
+    "/* the ray caster's SAMPLE_MISSING: code 0 is missing; the valid corners'\n"
+    " * weighted mean, missing (ok false) when their weights sum below one\n"
+    " * half; the gradient with each missing corner at the sample's value */\n"
+    "float value_m(vec3 s, out bool ok, out vec3 g) {\n"
+    "    ivec3 i = min(ivec3(s), cmax);\n"
+    "    vec3 f = s - vec3(i);\n"
+    "    float v[8];\n"
+    "    float wsum = 0.0, vsum = 0.0;\n"
+    "    for (int c = 0; c < 8; c++) {\n"
+    "        ivec3 o = ivec3(c & 1, (c >> 1) & 1, c >> 2);\n"
+    "        v[c] = texelFetch(vol, i + o, 0).r * qscale;\n"
+    "        vec3 w3 = mix(vec3(1.0) - f, f, vec3(o));\n"
+    "        float w = w3.x * w3.y * w3.z;\n"
+    "        if (v[c] != 0.0) { wsum += w; vsum += w * v[c]; }\n"
+    "    }\n"
+    "    ok = wsum >= 0.5;\n"
+    "    float q = ok ? vsum / wsum : 0.0;\n"
+    "    for (int c = 0; c < 8; c++)\n"
+    "        v[c] = v[c] != 0.0 ? v[c] : q;\n"
+    "    float a00 = v[0] + f.x * (v[1] - v[0]), a10 = v[2] + f.x * (v[3] - v[2]);\n"
+    "    float a01 = v[4] + f.x * (v[5] - v[4]), a11 = v[6] + f.x * (v[7] - v[6]);\n"
+    "    float b0 = a00 + f.y * (a10 - a00), b1 = a01 + f.y * (a11 - a01);\n"
+    "    float dx0 = (v[1] - v[0]) + f.y * ((v[3] - v[2]) - (v[1] - v[0]));\n"
+    "    float dx1 = (v[5] - v[4]) + f.y * ((v[7] - v[6]) - (v[5] - v[4]));\n"
+    "    g = vec3(dx0 + f.z * (dx1 - dx0), (a10 - a00) + f.z * ((a11 - a01) - (a10 - a00)),\n"
+    "             b1 - b0);\n"
+    "    return q;\n"
+    "}\n"
+    "#endif\n"
     ;
 /* ... the classification and main (a second text: C99 strings stop at 4095) */
 static const char *fs_cls_src =
@@ -255,13 +285,26 @@ static const char *fs_cls_src =
     "#else\n"
     "    float corr = 1.0;\n"
     "#endif\n"
-    "#if SHADE\n"
+    "#if MISSING\n"
+    "    vec3 g;\n"
+    "    bool ok;\n"
+    "    float q = value_m(sc, ok, g);\n"
+    "    if (!ok) {\n"
+    "        color = vec4(0.0);\n"
+    "        return;\n"
+    "    }\n"
+    "#elif SHADE\n"
     "    vec3 g;\n"
     "    float q = value_grad(sc, g);\n"
     "#else\n"
     "    float q = texture(vol, tc).r * qscale;\n"
     "#endif\n"
-    "#if PREINT\n"
+    "#if PREINT && MISSING\n"
+    "    vec3 gp;\n"
+    "    bool okp;\n"
+    "    float qp = value_m(scp, okp, gp);\n"
+    "    vec4 e = okp ? segment(qp, q, corr) : vec4(0.0);\n"
+    "#elif PREINT\n"
     "    vec4 e = segment(value(scp), q, corr);\n"
     "#else\n"
     "    /* perspective: the table corrected for the nearest of its step\n"
@@ -375,12 +418,16 @@ static int program(struct slicer *s, struct sl_worker *w, struct trex_err *e)
 {
     const struct trex_gl *gl = &s->gl;
     const char *v330 = "#version 330 core\n";
-    for (int persp = 0; persp < 2; persp++) {
-        struct sl_prog *pr = &w->prog[persp];
-        char head[128];
+    /* the variant for bricks with missing voxels only where the store has them */
+    for (int k = 0; k < 2 * (1 + (s->su.missing != 0)); k++) {
+        int persp = k & 1, miss = k >> 1;
+        struct sl_prog *pr = &w->prog[miss][persp];
+        char head[160];
         snprintf(head, sizeof head,
-                 "%s#define SHADE %d\n#define PREINT %d\n#define PERSP %d\n#define FINE %u\n", v330,
-                 s->su.quality->shade != 0, s->su.quality->preint != 0, persp, s->fine);
+                 "%s#define SHADE %d\n#define PREINT %d\n#define PERSP %d\n#define FINE %u\n"
+                 "#define MISSING %d\n",
+                 v330, s->su.quality->shade != 0, s->su.quality->preint != 0, persp, s->fine,
+                 miss);
         if (!(pr->id = link(s, head, vs_src, head, fs_src, fs_cls_src, e)))
             return -EIO;
 #define SL_U_LOOKUP(member, name) pr->u_##member = gl->GetUniformLocation(pr->id, name);
@@ -522,9 +569,9 @@ static void sl_destroy(void *ctx)
             s->gl.DeleteQueries(1, &w->query);
             s->gl.DeleteRenderbuffers(1, &w->stencil);
             s->gl.DeleteTextures(1, &w->mask);
-            for (int k = 0; k < 2; k++)
-                if (w->prog[k].id)
-                    s->gl.DeleteProgram(w->prog[k].id);
+            for (int k = 0; k < 4; k++)
+                if (w->prog[k >> 1][k & 1].id)
+                    s->gl.DeleteProgram(w->prog[k >> 1][k & 1].id);
             if (w->mask_prog)
                 s->gl.DeleteProgram(w->mask_prog);
             unbind(s);
@@ -1085,7 +1132,7 @@ static int sl_draw(void *ctx, unsigned worker, const struct trex_render_params *
     }
     if (np) {
         float m[16];
-        const struct sl_prog *pr = &w->prog[persp];
+        const struct sl_prog *pr = &w->prog[b->missing != 0][persp];
         gl->UseProgram(pr->id);
         mat_gl(clip, m);
         gl->UniformMatrix4fv(pr->u_clip, 1, GL_FALSE, m);

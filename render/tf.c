@@ -286,6 +286,10 @@ int trex_tf_parse(const char *buf, size_t len, const char *name, struct trex_tf 
 
 void trex_tf_eval(const struct trex_tf *tf, double x, double rgba[4])
 {
+    if (isnan(x)) { /* a missing value (no data) is transparent */
+        rgba[0] = rgba[1] = rgba[2] = rgba[3] = 0;
+        return;
+    }
     /* colour */
     const struct trex_tf_color *c = tf->color;
     size_t n = tf->ncolor;

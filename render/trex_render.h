@@ -123,6 +123,9 @@ struct trex_brick_data {
      * opacity (see trex_cells_*).  NULL: no skipping. */
     const uint8_t *empty;
     uint32_t ncell[3];
+    /* code 0 is missing (no data) and the brick holds some: samples
+     * renormalise over valid corners (docs/RENDER.md, "Missing values") */
+    int missing;
 };
 
 /* ---- macro-cells ---------------------------------------------------------- */
@@ -273,6 +276,7 @@ struct trex_reference_params {
     unsigned substeps;     /* reference step = step / substeps (>= 1) */
     uint32_t y0, y1;       /* rows to render (y1 == 0: all) */
     const atomic_int *cancel; /* optional: non-zero stops it (-EINTR) */
+    uint32_t first;        /* 1: code 0 is missing (the renderers' rule) */
 };
 int trex_render_reference(const struct trex_reference_params *p, const double *codes,
                           double *out);

@@ -47,6 +47,8 @@ struct trex_renderer_setup {
     const struct trex_preint *const *pre;
     const struct trex_quality *quality;
     unsigned threads, frames;           /* render workers, frames in flight */
+    int missing;                        /* code 0 is missing: some bricks may
+                                           come with trex_brick_data.missing */
 };
 
 /* What a renderer counts over a run (all zero where it has nothing to

@@ -76,6 +76,10 @@ if(TREX_PYTHON3)
       $<TARGET_FILE:trex>)
     set_tests_properties(test_fmt_${f} PROPERTIES LABELS io TIMEOUT 300 SKIP_RETURN_CODE 77)
   endforeach()
+  # missing values: a synthetic coastline in every renderer and the reference
+  add_test(NAME test_missing COMMAND ${TREX_PYTHON3} ${CMAKE_CURRENT_SOURCE_DIR}/test_missing.py
+    $<TARGET_FILE:trex>)
+  set_tests_properties(test_missing PROPERTIES LABELS render TIMEOUT 300 SKIP_RETURN_CODE 77)
 endif()
 
 # Debian 12's own kernel (6.1) in a qemu guest: tmpfs without O_DIRECT, the

@@ -2,7 +2,8 @@
  *
  * Each input type is given data whose codes are known exactly: with
  * --range LO:LO+QMAX the map is q = v - LO, so integer-valued inputs come
- * back bit for bit.  Shapes cover dims that are not multiples of the
+ * back bit for bit (float inputs, which reserve code 0 for missing voxels:
+ * --range LO:LO+QMAX-1 and q = v - LO + 1).  Shapes cover dims that are not multiples of the
  * brick, 1x1x1, 1xNxM and Nx1x1; encodings cover raw (both endians, with a
  * header), NRRD raw/gzip, attached/detached, 3-D per file and 4-D.  A
  * random float series checks the half-step bound of automatic ranges. */
@@ -104,11 +105,14 @@ static char *write_inputs(const struct tcase *c, const struct shape *s, uint32_t
     for (uint32_t t = 0; t < steps; t++) {
         unsigned char *buf = all + t * nvox * ts;
         for (size_t i = 0; i < nvox; i++) {
-            uint32_t q = pattern(i, t, qmax);
+            /* float input reserves code 0 for missing voxels (NaN): its
+             * values take codes 1..qmax, the range [lo, lo + qmax - 1] */
+            uint32_t q = pattern(i, t, qmax - (uint32_t)isfloat);
             double v = c->lo + q;
+            q += (uint32_t)isfloat;
             if (isfloat && i % 17 == 5) {
                 v = i % 3 == 0 ? NAN : i % 3 == 1 ? INFINITY : -INFINITY;
-                q = isnan(v) ? 0 : v > 0 ? qmax : 0;
+                q = isnan(v) ? 0 : v > 0 ? qmax : 1;
             }
             expect[t][i] = (uint16_t)q;
             put_value(c->dt, buf, i, v, enc == ENC_RAW_BIG);
@@ -194,8 +198,10 @@ static void roundtrip(const struct tcase *c, const struct shape *s, enum enc enc
                                  trex_dtype_name(c->dt), enc == ENC_RAW_BIG ? " --endian big" : "",
                                  enc == ENC_RAW_HDR ? " --header-bytes 123" : "")
                          : strdup("");
+    int isfloat = c->dt == TREX_DT_F32 || c->dt == TREX_DT_F64;
     int rc = t_run("%s convert %s %s --bits %u --range %.17g:%.17g --brick %u --threads %d -o %s",
-                   trex, inputs, raw_opts, c->bits, c->lo, c->lo + qmax, s->brick, threads, store);
+                   trex, inputs, raw_opts, c->bits, c->lo, c->lo + qmax - isfloat, s->brick,
+                   threads, store);
     CHECK(rc == 0, "%s: convert failed (%d): %s", tag, rc, t_last_err);
     if (rc == 0) {
         for (uint32_t t = 0; t < steps; t++) {

@@ -102,6 +102,7 @@ struct conv_args {
     int bits_given;           /* --bits was on the command line */
     enum trex_dtype type;     /* the input's */
     int exact;                /* the automatic map keeps integer input exactly */
+    int missing;              /* code 0 is reserved for missing voxels */
     double lo, hi, spacing[3], origin[3], dir[9];
     const char *var;          /* --var */
     const char *dataset;      /* --dataset */
@@ -387,12 +388,15 @@ static void exact_map(struct conv_args *cv, const struct trex_range *rg)
     unsigned bits = cv->wo.bits;
     if (!cv->bits_given && bits > 8)
         bits = span <= 4095 ? 12 : 16;
-    double qmax = (double)((1u << bits) - 1);
+    /* with a missing code, the values have one code less (0 is missing) */
+    double qmax = (double)((1u << bits) - 1) - cv->missing;
     cv->wo.bits = bits;
     if (span > qmax)
         return; /* lossy: [min, max] */
     double lo = min;
-    if (bits == 8 && cv->type == TREX_DT_U8)
+    if (cv->missing)
+        ; /* no type's whole range fits beside the missing code */
+    else if (bits == 8 && cv->type == TREX_DT_U8)
         lo = 0;
     else if (bits == 8 && cv->type == TREX_DT_I8)
         lo = -128;
@@ -432,6 +436,7 @@ static int conv_map(struct conv_args *cv, struct trex_source *src, struct trex_q
         } else if (rg.min <= rg.max) {
             cv->lo = rg.min;
             cv->hi = rg.max;
+            cv->missing = rg.nan > 0; /* NaN, fill values, outside the valid range */
             exact_map(cv, &rg);
         } /* else: no finite value at all; map [0, 0] */
         /* the range is of stored values; the map is of physical ones */
@@ -441,8 +446,13 @@ static int conv_map(struct conv_args *cv, struct trex_source *src, struct trex_q
             cv->hi = a * cv->hi + b;
         }
     }
-    int qr = trex_qmap_init(map, cv->use_log ? TREX_MAP_LOG : TREX_MAP_LINEAR, cv->wo.bits,
-                            cv->lo, cv->hi);
+    /* a given range skips the range pass: float input (and input read with
+     * missing values as NaN) gets a missing code in case */
+    enum trex_dtype rt = trex_source_dtype(src);
+    if (cv->have_range && (rt == TREX_DT_F32 || rt == TREX_DT_F64))
+        cv->missing = 1;
+    int qr = trex_qmap_init_first(map, cv->use_log ? TREX_MAP_LOG : TREX_MAP_LINEAR, cv->wo.bits,
+                                  cv->lo, cv->hi, (uint32_t)cv->missing);
     if (qr == -EDOM)
         return cli_error("--range: a log map needs MIN > 0 (got %g)", cv->lo), -1;
     if (qr < 0)

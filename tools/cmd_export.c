@@ -15,7 +15,8 @@
 static const char usage_text[] =
     "usage: trex export STORE -t STEP -o FILE.raw|FILE.nrrd|FILE.nii\n"
     "                   [--box X0,Y0,Z0,X1,Y1,Z1]\n"
-    "                   [--type u8|u16|f32|f64|i8|i16|u32|i32] [--values] [--force]\n"
+    "                   [--type u8|u16|f32|f64|i8|i16|u32|i32] [--values] [--fill V]\n"
+    "                   [--force]\n"
     "\n"
     "Writes step STEP (0-based) of the store, or the box of voxels\n"
     "[X0,X1) x [Y0,Y1) x [Z0,Z1) of it, x fastest.  --type u8 or u16 writes the\n"
@@ -24,10 +25,12 @@ static const char usage_text[] =
     "the values as integers, and only where every value present is an integer in\n"
     "that type's range (a store converted exactly from integer input: its values\n"
     "come back bit for bit); --values makes u8 and u16 values too.  Default: the\n"
-    "store's own code type.  A name ending in .nrrd gets an attached NRRD header\n"
-    "with spacing, origin and directions; .nii a NIfTI-1 header with them as the\n"
-    "sform and qform (codes of a linear map carry it as scl_slope/scl_inter, so\n"
-    "readers see values); anything else is raw, little-endian.  The file is\n"
+    "store's own code type.  Missing voxels (no data) are code 0 as codes, NaN\n"
+    "as f32/f64 values, and --fill V in any type.  A name ending in .nrrd gets\n"
+    "an attached NRRD header with spacing, origin and directions; .nii a\n"
+    "NIfTI-1 header with them as the sform and qform (codes of a linear map\n"
+    "carry it as scl_slope/scl_inter, so readers see values); anything else is\n"
+    "raw, little-endian.  The file is\n"
     "written under a temporary name and renamed when complete; an existing file\n"
     "is replaced only with --force.\n";
 
@@ -75,6 +78,8 @@ struct export_args {
     const char *store, *out, *type, *box;
     uint32_t step;
     int force, values;
+    int have_fill;
+    double fill;              /* --fill: what missing voxels become */
 };
 
 /* -1: go on; else the exit status. */
@@ -86,6 +91,7 @@ static int export_parse(int argc, char **argv, struct export_args *x)
                                          {"type", required_argument, NULL, 'T'},
                                          {"force", no_argument, NULL, 'f'},
                                          {"values", no_argument, NULL, 'V'},
+                                         {"fill", required_argument, NULL, 'F'},
                                          {"help", no_argument, NULL, 'h'},
                                          {0}};
     memset(x, 0, sizeof *x);
@@ -113,6 +119,13 @@ static int export_parse(int argc, char **argv, struct export_args *x)
             break;
         case 'V':
             x->values = 1;
+            break;
+        case 'F':
+            if (parse_double(optarg, &x->fill) < 0 && strcmp(optarg, "nan"))
+                return cli_error("--fill: expected a number or nan, got '%s'", optarg);
+            if (!strcmp(optarg, "nan"))
+                x->fill = NAN;
+            x->have_fill = 1;
             break;
         case 'h':
             fputs(usage_text, stdout);
@@ -198,6 +211,16 @@ static int export_plan(const struct export_args *x, struct trex_store *s,
     trex_store_codes_present(s, &qlo, &qhi);
     for (uint32_t q = 0; q <= m->map.qmax; q++) {
         double v = trex_qmap_value(&m->map, q);
+        if (q < m->map.first) { /* missing: --fill, else NaN (float types) */
+            v = x->have_fill ? x->fill : NAN;
+            if (put_value(ot, v, pl->lut + (size_t)q * pl->osz) < 0 && q >= qlo) {
+                cli_error("%s: the store has missing voxels, and --type %s cannot hold %s; give "
+                          "--fill V (a %s value) or use f32 or f64 (NaN)",
+                          dir, type, x->have_fill ? "that --fill" : "NaN", type);
+                return -1;
+            }
+            continue;
+        }
         if (put_value(ot, v, pl->lut + (size_t)q * pl->osz) < 0 && q >= qlo && q <= qhi) {
             cli_error("%s: --type %s: code %u is the value %.17g, not an integer in %s's range "
                       "(the store's map [%g, %g] over %u codes is not exact for it); use f32 or "
@@ -253,8 +276,8 @@ static int export_body(const struct export_args *x, struct trex_store *s,
         double o[3], ijk[3] = {b0[0], b0[1], b0[2]}, slope = 0, inter = 0;
         trex_index_to_world(m->spacing, m->origin, m->direction, ijk, o);
         if (!lut && m->map.kind == TREX_MAP_LINEAR) {
-            slope = (m->map.hi - m->map.lo) / m->map.qmax;
-            inter = m->map.lo;
+            slope = (m->map.hi - m->map.lo) / (m->map.qmax - m->map.first);
+            inter = m->map.lo - slope * m->map.first; /* code `first` is lo */
             if (slope == 0)
                 slope = 1; /* a constant map: every code is lo */
         } else if (!lut)

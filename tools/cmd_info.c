@@ -65,6 +65,7 @@ static void info_print(const struct trex_store *s, const char *dir, const struct
         printf(", \"bounds\": [[%.17g, %.17g], [%.17g, %.17g], [%.17g, %.17g]], "
                "\"centre\": [%.17g, %.17g, %.17g]",
                wlo[0], whi[0], wlo[1], whi[1], wlo[2], whi[2], wc[0], wc[1], wc[2]);
+        printf(", \"missing_code\": %s", m->map.first ? "0" : "null");
         printf(", \"source\": ");
         cli_json_str(stdout, m->source);
         printf(", \"counts\": {\"nan\": %" PRIu64 ", \"pinf\": %" PRIu64 ", \"ninf\": %" PRIu64
@@ -92,6 +93,10 @@ static void info_print(const struct trex_store *s, const char *dir, const struct
         printf("values      %u bits in %u byte(s), %s map [%.9g, %.9g]\n", g->bits, g->vbytes,
                mk, m->map.lo, m->map.hi);
         printf("present     codes %u..%u = values %.9g .. %.9g\n", qlo, qhi, vlo, vhi);
+        if (m->map.first)
+            printf("missing     code 0 is no data (NaN, fill values, outside the valid range): "
+                   "%" PRIu64 " voxels\n",
+                   m->nan);
         printf("special     nan %" PRIu64 ", +inf %" PRIu64 ", -inf %" PRIu64
                ", below range %" PRIu64 ", above range %" PRIu64 ", non-positive (log) %" PRIu64
                "\n",
@@ -134,6 +139,12 @@ int cmd_info(int argc, char **argv)
     /* The range of codes actually present, over all steps and bricks. */
     uint32_t qlo, qhi;
     trex_store_codes_present(s, &qlo, &qhi);
+    /* the missing code is no value (a brick holding it has qmin 0: the
+     * index does not say its least valid code, so this is a lower bound) */
+    if (qlo < m->map.first)
+        qlo = m->map.first;
+    if (qhi < qlo)
+        qhi = qlo; /* every voxel missing */
     double vlo = trex_qmap_value(&m->map, qlo), vhi = trex_qmap_value(&m->map, qhi);
     struct present pr = {qlo, qhi, vlo, vhi, m->map.kind == TREX_MAP_LOG ? "log" : "linear",
                          trex_store_bytes(s)};
