@@ -2,3 +2,7 @@
 add_executable(ioprobe ioprobe.c)
 target_link_libraries(ioprobe PRIVATE trex_cli)
 set_target_properties(ioprobe PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR})
+# raw steps -> one NetCDF-4 file, for bench_convert_formats.sh
+add_executable(rawtonc rawtonc.c)
+target_link_libraries(rawtonc PRIVATE PkgConfig::NETCDF)
+set_target_properties(rawtonc PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR})

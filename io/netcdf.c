@@ -526,6 +526,22 @@ int trex_netcdf_header(const char *path, const char *var, struct trex_hdr_info *
     }
     att_text(ncid, varid, "units", h->units, sizeof h->units);
     snprintf(h->name, sizeof h->name, "%s", vname);
+    /* a chunk cache holding every chunk one plane touches (up to 1 GiB),
+     * so that a chunk spanning many planes is read once per layer of
+     * bricks, not once per plane (libnetcdf's default holds a few) */
+    int storage;
+    size_t chunk[NC_MAX_VAR_DIMS];
+    if (nc_inq_var_chunking(ncid, varid, &storage, chunk) == NC_NOERR && storage == NC_CHUNKED) {
+        double per = (double)trex_dtype_size(h->type), nch = 1;
+        for (int d = 0; d < nd; d++)
+            per *= (double)chunk[d];
+        /* the chunks across the dims below the plane's (y and x) */
+        for (int d = nd - 2; d < nd && d >= 0; d++)
+            if (d >= (int)n->has_time)
+                nch *= ceil((double)n->len[d] / (double)chunk[d]);
+        double bytes = fmin(per * nch * 1.25, 1024.0 * 1048576.0);
+        nc_set_var_chunk_cache(ncid, varid, (size_t)bytes, (size_t)fmax(nch * 13, 521), 1.0f);
+    }
     n->ncid = ncid;
     n->varid = varid;
     h->lib.ctx = n;

@@ -441,27 +441,40 @@ uint64_t trex_codes_above(const void *payload, size_t n, unsigned vbytes, uint32
     return c;
 }
 
-static int is_missing(const struct trex_missing *m, double v)
-{
-    if (v != v || v < m->lo || v > m->hi)
-        return 1;
-    for (unsigned k = 0; k < m->nvalues; k++)
-        if (v == m->values[k])
-            return 1;
-    return 0;
-}
+/* One loop per stored type: the test is compares (no switch per value). */
+#define EXPAND_LOOP(ST, CT, OUT)                                                 \
+    do {                                                                         \
+        OUT *o = buf;                                                            \
+        for (size_t i = n; i-- > 0;) {                                           \
+            double v = swap ? load(ST, 1, buf, i) : (double)((const CT *)buf)[i]; \
+            int miss = v != v || v < m->lo || v > m->hi;                         \
+            for (unsigned k = 0; k < m->nvalues; k++)                            \
+                miss |= v == m->values[k];                                       \
+            o[i] = miss ? (OUT)NAN : (OUT)v;                                     \
+        }                                                                        \
+    } while (0)
+
+#define EXPAND_TYPE(ST, CT)                                                      \
+    case ST:                                                                     \
+        if (out == TREX_DT_F32)                                                  \
+            EXPAND_LOOP(ST, CT, float);                                          \
+        else                                                                     \
+            EXPAND_LOOP(ST, CT, double);                                         \
+        break
 
 void trex_missing_expand(const struct trex_missing *m, enum trex_dtype st, int swap, void *buf,
                          size_t n, enum trex_dtype out)
 {
-    for (size_t i = n; i-- > 0;) {
-        double v = load(st, swap, buf, i);
-        if (is_missing(m, v))
-            v = NAN;
-        if (out == TREX_DT_F32) {
-            float f = (float)v;
-            memcpy((char *)buf + i * sizeof f, &f, sizeof f);
-        } else
-            memcpy((char *)buf + i * sizeof v, &v, sizeof v);
+    switch (st) {
+        EXPAND_TYPE(TREX_DT_U8, uint8_t);
+        EXPAND_TYPE(TREX_DT_I8, int8_t);
+        EXPAND_TYPE(TREX_DT_U16, uint16_t);
+        EXPAND_TYPE(TREX_DT_I16, int16_t);
+        EXPAND_TYPE(TREX_DT_U32, uint32_t);
+        EXPAND_TYPE(TREX_DT_I32, int32_t);
+        EXPAND_TYPE(TREX_DT_F32, float);
+        EXPAND_TYPE(TREX_DT_F64, double);
+    default:
+        break;
     }
 }

@@ -18,6 +18,9 @@ trex_test(test_roundtrip io 300 $<TARGET_FILE:trex>)
 find_package(PNG REQUIRED)
 trex_test(test_orient render 300 $<TARGET_FILE:trex>)
 target_link_libraries(test_orient PRIVATE PNG::PNG)
+# tests that draw with the slicer: OSMesa's own allocations are not leaks
+set(TREX_LSAN_ENV "LSAN_OPTIONS=suppressions=${CMAKE_CURRENT_SOURCE_DIR}/lsan.supp")
+set_tests_properties(test_orient PROPERTIES ENVIRONMENT "${TREX_LSAN_ENV}")
 # bad input, one program per concern (tests/badinput.h holds their helpers)
 foreach(c raw nrrd store stripes full signals existing export)
   trex_test(test_bad_${c} io 300 $<TARGET_FILE:trex>)
@@ -43,8 +46,7 @@ trex_test(test_pipeline render 120 $<TARGET_FILE:trex>)
 trex_test(test_slicer gl 300 $<TARGET_FILE:trex>)
 target_link_libraries(test_pipeline PRIVATE trex_pipeline)
 target_link_libraries(test_slicer PRIVATE trex_pipeline)
-set_tests_properties(test_slicer PROPERTIES ENVIRONMENT
-  "LSAN_OPTIONS=suppressions=${CMAKE_CURRENT_SOURCE_DIR}/lsan.supp")
+set_tests_properties(test_slicer PROPERTIES ENVIRONMENT "${TREX_LSAN_ENV}")
 # the read benchmark's tools (bench/ioprobe, iobench --no-verify)
 add_test(NAME test_bench_tools COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/test_bench_tools.sh
   $<TARGET_FILE:trex> $<TARGET_FILE:ioprobe>)
@@ -74,12 +76,14 @@ if(TREX_PYTHON3)
   foreach(f nifti netcdf hdf5 vti)
     add_test(NAME test_fmt_${f} COMMAND ${TREX_PYTHON3} ${CMAKE_CURRENT_SOURCE_DIR}/test_fmt_${f}.py
       $<TARGET_FILE:trex>)
-    set_tests_properties(test_fmt_${f} PROPERTIES LABELS io TIMEOUT 300 SKIP_RETURN_CODE 77)
+    set_tests_properties(test_fmt_${f} PROPERTIES LABELS io TIMEOUT 300 SKIP_RETURN_CODE 77
+      ENVIRONMENT "${TREX_LSAN_ENV}")
   endforeach()
   # missing values: a synthetic coastline in every renderer and the reference
   add_test(NAME test_missing COMMAND ${TREX_PYTHON3} ${CMAKE_CURRENT_SOURCE_DIR}/test_missing.py
     $<TARGET_FILE:trex>)
-  set_tests_properties(test_missing PROPERTIES LABELS render TIMEOUT 300 SKIP_RETURN_CODE 77)
+  set_tests_properties(test_missing PROPERTIES LABELS render TIMEOUT 300 SKIP_RETURN_CODE 77
+    ENVIRONMENT "${TREX_LSAN_ENV}")
 endif()
 
 # Debian 12's own kernel (6.1) in a qemu guest: tmpfs without O_DIRECT, the

@@ -68,8 +68,10 @@ static const char usage_text[] =
     "  --threads N          worker threads (default: online CPUs)\n"
     "  --force              replace an existing store\n"
     "\n"
-    "NaN maps to code 0, +Inf to the top code, -Inf to 0, out-of-range values\n"
-    "clamp; each is counted in the summary and in the store (see docs/FORMAT.md).\n";
+    "Missing voxels (NaN, --missing values, outside --valid-range, a NetCDF\n"
+    "_FillValue...) are no data: they get code 0, reserved for them, and are\n"
+    "transparent.  +Inf maps to the top code, -Inf and out-of-range values clamp;\n"
+    "each is counted in the summary and in the store (see docs/FORMAT.md).\n";
 
 /* Enough write buffers to hold a whole layer of bricks, so the disk stays
  * busy while the next layer is read and quantized (at most 512 MiB of
@@ -486,10 +488,11 @@ int cmd_convert(int argc, char **argv)
             if (!cv.exact) /* half a code: the largest rounding error */
                 snprintf(err, sizeof err, "; largest error %s%.3g (half a code)",
                          cv.use_log ? "a factor of " : "",
-                         cv.use_log ? pow(map.hi / map.lo, 0.5 / map.qmax)
-                                    : (map.hi - map.lo) / map.qmax / 2);
-            printf("  value map: %s [%.9g, %.9g], %u bits%s%s; read %.1f MB of input (%.1f MB/s)\n",
+                         cv.use_log ? pow(map.hi / map.lo, 0.5 / (map.qmax - map.first))
+                                    : (map.hi - map.lo) / (map.qmax - map.first) / 2);
+            printf("  value map: %s [%.9g, %.9g], %u bits%s%s%s; read %.1f MB of input (%.1f MB/s)\n",
                    cv.use_log ? "log" : "linear", map.lo, map.hi, map.bits,
+                   map.first ? " on codes 1.., code 0 = missing (no data)" : "",
                    cv.have_range ? " (given)"
                    : cv.exact && scaled
                        ? " (automatic: exact, code = stored integer - its least, the header's "
