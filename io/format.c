@@ -74,10 +74,10 @@ static int line_done(struct words *w)
 
 enum mkey {
     K_DIMS, K_BRICK, K_GHOST, K_BITS, K_STEPS, K_SPACING, K_ORIGIN, K_DIRECTION, K_MAP,
-    K_MISSING, K_ID, K_STRIPES, K_STRIPE, K_SOURCE, K_COUNTS, K_END, K_COUNT
+    K_MISSING, K_LEVELS, K_ID, K_STRIPES, K_STRIPE, K_SOURCE, K_COUNTS, K_END, K_COUNT
 };
 static const char *const mkeys[K_COUNT] = {
-    "dims", "brick", "ghost", "bits", "steps", "spacing", "origin", "direction", "map", "missing",
+    "dims", "brick", "ghost", "bits", "steps", "spacing", "origin", "direction", "map", "missing", "levels",
     "store-id", "stripes", "stripe", "source", "counts", "end",
 };
 
@@ -89,6 +89,9 @@ void trex_manifest_free(struct trex_manifest *m)
         free(m->stripe[i]);
         m->stripe[i] = NULL;
     }
+    free(m->levels);
+    m->levels = NULL;
+    m->nlevels = 0;
 }
 
 int trex_manifest_parse(const char *buf, size_t len, const char *name,
@@ -182,6 +185,20 @@ int trex_manifest_parse(const char *buf, size_t len, const char *name,
                     if (!(m->spacing[a] > 0))
                         goto bad;
             break;
+        case K_LEVELS: {
+            uint32_t n = 0;
+            if (word_u32(&w, TREX_MAX_DIM, &n) < 0 || n < 2 ||
+                !(m->levels = malloc(sizeof(double) * n)))
+                goto bad;
+            m->nlevels = n;
+            for (uint32_t i = 0; i < n; i++)
+                if (word_double(&w, &m->levels[i]) < 0 ||
+                    (i > 1 && (m->levels[i] > m->levels[i - 1]) !=
+                                  (m->levels[1] > m->levels[0])) ||
+                    (i > 0 && m->levels[i] == m->levels[i - 1]))
+                    goto bad;
+            break;
+        }
         case K_MISSING: {
             uint32_t code;
             if (word_u32(&w, 0, &code) < 0) /* the code: 0, the only one defined */
@@ -273,6 +290,7 @@ int trex_manifest_parse(const char *buf, size_t len, const char *name,
     need &= ~(1u << K_COUNTS);
     need &= ~(1u << K_DIRECTION);
     need &= ~(1u << K_MISSING);
+    need &= ~(1u << K_LEVELS);
     if (!(seen & (1u << K_DIRECTION)))
         trex_direction_identity(m->direction);
     if (!(seen & (1u << K_END))) {
@@ -347,6 +365,12 @@ int trex_manifest_format(const struct trex_manifest *m, char **out)
             m->map.lo, m->map.hi);
     if (m->map.first)
         fprintf(f, "missing 0\n");
+    if (m->nlevels) {
+        fprintf(f, "levels %u", m->nlevels);
+        for (uint32_t i = 0; i < m->nlevels; i++)
+            fprintf(f, " %.17g", m->levels[i]);
+        fprintf(f, "\n");
+    }
     fprintf(f, "store-id %016" PRIx64 "\n", m->store_id);
     fprintf(f, "stripes %u\n", m->nstripes);
     for (uint32_t i = 0; i < m->nstripes; i++)

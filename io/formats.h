@@ -31,6 +31,9 @@ struct trex_hdr_info {
     char name[64], units[64];  /* the variable's, when the format says */
     struct trex_lib_reader lib; /* lib.read != NULL: the library reads the
                                    voxels (data_path, offset unused) */
+    double *zc;                /* malloc'd, or NULL: the dims[2] uneven (strictly
+                                  monotonic) z coordinates, which the source
+                                  resamples to a uniform spacing */
 };
 
 /* NIfTI-1 or NIfTI-2 (.nii, .nii.gz, .hdr/.img, gzip or not), through

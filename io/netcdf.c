@@ -138,7 +138,7 @@ static int is_time_dim(int ncid, int dim, int unlim[], int nunlim)
 /* Spacing, origin and direction sign of one axis from its coordinate
  * variable; 0 (no coordinates: spacing 1), 1, or -EINVAL (uneven). */
 static int axis_geometry(int ncid, int dim, size_t n, const char *path, double *spacing,
-                         double *origin, double *sign, struct trex_err *e)
+                         double *origin, double *sign, double **uneven, struct trex_err *e)
 {
     char name[NC_MAX_NAME + 1];
     *spacing = 1;
@@ -168,12 +168,27 @@ static int axis_geometry(int ncid, int dim, size_t n, const char *path, double *
         for (size_t i = 0; i < n; i++)
             worst = fmax(worst, fabs(c[i] - (c[0] + d * (double)i)));
         if (!(fabs(d) > 0) || worst > 1e-5 * fabs(d)) {
-            double d0 = c[1] - c[0];
-            free(c);
-            return trex_err_set(e, -ENOTSUP,
-                                "%s: coordinate '%s' is uneven (steps from %g; up to %g off a "
-                                "uniform grid): rectilinear axes are not supported yet",
-                                path, name, d0, worst);
+            /* uneven (ocean depth levels): strictly monotonic, and only on
+             * the slowest axis, which source.c resamples */
+            int up = c[1] > c[0], mono = 1;
+            for (size_t i = 1; i < n; i++)
+                mono &= up ? c[i] > c[i - 1] : c[i] < c[i - 1];
+            if (!uneven || !mono) {
+                double d0 = c[1] - c[0];
+                free(c);
+                return trex_err_set(e, -ENOTSUP,
+                                    "%s: coordinate '%s' is uneven (steps from %g; up to %g off "
+                                    "a uniform grid)%s",
+                                    path, name, d0, worst,
+                                    mono ? ": only the slowest axis (z, depth levels) may be "
+                                           "uneven"
+                                         : " and not monotonic");
+            }
+            *uneven = c;
+            *origin = c[0];
+            *spacing = 1;
+            *sign = up ? 1 : -1;
+            return 1;
         }
         *spacing = fabs(d);
         *sign = d < 0 ? -1 : 1;
@@ -479,7 +494,8 @@ int trex_netcdf_header(const char *path, const char *var, struct trex_hdr_info *
         }
         h->dims[a] = (uint32_t)len;
         double sign;
-        int g = axis_geometry(ncid, dim, len, path, &h->spacing[a], &h->origin[a], &sign, e);
+        int g = axis_geometry(ncid, dim, len, path, &h->spacing[a], &h->origin[a], &sign,
+                              a == 2 && len > 1 ? &h->zc : NULL, e);
         if (g < 0) {
             r = g;
             goto fail;
@@ -550,6 +566,8 @@ int trex_netcdf_header(const char *path, const char *var, struct trex_hdr_info *
     return 0;
 fail:
     free(n);
+    free(h->zc);
+    h->zc = NULL;
     nc_close(ncid);
     return r;
 }

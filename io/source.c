@@ -34,6 +34,15 @@ struct trex_source {
     int sswap;
     int expand;                /* missing values are read as NaN (type is float) */
     struct trex_missing miss;  /* in stored units */
+    /* uneven z levels (NetCDF depth), resampled to dims[2] uniform planes */
+    double *zc;                /* the nz_in original coordinates */
+    uint32_t nz_in;
+    double dz;                 /* the uniform spacing, as |coordinate| steps */
+    double *win[2];            /* two original planes (as doubles) ... */
+    int64_t win_key[2];        /* ... and which: step * 2^32 + level, -1 none */
+    double *prev_out;          /* the last resampled plane, for the error */
+    int64_t prev_key;
+    double resample_err;       /* the largest |original - resampled| seen */
     double spacing[3], origin[3], direction[9];
     double scale, shift;       /* value = scale * stored + shift */
     char note[320];
@@ -54,6 +63,10 @@ void trex_source_close(struct trex_source *s)
 {
     if (!s)
         return;
+    free(s->zc);
+    free(s->win[0]);
+    free(s->win[1]);
+    free(s->prev_out);
     for (size_t i = 0; i < s->n; i++) {
         if (s->in[i].lib.close)
             s->in[i].lib.close(s->in[i].lib.ctx);
@@ -258,6 +271,8 @@ static int open_header_input(struct trex_source *s, struct input *in, int first,
         s->scale = h.scale;
         s->shift = h.shift;
         s->miss = h.missing;
+        s->zc = h.zc;
+        h.zc = NULL;
         memcpy(s->note, h.note, sizeof s->note);
         s->plane_bytes = (uint64_t)h.dims[0] * h.dims[1] * trex_dtype_size(h.type);
         s->step_bytes = s->plane_bytes * h.dims[2];
@@ -268,11 +283,17 @@ static int open_header_input(struct trex_source *s, struct input *in, int first,
                             in->path, h.dims[0], h.dims[1], h.dims[2], trex_dtype_name(h.type),
                             s->dims[0], s->dims[1], s->dims[2], trex_dtype_name(s->type));
     } else if (h.scale != s->scale || h.shift != s->shift) {
+        free(h.zc);
         return trex_err_set(e, -EINVAL,
                             "%s: its value scaling (%g x + %g) differs from the first input's "
                             "(%g x + %g)",
                             in->path, h.scale, h.shift, s->scale, s->shift);
+    } else if (!h.zc != !s->zc || (h.zc && memcmp(h.zc, s->zc, sizeof *h.zc * h.dims[2]))) {
+        free(h.zc);
+        return trex_err_set(e, -EINVAL, "%s: its z levels differ from the first input's",
+                            in->path);
     }
+    free(h.zc);
     in->nsteps = h.nsteps;
     if (in->lib.read)
         return 0;
@@ -362,7 +383,7 @@ static int missing_rules(const struct trex_missing *m)
  * units) joins what the files say (stored units), and with any rule the
  * source reads floats, missing voxels as NaN. */
 static int settle_missing(struct trex_source *s, const struct trex_missing *user,
-                          struct trex_err *e)
+                          double dz_want, struct trex_err *e)
 {
     s->stype = s->type;
     s->sswap = s->swap;
@@ -379,7 +400,31 @@ static int settle_missing(struct trex_source *s, const struct trex_missing *user
         if (user->hi < INFINITY)
             m->hi = fmin(m->hi, hi);
     }
-    if (!missing_rules(&s->miss))
+    if (s->zc) {
+        /* uneven levels: the finest step (or the one asked for), over the
+         * same span, read as floats */
+        uint32_t n = s->dims[2];
+        double span = fabs(s->zc[n - 1] - s->zc[0]), dmin = INFINITY;
+        for (uint32_t k = 1; k < n; k++)
+            dmin = fmin(dmin, fabs(s->zc[k] - s->zc[k - 1]));
+        if (dz_want > 0)
+            dmin = dz_want;
+        double m = ceil(span / dmin - 1e-9) + 1;
+        if (!(m <= TREX_MAX_DIM))
+            return trex_err_set(e, -EINVAL,
+                                "uneven z levels over %g at a spacing of %g would make %.0f "
+                                "planes (at most %u)",
+                                span, dmin, m, TREX_MAX_DIM);
+        s->nz_in = n;
+        s->dims[2] = (uint32_t)m;
+        s->dz = span / (m - 1);
+        s->spacing[2] = s->dz;
+        s->win_key[0] = s->win_key[1] = s->prev_key = -1;
+        size_t plane = (size_t)s->dims[0] * s->dims[1] * sizeof(double);
+        if (!(s->win[0] = malloc(plane)) || !(s->win[1] = malloc(plane)) ||
+            !(s->prev_out = malloc(plane)))
+            return trex_err_set(e, -ENOMEM, "out of memory for resampling the z levels");
+    } else if (!missing_rules(&s->miss))
         return 0;
     s->expand = 1;
     s->type = trex_dtype_size(s->stype) <= 2 || s->stype == TREX_DT_F32 ? TREX_DT_F32
@@ -586,7 +631,7 @@ int trex_source_open_opts(const char *const *paths, size_t n, const struct trex_
         }
         s->steps += in->nsteps;
     }
-    if ((r = settle_missing(s, o->missing, e)) < 0)
+    if ((r = settle_missing(s, o->missing, o->dz, e)) < 0)
         goto fail;
     *out = s;
     return 0;
@@ -621,6 +666,13 @@ int trex_source_scale(const struct trex_source *s, double *scale, double *shift)
 }
 
 const char *trex_source_format(const struct trex_source *s) { return s->format; }
+
+uint32_t trex_source_levels(const struct trex_source *s, const double **coords, double *err)
+{
+    *coords = s->zc;
+    *err = s->resample_err * s->scale;
+    return s->zc ? s->nz_in : 0;
+}
 
 const char *trex_source_note(const struct trex_source *s) { return s->note[0] ? s->note : NULL; }
 
@@ -686,9 +738,100 @@ static void expand(const struct trex_source *s, void *buf, size_t n)
         trex_missing_expand(&s->miss, s->stype, s->sswap, buf, n, s->type);
 }
 
+/* Original level k of step `step` as doubles (missing: NaN) in one of the
+ * two window planes; its index, or -1 with e set. */
+static int orig_plane(struct trex_source *s, uint32_t step, uint32_t k, struct trex_err *e)
+{
+    int64_t key = (int64_t)step << 32 | k;
+    for (int i = 0; i < 2; i++)
+        if (s->win_key[i] == key)
+            return i;
+    /* replace the plane that is not the level below k (reads go upwards) */
+    int w = s->win_key[0] == key - 1 ? 1 : 0;
+    size_t i = 0;
+    while (i + 1 < s->n && step >= s->in[i + 1].first_step)
+        i++;
+    struct input *in = &s->in[i];
+    int r = in->lib.read(in->lib.ctx, step - in->first_step, k, 1, s->win[w], e, in->path);
+    if (r < 0) {
+        s->win_key[w] = -1;
+        return -1;
+    }
+    trex_missing_expand(&s->miss, s->stype, s->sswap, s->win[w],
+                        (size_t)s->dims[0] * s->dims[1], TREX_DT_F64);
+    s->win_key[w] = key;
+    return w;
+}
+
+/* Resampled plane j of step `step` into out (type s->type): linear along z
+ * between the two levels around it, a missing neighbour taken as the
+ * renderers take one (the other's value where its weight is at least one
+ * half, else missing).  With the plane before it at hand, the error at an
+ * original level between the two is measured. */
+static int resampled_plane(struct trex_source *s, uint32_t step, uint32_t j, void *out,
+                           struct trex_err *e)
+{
+    uint32_t n = s->nz_in;
+    double u = j * s->dz, c0 = s->zc[0];
+    uint32_t k = 0;
+    while (k + 2 < n && fabs(s->zc[k + 1] - c0) <= u)
+        k++;
+    double rk = fabs(s->zc[k] - c0), rk1 = fabs(s->zc[k + 1] - c0);
+    double t = (u - rk) / (rk1 - rk);
+    t = t < 0 ? 0 : t > 1 ? 1 : t;
+    int a = orig_plane(s, step, k, e);
+    if (a < 0)
+        return -EIO;
+    int b = orig_plane(s, step, k + 1, e);
+    if (b < 0)
+        return -EIO;
+    a = orig_plane(s, step, k, e); /* still there: the window holds two */
+    const double *pa = s->win[a], *pb = s->win[b];
+    size_t np = (size_t)s->dims[0] * s->dims[1];
+    int64_t key = (int64_t)step << 32 | j;
+    /* an original level strictly between plane j - 1 and j: level k */
+    int measure = j > 0 && s->prev_key == key - 1 && rk > u - s->dz && rk < u;
+    double sw = measure ? (rk - (u - s->dz)) / s->dz : 0, err = 0;
+    for (size_t i = 0; i < np; i++) {
+        double va = pa[i], vb = pb[i], v;
+        if (va == va && vb == vb)
+            v = va + t * (vb - va);
+        else if (va == va)
+            v = t <= 0.5 ? va : NAN;
+        else if (vb == vb)
+            v = t >= 0.5 ? vb : NAN;
+        else
+            v = NAN;
+        if (measure) {
+            double back = s->prev_out[i] + sw * (v - s->prev_out[i]);
+            if (va == va && back == back)
+                err = fmax(err, fabs(va - back));
+        }
+        if (s->type == TREX_DT_F32)
+            ((float *)out)[i] = (float)v;
+        else
+            ((double *)out)[i] = v;
+        s->prev_out[i] = v;
+    }
+    s->prev_key = key;
+    s->resample_err = fmax(s->resample_err, err);
+    return 0;
+}
+
 int trex_source_read_planes(struct trex_source *s, uint32_t step, uint32_t z, uint32_t nz,
                             void *buf, struct trex_err *e)
 {
+    if (s->zc) {
+        if (step >= s->steps || z > s->dims[2] || nz > s->dims[2] - z)
+            return trex_err_set(e, -ERANGE, "planes %u+%u of step %u out of range", z, nz, step);
+        size_t pb = (size_t)s->dims[0] * s->dims[1] * trex_dtype_size(s->type);
+        for (uint32_t j = 0; j < nz; j++) {
+            int r = resampled_plane(s, step, z + j, (char *)buf + j * pb, e);
+            if (r < 0)
+                return r;
+        }
+        return 0;
+    }
     int r = read_stored_planes(s, step, z, nz, buf, e);
     if (r == 0)
         expand(s, buf, (size_t)nz * s->dims[0] * s->dims[1]);

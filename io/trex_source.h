@@ -34,6 +34,8 @@ struct trex_source_opts {
     const char *var;           /* NetCDF variable, VTK point-data array */
     const char *dataset;       /* HDF5 */
     const struct trex_missing *missing;
+    double dz;                 /* > 0: the spacing uneven z levels are resampled
+                                  to (default: their finest step) */
 };
 struct trex_source;
 int trex_source_open_opts(const char *const *paths, size_t n, const struct trex_source_opts *o,
@@ -62,6 +64,11 @@ int trex_source_scale(const struct trex_source *s, double *scale, double *shift)
 enum trex_dtype trex_source_stored_dtype(const struct trex_source *s);
 /* "raw", "nrrd", "nifti", "netcdf", "hdf5", "vti", "pvd" or "function": the first input's format. */
 const char *trex_source_format(const struct trex_source *s);
+/* Uneven z levels (NetCDF depths), resampled to uniform planes: their
+ * number and coordinates (NULL and 0 when z is even), and the largest
+ * difference between an original level's value and the resampled field
+ * there, over the planes read so far (physical units). */
+uint32_t trex_source_levels(const struct trex_source *s, const double **coords, double *err);
 /* NULL, or one line the user should see about how the inputs were read
  * (for example a NIfTI sform that could not be used). */
 const char *trex_source_note(const struct trex_source *s);

@@ -107,6 +107,10 @@ struct trex_manifest {
                                        relative paths are relative to the
                                        store directory */
     char source[256];      /* free text: what the data came from */
+    /* uneven z levels the store was resampled from (NetCDF depths): their
+     * world z coordinates, nlevels of them (malloc'd; NULL, 0: none) */
+    double *levels;
+    uint32_t nlevels;
     uint64_t nan, pinf, ninf, below, above, nonpos; /* conversion counts */
 };
 

@@ -23,6 +23,8 @@ struct trex_store_params {
     uint32_t nstripes;     /* 0: one stripe inside the store */
     const char *stripe[TREX_MAX_STRIPES];
     const char *source;
+    const double *levels;  /* optional: trex_manifest.levels */
+    uint32_t nlevels;
     int force;             /* replace an existing store */
     /* I/O: payloads are written by io_threads threads (0: 4) from
      * `buffers` 4096-aligned slot buffers (0: 2 * io_threads + 8), with

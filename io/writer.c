@@ -208,6 +208,14 @@ int trex_writer_create(const char *dir, const struct trex_store_params *p,
         }
     }
     w->m.map = p->map;
+    if (p->nlevels) {
+        if (!(w->m.levels = malloc(sizeof(double) * p->nlevels))) {
+            r = trex_err_set(e, -ENOMEM, "%s: out of memory", dir);
+            goto fail;
+        }
+        memcpy(w->m.levels, p->levels, sizeof(double) * p->nlevels);
+        w->m.nlevels = p->nlevels;
+    }
     if (p->source)
         snprintf(w->m.source, sizeof w->m.source, "%s", p->source);
     for (char *c = w->m.source; *c; c++)

@@ -109,6 +109,49 @@ info = t.info(t.path("m"))
 check(info["counts"]["nan"] == 4, f"fill, missing_value and valid_range: {info['counts']['nan']} missing")
 check(info["steps"] == 1 and info["dims"] == [X, Y, Z], "a 3-D variable is one step")
 
+# uneven depth levels (19, 0 .. 1000 m): resampled to the finest step (10 m),
+# the levels kept in the store, the resampling error as numpy finds it
+levels = np.array([0, 10, 20, 30, 50, 75, 100, 125, 150, 200, 250, 300, 400, 500, 600, 700,
+                   800, 900, 1000], float)
+xs = np.arange(X, dtype=float)
+temp = (20 * np.exp(-levels / 200))[:, None, None] + xs[None, None, :] * 0.5 + np.zeros((1, Y, 1))
+cdl3 = f"""netcdf d {{
+dimensions: depth = {len(levels)} ; lat = {Y} ; lon = {X} ;
+variables:
+  double depth(depth) ; depth:units = "m" ; depth:positive = "down" ;
+  double lat(lat) ; double lon(lon) ;
+  double t(depth, lat, lon) ;
+data:
+  depth = {arr(levels)} ; lat = {arr(lat)} ; lon = {arr(lon)} ;
+  t = {arr(temp, "{:.17g}")} ;
+}}"""
+f = ncgen("depth.nc", cdl3, "nc4")
+out, _ = t.ok("convert", f, "-o", t.path("depth"), "--bits", "16")
+info = t.info(t.path("depth"))
+check(info["dims"][2] == 101 and info["spacing"][2] == 10, f"resampled z: {info['dims']} {info['spacing']}")
+check(info["levels"] == list(levels), f"levels kept: {info['levels']}")
+u = np.arange(101) * 10.0
+want = np.stack([np.interp(u, levels, temp[:, 0, i]) for i in range(X)], axis=1)  # (z, x)
+v = t.export_values(t.path("depth"), 0)  # [x, y, z]
+q = (temp.max() - temp.min()) / 65534 / 2 * 1.01
+check(np.abs(v[:, 0, :].T - want).max() <= q, f"resampled values off by {np.abs(v[:, 0, :].T - want).max()}")
+errs = []
+for k, c in enumerate(levels):
+    j = int(np.ceil(c / 10))
+    if c % 10 and 0 < j < 101:  # strictly between planes j - 1 and j
+        back = want[j - 1] + (c - u[j - 1]) / 10 * (want[j] - want[j - 1])
+        errs.append(np.abs(temp[k, 0] - back).max())
+want_err = max(errs) if errs else 0.0
+import re
+m = re.search(r"largest resampling error ([0-9.e+-]+)", out)
+check(m and abs(float(m.group(1)) - want_err) <= 1e-3 * max(want_err, 1e-9) + 1e-12,
+      f"resampling error: {m.group(1) if m else out} reported, numpy {want_err}")
+hdr = open(t.path("depth.nrrd"), "wb")
+hdr.close()
+t.ok("export", t.path("depth"), "-t", 0, "-o", t.path("depth.nrrd"), "--force")
+check(b"trex original z levels:=0 10 20" in open(t.path("depth.nrrd"), "rb").read(600),
+      "export keeps the levels")
+
 # two files, concatenated in time
 a = ncgen("a.nc", cdl("a", packed[:2], [0, 1]), "nc4")
 b = ncgen("b.nc", cdl("b", packed[2:], [2]), "classic")

@@ -327,7 +327,8 @@ static int conv_open(struct conv_args *cv, struct trex_source **src, struct trex
     struct trex_err e;
     struct trex_source_opts so = {.raw = cv->have_type ? &cv->raw : NULL, .var = cv->var,
                                   .dataset = cv->dataset,
-                                  .missing = cv->have_miss ? &cv->miss : NULL};
+                                  .missing = cv->have_miss ? &cv->miss : NULL,
+                                  .dz = cv->have_spacing ? cv->spacing[2] : 0};
     if (trex_source_open_opts(cv->inputs, cv->ninputs, &so, src, &e) < 0)
         return cli_error("%s", e.msg), -1;
     const uint32_t *dims = trex_source_dims(*src);
@@ -347,6 +348,10 @@ static int conv_open(struct conv_args *cv, struct trex_source **src, struct trex
     memcpy(p.spacing, cv->have_spacing ? cv->spacing : sp, sizeof p.spacing);
     memcpy(p.origin, cv->have_origin ? cv->origin : org, sizeof p.origin);
     memcpy(p.direction, cv->have_dir ? cv->dir : dir, sizeof p.direction);
+    double rerr;
+    p.nlevels = trex_source_levels(*src, &p.levels, &rerr);
+    if (p.nlevels && cv->have_spacing)
+        p.spacing[2] = sp[2]; /* the resampled planes' (near the one asked for) */
     double scale, shift;
     if (trex_source_scale(*src, &scale, &shift) && !(scale > 0))
         return cli_error("%s: value scaling %g x + %g: only a positive scale is supported",
@@ -500,6 +505,15 @@ int cmd_convert(int argc, char **argv)
                    : cv.exact ? " (automatic: exact, code = value - lo for integer input)"
                               : " (automatic: finite min and max over all steps)",
                    err, trex_source_bytes(src) / 1e6, trex_source_bytes(src) / 1e6 / dt);
+            const double *lv;
+            double rerr;
+            uint32_t nl = trex_source_levels(src, &lv, &rerr);
+            if (nl)
+                printf("  z: %u uneven levels from %g to %g resampled to %u planes %g apart "
+                       "(linear); largest resampling error %.3g (value at a level against the "
+                       "planes around it); the levels are kept in the store\n",
+                       nl, lv[0], lv[nl - 1], trex_source_dims(src)[2],
+                       fabs(lv[nl - 1] - lv[0]) / (trex_source_dims(src)[2] - 1), rerr);
             if (all_nan)
                 cli_warn("%llu step(s) are entirely NaN; they are stored as code 0",
                          (unsigned long long)all_nan);

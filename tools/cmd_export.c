@@ -265,10 +265,18 @@ static int export_body(const struct export_args *x, struct trex_store *s,
                 "type: %s\ndimension: 3\nsizes: %u %u %u\nendian: little\nencoding: raw\n"
                 "space dimension: 3\nspace directions: (%.17g,%.17g,%.17g) (%.17g,%.17g,%.17g) "
                 "(%.17g,%.17g,%.17g)\n"
-                "space origin: (%.17g,%.17g,%.17g)\n\n",
+                "space origin: (%.17g,%.17g,%.17g)\n",
                 dir, step, b0[0], b0[1], b0[2], b1[0], b1[1], b1[2],
                 nrrd_type(ot), bx, by, bz, v[0][0], v[0][1], v[0][2], v[1][0], v[1][1],
                 v[1][2], v[2][0], v[2][1], v[2][2], o[0], o[1], o[2]);
+        /* the uneven levels the store was resampled from, as a key/value */
+        if (m->nlevels) {
+            fprintf(f, "trex original z levels:=");
+            for (uint32_t i = 0; i < m->nlevels; i++)
+                fprintf(f, "%s%.17g", i ? " " : "", m->levels[i]);
+            fprintf(f, "\n");
+        }
+        fprintf(f, "\n");
     }
     if (nifti) {
         /* the box's geometry as sform and qform; codes carry the linear map

@@ -66,6 +66,10 @@ static void info_print(const struct trex_store *s, const char *dir, const struct
                "\"centre\": [%.17g, %.17g, %.17g]",
                wlo[0], whi[0], wlo[1], whi[1], wlo[2], whi[2], wc[0], wc[1], wc[2]);
         printf(", \"missing_code\": %s", m->map.first ? "0" : "null");
+        printf(", \"levels\": [");
+        for (uint32_t i = 0; i < m->nlevels; i++)
+            printf("%s%.17g", i ? ", " : "", m->levels[i]);
+        printf("]");
         printf(", \"source\": ");
         cli_json_str(stdout, m->source);
         printf(", \"counts\": {\"nan\": %" PRIu64 ", \"pinf\": %" PRIu64 ", \"ninf\": %" PRIu64
@@ -93,6 +97,10 @@ static void info_print(const struct trex_store *s, const char *dir, const struct
         printf("values      %u bits in %u byte(s), %s map [%.9g, %.9g]\n", g->bits, g->vbytes,
                mk, m->map.lo, m->map.hi);
         printf("present     codes %u..%u = values %.9g .. %.9g\n", qlo, qhi, vlo, vhi);
+        if (m->nlevels)
+            printf("levels      z resampled from %u uneven levels, %g .. %g (world z of voxel "
+                   "planes: origin + k * %g)\n",
+                   m->nlevels, m->levels[0], m->levels[m->nlevels - 1], m->spacing[2]);
         if (m->map.first)
             printf("missing     code 0 is no data (NaN, fill values, outside the valid range): "
                    "%" PRIu64 " voxels\n",
