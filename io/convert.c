@@ -452,8 +452,11 @@ int trex_convert_steps(struct trex_source *src, struct trex_writer *w, const str
             atomic_store(&cv.inf[b], 0);
         }
         uint64_t nan_before = 0;
-        for (unsigned i = 0; i < cv.nt; i++)
+        struct trex_qstats before = {0};
+        for (unsigned i = 0; i < cv.nt; i++) {
             nan_before += cv.stats[i].nan;
+            trex_qstats_add(&before, &cv.stats[i]);
+        }
         if ((r = trex_source_begin_step(src, t, e)) < 0)
             break;
         for (uint32_t kz = 0; kz < g->nb[2] && r == 0; kz++) {
@@ -470,9 +473,19 @@ int trex_convert_steps(struct trex_source *src, struct trex_writer *w, const str
                      trex_writer_bytes(w));
         }
         uint64_t nan_after = 0;
-        for (unsigned i = 0; i < cv.nt; i++)
+        struct trex_qstats after = {0};
+        for (unsigned i = 0; i < cv.nt; i++) {
             nan_after += cv.stats[i].nan;
+            trex_qstats_add(&after, &cv.stats[i]);
+        }
         *all_nan += nan_after - nan_before == step_vox;
+        if (r == 0 && o->step_done) {
+            struct trex_qstats d = {after.voxels - before.voxels, after.nan - before.nan,
+                                    after.pinf - before.pinf, after.ninf - before.ninf,
+                                    after.below - before.below, after.above - before.above,
+                                    after.nonpos - before.nonpos};
+            o->step_done(o->step_ctx, t, &d);
+        }
     }
     if (r == -EINTR)
         trex_err_set(e, -EINTR, "interrupted");

@@ -21,6 +21,10 @@ struct trex_convert {
      * the range pass, layers of bricks in the writing pass), bytes so far */
     void (*progress)(void *ctx, uint64_t done, uint64_t total, uint64_t bytes);
     void *progress_ctx;
+    /* optional, from the calling thread after each step of the writing pass:
+     * the statistics of that step's voxels (missing, clamped, non-finite) */
+    void (*step_done)(void *ctx, uint32_t step, const struct trex_qstats *st);
+    void *step_ctx;
 };
 
 /* The finite range (and NaN/Inf counts) over every step of src, of the

@@ -46,7 +46,8 @@ stores = {
             "--missing", "-9999", "--brick", "8", "-o", t.path("i16")),
 }
 for name, args in stores.items():
-    t.ok(*args)
+    out, _ = t.ok(*args)
+    check(f"step 0: missing {X0 * NY * NZ}," in out, f"{name}: no per-step count: {out}")
     man = open(t.path(name, "manifest")).read()
     check("\nmissing 0\n" in man, f"{name}: no missing code in the manifest")
     info = t.info(t.path(name))

@@ -109,13 +109,37 @@ void note_buffered(const struct trex_writer *w, const char *out)
                         "writing through the page cache\n", out);
 }
 
+/* The steps whose voxels have special values (missing, +-Inf, clamped),
+ * for the summary: the first PER_STEP_MAX of them in full. */
+#define PER_STEP_MAX 32
+struct per_step {
+    uint32_t n, more;
+    uint32_t step[PER_STEP_MAX];
+    struct trex_qstats st[PER_STEP_MAX];
+};
+
+static void step_done(void *ctx, uint32_t step, const struct trex_qstats *st)
+{
+    struct per_step *ps = ctx;
+    if (!(st->nan || st->pinf || st->ninf || st->below || st->above || st->nonpos))
+        return;
+    if (ps->n == PER_STEP_MAX) {
+        ps->more++;
+        return;
+    }
+    ps->step[ps->n] = step;
+    ps->st[ps->n++] = *st;
+}
+
 int write_steps(struct trex_source *src, struct trex_writer *w, const struct trex_qmap *map,
                 const struct write_opts *wo, const char *bar, double t0,
                 uint64_t *all_nan_steps)
 {
     struct progress pr;
+    struct per_step ps = {0};
     struct trex_convert co = {.threads = wo->threads, .cancel = &cli_interrupted,
-                              .progress = progress_cb, .progress_ctx = &pr};
+                              .progress = progress_cb, .progress_ctx = &pr,
+                              .step_done = step_done, .step_ctx = &ps};
     struct trex_qstats st;
     struct trex_err e;
     uint64_t all_nan;
@@ -139,9 +163,18 @@ int write_steps(struct trex_source *src, struct trex_writer *w, const struct tre
         cli_error("%s", e.msg);
         return -1;
     }
-    if (!wo->quiet)
+    if (!wo->quiet) {
         print_write_summary(wo->out, trex_writer_geom(w), trex_source_steps(src), &st,
                             trex_writer_bytes(w), all_nan, trex_now() - t0);
+        for (uint32_t i = 0; i < ps.n; i++)
+            printf("  step %u: missing %" PRIu64 ", +inf %" PRIu64 ", -inf %" PRIu64
+                   ", below range %" PRIu64 ", above range %" PRIu64 ", non-positive %" PRIu64
+                   " of %" PRIu64 " voxels\n",
+                   ps.step[i], ps.st[i].nan, ps.st[i].pinf, ps.st[i].ninf, ps.st[i].below,
+                   ps.st[i].above, ps.st[i].nonpos, ps.st[i].voxels);
+        if (ps.more)
+            printf("  ... and %u more steps with special values\n", ps.more);
+    }
     if (all_nan_steps)
         *all_nan_steps = all_nan;
     return 0;
