@@ -18,8 +18,16 @@ trex_test(test_roundtrip io 300 $<TARGET_FILE:trex>)
 find_package(PNG REQUIRED)
 trex_test(test_orient render 300 $<TARGET_FILE:trex>)
 target_link_libraries(test_orient PRIVATE PNG::PNG)
-# tests that draw with the slicer: OSMesa's own allocations are not leaks
+# tests that draw with the slicer: OSMesa's own allocations are not leaks,
+# (tests/lsan.supp)
 set(TREX_LSAN_ENV "LSAN_OPTIONS=suppressions=${CMAKE_CURRENT_SOURCE_DIR}/lsan.supp")
+# Under TSan they draw with the ray caster only: llvmpipe's JIT (LLVM,
+# libgcc's frame registration) is not instrumented and its own locking is
+# reported as races and double locks inside Mesa; the slicer is checked in
+# the other builds (and test_slicer, label gl, is not in the TSan run)
+if(TREX_SANITIZE STREQUAL "thread")
+  list(APPEND TREX_LSAN_ENV "TREX_TEST_NO_SLICER=1")
+endif()
 set_tests_properties(test_orient PROPERTIES ENVIRONMENT "${TREX_LSAN_ENV}")
 # bad input, one program per concern (tests/badinput.h holds their helpers)
 foreach(c raw nrrd store stripes full signals existing export)

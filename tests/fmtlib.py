@@ -107,6 +107,11 @@ def affine(info):
     return m
 
 
+# the renderers to compare in (TREX_TEST_NO_SLICER: the ray caster only,
+# for the TSan build, tests/CMakeLists.txt)
+RENDERERS = ("raycast",) if os.environ.get("TREX_TEST_NO_SLICER") else ("raycast", "slicer")
+
+
 def same_picture(a, b, what, renderer="raycast"):
     """The ray caster within 3/255 everywhere; the slicer too, but for a few
     pixels on the volume's outer faces (docs/SLICER.md)."""

@@ -140,7 +140,7 @@ c = (lo + hi) / 2
 views = [f"--eye {c[0] + 30},{c[1] + 25},{c[2] + 40} --at {c[0]},{c[1]},{c[2]}",
          f"--eye {c[0] - 35},{c[1] + 5},{c[2] - 20} --at {c[0]},{c[1]},{c[2]} --up 0,0,1 --shade"]
 for i, view in enumerate(views):
-    for rend in ("raycast", "slicer"):
+    for rend in fmtlib.RENDERERS:
         a = t.render(t.path("perm"), f"perm{i}{rend}", view, rend)
         b = t.render(t.path("canon"), f"canon{i}{rend}", view, rend)
         fmtlib.same_picture(a, b, f"flipped and permuted NIfTI, view {i}", rend)

@@ -77,6 +77,7 @@ for name in stores:
             "opacity 0 0.9\nopacity 990 0.9\nopacity 1000 0.08\nopacity 2000 0.08"))
     cases = [("raycast", ""), ("raycast", "--shade"), ("raycast", "--preintegrate"),
              ("slicer", ""), ("slicer", "--shade"), ("raycast", "--reference")]
+    cases = [c for c in cases if c[0] in fmtlib.RENDERERS]
     imgs = {}
     for rend, extra in cases:
         tfx = t.path("coast100.tf") if name == "i16" else tf

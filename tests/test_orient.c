@@ -171,13 +171,14 @@ static void flips_and_permutations(void)
         "--eye 15,10,11 --at 30,0,-5 --up 0,1,0 --fov 80", /* inside the volume */
     };
     const char *renderers[] = {"raycast", "slicer"};
+    int nrend = getenv("TREX_TEST_NO_SLICER") ? 1 : 2; /* TSan: tests/CMakeLists.txt */
     for (size_t k = 0; k < sizeof v / sizeof v[0]; k++) {
         const char *nrrd = t_tmp("%s/%s.nrrd", dir, v[k].name);
         const char *store = t_tmp("%s/%s", dir, v[k].name);
         write_nrrd(nrrd, v[k].perm, v[k].flip, SP, ORG);
         REQUIRE(t_run("%s convert %s -o %s --brick 8", trex, nrrd, store) == 0, "%s", t_last_err);
         for (size_t q = 0; q < sizeof views / sizeof views[0]; q++)
-            for (int r = 0; r < 2; r++) {
+            for (int r = 0; r < nrend; r++) {
                 const char *a = render(t_tmp("%s/id", dir), t_tmp("id_%zu_%d", q, r), views[q],
                                        renderers[r]);
                 const char *b = render(store, t_tmp("%s_%zu_%d", v[k].name, q, r), views[q],
@@ -248,7 +249,8 @@ static void oblique(void)
         a2[i] += ob[i];
     }
     const char *renderers[] = {"raycast", "slicer"};
-    for (int r = 0; r < 2; r++) {
+    int nrend = getenv("TREX_TEST_NO_SLICER") ? 1 : 2;
+    for (int r = 0; r < nrend; r++) {
         for (int shade = 0; shade < 2; shade++) {
             const char *a = render(t_tmp("%s/id", dir), t_tmp("obl_a%d%d", r, shade),
                                    t_tmp("--eye 40,30,50 --at 14,9.25,10.2 --up 0,1,0%s",
