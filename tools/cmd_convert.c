@@ -10,6 +10,7 @@
 #include <errno.h>
 #include <getopt.h>
 #include <inttypes.h>
+#include <malloc.h>
 #include <math.h>
 #include <stdatomic.h>
 #include <stdio.h>
@@ -469,6 +470,12 @@ static int conv_map(struct conv_args *cv, struct trex_source *src, struct trex_q
 
 int cmd_convert(int argc, char **argv)
 {
+    /* HDF5 (under netCDF-4) allocates and frees a chunk-sized buffer per
+     * chunk it reads; served by mmap each time, every page of it faults in
+     * again.  Large blocks from the heap, kept for reuse: 1.2-1.5x faster
+     * NetCDF-4 input (bench/bench_convert_formats.sh) */
+    mallopt(M_MMAP_THRESHOLD, 512 << 20);
+    mallopt(M_TRIM_THRESHOLD, 1024 << 20);
     struct conv_args cv;
     int rc = conv_parse(argc, argv, &cv);
     if (rc >= 0) {
