@@ -129,12 +129,15 @@ static inline void shade(const struct ray *r, const float g[3], float e[4])
         e[c] = e[c] * lit + spec;
 }
 
-/* One loop per (voxel type, shading, pre-integration): the options cost
- * nothing when off. */
-#define DEFINE_MARCH(NAME, T, SHADE, PREINT)                                                \
+/* One loop per (voxel type, shading, pre-integration, missing voxels): the
+ * options cost nothing when off.  With MISS, samples come from
+ * SAMPLE_MISSING: a missing sample has no opacity, and a pre-integrated
+ * segment with a missing end none either. */
+#define DEFINE_MARCH(NAME, T, SHADE, PREINT, MISS)                                          \
     static uint64_t NAME(const struct ray *r, int64_t k0, int64_t k1, float acc[4])         \
     {                                                                                       \
         float prev = 0;                                                                     \
+        int prev_ok = 1;                                                                    \
         uint64_t ns = 0;                                                                    \
         if (PREINT) {                                                                       \
             /* the value at the sample before k0, on this ray, clamped into the brick */    \
@@ -143,7 +146,10 @@ static inline void shade(const struct ray *r, const float g[3], float e[4])
                 s[i] = r->ov[i] + (double)(k0 - 1) * r->sv[i] - r->base[i];                 \
                 s[i] = s[i] < 0 ? 0 : s[i] > r->smax[i] ? r->smax[i] : s[i];                \
             }                                                                               \
-            SAMPLE(T, r, s, prev, 0, (float *)NULL);                                           \
+            if (MISS)                                                                       \
+                SAMPLE_MISSING(T, r, s, prev, prev_ok, 0, (float *)NULL);                   \
+            else                                                                            \
+                SAMPLE(T, r, s, prev, 0, (float *)NULL);                                    \
         }                                                                                   \
         for (int64_t k = k0; k <= k1; k++) {                                                \
             double s[3];                                                                    \
@@ -157,70 +163,12 @@ static inline void shade(const struct ray *r, const float g[3], float e[4])
                 }                                                                           \
             }                                                                               \
             float q, g[3], e[4];                                                            \
+            int ok = 1;                                                                     \
             ns++;                                                                           \
-            SAMPLE(T, r, s, q, SHADE, g);                                  \
-            if (PREINT) {                                                                   \
-                trex_preint_segment(r->pre, prev, q, e);                                    \
-                prev = q;                                                                   \
-            } else                                                                          \
-                classify(r, q, e);                                                          \
-            if (e[3] > 0) {                                                                 \
-                if (SHADE)                                                                  \
-                    shade(r, g, e);                                                         \
-                float w = 1 - acc[3];                                                       \
-                acc[0] += w * e[0];                                                         \
-                acc[1] += w * e[1];                                                         \
-                acc[2] += w * e[2];                                                         \
-                acc[3] += w * e[3];                                                         \
-                if (acc[3] >= r->ert)                                                       \
-                    return ns;                                                              \
-            }                                                                               \
-        }                                                                                   \
-        return ns;                                                                          \
-    }
-
-DEFINE_MARCH(march_u8, uint8_t, 0, 0)
-DEFINE_MARCH(march_u16, uint16_t, 0, 0)
-DEFINE_MARCH(march_u8_s, uint8_t, 1, 0)
-DEFINE_MARCH(march_u16_s, uint16_t, 1, 0)
-DEFINE_MARCH(march_u8_p, uint8_t, 0, 1)
-DEFINE_MARCH(march_u16_p, uint16_t, 0, 1)
-DEFINE_MARCH(march_u8_sp, uint8_t, 1, 1)
-DEFINE_MARCH(march_u16_sp, uint16_t, 1, 1)
-
-
-/* Bricks with missing voxels: the same loops over SAMPLE_MISSING; a missing
- * sample has no opacity, and a pre-integrated segment with a missing end
- * none either. */
-#define DEFINE_MARCH_MISSING(NAME, T, SHADE, PREINT)                                        \
-    static uint64_t NAME(const struct ray *r, int64_t k0, int64_t k1, float acc[4])         \
-    {                                                                                       \
-        float prev = 0;                                                                     \
-        int prev_ok = 0;                                                                    \
-        uint64_t ns = 0;                                                                    \
-        if (PREINT) {                                                                       \
-            double s[3];                                                                    \
-            for (int i = 0; i < 3; i++) {                                                   \
-                s[i] = r->ov[i] + (double)(k0 - 1) * r->sv[i] - r->base[i];                 \
-                s[i] = s[i] < 0 ? 0 : s[i] > r->smax[i] ? r->smax[i] : s[i];                \
-            }                                                                               \
-            SAMPLE_MISSING(T, r, s, prev, prev_ok, 0, (float *)NULL);                       \
-        }                                                                                   \
-        for (int64_t k = k0; k <= k1; k++) {                                                \
-            double s[3];                                                                    \
-            for (int i = 0; i < 3; i++)                                                     \
-                s[i] = r->ov[i] + (double)k * r->sv[i] - r->base[i];                        \
-            if (!PREINT && r->empty) {                                                      \
-                int64_t kn = skip_empty(r, s, k);                                           \
-                if (kn != k) {                                                              \
-                    k = kn - 1;                                                             \
-                    continue;                                                               \
-                }                                                                           \
-            }                                                                               \
-            float q, g[3], e[4];                                                            \
-            int ok;                                                                         \
-            ns++;                                                                           \
-            SAMPLE_MISSING(T, r, s, q, ok, SHADE, g);                                       \
+            if (MISS)                                                                       \
+                SAMPLE_MISSING(T, r, s, q, ok, SHADE, g);                                   \
+            else                                                                            \
+                SAMPLE(T, r, s, q, SHADE, g);                                               \
             if (PREINT) {                                                                   \
                 if (ok && prev_ok)                                                          \
                     trex_preint_segment(r->pre, prev, q, e);                                \
@@ -247,14 +195,22 @@ DEFINE_MARCH(march_u16_sp, uint16_t, 1, 1)
         return ns;                                                                          \
     }
 
-DEFINE_MARCH_MISSING(march_u8_m, uint8_t, 0, 0)
-DEFINE_MARCH_MISSING(march_u16_m, uint16_t, 0, 0)
-DEFINE_MARCH_MISSING(march_u8_sm, uint8_t, 1, 0)
-DEFINE_MARCH_MISSING(march_u16_sm, uint16_t, 1, 0)
-DEFINE_MARCH_MISSING(march_u8_pm, uint8_t, 0, 1)
-DEFINE_MARCH_MISSING(march_u16_pm, uint16_t, 0, 1)
-DEFINE_MARCH_MISSING(march_u8_spm, uint8_t, 1, 1)
-DEFINE_MARCH_MISSING(march_u16_spm, uint16_t, 1, 1)
+DEFINE_MARCH(march_u8, uint8_t, 0, 0, 0)
+DEFINE_MARCH(march_u16, uint16_t, 0, 0, 0)
+DEFINE_MARCH(march_u8_s, uint8_t, 1, 0, 0)
+DEFINE_MARCH(march_u16_s, uint16_t, 1, 0, 0)
+DEFINE_MARCH(march_u8_p, uint8_t, 0, 1, 0)
+DEFINE_MARCH(march_u16_p, uint16_t, 0, 1, 0)
+DEFINE_MARCH(march_u8_sp, uint8_t, 1, 1, 0)
+DEFINE_MARCH(march_u16_sp, uint16_t, 1, 1, 0)
+DEFINE_MARCH(march_u8_m, uint8_t, 0, 0, 1)
+DEFINE_MARCH(march_u16_m, uint16_t, 0, 0, 1)
+DEFINE_MARCH(march_u8_sm, uint8_t, 1, 0, 1)
+DEFINE_MARCH(march_u16_sm, uint16_t, 1, 0, 1)
+DEFINE_MARCH(march_u8_pm, uint8_t, 0, 1, 1)
+DEFINE_MARCH(march_u16_pm, uint16_t, 0, 1, 1)
+DEFINE_MARCH(march_u8_spm, uint8_t, 1, 1, 1)
+DEFINE_MARCH(march_u16_spm, uint16_t, 1, 1, 1)
 
 const trex_march_fn trex_march_scalar_missing[2][2][2] = {
     {{march_u8_m, march_u8_pm}, {march_u8_sm, march_u8_spm}},
