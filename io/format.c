@@ -74,10 +74,10 @@ static int line_done(struct words *w)
 
 enum mkey {
     K_DIMS, K_BRICK, K_GHOST, K_BITS, K_STEPS, K_SPACING, K_ORIGIN, K_DIRECTION, K_MAP,
-    K_MISSING, K_LEVELS, K_ID, K_STRIPES, K_STRIPE, K_SOURCE, K_COUNTS, K_END, K_COUNT
+    K_MISSING, K_LEVELS, K_TIMES, K_TIME_UNITS, K_ID, K_STRIPES, K_STRIPE, K_SOURCE, K_COUNTS, K_END, K_COUNT
 };
 static const char *const mkeys[K_COUNT] = {
-    "dims", "brick", "ghost", "bits", "steps", "spacing", "origin", "direction", "map", "missing", "levels",
+    "dims", "brick", "ghost", "bits", "steps", "spacing", "origin", "direction", "map", "missing", "levels", "times", "time-units",
     "store-id", "stripes", "stripe", "source", "counts", "end",
 };
 
@@ -92,6 +92,8 @@ void trex_manifest_free(struct trex_manifest *m)
     free(m->levels);
     m->levels = NULL;
     m->nlevels = 0;
+    free(m->times);
+    m->times = NULL;
 }
 
 int trex_manifest_parse(const char *buf, size_t len, const char *name,
@@ -104,6 +106,7 @@ int trex_manifest_parse(const char *buf, size_t len, const char *name,
     char kind[16] = "";
     double lo = 0, hi = 0;
     int lineno = 0, r = 0;
+    uint32_t times_n = 0;
     if (memchr(buf, 0, len))
         return trex_err_set(e, -EINVAL, "%s: manifest contains a NUL byte", name);
     while (p < end) {
@@ -185,6 +188,36 @@ int trex_manifest_parse(const char *buf, size_t len, const char *name,
                     if (!(m->spacing[a] > 0))
                         goto bad;
             break;
+        case K_TIMES: {
+            /* steps comes first in the manifest; checked again at the end */
+            uint32_t n = 0;
+            if (word_u32(&w, TREX_MAX_STEPS, &n) < 0 || n == 0 ||
+                !(m->times = malloc(sizeof(double) * n)))
+                goto bad;
+            times_n = n;
+            for (uint32_t i = 0; i < n; i++) {
+                char tw[64], *te = tw;
+                if (next_word(&w, tw, sizeof tw) < 0)
+                    goto bad;
+                m->times[i] = !strcmp(tw, "nan") ? NAN : strtod(tw, &te);
+                if (strcmp(tw, "nan") && (*te || !isfinite(m->times[i])))
+                    goto bad;
+            }
+            break;
+        }
+        case K_TIME_UNITS: {
+            /* the rest of the line */
+            const char *v = w.p;
+            while (v < w.end && *v == ' ')
+                v++;
+            size_t tn = (size_t)(w.end - v);
+            if (tn >= sizeof m->time_units)
+                goto bad;
+            memcpy(m->time_units, v, tn);
+            m->time_units[tn] = 0;
+            w.p = w.end;
+            break;
+        }
         case K_LEVELS: {
             uint32_t n = 0;
             if (word_u32(&w, TREX_MAX_DIM, &n) < 0 || n < 2 ||
@@ -291,6 +324,12 @@ int trex_manifest_parse(const char *buf, size_t len, const char *name,
     need &= ~(1u << K_DIRECTION);
     need &= ~(1u << K_MISSING);
     need &= ~(1u << K_LEVELS);
+    need &= ~(1u << K_TIMES);
+    need &= ~(1u << K_TIME_UNITS);
+    if (m->times && times_n != m->steps) {
+        r = trex_err_set(e, -EINVAL, "%s: %u times for %u steps", name, times_n, m->steps);
+        goto fail;
+    }
     if (!(seen & (1u << K_DIRECTION)))
         trex_direction_identity(m->direction);
     if (!(seen & (1u << K_END))) {
@@ -365,6 +404,17 @@ int trex_manifest_format(const struct trex_manifest *m, char **out)
             m->map.lo, m->map.hi);
     if (m->map.first)
         fprintf(f, "missing 0\n");
+    if (m->times) {
+        fprintf(f, "times %u", m->steps);
+        for (uint32_t i = 0; i < m->steps; i++)
+            if (isnan(m->times[i]))
+                fprintf(f, " nan");
+            else
+                fprintf(f, " %.17g", m->times[i]);
+        fprintf(f, "\n");
+        if (m->time_units[0])
+            fprintf(f, "time-units %s\n", m->time_units);
+    }
     if (m->nlevels) {
         fprintf(f, "levels %u", m->nlevels);
         for (uint32_t i = 0; i < m->nlevels; i++)

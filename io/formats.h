@@ -31,6 +31,8 @@ struct trex_hdr_info {
     char name[64], units[64];  /* the variable's, when the format says */
     struct trex_lib_reader lib; /* lib.read != NULL: the library reads the
                                    voxels (data_path, offset unused) */
+    double *times;             /* malloc'd, or NULL: each step's time (nsteps) */
+    char time_units[64];
     double *zc;                /* malloc'd, or NULL: the dims[2] uneven (strictly
                                   monotonic) z coordinates, which the source
                                   resamples to a uniform spacing */
@@ -58,8 +60,10 @@ int trex_hdf5_header(const char *path, const char *dataset, struct trex_hdr_info
 int trex_vti_header(const char *path, const char *var, struct trex_hdr_info *h,
                     struct trex_err *e);
 /* The .vti files a ParaView collection lists, in the order of their
- * timesteps (malloc'd, relative names made relative to the .pvd's folder). */
-int trex_pvd_list(const char *path, char ***files, size_t *n, struct trex_err *e);
+ * timesteps, and those timesteps (malloc'd; relative names made relative
+ * to the .pvd's folder). */
+int trex_pvd_list(const char *path, char ***files, double **times, size_t *n,
+                  struct trex_err *e);
 
 /* "vti", "pvd" by name; "hdf5" for .h5, .hdf5, .he5, .hdf or HDF5's signature (but .nc files
  * are netCDF-4, read through libnetcdf); "nifti" for names ending .nii, .nii.gz, .hdr, .hdr.gz, .img, .img.gz;

@@ -477,6 +477,18 @@ int trex_netcdf_header(const char *path, const char *var, struct trex_hdr_info *
                          n->len[0], TREX_MAX_STEPS);
         goto fail;
     }
+    if (n->has_time) { /* the time coordinate and its units, per step */
+        char tname[NC_MAX_NAME + 1];
+        int tv = nc_inq_dimname(ncid, dims[0], tname) == NC_NOERR ? coord_var(ncid, dims[0], tname)
+                                                                   : -1;
+        if (tv >= 0 && (h->times = malloc(sizeof(double) * h->nsteps)) &&
+            nc_get_var_double(ncid, tv, h->times) == NC_NOERR)
+            att_text(ncid, tv, "units", h->time_units, sizeof h->time_units);
+        else {
+            free(h->times);
+            h->times = NULL;
+        }
+    }
     trex_direction_identity(h->direction);
     /* trex's x is the fastest (last) NetCDF dimension */
     for (int a = 0; a < 3; a++) {
@@ -568,6 +580,8 @@ fail:
     free(n);
     free(h->zc);
     h->zc = NULL;
+    free(h->times);
+    h->times = NULL;
     nc_close(ncid);
     return r;
 }

@@ -24,6 +24,7 @@ struct input {
     uint64_t gz_skip;    /* uncompressed bytes before the first voxel */
     uint32_t first_step, nsteps;
     struct trex_lib_reader lib; /* lib.read: a library reads the voxels */
+    double *times;       /* its steps' times (malloc'd), or NULL */
 };
 
 struct trex_source {
@@ -34,6 +35,8 @@ struct trex_source {
     int sswap;
     int expand;                /* missing values are read as NaN (type is float) */
     struct trex_missing miss;  /* in stored units */
+    double *times;             /* each step's time (NaN: unknown), or NULL */
+    char time_units[64];
     /* uneven z levels (NetCDF depth), resampled to dims[2] uniform planes */
     double *zc;                /* the nz_in original coordinates */
     uint32_t nz_in;
@@ -64,6 +67,7 @@ void trex_source_close(struct trex_source *s)
     if (!s)
         return;
     free(s->zc);
+    free(s->times);
     free(s->win[0]);
     free(s->win[1]);
     free(s->prev_out);
@@ -76,6 +80,7 @@ void trex_source_close(struct trex_source *s)
             close(s->in[i].fd);
         free(s->in[i].path);
         free(s->in[i].data_path);
+        free(s->in[i].times);
     }
     free(s->in);
     free(s);
@@ -253,6 +258,7 @@ static int open_header_input(struct trex_source *s, struct input *in, int first,
         return r;
     in->data_path = h.data_path;
     in->lib = h.lib;
+    in->times = h.times; /* owned by the input from here on */
     int swap = trex_dtype_size(h.type) > 1 && h.big_endian != host_big();
     if (first) {
         uint64_t v;
@@ -295,6 +301,8 @@ static int open_header_input(struct trex_source *s, struct input *in, int first,
     }
     free(h.zc);
     in->nsteps = h.nsteps;
+    if (h.time_units[0] && !s->time_units[0])
+        memcpy(s->time_units, h.time_units, sizeof s->time_units);
     if (in->lib.read)
         return 0;
     uint64_t size, want = h.offset + s->step_bytes * h.nsteps;
@@ -441,35 +449,47 @@ int trex_source_open(const char *const *paths, size_t n, const struct trex_raw_d
 }
 
 /* ParaView collections among the inputs become the files they list. */
-static int expand_pvd(const char *const *paths, size_t n, char ***out, size_t *nout,
-                      struct trex_err *e)
+static int expand_pvd(const char *const *paths, size_t n, char ***out, double **tout,
+                      size_t *nout, struct trex_err *e)
 {
     char **all = NULL;
+    double *at = NULL;
     size_t k = 0;
     for (size_t i = 0; i < n; i++) {
         char **f = NULL;
+        double *ft = NULL;
         size_t m = 1;
         int r = 0;
         if (!strcmp(trex_format_of(paths[i]), "pvd"))
-            r = trex_pvd_list(paths[i], &f, &m, e);
+            r = trex_pvd_list(paths[i], &f, &ft, &m, e);
         char **na = r < 0 ? NULL : realloc(all, (k + m) * sizeof *all);
-        if (!na) {
+        if (na)
+            all = na;
+        double *nt = na ? realloc(at, (k + m) * sizeof *at) : NULL;
+        if (nt)
+            at = nt;
+        if (!na || !nt) {
             if (r == 0)
                 r = trex_err_set(e, -ENOMEM, "out of memory");
             for (size_t j = 0; f && j < m; j++)
                 free(f[j]);
             free(f);
+            free(ft);
             for (size_t j = 0; j < k; j++)
                 free(all[j]);
             free(all);
+            free(at);
             return r;
         }
-        all = na;
-        for (size_t j = 0; j < m; j++)
+        for (size_t j = 0; j < m; j++) {
+            at[k] = ft ? ft[j] : NAN; /* a file given as such: no time */
             all[k++] = f ? f[j] : strdup(paths[i]);
+        }
         free(f);
+        free(ft);
     }
     *out = all;
+    *tout = at;
     *nout = k;
     return 0;
 }
@@ -484,12 +504,16 @@ int trex_source_open_opts(const char *const *paths, size_t n, const struct trex_
         any_pvd |= !strcmp(trex_format_of(paths[i]), "pvd");
     if (any_pvd) {
         char **list = NULL;
+        double *times = NULL;
         size_t m = 0;
-        int r = expand_pvd(paths, n, &list, &m, e);
+        int r = expand_pvd(paths, n, &list, &times, &m, e);
         if (r < 0)
             return r;
         struct trex_err why;
-        r = trex_source_open_opts((const char *const *)list, m, o, out, &why);
+        struct trex_source_opts o2 = *o;
+        o2.times = times;
+        r = trex_source_open_opts((const char *const *)list, m, &o2, out, &why);
+        free(times);
         if (r < 0) { /* the collection the file came from, then the file */
             const char *pvd = NULL;
             for (size_t i = 0; i < n && !pvd; i++)
@@ -633,6 +657,21 @@ int trex_source_open_opts(const char *const *paths, size_t n, const struct trex_
     }
     if ((r = settle_missing(s, o->missing, o->dz, e)) < 0)
         goto fail;
+    /* each step's time: from the files (NetCDF's time coordinate), or the
+     * collection's timesteps (one step per file) */
+    int any = 0;
+    for (size_t i = 0; i < n; i++)
+        any |= s->in[i].times != NULL || (o->times && o->times[i] == o->times[i]);
+    if (any) {
+        if (!(s->times = malloc(sizeof(double) * s->steps))) {
+            r = trex_err_set(e, -ENOMEM, "out of memory");
+            goto fail;
+        }
+        for (size_t i = 0; i < n; i++)
+            for (uint32_t k = 0; k < s->in[i].nsteps; k++)
+                s->times[s->in[i].first_step + k] =
+                    s->in[i].times ? s->in[i].times[k] : o->times ? o->times[i] : NAN;
+    }
     *out = s;
     return 0;
 fail:
@@ -666,6 +705,12 @@ int trex_source_scale(const struct trex_source *s, double *scale, double *shift)
 }
 
 const char *trex_source_format(const struct trex_source *s) { return s->format; }
+
+const double *trex_source_times(const struct trex_source *s, const char **units)
+{
+    *units = s->time_units;
+    return s->times;
+}
 
 uint32_t trex_source_levels(const struct trex_source *s, const double **coords, double *err)
 {

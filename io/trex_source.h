@@ -36,6 +36,7 @@ struct trex_source_opts {
     const struct trex_missing *missing;
     double dz;                 /* > 0: the spacing uneven z levels are resampled
                                   to (default: their finest step) */
+    const double *times;       /* optional: each input file's time (one step each) */
 };
 struct trex_source;
 int trex_source_open_opts(const char *const *paths, size_t n, const struct trex_source_opts *o,
@@ -64,6 +65,9 @@ int trex_source_scale(const struct trex_source *s, double *scale, double *shift)
 enum trex_dtype trex_source_stored_dtype(const struct trex_source *s);
 /* "raw", "nrrd", "nifti", "netcdf", "hdf5", "vti", "pvd" or "function": the first input's format. */
 const char *trex_source_format(const struct trex_source *s);
+/* Each step's time (NaN where unknown) and its units ("" if none said), or
+ * NULL when no file says: NetCDF's time coordinate, a .pvd's timesteps. */
+const double *trex_source_times(const struct trex_source *s, const char **units);
 /* Uneven z levels (NetCDF depths), resampled to uniform planes: their
  * number and coordinates (NULL and 0 when z is even), and the largest
  * difference between an original level's value and the resampled field

@@ -111,6 +111,10 @@ struct trex_manifest {
      * world z coordinates, nlevels of them (malloc'd; NULL, 0: none) */
     double *levels;
     uint32_t nlevels;
+    /* each step's time (malloc'd, steps of them; NaN unknown) and its
+     * units, when the input said (NetCDF, .pvd); NULL, "": none */
+    double *times;
+    char time_units[64];
     uint64_t nan, pinf, ninf, below, above, nonpos; /* conversion counts */
 };
 

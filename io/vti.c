@@ -871,7 +871,8 @@ static void pvd_start(void *ud, const XML_Char *el, const XML_Char **a)
     d->n++;
 }
 
-int trex_pvd_list(const char *path, char ***files, size_t *n, struct trex_err *e)
+int trex_pvd_list(const char *path, char ***files, double **times, size_t *n,
+                  struct trex_err *e)
 {
     struct pvd d = {.path = path, .e = e};
     int r = run_expat(path, &d, pvd_start, NULL, &d.p, &d.err, e);
@@ -898,7 +899,7 @@ int trex_pvd_list(const char *path, char ***files, size_t *n, struct trex_err *e
             d.files[j] = d.files[j - 1];
             d.files[j - 1] = f;
         }
-    free(d.times);
+    *times = d.times;
     *files = d.files;
     *n = d.n;
     return 0;

@@ -216,6 +216,17 @@ int trex_writer_create(const char *dir, const struct trex_store_params *p,
         memcpy(w->m.levels, p->levels, sizeof(double) * p->nlevels);
         w->m.nlevels = p->nlevels;
     }
+    if (p->times) {
+        if (!(w->m.times = malloc(sizeof(double) * p->steps))) {
+            r = trex_err_set(e, -ENOMEM, "%s: out of memory", dir);
+            goto fail;
+        }
+        memcpy(w->m.times, p->times, sizeof(double) * p->steps);
+        snprintf(w->m.time_units, sizeof w->m.time_units, "%s", p->time_units ? p->time_units : "");
+        for (char *c = w->m.time_units; *c; c++)
+            if (*c == '\n' || *c == '\r')
+                *c = ' ';
+    }
     if (p->source)
         snprintf(w->m.source, sizeof w->m.source, "%s", p->source);
     for (char *c = w->m.source; *c; c++)

@@ -81,6 +81,8 @@ for kind, name in (("classic", "c.nc"), ("nc4", "n4.nc")):
     check(info["direction"] == [[1, 0, 0], [0, -1, 0], [0, 0, 1]],
           f"{name}: latitude decreasing is a flipped y: {info['direction']}")
     check("exact" in out, f"{name}: packed shorts not kept exactly: {out}")
+    check(info["times"] == [0, 1, 2] and info["time_units"] == "days since 2000-01-01",
+          f"{name}: the time coordinate per step: {info['times']} {info.get('time_units')}")
     check(info["counts"]["nan"] == int(fill.sum()),
           f"{name}: {info['counts']['nan']} missing voxels counted, {fill.sum()} in the file")
     phys = packed.astype(float) * 0.01 + 15.0
@@ -157,6 +159,7 @@ a = ncgen("a.nc", cdl("a", packed[:2], [0, 1]), "nc4")
 b = ncgen("b.nc", cdl("b", packed[2:], [2]), "classic")
 t.ok("convert", a, b, "-o", t.path("ab"))
 check(t.info(t.path("ab"))["steps"] == 3, "two files: 3 steps")
+check(t.info(t.path("ab"))["times"] == [0, 1, 2], "two files: their times in order")
 v = t.export_values(t.path("ab"), 2).transpose(2, 1, 0)
 check(np.allclose(v[~fill[2]], (packed[2].astype(float) * 0.01 + 15)[~fill[2]]),
       "the second file's step")

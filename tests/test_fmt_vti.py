@@ -126,6 +126,7 @@ open(t.path("pv", "run.pvd"), "w").write(
     '</Collection>\n</VTKFile>\n')
 t.ok("convert", t.path("pv", "run.pvd"), "-o", t.path("run"))
 check(t.info(t.path("run"))["steps"] == 3, "pvd: 3 steps")
+check(t.info(t.path("run"))["times"] == [0.5, 1.5, 2.5], "pvd: the timesteps kept per step")
 for i in range(3):
     check(np.array_equal(t.export_values(t.path("run"), i), steps[i]), f"pvd step {i}")
 

@@ -49,6 +49,17 @@ static void make_manifest(struct trex_manifest *m)
     /* a rotation by 90 degrees about z, then z flipped */
     const double d[9] = {0, -1, 0, 1, 0, 0, 0, 0, -1};
     memcpy(m->direction, d, sizeof d);
+    /* per-step times (one unknown) and uneven levels */
+    m->times = malloc(3 * sizeof *m->times);
+    m->times[0] = 0.5;
+    m->times[1] = NAN;
+    m->times[2] = 1e9;
+    strcpy(m->time_units, "hours since 1990-01-01 00:00");
+    m->levels = malloc(3 * sizeof *m->levels);
+    m->levels[0] = 0;
+    m->levels[1] = 7.5;
+    m->levels[2] = 1000;
+    m->nlevels = 3;
     REQUIRE(trex_qmap_init(&m->map, TREX_MAP_LOG, 12, 1e-30, 1e30) == 0, "map");
     m->store_id = 0x0123456789abcdefull;
     m->nstripes = 2;
@@ -94,6 +105,10 @@ int main(void)
         CHECK(p.steps == 3 && p.spacing[1] == m.spacing[1] && p.origin[0] == m.origin[0],
               "numbers round-trip exactly");
         CHECK(!memcmp(p.direction, m.direction, sizeof p.direction), "direction");
+        CHECK(p.times && p.times[0] == 0.5 && isnan(p.times[1]) && p.times[2] == 1e9 &&
+                  !strcmp(p.time_units, m.time_units),
+              "times and their units");
+        CHECK(p.nlevels == 3 && p.levels[1] == 7.5 && p.levels[2] == 1000, "levels");
         CHECK(p.map.kind == TREX_MAP_LOG && p.map.lo == 1e-30 && p.map.hi == 1e30, "map");
         CHECK(p.store_id == m.store_id, "id");
         CHECK(p.nstripes == 2 && !strcmp(p.stripe[1], "/mnt/disk two/x.s1"), "stripe with space");
@@ -139,6 +154,9 @@ int main(void)
         {"direction 0 -1 0 1 0 0 0 0 -1", "direction 0 -1 0 1 0.5 0 0 0 -1"},
         {"direction 0 -1 0 1 0 0 0 0 -1", "direction 0 -1 0 1 0 0 0 0 -2"},
         {"direction 0 -1 0 1 0 0 0 0 -1", "direction 0 -1 0 1 0 0 0 0"},
+        {"times 3 0.5", "times 2 0.5"},         /* not one per step */
+        {"levels 3 0 7.5 1000", "levels 3 0 7.5 7.5"}, /* not monotonic */
+        {"levels 3 0 7.5 1000", "levels 3 0 7.5 x"},
     };
     for (size_t i = 0; i < sizeof subs / sizeof subs[0]; i++) {
         char *s = strstr(text, subs[i][0]);

@@ -4,6 +4,7 @@
 
 #include <getopt.h>
 #include <inttypes.h>
+#include <math.h>
 #include <stdio.h>
 #include <string.h>
 
@@ -66,6 +67,15 @@ static void info_print(const struct trex_store *s, const char *dir, const struct
                "\"centre\": [%.17g, %.17g, %.17g]",
                wlo[0], whi[0], wlo[1], whi[1], wlo[2], whi[2], wc[0], wc[1], wc[2]);
         printf(", \"missing_code\": %s", m->map.first ? "0" : "null");
+        printf(", \"times\": ");
+        if (m->times) {
+            printf("[");
+            for (uint32_t i = 0; i < m->steps; i++)
+                printf(isnan(m->times[i]) ? "%snull" : "%s%.17g", i ? ", " : "", m->times[i]);
+            printf("], \"time_units\": ");
+            cli_json_str(stdout, m->time_units);
+        } else
+            printf("null");
         printf(", \"levels\": [");
         for (uint32_t i = 0; i < m->nlevels; i++)
             printf("%s%.17g", i ? ", " : "", m->levels[i]);
@@ -97,6 +107,10 @@ static void info_print(const struct trex_store *s, const char *dir, const struct
         printf("values      %u bits in %u byte(s), %s map [%.9g, %.9g]\n", g->bits, g->vbytes,
                mk, m->map.lo, m->map.hi);
         printf("present     codes %u..%u = values %.9g .. %.9g\n", qlo, qhi, vlo, vhi);
+        if (m->times)
+            printf("times       %g .. %g%s%s (step 0 .. %u)\n", m->times[0],
+                   m->times[m->steps - 1], m->time_units[0] ? " " : "", m->time_units,
+                   m->steps - 1);
         if (m->nlevels)
             printf("levels      z resampled from %u uneven levels, %g .. %g (world z of voxel "
                    "planes: origin + k * %g)\n",
