@@ -20,6 +20,7 @@ static const char usage_text[] =
     "  early termination at opacity 0.95, 0.99, and off\n"
     "  pre-integration   off and on\n"
     "  bits              the store's, and 8 requantized from it for 12/16-bit stores\n"
+    "                    (not for stores with missing values)\n"
     "  renderer          each of --renderer's list (default: the ray caster), e.g.\n"
     "                    --renderer raycast,slicer: one chart, one Pareto front\n"
     "For each it prints ms per frame (median of --runs, default 3, drawn from\n"
@@ -378,7 +379,10 @@ int cmd_accuracy(int argc, char **argv)
         cli_error("%s", e.msg);
         goto out;
     }
-    size_t n = NSTEPS * NERTS * 2 * (sc.g->bits > 8 ? 2 : 1) * a.nrend;
+    /* 8-bit rows requantized from 12/16 bits, except where the store has
+     * missing values (the 8-bit map has no missing code) */
+    int rows8 = sc.g->bits > 8 && !trex_store_manifest(s)->map.first;
+    size_t n = NSTEPS * NERTS * 2 * (rows8 ? 2 : 1) * a.nrend;
     if (!(res = calloc(n, sizeof *res))) {
         cli_error("out of memory");
         goto out;
