@@ -12,7 +12,6 @@
 
 #include <errno.h>
 #include <stdatomic.h>
-#include <pthread.h>
 #include <stdio.h>
 #include <string.h>
 
@@ -33,7 +32,6 @@ struct conv {
     unsigned char *pool_mem;
     size_t pool_bytes;
     unsigned char *raw;       /* one input plane */
-    unsigned char *raw2;      /* the next one, read while raw is quantized */
     unsigned char *cur_q;     /* plane being quantized */
     uint32_t cur_z;
     unsigned char **layer;    /* sdims[2] plane pointers for the current layer */
@@ -124,22 +122,6 @@ static int load_chunk(void *p, size_t i, unsigned worker)
     return 0;
 }
 
-/* The helper of load_layer's in-order path: one plane read ahead. */
-struct ahead {
-    struct conv *c;
-    uint32_t z;
-    unsigned char *buf;
-    int r;
-    struct trex_err err;
-};
-
-static void *read_ahead(void *p)
-{
-    struct ahead *a = p;
-    a->r = trex_source_read_planes(a->c->src, a->c->step, a->z, 1, a->buf, &a->err);
-    return NULL;
-}
-
 /* Make layer kz's planes present in the pool: planes already there (ghosts
  * shared with the previous layer) are kept, the others read once. */
 static int load_layer(struct conv *c, uint32_t kz, struct trex_err *e)
@@ -180,34 +162,15 @@ static int load_layer(struct conv *c, uint32_t kz, struct trex_err *e)
             first_error(c, e);
         return r;
     }
-    /* in order (gzip, or a library that reads): plane k + 1 is read by a
-     * helper thread while the workers quantize plane k (the source is
-     * only ever used by one thread at a time: the helper is joined first) */
-    if (c->nmiss == 0)
-        return 0;
-    int r = trex_source_read_planes(c->src, c->step, c->miss_z[0], 1, c->raw, e);
-    for (uint32_t k = 0; r == 0 && k < c->nmiss; k++) {
-        struct ahead a = {c, k + 1 < c->nmiss ? c->miss_z[k + 1] : 0, c->raw2, 0, {""}};
-        pthread_t th;
-        int started = k + 1 < c->nmiss && pthread_create(&th, NULL, read_ahead, &a) == 0;
-        if (k + 1 < c->nmiss && !started) /* no thread: read it here, after */
-            a.r = 1;
+    for (uint32_t k = 0; k < c->nmiss; k++) {
+        int r = trex_source_read_planes(c->src, c->step, c->miss_z[k], 1, c->raw, e);
+        if (r < 0)
+            return r;
         c->cur_q = c->pool[c->miss_slot[k]];
         c->cur_z = c->miss_z[k];
         trex_par_for(c->nt, c->Y, quant_row, c);
-        if (started)
-            pthread_join(th, NULL);
-        else if (a.r == 1)
-            a.r = trex_source_read_planes(c->src, c->step, a.z, 1, c->raw2, &a.err);
-        if (a.r < 0) {
-            *e = a.err;
-            r = a.r;
-        }
-        unsigned char *t = c->raw; /* the plane read ahead is next */
-        c->raw = c->raw2;
-        c->raw2 = t;
     }
-    return r;
+    return 0;
 }
 
 static int put_brick(void *p, size_t i, unsigned worker)
@@ -288,26 +251,6 @@ static int scan_chunk(void *p, size_t i, unsigned worker)
     return 0;
 }
 
-/* The range pass's helper: planes [z, z + nz) of step t read ahead (the
- * step begun first when z is 0). */
-struct pread_ahead {
-    struct conv *c;
-    uint32_t t, z, nz;
-    unsigned char *buf;
-    int r;
-    struct trex_err err;
-    int begin;
-};
-
-static void *pread_ahead_run(void *p)
-{
-    struct pread_ahead *a = p;
-    a->r = a->begin ? trex_source_begin_step(a->c->src, a->t, &a->err) : 0;
-    if (a->r == 0)
-        a->r = trex_source_read_planes(a->c->src, a->t, a->z, a->nz, a->buf, &a->err);
-    return NULL;
-}
-
 /* First pass: the finite range over all steps. */
 static int scan_range(struct conv *c, struct trex_range *out, struct trex_err *e)
 {
@@ -350,64 +293,29 @@ static int scan_range(struct conv *c, struct trex_range *out, struct trex_err *e
         chunk = 1;
     if (chunk > c->Z)
         chunk = c->Z;
-    /* in order: the next chunk of planes is read by a helper thread while
-     * the workers scan this one (the source is used by one thread at a
-     * time: the helper is joined first) */
     struct scan s = {.c = c, .buf = malloc(plane * chunk)};
-    unsigned char *next = malloc(plane * chunk);
-    if (!s.buf || !next) {
-        free(s.buf);
-        free(next);
+    if (!s.buf)
         return trex_err_set(e, -ENOMEM, "out of memory");
-    }
     for (unsigned i = 0; i < c->nt; i++)
         trex_range_init(&c->ranges[i]);
     uint32_t steps = trex_source_steps(c->src);
-    uint64_t nchunks = (uint64_t)steps * ((c->Z + chunk - 1) / chunk), per = (c->Z + chunk - 1) / chunk;
     int r = 0;
-    /* chunk i: step i / per, planes from (i % per) * chunk */
-    struct pread_ahead a = {.c = c, .buf = s.buf};
-    for (uint64_t i = 0; i < nchunks && r == 0; i++) {
-        uint32_t t = (uint32_t)(i / per), z = (uint32_t)(i % per) * chunk;
-        uint32_t nz = z + chunk > c->Z ? c->Z - z : chunk;
-        if (i == 0) {
-            if ((r = trex_source_begin_step(c->src, 0, e)) < 0 ||
-                (r = trex_source_read_planes(c->src, 0, 0, nz, s.buf, e)) < 0)
+    for (uint32_t t = 0; t < steps && !r; t++)
+        for (uint32_t z = 0; z < c->Z && !r; z += chunk) {
+            if (cancelled(c)) {
+                r = -EINTR;
                 break;
-        }
-        if (cancelled(c)) {
-            r = -EINTR;
-            break;
-        }
-        /* read chunk i + 1 meanwhile */
-        pthread_t th;
-        int more = i + 1 < nchunks, started = 0;
-        if (more) {
-            uint32_t t1 = (uint32_t)((i + 1) / per), z1 = (uint32_t)((i + 1) % per) * chunk;
-            a = (struct pread_ahead){c, t1, z1, z1 + chunk > c->Z ? c->Z - z1 : chunk, next, 0,
-                                     {""}, z1 == 0};
-            started = pthread_create(&th, NULL, pread_ahead_run, &a) == 0;
-        }
-        s.nz = nz;
-        trex_par_for(c->nt, s.nz, scan_plane, &s);
-        progress(c, (uint64_t)t * c->Z + z + nz, (uint64_t)steps * c->Z,
-                 ((uint64_t)t * c->Z + z + nz) * plane);
-        if (more) {
-            if (started)
-                pthread_join(th, NULL);
-            else
-                pread_ahead_run(&a);
-            if (a.r < 0) {
-                *e = a.err;
-                r = a.r;
             }
-            unsigned char *tmp = s.buf;
-            s.buf = next;
-            next = tmp;
+            if (z == 0 && (r = trex_source_begin_step(c->src, t, e)) < 0)
+                break;
+            s.nz = z + chunk > c->Z ? c->Z - z : chunk;
+            if ((r = trex_source_read_planes(c->src, t, z, s.nz, s.buf, e)) < 0)
+                break;
+            trex_par_for(c->nt, s.nz, scan_plane, &s);
+            progress(c, (uint64_t)t * c->Z + z + s.nz, (uint64_t)steps * c->Z,
+                     ((uint64_t)t * c->Z + z + s.nz) * plane);
         }
-    }
     free(s.buf);
-    free(next);
     trex_range_init(out);
     for (unsigned i = 0; i < c->nt; i++)
         trex_range_merge(out, &c->ranges[i]);
@@ -451,7 +359,6 @@ static void conv_free(struct conv *c)
     free(c->pool_z);
     free(c->layer);
     free(c->raw);
-    free(c->raw2);
     free(c->nan);
     free(c->inf);
     free(c->stats);
@@ -481,7 +388,6 @@ static int conv_alloc(struct conv *c, struct trex_err *e)
     c->layer = calloc(g->sdims[2], sizeof *c->layer);
     /* one whole input plane, for the in-order (gzip) path only */
     c->raw = c->seekable ? NULL : malloc((size_t)c->X * c->Y * c->tsize);
-    c->raw2 = c->seekable ? NULL : malloc((size_t)c->X * c->Y * c->tsize);
     c->miss_z = malloc(g->sdims[2] * sizeof *c->miss_z);
     c->miss_slot = malloc(g->sdims[2] * sizeof *c->miss_slot);
     /* about 1 MiB of input per read */
@@ -494,7 +400,7 @@ static int conv_alloc(struct conv *c, struct trex_err *e)
     c->chunks = (c->Y + c->chunk_rows - 1) / c->chunk_rows;
     c->nan = calloc(g->nbricks, sizeof *c->nan);
     c->inf = calloc(g->nbricks, sizeof *c->inf);
-    int ok = c->pool && c->pool_z && c->layer && ((c->raw && c->raw2) || c->seekable) && c->nan && c->inf &&
+    int ok = c->pool && c->pool_z && c->layer && (c->raw || c->seekable) && c->nan && c->inf &&
              c->miss_z && c->miss_slot;
     c->pool_bytes = plane_codes * c->npool;
     if (ok && (c->pool_mem = trex_alloc_huge(c->pool_bytes)))
