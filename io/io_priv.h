@@ -106,6 +106,11 @@ void trex_txn_stop_at(const char *step);
 void trex_missing_expand(const struct trex_missing *m, enum trex_dtype st, int swap, void *buf,
                          size_t n, enum trex_dtype out);
 
+/* A file name given inside `file` (a detached NRRD's data file, a .pvd's
+ * DataSet): `name` itself if absolute or `file` has no folder, else
+ * relative to `file`'s folder.  malloc'd; NULL when out of memory. */
+char *trex_path_beside(const char *file, const char *name);
+
 /* An exclusive flock on a directory (a file descriptor) and its release. */
 int trex_dir_lock(const char *dir);
 void trex_dir_unlock(int fd);

@@ -408,15 +408,18 @@ int trex_netcdf_header(const char *path, const char *var, struct trex_hdr_info *
     unsigned char *hb = file_head(path, size, &hn);
     uint64_t need;
     int walk = hb ? classic_need(hb, hn, hn == size, NULL, &need) : 0;
-    free(hb);
-    if (walk == -1)
+    if (walk == -1) {
+        free(hb);
         return trex_err_set(e, -EINVAL,
                             "%s: malformed classic NetCDF header (a count exceeds the file)",
                             path);
+    }
     int ncid, st = nc_open(path, NC_NOWRITE, &ncid);
-    if (st != NC_NOERR)
+    if (st != NC_NOERR) {
+        free(hb);
         return trex_err_set(e, -EINVAL, "%s: not a readable NetCDF file: %s", path,
                             nc_strerror(st));
+    }
     int r = 0, varid = -1;
     struct ncin *n = NULL;
     char vname[NC_MAX_NAME + 1] = "";
@@ -541,10 +544,9 @@ int trex_netcdf_header(const char *path, const char *var, struct trex_hdr_info *
     int fmt = 0;
     nc_inq_format(ncid, &fmt);
     if (fmt == NC_FORMAT_CLASSIC || fmt == NC_FORMAT_64BIT_OFFSET || fmt == NC_FORMAT_CDF5) {
-        hb = file_head(path, size, &hn);
+        /* the same head, walked again for this variable */
         if (!hb || classic_need(hb, hn, hn == size, vname, &need) < 0)
             need = 0;
-        free(hb);
         if (need > size) {
             r = trex_err_set(e, -EINVAL,
                              "%s: truncated: variable '%s' ends at byte %llu, the file has %llu",
@@ -575,8 +577,10 @@ int trex_netcdf_header(const char *path, const char *var, struct trex_hdr_info *
     h->lib.ctx = n;
     h->lib.read = nc_read;
     h->lib.close = nc_close_in;
+    free(hb);
     return 0;
 fail:
+    free(hb);
     free(n);
     free(h->zc);
     h->zc = NULL;

@@ -169,13 +169,7 @@ static int open_nrrd(struct trex_source *s, struct input *in, int first,
     uint64_t data_size = fsize, off = h.header_bytes;
     if (h.data_file[0]) {
         close(fd);
-        const char *slash = strrchr(in->path, '/');
-        if (h.data_file[0] == '/' || !slash)
-            in->data_path = strdup(h.data_file);
-        else if (asprintf(&in->data_path, "%.*s/%s", (int)(slash - in->path), in->path,
-                          h.data_file) < 0)
-            in->data_path = NULL;
-        if (!in->data_path)
+        if (!(in->data_path = trex_path_beside(in->path, h.data_file)))
             return trex_err_set(e, -ENOMEM, "%s: out of memory", in->path);
         fd = open_ro(in->data_path, &data_size, e);
         if (fd < 0)
@@ -228,6 +222,15 @@ static int open_nrrd(struct trex_source *s, struct input *in, int first,
     in->fd = fd;
     in->offset = off;
     return 0;
+}
+
+/* The input holding step `step`. */
+static struct input *input_of(struct trex_source *s, uint32_t step)
+{
+    size_t i = 0;
+    while (i + 1 < s->n && step >= s->in[i + 1].first_step)
+        i++;
+    return &s->in[i];
 }
 
 /* The uncompressed size mod 2^32 in a gzip file's trailer, or -1 if the
@@ -569,13 +572,9 @@ int trex_source_open_opts(const char *const *paths, size_t n, const struct trex_
             in->nsteps = 1;
             /* gzip-compressed raw: the magic 1f 8b; --header-bytes count
              * in the uncompressed data */
-            unsigned char mg[2];
-            int gz = size >= 18 && pread(fd, mg, 2, 0) == 2 && mg[0] == 0x1f && mg[1] == 0x8b;
-            uint32_t isize = 0;
-            unsigned char tl[4];
-            if (gz && pread(fd, tl, 4, (off_t)size - 4) == 4)
-                isize = (uint32_t)tl[0] | (uint32_t)tl[1] << 8 | (uint32_t)tl[2] << 16 |
-                        (uint32_t)tl[3] << 24;
+            int64_t gzs = gzip_isize(fd, size);
+            int gz = gzs >= 0;
+            uint32_t isize = gz ? (uint32_t)gzs : 0;
             if (i == 0) {
                 uint64_t v;
                 if (trex_mul_u64(&v, s->dims[0], s->dims[1]) < 0 ||
@@ -793,10 +792,7 @@ static int orig_plane(struct trex_source *s, uint32_t step, uint32_t k, struct t
             return i;
     /* replace the plane that is not the level below k (reads go upwards) */
     int w = s->win_key[0] == key - 1 ? 1 : 0;
-    size_t i = 0;
-    while (i + 1 < s->n && step >= s->in[i + 1].first_step)
-        i++;
-    struct input *in = &s->in[i];
+    struct input *in = input_of(s, step);
     int r = in->lib.read(in->lib.ctx, step - in->first_step, k, 1, s->win[w], e, in->path);
     if (r < 0) {
         s->win_key[w] = -1;
@@ -830,7 +826,6 @@ static int resampled_plane(struct trex_source *s, uint32_t step, uint32_t j, voi
     int b = orig_plane(s, step, k + 1, e);
     if (b < 0)
         return -EIO;
-    a = orig_plane(s, step, k, e); /* still there: the window holds two */
     const double *pa = s->win[a], *pb = s->win[b];
     size_t np = (size_t)s->dims[0] * s->dims[1];
     int64_t key = (int64_t)step << 32 | j;
@@ -897,10 +892,7 @@ static int read_stored_planes(struct trex_source *s, uint32_t step, uint32_t z, 
         }
         return 0;
     }
-    size_t i = 0;
-    while (i + 1 < s->n && step >= s->in[i + 1].first_step)
-        i++;
-    struct input *in = &s->in[i];
+    struct input *in = input_of(s, step);
     if (in->lib.read)
         return in->lib.read(in->lib.ctx, step - in->first_step, z, nz, buf, e, in->path);
     uint64_t off = (uint64_t)(step - in->first_step) * s->step_bytes + z * s->plane_bytes;
@@ -966,10 +958,7 @@ int trex_source_read_rows(struct trex_source *s, uint32_t step, uint32_t z, uint
                             z, step);
     if (s->fn.rows)
         return s->fn.rows(s->fn.ctx, step, z, y, ny, buf, e);
-    size_t i = 0;
-    while (i + 1 < s->n && step >= s->in[i + 1].first_step)
-        i++;
-    struct input *in = &s->in[i];
+    struct input *in = input_of(s, step);
     if (in->gz || in->lib.read)
         return trex_err_set(e, -ESPIPE, "%s: %s cannot be read out of order", in->path,
                             in->gz ? "gzip data" : "this format");

@@ -87,3 +87,14 @@ void trex_free_huge(void *p, size_t n)
         munmap(p, n);
 }
 
+
+char *trex_path_beside(const char *file, const char *name)
+{
+    const char *slash = strrchr(file, '/');
+    char *out = NULL;
+    if (name[0] == '/' || !slash)
+        return strdup(name);
+    if (asprintf(&out, "%.*s/%s", (int)(slash - file), file, name) < 0)
+        return NULL;
+    return out;
+}

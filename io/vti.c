@@ -18,6 +18,7 @@
 #include <errno.h>
 #include <expat.h>
 #include <math.h>
+#include <stdarg.h>
 #include <stdio.h>
 #include <string.h>
 #include <zlib.h>
@@ -811,6 +812,19 @@ struct pvd {
     size_t n, cap;
 };
 
+static void pvd_fail(struct pvd *d, int code, const char *fmt, ...)
+    __attribute__((format(printf, 3, 4)));
+static void pvd_fail(struct pvd *d, int code, const char *fmt, ...)
+{
+    char m[512];
+    va_list ap;
+    va_start(ap, fmt);
+    vsnprintf(m, sizeof m, fmt, ap);
+    va_end(ap);
+    d->err = trex_err_set(d->e, code, "%s: %s", d->path, m);
+    XML_StopParser(d->p, XML_FALSE);
+}
+
 static void pvd_start(void *ud, const XML_Char *el, const XML_Char **a)
 {
     struct pvd *d = ud;
@@ -818,11 +832,8 @@ static void pvd_start(void *ud, const XML_Char *el, const XML_Char **a)
         return;
     if (!strcmp(el, "VTKFile")) {
         const char *t = attr(a, "type");
-        if (!t || strcmp(t, "Collection")) {
-            d->err = trex_err_set(d->e, -EINVAL, "%s: a VTK file of type '%s', not Collection",
-                                  d->path, t ? t : "?");
-            XML_StopParser(d->p, XML_FALSE);
-        }
+        if (!t || strcmp(t, "Collection"))
+            pvd_fail(d, -EINVAL, "a VTK file of type '%s', not Collection", t ? t : "?");
         d->ok = 1;
         return;
     }
@@ -830,14 +841,11 @@ static void pvd_start(void *ud, const XML_Char *el, const XML_Char **a)
         return;
     const char *f = attr(a, "file"), *ts = attr(a, "timestep"), *part = attr(a, "part");
     if (part && strcmp(part, "0")) {
-        d->err = trex_err_set(d->e, -ENOTSUP, "%s: DataSet part %s (only one part per step)",
-                              d->path, part);
-        XML_StopParser(d->p, XML_FALSE);
+        pvd_fail(d, -ENOTSUP, "DataSet part %s (only one part per step)", part);
         return;
     }
     if (!f || !*f) {
-        d->err = trex_err_set(d->e, -EINVAL, "%s: a DataSet without a file", d->path);
-        XML_StopParser(d->p, XML_FALSE);
+        pvd_fail(d, -EINVAL, "a DataSet without a file");
         return;
     }
     if (d->n == d->cap) {
@@ -849,21 +857,14 @@ static void pvd_start(void *ud, const XML_Char *el, const XML_Char **a)
         if (nt)
             d->times = nt;
         if (!nf || !nt || d->n >= TREX_MAX_STEPS) {
-            d->err = trex_err_set(d->e, -ENOMEM, "%s: too many DataSets", d->path);
-            XML_StopParser(d->p, XML_FALSE);
+            pvd_fail(d, -ENOMEM, "too many DataSets");
             return;
         }
         d->cap = c;
     }
-    const char *slash = strrchr(d->path, '/');
-    char *full = NULL;
-    if (f[0] == '/' || !slash)
-        full = strdup(f);
-    else if (asprintf(&full, "%.*s/%s", (int)(slash - d->path), d->path, f) < 0)
-        full = NULL;
+    char *full = trex_path_beside(d->path, f);
     if (!full) {
-        d->err = trex_err_set(d->e, -ENOMEM, "%s: out of memory", d->path);
-        XML_StopParser(d->p, XML_FALSE);
+        pvd_fail(d, -ENOMEM, "out of memory");
         return;
     }
     d->files[d->n] = full;

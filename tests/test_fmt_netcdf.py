@@ -15,6 +15,7 @@ classic and the netCDF-4 formats.
   files whose variables differ in shape each give one line naming the file.
 usage: test_fmt_netcdf.py TREX"""
 import os
+import re
 import shutil
 import subprocess
 import sys
@@ -144,13 +145,10 @@ for k, c in enumerate(levels):
         back = want[j - 1] + (c - u[j - 1]) / 10 * (want[j] - want[j - 1])
         errs.append(np.abs(temp[k, 0] - back).max())
 want_err = max(errs) if errs else 0.0
-import re
 m = re.search(r"largest resampling error ([0-9.e+-]+)", out)
 check(m and abs(float(m.group(1)) - want_err) <= 1e-3 * max(want_err, 1e-9) + 1e-12,
       f"resampling error: {m.group(1) if m else out} reported, numpy {want_err}")
-hdr = open(t.path("depth.nrrd"), "wb")
-hdr.close()
-t.ok("export", t.path("depth"), "-t", 0, "-o", t.path("depth.nrrd"), "--force")
+t.ok("export", t.path("depth"), "-t", 0, "-o", t.path("depth.nrrd"))
 check(b"trex original z levels:=0 10 20" in open(t.path("depth.nrrd"), "rb").read(600),
       "export keeps the levels")
 

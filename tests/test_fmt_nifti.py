@@ -12,7 +12,8 @@
 - truncated data, a corrupt gzip stream, a missing .img, a 5-D image and
   mismatched steps each give one line naming the file.
 usage: test_fmt_nifti.py TREX"""
-import gzip
+import os
+import shutil
 import sys
 
 import numpy as np
@@ -155,10 +156,8 @@ gz = bytearray(open(t.path("a.nii.gz"), "rb").read())
 for i in range(len(gz) // 2, len(gz) // 2 + 64):
     gz[i] ^= 0x5a
 open(t.path("corrupt.nii.gz"), "wb").write(bytes(gz))
-err = t.fails("corrupt gzip", "corrupt.nii.gz", "gzip", "convert", t.path("corrupt.nii.gz"), "-o",
-              t.path("x"))
-import os
-import shutil
+t.fails("corrupt gzip", "corrupt.nii.gz", "gzip", "convert", t.path("corrupt.nii.gz"), "-o",
+        t.path("x"))
 shutil.copy(t.path("c.hdr"), t.path("lonely.hdr"))
 t.fails("missing .img", "lonely", "", "convert", t.path("lonely.hdr"), "-o", t.path("x"))
 nib.save(nib.Nifti1Image(np.zeros((3, 3, 3, 2, 2), np.uint8), np.eye(4)), t.path("five.nii"))

@@ -168,7 +168,7 @@ open(t.path("miss.pvd"), "w").write(
     '<DataSet timestep="1" file="nothere.vti"/></Collection></VTKFile>')
 t.fails("pvd with a missing file", "nothere.vti", "cannot open", "convert", t.path("miss.pvd"), "-o",
         t.path("x"))
-write(image(d[:, :, :4].copy() if False else d), "same.vti", 2, False)
+write(image(d), "same.vti", 2, False)
 small = vtk.vtkImageData()
 small.SetDimensions(4, 4, 4)
 sa = ns.numpy_to_vtk(np.zeros(64, np.uint8))

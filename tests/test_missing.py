@@ -59,13 +59,6 @@ cx, cy, cz = (NX - 1) / 2, (NY - 1) / 2, (NZ - 1) / 2
 view = f"--eye {cx},{cy},{cz + 100} --at {cx},{cy},{cz} --up 0,1,0 --ortho {NX} --size 160x96"
 
 
-def render(store, name, extra, renderer="raycast"):
-    out = t.path(name + ".png")
-    _, err = t.ok("render", store, "-t", 0, "-o", out, "--tf", tf, "--ert", "1",
-                  "--renderer", renderer, *view.split(), *extra.split())
-    return out, err
-
-
 for name in stores:
     s = t.path(name)
     # the i16 store is in hundredths: scale the transfer function
