@@ -11,33 +11,37 @@ set -euo pipefail
 usage() {
     cat <<'EOT'
 usage: bench/bench_convert_formats.sh [--size N] [--steps T] [--type u8|i16|f32] [--pairs P]
+                                     [--deflate L]
   --size N     N^3 voxels per step (default 512)
   --steps T    time steps (default 8)
   --type T     voxel type (default f32)
   --pairs P    alternating raw/NetCDF pairs (default 3)
+  --deflate L  the NetCDF-4 file deflated at level L (default: not compressed)
 EOT
 }
 die() { echo "bench_convert_formats: $*" >&2; exit 1; }
 REPO=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
 # shellcheck source=bench/common.sh
 . "$REPO/bench/common.sh"
-N=512 T=8 TYPE=f32 P=3
+N=512 T=8 TYPE=f32 P=3 Z=
 while [ $# -gt 0 ]; do
     case "$1" in
         --size) N=$2; shift 2 ;;
         --steps) T=$2; shift 2 ;;
         --type) TYPE=$2; shift 2 ;;
         --pairs) P=$2; shift 2 ;;
+        --deflate) Z=$2; shift 2 ;;
         -h|--help) usage; exit 0 ;;
         *) usage >&2; exit 2 ;;
     esac
 done
+[ -z "$Z" ] || isint "$Z" || die "--deflate takes a level, 1..9"
 isint "$N" && isint "$T" && isint "$P" || die "--size, --steps and --pairs take positive integers"
 TREX=$REPO/build/trex RAWTONC=$REPO/build/rawtonc
 [ -x "$TREX" ] && [ -x "$RAWTONC" ] || die "build first: cmake --build build (trex and rawtonc)"
 bench_workdir convfmt
 bench_machine
-echo "series: ${N}^3 x $T steps, $TYPE"
+echo "series: ${N}^3 x $T steps, $TYPE${Z:+; NetCDF-4 deflated at level $Z}"
 # the steps: a smooth field plus noise, written by numpy
 /usr/bin/python3 - "$W" "$N" "$T" "$TYPE" <<'PY'
 import sys, numpy as np
@@ -58,7 +62,7 @@ for s in range(t):
 PY
 steps=()
 for ((s = 0; s < T; s++)); do steps+=("$W/step$s.raw"); done
-"$RAWTONC" -d "$N,$N,$N" -t "$TYPE" -o "$W/series.nc" "${steps[@]}"
+"$RAWTONC" -d "$N,$N,$N" -t "$TYPE" ${Z:+-z "$Z"} -o "$W/series.nc" "${steps[@]}"
 ls -l "$W/series.nc" | awk '{ printf "NetCDF-4 file: %.1f MB\n", $5 / 1e6 }'
 cat "${steps[@]}" "$W/series.nc" > /dev/null # both in the page cache
 speed() { # the MB/s of convert's summary line

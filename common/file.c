@@ -7,6 +7,7 @@
 #include <stdlib.h>
 #include <string.h>
 #include <sys/stat.h>
+#include <sys/uio.h>
 #include <unistd.h>
 
 int trex_full_pread(int fd, void *buf, size_t n, uint64_t off)
@@ -22,6 +23,32 @@ int trex_full_pread(int fd, void *buf, size_t n, uint64_t off)
         if (r == 0)
             return -ENODATA; /* short file */
         done += (size_t)r;
+    }
+    return 0;
+}
+
+int trex_full_preadv(int fd, struct iovec *iov, int n, uint64_t off)
+{
+    while (n > 0 && iov->iov_len == 0)
+        iov++, n--;
+    while (n > 0) {
+        ssize_t r = preadv(fd, iov, n, (off_t)off);
+        if (r < 0) {
+            if (errno == EINTR)
+                continue;
+            return -errno;
+        }
+        if (r == 0)
+            return -ENODATA;
+        off += (uint64_t)r;
+        for (size_t k = (size_t)r; n > 0 && (k || iov->iov_len == 0);) {
+            size_t step = k < iov->iov_len ? k : iov->iov_len;
+            iov->iov_base = (char *)iov->iov_base + step;
+            iov->iov_len -= step;
+            k -= step;
+            if (iov->iov_len == 0)
+                iov++, n--;
+        }
     }
     return 0;
 }

@@ -70,6 +70,10 @@ double trex_percentile_sorted(const double *v, size_t n, double p);
  * -errno. */
 int trex_full_pread(int fd, void *buf, size_t n, uint64_t off);
 int trex_full_pwrite(int fd, const void *buf, size_t n, uint64_t off);
+/* preadv until every iovec is full (n of them, n <= IOV_MAX), as
+ * trex_full_pread; iov is consumed (its entries are advanced). */
+struct iovec;
+int trex_full_preadv(int fd, struct iovec *iov, int n, uint64_t off);
 
 /* Opens an input file read-only (O_CLOEXEC | extra, e.g. O_DIRECT) without
  * ever blocking in open(): a FIFO, device or socket in its place is refused

@@ -74,10 +74,11 @@ static int line_done(struct words *w)
 
 enum mkey {
     K_DIMS, K_BRICK, K_GHOST, K_BITS, K_STEPS, K_SPACING, K_ORIGIN, K_DIRECTION, K_MAP,
-    K_MISSING, K_LEVELS, K_TIMES, K_TIME_UNITS, K_ID, K_STRIPES, K_STRIPE, K_SOURCE, K_COUNTS, K_END, K_COUNT
+    K_MISSING, K_LEVELS, K_TIMES, K_TIME_UNITS, K_VARIABLE, K_UNITS, K_ID, K_STRIPES, K_STRIPE, K_SOURCE, K_COUNTS, K_END, K_COUNT
 };
 static const char *const mkeys[K_COUNT] = {
     "dims", "brick", "ghost", "bits", "steps", "spacing", "origin", "direction", "map", "missing", "levels", "times", "time-units",
+    "variable", "units",
     "store-id", "stripes", "stripe", "source", "counts", "end",
 };
 
@@ -205,16 +206,18 @@ int trex_manifest_parse(const char *buf, size_t len, const char *name,
             }
             break;
         }
-        case K_TIME_UNITS: {
-            /* the rest of the line */
+        case K_TIME_UNITS:
+        case K_VARIABLE:
+        case K_UNITS: { /* free text: the rest of the line */
+            char *dst = k == K_TIME_UNITS ? m->time_units : k == K_VARIABLE ? m->variable : m->units;
             const char *v = w.p;
             while (v < w.end && *v == ' ')
                 v++;
             size_t tn = (size_t)(w.end - v);
-            if (tn >= sizeof m->time_units)
+            if (tn >= sizeof m->time_units) /* as large as the others */
                 goto bad;
-            memcpy(m->time_units, v, tn);
-            m->time_units[tn] = 0;
+            memcpy(dst, v, tn);
+            dst[tn] = 0;
             w.p = w.end;
             break;
         }
@@ -326,6 +329,8 @@ int trex_manifest_parse(const char *buf, size_t len, const char *name,
     need &= ~(1u << K_LEVELS);
     need &= ~(1u << K_TIMES);
     need &= ~(1u << K_TIME_UNITS);
+    need &= ~(1u << K_VARIABLE);
+    need &= ~(1u << K_UNITS);
     if (m->times && times_n != m->steps) {
         r = trex_err_set(e, -EINVAL, "%s: %u times for %u steps", name, times_n, m->steps);
         goto fail;
@@ -415,6 +420,10 @@ int trex_manifest_format(const struct trex_manifest *m, char **out)
         if (m->time_units[0])
             fprintf(f, "time-units %s\n", m->time_units);
     }
+    if (m->variable[0])
+        fprintf(f, "variable %s\n", m->variable);
+    if (m->units[0])
+        fprintf(f, "units %s\n", m->units);
     if (m->nlevels) {
         fprintf(f, "levels %u", m->nlevels);
         for (uint32_t i = 0; i < m->nlevels; i++)

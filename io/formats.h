@@ -6,12 +6,18 @@
 
 #include "trex_io.h"
 
-/* A library that reads the voxels itself (NetCDF, HDF5): planes [z, z +
- * nz) of step `step` (counted within the file) in host order; called from
- * one thread, steps and planes in increasing order. */
+/* A reader of the voxels other than one contiguous array (NetCDF, HDF5).
+ * Either `read`: a library reads planes [z, z + nz) of step `step`
+ * (counted within the file) in host order, called from one thread, steps
+ * and planes in increasing order; or `rows`: rows [y, y + ny) of plane z,
+ * in the file's byte order (trex_hdr_info.big_endian), from any thread in
+ * any order (trex reads the file itself: HDF5 chunks that are not
+ * filtered). */
 struct trex_lib_reader {
     void *ctx;
     int (*read)(void *ctx, uint32_t step, uint32_t z, uint32_t nz, void *buf,
+                struct trex_err *e, const char *path);
+    int (*rows)(void *ctx, uint32_t step, uint32_t z, uint32_t y, uint32_t ny, void *buf,
                 struct trex_err *e, const char *path);
     void (*close)(void *ctx);
 };
@@ -22,6 +28,8 @@ struct trex_hdr_info {
     int big_endian;
     char *data_path;           /* malloc'd: the file holding the voxels */
     uint64_t offset;           /* of the first voxel (uncompressed bytes) */
+    uint64_t step_stride;      /* bytes from one step's first voxel to the
+                                  next's (a NetCDF record), 0: a step's size */
     int more_after;            /* the file goes on after the voxels (VTK's
                                   appended data: other arrays, closing tags) */
     double spacing[3], origin[3], direction[9];
@@ -29,8 +37,8 @@ struct trex_hdr_info {
     char note[320];            /* "" or one line worth telling the user */
     struct trex_missing missing; /* in stored units (lo, hi: -Inf, +Inf for none) */
     char name[64], units[64];  /* the variable's, when the format says */
-    struct trex_lib_reader lib; /* lib.read != NULL: the library reads the
-                                   voxels (data_path, offset unused) */
+    struct trex_lib_reader lib; /* lib.read or lib.rows != NULL: they read
+                                   the voxels (data_path, offset unused) */
     double *times;             /* malloc'd, or NULL: each step's time (nsteps) */
     char time_units[64];
     double *zc;                /* malloc'd, or NULL: the dims[2] uneven (strictly
@@ -54,6 +62,15 @@ int trex_netcdf_header(const char *path, const char *var, struct trex_hdr_info *
  * the only one of 3 or 4 dimensions (else an error listing them). */
 int trex_hdf5_header(const char *path, const char *dataset, struct trex_hdr_info *h,
                      struct trex_err *e);
+
+/* Where the HDF5 file at `path` holds dataset `dataset` (of `rank` 3, or
+ * 4 with time first, and the dims h->dims and h->nsteps say), when trex
+ * can read it without the library, which is then thread-safe and in any
+ * order: contiguous storage (h->data_path and h->offset, as raw data), or
+ * chunks without filters, all written (h->lib.rows).  Sets h->big_endian.
+ * 1 if so, 0 if the library must read it (filters, unwritten chunks,
+ * external or virtual storage, or anything unexpected); never an error. */
+int trex_hdf5_direct(const char *path, const char *dataset, int rank, struct trex_hdr_info *h);
 
 /* VTK XML image data through expat: the point-data array `var`, else the
  * Scalars one, else the only scalar one. */

@@ -1,8 +1,10 @@
 /* HDF5 input through libhdf5: a 3-D dataset per file (one step each) or a
  * 4-D dataset with time first, of 8-, 16- or 32-bit integers or floats,
- * chunked and compressed or not.  The library reads (hyperslabs of whole
- * planes, in order, from one thread: the Debian library is not built
- * thread-safe); the dataset's chunk cache is sized to hold every chunk a
+ * chunked and compressed or not.  Storage that no filter transforms is
+ * read by trex itself, from every thread (trex_hdf5_direct, below).
+ * Otherwise the library reads (hyperslabs of whole planes, in order, from
+ * one thread: the Debian library is not built thread-safe); the dataset's
+ * chunk cache is sized to hold every chunk a
  * plane touches, so a chunk spanning many planes is decompressed once per
  * layer of bricks, not once per plane.  Optional dataset attributes give
  * the geometry and missing values: "spacing" and "origin" (3 numbers, x
@@ -14,6 +16,9 @@
 #include <math.h>
 #include <stdio.h>
 #include <string.h>
+#include <sys/stat.h>
+#include <sys/uio.h>
+#include <unistd.h>
 
 #include <hdf5.h>
 
@@ -68,6 +73,207 @@ static void h5_close(void *ctx)
     free(h);
 }
 
+static int type_of(hid_t t, enum trex_dtype *out, hid_t *mem);
+
+/* ---- reading the file directly ----------------------------------------
+ * A dataset stored contiguously, or in chunks that no filter transforms,
+ * is its voxels as they are in the file: trex reads them with pread from
+ * every thread (the library would read them from one).  The chunks'
+ * addresses are looked up once, when the input is opened. */
+struct h5direct {
+    int fd;
+    int rank;                  /* 3 or 4 */
+    uint64_t dims[4], chunk[4], nch[4]; /* dataset order: x last */
+    size_t esize;
+    uint64_t *addr;            /* per chunk, C order over nch */
+};
+
+/* Rows [y, y + ny) of plane z of step `step`: for each chunk the rows
+ * cross, the part of plane z in it is one contiguous run of the file,
+ * read straight into the rows it belongs to (a chunk's row past the
+ * data's last x goes to a sink). */
+static int direct_rows(void *ctx, uint32_t step, uint32_t z, uint32_t y, uint32_t ny, void *buf,
+                       struct trex_err *e, const char *path)
+{
+    const struct h5direct *d = ctx;
+    int k = d->rank - 3;
+    uint64_t X = d->dims[k + 2], cx = d->chunk[k + 2], cy = d->chunk[k + 1], cz = d->chunk[k];
+    uint64_t tc = k ? step / d->chunk[0] : 0, ti = k ? step % d->chunk[0] : 0;
+    size_t es = d->esize;
+    enum { ROWS = 256 };       /* rows per preadv: two iovecs each at most */
+    struct iovec iov[2 * ROWS];
+    unsigned char *sink = NULL; /* (cx - w) * es bytes, for the last chunk column */
+    int r = 0;
+    for (uint64_t yb = y / cy; r == 0 && yb * cy < (uint64_t)y + ny; yb++) {
+        uint64_t ylo = yb * cy > y ? yb * cy : y;
+        uint64_t yhi = (yb + 1) * cy < (uint64_t)y + ny ? (yb + 1) * cy : (uint64_t)y + ny;
+        uint64_t base = (k ? tc * d->nch[1] : 0) + z / cz;
+        base = (base * d->nch[k + 1] + yb) * d->nch[k + 2];
+        uint64_t in = ((ti * cz + z % cz) * cy + (ylo - yb * cy)) * cx * es;
+        for (uint64_t xb = 0; r == 0 && xb < d->nch[k + 2]; xb++) {
+            uint64_t x0 = xb * cx, w = X - x0 < cx ? X - x0 : cx;
+            if (w < cx && !sink && !(sink = malloc((size_t)((cx - w) * es)))) {
+                r = -ENOMEM;
+                break;
+            }
+            for (uint64_t j0 = ylo; r == 0 && j0 < yhi; j0 += ROWS) {
+                uint64_t j1 = j0 + ROWS < yhi ? j0 + ROWS : yhi;
+                int n = 0;
+                for (uint64_t j = j0; j < j1; j++) {
+                    unsigned char *at = (unsigned char *)buf + ((j - y) * X + x0) * es;
+                    if (n && (unsigned char *)iov[n - 1].iov_base + iov[n - 1].iov_len == at) {
+                        iov[n - 1].iov_len += (size_t)(w * es); /* whole rows: one run */
+                        continue;
+                    }
+                    iov[n].iov_base = at;
+                    iov[n++].iov_len = (size_t)(w * es);
+                    if (w < cx && j + 1 < j1) {
+                        iov[n].iov_base = sink;
+                        iov[n++].iov_len = (size_t)((cx - w) * es);
+                    }
+                }
+                r = trex_full_preadv(d->fd, iov, n,
+                                     d->addr[base + xb] + in + (j0 - ylo) * cx * es);
+            }
+        }
+    }
+    free(sink);
+    if (r == -ENOMEM)
+        return trex_err_set(e, r, "%s: out of memory", path);
+    if (r < 0)
+        return trex_err_set(e, r, "%s: read failed: %s", path,
+                            r == -ENODATA ? "file is truncated" : strerror(-r));
+    return 0;
+}
+
+static void direct_close(void *ctx)
+{
+    struct h5direct *d = ctx;
+    if (d) {
+        if (d->fd >= 0)
+            close(d->fd);
+        free(d->addr);
+        free(d);
+    }
+}
+
+/* The chunk table of dataset `ds` into d; 0, or -1 when a chunk is
+ * filtered, unwritten or outside the file. */
+static int chunk_table(hid_t ds, hid_t dcpl, struct h5direct *d, uint64_t fsize)
+{
+    hsize_t c[4];
+    if (H5Pget_chunk(dcpl, d->rank, c) != d->rank)
+        return -1;
+    uint64_t n = 1, bytes = d->esize;
+    for (int a = 0; a < d->rank; a++) {
+        if (c[a] == 0)
+            return -1;
+        d->chunk[a] = c[a];
+        d->nch[a] = (d->dims[a] + c[a] - 1) / c[a];
+        n *= d->nch[a];
+        bytes *= c[a];
+        if (n > (1u << 22) || bytes > (1ull << 32))
+            return -1;
+    }
+    if (!(d->addr = malloc(n * sizeof *d->addr)))
+        return -1;
+    hsize_t at[4];
+    for (uint64_t i = 0; i < n; i++) {
+        uint64_t rest = i;
+        for (int a = d->rank - 1; a >= 0; a--) {
+            at[a] = (rest % d->nch[a]) * d->chunk[a];
+            rest /= d->nch[a];
+        }
+        unsigned mask = 0;
+        haddr_t addr = HADDR_UNDEF;
+        hsize_t size = 0;
+        if (H5Dget_chunk_info_by_coord(ds, at, &mask, &addr, &size) < 0 || addr == HADDR_UNDEF ||
+            mask != 0 || size != bytes || addr > fsize || fsize - addr < bytes)
+            return -1;
+        d->addr[i] = addr;
+    }
+    return 0;
+}
+
+int trex_hdf5_direct(const char *path, const char *dataset, int rank, struct trex_hdr_info *h)
+{
+    H5Eset_auto2(H5E_DEFAULT, NULL, NULL);
+    int fd = open(path, O_RDONLY | O_CLOEXEC);
+    struct stat st;
+    if (fd < 0 || fstat(fd, &st) < 0 || rank < 3 || rank > 4) {
+        if (fd >= 0)
+            close(fd);
+        return 0;
+    }
+    uint64_t fsize = (uint64_t)st.st_size;
+    hid_t f = H5Fopen(path, H5F_ACC_RDONLY, H5P_DEFAULT);
+    hid_t ds = f < 0 ? -1 : H5Dopen2(f, dataset, H5P_DEFAULT);
+    hid_t sp = ds < 0 ? -1 : H5Dget_space(ds), ft = ds < 0 ? -1 : H5Dget_type(ds);
+    hid_t dcpl = ds < 0 ? -1 : H5Dget_create_plist(ds);
+    struct h5direct *d = calloc(1, sizeof *d);
+    int ok = d && sp >= 0 && ft >= 0 && dcpl >= 0 && H5Sget_simple_extent_ndims(sp) == rank &&
+             H5Pget_nfilters(dcpl) == 0 && H5Pget_external_count(dcpl) == 0;
+    hsize_t dims[4];
+    enum trex_dtype t;
+    hid_t mem;
+    if (ok) {
+        d->fd = fd;
+        d->rank = rank;
+        d->esize = trex_dtype_size(h->type);
+        H5Sget_simple_extent_dims(sp, dims, NULL);
+        int k = rank - 3;
+        /* the same bytes (NetCDF's _Unsigned makes a signed byte unsigned) */
+        int fl = h->type == TREX_DT_F32 || h->type == TREX_DT_F64;
+        ok = type_of(ft, &t, &mem) == 0 && (H5Tget_class(ft) == H5T_FLOAT) == fl &&
+             H5Tget_size(ft) == d->esize && (!k || dims[0] == h->nsteps);
+        for (int a = 0; ok && a < 3; a++)
+            ok = dims[k + 2 - a] == h->dims[a];
+        for (int a = 0; a < rank; a++)
+            d->dims[a] = dims[a];
+        H5T_order_t order = ok ? H5Tget_order(ft) : H5T_ORDER_ERROR;
+        ok = ok && (order == H5T_ORDER_LE || order == H5T_ORDER_BE || d->esize == 1);
+        h->big_endian = order == H5T_ORDER_BE;
+    }
+    H5D_layout_t lay = ok ? H5Pget_layout(dcpl) : H5D_LAYOUT_ERROR;
+    int r = 0;
+    if (lay == H5D_CONTIGUOUS) {
+        haddr_t off = H5Dget_offset(ds);
+        uint64_t bytes = (uint64_t)h->nsteps * h->dims[0] * h->dims[1] * h->dims[2] * d->esize;
+        if (off != HADDR_UNDEF && off <= fsize && fsize - off >= bytes &&
+            (h->data_path = strdup(path))) {
+            h->offset = off;
+            h->more_after = 1;
+            r = 1;
+        }
+    } else if (lay == H5D_CHUNKED && chunk_table(ds, dcpl, d, fsize) == 0) {
+        h->lib.ctx = d;
+        h->lib.rows = direct_rows;
+        h->lib.close = direct_close;
+        d = NULL;
+        fd = -1;
+        r = 1;
+    }
+    if (dcpl >= 0)
+        H5Pclose(dcpl);
+    if (ft >= 0)
+        H5Tclose(ft);
+    if (sp >= 0)
+        H5Sclose(sp);
+    if (ds >= 0)
+        H5Dclose(ds);
+    if (f >= 0)
+        H5Fclose(f);
+    if (d) {
+        d->fd = -1;
+        direct_close(d);
+    }
+    if (fd >= 0)
+        close(fd);
+    if (!r)
+        h->big_endian = 0; /* the library reads in host order */
+    return r;
+}
+
 /* The dataset's type as a trex type and the native memory type to read. */
 static int type_of(hid_t t, enum trex_dtype *out, hid_t *mem)
 {
@@ -112,6 +318,41 @@ static int attr_doubles(hid_t obj, const char *name, double *v, hssize_t n)
         H5Sclose(sp);
     H5Aclose(a);
     return ok;
+}
+
+/* A string attribute (fixed or variable length) into buf, "" if absent. */
+static void attr_text(hid_t obj, const char *name, char *buf, size_t cap)
+{
+    buf[0] = 0;
+    if (H5Aexists(obj, name) <= 0)
+        return;
+    hid_t a = H5Aopen(obj, name, H5P_DEFAULT);
+    hid_t t = a < 0 ? -1 : H5Aget_type(a), sp = a < 0 ? -1 : H5Aget_space(a);
+    if (t >= 0 && sp >= 0 && H5Tget_class(t) == H5T_STRING &&
+        H5Sget_simple_extent_npoints(sp) == 1) {
+        if (H5Tis_variable_str(t) > 0) {
+            char *v = NULL;
+            hid_t mt = H5Tcopy(H5T_C_S1);
+            H5Tset_size(mt, H5T_VARIABLE);
+            if (H5Aread(a, mt, &v) >= 0 && v)
+                snprintf(buf, cap, "%s", v);
+            if (v)
+                H5free_memory(v);
+            H5Tclose(mt);
+        } else {
+            size_t n = H5Tget_size(t);
+            char *v = n < 65536 ? calloc(1, n + 1) : NULL;
+            if (v && H5Aread(a, t, v) >= 0)
+                snprintf(buf, cap, "%s", v);
+            free(v);
+        }
+    }
+    if (sp >= 0)
+        H5Sclose(sp);
+    if (t >= 0)
+        H5Tclose(t);
+    if (a >= 0)
+        H5Aclose(a);
 }
 
 /* The datasets of 3 or 4 dimensions in the file, for a message. */
@@ -281,7 +522,13 @@ int trex_hdf5_header(const char *path, const char *dataset, struct trex_hdr_info
         h->missing.values[h->missing.nvalues++] = v[0];
     h->scale = 1;
     h->shift = 0;
-    snprintf(h->name, sizeof h->name, "%.63s", name);
+    const char *base = strrchr(name, '/'); /* the dataset's own name */
+    snprintf(h->name, sizeof h->name, "%.63s", base ? base + 1 : name);
+    attr_text(in->dset, "units", h->units, sizeof h->units);
+    if (trex_hdf5_direct(path, name, in->rank, h)) {
+        h5_close(in);
+        return 0;
+    }
     h->lib.ctx = in;
     h->lib.read = h5_read;
     h->lib.close = h5_close;

@@ -292,23 +292,35 @@ static void cdf_atts(struct cdf *c)
     }
 }
 
+/* Where a classic file holds variable `var`'s data. */
+struct cdf_place {
+    uint64_t begin;            /* its first byte */
+    uint64_t stride;           /* from one record to the next; 0: not a record variable */
+};
+
 /* The byte the file must reach for variable `var` (NULL: any) to be
- * whole, in *need (0 when unknown: a streaming file, or var not found).
+ * whole, in *need (0 when unknown: a streaming file, or var not found),
+ * and where var is, in *at when not NULL (begin 0 when unknown).
  * -1 when the header is malformed: a count larger than the bytes left,
  * which libnetcdf would trust with an allocation of that size; -2 when it
- * runs past h[n) but `whole` says h is not the whole file. */
+ * runs past h[n) but `whole` says h is not the whole file.  A record's size
+ * is counted from the variables' shapes, as libnetcdf does (a header's vsize
+ * cannot hold more than 4 GiB): each record variable padded to 4 bytes, but
+ * not when there is only one. */
 static int classic_need(const unsigned char *h, size_t n, int whole, const char *var,
-                        uint64_t *need)
+                        uint64_t *need, struct cdf_place *at)
 {
     struct cdf c = {h, h + n, 0, 0};
     *need = 0;
+    if (at)
+        at->begin = at->stride = 0;
     if (n < 4 || memcmp(h, "CDF", 3) || (h[3] != 1 && h[3] != 2 && h[3] != 5))
         return 0;
     c.ver = h[3];
     c.p += 4;
     uint64_t numrecs = cdf_count(&c);
     int streaming = numrecs == (c.ver == 5 ? UINT64_MAX : 0xFFFFFFFFu);
-    uint64_t *dlen = NULL, recsize = 0, begin = 0, per = 0;
+    uint64_t *dlen = NULL, recsize = 0, begin = 0, per = 0, nrec = 0;
     int found = 0, isrec = 0, r = 0;
     uint64_t tag = cdf_u(&c, 4), ndims = cdf_count(&c);
     if (!(tag == 0 && ndims == 0) && (tag != 0x0A || ndims > (uint64_t)(c.end - c.p) / 8)) {
@@ -347,33 +359,45 @@ static int classic_need(const unsigned char *h, size_t n, int whole, const char 
             }
             if (dlen[id] == 0 && d == 0)
                 rec = 1;
-            else
-                elems *= dlen[id] ? dlen[id] : 1;
+            else if (trex_mul_u64(&elems, elems, dlen[id] ? dlen[id] : 1) < 0)
+                c.bad = 1;
         }
         cdf_atts(&c);
         size_t ts = cdf_tsize(cdf_u(&c, 4));
-        uint64_t vsize = cdf_count(&c), b = cdf_u(&c, c.ver == 1 ? 4 : 8);
-        if (!ts)
+        cdf_count(&c); /* vsize */
+        uint64_t b = cdf_u(&c, c.ver == 1 ? 4 : 8), bytes;
+        if (!ts || trex_mul_u64(&bytes, elems, ts) < 0 || bytes > UINT64_MAX / 4)
             c.bad = 1;
         if (c.bad)
             break;
-        if (rec)
-            recsize += vsize;
+        if (rec) {
+            recsize += (bytes + 3) & ~(uint64_t)3;
+            nrec++;
+        }
         if (var && name && len == strlen(var) && !memcmp(name, var, len)) {
             found = 1;
             isrec = rec;
             begin = b;
-            per = elems * ts;
+            per = bytes;
         }
     }
+    if (nrec == 1 && isrec)
+        recsize = per;
 out:
     free(dlen);
     if (c.bad)
         r = whole ? -1 : -2;
     else if (found && !isrec)
         *need = begin + per;
+    else if (found && !streaming && numrecs &&
+             (trex_mul_u64(need, numrecs - 1, recsize) < 0 || *need > UINT64_MAX - begin - per))
+        *need = UINT64_MAX; /* more than any file */
     else if (found && !streaming && numrecs)
-        *need = begin + (numrecs - 1) * recsize + per;
+        *need += begin + per;
+    if (at && *need) {
+        at->begin = begin;
+        at->stride = isrec ? recsize : 0;
+    }
     return r;
 }
 
@@ -407,7 +431,7 @@ int trex_netcdf_header(const char *path, const char *var, struct trex_hdr_info *
     size_t hn;
     unsigned char *hb = file_head(path, size, &hn);
     uint64_t need;
-    int walk = hb ? classic_need(hb, hn, hn == size, NULL, &need) : 0;
+    int walk = hb ? classic_need(hb, hn, hn == size, NULL, &need, NULL) : 0;
     if (walk == -1) {
         free(hb);
         return trex_err_set(e, -EINVAL,
@@ -542,10 +566,11 @@ int trex_netcdf_header(const char *path, const char *var, struct trex_hdr_info *
         m->hi = v[0];
     /* a classic file must hold the variable's last byte */
     int fmt = 0;
+    struct cdf_place at = {0, 0};
     nc_inq_format(ncid, &fmt);
     if (fmt == NC_FORMAT_CLASSIC || fmt == NC_FORMAT_64BIT_OFFSET || fmt == NC_FORMAT_CDF5) {
         /* the same head, walked again for this variable */
-        if (!hb || classic_need(hb, hn, hn == size, vname, &need) < 0)
+        if (!hb || classic_need(hb, hn, hn == size, vname, &need, &at) < 0)
             need = 0;
         if (need > size) {
             r = trex_err_set(e, -EINVAL,
@@ -556,6 +581,24 @@ int trex_netcdf_header(const char *path, const char *var, struct trex_hdr_info *
     }
     att_text(ncid, varid, "units", h->units, sizeof h->units);
     snprintf(h->name, sizeof h->name, "%s", vname);
+    /* Data trex can read itself, from every thread: a classic variable is
+     * a big-endian array at `begin` (a record variable one step per
+     * record); a netCDF-4 one is an HDF5 dataset (trex_hdf5_direct). */
+    if (need && at.begin && (!at.stride || n->has_time) && (h->data_path = strdup(path))) {
+        h->offset = at.begin;
+        h->step_stride = at.stride;
+        h->big_endian = 1;
+        h->more_after = 1;
+        goto direct;
+    }
+    if ((fmt == NC_FORMAT_NETCDF4 || fmt == NC_FORMAT_NETCDF4_CLASSIC) && n->nsp == 3) {
+        /* a variable named as a dimension but not its coordinates is stored
+         * under another name */
+        char alt[NC_MAX_NAME + 32];
+        snprintf(alt, sizeof alt, "_nc4_non_coord_%s", vname);
+        if (trex_hdf5_direct(path, vname, nd, h) || trex_hdf5_direct(path, alt, nd, h))
+            goto direct;
+    }
     /* a chunk cache holding every chunk one plane touches (up to 1 GiB),
      * so that a chunk spanning many planes is read once per layer of
      * bricks, not once per plane (libnetcdf's default holds a few) */
@@ -579,6 +622,11 @@ int trex_netcdf_header(const char *path, const char *var, struct trex_hdr_info *
     h->lib.close = nc_close_in;
     free(hb);
     return 0;
+direct:
+    free(hb);
+    free(n);
+    nc_close(ncid);
+    return 0;
 fail:
     free(hb);
     free(n);
@@ -588,4 +636,165 @@ fail:
     h->times = NULL;
     nc_close(ncid);
     return r;
+}
+
+/* ---- writing ---------------------------------------------------------- */
+struct ncout {
+    int ncid, varid, has_time;
+    nc_type t;
+    char *path;
+};
+
+static nc_type nc_type_of(enum trex_dtype t)
+{
+    switch (t) {
+    case TREX_DT_U8: return NC_UBYTE;
+    case TREX_DT_I8: return NC_BYTE;
+    case TREX_DT_U16: return NC_USHORT;
+    case TREX_DT_I16: return NC_SHORT;
+    case TREX_DT_U32: return NC_UINT;
+    case TREX_DT_I32: return NC_INT;
+    case TREX_DT_F32: return NC_FLOAT;
+    default: return NC_DOUBLE;
+    }
+}
+
+static int nc_out_write(void *ctx, uint32_t z, uint32_t nz, const void *buf, struct trex_err *e)
+{
+    struct ncout *o = ctx;
+    size_t start[4] = {0}, count[4];
+    int k = 0, nd = o->has_time ? 4 : 3;
+    if (o->has_time)
+        count[k++] = 1;
+    start[k] = z;
+    count[k] = nz;
+    int dims[4];
+    nc_inq_vardimid(o->ncid, o->varid, dims);
+    for (int d = k + 1; d < nd; d++)
+        nc_inq_dimlen(o->ncid, dims[d], &count[d]);
+    int st = nc_put_vara(o->ncid, o->varid, start, count, buf);
+    if (st != NC_NOERR)
+        return trex_err_set(e, -EIO, "%s: writing planes %u..%u: %s", o->path, z, z + nz - 1,
+                            nc_strerror(st));
+    return 0;
+}
+
+static int nc_out_close(void *ctx, int abandon, struct trex_err *e)
+{
+    struct ncout *o = ctx;
+    int st = nc_close(o->ncid), r = 0;
+    if (st != NC_NOERR && !abandon)
+        r = trex_err_set(e, -EIO, "%s: finishing the file: %s", o->path, nc_strerror(st));
+    free(o->path);
+    free(o);
+    return r;
+}
+
+int trex_netcdf_export(const char *path, const struct trex_export_meta *m,
+                       struct trex_lib_writer *w, int *warn, struct trex_err *e)
+{
+    struct ncout *o = calloc(1, sizeof *o);
+    if (!o || !(o->path = strdup(path))) {
+        free(o);
+        return trex_err_set(e, -ENOMEM, "%s: out of memory", path);
+    }
+    int st = nc_create(path, NC_CLOBBER | NC_NETCDF4, &o->ncid);
+    if (st != NC_NOERR) {
+        free(o->path);
+        free(o);
+        return trex_err_set(e, -EIO, "%s: cannot create: %s", path, nc_strerror(st));
+    }
+    /* the direction, as CF coordinates can say it: a sign per axis */
+    double sign[3];
+    *warn = 0;
+    for (int a = 0; a < 3; a++) {
+        sign[a] = m->direction[3 * a + a] < 0 ? -1 : 1;
+        for (int r = 0; r < 3; r++)
+            if (r != a && m->direction[3 * r + a] != 0)
+                *warn = 1;
+        if (fabs(m->direction[3 * a + a]) != 1)
+            *warn = 1;
+    }
+    static const char *const names[3] = {"x", "y", "z"};
+    const char *var = m->variable && m->variable[0] ? m->variable : "values";
+    o->has_time = m->time == m->time;
+    int dim[4], cv[4], k = 0;
+#define NCK(x)                                                                                  \
+    do {                                                                                        \
+        if (st == NC_NOERR)                                                                     \
+            st = (x);                                                                           \
+    } while (0)
+    if (o->has_time) {
+        NCK(nc_def_dim(o->ncid, "time", NC_UNLIMITED, &dim[0]));
+        NCK(nc_def_var(o->ncid, "time", NC_DOUBLE, 1, &dim[0], &cv[0]));
+        if (m->time_units && m->time_units[0])
+            NCK(nc_put_att_text(o->ncid, cv[0], "units", strlen(m->time_units), m->time_units));
+        k = 1;
+    }
+    for (int a = 2; a >= 0; a--, k++) { /* z, y, x: x is the fastest */
+        NCK(nc_def_dim(o->ncid, names[a], m->dims[a], &dim[k]));
+        NCK(nc_def_var(o->ncid, names[a], NC_DOUBLE, 1, &dim[k], &cv[k]));
+        if (a == 2 && m->nlevels)
+            NCK(nc_put_att_double(o->ncid, cv[k], "trex_original_levels", NC_DOUBLE, m->nlevels,
+                                  m->levels));
+    }
+    int nd = k;
+    if (st == NC_NOERR && nc_inq_varid(o->ncid, var, &o->varid) == NC_NOERR)
+        var = "values"; /* the variable would be named as a coordinate */
+    o->t = nc_type_of(m->type);
+    NCK(nc_def_var(o->ncid, var, o->t, nd, dim, &o->varid));
+    if (st == NC_NOERR && m->has_fill) { /* the fill in the variable's type */
+        unsigned char fv[8];
+        double f = m->fill;
+        switch (m->type) {
+        case TREX_DT_U8: *(uint8_t *)fv = (uint8_t)f; break;
+        case TREX_DT_I8: *(int8_t *)fv = (int8_t)f; break;
+        case TREX_DT_U16: *(uint16_t *)fv = (uint16_t)f; break;
+        case TREX_DT_I16: *(int16_t *)fv = (int16_t)f; break;
+        case TREX_DT_U32: *(uint32_t *)fv = (uint32_t)f; break;
+        case TREX_DT_I32: *(int32_t *)fv = (int32_t)f; break;
+        case TREX_DT_F32: *(float *)fv = (float)f; break;
+        default: memcpy(fv, &f, 8); break;
+        }
+        st = nc_put_att(o->ncid, o->varid, "_FillValue", o->t, 1, fv);
+    }
+    if (m->scale != 0) {
+        NCK(nc_put_att_double(o->ncid, o->varid, "scale_factor", NC_DOUBLE, 1, &m->scale));
+        NCK(nc_put_att_double(o->ncid, o->varid, "add_offset", NC_DOUBLE, 1, &m->offset));
+    }
+    if (m->units && m->units[0])
+        NCK(nc_put_att_text(o->ncid, o->varid, "units", strlen(m->units), m->units));
+    NCK(nc_enddef(o->ncid));
+    /* the coordinates */
+    k = 0;
+    if (o->has_time) {
+        size_t z0 = 0, one = 1;
+        NCK(nc_put_vara_double(o->ncid, cv[0], &z0, &one, &m->time));
+        k = 1;
+    }
+    for (int a = 2; a >= 0 && st == NC_NOERR; a--, k++) {
+        double *c = malloc(sizeof(double) * m->dims[a]);
+        if (!c) {
+            nc_close(o->ncid);
+            free(o->path);
+            free(o);
+            return trex_err_set(e, -ENOMEM, "%s: out of memory", path);
+        }
+        double sg = *warn ? 1 : sign[a]; /* not diagonal: along the grid's own axes */
+        for (uint32_t i = 0; i < m->dims[a]; i++)
+            c[i] = m->origin[a] + sg * m->spacing[a] * i;
+        st = nc_put_var_double(o->ncid, cv[k], c);
+        free(c);
+    }
+#undef NCK
+    if (st != NC_NOERR) {
+        nc_close(o->ncid);
+        free(o->path);
+        free(o);
+        return trex_err_set(e, -EIO, "%s: writing the header: %s", path, nc_strerror(st));
+    }
+    w->ctx = o;
+    w->write = nc_out_write;
+    w->close = nc_out_close;
+    return 0;
 }

@@ -441,16 +441,31 @@ uint64_t trex_codes_above(const void *payload, size_t n, unsigned vbytes, uint32
     return c;
 }
 
-/* One loop per stored type: the test is compares (no switch per value). */
+/* One loop per stored type, over blocks from the end (the output is as
+ * wide as the input or wider, in place): a block is copied out as doubles,
+ * then tested with a fixed number of compares (the missing values padded
+ * with NaN, which equals nothing), a loop the compiler vectorizes. */
+enum { EXPAND_BLOCK = 1024 };
 #define EXPAND_LOOP(ST, CT, OUT)                                                 \
     do {                                                                         \
         OUT *o = buf;                                                            \
-        for (size_t i = n; i-- > 0;) {                                           \
-            double v = swap ? load(ST, 1, buf, i) : (double)((const CT *)buf)[i]; \
-            int miss = v != v || v < m->lo || v > m->hi;                         \
-            for (unsigned k = 0; k < m->nvalues; k++)                            \
-                miss |= v == m->values[k];                                       \
-            o[i] = miss ? (OUT)NAN : (OUT)v;                                     \
+        double d[EXPAND_BLOCK];                                                  \
+        for (size_t end = n; end > 0;) {                                         \
+            size_t b = end > EXPAND_BLOCK ? end - EXPAND_BLOCK : 0, len = end - b; \
+            if (swap)                                                            \
+                for (size_t i = 0; i < len; i++)                                 \
+                    d[i] = load(ST, 1, buf, b + i);                              \
+            else                                                                 \
+                for (size_t i = 0; i < len; i++)                                 \
+                    d[i] = (double)((const CT *)buf)[b + i];                     \
+            for (size_t i = 0; i < len; i++) {                                   \
+                double v = d[i];                                                 \
+                int miss = (v != v) | (v < lo) | (v > hi);                       \
+                for (unsigned k = 0; k < TREX_MAX_MISSING; k++)                  \
+                    miss |= v == vals[k];                                        \
+                o[b + i] = miss ? (OUT)NAN : (OUT)v;                             \
+            }                                                                    \
+            end = b;                                                             \
         }                                                                        \
     } while (0)
 
@@ -462,9 +477,58 @@ uint64_t trex_codes_above(const void *payload, size_t n, unsigned vbytes, uint32
             EXPAND_LOOP(ST, CT, double);                                         \
         break
 
+/* x as a float rounded up (dir > 0) or down, so that for every float v,
+ * (double)v < x is v < up(x) and (double)v > x is v > down(x). */
+static float float_toward(double x, int dir)
+{
+    if (x != x)
+        return NAN;
+    if (x > FLT_MAX)
+        return dir > 0 || x == INFINITY ? INFINITY : FLT_MAX;
+    if (x < -FLT_MAX)
+        return dir < 0 || x == -INFINITY ? -INFINITY : -FLT_MAX;
+    float f = (float)x;
+    if (dir > 0 && (double)f < x)
+        f = nextafterf(f, INFINITY);
+    if (dir < 0 && (double)f > x)
+        f = nextafterf(f, -INFINITY);
+    return f;
+}
+
+/* float stored, float read, host order (NetCDF's float variables with
+ * their default fill): the same tests in floats, twice as wide a vector.
+ * A missing value no float equals is dropped. */
+__attribute__((target_clones("avx2", "default")))
+static void expand_f32(const struct trex_missing *m, float *p, size_t n)
+{
+    float vals[TREX_MAX_MISSING], lo = float_toward(m->lo, 1), hi = float_toward(m->hi, -1);
+    unsigned nv = 0;
+    for (unsigned k = 0; k < m->nvalues; k++)
+        if (fabs(m->values[k]) <= FLT_MAX || isinf(m->values[k]))
+            if ((double)(float)m->values[k] == m->values[k])
+                vals[nv++] = (float)m->values[k];
+    while (nv < TREX_MAX_MISSING)
+        vals[nv++] = NAN;
+    for (size_t i = 0; i < n; i++) {
+        float v = p[i];
+        int miss = (v != v) | (v < lo) | (v > hi);
+        for (unsigned k = 0; k < TREX_MAX_MISSING; k++)
+            miss |= v == vals[k];
+        p[i] = miss ? NAN : v;
+    }
+}
+
+__attribute__((target_clones("avx2", "default")))
 void trex_missing_expand(const struct trex_missing *m, enum trex_dtype st, int swap, void *buf,
                          size_t n, enum trex_dtype out)
 {
+    if (st == TREX_DT_F32 && out == TREX_DT_F32 && !swap) {
+        expand_f32(m, buf, n);
+        return;
+    }
+    double vals[TREX_MAX_MISSING], lo = m->lo, hi = m->hi;
+    for (unsigned k = 0; k < TREX_MAX_MISSING; k++)
+        vals[k] = k < m->nvalues ? m->values[k] : NAN;
     switch (st) {
         EXPAND_TYPE(TREX_DT_U8, uint8_t);
         EXPAND_TYPE(TREX_DT_I8, int8_t);

@@ -20,6 +20,8 @@ struct input {
     int fd;
     gzFile gz;           /* gzip encoding; fd then unused */
     uint64_t offset;     /* of the first voxel (raw) */
+    uint64_t stride;     /* from one step to the next (raw) */
+    int flip;            /* its byte order is not the first input's */
     uint64_t gz_pos;     /* uncompressed position (gzip) */
     uint64_t gz_skip;    /* uncompressed bytes before the first voxel */
     uint32_t first_step, nsteps;
@@ -37,6 +39,7 @@ struct trex_source {
     struct trex_missing miss;  /* in stored units */
     double *times;             /* each step's time (NaN: unknown), or NULL */
     char time_units[64];
+    char name[64], units[64];  /* the variable's, as the first input says */
     /* uneven z levels (NetCDF depth), resampled to dims[2] uniform planes */
     double *zc;                /* the nz_in original coordinates */
     uint32_t nz_in;
@@ -166,6 +169,7 @@ static int open_nrrd(struct trex_source *s, struct input *in, int first,
                             trex_dtype_name(s->type));
     }
     in->nsteps = (uint32_t)h.sizes[3];
+    in->stride = s->step_bytes;
     uint64_t data_size = fsize, off = h.header_bytes;
     if (h.data_file[0]) {
         close(fd);
@@ -283,9 +287,11 @@ static int open_header_input(struct trex_source *s, struct input *in, int first,
         s->zc = h.zc;
         h.zc = NULL;
         memcpy(s->note, h.note, sizeof s->note);
+        memcpy(s->name, h.name, sizeof s->name);
+        memcpy(s->units, h.units, sizeof s->units);
         s->plane_bytes = (uint64_t)h.dims[0] * h.dims[1] * trex_dtype_size(h.type);
         s->step_bytes = s->plane_bytes * h.dims[2];
-    } else if (memcmp(h.dims, s->dims, sizeof h.dims) || h.type != s->type || swap != s->swap) {
+    } else if (memcmp(h.dims, s->dims, sizeof h.dims) || h.type != s->type) {
         return trex_err_set(e, -EINVAL,
                             "%s: dims or type (%ux%ux%u %s) differ from the first input's "
                             "(%ux%ux%u %s)",
@@ -303,12 +309,17 @@ static int open_header_input(struct trex_source *s, struct input *in, int first,
                             in->path);
     }
     free(h.zc);
+    in->flip = swap != s->swap; /* classic NetCDF, then netCDF-4 */
     in->nsteps = h.nsteps;
     if (h.time_units[0] && !s->time_units[0])
         memcpy(s->time_units, h.time_units, sizeof s->time_units);
-    if (in->lib.read)
+    in->stride = h.step_stride ? h.step_stride : s->step_bytes;
+    if (in->lib.read || in->lib.rows)
         return 0;
-    uint64_t size, want = h.offset + s->step_bytes * h.nsteps;
+    uint64_t size, want;
+    if (trex_mul_u64(&want, in->stride, h.nsteps - 1) < 0 ||
+        (want += h.offset + s->step_bytes) < h.offset + s->step_bytes)
+        return trex_err_set(e, -EOVERFLOW, "%s: data size overflows 64 bits", in->path);
     struct trex_err why;
     int fd = open_ro(in->data_path, &size, &why);
     if (fd < 0 && strcmp(in->data_path, in->path))
@@ -569,7 +580,7 @@ int trex_source_open_opts(const char *const *paths, size_t n, const struct trex_
             }
             in->fd = fd;
             in->offset = raw->header_bytes;
-            in->nsteps = 1;
+            in->nsteps = 1; /* so stride is not used */
             /* gzip-compressed raw: the magic 1f 8b; --header-bytes count
              * in the uncompressed data */
             int64_t gzs = gzip_isize(fd, size);
@@ -705,6 +716,12 @@ int trex_source_scale(const struct trex_source *s, double *scale, double *shift)
 
 const char *trex_source_format(const struct trex_source *s) { return s->format; }
 
+const char *trex_source_variable(const struct trex_source *s, const char **units)
+{
+    *units = s->units;
+    return s->name;
+}
+
 const double *trex_source_times(const struct trex_source *s, const char **units)
 {
     *units = s->time_units;
@@ -792,8 +809,7 @@ static int orig_plane(struct trex_source *s, uint32_t step, uint32_t k, struct t
             return i;
     /* replace the plane that is not the level below k (reads go upwards) */
     int w = s->win_key[0] == key - 1 ? 1 : 0;
-    struct input *in = input_of(s, step);
-    int r = in->lib.read(in->lib.ctx, step - in->first_step, k, 1, s->win[w], e, in->path);
+    int r = read_stored_planes(s, step, k, 1, s->win[w], e);
     if (r < 0) {
         s->win_key[w] = -1;
         return -1;
@@ -878,6 +894,24 @@ int trex_source_read_planes(struct trex_source *s, uint32_t step, uint32_t z, ui
     return r;
 }
 
+/* An input in the other byte order than the first is turned to its order. */
+static void flip(const struct trex_source *s, const struct input *in, void *buf, size_t n)
+{
+    if (!in->flip)
+        return;
+    size_t w = trex_dtype_size(s->stype); /* as stored: before expand() */
+    unsigned char *p = buf;
+    for (size_t i = 0; i < n; i++, p += w)
+        for (size_t a = 0; a < w / 2; a++) {
+            unsigned char t = p[a];
+            p[a] = p[w - 1 - a];
+            p[w - 1 - a] = t;
+        }
+}
+
+static int read_input_planes(struct trex_source *s, struct input *in, uint32_t step, uint32_t z,
+                             uint32_t nz, void *buf, struct trex_err *e);
+
 static int read_stored_planes(struct trex_source *s, uint32_t step, uint32_t z, uint32_t nz,
                               void *buf, struct trex_err *e)
 {
@@ -893,9 +927,28 @@ static int read_stored_planes(struct trex_source *s, uint32_t step, uint32_t z, 
         return 0;
     }
     struct input *in = input_of(s, step);
+    int r = read_input_planes(s, in, step, z, nz, buf, e);
+    if (r == 0)
+        flip(s, in, buf, (size_t)nz * s->dims[0] * s->dims[1]);
+    return r;
+}
+
+/* Planes [z, z + nz) of step `step` from input `in`, as it stores them. */
+static int read_input_planes(struct trex_source *s, struct input *in, uint32_t step, uint32_t z,
+                             uint32_t nz, void *buf, struct trex_err *e)
+{
+    if (in->lib.rows) {
+        for (uint32_t k = 0; k < nz; k++) {
+            int r = in->lib.rows(in->lib.ctx, step - in->first_step, z + k, 0, s->dims[1],
+                                 (char *)buf + k * s->plane_bytes, e, in->path);
+            if (r < 0)
+                return r;
+        }
+        return 0;
+    }
     if (in->lib.read)
         return in->lib.read(in->lib.ctx, step - in->first_step, z, nz, buf, e, in->path);
-    uint64_t off = (uint64_t)(step - in->first_step) * s->step_bytes + z * s->plane_bytes;
+    uint64_t off = (uint64_t)(step - in->first_step) * in->stride + z * s->plane_bytes;
     uint64_t len = nz * s->plane_bytes;
     if (in->gz) {
         uint64_t want = in->gz_skip + off;
@@ -944,6 +997,8 @@ static int read_stored_planes(struct trex_source *s, uint32_t step, uint32_t z, 
 
 int trex_source_seekable(const struct trex_source *s)
 {
+    if (s->zc) /* resampled planes are made in order */
+        return 0;
     for (size_t i = 0; i < s->n; i++)
         if (s->in[i].gz || s->in[i].lib.read)
             return 0;
@@ -959,15 +1014,20 @@ int trex_source_read_rows(struct trex_source *s, uint32_t step, uint32_t z, uint
     if (s->fn.rows)
         return s->fn.rows(s->fn.ctx, step, z, y, ny, buf, e);
     struct input *in = input_of(s, step);
-    if (in->gz || in->lib.read)
+    if (in->gz || in->lib.read || s->zc)
         return trex_err_set(e, -ESPIPE, "%s: %s cannot be read out of order", in->path,
-                            in->gz ? "gzip data" : "this format");
+                            in->gz ? "gzip data" : s->zc ? "uneven z levels" : "this format");
     uint64_t row = s->plane_bytes / s->dims[1];
-    uint64_t off = (uint64_t)(step - in->first_step) * s->step_bytes + z * s->plane_bytes + y * row;
-    int r = trex_full_pread(in->fd, buf, ny * row, in->offset + off);
+    uint64_t off = (uint64_t)(step - in->first_step) * in->stride + z * s->plane_bytes + y * row;
+    int r = in->lib.rows ? in->lib.rows(in->lib.ctx, step - in->first_step, z, y, ny, buf, e,
+                                        in->path)
+                         : trex_full_pread(in->fd, buf, ny * row, in->offset + off);
+    if (r < 0 && in->lib.rows)
+        return r;
     if (r < 0)
         return trex_err_set(e, r, "%s: read failed: %s", in->data_path ? in->data_path : in->path,
                             r == -ENODATA ? "file is truncated" : strerror(-r));
+    flip(s, in, buf, (size_t)ny * s->dims[0]);
     expand(s, buf, (size_t)ny * s->dims[0]);
     return 0;
 }

@@ -65,6 +65,10 @@ int trex_source_scale(const struct trex_source *s, double *scale, double *shift)
 enum trex_dtype trex_source_stored_dtype(const struct trex_source *s);
 /* "raw", "nrrd", "nifti", "netcdf", "hdf5", "vti", "pvd" or "function": the first input's format. */
 const char *trex_source_format(const struct trex_source *s);
+/* The variable's name and (in *units) its units, "" where the first
+ * input does not say: NetCDF's variable and units attribute, an HDF5
+ * dataset's path, a VTK array's name. */
+const char *trex_source_variable(const struct trex_source *s, const char **units);
 /* Each step's time (NaN where unknown) and its units ("" if none said), or
  * NULL when no file says: NetCDF's time coordinate, a .pvd's timesteps. */
 const double *trex_source_times(const struct trex_source *s, const char **units);
@@ -82,7 +86,8 @@ uint64_t trex_source_bytes(const struct trex_source *s);
  * Gzip inputs are cheapest read in increasing order. */
 int trex_source_read_planes(struct trex_source *s, uint32_t step, uint32_t z, uint32_t nz,
                             void *buf, struct trex_err *e);
-/* 1 unless some input is gzip (which must be read in order). */
+/* 1 unless some input must be read in order: gzip, data a library reads
+ * (filtered NetCDF/HDF5 chunks), z levels being resampled. */
 int trex_source_seekable(const struct trex_source *s);
 /* Rows [y, y + ny) of plane z of `step`, for seekable sources; safe to
  * call from several threads at once. */
@@ -98,6 +103,42 @@ int trex_source_read_rows(struct trex_source *s, uint32_t step, uint32_t z, uint
 int trex_nifti_encode(const uint32_t dims[3], enum trex_dtype type, const double spacing[3],
                       const double origin[3], const double dir[9], double slope, double inter,
                       unsigned char out[TREX_NIFTI_HEADER_BYTES], struct trex_err *e);
+
+/* NetCDF-4 and HDF5 files of one 3-D volume, written plane by plane
+ * through their libraries (trex export).  The volume's x is the fastest
+ * axis; `origin` is voxel 0's world position. */
+struct trex_export_meta {
+    uint32_t dims[3];
+    enum trex_dtype type;
+    double spacing[3], origin[3], direction[9];
+    const char *variable, *units;  /* "" or NULL: "values", none */
+    double scale, offset;          /* scale != 0: value = scale * stored + offset
+                                      (codes of a linear map) */
+    int has_fill;                  /* missing voxels are there, stored as fill */
+    double fill;
+    const double *levels;          /* the uneven z levels the store came from */
+    uint32_t nlevels;
+    double time;                   /* the step's time (NaN: none) */
+    const char *time_units;
+};
+struct trex_lib_writer {
+    void *ctx;
+    /* planes [z, z + nz), x fastest, host order */
+    int (*write)(void *ctx, uint32_t z, uint32_t nz, const void *buf, struct trex_err *e);
+    /* finishes the file (0) or abandons it; ctx is freed either way */
+    int (*close)(void *ctx, int abandon, struct trex_err *e);
+};
+/* NetCDF-4: variable(z, y, x), or (time, z, y, x) with the step's time,
+ * CF coordinate variables x, y, z from spacing and origin (a flipped axis
+ * as a decreasing coordinate; *warn set when the direction is not
+ * diagonal, which CF coordinates cannot hold), scale_factor/add_offset,
+ * _FillValue, units.  HDF5: dataset /variable with the attributes
+ * trex_hdf5_header reads (spacing, origin, direction, _FillValue, units,
+ * scale_factor/add_offset).  The file at `path` is created or replaced. */
+int trex_netcdf_export(const char *path, const struct trex_export_meta *m,
+                       struct trex_lib_writer *w, int *warn, struct trex_err *e);
+int trex_hdf5_export(const char *path, const struct trex_export_meta *m,
+                     struct trex_lib_writer *w, struct trex_err *e);
 
 /* A source whose values a function makes (trex gen's fields, tests). */
 struct trex_source_fn {

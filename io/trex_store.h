@@ -115,6 +115,9 @@ struct trex_manifest {
      * units, when the input said (NetCDF, .pvd); NULL, "": none */
     double *times;
     char time_units[64];
+    /* what the values are, when the input said (NetCDF's variable and its
+     * units attribute, an HDF5 dataset, a VTK array): one line each, "" */
+    char variable[64], units[64];
     uint64_t nan, pinf, ninf, below, above, nonpos; /* conversion counts */
 };
 

@@ -27,6 +27,7 @@ struct trex_store_params {
     uint32_t nlevels;
     const double *times;   /* optional: steps of them (trex_manifest.times) */
     const char *time_units;
+    const char *variable, *units; /* optional: trex_manifest's */
     int force;             /* replace an existing store */
     /* I/O: payloads are written by io_threads threads (0: 4) from
      * `buffers` 4096-aligned slot buffers (0: 2 * io_threads + 8), with

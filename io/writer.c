@@ -227,6 +227,14 @@ int trex_writer_create(const char *dir, const struct trex_store_params *p,
             if (*c == '\n' || *c == '\r')
                 *c = ' ';
     }
+    snprintf(w->m.variable, sizeof w->m.variable, "%s", p->variable ? p->variable : "");
+    snprintf(w->m.units, sizeof w->m.units, "%s", p->units ? p->units : "");
+    for (char *c = w->m.variable; *c; c++)
+        if (*c == '\n' || *c == '\r')
+            *c = ' ';
+    for (char *c = w->m.units; *c; c++)
+        if (*c == '\n' || *c == '\r')
+            *c = ' ';
     if (p->source)
         snprintf(w->m.source, sizeof w->m.source, "%s", p->source);
     for (char *c = w->m.source; *c; c++)

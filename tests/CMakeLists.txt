@@ -14,6 +14,9 @@ trex_test(test_quant quick 30)
 trex_test(test_format quick 30)
 trex_test(test_store io 120 $<TARGET_FILE:trex>)
 trex_test(test_roundtrip io 300 $<TARGET_FILE:trex>)
+# NetCDF and HDF5 storage trex reads itself, against the libraries' writers
+trex_test(test_direct io 60)
+target_link_libraries(test_direct PRIVATE PkgConfig::NETCDF PkgConfig::HDF5)
 # orientation: flipped, permuted and oblique grids in both renderers
 find_package(PNG REQUIRED)
 trex_test(test_orient render 300 $<TARGET_FILE:trex>)

@@ -3,9 +3,11 @@
  * error bound for 8, 12 and 16 bits. */
 #include "harness.h"
 #include "trex_io.h"
+#include "io_priv.h"
 
 #include <float.h>
 #include <math.h>
+#include <string.h>
 
 static double half_step(const struct trex_qmap *m)
 {
@@ -273,6 +275,44 @@ int main(void)
                   "range scan rep %d n %zu: [%g %g %g] vs [%g %g %g]", rep, n, r.min, r.max,
                   r.min_pos, ref.min, ref.max, ref.min_pos);
         }
+    }
+
+    /* Missing values of float data read as floats (the float fast path)
+     * equal the same test in doubles, at the extremes: missing values and
+     * range ends no float equals (0.1, 1e300), ends beyond float's range,
+     * infinite ends, NaN, +-Inf, -0, denormals, the largest floats. */
+    {
+        const float pool[] = {NAN, INFINITY, -INFINITY, 0.0f, -0.0f, 0x1p-149f, -0x1p-149f,
+                              FLT_MAX, -FLT_MAX, 0.1f, -0.1f, 1.0f, 9.96921e36f, 1e-30f,
+                              nextafterf(0.1f, 1), nextafterf(0.1f, -1), 3.0f, -3.0f};
+        const size_t np = sizeof pool / sizeof pool[0];
+        const double ends[] = {-INFINITY, -1e300, -FLT_MAX, -0.1, 0, 0.1, 1, FLT_MAX, 1e300,
+                               INFINITY};
+        const double mv[] = {0.1, 1e300, 9.96921e36f, -0.0, 3, INFINITY, 0x1p-149};
+        enum { N = 2500 }; /* more than one block, not a multiple of one */
+        static float a[N];
+        static double b[N];
+        int bad = 0;
+        for (size_t li = 0; li < sizeof ends / sizeof ends[0]; li++)
+            for (size_t hi = li; hi < sizeof ends / sizeof ends[0]; hi++)
+                for (unsigned nv = 0; nv <= sizeof mv / sizeof mv[0] && nv <= TREX_MAX_MISSING;
+                     nv++) {
+                    struct trex_missing mm = {.nvalues = nv, .lo = ends[li], .hi = ends[hi]};
+                    for (unsigned k = 0; k < nv; k++)
+                        mm.values[k] = mv[(k + li) % (sizeof mv / sizeof mv[0])];
+                    for (size_t i = 0; i < N; i++) {
+                        a[i] = pool[(i * 7 + li + hi) % np];
+                        memcpy((float *)b + i, &a[i], sizeof a[i]); /* floats, packed at the start */
+                    }
+                    trex_missing_expand(&mm, TREX_DT_F32, 0, a, N, TREX_DT_F32);
+                    trex_missing_expand(&mm, TREX_DT_F32, 0, b, N, TREX_DT_F64);
+                    for (size_t i = 0; i < N && !bad; i++) {
+                        bad = !(isnan(a[i]) ? isnan(b[i])
+                                            : (double)a[i] == b[i] && !signbit(a[i]) == !signbit(b[i]));
+                        CHECK(!bad, "expand [%g, %g] %u values: voxel %zu %g vs %g", ends[li],
+                              ends[hi], nv, i, (double)a[i], b[i]);
+                    }
+                }
     }
 
     /* Default brick sizes are a few MiB. */

@@ -358,6 +358,7 @@ static int conv_open(struct conv_args *cv, struct trex_source **src, struct trex
     double rerr;
     p.nlevels = trex_source_levels(*src, &p.levels, &rerr);
     p.times = trex_source_times(*src, &p.time_units);
+    p.variable = trex_source_variable(*src, &p.units);
     if (p.nlevels && cv->have_spacing)
         p.spacing[2] = sp[2]; /* the resampled planes' (near the one asked for) */
     double scale, shift;

@@ -80,6 +80,10 @@ static void info_print(const struct trex_store *s, const char *dir, const struct
         for (uint32_t i = 0; i < m->nlevels; i++)
             printf("%s%.17g", i ? ", " : "", m->levels[i]);
         printf("]");
+        printf(", \"variable\": ");
+        cli_json_str(stdout, m->variable);
+        printf(", \"units\": ");
+        cli_json_str(stdout, m->units);
         printf(", \"source\": ");
         cli_json_str(stdout, m->source);
         printf(", \"counts\": {\"nan\": %" PRIu64 ", \"pinf\": %" PRIu64 ", \"ninf\": %" PRIu64
@@ -107,6 +111,9 @@ static void info_print(const struct trex_store *s, const char *dir, const struct
         printf("values      %u bits in %u byte(s), %s map [%.9g, %.9g]\n", g->bits, g->vbytes,
                mk, m->map.lo, m->map.hi);
         printf("present     codes %u..%u = values %.9g .. %.9g\n", qlo, qhi, vlo, vhi);
+        if (m->variable[0] || m->units[0])
+            printf("variable    %s%s%s%s\n", m->variable[0] ? m->variable : "(unnamed)",
+                   m->units[0] ? " (" : "", m->units, m->units[0] ? ")" : "");
         if (m->times)
             printf("times       %g .. %g%s%s (step 0 .. %u)\n", m->times[0],
                    m->times[m->steps - 1], m->time_units[0] ? " " : "", m->time_units,
