@@ -45,6 +45,16 @@ int main(int argc, char **argv)
     CK(nc_def_var(nc, "v", nt, 4, dims, &v));
     if (level)
         CK(nc_def_var_deflate(nc, v, 0, 1, level));
+    /* a chunk cache for every chunk one plane touches, so that a chunk is
+     * compressed once, not once per plane written into it */
+    int storage;
+    size_t ck[4];
+    CK(nc_inq_var_chunking(nc, v, &storage, ck));
+    if (storage == NC_CHUNKED) {
+        size_t n = ((Y + ck[2] - 1) / ck[2]) * ((X + ck[3] - 1) / ck[3]);
+        CK(nc_set_var_chunk_cache(nc, v, n * ck[0] * ck[1] * ck[2] * ck[3] * ts * 5 / 4,
+                                  n * 13 + 521, 1.0f));
+    }
     CK(nc_enddef(nc));
     unsigned char *buf = malloc(plane);
     for (int s = optind; s < argc; s++) {

@@ -8,7 +8,9 @@
  * plane touches, so a chunk spanning many planes is decompressed once per
  * layer of bricks, not once per plane.  Optional dataset attributes give
  * the geometry and missing values: "spacing" and "origin" (3 numbers, x
- * first), "direction" (9, row by row, as the manifest's), "_FillValue". */
+ * first), "direction" (9, row by row, as the manifest's), "_FillValue",
+ * "scale_factor"/"add_offset" (value = scale * stored + offset), "units",
+ * and a 3-D step's "time" and "time_units". */
 #include "formats.h"
 #include "io_priv.h"
 
@@ -334,6 +336,7 @@ static void attr_text(hid_t obj, const char *name, char *buf, size_t cap)
             char *v = NULL;
             hid_t mt = H5Tcopy(H5T_C_S1);
             H5Tset_size(mt, H5T_VARIABLE);
+            H5Tset_cset(mt, H5Tget_cset(t)); /* h5py writes UTF-8 */
             if (H5Aread(a, mt, &v) >= 0 && v)
                 snprintf(buf, cap, "%s", v);
             if (v)
@@ -520,8 +523,15 @@ int trex_hdf5_header(const char *path, const char *dataset, struct trex_hdr_info
     }
     if (attr_doubles(in->dset, "_FillValue", v, 1))
         h->missing.values[h->missing.nvalues++] = v[0];
-    h->scale = 1;
-    h->shift = 0;
+    /* CF packing, as NetCDF's (h5netcdf and trex export write it) */
+    h->scale = attr_doubles(in->dset, "scale_factor", v, 1) ? v[0] : 1;
+    h->shift = attr_doubles(in->dset, "add_offset", v, 1) ? v[0] : 0;
+    /* a 3-D step's time (trex export writes it) */
+    if (in->rank == 3 && attr_doubles(in->dset, "time", v, 1) &&
+        (h->times = malloc(sizeof *h->times))) {
+        h->times[0] = v[0];
+        attr_text(in->dset, "time_units", h->time_units, sizeof h->time_units);
+    }
     const char *base = strrchr(name, '/'); /* the dataset's own name */
     snprintf(h->name, sizeof h->name, "%.63s", base ? base + 1 : name);
     attr_text(in->dset, "units", h->units, sizeof h->units);
@@ -536,4 +546,159 @@ int trex_hdf5_header(const char *path, const char *dataset, struct trex_hdr_info
 fail:
     h5_close(in);
     return r;
+}
+
+/* ---- writing ---------------------------------------------------------- */
+struct h5out {
+    hid_t file, dset, space, mtype;
+    uint32_t dims[3];
+    char *path;
+};
+
+static hid_t h5_mem_type(enum trex_dtype t)
+{
+    switch (t) {
+    case TREX_DT_U8: return H5T_NATIVE_UINT8;
+    case TREX_DT_I8: return H5T_NATIVE_INT8;
+    case TREX_DT_U16: return H5T_NATIVE_UINT16;
+    case TREX_DT_I16: return H5T_NATIVE_INT16;
+    case TREX_DT_U32: return H5T_NATIVE_UINT32;
+    case TREX_DT_I32: return H5T_NATIVE_INT32;
+    case TREX_DT_F32: return H5T_NATIVE_FLOAT;
+    default: return H5T_NATIVE_DOUBLE;
+    }
+}
+
+static int h5_out_write(void *ctx, uint32_t z, uint32_t nz, const void *buf, struct trex_err *e)
+{
+    struct h5out *o = ctx;
+    hsize_t start[3] = {z, 0, 0}, count[3] = {nz, o->dims[1], o->dims[0]};
+    hid_t mem = H5Screate_simple(3, count, NULL);
+    herr_t st = mem < 0 ? -1
+                        : H5Sselect_hyperslab(o->space, H5S_SELECT_SET, start, NULL, count, NULL);
+    if (st >= 0)
+        st = H5Dwrite(o->dset, o->mtype, mem, o->space, H5P_DEFAULT, buf);
+    if (mem >= 0)
+        H5Sclose(mem);
+    if (st < 0)
+        return trex_err_set(e, -EIO, "%s: writing planes %u..%u failed", o->path, z, z + nz - 1);
+    return 0;
+}
+
+static int h5_out_close(void *ctx, int abandon, struct trex_err *e)
+{
+    struct h5out *o = ctx;
+    int r = 0;
+    if (o->space >= 0)
+        H5Sclose(o->space);
+    if (o->dset >= 0 && H5Dclose(o->dset) < 0)
+        r = -EIO;
+    if (o->file >= 0 && H5Fclose(o->file) < 0)
+        r = -EIO;
+    if (r < 0 && !abandon)
+        r = trex_err_set(e, -EIO, "%s: finishing the file failed", o->path);
+    free(o->path);
+    free(o);
+    return abandon ? 0 : r;
+}
+
+/* A scalar or small array attribute of doubles. */
+static herr_t put_doubles(hid_t obj, const char *name, const double *v, hsize_t n)
+{
+    hid_t sp = n == 1 ? H5Screate(H5S_SCALAR) : H5Screate_simple(1, &n, NULL);
+    hid_t a = sp < 0 ? -1 : H5Acreate2(obj, name, H5T_IEEE_F64LE, sp, H5P_DEFAULT, H5P_DEFAULT);
+    herr_t st = a < 0 ? -1 : H5Awrite(a, H5T_NATIVE_DOUBLE, v);
+    if (a >= 0)
+        H5Aclose(a);
+    if (sp >= 0)
+        H5Sclose(sp);
+    return st;
+}
+
+static herr_t put_text(hid_t obj, const char *name, const char *v)
+{
+    hid_t t = H5Tcopy(H5T_C_S1), sp = H5Screate(H5S_SCALAR);
+    herr_t st = t < 0 || sp < 0 ? -1 : H5Tset_size(t, strlen(v) + 1);
+    hid_t a = st < 0 ? -1 : H5Acreate2(obj, name, t, sp, H5P_DEFAULT, H5P_DEFAULT);
+    st = a < 0 ? -1 : H5Awrite(a, t, v);
+    if (a >= 0)
+        H5Aclose(a);
+    if (sp >= 0)
+        H5Sclose(sp);
+    if (t >= 0)
+        H5Tclose(t);
+    return st;
+}
+
+int trex_hdf5_export(const char *path, const struct trex_export_meta *m,
+                     struct trex_lib_writer *w, struct trex_err *e)
+{
+    H5Eset_auto2(H5E_DEFAULT, NULL, NULL);
+    struct h5out *o = calloc(1, sizeof *o);
+    if (!o || !(o->path = strdup(path))) {
+        free(o);
+        return trex_err_set(e, -ENOMEM, "%s: out of memory", path);
+    }
+    o->file = o->dset = o->space = -1;
+    memcpy(o->dims, m->dims, sizeof o->dims);
+    o->mtype = h5_mem_type(m->type);
+    char name[80];
+    snprintf(name, sizeof name, "/%s",
+             m->variable && m->variable[0] && !strchr(m->variable, '/') ? m->variable : "values");
+    hsize_t dims[3] = {m->dims[2], m->dims[1], m->dims[0]};
+    hid_t ft = H5Tcopy(o->mtype);
+    herr_t st = ft < 0 ? -1 : H5Tset_order(ft, H5T_ORDER_LE); /* files are little-endian */
+    o->file = st < 0 ? -1 : H5Fcreate(path, H5F_ACC_TRUNC, H5P_DEFAULT, H5P_DEFAULT);
+    o->space = o->file < 0 ? -1 : H5Screate_simple(3, dims, NULL);
+    hid_t dcpl = o->space < 0 ? -1 : H5Pcreate(H5P_DATASET_CREATE);
+    unsigned char fv[8];
+    if (dcpl >= 0 && m->has_fill) { /* the fill in the dataset's type */
+        double f = m->fill;
+        switch (m->type) {
+        case TREX_DT_U8: *(uint8_t *)fv = (uint8_t)f; break;
+        case TREX_DT_I8: *(int8_t *)fv = (int8_t)f; break;
+        case TREX_DT_U16: *(uint16_t *)fv = (uint16_t)f; break;
+        case TREX_DT_I16: *(int16_t *)fv = (int16_t)f; break;
+        case TREX_DT_U32: *(uint32_t *)fv = (uint32_t)f; break;
+        case TREX_DT_I32: *(int32_t *)fv = (int32_t)f; break;
+        case TREX_DT_F32: *(float *)fv = (float)f; break;
+        default: memcpy(fv, &f, 8); break;
+        }
+        H5Pset_fill_value(dcpl, o->mtype, fv);
+    }
+    o->dset = dcpl < 0 ? -1
+                       : H5Dcreate2(o->file, name, ft, o->space, H5P_DEFAULT, dcpl, H5P_DEFAULT);
+    st = o->dset < 0 ? -1 : put_doubles(o->dset, "spacing", m->spacing, 3);
+    if (st >= 0)
+        st = put_doubles(o->dset, "origin", m->origin, 3);
+    if (st >= 0)
+        st = put_doubles(o->dset, "direction", m->direction, 9);
+    if (st >= 0 && m->has_fill)
+        st = put_doubles(o->dset, "_FillValue", &m->fill, 1);
+    if (st >= 0 && m->scale != 0) {
+        st = put_doubles(o->dset, "scale_factor", &m->scale, 1);
+        if (st >= 0)
+            st = put_doubles(o->dset, "add_offset", &m->offset, 1);
+    }
+    if (st >= 0 && m->units && m->units[0])
+        st = put_text(o->dset, "units", m->units);
+    if (st >= 0 && m->nlevels)
+        st = put_doubles(o->dset, "trex_original_levels", m->levels, m->nlevels);
+    if (st >= 0 && m->time == m->time) {
+        st = put_doubles(o->dset, "time", &m->time, 1);
+        if (st >= 0 && m->time_units && m->time_units[0])
+            st = put_text(o->dset, "time_units", m->time_units);
+    }
+    if (dcpl >= 0)
+        H5Pclose(dcpl);
+    if (ft >= 0)
+        H5Tclose(ft);
+    if (st < 0) {
+        h5_out_close(o, 1, e);
+        return trex_err_set(e, -EIO, "%s: cannot create the HDF5 file and its dataset", path);
+    }
+    w->ctx = o;
+    w->write = h5_out_write;
+    w->close = h5_out_close;
+    return 0;
 }

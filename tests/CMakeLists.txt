@@ -84,7 +84,7 @@ set_tests_properties(test_golden PROPERTIES LABELS render TIMEOUT 120 SKIP_RETUR
 # when a writer is not installed
 find_program(TREX_PYTHON3 python3 PATHS /usr/bin NO_DEFAULT_PATH)
 if(TREX_PYTHON3)
-  foreach(f nifti netcdf hdf5 vti)
+  foreach(f nifti netcdf hdf5 vti export)
     add_test(NAME test_fmt_${f} COMMAND ${TREX_PYTHON3} ${CMAKE_CURRENT_SOURCE_DIR}/test_fmt_${f}.py
       $<TARGET_FILE:trex>)
     set_tests_properties(test_fmt_${f} PROPERTIES LABELS io TIMEOUT 300 SKIP_RETURN_CODE 77
