@@ -19,6 +19,7 @@ if(TREX_WERROR)
 endif()
 if(TREX_SANITIZE STREQUAL "address")
   add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
+  add_compile_definitions(TREX_SANITIZED) # io/guard.c: a sanitizer's exit is trex's bug
   add_link_options(-fsanitize=address,undefined)
 elseif(TREX_SANITIZE STREQUAL "thread")
   add_compile_options(-fsanitize=thread -fno-omit-frame-pointer)

@@ -72,6 +72,17 @@ int trex_hdf5_header(const char *path, const char *dataset, struct trex_hdr_info
  * external or virtual storage, or anything unexpected); never an error. */
 int trex_hdf5_direct(const char *path, const char *dataset, int rank, struct trex_hdr_info *h);
 
+/* Runs fn(ctx), a parse of `path` by library `lib` ("HDF5"), first in a
+ * child process (io/guard.c): 0 when the child finished in time (the
+ * caller then parses for real), else an error naming the file -- the
+ * library crashed, or did not finish in TREX_LIB_GUARD_SECONDS (default
+ * 60).  fn's own errors are not reported: the caller's parse meets them. */
+int trex_lib_guard(const char *path, const char *lib, int (*fn)(void *ctx), void *ctx,
+                   struct trex_err *e);
+/* Reads the chunk index of `dataset` in the HDF5 file at `path` (every
+ * chunk's entry), so that a guarded parse meets a corrupt index. */
+void trex_hdf5_touch(const char *path, const char *dataset);
+
 /* VTK XML image data through expat: the point-data array `var`, else the
  * Scalars one, else the only scalar one. */
 int trex_vti_header(const char *path, const char *var, struct trex_hdr_info *h,

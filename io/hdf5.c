@@ -197,6 +197,38 @@ static int chunk_table(hid_t ds, hid_t dcpl, struct h5direct *d, uint64_t fsize)
     return 0;
 }
 
+/* Every chunk's index entry of a chunked dataset (at most 2^22 of them),
+ * looked up and forgotten. */
+static void touch_index(hid_t ds)
+{
+    hid_t sp = H5Dget_space(ds), dcpl = H5Dget_create_plist(ds);
+    int rank = sp >= 0 ? H5Sget_simple_extent_ndims(sp) : -1;
+    hsize_t dims[4], c[4], at[4] = {0};
+    if (rank >= 1 && rank <= 4 && dcpl >= 0 && H5Pget_layout(dcpl) == H5D_CHUNKED &&
+        H5Pget_chunk(dcpl, rank, c) == rank && H5Sget_simple_extent_dims(sp, dims, NULL) == rank) {
+        uint64_t n = 1, nch[4];
+        for (int a = 0; a < rank && n; a++) {
+            nch[a] = c[a] ? (dims[a] + c[a] - 1) / c[a] : 0;
+            n = nch[a] && n <= (1u << 22) / nch[a] ? n * nch[a] : 0;
+        }
+        for (uint64_t i = 0; i < n; i++) {
+            uint64_t rest = i;
+            for (int a = rank - 1; a >= 0; a--) {
+                at[a] = (rest % nch[a]) * c[a];
+                rest /= nch[a];
+            }
+            unsigned mask;
+            haddr_t addr;
+            hsize_t size;
+            H5Dget_chunk_info_by_coord(ds, at, &mask, &addr, &size);
+        }
+    }
+    if (dcpl >= 0)
+        H5Pclose(dcpl);
+    if (sp >= 0)
+        H5Sclose(sp);
+}
+
 int trex_hdf5_direct(const char *path, const char *dataset, int rank, struct trex_hdr_info *h)
 {
     H5Eset_auto2(H5E_DEFAULT, NULL, NULL);
@@ -387,8 +419,52 @@ static herr_t list_one(hid_t loc, const char *name, const H5O_info_t *info, void
     return 0;
 }
 
+static int hdf5_header(const char *path, const char *dataset, struct trex_hdr_info *h,
+                       struct trex_err *e, int probe);
+
+struct probe_args {
+    const char *path, *name;
+};
+
+/* The guard's child: the whole parse, and the chunk index read through. */
+static int hdf5_probe(void *p)
+{
+    const struct probe_args *a = p;
+    struct trex_hdr_info h;
+    struct trex_err e;
+    int r = hdf5_header(a->path, a->name, &h, &e, 1);
+    if (r == 0) {
+        if (h.lib.close)
+            h.lib.close(h.lib.ctx);
+        free(h.data_path);
+        free(h.times);
+    }
+    return r;
+}
+
 int trex_hdf5_header(const char *path, const char *dataset, struct trex_hdr_info *h,
                      struct trex_err *e)
+{
+    struct probe_args a = {path, dataset};
+    int r = trex_lib_guard(path, "HDF5", hdf5_probe, &a, e);
+    return r < 0 ? r : hdf5_header(path, dataset, h, e, 0);
+}
+
+void trex_hdf5_touch(const char *path, const char *dataset)
+{
+    H5Eset_auto2(H5E_DEFAULT, NULL, NULL);
+    hid_t f = H5Fopen(path, H5F_ACC_RDONLY, H5P_DEFAULT);
+    hid_t ds = f < 0 ? -1 : H5Dopen2(f, dataset, H5P_DEFAULT);
+    if (ds >= 0)
+        touch_index(ds);
+    if (ds >= 0)
+        H5Dclose(ds);
+    if (f >= 0)
+        H5Fclose(f);
+}
+
+static int hdf5_header(const char *path, const char *dataset, struct trex_hdr_info *h,
+                       struct trex_err *e, int probe)
 {
     memset(h, 0, sizeof *h);
     h->missing.lo = -INFINITY;
@@ -539,6 +615,8 @@ int trex_hdf5_header(const char *path, const char *dataset, struct trex_hdr_info
         h5_close(in);
         return 0;
     }
+    if (probe)
+        touch_index(in->dset);
     h->lib.ctx = in;
     h->lib.read = h5_read;
     h->lib.close = h5_close;

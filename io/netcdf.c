@@ -418,8 +418,51 @@ static unsigned char *file_head(const char *path, uint64_t size, size_t *n)
     return b;
 }
 
+static int netcdf_header(const char *path, const char *var, struct trex_hdr_info *h,
+                         struct trex_err *e, int probe);
+
+struct probe_args {
+    const char *path, *var;
+};
+
+/* The guard's child: the whole parse, and the chunk index read through. */
+static int netcdf_probe(void *p)
+{
+    const struct probe_args *a = p;
+    struct trex_hdr_info h;
+    struct trex_err e;
+    int r = netcdf_header(a->path, a->var, &h, &e, 1);
+    if (r == 0) {
+        if (h.lib.close)
+            h.lib.close(h.lib.ctx);
+        free(h.data_path);
+        free(h.times);
+        free(h.zc);
+    }
+    return r;
+}
+
+/* A netCDF-4 file is HDF5, parsed by libhdf5 in a guard's child first
+ * (io/guard.c); a classic one trex walks itself before libnetcdf. */
 int trex_netcdf_header(const char *path, const char *var, struct trex_hdr_info *h,
                        struct trex_err *e)
+{
+    unsigned char m[4] = {0};
+    int fd = open(path, O_RDONLY | O_CLOEXEC | O_NONBLOCK);
+    ssize_t got = fd >= 0 ? pread(fd, m, 4, 0) : -1;
+    if (fd >= 0)
+        close(fd);
+    if (got == 4 && memcmp(m, "CDF", 3)) {
+        struct probe_args a = {path, var};
+        int r = trex_lib_guard(path, "HDF5 (under libnetcdf)", netcdf_probe, &a, e);
+        if (r < 0)
+            return r;
+    }
+    return netcdf_header(path, var, h, e, 0);
+}
+
+static int netcdf_header(const char *path, const char *var, struct trex_hdr_info *h,
+                         struct trex_err *e, int probe)
 {
     memset(h, 0, sizeof *h);
     uint64_t size;
@@ -614,6 +657,12 @@ int trex_netcdf_header(const char *path, const char *var, struct trex_hdr_info *
                 nch *= ceil((double)n->len[d] / (double)chunk[d]);
         double bytes = fmin(per * nch * 1.25, 1024.0 * 1048576.0);
         nc_set_var_chunk_cache(ncid, varid, (size_t)bytes, (size_t)fmax(nch * 13, 521), 1.0f);
+    }
+    if (probe && (fmt == NC_FORMAT_NETCDF4 || fmt == NC_FORMAT_NETCDF4_CLASSIC)) {
+        char alt[NC_MAX_NAME + 32];
+        snprintf(alt, sizeof alt, "_nc4_non_coord_%s", vname);
+        trex_hdf5_touch(path, vname);
+        trex_hdf5_touch(path, alt);
     }
     n->ncid = ncid;
     n->varid = varid;

@@ -498,7 +498,9 @@ static float float_toward(double x, int dir)
 /* float stored, float read, host order (NetCDF's float variables with
  * their default fill): the same tests in floats, twice as wide a vector.
  * A missing value no float equals is dropped. */
+#if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__)
 __attribute__((target_clones("avx2", "default")))
+#endif
 static void expand_f32(const struct trex_missing *m, float *p, size_t n)
 {
     float vals[TREX_MAX_MISSING], lo = float_toward(m->lo, 1), hi = float_toward(m->hi, -1);
@@ -518,7 +520,9 @@ static void expand_f32(const struct trex_missing *m, float *p, size_t n)
     }
 }
 
+#if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__)
 __attribute__((target_clones("avx2", "default")))
+#endif
 void trex_missing_expand(const struct trex_missing *m, enum trex_dtype st, int swap, void *buf,
                          size_t n, enum trex_dtype out)
 {

@@ -12,6 +12,7 @@ endfunction()
 trex_test(test_nrrd quick 30)
 trex_test(test_quant quick 30)
 trex_test(test_format quick 30)
+trex_test(test_guard quick 30)
 trex_test(test_store io 120 $<TARGET_FILE:trex>)
 trex_test(test_roundtrip io 300 $<TARGET_FILE:trex>)
 # NetCDF and HDF5 storage trex reads itself, against the libraries' writers
@@ -116,10 +117,16 @@ if(TREX_FUZZ)
     target_link_options(${f} PRIVATE -fsanitize=fuzzer)
     set(work ${CMAKE_CURRENT_BINARY_DIR}/corpus/${f})
     file(MAKE_DIRECTORY ${work})
-    add_test(NAME ${f} COMMAND ${f} -max_total_time=${TREX_FUZZ_SECONDS} -max_len=8192
+    # netCDF-4 and HDF5 seeds are larger than the other formats' headers
+    set(max_len 8192)
+    if(f STREQUAL "fuzz_sources")
+      set(max_len 20480)
+    endif()
+    add_test(NAME ${f} COMMAND ${f} -max_total_time=${TREX_FUZZ_SECONDS} -max_len=${max_len}
       -timeout=10 -rss_limit_mb=2048 -print_final_stats=1 ${work}
       ${CMAKE_CURRENT_SOURCE_DIR}/corpus/${f})
     set_tests_properties(${f} PROPERTIES LABELS "slow" TIMEOUT 300)
   endforeach()
   target_link_libraries(fuzz_playfiles PRIVATE trex_cli)
+  set_tests_properties(fuzz_sources PROPERTIES ENVIRONMENT "${TREX_LSAN_ENV}")
 endif()

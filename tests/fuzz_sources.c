@@ -1,9 +1,11 @@
 /* libFuzzer target for the users'-format headers read through their
- * reference libraries (NIfTI through libnifti2, classic NetCDF through
- * libnetcdf, VTK XML image data and ParaView collections through expat)
- * and trex's code around them (io/nifti.c, io/netcdf.c with its walk of
- * classic headers, io/vti.c with its base64, zlib-block and ascii
- * streams, io/source.c): the input's first byte picks the
+ * reference libraries (NIfTI through libnifti2, classic NetCDF and
+ * netCDF-4 through libnetcdf, HDF5 through libhdf5 -- under the guard that
+ * parses it in a child first, io/guard.c -- VTK XML image data and
+ * ParaView collections through expat) and trex's code around them
+ * (io/nifti.c, io/netcdf.c with its walk of classic headers, io/hdf5.c
+ * with its chunk table and direct reads, io/vti.c with its base64,
+ * zlib-block and ascii streams, io/source.c): the input's first byte picks the
  * format and whether the rest is stored gzip-compressed; the rest is written to a
  * file of that format's name and opened as convert opens it.  Besides "no
  * crash", it checks what the source promises: a one-line message naming
@@ -20,7 +22,17 @@
 
 int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size);
 
-static const char *const suffix[] = {".nii", ".nii.gz", ".nc", ".vti", ".pvd"};
+static const char *const suffix[] = {".nii", ".nii.gz", ".nc", ".vti", ".pvd", ".h5"};
+
+int LLVMFuzzerInitialize(int *argc, char ***argv);
+int LLVMFuzzerInitialize(int *argc, char ***argv)
+{
+    (void)argc;
+    (void)argv;
+    /* a library that loops gives up well within libFuzzer's -timeout */
+    setenv("TREX_LIB_GUARD_SECONDS", "2", 1);
+    return 0;
+}
 
 static void one_line(const struct trex_err *e, const char *path)
 {
@@ -33,10 +45,6 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
     if (size < 1)
         return 0;
     unsigned mode = data[0] % (sizeof suffix / sizeof suffix[0]);
-    /* not netCDF-4: that is HDF5, whose own parser is not fuzzed here
-     * (docs/DECISIONS.md) */
-    if (mode == 2 && size >= 5 && !memcmp(data + 1, "\x89HDF", 4))
-        return 0;
     char path[64];
     snprintf(path, sizeof path, "/tmp/trex-fuzz-src-%d%s", (int)getpid(), suffix[mode]);
     if (mode == 1) {

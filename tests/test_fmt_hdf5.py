@@ -6,8 +6,9 @@
 - one 3-D float dataset per file, several files: the steps in order;
 - a _FillValue attribute counts as missing;
 - --dataset picks one of several; several candidates, a missing dataset, a
-  2-D dataset, a truncated file and files of other shapes each give one
-  line naming the file.
+  2-D dataset, a truncated file, files of other shapes and a file on which
+  libhdf5 loops (given up after TREX_LIB_GUARD_SECONDS) each give one line
+  naming the file.
 usage: test_fmt_hdf5.py TREX"""
 import os
 import sys
@@ -79,6 +80,16 @@ t.fails("not HDF5", "junk.h5", "not a readable HDF5", "convert", t.path("junk.h5
 with h5py.File(t.path("other.h5"), "w") as f:
     f.create_dataset("field", data=np.zeros((6, 7, 9), np.float32))
 t.fails("other dims", "other.h5", "differ", "convert", files[0], t.path("other.h5"), "-o", t.path("x"))
+# a file on which libhdf5 1.10 loops for ever (found by fuzz_sources): the
+# parse runs first in a child (io/guard.c), given up after the limit
+seed = os.path.join(os.path.dirname(os.path.abspath(__file__)), "corpus", "fuzz_sources",
+                    "hdf5-libhdf5-loops")
+open(t.path("loops.h5"), "wb").write(open(seed, "rb").read()[1:])
+os.environ["TREX_LIB_GUARD_SECONDS"] = "1"
+t.fails("libhdf5 loops", "loops.h5", "did not finish", "convert", t.path("loops.h5"), "-o",
+        t.path("x"))
+# (a crash in the child is tests/test_guard.c's)
+del os.environ["TREX_LIB_GUARD_SECONDS"]
 check(not os.path.exists(t.path("x")), "a refused conversion left a store")
 t.cleanup()
 fmtlib.done()
