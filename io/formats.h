@@ -46,6 +46,9 @@ struct trex_hdr_info {
                                   resamples to a uniform spacing */
 };
 
+/* Frees what a header function returned in h (closing its reader). */
+void trex_hdr_release(struct trex_hdr_info *h);
+
 /* NIfTI-1 or NIfTI-2 (.nii, .nii.gz, .hdr/.img, gzip or not), through
  * Debian's nifti2 library: dims and steps (a 4th dimension is time), type,
  * byte order, scl_slope/scl_inter, and the sform (else the qform, else the

@@ -433,12 +433,8 @@ static int hdf5_probe(void *p)
     struct trex_hdr_info h;
     struct trex_err e;
     int r = hdf5_header(a->path, a->name, &h, &e, 1);
-    if (r == 0) {
-        if (h.lib.close)
-            h.lib.close(h.lib.ctx);
-        free(h.data_path);
-        free(h.times);
-    }
+    if (r == 0)
+        trex_hdr_release(&h);
     return r;
 }
 
@@ -731,17 +727,7 @@ int trex_hdf5_export(const char *path, const struct trex_export_meta *m,
     hid_t dcpl = o->space < 0 ? -1 : H5Pcreate(H5P_DATASET_CREATE);
     unsigned char fv[8];
     if (dcpl >= 0 && m->has_fill) { /* the fill in the dataset's type */
-        double f = m->fill;
-        switch (m->type) {
-        case TREX_DT_U8: *(uint8_t *)fv = (uint8_t)f; break;
-        case TREX_DT_I8: *(int8_t *)fv = (int8_t)f; break;
-        case TREX_DT_U16: *(uint16_t *)fv = (uint16_t)f; break;
-        case TREX_DT_I16: *(int16_t *)fv = (int16_t)f; break;
-        case TREX_DT_U32: *(uint32_t *)fv = (uint32_t)f; break;
-        case TREX_DT_I32: *(int32_t *)fv = (int32_t)f; break;
-        case TREX_DT_F32: *(float *)fv = (float)f; break;
-        default: memcpy(fv, &f, 8); break;
-        }
+        trex_dtype_put(m->type, m->fill, fv); /* export checked it fits */
         H5Pset_fill_value(dcpl, o->mtype, fv);
     }
     o->dset = dcpl < 0 ? -1

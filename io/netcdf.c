@@ -432,13 +432,8 @@ static int netcdf_probe(void *p)
     struct trex_hdr_info h;
     struct trex_err e;
     int r = netcdf_header(a->path, a->var, &h, &e, 1);
-    if (r == 0) {
-        if (h.lib.close)
-            h.lib.close(h.lib.ctx);
-        free(h.data_path);
-        free(h.times);
-        free(h.zc);
-    }
+    if (r == 0)
+        trex_hdr_release(&h);
     return r;
 }
 
@@ -794,17 +789,7 @@ int trex_netcdf_export(const char *path, const struct trex_export_meta *m,
     NCK(nc_def_var(o->ncid, var, o->t, nd, dim, &o->varid));
     if (st == NC_NOERR && m->has_fill) { /* the fill in the variable's type */
         unsigned char fv[8];
-        double f = m->fill;
-        switch (m->type) {
-        case TREX_DT_U8: *(uint8_t *)fv = (uint8_t)f; break;
-        case TREX_DT_I8: *(int8_t *)fv = (int8_t)f; break;
-        case TREX_DT_U16: *(uint16_t *)fv = (uint16_t)f; break;
-        case TREX_DT_I16: *(int16_t *)fv = (int16_t)f; break;
-        case TREX_DT_U32: *(uint32_t *)fv = (uint32_t)f; break;
-        case TREX_DT_I32: *(int32_t *)fv = (int32_t)f; break;
-        case TREX_DT_F32: *(float *)fv = (float)f; break;
-        default: memcpy(fv, &f, 8); break;
-        }
+        trex_dtype_put(m->type, m->fill, fv); /* export checked it fits */
         st = nc_put_att(o->ncid, o->varid, "_FillValue", o->t, 1, fv);
     }
     if (m->scale != 0) {

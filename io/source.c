@@ -229,6 +229,16 @@ static int open_nrrd(struct trex_source *s, struct input *in, int first,
 }
 
 /* The input holding step `step`. */
+void trex_hdr_release(struct trex_hdr_info *h)
+{
+    if (h->lib.close)
+        h->lib.close(h->lib.ctx);
+    free(h->data_path);
+    free(h->times);
+    free(h->zc);
+    memset(h, 0, sizeof *h);
+}
+
 static struct input *input_of(struct trex_source *s, uint32_t step)
 {
     size_t i = 0;

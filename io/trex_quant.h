@@ -24,6 +24,9 @@ enum trex_dtype {
 };
 size_t trex_dtype_size(enum trex_dtype t);
 const char *trex_dtype_name(enum trex_dtype t);
+/* v as type t (host order) at out; -1, nothing written, when t is an
+ * integer type and v is not an integer in its range. */
+int trex_dtype_put(enum trex_dtype t, double v, void *out);
 /* Parses "u8", "int16", "float", "double", ... ; -EINVAL if unknown. */
 int trex_dtype_parse(const char *s, enum trex_dtype *out);
 

@@ -2,6 +2,7 @@
 #include "io_priv.h"
 
 #include <errno.h>
+#include <math.h>
 #include <stdarg.h>
 #include <stdio.h>
 #include <string.h>
@@ -27,6 +28,33 @@ size_t trex_dtype_size(enum trex_dtype t)
 const char *trex_dtype_name(enum trex_dtype t)
 {
     return (unsigned)t < TREX_DT_COUNT ? dtypes[t].name : "?";
+}
+
+int trex_dtype_put(enum trex_dtype t, double v, void *out)
+{
+#define PUT(T, LO, HI)                                                                         \
+    do {                                                                                       \
+        if (!(v == floor(v) && v >= (LO) && v <= (HI)))                                        \
+            return -1;                                                                         \
+        T w_ = (T)v;                                                                           \
+        memcpy(out, &w_, sizeof w_);                                                           \
+    } while (0)
+    switch (t) {
+    case TREX_DT_U8: PUT(uint8_t, 0, UINT8_MAX); break;
+    case TREX_DT_I8: PUT(int8_t, INT8_MIN, INT8_MAX); break;
+    case TREX_DT_U16: PUT(uint16_t, 0, UINT16_MAX); break;
+    case TREX_DT_I16: PUT(int16_t, INT16_MIN, INT16_MAX); break;
+    case TREX_DT_U32: PUT(uint32_t, 0, UINT32_MAX); break;
+    case TREX_DT_I32: PUT(int32_t, INT32_MIN, INT32_MAX); break;
+    case TREX_DT_F32: {
+        float f = (float)v;
+        memcpy(out, &f, sizeof f);
+        break;
+    }
+    default: memcpy(out, &v, sizeof v); break;
+    }
+#undef PUT
+    return 0;
 }
 
 int trex_dtype_parse(const char *s, enum trex_dtype *out)

@@ -5,6 +5,7 @@
  * in a scrambled order from two threads and compared with the values
  * written.  A layout trex must read itself (seekable) or must leave to the
  * library (filters, unwritten chunks) is checked too.  Exit 0: all passed. */
+#include "harness.h"
 #include "trex_source.h"
 
 #include <hdf5.h>
@@ -16,18 +17,8 @@
 #include <sys/stat.h>
 #include <unistd.h>
 
-static int failures;
 static char dir[] = "/tmp/trex-direct-XXXXXX";
 
-#define CHECK(c, ...)                                                                       \
-    do {                                                                                    \
-        if (!(c)) {                                                                         \
-            fprintf(stderr, "FAIL %s:%d: ", __FILE__, __LINE__);                            \
-            fprintf(stderr, __VA_ARGS__);                                                   \
-            fputc('\n', stderr);                                                            \
-            failures++;                                                                     \
-        }                                                                                   \
-    } while (0)
 #define NC(x)                                                                               \
     do {                                                                                    \
         int st_ = (x);                                                                      \
@@ -366,7 +357,5 @@ int main(void)
     snprintf(cmd, sizeof cmd, "rm -rf %s", dir);
     if (system(cmd) != 0)
         fprintf(stderr, "could not remove %s\n", dir);
-    if (failures)
-        fprintf(stderr, "%d check(s) failed\n", failures);
-    return failures ? 1 : 0;
+    return t_done();
 }

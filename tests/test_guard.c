@@ -1,6 +1,7 @@
 /* The library guard (io/guard.c): a parse that crashes, hangs or fails in
  * the child, and one that passes.  Exit 0: all passed. */
 #include "formats.h"
+#include "harness.h"
 
 #include <signal.h>
 #include <stdio.h>
@@ -9,16 +10,6 @@
 #include <time.h>
 #include <unistd.h>
 
-static int failures;
-#define CHECK(c, ...)                                                                       \
-    do {                                                                                    \
-        if (!(c)) {                                                                         \
-            fprintf(stderr, "FAIL %s:%d: ", __FILE__, __LINE__);                            \
-            fprintf(stderr, __VA_ARGS__);                                                   \
-            fputc('\n', stderr);                                                            \
-            failures++;                                                                     \
-        }                                                                                   \
-    } while (0)
 
 static int crashes(void *p)
 {
@@ -47,13 +38,6 @@ static int passes(void *p)
     return 0;
 }
 
-static double now(void)
-{
-    struct timespec t;
-    clock_gettime(CLOCK_MONOTONIC, &t);
-    return (double)t.tv_sec + t.tv_nsec * 1e-9;
-}
-
 int main(void)
 {
     struct trex_err e = {0};
@@ -62,10 +46,10 @@ int main(void)
               strstr(e.msg, "signal 11") && !strchr(e.msg, '\n'),
           "a crash: %d %s", r, e.msg);
     setenv("TREX_LIB_GUARD_SECONDS", "0.3", 1);
-    double t0 = now();
+    double t0 = t_now();
     memset(&e, 0, sizeof e);
     r = trex_lib_guard("/data/loop.nc", "HDF5", hangs, NULL, &e);
-    double dt = now() - t0;
+    double dt = t_now() - t0;
     CHECK(r < 0 && strstr(e.msg, "/data/loop.nc") && strstr(e.msg, "did not finish") &&
               strstr(e.msg, "0.3 s"),
           "a hang: %d %s", r, e.msg);
@@ -75,11 +59,9 @@ int main(void)
     CHECK(trex_lib_guard("/data/err.h5", "HDF5", fails, NULL, &e) == 0 && !e.msg[0],
           "an error in the child is the parent's to meet: %s", e.msg);
     int touched = 0;
-    t0 = now();
+    t0 = t_now();
     CHECK(trex_lib_guard("/data/ok.h5", "HDF5", passes, &touched, &e) == 0 && touched == 0,
           "a parse that passes");
-    CHECK(now() - t0 < 1, "a quick parse took %.3f s", now() - t0);
-    if (failures)
-        fprintf(stderr, "%d check(s) failed\n", failures);
-    return failures ? 1 : 0;
+    CHECK(t_now() - t0 < 1, "a quick parse took %.3f s", t_now() - t0);
+    return t_done();
 }

@@ -56,35 +56,6 @@ static const char *nrrd_type(enum trex_dtype t)
     return names[t];
 }
 
-/* Value v as type t into o; -1 (nothing written) when t is an integer
- * type and v is not an integer in its range. */
-static int put_value(enum trex_dtype t, double v, unsigned char *o)
-{
-#define PUT(T, LO, HI)                                                                         \
-    do {                                                                                       \
-        if (!(v == floor(v) && v >= (LO) && v <= (HI)))                                        \
-            return -1;                                                                         \
-        T w_ = (T)v;                                                                           \
-        memcpy(o, &w_, sizeof w_);                                                             \
-    } while (0)
-    switch (t) {
-    case TREX_DT_U8: PUT(uint8_t, 0, UINT8_MAX); break;
-    case TREX_DT_I8: PUT(int8_t, INT8_MIN, INT8_MAX); break;
-    case TREX_DT_U16: PUT(uint16_t, 0, UINT16_MAX); break;
-    case TREX_DT_I16: PUT(int16_t, INT16_MIN, INT16_MAX); break;
-    case TREX_DT_U32: PUT(uint32_t, 0, UINT32_MAX); break;
-    case TREX_DT_I32: PUT(int32_t, INT32_MIN, INT32_MAX); break;
-    case TREX_DT_F32: {
-        float f = (float)v;
-        memcpy(o, &f, sizeof f);
-        break;
-    }
-    default: memcpy(o, &v, sizeof v); break;
-    }
-#undef PUT
-    return 0;
-}
-
 /* What the command line asks for. */
 struct export_args {
     const char *store, *out, *type, *box;
@@ -225,7 +196,7 @@ static int export_plan(const struct export_args *x, struct trex_store *s,
         double v = trex_qmap_value(&m->map, q);
         if (q < m->map.first) { /* missing: --fill, else NaN (float types) */
             v = x->have_fill ? x->fill : NAN;
-            if (put_value(ot, v, pl->lut + (size_t)q * pl->osz) < 0 && q >= qlo) {
+            if (trex_dtype_put(ot, v, pl->lut + (size_t)q * pl->osz) < 0 && q >= qlo) {
                 cli_error("%s: the store has missing voxels, and --type %s cannot hold %s; give "
                           "--fill V (a %s value) or use f32 or f64 (NaN)",
                           dir, type, x->have_fill ? "that --fill" : "NaN", type);
@@ -233,7 +204,7 @@ static int export_plan(const struct export_args *x, struct trex_store *s,
             }
             continue;
         }
-        if (put_value(ot, v, pl->lut + (size_t)q * pl->osz) < 0 && q >= qlo && q <= qhi) {
+        if (trex_dtype_put(ot, v, pl->lut + (size_t)q * pl->osz) < 0 && q >= qlo && q <= qhi) {
             cli_error("%s: --type %s: code %u is the value %.17g, not an integer in %s's range "
                       "(the store's map [%g, %g] over %u codes is not exact for it); use f32 or "
                       "f64", dir, type, q, v, type, m->map.lo, m->map.hi, m->map.qmax + 1);
@@ -307,8 +278,10 @@ static void box_meta(const struct export_args *x, const struct trex_manifest *m,
             em->scale = 1; /* a constant map: every code is lo */
     }
     if (m->map.first) { /* the store has a missing code: what it becomes */
-        em->has_fill = 1;
+        unsigned char fv[8];
         em->fill = !pl->lut ? 0 : x->have_fill ? x->fill : NAN;
+        /* NaN in an integer type: no voxel is missing (export_plan) */
+        em->has_fill = trex_dtype_put(pl->ot, em->fill, fv) == 0;
     }
     em->levels = m->levels;
     em->nlevels = m->nlevels;
