@@ -191,6 +191,8 @@ struct pipe {
     atomic_int cancel;        /* stop, for the ray casters in flight */
     char ring_note[128];      /* --ring was capped */
     char render_note[384];    /* the renderer asked for could not run here */
+    uint64_t empty;           /* frames that showed nothing (the sink's) */
+    char empty_why[400];      /* the first one's reason */
     uint32_t rows_per_item;   /* rows of a footprint per render item (the renderer's) */
     char msg[512];
     struct tacc *tw;          /* N render workers, M band threads, the sink */

@@ -34,6 +34,8 @@ void pl_make_report(struct pipe *p, struct trex_pipe_report *rep, const struct t
     rep->frames_late = p->late;
     rep->frames_dropped = p->dropped;
     rep->frames_damaged = p->damaged;
+    rep->frames_empty = p->empty;
+    snprintf(rep->empty_why, sizeof rep->empty_why, "%s", p->empty_why);
     rep->samples = p->samples;
     rep->ring_steps = p->ring_steps;
     rep->interrupted = p->interrupted;

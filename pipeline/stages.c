@@ -471,6 +471,13 @@ void *pl_sink_thread(void *arg)
             out.bytes_read = rs.bytes;
             rc = p->o->sink(p->o->sink_ctx, &out, &msg);
         }
+        if (!p->kn.read_only && !f->damaged) {
+            char why[320];
+            if (trex_pipe_empty_why(f->rendered, f->transparent, f->offscreen, &f->img, why,
+                                    sizeof why) && p->empty++ == 0)
+                snprintf(p->empty_why, sizeof p->empty_why, "frame %llu (step %u): %s",
+                         (unsigned long long)i, f->fr->step, why);
+        }
         sleep_s(p->kn.slow_ms[TREX_STAGE_SINK] * 1e-3);
         double t1 = trex_now();
         tacc_event(me, EV_SINK, t0, t1, (uint32_t)i, 0, f->fr->step);

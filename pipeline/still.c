@@ -78,6 +78,7 @@ int trex_pipe_still(struct trex_store *s, const struct trex_pipe_frame *views, s
         rc = trex_pipe_run(s, frames, n, &po, &rep, e);
         for (size_t v = 0; v < nviews; v++) {
             snprintf(out[v].notes, sizeof out[v].notes, "%s", v ? "" : rep.notes);
+            snprintf(out[v].empty_why, sizeof out[v].empty_why, "%s", v ? "" : rep.empty_why);
             snprintf(out[v].renderer, sizeof out[v].renderer, "%s", rep.renderer);
             if (!v)
                 out[v].rcount = rep.rcount;

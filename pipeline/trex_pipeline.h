@@ -116,6 +116,8 @@ struct trex_pipe_report {
     double wall;                     /* seconds from start to the last frame */
     unsigned ring_steps;
     char notes[1024];                /* the renderer's and the reader's fallbacks, once each */
+    uint64_t frames_empty;           /* frames that show nothing ... */
+    char empty_why[400];             /* ... and why the first one does ("" if none) */
     char renderer[32];               /* the renderer that drew */
     struct trex_renderer_counters rcount;
     int interrupted;
@@ -129,6 +131,18 @@ struct trex_pipe_report {
 int trex_pipe_run(struct trex_store *s, const struct trex_pipe_frame *frames, size_t n,
                   const struct trex_pipe_opts *o, struct trex_pipe_report *rep, struct trex_err *e);
 void trex_pipe_report_free(struct trex_pipe_report *rep);
+/* Why a frame shows nothing, into why (cap bytes): no brick drawn because
+ * every brick is transparent under the transfer function, or those that
+ * are not lie outside the view; or the bricks drawn left every pixel
+ * transparent.  0 when the frame shows something (why untouched). */
+int trex_pipe_empty_why(uint32_t rendered, uint32_t transparent, uint32_t offscreen,
+                        const struct trex_frame *img, char *why, size_t cap);
+/* The world box (lo, hi) of the bricks of `steps` that `tf` does not make
+ * transparent (missing voxels are no data), and how many there are, from
+ * the store's index alone; none: the whole volume's box, *nvisible 0. */
+int trex_pipe_visible_box(struct trex_store *s, const struct trex_tf *tf, const uint32_t *steps,
+                          size_t nsteps, double lo[3], double hi[3], uint32_t *nvisible,
+                          struct trex_err *e);
 /* 0 if the store can be drawn (its bricks have ghost voxels), else
  * -EINVAL and a message naming it. */
 int trex_pipe_check_store(struct trex_store *s, struct trex_err *e);
@@ -181,6 +195,7 @@ struct trex_pipe_still {
     double *wall_ms, *render_ms, *composite_ms;
     unsigned repeat;
     char notes[1024];          /* the run's (trex_pipe_report.notes), in the first view's */
+    char empty_why[400];       /* the run's first empty frame (trex_pipe_report), or "" */
     char renderer[32];         /* the renderer that drew */
     struct trex_renderer_counters rcount; /* the run's, in the first view's */
 };

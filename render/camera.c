@@ -176,3 +176,98 @@ int trex_step_check(const struct trex_volume *vol, double step, const char *what
     }
     return 0;
 }
+
+/* ---- placing a camera: standard views, framing, relative moves -------- */
+
+int trex_view_parse(const char *name, double dir[3], double up[3])
+{
+    static const struct {
+        const char *name;
+        double dir[3], up[3];
+    } views[] = {
+        {"+x", {1, 0, 0}, {0, 0, 1}},  {"-x", {-1, 0, 0}, {0, 0, 1}},
+        {"+y", {0, 1, 0}, {0, 0, 1}},  {"-y", {0, -1, 0}, {0, 0, 1}},
+        {"+z", {0, 0, 1}, {0, 1, 0}},  {"-z", {0, 0, -1}, {0, 1, 0}},
+        {"iso", {-1, -1, -1}, {0, 0, 1}},
+    };
+    for (size_t i = 0; i < sizeof views / sizeof views[0]; i++)
+        if (!strcmp(name, views[i].name)) {
+            memcpy(dir, views[i].dir, sizeof views[i].dir);
+            memcpy(up, views[i].up, sizeof views[i].up);
+            normalize(dir);
+            return 0;
+        }
+    return -EINVAL;
+}
+
+void trex_camera_frame(struct trex_camera *c, const double lo[3], const double hi[3],
+                       const double dir[3], const double up[3])
+{
+    double r2 = 0, d[3] = {dir[0], dir[1], dir[2]};
+    if (normalize(d) < 0)
+        d[0] = d[1] = 0, d[2] = -1;
+    for (int a = 0; a < 3; a++) {
+        c->at[a] = 0.5 * (lo[a] + hi[a]);
+        double h = 0.5 * (hi[a] - lo[a]);
+        r2 += h * h;
+    }
+    /* the bounding sphere inside the narrower of the two fields of view */
+    double R = sqrt(r2) > 0 ? sqrt(r2) : 1;
+    double aspect = c->height ? (double)c->width / c->height : 1;
+    double t = tan(c->fov * M_PI / 360);
+    double half = atan(t * fmin(1, aspect));
+    double dist = c->ortho > 0 ? 2 * R : R / sin(half) * 1.05;
+    for (int a = 0; a < 3; a++)
+        c->eye[a] = c->at[a] - d[a] * dist;
+    memcpy(c->up, up, sizeof c->up);
+}
+
+/* v rotated by deg degrees about the unit axis k (Rodrigues). */
+static void rotate(double v[3], const double k[3], double deg)
+{
+    double th = deg * M_PI / 180, cs = cos(th), sn = sin(th), kv[3], kd = dot(k, v);
+    cross(k, v, kv);
+    for (int i = 0; i < 3; i++)
+        v[i] = v[i] * cs + kv[i] * sn + k[i] * kd * (1 - cs);
+}
+
+int trex_camera_move(struct trex_camera *c, double azimuth, double elevation, double roll,
+                     double dolly, double zoom, struct trex_err *e)
+{
+    if (!(dolly > 0) || !(zoom > 0) || !isfinite(dolly) || !isfinite(zoom))
+        return trex_err_set(e, -EINVAL, "camera: --dolly and --zoom take factors > 0");
+    if (azimuth == 0 && elevation == 0 && roll == 0 && dolly == 1 && zoom == 1)
+        return 0; /* the camera exactly as it was */
+    double off[3], fwd[3], k[3] = {c->up[0], c->up[1], c->up[2]}, right[3]; /* fwd: back */
+    for (int i = 0; i < 3; i++)
+        off[i] = c->eye[i] - c->at[i];
+    memcpy(fwd, off, sizeof fwd);
+    if (normalize(fwd) < 0)
+        return trex_err_set(e, -EINVAL, "camera: the eye and the point looked at coincide");
+    if (normalize(k) < 0)
+        return trex_err_set(e, -EINVAL, "camera: 'up' %g,%g,%g is not a direction", c->up[0],
+                            c->up[1], c->up[2]);
+    cross(fwd, k, right); /* VTK's: the back direction cross view-up (points left) */
+    if (normalize(right) < 0)
+        return trex_err_set(e, -EINVAL, "camera: 'up' is parallel to the view direction");
+    /* azimuth: the eye about the view-up through the focal point (up stays) */
+    rotate(off, k, azimuth);
+    rotate(right, k, azimuth);
+    /* elevation: about that axis (positive: the eye goes up); up turns with
+     * the view, so that it never becomes parallel to it */
+    rotate(off, right, elevation);
+    rotate(c->up, right, elevation);
+    /* roll: up about the direction of projection, as VTK's Roll */
+    memcpy(fwd, off, sizeof fwd);
+    normalize(fwd);
+    rotate(c->up, fwd, -roll);
+    if (azimuth != 0 || elevation != 0 || dolly != 1)
+        for (int i = 0; i < 3; i++)
+            c->eye[i] = c->at[i] + off[i] / dolly; /* dolly F: F times closer */
+    /* zoom F: F times larger, the eye unmoved */
+    if (zoom != 1 && c->ortho > 0)
+        c->ortho /= zoom;
+    else if (zoom != 1)
+        c->fov = 360 / M_PI * atan(tan(c->fov * M_PI / 360) / zoom);
+    return 0;
+}

@@ -22,7 +22,16 @@ int trex_brick_footprint(const struct trex_render_params *p, const uint32_t lo[3
     double blo[3], bhi[3];
     trex_brick_extent(v, lo, hi, blo, bhi);
     double x0 = INFINITY, y0 = INFINITY, x1 = -INFINITY, y1 = -INFINITY;
-    int behind = 0;
+    int behind = 0, ahead = 0;
+    for (int i = 0; i < 8; i++) {
+        double w[3];
+        for (int a = 0; a < 3; a++)
+            w[a] = v->origin[a] + ((i >> a) & 1 ? bhi[a] : blo[a]) * v->spacing[a];
+        ahead += (w[0] - c->eye[0]) * c->fwd[0] + (w[1] - c->eye[1]) * c->fwd[1] +
+                     (w[2] - c->eye[2]) * c->fwd[2] > 0;
+    }
+    if (!ahead) /* wholly behind the eye's plane: rays only go forward */
+        return fp[0] = fp[1] = fp[2] = fp[3] = 0, 0;
     for (int i = 0; i < 8; i++) {
         double w[3];
         for (int a = 0; a < 3; a++)

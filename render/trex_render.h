@@ -101,6 +101,24 @@ void trex_camera_ray(const struct trex_camera *c, double px, double py, double o
  * (det D = -1) keeps the image unmirrored.  The renderers work in the grid
  * frame; the pipeline maps each frame's camera once. */
 void trex_camera_to_grid(struct trex_camera *c, const double dir[9], const double origin[3]);
+/* Standard view directions (from the eye towards the point looked at) and
+ * their up vectors, by name: "+x", "-x", "+y", "-y" (up +z), "+z", "-z"
+ * (up +y), "iso" (along -1,-1,-1, up +z).  -EINVAL for another name. */
+int trex_view_parse(const char *name, double dir[3], double up[3]);
+/* Looks along dir at the centre of the box [lo, hi] from the distance at
+ * which its bounding sphere fills the narrower field of view (plus 5 %);
+ * fov, ortho, width and height must be set; sets eye, at, up. */
+void trex_camera_frame(struct trex_camera *c, const double lo[3], const double hi[3],
+                       const double dir[3], const double up[3]);
+/* VTK's and ParaView's relative controls, in this order: azimuth (degrees
+ * about the view-up through the point looked at, counterclockwise seen
+ * from above), elevation (about VTK's axis, the back direction cross
+ * view-up: positive raises the eye; up turns with it), roll (up about the
+ * direction of projection, as VTK's Roll), dolly F (the eye F times
+ * closer), zoom F (F times larger: the field of view's tangent, or the
+ * ortho width, over F).  All zero and one: the camera is left bit for bit. */
+int trex_camera_move(struct trex_camera *c, double azimuth, double elevation, double roll,
+                     double dolly, double zoom, struct trex_err *e);
 /* Pixel coordinates of world point p; returns 0 if p is behind the eye
  * (perspective) or on its plane. */
 int trex_camera_project(const struct trex_camera *c, const double p[3], double *px, double *py);

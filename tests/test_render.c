@@ -74,7 +74,7 @@ static float *render(const char *store, struct scene_opts *o, uint32_t t, struct
     struct trex_store *s = open_store(store);
     struct scene sc;
     struct trex_err msg;
-    REQUIRE(scene_init(&sc, s, o, &msg) == 0, "%s", msg.msg);
+    REQUIRE(scene_init(&sc, s, o, &t, 1, &msg) == 0, "%s", msg.msg);
     struct trex_pipe_opts po = {0};
     scene_pipe_opts(&sc, &po);
     struct trex_pipe_frame fr = scene_frame(&sc, t);
@@ -206,7 +206,7 @@ static void closed_forms(void)
         struct trex_store *st = open_store(fields[f]);
         struct scene sc;
         struct trex_err msg;
-        REQUIRE(scene_init(&sc, st, &o, &msg) == 0, "%s", msg.msg);
+        REQUIRE(scene_init(&sc, st, &o, &(uint32_t){0}, 1, &msg) == 0, "%s", msg.msg);
         size_t n = (size_t)65 * 65 * 4;
         double *ref = malloc(sizeof(double) * n), worst = 0;
         REQUIRE(reference(&sc, 0, 1, ref, &msg) == 0, "%s", msg.msg);
@@ -312,7 +312,7 @@ static void seams(void)
         struct trex_store *s = open_store("rt1");
         struct scene sc;
         struct trex_err msg;
-        REQUIRE(scene_init(&sc, s, &o, &msg) == 0, "%s", msg.msg);
+        REQUIRE(scene_init(&sc, s, &o, &(uint32_t){0}, 1, &msg) == 0, "%s", msg.msg);
         double *ref = malloc(sizeof(double) * n);
         REQUIRE(reference(&sc, 1, 1, ref, &msg) == 0, "%s", msg.msg);
         double worst = 0;

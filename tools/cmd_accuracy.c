@@ -375,7 +375,7 @@ int cmd_accuracy(int argc, char **argv)
     struct scene sc;
     struct result *res = NULL;
     rc = 1;
-    if (scene_init(&sc, s, &a.so, &e) < 0) {
+    if (scene_init(&sc, s, &a.so, &a.step, 1, &e) < 0) {
         cli_error("%s", e.msg);
         goto out;
     }

@@ -46,7 +46,8 @@ static const char usage_text[] =
     "  --interactive-step D  progressive refinement: frames whose camera moves\n"
     "                        use sample distance D; when the camera stops, the\n"
     "                        same view follows again at the full --step\n"
-    "\n" SCENE_USAGE;
+    "\n";
+static const char usage_scene[] = SCENE_USAGE;
 static const char usage_text2[] =
     "playback:\n"
     "  --fps F               hand frames out no faster than F per second; frames\n"
@@ -344,6 +345,9 @@ static int write_report(const char *path, const char *store, const struct trex_p
     cli_json_str(f, r->verdict);
     fprintf(f, ",\n  \"notes\": ");
     cli_json_str(f, r->notes);
+    fprintf(f, ",\n  \"frames_empty\": %llu,\n  \"empty_why\": ",
+            (unsigned long long)r->frames_empty);
+    cli_json_str(f, r->empty_why);
     fprintf(f, ",\n  \"renderer\": {\"name\": ");
     cli_json_str(f, r->renderer);
     fprintf(f, ", \"device\": ");
@@ -572,16 +576,19 @@ static int play_parse(int argc, char **argv, struct play_args *a)
             break;
         case 'h':
             fputs(usage_text, stdout);
+            fputs(usage_scene, stdout);
             fputs(usage_text2, stdout);
             return 0;
         default:
             fputs(usage_text, stderr);
+            fputs(usage_scene, stderr);
             fputs(usage_text2, stderr);
             return 2;
         }
     }
     if (optind + 1 != argc) {
         fputs(usage_text, stderr);
+        fputs(usage_scene, stderr);
         fputs(usage_text2, stderr);
         return 2;
     }
@@ -630,7 +637,7 @@ static int play_frames(const struct play_args *a, struct play_state *st)
         return -1;
     }
     st->scene_ok = 1; /* scene_init clears it first: scene_free is safe either way */
-    if (scene_init(&st->sc, st->s, &a->so, &msg) < 0)
+    if (scene_init(&st->sc, st->s, &a->so, st->seq, st->nsteps, &msg) < 0)
         return cli_error("%s", msg.msg), -1;
     if (a->path_arg &&
         cli_camera_path_load(a->path_arg, &st->sc.cam, &st->keys, &st->nkeys) < 0)
@@ -696,6 +703,10 @@ static int play_finish(const struct play_args *a, struct play_state *st,
         fputc('\n', stderr);
     if (st->rep.notes[0])
         cli_warn("%s", st->rep.notes);
+    if (st->rep.frames_empty)
+        cli_warn("%llu of %llu frames show nothing; the first, %s",
+                 (unsigned long long)st->rep.frames_empty,
+                 (unsigned long long)st->rep.frames_done, st->rep.empty_why);
     FILE *tf = st->y4m_f == stdout ? stderr : stdout;
     struct adapt ad;
     double smin_sp = fmin(m->spacing[0], fmin(m->spacing[1], m->spacing[2]));

@@ -135,6 +135,8 @@ static int render_frame(const struct render_args *a, struct scene *sc)
         return cli_error("%s", msg.msg);
     if (st.notes[0])
         cli_warn("%s", st.notes);
+    if (st.empty_why[0]) /* "frame 0 (step S): why" */
+        cli_warn("%s shows nothing: %s", a->out, strchr(st.empty_why, ':') + 2);
     uint32_t repeat = a->repeat;
     if (repeat) {
         /* the repeats: entries 1..repeat */
@@ -175,7 +177,7 @@ int cmd_render(int argc, char **argv)
     if (a.step >= m->steps)
         cli_error("%s: step %u does not exist (the store has steps 0..%u)", a.store, a.step,
                   m->steps - 1);
-    else if (scene_init(&sc, s, &a.so, &e) < 0) {
+    else if (scene_init(&sc, s, &a.so, &a.step, 1, &e) < 0) {
         cli_error("%s", e.msg);
         scene_free(&sc);
     } else {

@@ -12,7 +12,7 @@ void scene_opts_init(struct scene_opts *o)
     memset(o, 0, sizeof *o);
     o->width = o->height = 512;
     o->fov = 30;
-    o->up[1] = 1;
+    o->zoom = o->dolly = 1;
     o->threads = cli_default_threads();
     trex_quality_default(&o->q);
 }
@@ -43,6 +43,38 @@ int scene_opts_parse(struct scene_opts *o, int c, const char *arg)
             return -1;
         }
         *(c == SO_EYE ? &o->have_eye : c == SO_AT ? &o->have_at : &o->have_up) = 1;
+        return 1;
+    }
+    case SO_VIEW: {
+        double d[3], u[3];
+        if (trex_view_parse(arg, d, u) < 0) {
+            cli_error("--view: expected +x, -x, +y, -y, +z, -z or iso, got '%s'", arg);
+            return -1;
+        }
+        o->view = arg;
+        return 1;
+    }
+    case SO_AZIMUTH:
+    case SO_ELEVATION:
+    case SO_ROLL: {
+        double v;
+        const char *name = c == SO_AZIMUTH ? "azimuth" : c == SO_ELEVATION ? "elevation" : "roll";
+        if (parse_double(arg, &v) < 0 || !(fabs(v) <= 36000)) {
+            cli_error("--%s: expected degrees, got '%s'", name, arg);
+            return -1;
+        }
+        *(c == SO_AZIMUTH ? &o->azimuth : c == SO_ELEVATION ? &o->elevation : &o->roll) = v;
+        return 1;
+    }
+    case SO_ZOOM:
+    case SO_DOLLY: {
+        double v;
+        if (parse_double(arg, &v) < 0 || !(v >= 1e-6 && v <= 1e6)) {
+            cli_error("--%s: expected a factor in [1e-6, 1e6], got '%s'",
+                      c == SO_ZOOM ? "zoom" : "dolly", arg);
+            return -1;
+        }
+        *(c == SO_ZOOM ? &o->zoom : &o->dolly) = v;
         return 1;
     }
     case SO_FOV:
@@ -134,7 +166,8 @@ static int tf_load(const char *path, struct trex_tf *tf, struct trex_err *e)
 }
 
 
-int scene_init(struct scene *sc, struct trex_store *s, const struct scene_opts *o, struct trex_err *e)
+int scene_init(struct scene *sc, struct trex_store *s, const struct scene_opts *o,
+               const uint32_t *steps, size_t nsteps, struct trex_err *e)
 {
     memset(sc, 0, sizeof *sc);
     sc->s = s;
@@ -152,31 +185,7 @@ int scene_init(struct scene *sc, struct trex_store *s, const struct scene_opts *
     sc->unit = o->unit > 0 ? o->unit : smin;
     if (trex_step_check(&sc->vol, sc->step, "--step", e) < 0)
         return -EINVAL;
-    /* camera: frame the whole volume by default */
-    double c[3], r2 = 0, blo[3], bhi[3];
-    trex_world_bounds(g->dims, m->spacing, m->origin, m->direction, blo, bhi, c);
-    for (int a = 0; a < 3; a++) {
-        double ext = (g->dims[a] - 1) * sc->vol.spacing[a];
-        r2 += ext * ext / 4;
-    }
-    double R = sqrt(r2) > 0 ? sqrt(r2) : 1;
-    struct trex_camera *cam = &sc->cam;
-    memcpy(cam->at, o->have_at ? o->at : c, sizeof cam->at);
-    memcpy(cam->up, o->up, sizeof cam->up);
-    cam->fov = o->fov;
-    cam->ortho = o->ortho;
-    cam->width = o->width;
-    cam->height = o->height;
-    if (o->have_eye)
-        memcpy(cam->eye, o->eye, sizeof cam->eye);
-    else {
-        double dist = o->ortho > 0 ? 2 * R : R / sin(o->fov * M_PI / 360) * 1.05;
-        memcpy(cam->eye, cam->at, sizeof cam->eye);
-        cam->eye[2] += dist;
-    }
-    if (trex_camera_init(cam, e) < 0)
-        return -EINVAL;
-    /* transfer function */
+    /* transfer function (the default camera frames what it shows) */
     int r = o->tf_path ? tf_load(o->tf_path, &sc->tf, e)
                        : trex_tf_default(&sc->tf, m->map.lo, m->map.hi, 0.2);
     if (r < 0) {
@@ -184,6 +193,35 @@ int scene_init(struct scene *sc, struct trex_store *s, const struct scene_opts *
             trex_err_set(e, 0, "out of memory");
         return r;
     }
+    /* camera: frame the visible bricks from the view's direction, then the
+     * absolute and the relative options on top */
+    double lo[3], hi[3], dir[3], vup[3];
+    if ((r = trex_pipe_visible_box(s, &sc->tf, steps, nsteps, lo, hi, &sc->nvisible, e)) < 0)
+        return r;
+    trex_view_parse(o->view ? o->view : "iso", dir, vup);
+    struct trex_camera *cam = &sc->cam;
+    cam->fov = o->fov;
+    cam->ortho = o->ortho;
+    cam->width = o->width;
+    cam->height = o->height;
+    trex_camera_frame(cam, lo, hi, dir, vup);
+    if (o->have_eye) { /* an absolute eye: the view gives only up */
+        memcpy(cam->eye, o->eye, sizeof cam->eye);
+        if (!o->view)
+            cam->up[0] = cam->up[2] = 0, cam->up[1] = 1;
+    }
+    if (o->have_at) {
+        if (!o->have_eye) /* the same view of the data, around this point */
+            for (int a = 0; a < 3; a++)
+                cam->eye[a] += o->at[a] - cam->at[a];
+        memcpy(cam->at, o->at, sizeof cam->at);
+    }
+    if (o->have_up)
+        memcpy(cam->up, o->up, sizeof cam->up);
+    if (trex_camera_move(cam, o->azimuth, o->elevation, o->roll, o->dolly, o->zoom, e) < 0)
+        return -EINVAL;
+    if (trex_camera_init(cam, e) < 0)
+        return -EINVAL;
     sc->g = g;
     sc->threads = o->threads ? o->threads : 1;
     sc->compositors = o->compositors ? o->compositors : sc->threads;

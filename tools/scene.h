@@ -13,6 +13,8 @@ struct scene_opts {
     uint32_t width, height;
     int have_eye, have_at, have_up;
     double eye[3], at[3], up[3];
+    const char *view;       /* --view: +x ... -z, iso (default iso) */
+    double azimuth, elevation, roll, zoom, dolly; /* relative moves (degrees, factors) */
     double fov, ortho;
     const char *tf_path;
     double step, unit;      /* 0: defaults */
@@ -24,13 +26,20 @@ void scene_opts_init(struct scene_opts *o);
 /* Handles the view/quality options shared by render-like commands.
  * Returns 1 if handled, 0 if not ours, -1 after printing an error. */
 enum { SO_SIZE = 2000, SO_EYE, SO_AT, SO_UP, SO_FOV, SO_ORTHO, SO_TF, SO_STEP, SO_UNIT, SO_ERT,
-       SO_THREADS, SO_COMPOSITORS, SO_SHADE, SO_PREINT, SO_NOSKIP, SO_NOSIMD, SO_RENDERER, SO_LAST };
+       SO_THREADS, SO_COMPOSITORS, SO_SHADE, SO_PREINT, SO_NOSKIP, SO_NOSIMD, SO_RENDERER,
+       SO_VIEW, SO_AZIMUTH, SO_ELEVATION, SO_ROLL, SO_ZOOM, SO_DOLLY, SO_LAST };
 int scene_opts_parse(struct scene_opts *o, int c, const char *arg);
 #define SCENE_LONG_OPTS                                                       \
     {"size", required_argument, NULL, SO_SIZE},                               \
         {"eye", required_argument, NULL, SO_EYE},                             \
         {"at", required_argument, NULL, SO_AT},                               \
         {"up", required_argument, NULL, SO_UP},                               \
+        {"view", required_argument, NULL, SO_VIEW},                           \
+        {"azimuth", required_argument, NULL, SO_AZIMUTH},                     \
+        {"elevation", required_argument, NULL, SO_ELEVATION},                 \
+        {"roll", required_argument, NULL, SO_ROLL},                           \
+        {"zoom", required_argument, NULL, SO_ZOOM},                           \
+        {"dolly", required_argument, NULL, SO_DOLLY},                         \
         {"fov", required_argument, NULL, SO_FOV},                             \
         {"ortho", required_argument, NULL, SO_ORTHO},                         \
         {"tf", required_argument, NULL, SO_TF},                               \
@@ -47,9 +56,17 @@ int scene_opts_parse(struct scene_opts *o, int c, const char *arg);
 #define SCENE_USAGE                                                                       \
     "view:\n"                                                                             \
     "  --size WxH            image size (default 512x512)\n"                             \
-    "  --eye X,Y,Z           eye position (default: on +z, framing the volume)\n"        \
-    "  --at X,Y,Z            point looked at (default: the volume's centre)\n"          \
-    "  --up X,Y,Z            up direction (default 0,1,0)\n"                              \
+    "  --view V              +x|-x|+y|-y|+z|-z|iso: look along that axis (up +z; for\n"  \
+    "                        +z and -z up +y) or along -1,-1,-1 (iso, the default),\n"   \
+    "                        framing the part of the data the transfer function shows\n" \
+    "  --azimuth DEG, --elevation DEG, --roll DEG\n"                                      \
+    "                        turn the camera about the view-up, about its right axis,\n" \
+    "                        and about the view direction (ParaView's, in that order)\n" \
+    "  --dolly F             move the eye F times closer to the point looked at\n"       \
+    "  --zoom F              magnify F times (a narrower field of view)\n"               \
+    "  --eye X,Y,Z           eye position (default: framing, as --view says)\n"          \
+    "  --at X,Y,Z            point looked at (default: the centre of what is shown)\n"   \
+    "  --up X,Y,Z            up direction (default: the view's)\n"                       \
     "  --fov DEG             vertical field of view (default 30)\n"                       \
     "  --ortho WIDTH         orthographic, WIDTH world units across\n"                    \
     "classification and quality:\n"                                                       \
@@ -80,6 +97,7 @@ struct scene {
     const struct trex_geom *g;
     struct trex_volume vol;
     struct trex_camera cam;
+    uint32_t nvisible;      /* bricks the transfer function shows in the steps */
     struct trex_tf tf;
     double step, unit;
     struct trex_quality q;
@@ -87,8 +105,11 @@ struct scene {
     unsigned threads, compositors;
 };
 
-/* Opens the scene on an open store; the message is printed by the caller. */
-int scene_init(struct scene *sc, struct trex_store *s, const struct scene_opts *o, struct trex_err *e);
+/* Opens the scene on an open store; the default camera frames what the
+ * transfer function shows of `steps` (nsteps of them).  The message is
+ * printed by the caller. */
+int scene_init(struct scene *sc, struct trex_store *s, const struct scene_opts *o,
+               const uint32_t *steps, size_t nsteps, struct trex_err *e);
 void scene_free(struct scene *sc);
 /* Sets the scene's part of the pipeline's options (threads, compositors,
  * tf, unit, quality, renderer); the rest of po is left as it is. */

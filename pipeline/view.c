@@ -1,0 +1,100 @@
+/* Where the data shows: the world box of the bricks a transfer function
+ * does not make transparent, from the index alone (nothing is read), for
+ * the default camera to frame; and why a frame shows nothing. */
+#include "trex_pipeline.h"
+
+#include <errno.h>
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+
+int trex_pipe_empty_why(uint32_t rendered, uint32_t transparent, uint32_t offscreen,
+                        const struct trex_frame *img, char *why, size_t cap)
+{
+    if (rendered == 0 && offscreen == 0) {
+        snprintf(why, cap, "every brick (%u) is transparent under the transfer function",
+                 transparent);
+        return 1;
+    }
+    if (rendered == 0) {
+        snprintf(why, cap,
+                 "the %u brick(s) the transfer function shows are all outside the view (%u "
+                 "transparent)",
+                 offscreen, transparent);
+        return 1;
+    }
+    /* drawn, but is anything there?  (stops at the first covered pixel) */
+    size_t n = (size_t)img->width * img->height;
+    for (size_t i = 0; i < n; i++)
+        if (img->rgba[4 * i + 3] > 0)
+            return 0;
+    snprintf(why, cap,
+             "the %u brick(s) drawn left every pixel transparent (their samples have no "
+             "opacity where the rays cross them)",
+             rendered);
+    return 1;
+}
+
+int trex_pipe_visible_box(struct trex_store *s, const struct trex_tf *tf, const uint32_t *steps,
+                          size_t nsteps, double lo[3], double hi[3], uint32_t *nvisible,
+                          struct trex_err *e)
+{
+    const struct trex_manifest *m = trex_store_manifest(s);
+    const struct trex_geom *g = trex_store_geom(s);
+    double c[3];
+    trex_world_bounds(g->dims, m->spacing, m->origin, m->direction, lo, hi, c);
+    *nvisible = 0;
+    uint32_t ncodes = m->map.qmax + 1;
+    double *values = malloc(sizeof(double) * ncodes);
+    uint8_t *seen = calloc(g->nbricks, 1);
+    struct trex_tf_table tab = {0};
+    if (!values || !seen) {
+        free(values);
+        free(seen);
+        return trex_err_set(e, -ENOMEM, "out of memory");
+    }
+    for (uint32_t q = 0; q < ncodes; q++)
+        values[q] = trex_qmap_value(&m->map, q);
+    int r = trex_tf_table_build(&tab, tf, values, ncodes, 1.0); /* zero stays zero at any step */
+    free(values);
+    if (r < 0) {
+        free(seen);
+        return trex_err_set(e, r, "out of memory");
+    }
+    double blo[3] = {INFINITY, INFINITY, INFINITY}, bhi[3] = {-INFINITY, -INFINITY, -INFINITY};
+    for (size_t k = 0; k < nsteps; k++)
+        for (uint32_t b = 0; b < g->nbricks; b++) {
+            if (seen[b] || steps[k] >= m->steps)
+                continue;
+            const struct trex_brick_rec *rec = trex_store_rec(s, steps[k], b);
+            uint32_t qlo = rec->qmin < m->map.first ? m->map.first : rec->qmin; /* no data */
+            if (qlo > rec->qmax || !trex_tf_table_visible(&tab, qlo, rec->qmax))
+                continue;
+            seen[b] = 1;
+            ++*nvisible;
+            /* the brick's voxel centres, up to the next brick's first (the
+             * cells between are drawn by this one) */
+            uint32_t il[3], ih[3];
+            trex_geom_brick_box(g, b, il, ih);
+            for (int corner = 0; corner < 8; corner++) {
+                double ijk[3], w[3];
+                for (int a = 0; a < 3; a++) {
+                    uint32_t top = ih[a] < g->dims[a] ? ih[a] : g->dims[a] - 1;
+                    ijk[a] = corner >> a & 1 ? top : il[a];
+                }
+                trex_index_to_world(m->spacing, m->origin, m->direction, ijk, w);
+                for (int a = 0; a < 3; a++) {
+                    blo[a] = fmin(blo[a], w[a]);
+                    bhi[a] = fmax(bhi[a], w[a]);
+                }
+            }
+        }
+    trex_tf_table_free(&tab);
+    free(seen);
+    if (*nvisible)
+        for (int a = 0; a < 3; a++) {
+            lo[a] = blo[a];
+            hi[a] = bhi[a];
+        }
+    return 0;
+}
