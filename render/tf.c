@@ -10,6 +10,7 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <strings.h>
 
 double trex_opacity_correct(double alpha, double ratio)
 {
@@ -122,6 +123,7 @@ static int finish(struct trex_tf *tf, const char *name, struct trex_err *e)
             tf->alpha[j] = tf->alpha[j - 1];
             tf->alpha[j - 1] = t;
         }
+    tf->gave = (tf->ncolor ? TREX_TF_GAVE_COLOR : 0) | (tf->nalpha ? TREX_TF_GAVE_ALPHA : 0);
     if (!tf->ncolor && push_color(tf, &(size_t){0}, 0, 1, 1, 1) < 0)
         return -ENOMEM;
     if (!tf->nalpha && push_alpha(tf, &(size_t){0}, 0, 1) < 0)
@@ -170,7 +172,15 @@ static int json_numbers(const cJSON *obj, const char *key, const char *name, dou
     return 1;
 }
 
-static int parse_json(const char *buf, size_t len, const char *name, struct trex_tf *tf, struct trex_err *e)
+/* The "Name" of a map object, or NULL. */
+static const char *map_name(const cJSON *obj)
+{
+    const cJSON *n = cJSON_GetObjectItemCaseSensitive(obj, "Name");
+    return cJSON_IsString(n) ? n->valuestring : NULL;
+}
+
+static int parse_json(const char *buf, size_t len, const char *name, const char *pick,
+                      struct trex_tf *tf, struct trex_err *e)
 {
     cJSON *root = cJSON_ParseWithLength(buf, len);
     if (!root) {
@@ -184,13 +194,37 @@ static int parse_json(const char *buf, size_t len, const char *name, struct trex
     size_t nrgb = 0, npts = 0;
     if (cJSON_IsArray(root)) {
         int n = cJSON_GetArraySize(root);
-        if (n != 1) {
-            rc = n ? trex_err_set(e, -EINVAL, "%s: holds %d colour maps; trex reads a file of one",
-                                  name, n)
-                   : trex_err_set(e, -EINVAL, "%s: an empty array, no colour map", name);
+        if (n == 0) {
+            rc = trex_err_set(e, -EINVAL, "%s: an empty array, no colour map", name);
             goto out;
         }
-        obj = root->child;
+        obj = n == 1 && !pick ? root->child : NULL;
+        for (const cJSON *it = root->child; pick && it && !obj; it = it->next)
+            if (map_name(it) && !strcasecmp(map_name(it), pick))
+                obj = it;
+        if (!obj) { /* the names, for the message */
+            char list[400] = "";
+            size_t k = 0;
+            int shown = 0;
+            for (const cJSON *it = root->child; it && k + 8 < sizeof list; it = it->next) {
+                const char *nm = map_name(it);
+                int w = snprintf(list + k, sizeof list - k, "%s%s", shown++ ? ", " : "",
+                                 nm ? nm : "(unnamed)");
+                k += w > 0 ? (size_t)w : 0;
+            }
+            if (k >= sizeof list - 8)
+                snprintf(list + sizeof list - 8, 8, ", ...");
+            rc = pick ? trex_err_set(e, -EINVAL, "%s: no colour map named '%s' (it has: %s)", name,
+                                     pick, list)
+                      : trex_err_set(e, -EINVAL,
+                                     "%s: holds %d colour maps (%s): pick one with --tf %s:NAME",
+                                     name, n, list, name);
+            goto out;
+        }
+    } else if (pick && (!cJSON_IsObject(obj) || !map_name(obj) ||
+                        strcasecmp(map_name(obj), pick))) {
+        rc = trex_err_set(e, -EINVAL, "%s: no colour map named '%s'", name, pick);
+        goto out;
     }
     if (!cJSON_IsObject(obj)) {
         rc = trex_err_set(e, -EINVAL, "%s: not a ParaView transfer function (no object)", name);
@@ -268,13 +302,22 @@ static int parse_text(const char *buf, size_t len, const char *name, struct trex
 
 int trex_tf_parse(const char *buf, size_t len, const char *name, struct trex_tf *tf, struct trex_err *e)
 {
+    return trex_tf_parse_pick(buf, len, name, NULL, tf, e);
+}
+
+int trex_tf_parse_pick(const char *buf, size_t len, const char *name, const char *pick,
+                       struct trex_tf *tf, struct trex_err *e)
+{
     memset(tf, 0, sizeof *tf);
     size_t i = 0;
     while (i < len && isspace((unsigned char)buf[i]))
         i++;
-    int rc = i < len && (buf[i] == '{' || buf[i] == '[')
-                 ? parse_json(buf, len, name, tf, e)
-                 : parse_text(buf, len, name, tf, e);
+    int json = i < len && (buf[i] == '{' || buf[i] == '[');
+    if (pick && !json)
+        return trex_err_set(e, -EINVAL, "%s: ':%s' picks a map from a JSON file of several; this "
+                                        "is a trex text file",
+                            name, pick);
+    int rc = json ? parse_json(buf, len, name, pick, tf, e) : parse_text(buf, len, name, tf, e);
     if (rc == 0)
         rc = finish(tf, name, e);
     if (rc < 0)
@@ -377,4 +420,111 @@ int trex_tf_table_visible(const struct trex_tf_table *t, uint32_t qmin, uint32_t
     qmin = qmin < t->n ? qmin : t->n - 1;
     qmax = qmax < t->n ? qmax : t->n - 1;
     return t->nonzero[qmax + 1] - t->nonzero[qmin] > 0;
+}
+
+/* ---- presets ------------------------------------------------------------ */
+struct colormap {
+    const char *name;
+    const char *alias[5];
+    const unsigned char (*rgb)[3];
+};
+#include "colormaps.inc"
+
+static const struct colormap *colormap_find(const char *name)
+{
+    for (size_t i = 0; i < sizeof colormaps / sizeof colormaps[0]; i++) {
+        if (!strcasecmp(name, colormaps[i].name))
+            return &colormaps[i];
+        for (size_t k = 0; colormaps[i].alias[k]; k++)
+            if (!strcasecmp(name, colormaps[i].alias[k]))
+                return &colormaps[i];
+    }
+    return NULL;
+}
+
+int trex_colormap_known(const char *name) { return colormap_find(name) != NULL; }
+
+const char *trex_colormap_names(char *buf, size_t cap)
+{
+    size_t k = 0;
+    buf[0] = 0;
+    for (size_t i = 0; i < sizeof colormaps / sizeof colormaps[0] && k < cap; i++) {
+        int w = snprintf(buf + k, cap - k, "%s%s", i ? ", " : "", colormaps[i].name);
+        k += w > 0 ? (size_t)w : 0;
+    }
+    return buf;
+}
+
+int trex_tf_colormap(struct trex_tf *tf, const char *name, double lo, double hi)
+{
+    const struct colormap *cm = colormap_find(name);
+    if (!cm)
+        return -EINVAL;
+    struct trex_tf_color *c = malloc(256 * sizeof *c);
+    if (!c)
+        return -ENOMEM;
+    if (!(hi > lo))
+        hi = lo + 1;
+    for (int i = 0; i < 256; i++)
+        c[i] = (struct trex_tf_color){lo + (hi - lo) * i / 255.0, cm->rgb[i][0] / 255.0,
+                                      cm->rgb[i][1] / 255.0, cm->rgb[i][2] / 255.0};
+    free(tf->color);
+    tf->color = c;
+    tf->ncolor = 256;
+    tf->gave |= TREX_TF_GAVE_COLOR;
+    return 0;
+}
+
+int trex_tf_opacity(struct trex_tf *tf, const char *spec, double lo, double hi, double amax,
+                    struct trex_err *e)
+{
+    struct trex_tf_alpha pts[3];
+    size_t n = 0;
+    double c, w;
+    char extra;
+    if (!(hi > lo))
+        hi = lo + 1;
+    if (!(amax >= 0 && amax <= 1))
+        return trex_err_set(e, -EINVAL, "opacity %g is not in [0, 1]", amax);
+    if (!strcmp(spec, "ramp")) {
+        pts[n++] = (struct trex_tf_alpha){lo, 0};
+        pts[n++] = (struct trex_tf_alpha){hi, amax};
+    } else if (!strcmp(spec, "flat")) {
+        pts[n++] = (struct trex_tf_alpha){lo, amax};
+    } else if (sscanf(spec, "tent:%lf,%lf%c", &c, &w, &extra) == 2 && c >= 0 && c <= 1 &&
+               w > 0 && w <= 2) {
+        double mid = lo + c * (hi - lo), half = w * (hi - lo) / 2;
+        pts[n++] = (struct trex_tf_alpha){mid - half, 0};
+        pts[n++] = (struct trex_tf_alpha){mid, amax};
+        pts[n++] = (struct trex_tf_alpha){mid + half, 0};
+    } else
+        return trex_err_set(e, -EINVAL,
+                            "opacity '%s': expected ramp, flat or tent:C,W (C in [0, 1], W in "
+                            "(0, 2], fractions of the range)",
+                            spec);
+    struct trex_tf_alpha *a = malloc(n * sizeof *a);
+    if (!a)
+        return trex_err_set(e, -ENOMEM, "out of memory");
+    memcpy(a, pts, n * sizeof *a);
+    free(tf->alpha);
+    tf->alpha = a;
+    tf->nalpha = n;
+    tf->gave |= TREX_TF_GAVE_ALPHA;
+    return 0;
+}
+
+void trex_tf_rescale(struct trex_tf *tf, double lo, double hi)
+{
+    if (tf->ncolor) {
+        double a = tf->color[0].x, b = tf->color[tf->ncolor - 1].x;
+        for (size_t i = 0; i < tf->ncolor; i++)
+            tf->color[i].x = b > a ? lo + (tf->color[i].x - a) / (b - a) * (hi - lo)
+                                   : 0.5 * (lo + hi);
+    }
+    if (tf->nalpha) {
+        double a = tf->alpha[0].x, b = tf->alpha[tf->nalpha - 1].x;
+        for (size_t i = 0; i < tf->nalpha; i++)
+            tf->alpha[i].x = b > a ? lo + (tf->alpha[i].x - a) / (b - a) * (hi - lo)
+                                   : 0.5 * (lo + hi);
+    }
 }

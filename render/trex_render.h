@@ -44,12 +44,41 @@ struct trex_tf {
     size_t ncolor, nalpha;
     struct trex_tf_color *color;
     struct trex_tf_alpha *alpha;
+    unsigned gave;         /* TREX_TF_GAVE_*: what the parsed file held (the
+                              other part is a constant: white, opacity 1) */
 };
+#define TREX_TF_GAVE_COLOR 1u
+#define TREX_TF_GAVE_ALPHA 2u
 /* Parses the text format (docs/TRANSFER.md) or a ParaView JSON
  * colormap/transfer function ("RGBPoints", and "Points" for opacity) held
  * in buf; `name` (the file) starts every message.  Reading the file is the
  * caller's (render/ opens no files). */
 int trex_tf_parse(const char *buf, size_t len, const char *name, struct trex_tf *tf, struct trex_err *e);
+/* The same, picking the map whose "Name" is `pick` (case-insensitive) from
+ * a JSON array of several (ParaView's preset files); pick NULL and several
+ * maps: an error listing their names. */
+int trex_tf_parse_pick(const char *buf, size_t len, const char *name, const char *pick,
+                       struct trex_tf *tf, struct trex_err *e);
+/* The built-in colour maps (render/colormaps.inc): viridis, inferno,
+ * magma, plasma, cividis, coolwarm (ParaView's Cool to Warm), turbo,
+ * grayscale, rdbu, and ParaView's names for them; case-insensitive.
+ * trex_colormap_known: 1 if `name` is one.  trex_colormap_names: them all,
+ * comma-separated, for a message. */
+int trex_colormap_known(const char *name);
+const char *trex_colormap_names(char *buf, size_t cap);
+/* Replaces tf's colour with the map `name` spread over [lo, hi] (256
+ * points); -EINVAL if there is no such map, -ENOMEM. */
+int trex_tf_colormap(struct trex_tf *tf, const char *name, double lo, double hi);
+/* Replaces tf's opacity with a preset over [lo, hi] peaking at amax:
+ * "ramp" (0 at lo to amax at hi), "flat" (amax everywhere), "tent:C,W"
+ * (amax at lo + C (hi - lo), falling to 0 at W (hi - lo) / 2 either side;
+ * C in [0, 1], W in (0, 2]).  -EINVAL with a message for another spec. */
+int trex_tf_opacity(struct trex_tf *tf, const char *spec, double lo, double hi, double amax,
+                    struct trex_err *e);
+/* Moves colour points and opacity points, each list by its own first and
+ * last value, onto [lo, hi] (ParaView's "rescale to data range"); a list
+ * of one value goes to the middle. */
+void trex_tf_rescale(struct trex_tf *tf, double lo, double hi);
 /* A default: grey ramp colour, linear opacity from 0 at lo to `amax` at hi. */
 int trex_tf_default(struct trex_tf *tf, double lo, double hi, double amax);
 void trex_tf_free(struct trex_tf *tf);

@@ -28,7 +28,8 @@ static const char usage_text[] =
     "RGBA in [0, 1], and marks the Pareto front (no other setting is both\n"
     "faster and more accurate).  --plot writes the error-vs-time plot as SVG.\n"
     "Defaults: --size 128x128, and --step/--ert ignored (they are swept).\n"
-    "\n" SCENE_USAGE;
+    "\n";
+static const char usage_scene[] = SCENE_USAGE;
 
 #define MAX_RENDERERS 4
 
@@ -187,14 +188,17 @@ static int acc_parse(int argc, char **argv, struct acc_args *a)
             break;
         case 'h':
             fputs(usage_text, stdout);
+            fputs(usage_scene, stdout);
             return 0;
         default:
             fputs(usage_text, stderr);
+            fputs(usage_scene, stderr);
             return 2;
         }
     }
     if (optind + 1 != argc || !a->have_step) {
         fputs(usage_text, stderr);
+        fputs(usage_scene, stderr);
         return 2;
     }
     a->store = argv[optind];

@@ -15,7 +15,9 @@ static const char usage_text[] =
     "frame through the same pipeline as `trex play`.\n"
     "Bricks that the transfer function makes transparent (from the index's\n"
     "min/max) or that are off-screen are neither read nor rendered.\n"
-    "\n" SCENE_USAGE
+    "\n";
+static const char usage_scene[] = SCENE_USAGE;
+static const char usage_text2[] =
     "output:\n"
     "  -o, --output FILE     the PNG to write (temporary name, then renamed)\n"
     "  --png16               16-bit PNG\n"
@@ -84,14 +86,20 @@ static int render_parse(int argc, char **argv, struct render_args *a)
             break;
         case 'h':
             fputs(usage_text, stdout);
+            fputs(usage_scene, stdout);
+            fputs(usage_text2, stdout);
             return 0;
         default:
             fputs(usage_text, stderr);
+            fputs(usage_scene, stderr);
+            fputs(usage_text2, stderr);
             return 2;
         }
     }
     if (optind + 1 != argc || !a->out || !a->have_step) {
         fputs(usage_text, stderr);
+        fputs(usage_scene, stderr);
+        fputs(usage_text2, stderr);
         return 2;
     }
     a->store = argv[optind];

@@ -1,11 +1,13 @@
 #include "scene.h"
 #include "pngout.h"
 
+#include <ctype.h>
 #include <errno.h>
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <unistd.h>
 
 void scene_opts_init(struct scene_opts *o)
 {
@@ -92,6 +94,24 @@ int scene_opts_parse(struct scene_opts *o, int c, const char *arg)
     case SO_TF:
         o->tf_path = arg;
         return 1;
+    case SO_COLORMAP:
+        o->colormap = arg;
+        return 1;
+    case SO_OPACITY:
+        o->opacity = arg;
+        return 1;
+    case SO_RANGE:
+        if (!strcmp(arg, "data") || !strcmp(arg, "file")) {
+            o->range_mode = !strcmp(arg, "data") ? 0 : 2;
+            return 1;
+        }
+        if (parse_range(arg, &o->range_lo, &o->range_hi) < 0 || !isfinite(o->range_lo) ||
+            !isfinite(o->range_hi) || !(o->range_hi > o->range_lo)) {
+            cli_error("--range: expected LO:HI with LO < HI, data or file, got '%s'", arg);
+            return -1;
+        }
+        o->range_mode = 1;
+        return 1;
     case SO_STEP:
     case SO_UNIT: {
         double v;
@@ -152,19 +172,143 @@ void scene_free(struct scene *sc)
     memset(sc, 0, sizeof *sc);
 }
 
-/* A transfer-function file (64 MiB at most), read as any input is. */
-static int tf_load(const char *path, struct trex_tf *tf, struct trex_err *e)
+/* A transfer-function file (64 MiB at most), read as any input is:
+ * "FILE" or "FILE:NAME" (a map of a JSON file of several); *json says
+ * which format it was.  1 when there is no such file (spec may be a colour
+ * map's name), 0, or <0 with e set. */
+static int tf_load(const char *spec, struct trex_tf *tf, int *json, struct trex_err *e)
 {
+    char path[4096];
+    const char *pick = NULL;
+    snprintf(path, sizeof path, "%s", spec);
+    if (access(path, F_OK) != 0) { /* FILE:NAME, the file before the last ':' */
+        char *c = strrchr(path, ':');
+        if (!c)
+            return 1;
+        *c = 0;
+        if (access(path, F_OK) != 0)
+            return 1;
+        pick = spec + (c - path) + 1;
+    }
     char *buf = NULL;
     size_t len = 0;
     int r = trex_read_file(path, 64u << 20, &buf, &len, e);
     if (r < 0)
         return r;
-    r = trex_tf_parse(buf, len, path, tf, e);
+    size_t i = 0;
+    while (i < len && isspace((unsigned char)buf[i]))
+        i++;
+    *json = i < len && (buf[i] == '{' || buf[i] == '[');
+    r = trex_tf_parse_pick(buf, len, path, pick, tf, e);
     free(buf);
     return r;
 }
 
+/* The values the store holds (its present codes), else its map's range. */
+static void data_range(struct trex_store *s, double *lo, double *hi)
+{
+    const struct trex_manifest *m = trex_store_manifest(s);
+    uint32_t qlo, qhi;
+    trex_store_codes_present(s, &qlo, &qhi);
+    if (qlo < m->map.first)
+        qlo = m->map.first;
+    *lo = m->map.lo;
+    *hi = m->map.hi;
+    if (qlo <= qhi) {
+        *lo = trex_qmap_value(&m->map, qlo);
+        *hi = trex_qmap_value(&m->map, qhi);
+    }
+    if (!(*hi > *lo))
+        *hi = *lo + (fabs(*lo) > 0 ? fabs(*lo) * 1e-6 : 1);
+}
+
+/* The opacity presets peak at this, per opacity unit (the default's). */
+#define PRESET_AMAX 0.2
+
+/* The transfer function the options make: --tf (a file or a map), then
+ * --colormap and --opacity over it. */
+static int scene_tf(struct scene *sc, const struct scene_opts *o, struct trex_err *e)
+{
+    const struct trex_manifest *m = trex_store_manifest(sc->s);
+    double lo, hi;
+    if (o->range_mode == 1)
+        lo = o->range_lo, hi = o->range_hi;
+    else
+        data_range(sc->s, &lo, &hi);
+    char names[256];
+    int r = 0, json = 0;
+    if (!o->tf_path)
+        r = trex_tf_default(&sc->tf, m->map.lo, m->map.hi, 0.2) < 0 ? -ENOMEM : 0;
+    else if ((r = tf_load(o->tf_path, &sc->tf, &json, e)) == 1) {
+        if (!trex_colormap_known(o->tf_path))
+            return trex_err_set(e, -EINVAL,
+                                "--tf: '%s' is neither a file nor a colour map (%s)", o->tf_path,
+                                trex_colormap_names(names, sizeof names));
+        r = trex_tf_default(&sc->tf, lo, hi, PRESET_AMAX) < 0 ||
+                    trex_tf_colormap(&sc->tf, o->tf_path, lo, hi) < 0
+                ? -ENOMEM
+                : 0;
+    } else if (r == 0) {
+        /* a ParaView preset is rescaled to the data (or --range), a trex
+         * text file's values are the data's own unless --range says */
+        if ((json && o->range_mode != 2) || (!json && o->range_mode == 1))
+            trex_tf_rescale(&sc->tf, lo, hi);
+        if (!(sc->tf.gave & TREX_TF_GAVE_ALPHA) &&
+            trex_tf_opacity(&sc->tf, "ramp", lo, hi, PRESET_AMAX, e) < 0)
+            r = -ENOMEM;
+    }
+    if (r == -ENOMEM)
+        return trex_err_set(e, r, "out of memory");
+    if (r < 0)
+        return r;
+    if (o->colormap) {
+        struct trex_tf c;
+        int cj = 0;
+        r = tf_load(o->colormap, &c, &cj, e);
+        if (r == 1 && !trex_colormap_known(o->colormap))
+            return trex_err_set(e, -EINVAL, "--colormap: '%s' is neither a file nor a colour map (%s)",
+                                o->colormap, trex_colormap_names(names, sizeof names));
+        if (r == 1)
+            return trex_tf_colormap(&sc->tf, o->colormap, lo, hi) < 0
+                       ? trex_err_set(e, -ENOMEM, "out of memory")
+                       : 0;
+        if (r < 0)
+            return r;
+        if ((cj && o->range_mode != 2) || (!cj && o->range_mode == 1))
+            trex_tf_rescale(&c, lo, hi);
+        free(sc->tf.color); /* its colour points replace the transfer function's */
+        sc->tf.color = c.color;
+        sc->tf.ncolor = c.ncolor;
+        c.color = NULL;
+        c.ncolor = 0;
+        trex_tf_free(&c);
+    }
+    if (o->opacity) {
+        struct trex_tf a;
+        int aj = 0;
+        r = strcmp(o->opacity, "ramp") && strcmp(o->opacity, "flat") &&
+                    strncmp(o->opacity, "tent:", 5)
+                ? tf_load(o->opacity, &a, &aj, e)
+                : 1;
+        if (r == 1) {
+            struct trex_err why;
+            if (trex_tf_opacity(&sc->tf, o->opacity, lo, hi, PRESET_AMAX, &why) < 0)
+                return trex_err_set(e, -EINVAL, "--%s", why.msg);
+            return 0;
+        }
+        if (r < 0)
+            return r;
+        if ((aj && o->range_mode != 2) || (!aj && o->range_mode == 1))
+            trex_tf_rescale(&a, lo, hi);
+        free(sc->tf.alpha);
+        sc->tf.alpha = a.alpha;
+        sc->tf.nalpha = a.nalpha;
+        a.alpha = NULL;
+        a.nalpha = 0;
+        trex_tf_free(&a);
+    }
+    return 0;
+}
 
 int scene_init(struct scene *sc, struct trex_store *s, const struct scene_opts *o,
                const uint32_t *steps, size_t nsteps, struct trex_err *e)
@@ -186,13 +330,9 @@ int scene_init(struct scene *sc, struct trex_store *s, const struct scene_opts *
     if (trex_step_check(&sc->vol, sc->step, "--step", e) < 0)
         return -EINVAL;
     /* transfer function (the default camera frames what it shows) */
-    int r = o->tf_path ? tf_load(o->tf_path, &sc->tf, e)
-                       : trex_tf_default(&sc->tf, m->map.lo, m->map.hi, 0.2);
-    if (r < 0) {
-        if (!o->tf_path)
-            trex_err_set(e, 0, "out of memory");
+    int r = scene_tf(sc, o, e);
+    if (r < 0)
         return r;
-    }
     /* camera: frame the visible bricks from the view's direction, then the
      * absolute and the relative options on top */
     double lo[3], hi[3], dir[3], vup[3];

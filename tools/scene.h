@@ -16,7 +16,11 @@ struct scene_opts {
     const char *view;       /* --view: +x ... -z, iso (default iso) */
     double azimuth, elevation, roll, zoom, dolly; /* relative moves (degrees, factors) */
     double fov, ortho;
-    const char *tf_path;
+    const char *tf_path;    /* --tf: a file (FILE[:NAME]) or a colour map's name */
+    const char *colormap;   /* --colormap: the same, for colour only */
+    const char *opacity;    /* --opacity: ramp, flat, tent:C,W or a file */
+    int range_mode;         /* --range: 0 the data's, 1 [range_lo, range_hi], 2 the file's */
+    double range_lo, range_hi;
     double step, unit;      /* 0: defaults */
     unsigned threads, compositors;
     struct trex_quality q;  /* --ert, --shade, --preintegrate, --no-skip, --no-simd */
@@ -27,7 +31,8 @@ void scene_opts_init(struct scene_opts *o);
  * Returns 1 if handled, 0 if not ours, -1 after printing an error. */
 enum { SO_SIZE = 2000, SO_EYE, SO_AT, SO_UP, SO_FOV, SO_ORTHO, SO_TF, SO_STEP, SO_UNIT, SO_ERT,
        SO_THREADS, SO_COMPOSITORS, SO_SHADE, SO_PREINT, SO_NOSKIP, SO_NOSIMD, SO_RENDERER,
-       SO_VIEW, SO_AZIMUTH, SO_ELEVATION, SO_ROLL, SO_ZOOM, SO_DOLLY, SO_LAST };
+       SO_VIEW, SO_AZIMUTH, SO_ELEVATION, SO_ROLL, SO_ZOOM, SO_DOLLY, SO_COLORMAP, SO_OPACITY,
+       SO_RANGE, SO_LAST };
 int scene_opts_parse(struct scene_opts *o, int c, const char *arg);
 #define SCENE_LONG_OPTS                                                       \
     {"size", required_argument, NULL, SO_SIZE},                               \
@@ -43,6 +48,9 @@ int scene_opts_parse(struct scene_opts *o, int c, const char *arg);
         {"fov", required_argument, NULL, SO_FOV},                             \
         {"ortho", required_argument, NULL, SO_ORTHO},                         \
         {"tf", required_argument, NULL, SO_TF},                               \
+        {"colormap", required_argument, NULL, SO_COLORMAP},                   \
+        {"opacity", required_argument, NULL, SO_OPACITY},                     \
+        {"range", required_argument, NULL, SO_RANGE},                         \
         {"step", required_argument, NULL, SO_STEP},                           \
         {"opacity-unit", required_argument, NULL, SO_UNIT},                   \
         {"ert", required_argument, NULL, SO_ERT},                             \
@@ -70,8 +78,18 @@ int scene_opts_parse(struct scene_opts *o, int c, const char *arg);
     "  --fov DEG             vertical field of view (default 30)\n"                       \
     "  --ortho WIDTH         orthographic, WIDTH world units across\n"                    \
     "classification and quality:\n"                                                       \
-    "  --tf FILE             transfer function: trex text or ParaView JSON\n"             \
-    "                        (default: grey ramp, opacity 0 .. 0.2 over the data range)\n" \
+    "  --tf FILE[:NAME]|MAP  transfer function: trex text (values as written) or\n"      \
+    "                        ParaView JSON (rescaled to --range; NAME picks one map of\n" \
+    "                        several), or a colour map by name with a ramp opacity:\n"   \
+    "                        viridis, inferno, magma, plasma, cividis, coolwarm (Cool\n"  \
+    "                        to Warm), turbo, grayscale, rdbu (default: grey ramp,\n"     \
+    "                        opacity 0 .. 0.2 over the value map's range)\n"             \
+    "  --colormap FILE[:NAME]|MAP  the colour only, from a file or a map by name\n"       \
+    "  --opacity ramp|flat|tent:C,W|FILE  the opacity only: 0 to 0.2 over the range,\n"  \
+    "                        0.2 everywhere, a tent peaking at C and W wide (fractions\n" \
+    "                        of the range), or a file's opacity points\n"              \
+    "  --range LO:HI|data|file  the values maps, presets and JSON files span (default\n" \
+    "                        data: the values the store holds); file: JSON as written\n" \
     "  --step DIST           sample distance, world units (default: half the smallest\n"  \
     "                        voxel spacing), like VTK's SampleDistance\n"                 \
     "  --opacity-unit DIST   opacity is per this path length (default: the smallest\n"    \

@@ -1,0 +1,238 @@
+/* Colour and opacity presets (issue 14): the built-in maps by name and
+ * alias, a map spread over a range, the opacity presets at their closed
+ * forms, ParaView JSON rescaled to the data range (or --range, or as
+ * written), a map picked by name from a file of several, and a ramp
+ * rendered face-on through viridis: every column's colour is viridis of
+ * its value.  Exit 0: all passed. */
+#include "harness.h"
+#include "scene.h"
+
+#include <math.h>
+
+static const char *trex, *dir;
+
+/* viridis's ends and middle, as matplotlib 3.6 gives them (8-bit) */
+static const double V0[3] = {68, 1, 84}, V255[3] = {253, 231, 37};
+
+static void names_and_maps(void)
+{
+    CHECK(trex_colormap_known("viridis") && trex_colormap_known("VIRIDIS") &&
+              trex_colormap_known("Viridis (matplotlib)") && trex_colormap_known("Cool to Warm") &&
+              trex_colormap_known("grey") && !trex_colormap_known("virdis") &&
+              !trex_colormap_known(""),
+          "names and aliases");
+    char buf[256];
+    CHECK(strstr(trex_colormap_names(buf, sizeof buf), "viridis, inferno") &&
+              strstr(buf, "turbo") && strstr(buf, "coolwarm"),
+          "names: %s", buf);
+    static const char *const all[] = {"viridis", "inferno", "magma", "plasma", "cividis",
+                                      "coolwarm", "turbo", "grayscale", "rdbu"};
+    for (size_t i = 0; i < sizeof all / sizeof all[0]; i++) {
+        struct trex_tf tf;
+        REQUIRE(trex_tf_default(&tf, 0, 1, 0.5) == 0, "tf");
+        CHECK(trex_tf_colormap(&tf, all[i], -5, 34) == 0 && tf.ncolor == 256 &&
+                  tf.color[0].x == -5 && tf.color[255].x == 34,
+              "%s over [-5, 34]", all[i]);
+        double rgba[4];
+        trex_tf_eval(&tf, 14.5, rgba); /* its opacity is the default's */
+        CHECK(fabs(rgba[3] - 0.5) < 1e-12, "%s: opacity kept %g", all[i], rgba[3]);
+        trex_tf_free(&tf);
+    }
+    struct trex_tf tf;
+    REQUIRE(trex_tf_default(&tf, 0, 1, 0.5) == 0, "tf");
+    REQUIRE(trex_tf_colormap(&tf, "viridis", 10, 20) == 0, "viridis");
+    double lo[4], hi[4], below[4];
+    trex_tf_eval(&tf, 10, lo);
+    trex_tf_eval(&tf, 20, hi);
+    trex_tf_eval(&tf, -1e300, below);
+    for (int c = 0; c < 3; c++) {
+        CHECK(fabs(lo[c] - V0[c] / 255) < 1e-12 && fabs(hi[c] - V255[c] / 255) < 1e-12,
+              "viridis ends, channel %d: %g %g", c, lo[c], hi[c]);
+        CHECK(below[c] == lo[c], "below the range: the first colour");
+    }
+    CHECK(trex_tf_colormap(&tf, "nope", 0, 1) == -EINVAL, "unknown map");
+    /* a degenerate range still spreads the map */
+    CHECK(trex_tf_colormap(&tf, "magma", 3, 3) == 0 && tf.color[255].x > tf.color[0].x,
+          "constant range");
+    trex_tf_free(&tf);
+}
+
+static double alpha_at(const struct trex_tf *tf, double x)
+{
+    double rgba[4];
+    trex_tf_eval(tf, x, rgba);
+    return rgba[3];
+}
+
+static void opacity_presets(void)
+{
+    struct trex_tf tf;
+    struct trex_err e;
+    REQUIRE(trex_tf_default(&tf, 0, 1, 0.5) == 0, "tf");
+    REQUIRE(trex_tf_opacity(&tf, "ramp", 2, 6, 0.4, &e) == 0, "%s", e.msg);
+    CHECK(alpha_at(&tf, 2) == 0 && fabs(alpha_at(&tf, 4) - 0.2) < 1e-15 && alpha_at(&tf, 6) == 0.4 &&
+              alpha_at(&tf, 100) == 0.4 && alpha_at(&tf, -100) == 0,
+          "ramp");
+    REQUIRE(trex_tf_opacity(&tf, "flat", 2, 6, 0.3, &e) == 0, "%s", e.msg);
+    CHECK(alpha_at(&tf, -1e300) == 0.3 && alpha_at(&tf, 1e300) == 0.3, "flat");
+    REQUIRE(trex_tf_opacity(&tf, "tent:0.25,0.5", 0, 8, 1, &e) == 0, "%s", e.msg);
+    /* peak at 2, zero at 0 and 4 */
+    CHECK(alpha_at(&tf, 2) == 1 && alpha_at(&tf, 0) == 0 && alpha_at(&tf, 4) == 0 &&
+              fabs(alpha_at(&tf, 3) - 0.5) < 1e-15 && alpha_at(&tf, 7) == 0,
+          "tent: %g %g %g", alpha_at(&tf, 2), alpha_at(&tf, 3), alpha_at(&tf, 4));
+    static const char *const bad[] = {"tent:", "tent:1.5,0.5", "tent:0.5,0", "tent:0.5,3",
+                                      "tent:0.5,0.5x", "slope", ""};
+    for (size_t i = 0; i < sizeof bad / sizeof bad[0]; i++)
+        CHECK(trex_tf_opacity(&tf, bad[i], 0, 1, 0.5, &e) == -EINVAL && strstr(e.msg, "tent:C,W"),
+              "'%s' accepted", bad[i]);
+    CHECK(trex_tf_opacity(&tf, "ramp", 0, 1, 1.5, &e) == -EINVAL, "amax 1.5");
+    trex_tf_free(&tf);
+}
+
+static void json_rescale_and_pick(void)
+{
+    /* ParaView's Cool to Warm over [-1, 1] with an opacity over [0, 10] */
+    const char *one = "[{\"Name\": \"mine\", \"RGBPoints\": [-1, 0, 0, 1, 1, 1, 0, 0],"
+                      " \"Points\": [0, 0, 0.5, 0, 10, 1, 0.5, 0]}]";
+    struct trex_tf tf;
+    struct trex_err e;
+    REQUIRE(trex_tf_parse(one, strlen(one), "one.json", &tf, &e) == 0, "%s", e.msg);
+    CHECK(tf.gave == (TREX_TF_GAVE_COLOR | TREX_TF_GAVE_ALPHA), "gave %u", tf.gave);
+    trex_tf_rescale(&tf, -5, 34);
+    CHECK(tf.color[0].x == -5 && tf.color[1].x == 34 && tf.alpha[0].x == -5 && tf.alpha[1].x == 34,
+          "rescaled: colour %g..%g opacity %g..%g", tf.color[0].x, tf.color[1].x, tf.alpha[0].x,
+          tf.alpha[1].x);
+    trex_tf_free(&tf);
+    const char *only_colour = "{\"RGBPoints\": [0, 0, 0, 0, 1, 1, 1, 1]}";
+    REQUIRE(trex_tf_parse(only_colour, strlen(only_colour), "c.json", &tf, &e) == 0, "%s", e.msg);
+    CHECK(tf.gave == TREX_TF_GAVE_COLOR, "colour only: gave %u", tf.gave);
+    trex_tf_free(&tf);
+    const char *three = "[{\"Name\": \"Alpha\", \"RGBPoints\": [0, 1, 0, 0, 1, 1, 0, 0]},"
+                        " {\"Name\": \"Beta\", \"RGBPoints\": [0, 0, 1, 0, 1, 0, 1, 0]},"
+                        " {\"RGBPoints\": [0, 0, 0, 1, 1, 0, 0, 1]}]";
+    CHECK(trex_tf_parse(three, strlen(three), "p.json", &tf, &e) < 0 &&
+              strstr(e.msg, "holds 3 colour maps (Alpha, Beta, (unnamed))") &&
+              strstr(e.msg, "--tf p.json:NAME"),
+          "several, no pick: %s", e.msg);
+    REQUIRE(trex_tf_parse_pick(three, strlen(three), "p.json", "beta", &tf, &e) == 0, "%s", e.msg);
+    CHECK(tf.color[0].g == 1 && tf.color[0].r == 0, "picked Beta");
+    trex_tf_free(&tf);
+    CHECK(trex_tf_parse_pick(three, strlen(three), "p.json", "Gamma", &tf, &e) < 0 &&
+              strstr(e.msg, "no colour map named 'Gamma' (it has: Alpha, Beta"),
+          "unknown pick: %s", e.msg);
+    CHECK(trex_tf_parse_pick("color 0 1 1 1\n", 14, "t.tf", "x", &tf, &e) < 0 &&
+              strstr(e.msg, "JSON"),
+          "pick on text: %s", e.msg);
+}
+
+/* The frame of the scene, RGBA floats (caller frees). */
+static float *render(const char *store, struct scene_opts *o)
+{
+    struct trex_store *s;
+    struct trex_err e;
+    REQUIRE(trex_store_open(t_tmp("%s/%s", dir, store), &s, &e) == 0, "%s", e.msg);
+    struct scene sc;
+    uint32_t t = 0;
+    REQUIRE(scene_init(&sc, s, o, &t, 1, &e) == 0, "%s", e.msg);
+    struct trex_pipe_opts po = {0};
+    scene_pipe_opts(&sc, &po);
+    struct trex_pipe_frame fr = scene_frame(&sc, 0);
+    struct trex_pipe_still st;
+    REQUIRE(trex_pipe_still(s, &fr, 1, 0, &po, &st, &e) == 0, "%s", e.msg);
+    size_t n = (size_t)st.img.width * st.img.height * 4;
+    float *img = malloc(n * sizeof(float));
+    memcpy(img, st.img.rgba, n * sizeof(float));
+    trex_pipe_still_free(&st);
+    scene_free(&sc);
+    trex_store_close(s);
+    return img;
+}
+
+/* Looking down z at a 64^3 ramp (x / 63), one pixel per voxel column:
+ * with a flat opacity, pixel x is viridis(x / 63 over the range) times the
+ * column's constant opacity (x / 63 as the 8-bit store holds it). */
+static void face_on(void)
+{
+    REQUIRE(t_run("%s gen ramp -o %s/ramp --dims 64 --steps 1 --brick 32", trex, dir) == 0, "%s",
+            t_last_err);
+    struct scene_opts o;
+    scene_opts_init(&o);
+    o.width = o.height = 64;
+    o.ortho = 64;
+    o.have_eye = o.have_at = o.have_up = 1;
+    o.eye[0] = o.at[0] = 31.5, o.eye[1] = o.at[1] = 31.5, o.eye[2] = 70, o.at[2] = 0;
+    o.up[1] = 1;
+    o.tf_path = "viridis";
+    o.opacity = "flat";
+    o.q.ert = 1;
+    o.threads = 2;
+    struct trex_tf ref;
+    REQUIRE(trex_tf_default(&ref, 0, 1, 0.2) == 0 && trex_tf_colormap(&ref, "viridis", 0, 1) == 0,
+            "ref");
+    for (int pass = 0; pass < 2; pass++) {
+        if (pass) { /* --range 0:2: the data uses the map's lower half */
+            o.range_mode = 1;
+            o.range_lo = 0;
+            o.range_hi = 2;
+        }
+        float *img = render("ramp", &o);
+        int bad = 0;
+        double a = img[4 * (32 * 64 + 10) + 3];
+        CHECK(a > 0.5 && a < 1, "opacity %g", a);
+        for (int x = 1; x < 63 && !bad; x++) {
+            const float *p = img + 4 * (32 * 64 + x);
+            double want[4];
+            /* the stored value: the 8-bit code of x / 63 */
+            trex_tf_eval(&ref, round(x / 63.0 * 255) / 255 / (pass ? 2 : 1), want);
+            for (int c = 0; c < 3 && !bad; c++)
+                if (fabs(p[c] / p[3] - want[c]) > 2e-3) {
+                    CHECK(0, "pass %d column %d channel %d: %g, viridis says %g", pass, x, c,
+                          p[c] / p[3], want[c]);
+                    bad = 1;
+                }
+            CHECK(fabs(p[3] - a) < 1e-5, "column %d opacity %g vs %g", x, p[3], a);
+        }
+        free(img);
+    }
+    trex_tf_free(&ref);
+    /* --colormap over a trex text file keeps its opacity and the data's
+     * values; unknown names are refused in one line naming the choices */
+    CHECK(t_run("%s render %s/ramp -t 0 -o %s/x.png --size 8x8 --tf nosuch", trex, dir, dir) == 1 &&
+              strstr(t_last_err, "'nosuch' is neither a file nor a colour map (viridis"),
+          "unknown --tf: %s", t_last_err);
+    CHECK(t_run("%s render %s/ramp -t 0 -o %s/x.png --size 8x8 --colormap nosuch", trex, dir, dir) ==
+                  1 &&
+              strstr(t_last_err, "--colormap: 'nosuch'"),
+          "unknown --colormap: %s", t_last_err);
+    CHECK(t_run("%s render %s/ramp -t 0 -o %s/x.png --size 8x8 --opacity tent:2,1", trex, dir,
+                dir) == 1 &&
+              strstr(t_last_err, "tent:C,W"),
+          "bad --opacity: %s", t_last_err);
+    CHECK(t_run("%s render %s/ramp -t 0 -o %s/x.png --size 8x8 --range 3:1", trex, dir, dir) == 2 ||
+              strstr(t_last_err, "--range"),
+          "bad --range: %s", t_last_err);
+    const char *multi = t_tmp("%s/presets.json", dir);
+    const char *text = "[{\"Name\": \"A\", \"RGBPoints\": [0, 1, 0, 0, 1, 1, 0, 0]},"
+                       " {\"Name\": \"B b\", \"RGBPoints\": [0, 0, 1, 0, 1, 0, 1, 0]}]";
+    REQUIRE(t_write_file(multi, text, strlen(text)) == 0, "json");
+    CHECK(t_run("%s render %s/ramp -t 0 -o %s/x.png --size 8x8 --tf %s", trex, dir, dir, multi) ==
+                  1 &&
+              strstr(t_last_err, "(A, B b)"),
+          "several maps: %s", t_last_err);
+    CHECK(t_run("%s render %s/ramp -t 0 -o %s/x.png --size 8x8 --tf '%s:B b'", trex, dir, dir,
+                multi) == 0,
+          "FILE:NAME: %s", t_last_err);
+}
+
+int main(int argc, char **argv)
+{
+    REQUIRE(argc == 2, "usage: test_presets TREX");
+    trex = argv[1];
+    dir = t_tmpdir("presets");
+    names_and_maps();
+    opacity_presets();
+    json_rescale_and_pick();
+    face_on();
+    t_rm_rf(dir);
+    return t_done();
+}
