@@ -191,3 +191,22 @@ void trex_frame_rows_to_rgb(const struct trex_frame *f, const float bg[3], int d
         }
     }
 }
+
+void trex_frame_to_rgba(const struct trex_frame *f, int depth16, void *out)
+{
+    size_t n = (size_t)f->width * f->height;
+    float scale = depth16 ? 65535.0f : 255.0f;
+    for (size_t i = 0; i < n; i++) {
+        const float *p = f->rgba + 4 * i;
+        float a = p[3] != p[3] ? 0 : p[3] < 0 ? 0 : p[3] > 1 ? 1 : p[3];
+        for (int c = 0; c < 4; c++) {
+            float v = c == 3 ? a : a > 0 ? p[c] / a : 0;
+            v = v != v ? 0 : v < 0 ? 0 : v > 1 ? 1 : v;
+            long q = lrintf(v * scale);
+            if (depth16)
+                ((uint16_t *)out)[4 * i + c] = (uint16_t)q;
+            else
+                ((uint8_t *)out)[4 * i + c] = (uint8_t)q;
+        }
+    }
+}

@@ -61,6 +61,9 @@ int trex_composite(struct trex_frame *f, const struct trex_tile *tiles, const ui
  * samples of 1 or 2 bytes (16-bit in host order). */
 void trex_frame_to_rgb(const struct trex_frame *f, const float bg[3], int depth16, void *out);
 /* The same for rows [y0, y1) only; out is the whole image's buffer. */
+/* The frame as RGBA with straight (not premultiplied) alpha, as PNG
+ * holds it: colour = premultiplied / alpha (0 where alpha is 0). */
+void trex_frame_to_rgba(const struct trex_frame *f, int depth16, void *out);
 void trex_frame_rows_to_rgb(const struct trex_frame *f, const float bg[3], int depth16,
                             uint32_t y0, uint32_t y1, void *out);
 /* trex_composite's work on the rows [y0, y1) only, in the caller: for

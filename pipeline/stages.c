@@ -370,7 +370,7 @@ void *pl_band_thread(void *arg)
     uint32_t H = p->frames[0].cam.height;
     uint32_t y0 = (uint32_t)((uint64_t)H * w->idx / p->nbands),
              y1 = (uint32_t)((uint64_t)H * (w->idx + 1) / p->nbands);
-    const float bg[3] = {0, 0, 0};
+    const float *bg = p->o->bg;
     pthread_mutex_lock(&p->mu);
     for (uint64_t i = 0; i < p->n; i++) {
         struct fslot *f = &p->slots[i % p->nslots];

@@ -43,7 +43,7 @@ struct trex_pipe_out {
     double render_ms;          /* its render-stage time (busy thread-seconds / threads) */
     double composite_ms;       /* its composite-stage time (busy thread-seconds / threads) */
     const struct trex_frame *img;  /* premultiplied float RGBA */
-    const uint8_t *rgb;        /* 8-bit RGB over black, row 0 at the top */
+    const uint8_t *rgb;        /* 8-bit RGB over opts.bg, row 0 at the top */
     int damaged;               /* a brick failed and was left out (keep_going) */
     const char *why;           /* what failed, when damaged */
     uint32_t rendered, transparent, offscreen;
@@ -76,6 +76,7 @@ struct trex_pipe_opts {
     const struct trex_renderer_ops *renderer; /* NULL: the first of trex_renderers */
     int requant8;              /* draw 8-bit codes requantized from a 12/16-bit store's
                                   (what an 8-bit store would give; accuracy's sweep) */
+    float bg[3];               /* the background the RGB frames are composited over */
     trex_pipe_sink_fn sink;
     void *sink_ctx;
     double fps;                /* > 0: hand frames to the sink no faster than this */

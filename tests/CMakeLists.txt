@@ -53,7 +53,7 @@ trex_test(test_camera render 120 $<TARGET_FILE:trex>)
 target_link_libraries(test_camera PRIVATE trex_cli)
 # colour maps and opacity presets, ParaView JSON rescaled and picked
 trex_test(test_presets render 120 $<TARGET_FILE:trex>)
-target_link_libraries(test_presets PRIVATE trex_cli)
+target_link_libraries(test_presets PRIVATE trex_cli PNG::PNG)
 trex_test(test_stop io 300 $<TARGET_FILE:trex>)
 trex_test(test_messages io 120 $<TARGET_FILE:trex>)
 target_link_libraries(test_messages PRIVATE PkgConfig::CJSON)

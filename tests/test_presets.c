@@ -8,6 +8,7 @@
 #include "scene.h"
 
 #include <math.h>
+#include <png.h>
 
 static const char *trex, *dir;
 
@@ -224,6 +225,90 @@ static void face_on(void)
           "FILE:NAME: %s", t_last_err);
 }
 
+/* A PNG as 8-bit RGBA (opaque when it has no alpha); NULL if unreadable. */
+static uint8_t *read_png(const char *path, uint32_t *w, uint32_t *h, int *had_alpha)
+{
+    png_image im;
+    memset(&im, 0, sizeof im);
+    im.version = PNG_IMAGE_VERSION;
+    if (!png_image_begin_read_from_file(&im, path))
+        return NULL;
+    *had_alpha = (im.format & PNG_FORMAT_FLAG_ALPHA) != 0;
+    im.format = PNG_FORMAT_RGBA;
+    uint8_t *buf = malloc(PNG_IMAGE_SIZE(im));
+    if (!buf || !png_image_finish_read(&im, NULL, buf, 0, NULL)) {
+        free(buf);
+        png_image_free(&im);
+        return NULL;
+    }
+    *w = im.width;
+    *h = im.height;
+    return buf;
+}
+
+/* --background: the empty pixels are it, the drawn ones the frame over
+ * it; none writes the frame's alpha. */
+static void backgrounds(void)
+{
+    const char *v = "--size 24x20 --tf viridis --opacity tent:0.5,0.6";
+    CHECK(t_run("%s render %s/ramp -t 0 -o %s/bg.png %s --eye 32,32,200 --at 32,32,300 "
+                "--background 0.2,0.4,0.6",
+                trex, dir, dir, v) == 0,
+          "%s", t_last_err);
+    uint32_t w, h;
+    int alpha;
+    uint8_t *p = read_png(t_tmp("%s/bg.png", dir), &w, &h, &alpha);
+    REQUIRE(p && w == 24 && h == 20 && !alpha, "bg.png");
+    int bad = 0;
+    for (size_t i = 0; i < (size_t)w * h && !bad; i++)
+        bad = p[4 * i] != 51 || p[4 * i + 1] != 102 || p[4 * i + 2] != 153;
+    CHECK(!bad, "an empty frame is the background");
+    free(p);
+    CHECK(t_run("%s render %s/ramp -t 0 -o %s/k.png %s", trex, dir, dir, v) == 0 &&
+              t_run("%s render %s/ramp -t 0 -o %s/w.png %s --background 1,1,1", trex, dir, dir,
+                    v) == 0 &&
+              t_run("%s render %s/ramp -t 0 -o %s/n.png %s --background none", trex, dir, dir,
+                    v) == 0,
+          "%s", t_last_err);
+    int ak, aw, an;
+    uint8_t *k = read_png(t_tmp("%s/k.png", dir), &w, &h, &ak);
+    uint8_t *wh = read_png(t_tmp("%s/w.png", dir), &w, &h, &aw);
+    uint8_t *n = read_png(t_tmp("%s/n.png", dir), &w, &h, &an);
+    REQUIRE(k && wh && n && !ak && !aw && an, "the three PNGs (alpha %d %d %d)", ak, aw, an);
+    int drawn = 0, empty = 0;
+    bad = 0;
+    for (size_t i = 0; i < (size_t)w * h && !bad; i++) {
+        int a = n[4 * i + 3];
+        drawn += a > 0;
+        empty += a == 0;
+        for (int c = 0; c < 3 && !bad; c++) {
+            /* over white = over black + (1 - alpha) white */
+            int want = k[4 * i + c] + (255 - a);
+            bad |= abs(wh[4 * i + c] - (want > 255 ? 255 : want)) > 1;
+            /* straight alpha: colour * alpha is the black render */
+            bad |= abs(n[4 * i + c] * a / 255 - k[4 * i + c]) > 2;
+            if (bad)
+                CHECK(0, "pixel %zu channel %d: black %d white %d none %d alpha %d", i, c,
+                      k[4 * i + c], wh[4 * i + c], n[4 * i + c], a);
+        }
+    }
+    CHECK(drawn > 20 && empty > 20, "the view has %d drawn and %d empty pixels", drawn, empty);
+    free(k);
+    free(wh);
+    free(n);
+    CHECK(t_run("%s render %s/ramp -t 0 -o %s/x.png --background 1,2,0", trex, dir, dir) == 1 &&
+              strstr(t_last_err, "--background"),
+          "bad background: %s", t_last_err);
+    /* play: RGBA frames; a y4m says it is over black */
+    CHECK(t_run("%s play %s/ramp -q %s --background none -o %s/pl --y4m %s/pl.y4m", trex, dir, v,
+                dir, dir) == 0 &&
+              strstr(t_last_err, "y4m has no alpha"),
+          "play none: %s", t_last_err);
+    p = read_png(t_tmp("%s/pl/frame_000000.png", dir), &w, &h, &alpha);
+    CHECK(p && alpha, "play's frame has no alpha");
+    free(p);
+}
+
 int main(int argc, char **argv)
 {
     REQUIRE(argc == 2, "usage: test_presets TREX");
@@ -233,6 +318,7 @@ int main(int argc, char **argv)
     opacity_presets();
     json_rescale_and_pick();
     face_on();
+    backgrounds();
     t_rm_rf(dir);
     return t_done();
 }

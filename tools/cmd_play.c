@@ -80,6 +80,7 @@ struct play {
     FILE *y4m;
     const char *y4m_path; /* for messages */
     uint8_t *yuv;
+    uint8_t *rgba;        /* --background none: each frame's PNG pixels */
     int y4m_head;
     uint32_t W, H;
     double fps;
@@ -137,7 +138,10 @@ static int sink(void *ctx, const struct trex_pipe_out *o, struct trex_err *e)
         char path[4096];
         snprintf(path, sizeof path, "%s/frame_%06llu.png", pl->outdir,
                  (unsigned long long)o->index);
-        int rc = png_write_rgb(path, pl->W, pl->H, 0, o->rgb, e);
+        if (pl->rgba)
+            trex_frame_to_rgba(o->img, 0, pl->rgba);
+        int rc = pl->rgba ? png_write(path, pl->W, pl->H, 0, 4, pl->rgba, e)
+                          : png_write_rgb(path, pl->W, pl->H, 0, o->rgb, e);
         if (rc < 0)
             return rc;
     }
@@ -675,6 +679,12 @@ static int play_outputs(const struct play_args *a, struct play_state *st)
         if (!(pl->yuv = malloc((size_t)st->sc.cam.width * st->sc.cam.height * 3)))
             return cli_error("out of memory"), -1;
     }
+    if (a->outdir && st->sc.bg_none &&
+        !(pl->rgba = malloc((size_t)st->sc.cam.width * st->sc.cam.height * 4)))
+        return cli_error("out of memory"), -1;
+    if (a->y4m && st->sc.bg_none)
+        cli_warn("%s: y4m has no alpha channel: its frames are over black",
+                 strcmp(a->y4m, "-") ? a->y4m : "standard output");
     pl->outdir = a->outdir;
     pl->y4m = st->y4m_f;
     pl->y4m_path = a->y4m && strcmp(a->y4m, "-") ? a->y4m : "standard output";
@@ -756,6 +766,7 @@ static void play_free(const struct play_args *a, struct play_state *st, int rc)
         rmdir(a->outdir); /* only if no frame was written into it */
     trex_pipe_report_free(&st->rep);
     free(st->pl.yuv);
+    free(st->pl.rgba);
     free(st->pl.sample);
     free(st->pl.dmg);
     free(st->acc);

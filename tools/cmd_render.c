@@ -11,7 +11,7 @@ static const char usage_text[] =
     "usage: trex render STORE -t STEP -o FRAME.png [options]\n"
     "\n"
     "Draws step STEP of the store, brick by brick, composites the bricks\n"
-    "back to front and writes an RGB PNG over black (row 0 at the top): one\n"
+    "back to front and writes an RGB PNG over --background (row 0 at the top): one\n"
     "frame through the same pipeline as `trex play`.\n"
     "Bricks that the transfer function makes transparent (from the index's\n"
     "min/max) or that are off-screen are neither read nor rendered.\n"
@@ -117,7 +117,7 @@ static int render_reference(const struct render_args *a, struct scene *sc)
     double t0 = trex_now();
     if (trex_pipe_reference(sc->s, a->step, &sc->cam, &sc->tf, sc->step, sc->unit, 4,
                             sc->threads, &cli_interrupted, img, &msg) < 0 ||
-        scene_write_png(&fr, img, a->out, a->png16, &msg) < 0) {
+        scene_write_png(sc, &fr, img, a->out, a->png16, &msg) < 0) {
         free(img);
         return cli_error("%s", msg.msg);
     }
@@ -157,7 +157,7 @@ static int render_frame(const struct render_args *a, struct scene *sc)
                rms, cms, a->reprep ? "; preparation included" : "");
     }
     int rc = 0;
-    if (scene_write_png(&st.img, NULL, a->out, a->png16, &msg) < 0)
+    if (scene_write_png(sc, &st.img, NULL, a->out, a->png16, &msg) < 0)
         rc = cli_error("%s", msg.msg);
     else
         printf("%s: step %u, %ux%u; %u of %u bricks rendered (%u transparent, %u off-screen); "

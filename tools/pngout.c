@@ -47,6 +47,12 @@ static void on_warning(png_structp p, png_const_charp what)
 int png_write_rgb(const char *path, uint32_t width, uint32_t height, int depth16,
                   const void *rgb, struct trex_err *e)
 {
+    return png_write(path, width, height, depth16, 3, rgb, e);
+}
+
+int png_write(const char *path, uint32_t width, uint32_t height, int depth16, int channels,
+              const void *rgb, struct trex_err *e)
+{
     char *tmp = NULL;
     if (asprintf(&tmp, "%s.tmp-%d", path, (int)getpid()) < 0) {
         trex_err_set(e, 0, "%s: out of memory", path);
@@ -73,20 +79,21 @@ int png_write_rgb(const char *path, uint32_t width, uint32_t height, int depth16
         goto out;
     }
     png_set_write_fn(png, &wc, on_write, on_flush);
-    png_set_IHDR(png, info, width, height, depth16 ? 16 : 8, PNG_COLOR_TYPE_RGB,
+    png_set_IHDR(png, info, width, height, depth16 ? 16 : 8,
+                 channels == 4 ? PNG_COLOR_TYPE_RGBA : PNG_COLOR_TYPE_RGB,
                  PNG_INTERLACE_NONE, PNG_COMPRESSION_TYPE_DEFAULT, PNG_FILTER_TYPE_DEFAULT);
     png_write_info(png, info);
     if (depth16)
-        row16 = malloc((size_t)width * 3 * 2);
+        row16 = malloc((size_t)width * channels * 2);
     for (uint32_t y = 0; y < height; y++) {
         if (depth16) {
             /* PNG is big-endian */
-            const uint16_t *src = (const uint16_t *)rgb + (size_t)y * width * 3;
-            for (size_t i = 0; i < (size_t)width * 3; i++)
+            const uint16_t *src = (const uint16_t *)rgb + (size_t)y * width * channels;
+            for (size_t i = 0; i < (size_t)width * channels; i++)
                 row16[i] = (uint16_t)((src[i] >> 8) | (src[i] << 8));
             png_write_row(png, (png_const_bytep)row16);
         } else {
-            png_write_row(png, (png_const_bytep)rgb + (size_t)y * width * 3);
+            png_write_row(png, (png_const_bytep)rgb + (size_t)y * width * channels);
         }
     }
     png_write_end(png, info);

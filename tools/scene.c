@@ -94,6 +94,22 @@ int scene_opts_parse(struct scene_opts *o, int c, const char *arg)
     case SO_TF:
         o->tf_path = arg;
         return 1;
+    case SO_BACKGROUND: {
+        double v[3];
+        if (!strcmp(arg, "none")) {
+            o->bg_none = 1;
+            return 1;
+        }
+        if (parse_vec3(arg, v) < 0 || !(v[0] >= 0 && v[0] <= 1 && v[1] >= 0 && v[1] <= 1 &&
+                                        v[2] >= 0 && v[2] <= 1)) {
+            cli_error("--background: expected R,G,B in [0, 1] or none, got '%s'", arg);
+            return -1;
+        }
+        o->bg_none = 0;
+        for (int k = 0; k < 3; k++)
+            o->bg[k] = (float)v[k];
+        return 1;
+    }
     case SO_COLORMAP:
         o->colormap = arg;
         return 1;
@@ -369,6 +385,8 @@ int scene_init(struct scene *sc, struct trex_store *s, const struct scene_opts *
     if (sc->q.ert >= 1)
         sc->q.ert = 2; /* off: never reached */
     sc->renderer = o->renderer;
+    memcpy(sc->bg, o->bg, sizeof sc->bg);
+    sc->bg_none = o->bg_none;
     return 0;
 }
 
@@ -380,6 +398,7 @@ void scene_pipe_opts(const struct scene *sc, struct trex_pipe_opts *po)
     po->unit = sc->unit;
     po->q = sc->q;
     po->renderer = sc->renderer;
+    memcpy(po->bg, sc->bg, sizeof po->bg); /* none: black under the RGB (y4m) */
 }
 
 struct trex_pipe_frame scene_frame(const struct scene *sc, uint32_t t)
@@ -387,8 +406,8 @@ struct trex_pipe_frame scene_frame(const struct scene *sc, uint32_t t)
     return (struct trex_pipe_frame){.step = t, .cam = sc->cam, .sample = sc->step};
 }
 
-int scene_write_png(const struct trex_frame *frame, const double *img, const char *path,
-                    int depth16, struct trex_err *e)
+int scene_write_png(const struct scene *sc, const struct trex_frame *frame, const double *img,
+                    const char *path, int depth16, struct trex_err *e)
 {
     struct trex_frame f = *frame;
     float *tmp = NULL;
@@ -403,15 +422,18 @@ int scene_write_png(const struct trex_frame *frame, const double *img, const cha
             tmp[i] = (float)img[i];
         f.rgba = tmp;
     }
-    void *rgb = malloc(n * 3 * (depth16 ? 2 : 1));
+    int ch = sc->bg_none ? 4 : 3;
+    void *rgb = malloc(n * ch * (depth16 ? 2 : 1));
     if (!rgb) {
         free(tmp);
         trex_err_set(e, 0, "out of memory");
         return -ENOMEM;
     }
-    const float bg[3] = {0, 0, 0};
-    trex_frame_to_rgb(&f, bg, depth16, rgb);
-    int r = png_write_rgb(path, f.width, f.height, depth16, rgb, e);
+    if (sc->bg_none)
+        trex_frame_to_rgba(&f, depth16, rgb);
+    else
+        trex_frame_to_rgb(&f, sc->bg, depth16, rgb);
+    int r = png_write(path, f.width, f.height, depth16, ch, rgb, e);
     free(rgb);
     free(tmp);
     return r;

@@ -20,6 +20,8 @@ struct scene_opts {
     const char *colormap;   /* --colormap: the same, for colour only */
     const char *opacity;    /* --opacity: ramp, flat, tent:C,W or a file */
     int range_mode;         /* --range: 0 the data's, 1 [range_lo, range_hi], 2 the file's */
+    float bg[3];            /* --background R,G,B (default black) */
+    int bg_none;            /* --background none: PNGs with alpha */
     double range_lo, range_hi;
     double step, unit;      /* 0: defaults */
     unsigned threads, compositors;
@@ -32,7 +34,7 @@ void scene_opts_init(struct scene_opts *o);
 enum { SO_SIZE = 2000, SO_EYE, SO_AT, SO_UP, SO_FOV, SO_ORTHO, SO_TF, SO_STEP, SO_UNIT, SO_ERT,
        SO_THREADS, SO_COMPOSITORS, SO_SHADE, SO_PREINT, SO_NOSKIP, SO_NOSIMD, SO_RENDERER,
        SO_VIEW, SO_AZIMUTH, SO_ELEVATION, SO_ROLL, SO_ZOOM, SO_DOLLY, SO_COLORMAP, SO_OPACITY,
-       SO_RANGE, SO_LAST };
+       SO_RANGE, SO_BACKGROUND, SO_LAST };
 int scene_opts_parse(struct scene_opts *o, int c, const char *arg);
 #define SCENE_LONG_OPTS                                                       \
     {"size", required_argument, NULL, SO_SIZE},                               \
@@ -51,6 +53,7 @@ int scene_opts_parse(struct scene_opts *o, int c, const char *arg);
         {"colormap", required_argument, NULL, SO_COLORMAP},                   \
         {"opacity", required_argument, NULL, SO_OPACITY},                     \
         {"range", required_argument, NULL, SO_RANGE},                         \
+        {"background", required_argument, NULL, SO_BACKGROUND},               \
         {"step", required_argument, NULL, SO_STEP},                           \
         {"opacity-unit", required_argument, NULL, SO_UNIT},                   \
         {"ert", required_argument, NULL, SO_ERT},                             \
@@ -77,6 +80,8 @@ int scene_opts_parse(struct scene_opts *o, int c, const char *arg);
     "  --up X,Y,Z            up direction (default: the view's)\n"                       \
     "  --fov DEG             vertical field of view (default 30)\n"                       \
     "  --ortho WIDTH         orthographic, WIDTH world units across\n"                    \
+    "  --background R,G,B|none  what the volume is composited over, in [0, 1] (default\n" \
+    "                        0,0,0); none: PNGs with an alpha channel (y4m: black)\n"   \
     "classification and quality:\n"                                                       \
     "  --tf FILE[:NAME]|MAP  transfer function: trex text (values as written) or\n"      \
     "                        ParaView JSON (rescaled to --range; NAME picks one map of\n" \
@@ -121,6 +126,8 @@ struct scene {
     struct trex_quality q;
     const struct trex_renderer_ops *renderer;
     unsigned threads, compositors;
+    float bg[3];
+    int bg_none;
 };
 
 /* Opens the scene on an open store; the default camera frames what the
@@ -135,8 +142,9 @@ void scene_pipe_opts(const struct scene *sc, struct trex_pipe_opts *po);
 /* The frame of step t through the scene's camera at its sample distance. */
 struct trex_pipe_frame scene_frame(const struct scene *sc, uint32_t t);
 /* Writes a float frame (or a double image, when img != NULL) as 8/16-bit
- * PNG over a black background. */
-int scene_write_png(const struct trex_frame *frame, const double *img, const char *path,
-                    int depth16, struct trex_err *e);
+ * PNG over the scene's background (RGBA with straight alpha for
+ * --background none). */
+int scene_write_png(const struct scene *sc, const struct trex_frame *frame, const double *img,
+                    const char *path, int depth16, struct trex_err *e);
 
 #endif
