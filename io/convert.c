@@ -43,6 +43,7 @@ struct conv {
     /* per step, per brick interior counts */
     atomic_uint_least64_t *nan, *inf;
     struct trex_qstats *stats; /* per worker */
+    uint64_t (*hist)[TREX_HIST_BINS]; /* per worker: codes of the sampled rows */
     struct trex_range *ranges; /* per worker */
     struct trex_err *err;      /* per worker */
     uint32_t step;
@@ -91,6 +92,29 @@ static void quant_one_row(struct conv *c, const unsigned char *src, unsigned cha
     }
 }
 
+/* The store's histogram (manifest `histogram`): every voxel's code (so
+ * that it does not depend on the grid's orientation), by bins of equal
+ * code width; missing voxels are not counted.  The shift maps a code to
+ * its bin: codes are 8, 12 or 16 bits, the bins 256. */
+static void hist_row(const struct conv *c, unsigned worker, const unsigned char *codes,
+                     uint32_t y, uint32_t z)
+{
+    (void)y;
+    (void)z;
+    uint64_t *h = c->hist[worker];
+    unsigned shift = c->map.bits > 8 ? c->map.bits - 8 : 0;
+    uint32_t X = c->X;
+    if (c->g->vbytes == 1)
+        for (uint32_t x = 0; x < X; x++)
+            h[codes[x]]++;
+    else
+        for (uint32_t x = 0; x < X; x++)
+            h[((const uint16_t *)codes)[x] >> shift]++;
+    if (c->map.first) /* code 0: missing; its bin's other codes stay */
+        for (uint32_t x = 0; x < X; x++)
+            h[0] -= (c->g->vbytes == 1 ? codes[x] : ((const uint16_t *)codes)[x]) == 0;
+}
+
 /* In-order path (gzip): the plane is in c->raw; quantize row y. */
 static int quant_row(void *p, size_t y, unsigned worker)
 {
@@ -98,6 +122,7 @@ static int quant_row(void *p, size_t y, unsigned worker)
     struct trex_qstats acc = {0};
     quant_one_row(c, c->raw + y * c->X * c->tsize, c->cur_q + y * c->X * c->g->vbytes,
                   (uint32_t)y, c->cur_z, &acc);
+    hist_row(c, worker, c->cur_q + y * c->X * c->g->vbytes, (uint32_t)y, c->cur_z);
     trex_qstats_add(&c->stats[worker], &acc);
     return 0;
 }
@@ -115,9 +140,11 @@ static int load_chunk(void *p, size_t i, unsigned worker)
         return -EIO;
     unsigned char *dst = c->pool[c->miss_slot[k]];
     struct trex_qstats acc = {0};
-    for (uint32_t y = 0; y < ny; y++)
+    for (uint32_t y = 0; y < ny; y++) {
         quant_one_row(c, raw + (size_t)y * c->X * c->tsize,
                       dst + (size_t)(y0 + y) * c->X * c->g->vbytes, y0 + y, z, &acc);
+        hist_row(c, worker, dst + (size_t)(y0 + y) * c->X * c->g->vbytes, y0 + y, z);
+    }
     trex_qstats_add(&c->stats[worker], &acc);
     return 0;
 }
@@ -342,7 +369,8 @@ static int conv_init(struct conv *c, struct trex_source *src, const struct trex_
     c->ranges = calloc(c->nt, sizeof *c->ranges);
     c->rows = calloc(c->nt, sizeof *c->rows);
     c->err = calloc(c->nt, sizeof *c->err);
-    if (!c->stats || !c->ranges || !c->rows || !c->err)
+    c->hist = calloc(c->nt, sizeof *c->hist);
+    if (!c->stats || !c->ranges || !c->rows || !c->err || !c->hist)
         return trex_err_set(e, -ENOMEM, "out of memory");
     return 0;
 }
@@ -364,6 +392,7 @@ static void conv_free(struct conv *c)
     free(c->stats);
     free(c->ranges);
     free(c->err);
+    free(c->hist);
 }
 
 int trex_convert_range(struct trex_source *src, const struct trex_convert *o,
@@ -491,6 +520,13 @@ int trex_convert_steps(struct trex_source *src, struct trex_writer *w, const str
         trex_err_set(e, -EINTR, "interrupted");
     for (unsigned i = 0; cv.stats && i < cv.nt; i++)
         trex_qstats_add(st, &cv.stats[i]);
+    if (r == 0) {
+        uint64_t h[TREX_HIST_BINS] = {0};
+        for (unsigned i = 0; i < cv.nt; i++)
+            for (int b = 0; b < TREX_HIST_BINS; b++)
+                h[b] += cv.hist[i][b];
+        trex_writer_set_histogram(w, h);
+    }
     conv_free(&cv);
     return r;
 }

@@ -74,11 +74,11 @@ static int line_done(struct words *w)
 
 enum mkey {
     K_DIMS, K_BRICK, K_GHOST, K_BITS, K_STEPS, K_SPACING, K_ORIGIN, K_DIRECTION, K_MAP,
-    K_MISSING, K_LEVELS, K_TIMES, K_TIME_UNITS, K_VARIABLE, K_UNITS, K_ID, K_STRIPES, K_STRIPE, K_SOURCE, K_COUNTS, K_END, K_COUNT
+    K_MISSING, K_LEVELS, K_TIMES, K_TIME_UNITS, K_VARIABLE, K_UNITS, K_HISTOGRAM, K_ID, K_STRIPES, K_STRIPE, K_SOURCE, K_COUNTS, K_END, K_COUNT
 };
 static const char *const mkeys[K_COUNT] = {
     "dims", "brick", "ghost", "bits", "steps", "spacing", "origin", "direction", "map", "missing", "levels", "times", "time-units",
-    "variable", "units",
+    "variable", "units", "histogram",
     "store-id", "stripes", "stripe", "source", "counts", "end",
 };
 
@@ -221,6 +221,16 @@ int trex_manifest_parse(const char *buf, size_t len, const char *name,
             w.p = w.end;
             break;
         }
+        case K_HISTOGRAM: {
+            uint32_t n = 0;
+            if (word_u32(&w, TREX_HIST_BINS, &n) < 0 || n != TREX_HIST_BINS)
+                goto bad;
+            for (uint32_t i = 0; i < n; i++)
+                if (word_u64(&w, UINT64_MAX, &m->hist[i]) < 0)
+                    goto bad;
+            m->has_hist = 1;
+            break;
+        }
         case K_LEVELS: {
             uint32_t n = 0;
             if (word_u32(&w, TREX_MAX_DIM, &n) < 0 || n < 2 ||
@@ -331,6 +341,7 @@ int trex_manifest_parse(const char *buf, size_t len, const char *name,
     need &= ~(1u << K_TIME_UNITS);
     need &= ~(1u << K_VARIABLE);
     need &= ~(1u << K_UNITS);
+    need &= ~(1u << K_HISTOGRAM);
     if (m->times && times_n != m->steps) {
         r = trex_err_set(e, -EINVAL, "%s: %u times for %u steps", name, times_n, m->steps);
         goto fail;
@@ -419,6 +430,12 @@ int trex_manifest_format(const struct trex_manifest *m, char **out)
         fprintf(f, "\n");
         if (m->time_units[0])
             fprintf(f, "time-units %s\n", m->time_units);
+    }
+    if (m->has_hist) {
+        fprintf(f, "histogram %d", TREX_HIST_BINS);
+        for (int i = 0; i < TREX_HIST_BINS; i++)
+            fprintf(f, " %" PRIu64, m->hist[i]);
+        fprintf(f, "\n");
     }
     if (m->variable[0])
         fprintf(f, "variable %s\n", m->variable);

@@ -90,6 +90,7 @@ void trex_world_bounds(const uint32_t dims[3], const double spacing[3], const do
                        const double d[9], double lo[3], double hi[3], double centre[3]);
 
 /* ---- manifest ----------------------------------------------------- */
+#define TREX_HIST_BINS 256
 struct trex_manifest {
     unsigned version;
     struct trex_geom geom;
@@ -118,6 +119,11 @@ struct trex_manifest {
     /* what the values are, when the input said (NetCDF's variable and its
      * units attribute, an HDF5 dataset, a VTK array): one line each, "" */
     char variable[64], units[64];
+    /* the codes of a sample of the voxels (every 4th row of every 4th
+     * plane of every step), in TREX_HIST_BINS bins of equal code width,
+     * missing voxels not counted; has_hist 0: the manifest has none */
+    int has_hist;
+    uint64_t hist[TREX_HIST_BINS];
     uint64_t nan, pinf, ninf, below, above, nonpos; /* conversion counts */
 };
 

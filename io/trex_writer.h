@@ -72,6 +72,8 @@ int trex_writer_direct(const struct trex_writer *w);
  * layout allows (12 and 16 bits: both 2 bytes per voxel).  Call before
  * commit. */
 void trex_writer_set_map(struct trex_writer *w, const struct trex_qmap *map);
+/* Records the codes' histogram for the manifest (TREX_HIST_BINS bins). */
+void trex_writer_set_histogram(struct trex_writer *w, const uint64_t *hist);
 /* Records conversion counts for the manifest. */
 void trex_writer_set_stats(struct trex_writer *w, const struct trex_qstats *st);
 /* Flushes, writes index and manifest, and renames into place. */

@@ -399,6 +399,12 @@ void trex_writer_set_map(struct trex_writer *w, const struct trex_qmap *map)
         w->m.geom.bits = map->bits;
 }
 
+void trex_writer_set_histogram(struct trex_writer *w, const uint64_t *hist)
+{
+    memcpy(w->m.hist, hist, sizeof w->m.hist);
+    w->m.has_hist = 1;
+}
+
 void trex_writer_set_stats(struct trex_writer *w, const struct trex_qstats *st)
 {
     w->m.nan = st->nan;

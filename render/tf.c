@@ -528,3 +528,60 @@ void trex_tf_rescale(struct trex_tf *tf, double lo, double hi)
                                    : 0.5 * (lo + hi);
     }
 }
+
+int trex_tf_opacity_auto(struct trex_tf *tf, const double *x, const uint64_t *h, size_t n,
+                         double length, double *amax_out)
+{
+    struct trex_tf_alpha *a = malloc((n ? n : 1) * sizeof *a);
+    double *w = malloc((n ? n : 1) * sizeof *w);
+    if (!a || !w) {
+        free(a);
+        free(w);
+        return -ENOMEM;
+    }
+    double hmax = 0, total = 0;
+    for (size_t i = 0; i < n; i++) {
+        /* smoothed: the mean of the bin and its neighbours */
+        double s = (double)h[i], k = 1;
+        if (i > 0)
+            s += (double)h[i - 1], k++;
+        if (i + 1 < n)
+            s += (double)h[i + 1], k++;
+        w[i] = s / k;
+        hmax = fmax(hmax, w[i]);
+        total += (double)h[i];
+    }
+    /* the weights tell something when some value the data has gets at
+     * least half the peak; the mean weight over the data scales it */
+    double mean = 0, top = 0;
+    for (size_t i = 0; i < n; i++) {
+        w[i] = hmax > 0 ? 1 - w[i] / hmax : 0;
+        mean += total > 0 ? (double)h[i] * w[i] / total : 0;
+        top = h[i] ? fmax(top, w[i]) : top;
+    }
+    if (!(top >= 0.5)) { /* a flat histogram (or none): a ramp */
+        mean = top = 0;
+        for (size_t i = 0; i < n; i++) {
+            w[i] = n > 1 ? (double)i / (double)(n - 1) : 1;
+            mean += total > 0 ? (double)h[i] * w[i] / total : w[i] / (double)n;
+            top = h[i] || !total ? fmax(top, w[i]) : top;
+        }
+    }
+    if (!(top >= 0.5) || !(mean > 0)) { /* all at the ramp's foot (a constant field): flat */
+        for (size_t i = 0; i < n; i++)
+            w[i] = 1;
+        mean = 1;
+    }
+    double amax = length > 0 ? log(2.0) / (length * mean) : 1;
+    amax = amax > 1 ? 1 : amax;
+    for (size_t i = 0; i < n; i++)
+        a[i] = (struct trex_tf_alpha){x[i], amax * w[i]};
+    free(w);
+    free(tf->alpha);
+    tf->alpha = a;
+    tf->nalpha = n;
+    tf->gave |= TREX_TF_GAVE_ALPHA;
+    if (amax_out)
+        *amax_out = amax;
+    return 0;
+}

@@ -75,6 +75,18 @@ int trex_tf_colormap(struct trex_tf *tf, const char *name, double lo, double hi)
  * C in [0, 1], W in (0, 2]).  -EINVAL with a message for another spec. */
 int trex_tf_opacity(struct trex_tf *tf, const char *spec, double lo, double hi, double amax,
                     struct trex_err *e);
+/* The default opacity: from a histogram of the data (h[i] voxels at value
+ * x[i], x ascending, n bins), weight w = 1 - h / max h (smoothed over
+ * three bins), so that the commonest values -- background, air, the pure
+ * fluids -- are transparent and rarer ones show; when no value the data
+ * has gets half the peak weight (a flat histogram), a ramp over x, and
+ * when that does not either (the data at its foot: a constant field),
+ * flat.  The
+ * peak opacity per unit makes a ray of `length` opacity units through
+ * voxels of the histogram's mix reach opacity 1/2: amax = ln 2 / (length *
+ * mean w), at most 1.  *amax_out gets it. */
+int trex_tf_opacity_auto(struct trex_tf *tf, const double *x, const uint64_t *h, size_t n,
+                         double length, double *amax_out);
 /* Moves colour points and opacity points, each list by its own first and
  * last value, onto [lo, hi] (ParaView's "rescale to data range"); a list
  * of one value goes to the middle. */

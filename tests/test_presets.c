@@ -309,6 +309,95 @@ static void backgrounds(void)
     free(p);
 }
 
+/* The default opacity against its closed forms. */
+static void auto_opacity(void)
+{
+    double x[8] = {0, 1, 2, 3, 4, 5, 6, 7}, amax;
+    struct trex_tf tf;
+    REQUIRE(trex_tf_default(&tf, 0, 7, 0.2) == 0, "tf");
+    /* a dominant background at 0, a rare feature at 6 */
+    uint64_t h[8] = {1000000, 0, 0, 0, 0, 0, 100, 0};
+    REQUIRE(trex_tf_opacity_auto(&tf, x, h, 8, 200, &amax) == 0, "auto");
+    double w6 = 1 - (100 / 3.0) / (1000000 / 2.0), w0 = 0; /* smoothed over 3 bins */
+    double mean = (1000000 * w0 + 100 * w6) / 1000100.0;
+    CHECK(fabs(amax - fmin(1, log(2) / (200 * mean))) < 1e-12, "amax %g", amax);
+    CHECK(alpha_at(&tf, 0) == 0 && fabs(alpha_at(&tf, 6) - amax * w6) < 1e-12 && amax == 1,
+          "a rare feature shows, the background not: %g %g (amax %g)", alpha_at(&tf, 0),
+          alpha_at(&tf, 6), amax);
+    /* a background in the middle, features at both ends */
+    uint64_t h2[8] = {300, 300, 0, 0, 5000, 0, 0, 300};
+    REQUIRE(trex_tf_opacity_auto(&tf, x, h2, 8, 50, &amax) == 0, "auto");
+    /* smoothed: bins 3..5 share the peak; 0 (300, 300 beside) 0.82, 7 0.91 */
+    CHECK(alpha_at(&tf, 4) == 0 && fabs(alpha_at(&tf, 0) - amax * (1 - 300 / (5000 / 3.0))) < 1e-12 &&
+              fabs(alpha_at(&tf, 7) - amax * (1 - 150 / (5000 / 3.0))) < 1e-12,
+          "the common value is the least opaque: %g %g %g (amax %g)", alpha_at(&tf, 4),
+          alpha_at(&tf, 0), alpha_at(&tf, 7), amax);
+    /* a flat histogram: a ramp, so that a ray of `length` units through the
+     * mix reaches 1/2 */
+    uint64_t flat[8] = {10, 10, 10, 10, 10, 10, 10, 10};
+    REQUIRE(trex_tf_opacity_auto(&tf, x, flat, 8, 1000, &amax) == 0, "auto");
+    CHECK(alpha_at(&tf, 0) == 0 && fabs(alpha_at(&tf, 7) - amax) < 1e-15 &&
+              fabs(amax - log(2) / (1000 * 0.5)) < 1e-12,
+          "flat histogram: ramp to %g", amax);
+    /* a constant field (everything in one bin at the foot): flat */
+    uint64_t one[8] = {5, 0, 0, 0, 0, 0, 0, 0};
+    REQUIRE(trex_tf_opacity_auto(&tf, x, one, 8, 10, &amax) == 0, "auto");
+    CHECK(fabs(alpha_at(&tf, 0) - log(2) / 10) < 1e-12 && alpha_at(&tf, 0) == alpha_at(&tf, 7),
+          "constant: flat %g", alpha_at(&tf, 0));
+    /* a one-voxel volume (length 0) and a tiny one: at most opacity 1 */
+    REQUIRE(trex_tf_opacity_auto(&tf, x, one, 8, 0, &amax) == 0 && amax == 1, "length 0");
+    REQUIRE(trex_tf_opacity_auto(&tf, x, one, 8, 1e-300, &amax) == 0 && amax == 1, "tiny");
+    /* huge counts do not overflow */
+    uint64_t big[8] = {UINT64_MAX / 2, 1, 0, 0, 0, 0, 0, UINT64_MAX / 4};
+    REQUIRE(trex_tf_opacity_auto(&tf, x, big, 8, 1e6, &amax) == 0 && amax > 0 && amax <= 1,
+            "huge counts: %g", amax);
+    trex_tf_free(&tf);
+}
+
+/* The histogram convert keeps is every voxel's code; a default render of
+ * the demo data shows its interior: covered, far from opaque. */
+static void histogram_and_default(void)
+{
+    enum { N = 20 };
+    unsigned char v[N * N * N];
+    uint64_t want[256] = {0};
+    for (int i = 0; i < N * N * N; i++) {
+        v[i] = (unsigned char)((i * 7 + i / 13) % 200 + (i % 9 == 0 ? 50 : 0));
+        want[v[i]]++;
+    }
+    REQUIRE(t_write_file(t_tmp("%s/h.raw", dir), v, sizeof v) == 0, "raw");
+    REQUIRE(t_run("%s convert %s/h.raw --dims %d,%d,%d --type u8 -o %s/h --brick 8", trex, dir, N,
+                  N, N, dir) == 0,
+            "%s", t_last_err);
+    struct trex_store *s;
+    struct trex_err e;
+    REQUIRE(trex_store_open(t_tmp("%s/h", dir), &s, &e) == 0, "%s", e.msg);
+    const struct trex_manifest *m = trex_store_manifest(s);
+    /* u8 stored exactly: code = value - lo */
+    uint32_t lo = (uint32_t)m->map.lo;
+    int same = m->has_hist;
+    for (int b = 0; b < 256 && same; b++)
+        same = m->hist[b] == (b + lo < 256 ? want[b + lo] : 0);
+    CHECK(same, "the histogram is not the voxels' (has %d)", m->has_hist);
+    trex_store_close(s);
+    REQUIRE(t_run("%s gen rt -o %s/rt --dims 48 --steps 2 --brick 16", trex, dir) == 0, "%s",
+            t_last_err);
+    struct scene_opts o;
+    scene_opts_init(&o);
+    o.width = o.height = 48;
+    o.threads = 2;
+    float *img = render("rt", &o);
+    int covered = 0;
+    double amax = 0;
+    for (int i = 0; i < 48 * 48; i++) {
+        covered += img[4 * i + 3] > 0.02;
+        amax = fmax(amax, img[4 * i + 3]);
+    }
+    CHECK(covered > 48 * 48 / 5 && amax < 0.95, "default: %d pixels covered, peak opacity %g",
+          covered, amax);
+    free(img);
+}
+
 int main(int argc, char **argv)
 {
     REQUIRE(argc == 2, "usage: test_presets TREX");
@@ -319,6 +408,8 @@ int main(int argc, char **argv)
     json_rescale_and_pick();
     face_on();
     backgrounds();
+    auto_opacity();
+    histogram_and_default();
     t_rm_rf(dir);
     return t_done();
 }

@@ -234,18 +234,47 @@ static void data_range(struct trex_store *s, double *lo, double *hi)
         *lo = trex_qmap_value(&m->map, qlo);
         *hi = trex_qmap_value(&m->map, qhi);
     }
-    if (!(*hi > *lo))
-        *hi = *lo + (fabs(*lo) > 0 ? fabs(*lo) * 1e-6 : 1);
+    if (!(*hi > *lo)) { /* a constant field: its value in the middle of the maps */
+        double d = fabs(*lo) > 0 ? fabs(*lo) * 0.5 : 0.5;
+        *lo -= d;
+        *hi += d;
+    }
 }
 
-/* The opacity presets peak at this, per opacity unit (the default's). */
+/* The opacity presets peak at this, per opacity unit. */
 #define PRESET_AMAX 0.2
+
+/* The default opacity (trex_tf_opacity_auto) from the store's histogram
+ * (a flat one when the manifest has none), for rays of the volume's
+ * diagonal in opacity units. */
+static int auto_opacity(struct scene *sc, struct trex_tf *tf)
+{
+    const struct trex_manifest *m = trex_store_manifest(sc->s);
+    double x[TREX_HIST_BINS], diag = 0;
+    uint64_t flat[TREX_HIST_BINS];
+    uint32_t n = m->map.qmax + 1;
+    for (int b = 0; b < TREX_HIST_BINS; b++) {
+        /* the bin's codes [q0, q1]: its value is their middle's */
+        uint32_t q0 = (uint32_t)((uint64_t)b * n / TREX_HIST_BINS);
+        uint32_t q1 = (uint32_t)((uint64_t)(b + 1) * n / TREX_HIST_BINS) - 1;
+        q0 = q0 < m->map.first ? m->map.first : q0;
+        q1 = q1 < q0 ? q0 : q1;
+        x[b] = 0.5 * (trex_qmap_value(&m->map, q0) + trex_qmap_value(&m->map, q1));
+        flat[b] = 1;
+    }
+    for (int a = 0; a < 3; a++) {
+        double ext = (sc->g->dims[a] - 1.0) * m->spacing[a];
+        diag += ext * ext;
+    }
+    double amax;
+    return trex_tf_opacity_auto(tf, x, m->has_hist ? m->hist : flat, TREX_HIST_BINS,
+                                sqrt(diag) / sc->unit, &amax);
+}
 
 /* The transfer function the options make: --tf (a file or a map), then
  * --colormap and --opacity over it. */
 static int scene_tf(struct scene *sc, const struct scene_opts *o, struct trex_err *e)
 {
-    const struct trex_manifest *m = trex_store_manifest(sc->s);
     double lo, hi;
     if (o->range_mode == 1)
         lo = o->range_lo, hi = o->range_hi;
@@ -253,15 +282,20 @@ static int scene_tf(struct scene *sc, const struct scene_opts *o, struct trex_er
         data_range(sc->s, &lo, &hi);
     char names[256];
     int r = 0, json = 0;
-    if (!o->tf_path)
-        r = trex_tf_default(&sc->tf, m->map.lo, m->map.hi, 0.2) < 0 ? -ENOMEM : 0;
+    if (!o->tf_path) /* viridis, opacity from the histogram */
+        r = trex_tf_default(&sc->tf, lo, hi, PRESET_AMAX) < 0 ||
+                    trex_tf_colormap(&sc->tf, "viridis", lo, hi) < 0 ||
+                    (!o->opacity && auto_opacity(sc, &sc->tf) < 0)
+                ? -ENOMEM
+                : 0;
     else if ((r = tf_load(o->tf_path, &sc->tf, &json, e)) == 1) {
         if (!trex_colormap_known(o->tf_path))
             return trex_err_set(e, -EINVAL,
                                 "--tf: '%s' is neither a file nor a colour map (%s)", o->tf_path,
                                 trex_colormap_names(names, sizeof names));
         r = trex_tf_default(&sc->tf, lo, hi, PRESET_AMAX) < 0 ||
-                    trex_tf_colormap(&sc->tf, o->tf_path, lo, hi) < 0
+                    trex_tf_colormap(&sc->tf, o->tf_path, lo, hi) < 0 ||
+                    (!o->opacity && auto_opacity(sc, &sc->tf) < 0)
                 ? -ENOMEM
                 : 0;
     } else if (r == 0) {
@@ -269,8 +303,7 @@ static int scene_tf(struct scene *sc, const struct scene_opts *o, struct trex_er
          * text file's values are the data's own unless --range says */
         if ((json && o->range_mode != 2) || (!json && o->range_mode == 1))
             trex_tf_rescale(&sc->tf, lo, hi);
-        if (!(sc->tf.gave & TREX_TF_GAVE_ALPHA) &&
-            trex_tf_opacity(&sc->tf, "ramp", lo, hi, PRESET_AMAX, e) < 0)
+        if (!(sc->tf.gave & TREX_TF_GAVE_ALPHA) && !o->opacity && auto_opacity(sc, &sc->tf) < 0)
             r = -ENOMEM;
     }
     if (r == -ENOMEM)
@@ -302,6 +335,8 @@ static int scene_tf(struct scene *sc, const struct scene_opts *o, struct trex_er
     if (o->opacity) {
         struct trex_tf a;
         int aj = 0;
+        if (!strcmp(o->opacity, "auto"))
+            return auto_opacity(sc, &sc->tf) < 0 ? trex_err_set(e, -ENOMEM, "out of memory") : 0;
         r = strcmp(o->opacity, "ramp") && strcmp(o->opacity, "flat") &&
                     strncmp(o->opacity, "tent:", 5)
                 ? tf_load(o->opacity, &a, &aj, e)
@@ -333,6 +368,7 @@ int scene_init(struct scene *sc, struct trex_store *s, const struct scene_opts *
     sc->s = s;
     const struct trex_manifest *m = trex_store_manifest(s);
     const struct trex_geom *g = trex_store_geom(s);
+    sc->g = g;
     for (int a = 0; a < 3; a++) {
         sc->vol.dims[a] = g->dims[a];
         sc->vol.spacing[a] = m->spacing[a];
