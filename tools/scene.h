@@ -87,12 +87,14 @@ int scene_opts_parse(struct scene_opts *o, int c, const char *arg);
     "                        ParaView JSON (rescaled to --range; NAME picks one map of\n" \
     "                        several), or a colour map by name with a ramp opacity:\n"   \
     "                        viridis, inferno, magma, plasma, cividis, coolwarm (Cool\n"  \
-    "                        to Warm), turbo, grayscale, rdbu (default: grey ramp,\n"     \
-    "                        opacity 0 .. 0.2 over the value map's range)\n"             \
+    "                        to Warm), turbo, grayscale, rdbu (default: viridis\n"       \
+    "                        over the data's values, opacity from the store's\n"         \
+    "                        histogram: docs/TRANSFER.md)\n"                             \
     "  --colormap FILE[:NAME]|MAP  the colour only, from a file or a map by name\n"       \
-    "  --opacity ramp|flat|tent:C,W|FILE  the opacity only: 0 to 0.2 over the range,\n"  \
-    "                        0.2 everywhere, a tent peaking at C and W wide (fractions\n" \
-    "                        of the range), or a file's opacity points\n"              \
+    "  --opacity auto|ramp|flat|tent:C,W|FILE  the opacity only: from the histogram\n"  \
+    "                        (the default), 0 to 0.2 over the range, 0.2 everywhere, a\n" \
+    "                        tent peaking at C and W wide (fractions of the range), or\n" \
+    "                        a file's opacity points\n"                                 \
     "  --range LO:HI|data|file  the values maps, presets and JSON files span (default\n" \
     "                        data: the values the store holds); file: JSON as written\n" \
     "  --step DIST           sample distance, world units (default: half the smallest\n"  \
