@@ -102,6 +102,11 @@ if(TREX_PYTHON3)
     $<TARGET_FILE:trex>)
   set_tests_properties(test_missing PROPERTIES LABELS render TIMEOUT 300 SKIP_RETURN_CODE 77
     ENVIRONMENT "${TREX_LSAN_ENV}")
+  # trex probe: exact at centres, trilinear between, bounds, missing data
+  add_test(NAME test_probe COMMAND ${TREX_PYTHON3} ${CMAKE_CURRENT_SOURCE_DIR}/test_probe.py
+    $<TARGET_FILE:trex>)
+  set_tests_properties(test_probe PROPERTIES LABELS io TIMEOUT 120 SKIP_RETURN_CODE 77
+    ENVIRONMENT "${TREX_LSAN_ENV}")
 endif()
 
 # Debian 12's own kernel (6.1) in a qemu guest: tmpfs without O_DIRECT, the

@@ -6,7 +6,7 @@ target_include_directories(trex_cli PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(trex_cli PUBLIC trex_io trex_render trex_composite trex_pipeline PNG::PNG
   PkgConfig::CJSON)
 
-add_executable(trex trex.c cmd_gen.c cmd_convert.c cmd_info.c cmd_verify.c cmd_export.c
+add_executable(trex trex.c cmd_gen.c cmd_convert.c cmd_info.c cmd_verify.c cmd_export.c cmd_probe.c
   cmd_render.c cmd_accuracy.c cmd_iobench.c cmd_play.c)
 target_link_libraries(trex PRIVATE trex_cli)
 # build/trex, where the README, the scripts and the benchmarks look for it

@@ -8,6 +8,7 @@ int cmd_convert(int argc, char **argv);
 int cmd_info(int argc, char **argv);
 int cmd_verify(int argc, char **argv);
 int cmd_export(int argc, char **argv);
+int cmd_probe(int argc, char **argv);
 int cmd_render(int argc, char **argv);
 int cmd_accuracy(int argc, char **argv);
 int cmd_iobench(int, char **);

@@ -11,10 +11,11 @@ static const struct {
     const char *summary;
 } commands[] = {
     {"gen", cmd_gen, "write a synthetic time-varying dataset into a brick store"},
-    {"convert", cmd_convert, "turn raw or NRRD files into a brick store"},
+    {"convert", cmd_convert, "turn raw, NRRD, NIfTI, NetCDF, HDF5 or VTK files into a brick store"},
     {"info", cmd_info, "describe a brick store"},
     {"verify", cmd_verify, "check every payload of a store against its checksum"},
-    {"export", cmd_export, "write one step (or a box of it) back out as raw or NRRD"},
+    {"export", cmd_export, "write one step (or a box of it) back out (raw, NRRD, NIfTI, NetCDF, HDF5, VTK)"},
+    {"probe", cmd_probe, "the value at a world position, for a step or a series"},
     {"render", cmd_render, "ray cast one step to a PNG"},
     {"play", cmd_play, "play a time series through the pipeline and name its bottleneck"},
     {"accuracy", cmd_accuracy, "error against the float64 reference versus run time"},
