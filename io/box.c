@@ -3,6 +3,7 @@
 #include "io_priv.h"
 
 #include <errno.h>
+#include <math.h>
 #include <string.h>
 
 int trex_store_read_box(struct trex_store *s, uint32_t step, const uint32_t lo[3],
@@ -55,4 +56,76 @@ int trex_store_read_box(struct trex_store *s, uint32_t step, const uint32_t lo[3
             }
     free(payload);
     return rc;
+}
+
+/* Value of code q and half the width of its bin, in the map's values. */
+static void code_value(const struct trex_qmap *m, uint32_t q, double *v, double *half)
+{
+    *v = trex_qmap_value(m, q);
+    double lo = trex_qmap_value(m, q > m->first ? q - 1 : q);
+    double hi = trex_qmap_value(m, q < m->qmax ? q + 1 : q);
+    double steps = (q > m->first) + (q < m->qmax); /* neighbours' distance, halved twice */
+    *half = steps > 0 ? (hi - lo) / steps / 2 : 0;
+}
+
+int trex_store_probe(struct trex_store *s, uint32_t step, const double p[3],
+                     struct trex_probe *out, const atomic_int *cancel, struct trex_err *e)
+{
+    const struct trex_manifest *m = trex_store_manifest(s);
+    const struct trex_geom *g = &m->geom;
+    memset(out, 0, sizeof *out);
+    out->value = NAN;
+    /* index coordinates: D^T (p - origin) / spacing (D is orthonormal) */
+    double ijk[3];
+    int inside = 1;
+    for (int a = 0; a < 3; a++) {
+        double d = 0;
+        for (int r = 0; r < 3; r++)
+            d += m->direction[3 * r + a] * (p[r] - m->origin[r]);
+        ijk[a] = d / m->spacing[a];
+        /* a hair outside a face (rounding of the mapping) is on it */
+        double tol = 1e-9 * (g->dims[a] + 1.0);
+        if (ijk[a] < 0 && ijk[a] > -tol)
+            ijk[a] = 0;
+        if (ijk[a] > g->dims[a] - 1.0 && ijk[a] < g->dims[a] - 1.0 + tol)
+            ijk[a] = g->dims[a] - 1.0;
+        inside &= ijk[a] >= 0 && ijk[a] <= g->dims[a] - 1.0;
+    }
+    if (!inside) {
+        out->missing = 1;
+        return 0;
+    }
+    out->inside = 1;
+    uint32_t lo[3], hi[3];
+    double t[3];
+    for (int a = 0; a < 3; a++) {
+        double f = floor(ijk[a]);
+        lo[a] = f >= g->dims[a] - 1.0 ? (g->dims[a] > 1 ? g->dims[a] - 2 : 0) : (uint32_t)f;
+        hi[a] = lo[a] + 2 <= g->dims[a] ? lo[a] + 2 : lo[a] + 1;
+        t[a] = hi[a] - lo[a] == 2 ? ijk[a] - lo[a] : 0;
+    }
+    uint16_t codes[8];
+    int r = trex_store_read_box(s, step, lo, hi, codes, cancel, e);
+    if (r < 0)
+        return r;
+    double sum = 0, wsum = 0, bound = 0;
+    uint32_t nx = hi[0] - lo[0], ny = hi[1] - lo[1];
+    for (uint32_t k = 0; k < 8; k++) {
+        uint32_t ix = k & 1, iy = k >> 1 & 1, iz = k >> 2 & 1;
+        if (ix >= nx || iy >= ny || iz >= hi[2] - lo[2])
+            continue;
+        double w = (ix ? t[0] : 1 - t[0]) * (iy ? t[1] : 1 - t[1]) * (iz ? t[2] : 1 - t[2]);
+        uint32_t q = codes[(iz * ny + iy) * nx + ix];
+        if (w == 0 || q < m->map.first) /* missing: left out */
+            continue;
+        double v, half;
+        code_value(&m->map, q, &v, &half);
+        sum += w * v;
+        wsum += w;
+        bound = fmax(bound, half);
+    }
+    out->missing = !(wsum >= 0.5);
+    out->value = out->missing ? NAN : sum / wsum;
+    out->bound = out->missing ? 0 : bound;
+    return 0;
 }

@@ -171,6 +171,18 @@ uint64_t trex_store_bytes(const struct trex_store *s);
 int trex_store_read_box(struct trex_store *s, uint32_t step, const uint32_t lo[3],
                         const uint32_t hi[3], uint16_t *codes, const atomic_int *cancel,
                         struct trex_err *e);
+/* The value at world position p of step `step` (trex probe): trilinear
+ * over the eight voxel centres around it, dequantized, missing voxels left
+ * out and the others' weights renormalised (missing below half the
+ * weight: the renderers' rule), with half a code's width of the map at the
+ * corners used as the error bound.  inside 0: p is outside the volume
+ * (nothing read).  Reads only those voxels' bricks. */
+struct trex_probe {
+    int inside, missing;
+    double value, bound;
+};
+int trex_store_probe(struct trex_store *s, uint32_t step, const double p[3],
+                     struct trex_probe *out, const atomic_int *cancel, struct trex_err *e);
 
 /* ---- what the system says about a store's files (io/probe.c) ------ */
 /* Drops the page cache of every brick file (posix_fadvise DONTNEED): the

@@ -103,5 +103,33 @@ t.ok("convert", t.path("one.raw"), "--dims", "1,1,1", "--type", "f32", "-o", t.p
 out, _ = t.ok("probe", t.path("one"), "--at", "0,0,0")
 r = list(csv.DictReader(io.StringIO(out)))[0]
 check(abs(float(r["value"]) - 42) <= float(r["error_bound"]) + 1e-12, f"one voxel: {r}")
+# play --probe: its report has the values trex probe gives for each frame's
+# step, and each frame differs from the unprobed one only in small white
+# crosses (the markers)
+from PIL import Image
+
+pts = [world((2.5, 1.5, 4.25)), world((6, 5, 1))]
+pargs = [a for q in pts for a in ("--probe", ",".join(map(repr, q)))]
+t.ok("play", t.path("p"), "--size", "48x40", "--steps", "1:0", "-q", "-o", t.path("plain"))
+t.ok("play", t.path("p"), "--size", "48x40", "--steps", "1:0", "-q", "-o", t.path("marked"),
+     "--report", t.path("rep.json"), *pargs)
+rep = json.load(open(t.path("rep.json")))
+check(len(rep["probes"]) == 2, f"probes in the report: {rep.get('probes')}")
+for k, q in enumerate(pts):
+    want = probe("--at", ",".join(map(repr, q)), "--steps", "0:1")
+    got = rep["probes"][k]["values"]
+    check(got == [float(want[1]["value"]), float(want[0]["value"])],
+          f"probe {k}: report {got}, trex probe {[w['value'] for w in want]}")
+for i in range(2):
+    a = np.asarray(Image.open(t.path("plain", f"frame_{i:06d}.png")).convert("RGB"), int)
+    b = np.asarray(Image.open(t.path("marked", f"frame_{i:06d}.png")).convert("RGB"), int)
+    diff = np.argwhere((a != b).any(axis=2))
+    white = (b == 255).all(axis=2)
+    check(len(diff) > 0 and white.sum() >= 2 * 9, f"frame {i}: no markers drawn")
+    check(np.array_equal(np.argwhere(white), np.argwhere(white & (a != b).any(axis=2)) ) or
+          (a[white] == 255).all(), f"frame {i}: white pixels that are not markers")
+    check(len(diff) <= 2 * (9 * 3 + 9 * 3), f"frame {i}: {len(diff)} pixels changed, more than two crosses")
+t.fails("probe outside", "--probe", "outside the volume", "play", t.path("p"), "-q",
+        "--size", "8x8", "--probe", "0,0,0")
 t.cleanup()
 fmtlib.done()

@@ -235,15 +235,15 @@ int main(int argc, char **argv)
     stop_case("export", t_tmp("export %s -t 2 --type f32 -o %s/x.raw", st, T), "x.raw",
               t_tmp("rm -f %s/x.raw", T), SIGTERM);
     stop_case("render",
-              t_tmp("render %s -t 1 --size 1600x1600 --step 0.05 --threads 2 --opacity ramp -o "
+              t_tmp("render %s -t 1 --size 800x800 --step 0.05 --threads 2 --opacity ramp -o "
                     "%s/r.png",
                     st, T),
               "r.png", t_tmp("rm -f %s/r.png", T), SIGINT);
-    stop_case("accuracy", t_tmp("accuracy %s -t 1 --size 160x160 --runs 1 --opacity ramp", st),
+    stop_case("accuracy", t_tmp("accuracy %s -t 1 --size 80x80 --runs 1 --opacity ramp", st),
               NULL, NULL,
               SIGTERM);
     stop_case("iobench", t_tmp("iobench %s --runs 5", st), NULL, NULL, SIGINT);
-    stop_case("play", t_tmp("play %s --size 512x512 --loop 3 -q --opacity ramp -o %s/frames", st, T),
+    stop_case("play", t_tmp("play %s --size 256x256 --loop 3 -q --opacity ramp -o %s/frames", st, T),
               NULL,
               t_tmp("rm -rf %s/frames", T), SIGTERM);
     free(many);

@@ -43,6 +43,9 @@ static const char usage_text[] =
     "                        distances used and, with --accuracy, their error\n"
     "  --accuracy FILE.json  `trex accuracy --json` of this store: the error the\n"
     "                        adaptive distances cost, interpolated from its sweep\n"
+    "  --probe X,Y,Z         a data probe (repeatable, up to 16): a marker drawn at the\n"
+    "                        point in every frame and its value per frame in --report\n"
+    "                        (as trex probe gives it)\n"
     "  --interactive-step D  progressive refinement: frames whose camera moves\n"
     "                        use sample distance D; when the camera stops, the\n"
     "                        same view follows again at the full --step\n"
@@ -75,12 +78,20 @@ static const char usage_text2[] =
     "                        for playback, nothing is rendered or written\n"
     "  --test-slow STAGE:MS  make read, render, composite or sink sleep MS per frame\n";
 
+enum { MAX_PROBES = 16 };
+
 struct play {
     const char *outdir;
     FILE *y4m;
     const char *y4m_path; /* for messages */
     uint8_t *yuv;
     uint8_t *rgba;        /* --background none: each frame's PNG pixels */
+    /* --probe: points, each frame's values there, markers drawn into a copy */
+    struct trex_store *s;
+    unsigned nprobe;
+    double probe[MAX_PROBES][3];
+    struct trex_probe *probed;   /* total * nprobe */
+    uint8_t *marked;             /* W * H * 3 */
     int y4m_head;
     uint32_t W, H;
     double fps;
@@ -119,9 +130,65 @@ static int write_y4m(struct play *pl, const uint8_t *rgb, struct trex_err *e)
     return 0;
 }
 
+/* A probe's marker: a cross of 9 pixels each way, white on a black rim,
+ * where the point projects (none when it is behind the eye or off the
+ * frame). */
+static void draw_marker(uint8_t *px, unsigned ch, uint32_t W, uint32_t H, double x, double y)
+{
+    if (!(x >= -8 && x < W + 8.0 && y >= -8 && y < H + 8.0))
+        return;
+    long cx = lrint(x - 0.5), cy = lrint(y - 0.5);
+    for (int pass = 0; pass < 2; pass++) /* the rim, then the cross */
+        for (long d = -4; d <= 4; d++)
+            for (long o = -(1 - pass); o <= 1 - pass; o++) {
+                long pts[2][2] = {{cx + d, cy + o}, {cx + o, cy + d}};
+                for (int k = 0; k < 2; k++) {
+                    long qx = pts[k][0], qy = pts[k][1];
+                    if (qx < 0 || qy < 0 || qx >= (long)W || qy >= (long)H)
+                        continue;
+                    uint8_t *q = px + ((size_t)qy * W + (size_t)qx) * ch;
+                    memset(q, pass ? 255 : 0, 3);
+                    if (ch == 4)
+                        q[3] = 255;
+                }
+            }
+}
+
+/* The probes' values for this frame, and their markers on a copy of the
+ * frame (rgb) and on the RGBA one (--background none). */
+static int probe_frame(struct play *pl, const struct trex_pipe_out *o, const uint8_t **rgb,
+                       struct trex_err *e)
+{
+    struct trex_camera c = o->frame->cam;
+    int cam_ok = trex_camera_init(&c, e) == 0;
+    memcpy(pl->marked, o->rgb, (size_t)pl->W * pl->H * 3);
+    for (unsigned k = 0; k < pl->nprobe; k++) {
+        int r = trex_store_probe(pl->s, o->frame->step, pl->probe[k],
+                                 &pl->probed[o->index * pl->nprobe + k], &cli_interrupted, e);
+        if (r < 0)
+            return r;
+        double x, y;
+        if (cam_ok && trex_camera_project(&c, pl->probe[k], &x, &y)) {
+            draw_marker(pl->marked, 3, pl->W, pl->H, x, y);
+            if (pl->rgba)
+                draw_marker(pl->rgba, 4, pl->W, pl->H, x, y);
+        }
+    }
+    *rgb = pl->marked;
+    return 0;
+}
+
 static int sink(void *ctx, const struct trex_pipe_out *o, struct trex_err *e)
 {
     struct play *pl = ctx;
+    const uint8_t *rgb = o->rgb;
+    if (pl->rgba)
+        trex_frame_to_rgba(o->img, 0, pl->rgba);
+    if (pl->nprobe) {
+        int rc = probe_frame(pl, o, &rgb, e);
+        if (rc < 0)
+            return rc;
+    }
     if (o->damaged) {
         struct damaged *d = realloc(pl->dmg, (pl->ndmg + 1) * sizeof *d);
         if (d) {
@@ -138,15 +205,13 @@ static int sink(void *ctx, const struct trex_pipe_out *o, struct trex_err *e)
         char path[4096];
         snprintf(path, sizeof path, "%s/frame_%06llu.png", pl->outdir,
                  (unsigned long long)o->index);
-        if (pl->rgba)
-            trex_frame_to_rgba(o->img, 0, pl->rgba);
         int rc = pl->rgba ? png_write(path, pl->W, pl->H, 0, 4, pl->rgba, e)
-                          : png_write_rgb(path, pl->W, pl->H, 0, o->rgb, e);
+                          : png_write_rgb(path, pl->W, pl->H, 0, rgb, e);
         if (rc < 0)
             return rc;
     }
     if (pl->y4m) {
-        int rc = write_y4m(pl, o->rgb, e);
+        int rc = write_y4m(pl, rgb, e);
         if (rc < 0)
             return rc;
     }
@@ -347,6 +412,20 @@ static int write_report(const char *path, const char *store, const struct trex_p
     fprintf(f, "  },\n  \"bottleneck\": \"%s\",\n  \"paced\": %s,\n  \"verdict\": ",
             trex_stage_name(r->bottleneck), r->paced ? "true" : "false");
     cli_json_str(f, r->verdict);
+    fprintf(f, ",\n  \"probes\": [");
+    for (unsigned k = 0; k < pl->nprobe; k++) {
+        fprintf(f, "%s\n    {\"at\": [%.17g, %.17g, %.17g], \"values\": [", k ? "," : "",
+                pl->probe[k][0], pl->probe[k][1], pl->probe[k][2]);
+        for (uint64_t i = 0; i < pl->total; i++) {
+            const struct trex_probe *p = &pl->probed[i * pl->nprobe + k];
+            fprintf(f, p->missing ? "%snull" : "%s%.17g", i ? ", " : "", p->value);
+        }
+        fprintf(f, "], \"error_bounds\": [");
+        for (uint64_t i = 0; i < pl->total; i++)
+            fprintf(f, "%s%.17g", i ? ", " : "", pl->probed[i * pl->nprobe + k].bound);
+        fprintf(f, "]}");
+    }
+    fprintf(f, "%s]", pl->nprobe ? "\n  " : "");
     fprintf(f, ",\n  \"notes\": ");
     cli_json_str(f, r->notes);
     fprintf(f, ",\n  \"frames_empty\": %llu,\n  \"empty_why\": ",
@@ -445,6 +524,8 @@ struct play_args {
     uint32_t loop, ring, inflight;
     double orbit, istep;
     int reverse, quiet;
+    unsigned nprobe;
+    double probe[MAX_PROBES][3];
 };
 
 /* -1: go on; else the exit status (after --help, or a message). */
@@ -452,7 +533,7 @@ static int play_parse(int argc, char **argv, struct play_args *a)
 {
     enum { O_STEPS = SO_LAST + 1, O_REVERSE, O_LOOP, O_ORBIT, O_PATH, O_ISTEP, O_FPS, O_DROP,
            O_KEEP, O_RING, O_INFLIGHT, O_ENGINE, O_BUFFERED, O_Y4M, O_REPORT, O_TRACE, O_SLOW,
-           O_READONLY, O_TARGET, O_ACCURACY };
+           O_READONLY, O_TARGET, O_ACCURACY, O_PROBE };
     static const struct option opts[] = {SCENE_LONG_OPTS,
                                          {"steps", required_argument, NULL, O_STEPS},
                                          {"reverse", no_argument, NULL, O_REVERSE},
@@ -476,6 +557,7 @@ static int play_parse(int argc, char **argv, struct play_args *a)
                                          {"read-only", no_argument, NULL, O_READONLY},
                                          {"target-ms", required_argument, NULL, O_TARGET},
                                          {"accuracy", required_argument, NULL, O_ACCURACY},
+                                         {"probe", required_argument, NULL, O_PROBE},
                                          {"help", no_argument, NULL, 'h'},
                                          {0}};
     memset(a, 0, sizeof *a);
@@ -499,6 +581,13 @@ static int play_parse(int argc, char **argv, struct play_args *a)
         case O_LOOP:
             if (parse_u32(optarg, 1, 1000000, &a->loop) < 0)
                 return cli_error("--loop: expected 1..1000000, got '%s'", optarg);
+            break;
+        case O_PROBE:
+            if (a->nprobe == MAX_PROBES)
+                return cli_error("--probe: at most %d points", MAX_PROBES);
+            if (parse_vec3(optarg, a->probe[a->nprobe]) < 0)
+                return cli_error("--probe: expected X,Y,Z, got '%s'", optarg);
+            a->nprobe++;
             break;
         case O_ORBIT:
             if (parse_double(optarg, &a->orbit) < 0 || !isfinite(a->orbit))
@@ -685,6 +774,28 @@ static int play_outputs(const struct play_args *a, struct play_state *st)
     if (a->y4m && st->sc.bg_none)
         cli_warn("%s: y4m has no alpha channel: its frames are over black",
                  strcmp(a->y4m, "-") ? a->y4m : "standard output");
+    if (a->nprobe) {
+        pl->s = st->s;
+        pl->nprobe = a->nprobe;
+        memcpy(pl->probe, a->probe, sizeof pl->probe);
+        pl->probed = calloc(st->n * a->nprobe, sizeof *pl->probed);
+        pl->marked = malloc((size_t)st->sc.cam.width * st->sc.cam.height * 3);
+        if (!pl->probed || !pl->marked)
+            return cli_error("out of memory"), -1;
+        for (uint64_t i = 0; i < st->n * a->nprobe; i++) /* frames not handed: none */
+            pl->probed[i] = (struct trex_probe){.missing = 1, .value = NAN};
+        for (unsigned k = 0; k < a->nprobe; k++) { /* a point outside is refused up front */
+            struct trex_probe pr;
+            struct trex_err e;
+            if (trex_store_probe(st->s, st->frames[0].step, a->probe[k], &pr, NULL, &e) < 0)
+                return cli_error("%s", e.msg), -1;
+            if (!pr.inside)
+                return cli_error("--probe %g,%g,%g: outside the volume (trex info gives its "
+                                 "bounds)",
+                                 a->probe[k][0], a->probe[k][1], a->probe[k][2]),
+                       -1;
+        }
+    }
     pl->outdir = a->outdir;
     pl->y4m = st->y4m_f;
     pl->y4m_path = a->y4m && strcmp(a->y4m, "-") ? a->y4m : "standard output";
@@ -767,6 +878,8 @@ static void play_free(const struct play_args *a, struct play_state *st, int rc)
     trex_pipe_report_free(&st->rep);
     free(st->pl.yuv);
     free(st->pl.rgba);
+    free(st->pl.probed);
+    free(st->pl.marked);
     free(st->pl.sample);
     free(st->pl.dmg);
     free(st->acc);

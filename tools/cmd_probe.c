@@ -29,17 +29,6 @@ static const char usage_text[] =
     "renderers draw it).  Only those eight voxels are read.  A point outside\n"
     "the volume is an error.\n";
 
-/* Value of code q and half the width of its bin, in the map's values. */
-static void code_value(const struct trex_qmap *m, uint32_t q, double *v, double *half)
-{
-    *v = trex_qmap_value(m, q);
-    double lo = trex_qmap_value(m, q > m->first ? q - 1 : q);
-    double hi = trex_qmap_value(m, q < m->qmax ? q + 1 : q);
-    /* neighbours' distance halved twice: half a code either side */
-    double steps = (q > m->first) + (q < m->qmax);
-    *half = steps > 0 ? (hi - lo) / steps / 2 : 0;
-}
-
 struct probe_args {
     const char *store;
     double at[3];
@@ -115,72 +104,36 @@ int cmd_probe(int argc, char **argv)
     rc = 1;
     if (!x.have_steps)
         x.b = m->steps - 1;
-    /* index coordinates: D^T (p - origin) / spacing (D is orthonormal) */
-    double ijk[3];
-    int inside = 1;
-    for (int a = 0; a < 3; a++) {
-        double d = 0;
-        for (int r = 0; r < 3; r++)
-            d += m->direction[3 * r + a] * (x.at[r] - m->origin[r]);
-        ijk[a] = d / m->spacing[a];
-        /* a hair outside a face (rounding of the mapping) is on it */
-        double tol = 1e-9 * (g->dims[a] + 1.0);
-        if (ijk[a] < 0 && ijk[a] > -tol)
-            ijk[a] = 0;
-        if (ijk[a] > g->dims[a] - 1.0 && ijk[a] < g->dims[a] - 1.0 + tol)
-            ijk[a] = g->dims[a] - 1.0;
-        inside &= ijk[a] >= 0 && ijk[a] <= g->dims[a] - 1.0;
-    }
     if (x.b >= m->steps || x.a > x.b) {
         cli_error("%s: steps %u..%u do not exist (the store has steps 0..%u)", x.store, x.a,
                   x.b, m->steps - 1);
         goto out;
     }
-    if (!inside) {
+    struct trex_probe pr;
+    if (trex_store_probe(s, x.a, x.at, &pr, &cli_interrupted, &e) < 0) {
+        cli_error("%s", e.msg);
+        goto out;
+    }
+    if (!pr.inside) {
         double lo[3], hi[3], c[3];
         trex_world_bounds(g->dims, m->spacing, m->origin, m->direction, lo, hi, c);
         cli_error("%s: %g,%g,%g is outside the volume (x %g .. %g, y %g .. %g, z %g .. %g)",
                   x.store, x.at[0], x.at[1], x.at[2], lo[0], hi[0], lo[1], hi[1], lo[2], hi[2]);
         goto out;
     }
-    uint32_t lo[3], hi[3];
-    double t[3];
-    for (int a = 0; a < 3; a++) {
-        double f = floor(ijk[a]);
-        lo[a] = f >= g->dims[a] - 1.0 ? (g->dims[a] > 1 ? g->dims[a] - 2 : 0) : (uint32_t)f;
-        hi[a] = lo[a] + 2 <= g->dims[a] ? lo[a] + 2 : lo[a] + 1;
-        t[a] = hi[a] - lo[a] == 2 ? ijk[a] - lo[a] : 0;
-    }
     if (x.json)
         printf("[");
     else
         printf("step,time,x,y,z,value,error_bound,missing\n");
     for (uint32_t step = x.a; step <= x.b; step++) {
-        uint16_t codes[8];
-        if (trex_store_read_box(s, step, lo, hi, codes, &cli_interrupted, &e) < 0) {
+        if (step > x.a && trex_store_probe(s, step, x.at, &pr, &cli_interrupted, &e) < 0) {
             if (x.json)
                 printf("]\n");
             cli_error("%s", e.msg);
             goto out;
         }
-        double sum = 0, wsum = 0, bound = 0;
-        uint32_t nx = hi[0] - lo[0], ny = hi[1] - lo[1];
-        for (uint32_t k = 0; k < 8; k++) {
-            uint32_t ix = k & 1, iy = k >> 1 & 1, iz = k >> 2 & 1;
-            if (ix >= nx || iy >= ny || iz >= hi[2] - lo[2])
-                continue;
-            double w = (ix ? t[0] : 1 - t[0]) * (iy ? t[1] : 1 - t[1]) * (iz ? t[2] : 1 - t[2]);
-            uint32_t q = codes[(iz * ny + iy) * nx + ix];
-            if (w == 0 || q < m->map.first) /* missing: left out */
-                continue;
-            double v, half;
-            code_value(&m->map, q, &v, &half);
-            sum += w * v;
-            wsum += w;
-            bound = fmax(bound, half);
-        }
-        int missing = !(wsum >= 0.5);
-        double value = missing ? NAN : sum / wsum;
+        int missing = pr.missing;
+        double value = pr.value, bound = pr.bound;
         double time = m->times ? m->times[step] : NAN;
         if (x.json) {
             printf("%s\n  {\"step\": %u, \"time\": ", step > x.a ? "," : "", step);
