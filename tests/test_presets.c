@@ -5,6 +5,7 @@
  * rendered face-on through viridis: every column's colour is viridis of
  * its value.  Exit 0: all passed. */
 #include "harness.h"
+#include "annotate.h"
 #include "scene.h"
 
 #include <math.h>
@@ -398,6 +399,94 @@ static void histogram_and_default(void)
     free(img);
 }
 
+/* Legend and labels drawn onto a known background: the bar's pixels are
+ * the transfer function's colours at their values, text covers its
+ * corner and only there, play's frames have the same bar. */
+static void annotations(void)
+{
+    const uint32_t W = 240, H = 180;
+    const char *away = "--eye 32,32,200 --at 32,32,300 --tf viridis --opacity flat";
+    CHECK(t_run("%s render %s/ramp -t 0 -o %s/l0.png --size %ux%u %s", trex, dir, dir, W, H,
+                away) == 0 &&
+              t_run("%s render %s/ramp -t 0 -o %s/l1.png --size %ux%u %s --legend", trex, dir,
+                    dir, W, H, away) == 0 &&
+              t_run("%s render %s/ramp -t 0 -o %s/l2.png --size %ux%u %s --label --title Hello",
+                    trex, dir, dir, W, H, away) == 0,
+          "%s", t_last_err);
+    uint32_t w, h;
+    int al;
+    uint8_t *p0 = read_png(t_tmp("%s/l0.png", dir), &w, &h, &al);
+    uint8_t *p1 = read_png(t_tmp("%s/l1.png", dir), &w, &h, &al);
+    uint8_t *p2 = read_png(t_tmp("%s/l2.png", dir), &w, &h, &al);
+    REQUIRE(p0 && p1 && p2 && w == W && h == H, "legend PNGs");
+    int blank = 1;
+    for (size_t i = 0; i < (size_t)W * H * 4 && blank; i++)
+        blank = (i % 4 == 3) || p0[i] == 0;
+    CHECK(blank, "no annotation: the empty frame is all background");
+    long b[4];
+    annot_legend_box(W, H, b);
+    struct trex_tf ref;
+    REQUIRE(trex_tf_default(&ref, 0, 1, 0.2) == 0 && trex_tf_colormap(&ref, "viridis", 0, 1) == 0,
+            "ref");
+    int bad = 0;
+    for (long y = b[1]; y < b[3] && !bad; y++) {
+        double v = 1 - (y - b[1] + 0.5) / (double)(b[3] - b[1]), want[4];
+        trex_tf_eval(&ref, v, want);
+        const uint8_t *q = p1 + 4 * ((size_t)y * W + (size_t)b[0] + 1);
+        for (int c = 0; c < 3 && !bad; c++)
+            if (abs(q[c] - (int)lrint(want[c] * 255)) > 1) {
+                CHECK(0, "bar row %ld channel %d: %d, viridis(%g) is %g", y, c, q[c], v,
+                      want[c] * 255);
+                bad = 1;
+            }
+    }
+    trex_tf_free(&ref);
+    /* the flat opacity's curve runs down the bar's right edge, in white */
+    const uint8_t *edge = p1 + 4 * ((size_t)((b[1] + b[3]) / 2) * W + (size_t)b[2] - 1);
+    CHECK(edge[0] == 255 && edge[1] == 255 && edge[2] == 255, "opacity curve %d,%d,%d", edge[0],
+          edge[1], edge[2]);
+    /* text: the tick values left of the bar; the label bottom left, the
+     * title top centre -- and nothing elsewhere */
+    int ticks = 0, label = 0, title = 0, stray = 0;
+    for (uint32_t y = 0; y < H; y++)
+        for (uint32_t x = 0; x < W; x++) {
+            int on1 = p1[4 * (y * W + x)] > 40, on2 = p2[4 * (y * W + x)] > 40;
+            if (on1 && (long)x < b[0] - 2 && (long)x > b[0] - 60)
+                ticks++;
+            if (on2 && y > H - 30 && x < W / 2)
+                label++;
+            else if (on2 && y < 30 && x > W / 4 && x < 3 * W / 4)
+                title++;
+            else if (on2)
+                stray++;
+        }
+    CHECK(ticks > 20 && label > 20 && title > 20 && stray == 0,
+          "text pixels: ticks %d, label %d, title %d, elsewhere %d", ticks, label, title, stray);
+    free(p0);
+    free(p1);
+    free(p2);
+    /* play draws the same bar in every frame; without a font the bar stays
+     * and that is said once */
+    CHECK(t_run("%s play %s/ramp -q --size %ux%u %s --legend -o %s/lp", trex, dir, W, H, away,
+                dir) == 0,
+          "%s", t_last_err);
+    p1 = read_png(t_tmp("%s/l1.png", dir), &w, &h, &al);
+    uint8_t *pp = read_png(t_tmp("%s/lp/frame_000000.png", dir), &w, &h, &al);
+    CHECK(p1 && pp && !memcmp(p1, pp, (size_t)W * H * 4), "play's frame differs from render's");
+    free(pp);
+    CHECK(t_run("TREX_FONT=%s/nofont.ttf %s render %s/ramp -t 0 -o %s/l3.png --size %ux%u %s "
+                "--legend",
+                dir, trex, dir, dir, W, H, away) == 0 &&
+              strstr(t_last_err, "cannot load the font"),
+          "no font: %s", t_last_err);
+    pp = read_png(t_tmp("%s/l3.png", dir), &w, &h, &al);
+    const uint8_t *q1 = p1 + 4 * ((size_t)b[1] * W + (size_t)b[0] + 1);
+    const uint8_t *q3 = pp ? pp + 4 * ((size_t)b[1] * W + (size_t)b[0] + 1) : q1 + 1;
+    CHECK(pp && !memcmp(q1, q3, 3), "no font: the bar is still drawn");
+    free(pp);
+    free(p1);
+}
+
 int main(int argc, char **argv)
 {
     REQUIRE(argc == 2, "usage: test_presets TREX");
@@ -410,6 +499,7 @@ int main(int argc, char **argv)
     backgrounds();
     auto_opacity();
     histogram_and_default();
+    annotations();
     t_rm_rf(dir);
     return t_done();
 }

@@ -1,10 +1,12 @@
 # tools: the trex command -- option parsing, messages and calls into the
 # libraries (not installed as a library; the binary is).
 find_package(PNG REQUIRED)
-add_library(trex_cli STATIC cli.c store_cli.c fields.c scene.c pngout.c playfiles.c)
+# annotations' text: FreeType (libfreetype-dev) with Debian's DejaVu fonts
+find_package(Freetype REQUIRED)
+add_library(trex_cli STATIC cli.c store_cli.c fields.c scene.c pngout.c playfiles.c annotate.c)
 target_include_directories(trex_cli PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(trex_cli PUBLIC trex_io trex_render trex_composite trex_pipeline PNG::PNG
-  PkgConfig::CJSON)
+  PkgConfig::CJSON Freetype::Freetype)
 
 add_executable(trex trex.c cmd_gen.c cmd_convert.c cmd_info.c cmd_verify.c cmd_export.c cmd_probe.c
   cmd_render.c cmd_accuracy.c cmd_iobench.c cmd_play.c)

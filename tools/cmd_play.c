@@ -92,6 +92,11 @@ struct play {
     double probe[MAX_PROBES][3];
     struct trex_probe *probed;   /* total * nprobe */
     uint8_t *marked;             /* W * H * 3 */
+    /* --legend, --label, --title: drawn on a float copy, then over bg */
+    const struct annot *annot;
+    struct trex_frame afr;
+    uint8_t *argb;
+    float bg[3];
     int y4m_head;
     uint32_t W, H;
     double fps;
@@ -161,7 +166,7 @@ static int probe_frame(struct play *pl, const struct trex_pipe_out *o, const uin
 {
     struct trex_camera c = o->frame->cam;
     int cam_ok = trex_camera_init(&c, e) == 0;
-    memcpy(pl->marked, o->rgb, (size_t)pl->W * pl->H * 3);
+    memcpy(pl->marked, *rgb, (size_t)pl->W * pl->H * 3);
     for (unsigned k = 0; k < pl->nprobe; k++) {
         int r = trex_store_probe(pl->s, o->frame->step, pl->probe[k],
                                  &pl->probed[o->index * pl->nprobe + k], &cli_interrupted, e);
@@ -182,8 +187,16 @@ static int sink(void *ctx, const struct trex_pipe_out *o, struct trex_err *e)
 {
     struct play *pl = ctx;
     const uint8_t *rgb = o->rgb;
+    const struct trex_frame *img = o->img;
+    if (pl->annot) {
+        memcpy(pl->afr.rgba, o->img->rgba, sizeof(float) * 4 * pl->W * pl->H);
+        annot_draw(&pl->afr, pl->annot, o->frame->step);
+        trex_frame_to_rgb(&pl->afr, pl->bg, 0, pl->argb);
+        rgb = pl->argb;
+        img = &pl->afr;
+    }
     if (pl->rgba)
-        trex_frame_to_rgba(o->img, 0, pl->rgba);
+        trex_frame_to_rgba(img, 0, pl->rgba);
     if (pl->nprobe) {
         int rc = probe_frame(pl, o, &rgb, e);
         if (rc < 0)
@@ -774,6 +787,13 @@ static int play_outputs(const struct play_args *a, struct play_state *st)
     if (a->y4m && st->sc.bg_none)
         cli_warn("%s: y4m has no alpha channel: its frames are over black",
                  strcmp(a->y4m, "-") ? a->y4m : "standard output");
+    if (annot_any(&st->sc.annot)) {
+        pl->annot = &st->sc.annot;
+        memcpy(pl->bg, st->sc.bg, sizeof pl->bg);
+        if (trex_frame_init(&pl->afr, st->sc.cam.width, st->sc.cam.height) < 0 ||
+            !(pl->argb = malloc((size_t)st->sc.cam.width * st->sc.cam.height * 3)))
+            return cli_error("out of memory"), -1;
+    }
     if (a->nprobe) {
         pl->s = st->s;
         pl->nprobe = a->nprobe;
@@ -880,6 +900,8 @@ static void play_free(const struct play_args *a, struct play_state *st, int rc)
     free(st->pl.rgba);
     free(st->pl.probed);
     free(st->pl.marked);
+    free(st->pl.argb);
+    trex_frame_free(&st->pl.afr);
     free(st->pl.sample);
     free(st->pl.dmg);
     free(st->acc);

@@ -117,7 +117,7 @@ static int render_reference(const struct render_args *a, struct scene *sc)
     double t0 = trex_now();
     if (trex_pipe_reference(sc->s, a->step, &sc->cam, &sc->tf, sc->step, sc->unit, 4,
                             sc->threads, &cli_interrupted, img, &msg) < 0 ||
-        scene_write_png(sc, &fr, img, a->out, a->png16, &msg) < 0) {
+        scene_write_png(sc, &fr, img, a->step, a->out, a->png16, &msg) < 0) {
         free(img);
         return cli_error("%s", msg.msg);
     }
@@ -157,7 +157,7 @@ static int render_frame(const struct render_args *a, struct scene *sc)
                rms, cms, a->reprep ? "; preparation included" : "");
     }
     int rc = 0;
-    if (scene_write_png(sc, &st.img, NULL, a->out, a->png16, &msg) < 0)
+    if (scene_write_png(sc, &st.img, NULL, a->step, a->out, a->png16, &msg) < 0)
         rc = cli_error("%s", msg.msg);
     else
         printf("%s: step %u, %ux%u; %u of %u bricks rendered (%u transparent, %u off-screen); "

@@ -110,6 +110,15 @@ int scene_opts_parse(struct scene_opts *o, int c, const char *arg)
             o->bg[k] = (float)v[k];
         return 1;
     }
+    case SO_LEGEND:
+        o->legend = 1;
+        return 1;
+    case SO_LABEL:
+        o->label = 1;
+        return 1;
+    case SO_TITLE:
+        o->title = arg;
+        return 1;
     case SO_COLORMAP:
         o->colormap = arg;
         return 1;
@@ -423,6 +432,14 @@ int scene_init(struct scene *sc, struct trex_store *s, const struct scene_opts *
     sc->renderer = o->renderer;
     memcpy(sc->bg, o->bg, sizeof sc->bg);
     sc->bg_none = o->bg_none;
+    sc->annot = (struct annot){.legend = o->legend, .title = o->title, .label = o->label,
+                               .tf = &sc->tf, .variable = m->variable, .units = m->units,
+                               .times = m->times, .time_units = m->time_units};
+    if (o->range_mode == 1) {
+        sc->annot.lo = o->range_lo;
+        sc->annot.hi = o->range_hi;
+    } else
+        data_range(s, &sc->annot.lo, &sc->annot.hi);
     return 0;
 }
 
@@ -443,21 +460,23 @@ struct trex_pipe_frame scene_frame(const struct scene *sc, uint32_t t)
 }
 
 int scene_write_png(const struct scene *sc, const struct trex_frame *frame, const double *img,
-                    const char *path, int depth16, struct trex_err *e)
+                    uint32_t step, const char *path, int depth16, struct trex_err *e)
 {
     struct trex_frame f = *frame;
     float *tmp = NULL;
     size_t n = (size_t)f.width * f.height;
-    if (img) {
+    if (img || annot_any(&sc->annot)) { /* a float copy: of img, or to draw on */
         tmp = malloc(n * 4 * sizeof(float));
         if (!tmp) {
             trex_err_set(e, 0, "out of memory");
             return -ENOMEM;
         }
         for (size_t i = 0; i < 4 * n; i++)
-            tmp[i] = (float)img[i];
+            tmp[i] = img ? (float)img[i] : frame->rgba[i];
         f.rgba = tmp;
     }
+    if (annot_any(&sc->annot))
+        annot_draw(&f, &sc->annot, step);
     int ch = sc->bg_none ? 4 : 3;
     void *rgb = malloc(n * ch * (depth16 ? 2 : 1));
     if (!rgb) {

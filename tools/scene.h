@@ -4,6 +4,7 @@
 #ifndef TREX_SCENE_H
 #define TREX_SCENE_H
 
+#include "annotate.h"
 #include "cli.h"
 #include "trex_composite.h"
 #include "trex_pipeline.h"
@@ -22,6 +23,8 @@ struct scene_opts {
     int range_mode;         /* --range: 0 the data's, 1 [range_lo, range_hi], 2 the file's */
     float bg[3];            /* --background R,G,B (default black) */
     int bg_none;            /* --background none: PNGs with alpha */
+    int legend, label;      /* --legend, --label */
+    const char *title;      /* --title TEXT */
     double range_lo, range_hi;
     double step, unit;      /* 0: defaults */
     unsigned threads, compositors;
@@ -34,7 +37,7 @@ void scene_opts_init(struct scene_opts *o);
 enum { SO_SIZE = 2000, SO_EYE, SO_AT, SO_UP, SO_FOV, SO_ORTHO, SO_TF, SO_STEP, SO_UNIT, SO_ERT,
        SO_THREADS, SO_COMPOSITORS, SO_SHADE, SO_PREINT, SO_NOSKIP, SO_NOSIMD, SO_RENDERER,
        SO_VIEW, SO_AZIMUTH, SO_ELEVATION, SO_ROLL, SO_ZOOM, SO_DOLLY, SO_COLORMAP, SO_OPACITY,
-       SO_RANGE, SO_BACKGROUND, SO_LAST };
+       SO_RANGE, SO_BACKGROUND, SO_LEGEND, SO_LABEL, SO_TITLE, SO_LAST };
 int scene_opts_parse(struct scene_opts *o, int c, const char *arg);
 #define SCENE_LONG_OPTS                                                       \
     {"size", required_argument, NULL, SO_SIZE},                               \
@@ -54,6 +57,9 @@ int scene_opts_parse(struct scene_opts *o, int c, const char *arg);
         {"opacity", required_argument, NULL, SO_OPACITY},                     \
         {"range", required_argument, NULL, SO_RANGE},                         \
         {"background", required_argument, NULL, SO_BACKGROUND},               \
+        {"legend", no_argument, NULL, SO_LEGEND},                             \
+        {"label", no_argument, NULL, SO_LABEL},                               \
+        {"title", required_argument, NULL, SO_TITLE},                         \
         {"step", required_argument, NULL, SO_STEP},                           \
         {"opacity-unit", required_argument, NULL, SO_UNIT},                   \
         {"ert", required_argument, NULL, SO_ERT},                             \
@@ -82,6 +88,10 @@ int scene_opts_parse(struct scene_opts *o, int c, const char *arg);
     "  --ortho WIDTH         orthographic, WIDTH world units across\n"                    \
     "  --background R,G,B|none  what the volume is composited over, in [0, 1] (default\n" \
     "                        0,0,0); none: PNGs with an alpha channel (y4m: black)\n"   \
+    "  --legend              a colour bar of the transfer function, its opacity curve,\n" \
+    "                        tick values and the variable's name and units\n"          \
+    "  --label               the step (and its time, when the store has times)\n"      \
+    "  --title TEXT          a title at the top\n"                                       \
     "classification and quality:\n"                                                       \
     "  --tf FILE[:NAME]|MAP  transfer function: trex text (values as written) or\n"      \
     "                        ParaView JSON (rescaled to --range; NAME picks one map of\n" \
@@ -130,6 +140,7 @@ struct scene {
     unsigned threads, compositors;
     float bg[3];
     int bg_none;
+    struct annot annot;     /* what is drawn over the volume */
 };
 
 /* Opens the scene on an open store; the default camera frames what the
@@ -147,6 +158,6 @@ struct trex_pipe_frame scene_frame(const struct scene *sc, uint32_t t);
  * PNG over the scene's background (RGBA with straight alpha for
  * --background none). */
 int scene_write_png(const struct scene *sc, const struct trex_frame *frame, const double *img,
-                    const char *path, int depth16, struct trex_err *e);
+                    uint32_t step, const char *path, int depth16, struct trex_err *e);
 
 #endif
