@@ -1,0 +1,30 @@
+#!/bin/sh
+# docs/pictures.sh TREX - the pictures of docs/PICTURES.md, one per option of
+# issue 14 so far, rendered from `trex gen` data into docs/img/ (overwritten).
+#   sh docs/pictures.sh build/trex
+set -eu
+case ${1:-} in /*) trex=$1 ;; "") echo "usage: docs/pictures.sh TREX" >&2; exit 2 ;; *) trex=$(pwd)/$1 ;; esac
+here=$(cd "$(dirname "$0")" && pwd)
+out=$here/img
+mkdir -p "$out"
+w=$(mktemp -d "${TMPDIR:-/tmp}/trex-pictures-XXXXXX")
+trap 'rm -rf "$w"' EXIT
+"$trex" gen rt -o "$w/rt" --dims 128 --steps 4 > /dev/null
+"$trex" gen shell -o "$w/shell" --dims 96 --steps 3 > /dev/null
+r() { # name, store, step, options...: one picture
+  name=$1 store=$2 step=$3
+  shift 3
+  "$trex" render "$w/$store" -t "$step" --size 320x240 -o "$out/$name.png" "$@" > /dev/null
+}
+r default rt 3                                        # the default camera and transfer function
+r view-z rt 3 --view -z                               # --view
+r azimuth rt 3 --azimuth 40 --elevation 20 --zoom 1.3 # relative moves
+r viridis rt 3 --tf viridis --opacity tent:0.5,0.5    # a preset with an opacity preset
+r coolwarm rt 3 --tf coolwarm --opacity tent:0.5,0.5  # a diverging preset
+r background rt 3 --tf "$here/../data/rt.tf" --background 1,1,1  # --background
+r legend rt 3 --tf "$here/../data/rt.tf" --legend --label --title "gen rt, step 3"
+r shell shell 1 --legend                              # the default transfer function on a shell
+"$trex" play "$w/rt" --steps 3 --size 320x240 -q -o "$w/probe" --tf "$here/../data/rt.tf" \
+  --probe 64,64,64 --probe 100,30,80
+cp "$w/probe/frame_000000.png" "$out/probe.png"
+echo "wrote $(ls "$out" | wc -l) pictures to $out"
