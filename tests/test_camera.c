@@ -5,6 +5,7 @@
  * the same camera given absolutely, and why an empty frame is empty. */
 #include "harness.h"
 #include "scene.h"
+#include "scene_frame.h"
 
 #include <math.h>
 
@@ -138,23 +139,12 @@ static struct trex_store *open_store(const char *name)
 static float *render(struct trex_store *s, struct scene_opts *o, uint32_t t, char *why,
                      struct trex_camera *cam)
 {
-    struct scene sc;
-    struct trex_err e;
-    REQUIRE(scene_init(&sc, s, o, &t, 1, &e) == 0, "%s", e.msg);
-    if (cam)
-        *cam = sc.cam;
-    struct trex_pipe_opts po = {0};
-    scene_pipe_opts(&sc, &po);
-    struct trex_pipe_frame fr = scene_frame(&sc, t);
-    struct trex_pipe_still st;
-    REQUIRE(trex_pipe_still(s, &fr, 1, 0, &po, &st, &e) == 0, "%s", e.msg);
-    size_t n = (size_t)st.img.width * st.img.height * 4;
-    float *img = malloc(n * sizeof(float));
-    memcpy(img, st.img.rgba, n * sizeof(float));
+    struct t_frame_info info;
+    float *img = t_scene_frame(s, o, t, &info);
     if (why)
-        snprintf(why, 400, "%s", st.empty_why);
-    trex_pipe_still_free(&st);
-    scene_free(&sc);
+        snprintf(why, 400, "%s", info.empty_why);
+    if (cam)
+        *cam = info.cam;
     return img;
 }
 

@@ -7,6 +7,7 @@
 #include "harness.h"
 #include "annotate.h"
 #include "scene.h"
+#include "scene_frame.h"
 
 #include <math.h>
 #include <png.h>
@@ -133,19 +134,7 @@ static float *render(const char *store, struct scene_opts *o)
     struct trex_store *s;
     struct trex_err e;
     REQUIRE(trex_store_open(t_tmp("%s/%s", dir, store), &s, &e) == 0, "%s", e.msg);
-    struct scene sc;
-    uint32_t t = 0;
-    REQUIRE(scene_init(&sc, s, o, &t, 1, &e) == 0, "%s", e.msg);
-    struct trex_pipe_opts po = {0};
-    scene_pipe_opts(&sc, &po);
-    struct trex_pipe_frame fr = scene_frame(&sc, 0);
-    struct trex_pipe_still st;
-    REQUIRE(trex_pipe_still(s, &fr, 1, 0, &po, &st, &e) == 0, "%s", e.msg);
-    size_t n = (size_t)st.img.width * st.img.height * 4;
-    float *img = malloc(n * sizeof(float));
-    memcpy(img, st.img.rgba, n * sizeof(float));
-    trex_pipe_still_free(&st);
-    scene_free(&sc);
+    float *img = t_scene_frame(s, o, 0, NULL);
     trex_store_close(s);
     return img;
 }

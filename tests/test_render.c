@@ -9,6 +9,7 @@
 #include "harness.h"
 #include "spike.h"
 #include "scene.h"
+#include "scene_frame.h"
 
 #include <float.h>
 #include <math.h>
@@ -72,21 +73,10 @@ struct scene_stats {
 static float *render(const char *store, struct scene_opts *o, uint32_t t, struct scene_stats *st)
 {
     struct trex_store *s = open_store(store);
-    struct scene sc;
-    struct trex_err msg;
-    REQUIRE(scene_init(&sc, s, o, &t, 1, &msg) == 0, "%s", msg.msg);
-    struct trex_pipe_opts po = {0};
-    scene_pipe_opts(&sc, &po);
-    struct trex_pipe_frame fr = scene_frame(&sc, t);
-    struct trex_pipe_still still;
-    REQUIRE(trex_pipe_still(s, &fr, 1, 0, &po, &still, &msg) == 0, "%s", msg.msg);
+    struct t_frame_info info;
+    float *img = t_scene_frame(s, o, t, &info);
     if (st)
-        st->samples = still.samples;
-    size_t n = (size_t)still.img.width * still.img.height * 4;
-    float *img = malloc(n * sizeof(float));
-    memcpy(img, still.img.rgba, n * sizeof(float));
-    trex_pipe_still_free(&still);
-    scene_free(&sc);
+        st->samples = info.samples;
     trex_store_close(s);
     return img;
 }
