@@ -19,6 +19,19 @@
 
 #define SKIP_CODE 77
 
+/* How much slower a sanitizer build runs: time limits and margins scale by
+ * it. */
+#if defined(__SANITIZE_ADDRESS__) || defined(__SANITIZE_THREAD__)
+#define T_SLOW 3.0
+#elif defined(__has_feature)
+#if __has_feature(address_sanitizer) || __has_feature(thread_sanitizer)
+#define T_SLOW 3.0
+#endif
+#endif
+#ifndef T_SLOW
+#define T_SLOW 1.0
+#endif
+
 static int t_failures;
 
 #define CHECK(cond, ...)                                                           \

@@ -241,7 +241,10 @@ static void report_adds_up(void)
         double thr = jnum(js, st[i], "threads"), sum = jnum(js, st[i], "busy_ms") +
                                                        jnum(js, st[i], "starved_ms") +
                                                        jnum(js, st[i], "blocked_ms");
-        CHECK(thr >= 1 && fabs(sum / thr - wall) <= 0.03 * wall + 5,
+        /* under a sanitizer, threads start and stop later against the
+         * wall clock: a wider margin there (it once read 112.5 against
+         * 102.7 ms under TSan) */
+        CHECK(thr >= 1 && fabs(sum / thr - wall) <= T_SLOW * (0.03 * wall + 5),
               "%s: busy + starved + blocked = %g ms per thread, wall %g ms", st[i], sum / thr, wall);
         CHECK(jnum(js, st[i], "ms_per_frame_p95") >= jnum(js, st[i], "ms_per_frame_median"),
               "%s: p95 below the median", st[i]);

@@ -15,16 +15,7 @@
 
 #include <signal.h>
 
-#if defined(__SANITIZE_ADDRESS__) || defined(__SANITIZE_THREAD__)
-#define SLOW 3.0 /* the sanitizers' own slowdown */
-#elif defined(__has_feature)
-#if __has_feature(address_sanitizer) || __has_feature(thread_sanitizer)
-#define SLOW 3.0
-#endif
-#endif
-#ifndef SLOW
-#define SLOW 1.0
-#endif
+#define SLOW T_SLOW /* the sanitizers' own slowdown (harness.h) */
 
 static const char *trex, *T;
 
