@@ -96,23 +96,19 @@ static void quant_one_row(struct conv *c, const unsigned char *src, unsigned cha
  * that it does not depend on the grid's orientation), by bins of equal
  * code width; missing voxels are not counted.  The shift maps a code to
  * its bin: codes are 8, 12 or 16 bits, the bins 256. */
-static void hist_row(const struct conv *c, unsigned worker, const unsigned char *codes,
-                     uint32_t y, uint32_t z)
+static void hist_row(const struct conv *c, unsigned worker, const unsigned char *codes)
 {
-    (void)y;
-    (void)z;
     uint64_t *h = c->hist[worker];
     unsigned shift = c->map.bits > 8 ? c->map.bits - 8 : 0;
-    uint32_t X = c->X;
+    uint32_t X = c->X, first = c->map.first; /* codes below first: missing */
     if (c->g->vbytes == 1)
         for (uint32_t x = 0; x < X; x++)
-            h[codes[x]]++;
+            h[codes[x]] += codes[x] >= first;
     else
-        for (uint32_t x = 0; x < X; x++)
-            h[((const uint16_t *)codes)[x] >> shift]++;
-    if (c->map.first) /* code 0: missing; its bin's other codes stay */
-        for (uint32_t x = 0; x < X; x++)
-            h[0] -= (c->g->vbytes == 1 ? codes[x] : ((const uint16_t *)codes)[x]) == 0;
+        for (uint32_t x = 0; x < X; x++) {
+            uint32_t q = ((const uint16_t *)codes)[x];
+            h[q >> shift] += q >= first;
+        }
 }
 
 /* In-order path (gzip): the plane is in c->raw; quantize row y. */
@@ -122,7 +118,7 @@ static int quant_row(void *p, size_t y, unsigned worker)
     struct trex_qstats acc = {0};
     quant_one_row(c, c->raw + y * c->X * c->tsize, c->cur_q + y * c->X * c->g->vbytes,
                   (uint32_t)y, c->cur_z, &acc);
-    hist_row(c, worker, c->cur_q + y * c->X * c->g->vbytes, (uint32_t)y, c->cur_z);
+    hist_row(c, worker, c->cur_q + y * c->X * c->g->vbytes);
     trex_qstats_add(&c->stats[worker], &acc);
     return 0;
 }
@@ -143,7 +139,7 @@ static int load_chunk(void *p, size_t i, unsigned worker)
     for (uint32_t y = 0; y < ny; y++) {
         quant_one_row(c, raw + (size_t)y * c->X * c->tsize,
                       dst + (size_t)(y0 + y) * c->X * c->g->vbytes, y0 + y, z, &acc);
-        hist_row(c, worker, dst + (size_t)(y0 + y) * c->X * c->g->vbytes, y0 + y, z);
+        hist_row(c, worker, dst + (size_t)(y0 + y) * c->X * c->g->vbytes);
     }
     trex_qstats_add(&c->stats[worker], &acc);
     return 0;

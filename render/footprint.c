@@ -23,21 +23,18 @@ int trex_brick_footprint(const struct trex_render_params *p, const uint32_t lo[3
     trex_brick_extent(v, lo, hi, blo, bhi);
     double x0 = INFINITY, y0 = INFINITY, x1 = -INFINITY, y1 = -INFINITY;
     int behind = 0, ahead = 0;
+    double w[8][3]; /* the corners */
     for (int i = 0; i < 8; i++) {
-        double w[3];
         for (int a = 0; a < 3; a++)
-            w[a] = v->origin[a] + ((i >> a) & 1 ? bhi[a] : blo[a]) * v->spacing[a];
-        ahead += (w[0] - c->eye[0]) * c->fwd[0] + (w[1] - c->eye[1]) * c->fwd[1] +
-                     (w[2] - c->eye[2]) * c->fwd[2] > 0;
+            w[i][a] = v->origin[a] + ((i >> a) & 1 ? bhi[a] : blo[a]) * v->spacing[a];
+        ahead += (w[i][0] - c->eye[0]) * c->fwd[0] + (w[i][1] - c->eye[1]) * c->fwd[1] +
+                     (w[i][2] - c->eye[2]) * c->fwd[2] > 0;
     }
     if (!ahead) /* wholly behind the eye's plane: rays only go forward */
         return fp[0] = fp[1] = fp[2] = fp[3] = 0, 0;
     for (int i = 0; i < 8; i++) {
-        double w[3];
-        for (int a = 0; a < 3; a++)
-            w[a] = v->origin[a] + ((i >> a) & 1 ? bhi[a] : blo[a]) * v->spacing[a];
         double px, py;
-        if (!trex_camera_project(c, w, &px, &py)) {
+        if (!trex_camera_project(c, w[i], &px, &py)) {
             behind = 1;
             break;
         }

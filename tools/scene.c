@@ -280,6 +280,15 @@ static int auto_opacity(struct scene *sc, struct trex_tf *tf)
                                 sqrt(diag) / sc->unit, &amax);
 }
 
+/* A file's points follow the range: a JSON file's unless --range file, a
+ * trex text file's only for --range LO:HI. */
+static void follow_range(struct trex_tf *tf, int json, const struct scene_opts *o, double lo,
+                         double hi)
+{
+    if ((json && o->range_mode != 2) || (!json && o->range_mode == 1))
+        trex_tf_rescale(tf, lo, hi);
+}
+
 /* The transfer function the options make: --tf (a file or a map), then
  * --colormap and --opacity over it. */
 static int scene_tf(struct scene *sc, const struct scene_opts *o, struct trex_err *e)
@@ -310,8 +319,7 @@ static int scene_tf(struct scene *sc, const struct scene_opts *o, struct trex_er
     } else if (r == 0) {
         /* a ParaView preset is rescaled to the data (or --range), a trex
          * text file's values are the data's own unless --range says */
-        if ((json && o->range_mode != 2) || (!json && o->range_mode == 1))
-            trex_tf_rescale(&sc->tf, lo, hi);
+        follow_range(&sc->tf, json, o, lo, hi);
         if (!(sc->tf.gave & TREX_TF_GAVE_ALPHA) && !o->opacity && auto_opacity(sc, &sc->tf) < 0)
             r = -ENOMEM;
     }
@@ -332,8 +340,7 @@ static int scene_tf(struct scene *sc, const struct scene_opts *o, struct trex_er
                        : 0;
         if (r < 0)
             return r;
-        if ((cj && o->range_mode != 2) || (!cj && o->range_mode == 1))
-            trex_tf_rescale(&c, lo, hi);
+        follow_range(&c, cj, o, lo, hi);
         free(sc->tf.color); /* its colour points replace the transfer function's */
         sc->tf.color = c.color;
         sc->tf.ncolor = c.ncolor;
@@ -358,8 +365,7 @@ static int scene_tf(struct scene *sc, const struct scene_opts *o, struct trex_er
         }
         if (r < 0)
             return r;
-        if ((aj && o->range_mode != 2) || (!aj && o->range_mode == 1))
-            trex_tf_rescale(&a, lo, hi);
+        follow_range(&a, aj, o, lo, hi);
         free(sc->tf.alpha);
         sc->tf.alpha = a.alpha;
         sc->tf.nalpha = a.nalpha;
