@@ -185,6 +185,18 @@ static void face_on(void)
         }
         free(img);
     }
+    /* --colormap MAP and --opacity together: both apply (the flat opacity
+     * of the pass above, the same picture as --tf viridis) */
+    o.tf_path = NULL;
+    o.colormap = "viridis";
+    float *both = render("ramp", &o);
+    o.tf_path = "viridis";
+    o.colormap = NULL;
+    float *tf_only = render("ramp", &o);
+    CHECK(!memcmp(both, tf_only, sizeof(float) * 64 * 64 * 4),
+          "--colormap viridis --opacity flat differs from --tf viridis --opacity flat");
+    free(both);
+    free(tf_only);
     trex_tf_free(&ref);
     /* --colormap over a trex text file keeps its opacity and the data's
      * values; unknown names are refused in one line naming the choices */

@@ -334,19 +334,19 @@ static int scene_tf(struct scene *sc, const struct scene_opts *o, struct trex_er
         if (r == 1 && !trex_colormap_known(o->colormap))
             return trex_err_set(e, -EINVAL, "--colormap: '%s' is neither a file nor a colour map (%s)",
                                 o->colormap, trex_colormap_names(names, sizeof names));
-        if (r == 1)
-            return trex_tf_colormap(&sc->tf, o->colormap, lo, hi) < 0
-                       ? trex_err_set(e, -ENOMEM, "out of memory")
-                       : 0;
         if (r < 0)
             return r;
-        follow_range(&c, cj, o, lo, hi);
-        free(sc->tf.color); /* its colour points replace the transfer function's */
-        sc->tf.color = c.color;
-        sc->tf.ncolor = c.ncolor;
-        c.color = NULL;
-        c.ncolor = 0;
-        trex_tf_free(&c);
+        if (r == 1 && trex_tf_colormap(&sc->tf, o->colormap, lo, hi) < 0)
+            return trex_err_set(e, -ENOMEM, "out of memory");
+        if (r == 0) { /* its colour points replace the transfer function's */
+            follow_range(&c, cj, o, lo, hi);
+            free(sc->tf.color);
+            sc->tf.color = c.color;
+            sc->tf.ncolor = c.ncolor;
+            c.color = NULL;
+            c.ncolor = 0;
+            trex_tf_free(&c);
+        }
     }
     if (o->opacity) {
         struct trex_tf a;
