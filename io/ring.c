@@ -81,6 +81,7 @@ void rd_assign(struct trex_reader *r)
         }
         for (uint32_t b = 0; b < g->nbricks; b++) {
             sl->state[b] = r->mask[b] ? B_PENDING : B_IDLE;
+            r->stats.skipped += !r->mask[b];
             sl->err[b] = 0;
             sl->brefs[b] = 0;
             sl->bdone[b] = 0;

@@ -71,8 +71,10 @@ static void finish_payload(struct trex_reader *r, struct stripe *sp, struct payl
         rd_brick_try_free(r, sl, p->brick); /* given back while it was read */
         if (err)
             r->stats.errors++;
-        else
+        else {
             r->stats.bytes += g->payload_bytes;
+            r->stats.bricks++;
+        }
     } else {
         r->stats.cancelled++;
     }

@@ -121,6 +121,9 @@ int trex_reader_done(struct trex_reader *r, uint64_t pos);
 
 struct trex_reader_stats {
     uint64_t bytes;            /* payload bytes read */
+    uint64_t bricks;           /* bricks read */
+    uint64_t skipped;          /* bricks of the positions scheduled that needed() left
+                                  out: never read */
     uint64_t requests, resubmits, cancelled, errors;
     uint64_t inflight_sum, inflight_samples; /* mean requests in flight */
     unsigned max_steps_held;   /* most ring slots ever holding a step */

@@ -86,6 +86,13 @@ static int setup(struct pipe *p, struct trex_err *e)
         goto nomem;
     for (uint32_t q = 0; q < ncodes; q++)
         p->values[q] = trex_qmap_value(map, q);
+    /* clip planes: in voxel coordinates, the cut face's table for a
+     * surface (opacity as given: ratio 1) */
+    if (o->clip.n) {
+        trex_clip_to_voxel(&o->clip, p->m->direction, &p->vol, &p->vclip);
+        if (o->clip_tf && trex_tf_table_build(&p->clip_tab, o->clip_tf, p->values, ncodes, 1.0) < 0)
+            goto nomem;
+    }
     for (int a = 0; a < 3; a++) {
         if (!(p->planes[a] = malloc(sizeof(double) * (g->nb[a] + 1))))
             goto nomem;
@@ -179,7 +186,9 @@ static int setup(struct pipe *p, struct trex_err *e)
     struct trex_renderer_setup su = {.vol = &p->vol, .ghost = g->ghost, .vbytes = p->vbytes,
                                      .ntables = (unsigned)p->ntabs, .tf = tf, .pre = pre,
                                      .quality = &o->q, .threads = p->nworkers,
-                                     .frames = p->nslots, .missing = p->m->map.first != 0};
+                                     .frames = p->nslots, .missing = p->m->map.first != 0,
+                                     .clip = p->vclip.n ? &p->vclip : NULL,
+                                     .clip_face = p->vclip.n && o->clip_tf ? &p->clip_tab : NULL};
     memcpy(su.sdims, g->sdims, sizeof su.sdims);
     int rc = trex_renderer_create(&p->ops, &su, &p->rctx, p->render_note, sizeof p->render_note, e);
     p->rows_per_item = p->ops->rows ? p->ops->rows : ROWS_PER_ITEM;
@@ -228,6 +237,7 @@ static void teardown(struct pipe *p)
     }
     for (int a = 0; a < 3; a++)
         free(p->planes[a]);
+    trex_tf_table_free(&p->clip_tab);
     free(p->values);
     free(p->frame_tab);
     free(p->base_tab);

@@ -143,7 +143,7 @@ struct fslot {
     int damaged;
     char why[320];
     uint64_t samples;
-    uint32_t rendered, transparent, offscreen;
+    uint32_t rendered, transparent, offscreen, clipped;
 };
 
 struct pipe {
@@ -164,6 +164,9 @@ struct pipe {
     double *planes[3];
     struct table tabs[MAX_TABLES];
     int ntabs;
+    struct trex_clip vclip;   /* o->clip in voxel coordinates */
+    struct trex_tf_table clip_tab; /* the cut face's classification (o->clip_tf) */
+    uint64_t clipped;         /* bricks left out by clipping, over the frames */
     int *frame_tab;           /* per frame (adaptive: chosen at admission) */
     int *base_tab;            /* per frame: the table of its own sample distance */
     int level;                /* adaptive: the current rung */

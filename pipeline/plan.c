@@ -11,7 +11,9 @@ static void frame_params(const struct pipe *p, uint64_t i, int tab, struct trex_
     *rp = (struct trex_render_params){.cam = &p->gcam[i], .vol = &p->vol, .tf = &t->tab,
                                       .step = t->sample, .q = o->q,
                                       .preint = o->q.preint ? &t->pre : NULL,
-                                      .cancel = &p->cancel};
+                                      .cancel = &p->cancel,
+                                      .clip = p->vclip.n ? &p->vclip : NULL,
+                                      .clip_face = p->vclip.n && o->clip_tf ? &p->clip_tab : NULL};
 }
 
 /* What frame i needs of brick b (TREX_BRICK_*), its footprint in fp. */
@@ -86,7 +88,7 @@ int pl_plan_frame(struct pipe *p, struct fslot *f, uint64_t i)
     f->damaged = 0;
     f->why[0] = 0;
     f->samples = 0;
-    f->rendered = f->transparent = f->offscreen = 0;
+    f->rendered = f->transparent = f->offscreen = f->clipped = 0;
     memset(f->busy, 0, sizeof f->busy);
     const struct trex_camera *c = &p->gcam[i];
     const double *planes[3] = {p->planes[0], p->planes[1], p->planes[2]};
@@ -98,8 +100,8 @@ int pl_plan_frame(struct pipe *p, struct fslot *f, uint64_t i)
         if (v == TREX_BRICK_TRANSPARENT) {
             f->transparent++;
             f->fp[b][0] = f->fp[b][2] = 0;
-        } else if (v == TREX_BRICK_OFFSCREEN) {
-            f->offscreen++;
+        } else if (v == TREX_BRICK_OFFSCREEN || v == TREX_BRICK_CLIPPED) {
+            *(v == TREX_BRICK_CLIPPED ? &f->clipped : &f->offscreen) += 1;
             f->fp[b][0] = f->fp[b][2] = 0;
         } else {
             f->rendered++;

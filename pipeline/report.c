@@ -58,6 +58,9 @@ void pl_make_report(struct pipe *p, struct trex_pipe_report *rep, const struct t
     struct trex_reader_stats rs;
     trex_reader_stats(p->r, &rs);
     rep->bytes_read = rs.bytes;
+    rep->bricks_read = rs.bricks;
+    rep->bricks_skipped = rs.skipped;
+    rep->bricks_clipped = p->clipped;
     /* per frame */
     size_t nf = p->frames_sunk, cap = nf > p->npos ? nf : p->npos;
     double *v = malloc((cap ? cap : 1) * sizeof *v);

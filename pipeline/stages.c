@@ -465,7 +465,8 @@ void *pl_sink_thread(void *arg)
                                         .img = &f->img, .rgb = f->rgb,
                                         .damaged = f->damaged, .why = f->why,
                                         .rendered = f->rendered, .transparent = f->transparent,
-                                        .offscreen = f->offscreen, .samples = f->samples};
+                                        .offscreen = f->offscreen, .clipped = f->clipped,
+                                        .samples = f->samples};
             struct trex_reader_stats rs;
             trex_reader_stats(p->r, &rs);
             out.bytes_read = rs.bytes;
@@ -473,8 +474,8 @@ void *pl_sink_thread(void *arg)
         }
         if (!p->kn.read_only && !f->damaged) {
             char why[320];
-            if (trex_pipe_empty_why(f->rendered, f->transparent, f->offscreen, &f->img, why,
-                                    sizeof why) && p->empty++ == 0)
+            if (trex_pipe_empty_why(f->rendered, f->transparent, f->offscreen, f->clipped,
+                                    &f->img, why, sizeof why) && p->empty++ == 0)
                 snprintf(p->empty_why, sizeof p->empty_why, "frame %llu (step %u): %s",
                          (unsigned long long)i, f->fr->step, why);
         }
@@ -484,6 +485,7 @@ void *pl_sink_thread(void *arg)
         pthread_mutex_lock(&p->mu);
         f->busy[TREX_STAGE_SINK] += t1 - t0;
         p->samples += f->samples;
+        p->clipped += f->clipped;
         p->damaged += f->damaged != 0;
         if (rc < 0) {
             pl_fail(p, rc, "%s", msg.msg);

@@ -24,6 +24,7 @@ static int still_sink(void *ctx, const struct trex_pipe_out *o, struct trex_err 
     st->rendered = o->rendered;
     st->transparent = o->transparent;
     st->offscreen = o->offscreen;
+    st->clipped = o->clipped;
     st->samples = o->samples;
     st->bytes_read = o->bytes_read;
     if (o->damaged) {

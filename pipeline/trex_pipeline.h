@@ -46,7 +46,7 @@ struct trex_pipe_out {
     const uint8_t *rgb;        /* 8-bit RGB over opts.bg, row 0 at the top */
     int damaged;               /* a brick failed and was left out (keep_going) */
     const char *why;           /* what failed, when damaged */
-    uint32_t rendered, transparent, offscreen;
+    uint32_t rendered, transparent, offscreen, clipped;
     uint64_t samples;
     uint64_t bytes_read;       /* by the reader so far (for progress) */
 };
@@ -77,6 +77,8 @@ struct trex_pipe_opts {
     int requant8;              /* draw 8-bit codes requantized from a 12/16-bit store's
                                   (what an 8-bit store would give; accuracy's sweep) */
     float bg[3];               /* the background the RGB frames are composited over */
+    struct trex_clip clip;     /* clip planes, world coordinates (n 0: none) */
+    const struct trex_tf *clip_tf; /* the cut face's classification (NULL: no face) */
     trex_pipe_sink_fn sink;
     void *sink_ctx;
     double fps;                /* > 0: hand frames to the sink no faster than this */
@@ -114,6 +116,9 @@ struct trex_pipe_report {
                                         names the stage that would limit it unpaced) */
     uint64_t frames_total, frames_done, frames_late, frames_dropped, frames_damaged;
     uint64_t bytes_read, samples;
+    uint64_t bricks_read;            /* bricks the reader read ... */
+    uint64_t bricks_skipped;         /* ... and left unread: no frame of their step needed them */
+    uint64_t bricks_clipped;         /* bricks clipping left out, summed over the frames */
     double wall;                     /* seconds from start to the last frame */
     unsigned ring_steps;
     char notes[1024];                /* the renderer's and the reader's fallbacks, once each */
@@ -133,16 +138,19 @@ int trex_pipe_run(struct trex_store *s, const struct trex_pipe_frame *frames, si
                   const struct trex_pipe_opts *o, struct trex_pipe_report *rep, struct trex_err *e);
 void trex_pipe_report_free(struct trex_pipe_report *rep);
 /* Why a frame shows nothing, into why (cap bytes): no brick drawn because
- * every brick is transparent under the transfer function, or those that
- * are not lie outside the view; or the bricks drawn left every pixel
- * transparent.  0 when the frame shows something (why untouched). */
+ * every brick is transparent under the transfer function, or the clip
+ * planes remove those that are not, or they lie outside the view; or the
+ * bricks drawn left every pixel transparent.  0 when the frame shows
+ * something (why untouched). */
 int trex_pipe_empty_why(uint32_t rendered, uint32_t transparent, uint32_t offscreen,
-                        const struct trex_frame *img, char *why, size_t cap);
+                        uint32_t clipped, const struct trex_frame *img, char *why, size_t cap);
 /* The world box (lo, hi) of the bricks of `steps` that `tf` does not make
- * transparent (missing voxels are no data), and how many there are, from
- * the store's index alone; none: the whole volume's box, *nvisible 0. */
-int trex_pipe_visible_box(struct trex_store *s, const struct trex_tf *tf, const uint32_t *steps,
-                          size_t nsteps, double lo[3], double hi[3], uint32_t *nvisible,
+ * transparent (missing voxels are no data) and the clip planes (world,
+ * NULL: none) do not remove, and how many there are, from the store's
+ * index alone; none: the whole volume's box, *nvisible 0. */
+int trex_pipe_visible_box(struct trex_store *s, const struct trex_tf *tf,
+                          const struct trex_clip *clip, const uint32_t *steps, size_t nsteps,
+                          double lo[3], double hi[3], uint32_t *nvisible,
                           struct trex_err *e);
 /* 0 if the store can be drawn (its bricks have ghost voxels), else
  * -EINVAL and a message naming it. */
@@ -186,7 +194,7 @@ int trex_frames_build(const struct trex_frames_spec *sp, struct trex_pipe_frame 
  * out[v] (nviews entries) is view v's: img a copy of its last frame. */
 struct trex_pipe_still {
     struct trex_frame img;     /* trex_frame_free it */
-    uint32_t rendered, transparent, offscreen; /* bricks of the frame */
+    uint32_t rendered, transparent, offscreen, clipped; /* bricks of the frame */
     uint64_t samples;          /* of the last frame */
     uint64_t bytes_read;       /* by the reader, until the view's last frame */
     /* per frame of the view, 1 + repeat entries (malloc'ed;
@@ -206,12 +214,16 @@ int trex_pipe_still(struct trex_store *s, const struct trex_pipe_frame *views, s
 void trex_pipe_still_free(struct trex_pipe_still *st);
 
 /* The float64 reference of step `step` (trex_render_reference over the
- * whole step, gathered from its bricks), rows on `threads` threads: out is
+ * whole step, gathered from its bricks; clip planes in world coordinates,
+ * NULL or none: no clipping; clip_tf the cut face's, NULL: none), rows on
+ * `threads` threads: out is
  * cam->width * cam->height * 4 premultiplied RGBA doubles.  The sample
  * distance is sample / substeps. */
 int trex_pipe_reference(struct trex_store *s, uint32_t step, const struct trex_camera *cam,
-                        const struct trex_tf *tf, double sample, double unit, unsigned substeps,
-                        unsigned threads, const atomic_int *cancel, double *out, struct trex_err *e);
+                        const struct trex_tf *tf, const struct trex_clip *clip,
+                        const struct trex_tf *clip_tf, double sample, double unit,
+                        unsigned substeps, unsigned threads, const atomic_int *cancel,
+                        double *out, struct trex_err *e);
 
 #ifdef __cplusplus
 }

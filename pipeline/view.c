@@ -9,18 +9,25 @@
 #include <stdlib.h>
 
 int trex_pipe_empty_why(uint32_t rendered, uint32_t transparent, uint32_t offscreen,
-                        const struct trex_frame *img, char *why, size_t cap)
+                        uint32_t clipped, const struct trex_frame *img, char *why, size_t cap)
 {
-    if (rendered == 0 && offscreen == 0) {
+    if (rendered == 0 && offscreen == 0 && clipped == 0) {
         snprintf(why, cap, "every brick (%u) is transparent under the transfer function",
                  transparent);
+        return 1;
+    }
+    if (rendered == 0 && offscreen == 0) {
+        snprintf(why, cap,
+                 "the clip planes remove every brick the transfer function may show (%u "
+                 "clipped away, %u transparent)",
+                 clipped, transparent);
         return 1;
     }
     if (rendered == 0) {
         snprintf(why, cap,
                  "the %u brick(s) the transfer function shows are all outside the view (%u "
-                 "transparent)",
-                 offscreen, transparent);
+                 "transparent, %u clipped away)",
+                 offscreen, transparent, clipped);
         return 1;
     }
     /* drawn, but is anything there?  (stops at the first covered pixel) */
@@ -35,8 +42,8 @@ int trex_pipe_empty_why(uint32_t rendered, uint32_t transparent, uint32_t offscr
     return 1;
 }
 
-int trex_pipe_visible_box(struct trex_store *s, const struct trex_tf *tf, const uint32_t *steps,
-                          size_t nsteps, double lo[3], double hi[3], uint32_t *nvisible,
+int trex_pipe_visible_box(struct trex_store *s, const struct trex_tf *tf,
+                          const struct trex_clip *clip, const uint32_t *steps, size_t nsteps, double lo[3], double hi[3], uint32_t *nvisible,
                           struct trex_err *e)
 {
     const struct trex_manifest *m = trex_store_manifest(s);
@@ -61,6 +68,15 @@ int trex_pipe_visible_box(struct trex_store *s, const struct trex_tf *tf, const 
         free(seen);
         return trex_err_set(e, r, "out of memory");
     }
+    struct trex_volume vol;
+    struct trex_clip vclip = {0};
+    for (int a = 0; a < 3; a++) {
+        vol.dims[a] = g->dims[a];
+        vol.spacing[a] = m->spacing[a];
+        vol.origin[a] = m->origin[a];
+    }
+    if (clip)
+        trex_clip_to_voxel(clip, m->direction, &vol, &vclip);
     double blo[3] = {INFINITY, INFINITY, INFINITY}, bhi[3] = {-INFINITY, -INFINITY, -INFINITY};
     for (size_t k = 0; k < nsteps; k++)
         for (uint32_t b = 0; b < g->nbricks; b++) {
@@ -70,12 +86,16 @@ int trex_pipe_visible_box(struct trex_store *s, const struct trex_tf *tf, const 
             uint32_t qlo = rec->qmin < m->map.first ? m->map.first : rec->qmin; /* no data */
             if (qlo > rec->qmax || !trex_tf_table_visible(&tab, qlo, rec->qmax))
                 continue;
-            seen[b] = 1;
-            ++*nvisible;
             /* the brick's voxel centres, up to the next brick's first (the
              * cells between are drawn by this one) */
             uint32_t il[3], ih[3];
             trex_geom_brick_box(g, b, il, ih);
+            double xlo[3], xhi[3];
+            trex_brick_extent(&vol, il, ih, xlo, xhi);
+            if (vclip.n && trex_clip_box_removed(&vclip, xlo, xhi))
+                continue;
+            seen[b] = 1;
+            ++*nvisible;
             for (int corner = 0; corner < 8; corner++) {
                 double ijk[3], w[3];
                 for (int a = 0; a < 3; a++) {

@@ -61,8 +61,23 @@ int trex_brick_footprint(const struct trex_render_params *p, const uint32_t lo[3
 int trex_brick_classify(const struct trex_render_params *p, uint32_t qmin, uint32_t qmax,
                         const uint32_t lo[3], const uint32_t hi[3], int32_t fp[4])
 {
-    if (p->preint ? !trex_preint_visible(p->preint, qmin, qmax)
-                  : !trex_tf_table_visible(p->tf, qmin, qmax))
+    int face = 0;
+    if (p->clip && p->clip->n) {
+        const struct trex_volume *v = p->vol;
+        const struct trex_camera *c = p->cam;
+        double blo[3], bhi[3], eye[3], fwd[3];
+        trex_brick_extent(v, lo, hi, blo, bhi);
+        if (trex_clip_box_removed(p->clip, blo, bhi))
+            return TREX_BRICK_CLIPPED;
+        for (int a = 0; a < 3; a++) {
+            eye[a] = (c->eye[a] - v->origin[a]) / v->spacing[a];
+            fwd[a] = c->fwd[a] / v->spacing[a];
+        }
+        face = p->clip_face && trex_tf_table_visible(p->clip_face, qmin, qmax) &&
+               trex_clip_face_in_box(p->clip, blo, bhi, eye, fwd, c->ortho > 0);
+    }
+    if (!face && (p->preint ? !trex_preint_visible(p->preint, qmin, qmax)
+                            : !trex_tf_table_visible(p->tf, qmin, qmax)))
         return TREX_BRICK_TRANSPARENT;
     return trex_brick_footprint(p, lo, hi, fp) ? TREX_BRICK_VISIBLE : TREX_BRICK_OFFSCREEN;
 }

@@ -106,6 +106,7 @@ extern const struct trex_glctx_ops trex_glctx_egl;
     X(PFNGLUNIFORM1FPROC, Uniform1f)                                                           \
     X(PFNGLUNIFORM3FPROC, Uniform3f)                                                           \
     X(PFNGLUNIFORM3IPROC, Uniform3i)                                                           \
+    X(PFNGLUNIFORM4FVPROC, Uniform4fv)                                                         \
     X(PFNGLUNIFORMMATRIX4FVPROC, UniformMatrix4fv)                                             \
     X(PFNGLGENQUERIESPROC, GenQueries)                                                         \
     X(PFNGLDELETEQUERIESPROC, DeleteQueries)                                                   \

@@ -105,14 +105,44 @@ static inline int64_t skip_empty(const struct ray *r, const double s[3], int64_t
         }                                                                                   \
     } while (0)
 
-static inline void classify(const struct ray *r, float q, float e[4])
+static inline void classify_in(const float *tab, float qtop, float q, float e[4])
 {
-    q = q < r->qtop ? q : r->qtop; /* q >= 0: an interpolation of codes */
-    int qi = (int)q;               /* <= n - 1; entry qi + 1 exists */
+    q = q < qtop ? q : qtop; /* q >= 0: an interpolation of codes */
+    int qi = (int)q;         /* <= n - 1; entry qi + 1 exists */
     float fq = q - (float)qi;
-    const float *t = r->tab + 4 * qi;
+    const float *t = tab + 4 * qi;
     for (int c = 0; c < 4; c++)
         e[c] = t[c] + fq * (t[4 + c] - t[c]);
+}
+
+static inline void classify(const struct ray *r, float q, float e[4])
+{
+    classify_in(r->tab, r->qtop, q, e);
+}
+
+void trex_face_sample(const struct ray *r, const float *tab, const double u[3], int u16,
+                      int missing, float e[4])
+{
+    double s[3];
+    for (int i = 0; i < 3; i++) {
+        s[i] = u[i] - r->base[i];
+        s[i] = s[i] < 0 ? 0 : s[i] > r->smax[i] ? r->smax[i] : s[i];
+    }
+    float q;
+    int ok = 1;
+    if (missing && u16)
+        SAMPLE_MISSING(uint16_t, r, s, q, ok, 0, (float *)NULL);
+    else if (missing)
+        SAMPLE_MISSING(uint8_t, r, s, q, ok, 0, (float *)NULL);
+    else if (u16)
+        SAMPLE(uint16_t, r, s, q, 0, (float *)NULL);
+    else
+        SAMPLE(uint8_t, r, s, q, 0, (float *)NULL);
+    if (!ok) {
+        e[0] = e[1] = e[2] = e[3] = 0;
+        return;
+    }
+    classify_in(tab, r->qtop, q, e);
 }
 
 /* Blinn-Phong with the light at the eye: the half vector is the view

@@ -85,6 +85,44 @@ static inline void voxel_ray(const struct trex_volume *v, const double vinv[3], 
     }
 }
 
+/* What the clip planes make of a ray with samples [k0, k1] in the brick
+ * (have: any): the samples they keep (returns whether any are left) and
+ * the cut face, when the ray enters the kept region through a plane at a
+ * point of this brick's extent, into face (premultiplied; untouched, all
+ * zero, when there is none). */
+static int clip_ray(const struct trex_render_params *p, const struct ray *r,
+                    const struct trex_brick_data *b, const double blo[3], const double bhi[3],
+                    const double ov[3], const double sv[3], int have, int64_t *k0, int64_t *k1,
+                    float face[4])
+{
+    double klo, khi;
+    int entry;
+    if (!trex_clip_ray(p->clip, ov, sv, &klo, &khi, &entry))
+        return 0;
+    if (entry >= 0 && p->clip_face && klo >= 0) {
+        double u[3];
+        for (int a = 0; a < 3; a++)
+            u[a] = ov[a] + klo * sv[a];
+        if (inside(u, blo, bhi))
+            trex_face_sample(r, p->clip_face->rgba, u, b->vbytes == 2, b->missing, face);
+    }
+    if (!have || klo > 9e15 || khi < 0)
+        return 0;
+    if (klo > (double)*k0)
+        *k0 = (int64_t)ceil(klo);
+    if (khi < (double)*k1)
+        *k1 = (int64_t)floor(khi);
+    return *k0 <= *k1;
+}
+
+/* acc = face OVER acc (premultiplied) */
+static inline void face_over(const float face[4], float acc[4])
+{
+    float w = 1 - face[3];
+    for (int c = 0; c < 4; c++)
+        acc[c] = face[c] + w * acc[c];
+}
+
 uint64_t trex_render_brick(const struct trex_render_params *p, const struct trex_brick_data *b,
                            const int32_t fp[4], float *out)
 {
@@ -109,6 +147,7 @@ uint64_t trex_render_brick(const struct trex_render_params *p, const struct trex
         [b->vbytes == 2][p->q.shade != 0][p->preint != NULL];
     uint32_t fw = (uint32_t)(fp[2] - fp[0]);
     uint64_t n = 0;
+    int clip = p->clip && p->clip->n;
 #ifdef TREX_HAVE_SIMD_PATHS
     int simd = !p->q.shade && !p->preint && !b->missing && p->q.simd != TREX_SIMD_SCALAR &&
                __builtin_cpu_supports("avx2") &&
@@ -123,7 +162,8 @@ uint64_t trex_render_brick(const struct trex_render_params *p, const struct trex
                 if (p->cancel && atomic_load_explicit(p->cancel, memory_order_relaxed))
                     return n;
                 struct packet pk;
-                float *outp[PACKET_MAX];
+                float *outp[PACKET_MAX], faces[PACKET_MAX][4];
+                uint32_t withface = 0; /* lanes with a cut face in front */
                 int64_t k0s[PACKET_MAX], k1s[PACKET_MAX];
                 int any = 0;
                 int64_t kmin = INT64_MAX;
@@ -150,7 +190,21 @@ uint64_t trex_render_brick(const struct trex_render_params *p, const struct trex
                     double o[3], d[3], ovl[3], svl[3];
                     trex_camera_ray(c, x, y, o, d);
                     voxel_ray(v, vinv, p->step, o, d, ovl, svl);
-                    if (!sample_range(ovl, svl, blo, bhi, &k0s[l], &k1s[l]))
+                    int have = sample_range(ovl, svl, blo, bhi, &k0s[l], &k1s[l]);
+                    if (clip) {
+                        float *fc = faces[l];
+                        fc[0] = fc[1] = fc[2] = fc[3] = 0;
+                        have = clip_ray(p, &r, b, blo, bhi, ovl, svl, have, &k0s[l], &k1s[l], fc);
+                        if (fc[3] > 0) {
+                            if (!have || fc[3] >= pk.ert[l]) { /* the face alone */
+                                memcpy(acc, fc, sizeof faces[l]);
+                                continue;
+                            }
+                            pk.ert[l] = (pk.ert[l] - fc[3]) / (1 - fc[3]);
+                            withface |= 1u << l;
+                        }
+                    }
+                    if (!have)
                         continue;
                     double m = 0;
                     for (int a = 0; a < 3; a++) {
@@ -187,15 +241,18 @@ uint64_t trex_render_brick(const struct trex_render_params *p, const struct trex
                 if (ok) {
                     n += lanes == 16 ? trex_march16(&r, &pk, (int)b->vbytes, outp)
                                      : trex_march8(&r, &pk, (int)b->vbytes, outp);
-                    continue;
+                } else {
+                    for (int l = 0; l < lanes; l++) /* absurdly long rays: one at a time */
+                        if (outp[l]) {
+                            for (int a = 0; a < 3; a++)
+                                r.ov[a] = pk.ov[a][l], r.sv[a] = pk.sv[a][l];
+                            r.ert = pk.ert[l];
+                            n += march(&r, k0s[l], k1s[l], outp[l]);
+                        }
                 }
-                for (int l = 0; l < lanes; l++) /* absurdly long rays: one at a time */
-                    if (outp[l]) {
-                        for (int a = 0; a < 3; a++)
-                            r.ov[a] = pk.ov[a][l], r.sv[a] = pk.sv[a][l];
-                        r.ert = pk.ert[l];
-                        n += march(&r, k0s[l], k1s[l], outp[l]);
-                    }
+                for (int l = 0; withface && l < lanes; l++)
+                    if (withface >> l & 1)
+                        face_over(faces[l], outp[l]);
             }
         return n;
     }
@@ -206,6 +263,7 @@ uint64_t trex_render_brick(const struct trex_render_params *p, const struct trex
                 return n;
             float *acc = out + 4 * ((size_t)(y - fp[1]) * fw + (uint32_t)(x - fp[0]));
             acc[0] = acc[1] = acc[2] = acc[3] = 0;
+            r.ert = p->q.ert;
             if (p->alpha_in && p->q.ert < 1) {
                 float a0 = p->alpha_in[(size_t)y * p->alpha_stride + (uint32_t)x];
                 if (a0 >= p->q.ert)
@@ -218,9 +276,19 @@ uint64_t trex_render_brick(const struct trex_render_params *p, const struct trex
             for (int a = 0; a < 3; a++)
                 r.dir[a] = (float)d[a];
             int64_t k0, k1;
-            if (!sample_range(r.ov, r.sv, blo, bhi, &k0, &k1))
-                continue;
-            n += march(&r, k0, k1, acc);
+            int have = sample_range(r.ov, r.sv, blo, bhi, &k0, &k1);
+            float face[4] = {0, 0, 0, 0};
+            if (clip) {
+                have = clip_ray(p, &r, b, blo, bhi, r.ov, r.sv, have, &k0, &k1, face);
+                if (face[3] > 0 && face[3] >= r.ert)
+                    have = 0; /* the face alone */
+                else if (face[3] > 0)
+                    r.ert = (r.ert - face[3]) / (1 - face[3]);
+            }
+            if (have)
+                n += march(&r, k0, k1, acc);
+            if (face[3] > 0)
+                face_over(face, acc);
         }
     return n;
 }

@@ -41,6 +41,13 @@ extern const trex_march_fn trex_march_scalar[2][2][2];
 /* The same for bricks with missing voxels (trex_brick_data.missing). */
 extern const trex_march_fn trex_march_scalar_missing[2][2][2];
 
+/* The cut face of a clip plane at voxel coordinate u (inside the brick):
+ * the trilinear code there (the missing rule where the brick has missing
+ * voxels) through the face's table tab (premultiplied RGBA, as r->tab);
+ * all zero where the data is missing. */
+void trex_face_sample(const struct ray *r, const float *tab, const double u[3], int u16,
+                      int missing, float e[4]);
+
 /* Eight rays at a time (AVX2), for the plain path: post-classification,
  * no shading, no pre-integration.  Every operation is the scalar loop's,
  * in the same order and precision (positions in double, interpolation in

@@ -71,6 +71,7 @@ int trex_render_reference(const struct trex_reference_params *p, const double *c
     for (int a = 0; a < 3; a++)
         hi[a] = v->dims[a] - 1.0;
     uint32_t ylo = p->y1 ? p->y0 : 0, yhi = p->y1 ? p->y1 : c->height;
+    int clip = p->clip && p->clip->n;
     for (uint32_t y = ylo; y < yhi; y++)
         for (uint32_t x = 0; x < c->width; x++) {
             if (p->cancel && atomic_load_explicit(p->cancel, memory_order_relaxed))
@@ -99,6 +100,27 @@ int trex_render_reference(const struct trex_reference_params *p, const double *c
             }
             if (miss || !(kmax >= kmin))
                 continue;
+            double clo, chi;
+            int entry = -1;
+            if (clip && !trex_clip_ray(p->clip, ov, sv, &clo, &chi, &entry))
+                continue; /* the planes remove the whole ray */
+            if (clip && entry >= 0 && p->clip_tf && clo >= 0) {
+                /* the cut face: where the ray enters the kept region, if
+                 * that is inside the volume */
+                double s[3], rgba[4];
+                int in = 1;
+                for (int a = 0; a < 3; a++) {
+                    s[a] = ov[a] + clo * sv[a];
+                    in &= s[a] >= 0 && s[a] < hi[a];
+                }
+                double q = in ? trilinear(v, codes, s, p->first) : NAN;
+                if (!isnan(q)) {
+                    trex_tf_eval(p->clip_tf, code_value(p, q), rgba);
+                    for (int ch = 0; ch < 3; ch++)
+                        acc[ch] = rgba[3] * rgba[ch];
+                    acc[3] = rgba[3];
+                }
+            }
             for (int64_t k = (int64_t)ceil(kmin); (double)k <= kmax; k++) {
                 double s[3];
                 int in = 1;
@@ -106,7 +128,7 @@ int trex_render_reference(const struct trex_reference_params *p, const double *c
                     s[a] = ov[a] + (double)k * sv[a];
                     in &= s[a] >= 0 && s[a] < hi[a]; /* half-open, like the bricks */
                 }
-                if (!in)
+                if (!in || (clip && trex_clip_removed(p->clip, s)))
                     continue;
                 double rgba[4], q = trilinear(v, codes, s, p->first);
                 if (isnan(q))

@@ -63,7 +63,7 @@ struct sl_corr {
     X(pre, "pre") X(inv_sdims, "inv_sdims") X(gscale, "gscale") X(fwd, "fwd")                \
     X(cmax, "cmax") X(qscale, "qscale") X(qtop, "qtop") X(ratio, "ratio") X(ka, "ka")        \
     X(kd, "kd") X(ks, "ks") X(shin, "shin") X(plast, "plast") X(corr_k, "corr_k")            \
-    X(corr_rows, "corr_rows")
+    X(corr_rows, "corr_rows") X(clipv, "clipv") X(nclip, "nclip") X(self, "self")
 
 /* A slice program, for one projection, and its uniforms. */
 struct sl_prog {
@@ -78,6 +78,7 @@ struct sl_worker {
     /* programs of its own (uniforms are a program's state, and programs
      * are shared between the contexts): [0] orthographic, [1] perspective */
     struct sl_prog prog[2][2]; /* [bricks with missing voxels][perspective] */
+    struct sl_prog face[2][2]; /* the cut faces' (clip planes), the same variants */
     GLuint fbo, color, vao, vbo, query;
     int32_t w, h;            /* the color texture's size */
     /* early termination: pixels already opaque in front of the brick are
@@ -109,6 +110,9 @@ struct slicer {
     void *root;
     pthread_mutex_t root_mu; /* the root context is current in one thread at a time */
     GLuint *tftex;           /* per table */
+    struct trex_clip clip;   /* voxel coordinates (n 0: none) */
+    float clipv[4 * TREX_CLIP_MAX];
+    GLuint facetex;          /* the cut face's table (0: no face) */
     GLuint *pretex;          /* per table: T and K (pre-integration) */
     struct sl_corr *corr;    /* per table (under root_mu) */
     GLuint *retired;         /* corrected tables replaced, deleted at destroy */
@@ -278,7 +282,25 @@ static const char *fs_cls_src =
     "    return a + fq * (b - a);\n"
     "}\n"
     "#endif\n"
+    "#if CLIP\n"
+    "uniform vec4 clipv[6];\n"
+    "uniform int nclip;\n"
+    "uniform vec3 st_off;\n"
+    "/* removed by a clip plane other than `self` (voxel coordinates) */\n"
+    "bool clipped(int self) {\n"
+    "    vec3 vox = sc - st_off;\n"
+    "    for (int i = 0; i < nclip; i++)\n"
+    "        if (i != self && dot(clipv[i].xyz, vox) > clipv[i].w)\n"
+    "            return true;\n"
+    "    return false;\n"
+    "}\n"
+    "#endif\n"
+    "#if !FACE\n"
     "void main() {\n"
+    "#if CLIP\n"
+    "    if (clipped(-1))\n"
+    "        discard;\n"
+    "#endif\n"
     "    /* planar slices: a step of |cam| / cam.z steps along this ray */\n"
     "#if PERSP\n"
     "    float corr = length(cam) / cam.z;\n"
@@ -316,7 +338,35 @@ static const char *fs_cls_src =
     "        e = shade(e, g);\n"
     "#endif\n"
     "    color = e;\n"
-    "}\n";
+    "}\n"
+    "#endif\n";
+
+/* The cut face of clip plane `self`: the data's trilinear value on it
+ * (from the eight codes, as the ray caster's SAMPLE, not the texture
+ * unit's filter) through the face's table, opacity as given. */
+static const char *fs_face_src =
+    "#if FACE\n"
+    "uniform int self;\n"
+    "void main() {\n"
+    "    if (clipped(self))\n"
+    "        discard;\n"
+    "#if MISSING\n"
+    "    vec3 g;\n"
+    "    bool ok;\n"
+    "    float q = value_m(sc, ok, g);\n"
+    "    if (!ok)\n"
+    "        discard;\n"
+    "#else\n"
+    "    ivec3 i = min(ivec3(sc), cmax);\n"
+    "    vec3 f = sc - vec3(i);\n"
+    "#define W(x, y, z) (texelFetch(vol, i + ivec3(x, y, z), 0).r * qscale)\n"
+    "    float a00 = mix(W(0, 0, 0), W(1, 0, 0), f.x), a10 = mix(W(0, 1, 0), W(1, 1, 0), f.x);\n"
+    "    float a01 = mix(W(0, 0, 1), W(1, 0, 1), f.x), a11 = mix(W(0, 1, 1), W(1, 1, 1), f.x);\n"
+    "    float q = mix(mix(a00, a10, f.y), mix(a01, a11, f.y), f.z);\n"
+    "#endif\n"
+    "    color = classify(q, 0);\n"
+    "}\n"
+    "#endif\n";
 
 /* The occlusion mask: one triangle over the whole viewport that keeps
  * the fragments whose pixel the mask marks (each then sets the stencil). */
@@ -358,12 +408,12 @@ static int gl_check(struct slicer *s, const char *what, struct trex_err *e)
 }
 
 static GLuint shader(struct slicer *s, GLenum kind, const char *head, const char *src,
-                     const char *src2, struct trex_err *e)
+                     const char *src2, const char *src3, struct trex_err *e)
 {
     const struct trex_gl *gl = &s->gl;
     GLuint sh = gl->CreateShader(kind);
-    const char *parts[3] = {head, src, src2 ? src2 : ""};
-    gl->ShaderSource(sh, 3, parts, NULL);
+    const char *parts[4] = {head, src, src2 ? src2 : "", src3 ? src3 : ""};
+    gl->ShaderSource(sh, 4, parts, NULL);
     gl->CompileShader(sh);
     GLint ok = 0;
     gl->GetShaderiv(sh, GL_COMPILE_STATUS, &ok);
@@ -382,11 +432,11 @@ static GLuint shader(struct slicer *s, GLenum kind, const char *head, const char
 /* A program of the vertex and fragment texts (each after its head), in
  * the current context; 0 with e set on failure. */
 static GLuint link(struct slicer *s, const char *vhead, const char *vsrc, const char *fhead,
-                   const char *fsrc, const char *fsrc2, struct trex_err *e)
+                   const char *fsrc, const char *fsrc2, const char *fsrc3, struct trex_err *e)
 {
     const struct trex_gl *gl = &s->gl;
-    GLuint vs = shader(s, GL_VERTEX_SHADER, vhead, vsrc, NULL, e),
-           fs = vs ? shader(s, GL_FRAGMENT_SHADER, fhead, fsrc, fsrc2, e) : 0;
+    GLuint vs = shader(s, GL_VERTEX_SHADER, vhead, vsrc, NULL, NULL, e),
+           fs = vs ? shader(s, GL_FRAGMENT_SHADER, fhead, fsrc, fsrc2, fsrc3, e) : 0;
     if (!vs || !fs) {
         if (vs)
             gl->DeleteShader(vs);
@@ -412,29 +462,31 @@ static GLuint link(struct slicer *s, const char *vhead, const char *vsrc, const 
 }
 
 /* A worker's programs (its context current): the slices', built for the
- * run's shading and classification, one per projection, and the
- * occlusion mask's. */
+ * run's shading, classification and clip planes, one per projection (and
+ * for bricks with missing voxels, where the store has them); the cut
+ * faces', where the planes have one; and the occlusion mask's. */
 static int program(struct slicer *s, struct sl_worker *w, struct trex_err *e)
 {
     const struct trex_gl *gl = &s->gl;
     const char *v330 = "#version 330 core\n";
-    /* the variant for bricks with missing voxels only where the store has them */
-    for (int k = 0; k < 2 * (1 + (s->su.missing != 0)); k++) {
-        int persp = k & 1, miss = k >> 1;
-        struct sl_prog *pr = &w->prog[miss][persp];
-        char head[160];
+    for (int k = 0; k < 8; k++) {
+        int persp = k & 1, miss = (k >> 1) & 1, face = k >> 2;
+        if ((miss && !s->su.missing) || (face && !s->facetex))
+            continue;
+        struct sl_prog *pr = face ? &w->face[miss][persp] : &w->prog[miss][persp];
+        char head[192];
         snprintf(head, sizeof head,
                  "%s#define SHADE %d\n#define PREINT %d\n#define PERSP %d\n#define FINE %u\n"
-                 "#define MISSING %d\n",
-                 v330, s->su.quality->shade != 0, s->su.quality->preint != 0, persp, s->fine,
-                 miss);
-        if (!(pr->id = link(s, head, vs_src, head, fs_src, fs_cls_src, e)))
+                 "#define MISSING %d\n#define CLIP %d\n#define FACE %d\n",
+                 v330, !face && s->su.quality->shade != 0, !face && s->su.quality->preint != 0,
+                 persp, s->fine, miss, s->clip.n > 0, face);
+        if (!(pr->id = link(s, head, vs_src, head, fs_src, fs_cls_src, fs_face_src, e)))
             return -EIO;
 #define SL_U_LOOKUP(member, name) pr->u_##member = gl->GetUniformLocation(pr->id, name);
         SL_UNIFORMS(SL_U_LOOKUP)
 #undef SL_U_LOOKUP
     }
-    if (!(w->mask_prog = link(s, v330, mask_vs_src, v330, mask_fs_src, NULL, e)))
+    if (!(w->mask_prog = link(s, v330, mask_vs_src, v330, mask_fs_src, NULL, NULL, e)))
         return -EIO;
     w->u_mask = gl->GetUniformLocation(w->mask_prog, "mask");
     return 0;
@@ -496,6 +548,20 @@ static int root_objects(struct slicer *s, struct trex_err *e)
         if (!img)
             return trex_err_set(e, -ENOMEM, "out of memory");
         gl->BindTexture(GL_TEXTURE_2D, s->tftex[t]);
+        gl->TexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MIN_FILTER, GL_NEAREST);
+        gl->TexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MAG_FILTER, GL_NEAREST);
+        gl->TexImage2D(GL_TEXTURE_2D, 0, GL_RGBA32F, TF_W, (GLsizei)rows, 0, GL_RGBA, GL_FLOAT,
+                       img);
+        free(img);
+    }
+    /* the cut face's table, uncorrected (a surface) */
+    if (s->clip.n && s->su.clip_face) {
+        uint32_t rows;
+        float *img = table_image(s->su.clip_face, s->fine, 1, 1, &rows);
+        if (!img)
+            return trex_err_set(e, -ENOMEM, "out of memory");
+        gl->GenTextures(1, &s->facetex);
+        gl->BindTexture(GL_TEXTURE_2D, s->facetex);
         gl->TexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MIN_FILTER, GL_NEAREST);
         gl->TexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MAG_FILTER, GL_NEAREST);
         gl->TexImage2D(GL_TEXTURE_2D, 0, GL_RGBA32F, TF_W, (GLsizei)rows, 0, GL_RGBA, GL_FLOAT,
@@ -569,9 +635,12 @@ static void sl_destroy(void *ctx)
             s->gl.DeleteQueries(1, &w->query);
             s->gl.DeleteRenderbuffers(1, &w->stencil);
             s->gl.DeleteTextures(1, &w->mask);
-            for (int k = 0; k < 4; k++)
+            for (int k = 0; k < 4; k++) {
                 if (w->prog[k >> 1][k & 1].id)
                     s->gl.DeleteProgram(w->prog[k >> 1][k & 1].id);
+                if (w->face[k >> 1][k & 1].id)
+                    s->gl.DeleteProgram(w->face[k >> 1][k & 1].id);
+            }
             if (w->mask_prog)
                 s->gl.DeleteProgram(w->mask_prog);
             unbind(s);
@@ -589,6 +658,8 @@ static void sl_destroy(void *ctx)
     if (s->root && s->cops->make_current(s->root) == 0) {
         if (s->tftex)
             s->gl.DeleteTextures((GLsizei)s->su.ntables, s->tftex);
+        if (s->facetex)
+            s->gl.DeleteTextures(1, &s->facetex);
         if (s->pre && s->pretex)
             s->gl.DeleteTextures((GLsizei)s->su.ntables, s->pretex);
         for (unsigned t = 0; s->corr && t < s->su.ntables; t++)
@@ -635,6 +706,12 @@ static int sl_create(const struct trex_renderer_setup *su, void **ctx, struct tr
     }
     s->su.tf = s->tf;
     s->su.pre = s->pre;
+    if (su->clip)
+        s->clip = *su->clip;
+    s->su.clip = NULL; /* s->clip is the copy */
+    for (unsigned i = 0; i < s->clip.n; i++)
+        for (int c = 0; c < 4; c++)
+            s->clipv[4 * i + c] = (float)s->clip.plane[i][c];
     s->ncells = trex_cells_count(su->sdims, su->ghost, s->ncell);
     s->fine = TF_FINE;
     for (unsigned t = 0; t < su->ntables; t++)
@@ -951,6 +1028,33 @@ static int corr_build(struct slicer *s, unsigned t, double cmax, struct trex_err
     return gl_check(s, "making a corrected table", e);
 }
 
+/* What the slices' and the faces' programs share: the transforms (column
+ * major), the brick's stored layout, the codes' scale, the texture units
+ * and the clip planes. */
+static void brick_uniforms(const struct slicer *s, const struct sl_prog *pr,
+                           const struct trex_brick_data *b, unsigned table, const float mclip[16],
+                           const float mcam[16])
+{
+    const struct trex_gl *gl = &s->gl;
+    gl->UniformMatrix4fv(pr->u_clip, 1, GL_FALSE, mclip);
+    gl->UniformMatrix4fv(pr->u_cam, 1, GL_FALSE, mcam);
+    /* stored coordinate of voxel coordinate p: p - lo + ghost */
+    gl->Uniform3f(pr->u_st_off, (float)((double)b->ghost - b->lo[0]),
+                  (float)((double)b->ghost - b->lo[1]), (float)((double)b->ghost - b->lo[2]));
+    gl->Uniform3f(pr->u_inv_sdims, (float)(1.0 / b->sdims[0]), (float)(1.0 / b->sdims[1]),
+                  (float)(1.0 / b->sdims[2]));
+    gl->Uniform3i(pr->u_cmax, (GLint)b->sdims[0] - 2, (GLint)b->sdims[1] - 2,
+                  (GLint)b->sdims[2] - 2);
+    gl->Uniform1f(pr->u_qscale, b->vbytes == 2 ? 65535.0f : 255.0f);
+    gl->Uniform1f(pr->u_qtop, s->tf[table]->n ? (float)(s->tf[table]->n - 1) : 0);
+    gl->Uniform1i(pr->u_vol, 0);
+    gl->Uniform1i(pr->u_tf, 1);
+    if (s->clip.n) {
+        gl->Uniform4fv(pr->u_clipv, (GLsizei)s->clip.n, s->clipv);
+        gl->Uniform1i(pr->u_nclip, (GLint)s->clip.n);
+    }
+}
+
 static int sl_draw(void *ctx, unsigned worker, const struct trex_render_params *rp, unsigned table,
                    const struct trex_brick_data *b, void *state, const int32_t fp[4], float *out,
                    uint64_t *samples, struct trex_err *e)
@@ -1061,7 +1165,7 @@ static int sl_draw(void *ctx, unsigned worker, const struct trex_render_params *
             k1 = b1 > k1 ? b1 : k1;
         }
     }
-    if (grow(w, ns) < 0)
+    if (grow(w, ns + s->clip.n) < 0)
         return trex_err_set(e, -ENOMEM, "out of memory");
     size_t nv = 0, np = 0;
     for (int64_t k = k1; ns && k >= k0; k--)
@@ -1077,6 +1181,29 @@ static int sl_draw(void *ctx, unsigned worker, const struct trex_render_params *
             np++;
             nv += (size_t)n;
         }
+    /* the cut faces: each clip plane seen from its removed side, where it
+     * crosses the brick's extent, drawn over the slices (on every ray
+     * through it, it is in front of all the samples the planes keep);
+     * polygons cut from the extent as slices are, so a face across bricks
+     * has no seams */
+    size_t nface = 0;
+    int face_of[TREX_CLIP_MAX];
+    for (unsigned i = 0; s->facetex && i < s->clip.n; i++) {
+        const double *pl = s->clip.plane[i];
+        double facing = 0;
+        for (int a = 0; a < 3; a++)
+            facing += persp ? pl[a] * (c->eye[a] - v->origin[a]) / v->spacing[a]
+                            : -pl[a] * c->fwd[a] / v->spacing[a];
+        if (!((persp ? facing - pl[3] : facing) > 0))
+            continue;
+        int n = slice_polygon(blo, bhi, pl, 0, rows[0], rows[1], pl[3], w->verts + 3 * nv);
+        if (n < 3)
+            continue;
+        w->first[np + nface] = (GLint)nv;
+        w->count[np + nface] = n;
+        face_of[nface++] = (int)i;
+        nv += (size_t)n;
+    }
     int rc = bind(s, w->ctx, e);
     if (rc < 0)
         return rc;
@@ -1103,7 +1230,7 @@ static int sl_draw(void *ctx, unsigned worker, const struct trex_render_params *
     gl->ClearColor(0, 0, 0, 0);
     gl->ClearStencil(0);
     gl->Clear(GL_COLOR_BUFFER_BIT | GL_STENCIL_BUFFER_BIT);
-    if (np && covered) {
+    if ((np || nface) && covered) {
         /* stencil 1 where the mask says opaque; slices drawn where it is 0 */
         gl->ActiveTexture(GL_TEXTURE0);
         gl->BindTexture(GL_TEXTURE_2D, w->mask);
@@ -1130,21 +1257,24 @@ static int sl_draw(void *ctx, unsigned worker, const struct trex_render_params *
         gl->StencilOp(GL_KEEP, GL_KEEP, GL_KEEP);
         gl->BindTexture(GL_TEXTURE_2D, 0);
     }
+    float mclip[16], mcam[16];
+    mat_gl(clip, mclip);
+    mat_gl(cam, mcam);
+    if (np || nface) {
+        gl->BindVertexArray(w->vao);
+        gl->BindBuffer(GL_ARRAY_BUFFER, w->vbo);
+        gl->BufferData(GL_ARRAY_BUFFER, (GLsizeiptr)(nv * 3 * sizeof(float)), w->verts,
+                       GL_STREAM_DRAW);
+        gl->Enable(GL_BLEND);
+        gl->BlendFunc(GL_ONE, GL_ONE_MINUS_SRC_ALPHA);
+        gl->BeginQuery(GL_SAMPLES_PASSED, w->query);
+        gl->ActiveTexture(GL_TEXTURE0);
+        gl->BindTexture(GL_TEXTURE_3D, st->tex);
+    }
     if (np) {
-        float m[16];
         const struct sl_prog *pr = &w->prog[b->missing != 0][persp];
         gl->UseProgram(pr->id);
-        mat_gl(clip, m);
-        gl->UniformMatrix4fv(pr->u_clip, 1, GL_FALSE, m);
-        mat_gl(cam, m);
-        gl->UniformMatrix4fv(pr->u_cam, 1, GL_FALSE, m);
-        /* stored coordinate of voxel coordinate p: p - lo + ghost */
-        gl->Uniform3f(pr->u_st_off, (float)((double)b->ghost - b->lo[0]),
-                      (float)((double)b->ghost - b->lo[1]), (float)((double)b->ghost - b->lo[2]));
-        gl->Uniform3f(pr->u_inv_sdims, (float)(1.0 / b->sdims[0]), (float)(1.0 / b->sdims[1]),
-                      (float)(1.0 / b->sdims[2]));
-        gl->Uniform3i(pr->u_cmax, (GLint)b->sdims[0] - 2, (GLint)b->sdims[1] - 2,
-                      (GLint)b->sdims[2] - 2);
+        brick_uniforms(s, pr, b, table, mclip, mcam);
         gl->Uniform1f(pr->u_step, (float)step);
         /* the sample before: perspective, towards the eye (in voxel
          * coordinates); orthographic, one step back along the view */
@@ -1164,8 +1294,6 @@ static int sl_draw(void *ctx, unsigned worker, const struct trex_render_params *
         gl->Uniform1f(pr->u_kd, rp->q.kd);
         gl->Uniform1f(pr->u_ks, rp->q.ks);
         gl->Uniform1f(pr->u_shin, rp->q.shininess);
-        gl->Uniform1f(pr->u_qscale, b->vbytes == 2 ? 65535.0f : 255.0f);
-        gl->Uniform1f(pr->u_qtop, s->tf[table]->n ? (float)(s->tf[table]->n - 1) : 0);
         /* perspective: the corrected table, made again when the view needs
          * more than it holds or much less (its rows would be coarse) */
         GLuint tftex = s->tftex[table];
@@ -1190,8 +1318,6 @@ static int sl_draw(void *ctx, unsigned worker, const struct trex_render_params *
         }
         gl->Uniform1f(pr->u_corr_k, corr_k);
         gl->Uniform1i(pr->u_corr_rows, corr_rows);
-        gl->Uniform1i(pr->u_vol, 0);
-        gl->Uniform1i(pr->u_tf, 1);
         gl->Uniform1i(pr->u_pre, 2);
         if (s->pre) {
             gl->Uniform1f(pr->u_ratio, (float)s->pre[table]->ratio);
@@ -1199,25 +1325,29 @@ static int sl_draw(void *ctx, unsigned worker, const struct trex_render_params *
             gl->ActiveTexture(GL_TEXTURE2);
             gl->BindTexture(GL_TEXTURE_2D, s->pretex[table]);
         }
-        gl->ActiveTexture(GL_TEXTURE0);
-        gl->BindTexture(GL_TEXTURE_3D, st->tex);
         gl->ActiveTexture(GL_TEXTURE1);
         gl->BindTexture(GL_TEXTURE_2D, tftex);
-        gl->BindVertexArray(w->vao);
-        gl->BindBuffer(GL_ARRAY_BUFFER, w->vbo);
-        gl->BufferData(GL_ARRAY_BUFFER, (GLsizeiptr)(nv * 3 * sizeof(float)), w->verts,
-                       GL_STREAM_DRAW);
-        gl->Enable(GL_BLEND);
-        gl->BlendFunc(GL_ONE, GL_ONE_MINUS_SRC_ALPHA);
-        gl->BeginQuery(GL_SAMPLES_PASSED, w->query);
         gl->MultiDrawArrays(GL_TRIANGLE_FAN, w->first, w->count, (GLsizei)np);
+    }
+    if (nface) {
+        const struct sl_prog *pr = &w->face[b->missing != 0][persp];
+        gl->UseProgram(pr->id);
+        brick_uniforms(s, pr, b, table, mclip, mcam);
+        gl->ActiveTexture(GL_TEXTURE1);
+        gl->BindTexture(GL_TEXTURE_2D, s->facetex);
+        for (size_t j = 0; j < nface; j++) {
+            gl->Uniform1i(pr->u_self, face_of[j]);
+            gl->DrawArrays(GL_TRIANGLE_FAN, w->first[np + j], w->count[np + j]);
+        }
+    }
+    if (np || nface) {
         gl->EndQuery(GL_SAMPLES_PASSED);
         gl->Disable(GL_BLEND);
         gl->Disable(GL_STENCIL_TEST);
     }
     gl->PixelStorei(GL_PACK_ALIGNMENT, 4);
     gl->ReadPixels(0, 0, W, H, GL_RGBA, GL_FLOAT, out);
-    if (np) {
+    if (np || nface) {
         GLuint64 frags = 0;
         gl->GetQueryObjectui64v(w->query, GL_QUERY_RESULT, &frags);
         *samples = frags;

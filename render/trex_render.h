@@ -170,6 +170,45 @@ struct trex_volume {
     double spacing[3], origin[3];
 };
 
+/* ---- clip planes ----------------------------------------------------------- */
+/* Up to TREX_CLIP_MAX half-spaces removed from the volume, as the
+ * original TRex's clip widget and VTK's clipping planes: plane i removes
+ * the points p with n_i . p > d_i (the side its normal points to); what is
+ * kept is the intersection of the other sides, a convex region.  Where a
+ * ray enters the kept region through a plane, inside the volume, the
+ * renderers draw the cut face: the data's value there through the face's
+ * own classification (opacity as given, not corrected for a step: a
+ * surface), in front of the samples behind it (docs/RENDER.md, "Clip
+ * planes").  The planes are in world coordinates where the commands and
+ * the pipeline hold them, in voxel coordinates where the renderers get
+ * them (trex_clip_to_voxel). */
+#define TREX_CLIP_MAX 6
+struct trex_clip {
+    unsigned n;
+    double plane[TREX_CLIP_MAX][4]; /* nx, ny, nz, d */
+};
+/* World planes to the voxel coordinates of a volume whose index axes
+ * point along the columns of the orthonormal direction matrix dir (row
+ * major, as the manifest's): p = origin + dir (u * spacing).  Each plane
+ * comes out with a unit normal. */
+void trex_clip_to_voxel(const struct trex_clip *world, const double dir[9],
+                        const struct trex_volume *v, struct trex_clip *vox);
+/* The part of the ray o + k * s (k real; voxel coordinates) the planes
+ * keep: [*klo, *khi] (either may be infinite); 0 when nothing is kept.
+ * *entry gets the plane through which the ray enters at *klo, or -1 when
+ * no plane bounds it from the front. */
+int trex_clip_ray(const struct trex_clip *c, const double o[3], const double s[3], double *klo,
+                  double *khi, int *entry);
+/* Is the point (voxel coordinates) removed? */
+int trex_clip_removed(const struct trex_clip *c, const double p[3]);
+/* Is the box [lo, hi] (voxel coordinates) wholly removed by one plane? */
+int trex_clip_box_removed(const struct trex_clip *c, const double lo[3], const double hi[3]);
+/* May a cut face show in the box [lo, hi]: does a plane the camera sees
+ * from its removed side (the camera in voxel coordinates: eye, or for an
+ * orthographic view the direction fwd) cross it? */
+int trex_clip_face_in_box(const struct trex_clip *c, const double lo[3], const double hi[3],
+                          const double eye[3], const double fwd[3], int ortho);
+
 /* A plain view of one stored brick. */
 struct trex_brick_data {
     const void *data;      /* stored voxel (0, 0, 0) */
@@ -290,6 +329,10 @@ struct trex_render_params {
     /* optional: non-zero stops the brick within a packet of rays (the
      * rest of out is left unwritten; the caller discards the frame) */
     const atomic_int *cancel;
+    /* optional clip planes (voxel coordinates; NULL or none: no clipping)
+     * and the cut face's classification (NULL: no face drawn) */
+    const struct trex_clip *clip;
+    const struct trex_tf_table *clip_face;
 };
 
 /* The most samples a ray through the whole volume may take: a --step below
@@ -305,9 +348,10 @@ int trex_step_check(const struct trex_volume *vol, double step, const char *what
 int trex_brick_footprint(const struct trex_render_params *p, const uint32_t lo[3],
                          const uint32_t hi[3], int32_t fp[4]);
 /* What a frame needs of a brick whose codes span [qmin, qmax]: nothing
- * when the transfer function (p->tf, or p->preint when set) makes that
- * range transparent or the brick is off-screen; else its footprint fp. */
-enum { TREX_BRICK_VISIBLE, TREX_BRICK_TRANSPARENT, TREX_BRICK_OFFSCREEN };
+ * when a clip plane removes all of it, when the transfer function (p->tf,
+ * or p->preint when set) makes that range transparent and no cut face it
+ * shows crosses it, or when it is off-screen; else its footprint fp. */
+enum { TREX_BRICK_VISIBLE, TREX_BRICK_TRANSPARENT, TREX_BRICK_OFFSCREEN, TREX_BRICK_CLIPPED };
 int trex_brick_classify(const struct trex_render_params *p, uint32_t qmin, uint32_t qmax,
                         const uint32_t lo[3], const uint32_t hi[3], int32_t fp[4]);
 
@@ -336,6 +380,8 @@ struct trex_reference_params {
     uint32_t y0, y1;       /* rows to render (y1 == 0: all) */
     const atomic_int *cancel; /* optional: non-zero stops it (-EINTR) */
     uint32_t first;        /* 1: code 0 is missing (the renderers' rule) */
+    const struct trex_clip *clip; /* optional, voxel coordinates */
+    const struct trex_tf *clip_tf; /* the cut face's (NULL: none drawn) */
 };
 int trex_render_reference(const struct trex_reference_params *p, const double *codes,
                           double *out);

@@ -49,6 +49,10 @@ struct trex_renderer_setup {
     unsigned threads, frames;           /* render workers, frames in flight */
     int missing;                        /* code 0 is missing: some bricks may
                                            come with trex_brick_data.missing */
+    /* clip planes in voxel coordinates and the cut face's classification
+     * (trex_render_params has the same two; NULL: none) */
+    const struct trex_clip *clip;
+    const struct trex_tf_table *clip_face;
 };
 
 /* What a renderer counts over a run (all zero where it has nothing to

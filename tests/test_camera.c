@@ -162,7 +162,7 @@ static void framing_the_visible(void)
     REQUIRE(trex_tf_parse(text, strlen(text), tf, &f, &e) == 0, "%s", e.msg);
     double lo[3], hi[3];
     uint32_t nv, step = 0;
-    REQUIRE(trex_pipe_visible_box(s, &f, &step, 1, lo, hi, &nv, &e) == 0, "%s", e.msg);
+    REQUIRE(trex_pipe_visible_box(s, &f, NULL, &step, 1, lo, hi, &nv, &e) == 0, "%s", e.msg);
     /* ramp = x / 63: values above 0.8 from x = 51, in the bricks of x >= 48
      * (the ghost of the brick before reaches x = 48 only: it stays dark) */
     CHECK(nv == 16 && lo[0] == 48 && hi[0] == 63 && lo[1] == 0 && hi[1] == 63 && lo[2] == 0 &&
@@ -238,11 +238,11 @@ static void framing_the_visible(void)
     struct trex_frame blank;
     REQUIRE(trex_frame_init(&blank, 4, 4) == 0, "frame");
     memset(blank.rgba, 0, sizeof(float) * 64);
-    CHECK(trex_pipe_empty_why(3, 1, 0, &blank, why, sizeof why) &&
+    CHECK(trex_pipe_empty_why(3, 1, 0, 0, &blank, why, sizeof why) &&
               strstr(why, "left every pixel transparent"),
           "drawn but empty: '%s'", why);
     blank.rgba[4 * 7 + 3] = 1e-30f;
-    CHECK(!trex_pipe_empty_why(3, 1, 0, &blank, why, sizeof why), "one faint pixel is not empty");
+    CHECK(!trex_pipe_empty_why(3, 1, 0, 0, &blank, why, sizeof why), "one faint pixel is not empty");
     trex_frame_free(&blank);
     /* the CLI says it once, on one line, and exits 0 */
     CHECK(t_run("%s render %s/ramp -t 0 -o %s/away.png --size 8x8 --eye 32,32,200 --at 32,32,300",

@@ -29,7 +29,6 @@ static const char usage_text[] =
     "faster and more accurate).  --plot writes the error-vs-time plot as SVG.\n"
     "Defaults: --size 128x128, and --step/--ert ignored (they are swept).\n"
     "\n";
-static const char usage_scene[] = SCENE_USAGE;
 
 #define MAX_RENDERERS 4
 
@@ -188,17 +187,17 @@ static int acc_parse(int argc, char **argv, struct acc_args *a)
             break;
         case 'h':
             fputs(usage_text, stdout);
-            fputs(usage_scene, stdout);
+            scene_usage(stdout);
             return 0;
         default:
             fputs(usage_text, stderr);
-            fputs(usage_scene, stderr);
+            scene_usage(stderr);
             return 2;
         }
     }
     if (optind + 1 != argc || !a->have_step) {
         fputs(usage_text, stderr);
-        fputs(usage_scene, stderr);
+        scene_usage(stderr);
         return 2;
     }
     a->store = argv[optind];
@@ -285,7 +284,7 @@ static int acc_sweep(const struct acc_args *a, const struct scene *sc, struct re
         return cli_error("out of memory"), -1;
     double t0 = trex_now(), rstep = sweep_steps[NSTEPS - 1] * smallest_spacing(sc);
     struct trex_err msg;
-    int rc = trex_pipe_reference(sc->s, a->step, &sc->cam, &sc->tf, rstep, sc->unit, 4,
+    int rc = trex_pipe_reference(sc->s, a->step, &sc->cam, &sc->tf, &sc->clip, scene_clip_tf(sc), rstep, sc->unit, 4,
                                  sc->threads, &cli_interrupted, ref, &msg);
     if (rc < 0)
         cli_error("%s", msg.msg);

@@ -50,7 +50,6 @@ static const char usage_text[] =
     "                        use sample distance D; when the camera stops, the\n"
     "                        same view follows again at the full --step\n"
     "\n";
-static const char usage_scene[] = SCENE_USAGE;
 static const char usage_text2[] =
     "playback:\n"
     "  --fps F               hand frames out no faster than F per second; frames\n"
@@ -409,13 +408,16 @@ static int write_report(const char *path, const char *store, const struct trex_p
     fprintf(f,
             ",\n  \"frames\": %llu,\n  \"frames_total\": %llu,\n  \"frames_late\": %llu,\n"
             "  \"frames_dropped\": %llu,\n  \"frames_damaged\": %llu,\n  \"interrupted\": %s,\n"
-            "  \"bytes_read\": %llu,\n  \"samples\": %llu,\n  \"wall_s\": %.6f,\n"
+            "  \"bytes_read\": %llu,\n  \"bricks_read\": %llu,\n  \"bricks_skipped\": %llu,\n"
+            "  \"bricks_clipped\": %llu,\n  \"samples\": %llu,\n  \"wall_s\": %.6f,\n"
             "  \"frames_per_s\": %.4f,\n  \"read_gb_per_s\": %.4f,\n  \"ring_steps\": %u,\n"
             "  \"stages\": {\n",
             (unsigned long long)r->frames_done, (unsigned long long)r->frames_total,
             (unsigned long long)r->frames_late, (unsigned long long)r->frames_dropped,
             (unsigned long long)r->frames_damaged, r->interrupted ? "true" : "false",
-            (unsigned long long)r->bytes_read, (unsigned long long)r->samples, r->wall,
+            (unsigned long long)r->bytes_read, (unsigned long long)r->bricks_read,
+            (unsigned long long)r->bricks_skipped, (unsigned long long)r->bricks_clipped,
+            (unsigned long long)r->samples, r->wall,
             r->wall > 0 ? (r->frames_done + r->frames_dropped) / r->wall : 0,
             r->wall > 0 ? r->bytes_read / r->wall / 1e9 : 0, r->ring_steps);
     for (int s = 0; s < TREX_STAGES; s++) {
@@ -519,13 +521,16 @@ static void print_table(FILE *f, const struct trex_pipe_report *r)
     }
     fprintf(f,
             "frames %llu of %llu (%llu late, %llu dropped, %llu damaged) in %.2f s = %.2f "
-            "frames/s; read %.1f MB (%.1f MB/s)\n",
+            "frames/s; read %.1f MB (%.1f MB/s; %llu bricks, %llu left unread",
             (unsigned long long)r->frames_done, (unsigned long long)r->frames_total,
             (unsigned long long)r->frames_late, (unsigned long long)r->frames_dropped,
             (unsigned long long)r->frames_damaged, r->wall,
             r->wall > 0 ? (r->frames_done + r->frames_dropped) / r->wall : 0, r->bytes_read / 1e6,
-            r->wall > 0 ? r->bytes_read / r->wall / 1e6 : 0);
-    fprintf(f, "bottleneck: %s\n", r->verdict);
+            r->wall > 0 ? r->bytes_read / r->wall / 1e6 : 0, (unsigned long long)r->bricks_read,
+            (unsigned long long)r->bricks_skipped);
+    if (r->bricks_clipped)
+        fprintf(f, "; %llu brick-frames clipped away", (unsigned long long)r->bricks_clipped);
+    fprintf(f, ")\nbottleneck: %s\n", r->verdict);
 }
 
 /* What the command line asks for. */
@@ -682,19 +687,19 @@ static int play_parse(int argc, char **argv, struct play_args *a)
             break;
         case 'h':
             fputs(usage_text, stdout);
-            fputs(usage_scene, stdout);
+            scene_usage(stdout);
             fputs(usage_text2, stdout);
             return 0;
         default:
             fputs(usage_text, stderr);
-            fputs(usage_scene, stderr);
+            scene_usage(stderr);
             fputs(usage_text2, stderr);
             return 2;
         }
     }
     if (optind + 1 != argc) {
         fputs(usage_text, stderr);
-        fputs(usage_scene, stderr);
+        scene_usage(stderr);
         fputs(usage_text2, stderr);
         return 2;
     }

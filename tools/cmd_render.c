@@ -16,7 +16,6 @@ static const char usage_text[] =
     "Bricks that the transfer function makes transparent (from the index's\n"
     "min/max) or that are off-screen are neither read nor rendered.\n"
     "\n";
-static const char usage_scene[] = SCENE_USAGE;
 static const char usage_text2[] =
     "output:\n"
     "  -o, --output FILE     the PNG to write (temporary name, then renamed)\n"
@@ -86,19 +85,19 @@ static int render_parse(int argc, char **argv, struct render_args *a)
             break;
         case 'h':
             fputs(usage_text, stdout);
-            fputs(usage_scene, stdout);
+            scene_usage(stdout);
             fputs(usage_text2, stdout);
             return 0;
         default:
             fputs(usage_text, stderr);
-            fputs(usage_scene, stderr);
+            scene_usage(stderr);
             fputs(usage_text2, stderr);
             return 2;
         }
     }
     if (optind + 1 != argc || !a->out || !a->have_step) {
         fputs(usage_text, stderr);
-        fputs(usage_scene, stderr);
+        scene_usage(stderr);
         fputs(usage_text2, stderr);
         return 2;
     }
@@ -115,7 +114,8 @@ static int render_reference(const struct render_args *a, struct scene *sc)
     if (!img)
         return cli_error("out of memory");
     double t0 = trex_now();
-    if (trex_pipe_reference(sc->s, a->step, &sc->cam, &sc->tf, sc->step, sc->unit, 4,
+    if (trex_pipe_reference(sc->s, a->step, &sc->cam, &sc->tf, &sc->clip, scene_clip_tf(sc),
+                            sc->step, sc->unit, 4,
                             sc->threads, &cli_interrupted, img, &msg) < 0 ||
         scene_write_png(sc, &fr, img, a->step, a->out, a->png16, &msg) < 0) {
         free(img);
@@ -160,10 +160,10 @@ static int render_frame(const struct render_args *a, struct scene *sc)
     if (scene_write_png(sc, &st.img, NULL, a->step, a->out, a->png16, &msg) < 0)
         rc = cli_error("%s", msg.msg);
     else
-        printf("%s: step %u, %ux%u; %u of %u bricks rendered (%u transparent, %u off-screen); "
-               "%.1f M samples; render %.1f ms, composite %.1f ms\n",
+        printf("%s: step %u, %ux%u; %u of %u bricks rendered (%u transparent, %u off-screen, "
+               "%u clipped); %.1f M samples; render %.1f ms, composite %.1f ms\n",
                a->out, a->step, sc->cam.width, sc->cam.height, st.rendered, sc->g->nbricks,
-               st.transparent, st.offscreen, st.samples / 1e6, st.render_ms[repeat],
+               st.transparent, st.offscreen, st.clipped, st.samples / 1e6, st.render_ms[repeat],
                st.composite_ms[repeat]);
     trex_pipe_still_free(&st);
     return rc;

@@ -9,6 +9,15 @@
 #include <string.h>
 #include <unistd.h>
 
+static const char usage_view[] = SCENE_USAGE_VIEW;
+static const char usage_quality[] = SCENE_USAGE_QUALITY;
+
+void scene_usage(FILE *f)
+{
+    fputs(usage_view, f);
+    fputs(usage_quality, f);
+}
+
 void scene_opts_init(struct scene_opts *o)
 {
     memset(o, 0, sizeof *o);
@@ -119,6 +128,23 @@ int scene_opts_parse(struct scene_opts *o, int c, const char *arg)
     case SO_TITLE:
         o->title = arg;
         return 1;
+    case SO_CLIP: {
+        double v[4];
+        if (o->clip.n >= TREX_CLIP_MAX) {
+            cli_error("--clip: at most %d planes", TREX_CLIP_MAX);
+            return -1;
+        }
+        if (parse_doubles(arg, v, 4) < 0 || !isfinite(v[0]) || !isfinite(v[1]) ||
+            !isfinite(v[2]) || !isfinite(v[3]) || !(v[0] * v[0] + v[1] * v[1] + v[2] * v[2] > 0)) {
+            cli_error("--clip: expected NX,NY,NZ,D with a non-zero normal, got '%s'", arg);
+            return -1;
+        }
+        memcpy(o->clip.plane[o->clip.n++], v, sizeof v);
+        return 1;
+    }
+    case SO_CLIP_TF:
+        o->clip_tf = arg;
+        return 1;
     case SO_COLORMAP:
         o->colormap = arg;
         return 1;
@@ -194,6 +220,7 @@ int scene_opts_parse(struct scene_opts *o, int c, const char *arg)
 void scene_free(struct scene *sc)
 {
     trex_tf_free(&sc->tf);
+    trex_tf_free(&sc->clip_tf);
     memset(sc, 0, sizeof *sc);
 }
 
@@ -289,15 +316,52 @@ static void follow_range(struct trex_tf *tf, int json, const struct scene_opts *
         trex_tf_rescale(tf, lo, hi);
 }
 
+/* The values the presets and maps span: --range LO:HI, else the data's. */
+static void value_range(const struct scene *sc, const struct scene_opts *o, double *lo, double *hi)
+{
+    if (o->range_mode == 1)
+        *lo = o->range_lo, *hi = o->range_hi;
+    else
+        data_range(sc->s, lo, hi);
+}
+
+/* The cut face's transfer function: --clip-tf (a file, its opacity or an
+ * opacity ramp from 0 to 1; a map by name with that ramp), else a grey
+ * ramp with that ramp. */
+static int clip_face_tf(struct scene *sc, const struct scene_opts *o, struct trex_err *e)
+{
+    double lo, hi;
+    value_range(sc, o, &lo, &hi);
+    struct trex_tf *tf = &sc->clip_tf;
+    int json = 0, r = o->clip_tf ? tf_load(o->clip_tf, tf, &json, e) : 1;
+    if (r < 0)
+        return r;
+    if (r == 1) {
+        char names[256];
+        if (o->clip_tf && !trex_colormap_known(o->clip_tf))
+            return trex_err_set(e, -EINVAL,
+                                "--clip-tf: '%s' is neither a file, a colour map (%s) nor none",
+                                o->clip_tf, trex_colormap_names(names, sizeof names));
+        if (trex_tf_default(tf, lo, hi, 1.0) < 0 ||
+            (o->clip_tf && trex_tf_colormap(tf, o->clip_tf, lo, hi) < 0))
+            return trex_err_set(e, -ENOMEM, "out of memory");
+        return 0;
+    }
+    follow_range(tf, json, o, lo, hi);
+    if (!(tf->gave & TREX_TF_GAVE_ALPHA)) {
+        struct trex_err why;
+        if (trex_tf_opacity(tf, "ramp", lo, hi, 1.0, &why) < 0)
+            return trex_err_set(e, -ENOMEM, "%s", why.msg);
+    }
+    return 0;
+}
+
 /* The transfer function the options make: --tf (a file or a map), then
  * --colormap and --opacity over it. */
 static int scene_tf(struct scene *sc, const struct scene_opts *o, struct trex_err *e)
 {
     double lo, hi;
-    if (o->range_mode == 1)
-        lo = o->range_lo, hi = o->range_hi;
-    else
-        data_range(sc->s, &lo, &hi);
+    value_range(sc, o, &lo, &hi);
     char names[256];
     int r = 0, json = 0;
     if (!o->tf_path) /* viridis, opacity from the histogram */
@@ -400,10 +464,14 @@ int scene_init(struct scene *sc, struct trex_store *s, const struct scene_opts *
     int r = scene_tf(sc, o, e);
     if (r < 0)
         return r;
+    sc->clip = o->clip;
+    sc->face = o->clip.n && !(o->clip_tf && !strcmp(o->clip_tf, "none"));
+    if (sc->face && (r = clip_face_tf(sc, o, e)) < 0)
+        return r;
     /* camera: frame the visible bricks from the view's direction, then the
      * absolute and the relative options on top */
     double lo[3], hi[3], dir[3], vup[3];
-    if ((r = trex_pipe_visible_box(s, &sc->tf, steps, nsteps, lo, hi, &sc->nvisible, e)) < 0)
+    if ((r = trex_pipe_visible_box(s, &sc->tf, &sc->clip, steps, nsteps, lo, hi, &sc->nvisible, e)) < 0)
         return r;
     trex_view_parse(o->view ? o->view : "iso", dir, vup);
     struct trex_camera *cam = &sc->cam;
@@ -441,11 +509,7 @@ int scene_init(struct scene *sc, struct trex_store *s, const struct scene_opts *
     sc->annot = (struct annot){.legend = o->legend, .title = o->title, .label = o->label,
                                .tf = &sc->tf, .variable = m->variable, .units = m->units,
                                .times = m->times, .time_units = m->time_units};
-    if (o->range_mode == 1) {
-        sc->annot.lo = o->range_lo;
-        sc->annot.hi = o->range_hi;
-    } else
-        data_range(s, &sc->annot.lo, &sc->annot.hi);
+    value_range(sc, o, &sc->annot.lo, &sc->annot.hi);
     return 0;
 }
 
@@ -457,6 +521,8 @@ void scene_pipe_opts(const struct scene *sc, struct trex_pipe_opts *po)
     po->unit = sc->unit;
     po->q = sc->q;
     po->renderer = sc->renderer;
+    po->clip = sc->clip;
+    po->clip_tf = scene_clip_tf(sc);
     memcpy(po->bg, sc->bg, sizeof po->bg); /* none: black under the RGB (y4m) */
 }
 

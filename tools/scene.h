@@ -25,6 +25,8 @@ struct scene_opts {
     int bg_none;            /* --background none: PNGs with alpha */
     int legend, label;      /* --legend, --label */
     const char *title;      /* --title TEXT */
+    struct trex_clip clip;  /* --clip NX,NY,NZ,D (repeatable), world coordinates */
+    const char *clip_tf;    /* --clip-tf: the cut face's (a file, a map or none) */
     double range_lo, range_hi;
     double step, unit;      /* 0: defaults */
     unsigned threads, compositors;
@@ -37,7 +39,7 @@ void scene_opts_init(struct scene_opts *o);
 enum { SO_SIZE = 2000, SO_EYE, SO_AT, SO_UP, SO_FOV, SO_ORTHO, SO_TF, SO_STEP, SO_UNIT, SO_ERT,
        SO_THREADS, SO_COMPOSITORS, SO_SHADE, SO_PREINT, SO_NOSKIP, SO_NOSIMD, SO_RENDERER,
        SO_VIEW, SO_AZIMUTH, SO_ELEVATION, SO_ROLL, SO_ZOOM, SO_DOLLY, SO_COLORMAP, SO_OPACITY,
-       SO_RANGE, SO_BACKGROUND, SO_LEGEND, SO_LABEL, SO_TITLE, SO_LAST };
+       SO_RANGE, SO_BACKGROUND, SO_LEGEND, SO_LABEL, SO_TITLE, SO_CLIP, SO_CLIP_TF, SO_LAST };
 int scene_opts_parse(struct scene_opts *o, int c, const char *arg);
 #define SCENE_LONG_OPTS                                                       \
     {"size", required_argument, NULL, SO_SIZE},                               \
@@ -60,6 +62,8 @@ int scene_opts_parse(struct scene_opts *o, int c, const char *arg);
         {"legend", no_argument, NULL, SO_LEGEND},                             \
         {"label", no_argument, NULL, SO_LABEL},                               \
         {"title", required_argument, NULL, SO_TITLE},                         \
+        {"clip", required_argument, NULL, SO_CLIP},                           \
+        {"clip-tf", required_argument, NULL, SO_CLIP_TF},                     \
         {"step", required_argument, NULL, SO_STEP},                           \
         {"opacity-unit", required_argument, NULL, SO_UNIT},                   \
         {"ert", required_argument, NULL, SO_ERT},                             \
@@ -70,7 +74,7 @@ int scene_opts_parse(struct scene_opts *o, int c, const char *arg);
         {"no-skip", no_argument, NULL, SO_NOSKIP},                            \
         {"no-simd", no_argument, NULL, SO_NOSIMD},                            \
         {"renderer", required_argument, NULL, SO_RENDERER}
-#define SCENE_USAGE                                                                       \
+#define SCENE_USAGE_VIEW                                                                       \
     "view:\n"                                                                             \
     "  --size WxH            image size (default 512x512)\n"                             \
     "  --view V              +x|-x|+y|-y|+z|-z|iso: look along that axis (up +z; for\n"  \
@@ -92,6 +96,14 @@ int scene_opts_parse(struct scene_opts *o, int c, const char *arg);
     "                        tick values and the variable's name and units\n"          \
     "  --label               the step (and its time, when the store has times)\n"      \
     "  --title TEXT          a title at the top\n"                                       \
+    "  --clip NX,NY,NZ,D     remove the half-space NX x + NY y + NZ z > D (world\n"      \
+    "                        coordinates; repeatable, up to 6); where rays enter what\n" \
+    "                        is kept through a plane, its cut face shows the data;\n"   \
+    "                        bricks wholly removed are not read\n"                      \
+    "  --clip-tf FILE[:NAME]|MAP|none  the cut face's transfer function, opacity as\n"  \
+    "                        given (default: grey, opacity 0 to 1 over the range); a\n" \
+    "                        map by name gets that opacity ramp; none: no face\n"
+#define SCENE_USAGE_QUALITY                                                               \
     "classification and quality:\n"                                                       \
     "  --tf FILE[:NAME]|MAP  transfer function: trex text (values as written) or\n"      \
     "                        ParaView JSON (rescaled to --range; NAME picks one map of\n" \
@@ -123,6 +135,9 @@ int scene_opts_parse(struct scene_opts *o, int c, const char *arg);
     "                        caster, said)\n" \
     "  --threads N           render threads (default: online CPUs)\n"                     \
     "  --compositors M       compositing threads (default: as --threads)\n"
+/* Prints both. */
+void scene_usage(FILE *f);
+
 
 /* What the view options make of a store: the volume, the camera, the
  * transfer function, the sample distance, the quality and the threads --
@@ -141,7 +156,15 @@ struct scene {
     float bg[3];
     int bg_none;
     struct annot annot;     /* what is drawn over the volume */
+    struct trex_clip clip;  /* world coordinates */
+    struct trex_tf clip_tf; /* the cut face's, when face */
+    int face;
 };
+/* The cut face's transfer function, or NULL (no planes, or --clip-tf none). */
+static inline const struct trex_tf *scene_clip_tf(const struct scene *sc)
+{
+    return sc->clip.n && sc->face ? &sc->clip_tf : NULL;
+}
 
 /* Opens the scene on an open store; the default camera frames what the
  * transfer function shows of `steps` (nsteps of them).  The message is
