@@ -14,7 +14,8 @@ static const char usage_text[] =
     "back to front and writes an RGB PNG over --background (row 0 at the top): one\n"
     "frame through the same pipeline as `trex play`.\n"
     "Bricks that the transfer function makes transparent (from the index's\n"
-    "min/max) or that are off-screen are neither read nor rendered.\n"
+    "min/max), that are off-screen or that --clip removes are neither read nor\n"
+    "rendered.\n"
     "\n";
 static const char usage_text2[] =
     "output:\n"
