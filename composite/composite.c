@@ -210,3 +210,75 @@ void trex_frame_to_rgba(const struct trex_frame *f, int depth16, void *out)
         }
     }
 }
+
+void trex_composite_rows_op(struct trex_frame *f, const struct trex_tile *tiles,
+                            const uint32_t *order, size_t n, uint32_t y0, uint32_t y1,
+                            enum trex_op op)
+{
+    if (op == TREX_OP_OVER) {
+        trex_composite_rows(f, tiles, order, n, y0, y1);
+        return;
+    }
+    uint32_t W = f->width;
+    for (size_t i = 0; i < n; i++) {
+        const struct trex_tile *t = &tiles[order[i]];
+        int32_t ty0 = t->y0 > (int32_t)y0 ? t->y0 : (int32_t)y0;
+        int32_t ty1 = t->y1 < (int32_t)y1 ? t->y1 : (int32_t)y1;
+        if (ty0 >= ty1 || t->x1 <= t->x0 || !t->rgba)
+            continue;
+        uint32_t tw = (uint32_t)(t->x1 - t->x0);
+        for (int32_t y = ty0; y < ty1; y++) {
+            const float *src = t->rgba + 4 * (size_t)(y - t->y0) * tw;
+            float *dst = f->rgba + 4 * ((size_t)y * W + (size_t)t->x0);
+            for (uint32_t x = 0; x < tw; x++, src += 4, dst += 4) {
+                if (!(src[3] > 0))
+                    continue;
+                if (op == TREX_OP_SUM) {
+                    dst[0] += src[0];
+                    dst[1] += src[1];
+                    dst[3] = 1;
+                } else if (!(dst[3] > 0) || (op == TREX_OP_MAX ? src[0] > dst[0] : src[0] < dst[0])) {
+                    dst[0] = src[0];
+                    dst[3] = 1;
+                }
+            }
+        }
+    }
+}
+
+void trex_frame_rows_classify(struct trex_frame *f, enum trex_op op, const float *tab,
+                              uint32_t ncodes, uint32_t y0, uint32_t y1)
+{
+    float top = ncodes ? (float)(ncodes - 1) : 0;
+    for (size_t i = (size_t)y0 * f->width; i < (size_t)y1 * f->width; i++) {
+        float *px = f->rgba + 4 * i;
+        if (!(px[3] > 0)) {
+            px[0] = px[1] = px[2] = px[3] = 0;
+            continue;
+        }
+        float q = op == TREX_OP_SUM ? px[0] / px[1] : px[0];
+        q = q > 0 ? (q < top ? q : top) : 0;
+        uint32_t qi = (uint32_t)q;
+        float fq = q - (float)qi;
+        const float *e = tab + 4 * (size_t)qi;
+        for (int c = 0; c < 4; c++)
+            px[c] = e[c] + fq * (e[4 + c] - e[c]);
+    }
+}
+
+void trex_tile_accumulate_extreme(const struct trex_tile *t, float *ext, size_t stride,
+                                  int32_t y0, int32_t y1, enum trex_op op)
+{
+    if (!t->rgba)
+        return;
+    y0 = y0 > t->y0 ? y0 : t->y0;
+    y1 = y1 < t->y1 ? y1 : t->y1;
+    uint32_t tw = (uint32_t)(t->x1 - t->x0);
+    for (int32_t y = y0; y < y1; y++)
+        for (int32_t x = t->x0; x < t->x1; x++) {
+            const float *src = t->rgba + 4 * ((size_t)(y - t->y0) * tw + (uint32_t)(x - t->x0));
+            float *E = &ext[(size_t)y * stride + (uint32_t)x];
+            if (src[3] > 0 && (op == TREX_OP_MAX ? src[0] > *E : src[0] < *E))
+                *E = src[0];
+        }
+}

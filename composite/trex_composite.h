@@ -70,6 +70,26 @@ void trex_frame_rows_to_rgb(const struct trex_frame *f, const float bg[3], int d
  * compositor threads that own a band. */
 void trex_composite_rows(struct trex_frame *f, const struct trex_tile *tiles,
                          const uint32_t *order, size_t n, uint32_t y0, uint32_t y1);
+/* How tiles combine: OVER (premultiplied colour, in order), or for the
+ * projections, where a tile pixel holds (v, n, 0, 1) when it has a value
+ * and alpha 0 when not, the largest or smallest v (order-free) or the
+ * sums of v and n. */
+enum trex_op { TREX_OP_OVER, TREX_OP_MAX, TREX_OP_MIN, TREX_OP_SUM };
+/* trex_composite_rows with that combination; the frame's pixels start at
+ * zero (no value). */
+void trex_composite_rows_op(struct trex_frame *f, const struct trex_tile *tiles,
+                            const uint32_t *order, size_t n, uint32_t y0, uint32_t y1,
+                            enum trex_op op);
+/* A projection's frame to colour, rows [y0, y1): each pixel with a value
+ * (alpha > 0) becomes the table's premultiplied RGBA at code v (sum: v /
+ * n), interpolated between its entries as the renderers classify (tab:
+ * ncodes + 1 entries of 4 floats, the last a copy); the others zero. */
+void trex_frame_rows_classify(struct trex_frame *f, enum trex_op op, const float *tab,
+                              uint32_t ncodes, uint32_t y0, uint32_t y1);
+/* Projections: ext (frame pixels, row stride `stride`) := the larger (op
+ * MAX) or smaller (MIN) of it and the tile's value where it has one. */
+void trex_tile_accumulate_extreme(const struct trex_tile *t, float *ext, size_t stride,
+                                  int32_t y0, int32_t y1, enum trex_op op);
 /* Occlusion: alpha (frame pixels, row stride `stride`) := alpha OVER the
  * tile's opacity, on the rows [y0, y1) of the tile (a tile in front of
  * what alpha holds).  Rows of different calls may run in parallel. */

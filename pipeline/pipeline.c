@@ -86,6 +86,12 @@ static int setup(struct pipe *p, struct trex_err *e)
         goto nomem;
     for (uint32_t q = 0; q < ncodes; q++)
         p->values[q] = trex_qmap_value(map, q);
+    /* a projection's table: the transfer function of one value per ray,
+     * opacity as given */
+    static const enum trex_op ops[] = {TREX_OP_OVER, TREX_OP_MAX, TREX_OP_MIN, TREX_OP_SUM};
+    p->op = (unsigned)o->q.blend < 4 ? ops[o->q.blend] : TREX_OP_OVER;
+    if (p->op != TREX_OP_OVER && trex_tf_table_build(&p->proj_tab, o->tf, p->values, ncodes, 1.0) < 0)
+        goto nomem;
     /* clip planes: in voxel coordinates, the cut face's table for a
      * surface (opacity as given: ratio 1) */
     if (o->clip.n) {
@@ -188,7 +194,10 @@ static int setup(struct pipe *p, struct trex_err *e)
                                      .quality = &o->q, .threads = p->nworkers,
                                      .frames = p->nslots, .missing = p->m->map.first != 0,
                                      .clip = p->vclip.n ? &p->vclip : NULL,
-                                     .clip_face = p->vclip.n && o->clip_tf ? &p->clip_tab : NULL};
+                                     .clip_face = p->vclip.n && o->clip_tf &&
+                                                          p->op == TREX_OP_OVER
+                                                      ? &p->clip_tab
+                                                      : NULL};
     memcpy(su.sdims, g->sdims, sizeof su.sdims);
     int rc = trex_renderer_create(&p->ops, &su, &p->rctx, p->render_note, sizeof p->render_note, e);
     p->rows_per_item = p->ops->rows ? p->ops->rows : ROWS_PER_ITEM;
@@ -238,6 +247,7 @@ static void teardown(struct pipe *p)
     for (int a = 0; a < 3; a++)
         free(p->planes[a]);
     trex_tf_table_free(&p->clip_tab);
+    trex_tf_table_free(&p->proj_tab);
     free(p->values);
     free(p->frame_tab);
     free(p->base_tab);

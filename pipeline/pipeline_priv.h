@@ -146,6 +146,14 @@ struct fslot {
     uint32_t rendered, transparent, offscreen, clipped;
 };
 
+/* Are frame f's bricks drawn one after another, front to back (or for a
+ * projection, the most promising first), each told what those before
+ * found (early termination; a projection's running extreme)? */
+static inline int pl_in_waves(const struct fslot *f)
+{
+    return f->rp.alpha_in || f->rp.extreme_in;
+}
+
 struct pipe {
     struct trex_store *s;
     const struct trex_manifest *m;
@@ -166,6 +174,8 @@ struct pipe {
     int ntabs;
     struct trex_clip vclip;   /* o->clip in voxel coordinates */
     struct trex_tf_table clip_tab; /* the cut face's classification (o->clip_tf) */
+    enum trex_op op;          /* how tiles combine: OVER, or a projection's */
+    struct trex_tf_table proj_tab; /* a projection's classification (opacity as given) */
     uint64_t clipped;         /* bricks left out by clipping, over the frames */
     int *frame_tab;           /* per frame (adaptive: chosen at admission) */
     int *base_tab;            /* per frame: the table of its own sample distance */

@@ -13,7 +13,10 @@ static void frame_params(const struct pipe *p, uint64_t i, int tab, struct trex_
                                       .preint = o->q.preint ? &t->pre : NULL,
                                       .cancel = &p->cancel,
                                       .clip = p->vclip.n ? &p->vclip : NULL,
-                                      .clip_face = p->vclip.n && o->clip_tf ? &p->clip_tab : NULL};
+                                      .clip_face = p->vclip.n && o->clip_tf &&
+                                                           p->op == TREX_OP_OVER
+                                                       ? &p->clip_tab
+                                                       : NULL};
 }
 
 /* What frame i needs of brick b (TREX_BRICK_*), its footprint in fp. */
@@ -76,6 +79,36 @@ void pl_on_read(void *ctx, unsigned stripe, uint64_t pos, uint32_t step, uint32_
     }
 }
 
+/* A projection's brick order: its bricks by the extreme they may reach,
+ * the least promising first (the items go from the end of the order), so
+ * that the running extreme the first ones find lets the rays of the
+ * others stop before they start; ties keep the visibility order. */
+static int cmp_u64(const void *a, const void *b)
+{
+    uint64_t x = *(const uint64_t *)a, y = *(const uint64_t *)b;
+    return x < y ? -1 : x > y;
+}
+
+static int extreme_order(const struct pipe *p, uint32_t step, uint32_t *order)
+{
+    uint32_t n = p->g->nbricks;
+    uint64_t *key = malloc((n ? n : 1) * sizeof *key);
+    if (!key)
+        return -ENOMEM;
+    for (uint32_t k = 0; k < n; k++) { /* (extreme, place in the visibility order): unique */
+        const struct trex_brick_rec *rec = trex_store_rec(p->s, step, order[k]);
+        uint64_t v = p->op == TREX_OP_MAX ? rec->qmax : 0xffffu - rec->qmin;
+        key[k] = v << 32 | k;
+    }
+    qsort(key, n, sizeof *key, cmp_u64);
+    for (uint32_t k = 0; k < n; k++) /* order[] is rewritten from a copy in key */
+        key[k] = (key[k] & 0xffffffff00000000u) | order[key[k] & 0xffffffffu];
+    for (uint32_t k = 0; k < n; k++)
+        order[k] = (uint32_t)(key[k] & 0xffffffffu);
+    free(key);
+    return 0;
+}
+
 /* Lays out frame i in slot f: visible bricks, footprints, tiles, items. */
 int pl_plan_frame(struct pipe *p, struct fslot *f, uint64_t i)
 {
@@ -93,6 +126,8 @@ int pl_plan_frame(struct pipe *p, struct fslot *f, uint64_t i)
     const struct trex_camera *c = &p->gcam[i];
     const double *planes[3] = {p->planes[0], p->planes[1], p->planes[2]};
     trex_visibility_order(g->nb, planes, c->eye, c->ortho > 0, c->fwd, f->order);
+    if ((p->op == TREX_OP_MAX || p->op == TREX_OP_MIN) && extreme_order(p, f->fr->step, f->order) < 0)
+        return -ENOMEM;
     size_t nitems = 0;
     for (uint32_t b = 0; b < g->nbricks; b++) {
         f->tiles[b].rgba = NULL;
@@ -139,7 +174,13 @@ int pl_plan_frame(struct pipe *p, struct fslot *f, uint64_t i)
         }
         f->wave_left[f->nwaves++] = (uint32_t)f->nitems - first;
     }
-    if (f->rp.q.ert < 1) {
+    if (p->op == TREX_OP_MAX || p->op == TREX_OP_MIN) { /* the running extreme */
+        float none = p->op == TREX_OP_MAX ? -1.0f : 1e30f;
+        for (size_t k = 0; k < (size_t)c->width * c->height; k++)
+            f->alpha[k] = none;
+        f->rp.extreme_in = f->alpha;
+        f->rp.alpha_stride = c->width;
+    } else if (f->rp.q.ert < 1 && p->op == TREX_OP_OVER) {
         memset(f->alpha, 0, sizeof(float) * c->width * c->height);
         f->rp.alpha_in = f->alpha;
         f->rp.alpha_stride = c->width;

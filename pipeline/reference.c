@@ -40,10 +40,8 @@ static int gather(struct trex_store *s, uint32_t t, double *codes, const atomic_
 }
 
 int trex_pipe_reference(struct trex_store *s, uint32_t step, const struct trex_camera *cam,
-                        const struct trex_tf *tf, const struct trex_clip *clip,
-                        const struct trex_tf *clip_tf, double sample, double unit,
-                        unsigned substeps, unsigned threads, const atomic_int *cancel,
-                        double *out, struct trex_err *e)
+                        const struct trex_pipe_opts *o, double sample, unsigned substeps,
+                        const atomic_int *cancel, double *out, struct trex_err *e)
 {
     const struct trex_geom *g = trex_store_geom(s);
     const struct trex_manifest *m = trex_store_manifest(s);
@@ -54,8 +52,7 @@ int trex_pipe_reference(struct trex_store *s, uint32_t step, const struct trex_c
         vol.origin[a] = m->origin[a];
     }
     struct trex_clip vclip = {0};
-    if (clip)
-        trex_clip_to_voxel(clip, m->direction, &vol, &vclip);
+    trex_clip_to_voxel(&o->clip, m->direction, &vol, &vclip);
     struct trex_camera gcam = *cam; /* in the grid's frame, as the pipeline's */
     trex_camera_to_grid(&gcam, m->direction, m->origin);
     cam = &gcam;
@@ -79,10 +76,12 @@ int trex_pipe_reference(struct trex_store *s, uint32_t step, const struct trex_c
     for (uint32_t q = 0; q < n; q++)
         values[q] = trex_qmap_value(&m->map, q);
     if ((r = gather(s, step, codes, cancel, e)) == 0) {
-        struct refjob rj = {{cam, &vol, tf, values, n, sample, unit, substeps, 0, 0, cancel,
-                             m->map.first, vclip.n ? &vclip : NULL, clip_tf},
+        struct refjob rj = {{.cam = cam, .vol = &vol, .tf = o->tf, .value = values, .ncodes = n,
+                             .step = sample, .unit = o->unit, .substeps = substeps,
+                             .cancel = cancel, .first = m->map.first, .blend = o->q.blend,
+                             .clip = vclip.n ? &vclip : NULL, .clip_tf = o->clip_tf},
                             codes, out};
-        r = trex_par_for(threads ? threads : 1, cam->height, ref_row, &rj);
+        r = trex_par_for(o->threads ? o->threads : 1, cam->height, ref_row, &rj);
         if (r < 0)
             trex_err_set(e, 0, "%s",
                          r == -EINTR ? "interrupted" : "reference renderer: invalid parameters");

@@ -94,7 +94,7 @@ static int item_ready(const struct pipe *p, const struct fslot *f, size_t k)
     uint8_t st = f->lv->state[it->b];
     if (st != B_READY && st != B_FAILED)
         return 0;
-    return f->rp.q.ert >= 1 || it->wave == f->cur_wave;
+    return !pl_in_waves(f) || it->wave == f->cur_wave;
 }
 
 /* The next task, oldest frame first: its runnable rows, else a brick of
@@ -128,9 +128,11 @@ static struct trex_brick_data brick_data(const struct pipe *p, const struct live
 {
     const struct trex_brick_view *v = &lv->views[b];
     struct trex_brick_data bd = {.data = v->data, .ghost = v->ghost, .vbytes = v->vbytes};
+    const struct trex_brick_rec *rec = trex_store_rec(p->s, p->pos[lv->pos].step, b);
     /* its payload (ghosts included) holds the missing code */
-    bd.missing = p->m->map.first &&
-                 trex_store_rec(p->s, p->pos[lv->pos].step, b)->qmin < p->m->map.first;
+    bd.missing = p->m->map.first && rec->qmin < p->m->map.first;
+    bd.qmin = p->o->requant8 ? pl_code8(rec->qmin, p->m->map.qmax) : rec->qmin;
+    bd.qmax = p->o->requant8 ? pl_code8(rec->qmax, p->m->map.qmax) : rec->qmax;
     for (int a = 0; a < 3; a++) {
         bd.sdims[a] = v->dims[a];
         bd.lo[a] = v->lo[a];
@@ -213,6 +215,9 @@ static int render_item(struct pipe *p, struct fslot *f, const struct item *it, u
                           sub, out, samples, why);
     if (rc == 0 && f->rp.alpha_in)
         trex_tile_accumulate_alpha(&f->tiles[it->b], f->alpha, f->fr->cam.width, it->y0, it->y1);
+    if (rc == 0 && f->rp.extreme_in)
+        trex_tile_accumulate_extreme(&f->tiles[it->b], f->alpha, f->fr->cam.width, it->y0, it->y1,
+                                     p->op);
     return rc;
 }
 
@@ -347,7 +352,7 @@ void *pl_render_thread(void *arg)
         }
         if (f->items_done == f->nitems)
             frame_rendered(p, f);
-        else if (advanced && f->rp.q.ert < 1)
+        else if (advanced && pl_in_waves(f))
             pthread_cond_broadcast(&p->cv); /* the next brick's rows are runnable */
     }
     pthread_cond_broadcast(&p->cv);
@@ -385,7 +390,9 @@ void *pl_band_thread(void *arg)
         uint32_t W = f->img.width;
         if (!p->kn.read_only) {
             memset(f->img.rgba + 4 * (size_t)W * y0, 0, sizeof(float) * 4 * (size_t)W * (y1 - y0));
-            trex_composite_rows(&f->img, f->tiles, f->order, p->g->nbricks, y0, y1);
+            trex_composite_rows_op(&f->img, f->tiles, f->order, p->g->nbricks, y0, y1, p->op);
+            if (p->op != TREX_OP_OVER) /* a projection: its values to colour */
+                trex_frame_rows_classify(&f->img, p->op, p->proj_tab.rgba, p->proj_tab.n, y0, y1);
             trex_frame_rows_to_rgb(&f->img, bg, 0, y0, y1, f->rgb);
         }
         sleep_s(p->kn.slow_ms[TREX_STAGE_COMPOSITE] * 1e-3);

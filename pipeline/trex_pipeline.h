@@ -214,16 +214,14 @@ int trex_pipe_still(struct trex_store *s, const struct trex_pipe_frame *views, s
 void trex_pipe_still_free(struct trex_pipe_still *st);
 
 /* The float64 reference of step `step` (trex_render_reference over the
- * whole step, gathered from its bricks; clip planes in world coordinates,
- * NULL or none: no clipping; clip_tf the cut face's, NULL: none), rows on
- * `threads` threads: out is
+ * whole step, gathered from its bricks) as the options o would draw it:
+ * their transfer function, opacity unit, blend mode, clip planes and cut
+ * face, rows on o->threads threads (the rest of o is not read).  out is
  * cam->width * cam->height * 4 premultiplied RGBA doubles.  The sample
  * distance is sample / substeps. */
 int trex_pipe_reference(struct trex_store *s, uint32_t step, const struct trex_camera *cam,
-                        const struct trex_tf *tf, const struct trex_clip *clip,
-                        const struct trex_tf *clip_tf, double sample, double unit,
-                        unsigned substeps, unsigned threads, const atomic_int *cancel,
-                        double *out, struct trex_err *e);
+                        const struct trex_pipe_opts *o, double sample, unsigned substeps,
+                        const atomic_int *cancel, double *out, struct trex_err *e);
 
 #ifdef __cplusplus
 }

@@ -76,8 +76,27 @@ int trex_brick_classify(const struct trex_render_params *p, uint32_t qmin, uint3
         face = p->clip_face && trex_tf_table_visible(p->clip_face, qmin, qmax) &&
                trex_clip_face_in_box(p->clip, blo, bhi, eye, fwd, c->ortho > 0);
     }
-    if (!face && (p->preint ? !trex_preint_visible(p->preint, qmin, qmax)
-                            : !trex_tf_table_visible(p->tf, qmin, qmax)))
+    /* a projection shows one value per ray: a brick can be left out only
+     * where whatever it holds is transparent together with everything it
+     * could hide (mip: every code up to its largest; minip: down from its
+     * smallest); the mean depends on every sample */
+    int transparent;
+    switch (p->q.blend) {
+    case TREX_BLEND_MIP:
+        transparent = qmin > qmax || !trex_tf_table_visible(p->tf, 0, qmax);
+        break;
+    case TREX_BLEND_MINIP:
+        transparent = qmin > qmax ||
+                      !trex_tf_table_visible(p->tf, qmin, p->tf->n ? p->tf->n - 1 : 0);
+        break;
+    case TREX_BLEND_AVERAGE:
+        transparent = qmin > qmax; /* no data at all */
+        break;
+    default:
+        transparent = !face && (p->preint ? !trex_preint_visible(p->preint, qmin, qmax)
+                                          : !trex_tf_table_visible(p->tf, qmin, qmax));
+    }
+    if (transparent)
         return TREX_BRICK_TRANSPARENT;
     return trex_brick_footprint(p, lo, hi, fp) ? TREX_BRICK_VISIBLE : TREX_BRICK_OFFSCREEN;
 }

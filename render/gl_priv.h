@@ -49,6 +49,7 @@ extern const struct trex_glctx_ops trex_glctx_egl;
     X(PFNGLENABLEPROC, Enable)                                                                 \
     X(PFNGLDISABLEPROC, Disable)                                                               \
     X(PFNGLBLENDFUNCPROC, BlendFunc)                                                           \
+    X(PFNGLBLENDEQUATIONPROC, BlendEquation)                                                   \
     X(PFNGLCLEARCOLORPROC, ClearColor)                                                         \
     X(PFNGLCLEARPROC, Clear)                                                                   \
     X(PFNGLREADPIXELSPROC, ReadPixels)                                                         \

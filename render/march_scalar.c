@@ -249,3 +249,58 @@ const trex_march_fn trex_march_scalar_missing[2][2][2] = {
 const trex_march_fn trex_march_scalar[2][2][2] = {
     {{march_u8, march_u8_p}, {march_u8_s, march_u8_sp}},
     {{march_u16, march_u16_p}, {march_u16_s, march_u16_sp}}};
+
+/* The projections (trex_blend): the extreme or the sum of the codes of
+ * the samples k0..k1 with data, into out as trex_render_brick's tiles hold
+ * them.  A maximum that reaches `bound` (the brick's largest code) stops
+ * the ray: no later sample can pass it (likewise a minimum at its
+ * smallest).  No macro-cells: they classify opacity, which a projection
+ * does not accumulate. */
+#define DEFINE_PROJECT(NAME, T, MISS)                                                       \
+    static uint64_t NAME(const struct ray *r, int64_t k0, int64_t k1, int mode, float bound, \
+                         float m, float out[4])                                             \
+    {                                                                                       \
+        uint64_t ns = 0;                                                                    \
+        double sum = 0;                                                                     \
+        uint64_t cnt = 0;                                                                   \
+        for (int64_t k = k0; k <= k1; k++) {                                                \
+            double s[3];                                                                    \
+            for (int i = 0; i < 3; i++)                                                     \
+                s[i] = r->ov[i] + (double)k * r->sv[i] - r->base[i];                        \
+            float q;                                                                        \
+            int ok = 1;                                                                     \
+            ns++;                                                                           \
+            if (MISS)                                                                       \
+                SAMPLE_MISSING(T, r, s, q, ok, 0, (float *)NULL);                           \
+            else                                                                            \
+                SAMPLE(T, r, s, q, 0, (float *)NULL);                                       \
+            if (!ok)                                                                        \
+                continue;                                                                   \
+            cnt++;                                                                          \
+            if (mode == TREX_BLEND_MIP) {                                                   \
+                m = q > m ? q : m;                                                          \
+                if (m >= bound)                                                             \
+                    break;                                                                  \
+            } else if (mode == TREX_BLEND_MINIP) {                                          \
+                m = q < m ? q : m;                                                          \
+                if (m <= bound)                                                             \
+                    break;                                                                  \
+            } else                                                                          \
+                sum += q;                                                                   \
+        }                                                                                   \
+        out[0] = out[1] = out[2] = out[3] = 0;                                              \
+        if (cnt) {                                                                          \
+            out[0] = mode == TREX_BLEND_AVERAGE ? (float)sum : m;                           \
+            out[1] = mode == TREX_BLEND_AVERAGE ? (float)cnt : 0;                           \
+            out[3] = 1;                                                                     \
+        }                                                                                   \
+        return ns;                                                                          \
+    }
+
+DEFINE_PROJECT(project_u8, uint8_t, 0)
+DEFINE_PROJECT(project_u16, uint16_t, 0)
+DEFINE_PROJECT(project_u8_m, uint8_t, 1)
+DEFINE_PROJECT(project_u16_m, uint16_t, 1)
+
+const trex_project_fn trex_project_scalar[2][2] = {{project_u8, project_u8_m},
+                                                   {project_u16, project_u16_m}};

@@ -123,6 +123,43 @@ static inline void face_over(const float face[4], float acc[4])
         acc[c] = face[c] + w * acc[c];
 }
 
+/* A projection (trex_blend): one ray at a time, clipped as in composite
+ * (no cut faces), each into what trex_render_brick's tiles hold. */
+static uint64_t project_brick(const struct trex_render_params *p, const struct trex_brick_data *b,
+                              const int32_t fp[4], float *out, struct ray *r, const double blo[3],
+                              const double bhi[3], const double vinv[3])
+{
+    const struct trex_camera *c = p->cam;
+    int mode = (int)p->q.blend, clip = p->clip && p->clip->n;
+    trex_project_fn project = trex_project_scalar[b->vbytes == 2][b->missing != 0];
+    float none = mode == TREX_BLEND_MINIP ? 1e30f : -1.0f;
+    float bound = mode == TREX_BLEND_MINIP ? (float)b->qmin : (float)b->qmax;
+    uint32_t fw = (uint32_t)(fp[2] - fp[0]);
+    uint64_t n = 0;
+    for (int32_t y = fp[1]; y < fp[3]; y++)
+        for (int32_t x = fp[0]; x < fp[2]; x++) {
+            if (p->cancel && atomic_load_explicit(p->cancel, memory_order_relaxed))
+                return n;
+            float *acc = out + 4 * ((size_t)(y - fp[1]) * fw + (uint32_t)(x - fp[0]));
+            acc[0] = acc[1] = acc[2] = acc[3] = 0;
+            float m = p->extreme_in ? p->extreme_in[(size_t)y * p->alpha_stride + (uint32_t)x]
+                                    : none;
+            if (mode == TREX_BLEND_MIP ? m >= bound : mode == TREX_BLEND_MINIP && m <= bound)
+                continue; /* this brick cannot pass what the ray found before */
+            double o[3], d[3];
+            trex_camera_ray(c, x, y, o, d);
+            voxel_ray(p->vol, vinv, p->step, o, d, r->ov, r->sv);
+            int64_t k0, k1;
+            int have = sample_range(r->ov, r->sv, blo, bhi, &k0, &k1);
+            float face[4];
+            if (have && clip)
+                have = clip_ray(p, r, b, blo, bhi, r->ov, r->sv, have, &k0, &k1, face);
+            if (have)
+                n += project(r, k0, k1, mode, bound, m, acc);
+        }
+    return n;
+}
+
 uint64_t trex_render_brick(const struct trex_render_params *p, const struct trex_brick_data *b,
                            const int32_t fp[4], float *out)
 {
@@ -143,6 +180,8 @@ uint64_t trex_render_brick(const struct trex_render_params *p, const struct trex
         r.gscale[a] = (float)(1 / v->spacing[a]);
     }
     r.qtop = p->tf->n ? (float)(p->tf->n - 1) : 0;
+    if (p->q.blend != TREX_BLEND_COMPOSITE)
+        return project_brick(p, b, fp, out, &r, blo, bhi, vinv);
     trex_march_fn march = (b->missing ? trex_march_scalar_missing : trex_march_scalar)
         [b->vbytes == 2][p->q.shade != 0][p->preint != NULL];
     uint32_t fw = (uint32_t)(fp[2] - fp[0]);

@@ -41,6 +41,14 @@ extern const trex_march_fn trex_march_scalar[2][2][2];
 /* The same for bricks with missing voxels (trex_brick_data.missing). */
 extern const trex_march_fn trex_march_scalar_missing[2][2][2];
 
+/* The projections' loop (trex_blend, not composite) from sample k0 to k1:
+ * m is the extreme so far (the ray's in the bricks before; -1 or 1e30:
+ * none), bound the brick's extreme code, out as trex_render_brick's
+ * tiles hold it; the number of samples evaluated.  [u16][missing] */
+typedef uint64_t (*trex_project_fn)(const struct ray *, int64_t, int64_t, int, float, float,
+                                    float *);
+extern const trex_project_fn trex_project_scalar[2][2];
+
 /* The cut face of a clip plane at voxel coordinate u (inside the brick):
  * the trilinear code there (the missing rule where the brick has missing
  * voxels) through the face's table tab (premultiplied RGBA, as r->tab);

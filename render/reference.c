@@ -104,7 +104,10 @@ int trex_render_reference(const struct trex_reference_params *p, const double *c
             int entry = -1;
             if (clip && !trex_clip_ray(p->clip, ov, sv, &clo, &chi, &entry))
                 continue; /* the planes remove the whole ray */
-            if (clip && entry >= 0 && p->clip_tf && clo >= 0) {
+            int proj = p->blend != TREX_BLEND_COMPOSITE;
+            double ext = p->blend == TREX_BLEND_MINIP ? INFINITY : -INFINITY, sum = 0;
+            uint64_t cnt = 0;
+            if (clip && entry >= 0 && p->clip_tf && clo >= 0 && !proj) {
                 /* the cut face: where the ray enters the kept region, if
                  * that is inside the volume */
                 double s[3], rgba[4];
@@ -133,12 +136,25 @@ int trex_render_reference(const struct trex_reference_params *p, const double *c
                 double rgba[4], q = trilinear(v, codes, s, p->first);
                 if (isnan(q))
                     continue; /* missing: no data, no opacity */
+                if (proj) {
+                    cnt++;
+                    ext = p->blend == TREX_BLEND_MIP ? fmax(ext, q) : fmin(ext, q);
+                    sum += q;
+                    continue;
+                }
                 trex_tf_eval(p->tf, code_value(p, q), rgba);
                 double a = trex_opacity_correct(rgba[3], ratio), w = 1 - acc[3];
                 acc[0] += w * a * rgba[0];
                 acc[1] += w * a * rgba[1];
                 acc[2] += w * a * rgba[2];
                 acc[3] += w * a;
+            }
+            if (proj && cnt) { /* the value's colour and opacity, as given */
+                double rgba[4], q = p->blend == TREX_BLEND_AVERAGE ? sum / (double)cnt : ext;
+                trex_tf_eval(p->tf, code_value(p, q), rgba);
+                for (int ch = 0; ch < 3; ch++)
+                    acc[ch] = rgba[3] * rgba[ch];
+                acc[3] = rgba[3];
             }
         }
     return 0;

@@ -53,3 +53,18 @@ void trex_quality_default(struct trex_quality *q)
     *q = (struct trex_quality){.ert = 0.99f, .ka = 0.3f, .kd = 0.7f, .ks = 0.3f,
                                .shininess = 24, .skip = 1, .simd = TREX_SIMD_AUTO};
 }
+
+static const char *const blend_names[] = {"composite", "mip", "minip", "average"};
+
+const char *trex_blend_name(enum trex_blend b)
+{
+    return (unsigned)b < sizeof blend_names / sizeof blend_names[0] ? blend_names[b] : "?";
+}
+
+int trex_blend_parse(const char *s)
+{
+    for (int i = 0; i < (int)(sizeof blend_names / sizeof blend_names[0]); i++)
+        if (!strcmp(s, blend_names[i]))
+            return i;
+    return -1;
+}

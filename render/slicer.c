@@ -301,6 +301,20 @@ static const char *fs_cls_src =
     "    if (clipped(-1))\n"
     "        discard;\n"
     "#endif\n"
+    "#if BLEND\n"
+    "    /* a projection: the value, for the blend equation to keep (mip: max;\n"
+    "     * minip: max of its negative; average: the sum and the count) */\n"
+    "#if MISSING\n"
+    "    vec3 g;\n"
+    "    bool ok;\n"
+    "    float q = value_m(sc, ok, g);\n"
+    "    if (!ok)\n"
+    "        discard;\n"
+    "#else\n"
+    "    float q = texture(vol, tc).r * qscale;\n"
+    "#endif\n"
+    "    color = BLEND == 2 ? vec4(-q, 0.0, 0.0, 1.0) : vec4(q, BLEND == 3 ? 1.0 : 0.0, 0.0, 1.0);\n"
+    "#else\n"
     "    /* planar slices: a step of |cam| / cam.z steps along this ray */\n"
     "#if PERSP\n"
     "    float corr = length(cam) / cam.z;\n"
@@ -338,6 +352,7 @@ static const char *fs_cls_src =
     "        e = shade(e, g);\n"
     "#endif\n"
     "    color = e;\n"
+    "#endif\n"
     "}\n"
     "#endif\n";
 
@@ -469,17 +484,19 @@ static int program(struct slicer *s, struct sl_worker *w, struct trex_err *e)
 {
     const struct trex_gl *gl = &s->gl;
     const char *v330 = "#version 330 core\n";
+    int proj = s->su.quality->blend != TREX_BLEND_COMPOSITE;
     for (int k = 0; k < 8; k++) {
         int persp = k & 1, miss = (k >> 1) & 1, face = k >> 2;
         if ((miss && !s->su.missing) || (face && !s->facetex))
             continue;
         struct sl_prog *pr = face ? &w->face[miss][persp] : &w->prog[miss][persp];
-        char head[192];
+        char head[256];
         snprintf(head, sizeof head,
                  "%s#define SHADE %d\n#define PREINT %d\n#define PERSP %d\n#define FINE %u\n"
-                 "#define MISSING %d\n#define CLIP %d\n#define FACE %d\n",
-                 v330, !face && s->su.quality->shade != 0, !face && s->su.quality->preint != 0,
-                 persp, s->fine, miss, s->clip.n > 0, face);
+                 "#define MISSING %d\n#define CLIP %d\n#define FACE %d\n#define BLEND %d\n",
+                 v330, !face && !proj && s->su.quality->shade != 0,
+                 !face && !proj && s->su.quality->preint != 0, persp, s->fine, miss,
+                 s->clip.n > 0, face, face ? 0 : (int)s->su.quality->blend);
         if (!(pr->id = link(s, head, vs_src, head, fs_src, fs_cls_src, fs_face_src, e)))
             return -EIO;
 #define SL_U_LOOKUP(member, name) pr->u_##member = gl->GetUniformLocation(pr->id, name);
@@ -1227,7 +1244,10 @@ static int sl_draw(void *ctx, unsigned worker, const struct trex_render_params *
     gl->BindFramebuffer(GL_FRAMEBUFFER, w->fbo);
     gl->Viewport(-fp[0], -fp[1], (GLsizei)c->width, (GLsizei)c->height);
     gl->Disable(GL_DEPTH_TEST);
-    gl->ClearColor(0, 0, 0, 0);
+    enum trex_blend mode = s->su.quality->blend;
+    /* a projection keeps its value with the blend equation: max (minip: of
+     * the negated value, from far below), or sums */
+    gl->ClearColor(mode == TREX_BLEND_MIP || mode == TREX_BLEND_MINIP ? -1e30f : 0, 0, 0, 0);
     gl->ClearStencil(0);
     gl->Clear(GL_COLOR_BUFFER_BIT | GL_STENCIL_BUFFER_BIT);
     if ((np || nface) && covered) {
@@ -1266,7 +1286,9 @@ static int sl_draw(void *ctx, unsigned worker, const struct trex_render_params *
         gl->BufferData(GL_ARRAY_BUFFER, (GLsizeiptr)(nv * 3 * sizeof(float)), w->verts,
                        GL_STREAM_DRAW);
         gl->Enable(GL_BLEND);
-        gl->BlendFunc(GL_ONE, GL_ONE_MINUS_SRC_ALPHA);
+        gl->BlendEquation(mode == TREX_BLEND_MIP || mode == TREX_BLEND_MINIP ? GL_MAX
+                                                                            : GL_FUNC_ADD);
+        gl->BlendFunc(GL_ONE, mode == TREX_BLEND_AVERAGE ? GL_ONE : GL_ONE_MINUS_SRC_ALPHA);
         gl->BeginQuery(GL_SAMPLES_PASSED, w->query);
         gl->ActiveTexture(GL_TEXTURE0);
         gl->BindTexture(GL_TEXTURE_3D, st->tex);
@@ -1345,8 +1367,21 @@ static int sl_draw(void *ctx, unsigned worker, const struct trex_render_params *
         gl->Disable(GL_BLEND);
         gl->Disable(GL_STENCIL_TEST);
     }
+    gl->BlendEquation(GL_FUNC_ADD);
     gl->PixelStorei(GL_PACK_ALIGNMENT, 4);
     gl->ReadPixels(0, 0, W, H, GL_RGBA, GL_FLOAT, out);
+    if (mode != TREX_BLEND_COMPOSITE) /* to what trex_render_brick's tiles hold */
+        for (size_t i = 0; i < (size_t)W * H; i++) {
+            float *px = out + 4 * i;
+            if (!(px[3] > 0)) {
+                px[0] = px[1] = px[2] = px[3] = 0;
+                continue;
+            }
+            px[0] = mode == TREX_BLEND_MINIP ? -px[0] : px[0];
+            px[1] = mode == TREX_BLEND_AVERAGE ? px[1] : 0;
+            px[2] = 0;
+            px[3] = 1;
+        }
     if (np || nface) {
         GLuint64 frags = 0;
         gl->GetQueryObjectui64v(w->query, GL_QUERY_RESULT, &frags);

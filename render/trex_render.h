@@ -224,6 +224,7 @@ struct trex_brick_data {
     /* code 0 is missing (no data) and the brick holds some: samples
      * renormalise over valid corners (docs/RENDER.md, "Missing values") */
     int missing;
+    uint32_t qmin, qmax;   /* its codes' range, ghosts included (the index's) */
 };
 
 /* ---- macro-cells ---------------------------------------------------------- */
@@ -290,6 +291,20 @@ int trex_preint_visible(const struct trex_preint *p, uint32_t qmin, uint32_t qma
 /* Premultiplied RGBA of the segment between codes sf and sb. */
 void trex_preint_segment(const struct trex_preint *p, double sf, double sb, float rgba[4]);
 
+/* How the samples along a ray make its pixel, as VTK's blend modes.  In
+ * the projections the pixel is the transfer function (opacity as given,
+ * not corrected for a step) of one value of the ray's samples: the
+ * largest (maximum-intensity projection), the smallest, or their mean. */
+enum trex_blend {
+    TREX_BLEND_COMPOSITE = 0, /* emission and absorption, front to back (OVER) */
+    TREX_BLEND_MIP,
+    TREX_BLEND_MINIP,
+    TREX_BLEND_AVERAGE,
+};
+/* "composite", "mip", "minip", "average"; trex_blend_parse: -1 for another. */
+const char *trex_blend_name(enum trex_blend b);
+int trex_blend_parse(const char *s);
+
 /* Which ray loop the caster uses; every one gives the same image. */
 enum trex_simd {
     TREX_SIMD_AUTO = 0,   /* the best the CPU has: AVX-512, AVX2, else scalar */
@@ -307,6 +322,7 @@ struct trex_quality {
     int preint;            /* pre-integrated classification */
     int skip;              /* skip empty macro-cells inside bricks (same image, faster) */
     enum trex_simd simd;   /* which ray loop (the image is the same with each) */
+    enum trex_blend blend; /* composite, or a projection */
 };
 /* ert 0.99, ka 0.3, kd 0.7, ks 0.3, shininess 24, skipping on, no shading,
  * no pre-integration, the best SIMD loop. */
@@ -333,6 +349,11 @@ struct trex_render_params {
      * and the cut face's classification (NULL: no face drawn) */
     const struct trex_clip *clip;
     const struct trex_tf_table *clip_face;
+    /* optional, with q.blend mip or minip: per frame pixel (alpha_stride
+     * floats a row), the largest (smallest) code the bricks drawn before
+     * found on its ray (-1, or 1e30 for minip: none); a ray that cannot
+     * pass it in this brick is not cast */
+    const float *extreme_in;
 };
 
 /* The most samples a ray through the whole volume may take: a --step below
@@ -358,7 +379,12 @@ int trex_brick_classify(const struct trex_render_params *p, uint32_t qmin, uint3
 /* Ray cast one brick into `out`, premultiplied float RGBA, one row after
  * another for the footprint fp (w = x1 - x0 pixels per row).  Returns the
  * number of samples evaluated (samples in skipped empty cells and after
- * early termination are not counted). */
+ * early termination are not counted).  With a projection (q.blend) a
+ * pixel holds what the brick found on its ray, to be combined across
+ * bricks by trex_composite_rows_op and classified by
+ * trex_frame_rows_classify: mip and minip (v, 0, 0, 1) for the largest
+ * (smallest) code v of the samples, average (sum, count, 0, 1); (0, 0, 0,
+ * 0) where the ray took no sample with data. */
 uint64_t trex_render_brick(const struct trex_render_params *p, const struct trex_brick_data *b,
                            const int32_t fp[4], float *out);
 
@@ -380,6 +406,7 @@ struct trex_reference_params {
     uint32_t y0, y1;       /* rows to render (y1 == 0: all) */
     const atomic_int *cancel; /* optional: non-zero stops it (-EINTR) */
     uint32_t first;        /* 1: code 0 is missing (the renderers' rule) */
+    enum trex_blend blend;
     const struct trex_clip *clip; /* optional, voxel coordinates */
     const struct trex_tf *clip_tf; /* the cut face's (NULL: none drawn) */
 };

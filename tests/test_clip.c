@@ -285,9 +285,7 @@ static void against_reference(void)
     double *ref = malloc(n * sizeof(double));
     float *reff = malloc(n * sizeof(float));
     REQUIRE(ref && reff, "out of memory");
-    REQUIRE(trex_pipe_reference(s, 0, &sc.cam, &sc.tf, &sc.clip, scene_clip_tf(&sc), sc.step,
-                                sc.unit, 4, 2, NULL, ref, &e) == 0,
-            "%s", e.msg);
+    REQUIRE(scene_reference(&sc, 0, sc.step, 4, NULL, ref, &e) == 0, "%s", e.msg);
     for (size_t i = 0; i < n; i++)
         reff[i] = (float)ref[i];
     double mx, mean = mean_abs(img, reff, n, &mx);
@@ -299,10 +297,8 @@ static void against_reference(void)
     CHECK(covered > n / 4 / 10 && mean < 0.004 && mx < 0.25,
           "raycast vs reference: mean %.5f max %.4f, %zu covered", mean, mx, covered);
     /* the reference without the planes differs: they did something */
-    struct trex_clip none = {0};
-    REQUIRE(trex_pipe_reference(s, 0, &sc.cam, &sc.tf, &none, NULL, sc.step, sc.unit, 4, 2, NULL,
-                                ref, &e) == 0,
-            "%s", e.msg);
+    sc.clip.n = 0;
+    REQUIRE(scene_reference(&sc, 0, sc.step, 4, NULL, ref, &e) == 0, "%s", e.msg);
     double d = 0;
     for (size_t i = 0; i < n; i++)
         d += fabs(ref[i] - reff[i]);

@@ -84,8 +84,7 @@ static float *render(const char *store, struct scene_opts *o, uint32_t t, struct
 /* The float64 reference of the scene's view of step t. */
 static int reference(struct scene *sc, uint32_t t, unsigned substeps, double *out, struct trex_err *e)
 {
-    return trex_pipe_reference(sc->s, t, &sc->cam, &sc->tf, &sc->clip, scene_clip_tf(sc), sc->step, sc->unit, substeps,
-                               sc->threads, NULL, out, e);
+    return scene_reference(sc, t, sc->step, substeps, NULL, out, e);
 }
 
 static double max_diff(const float *a, const float *b, size_t n)

@@ -284,8 +284,7 @@ static int acc_sweep(const struct acc_args *a, const struct scene *sc, struct re
         return cli_error("out of memory"), -1;
     double t0 = trex_now(), rstep = sweep_steps[NSTEPS - 1] * smallest_spacing(sc);
     struct trex_err msg;
-    int rc = trex_pipe_reference(sc->s, a->step, &sc->cam, &sc->tf, &sc->clip, scene_clip_tf(sc), rstep, sc->unit, 4,
-                                 sc->threads, &cli_interrupted, ref, &msg);
+    int rc = scene_reference(sc, a->step, rstep, 4, &cli_interrupted, ref, &msg);
     if (rc < 0)
         cli_error("%s", msg.msg);
     else if (!a->json)

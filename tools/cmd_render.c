@@ -115,9 +115,7 @@ static int render_reference(const struct render_args *a, struct scene *sc)
     if (!img)
         return cli_error("out of memory");
     double t0 = trex_now();
-    if (trex_pipe_reference(sc->s, a->step, &sc->cam, &sc->tf, &sc->clip, scene_clip_tf(sc),
-                            sc->step, sc->unit, 4,
-                            sc->threads, &cli_interrupted, img, &msg) < 0 ||
+    if (scene_reference(sc, a->step, sc->step, 4, &cli_interrupted, img, &msg) < 0 ||
         scene_write_png(sc, &fr, img, a->step, a->out, a->png16, &msg) < 0) {
         free(img);
         return cli_error("%s", msg.msg);

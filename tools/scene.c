@@ -142,6 +142,15 @@ int scene_opts_parse(struct scene_opts *o, int c, const char *arg)
         memcpy(o->clip.plane[o->clip.n++], v, sizeof v);
         return 1;
     }
+    case SO_BLEND: {
+        int b = trex_blend_parse(arg);
+        if (b < 0) {
+            cli_error("--blend: expected composite, mip, minip or average, got '%s'", arg);
+            return -1;
+        }
+        o->q.blend = (enum trex_blend)b;
+        return 1;
+    }
     case SO_CLIP_TF:
         o->clip_tf = arg;
         return 1;
@@ -277,6 +286,15 @@ static void data_range(struct trex_store *s, double *lo, double *hi)
     }
 }
 
+/* The values the presets and maps span: --range LO:HI, else the data's. */
+static void value_range(const struct scene *sc, const struct scene_opts *o, double *lo, double *hi)
+{
+    if (o->range_mode == 1)
+        *lo = o->range_lo, *hi = o->range_hi;
+    else
+        data_range(sc->s, lo, hi);
+}
+
 /* The opacity presets peak at this, per opacity unit. */
 #define PRESET_AMAX 0.2
 
@@ -307,6 +325,19 @@ static int auto_opacity(struct scene *sc, struct trex_tf *tf)
                                 sqrt(diag) / sc->unit, &amax);
 }
 
+/* The opacity when the options give none: from the histogram for
+ * compositing; opaque for a projection, whose pixel is one value's colour
+ * and opacity (a composite's opacity per unit would leave it faint). */
+static int implicit_opacity(struct scene *sc, const struct scene_opts *o, struct trex_tf *tf)
+{
+    if (o->q.blend == TREX_BLEND_COMPOSITE)
+        return auto_opacity(sc, tf);
+    double lo, hi;
+    struct trex_err why;
+    value_range(sc, o, &lo, &hi);
+    return trex_tf_opacity(tf, "flat", lo, hi, 1.0, &why);
+}
+
 /* A file's points follow the range: a JSON file's unless --range file, a
  * trex text file's only for --range LO:HI. */
 static void follow_range(struct trex_tf *tf, int json, const struct scene_opts *o, double lo,
@@ -314,15 +345,6 @@ static void follow_range(struct trex_tf *tf, int json, const struct scene_opts *
 {
     if ((json && o->range_mode != 2) || (!json && o->range_mode == 1))
         trex_tf_rescale(tf, lo, hi);
-}
-
-/* The values the presets and maps span: --range LO:HI, else the data's. */
-static void value_range(const struct scene *sc, const struct scene_opts *o, double *lo, double *hi)
-{
-    if (o->range_mode == 1)
-        *lo = o->range_lo, *hi = o->range_hi;
-    else
-        data_range(sc->s, lo, hi);
 }
 
 /* The cut face's transfer function: --clip-tf (a file, its opacity or an
@@ -367,7 +389,7 @@ static int scene_tf(struct scene *sc, const struct scene_opts *o, struct trex_er
     if (!o->tf_path) /* viridis, opacity from the histogram */
         r = trex_tf_default(&sc->tf, lo, hi, PRESET_AMAX) < 0 ||
                     trex_tf_colormap(&sc->tf, "viridis", lo, hi) < 0 ||
-                    (!o->opacity && auto_opacity(sc, &sc->tf) < 0)
+                    (!o->opacity && implicit_opacity(sc, o, &sc->tf) < 0)
                 ? -ENOMEM
                 : 0;
     else if ((r = tf_load(o->tf_path, &sc->tf, &json, e)) == 1) {
@@ -377,14 +399,15 @@ static int scene_tf(struct scene *sc, const struct scene_opts *o, struct trex_er
                                 trex_colormap_names(names, sizeof names));
         r = trex_tf_default(&sc->tf, lo, hi, PRESET_AMAX) < 0 ||
                     trex_tf_colormap(&sc->tf, o->tf_path, lo, hi) < 0 ||
-                    (!o->opacity && auto_opacity(sc, &sc->tf) < 0)
+                    (!o->opacity && implicit_opacity(sc, o, &sc->tf) < 0)
                 ? -ENOMEM
                 : 0;
     } else if (r == 0) {
         /* a ParaView preset is rescaled to the data (or --range), a trex
          * text file's values are the data's own unless --range says */
         follow_range(&sc->tf, json, o, lo, hi);
-        if (!(sc->tf.gave & TREX_TF_GAVE_ALPHA) && !o->opacity && auto_opacity(sc, &sc->tf) < 0)
+        if (!(sc->tf.gave & TREX_TF_GAVE_ALPHA) && !o->opacity &&
+            implicit_opacity(sc, o, &sc->tf) < 0)
             r = -ENOMEM;
     }
     if (r == -ENOMEM)
@@ -460,6 +483,9 @@ int scene_init(struct scene *sc, struct trex_store *s, const struct scene_opts *
     sc->unit = o->unit > 0 ? o->unit : smin;
     if (trex_step_check(&sc->vol, sc->step, "--step", e) < 0)
         return -EINVAL;
+    if (o->q.blend != TREX_BLEND_COMPOSITE && (o->q.shade || o->q.preint))
+        return trex_err_set(e, -EINVAL, "--%s applies to --blend composite only, not %s",
+                            o->q.shade ? "shade" : "preintegrate", trex_blend_name(o->q.blend));
     /* transfer function (the default camera frames what it shows) */
     int r = scene_tf(sc, o, e);
     if (r < 0)
@@ -524,6 +550,14 @@ void scene_pipe_opts(const struct scene *sc, struct trex_pipe_opts *po)
     po->clip = sc->clip;
     po->clip_tf = scene_clip_tf(sc);
     memcpy(po->bg, sc->bg, sizeof po->bg); /* none: black under the RGB (y4m) */
+}
+
+int scene_reference(const struct scene *sc, uint32_t t, double sample, unsigned substeps,
+                    const atomic_int *cancel, double *out, struct trex_err *e)
+{
+    struct trex_pipe_opts po = {0};
+    scene_pipe_opts(sc, &po);
+    return trex_pipe_reference(sc->s, t, &sc->cam, &po, sample, substeps, cancel, out, e);
 }
 
 struct trex_pipe_frame scene_frame(const struct scene *sc, uint32_t t)

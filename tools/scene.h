@@ -39,7 +39,7 @@ void scene_opts_init(struct scene_opts *o);
 enum { SO_SIZE = 2000, SO_EYE, SO_AT, SO_UP, SO_FOV, SO_ORTHO, SO_TF, SO_STEP, SO_UNIT, SO_ERT,
        SO_THREADS, SO_COMPOSITORS, SO_SHADE, SO_PREINT, SO_NOSKIP, SO_NOSIMD, SO_RENDERER,
        SO_VIEW, SO_AZIMUTH, SO_ELEVATION, SO_ROLL, SO_ZOOM, SO_DOLLY, SO_COLORMAP, SO_OPACITY,
-       SO_RANGE, SO_BACKGROUND, SO_LEGEND, SO_LABEL, SO_TITLE, SO_CLIP, SO_CLIP_TF, SO_LAST };
+       SO_RANGE, SO_BACKGROUND, SO_LEGEND, SO_LABEL, SO_TITLE, SO_CLIP, SO_CLIP_TF, SO_BLEND, SO_LAST };
 int scene_opts_parse(struct scene_opts *o, int c, const char *arg);
 #define SCENE_LONG_OPTS                                                       \
     {"size", required_argument, NULL, SO_SIZE},                               \
@@ -64,6 +64,7 @@ int scene_opts_parse(struct scene_opts *o, int c, const char *arg);
         {"title", required_argument, NULL, SO_TITLE},                         \
         {"clip", required_argument, NULL, SO_CLIP},                           \
         {"clip-tf", required_argument, NULL, SO_CLIP_TF},                     \
+        {"blend", required_argument, NULL, SO_BLEND},                         \
         {"step", required_argument, NULL, SO_STEP},                           \
         {"opacity-unit", required_argument, NULL, SO_UNIT},                   \
         {"ert", required_argument, NULL, SO_ERT},                             \
@@ -105,6 +106,10 @@ int scene_opts_parse(struct scene_opts *o, int c, const char *arg);
     "                        map by name gets that opacity ramp; none: no face\n"
 #define SCENE_USAGE_QUALITY                                                               \
     "classification and quality:\n"                                                       \
+    "  --blend MODE          composite (default: emission and absorption), mip or\n"   \
+    "                        minip (the largest or smallest value on each ray), or\n"  \
+    "                        average (their mean), through the transfer function\n"   \
+    "                        with its opacity as given (VTK's blend modes)\n"          \
     "  --tf FILE[:NAME]|MAP  transfer function: trex text (values as written) or\n"      \
     "                        ParaView JSON (rescaled to --range; NAME picks one map of\n" \
     "                        several), or a colour map by name with a ramp opacity:\n"   \
@@ -175,6 +180,10 @@ void scene_free(struct scene *sc);
 /* Sets the scene's part of the pipeline's options (threads, compositors,
  * tf, unit, quality, renderer); the rest of po is left as it is. */
 void scene_pipe_opts(const struct scene *sc, struct trex_pipe_opts *po);
+/* The float64 reference of step t through the scene's camera, transfer
+ * function, blend mode and clip planes (trex_pipe_reference). */
+int scene_reference(const struct scene *sc, uint32_t t, double sample, unsigned substeps,
+                    const atomic_int *cancel, double *out, struct trex_err *e);
 /* The frame of step t through the scene's camera at its sample distance. */
 struct trex_pipe_frame scene_frame(const struct scene *sc, uint32_t t);
 /* Writes a float frame (or a double image, when img != NULL) as 8/16-bit
