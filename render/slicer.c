@@ -1153,7 +1153,10 @@ static int sl_draw(void *ctx, unsigned worker, const struct trex_render_params *
      * share is drawn once */
     double blo[3], bhi[3];
     trex_brick_extent(v, b->lo, b->hi, blo, bhi);
-    const uint8_t *empty = rp->q.skip && st->cells.empty ? st->cells.empty[table] : NULL;
+    /* (a projection counts every sample: its cells are never empty) */
+    const uint8_t *empty = rp->q.skip && st->cells.empty && rp->q.blend == TREX_BLEND_COMPOSITE
+                               ? st->cells.empty[table]
+                               : NULL;
     int64_t nb = boxes(w, s, b->lo, blo, bhi, empty);
     if (nb < 0)
         return trex_err_set(e, -ENOMEM, "out of memory");
