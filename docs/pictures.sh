@@ -27,5 +27,6 @@ r shell shell 1 --legend                              # the default transfer fun
 "$trex" play "$w/rt" --steps 3 --size 320x240 -q -o "$w/probe" --tf "$here/../data/rt.tf" \
   --probe 64,64,64 --probe 100,30,80
 cp "$w/probe/frame_000000.png" "$out/probe.png"
+r mip rt 3 --blend mip                                # maximum-intensity projection
 r clip rt 3 --tf "$here/../data/rt.tf" --clip 1,0,0,64 --clip-tf viridis  # a clip plane and its face
 echo "wrote $(ls "$out" | wc -l) pictures to $out"
