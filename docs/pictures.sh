@@ -28,5 +28,7 @@ r shell shell 1 --legend                              # the default transfer fun
   --probe 64,64,64 --probe 100,30,80
 cp "$w/probe/frame_000000.png" "$out/probe.png"
 r mip rt 3 --blend mip                                # maximum-intensity projection
+r jitter-off shell 1 --tf viridis --opacity tent:0.5,0.6 --step 1.5 --zoom 1.8  # view-aligned rings ...
+r jitter-on shell 1 --tf viridis --opacity tent:0.5,0.6 --step 1.5 --zoom 1.8 --jitter  # ... become noise
 r clip rt 3 --tf "$here/../data/rt.tf" --clip 1,0,0,64 --clip-tf viridis  # a clip plane and its face
 echo "wrote $(ls "$out" | wc -l) pictures to $out"

@@ -105,6 +105,7 @@ extern const struct trex_glctx_ops trex_glctx_egl;
     X(PFNGLGETUNIFORMLOCATIONPROC, GetUniformLocation)                                         \
     X(PFNGLUNIFORM1IPROC, Uniform1i)                                                           \
     X(PFNGLUNIFORM1FPROC, Uniform1f)                                                           \
+    X(PFNGLUNIFORM2IPROC, Uniform2i)                                                           \
     X(PFNGLUNIFORM3FPROC, Uniform3f)                                                           \
     X(PFNGLUNIFORM3IPROC, Uniform3i)                                                           \
     X(PFNGLUNIFORM4FVPROC, Uniform4fv)                                                         \

@@ -85,6 +85,15 @@ static inline void voxel_ray(const struct trex_volume *v, const double vinv[3], 
     }
 }
 
+/* --jitter: the ray's samples start trex_jitter(x, y) of a step further
+ * along it (every brick sees the same samples: the offset is the pixel's) */
+static inline void jitter(int32_t x, int32_t y, double step, double o[3], const double d[3])
+{
+    double j = trex_jitter((uint32_t)x, (uint32_t)y) * step;
+    for (int a = 0; a < 3; a++)
+        o[a] += j * d[a];
+}
+
 /* What the clip planes make of a ray with samples [k0, k1] in the brick
  * (have: any): the samples they keep (returns whether any are left) and
  * the cut face, when the ray enters the kept region through a plane at a
@@ -148,6 +157,8 @@ static uint64_t project_brick(const struct trex_render_params *p, const struct t
                 continue; /* this brick cannot pass what the ray found before */
             double o[3], d[3];
             trex_camera_ray(c, x, y, o, d);
+            if (p->q.jitter)
+                jitter(x, y, p->step, o, d);
             voxel_ray(p->vol, vinv, p->step, o, d, r->ov, r->sv);
             int64_t k0, k1;
             int have = sample_range(r->ov, r->sv, blo, bhi, &k0, &k1);
@@ -228,6 +239,8 @@ uint64_t trex_render_brick(const struct trex_render_params *p, const struct trex
                     }
                     double o[3], d[3], ovl[3], svl[3];
                     trex_camera_ray(c, x, y, o, d);
+                    if (p->q.jitter)
+                        jitter(x, y, p->step, o, d);
                     voxel_ray(v, vinv, p->step, o, d, ovl, svl);
                     int have = sample_range(ovl, svl, blo, bhi, &k0s[l], &k1s[l]);
                     if (clip) {
@@ -311,6 +324,8 @@ uint64_t trex_render_brick(const struct trex_render_params *p, const struct trex
             }
             double o[3], d[3];
             trex_camera_ray(c, x, y, o, d);
+            if (p->q.jitter)
+                jitter(x, y, p->step, o, d);
             voxel_ray(v, vinv, p->step, o, d, r.ov, r.sv);
             for (int a = 0; a < 3; a++)
                 r.dir[a] = (float)d[a];

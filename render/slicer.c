@@ -63,7 +63,8 @@ struct sl_corr {
     X(pre, "pre") X(inv_sdims, "inv_sdims") X(gscale, "gscale") X(fwd, "fwd")                \
     X(cmax, "cmax") X(qscale, "qscale") X(qtop, "qtop") X(ratio, "ratio") X(ka, "ka")        \
     X(kd, "kd") X(ks, "ks") X(shin, "shin") X(plast, "plast") X(corr_k, "corr_k")            \
-    X(corr_rows, "corr_rows") X(clipv, "clipv") X(nclip, "nclip") X(self, "self")
+    X(corr_rows, "corr_rows") X(clipv, "clipv") X(nclip, "nclip") X(self, "self")          \
+    X(fp0, "fp0")
 
 /* A slice program, for one projection, and its uniforms. */
 struct sl_prog {
@@ -286,9 +287,9 @@ static const char *fs_cls_src =
     "uniform vec4 clipv[6];\n"
     "uniform int nclip;\n"
     "uniform vec3 st_off;\n"
-    "/* removed by a clip plane other than `self` (voxel coordinates) */\n"
-    "bool clipped(int self) {\n"
-    "    vec3 vox = sc - st_off;\n"
+    "/* the stored coordinate s removed by a clip plane other than `self` */\n"
+    "bool clipped(vec3 s, int self) {\n"
+    "    vec3 vox = s - st_off;\n"
     "    for (int i = 0; i < nclip; i++)\n"
     "        if (i != self && dot(clipv[i].xyz, vox) > clipv[i].w)\n"
     "            return true;\n"
@@ -296,9 +297,22 @@ static const char *fs_cls_src =
     "}\n"
     "#endif\n"
     "#if !FACE\n"
+    "#if JITTER\n"
+    "uniform ivec2 fp0;\n"
+    "#endif\n"
     "void main() {\n"
+    "#if JITTER\n"
+    "    /* trex_jitter of the image pixel: the sample (and the one before)\n"
+    "     * that much of a step further along the ray, as the ray caster's */\n"
+    "    vec2 px = floor(gl_FragCoord.xy) + vec2(fp0);\n"
+    "    float jit = fract(52.9829189 * fract(0.06711056 * px.x + 0.00583715 * px.y));\n"
+    "    vec3 S = sc + (sc - scp) * jit, SP = scp + (sc - scp) * jit;\n"
+    "    vec3 TC = (S + 0.5) * inv_sdims;\n"
+    "#else\n"
+    "    vec3 S = sc, SP = scp, TC = tc;\n"
+    "#endif\n"
     "#if CLIP\n"
-    "    if (clipped(-1))\n"
+    "    if (clipped(S, -1))\n"
     "        discard;\n"
     "#endif\n"
     "#if BLEND\n"
@@ -307,11 +321,11 @@ static const char *fs_cls_src =
     "#if MISSING\n"
     "    vec3 g;\n"
     "    bool ok;\n"
-    "    float q = value_m(sc, ok, g);\n"
+    "    float q = value_m(S, ok, g);\n"
     "    if (!ok)\n"
     "        discard;\n"
     "#else\n"
-    "    float q = texture(vol, tc).r * qscale;\n"
+    "    float q = texture(vol, TC).r * qscale;\n"
     "#endif\n"
     "    color = BLEND == 2 ? vec4(-q, 0.0, 0.0, 1.0) : vec4(q, BLEND == 3 ? 1.0 : 0.0, 0.0, 1.0);\n"
     "#else\n"
@@ -324,24 +338,24 @@ static const char *fs_cls_src =
     "#if MISSING\n"
     "    vec3 g;\n"
     "    bool ok;\n"
-    "    float q = value_m(sc, ok, g);\n"
+    "    float q = value_m(S, ok, g);\n"
     "    if (!ok) {\n"
     "        color = vec4(0.0);\n"
     "        return;\n"
     "    }\n"
     "#elif SHADE\n"
     "    vec3 g;\n"
-    "    float q = value_grad(sc, g);\n"
+    "    float q = value_grad(S, g);\n"
     "#else\n"
-    "    float q = texture(vol, tc).r * qscale;\n"
+    "    float q = texture(vol, TC).r * qscale;\n"
     "#endif\n"
     "#if PREINT && MISSING\n"
     "    vec3 gp;\n"
     "    bool okp;\n"
-    "    float qp = value_m(scp, okp, gp);\n"
+    "    float qp = value_m(SP, okp, gp);\n"
     "    vec4 e = okp ? segment(qp, q, corr) : vec4(0.0);\n"
     "#elif PREINT\n"
-    "    vec4 e = segment(value(scp), q, corr);\n"
+    "    vec4 e = segment(value(SP), q, corr);\n"
     "#else\n"
     "    /* perspective: the table corrected for the nearest of its step\n"
     "     * ratios to corr (orthographic: the table, row 0) */\n"
@@ -363,7 +377,7 @@ static const char *fs_face_src =
     "#if FACE\n"
     "uniform int self;\n"
     "void main() {\n"
-    "    if (clipped(self))\n"
+    "    if (clipped(sc, self))\n"
     "        discard;\n"
     "#if MISSING\n"
     "    vec3 g;\n"
@@ -493,10 +507,12 @@ static int program(struct slicer *s, struct sl_worker *w, struct trex_err *e)
         char head[256];
         snprintf(head, sizeof head,
                  "%s#define SHADE %d\n#define PREINT %d\n#define PERSP %d\n#define FINE %u\n"
-                 "#define MISSING %d\n#define CLIP %d\n#define FACE %d\n#define BLEND %d\n",
+                 "#define MISSING %d\n#define CLIP %d\n#define FACE %d\n#define BLEND %d\n"
+                 "#define JITTER %d\n",
                  v330, !face && !proj && s->su.quality->shade != 0,
                  !face && !proj && s->su.quality->preint != 0, persp, s->fine, miss,
-                 s->clip.n > 0, face, face ? 0 : (int)s->su.quality->blend);
+                 s->clip.n > 0, face, face ? 0 : (int)s->su.quality->blend,
+                 !face && s->su.quality->jitter != 0);
         if (!(pr->id = link(s, head, vs_src, head, fs_src, fs_cls_src, fs_face_src, e)))
             return -EIO;
 #define SL_U_LOOKUP(member, name) pr->u_##member = gl->GetUniformLocation(pr->id, name);
@@ -1301,6 +1317,7 @@ static int sl_draw(void *ctx, unsigned worker, const struct trex_render_params *
         gl->UseProgram(pr->id);
         brick_uniforms(s, pr, b, table, mclip, mcam);
         gl->Uniform1f(pr->u_step, (float)step);
+        gl->Uniform2i(pr->u_fp0, fp[0], fp[1]);
         /* the sample before: perspective, towards the eye (in voxel
          * coordinates); orthographic, one step back along the view */
         double pv[3];

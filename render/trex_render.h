@@ -323,7 +323,18 @@ struct trex_quality {
     int skip;              /* skip empty macro-cells inside bricks (same image, faster) */
     enum trex_simd simd;   /* which ray loop (the image is the same with each) */
     enum trex_blend blend; /* composite, or a projection */
+    int jitter;            /* each pixel's samples offset by trex_jitter of a step */
 };
+/* The sample offset of pixel (x, y), in [0, 1) of a step: interleaved
+ * gradient noise (Jimenez 2014), a deterministic pattern with little
+ * low-frequency energy, so frames stay reproducible and wood-grain rings
+ * become fine noise.  In float, as the slicer's shader computes it. */
+static inline float trex_jitter(uint32_t x, uint32_t y)
+{
+    float f = 0.06711056f * (float)x + 0.00583715f * (float)y;
+    f = 52.9829189f * (f - (float)(int32_t)f);
+    return f - (float)(int32_t)f;
+}
 /* ert 0.99, ka 0.3, kd 0.7, ks 0.3, shininess 24, skipping on, no shading,
  * no pre-integration, the best SIMD loop. */
 void trex_quality_default(struct trex_quality *q);

@@ -60,6 +60,9 @@ target_link_libraries(test_clip PRIVATE trex_cli)
 # blend modes: mip, minip, average against closed forms and the reference
 trex_test(test_blend render 300 $<TARGET_FILE:trex>)
 target_link_libraries(test_blend PRIVATE trex_cli)
+# sample jitter: the offsets, a sharp edge, reproducible and seamless frames
+trex_test(test_jitter render 120 $<TARGET_FILE:trex>)
+target_link_libraries(test_jitter PRIVATE trex_cli)
 trex_test(test_stop io 300 $<TARGET_FILE:trex>)
 trex_test(test_messages io 120 $<TARGET_FILE:trex>)
 target_link_libraries(test_messages PRIVATE PkgConfig::CJSON)

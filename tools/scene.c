@@ -204,6 +204,10 @@ int scene_opts_parse(struct scene_opts *o, int c, const char *arg)
     case SO_NOSIMD:
         o->q.simd = TREX_SIMD_SCALAR;
         return 1;
+    case SO_JITTER:
+    case SO_NOJITTER:
+        o->q.jitter = c == SO_JITTER;
+        return 1;
     case SO_RENDERER:
         if (!(o->renderer = trex_renderer_find(arg))) {
             char names[256];

@@ -39,7 +39,7 @@ void scene_opts_init(struct scene_opts *o);
 enum { SO_SIZE = 2000, SO_EYE, SO_AT, SO_UP, SO_FOV, SO_ORTHO, SO_TF, SO_STEP, SO_UNIT, SO_ERT,
        SO_THREADS, SO_COMPOSITORS, SO_SHADE, SO_PREINT, SO_NOSKIP, SO_NOSIMD, SO_RENDERER,
        SO_VIEW, SO_AZIMUTH, SO_ELEVATION, SO_ROLL, SO_ZOOM, SO_DOLLY, SO_COLORMAP, SO_OPACITY,
-       SO_RANGE, SO_BACKGROUND, SO_LEGEND, SO_LABEL, SO_TITLE, SO_CLIP, SO_CLIP_TF, SO_BLEND, SO_LAST };
+       SO_RANGE, SO_BACKGROUND, SO_LEGEND, SO_LABEL, SO_TITLE, SO_CLIP, SO_CLIP_TF, SO_BLEND, SO_JITTER, SO_NOJITTER, SO_LAST };
 int scene_opts_parse(struct scene_opts *o, int c, const char *arg);
 #define SCENE_LONG_OPTS                                                       \
     {"size", required_argument, NULL, SO_SIZE},                               \
@@ -74,6 +74,8 @@ int scene_opts_parse(struct scene_opts *o, int c, const char *arg);
         {"preintegrate", no_argument, NULL, SO_PREINT},                       \
         {"no-skip", no_argument, NULL, SO_NOSKIP},                            \
         {"no-simd", no_argument, NULL, SO_NOSIMD},                            \
+        {"jitter", no_argument, NULL, SO_JITTER},                             \
+        {"no-jitter", no_argument, NULL, SO_NOJITTER},                        \
         {"renderer", required_argument, NULL, SO_RENDERER}
 #define SCENE_USAGE_VIEW                                                                       \
     "view:\n"                                                                             \
@@ -133,6 +135,9 @@ int scene_opts_parse(struct scene_opts *o, int c, const char *arg);
     "  --preintegrate        pre-integrated classification (for sharp transfer functions)\n" \
     "  --no-skip             do not skip empty 8^3 cells inside bricks (same image, slower)\n" \
     "  --no-simd             the scalar ray loop, not AVX2 (same image, slower)\n"          \
+    "  --jitter, --no-jitter offset each pixel's samples by a fixed pattern of\n"      \
+    "                        fractions of a step: wood-grain rings become fine noise\n" \
+    "                        (default off: docs/RENDER.md, \"Sample jitter\")\n"       \
     "  --renderer NAME       how bricks are drawn: raycast (the CPU ray caster, default)\n" \
     "                        or slicer (3D-texture slices in GL, in builds with GL's\n" \
     "                        header: EGL on a GPU, else OSMesa; TREX_GL=egl|osmesa\n" \
