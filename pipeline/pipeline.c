@@ -86,6 +86,15 @@ static int setup(struct pipe *p, struct trex_err *e)
         goto nomem;
     for (uint32_t q = 0; q < ncodes; q++)
         p->values[q] = trex_qmap_value(map, q);
+    /* the quality as the renderers see it: the light in the grid frame
+     * (as the camera, trex_camera_to_grid: D^T l); gradients in data units */
+    p->q = o->q;
+    const double *dm = p->m->direction;
+    for (int a = 0; a < 3; a++)
+        p->q.light[a] = dm[a] * o->q.light[0] + dm[3 + a] * o->q.light[1] + dm[6 + a] * o->q.light[2];
+    p->dvalue = map->qmax > map->first ? (p->values[map->qmax] - p->values[map->first]) /
+                                             (double)(map->qmax - map->first)
+                                       : 1;
     /* a projection's table: the transfer function of one value per ray,
      * opacity as given */
     static const enum trex_op ops[] = {TREX_OP_OVER, TREX_OP_MAX, TREX_OP_MIN, TREX_OP_SUM};
@@ -191,9 +200,9 @@ static int setup(struct pipe *p, struct trex_err *e)
     }
     struct trex_renderer_setup su = {.vol = &p->vol, .ghost = g->ghost, .vbytes = p->vbytes,
                                      .ntables = (unsigned)p->ntabs, .tf = tf, .pre = pre,
-                                     .quality = &o->q, .threads = p->nworkers,
+                                     .quality = &p->q, .threads = p->nworkers,
                                      .frames = p->nslots, .missing = p->m->map.first != 0,
-                                     .clip = p->vclip.n ? &p->vclip : NULL,
+                                     .clip = p->vclip.n ? &p->vclip : NULL, .dvalue = p->dvalue,
                                      .clip_face = p->vclip.n && o->clip_tf &&
                                                           p->op == TREX_OP_OVER
                                                       ? &p->clip_tab

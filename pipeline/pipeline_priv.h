@@ -175,6 +175,8 @@ struct pipe {
     struct trex_clip vclip;   /* o->clip in voxel coordinates */
     struct trex_tf_table clip_tab; /* the cut face's classification (o->clip_tf) */
     enum trex_op op;          /* how tiles combine: OVER, or a projection's */
+    struct trex_quality q;    /* o->q, its light in the grid frame */
+    double dvalue;            /* the drawn map's value per code (its slope) */
     struct trex_tf_table proj_tab; /* a projection's classification (opacity as given) */
     uint64_t clipped;         /* bricks left out by clipping, over the frames */
     int *frame_tab;           /* per frame (adaptive: chosen at admission) */

@@ -9,7 +9,7 @@ static void frame_params(const struct pipe *p, uint64_t i, int tab, struct trex_
     const struct trex_pipe_opts *o = p->o;
     const struct table *t = &p->tabs[tab];
     *rp = (struct trex_render_params){.cam = &p->gcam[i], .vol = &p->vol, .tf = &t->tab,
-                                      .step = t->sample, .q = o->q,
+                                      .step = t->sample, .q = p->q, .dvalue = p->dvalue,
                                       .preint = o->q.preint ? &t->pre : NULL,
                                       .cancel = &p->cancel,
                                       .clip = p->vclip.n ? &p->vclip : NULL,

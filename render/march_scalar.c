@@ -145,16 +145,30 @@ void trex_face_sample(const struct ray *r, const float *tab, const double u[3], 
     classify_in(tab, r->qtop, q, e);
 }
 
-/* Blinn-Phong with the light at the eye: the half vector is the view
- * direction, so diffuse and specular both use |n . d|. */
+/* The gradient's part: opacity modulated by its magnitude (gradient
+ * opacity), then Blinn-Phong, two-sided (a volume's gradient has either
+ * sign): diffuse |n . l|, specular |n . h|^shininess.  With the light at
+ * the eye the half vector is the view direction, so both use |n . d|. */
 static inline void shade(const struct ray *r, const float g[3], float e[4])
 {
     float n[3] = {g[0] * r->gscale[0], g[1] * r->gscale[1], g[2] * r->gscale[2]};
     float len2 = n[0] * n[0] + n[1] * n[1] + n[2] * n[2];
-    float ndl = len2 > 1e-12f
-                    ? fabsf(n[0] * r->dir[0] + n[1] * r->dir[1] + n[2] * r->dir[2]) / sqrtf(len2)
-                    : 1.0f; /* no gradient: lit as if facing the light */
-    float lit = r->ka + r->kd * ndl, spec = r->ks * powf(ndl, r->shin) * e[3];
+    if (r->ginv > 0) {
+        float m = (sqrtf(len2) * r->dvalue - r->gmin) * r->ginv;
+        m = m > 0 ? (m < 1 ? m : 1) : 0;
+        for (int c = 0; c < 4; c++)
+            e[c] *= m;
+    }
+    if (!r->lit)
+        return;
+    const float *l = r->headlight ? r->dir : r->light;
+    float ndl = len2 > 1e-12f ? fabsf(n[0] * l[0] + n[1] * l[1] + n[2] * l[2]) / sqrtf(len2)
+                              : 1.0f; /* no gradient: lit as if facing the light */
+    float ndh = r->headlight || !(len2 > 1e-12f)
+                    ? ndl
+                    : fabsf(n[0] * r->half[0] + n[1] * r->half[1] + n[2] * r->half[2]) /
+                          sqrtf(len2);
+    float lit = r->ka + r->kd * ndl, spec = r->ks * powf(ndh, r->shin) * e[3];
     for (int c = 0; c < 3; c++)
         e[c] = e[c] * lit + spec;
 }

@@ -193,13 +193,28 @@ uint64_t trex_render_brick(const struct trex_render_params *p, const struct trex
     r.qtop = p->tf->n ? (float)(p->tf->n - 1) : 0;
     if (p->q.blend != TREX_BLEND_COMPOSITE)
         return project_brick(p, b, fp, out, &r, blo, bhi, vinv);
+    /* gradients: for lighting, for gradient opacity, or both */
+    int grad = p->q.shade || p->q.gmax > 0;
+    r.lit = p->q.shade != 0;
+    if (p->q.gmax > 0) {
+        r.gmin = p->q.gmin;
+        r.ginv = p->q.gmax > p->q.gmin ? 1 / (p->q.gmax - p->q.gmin) : 1e30f;
+        r.dvalue = (float)p->dvalue;
+    }
+    r.headlight = !(p->q.light[0] || p->q.light[1] || p->q.light[2]);
+    if (!r.headlight) {
+        double len = sqrt(p->q.light[0] * p->q.light[0] + p->q.light[1] * p->q.light[1] +
+                          p->q.light[2] * p->q.light[2]);
+        for (int a = 0; a < 3; a++)
+            r.light[a] = (float)(p->q.light[a] / len);
+    }
     trex_march_fn march = (b->missing ? trex_march_scalar_missing : trex_march_scalar)
-        [b->vbytes == 2][p->q.shade != 0][p->preint != NULL];
+        [b->vbytes == 2][grad][p->preint != NULL];
     uint32_t fw = (uint32_t)(fp[2] - fp[0]);
     uint64_t n = 0;
     int clip = p->clip && p->clip->n;
 #ifdef TREX_HAVE_SIMD_PATHS
-    int simd = !p->q.shade && !p->preint && !b->missing && p->q.simd != TREX_SIMD_SCALAR &&
+    int simd = !grad && !p->preint && !b->missing && p->q.simd != TREX_SIMD_SCALAR &&
                __builtin_cpu_supports("avx2") &&
                b->stride[2] * b->sdims[2] < (1u << 30);
     int lanes = simd && p->q.simd != TREX_SIMD_AVX2 && __builtin_cpu_supports("avx512f") ? 16 : 8;
@@ -329,6 +344,12 @@ uint64_t trex_render_brick(const struct trex_render_params *p, const struct trex
             voxel_ray(v, vinv, p->step, o, d, r.ov, r.sv);
             for (int a = 0; a < 3; a++)
                 r.dir[a] = (float)d[a];
+            if (r.lit && !r.headlight) { /* the half vector of light and eye: l - d */
+                double h[3] = {r.light[0] - d[0], r.light[1] - d[1], r.light[2] - d[2]};
+                double hl = sqrt(h[0] * h[0] + h[1] * h[1] + h[2] * h[2]);
+                for (int a = 0; a < 3; a++)
+                    r.half[a] = hl > 0 ? (float)(h[a] / hl) : 0;
+            }
             int64_t k0, k1;
             int have = sample_range(r.ov, r.sv, blo, bhi, &k0, &k1);
             float face[4] = {0, 0, 0, 0};

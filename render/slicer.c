@@ -64,7 +64,8 @@ struct sl_corr {
     X(cmax, "cmax") X(qscale, "qscale") X(qtop, "qtop") X(ratio, "ratio") X(ka, "ka")        \
     X(kd, "kd") X(ks, "ks") X(shin, "shin") X(plast, "plast") X(corr_k, "corr_k")            \
     X(corr_rows, "corr_rows") X(clipv, "clipv") X(nclip, "nclip") X(self, "self")          \
-    X(fp0, "fp0")
+    X(fp0, "fp0") X(light, "light") X(headlight, "headlight") X(gmin, "gmin")                \
+    X(ginv, "ginv") X(dvalue, "dvalue")
 
 /* A slice program, for one projection, and its uniforms. */
 struct sl_prog {
@@ -191,18 +192,31 @@ static const char *fs_src =
     "             b1 - b0);\n"
     "    return b0 + f.z * (b1 - b0);\n"
     "}\n"
-    "/* Blinn-Phong with the light at the eye, as the ray caster's shade() */\n"
+    "/* gradient opacity, then Blinn-Phong (a headlight, or the directional\n"
+    " * light `light`), as the ray caster's shade() */\n"
+    "uniform vec3 light;\n"
+    "uniform int headlight;\n"
+    "uniform float gmin, ginv, dvalue;\n"
     "vec4 shade(vec4 e, vec3 g) {\n"
     "    vec3 n = g * gscale;\n"
     "    float len2 = dot(n, n);\n"
+    "    if (ginv > 0.0)\n"
+    "        e *= clamp((sqrt(len2) * dvalue - gmin) * ginv, 0.0, 1.0);\n"
+    "#if !LIT\n"
+    "    return e;\n"
+    "#else\n"
     "#if PERSP\n"
     "    vec3 d = normalize(wrel);\n"
     "#else\n"
     "    vec3 d = fwd;\n"
     "#endif\n"
-    "    float ndl = len2 > 1e-12 ? abs(dot(n, d)) / sqrt(len2) : 1.0;\n"
-    "    float lit = ka + kd * ndl, spec = ks * pow(ndl, shin) * e.a;\n"
+    "    vec3 l = headlight != 0 ? d : light;\n"
+    "    float ndl = len2 > 1e-12 ? abs(dot(n, l)) / sqrt(len2) : 1.0;\n"
+    "    float ndh = headlight != 0 || !(len2 > 1e-12) ? ndl\n"
+    "                                                 : abs(dot(n, normalize(light - d))) / sqrt(len2);\n"
+    "    float lit = ka + kd * ndl, spec = ks * pow(ndh, shin) * e.a;\n"
     "    return vec4(e.rgb * lit + spec, e.a);\n"
+    "#endif\n"
     "}\n"
     "#endif\n"
     "#if MISSING\n"
@@ -508,11 +522,11 @@ static int program(struct slicer *s, struct sl_worker *w, struct trex_err *e)
         snprintf(head, sizeof head,
                  "%s#define SHADE %d\n#define PREINT %d\n#define PERSP %d\n#define FINE %u\n"
                  "#define MISSING %d\n#define CLIP %d\n#define FACE %d\n#define BLEND %d\n"
-                 "#define JITTER %d\n",
-                 v330, !face && !proj && s->su.quality->shade != 0,
+                 "#define JITTER %d\n#define LIT %d\n",
+                 v330, !face && !proj && (s->su.quality->shade || s->su.quality->gmax > 0),
                  !face && !proj && s->su.quality->preint != 0, persp, s->fine, miss,
                  s->clip.n > 0, face, face ? 0 : (int)s->su.quality->blend,
-                 !face && s->su.quality->jitter != 0);
+                 !face && s->su.quality->jitter != 0, s->su.quality->shade != 0);
         if (!(pr->id = link(s, head, vs_src, head, fs_src, fs_cls_src, fs_face_src, e)))
             return -EIO;
 #define SL_U_LOOKUP(member, name) pr->u_##member = gl->GetUniformLocation(pr->id, name);
@@ -1332,6 +1346,17 @@ static int sl_draw(void *ctx, unsigned worker, const struct trex_render_params *
         gl->Uniform3f(pr->u_fwd, (float)c->fwd[0], (float)c->fwd[1], (float)c->fwd[2]);
         gl->Uniform3f(pr->u_gscale, (float)(1 / v->spacing[0]), (float)(1 / v->spacing[1]),
                       (float)(1 / v->spacing[2]));
+        const struct trex_quality *q = &rp->q;
+        double ll = sqrt(q->light[0] * q->light[0] + q->light[1] * q->light[1] +
+                         q->light[2] * q->light[2]);
+        gl->Uniform1i(pr->u_headlight, !(ll > 0));
+        if (ll > 0)
+            gl->Uniform3f(pr->u_light, (float)(q->light[0] / ll), (float)(q->light[1] / ll),
+                          (float)(q->light[2] / ll));
+        gl->Uniform1f(pr->u_gmin, q->gmin);
+        gl->Uniform1f(pr->u_ginv, q->gmax > 0 ? (q->gmax > q->gmin ? 1 / (q->gmax - q->gmin) : 1e30f)
+                                               : 0);
+        gl->Uniform1f(pr->u_dvalue, (float)rp->dvalue);
         gl->Uniform1f(pr->u_ka, rp->q.ka);
         gl->Uniform1f(pr->u_kd, rp->q.kd);
         gl->Uniform1f(pr->u_ks, rp->q.ks);

@@ -324,6 +324,15 @@ struct trex_quality {
     enum trex_simd simd;   /* which ray loop (the image is the same with each) */
     enum trex_blend blend; /* composite, or a projection */
     int jitter;            /* each pixel's samples offset by trex_jitter of a step */
+    /* with shade: the direction towards a directional light (world; the
+     * pipeline hands the renderers it in the grid frame); all zero: a
+     * headlight, the light at the eye */
+    double light[3];
+    /* gradient-magnitude opacity (VTK's gradient opacity): each sample's
+     * opacity times a ramp from 0 where the data's gradient is at most
+     * gmin to 1 where it is at least gmax (data units per world unit);
+     * gmax <= 0: off */
+    float gmin, gmax;
 };
 /* The sample offset of pixel (x, y), in [0, 1) of a step: interleaved
  * gradient noise (Jimenez 2014), a deterministic pattern with little
@@ -336,7 +345,8 @@ static inline float trex_jitter(uint32_t x, uint32_t y)
     return f - (float)(int32_t)f;
 }
 /* ert 0.99, ka 0.3, kd 0.7, ks 0.3, shininess 24, skipping on, no shading,
- * no pre-integration, the best SIMD loop. */
+ * no pre-integration, the best SIMD loop, a headlight, no gradient
+ * opacity. */
 void trex_quality_default(struct trex_quality *q);
 
 struct trex_render_params {
@@ -360,6 +370,9 @@ struct trex_render_params {
      * and the cut face's classification (NULL: no face drawn) */
     const struct trex_clip *clip;
     const struct trex_tf_table *clip_face;
+    /* the data's value per code (a linear map's slope): gradients in data
+     * units, for q.gmin and q.gmax */
+    double dvalue;
     /* optional, with q.blend mip or minip: per frame pixel (alpha_stride
      * floats a row), the largest (smallest) code the bricks drawn before
      * found on its ray (-1, or 1e30 for minip: none); a ray that cannot

@@ -53,6 +53,7 @@ struct trex_renderer_setup {
      * (trex_render_params has the same two; NULL: none) */
     const struct trex_clip *clip;
     const struct trex_tf_table *clip_face;
+    double dvalue;                      /* the data's value per code (trex_render_params) */
 };
 
 /* What a renderer counts over a run (all zero where it has nothing to

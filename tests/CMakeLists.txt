@@ -63,6 +63,9 @@ target_link_libraries(test_blend PRIVATE trex_cli)
 # sample jitter: the offsets, a sharp edge, reproducible and seamless frames
 trex_test(test_jitter render 120 $<TARGET_FILE:trex>)
 target_link_libraries(test_jitter PRIVATE trex_cli)
+# lighting controls and gradient opacity against Blinn-Phong's closed form
+trex_test(test_light render 120 $<TARGET_FILE:trex>)
+target_link_libraries(test_light PRIVATE trex_cli)
 trex_test(test_stop io 300 $<TARGET_FILE:trex>)
 trex_test(test_messages io 120 $<TARGET_FILE:trex>)
 target_link_libraries(test_messages PRIVATE PkgConfig::CJSON)

@@ -313,7 +313,7 @@ static void cli(void)
     CHECK(t_run("%s --blend max", r) == 1 && strstr(t_last_err, "--blend: expected composite"),
           "bad mode: %s", t_last_err);
     CHECK(t_run("%s --blend mip --shade", r) != 0 &&
-              strstr(t_last_err, "--shade applies to --blend composite only"),
+              strstr(t_last_err, "--shade (or a lighting option) applies to --blend composite only"),
           "mip --shade: %s", t_last_err);
     CHECK(t_run("%s --blend minip", r) == 0 && t_run("%s --blend average --reference", r) == 0,
           "minip, average --reference: %s", t_last_err);

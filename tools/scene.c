@@ -204,6 +204,47 @@ int scene_opts_parse(struct scene_opts *o, int c, const char *arg)
     case SO_NOSIMD:
         o->q.simd = TREX_SIMD_SCALAR;
         return 1;
+    case SO_LIGHT: {
+        double v[3];
+        if (!strcmp(arg, "headlight")) {
+            o->q.light[0] = o->q.light[1] = o->q.light[2] = 0;
+        } else if (parse_vec3(arg, v) < 0 || !isfinite(v[0] + v[1] + v[2]) ||
+                   !(v[0] * v[0] + v[1] * v[1] + v[2] * v[2] > 0)) {
+            cli_error("--light: expected headlight or a non-zero X,Y,Z, got '%s'", arg);
+            return -1;
+        } else
+            memcpy(o->q.light, v, sizeof v);
+        o->q.shade = 1;
+        return 1;
+    }
+    case SO_AMBIENT:
+    case SO_DIFFUSE:
+    case SO_SPECULAR:
+    case SO_SHININESS: {
+        static const char *const names[] = {"ambient", "diffuse", "specular", "shininess"};
+        const char *name = names[c - SO_AMBIENT];
+        double v, top = c == SO_SHININESS ? 1000 : 10;
+        if (parse_double(arg, &v) < 0 || !(v >= 0 && v <= top)) {
+            cli_error("--%s: expected a number in [0, %g], got '%s'", name, top, arg);
+            return -1;
+        }
+        *(c == SO_AMBIENT    ? &o->q.ka
+          : c == SO_DIFFUSE  ? &o->q.kd
+          : c == SO_SPECULAR ? &o->q.ks
+                             : &o->q.shininess) = (float)v;
+        o->q.shade = 1;
+        return 1;
+    }
+    case SO_GRADOP: {
+        double lo, hi;
+        if (parse_range(arg, &lo, &hi) < 0 || !(lo >= 0) || !(hi > lo) || !isfinite(hi)) {
+            cli_error("--gradient-opacity: expected LO:HI with 0 <= LO < HI, got '%s'", arg);
+            return -1;
+        }
+        o->q.gmin = (float)lo;
+        o->q.gmax = (float)hi;
+        return 1;
+    }
     case SO_JITTER:
     case SO_NOJITTER:
         o->q.jitter = c == SO_JITTER;
@@ -487,9 +528,16 @@ int scene_init(struct scene *sc, struct trex_store *s, const struct scene_opts *
     sc->unit = o->unit > 0 ? o->unit : smin;
     if (trex_step_check(&sc->vol, sc->step, "--step", e) < 0)
         return -EINVAL;
-    if (o->q.blend != TREX_BLEND_COMPOSITE && (o->q.shade || o->q.preint))
+    if (o->q.blend != TREX_BLEND_COMPOSITE && (o->q.shade || o->q.preint || o->q.gmax > 0))
         return trex_err_set(e, -EINVAL, "--%s applies to --blend composite only, not %s",
-                            o->q.shade ? "shade" : "preintegrate", trex_blend_name(o->q.blend));
+                            o->q.shade    ? "shade (or a lighting option)"
+                            : o->q.preint ? "preintegrate"
+                                          : "gradient-opacity",
+                            trex_blend_name(o->q.blend));
+    if (o->q.gmax > 0 && m->map.kind == TREX_MAP_LOG)
+        return trex_err_set(e, -EINVAL,
+                            "--gradient-opacity: the store has a logarithmic value map; "
+                            "gradients in data units need a linear one");
     /* transfer function (the default camera frames what it shows) */
     int r = scene_tf(sc, o, e);
     if (r < 0)

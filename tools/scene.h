@@ -39,7 +39,8 @@ void scene_opts_init(struct scene_opts *o);
 enum { SO_SIZE = 2000, SO_EYE, SO_AT, SO_UP, SO_FOV, SO_ORTHO, SO_TF, SO_STEP, SO_UNIT, SO_ERT,
        SO_THREADS, SO_COMPOSITORS, SO_SHADE, SO_PREINT, SO_NOSKIP, SO_NOSIMD, SO_RENDERER,
        SO_VIEW, SO_AZIMUTH, SO_ELEVATION, SO_ROLL, SO_ZOOM, SO_DOLLY, SO_COLORMAP, SO_OPACITY,
-       SO_RANGE, SO_BACKGROUND, SO_LEGEND, SO_LABEL, SO_TITLE, SO_CLIP, SO_CLIP_TF, SO_BLEND, SO_JITTER, SO_NOJITTER, SO_LAST };
+       SO_RANGE, SO_BACKGROUND, SO_LEGEND, SO_LABEL, SO_TITLE, SO_CLIP, SO_CLIP_TF, SO_BLEND, SO_JITTER, SO_NOJITTER, SO_LIGHT, SO_AMBIENT, SO_DIFFUSE, SO_SPECULAR,
+       SO_SHININESS, SO_GRADOP, SO_LAST };
 int scene_opts_parse(struct scene_opts *o, int c, const char *arg);
 #define SCENE_LONG_OPTS                                                       \
     {"size", required_argument, NULL, SO_SIZE},                               \
@@ -75,6 +76,12 @@ int scene_opts_parse(struct scene_opts *o, int c, const char *arg);
         {"no-skip", no_argument, NULL, SO_NOSKIP},                            \
         {"no-simd", no_argument, NULL, SO_NOSIMD},                            \
         {"jitter", no_argument, NULL, SO_JITTER},                             \
+        {"light", required_argument, NULL, SO_LIGHT},                         \
+        {"ambient", required_argument, NULL, SO_AMBIENT},                     \
+        {"diffuse", required_argument, NULL, SO_DIFFUSE},                     \
+        {"specular", required_argument, NULL, SO_SPECULAR},                   \
+        {"shininess", required_argument, NULL, SO_SHININESS},                 \
+        {"gradient-opacity", required_argument, NULL, SO_GRADOP},             \
         {"no-jitter", no_argument, NULL, SO_NOJITTER},                        \
         {"renderer", required_argument, NULL, SO_RENDERER}
 #define SCENE_USAGE_VIEW                                                                       \
@@ -132,6 +139,15 @@ int scene_opts_parse(struct scene_opts *o, int c, const char *arg);
     "                        spacing), like VTK's ScalarOpacityUnitDistance\n"            \
     "  --ert A               stop a ray inside a brick at opacity A (default 0.99; 1: never)\n" \
     "  --shade               gradient shading, Blinn-Phong with a headlight\n"              \
+    "  --light headlight|X,Y,Z  the light: at the eye (default) or a directional\n"     \
+    "                        light from world direction X,Y,Z (implies --shade)\n"     \
+    "  --ambient A, --diffuse D, --specular S, --shininess N\n"                           \
+    "                        Blinn-Phong's coefficients (default 0.3, 0.7, 0.3, 24;\n" \
+    "                        imply --shade)\n"                                         \
+    "  --gradient-opacity LO:HI  each sample's opacity times a ramp from 0 where the\n" \
+    "                        gradient's magnitude is LO to 1 where it is HI (data\n"   \
+    "                        units per world unit): surfaces show, uniform regions\n"  \
+    "                        fade (VTK's gradient opacity)\n"                          \
     "  --preintegrate        pre-integrated classification (for sharp transfer functions)\n" \
     "  --no-skip             do not skip empty 8^3 cells inside bricks (same image, slower)\n" \
     "  --no-simd             the scalar ray loop, not AVX2 (same image, slower)\n"          \
