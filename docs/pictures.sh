@@ -30,5 +30,7 @@ cp "$w/probe/frame_000000.png" "$out/probe.png"
 r mip rt 3 --blend mip                                # maximum-intensity projection
 r jitter-off shell 1 --tf viridis --opacity tent:0.5,0.6 --step 1.5 --zoom 1.8  # view-aligned rings ...
 r jitter-on shell 1 --tf viridis --opacity tent:0.5,0.6 --step 1.5 --zoom 1.8 --jitter  # ... become noise
+r light rt 3 --tf "$here/../data/rt.tf" --light 1,0.4,0.3 --specular 0.6 --shininess 40  # a directional light
+r gradient-opacity rt 3 --tf "$here/../data/rt.tf" --gradient-opacity 0:0.1  # boundaries stay, uniform regions fade
 r clip rt 3 --tf "$here/../data/rt.tf" --clip 1,0,0,64 --clip-tf viridis  # a clip plane and its face
 echo "wrote $(ls "$out" | wc -l) pictures to $out"
