@@ -282,3 +282,14 @@ void trex_tile_accumulate_extreme(const struct trex_tile *t, float *ext, size_t 
                 *E = src[0];
         }
 }
+
+void trex_frame_rows_over(struct trex_frame *f, const float *under, uint32_t y0, uint32_t y1)
+{
+    for (size_t i = (size_t)y0 * f->width; i < (size_t)y1 * f->width; i++) {
+        float *px = f->rgba + 4 * i;
+        const float *u = under + 4 * i;
+        float t = 1 - px[3];
+        for (int c = 0; c < 4; c++)
+            px[c] += t * u[c];
+    }
+}

@@ -86,6 +86,9 @@ void trex_composite_rows_op(struct trex_frame *f, const struct trex_tile *tiles,
  * ncodes + 1 entries of 4 floats, the last a copy); the others zero. */
 void trex_frame_rows_classify(struct trex_frame *f, enum trex_op op, const float *tab,
                               uint32_t ncodes, uint32_t y0, uint32_t y1);
+/* The frame over a layer behind everything (premultiplied RGBA, the
+ * frame's size: embedded geometry), rows [y0, y1). */
+void trex_frame_rows_over(struct trex_frame *f, const float *under, uint32_t y0, uint32_t y1);
 /* Projections: ext (frame pixels, row stride `stride`) := the larger (op
  * MAX) or smaller (MIN) of it and the tile's value where it has one. */
 void trex_tile_accumulate_extreme(const struct trex_tile *t, float *ext, size_t stride,

@@ -176,6 +176,9 @@ static int setup(struct pipe *p, struct trex_err *e)
         f->tile_cap = calloc(g->nbricks, sizeof *f->tile_cap);
         f->wave_left = malloc(g->nbricks * sizeof *f->wave_left);
         f->alpha = malloc(px * sizeof(float));
+        if (o->nmeshes && (!(f->gdepth = malloc(px * sizeof(float))) ||
+                           !(f->grgba = malloc(px * 4 * sizeof(float)))))
+            goto nomem;
         f->rgb = malloc(px * 3);
         if (!f->fp || !f->order || !f->tiles || !f->tile_mem || !f->tile_cap || !f->wave_left ||
             !f->alpha || !f->rgb || trex_frame_init(&f->img, c0->width, c0->height) < 0)
@@ -203,6 +206,7 @@ static int setup(struct pipe *p, struct trex_err *e)
                                      .quality = &p->q, .threads = p->nworkers,
                                      .frames = p->nslots, .missing = p->m->map.first != 0,
                                      .clip = p->vclip.n ? &p->vclip : NULL, .dvalue = p->dvalue,
+                                     .geometry = o->nmeshes > 0,
                                      .clip_face = p->vclip.n && o->clip_tf &&
                                                           p->op == TREX_OP_OVER
                                                       ? &p->clip_tab
@@ -229,6 +233,8 @@ static void teardown(struct pipe *p)
         free(f->tile_cap);
         free(f->wave_left);
         free(f->alpha);
+        free(f->gdepth);
+        free(f->grgba);
         free(f->rgb);
         free(f->items);
         trex_frame_free(&f->img);

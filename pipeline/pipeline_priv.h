@@ -136,6 +136,7 @@ struct fslot {
     float **tile_mem;
     size_t *tile_cap;
     float *alpha;
+    float *gdepth, *grgba;       /* embedded geometry: per pixel depth and colour */
     struct trex_frame img;
     uint8_t *rgb;
     unsigned bands_done;

@@ -53,6 +53,7 @@ int trex_pipe_reference(struct trex_store *s, uint32_t step, const struct trex_c
     }
     struct trex_clip vclip = {0};
     trex_clip_to_voxel(&o->clip, m->direction, &vol, &vclip);
+    const struct trex_camera *wcam = cam; /* the world's: the meshes are drawn with it */
     struct trex_camera gcam = *cam; /* in the grid's frame, as the pipeline's */
     trex_camera_to_grid(&gcam, m->direction, m->origin);
     cam = &gcam;
@@ -75,18 +76,43 @@ int trex_pipe_reference(struct trex_store *s, uint32_t step, const struct trex_c
     }
     for (uint32_t q = 0; q < n; q++)
         values[q] = trex_qmap_value(&m->map, q);
+    /* embedded geometry: its depths stop the reference's rays, its colour
+     * goes under the result (as the pipeline does) */
+    size_t npx = (size_t)cam->width * cam->height;
+    float *gdepth = NULL, *grgba = NULL;
+    if (o->nmeshes) {
+        gdepth = malloc(npx * sizeof *gdepth);
+        grgba = calloc(npx * 4, sizeof *grgba);
+        if (!gdepth || !grgba) {
+            free(gdepth), free(grgba), free(codes), free(values);
+            return trex_err_set(e, -ENOMEM, "out of memory");
+        }
+        for (size_t k = 0; k < npx; k++)
+            gdepth[k] = INFINITY;
+        static const float grey[3] = {0.8f, 0.8f, 0.8f};
+        for (unsigned m2 = 0; m2 < o->nmeshes; m2++)
+            trex_mesh_draw(&o->meshes[m2], grey, wcam, gdepth, grgba);
+    }
     if ((r = gather(s, step, codes, cancel, e)) == 0) {
         struct refjob rj = {{.cam = cam, .vol = &vol, .tf = o->tf, .value = values, .ncodes = n,
                              .step = sample, .unit = o->unit, .substeps = substeps,
                              .cancel = cancel, .first = m->map.first, .blend = o->q.blend,
-                             .clip = vclip.n ? &vclip : NULL, .clip_tf = o->clip_tf},
+                             .clip = vclip.n ? &vclip : NULL, .clip_tf = o->clip_tf,
+                             .geom_depth = gdepth},
                             codes, out};
         r = trex_par_for(o->threads ? o->threads : 1, cam->height, ref_row, &rj);
+        for (size_t k = 0; r == 0 && grgba && k < npx; k++) {
+            double t = 1 - out[4 * k + 3];
+            for (int ch = 0; ch < 4; ch++)
+                out[4 * k + ch] += t * grgba[4 * k + ch];
+        }
         if (r < 0)
             trex_err_set(e, 0, "%s",
                          r == -EINTR ? "interrupted" : "reference renderer: invalid parameters");
     }
     free(values);
     free(codes);
+    free(gdepth);
+    free(grgba);
     return r;
 }

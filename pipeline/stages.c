@@ -393,6 +393,8 @@ void *pl_band_thread(void *arg)
             trex_composite_rows_op(&f->img, f->tiles, f->order, p->g->nbricks, y0, y1, p->op);
             if (p->op != TREX_OP_OVER) /* a projection: its values to colour */
                 trex_frame_rows_classify(&f->img, p->op, p->proj_tab.rgba, p->proj_tab.n, y0, y1);
+            if (p->o->nmeshes) /* the volume over the surfaces behind it */
+                trex_frame_rows_over(&f->img, f->grgba, y0, y1);
             trex_frame_rows_to_rgb(&f->img, bg, 0, y0, y1, f->rgb);
         }
         sleep_s(p->kn.slow_ms[TREX_STAGE_COMPOSITE] * 1e-3);

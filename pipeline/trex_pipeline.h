@@ -79,6 +79,10 @@ struct trex_pipe_opts {
     float bg[3];               /* the background the RGB frames are composited over */
     struct trex_clip clip;     /* clip planes, world coordinates (n 0: none) */
     const struct trex_tf *clip_tf; /* the cut face's classification (NULL: no face) */
+    /* embedded opaque geometry (world coordinates): drawn per frame, the
+     * volume composited over it, each ray stopped at it */
+    const struct trex_mesh *meshes;
+    unsigned nmeshes;
     trex_pipe_sink_fn sink;
     void *sink_ctx;
     double fps;                /* > 0: hand frames to the sink no faster than this */

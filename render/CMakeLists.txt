@@ -2,7 +2,7 @@
 # caster, pre-integration, the float64 reference.  Reads voxels only
 # through struct trex_brick_data; opens no files.
 trex_add_library(trex_render
-  SOURCES tf.c camera.c clip.c footprint.c cells.c raycast.c march_scalar.c reference.c preint.c
+  SOURCES tf.c camera.c clip.c mesh.c footprint.c cells.c raycast.c march_scalar.c reference.c preint.c
     renderer.c raycaster.c
   HEADERS trex_render.h trex_renderer.h)
 target_link_libraries(trex_render PUBLIC trex_common m PRIVATE PkgConfig::CJSON)

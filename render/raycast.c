@@ -87,11 +87,37 @@ static inline void voxel_ray(const struct trex_volume *v, const double vinv[3], 
 
 /* --jitter: the ray's samples start trex_jitter(x, y) of a step further
  * along it (every brick sees the same samples: the offset is the pixel's) */
-static inline void jitter(int32_t x, int32_t y, double step, double o[3], const double d[3])
+static inline double jitter(int32_t x, int32_t y, double step, double o[3], const double d[3])
 {
     double j = trex_jitter((uint32_t)x, (uint32_t)y) * step;
     for (int a = 0; a < 3; a++)
         o[a] += j * d[a];
+    return j;
+}
+
+/* Embedded geometry: the ray parameter, in samples from the ray's origin
+ * (moved `shift` along it by jitter), where the pixel's ray meets an
+ * opaque surface; INFINITY where it meets none. */
+static inline double geom_k(const struct trex_render_params *p, int32_t x, int32_t y, double shift)
+{
+    if (!p->geom_depth)
+        return INFINITY;
+    float t = p->geom_depth[(size_t)y * p->cam->width + (uint32_t)x];
+    return isinf(t) ? INFINITY : ((double)t - shift) / p->step;
+}
+
+/* The samples [k0, k1] cut to those in front of the surface at kg:
+ * whether any are left. */
+static inline int geom_cut(int have, double kg, int64_t k0, int64_t *k1)
+{
+    if (!have || !(kg < INFINITY))
+        return have;
+    double last = ceil(kg) - 1;
+    if (last < (double)k0)
+        return 0;
+    if (last < (double)*k1)
+        *k1 = (int64_t)last;
+    return 1;
 }
 
 /* What the clip planes make of a ray with samples [k0, k1] in the brick
@@ -101,14 +127,14 @@ static inline void jitter(int32_t x, int32_t y, double step, double o[3], const 
  * zero, when there is none). */
 static int clip_ray(const struct trex_render_params *p, const struct ray *r,
                     const struct trex_brick_data *b, const double blo[3], const double bhi[3],
-                    const double ov[3], const double sv[3], int have, int64_t *k0, int64_t *k1,
-                    float face[4])
+                    const double ov[3], const double sv[3], int have, double kg, int64_t *k0,
+                    int64_t *k1, float face[4])
 {
     double klo, khi;
     int entry;
     if (!trex_clip_ray(p->clip, ov, sv, &klo, &khi, &entry))
         return 0;
-    if (entry >= 0 && p->clip_face && klo >= 0) {
+    if (entry >= 0 && p->clip_face && klo >= 0 && klo < kg) { /* (not behind a surface) */
         double u[3];
         for (int a = 0; a < 3; a++)
             u[a] = ov[a] + klo * sv[a];
@@ -157,14 +183,15 @@ static uint64_t project_brick(const struct trex_render_params *p, const struct t
                 continue; /* this brick cannot pass what the ray found before */
             double o[3], d[3];
             trex_camera_ray(c, x, y, o, d);
-            if (p->q.jitter)
-                jitter(x, y, p->step, o, d);
+            double shift = p->q.jitter ? jitter(x, y, p->step, o, d) : 0;
             voxel_ray(p->vol, vinv, p->step, o, d, r->ov, r->sv);
             int64_t k0, k1;
             int have = sample_range(r->ov, r->sv, blo, bhi, &k0, &k1);
             float face[4];
+            double kg = geom_k(p, x, y, shift);
             if (have && clip)
-                have = clip_ray(p, r, b, blo, bhi, r->ov, r->sv, have, &k0, &k1, face);
+                have = clip_ray(p, r, b, blo, bhi, r->ov, r->sv, have, kg, &k0, &k1, face);
+            have = geom_cut(have, kg, k0, &k1);
             if (have)
                 n += project(r, k0, k1, mode, bound, m, acc);
         }
@@ -254,14 +281,16 @@ uint64_t trex_render_brick(const struct trex_render_params *p, const struct trex
                     }
                     double o[3], d[3], ovl[3], svl[3];
                     trex_camera_ray(c, x, y, o, d);
-                    if (p->q.jitter)
-                        jitter(x, y, p->step, o, d);
+                    double shift = p->q.jitter ? jitter(x, y, p->step, o, d) : 0;
                     voxel_ray(v, vinv, p->step, o, d, ovl, svl);
                     int have = sample_range(ovl, svl, blo, bhi, &k0s[l], &k1s[l]);
+                    double kg = geom_k(p, x, y, shift);
                     if (clip) {
                         float *fc = faces[l];
                         fc[0] = fc[1] = fc[2] = fc[3] = 0;
-                        have = clip_ray(p, &r, b, blo, bhi, ovl, svl, have, &k0s[l], &k1s[l], fc);
+                        have = clip_ray(p, &r, b, blo, bhi, ovl, svl, have, kg, &k0s[l], &k1s[l],
+                                        fc);
+                        have = geom_cut(have, kg, k0s[l], &k1s[l]);
                         if (fc[3] > 0) {
                             if (!have || fc[3] >= pk.ert[l]) { /* the face alone */
                                 memcpy(acc, fc, sizeof faces[l]);
@@ -270,7 +299,8 @@ uint64_t trex_render_brick(const struct trex_render_params *p, const struct trex
                             pk.ert[l] = (pk.ert[l] - fc[3]) / (1 - fc[3]);
                             withface |= 1u << l;
                         }
-                    }
+                    } else
+                        have = geom_cut(have, kg, k0s[l], &k1s[l]);
                     if (!have)
                         continue;
                     double m = 0;
@@ -339,8 +369,7 @@ uint64_t trex_render_brick(const struct trex_render_params *p, const struct trex
             }
             double o[3], d[3];
             trex_camera_ray(c, x, y, o, d);
-            if (p->q.jitter)
-                jitter(x, y, p->step, o, d);
+            double shift = p->q.jitter ? jitter(x, y, p->step, o, d) : 0;
             voxel_ray(v, vinv, p->step, o, d, r.ov, r.sv);
             for (int a = 0; a < 3; a++)
                 r.dir[a] = (float)d[a];
@@ -353,13 +382,15 @@ uint64_t trex_render_brick(const struct trex_render_params *p, const struct trex
             int64_t k0, k1;
             int have = sample_range(r.ov, r.sv, blo, bhi, &k0, &k1);
             float face[4] = {0, 0, 0, 0};
+            double kg = geom_k(p, x, y, shift);
             if (clip) {
-                have = clip_ray(p, &r, b, blo, bhi, r.ov, r.sv, have, &k0, &k1, face);
+                have = clip_ray(p, &r, b, blo, bhi, r.ov, r.sv, have, kg, &k0, &k1, face);
                 if (face[3] > 0 && face[3] >= r.ert)
                     have = 0; /* the face alone */
                 else if (face[3] > 0)
                     r.ert = (r.ert - face[3]) / (1 - face[3]);
             }
+            have = geom_cut(have, kg, k0, &k1);
             if (have)
                 n += march(&r, k0, k1, acc);
             if (face[3] > 0)

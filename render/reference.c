@@ -78,6 +78,8 @@ int trex_render_reference(const struct trex_reference_params *p, const double *c
                 return -EINTR;
             double *acc = out + 4 * ((size_t)y * c->width + x);
             acc[0] = acc[1] = acc[2] = acc[3] = 0;
+            /* samples strictly in front of an embedded surface */
+            double tg = p->geom_depth ? p->geom_depth[(size_t)y * c->width + x] : INFINITY;
             double o[3], d[3], ov[3], sv[3];
             trex_camera_ray(c, x, y, o, d);
             double kmin = 0, kmax = INFINITY;
@@ -107,7 +109,7 @@ int trex_render_reference(const struct trex_reference_params *p, const double *c
             int proj = p->blend != TREX_BLEND_COMPOSITE;
             double ext = p->blend == TREX_BLEND_MINIP ? INFINITY : -INFINITY, sum = 0;
             uint64_t cnt = 0;
-            if (clip && entry >= 0 && p->clip_tf && clo >= 0 && !proj) {
+            if (clip && entry >= 0 && p->clip_tf && clo >= 0 && clo * h < tg && !proj) {
                 /* the cut face: where the ray enters the kept region, if
                  * that is inside the volume */
                 double s[3], rgba[4];
@@ -131,6 +133,8 @@ int trex_render_reference(const struct trex_reference_params *p, const double *c
                     s[a] = ov[a] + (double)k * sv[a];
                     in &= s[a] >= 0 && s[a] < hi[a]; /* half-open, like the bricks */
                 }
+                if (!(k * h < tg))
+                    break;
                 if (!in || (clip && trex_clip_removed(p->clip, s)))
                     continue;
                 double rgba[4], q = trilinear(v, codes, s, p->first);

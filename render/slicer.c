@@ -65,7 +65,7 @@ struct sl_corr {
     X(kd, "kd") X(ks, "ks") X(shin, "shin") X(plast, "plast") X(corr_k, "corr_k")            \
     X(corr_rows, "corr_rows") X(clipv, "clipv") X(nclip, "nclip") X(self, "self")          \
     X(fp0, "fp0") X(light, "light") X(headlight, "headlight") X(gmin, "gmin")                \
-    X(ginv, "ginv") X(dvalue, "dvalue")
+    X(ginv, "ginv") X(dvalue, "dvalue") X(gdepth, "gdepth")
 
 /* A slice program, for one projection, and its uniforms. */
 struct sl_prog {
@@ -82,6 +82,7 @@ struct sl_worker {
     struct sl_prog prog[2][2]; /* [bricks with missing voxels][perspective] */
     struct sl_prog face[2][2]; /* the cut faces' (clip planes), the same variants */
     GLuint fbo, color, vao, vbo, query;
+    GLuint gtex;             /* embedded geometry: the footprint's depths */
     int32_t w, h;            /* the color texture's size */
     /* early termination: pixels already opaque in front of the brick are
      * marked in the stencil buffer from a mask texture, and no slice
@@ -250,6 +251,38 @@ static const char *fs_src =
     "}\n"
     "#endif\n"
     ;
+/* The clip planes' and the embedded geometry's tests (a text of its own:
+ * C99 strings stop at 4095). */
+static const char *fs_test_src =
+    "#if CLIP\n"
+    "uniform vec4 clipv[6];\n"
+    "uniform int nclip;\n"
+    "uniform vec3 st_off;\n"
+    "/* the stored coordinate s removed by a clip plane other than `self` */\n"
+    "bool clipped(vec3 s, int self) {\n"
+    "    vec3 vox = s - st_off;\n"
+    "    for (int i = 0; i < nclip; i++)\n"
+    "        if (i != self && dot(clipv[i].xyz, vox) > clipv[i].w)\n"
+    "            return true;\n"
+    "    return false;\n"
+    "}\n"
+    "#endif\n"
+    "#if GEOM\n"
+    "/* embedded geometry: is the sample (moved jit of a step along its ray)\n"
+    " * at or behind the surface its pixel's ray meets (its distance along\n"
+    " * the ray; the ray caster keeps the samples strictly in front) */\n"
+    "uniform sampler2D gdepth;\n"
+    "uniform float step;\n"
+    "bool hidden(float jit) {\n"
+    "#if PERSP\n"
+    "    float t = length(cam) * (1.0 + jit * step / cam.z);\n"
+    "#else\n"
+    "    float t = cam.z + jit * step;\n"
+    "#endif\n"
+    "    return t >= texelFetch(gdepth, ivec2(gl_FragCoord.xy), 0).r;\n"
+    "}\n"
+    "#endif\n"
+    ;
 /* ... the classification and main (a second text: C99 strings stop at 4095) */
 static const char *fs_cls_src =
     "#if PREINT\n"
@@ -297,19 +330,6 @@ static const char *fs_cls_src =
     "    return a + fq * (b - a);\n"
     "}\n"
     "#endif\n"
-    "#if CLIP\n"
-    "uniform vec4 clipv[6];\n"
-    "uniform int nclip;\n"
-    "uniform vec3 st_off;\n"
-    "/* the stored coordinate s removed by a clip plane other than `self` */\n"
-    "bool clipped(vec3 s, int self) {\n"
-    "    vec3 vox = s - st_off;\n"
-    "    for (int i = 0; i < nclip; i++)\n"
-    "        if (i != self && dot(clipv[i].xyz, vox) > clipv[i].w)\n"
-    "            return true;\n"
-    "    return false;\n"
-    "}\n"
-    "#endif\n"
     "#if !FACE\n"
     "#if JITTER\n"
     "uniform ivec2 fp0;\n"
@@ -327,6 +347,14 @@ static const char *fs_cls_src =
     "#endif\n"
     "#if CLIP\n"
     "    if (clipped(S, -1))\n"
+    "        discard;\n"
+    "#endif\n"
+    "#if GEOM\n"
+    "#if JITTER\n"
+    "    if (hidden(jit))\n"
+    "#else\n"
+    "    if (hidden(0.0))\n"
+    "#endif\n"
     "        discard;\n"
     "#endif\n"
     "#if BLEND\n"
@@ -393,6 +421,10 @@ static const char *fs_face_src =
     "void main() {\n"
     "    if (clipped(sc, self))\n"
     "        discard;\n"
+    "#if GEOM\n"
+    "    if (hidden(0.0))\n"
+    "        discard;\n"
+    "#endif\n"
     "#if MISSING\n"
     "    vec3 g;\n"
     "    bool ok;\n"
@@ -450,13 +482,18 @@ static int gl_check(struct slicer *s, const char *what, struct trex_err *e)
                         "slicer: %s: GL error 0x%04x", what, err);
 }
 
-static GLuint shader(struct slicer *s, GLenum kind, const char *head, const char *src,
-                     const char *src2, const char *src3, struct trex_err *e)
+/* A shader of the texts head, src[0], src[1], ... (NULL-terminated, at
+ * most 6). */
+static GLuint shader(struct slicer *s, GLenum kind, const char *head, const char *const *src,
+                     struct trex_err *e)
 {
     const struct trex_gl *gl = &s->gl;
     GLuint sh = gl->CreateShader(kind);
-    const char *parts[4] = {head, src, src2 ? src2 : "", src3 ? src3 : ""};
-    gl->ShaderSource(sh, 4, parts, NULL);
+    const char *parts[7] = {head};
+    GLsizei n = 1;
+    while (n < 7 && src[n - 1])
+        parts[n] = src[n - 1], n++;
+    gl->ShaderSource(sh, n, parts, NULL);
     gl->CompileShader(sh);
     GLint ok = 0;
     gl->GetShaderiv(sh, GL_COMPILE_STATUS, &ok);
@@ -475,11 +512,12 @@ static GLuint shader(struct slicer *s, GLenum kind, const char *head, const char
 /* A program of the vertex and fragment texts (each after its head), in
  * the current context; 0 with e set on failure. */
 static GLuint link(struct slicer *s, const char *vhead, const char *vsrc, const char *fhead,
-                   const char *fsrc, const char *fsrc2, const char *fsrc3, struct trex_err *e)
+                   const char *const *fsrc, struct trex_err *e)
 {
     const struct trex_gl *gl = &s->gl;
-    GLuint vs = shader(s, GL_VERTEX_SHADER, vhead, vsrc, NULL, NULL, e),
-           fs = vs ? shader(s, GL_FRAGMENT_SHADER, fhead, fsrc, fsrc2, fsrc3, e) : 0;
+    const char *vparts[] = {vsrc, NULL};
+    GLuint vs = shader(s, GL_VERTEX_SHADER, vhead, vparts, e),
+           fs = vs ? shader(s, GL_FRAGMENT_SHADER, fhead, fsrc, e) : 0;
     if (!vs || !fs) {
         if (vs)
             gl->DeleteShader(vs);
@@ -522,18 +560,21 @@ static int program(struct slicer *s, struct sl_worker *w, struct trex_err *e)
         snprintf(head, sizeof head,
                  "%s#define SHADE %d\n#define PREINT %d\n#define PERSP %d\n#define FINE %u\n"
                  "#define MISSING %d\n#define CLIP %d\n#define FACE %d\n#define BLEND %d\n"
-                 "#define JITTER %d\n#define LIT %d\n",
+                 "#define JITTER %d\n#define LIT %d\n#define GEOM %d\n",
                  v330, !face && !proj && (s->su.quality->shade || s->su.quality->gmax > 0),
                  !face && !proj && s->su.quality->preint != 0, persp, s->fine, miss,
                  s->clip.n > 0, face, face ? 0 : (int)s->su.quality->blend,
-                 !face && s->su.quality->jitter != 0, s->su.quality->shade != 0);
-        if (!(pr->id = link(s, head, vs_src, head, fs_src, fs_cls_src, fs_face_src, e)))
+                 !face && s->su.quality->jitter != 0, s->su.quality->shade != 0,
+                 s->su.geometry != 0);
+        const char *fparts[] = {fs_src, fs_test_src, fs_cls_src, fs_face_src, NULL};
+        if (!(pr->id = link(s, head, vs_src, head, fparts, e)))
             return -EIO;
 #define SL_U_LOOKUP(member, name) pr->u_##member = gl->GetUniformLocation(pr->id, name);
         SL_UNIFORMS(SL_U_LOOKUP)
 #undef SL_U_LOOKUP
     }
-    if (!(w->mask_prog = link(s, v330, mask_vs_src, v330, mask_fs_src, NULL, NULL, e)))
+    const char *mparts[] = {mask_fs_src, NULL};
+    if (!(w->mask_prog = link(s, v330, mask_vs_src, v330, mparts, e)))
         return -EIO;
     w->u_mask = gl->GetUniformLocation(w->mask_prog, "mask");
     return 0;
@@ -682,6 +723,8 @@ static void sl_destroy(void *ctx)
             s->gl.DeleteQueries(1, &w->query);
             s->gl.DeleteRenderbuffers(1, &w->stencil);
             s->gl.DeleteTextures(1, &w->mask);
+            if (w->gtex)
+                s->gl.DeleteTextures(1, &w->gtex);
             for (int k = 0; k < 4; k++) {
                 if (w->prog[k >> 1][k & 1].id)
                     s->gl.DeleteProgram(w->prog[k >> 1][k & 1].id);
@@ -1096,6 +1139,7 @@ static void brick_uniforms(const struct slicer *s, const struct sl_prog *pr,
     gl->Uniform1f(pr->u_qtop, s->tf[table]->n ? (float)(s->tf[table]->n - 1) : 0);
     gl->Uniform1i(pr->u_vol, 0);
     gl->Uniform1i(pr->u_tf, 1);
+    gl->Uniform1i(pr->u_gdepth, 3);
     if (s->clip.n) {
         gl->Uniform4fv(pr->u_clipv, (GLsizei)s->clip.n, s->clipv);
         gl->Uniform1i(pr->u_nclip, (GLint)s->clip.n);
@@ -1313,6 +1357,22 @@ static int sl_draw(void *ctx, unsigned worker, const struct trex_render_params *
     float mclip[16], mcam[16];
     mat_gl(clip, mclip);
     mat_gl(cam, mcam);
+    if ((np || nface) && s->su.geometry && rp->geom_depth) {
+        /* the footprint's part of the frame's surface depths, on unit 3 */
+        if (!w->gtex) {
+            gl->GenTextures(1, &w->gtex);
+            gl->BindTexture(GL_TEXTURE_2D, w->gtex);
+            gl->TexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MIN_FILTER, GL_NEAREST);
+            gl->TexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MAG_FILTER, GL_NEAREST);
+        }
+        gl->ActiveTexture(GL_TEXTURE3);
+        gl->BindTexture(GL_TEXTURE_2D, w->gtex);
+        gl->PixelStorei(GL_UNPACK_ALIGNMENT, 4);
+        gl->PixelStorei(GL_UNPACK_ROW_LENGTH, (GLint)c->width);
+        gl->TexImage2D(GL_TEXTURE_2D, 0, GL_R32F, W, H, 0, GL_RED, GL_FLOAT,
+                       rp->geom_depth + (size_t)fp[1] * c->width + (size_t)fp[0]);
+        gl->PixelStorei(GL_UNPACK_ROW_LENGTH, 0);
+    }
     if (np || nface) {
         gl->BindVertexArray(w->vao);
         gl->BindBuffer(GL_ARRAY_BUFFER, w->vbo);
@@ -1438,6 +1498,8 @@ static int sl_draw(void *ctx, unsigned worker, const struct trex_render_params *
     gl->ActiveTexture(GL_TEXTURE1);
     gl->BindTexture(GL_TEXTURE_2D, 0);
     gl->ActiveTexture(GL_TEXTURE2);
+    gl->BindTexture(GL_TEXTURE_2D, 0);
+    gl->ActiveTexture(GL_TEXTURE3);
     gl->BindTexture(GL_TEXTURE_2D, 0);
     gl->BindFramebuffer(GL_FRAMEBUFFER, 0);
     rc = gl_check(s, "drawing a brick", e);

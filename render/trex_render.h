@@ -209,6 +209,37 @@ int trex_clip_box_removed(const struct trex_clip *c, const double lo[3], const d
 int trex_clip_face_in_box(const struct trex_clip *c, const double lo[3], const double hi[3],
                           const double eye[3], const double fwd[3], int ortho);
 
+/* ---- embedded geometry ---------------------------------------------------- */
+/* An opaque triangle mesh in world coordinates (the original TRex's
+ * embedded geometry): vertices, optional per-vertex colours in [0, 1],
+ * triangles as vertex indices, and its bounds. */
+struct trex_mesh {
+    size_t nv, nt;
+    float *v;              /* 3 nv */
+    float *c;              /* 3 nv, or NULL: one colour for the mesh */
+    uint32_t *t;           /* 3 nt */
+    double lo[3], hi[3];
+};
+/* Parses PLY (ASCII, binary little- or big-endian: vertex x, y, z and
+ * optional red, green, blue; face vertex_indices, polygons as fans; other
+ * elements and properties skipped) or Wavefront OBJ (v x y z [r g b], f
+ * with i, i/t, i//n, i/t/n and negative indices; other lines skipped)
+ * from buf; `name` starts every message.  -EINVAL for a bad file, -E2BIG,
+ * -ENOMEM. */
+int trex_mesh_parse(const char *buf, size_t len, const char *name, struct trex_mesh *m,
+                    struct trex_err *e);
+void trex_mesh_free(struct trex_mesh *m);
+/* Draws the mesh through the camera into depth (per pixel, row after
+ * row: the distance along the pixel's ray, trex_camera_ray, to the
+ * nearest triangle; start from INFINITY) and rgba (premultiplied, opacity
+ * 1 where a triangle is nearest), keeping the nearer of what is there:
+ * several meshes share the buffers.  Each pixel's depth is its own ray
+ * against the triangle's plane, so the renderers stop where that ray
+ * meets it.  Two-sided Lambert shading with the light at the eye (0.3 +
+ * 0.7 |n.d|); colour the vertices' (interpolated) or rgb. */
+void trex_mesh_draw(const struct trex_mesh *m, const float rgb[3], const struct trex_camera *cam,
+                    float *depth, float *rgba);
+
 /* A plain view of one stored brick. */
 struct trex_brick_data {
     const void *data;      /* stored voxel (0, 0, 0) */
@@ -373,6 +404,10 @@ struct trex_render_params {
     /* the data's value per code (a linear map's slope): gradients in data
      * units, for q.gmin and q.gmax */
     double dvalue;
+    /* optional embedded geometry: per frame pixel (cam->width a row), the
+     * distance along its ray to an opaque surface (INFINITY: none); a ray
+     * takes only the samples in front of it */
+    const float *geom_depth;
     /* optional, with q.blend mip or minip: per frame pixel (alpha_stride
      * floats a row), the largest (smallest) code the bricks drawn before
      * found on its ray (-1, or 1e30 for minip: none); a ray that cannot
@@ -431,6 +466,9 @@ struct trex_reference_params {
     const atomic_int *cancel; /* optional: non-zero stops it (-EINTR) */
     uint32_t first;        /* 1: code 0 is missing (the renderers' rule) */
     enum trex_blend blend;
+    const float *geom_depth;      /* optional, as trex_render_params' (the reference
+                                     stops there; the caller composites over the
+                                     surface) */
     const struct trex_clip *clip; /* optional, voxel coordinates */
     const struct trex_tf *clip_tf; /* the cut face's (NULL: none drawn) */
 };

@@ -54,6 +54,7 @@ struct trex_renderer_setup {
     const struct trex_clip *clip;
     const struct trex_tf_table *clip_face;
     double dvalue;                      /* the data's value per code (trex_render_params) */
+    int geometry;                       /* frames come with geom_depth (trex_render_params) */
 };
 
 /* What a renderer counts over a run (all zero where it has nothing to

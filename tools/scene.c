@@ -151,6 +151,13 @@ int scene_opts_parse(struct scene_opts *o, int c, const char *arg)
         o->q.blend = (enum trex_blend)b;
         return 1;
     }
+    case SO_GEOMETRY:
+        if (o->ngeometry == SCENE_MAX_MESHES) {
+            cli_error("--geometry: at most %d meshes", SCENE_MAX_MESHES);
+            return -1;
+        }
+        o->geometry[o->ngeometry++] = arg;
+        return 1;
     case SO_CLIP_TF:
         o->clip_tf = arg;
         return 1;
@@ -275,6 +282,8 @@ void scene_free(struct scene *sc)
 {
     trex_tf_free(&sc->tf);
     trex_tf_free(&sc->clip_tf);
+    for (unsigned i = 0; i < sc->nmeshes; i++)
+        trex_mesh_free(&sc->meshes[i]);
     memset(sc, 0, sizeof *sc);
 }
 
@@ -542,6 +551,17 @@ int scene_init(struct scene *sc, struct trex_store *s, const struct scene_opts *
     int r = scene_tf(sc, o, e);
     if (r < 0)
         return r;
+    for (unsigned i = 0; i < o->ngeometry; i++) { /* the meshes, read as any input is */
+        char *buf = NULL;
+        size_t len = 0;
+        if ((r = trex_read_file(o->geometry[i], (size_t)2 << 30, &buf, &len, e)) < 0)
+            return r;
+        r = trex_mesh_parse(buf, len, o->geometry[i], &sc->meshes[i], e);
+        free(buf);
+        if (r < 0)
+            return r;
+        sc->nmeshes++;
+    }
     sc->clip = o->clip;
     sc->face = o->clip.n && !(o->clip_tf && !strcmp(o->clip_tf, "none"));
     if (sc->face && (r = clip_face_tf(sc, o, e)) < 0)
@@ -600,6 +620,8 @@ void scene_pipe_opts(const struct scene *sc, struct trex_pipe_opts *po)
     po->q = sc->q;
     po->renderer = sc->renderer;
     po->clip = sc->clip;
+    po->meshes = sc->meshes;
+    po->nmeshes = sc->nmeshes;
     po->clip_tf = scene_clip_tf(sc);
     memcpy(po->bg, sc->bg, sizeof po->bg); /* none: black under the RGB (y4m) */
 }

@@ -10,6 +10,7 @@
 #include "trex_pipeline.h"
 #include "trex_render.h"
 
+#define SCENE_MAX_MESHES 16
 struct scene_opts {
     uint32_t width, height;
     int have_eye, have_at, have_up;
@@ -27,6 +28,8 @@ struct scene_opts {
     const char *title;      /* --title TEXT */
     struct trex_clip clip;  /* --clip NX,NY,NZ,D (repeatable), world coordinates */
     const char *clip_tf;    /* --clip-tf: the cut face's (a file, a map or none) */
+    const char *geometry[SCENE_MAX_MESHES]; /* --geometry FILE (repeatable) */
+    unsigned ngeometry;
     double range_lo, range_hi;
     double step, unit;      /* 0: defaults */
     unsigned threads, compositors;
@@ -40,7 +43,7 @@ enum { SO_SIZE = 2000, SO_EYE, SO_AT, SO_UP, SO_FOV, SO_ORTHO, SO_TF, SO_STEP, S
        SO_THREADS, SO_COMPOSITORS, SO_SHADE, SO_PREINT, SO_NOSKIP, SO_NOSIMD, SO_RENDERER,
        SO_VIEW, SO_AZIMUTH, SO_ELEVATION, SO_ROLL, SO_ZOOM, SO_DOLLY, SO_COLORMAP, SO_OPACITY,
        SO_RANGE, SO_BACKGROUND, SO_LEGEND, SO_LABEL, SO_TITLE, SO_CLIP, SO_CLIP_TF, SO_BLEND, SO_JITTER, SO_NOJITTER, SO_LIGHT, SO_AMBIENT, SO_DIFFUSE, SO_SPECULAR,
-       SO_SHININESS, SO_GRADOP, SO_LAST };
+       SO_SHININESS, SO_GRADOP, SO_GEOMETRY, SO_LAST };
 int scene_opts_parse(struct scene_opts *o, int c, const char *arg);
 #define SCENE_LONG_OPTS                                                       \
     {"size", required_argument, NULL, SO_SIZE},                               \
@@ -65,6 +68,7 @@ int scene_opts_parse(struct scene_opts *o, int c, const char *arg);
         {"title", required_argument, NULL, SO_TITLE},                         \
         {"clip", required_argument, NULL, SO_CLIP},                           \
         {"clip-tf", required_argument, NULL, SO_CLIP_TF},                     \
+        {"geometry", required_argument, NULL, SO_GEOMETRY},                   \
         {"blend", required_argument, NULL, SO_BLEND},                         \
         {"step", required_argument, NULL, SO_STEP},                           \
         {"opacity-unit", required_argument, NULL, SO_UNIT},                   \
@@ -112,7 +116,10 @@ int scene_opts_parse(struct scene_opts *o, int c, const char *arg);
     "                        bricks wholly removed are not read\n"                      \
     "  --clip-tf FILE[:NAME]|MAP|none  the cut face's transfer function, opacity as\n"  \
     "                        given (default: grey, opacity 0 to 1 over the range); a\n" \
-    "                        map by name gets that opacity ramp; none: no face\n"
+    "                        map by name gets that opacity ramp; none: no face\n"      \
+    "  --geometry FILE       an opaque triangle mesh (PLY or OBJ, world coordinates;\n" \
+    "                        repeatable, up to 16) drawn inside the volume: what is\n" \
+    "                        in front of it blends over it, what is behind is hidden\n"
 #define SCENE_USAGE_QUALITY                                                               \
     "classification and quality:\n"                                                       \
     "  --blend MODE          composite (default: emission and absorption), mip or\n"   \
@@ -185,6 +192,8 @@ struct scene {
     struct trex_clip clip;  /* world coordinates */
     struct trex_tf clip_tf; /* the cut face's, when face */
     int face;
+    struct trex_mesh meshes[SCENE_MAX_MESHES]; /* --geometry */
+    unsigned nmeshes;
 };
 /* The cut face's transfer function, or NULL (no planes, or --clip-tf none). */
 static inline const struct trex_tf *scene_clip_tf(const struct scene *sc)
