@@ -66,6 +66,9 @@ target_link_libraries(test_jitter PRIVATE trex_cli)
 # lighting controls and gradient opacity against Blinn-Phong's closed form
 trex_test(test_light render 120 $<TARGET_FILE:trex>)
 target_link_libraries(test_light PRIVATE trex_cli)
+# embedded geometry: the mesh parsers, a plane through box against its closed form
+trex_test(test_geometry render 300 $<TARGET_FILE:trex>)
+target_link_libraries(test_geometry PRIVATE trex_cli)
 trex_test(test_stop io 300 $<TARGET_FILE:trex>)
 trex_test(test_messages io 120 $<TARGET_FILE:trex>)
 target_link_libraries(test_messages PRIVATE PkgConfig::CJSON)
@@ -134,7 +137,7 @@ set_tests_properties(test_kernel PROPERTIES LABELS kernel TIMEOUT 900 SKIP_RETUR
 # to the source tree, and runs for a bounded time.
 if(TREX_FUZZ)
   set(TREX_FUZZ_SECONDS 30 CACHE STRING "seconds each fuzz target runs in the suite")
-  foreach(f fuzz_nrrd fuzz_store fuzz_tf fuzz_playfiles fuzz_sources)
+  foreach(f fuzz_nrrd fuzz_store fuzz_tf fuzz_playfiles fuzz_sources fuzz_mesh)
     add_executable(${f} ${f}.c)
     target_link_libraries(${f} PRIVATE trex_io trex_render)
     target_link_options(${f} PRIVATE -fsanitize=fuzzer)
