@@ -32,5 +32,8 @@ r jitter-off shell 1 --tf viridis --opacity tent:0.5,0.6 --step 1.5 --zoom 1.8  
 r jitter-on shell 1 --tf viridis --opacity tent:0.5,0.6 --step 1.5 --zoom 1.8 --jitter  # ... become noise
 r light rt 3 --tf "$here/../data/rt.tf" --light 1,0.4,0.3 --specular 0.6 --shininess 40  # a directional light
 r gradient-opacity rt 3 --tf "$here/../data/rt.tf" --gradient-opacity 0:0.1  # boundaries stay, uniform regions fade
+# a tetrahedron with coloured corners, through the mixing layer
+printf 'ply\nformat ascii 1.0\nelement vertex 4\nproperty float x\nproperty float y\nproperty float z\nproperty uchar red\nproperty uchar green\nproperty uchar blue\nelement face 4\nproperty list uchar int vertex_indices\nend_header\n20 20 20 255 60 60\n110 30 30 60 255 60\n40 110 40 60 60 255\n64 64 115 255 255 60\n3 0 1 2\n3 0 1 3\n3 1 2 3\n3 0 2 3\n' > "$w/tet.ply"
+r geometry rt 3 --tf "$here/../data/rt.tf" --geometry "$w/tet.ply"  # embedded geometry
 r clip rt 3 --tf "$here/../data/rt.tf" --clip 1,0,0,64 --clip-tf viridis  # a clip plane and its face
 echo "wrote $(ls "$out" | wc -l) pictures to $out"
