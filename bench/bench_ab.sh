@@ -7,12 +7,14 @@
 # checking that a change did not make the reader or the ray caster slower.
 #
 #   bench/bench_ab.sh --a OLD/trex --b build/trex [--rounds 7] [--dims 384]
-#                     [--steps 8] [--size 768x768] [--dir DIR] [--keep]
+#                     [--steps 8] [--size 768x768] [--opts "ARGS"] [--dir DIR] [--keep]
+# --opts: view options both binaries take, for render and play (e.g. an
+# explicit --tf and --eye/--at where the defaults changed between them).
 set -euo pipefail
 REPO=$(cd "$(dirname "$0")/.." && pwd)
 # shellcheck source=common.sh
 . "$REPO/bench/common.sh"
-A="" B="$REPO/build/trex" ROUNDS=7 DIMS=384 STEPS=8 SIZE=768x768 KEEP=0 PARENT=""
+A="" B="$REPO/build/trex" ROUNDS=7 DIMS=384 STEPS=8 SIZE=768x768 KEEP=0 PARENT="" OPTS=""
 while [ $# -gt 0 ]; do
     case $1 in
     --a) A=$2; shift 2 ;;
@@ -21,9 +23,10 @@ while [ $# -gt 0 ]; do
     --dims) DIMS=$2; shift 2 ;;
     --steps) STEPS=$2; shift 2 ;;
     --size) SIZE=$2; shift 2 ;;
+    --opts) OPTS=$2; shift 2 ;;
     --dir) PARENT=$2; shift 2 ;;
     --keep) KEEP=1; shift ;;
-    -h | --help) sed -n '2,9p' "$0"; exit 0 ;;
+    -h | --help) sed -n '2,11p' "$0"; exit 0 ;;
     *) echo "bench_ab: unknown option $1" >&2; exit 2 ;;
     esac
 done
@@ -36,10 +39,13 @@ echo "binaries    A = $A"
 echo "            B = $B"
 "$B" gen rt -o "$W/s" --dims "$DIMS" --steps "$STEPS" --bits 8 > /dev/null
 echo "store       rt ${DIMS}^3 x $STEPS steps, 8 bits ($(du -sh "$W/s" | cut -f1)); render $SIZE (the SIMD ray caster), step 1; $ROUNDS rounds, A and B alternating"
+[ -z "$OPTS" ] || echo "options     $OPTS (render and play)"
 read_mbps() { "$1" iobench "$W/s" --runs 1 --json | sed -n 's/.*"mbps_median": \([0-9.]*\).*/\1/p' | head -n 1; }
-play_fps() { "$1" play "$W/s" --size "$SIZE" --step 1 -q --report "$W/r.json" > /dev/null &&
+# shellcheck disable=SC2086 # OPTS is a list of words
+play_fps() { "$1" play "$W/s" --size "$SIZE" --step 1 $OPTS -q --report "$W/r.json" > /dev/null &&
     sed -n 's/.*"frames_per_s": \([0-9.]*\).*/\1/p' "$W/r.json"; }
-render_ms() { "$1" render "$W/s" -t 3 --size "$SIZE" --step 1 --repeat 5 -o "$W/x.png" |
+# shellcheck disable=SC2086
+render_ms() { "$1" render "$W/s" -t 3 --size "$SIZE" --step 1 $OPTS --repeat 5 -o "$W/x.png" |
     sed -n 's/^repeat 5: median \([0-9.]*\) ms.*/\1/p'; }
 : > "$W/ra"; : > "$W/rb"; : > "$W/ma"; : > "$W/mb"; : > "$W/pa"; : > "$W/pb"
 for ((i = 0; i < ROUNDS; i++)); do

@@ -28,6 +28,9 @@ r shell shell 1 --legend                              # the default transfer fun
   --probe 64,64,64 --probe 100,30,80
 cp "$w/probe/frame_000000.png" "$out/probe.png"
 r mip rt 3 --blend mip                                # maximum-intensity projection
+r minip rt 3 --blend minip                            # minimum-intensity projection
+r average rt 3 --blend average                        # the mean along each ray
+r range rt 3 --tf viridis --opacity tent:0.5,0.5 --range 1.5:2.5  # the map over part of the values
 r jitter-off shell 1 --tf viridis --opacity tent:0.5,0.6 --step 1.5 --zoom 1.8  # view-aligned rings ...
 r jitter-on shell 1 --tf viridis --opacity tent:0.5,0.6 --step 1.5 --zoom 1.8 --jitter  # ... become noise
 r light rt 3 --tf "$here/../data/rt.tf" --light 1,0.4,0.3 --specular 0.6 --shininess 40  # a directional light
