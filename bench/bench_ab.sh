@@ -10,11 +10,13 @@
 #                     [--steps 8] [--size 768x768] [--opts "ARGS"] [--dir DIR] [--keep]
 # --opts: view options both binaries take, for render and play (e.g. an
 # explicit --tf and --eye/--at where the defaults changed between them).
+# --gen a|b: which binary writes the store (default b; a when B writes a
+# manifest A cannot read, e.g. a newer key).
 set -euo pipefail
 REPO=$(cd "$(dirname "$0")/.." && pwd)
 # shellcheck source=common.sh
 . "$REPO/bench/common.sh"
-A="" B="$REPO/build/trex" ROUNDS=7 DIMS=384 STEPS=8 SIZE=768x768 KEEP=0 PARENT="" OPTS=""
+A="" B="$REPO/build/trex" ROUNDS=7 DIMS=384 STEPS=8 SIZE=768x768 KEEP=0 PARENT="" OPTS="" GEN=b
 while [ $# -gt 0 ]; do
     case $1 in
     --a) A=$2; shift 2 ;;
@@ -24,9 +26,10 @@ while [ $# -gt 0 ]; do
     --steps) STEPS=$2; shift 2 ;;
     --size) SIZE=$2; shift 2 ;;
     --opts) OPTS=$2; shift 2 ;;
+    --gen) GEN=$2; shift 2 ;;
     --dir) PARENT=$2; shift 2 ;;
     --keep) KEEP=1; shift ;;
-    -h | --help) sed -n '2,11p' "$0"; exit 0 ;;
+    -h | --help) sed -n '2,13p' "$0"; exit 0 ;;
     *) echo "bench_ab: unknown option $1" >&2; exit 2 ;;
     esac
 done
@@ -37,8 +40,9 @@ bench_machine
 bench_disk "$W"
 echo "binaries    A = $A"
 echo "            B = $B"
-"$B" gen rt -o "$W/s" --dims "$DIMS" --steps "$STEPS" --bits 8 > /dev/null
-echo "store       rt ${DIMS}^3 x $STEPS steps, 8 bits ($(du -sh "$W/s" | cut -f1)); render $SIZE (the SIMD ray caster), step 1; $ROUNDS rounds, A and B alternating"
+GENBIN=$B; [ "$GEN" = a ] && GENBIN=$A
+"$GENBIN" gen rt -o "$W/s" --dims "$DIMS" --steps "$STEPS" --bits 8 > /dev/null
+echo "store       written by $(echo "$GEN" | tr ab AB): rt ${DIMS}^3 x $STEPS steps, 8 bits ($(du -sh "$W/s" | cut -f1)); render $SIZE (the SIMD ray caster), step 1; $ROUNDS rounds, A and B alternating"
 [ -z "$OPTS" ] || echo "options     $OPTS (render and play)"
 read_mbps() { "$1" iobench "$W/s" --runs 1 --json | sed -n 's/.*"mbps_median": \([0-9.]*\).*/\1/p' | head -n 1; }
 # shellcheck disable=SC2086 # OPTS is a list of words

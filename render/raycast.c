@@ -150,6 +150,31 @@ static int clip_ray(const struct trex_render_params *p, const struct ray *r,
     return *k0 <= *k1;
 }
 
+/* A packet lane's ray cut by clip planes and embedded geometry (out of
+ * the lane loop: a scene without them pays nothing): 0 no samples left
+ * (a cut face alone is written to acc), 1 samples, 2 samples behind a cut
+ * face (in face; ert set for what is behind it). */
+static int __attribute__((noinline))
+lane_cut(const struct trex_render_params *p, const struct ray *r, const struct trex_brick_data *b,
+         const double blo[3], const double bhi[3], int32_t x, int32_t y, double shift,
+         const double ov[3], const double sv[3], int have, int64_t *k0, int64_t *k1, float face[4],
+         float *ert, float *acc)
+{
+    double kg = geom_k(p, x, y, shift);
+    face[0] = face[1] = face[2] = face[3] = 0;
+    if (p->clip && p->clip->n)
+        have = clip_ray(p, r, b, blo, bhi, ov, sv, have, kg, k0, k1, face);
+    have = geom_cut(have, kg, *k0, k1);
+    if (!(face[3] > 0))
+        return have;
+    if (!have || face[3] >= *ert) { /* the face alone */
+        memcpy(acc, face, 4 * sizeof *face);
+        return 0;
+    }
+    *ert = (*ert - face[3]) / (1 - face[3]);
+    return 2;
+}
+
 /* acc = face OVER acc (premultiplied) */
 static inline void face_over(const float face[4], float acc[4])
 {
@@ -240,6 +265,7 @@ uint64_t trex_render_brick(const struct trex_render_params *p, const struct trex
     uint32_t fw = (uint32_t)(fp[2] - fp[0]);
     uint64_t n = 0;
     int clip = p->clip && p->clip->n;
+    int extra = clip || p->geom_depth; /* a ray's samples cut by planes or surfaces */
 #ifdef TREX_HAVE_SIMD_PATHS
     int simd = !grad && !p->preint && !b->missing && p->q.simd != TREX_SIMD_SCALAR &&
                __builtin_cpu_supports("avx2") &&
@@ -284,23 +310,11 @@ uint64_t trex_render_brick(const struct trex_render_params *p, const struct trex
                     double shift = p->q.jitter ? jitter(x, y, p->step, o, d) : 0;
                     voxel_ray(v, vinv, p->step, o, d, ovl, svl);
                     int have = sample_range(ovl, svl, blo, bhi, &k0s[l], &k1s[l]);
-                    double kg = geom_k(p, x, y, shift);
-                    if (clip) {
-                        float *fc = faces[l];
-                        fc[0] = fc[1] = fc[2] = fc[3] = 0;
-                        have = clip_ray(p, &r, b, blo, bhi, ovl, svl, have, kg, &k0s[l], &k1s[l],
-                                        fc);
-                        have = geom_cut(have, kg, k0s[l], &k1s[l]);
-                        if (fc[3] > 0) {
-                            if (!have || fc[3] >= pk.ert[l]) { /* the face alone */
-                                memcpy(acc, fc, sizeof faces[l]);
-                                continue;
-                            }
-                            pk.ert[l] = (pk.ert[l] - fc[3]) / (1 - fc[3]);
-                            withface |= 1u << l;
-                        }
-                    } else
-                        have = geom_cut(have, kg, k0s[l], &k1s[l]);
+                    if (extra) {
+                        have = lane_cut(p, &r, b, blo, bhi, x, y, shift, ovl, svl, have, &k0s[l],
+                                        &k1s[l], faces[l], &pk.ert[l], acc);
+                        withface |= (uint32_t)(have > 1) << l;
+                    }
                     if (!have)
                         continue;
                     double m = 0;

@@ -28,13 +28,14 @@ struct ray {
     float ka, kd, ks, shin;
     float gscale[3];       /* code gradient per voxel -> per world unit */
     float dir[3];          /* ray direction (world) */
+    const uint8_t *empty;  /* macro-cells, or NULL */
+    uint32_t ncell[3];
+    double ghost;
+    /* the shading loops' (after what every loop reads) */
     int lit;               /* light the samples (shade); else gradients only for ... */
     float gmin, ginv, dvalue; /* ... gradient opacity (ginv 0: off) */
     int headlight;         /* the light at the eye: light = half = dir */
     float light[3], half[3]; /* a directional light and the ray's half vector */
-    const uint8_t *empty;  /* macro-cells, or NULL */
-    uint32_t ncell[3];
-    double ghost;
 };
 
 
