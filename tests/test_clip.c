@@ -8,6 +8,7 @@
  * passed. */
 #include "harness.h"
 #include "scene.h"
+#include "scene_frame.h"
 
 #include <math.h>
 
@@ -75,32 +76,7 @@ static void geometry(void)
 static float *frame(const char *store, struct scene_opts *o, struct trex_pipe_still *out,
                     struct trex_camera *cam)
 {
-    struct trex_store *s;
-    struct trex_err e;
-    REQUIRE(trex_store_open(t_tmp("%s/%s", dir, store), &s, &e) == 0, "%s", e.msg);
-    uint32_t t = 0;
-    struct scene sc;
-    REQUIRE(scene_init(&sc, s, o, &t, 1, &e) == 0, "%s", e.msg);
-    struct trex_pipe_opts po = {0};
-    scene_pipe_opts(&sc, &po);
-    struct trex_pipe_frame fr = scene_frame(&sc, 0);
-    struct trex_pipe_still st;
-    REQUIRE(trex_pipe_still(s, &fr, 1, 0, &po, &st, &e) == 0, "%s", e.msg);
-    size_t n = (size_t)st.img.width * st.img.height * 4;
-    float *img = malloc(n * sizeof(float));
-    REQUIRE(img, "out of memory");
-    memcpy(img, st.img.rgba, n * sizeof(float));
-    if (cam)
-        *cam = sc.cam;
-    if (out) {
-        *out = st;
-        out->img = (struct trex_frame){0};
-        out->wall_ms = out->render_ms = out->composite_ms = NULL;
-    }
-    trex_pipe_still_free(&st);
-    scene_free(&sc);
-    trex_store_close(s);
-    return img;
+    return t_store_still(t_tmp("%s/%s", dir, store), o, out, cam, NULL);
 }
 
 static void opts(struct scene_opts *o, const char *renderer)

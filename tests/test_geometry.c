@@ -164,14 +164,10 @@ static void view(struct scene_opts *o, const char *renderer, const char *tf)
 
 static float *render(const char *store, struct scene_opts *o, struct trex_camera *cam)
 {
-    struct trex_store *s;
-    struct trex_err e;
-    REQUIRE(trex_store_open(t_tmp("%s/%s", dir, store), &s, &e) == 0, "%s", e.msg);
     struct t_frame_info info;
-    float *img = t_scene_frame(s, o, 0, &info);
+    float *img = t_store_frame(t_tmp("%s/%s", dir, store), o, &info);
     if (cam)
         *cam = info.cam;
-    trex_store_close(s);
     return img;
 }
 

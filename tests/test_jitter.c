@@ -42,12 +42,7 @@ static void offsets(void)
 
 static float *render(const char *store, struct scene_opts *o)
 {
-    struct trex_store *s;
-    struct trex_err e;
-    REQUIRE(trex_store_open(t_tmp("%s/%s", dir, store), &s, &e) == 0, "%s", e.msg);
-    float *img = t_scene_frame(s, o, 0, NULL);
-    trex_store_close(s);
-    return img;
+    return t_store_frame(t_tmp("%s/%s", dir, store), o, NULL);
 }
 
 /* The ramp (x / 63) seen face-on along -x through a thin shell of

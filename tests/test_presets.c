@@ -131,12 +131,7 @@ static void json_rescale_and_pick(void)
 /* The frame of the scene, RGBA floats (caller frees). */
 static float *render(const char *store, struct scene_opts *o)
 {
-    struct trex_store *s;
-    struct trex_err e;
-    REQUIRE(trex_store_open(t_tmp("%s/%s", dir, store), &s, &e) == 0, "%s", e.msg);
-    float *img = t_scene_frame(s, o, 0, NULL);
-    trex_store_close(s);
-    return img;
+    return t_store_frame(t_tmp("%s/%s", dir, store), o, NULL);
 }
 
 /* Looking down z at a 64^3 ramp (x / 63), one pixel per voxel column:
