@@ -19,7 +19,9 @@ r() { # name, store, step, options...: one picture
 r default rt 3                                        # the default camera and transfer function
 r view-z rt 3 --view -z                               # --view
 r azimuth rt 3 --azimuth 40 --elevation 20 --zoom 1.3 # relative moves
+r roll rt 3 --roll 30 --dolly 1.5                     # roll and dolly
 r viridis rt 3 --tf viridis --opacity tent:0.5,0.5    # a preset with an opacity preset
+r colormap rt 3 --tf "$here/../data/rt.tf" --colormap magma  # a file's opacity, a map's colour
 r coolwarm rt 3 --tf coolwarm --opacity tent:0.5,0.5  # a diverging preset
 r background rt 3 --tf "$here/../data/rt.tf" --background 1,1,1  # --background
 r legend rt 3 --tf "$here/../data/rt.tf" --legend --label --title "gen rt, step 3"
