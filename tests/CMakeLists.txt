@@ -69,6 +69,9 @@ target_link_libraries(test_light PRIVATE trex_cli)
 # embedded geometry: the mesh parsers, a plane through box against its closed form
 trex_test(test_geometry render 300 $<TARGET_FILE:trex>)
 target_link_libraries(test_geometry PRIVATE trex_cli)
+# they draw with the slicer too (OSMesa's allocations; not under TSan)
+set_tests_properties(test_clip test_blend test_jitter test_light test_geometry
+  PROPERTIES ENVIRONMENT "${TREX_LSAN_ENV}")
 trex_test(test_stop io 300 $<TARGET_FILE:trex>)
 trex_test(test_messages io 120 $<TARGET_FILE:trex>)
 target_link_libraries(test_messages PRIVATE PkgConfig::CJSON)

@@ -4,6 +4,11 @@
 #ifndef TREX_TEST_SCENE_FRAME_H
 #define TREX_TEST_SCENE_FRAME_H
 
+/* Draw with the slicer too?  Not under TSan (tests/CMakeLists.txt sets
+ * TREX_TEST_NO_SLICER there: llvmpipe's own locking is reported inside
+ * Mesa); the slicer is checked in the other builds. */
+static inline int t_slicer(void) { return !getenv("TREX_TEST_NO_SLICER"); }
+
 /* What a test may want besides the pixels. */
 struct t_frame_info {
     uint64_t samples;

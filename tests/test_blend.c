@@ -176,8 +176,8 @@ static void against_reference(void)
             CHECK(covered > 500 && mean < 0.01, "%s %s: mean %.5f max %.4f, %zu covered",
                   cases[c].store, trex_blend_name(modes[m]), mean, mx, covered);
             o.renderer = trex_renderer_find("slicer");
-            float *sl = frame(cases[c].store, &o, &st, NULL, NULL);
-            if (!strcmp(st.renderer, "slicer")) {
+            float *sl = t_slicer() ? frame(cases[c].store, &o, &st, NULL, NULL) : NULL;
+            if (sl && !strcmp(st.renderer, "slicer")) {
                 double smx, smean = mean_abs(sl, ref, n, &smx);
                 CHECK(smean < 0.012, "%s %s: slicer vs reference mean %.5f max %.4f",
                       cases[c].store, trex_blend_name(modes[m]), smean, smx);
@@ -305,7 +305,8 @@ int main(int argc, char **argv)
     REQUIRE(t_run("%s gen extreme -o %s/extreme --dims 40 --steps 1 --brick 16", trex, dir) == 0,
             "%s", t_last_err);
     closed_form("raycast");
-    closed_form("slicer");
+    if (t_slicer())
+        closed_form("slicer");
     against_reference();
     leave_out();
     running_extreme();

@@ -293,8 +293,10 @@ static void against_reference(void)
     /* the slicer */
     o.q.simd = TREX_SIMD_AUTO;
     o.renderer = trex_renderer_find("slicer");
-    float *sl = frame("rt", &o, &st, NULL);
-    if (!strcmp(st.renderer, "slicer")) {
+    float *sl = t_slicer() ? frame("rt", &o, &st, NULL) : NULL;
+    if (!sl)
+        fprintf(stderr, "slicer: not in this build's run (TREX_TEST_NO_SLICER)\n");
+    else if (!strcmp(st.renderer, "slicer")) {
         mean = mean_abs(sl, img, n, &mx);
         fprintf(stderr, "rt clipped: slicer vs raycast mean %.5f max %.4f\n", mean, mx);
         CHECK(mean < 0.004, "slicer vs raycast: mean %.5f max %.4f", mean, mx);
@@ -357,7 +359,8 @@ int main(int argc, char **argv)
     REQUIRE(t_run("%s gen rt -o %s/rt --dims 48 --steps 1 --brick 16", trex, dir) == 0, "%s",
             t_last_err);
     cut_face("raycast");
-    cut_face("slicer");
+    if (t_slicer())
+        cut_face("slicer");
     not_read();
     against_reference();
     cli();

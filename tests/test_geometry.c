@@ -306,7 +306,8 @@ static void cli(void)
         snprintf(many + strlen(many), sizeof many - strlen(many), " --geometry %s/near.obj", dir);
     CHECK(t_run("%s%s", r, many) == 1 && strstr(t_last_err, "at most 16"), "17 meshes: %s",
           t_last_err);
-    CHECK(t_run("%s --geometry %s/near.obj --renderer slicer --blend mip", r, dir) == 0 &&
+    CHECK(t_run("%s --geometry %s/near.obj %s --blend mip", r, dir,
+                t_slicer() ? "--renderer slicer" : "") == 0 &&
               t_run("%s play %s/box16 -q --size 16x16 --geometry %s/near.obj", trex, dir, dir) == 0,
           "with other options, play: %s", t_last_err);
 }
@@ -329,7 +330,8 @@ int main(int argc, char **argv)
     fputs("color 0 1 1 1\nopacity 0 0.2\n", f);
     fclose(f);
     closed_form("raycast", tf);
-    closed_form("slicer", tf);
+    if (t_slicer())
+        closed_form("slicer", tf);
     depth_and_reference(tf);
     cli();
     t_rm_rf(dir);

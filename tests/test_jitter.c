@@ -128,10 +128,12 @@ static void frames(void)
     CHECK(mx > 0 && mean < 0.01, "jitter changes the frame by mean %g, max %g", mean, mx);
     o.q.jitter = 1;
     o.renderer = trex_renderer_find("slicer");
-    float *sl = render("rt", &o);
-    mx = max_diff(a, sl, n, &mean);
-    fprintf(stderr, "rt jittered: slicer vs raycast mean %.5f max %.4f\n", mean, mx);
-    CHECK(mean < 0.008, "slicer vs raycast with jitter: mean %g", mean);
+    float *sl = t_slicer() ? render("rt", &o) : NULL;
+    if (sl) {
+        mx = max_diff(a, sl, n, &mean);
+        fprintf(stderr, "rt jittered: slicer vs raycast mean %.5f max %.4f\n", mean, mx);
+        CHECK(mean < 0.008, "slicer vs raycast with jitter: mean %g", mean);
+    }
     free(a), free(b), free(u), free(sc), free(off), free(sl);
 }
 

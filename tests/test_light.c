@@ -144,7 +144,7 @@ static void cli(void)
               strstr(t_last_err, "logarithmic value map"),
           "log map: %s", t_last_err);
     CHECK(t_run("%s --light headlight --diffuse 0.5 --gradient-opacity 0:0.05", r) == 0 &&
-              t_run("%s --light 1,2,3 --renderer slicer", r) == 0,
+              t_run("%s --light 1,2,3 %s", r, t_slicer() ? "--renderer slicer" : "") == 0,
           "accepted: %s", t_last_err);
 }
 
@@ -163,7 +163,8 @@ int main(int argc, char **argv)
     fputs("color 0 0.8 0.8 0.8\nopacity 0 0.05\n", f);
     fclose(f);
     const char *renderers[] = {"raycast", "slicer"};
-    for (int k = 0; k < 2; k++) { /* (without GL the slicer's half draws with the ray caster) */
+    for (int k = 0; k < 1 + t_slicer(); k++) { /* (without GL the slicer's half draws with the
+                                                  ray caster) */
         phong(tf, renderers[k]);
         gradient_opacity(tf, renderers[k]);
     }
