@@ -134,6 +134,22 @@ add_test(NAME test_kernel COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/kernel/guest.sh
   $<TARGET_FILE:trex>)
 set_tests_properties(test_kernel PROPERTIES LABELS kernel TIMEOUT 900 SKIP_RETURN_CODE 77)
 
+# Across MPI ranks (label mpi): the compositor under mpirun with P ranks,
+# P = 1..6 (binary swap for 2 and 4, radix-k rounds of 3 and 5, mixed for 6)
+if(TREX_HAVE_MPI)
+  add_executable(test_mpi_composite test_mpi_composite.c)
+  target_link_libraries(test_mpi_composite PRIVATE trex_composite_mpi)
+  foreach(p 1 2 3 4 5 6)
+    add_test(NAME test_mpi_composite_${p}
+      COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/mpi_run.sh ${p} $<TARGET_FILE:test_mpi_composite>)
+    # (Open MPI's plugins, unloaded at MPI_Finalize, leave allocations
+    # LeakSanitizer cannot name: leaks are not checked under mpirun; memory
+    # errors are)
+    set_tests_properties(test_mpi_composite_${p} PROPERTIES LABELS mpi TIMEOUT 120
+      SKIP_RETURN_CODE 77 ENVIRONMENT "ASAN_OPTIONS=detect_leaks=0:abort_on_error=1")
+  endforeach()
+endif()
+
 # Fuzz targets (libFuzzer; the libraries they reach are instrumented, see
 # the top CMakeLists.txt).  Each starts from its committed seed corpus in
 # tests/corpus/NAME/ and writes what it finds to the build directory, never
