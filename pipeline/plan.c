@@ -48,6 +48,8 @@ void pl_needed(void *ctx, uint64_t pos, uint32_t step, uint8_t *mask)
         frame_params(p, i, p->base_tab[i], &rp); /* the adaptive choice is not made yet */
         for (uint32_t b = 0; b < p->g->nbricks; b++) {
             int32_t fp[4];
+            if (p->o->bricks && !p->o->bricks[b])
+                continue; /* another rank's */
             if (!mask[b] && brick_need(p, i, &rp, b, fp) == TREX_BRICK_VISIBLE)
                 mask[b] = 1;
         }
@@ -131,6 +133,10 @@ int pl_plan_frame(struct pipe *p, struct fslot *f, uint64_t i)
     size_t nitems = 0;
     for (uint32_t b = 0; b < g->nbricks; b++) {
         f->tiles[b].rgba = NULL;
+        if (p->o->bricks && !p->o->bricks[b]) { /* another rank's */
+            f->fp[b][0] = f->fp[b][2] = 0;
+            continue;
+        }
         int v = brick_need(p, i, &f->rp, b, f->fp[b]);
         if (v == TREX_BRICK_TRANSPARENT) {
             f->transparent++;

@@ -83,6 +83,10 @@ struct trex_pipe_opts {
      * volume composited over it, each ray stopped at it */
     const struct trex_mesh *meshes;
     unsigned nmeshes;
+    /* NULL: every brick; else per brick, non-zero for those this run
+     * reads and draws (a rank's region, trex_decomp): the others are left
+     * out as if off-screen, uncounted */
+    const uint8_t *bricks;
     trex_pipe_sink_fn sink;
     void *sink_ctx;
     double fps;                /* > 0: hand frames to the sink no faster than this */
@@ -156,6 +160,41 @@ int trex_pipe_visible_box(struct trex_store *s, const struct trex_tf *tf,
                           const struct trex_clip *clip, const uint32_t *steps, size_t nsteps,
                           double lo[3], double hi[3], uint32_t *nvisible,
                           struct trex_err *e);
+/* ---- regions across ranks ---------------------------------------------- */
+/* The brick grid cut into convex regions along brick boundaries, one per
+ * rank, as a tree whose level l (from the leaves) cuts each node's box of
+ * bricks into k[l] slabs along its longest axis, balanced by weight (per
+ * brick; NULL: one each).  Rank numbers are the leaves' mixed-radix
+ * places, rank = d_0 + k_0 (d_1 + ...), as the MPI compositor's radix-k
+ * rounds group them (composite/trex_composite_mpi.h). */
+#define TREX_DECOMP_MAX_LEVELS 32
+#define TREX_DECOMP_MAX_K 64
+struct trex_decomp_node {
+    uint32_t lo[3], hi[3];               /* bricks */
+    uint32_t base;                       /* its first rank */
+    unsigned k;                          /* 0: a leaf */
+    int axis;
+    uint32_t cut[TREX_DECOMP_MAX_K + 1]; /* slab j is [cut[j], cut[j + 1]) */
+    uint32_t child[TREX_DECOMP_MAX_K];
+};
+struct trex_decomp {
+    unsigned nranks, nlevels, k[TREX_DECOMP_MAX_LEVELS];
+    uint32_t (*box)[6];                  /* per rank: bricks lo[3], hi[3] (maybe empty) */
+    uint32_t *rank_of;                   /* per brick */
+    struct trex_decomp_node *node;       /* node[0] the root */
+    size_t nnode;
+};
+int trex_decomp_build(const struct trex_geom *g, unsigned nranks, const unsigned *k,
+                      unsigned nlevels, const uint64_t *weight, struct trex_decomp *d,
+                      struct trex_err *e);
+void trex_decomp_free(struct trex_decomp *d);
+/* The ranks back to front for a (world) camera of the store: order[0] the
+ * farthest region.  Every node's slabs far to near, the slab holding the
+ * eye last: a visibility order of convex regions, correct for an eye
+ * anywhere, and the tree's recursion the compositor needs. */
+int trex_decomp_order(const struct trex_decomp *d, struct trex_store *s,
+                      const struct trex_camera *cam, int *order, struct trex_err *e);
+
 /* 0 if the store can be drawn (its bricks have ghost voxels), else
  * -EINVAL and a message naming it. */
 int trex_pipe_check_store(struct trex_store *s, struct trex_err *e);

@@ -134,6 +134,11 @@ add_test(NAME test_kernel COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/kernel/guest.sh
   $<TARGET_FILE:trex>)
 set_tests_properties(test_kernel PROPERTIES LABELS kernel TIMEOUT 900 SKIP_RETURN_CODE 77)
 
+# regions across ranks on one process: the decomposition, and its
+# regions' partial frames composited in its order equal the whole frame
+trex_test(test_decomp render 300 $<TARGET_FILE:trex>)
+target_link_libraries(test_decomp PRIVATE trex_cli)
+
 # Across MPI ranks (label mpi): the compositor under mpirun with P ranks,
 # P = 1..6 (binary swap for 2 and 4, radix-k rounds of 3 and 5, mixed for 6)
 if(TREX_HAVE_MPI)
