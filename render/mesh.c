@@ -409,7 +409,9 @@ static int parse_ply(const char *buf, size_t len, const char *name, struct trex_
                 break;
             }
         }
-        for (uint64_t row = 0; r == 0 && row < E->n; row++)
+        /* (an element without properties has rows of nothing: none to read,
+         * however many it claims -- fuzz_mesh found it looping for ever) */
+        for (uint64_t row = 0; r == 0 && E->nprop > 0 && row < E->n; row++)
             for (int j = 0; r == 0 && j < E->nprop; j++) {
                 const struct ply_prop *P = &E->prop[j];
                 double x;
@@ -560,7 +562,7 @@ static void draw_tri(const struct trex_camera *cam, double p[3][3], float c[3][3
             double w[3] = {p[0][0] - o[0], p[0][1] - o[1], p[0][2] - o[2]};
             double t = dot3(n, w) / nd;
             size_t k = (size_t)y * (size_t)W + (size_t)x;
-            if (!(t > 0) || !(t < depth[k]))
+            if (!((float)t > 0) || !(t < depth[k])) /* (a hit at the eye itself: none) */
                 continue;
             double q[3] = {o[0] + t * d[0] - p[0][0], o[1] + t * d[1] - p[0][1],
                            o[2] + t * d[2] - p[0][2]};

@@ -76,6 +76,15 @@ static void parsers(void)
                   strstr(e.msg, "ends early"),
               "truncated binary: %s", e.msg);
     }
+    /* an element with no properties claims 2^64 - 1 rows of nothing: read
+     * in no time (fuzz_mesh found this looping for ever) */
+    const char *empty = "ply\nformat ascii 1.0\nelement junk 18446744073709551615\n"
+                        "element vertex 3\nproperty float x\nproperty float y\nproperty float z\n"
+                        "element face 1\nproperty list uchar int vertex_indices\nend_header\n"
+                        "0 0 0\n1 0 0\n0 1 0\n3 0 1 2\n";
+    REQUIRE(parse(empty, strlen(empty), &m, &e) == 0, "an empty element: %s", e.msg);
+    CHECK(m.nv == 3 && m.nt == 1, "an empty element: %zu %zu", m.nv, m.nt);
+    trex_mesh_free(&m);
     const char *obj = "# a quad\nv 0 0 0\nv 1 0 0 0.5 0.5 0.5\nv 1 1 0\nv 0 1 0\n"
                       "vt 0 0\nvn 0 0 1\nf 1/1/1 2/1/1 3//1 -1\no x\ns off\n";
     REQUIRE(trex_mesh_parse(obj, strlen(obj), "m.obj", &m, &e) == 0, "obj: %s", e.msg);
