@@ -153,6 +153,12 @@ if(TREX_HAVE_MPI)
     set_tests_properties(test_mpi_composite_${p} PROPERTIES LABELS mpi TIMEOUT 120
       SKIP_RETURN_CODE 77 ENVIRONMENT "ASAN_OPTIONS=detect_leaks=0:abort_on_error=1")
   endforeach()
+  # trex render under mpirun: frames equal one process's, each rank reads
+  # only its region, a damaged brick stops every rank with one line
+  add_test(NAME test_mpi_render COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/test_mpi_render.sh
+    $<TARGET_FILE:trex>)
+  set_tests_properties(test_mpi_render PROPERTIES LABELS mpi TIMEOUT 600 SKIP_RETURN_CODE 77
+    ENVIRONMENT "ASAN_OPTIONS=detect_leaks=0:abort_on_error=1;TREX_PYTHON3=${TREX_PYTHON3}")
 endif()
 
 # Fuzz targets (libFuzzer; the libraries they reach are instrumented, see

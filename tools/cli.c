@@ -14,8 +14,12 @@
 
 atomic_int cli_interrupted;
 
+int cli_quiet_rank;
+
 int cli_error(const char *fmt, ...)
 {
+    if (cli_quiet_rank) /* another rank than 0: its errors reach rank 0 (ranks_agree) */
+        return 1;
     va_list ap;
     va_start(ap, fmt);
     fputs("trex: ", stderr);
@@ -27,6 +31,8 @@ int cli_error(const char *fmt, ...)
 
 void cli_warn(const char *fmt, ...)
 {
+    if (cli_quiet_rank)
+        return;
     va_list ap;
     va_start(ap, fmt);
     fputs("trex: warning: ", stderr);

@@ -14,6 +14,10 @@
 #define TREX_VERSION_STRING "0.1.0"
 
 /* "trex: <what>" on stderr; returns 1 (the exit status for errors). */
+/* Non-zero on an MPI rank other than 0 (tools/ranks.c): cli_error and
+ * cli_warn say nothing there; the commands that run across ranks hand
+ * their errors to rank 0 (ranks_agree). */
+extern int cli_quiet_rank;
 int cli_error(const char *fmt, ...) __attribute__((format(printf, 1, 2)));
 /* "trex: warning: <what>" */
 void cli_warn(const char *fmt, ...) __attribute__((format(printf, 1, 2)));

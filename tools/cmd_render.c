@@ -1,5 +1,6 @@
 /* trex render: one step, one view, to PNG. */
 #include "commands.h"
+#include "ranks.h"
 #include "scene.h"
 
 #include <getopt.h>
@@ -29,6 +30,8 @@ static const char usage_text2[] =
     "                        in each frame (the macro-cells' min/max and\n"
     "                        classification), as playback does for each new\n"
     "                        step; its render time includes the preparation\n";
+
+static int failed(int r, struct trex_err *e);
 
 /* What the command line asks for. */
 struct render_args {
@@ -130,16 +133,62 @@ static int render_reference(const struct render_args *a, struct scene *sc)
  * status. */
 static int render_frame(const struct render_args *a, struct scene *sc)
 {
-    struct trex_err msg;
+    struct trex_err msg = {""};
     struct trex_pipe_opts po = {0};
     scene_pipe_opts(sc, &po);
     po.should_stop = cli_should_stop;
     struct trex_pipe_knobs kn = {.reread = a->reprep};
     po.knobs = &kn;
+    /* across ranks: this rank's region only, composited below */
+    int P = ranks_size(), me = ranks_rank();
+    struct ranks_part part = {0};
+    if (P > 1) {
+        if (failed(ranks_part_init(&part, sc, &a->step, 1, &msg), &msg)) {
+            ranks_part_free(&part);
+            return 1;
+        }
+        po.bricks = part.mine;
+    }
     struct trex_pipe_frame fr = scene_frame(sc, a->step);
     struct trex_pipe_still st;
-    if (trex_pipe_still(sc->s, &fr, 1, a->repeat, &po, &st, &msg) < 0)
-        return cli_error("%s", msg.msg);
+    int r = trex_pipe_still(sc->s, &fr, 1, a->repeat, &po, &st, &msg);
+    if (failed(r, &msg)) {
+        if (r == 0)
+            trex_pipe_still_free(&st);
+        ranks_part_free(&part);
+        return 1;
+    }
+    if (P > 1) {
+        r = ranks_composite(&part, sc->s, &sc->cam, &st.img, &msg);
+        uint64_t sums[5] = {st.rendered, st.transparent, st.offscreen, st.clipped, st.samples};
+        ranks_sum_u64(sums, 5);
+        st.rendered = (uint32_t)sums[0], st.transparent = (uint32_t)sums[1];
+        st.offscreen = (uint32_t)sums[2], st.clipped = (uint32_t)sums[3], st.samples = sums[4];
+        uint64_t bytes[2] = {part.bytes_sent, part.bytes_received};
+        ranks_sum_u64(bytes, 2);
+        part.bytes_sent = bytes[0];
+        ranks_part_free(&part);
+        /* the bricks each rank read (its own only: their sum is one
+         * process's) */
+        static uint64_t read[4096]; /* (ranks_composite refuses more ranks) */
+        memset(read, 0, sizeof read);
+        read[me] = st.bytes_read / sc->g->payload_bytes;
+        ranks_sum_u64(read, P < 4096 ? P : 4096);
+        if (failed(r, &msg)) {
+            trex_pipe_still_free(&st);
+            return 1;
+        }
+        if (me != 0) { /* rank 0 writes */
+            trex_pipe_still_free(&st);
+            return 0;
+        }
+        st.empty_why[0] = 0; /* (a rank's part may be empty; the whole is rank 0's) */
+        printf("%d ranks: composited across them, %.1f MB sent; bricks read per rank:", P,
+               bytes[0] / 1e6);
+        for (int q = 0; q < P && q < 4096; q++)
+            printf(" %llu", (unsigned long long)read[q]);
+        printf("\n");
+    }
     if (st.notes[0])
         cli_warn("%s", st.notes);
     if (st.empty_why[0]) /* "frame 0 (step S): why" */
@@ -168,28 +217,38 @@ static int render_frame(const struct render_args *a, struct scene *sc)
     return rc;
 }
 
+/* Did every rank succeed (r >= 0)?  Else the failing rank's message on
+ * rank 0 (ranks_agree: every rank calls this at the same points) and 1. */
+static int failed(int r, struct trex_err *e)
+{
+    if (ranks_size() == 1)
+        return r < 0 ? cli_error("%s", e->msg) : 0;
+    return ranks_agree(r >= 0, e->msg, sizeof e->msg) ? cli_error("%s", e->msg) : 0;
+}
+
 int cmd_render(int argc, char **argv)
 {
     struct render_args a;
     int rc = render_parse(argc, argv, &a);
     if (rc >= 0)
         return rc;
-    struct trex_err e;
-    struct trex_store *s;
-    if (trex_store_open(a.store, &s, &e) < 0)
-        return cli_error("%s", e.msg);
+    struct trex_err e = {""};
+    struct trex_store *s = NULL;
+    if (failed(trex_store_open(a.store, &s, &e), &e)) {
+        trex_store_close(s);
+        return 1;
+    }
     const struct trex_manifest *m = trex_store_manifest(s);
     struct scene sc;
     rc = 1;
     if (a.step >= m->steps)
         cli_error("%s: step %u does not exist (the store has steps 0..%u)", a.store, a.step,
                   m->steps - 1);
-    else if (scene_init(&sc, s, &a.so, &a.step, 1, &e) < 0) {
-        cli_error("%s", e.msg);
+    else if (failed(scene_init(&sc, s, &a.so, &a.step, 1, &e), &e)) {
         scene_free(&sc);
     } else {
         cli_catch_signals();
-        rc = a.ref ? render_reference(&a, &sc) : render_frame(&a, &sc);
+        rc = !a.ref ? render_frame(&a, &sc) : ranks_rank() == 0 ? render_reference(&a, &sc) : 0;
         scene_free(&sc);
     }
     trex_store_close(s);

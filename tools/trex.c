@@ -1,6 +1,7 @@
 /* trex: git-style front end.  Each subcommand lives in its own file. */
 #include "cli.h"
 #include "commands.h"
+#include "ranks.h"
 
 #include <stdio.h>
 #include <string.h>
@@ -47,6 +48,12 @@ static int run(int argc, char **argv)
     }
     for (size_t i = 0; i < sizeof commands / sizeof commands[0]; i++)
         if (!strcmp(c, commands[i].name)) {
+            if (ranks_size() > 1 && strcmp(c, "render")) {
+                /* the others would each do the whole job, into the same outputs */
+                if (ranks_rank() == 0)
+                    cli_error("'%s' does not run across MPI ranks (render does)", c);
+                return 2;
+            }
             cli_raise_nofile();
             return commands[i].fn(argc - 1, argv + 1);
         }
@@ -56,7 +63,9 @@ static int run(int argc, char **argv)
 
 int main(int argc, char **argv)
 {
+    ranks_init(&argc, &argv); /* under mpirun: MPI (tools/ranks.h) */
     int rc = run(argc, argv);
+    ranks_finalize();
     /* What went to standard output must have arrived: a full disk, a closed
      * descriptor or a broken pipe is an error of the command, not silence. */
     if (cli_stdout_close() < 0 && rc == 0)
