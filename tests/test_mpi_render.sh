@@ -1,12 +1,16 @@
 #!/usr/bin/env bash
-# tests/test_mpi_render.sh TREX - `trex render` across MPI ranks (issue 15):
+# tests/test_mpi_render.sh TREX - `trex render` and `trex play` across MPI
+# ranks (issue 15):
 # under mpirun with P = 1..4 ranks, for a framed view, an eye inside the
 # volume, an orthographic one and an oblique one, the frame equals the
 # single-process frame within 1/255 per channel; the ranks' bricks read add
 # up to one process's (each reads only its own region); a rank that cannot
 # read a brick of its region makes every rank stop, within a bounded time,
-# with one line naming the rank, the file and the reason; commands that do
-# not run across ranks say so.  Exit 77 without mpirun.
+# with one line naming the rank, the file and the reason; `trex play` with
+# P = 2, 3 writes the frames one process writes, stops every rank with one
+# line when a brick of a later step is damaged, and stops cleanly on SIGINT
+# to mpirun (whole PNGs, no temporaries); commands that do not run across
+# ranks say so.  Exit 77 without mpirun.
 set -u
 trex=$1
 command -v mpirun > /dev/null 2>&1 || { echo "mpirun not found: skipped"; exit 77; }
@@ -61,6 +65,55 @@ echo "$out" | grep -q "rank 1: .*00000003.brick" || bad "a damaged brick: '$out'
 [ "$took" -lt 60 ] || bad "a damaged brick took $took s"
 [ ! -e "$w/c.png" ] || bad "a damaged brick: a frame was written"
 echo "a damaged brick: exit $rc in $took s: $(echo "$out" | grep 'rank 1' | head -n 1)"
+# play: the frames of one process
+"$trex" gen rt -o "$w/rt2" --dims 48 --steps 3 --brick 8 > /dev/null || exit 1
+"$trex" play "$w/rt2" --size 64x64 --ert 1 -q -o "$w/play1" || bad "play, one process"
+for p in 2 3; do
+    out=$(mpi "$p" "$trex" play "$w/rt2" --size 64x64 --ert 1 -q -o "$w/play$p" 2>&1) ||
+        { bad "play, P $p: $out"; continue; }
+    n=0
+    for f in "$w"/play1/*.png; do
+        d=$(same "$f" "$w/play$p/$(basename "$f")")
+        [ "$d" -le 1 ] || bad "play, P $p: $(basename "$f") off by $d/255"
+        n=$((n + 1))
+    done
+    [ "$n" -eq 3 ] && [ "$(ls "$w/play$p" | wc -l)" -eq 3 ] || bad "play, P $p: $n frames"
+    echo "play, P $p: $n frames as one process's"
+done
+# play: a brick of rank 2's region damaged in step 1 (its payload starts at
+# 4096 + 4096 bytes; x index 5 of the
+# 6 x 6 x 6 grid, P = 3): every rank stops, one line names rank and file
+cp -r "$w/rt2" "$w/cut2"
+printf '\377\377\377\377\377\377\377\377' | dd of="$w/cut2/s0/00000005.brick" bs=1 seek=8292 conv=notrunc status=none
+start=$(date +%s)
+out=$(mpi 3 "$trex" play "$w/cut2" --size 64x64 -q -o "$w/cutplay" 2>&1)
+rc=$?
+took=$(( $(date +%s) - start ))
+[ "$rc" -ne 0 ] && [ "$rc" -ne 124 ] || bad "play, a damaged brick: exit $rc"
+echo "$out" | grep -q "rank 2: .*00000005.brick: step 1 brick 5" || bad "play, a damaged brick: '$out'"
+[ "$took" -lt 60 ] || bad "play, a damaged brick took $took s"
+echo "play, a damaged brick: exit $rc in $took s: $(echo "$out" | grep 'rank 2' | head -n 1)"
+# play: SIGINT to mpirun stops every rank; what was written is whole
+mpirun --oversubscribe --allow-run-as-root -np 3 "$trex" play "$w/rt2" --size 96x96 --loop 500 -q \
+    -o "$w/intr" > "$w/intr.log" 2>&1 &
+job=$!
+sleep 3
+kill -INT "$job"
+start=$(date +%s)
+while kill -0 "$job" 2> /dev/null && [ $(( $(date +%s) - start )) -lt 30 ]; do sleep 0.2; done
+if kill -0 "$job" 2> /dev/null; then
+    bad "SIGINT: mpirun still running after 30 s"
+    kill -9 "$job"
+fi
+wait "$job" 2> /dev/null
+left=$(ls -a "$w/intr" 2> /dev/null | grep -vc '^\.\{1,2\}$\|^frame_[0-9]*\.png$')
+[ "$left" -eq 0 ] || bad "SIGINT: $left stray files in the frame directory"
+"$py" -c 'import glob, sys
+from PIL import Image
+for f in glob.glob(sys.argv[1] + "/*.png"):
+    Image.open(f).load()' "$w/intr" || bad "SIGINT: a frame is not a whole PNG"
+[ -z "$(pgrep -f "$w/rt2" || true)" ] || bad "SIGINT: a rank is still running"
+echo "SIGINT: stopped in $(( $(date +%s) - start )) s, $(ls "$w/intr" 2> /dev/null | wc -l) whole frames"
 # commands that do not run across ranks
 out=$(mpi 2 "$trex" info "$w/rt" 2>&1)
 [ $? -eq 2 ] && echo "$out" | grep -q "does not run across MPI ranks" || bad "info across ranks: $out"

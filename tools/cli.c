@@ -15,12 +15,17 @@
 atomic_int cli_interrupted;
 
 int cli_quiet_rank;
+char cli_last_error[512];
 
 int cli_error(const char *fmt, ...)
 {
-    if (cli_quiet_rank) /* another rank than 0: its errors reach rank 0 (ranks_agree) */
-        return 1;
     va_list ap;
+    if (cli_quiet_rank) { /* another rank than 0: its errors reach rank 0 (ranks_agree) */
+        va_start(ap, fmt);
+        vsnprintf(cli_last_error, sizeof cli_last_error, fmt, ap);
+        va_end(ap);
+        return 1;
+    }
     va_start(ap, fmt);
     fputs("trex: ", stderr);
     vfprintf(stderr, fmt, ap);

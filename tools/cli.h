@@ -18,6 +18,7 @@
  * cli_warn say nothing there; the commands that run across ranks hand
  * their errors to rank 0 (ranks_agree). */
 extern int cli_quiet_rank;
+extern char cli_last_error[512]; /* there: the last error it did not print */
 int cli_error(const char *fmt, ...) __attribute__((format(printf, 1, 2)));
 /* "trex: warning: <what>" */
 void cli_warn(const char *fmt, ...) __attribute__((format(printf, 1, 2)));

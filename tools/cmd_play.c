@@ -3,6 +3,7 @@
 #include "commands.h"
 #include "playfiles.h"
 #include "pngout.h"
+#include "ranks.h"
 #include "scene.h"
 #include "trex_pipeline.h"
 
@@ -110,6 +111,14 @@ struct play {
         char why[320];
     } *dmg;
     size_t ndmg;
+    /* across MPI ranks: the region, each frame composited into cfr (and,
+     * on rank 0, crgb over pbg) before it is written */
+    struct ranks_part *part;
+    struct trex_store *part_store;
+    struct trex_frame cfr;
+    uint8_t *crgb;
+    float pbg[3];
+    int agreed_stop;             /* another rank failed: this one stopped */
 };
 
 static int write_y4m(struct play *pl, const uint8_t *rgb, struct trex_err *e)
@@ -183,9 +192,36 @@ static int probe_frame(struct play *pl, const struct trex_pipe_out *o, const uin
     return 0;
 }
 
+static int sink_out(struct play *pl, const struct trex_pipe_out *o, struct trex_err *e);
+
+/* Each frame as the pipeline hands it: across ranks, first an agreement
+ * (did every rank get here? else stop), then the frame composited across
+ * them; rank 0 writes it. */
 static int sink(void *ctx, const struct trex_pipe_out *o, struct trex_err *e)
 {
     struct play *pl = ctx;
+    if (!pl->part)
+        return sink_out(pl, o, e);
+    char m[512] = "";
+    if (ranks_agree(1, m, sizeof m)) {
+        pl->agreed_stop = 1;
+        return trex_err_set(e, -ECANCELED, "%s", m);
+    }
+    memcpy(pl->cfr.rgba, o->img->rgba, sizeof(float) * 4 * pl->W * pl->H);
+    int r = ranks_composite(pl->part, pl->part_store, &o->frame->cam, &pl->cfr, e);
+    if (r < 0)
+        return r;
+    if (ranks_rank() != 0)
+        return 0;
+    trex_frame_to_rgb(&pl->cfr, pl->pbg, 0, pl->crgb);
+    struct trex_pipe_out whole = *o;
+    whole.img = &pl->cfr;
+    whole.rgb = pl->crgb;
+    return sink_out(pl, &whole, e);
+}
+
+static int sink_out(struct play *pl, const struct trex_pipe_out *o, struct trex_err *e)
+{
     const uint8_t *rgb = o->rgb;
     const struct trex_frame *img = o->img;
     if (pl->annot) {
@@ -925,8 +961,17 @@ int cmd_play(int argc, char **argv)
     int rc = play_parse(argc, argv, &a);
     if (rc >= 0)
         return rc;
+    /* across ranks: every rank plays its region; rank 0 writes, reports
+     * and shows progress */
+    int P = ranks_size(), me = ranks_rank();
+    if (P > 1 && me != 0) {
+        a.outdir = NULL, a.y4m = NULL, a.report = NULL, a.trace = NULL;
+        a.quiet = 1, a.nprobe = 0;
+    }
     struct play_state st = {0};
-    if (a.acc_path && cli_accuracy_load(a.acc_path, &st.acc, &st.nacc) < 0)
+    struct trex_err e = {""};
+    if (ranks_failed(a.acc_path && cli_accuracy_load(a.acc_path, &st.acc, &st.nacc) < 0 ? -1 : 0,
+                     &e))
         return 1;
     /* the rows of the renderer that plays (rows that name none: any) */
     const char *rname = (a.so.renderer ? a.so.renderer : trex_renderers[0])->name;
@@ -939,15 +984,32 @@ int cmd_play(int argc, char **argv)
         return cli_error("%s: no rows for the %s renderer", a.acc_path, rname);
     }
     st.nacc = kept;
-    struct trex_err e;
-    if (trex_store_open(a.store, &st.s, &e) < 0) {
+    if (ranks_failed(trex_store_open(a.store, &st.s, &e), &e)) {
+        trex_store_close(st.s);
         free(st.acc);
-        return cli_error("%s", e.msg);
+        return 1;
     }
     rc = 1;
-    if (play_frames(&a, &st) == 0 && play_outputs(&a, &st) == 0) {
+    struct ranks_part part = {0};
+    e.msg[0] = 0;
+    int ok = !ranks_failed(play_frames(&a, &st), &e);
+    e.msg[0] = 0;
+    ok = ok && !ranks_failed(play_outputs(&a, &st), &e);
+    if (ok && P > 1) { /* this rank's region, and a frame to composite into */
+        struct play *pl = &st.pl;
+        int r = ranks_part_init(&part, &st.sc, st.seq, st.nsteps, &e);
+        if (r == 0 && (trex_frame_init(&pl->cfr, pl->W, pl->H) < 0 ||
+                       !(pl->crgb = malloc((size_t)pl->W * pl->H * 3))))
+            r = trex_err_set(&e, -ENOMEM, "out of memory");
+        ok = !ranks_failed(r, &e);
+        pl->part = &part;
+        pl->part_store = st.s;
+        memcpy(pl->pbg, st.sc.bg, sizeof pl->pbg);
+    }
+    if (ok) {
         struct trex_pipe_opts po = a.po;
         scene_pipe_opts(&st.sc, &po);
+        po.bricks = part.mine;
         po.frames = a.inflight;
         po.reader.ring_steps = a.ring;
         po.knobs = &a.kn;
@@ -958,8 +1020,24 @@ int cmd_play(int argc, char **argv)
         cli_catch_signals();
         signal(SIGPIPE, SIG_IGN); /* a closed pipe is a write error, not a kill */
         int r = trex_pipe_run(st.s, st.frames, st.n, &po, &st.rep, &e);
+        if (P > 1 && !st.pl.agreed_stop) {
+            /* the last agreement: a rank that failed (or was interrupted)
+             * on its own says so here, matching the others' next frame or
+             * their own last agreement; one stopped by an agreement has
+             * heard it already */
+            char m[512];
+            snprintf(m, sizeof m, "%s", e.msg);
+            int first = ranks_agree(r == 0, m, sizeof m);
+            if (first && r == 0)
+                r = -ECANCELED;
+            if (first)
+                snprintf(e.msg, sizeof e.msg, "%s", m);
+        }
         rc = play_finish(&a, &st, &po, r, &e);
     }
+    ranks_part_free(&part);
+    free(st.pl.crgb);
+    trex_frame_free(&st.pl.cfr);
     play_free(&a, &st, rc);
     return rc;
 }

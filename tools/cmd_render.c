@@ -31,8 +31,6 @@ static const char usage_text2[] =
     "                        classification), as playback does for each new\n"
     "                        step; its render time includes the preparation\n";
 
-static int failed(int r, struct trex_err *e);
-
 /* What the command line asks for. */
 struct render_args {
     struct scene_opts so;
@@ -143,7 +141,7 @@ static int render_frame(const struct render_args *a, struct scene *sc)
     int P = ranks_size(), me = ranks_rank();
     struct ranks_part part = {0};
     if (P > 1) {
-        if (failed(ranks_part_init(&part, sc, &a->step, 1, &msg), &msg)) {
+        if (ranks_failed(ranks_part_init(&part, sc, &a->step, 1, &msg), &msg)) {
             ranks_part_free(&part);
             return 1;
         }
@@ -152,7 +150,7 @@ static int render_frame(const struct render_args *a, struct scene *sc)
     struct trex_pipe_frame fr = scene_frame(sc, a->step);
     struct trex_pipe_still st;
     int r = trex_pipe_still(sc->s, &fr, 1, a->repeat, &po, &st, &msg);
-    if (failed(r, &msg)) {
+    if (ranks_failed(r, &msg)) {
         if (r == 0)
             trex_pipe_still_free(&st);
         ranks_part_free(&part);
@@ -174,7 +172,7 @@ static int render_frame(const struct render_args *a, struct scene *sc)
         memset(read, 0, sizeof read);
         read[me] = st.bytes_read / sc->g->payload_bytes;
         ranks_sum_u64(read, P < 4096 ? P : 4096);
-        if (failed(r, &msg)) {
+        if (ranks_failed(r, &msg)) {
             trex_pipe_still_free(&st);
             return 1;
         }
@@ -217,15 +215,6 @@ static int render_frame(const struct render_args *a, struct scene *sc)
     return rc;
 }
 
-/* Did every rank succeed (r >= 0)?  Else the failing rank's message on
- * rank 0 (ranks_agree: every rank calls this at the same points) and 1. */
-static int failed(int r, struct trex_err *e)
-{
-    if (ranks_size() == 1)
-        return r < 0 ? cli_error("%s", e->msg) : 0;
-    return ranks_agree(r >= 0, e->msg, sizeof e->msg) ? cli_error("%s", e->msg) : 0;
-}
-
 int cmd_render(int argc, char **argv)
 {
     struct render_args a;
@@ -234,7 +223,7 @@ int cmd_render(int argc, char **argv)
         return rc;
     struct trex_err e = {""};
     struct trex_store *s = NULL;
-    if (failed(trex_store_open(a.store, &s, &e), &e)) {
+    if (ranks_failed(trex_store_open(a.store, &s, &e), &e)) {
         trex_store_close(s);
         return 1;
     }
@@ -244,7 +233,7 @@ int cmd_render(int argc, char **argv)
     if (a.step >= m->steps)
         cli_error("%s: step %u does not exist (the store has steps 0..%u)", a.store, a.step,
                   m->steps - 1);
-    else if (failed(scene_init(&sc, s, &a.so, &a.step, 1, &e), &e)) {
+    else if (ranks_failed(scene_init(&sc, s, &a.so, &a.step, 1, &e), &e)) {
         scene_free(&sc);
     } else {
         cli_catch_signals();

@@ -19,7 +19,10 @@ void ranks_init(int *argc, char ***argv)
     /* launched by mpirun (Open MPI), or by a PMI/PMIx launcher */
     if (!getenv("OMPI_COMM_WORLD_SIZE") && !getenv("PMIX_RANK") && !getenv("PMI_SIZE"))
         return;
-    if (MPI_Init(argc, argv) != MPI_SUCCESS)
+    /* the sink thread composites (a frame at a time), the main thread
+     * agrees at the end: one thread in MPI at a time */
+    int provided = 0;
+    if (MPI_Init_thread(argc, argv, MPI_THREAD_SERIALIZED, &provided) != MPI_SUCCESS)
         return;
     mpi_on = 1;
     MPI_Comm_rank(MPI_COMM_WORLD, &my_rank);
@@ -194,3 +197,18 @@ int ranks_composite(struct ranks_part *rp, struct trex_store *s, const struct tr
 }
 
 #endif
+
+int ranks_failed(int r, struct trex_err *e)
+{
+    if (ranks_size() == 1)
+        return r < 0 ? (e->msg[0] ? cli_error("%s", e->msg) : 1) : 0;
+    /* no message: the command printed it already (rank 0) or kept it (the
+     * others, cli_last_error) */
+    int printed = r < 0 && !e->msg[0] && ranks_rank() == 0;
+    if (r < 0 && !e->msg[0])
+        snprintf(e->msg, sizeof e->msg, "%s", cli_last_error[0] ? cli_last_error : "failed");
+    int first = ranks_agree(r >= 0, e->msg, sizeof e->msg);
+    if (!first)
+        return 0;
+    return first == INT_MAX && printed ? 1 : cli_error("%s", e->msg);
+}

@@ -20,6 +20,10 @@ int ranks_rank(void);
  * number, its message (msg, cap bytes: in and out) on every rank. */
 int ranks_agree(int ok, char *msg, size_t cap);
 
+/* Did every rank succeed (r >= 0)?  Else 1, after rank 0 printed the
+ * failing rank's line (one rank: e's line when r < 0).  Collective. */
+int ranks_failed(int r, struct trex_err *e);
+
 /* This rank's part of a scene across the ranks: the decomposition of the
  * store's bricks (balanced by the bricks the transfer function shows in
  * the steps), the mask of this rank's, and the compositor. */

@@ -48,10 +48,10 @@ static int run(int argc, char **argv)
     }
     for (size_t i = 0; i < sizeof commands / sizeof commands[0]; i++)
         if (!strcmp(c, commands[i].name)) {
-            if (ranks_size() > 1 && strcmp(c, "render")) {
+            if (ranks_size() > 1 && strcmp(c, "render") && strcmp(c, "play")) {
                 /* the others would each do the whole job, into the same outputs */
                 if (ranks_rank() == 0)
-                    cli_error("'%s' does not run across MPI ranks (render does)", c);
+                    cli_error("'%s' does not run across MPI ranks (render and play do)", c);
                 return 2;
             }
             cli_raise_nofile();
