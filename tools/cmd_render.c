@@ -16,7 +16,8 @@ static const char usage_text[] =
     "frame through the same pipeline as `trex play`.\n"
     "Bricks that the transfer function makes transparent (from the index's\n"
     "min/max), that are off-screen or that --clip removes are neither read nor\n"
-    "rendered.\n"
+    "rendered.  Under mpirun each rank reads and draws its own region of the\n"
+    "bricks; rank 0 composites and writes (docs/RANKS.md).\n"
     "\n";
 static const char usage_text2[] =
     "output:\n"
