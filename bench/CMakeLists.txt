@@ -6,3 +6,9 @@ set_target_properties(ioprobe PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY
 add_executable(rawtonc rawtonc.c)
 target_link_libraries(rawtonc PRIVATE PkgConfig::NETCDF)
 set_target_properties(rawtonc PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR})
+# compositing across MPI ranks, for bench_composite_mpi.sh
+if(TREX_HAVE_MPI)
+  add_executable(composite_mpi composite_mpi.c)
+  target_link_libraries(composite_mpi PRIVATE trex_composite_mpi m)
+  set_target_properties(composite_mpi PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR})
+endif()
