@@ -575,8 +575,11 @@ static void draw_tri(const struct trex_camera *cam, double p[3][3], float c[3][3
             /* two-sided Lambert with the light at the eye */
             double lit = 0.3 + 0.7 * fabs(nd) * rn;
             for (int ch = 0; ch < 3; ch++) {
+                /* (the edges' tolerance leaves a weight a hair outside
+                 * [0, 1]: the colour is clamped -- fuzz_mesh found one) */
                 double col = (1 - u - v) * c[0][ch] + u * c[1][ch] + v * c[2][ch];
-                rgba[4 * k + ch] = (float)(col * lit);
+                col = col > 0 ? (col < 1 ? col : 1) : 0;
+                rgba[4 * k + ch] = (float)(col * (lit < 1 ? lit : 1));
             }
             rgba[4 * k + 3] = 1;
         }
