@@ -181,13 +181,7 @@ int pl_plan_frame(struct pipe *p, struct fslot *f, uint64_t i)
         f->wave_left[f->nwaves++] = (uint32_t)f->nitems - first;
     }
     if (p->o->nmeshes) { /* the surfaces: their depth stops the rays */
-        size_t np = (size_t)c->width * c->height;
-        for (size_t k = 0; k < np; k++)
-            f->gdepth[k] = INFINITY;
-        memset(f->grgba, 0, np * 4 * sizeof(float));
-        static const float grey[3] = {0.8f, 0.8f, 0.8f};
-        for (unsigned m = 0; m < p->o->nmeshes; m++)
-            trex_mesh_draw(&p->o->meshes[m], grey, &f->fr->cam, f->gdepth, f->grgba);
+        trex_meshes_draw(p->o->meshes, p->o->nmeshes, &f->fr->cam, f->gdepth, f->grgba);
         f->rp.geom_depth = f->gdepth;
     }
     if (p->op == TREX_OP_MAX || p->op == TREX_OP_MIN) { /* the running extreme */

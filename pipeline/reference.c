@@ -82,16 +82,12 @@ int trex_pipe_reference(struct trex_store *s, uint32_t step, const struct trex_c
     float *gdepth = NULL, *grgba = NULL;
     if (o->nmeshes) {
         gdepth = malloc(npx * sizeof *gdepth);
-        grgba = calloc(npx * 4, sizeof *grgba);
+        grgba = malloc(npx * 4 * sizeof *grgba);
         if (!gdepth || !grgba) {
             free(gdepth), free(grgba), free(codes), free(values);
             return trex_err_set(e, -ENOMEM, "out of memory");
         }
-        for (size_t k = 0; k < npx; k++)
-            gdepth[k] = INFINITY;
-        static const float grey[3] = {0.8f, 0.8f, 0.8f};
-        for (unsigned m2 = 0; m2 < o->nmeshes; m2++)
-            trex_mesh_draw(&o->meshes[m2], grey, wcam, gdepth, grgba);
+        trex_meshes_draw(o->meshes, o->nmeshes, wcam, gdepth, grgba);
     }
     if ((r = gather(s, step, codes, cancel, e)) == 0) {
         struct refjob rj = {{.cam = cam, .vol = &vol, .tf = o->tf, .value = values, .ncodes = n,

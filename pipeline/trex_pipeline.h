@@ -156,6 +156,11 @@ int trex_pipe_empty_why(uint32_t rendered, uint32_t transparent, uint32_t offscr
  * transparent (missing voxels are no data) and the clip planes (world,
  * NULL: none) do not remove, and how many there are, from the store's
  * index alone; none: the whole volume's box, *nvisible 0. */
+/* The same set as a mask: shown[b] = 1 for those bricks (nbricks
+ * entries), *nshown of them. */
+int trex_pipe_visible_bricks(struct trex_store *s, const struct trex_tf *tf,
+                             const struct trex_clip *clip, const uint32_t *steps, size_t nsteps,
+                             uint8_t *shown, uint32_t *nshown, struct trex_err *e);
 int trex_pipe_visible_box(struct trex_store *s, const struct trex_tf *tf,
                           const struct trex_clip *clip, const uint32_t *steps, size_t nsteps,
                           double lo[3], double hi[3], uint32_t *nvisible,

@@ -7,6 +7,7 @@
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
+#include <string.h>
 
 int trex_pipe_empty_why(uint32_t rendered, uint32_t transparent, uint32_t offscreen,
                         uint32_t clipped, const struct trex_frame *img, char *why, size_t cap)
@@ -42,32 +43,25 @@ int trex_pipe_empty_why(uint32_t rendered, uint32_t transparent, uint32_t offscr
     return 1;
 }
 
-int trex_pipe_visible_box(struct trex_store *s, const struct trex_tf *tf,
-                          const struct trex_clip *clip, const uint32_t *steps, size_t nsteps, double lo[3], double hi[3], uint32_t *nvisible,
-                          struct trex_err *e)
+int trex_pipe_visible_bricks(struct trex_store *s, const struct trex_tf *tf,
+                             const struct trex_clip *clip, const uint32_t *steps, size_t nsteps,
+                             uint8_t *shown, uint32_t *nshown, struct trex_err *e)
 {
     const struct trex_manifest *m = trex_store_manifest(s);
     const struct trex_geom *g = trex_store_geom(s);
-    double c[3];
-    trex_world_bounds(g->dims, m->spacing, m->origin, m->direction, lo, hi, c);
-    *nvisible = 0;
+    memset(shown, 0, g->nbricks);
+    *nshown = 0;
     uint32_t ncodes = m->map.qmax + 1;
     double *values = malloc(sizeof(double) * ncodes);
-    uint8_t *seen = calloc(g->nbricks, 1);
     struct trex_tf_table tab = {0};
-    if (!values || !seen) {
-        free(values);
-        free(seen);
+    if (!values)
         return trex_err_set(e, -ENOMEM, "out of memory");
-    }
     for (uint32_t q = 0; q < ncodes; q++)
         values[q] = trex_qmap_value(&m->map, q);
     int r = trex_tf_table_build(&tab, tf, values, ncodes, 1.0); /* zero stays zero at any step */
     free(values);
-    if (r < 0) {
-        free(seen);
+    if (r < 0)
         return trex_err_set(e, r, "out of memory");
-    }
     struct trex_volume vol;
     struct trex_clip vclip = {0};
     for (int a = 0; a < 3; a++) {
@@ -77,44 +71,65 @@ int trex_pipe_visible_box(struct trex_store *s, const struct trex_tf *tf,
     }
     if (clip)
         trex_clip_to_voxel(clip, m->direction, &vol, &vclip);
-    double blo[3] = {INFINITY, INFINITY, INFINITY}, bhi[3] = {-INFINITY, -INFINITY, -INFINITY};
     for (size_t k = 0; k < nsteps; k++)
         for (uint32_t b = 0; b < g->nbricks; b++) {
-            if (seen[b] || steps[k] >= m->steps)
+            if (shown[b] || steps[k] >= m->steps)
                 continue;
             const struct trex_brick_rec *rec = trex_store_rec(s, steps[k], b);
             uint32_t qlo = rec->qmin < m->map.first ? m->map.first : rec->qmin; /* no data */
             if (qlo > rec->qmax || !trex_tf_table_visible(&tab, qlo, rec->qmax))
                 continue;
-            /* the brick's voxel centres, up to the next brick's first (the
-             * cells between are drawn by this one) */
             uint32_t il[3], ih[3];
-            trex_geom_brick_box(g, b, il, ih);
             double xlo[3], xhi[3];
+            trex_geom_brick_box(g, b, il, ih);
             trex_brick_extent(&vol, il, ih, xlo, xhi);
             if (vclip.n && trex_clip_box_removed(&vclip, xlo, xhi))
                 continue;
-            seen[b] = 1;
-            ++*nvisible;
-            for (int corner = 0; corner < 8; corner++) {
-                double ijk[3], w[3];
-                for (int a = 0; a < 3; a++) {
-                    uint32_t top = ih[a] < g->dims[a] ? ih[a] : g->dims[a] - 1;
-                    ijk[a] = corner >> a & 1 ? top : il[a];
-                }
-                trex_index_to_world(m->spacing, m->origin, m->direction, ijk, w);
-                for (int a = 0; a < 3; a++) {
-                    blo[a] = fmin(blo[a], w[a]);
-                    bhi[a] = fmax(bhi[a], w[a]);
-                }
-            }
+            shown[b] = 1;
+            ++*nshown;
         }
     trex_tf_table_free(&tab);
-    free(seen);
-    if (*nvisible)
+    return 0;
+}
+
+int trex_pipe_visible_box(struct trex_store *s, const struct trex_tf *tf,
+                          const struct trex_clip *clip, const uint32_t *steps, size_t nsteps,
+                          double lo[3], double hi[3], uint32_t *nvisible, struct trex_err *e)
+{
+    const struct trex_manifest *m = trex_store_manifest(s);
+    const struct trex_geom *g = trex_store_geom(s);
+    double c[3];
+    trex_world_bounds(g->dims, m->spacing, m->origin, m->direction, lo, hi, c);
+    uint8_t *shown = malloc(g->nbricks ? g->nbricks : 1);
+    if (!shown)
+        return trex_err_set(e, -ENOMEM, "out of memory");
+    int r = trex_pipe_visible_bricks(s, tf, clip, steps, nsteps, shown, nvisible, e);
+    double blo[3] = {INFINITY, INFINITY, INFINITY}, bhi[3] = {-INFINITY, -INFINITY, -INFINITY};
+    for (uint32_t b = 0; r == 0 && b < g->nbricks; b++) {
+        if (!shown[b])
+            continue;
+        /* the brick's voxel centres, up to the next brick's first (the
+         * cells between are drawn by this one) */
+        uint32_t il[3], ih[3];
+        trex_geom_brick_box(g, b, il, ih);
+        for (int corner = 0; corner < 8; corner++) {
+            double ijk[3], w[3];
+            for (int a = 0; a < 3; a++) {
+                uint32_t top = ih[a] < g->dims[a] ? ih[a] : g->dims[a] - 1;
+                ijk[a] = corner >> a & 1 ? top : il[a];
+            }
+            trex_index_to_world(m->spacing, m->origin, m->direction, ijk, w);
+            for (int a = 0; a < 3; a++) {
+                blo[a] = fmin(blo[a], w[a]);
+                bhi[a] = fmax(bhi[a], w[a]);
+            }
+        }
+    }
+    free(shown);
+    if (r == 0 && *nvisible)
         for (int a = 0; a < 3; a++) {
             lo[a] = blo[a];
             hi[a] = bhi[a];
         }
-    return 0;
+    return r;
 }

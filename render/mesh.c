@@ -601,3 +601,15 @@ void trex_mesh_draw(const struct trex_mesh *m, const float rgb[3], const struct 
         draw_tri(cam, p, c, depth, rgba);
     }
 }
+
+void trex_meshes_draw(const struct trex_mesh *m, unsigned n, const struct trex_camera *cam,
+                      float *depth, float *rgba)
+{
+    size_t np = (size_t)cam->width * cam->height;
+    for (size_t k = 0; k < np; k++)
+        depth[k] = INFINITY;
+    memset(rgba, 0, np * 4 * sizeof *rgba);
+    static const float grey[3] = {0.8f, 0.8f, 0.8f};
+    for (unsigned i = 0; i < n; i++)
+        trex_mesh_draw(&m[i], grey, cam, depth, rgba);
+}

@@ -150,12 +150,13 @@ static int clip_ray(const struct trex_render_params *p, const struct ray *r,
     return *k0 <= *k1;
 }
 
-/* A packet lane's ray cut by clip planes and embedded geometry (out of
- * the lane loop: a scene without them pays nothing): 0 no samples left
- * (a cut face alone is written to acc), 1 samples, 2 samples behind a cut
- * face (in face; ert set for what is behind it). */
+/* A ray's samples [k0, k1] (have: any) cut by clip planes and embedded
+ * geometry, for every loop (not inlined: the packet's lane loop without
+ * them pays nothing): 0 no samples left (a cut face alone is written to
+ * acc), 1 samples, 2 samples behind a cut face (in face; *ert set for what
+ * is behind it). */
 static int __attribute__((noinline))
-lane_cut(const struct trex_render_params *p, const struct ray *r, const struct trex_brick_data *b,
+ray_cut(const struct trex_render_params *p, const struct ray *r, const struct trex_brick_data *b,
          const double blo[3], const double bhi[3], int32_t x, int32_t y, double shift,
          const double ov[3], const double sv[3], int have, int64_t *k0, int64_t *k1, float face[4],
          float *ert, float *acc)
@@ -190,7 +191,7 @@ static uint64_t project_brick(const struct trex_render_params *p, const struct t
                               const double bhi[3], const double vinv[3])
 {
     const struct trex_camera *c = p->cam;
-    int mode = (int)p->q.blend, clip = p->clip && p->clip->n;
+    int mode = (int)p->q.blend, extra = (p->clip && p->clip->n) || p->geom_depth;
     trex_project_fn project = trex_project_scalar[b->vbytes == 2][b->missing != 0];
     float none = mode == TREX_BLEND_MINIP ? 1e30f : -1.0f;
     float bound = mode == TREX_BLEND_MINIP ? (float)b->qmin : (float)b->qmax;
@@ -212,11 +213,10 @@ static uint64_t project_brick(const struct trex_render_params *p, const struct t
             voxel_ray(p->vol, vinv, p->step, o, d, r->ov, r->sv);
             int64_t k0, k1;
             int have = sample_range(r->ov, r->sv, blo, bhi, &k0, &k1);
-            float face[4];
-            double kg = geom_k(p, x, y, shift);
-            if (have && clip)
-                have = clip_ray(p, r, b, blo, bhi, r->ov, r->sv, have, kg, &k0, &k1, face);
-            have = geom_cut(have, kg, k0, &k1);
+            float face[4], ert = 2; /* (no cut faces in a projection) */
+            if (extra)
+                have = ray_cut(p, r, b, blo, bhi, x, y, shift, r->ov, r->sv, have, &k0, &k1, face,
+                               &ert, acc);
             if (have)
                 n += project(r, k0, k1, mode, bound, m, acc);
         }
@@ -264,8 +264,8 @@ uint64_t trex_render_brick(const struct trex_render_params *p, const struct trex
         [b->vbytes == 2][grad][p->preint != NULL];
     uint32_t fw = (uint32_t)(fp[2] - fp[0]);
     uint64_t n = 0;
-    int clip = p->clip && p->clip->n;
-    int extra = clip || p->geom_depth; /* a ray's samples cut by planes or surfaces */
+    /* a ray's samples cut by planes or surfaces */
+    int extra = (p->clip && p->clip->n) || p->geom_depth;
 #ifdef TREX_HAVE_SIMD_PATHS
     int simd = !grad && !p->preint && !b->missing && p->q.simd != TREX_SIMD_SCALAR &&
                __builtin_cpu_supports("avx2") &&
@@ -311,7 +311,7 @@ uint64_t trex_render_brick(const struct trex_render_params *p, const struct trex
                     voxel_ray(v, vinv, p->step, o, d, ovl, svl);
                     int have = sample_range(ovl, svl, blo, bhi, &k0s[l], &k1s[l]);
                     if (extra) {
-                        have = lane_cut(p, &r, b, blo, bhi, x, y, shift, ovl, svl, have, &k0s[l],
+                        have = ray_cut(p, &r, b, blo, bhi, x, y, shift, ovl, svl, have, &k0s[l],
                                         &k1s[l], faces[l], &pk.ert[l], acc);
                         withface |= (uint32_t)(have > 1) << l;
                     }
@@ -395,19 +395,13 @@ uint64_t trex_render_brick(const struct trex_render_params *p, const struct trex
             }
             int64_t k0, k1;
             int have = sample_range(r.ov, r.sv, blo, bhi, &k0, &k1);
-            float face[4] = {0, 0, 0, 0};
-            double kg = geom_k(p, x, y, shift);
-            if (clip) {
-                have = clip_ray(p, &r, b, blo, bhi, r.ov, r.sv, have, kg, &k0, &k1, face);
-                if (face[3] > 0 && face[3] >= r.ert)
-                    have = 0; /* the face alone */
-                else if (face[3] > 0)
-                    r.ert = (r.ert - face[3]) / (1 - face[3]);
-            }
-            have = geom_cut(have, kg, k0, &k1);
+            float face[4];
+            if (extra)
+                have = ray_cut(p, &r, b, blo, bhi, x, y, shift, r.ov, r.sv, have, &k0, &k1, face,
+                               &r.ert, acc);
             if (have)
                 n += march(&r, k0, k1, acc);
-            if (face[3] > 0)
+            if (have == 2)
                 face_over(face, acc);
         }
     return n;

@@ -239,6 +239,10 @@ void trex_mesh_free(struct trex_mesh *m);
  * 0.7 |n.d|); colour the vertices' (interpolated) or rgb. */
 void trex_mesh_draw(const struct trex_mesh *m, const float rgb[3], const struct trex_camera *cam,
                     float *depth, float *rgba);
+/* A frame's surfaces: depth and rgba cleared (INFINITY, 0), then the n
+ * meshes drawn (grey 0.8 where a mesh has no colours). */
+void trex_meshes_draw(const struct trex_mesh *m, unsigned n, const struct trex_camera *cam,
+                      float *depth, float *rgba);
 
 /* A plain view of one stored brick. */
 struct trex_brick_data {

@@ -163,9 +163,8 @@ static int render_frame(const struct render_args *a, struct scene *sc)
         ranks_sum_u64(sums, 5);
         st.rendered = (uint32_t)sums[0], st.transparent = (uint32_t)sums[1];
         st.offscreen = (uint32_t)sums[2], st.clipped = (uint32_t)sums[3], st.samples = sums[4];
-        uint64_t bytes[2] = {part.bytes_sent, part.bytes_received};
-        ranks_sum_u64(bytes, 2);
-        part.bytes_sent = bytes[0];
+        uint64_t sent = part.bytes_sent;
+        ranks_sum_u64(&sent, 1);
         ranks_part_free(&part);
         /* the bricks each rank read (its own only: their sum is one
          * process's) */
@@ -183,7 +182,7 @@ static int render_frame(const struct render_args *a, struct scene *sc)
         }
         st.empty_why[0] = 0; /* (a rank's part may be empty; the whole is rank 0's) */
         printf("%d ranks: composited across them, %.1f MB sent; bricks read per rank:", P,
-               bytes[0] / 1e6);
+               sent / 1e6);
         for (int q = 0; q < P && q < 4096; q++)
             printf(" %llu", (unsigned long long)read[q]);
         printf("\n");

@@ -82,34 +82,14 @@ int ranks_part_init(struct ranks_part *rp, const struct scene *sc, const uint32_
         free(w);
         return trex_err_set(e, -ENOMEM, "out of memory");
     }
-    const struct trex_manifest *m = trex_store_manifest(sc->s);
-    uint32_t n = m->map.qmax + 1;
-    double *values = malloc(n * sizeof *values);
-    struct trex_tf_table tab = {0};
-    if (!values) {
-        free(w);
-        return trex_err_set(e, -ENOMEM, "out of memory");
-    }
-    for (uint32_t q = 0; q < n; q++)
-        values[q] = trex_qmap_value(&m->map, q);
-    int r = trex_tf_table_build(&tab, &sc->tf, values, n, 1.0);
-    free(values);
+    uint32_t nshown; /* (rp->mine holds the shown ones until it holds this rank's) */
+    int r = trex_pipe_visible_bricks(sc->s, &sc->tf, NULL, steps, nsteps, rp->mine, &nshown, e);
     if (r < 0) {
         free(w);
-        return trex_err_set(e, -ENOMEM, "out of memory");
+        return r;
     }
-    for (uint32_t b = 0; b < g->nbricks; b++) {
-        w[b] = 1;
-        for (size_t k = 0; k < nsteps; k++) {
-            const struct trex_brick_rec *rec = trex_store_rec(sc->s, steps[k], b);
-            uint32_t qlo = rec->qmin < m->map.first ? m->map.first : rec->qmin;
-            if (qlo <= rec->qmax && trex_tf_table_visible(&tab, qlo, rec->qmax)) {
-                w[b] += 64;
-                break;
-            }
-        }
-    }
-    trex_tf_table_free(&tab);
+    for (uint32_t b = 0; b < g->nbricks; b++)
+        w[b] = rp->mine[b] ? 65 : 1;
     int k[TREX_MPI_MAX_ROUNDS];
     unsigned ku[TREX_MPI_MAX_ROUNDS];
     int nl = trex_mpi_radix(n_ranks, k);
@@ -160,9 +140,6 @@ int ranks_composite(struct ranks_part *rp, struct trex_store *s, const struct tr
     struct trex_mpi_comp_stats st;
     r = trex_mpi_comp_run(rp->comp, img, box, order, &st, e);
     rp->bytes_sent += st.bytes_sent;
-    rp->bytes_received += st.bytes_received;
-    rp->seconds += st.seconds;
-    rp->frames++;
     return r;
 }
 

@@ -31,8 +31,7 @@ struct ranks_part {
     struct trex_decomp d;
     uint8_t *mine;              /* per brick */
     void *comp;                 /* the MPI compositor */
-    uint64_t bytes_sent, bytes_received, frames;
-    double seconds;             /* compositing, over the frames */
+    uint64_t bytes_sent;        /* by this rank's compositing, over the frames */
 };
 int ranks_part_init(struct ranks_part *rp, const struct scene *sc, const uint32_t *steps,
                     size_t nsteps, struct trex_err *e);
