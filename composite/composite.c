@@ -230,18 +230,8 @@ void trex_composite_rows_op(struct trex_frame *f, const struct trex_tile *tiles,
         for (int32_t y = ty0; y < ty1; y++) {
             const float *src = t->rgba + 4 * (size_t)(y - t->y0) * tw;
             float *dst = f->rgba + 4 * ((size_t)y * W + (size_t)t->x0);
-            for (uint32_t x = 0; x < tw; x++, src += 4, dst += 4) {
-                if (!(src[3] > 0))
-                    continue;
-                if (op == TREX_OP_SUM) {
-                    dst[0] += src[0];
-                    dst[1] += src[1];
-                    dst[3] = 1;
-                } else if (!(dst[3] > 0) || (op == TREX_OP_MAX ? src[0] > dst[0] : src[0] < dst[0])) {
-                    dst[0] = src[0];
-                    dst[3] = 1;
-                }
-            }
+            for (uint32_t x = 0; x < tw; x++, src += 4, dst += 4)
+                trex_combine(op, src, dst);
         }
     }
 }

@@ -28,7 +28,10 @@ struct trex_mpi_comp {
     uint32_t w, h;
     float *send, *recv, *acc; /* packed pieces out, pieces in, a band composited */
     size_t cap;               /* floats in each */
+    enum trex_op op;          /* how pieces combine (OVER: in visibility order) */
 };
+
+void trex_mpi_comp_set_op(struct trex_mpi_comp *c, enum trex_op op) { c->op = op; }
 
 void trex_mpi_comp_destroy(struct trex_mpi_comp *c)
 {
@@ -249,8 +252,12 @@ int trex_mpi_comp_run(struct trex_mpi_comp *c, struct trex_frame *img, const int
                                            ? img->rgba + 4 * ((size_t)y * (size_t)W + (size_t)b[0])
                                            : c->recv + roff[j] + 4 * (size_t)(y - b[1]) * bw;
                     float *dst = c->acc + 4 * ((size_t)(y - u[1]) * uw + (size_t)(b[0] - u[0]));
-                    for (size_t x = 0; x < bw; x++)
-                        trex_over(src + 4 * x, dst + 4 * x);
+                    if (c->op == TREX_OP_OVER)
+                        for (size_t x = 0; x < bw; x++)
+                            trex_over(src + 4 * x, dst + 4 * x);
+                    else
+                        for (size_t x = 0; x < bw; x++)
+                            trex_combine(c->op, src + 4 * x, dst + 4 * x);
                 }
             }
             for (int32_t y = u[1]; y < u[3]; y++)

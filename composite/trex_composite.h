@@ -75,6 +75,21 @@ void trex_composite_rows(struct trex_frame *f, const struct trex_tile *tiles,
  * and alpha 0 when not, the largest or smallest v (order-free) or the
  * sums of v and n. */
 enum trex_op { TREX_OP_OVER, TREX_OP_MAX, TREX_OP_MIN, TREX_OP_SUM };
+/* One pixel of a projection's (value, count, -, has-value) into another's
+ * by a projection's op (not OVER): the order does not matter. */
+static inline void trex_combine(enum trex_op op, const float *src, float *dst)
+{
+    if (!(src[3] > 0))
+        return;
+    if (op == TREX_OP_SUM) {
+        dst[0] += src[0];
+        dst[1] += src[1];
+        dst[3] = 1;
+    } else if (!(dst[3] > 0) || (op == TREX_OP_MAX ? src[0] > dst[0] : src[0] < dst[0])) {
+        dst[0] = src[0];
+        dst[3] = 1;
+    }
+}
 /* trex_composite_rows with that combination; the frame's pixels start at
  * zero (no value). */
 void trex_composite_rows_op(struct trex_frame *f, const struct trex_tile *tiles,

@@ -44,6 +44,10 @@ struct trex_mpi_comp;
 int trex_mpi_comp_create(MPI_Comm comm, uint32_t width, uint32_t height,
                          struct trex_mpi_comp **c, struct trex_err *e);
 void trex_mpi_comp_destroy(struct trex_mpi_comp *c);
+/* How the ranks' frames combine: TREX_OP_OVER (the default) in the
+ * visibility order, or a projection's op on its values before they are
+ * classified (trex_combine; the order does not matter). */
+void trex_mpi_comp_set_op(struct trex_mpi_comp *c, enum trex_op op);
 
 /* Composites this rank's partial image img (premultiplied RGBA, the whole
  * frame, zero outside box = {x0, y0, x1, y1}, half-open; an empty box for

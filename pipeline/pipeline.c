@@ -321,7 +321,8 @@ int trex_pipe_run(struct trex_store *s, const struct trex_pipe_frame *frames, si
     struct tacc *tw = NULL;
     struct worker *wk = NULL;
     pthread_t *tid = NULL;
-    unsigned nthreads = p->nworkers + p->nbands + 1, started = 0;
+    p->nnet = o->exchange ? 1 : 0;
+    unsigned nthreads = p->nworkers + p->nbands + p->nnet + 1, started = 0;
     if ((rc = trex_pipe_check_store(s, e)) < 0)
         goto out;
     if ((rc = setup(p, e)) < 0)
@@ -372,11 +373,14 @@ int trex_pipe_run(struct trex_store *s, const struct trex_pipe_frame *frames, si
     }
     for (unsigned i = 0; i < nthreads; i++) {
         char name[24];
+        unsigned nb = p->nworkers + p->nbands;
         int stage = i < p->nworkers ? TREX_STAGE_RENDER
-                             : i < p->nworkers + p->nbands ? TREX_STAGE_COMPOSITE : TREX_STAGE_SINK;
-        unsigned idx = i < p->nworkers ? i : i < p->nworkers + p->nbands ? i - p->nworkers : 0;
-        if (stage == TREX_STAGE_SINK)
-            snprintf(name, sizeof name, "trex-sink");
+                    : i < nb        ? TREX_STAGE_COMPOSITE
+                    : i < nb + p->nnet ? TREX_STAGE_NETWORK
+                                       : TREX_STAGE_SINK;
+        unsigned idx = i < p->nworkers ? i : i < nb ? i - p->nworkers : 0;
+        if (stage == TREX_STAGE_SINK || stage == TREX_STAGE_NETWORK)
+            snprintf(name, sizeof name, "trex-%s", stage == TREX_STAGE_SINK ? "sink" : "net");
         else
             snprintf(name, sizeof name, "trex-%s-%u",
                      stage == TREX_STAGE_RENDER ? "render" : "comp", idx);
@@ -386,6 +390,7 @@ int trex_pipe_run(struct trex_store *s, const struct trex_pipe_frame *frames, si
         wk[i] = (struct worker){p, &tw[i], idx};
         void *(*fn)(void *) = stage == TREX_STAGE_RENDER      ? pl_render_thread
                               : stage == TREX_STAGE_COMPOSITE ? pl_band_thread
+                              : stage == TREX_STAGE_NETWORK   ? pl_net_thread
                                                               : pl_sink_thread;
         int t = pthread_create(&tid[i], NULL, fn, &wk[i]);
         if (t) {

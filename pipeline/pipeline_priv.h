@@ -3,7 +3,7 @@
  * a run, and the functions one file calls in another.
  *   pipeline.c  set-up, the run (threads, the watcher), tear-down
  *   plan.c      what each frame needs: tables, bricks, row items
- *   stages.c    the render, composite and sink threads
+ *   stages.c    the render, composite, network and sink threads
  *   adaptive.c  the classification tables and the adaptive sample ladder
  *   report.c    the report and the bottleneck verdict
  *   trace.c     the Perfetto trace */
@@ -41,7 +41,7 @@ struct tev {
     uint32_t kind, frame, brick, step;
 };
 
-enum { EV_READ, EV_PREP, EV_RENDER, EV_COMPOSITE, EV_SINK, EV_LATE };
+enum { EV_READ, EV_PREP, EV_RENDER, EV_COMPOSITE, EV_NETWORK, EV_SINK, EV_LATE };
 
 struct tacc {
     char name[24];
@@ -89,7 +89,7 @@ struct trex_pipe_trace {
 /* GIVEN: its view released and the brick given back to the reader early
  * (no frame will draw it again at this position) */
 enum { B_NONE, B_PENDING, B_PREPPING, B_READY, B_FAILED, B_GIVEN };
-enum { S_FREE, S_RENDER, S_RENDERED, S_COMPOSITED };
+enum { S_FREE, S_RENDER, S_RENDERED, S_COMPOSITED, S_EXCHANGED };
 
 struct table {
     double sample;
@@ -196,6 +196,8 @@ struct pipe {
     unsigned nslots;          /* frame slots: frames in flight */
     unsigned nbands;          /* composite (band) threads */
     unsigned nworkers;        /* render workers */
+    unsigned nnet;            /* network threads: 1 with an exchange, else 0 */
+    uint64_t net_sent, net_received;
     struct fslot *slots;
     struct live *lives;
     unsigned nlive_max;
@@ -211,7 +213,8 @@ struct pipe {
     char empty_why[400];      /* the first one's reason */
     uint32_t rows_per_item;   /* rows of a footprint per render item (the renderer's) */
     char msg[512];
-    struct tacc *tw;          /* N render workers, M band threads, the sink */
+    struct tacc *tw;          /* N render workers, M band threads, the network
+                                 thread (with an exchange), the sink */
     struct tacc *tr;          /* the reader's threads (events only) */
     unsigned nreader;
     uint64_t late, dropped, damaged, samples;
@@ -243,6 +246,7 @@ int pl_plan_frame(struct pipe *p, struct fslot *f, uint64_t i);
 /* stages.c: the threads (arg: a struct worker) */
 void *pl_render_thread(void *arg);
 void *pl_band_thread(void *arg);
+void *pl_net_thread(void *arg);
 void *pl_sink_thread(void *arg);
 /* adaptive.c: the tables of a sample distance (its ladder when adaptive;
  * the index of the first, or -errno), the rung frame i takes at admission

@@ -1,7 +1,8 @@
 /* The report of a run: per-stage times, the bottleneck and its verdict. */
 #include "pipeline_priv.h"
 
-static const char *const stage_names[TREX_STAGES] = {"read", "render", "composite", "sink"};
+static const char *const stage_names[TREX_STAGES] = {"read", "render", "composite", "network",
+                                                      "sink"};
 
 const char *trex_stage_name(int stage)
 {
@@ -24,6 +25,8 @@ static const char *const advice[TREX_STAGES] = {
      "function leaves more bricks unread)"),
     "compute bound; more --threads, a larger --step, or a lower --ert",
     "composite bound; more --compositors or a smaller --size",
+    ("network bound; compositing across the ranks: a faster interconnect, fewer ranks, or a "
+     "smaller --size"),
     "output bound; writing frames (PNG encoding, the disk under -o, or the pipe)"};
 
 void pl_make_report(struct pipe *p, struct trex_pipe_report *rep, const struct tacc *tw)
@@ -39,7 +42,7 @@ void pl_make_report(struct pipe *p, struct trex_pipe_report *rep, const struct t
     rep->samples = p->samples;
     rep->ring_steps = p->ring_steps;
     rep->interrupted = p->interrupted;
-    unsigned nthr[TREX_STAGES] = {p->nreader, p->nworkers, p->nbands, 1};
+    unsigned nthr[TREX_STAGES] = {p->nreader, p->nworkers, p->nbands, p->nnet, 1};
     for (int s = 0; s < TREX_STAGES; s++)
         rep->st[s].threads = nthr[s];
     for (unsigned i = 0; i < p->nreader; i++) {
@@ -49,7 +52,7 @@ void pl_make_report(struct pipe *p, struct trex_pipe_report *rep, const struct t
         rep->st[TREX_STAGE_READ].starved += t.starved;
         rep->st[TREX_STAGE_READ].blocked += t.blocked;
     }
-    for (unsigned i = 0; i < p->nworkers + p->nbands + 1; i++) {
+    for (unsigned i = 0; i < p->nworkers + p->nbands + p->nnet + 1; i++) {
         struct trex_pipe_stage_report *sr = &rep->st[tw[i].stage];
         sr->busy += tw[i].acct.sec[TREX_BUSY];
         sr->starved += tw[i].acct.sec[TREX_STARVED];
@@ -61,15 +64,17 @@ void pl_make_report(struct pipe *p, struct trex_pipe_report *rep, const struct t
     rep->bricks_read = rs.bricks;
     rep->bricks_skipped = rs.skipped;
     rep->bricks_clipped = p->clipped;
+    rep->net_sent = p->net_sent;
+    rep->net_received = p->net_received;
     /* per frame */
     size_t nf = p->frames_sunk, cap = nf > p->npos ? nf : p->npos;
     double *v = malloc((cap ? cap : 1) * sizeof *v);
     if (v) {
         for (int s = TREX_STAGE_RENDER; s < TREX_STAGES; s++) {
             for (size_t i = 0; i < nf; i++)
-                v[i] = p->frame_busy[i * TREX_STAGES + s] / nthr[s] * 1e3;
+                v[i] = nthr[s] ? p->frame_busy[i * TREX_STAGES + s] / nthr[s] * 1e3 : 0;
             med_p95(v, nf, &rep->st[s].ms_median, &rep->st[s].ms_p95);
-            rep->st[s].frames = nf;
+            rep->st[s].frames = nthr[s] ? nf : 0;
         }
         /* the reader's threads may still be finishing reads after a stop
          * or an error (they are joined after the report): read the spans
@@ -135,4 +140,75 @@ void trex_pipe_report_free(struct trex_pipe_report *rep)
     free(rep->trace->threads);
     free(rep->trace);
     rep->trace = NULL;
+}
+
+/* ---- across ranks ------------------------------------------------------------------ */
+
+static struct trex_ranks_stat rank_stat(const double *v, unsigned n, double *tmp)
+{
+    struct trex_ranks_stat s = {v[0], 0, v[0], 0};
+    for (unsigned r = 0; r < n; r++) {
+        if (v[r] > s.max)
+            s.max = v[r], s.max_rank = (int)r;
+        s.min = v[r] < s.min ? v[r] : s.min;
+        tmp[r] = v[r];
+    }
+    s.median = trex_median(tmp, n);
+    return s;
+}
+
+void trex_pipe_report_ranks(const struct trex_pipe_report *rep, unsigned n,
+                            struct trex_ranks_report *out)
+{
+    memset(out, 0, sizeof *out);
+    out->n = n;
+    double *v = malloc(2 * (n ? n : 1) * sizeof *v), *tmp = v ? v + n : NULL;
+    if (!v || !n) {
+        free(v);
+        snprintf(out->verdict, sizeof out->verdict, "%s", n ? rep[0].verdict : "no ranks");
+        return;
+    }
+#define RANKS_STAT(dst, expr)                                                                  \
+    do {                                                                                       \
+        for (unsigned r_ = 0; r_ < n; r_++) {                                                  \
+            const struct trex_pipe_report *x = &rep[r_];                                       \
+            v[r_] = (expr);                                                                    \
+        }                                                                                      \
+        (dst) = rank_stat(v, n, tmp);                                                          \
+    } while (0)
+    for (int s = 0; s < TREX_STAGES; s++) {
+        RANKS_STAT(out->busy[s], x->busy_frac[s]);
+        RANKS_STAT(out->ms[s], x->st[s].ms_median);
+    }
+    RANKS_STAT(out->bytes_read, (double)x->bytes_read);
+    RANKS_STAT(out->bricks_read, (double)x->bricks_read);
+    RANKS_STAT(out->sent_per_frame, x->frames_done ? (double)x->net_sent / x->frames_done : 0);
+    RANKS_STAT(out->received_per_frame,
+               x->frames_done ? (double)x->net_received / x->frames_done : 0);
+#undef RANKS_STAT
+    /* the busiest stage of any rank limits playback: every rank waits for
+     * every other at each frame's compositing */
+    int ls = rep[0].bottleneck;
+    for (int s = 0; s < TREX_STAGES; s++)
+        if (out->busy[s].max > out->busy[ls].max)
+            ls = s;
+    const struct trex_ranks_stat *b = &out->busy[ls];
+    out->limit_stage = ls;
+    out->limit_rank = b->max_rank;
+    out->imbalance = n > 1 && b->max >= 0.5 && b->max >= 1.5 * b->median;
+    if (rep[0].paced) /* no stage limits it: rank 0's verdict says so */
+        snprintf(out->verdict, sizeof out->verdict, "%s", rep[0].verdict);
+    else if (out->imbalance)
+        snprintf(out->verdict, sizeof out->verdict,
+                 "%s on rank %d: %.0f%% busy, ranks' median %.0f%%: imbalance -- its region "
+                 "costs more than the others' (the regions balance the bricks the transfer "
+                 "function shows, not how much of the screen each covers); fewer ranks, or a "
+                 "view that shows the regions alike",
+                 stage_names[ls], b->max_rank, 100 * b->max, 100 * b->median);
+    else
+        snprintf(out->verdict, sizeof out->verdict,
+                 "%s on rank %d: %.0f%% busy (ranks' median %.0f%%, min %.0f%%) -- %s",
+                 stage_names[ls], b->max_rank, 100 * b->max, 100 * b->median, 100 * b->min,
+                 advice[ls]);
+    free(v);
 }

@@ -363,6 +363,18 @@ void *pl_render_thread(void *arg)
 
 /* ---- the composite stage ----------------------------------------------------- */
 
+/* Rows [y0, y1) of a composited frame to what the sink shows: a
+ * projection's values to colour, the volume over the surfaces behind it,
+ * the RGB over the background. */
+static void finish_rows(struct pipe *p, struct fslot *f, uint32_t y0, uint32_t y1)
+{
+    if (p->op != TREX_OP_OVER)
+        trex_frame_rows_classify(&f->img, p->op, p->proj_tab.rgba, p->proj_tab.n, y0, y1);
+    if (p->o->nmeshes)
+        trex_frame_rows_over(&f->img, f->grgba, y0, y1);
+    trex_frame_rows_to_rgb(&f->img, p->o->bg, 0, y0, y1, f->rgb);
+}
+
 void *pl_band_thread(void *arg)
 {
     struct worker *w = arg;
@@ -375,7 +387,6 @@ void *pl_band_thread(void *arg)
     uint32_t H = p->frames[0].cam.height;
     uint32_t y0 = (uint32_t)((uint64_t)H * w->idx / p->nbands),
              y1 = (uint32_t)((uint64_t)H * (w->idx + 1) / p->nbands);
-    const float *bg = p->o->bg;
     pthread_mutex_lock(&p->mu);
     for (uint64_t i = 0; i < p->n; i++) {
         struct fslot *f = &p->slots[i % p->nslots];
@@ -391,11 +402,8 @@ void *pl_band_thread(void *arg)
         if (!p->kn.read_only) {
             memset(f->img.rgba + 4 * (size_t)W * y0, 0, sizeof(float) * 4 * (size_t)W * (y1 - y0));
             trex_composite_rows_op(&f->img, f->tiles, f->order, p->g->nbricks, y0, y1, p->op);
-            if (p->op != TREX_OP_OVER) /* a projection: its values to colour */
-                trex_frame_rows_classify(&f->img, p->op, p->proj_tab.rgba, p->proj_tab.n, y0, y1);
-            if (p->o->nmeshes) /* the volume over the surfaces behind it */
-                trex_frame_rows_over(&f->img, f->grgba, y0, y1);
-            trex_frame_rows_to_rgb(&f->img, bg, 0, y0, y1, f->rgb);
+            if (!p->nnet) /* (with an exchange, after it) */
+                finish_rows(p, f, y0, y1);
         }
         sleep_s(p->kn.slow_ms[TREX_STAGE_COMPOSITE] * 1e-3);
         double t1 = trex_now();
@@ -412,8 +420,6 @@ void *pl_band_thread(void *arg)
     return NULL;
 }
 
-/* ---- the sink stage -------------------------------------------------------------- */
-
 static int stopping(struct pipe *p)
 {
     pthread_mutex_lock(&p->mu);
@@ -421,6 +427,62 @@ static int stopping(struct pipe *p)
     pthread_mutex_unlock(&p->mu);
     return st;
 }
+
+/* ---- the network stage (with an exchange) ------------------------------------------ */
+
+void *pl_net_thread(void *arg)
+{
+    struct worker *w = arg;
+    struct pipe *p = w->p;
+    struct tacc *me = w->me;
+    pthread_setname_np(pthread_self(), "trex-net");
+    tacc_set(me, TREX_BUSY);
+    pthread_mutex_lock(&p->mu);
+    for (uint64_t i = 0; i < p->n; i++) {
+        struct fslot *f = &p->slots[i % p->nslots];
+        tacc_set(me, TREX_STARVED);
+        while (!p->stop && !(f->index == i && f->state == S_COMPOSITED))
+            pthread_cond_wait(&p->cv_down, &p->mu);
+        tacc_set(me, TREX_BUSY);
+        if (p->stop)
+            break;
+        pthread_mutex_unlock(&p->mu);
+        double t0 = trex_now();
+        struct trex_pipe_exchange x = {.index = i, .frame = f->fr, .img = &f->img,
+                                     .op = p->op};
+        struct trex_err msg = {""};
+        int rc = 0;
+        if (!p->kn.read_only) {
+            rc = p->o->exchange(p->o->exchange_ctx, &x, &msg);
+            if (rc > 0) /* the whole picture (a projection's values, the
+                           volume without the surfaces) to what is shown */
+                finish_rows(p, f, 0, f->img.height);
+        }
+        sleep_s(p->kn.slow_ms[TREX_STAGE_NETWORK] * 1e-3);
+        double t1 = trex_now();
+        double waited = x.waited > 0 && x.waited < t1 - t0 ? x.waited : 0;
+        /* the wait for the other ranks is blocked time, not busy */
+        tacc_set(me, TREX_BUSY); /* (the call's time into busy first) */
+        me->acct.sec[TREX_BUSY] -= waited;
+        me->acct.sec[TREX_BLOCKED] += waited;
+        tacc_event(me, EV_NETWORK, t0, t1, (uint32_t)i, 0, f->fr->step);
+        pthread_mutex_lock(&p->mu);
+        f->busy[TREX_STAGE_NETWORK] += t1 - t0 - waited;
+        p->net_sent += x.bytes_sent;
+        p->net_received += x.bytes_received;
+        if (rc < 0) {
+            pl_fail(p, rc, "%s", msg.msg);
+            break;
+        }
+        f->state = S_EXCHANGED;
+        pthread_cond_broadcast(&p->cv_down);
+    }
+    pthread_mutex_unlock(&p->mu);
+    tacc_set(me, TREX_STARVED); /* idle until the end; closed at t_end */
+    return NULL;
+}
+
+/* ---- the sink stage -------------------------------------------------------------- */
 
 void *pl_sink_thread(void *arg)
 {
@@ -430,11 +492,12 @@ void *pl_sink_thread(void *arg)
     pthread_setname_np(pthread_self(), "trex-sink");
     tacc_set(me, TREX_BUSY);
     double period = p->o->fps > 0 ? 1 / p->o->fps : 0;
+    int ready = p->nnet ? S_EXCHANGED : S_COMPOSITED;
     pthread_mutex_lock(&p->mu);
     for (uint64_t i = 0; i < p->n; i++) {
         struct fslot *f = &p->slots[i % p->nslots];
         tacc_set(me, TREX_STARVED);
-        while (!p->stop && !(f->index == i && f->state == S_COMPOSITED))
+        while (!p->stop && !(f->index == i && f->state == ready))
             pthread_cond_wait(&p->cv_down, &p->mu);
         tacc_set(me, TREX_BUSY);
         if (p->stop)

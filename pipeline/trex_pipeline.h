@@ -23,8 +23,9 @@
 extern "C" {
 #endif
 
-enum trex_stage { TREX_STAGE_READ, TREX_STAGE_RENDER, TREX_STAGE_COMPOSITE, TREX_STAGE_SINK,
-                  TREX_STAGES };
+/* The network stage runs only with an exchange (across MPI ranks). */
+enum trex_stage { TREX_STAGE_READ, TREX_STAGE_RENDER, TREX_STAGE_COMPOSITE, TREX_STAGE_NETWORK,
+                  TREX_STAGE_SINK, TREX_STAGES };
 const char *trex_stage_name(int stage);
 
 /* One frame: a time step seen through a camera at a sample distance. */
@@ -52,6 +53,29 @@ struct trex_pipe_out {
 };
 /* 0, or -errno with a message: playback stops with that error. */
 typedef int (*trex_pipe_sink_fn)(void *ctx, const struct trex_pipe_out *o, struct trex_err *e);
+
+/* A frame at the network stage, between the composite stage and the sink,
+ * in its own thread (frame n's exchange overlaps frame n+1's render): the
+ * caller's exchange (compositing across MPI ranks) combines img with other
+ * processes' frames.  img is as composited from this run's bricks, before
+ * it is finished: a projection's values not yet classified, the embedded
+ * surfaces not yet under it (their rays stopped at them all the same), so
+ * that the frames combine as tiles do.  It says what it did: bytes sent
+ * and received, and the seconds of its call spent waiting for others
+ * (counted blocked, not busy). */
+struct trex_pipe_exchange {
+    uint64_t index;
+    const struct trex_pipe_frame *frame;
+    struct trex_frame *img;    /* premultiplied float RGBA, in and out */
+    enum trex_op op;           /* how frames combine: OVER, or the projection's */
+    uint64_t bytes_sent, bytes_received; /* out */
+    double waited;             /* out */
+};
+/* > 0: img now holds the whole picture, which is finished and handed to
+ * the sink; 0: nothing to show here (img undefined; the sink is handed
+ * it as is); -errno with a message: playback stops with that error. */
+typedef int (*trex_pipe_exchange_fn)(void *ctx, struct trex_pipe_exchange *x,
+                                     struct trex_err *e);
 
 /* Knobs that change what a run measures, not what it shows: for tests and
  * benchmarks only. */
@@ -87,6 +111,8 @@ struct trex_pipe_opts {
      * reads and draws (a rank's region, trex_decomp): the others are left
      * out as if off-screen, uncounted */
     const uint8_t *bricks;
+    trex_pipe_exchange_fn exchange; /* NULL: no network stage */
+    void *exchange_ctx;
     trex_pipe_sink_fn sink;
     void *sink_ctx;
     double fps;                /* > 0: hand frames to the sink no faster than this */
@@ -127,6 +153,7 @@ struct trex_pipe_report {
     uint64_t bricks_read;            /* bricks the reader read ... */
     uint64_t bricks_skipped;         /* ... and left unread: no frame of their step needed them */
     uint64_t bricks_clipped;         /* bricks clipping left out, summed over the frames */
+    uint64_t net_sent, net_received; /* the exchange's bytes, over the frames */
     double wall;                     /* seconds from start to the last frame */
     unsigned ring_steps;
     char notes[1024];                /* the renderer's and the reader's fallbacks, once each */
@@ -145,6 +172,28 @@ struct trex_pipe_report {
 int trex_pipe_run(struct trex_store *s, const struct trex_pipe_frame *frames, size_t n,
                   const struct trex_pipe_opts *o, struct trex_pipe_report *rep, struct trex_err *e);
 void trex_pipe_report_free(struct trex_pipe_report *rep);
+
+/* A run across ranks, from each rank's report: every stage's busy
+ * fraction and time per frame as min, median and max over the ranks, the
+ * bytes each moved, and the verdict naming the rank and stage that limit
+ * playback -- an imbalance when that stage's median over the ranks is far
+ * below it ("render on rank 3: 95% busy, ranks' median 40%: imbalance"). */
+struct trex_ranks_stat {
+    double min, median, max;
+    int max_rank;                    /* the rank with the max */
+};
+struct trex_ranks_report {
+    unsigned n;
+    struct trex_ranks_stat busy[TREX_STAGES];  /* busy fraction */
+    struct trex_ranks_stat ms[TREX_STAGES];    /* ms per frame, median over frames */
+    struct trex_ranks_stat bytes_read, bricks_read;
+    struct trex_ranks_stat sent_per_frame, received_per_frame; /* bytes */
+    int limit_rank, limit_stage;     /* the busiest stage of any rank */
+    int imbalance;                   /* it is busy >= 50% and >= 1.5x its ranks' median */
+    char verdict[480];
+};
+void trex_pipe_report_ranks(const struct trex_pipe_report *per_rank, unsigned n,
+                            struct trex_ranks_report *out);
 /* Why a frame shows nothing, into why (cap bytes): no brick drawn because
  * every brick is transparent under the transfer function, or the clip
  * planes remove those that are not, or they lie outside the view; or the
@@ -207,6 +256,13 @@ int trex_pipe_check_store(struct trex_store *s, struct trex_err *e);
  * one track per thread, one slice per task.  -EINVAL if no trace was
  * recorded, -EIO if writing failed. */
 int trex_pipe_write_trace(const struct trex_pipe_report *rep, FILE *f);
+/* Its parts, for a trace of several processes (one per rank): the
+ * opening, one process's tracks (pid, named `name`, times from `origin`
+ * on trex_now()'s clock; origin < 0: the run's start), the end. */
+void trex_pipe_trace_open(FILE *f);
+int trex_pipe_trace_process(const struct trex_pipe_report *rep, FILE *f, int pid,
+                            const char *name, double origin);
+int trex_pipe_trace_close(FILE *f);
 
 /* ---- frame lists ------------------------------------------------------------ */
 /* A camera keyframe of a camera path. */

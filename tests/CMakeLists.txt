@@ -138,6 +138,10 @@ set_tests_properties(test_kernel PROPERTIES LABELS kernel TIMEOUT 900 SKIP_RETUR
 # regions' partial frames composited in its order equal the whole frame
 trex_test(test_decomp render 300 $<TARGET_FILE:trex>)
 target_link_libraries(test_decomp PRIVATE trex_cli)
+# the report over ranks: min / median / max per stage, the limiting rank
+# and stage, imbalance (from synthetic per-rank reports)
+trex_test(test_ranks_report quick 30)
+target_link_libraries(test_ranks_report PRIVATE trex_pipeline)
 
 # Across MPI ranks (label mpi): the compositor under mpirun with P ranks,
 # P = 1..6 (binary swap for 2 and 4, radix-k rounds of 3 and 5, mixed for 6)

@@ -7,10 +7,14 @@
 # up to one process's (each reads only its own region); a rank that cannot
 # read a brick of its region makes every rank stop, within a bounded time,
 # with one line naming the rank, the file and the reason; `trex play` with
-# P = 2, 3 writes the frames one process writes, stops every rank with one
-# line when a brick of a later step is damaged, and stops cleanly on SIGINT
-# to mpirun (whole PNGs, no temporaries); commands that do not run across
-# ranks say so.  Exit 77 without mpirun.
+# P = 1..4 writes the frames one process writes (orbiting: regions overlap
+# in several orders), reports every stage over the ranks (the network
+# stage, bytes, bricks per rank) and traces a process per rank, names the
+# slowed rank and the imbalance, stops every rank with one line when a
+# brick of a later step is damaged, and stops cleanly on SIGINT to mpirun
+# (whole PNGs, no temporaries); projections (mip, minip, average) and
+# embedded surfaces composite across ranks as on one; commands that do not
+# run across ranks say so.  Exit 77 without mpirun.
 set -u
 trex=$1
 command -v mpirun > /dev/null 2>&1 || { echo "mpirun not found: skipped"; exit 77; }
@@ -27,8 +31,18 @@ from PIL import Image
 a = Image.open(sys.argv[1]).convert("RGB").tobytes(); b = Image.open(sys.argv[2]).convert("RGB").tobytes()
 print(max(abs(x - y) for x, y in zip(a, b)) if len(a) == len(b) else 999)' "$1" "$2"
 }
-views=("" "--eye 20,25,30 --at 60,50,40 --up 0,0,1" "--view -z --ortho 80" "--view +x --azimuth 35 --elevation 25")
-names=("framed" "eye inside" "orthographic" "oblique")
+# the oblique views from opposite sides see the regions (slabs, then slabs
+# of slabs) overlap on screen in opposite orders
+printf 'v 44 -8 -8\nv 44 72 -8\nv 44 72 72\nv 44 -8 72\nf 1 2 3\nf 1 3 4\n' > "$w/plane.obj"
+views=("" "--eye 20,25,30 --at 60,50,40 --up 0,0,1" "--view -z --ortho 80"
+       "--view +x --azimuth 35 --elevation 25" "--view -x --azimuth -40 --elevation -30"
+       "--view +y --azimuth 130 --elevation 60" "--blend mip --view +x --azimuth 30"
+       "--blend average --view -y --elevation 20" "--blend minip --view +z --azimuth 25"
+       "--geometry $w/plane.obj --view +x --azimuth 25 --elevation 15"
+       "--geometry $w/plane.obj --view -x --azimuth 25 --elevation 15")
+names=("framed" "eye inside" "orthographic" "oblique" "oblique, the other side"
+       "oblique, from above" "mip" "average" "minip" "a surface, seen from +x"
+       "a surface, seen from -x")
 for i in "${!views[@]}"; do
     # shellcheck disable=SC2086
     one=$("$trex" render "$w/rt" -t 0 --size 96x96 --ert 1 ${views[$i]} -o "$w/one.png") ||
@@ -67,19 +81,62 @@ echo "$out" | grep -q "rank 1: .*00000003.brick" || bad "a damaged brick: '$out'
 echo "a damaged brick: exit $rc in $took s: $(echo "$out" | grep 'rank 1' | head -n 1)"
 # play: the frames of one process
 "$trex" gen rt -o "$w/rt2" --dims 48 --steps 3 --brick 8 > /dev/null || exit 1
-"$trex" play "$w/rt2" --size 64x64 --ert 1 -q -o "$w/play1" || bad "play, one process"
-for p in 2 3; do
-    out=$(mpi "$p" "$trex" play "$w/rt2" --size 64x64 --ert 1 -q -o "$w/play$p" 2>&1) ||
-        { bad "play, P $p: $out"; continue; }
+# (orbiting: the frames see the regions overlap in several orders)
+pv="--size 64x64 --ert 1 --loop 2 --orbit 65"
+# shellcheck disable=SC2086
+"$trex" play "$w/rt2" $pv -q -o "$w/play1" --report "$w/rep1.json" || bad "play, one process"
+for p in 1 2 3 4; do
+    # shellcheck disable=SC2086
+    out=$(mpi "$p" "$trex" play "$w/rt2" $pv -q -o "$w/playp$p" --report "$w/rep$p.json" \
+          --trace "$w/trace$p.json" 2>&1) || { bad "play, P $p: $out"; continue; }
     n=0
     for f in "$w"/play1/*.png; do
-        d=$(same "$f" "$w/play$p/$(basename "$f")")
+        d=$(same "$f" "$w/playp$p/$(basename "$f")")
         [ "$d" -le 1 ] || bad "play, P $p: $(basename "$f") off by $d/255"
         n=$((n + 1))
     done
-    [ "$n" -eq 3 ] && [ "$(ls "$w/play$p" | wc -l)" -eq 3 ] || bad "play, P $p: $n frames"
-    echo "play, P $p: $n frames as one process's"
+    [ "$n" -eq 6 ] && [ "$(ls "$w/playp$p" | wc -l)" -eq 6 ] || bad "play, P $p: $n frames"
+    # the report over the ranks: each stage's min / median / max, the
+    # network stage on every rank, the bricks each read adding up to one
+    # process's; the trace: a process per rank, each with its network
+    # slices
+    chk=$("$py" - "$w/rep1.json" "$w/rep$p.json" "$w/trace$p.json" "$p" <<'PY'
+import json, sys
+one, rep, tr, P = json.load(open(sys.argv[1])), json.load(open(sys.argv[2])), json.load(open(sys.argv[3])), int(sys.argv[4])
+bad = []
+if P == 1:
+    if "ranks" in rep: bad.append("one rank has a ranks section")
+    if rep["stages"]["network"]["threads"] != 0: bad.append("one rank has a network stage")
+else:
+    rk = rep["ranks"]
+    if rk["n"] != P: bad.append("ranks.n %d" % rk["n"])
+    per = rk["per_rank"]
+    if [x["rank"] for x in per] != list(range(P)): bad.append("per_rank ranks")
+    if sum(x["bricks_read"] for x in per) != one["bricks_read"]:
+        bad.append("bricks read %s, one process %d" % ([x["bricks_read"] for x in per], one["bricks_read"]))
+    if any(x["frames"] != 6 or x["bytes_sent"] + x["bytes_received"] <= 0 for x in per): bad.append("per-rank frames or bytes")
+    for s, v in rk["stages"].items():
+        b = v["busy_fraction"]
+        if not (0 <= b["min"] <= b["median"] <= b["max"] <= 1.05): bad.append("%s: busy %s" % (s, b))
+    if rep["stages"]["network"]["threads"] != 1 or rep["stages"]["network"]["frames"] != 6: bad.append("network stage")
+    if not rep["verdict"].startswith("%s on rank %d" % (rk["limit"]["stage"], rk["limit"]["rank"])): bad.append("verdict: " + rep["verdict"])
+    pids = {e["pid"] for e in tr["traceEvents"]}
+    if pids != set(range(1, P + 1)): bad.append("trace pids %s" % sorted(pids))
+    for q in range(1, P + 1):
+        if not any(e["pid"] == q and e.get("name", "").startswith("network f") for e in tr["traceEvents"]):
+            bad.append("no network slices for rank %d" % (q - 1))
+print("; ".join(bad) if bad else "ok")
+PY
+)
+    [ "$chk" = ok ] || bad "play, P $p: $chk"
+    echo "play, P $p: $n frames as one process's; report and trace: $chk"
 done
+# the rank that limits playback named, and an imbalance said so
+# shellcheck disable=SC2086
+out=$(mpi 3 "$trex" play "$w/rt2" $pv -o "$w/slow" --test-slow render:60@1 2>&1) || bad "play, slow rank: $out"
+echo "$out" | grep -q "^bottleneck: render on rank 1: .* busy, ranks' median .*: imbalance" ||
+    bad "play, slow rank: '$(echo "$out" | grep bottleneck)'"
+echo "play, rank 1 slowed: $(echo "$out" | grep '^bottleneck' | cut -c1-80)"
 # play: a brick of rank 2's region damaged in step 1 (its payload starts at
 # 4096 + 4096 bytes; x index 5 of the
 # 6 x 6 x 6 grid, P = 3): every rank stops, one line names rank and file

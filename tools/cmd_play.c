@@ -25,9 +25,11 @@ static const char usage_text[] =
     "and prints how busy each stage was and which one limits the frame rate.\n"
     "Bricks that are transparent under the transfer function, off-screen or\n"
     "removed by --clip in every frame of a step are neither read nor rendered.\n"
-    "Under mpirun each rank plays its own region of the bricks; rank 0\n"
-    "composites every frame, writes it and reports (docs/RANKS.md).  Each\n"
-    "frame equals `trex render` of the same step and view.\n"
+    "Under mpirun each rank plays its own region of the bricks, a fifth\n"
+    "stage (network) composites every frame across the ranks, and rank 0\n"
+    "writes it and reports every rank's stages, min / median / max over the\n"
+    "ranks, and the rank and stage that limit playback (docs/RANKS.md).\n"
+    "Each frame equals `trex render` of the same step and view.\n"
     "\n"
     "frames:\n"
     "  --steps LIST          steps, as comma-separated A:B[:S] (A to B inclusive,\n"
@@ -78,7 +80,8 @@ static const char usage_text2[] =
     "benchmarks and tests:\n"
     "  --read-only           the read stage alone: bricks are read (and checked) as\n"
     "                        for playback, nothing is rendered or written\n"
-    "  --test-slow STAGE:MS  make read, render, composite or sink sleep MS per frame\n";
+    "  --test-slow STAGE:MS[@RANK]  make read, render, composite, network or sink\n"
+    "                        sleep MS per frame (on that rank only, under mpirun)\n";
 
 enum { MAX_PROBES = 16 };
 
@@ -112,14 +115,7 @@ struct play {
         char why[320];
     } *dmg;
     size_t ndmg;
-    /* across MPI ranks: the region, each frame composited into cfr (and,
-     * on rank 0, crgb over pbg) before it is written */
-    struct ranks_part *part;
-    struct trex_store *part_store;
-    struct trex_frame cfr;
-    uint8_t *crgb;
-    float pbg[3];
-    int agreed_stop;             /* another rank failed: this one stopped */
+    int others_rank;             /* across MPI ranks, not rank 0: nothing is written */
 };
 
 static int write_y4m(struct play *pl, const uint8_t *rgb, struct trex_err *e)
@@ -193,36 +189,13 @@ static int probe_frame(struct play *pl, const struct trex_pipe_out *o, const uin
     return 0;
 }
 
-static int sink_out(struct play *pl, const struct trex_pipe_out *o, struct trex_err *e);
-
-/* Each frame as the pipeline hands it: across ranks, first an agreement
- * (did every rank get here? else stop), then the frame composited across
- * them; rank 0 writes it. */
+/* Each frame as the pipeline hands it (across ranks, composited by the
+ * network stage: rank 0 writes it). */
 static int sink(void *ctx, const struct trex_pipe_out *o, struct trex_err *e)
 {
     struct play *pl = ctx;
-    if (!pl->part)
-        return sink_out(pl, o, e);
-    char m[512] = "";
-    if (ranks_agree(1, m, sizeof m)) {
-        pl->agreed_stop = 1;
-        return trex_err_set(e, -ECANCELED, "%s", m);
-    }
-    memcpy(pl->cfr.rgba, o->img->rgba, sizeof(float) * 4 * pl->W * pl->H);
-    int r = ranks_composite(pl->part, pl->part_store, &o->frame->cam, &pl->cfr, e);
-    if (r < 0)
-        return r;
-    if (ranks_rank() != 0)
+    if (pl->others_rank)
         return 0;
-    trex_frame_to_rgb(&pl->cfr, pl->pbg, 0, pl->crgb);
-    struct trex_pipe_out whole = *o;
-    whole.img = &pl->cfr;
-    whole.rgb = pl->crgb;
-    return sink_out(pl, &whole, e);
-}
-
-static int sink_out(struct play *pl, const struct trex_pipe_out *o, struct trex_err *e)
-{
     const uint8_t *rgb = o->rgb;
     const struct trex_frame *img = o->img;
     if (pl->annot) {
@@ -313,18 +286,30 @@ static double acc_rmse(const struct cli_acc_row *r, size_t n, double vox, double
     return exp(log(lo_e) + u * (log(hi_e) - log(lo_e)));
 }
 
+/* STAGE:MS, or STAGE:MS@RANK (that rank only, across MPI ranks). */
 static int parse_slow(const char *s, double slow[TREX_STAGES])
 {
     const char *colon = strchr(s, ':');
     if (!colon)
         return -EINVAL;
+    char num[64];
+    const char *at = strchr(colon, '@');
+    size_t nl = at ? (size_t)(at - colon - 1) : strlen(colon + 1);
+    if (nl >= sizeof num)
+        return -EINVAL;
+    memcpy(num, colon + 1, nl);
+    num[nl] = 0;
+    uint32_t rank = 0;
+    if (at && parse_u32(at + 1, 0, UINT32_MAX, &rank) < 0)
+        return -EINVAL;
     for (int st = 0; st < TREX_STAGES; st++) {
         const char *n = trex_stage_name(st);
         if (strlen(n) == (size_t)(colon - s) && !strncmp(s, n, (size_t)(colon - s))) {
             double ms;
-            if (parse_double(colon + 1, &ms) < 0 || !(ms >= 0) || ms > 1e6)
+            if (parse_double(num, &ms) < 0 || !(ms >= 0) || ms > 1e6)
                 return -EINVAL;
-            slow[st] = ms;
+            if (!at || rank == (uint32_t)ranks_rank())
+                slow[st] = ms;
             return 0;
         }
     }
@@ -433,9 +418,57 @@ static void json_stage(FILE *f, const struct trex_pipe_report *r, int s)
             (unsigned long long)st->frames);
 }
 
+static void json_rstat(FILE *f, const char *name, const struct trex_ranks_stat *x, double unit)
+{
+    fprintf(f, "\"%s\": {\"min\": %.6g, \"median\": %.6g, \"max\": %.6g, \"max_rank\": %d}", name,
+            x->min * unit, x->median * unit, x->max * unit, x->max_rank);
+}
+
+/* Across ranks: each stage over the ranks, and each rank's numbers. */
+static void json_ranks(FILE *f, const struct trex_ranks_report *rr,
+                       const struct trex_pipe_report *all)
+{
+    fprintf(f, ",\n  \"ranks\": {\n    \"n\": %u,\n    \"limit\": {\"rank\": %d, \"stage\": \"%s\"},\n"
+               "    \"imbalance\": %s,\n    \"stages\": {",
+            rr->n, rr->limit_rank, trex_stage_name(rr->limit_stage),
+            rr->imbalance ? "true" : "false");
+    for (int s = 0; s < TREX_STAGES; s++) {
+        fprintf(f, "%s\n      \"%s\": {", s ? "," : "", trex_stage_name(s));
+        json_rstat(f, "busy_fraction", &rr->busy[s], 1);
+        fprintf(f, ", ");
+        json_rstat(f, "ms_per_frame", &rr->ms[s], 1);
+        fprintf(f, "}");
+    }
+    fprintf(f, "\n    },\n    ");
+    json_rstat(f, "bytes_read", &rr->bytes_read, 1);
+    fprintf(f, ",\n    ");
+    json_rstat(f, "bricks_read", &rr->bricks_read, 1);
+    fprintf(f, ",\n    ");
+    json_rstat(f, "bytes_sent_per_frame", &rr->sent_per_frame, 1);
+    fprintf(f, ",\n    ");
+    json_rstat(f, "bytes_received_per_frame", &rr->received_per_frame, 1);
+    fprintf(f, ",\n    \"per_rank\": [");
+    for (unsigned q = 0; q < rr->n; q++) {
+        const struct trex_pipe_report *x = &all[q];
+        fprintf(f,
+                "%s\n      {\"rank\": %u, \"frames\": %llu, \"bytes_read\": %llu, "
+                "\"bricks_read\": %llu, \"bricks_skipped\": %llu, \"bytes_sent\": %llu, "
+                "\"bytes_received\": %llu, \"samples\": %llu, \"wall_s\": %.6f, \"busy_fraction\": {",
+                q ? "," : "", q, (unsigned long long)x->frames_done,
+                (unsigned long long)x->bytes_read, (unsigned long long)x->bricks_read,
+                (unsigned long long)x->bricks_skipped, (unsigned long long)x->net_sent,
+                (unsigned long long)x->net_received, (unsigned long long)x->samples, x->wall);
+        for (int s = 0; s < TREX_STAGES; s++)
+            fprintf(f, "%s\"%s\": %.4f", s ? ", " : "", trex_stage_name(s), x->busy_frac[s]);
+        fprintf(f, "}}");
+    }
+    fprintf(f, "\n    ]\n  }");
+}
+
 static int write_report(const char *path, const char *store, const struct trex_pipe_report *r,
                         const struct play *pl, const struct trex_pipe_frame *frames,
-                        const struct adapt *ad)
+                        const struct adapt *ad, const struct trex_ranks_report *rr,
+                        const struct trex_pipe_report *all)
 {
     char *tmp;
     FILE *f = cli_out_open(path, &tmp);
@@ -463,8 +496,10 @@ static int write_report(const char *path, const char *store, const struct trex_p
         fprintf(f, s + 1 < TREX_STAGES ? ",\n" : "\n");
     }
     fprintf(f, "  },\n  \"bottleneck\": \"%s\",\n  \"paced\": %s,\n  \"verdict\": ",
-            trex_stage_name(r->bottleneck), r->paced ? "true" : "false");
-    cli_json_str(f, r->verdict);
+            trex_stage_name(rr ? rr->limit_stage : r->bottleneck), r->paced ? "true" : "false");
+    cli_json_str(f, rr ? rr->verdict : r->verdict);
+    if (rr)
+        json_ranks(f, rr, all);
     fprintf(f, ",\n  \"probes\": [");
     for (unsigned k = 0; k < pl->nprobe; k++) {
         fprintf(f, "%s\n    {\"at\": [%.17g, %.17g, %.17g], \"values\": [", k ? "," : "",
@@ -526,10 +561,25 @@ static int write_report(const char *path, const char *store, const struct trex_p
     return cli_out_commit(f, tmp, path, 1);
 }
 
-static int write_trace(const char *path, const struct trex_pipe_report *r)
+/* The trace (across ranks: every rank calls it, rank 0 writes; path NULL
+ * on the others). */
+static int write_trace(const char *path, const struct trex_pipe_report *r,
+                       const struct ranks_part *rp)
 {
-    char *tmp;
-    FILE *f = cli_out_open(path, &tmp);
+    char *tmp = NULL;
+    FILE *f = path ? cli_out_open(path, &tmp) : NULL;
+    if (rp) {
+        int rc = ranks_write_trace(rp, r, f);
+        if (!path)
+            return 0;
+        if (!f)
+            return -1;
+        if (rc < 0 && rc != -EIO) {
+            cli_error("%s: cannot write the trace: %s", path, strerror(-rc));
+            return cli_out_commit(f, tmp, path, 0);
+        }
+        return cli_out_commit(f, tmp, path, 1);
+    }
     if (!f)
         return -1;
     int rc = trex_pipe_write_trace(r, f);
@@ -540,12 +590,38 @@ static int write_trace(const char *path, const struct trex_pipe_report *r)
     return cli_out_commit(f, tmp, path, 1);
 }
 
-static void print_table(FILE *f, const struct trex_pipe_report *r)
+/* Across ranks: every stage over the ranks, what they read and sent. */
+static void print_ranks(FILE *f, const struct trex_ranks_report *rr)
+{
+    fprintf(f, "over the %u ranks (the stages above are rank 0's):\n", rr->n);
+    fprintf(f, "%-10s %6s %6s %6s %5s  %9s %9s %9s\n", "stage", "busy%", "median", "max",
+            "rank", "ms/frame", "median", "max");
+    for (int s = 0; s < TREX_STAGES; s++) {
+        const struct trex_ranks_stat *b = &rr->busy[s], *m = &rr->ms[s];
+        if (s == TREX_STAGE_NETWORK || b->max > 0 || m->max > 0)
+            fprintf(f, "%-10s %6.1f %6.1f %6.1f %5d  %9.2f %9.2f %9.2f\n", trex_stage_name(s),
+                    100 * b->min, 100 * b->median, 100 * b->max, b->max_rank, m->min, m->median,
+                    m->max);
+    }
+    fprintf(f,
+            "network: %.3f MB sent, %.3f MB received per frame (median over the ranks; max "
+            "%.3f, %.3f); read per rank %.1f / %.1f / %.1f MB, %.0f / %.0f / %.0f bricks "
+            "(min / median / max)\n",
+            rr->sent_per_frame.median / 1e6, rr->received_per_frame.median / 1e6,
+            rr->sent_per_frame.max / 1e6, rr->received_per_frame.max / 1e6,
+            rr->bytes_read.min / 1e6, rr->bytes_read.median / 1e6, rr->bytes_read.max / 1e6,
+            rr->bricks_read.min, rr->bricks_read.median, rr->bricks_read.max);
+}
+
+static void print_table(FILE *f, const struct trex_pipe_report *r,
+                        const struct trex_ranks_report *rr)
 {
     fprintf(f, "%-10s %7s %10s %8s %6s %8s %8s  %s\n", "stage", "threads", "ms/frame", "p95",
             "busy%", "starved%", "blocked%", "throughput");
     for (int s = 0; s < TREX_STAGES; s++) {
         const struct trex_pipe_stage_report *st = &r->st[s];
+        if (!st->threads) /* (the network stage, on one process) */
+            continue;
         double denom = st->threads * r->wall;
         char thr[64];
         if (s == TREX_STAGE_READ)
@@ -568,7 +644,10 @@ static void print_table(FILE *f, const struct trex_pipe_report *r)
             (unsigned long long)r->bricks_skipped);
     if (r->bricks_clipped)
         fprintf(f, "; %llu brick-frames clipped away", (unsigned long long)r->bricks_clipped);
-    fprintf(f, ")\nbottleneck: %s\n", r->verdict);
+    fprintf(f, ")\n");
+    if (rr)
+        print_ranks(f, rr);
+    fprintf(f, "bottleneck: %s\n", rr ? rr->verdict : r->verdict);
 }
 
 /* What the command line asks for. */
@@ -708,8 +787,8 @@ static int play_parse(int argc, char **argv, struct play_args *a)
             break;
         case O_SLOW:
             if (parse_slow(optarg, a->kn.slow_ms) < 0)
-                return cli_error("--test-slow: expected STAGE:MS with STAGE read, render, "
-                                 "composite or sink, got '%s'",
+                return cli_error("--test-slow: expected STAGE:MS[@RANK] with STAGE read, "
+                                 "render, composite, network or sink, got '%s'",
                                  optarg);
             break;
         case O_TARGET:
@@ -769,6 +848,8 @@ struct play_state {
     FILE *y4m_f;
     char *y4m_tmp;
     int made_dir;
+    int want_trace;            /* (every rank's: rank 0 writes them all) */
+    struct trex_ranks_report *rr; /* across ranks, on rank 0: over the ranks */
 };
 
 /* The scene and the frame list.  0, or -1 after printing the error. */
@@ -880,9 +961,23 @@ static int play_outputs(const struct play_args *a, struct play_state *st)
 /* After the run: notes, the table, the adaptive summary, the report and
  * trace files, the y4m file whole or not at all.  The exit status. */
 static int play_finish(const struct play_args *a, struct play_state *st,
-                       const struct trex_pipe_opts *po, int r, const struct trex_err *msg)
+                       const struct trex_pipe_opts *po, const struct ranks_part *rp, int r,
+                       const struct trex_err *msg)
 {
     const struct trex_manifest *m = trex_store_manifest(st->s);
+    /* across ranks: every rank's report to rank 0, over the ranks there */
+    struct trex_pipe_report *all = NULL;
+    struct trex_ranks_report rr;
+    int P = ranks_size(), with_rr = 0;
+    if (rp) {
+        if (ranks_rank() == 0)
+            all = calloc((size_t)P, sizeof *all);
+        ranks_gather_reports(&st->rep, all);
+        if (all) {
+            trex_pipe_report_ranks(all, (unsigned)P, &rr);
+            with_rr = 1;
+        }
+    }
     if (st->pl.tty && !a->quiet)
         fputc('\n', stderr);
     if (st->rep.notes[0])
@@ -897,7 +992,7 @@ static int play_finish(const struct play_args *a, struct play_state *st,
     adapt_summary(&ad, &st->pl, st->n, po->target_ms, st->sc.step, smin_sp, st->acc, st->nacc,
                   a->acc_path, po->q.ert, po->q.preint);
     if (!a->quiet) {
-        print_table(tf, &st->rep);
+        print_table(tf, &st->rep, with_rr ? &rr : NULL);
         if (ad.on) {
             fprintf(tf,
                     "adaptive: target %.3g ms; sample distance median %.4g (%.2fx --step), "
@@ -912,9 +1007,11 @@ static int play_finish(const struct play_args *a, struct play_state *st,
     }
     int wrote = 0;
     if (a->report)
-        wrote |= write_report(a->report, a->store, &st->rep, &st->pl, st->frames, &ad) < 0;
-    if (a->trace)
-        wrote |= write_trace(a->trace, &st->rep) < 0;
+        wrote |= write_report(a->report, a->store, &st->rep, &st->pl, st->frames, &ad,
+                              with_rr ? &rr : NULL, all) < 0;
+    free(all);
+    if (st->want_trace)
+        wrote |= write_trace(a->trace, &st->rep, rp) < 0;
     if (st->y4m_tmp) {
         /* whole, or not at all when playback failed */
         wrote |= cli_out_commit(st->y4m_f, st->y4m_tmp, a->y4m, r == 0) < 0;
@@ -965,11 +1062,12 @@ int cmd_play(int argc, char **argv)
     /* across ranks: every rank plays its region; rank 0 writes, reports
      * and shows progress */
     int P = ranks_size(), me = ranks_rank();
+    struct play_state st = {0};
+    st.want_trace = a.trace != NULL; /* (every rank's: rank 0 writes them) */
     if (P > 1 && me != 0) {
         a.outdir = NULL, a.y4m = NULL, a.report = NULL, a.trace = NULL;
         a.quiet = 1, a.nprobe = 0;
     }
-    struct play_state st = {0};
     struct trex_err e = {""};
     if (ranks_failed(a.acc_path && cli_accuracy_load(a.acc_path, &st.acc, &st.nacc) < 0 ? -1 : 0,
                      &e))
@@ -996,49 +1094,33 @@ int cmd_play(int argc, char **argv)
     int ok = !ranks_failed(play_frames(&a, &st), &e);
     e.msg[0] = 0;
     ok = ok && !ranks_failed(play_outputs(&a, &st), &e);
-    if (ok && P > 1) { /* this rank's region, and a frame to composite into */
-        struct play *pl = &st.pl;
-        int r = ranks_part_init(&part, &st.sc, st.seq, st.nsteps, &e);
-        if (r == 0 && (trex_frame_init(&pl->cfr, pl->W, pl->H) < 0 ||
-                       !(pl->crgb = malloc((size_t)pl->W * pl->H * 3))))
-            r = trex_err_set(&e, -ENOMEM, "out of memory");
-        ok = !ranks_failed(r, &e);
-        pl->part = &part;
-        pl->part_store = st.s;
-        memcpy(pl->pbg, st.sc.bg, sizeof pl->pbg);
+    if (ok && P > 1) { /* this rank's region */
+        ok = !ranks_failed(ranks_part_init(&part, &st.sc, st.seq, st.nsteps, &e), &e);
+        st.pl.others_rank = me != 0;
     }
     if (ok) {
         struct trex_pipe_opts po = a.po;
         scene_pipe_opts(&st.sc, &po);
         po.bricks = part.mine;
+        if (P > 1) {
+            po.exchange = ranks_exchange;
+            po.exchange_ctx = &part;
+        }
         po.frames = a.inflight;
         po.reader.ring_steps = a.ring;
         po.knobs = &a.kn;
         po.sink = sink;
         po.sink_ctx = &st.pl;
         po.should_stop = cli_should_stop;
-        po.trace = a.trace != NULL;
+        po.trace = st.want_trace;
         cli_catch_signals();
         signal(SIGPIPE, SIG_IGN); /* a closed pipe is a write error, not a kill */
         int r = trex_pipe_run(st.s, st.frames, st.n, &po, &st.rep, &e);
-        if (P > 1 && !st.pl.agreed_stop) {
-            /* the last agreement: a rank that failed (or was interrupted)
-             * on its own says so here, matching the others' next frame or
-             * their own last agreement; one stopped by an agreement has
-             * heard it already */
-            char m[512];
-            snprintf(m, sizeof m, "%s", e.msg);
-            int first = ranks_agree(r == 0, m, sizeof m);
-            if (first && r == 0)
-                r = -ECANCELED;
-            if (first)
-                snprintf(e.msg, sizeof e.msg, "%s", m);
-        }
-        rc = play_finish(&a, &st, &po, r, &e);
+        if (P > 1)
+            r = ranks_run_end(&part, r, &e);
+        rc = play_finish(&a, &st, &po, P > 1 ? &part : NULL, r, &e);
     }
     ranks_part_free(&part);
-    free(st.pl.crgb);
-    trex_frame_free(&st.pl.cfr);
     play_free(&a, &st, rc);
     return rc;
 }

@@ -147,10 +147,18 @@ static int render_frame(const struct render_args *a, struct scene *sc)
             return 1;
         }
         po.bricks = part.mine;
+        po.exchange = ranks_exchange; /* each frame composited across the ranks */
+        po.exchange_ctx = &part;
     }
     struct trex_pipe_frame fr = scene_frame(sc, a->step);
     struct trex_pipe_still st;
-    int r = trex_pipe_still(sc->s, &fr, 1, a->repeat, &po, &st, &msg);
+    int r0 = trex_pipe_still(sc->s, &fr, 1, a->repeat, &po, &st, &msg), r = r0;
+    if (P > 1 && (r = ranks_run_end(&part, r0, &msg)) < 0) { /* (every rank knows) */
+        if (r0 == 0) /* (another rank failed) */
+            trex_pipe_still_free(&st);
+        ranks_part_free(&part);
+        return cli_error("%s", msg.msg);
+    }
     if (ranks_failed(r, &msg)) {
         if (r == 0)
             trex_pipe_still_free(&st);
@@ -158,7 +166,6 @@ static int render_frame(const struct render_args *a, struct scene *sc)
         return 1;
     }
     if (P > 1) {
-        r = ranks_composite(&part, sc->s, &sc->cam, &st.img, &msg);
         uint64_t sums[5] = {st.rendered, st.transparent, st.offscreen, st.clipped, st.samples};
         ranks_sum_u64(sums, 5);
         st.rendered = (uint32_t)sums[0], st.transparent = (uint32_t)sums[1];
@@ -172,10 +179,6 @@ static int render_frame(const struct render_args *a, struct scene *sc)
         memset(read, 0, sizeof read);
         read[me] = st.bytes_read / sc->g->payload_bytes;
         ranks_sum_u64(read, P < 4096 ? P : 4096);
-        if (ranks_failed(r, &msg)) {
-            trex_pipe_still_free(&st);
-            return 1;
-        }
         if (me != 0) { /* rank 0 writes */
             trex_pipe_still_free(&st);
             return 0;

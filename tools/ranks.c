@@ -105,6 +105,9 @@ int ranks_part_init(struct ranks_part *rp, const struct scene *sc, const uint32_
     if ((r = trex_mpi_comp_create(MPI_COMM_WORLD, sc->cam.width, sc->cam.height, &c, e)) < 0)
         return r;
     rp->comp = c;
+    rp->store = sc->s;
+    MPI_Barrier(MPI_COMM_WORLD);
+    rp->t_sync = trex_now();
     return 0;
 }
 
@@ -140,7 +143,154 @@ int ranks_composite(struct ranks_part *rp, struct trex_store *s, const struct tr
     struct trex_mpi_comp_stats st;
     r = trex_mpi_comp_run(rp->comp, img, box, order, &st, e);
     rp->bytes_sent += st.bytes_sent;
+    rp->bytes_received += st.bytes_received;
     return r;
+}
+
+int ranks_exchange(void *ctx, struct trex_pipe_exchange *x, struct trex_err *e)
+{
+    struct ranks_part *rp = ctx;
+    char m[512] = "";
+    double t0 = trex_now();
+    if (ranks_agree(1, m, sizeof m)) {
+        rp->agreed_stop = 1;
+        return trex_err_set(e, -ECANCELED, "%s", m);
+    }
+    x->waited = trex_now() - t0;
+    uint64_t s0 = rp->bytes_sent, r0 = rp->bytes_received;
+    trex_mpi_comp_set_op(rp->comp, x->op);
+    int r = ranks_composite(rp, rp->store, &x->frame->cam, x->img, e);
+    x->bytes_sent = rp->bytes_sent - s0;
+    x->bytes_received = rp->bytes_received - r0;
+    return r < 0 ? r : my_rank == 0;
+}
+
+/* A report as numbers: what trex_pipe_report_ranks reads. */
+#define REP_NUMS (8 * TREX_STAGES + 10)
+static void rep_pack(const struct trex_pipe_report *r, double *v)
+{
+    for (int s = 0; s < TREX_STAGES; s++) {
+        const struct trex_pipe_stage_report *st = &r->st[s];
+        double *o = v + 8 * s;
+        o[0] = st->threads, o[1] = st->busy, o[2] = st->starved, o[3] = st->blocked;
+        o[4] = st->ms_median, o[5] = st->ms_p95, o[6] = (double)st->frames;
+        o[7] = r->busy_frac[s];
+    }
+    double *o = v + 8 * TREX_STAGES;
+    o[0] = (double)r->frames_done, o[1] = (double)r->bytes_read, o[2] = (double)r->bricks_read;
+    o[3] = (double)r->bricks_skipped, o[4] = (double)r->bricks_clipped;
+    o[5] = (double)r->net_sent, o[6] = (double)r->net_received, o[7] = (double)r->samples;
+    o[8] = r->wall, o[9] = r->bottleneck;
+}
+
+static void rep_unpack(const double *v, struct trex_pipe_report *r)
+{
+    memset(r, 0, sizeof *r);
+    for (int s = 0; s < TREX_STAGES; s++) {
+        struct trex_pipe_stage_report *st = &r->st[s];
+        const double *o = v + 8 * s;
+        st->threads = (unsigned)o[0], st->busy = o[1], st->starved = o[2], st->blocked = o[3];
+        st->ms_median = o[4], st->ms_p95 = o[5], st->frames = (uint64_t)o[6];
+        r->busy_frac[s] = o[7];
+    }
+    const double *o = v + 8 * TREX_STAGES;
+    r->frames_done = (uint64_t)o[0], r->bytes_read = (uint64_t)o[1];
+    r->bricks_read = (uint64_t)o[2], r->bricks_skipped = (uint64_t)o[3];
+    r->bricks_clipped = (uint64_t)o[4], r->net_sent = (uint64_t)o[5];
+    r->net_received = (uint64_t)o[6], r->samples = (uint64_t)o[7];
+    r->wall = o[8], r->bottleneck = (int)o[9];
+}
+
+void ranks_gather_reports(const struct trex_pipe_report *mine, struct trex_pipe_report *all)
+{
+    double v[REP_NUMS], *every = NULL;
+    rep_pack(mine, v);
+    if (my_rank == 0 && !(every = malloc((size_t)n_ranks * sizeof v)))
+        every = NULL;
+    /* (rank 0 out of memory: it still takes part, with a buffer of one) */
+    static double one[REP_NUMS];
+    MPI_Gather(v, REP_NUMS, MPI_DOUBLE, every ? every : one, every ? REP_NUMS : 0, MPI_DOUBLE, 0,
+               MPI_COMM_WORLD);
+    if (my_rank != 0)
+        return;
+    for (int r = 0; r < n_ranks; r++)
+        if (every)
+            rep_unpack(every + (size_t)r * REP_NUMS, &all[r]);
+        else
+            all[r] = *mine;
+    if (every) /* rank 0's own, whole (its verdict, paced, notes) */
+        all[0] = *mine, all[0].trace = NULL;
+    free(every);
+}
+
+int ranks_write_trace(const struct ranks_part *rp, const struct trex_pipe_report *mine, FILE *f)
+{
+    char *buf = NULL, name[32];
+    size_t len = 0;
+    FILE *m = open_memstream(&buf, &len);
+    snprintf(name, sizeof name, "trex play rank %d", my_rank);
+    if (m) {
+        if (trex_pipe_trace_process(mine, m, my_rank + 1, name, rp->t_sync) < 0)
+            len = 0;
+        if (fclose(m) != 0)
+            len = 0;
+    }
+    /* a rank's part is at most 1 GiB (beyond that, its track is left out) */
+    int n = m && len <= (1u << 30) ? (int)len : 0;
+    int *lens = NULL, *offs = NULL;
+    char *all = NULL;
+    size_t total = 0;
+    if (my_rank == 0) {
+        lens = calloc((size_t)n_ranks, sizeof *lens);
+        offs = calloc((size_t)n_ranks, sizeof *offs);
+    }
+    MPI_Gather(&n, 1, MPI_INT, lens, 1, MPI_INT, 0, MPI_COMM_WORLD);
+    int fits = 1;
+    if (my_rank == 0 && lens && offs) {
+        for (int r = 0; r < n_ranks; r++) {
+            if (total + (size_t)lens[r] > INT_MAX)
+                lens[r] = 0; /* (beyond what one gather moves: left out) */
+            offs[r] = (int)total;
+            total += (size_t)lens[r];
+        }
+        all = malloc(total ? total : 1);
+    }
+    if (my_rank == 0 && !all) {
+        fits = 0; /* rank 0 out of memory: gather nothing */
+        for (int r = 0; lens && r < n_ranks; r++)
+            lens[r] = 0;
+    }
+    /* every rank learns how much of its own part rank 0 takes */
+    int take = n;
+    MPI_Scatter(lens, 1, MPI_INT, &take, 1, MPI_INT, 0, MPI_COMM_WORLD);
+    MPI_Gatherv(buf, take, MPI_CHAR, all, lens, offs, MPI_CHAR, 0, MPI_COMM_WORLD);
+    free(buf);
+    int rc = 0;
+    if (my_rank == 0 && f) {
+        trex_pipe_trace_open(f);
+        int firstp = 1;
+        for (int r = 0; fits && r < n_ranks; r++) {
+            if (!lens[r])
+                continue;
+            /* (the parts of ranks after the first open with ",\n"; one
+             * whose first rank is missing opens with its own) */
+            const char *p = all + offs[r];
+            size_t l = (size_t)lens[r];
+            if (firstp && l >= 2 && p[0] == ',' && p[1] == '\n')
+                p += 2, l -= 2;
+            else if (!firstp && p[0] != ',')
+                fputs(",\n", f);
+            fwrite(p, 1, l, f);
+            firstp = 0;
+        }
+        rc = trex_pipe_trace_close(f);
+        if (!fits && rc == 0)
+            rc = -ENOMEM;
+    }
+    free(all);
+    free(lens);
+    free(offs);
+    return rc;
 }
 
 #else /* one rank */
@@ -158,6 +308,11 @@ int ranks_agree(int ok, char *msg, size_t cap)
     return ok ? 0 : 1;
 }
 void ranks_sum_u64(uint64_t *v, int n) { (void)v, (void)n; }
+int ranks_exchange(void *ctx, struct trex_pipe_exchange *x, struct trex_err *e)
+{
+    (void)ctx, (void)x;
+    return trex_err_set(e, -ENOSYS, "this trex was built without MPI");
+}
 int ranks_part_init(struct ranks_part *rp, const struct scene *sc, const uint32_t *steps,
                     size_t nsteps, struct trex_err *e)
 {
@@ -166,6 +321,16 @@ int ranks_part_init(struct ranks_part *rp, const struct scene *sc, const uint32_
     return trex_err_set(e, -ENOSYS, "this trex was built without MPI");
 }
 void ranks_part_free(struct ranks_part *rp) { memset(rp, 0, sizeof *rp); }
+void ranks_gather_reports(const struct trex_pipe_report *mine, struct trex_pipe_report *all)
+{
+    all[0] = *mine;
+    all[0].trace = NULL;
+}
+int ranks_write_trace(const struct ranks_part *rp, const struct trex_pipe_report *mine, FILE *f)
+{
+    (void)rp;
+    return f ? trex_pipe_write_trace(mine, f) : 0;
+}
 int ranks_composite(struct ranks_part *rp, struct trex_store *s, const struct trex_camera *cam,
                     struct trex_frame *img, struct trex_err *e)
 {
@@ -174,6 +339,19 @@ int ranks_composite(struct ranks_part *rp, struct trex_store *s, const struct tr
 }
 
 #endif
+
+int ranks_run_end(struct ranks_part *rp, int r, struct trex_err *e)
+{
+    if (ranks_size() == 1 || rp->agreed_stop)
+        return r;
+    char m[sizeof e->msg];
+    memcpy(m, e->msg, sizeof m);
+    int first = ranks_agree(r == 0, m, sizeof m);
+    if (!first)
+        return r;
+    memcpy(e->msg, m, sizeof m);
+    return r == 0 ? -ECANCELED : r;
+}
 
 int ranks_failed(int r, struct trex_err *e)
 {

@@ -8,6 +8,8 @@
 
 #include "scene.h"
 
+#include <stdio.h>
+
 /* In main, first: MPI_Init when launched by mpirun (Open MPI's or a PMI
  * launcher's environment), else nothing.  ranks_finalize at the end. */
 void ranks_init(int *argc, char ***argv);
@@ -31,7 +33,10 @@ struct ranks_part {
     struct trex_decomp d;
     uint8_t *mine;              /* per brick */
     void *comp;                 /* the MPI compositor */
-    uint64_t bytes_sent;        /* by this rank's compositing, over the frames */
+    uint64_t bytes_sent, bytes_received; /* by this rank's compositing, over the frames */
+    double t_sync;              /* trex_now() as every rank left one barrier */
+    struct trex_store *store;   /* the scene's */
+    int agreed_stop;            /* an exchange's agreement stopped this rank's run */
 };
 int ranks_part_init(struct ranks_part *rp, const struct scene *sc, const uint32_t *steps,
                     size_t nsteps, struct trex_err *e);
@@ -40,7 +45,30 @@ void ranks_part_free(struct ranks_part *rp);
  * (collective); on rank 0 img becomes the whole frame. */
 int ranks_composite(struct ranks_part *rp, struct trex_store *s, const struct trex_camera *cam,
                     struct trex_frame *img, struct trex_err *e);
+/* The pipeline's exchange across the ranks (trex_pipe_opts.exchange, its
+ * ctx a ranks_part): first an agreement -- did every rank get to this
+ * frame?  else stop, with the failing rank's line -- then the frame
+ * composited with the others'.  1 on rank 0 (the whole frame), 0 on the
+ * others.  Collective, frame by frame. */
+int ranks_exchange(void *ctx, struct trex_pipe_exchange *x, struct trex_err *e);
+/* After a run with ranks_exchange that returned r: a rank that failed or
+ * was interrupted on its own says so to the others here (who meet it at
+ * their next frame's agreement, or here); one stopped by an agreement has
+ * heard it already.  r, or -ECANCELED with the failing rank's line in e.
+ * Collective. */
+int ranks_run_end(struct ranks_part *rp, int r, struct trex_err *e);
+
 /* Sums over the ranks, on rank 0 (in place; collective). */
 void ranks_sum_u64(uint64_t *v, int n);
+
+/* Every rank's report on rank 0, into all[0..P-1] (rank 0's caller gives
+ * P of them; the others NULL): the numbers trex_pipe_report_ranks uses.
+ * Collective. */
+void ranks_gather_reports(const struct trex_pipe_report *mine, struct trex_pipe_report *all);
+/* The trace of every rank, a process each ("rank N"), their clocks
+ * aligned at rp's barrier, written to f on rank 0 (the others, or a
+ * rank 0 that could not open its file: NULL).
+ * Collective.  0, or -errno (rank 0: f's error). */
+int ranks_write_trace(const struct ranks_part *rp, const struct trex_pipe_report *mine, FILE *f);
 
 #endif
