@@ -69,7 +69,7 @@ static size_t build_node(struct build *b, int level, uint32_t base, const uint32
             axis = a;
     n->k = k;
     n->axis = axis;
-    /* cuts where the weight before them first reaches j / k of the node's,
+    /* cuts where the weight before them comes nearest j / k of the node's,
      * each slab at least one slice thick while there are slices for all */
     uint32_t m = hi[axis] - lo[axis];
     uint64_t *pref = malloc(((size_t)m + 1) * sizeof *pref);
@@ -83,8 +83,13 @@ static size_t build_node(struct build *b, int level, uint32_t base, const uint32
     for (unsigned j = 1; j < k; j++) {
         long double want = (long double)pref[m] * j / k;
         uint32_t i = n->cut[j - 1] + thick, top = hi[axis] - (thick ? k - j : 0);
+        uint32_t first = i;
         while (i < top && (long double)pref[i - lo[axis]] < want)
             i++;
+        /* (the slice before, if that leaves the weight nearer) */
+        if (i > first && want - (long double)pref[i - 1 - lo[axis]] <
+                             (long double)pref[i - lo[axis]] - want)
+            i--;
         n->cut[j] = i;
     }
     n->cut[k] = hi[axis];

@@ -210,6 +210,14 @@ int trex_pipe_empty_why(uint32_t rendered, uint32_t transparent, uint32_t offscr
 int trex_pipe_visible_bricks(struct trex_store *s, const struct trex_tf *tf,
                              const struct trex_clip *clip, const uint32_t *steps, size_t nsteps,
                              uint8_t *shown, uint32_t *nshown, struct trex_err *e);
+/* What drawing each brick costs over the frames, as the options o would
+ * draw them (their transfer function, blend mode and clip planes): the
+ * pixels of its footprint summed over the frames that draw it (neither
+ * transparent, clipped away nor off-screen; at most 256 of the frames,
+ * evenly spread), per brick into work (nbricks entries).  The ranks'
+ * regions are balanced by it.  0, or -errno with e. */
+int trex_pipe_brick_work(struct trex_store *s, const struct trex_pipe_frame *frames, size_t n,
+                         const struct trex_pipe_opts *o, uint64_t *work, struct trex_err *e);
 int trex_pipe_visible_box(struct trex_store *s, const struct trex_tf *tf,
                           const struct trex_clip *clip, const uint32_t *steps, size_t nsteps,
                           double lo[3], double hi[3], uint32_t *nvisible,

@@ -92,6 +92,55 @@ int trex_pipe_visible_bricks(struct trex_store *s, const struct trex_tf *tf,
     return 0;
 }
 
+int trex_pipe_brick_work(struct trex_store *s, const struct trex_pipe_frame *frames, size_t n,
+                         const struct trex_pipe_opts *o, uint64_t *work, struct trex_err *e)
+{
+    const struct trex_manifest *m = trex_store_manifest(s);
+    const struct trex_geom *g = trex_store_geom(s);
+    memset(work, 0, g->nbricks * sizeof *work);
+    uint32_t ncodes = m->map.qmax + 1;
+    double *values = malloc(sizeof(double) * ncodes);
+    struct trex_tf_table tab = {0};
+    if (!values)
+        return trex_err_set(e, -ENOMEM, "out of memory");
+    for (uint32_t q = 0; q < ncodes; q++)
+        values[q] = trex_qmap_value(&m->map, q);
+    int r = trex_tf_table_build(&tab, o->tf, values, ncodes, 1.0); /* (zero stays zero) */
+    free(values);
+    if (r < 0)
+        return trex_err_set(e, r, "out of memory");
+    struct trex_volume vol;
+    struct trex_clip vclip = {0};
+    for (int a = 0; a < 3; a++) {
+        vol.dims[a] = g->dims[a];
+        vol.spacing[a] = m->spacing[a];
+        vol.origin[a] = m->origin[a];
+    }
+    if (o->clip.n)
+        trex_clip_to_voxel(&o->clip, m->direction, &vol, &vclip);
+    /* at most 256 frames, evenly spread: the cost's shape, not its sum */
+    size_t every = n > 256 ? (n + 255) / 256 : 1;
+    for (size_t i = 0; i < n; i += every) {
+        if (frames[i].step >= m->steps)
+            continue;
+        struct trex_camera cam = frames[i].cam;
+        trex_camera_to_grid(&cam, m->direction, m->origin);
+        struct trex_render_params rp = {.cam = &cam, .vol = &vol, .tf = &tab,
+                                        .step = frames[i].sample, .q = o->q,
+                                        .clip = vclip.n ? &vclip : NULL};
+        for (uint32_t b = 0; b < g->nbricks; b++) {
+            const struct trex_brick_rec *rec = trex_store_rec(s, frames[i].step, b);
+            uint32_t qlo = rec->qmin < m->map.first ? m->map.first : rec->qmin, lo[3], hi[3];
+            int32_t fp[4];
+            trex_geom_brick_box(g, b, lo, hi);
+            if (trex_brick_classify(&rp, qlo, rec->qmax, lo, hi, fp) == TREX_BRICK_VISIBLE)
+                work[b] += (uint64_t)(fp[2] - fp[0]) * (uint64_t)(fp[3] - fp[1]);
+        }
+    }
+    trex_tf_table_free(&tab);
+    return 0;
+}
+
 int trex_pipe_visible_box(struct trex_store *s, const struct trex_tf *tf,
                           const struct trex_clip *clip, const uint32_t *steps, size_t nsteps,
                           double lo[3], double hi[3], uint32_t *nvisible, struct trex_err *e)

@@ -4,7 +4,9 @@
  * eye inside the volume and orthographic views, drawing each region alone
  * (the pipeline's brick mask) and compositing the P partial frames with
  * OVER in trex_decomp_order's order gives the frame of the whole volume,
- * up to float rounding.  Exit 0: all passed. */
+ * up to float rounding; cuts land nearest the weight's share; what each
+ * brick costs to draw (trex_pipe_brick_work, the ranks' weights) counts
+ * its footprint in the frames that draw it.  Exit 0: all passed. */
 #include "harness.h"
 #include "scene.h"
 #include "scene_frame.h"
@@ -92,6 +94,96 @@ static void partition(const struct trex_geom *g)
           (unsigned long long)lmax);
     trex_decomp_free(&d);
     free(w);
+}
+
+/* A cut goes where the weight before it comes nearest the share, not
+ * where it first passes it: slices weighing 30 30 30 100 5 5 split in two
+ * as 90 | 110, not 190 | 10. */
+static void nearest_cut(const struct trex_geom *g)
+{
+    static const uint64_t slice[6] = {30, 30, 30, 100, 5, 5};
+    uint64_t *w = calloc(g->nbricks, sizeof *w);
+    REQUIRE(w && g->nb[0] == 6, "out of memory, or not 6 slices");
+    for (uint32_t b = 0; b < g->nbricks; b++) {
+        uint32_t c[3];
+        trex_geom_brick_coord(g, b, c);
+        w[b] = slice[c[0]];
+    }
+    unsigned k[1] = {2};
+    struct trex_decomp d;
+    struct trex_err e;
+    REQUIRE(trex_decomp_build(g, 2, k, 1, w, &d, &e) == 0, "%s", e.msg);
+    uint64_t load[2] = {0};
+    for (uint32_t b = 0; b < g->nbricks; b++)
+        load[d.rank_of[b]] += w[b];
+    uint64_t per = (uint64_t)g->nb[1] * g->nb[2];
+    CHECK(d.node[0].axis == 0 && load[0] == 90 * per && load[1] == 110 * per,
+          "slices 30 30 30 100 5 5 split %llu | %llu (x %llu)", (unsigned long long)(load[0] / per),
+          (unsigned long long)(load[1] / per), (unsigned long long)per);
+    trex_decomp_free(&d);
+    free(w);
+}
+
+/* What drawing each brick costs (trex_pipe_brick_work): its footprint's
+ * pixels in each frame that draws it; nothing for bricks clipped away or
+ * off-screen; the nearer corner's brick more than the far one's; over two
+ * frames the sum of each. */
+static void brick_work(void)
+{
+    struct trex_store *s;
+    struct trex_err e;
+    REQUIRE(trex_store_open(t_tmp("%s/rt", dir), &s, &e) == 0, "%s", e.msg);
+    const struct trex_geom *g = trex_store_geom(s);
+    struct scene_opts o;
+    scene_opts_init(&o);
+    o.width = o.height = 64;
+    o.tf_path = "viridis";
+    o.opacity = "flat"; /* every brick shows */
+    o.fov = 70;         /* all of it on screen */
+    o.have_eye = o.have_at = o.have_up = 1;
+    double eye[3] = {120, 95, 70}, at[3] = {23.5, 23.5, 23.5}, up[3] = {0, 0, 1};
+    memcpy(o.eye, eye, sizeof eye), memcpy(o.at, at, sizeof at), memcpy(o.up, up, sizeof up);
+    uint32_t t = 0;
+    struct scene sc;
+    REQUIRE(scene_init(&sc, s, &o, &t, 1, &e) == 0, "%s", e.msg);
+    struct trex_pipe_opts po = {0};
+    scene_pipe_opts(&sc, &po);
+    struct trex_pipe_frame fr[2] = {scene_frame(&sc, 0), scene_frame(&sc, 0)};
+    uint64_t *w = calloc(3 * (size_t)g->nbricks, sizeof *w), *w2 = w + g->nbricks,
+             *w3 = w2 + g->nbricks;
+    REQUIRE(w, "out of memory");
+    REQUIRE(trex_pipe_brick_work(s, fr, 1, &po, w, &e) == 0, "%s", e.msg);
+    uint32_t near = trex_geom_brick_id(g, 5, 5, 5), far = trex_geom_brick_id(g, 0, 0, 0);
+    int zero = 0;
+    for (uint32_t b = 0; b < g->nbricks; b++)
+        zero += w[b] == 0;
+    CHECK(!zero && w[near] > w[far] && w[near] <= 64 * 64,
+          "framed: %d bricks cost nothing, near %llu, far %llu", zero,
+          (unsigned long long)w[near], (unsigned long long)w[far]);
+    /* looking away from the volume: nothing is drawn */
+    fr[1].cam.at[0] = 300, fr[1].cam.at[1] = 300, fr[1].cam.at[2] = 100;
+    REQUIRE(trex_camera_init(&fr[1].cam, &e) == 0, "%s", e.msg);
+    REQUIRE(trex_pipe_brick_work(s, fr + 1, 1, &po, w2, &e) == 0, "%s", e.msg);
+    REQUIRE(trex_pipe_brick_work(s, fr, 2, &po, w3, &e) == 0, "%s", e.msg);
+    int off = 0, sum = 0;
+    for (uint32_t b = 0; b < g->nbricks; b++)
+        off += w2[b] != 0, sum += w3[b] != w[b] + w2[b];
+    CHECK(!off && !sum, "looking away: %d bricks cost something; %d sums differ", off, sum);
+    /* a clip plane removing x > 23.5: the bricks from x = 24 on cost nothing */
+    po.clip.n = 1;
+    double pl[4] = {1, 0, 0, 23.5};
+    memcpy(po.clip.plane[0], pl, sizeof pl);
+    REQUIRE(trex_pipe_brick_work(s, fr, 1, &po, w2, &e) == 0, "%s", e.msg);
+    int wrong = 0;
+    for (uint32_t b = 0; b < g->nbricks; b++) {
+        uint32_t c[3];
+        trex_geom_brick_coord(g, b, c);
+        wrong += c[0] >= 3 ? w2[b] != 0 : w2[b] != w[b];
+    }
+    CHECK(!wrong, "clipped: %d bricks' costs wrong", wrong);
+    free(w);
+    scene_free(&sc);
+    trex_store_close(s);
 }
 
 /* One frame of the scene with only the bricks of `mask` (NULL: all). */
@@ -195,7 +287,9 @@ int main(int argc, char **argv)
     struct trex_err e;
     REQUIRE(trex_store_open(t_tmp("%s/rt", dir), &s, &e) == 0, "%s", e.msg);
     partition(trex_store_geom(s));
+    nearest_cut(trex_store_geom(s));
     trex_store_close(s);
+    brick_work();
     regions_composite();
     /* refusals */
     {

@@ -34,6 +34,16 @@ int cli_error(const char *fmt, ...)
     return 1;
 }
 
+void cli_usage(FILE *f, const char *head, void (*mid)(FILE *), const char *tail)
+{
+    if (cli_quiet_rank)
+        return;
+    fputs(head, f);
+    if (mid)
+        mid(f);
+    fputs(tail, f);
+}
+
 void cli_warn(const char *fmt, ...)
 {
     if (cli_quiet_rank)

@@ -20,6 +20,9 @@
 extern int cli_quiet_rank;
 extern char cli_last_error[512]; /* there: the last error it did not print */
 int cli_error(const char *fmt, ...) __attribute__((format(printf, 1, 2)));
+/* A command's usage: head, mid(f) (NULL: none), tail; nothing on a rank
+ * other than 0 (rank 0 says it once). */
+void cli_usage(FILE *f, const char *head, void (*mid)(FILE *), const char *tail);
 /* "trex: warning: <what>" */
 void cli_warn(const char *fmt, ...) __attribute__((format(printf, 1, 2)));
 

@@ -803,21 +803,15 @@ static int play_parse(int argc, char **argv, struct play_args *a)
             a->kn.read_only = 1;
             break;
         case 'h':
-            fputs(usage_text, stdout);
-            scene_usage(stdout);
-            fputs(usage_text2, stdout);
+            cli_usage(stdout, usage_text, scene_usage, usage_text2);
             return 0;
         default:
-            fputs(usage_text, stderr);
-            scene_usage(stderr);
-            fputs(usage_text2, stderr);
+            cli_usage(stderr, usage_text, scene_usage, usage_text2);
             return 2;
         }
     }
     if (optind + 1 != argc) {
-        fputs(usage_text, stderr);
-        scene_usage(stderr);
-        fputs(usage_text2, stderr);
+        cli_usage(stderr, usage_text, scene_usage, usage_text2);
         return 2;
     }
     if (a->po.drop && !(a->po.fps > 0))
@@ -1095,7 +1089,7 @@ int cmd_play(int argc, char **argv)
     e.msg[0] = 0;
     ok = ok && !ranks_failed(play_outputs(&a, &st), &e);
     if (ok && P > 1) { /* this rank's region */
-        ok = !ranks_failed(ranks_part_init(&part, &st.sc, st.seq, st.nsteps, &e), &e);
+        ok = !ranks_failed(ranks_part_init(&part, &st.sc, st.frames, st.n, &e), &e);
         st.pl.others_rank = me != 0;
     }
     if (ok) {

@@ -87,21 +87,15 @@ static int render_parse(int argc, char **argv, struct render_args *a)
                 return cli_error("--repeat: expected 1..100000, got '%s'", optarg);
             break;
         case 'h':
-            fputs(usage_text, stdout);
-            scene_usage(stdout);
-            fputs(usage_text2, stdout);
+            cli_usage(stdout, usage_text, scene_usage, usage_text2);
             return 0;
         default:
-            fputs(usage_text, stderr);
-            scene_usage(stderr);
-            fputs(usage_text2, stderr);
+            cli_usage(stderr, usage_text, scene_usage, usage_text2);
             return 2;
         }
     }
     if (optind + 1 != argc || !a->out || !a->have_step) {
-        fputs(usage_text, stderr);
-        scene_usage(stderr);
-        fputs(usage_text2, stderr);
+        cli_usage(stderr, usage_text, scene_usage, usage_text2);
         return 2;
     }
     a->store = argv[optind];
@@ -141,8 +135,9 @@ static int render_frame(const struct render_args *a, struct scene *sc)
     /* across ranks: this rank's region only, composited below */
     int P = ranks_size(), me = ranks_rank();
     struct ranks_part part = {0};
+    struct trex_pipe_frame fr = scene_frame(sc, a->step);
     if (P > 1) {
-        if (ranks_failed(ranks_part_init(&part, sc, &a->step, 1, &msg), &msg)) {
+        if (ranks_failed(ranks_part_init(&part, sc, &fr, 1, &msg), &msg)) {
             ranks_part_free(&part);
             return 1;
         }
@@ -150,7 +145,6 @@ static int render_frame(const struct render_args *a, struct scene *sc)
         po.exchange = ranks_exchange; /* each frame composited across the ranks */
         po.exchange_ctx = &part;
     }
-    struct trex_pipe_frame fr = scene_frame(sc, a->step);
     struct trex_pipe_still st;
     int r0 = trex_pipe_still(sc->s, &fr, 1, a->repeat, &po, &st, &msg), r = r0;
     if (P > 1 && (r = ranks_run_end(&part, r0, &msg)) < 0) { /* (every rank knows) */

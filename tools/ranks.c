@@ -4,6 +4,7 @@
 #include "ranks.h"
 
 #include <errno.h>
+#include <getopt.h>
 #include <limits.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -28,6 +29,7 @@ void ranks_init(int *argc, char ***argv)
     MPI_Comm_rank(MPI_COMM_WORLD, &my_rank);
     MPI_Comm_size(MPI_COMM_WORLD, &n_ranks);
     cli_quiet_rank = my_rank != 0;
+    opterr = !cli_quiet_rank; /* (getopt's own messages: rank 0's only) */
 }
 
 void ranks_finalize(void)
@@ -68,39 +70,41 @@ void ranks_sum_u64(uint64_t *v, int n)
     }
 }
 
-int ranks_part_init(struct ranks_part *rp, const struct scene *sc, const uint32_t *steps,
-                    size_t nsteps, struct trex_err *e)
+int ranks_part_init(struct ranks_part *rp, const struct scene *sc,
+                    const struct trex_pipe_frame *frames, size_t nframes, struct trex_err *e)
 {
     memset(rp, 0, sizeof *rp);
     const struct trex_geom *g = sc->g;
-    /* weights: the bricks the transfer function shows in the steps (one
-     * each, so a transparent half does not idle half the ranks), and a
-     * little for every brick, so no region is cut from nothing */
+    /* weights: what drawing each brick costs over the frames (the pixels
+     * of its footprint in the frames that draw it), so that a transparent,
+     * clipped or off-screen half does not idle half the ranks; and one for
+     * every brick, so that no region is cut from nothing */
     uint64_t *w = malloc((g->nbricks ? g->nbricks : 1) * sizeof *w);
     rp->mine = malloc(g->nbricks ? g->nbricks : 1);
     if (!w || !rp->mine) {
         free(w);
         return trex_err_set(e, -ENOMEM, "out of memory");
     }
-    uint32_t nshown; /* (rp->mine holds the shown ones until it holds this rank's) */
-    int r = trex_pipe_visible_bricks(sc->s, &sc->tf, NULL, steps, nsteps, rp->mine, &nshown, e);
+    struct trex_pipe_opts po = {0};
+    scene_pipe_opts(sc, &po);
+    int r = trex_pipe_brick_work(sc->s, frames, nframes, &po, w, e);
     if (r < 0) {
         free(w);
         return r;
     }
     for (uint32_t b = 0; b < g->nbricks; b++)
-        w[b] = rp->mine[b] ? 65 : 1;
+        w[b] += 1;
     int k[TREX_MPI_MAX_ROUNDS];
     unsigned ku[TREX_MPI_MAX_ROUNDS];
     int nl = trex_mpi_radix(n_ranks, k);
     for (int l = 0; l < nl; l++)
         ku[l] = (unsigned)k[l];
     r = trex_decomp_build(g, (unsigned)n_ranks, ku, (unsigned)nl, w, &rp->d, e);
-    free(w);
     if (r < 0)
         return r;
     for (uint32_t b = 0; b < g->nbricks; b++)
         rp->mine[b] = rp->d.rank_of[b] == (uint32_t)my_rank;
+    free(w);
     struct trex_mpi_comp *c;
     if ((r = trex_mpi_comp_create(MPI_COMM_WORLD, sc->cam.width, sc->cam.height, &c, e)) < 0)
         return r;
@@ -313,10 +317,10 @@ int ranks_exchange(void *ctx, struct trex_pipe_exchange *x, struct trex_err *e)
     (void)ctx, (void)x;
     return trex_err_set(e, -ENOSYS, "this trex was built without MPI");
 }
-int ranks_part_init(struct ranks_part *rp, const struct scene *sc, const uint32_t *steps,
-                    size_t nsteps, struct trex_err *e)
+int ranks_part_init(struct ranks_part *rp, const struct scene *sc,
+                    const struct trex_pipe_frame *frames, size_t nframes, struct trex_err *e)
 {
-    (void)sc, (void)steps, (void)nsteps;
+    (void)sc, (void)frames, (void)nframes;
     memset(rp, 0, sizeof *rp);
     return trex_err_set(e, -ENOSYS, "this trex was built without MPI");
 }

@@ -27,8 +27,8 @@ int ranks_agree(int ok, char *msg, size_t cap);
 int ranks_failed(int r, struct trex_err *e);
 
 /* This rank's part of a scene across the ranks: the decomposition of the
- * store's bricks (balanced by the bricks the transfer function shows in
- * the steps), the mask of this rank's, and the compositor. */
+ * store's bricks (balanced by what drawing each costs over the frames,
+ * trex_pipe_brick_work), the mask of this rank's, and the compositor. */
 struct ranks_part {
     struct trex_decomp d;
     uint8_t *mine;              /* per brick */
@@ -38,8 +38,8 @@ struct ranks_part {
     struct trex_store *store;   /* the scene's */
     int agreed_stop;            /* an exchange's agreement stopped this rank's run */
 };
-int ranks_part_init(struct ranks_part *rp, const struct scene *sc, const uint32_t *steps,
-                    size_t nsteps, struct trex_err *e);
+int ranks_part_init(struct ranks_part *rp, const struct scene *sc,
+                    const struct trex_pipe_frame *frames, size_t nframes, struct trex_err *e);
 void ranks_part_free(struct ranks_part *rp);
 /* Composites this rank's frame img (drawn through cam) with the others'
  * (collective); on rank 0 img becomes the whole frame. */
