@@ -77,9 +77,16 @@ static int admit(struct pipe *p)
         return rc;
     }
     /* the bricks this frame shows that its position has not prepared */
-    for (size_t k = 0; k < f->nitems; k++)
-        if (lv->state[f->items[k].b] == B_NONE)
-            lv->state[f->items[k].b] = B_PENDING;
+    for (size_t k = 0; k < f->nitems; k++) {
+        uint32_t b = f->items[k].b;
+        if (lv->state[b] == B_NONE) {
+            lv->state[b] = B_PENDING;
+            /* (a brick the position's earlier frames did not show, below
+             * the cursor the prepare tasks have passed) */
+            if (b < lv->next_prep)
+                lv->next_prep = b;
+        }
+    }
     f->state = S_RENDER;
     if (!f->nitems)
         frame_rendered(p, f); /* nothing visible: no row task will finish it */

@@ -276,6 +276,22 @@ static void slow_stages(void)
     }
 }
 
+/* One step seen by frames that need different bricks (an orbit close
+ * up): a later frame's bricks the earlier ones did not show are prepared
+ * too (they once waited for ever), and every frame is written. */
+static void one_step_orbit(void)
+{
+    const char *rep = t_tmp("%s/orbit.json", dir);
+    int rc = t_run("timeout 120 %s play %s/s --steps 2 --loop 6 --orbit 60 --dolly 3 --size 48x48 "
+                   "-o %s/orbit --report %s -q",
+                   trex, dir, dir, rep);
+    CHECK(rc == 0, "one step, orbiting close up: exit %d: %s", rc, t_last_err);
+    char *js = t_read_file(rep, NULL);
+    CHECK(js && jnum(js, NULL, "frames") == 6, "one step, orbiting: %g frames",
+          js ? jnum(js, NULL, "frames") : -1);
+    free(js);
+}
+
 static void interrupt(void)
 {
     const char *out = t_tmp("%s/int", dir), *rep = t_tmp("%s/int.json", dir);
@@ -414,6 +430,7 @@ int main(int argc, char **argv)
     adaptive();
     report_adds_up();
     slow_stages();
+    one_step_orbit();
     interrupt();
     corrupt();
     outputs_and_errors();
