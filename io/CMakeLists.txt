@@ -2,7 +2,7 @@
 # reader and its engines, the bricking engine.  Knows no pixels.
 trex_add_library(trex_io
   SOURCES util.c quant.c geom.c format.c store.c txn.c writer.c wpool.c nrrd.c nifti.c netcdf.c hdf5.c guard.c vti.c source.c reader.c
-    ring.c stripe.c slotmem.c engine.c
+    ring.c stripe.c slotmem.c engine.c numa.c
     backend_uring.c backend_aio.c backend_sync.c hash.c hash_avx2.c convert.c probe.c box.c
   HEADERS trex_io.h trex_quant.h trex_store.h trex_writer.h trex_reader.h trex_source.h
     trex_convert.h)

@@ -49,6 +49,18 @@ struct trex_reader_opts {
     void *on_read_ctx;
 };
 
+/* ---- NUMA ---------------------------------------------------------------- */
+/* The memory nodes with CPUs, their numbers in nodes[0..cap); their count.
+ * Without NUMA (no libnuma support, one node): 1, nodes[0] = -1. */
+int trex_numa_nodes(int *nodes, int cap);
+/* Pins the calling thread to node's CPUs (node < 0: nothing).  0 or -errno. */
+int trex_numa_pin(int node);
+/* How many of the pages of [addr, addr + len) are not on node (pages not
+ * faulted in count), as move_pages(2) reports them; *checked: the pages
+ * asked about.  0 with node < 0 or without NUMA; -errno if the call
+ * failed. */
+int trex_numa_misplaced(const void *addr, size_t len, int node, uint64_t *checked);
+
 /* A read-only view of one stored brick at one step. */
 struct trex_brick_view {
     const void *data;          /* stored voxel (0, 0, 0) */

@@ -108,9 +108,62 @@ static size_t build_node(struct build *b, int level, uint32_t base, const uint32
     return me;
 }
 
+static int build_in(const struct trex_geom *g, const uint32_t lo[3], const uint32_t hi[3],
+                    unsigned nranks, const unsigned *k, unsigned nlevels,
+                    const uint64_t *weight, struct trex_decomp *d, struct trex_err *e);
+
 int trex_decomp_build(const struct trex_geom *g, unsigned nranks, const unsigned *k,
                       unsigned nlevels, const uint64_t *weight, struct trex_decomp *d,
                       struct trex_err *e)
+{
+    const uint32_t lo[3] = {0, 0, 0}, hi[3] = {g->nb[0], g->nb[1], g->nb[2]};
+    return build_in(g, lo, hi, nranks, k, nlevels, weight, d, e);
+}
+
+int trex_decomp_nodes(const struct trex_geom *g, const uint8_t *mask, const uint64_t *weight,
+                      unsigned nnodes, int *node_of, struct trex_err *e)
+{
+    if (nnodes < 1 || nnodes > TREX_DECOMP_MAX_K)
+        return trex_err_set(e, -EINVAL, "%u memory nodes", nnodes);
+    uint32_t lo[3] = {UINT32_MAX, UINT32_MAX, UINT32_MAX}, hi[3] = {0, 0, 0};
+    for (uint32_t b = 0; b < g->nbricks; b++) {
+        node_of[b] = -1;
+        if (mask && !mask[b])
+            continue;
+        uint32_t c[3];
+        trex_geom_brick_coord(g, b, c);
+        for (int a = 0; a < 3; a++) {
+            lo[a] = c[a] < lo[a] ? c[a] : lo[a];
+            hi[a] = c[a] + 1 > hi[a] ? c[a] + 1 : hi[a];
+        }
+    }
+    if (lo[0] == UINT32_MAX) /* no bricks */
+        return 0;
+    if (nnodes == 1) {
+        for (uint32_t b = 0; b < g->nbricks; b++)
+            node_of[b] = mask && !mask[b] ? -1 : 0;
+        return 0;
+    }
+    /* the box's bricks outside the mask weigh nothing */
+    uint64_t *w = malloc(g->nbricks * sizeof *w);
+    if (!w)
+        return trex_err_set(e, -ENOMEM, "out of memory");
+    for (uint32_t b = 0; b < g->nbricks; b++)
+        w[b] = mask && !mask[b] ? 0 : weight ? weight[b] : 1;
+    struct trex_decomp d;
+    int r = build_in(g, lo, hi, nnodes, &nnodes, 1, w, &d, e);
+    free(w);
+    if (r < 0)
+        return r;
+    for (uint32_t b = 0; b < g->nbricks; b++)
+        node_of[b] = (mask && !mask[b]) || d.rank_of[b] >= nnodes ? -1 : (int)d.rank_of[b];
+    trex_decomp_free(&d);
+    return 0;
+}
+
+static int build_in(const struct trex_geom *g, const uint32_t lo[3], const uint32_t hi[3],
+                    unsigned nranks, const unsigned *k, unsigned nlevels,
+                    const uint64_t *weight, struct trex_decomp *d, struct trex_err *e)
 {
     memset(d, 0, sizeof *d);
     uint64_t prod = 1;
@@ -137,8 +190,9 @@ int trex_decomp_build(const struct trex_geom *g, unsigned nranks, const unsigned
         trex_decomp_free(d);
         return trex_err_set(e, -ENOMEM, "out of memory");
     }
+    for (uint32_t i = 0; i < g->nbricks; i++)
+        d->rank_of[i] = UINT32_MAX; /* (outside the box) */
     struct build b = {g, weight, d, 0};
-    const uint32_t lo[3] = {0, 0, 0}, hi[3] = {g->nb[0], g->nb[1], g->nb[2]};
     if (build_node(&b, (int)nlevels - 1, 0, lo, hi) == SIZE_MAX) {
         trex_decomp_free(d);
         return trex_err_set(e, -ENOMEM, "out of memory");

@@ -160,6 +160,32 @@ static int setup(struct pipe *p, struct trex_err *e)
         p->ring_steps = k;
         p->nlive_max = p->ring_steps + 1;
     }
+    /* NUMA: this run's bricks among the memory nodes with CPUs, as among
+     * ranks, balanced by what drawing them costs */
+    p->nnodes = 1;
+    int ids[TREX_PIPE_MAX_NODES];
+    int nn = trex_numa_nodes(ids, TREX_PIPE_MAX_NODES);
+    if (o->numa_nodes != 1 && nn > 1 && g->nbricks) {
+        uint64_t *w = malloc(g->nbricks * sizeof *w);
+        if (!w || !(p->node_of = malloc(g->nbricks * sizeof *p->node_of))) {
+            free(w);
+            goto nomem;
+        }
+        int r = trex_pipe_brick_work(p->s, p->frames, p->n, o, w, e);
+        for (uint32_t b = 0; r == 0 && b < g->nbricks; b++)
+            w[b] += 1;
+        if (r == 0)
+            r = trex_decomp_nodes(g, o->bricks, w, (unsigned)nn, p->node_of, e);
+        free(w);
+        if (r < 0)
+            return r;
+        p->nnodes = (unsigned)nn;
+        memcpy(p->node_ids, ids, sizeof ids);
+    }
+    for (unsigned k = 0; k < p->nnodes; k++) {
+        p->nst[k].node = p->nnodes > 1 ? p->node_ids[k] : -1;
+        p->nst[k].workers = p->nworkers / p->nnodes + (k < p->nworkers % p->nnodes);
+    }
     /* frame slots and live positions */
     p->slots = calloc(p->nslots, sizeof *p->slots);
     p->lives = calloc(p->nlive_max, sizeof *p->lives);
@@ -180,7 +206,8 @@ static int setup(struct pipe *p, struct trex_err *e)
                            !(f->grgba = malloc(px * 4 * sizeof(float)))))
             goto nomem;
         f->rgb = malloc(px * 3);
-        if (!f->fp || !f->order || !f->tiles || !f->tile_mem || !f->tile_cap || !f->wave_left ||
+        f->ncur = calloc(p->nnodes, sizeof *f->ncur);
+        if (!f->ncur || !f->fp || !f->order || !f->tiles || !f->tile_mem || !f->tile_cap || !f->wave_left ||
             !f->alpha || !f->rgb || trex_frame_init(&f->img, c0->width, c0->height) < 0)
             goto nomem;
     }
@@ -191,7 +218,8 @@ static int setup(struct pipe *p, struct trex_err *e)
         lv->views = calloc(g->nbricks, sizeof *lv->views);
         lv->rstate = calloc(g->nbricks, sizeof *lv->rstate);
         lv->codes8 = calloc(g->nbricks, sizeof *lv->codes8);
-        if (!lv->state || !lv->views || !lv->rstate || !lv->codes8)
+        lv->nprep = calloc(p->nnodes, sizeof *lv->nprep);
+        if (!lv->nprep || !lv->state || !lv->views || !lv->rstate || !lv->codes8)
             goto nomem;
     }
     /* the renderer, told the run's tables */
@@ -237,6 +265,7 @@ static void teardown(struct pipe *p)
         free(f->grgba);
         free(f->rgb);
         free(f->items);
+        free(f->ncur);
         trex_frame_free(&f->img);
     }
     for (unsigned k = 0; p->lives && k < p->nlive_max; k++) {
@@ -250,7 +279,9 @@ static void teardown(struct pipe *p)
         free(lv->views);
         free(lv->rstate);
         free(lv->codes8);
+        free(lv->nprep);
     }
+    free(p->node_of);
     if (p->rctx)
         p->ops->destroy(p->rctx);
     free(p->slots);
@@ -341,6 +372,10 @@ int trex_pipe_run(struct trex_store *s, const struct trex_pipe_frame *frames, si
     ro.needed_ctx = p;
     ro.on_read = pl_on_read;
     ro.on_read_ctx = p;
+    if (p->nnodes > 1) { /* each brick's slot memory on its node */
+        ro.brick_node = pl_brick_node;
+        ro.node_ctx = p;
+    }
     /* the reader's threads get their event buffers before they start */
     p->nreader = p->m->nstripes;
     p->tr = calloc(p->nreader, sizeof *p->tr);

@@ -112,6 +112,7 @@ struct live {                 /* a live read position */
     uint64_t frames_left;     /* frames not yet through the render stage */
     char why[320];            /* the first failure */
     int32_t failed_brick;
+    uint32_t *nprep;          /* NUMA: per node, its bricks below this are taken */
 };
 
 struct item {
@@ -130,6 +131,7 @@ struct fslot {
     uint32_t *order;          /* back to front, every brick */
     struct item *items;
     size_t nitems, next_item, items_done;
+    size_t *ncur;             /* NUMA: per node, its items below this are taken */
     uint32_t *wave_left;      /* per wave (a visible brick, front to back) */
     uint32_t nwaves, cur_wave;
     struct trex_tile *tiles;
@@ -197,6 +199,11 @@ struct pipe {
     unsigned nbands;          /* composite (band) threads */
     unsigned nworkers;        /* render workers */
     unsigned nnet;            /* network threads: 1 with an exchange, else 0 */
+    unsigned nnodes;          /* NUMA nodes used (1: none) */
+    int node_ids[TREX_PIPE_MAX_NODES];
+    int *node_of;             /* per brick: its node's index, or -1 (not this run's) */
+    struct trex_pipe_node_report nst[TREX_PIPE_MAX_NODES]; /* bytes under span_mu; the rest under mu */
+    uint64_t pages_checked, pages_misplaced;
     uint64_t net_sent, net_received;
     struct fslot *slots;
     struct live *lives;
@@ -228,6 +235,12 @@ struct worker {
     unsigned idx;
 };
 
+/* Brick b's node index (0 without NUMA, or for a brick of no node). */
+static inline unsigned pl_node(const struct pipe *p, uint32_t b)
+{
+    return p->nnodes > 1 && p->node_of[b] > 0 ? (unsigned)p->node_of[b] : 0;
+}
+
 
 /* requant8: the 8-bit code of store code q (codes above the store's bit
  * depth saturate, as everywhere). */
@@ -240,6 +253,7 @@ static inline uint8_t pl_code8(uint32_t q, uint32_t qmax)
 void pl_fail(struct pipe *p, int err, const char *fmt, ...) __attribute__((format(printf, 3, 4)));
 /* plan.c: the reader's callbacks, and a frame's plan at admission */
 void pl_needed(void *ctx, uint64_t pos, uint32_t step, uint8_t *mask);
+int pl_brick_node(void *ctx, uint32_t brick);
 void pl_on_read(void *ctx, unsigned stripe, uint64_t pos, uint32_t step, uint32_t brick,
                 double t0, double t1, int ok);
 int pl_plan_frame(struct pipe *p, struct fslot *f, uint64_t i);

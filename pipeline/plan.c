@@ -36,6 +36,14 @@ static int brick_need(const struct pipe *p, uint64_t i, const struct trex_render
     return trex_brick_classify(rp, qlo, qhi, lo, hi, fp);
 }
 
+/* The reader asks on which node a brick's slot memory goes. */
+int pl_brick_node(void *ctx, uint32_t brick)
+{
+    const struct pipe *p = ctx;
+    int k = p->node_of ? p->node_of[brick] : -1;
+    return k >= 0 ? p->node_ids[k] : -1;
+}
+
 /* The reader asks which bricks a position needs: those any of its frames
  * shows (called under the reader's lock, in position order). */
 void pl_needed(void *ctx, uint64_t pos, uint32_t step, uint8_t *mask)
@@ -70,6 +78,8 @@ void pl_on_read(void *ctx, unsigned stripe, uint64_t pos, uint32_t step, uint32_
         sp[0] = t0;
     if (t1 > sp[1])
         sp[1] = t1;
+    if (!err)
+        p->nst[pl_node(p, brick)].bytes_read += p->g->payload_bytes;
     pthread_mutex_unlock(&p->span_mu);
     if (stripe < p->nreader)
         tacc_event(&p->tr[stripe], EV_READ, t0, t1, (uint32_t)pos, brick, step);
@@ -118,6 +128,7 @@ int pl_plan_frame(struct pipe *p, struct fslot *f, uint64_t i)
     f->fr = &p->frames[i];
     frame_params(p, i, f->tab, &f->rp);
     f->nitems = f->next_item = f->items_done = 0;
+    memset(f->ncur, 0, p->nnodes * sizeof *f->ncur);
     f->nwaves = f->cur_wave = 0;
     f->bands_done = 0;
     f->damaged = 0;

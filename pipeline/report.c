@@ -64,6 +64,12 @@ void pl_make_report(struct pipe *p, struct trex_pipe_report *rep, const struct t
     rep->bricks_read = rs.bricks;
     rep->bricks_skipped = rs.skipped;
     rep->bricks_clipped = p->clipped;
+    rep->nnodes = p->nnodes;
+    pthread_mutex_lock(&p->span_mu); /* (bytes_read: the reader's threads) */
+    memcpy(rep->node, p->nst, sizeof rep->node);
+    pthread_mutex_unlock(&p->span_mu);
+    rep->pages_checked = p->pages_checked;
+    rep->pages_misplaced = p->pages_misplaced;
     rep->net_sent = p->net_sent;
     rep->net_received = p->net_received;
     /* per frame */

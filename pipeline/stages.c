@@ -55,6 +55,7 @@ static int admit(struct pipe *p)
                 lv = &p->lives[k];
         lv->pos = (int64_t)pos;
         lv->next_prep = 0;
+        memset(lv->nprep, 0, p->nnodes * sizeof *lv->nprep);
         lv->frames_left = p->pos[pos].nframes;
         lv->why[0] = 0;
         lv->failed_brick = -1;
@@ -85,6 +86,8 @@ static int admit(struct pipe *p)
              * the cursor the prepare tasks have passed) */
             if (b < lv->next_prep)
                 lv->next_prep = b;
+            if (b < lv->nprep[pl_node(p, b)])
+                lv->nprep[pl_node(p, b)] = b;
         }
     }
     f->state = S_RENDER;
@@ -104,10 +107,67 @@ static int item_ready(const struct pipe *p, const struct fslot *f, size_t k)
     return !pl_in_waves(f) || it->wave == f->cur_wave;
 }
 
+/* NUMA: node k's next row task of frame f, if it is runnable (under mu). */
+static int node_row(struct pipe *p, struct fslot *f, unsigned k, struct task *t)
+{
+    size_t c = f->ncur[k];
+    while (c < f->nitems && pl_node(p, f->items[c].b) != k)
+        c++;
+    f->ncur[k] = c;
+    if (c >= f->nitems || !item_ready(p, f, c))
+        return 0;
+    f->ncur[k] = c + 1;
+    *t = (struct task){.kind = TASK_ROWS, .f = f, .item = c};
+    return 1;
+}
+
+/* NUMA: node k's next brick of f's position to prepare (under mu). */
+static int node_prep(struct pipe *p, struct fslot *f, unsigned k, struct task *t)
+{
+    struct live *lv = f->lv;
+    uint32_t c = lv->nprep[k];
+    while (c < p->g->nbricks && !(lv->state[c] == B_PENDING && pl_node(p, c) == k))
+        c++;
+    lv->nprep[k] = c;
+    if (c >= p->g->nbricks)
+        return 0;
+    lv->nprep[k] = c + 1;
+    lv->state[c] = B_PREPPING;
+    *t = (struct task){.kind = TASK_PREPARE, .lv = lv, .f = f, .brick = c};
+    return 1;
+}
+
+/* NUMA: the next task of a worker of node k, oldest frame first: its
+ * node's rows, its node's bricks to prepare, then (stealing) another
+ * node's; counted per brick's node as local or remote. (under mu) */
+static int take_task_nodes(struct pipe *p, unsigned k, struct task *t)
+{
+    for (uint64_t i = p->frames_sunk; i < p->next_admit; i++) {
+        struct fslot *f = &p->slots[i % p->nslots];
+        if (f->state != S_RENDER || f->index != i)
+            continue;
+        for (unsigned d = 0; d < p->nnodes; d++) { /* d = 0: its own node */
+            unsigned m = (k + d) % p->nnodes;
+            int got = node_row(p, f, m, t) || node_prep(p, f, m, t);
+            if (!got)
+                continue;
+            struct trex_pipe_node_report *n = &p->nst[m];
+            if (t->kind == TASK_ROWS)
+                *(d ? &n->rows_remote : &n->rows_local) += 1;
+            else
+                *(d ? &n->bricks_remote : &n->bricks_local) += 1;
+            return 1;
+        }
+    }
+    return 0;
+}
+
 /* The next task, oldest frame first: its runnable rows, else a brick of
  * its position to prepare. (under mu) */
-static int take_task(struct pipe *p, struct task *t)
+static int take_task(struct pipe *p, unsigned node, struct task *t)
 {
+    if (p->nnodes > 1)
+        return take_task_nodes(p, node, t);
     for (uint64_t i = p->frames_sunk; i < p->next_admit; i++) {
         struct fslot *f = &p->slots[i % p->nslots];
         if (f->state != S_RENDER || f->index != i)
@@ -195,6 +255,16 @@ static int prepare(struct pipe *p, struct live *lv, uint32_t b, unsigned worker,
         return rc;
     }
     lv->views[b] = v;
+    if (p->kn.check_nodes && p->nnodes > 1 && p->node_of[b] >= 0) {
+        /* where the kernel put the brick's slot memory */
+        uint64_t checked = 0;
+        int bad = trex_numa_misplaced(v.data, p->g->payload_bytes,
+                                      p->node_ids[p->node_of[b]], &checked);
+        pthread_mutex_lock(&p->mu);
+        p->pages_checked += checked;
+        p->pages_misplaced += bad > 0 ? (uint64_t)bad : 0;
+        pthread_mutex_unlock(&p->mu);
+    }
     if (p->kn.read_only)
         return 0;
     if (p->o->requant8 && (rc = requantize(p, lv, b)) < 0) {
@@ -265,13 +335,17 @@ void *pl_render_thread(void *arg)
     char name[16];
     snprintf(name, sizeof name, "trex-render-%u", w->idx);
     pthread_setname_np(pthread_self(), name);
+    /* NUMA: the workers round-robin over the nodes, each on its node's CPUs */
+    unsigned node = p->nnodes > 1 ? w->idx % p->nnodes : 0;
+    if (p->nnodes > 1)
+        trex_numa_pin(p->node_ids[node]); /* (refused: it runs anywhere, as without) */
     tacc_set(me, TREX_BUSY);
     pthread_mutex_lock(&p->mu);
     for (;;) {
         if (p->stop)
             break;
         struct task t;
-        if (!take_task(p, &t)) {
+        if (!take_task(p, node, &t)) {
             if (can_admit(p)) {
                 admit(p);
                 continue;

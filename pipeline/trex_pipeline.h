@@ -87,6 +87,8 @@ struct trex_pipe_knobs {
     int reread;                /* every frame is a read position of its own, even
                                   where the frame before shows the same step: each
                                   frame reads and prepares its bricks again */
+    int check_nodes;           /* NUMA: ask the kernel where each brick's slot memory
+                                  is (move_pages), counted in the report */
 };
 
 struct trex_pipe_opts {
@@ -129,6 +131,22 @@ struct trex_pipe_opts {
      * frame's own distance. */
     double target_ms;
     const struct trex_pipe_knobs *knobs; /* tests and benchmarks; NULL: none */
+    /* NUMA: 0 uses every memory node with CPUs -- the bricks split among
+     * them as among ranks (trex_decomp_nodes, balanced by drawing cost),
+     * each brick's slot memory on its node, the render workers pinned
+     * round-robin to the nodes, each taking its node's bricks first
+     * (stealing when it has none, counted); 1: one node, nothing pinned */
+    unsigned numa_nodes;
+};
+
+#define TREX_PIPE_MAX_NODES 16
+/* Per memory node (NUMA), in the report. */
+struct trex_pipe_node_report {
+    int node;                        /* its number */
+    unsigned workers;                /* render workers pinned to it */
+    uint64_t bytes_read;             /* of its bricks */
+    uint64_t bricks_local, bricks_remote; /* its bricks prepared by its own workers, or others' */
+    uint64_t rows_local, rows_remote;     /* its row tasks likewise */
 };
 
 struct trex_pipe_stage_report {
@@ -154,6 +172,10 @@ struct trex_pipe_report {
     uint64_t bricks_skipped;         /* ... and left unread: no frame of their step needed them */
     uint64_t bricks_clipped;         /* bricks clipping left out, summed over the frames */
     uint64_t net_sent, net_received; /* the exchange's bytes, over the frames */
+    unsigned nnodes;                 /* memory nodes used (1: no NUMA placement) */
+    struct trex_pipe_node_report node[TREX_PIPE_MAX_NODES];
+    uint64_t pages_checked, pages_misplaced; /* knobs.check_nodes: slot memory pages
+                                                asked about, and not on their brick's node */
     double wall;                     /* seconds from start to the last frame */
     unsigned ring_steps;
     char notes[1024];                /* the renderer's and the reader's fallbacks, once each */
@@ -250,6 +272,12 @@ int trex_decomp_build(const struct trex_geom *g, unsigned nranks, const unsigned
                       unsigned nlevels, const uint64_t *weight, struct trex_decomp *d,
                       struct trex_err *e);
 void trex_decomp_free(struct trex_decomp *d);
+/* The bricks of mask (NULL: all) among nnodes memory nodes, as ranks are:
+ * their bounding box cut into nnodes slabs along its longest axis,
+ * balanced by weight (NULL: one each).  node_of[b]: 0..nnodes-1, or -1
+ * for a brick outside the mask.  0, or -errno with e. */
+int trex_decomp_nodes(const struct trex_geom *g, const uint8_t *mask, const uint64_t *weight,
+                      unsigned nnodes, int *node_of, struct trex_err *e);
 /* The ranks back to front for a (world) camera of the store: order[0] the
  * farthest region.  Every node's slabs far to near, the slab holding the
  * eye last: a visibility order of convex regions, correct for an eye

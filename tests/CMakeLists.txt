@@ -133,6 +133,12 @@ endif()
 add_test(NAME test_kernel COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/kernel/guest.sh
   $<TARGET_FILE:trex>)
 set_tests_properties(test_kernel PROPERTIES LABELS kernel TIMEOUT 900 SKIP_RETURN_CODE 77)
+# NUMA placement on a two-node guest (the same qemu guest): every brick's
+# ring memory on its node (move_pages), both nodes reading and rendering
+# their bricks, frames equal to --numa off's (tests/kernel/numa.sh)
+add_test(NAME test_numa COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/kernel/numa.sh
+  $<TARGET_FILE:trex>)
+set_tests_properties(test_numa PROPERTIES LABELS numa TIMEOUT 600 SKIP_RETURN_CODE 77)
 
 # regions across ranks on one process: the decomposition, and its
 # regions' partial frames composited in its order equal the whole frame

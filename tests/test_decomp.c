@@ -124,6 +124,44 @@ static void nearest_cut(const struct trex_geom *g)
     free(w);
 }
 
+/* A rank's bricks among memory nodes (trex_decomp_nodes): every brick of
+ * the mask on one node, the others on none; the nodes' shares within a
+ * slice of each other; one node: all on node 0. */
+static void nodes(const struct trex_geom *g)
+{
+    uint8_t *mask = malloc(g->nbricks);
+    int *node = malloc(g->nbricks * sizeof *node);
+    REQUIRE(mask && node, "out of memory");
+    for (uint32_t b = 0; b < g->nbricks; b++) { /* a 3 x 6 x 4 box of the 6^3 grid */
+        uint32_t c[3];
+        trex_geom_brick_coord(g, b, c);
+        mask[b] = c[0] >= 3 && c[2] < 4;
+    }
+    struct trex_err e;
+    for (unsigned nn = 1; nn <= 4; nn++) {
+        REQUIRE(trex_decomp_nodes(g, mask, NULL, nn, node, &e) == 0, "%s", e.msg);
+        unsigned count[4] = {0}, bad = 0;
+        for (uint32_t b = 0; b < g->nbricks; b++) {
+            if (!mask[b]) {
+                bad += node[b] != -1;
+                continue;
+            }
+            if (node[b] < 0 || node[b] >= (int)nn)
+                bad++;
+            else
+                count[node[b]]++;
+        }
+        unsigned mn = 72, mx = 0;
+        for (unsigned k = 0; k < nn; k++)
+            mn = count[k] < mn ? count[k] : mn, mx = count[k] > mx ? count[k] : mx;
+        /* slabs of the box's longest axis (y, 6 slices of 12 bricks) */
+        CHECK(!bad && mx - mn <= 12 && mn > 0, "%u nodes: %u misplaced, %u..%u bricks each", nn,
+              bad, mn, mx);
+    }
+    free(mask);
+    free(node);
+}
+
 /* What drawing each brick costs (trex_pipe_brick_work): its footprint's
  * pixels in each frame that draws it; nothing for bricks clipped away or
  * off-screen; the nearer corner's brick more than the far one's; over two
@@ -288,6 +326,7 @@ int main(int argc, char **argv)
     REQUIRE(trex_store_open(t_tmp("%s/rt", dir), &s, &e) == 0, "%s", e.msg);
     partition(trex_store_geom(s));
     nearest_cut(trex_store_geom(s));
+    nodes(trex_store_geom(s));
     trex_store_close(s);
     brick_work();
     regions_composite();

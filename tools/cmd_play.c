@@ -67,6 +67,11 @@ static const char usage_text2[] =
     "  --in-flight F         frames in flight between render and sink (default 3)\n"
     "  --io-engine E         io_uring (default), libaio or pread\n"
     "  --buffered            no O_DIRECT\n"
+    "  --numa auto|off       auto (default): on a machine of several memory nodes\n"
+    "                        the bricks are split among the nodes, each brick's\n"
+    "                        ring memory on its node, the render threads pinned\n"
+    "                        to the nodes taking their node's bricks first; off:\n"
+    "                        one node, nothing pinned\n"
     "output:\n"
     "  -o, --output DIR      write frame_NNNNNN.png there (N: the frame number;\n"
     "                        each under a temporary name, then renamed)\n"
@@ -78,6 +83,8 @@ static const char usage_text2[] =
     "                        one track per thread, one slice per task\n"
     "  -q, --quiet           no progress bar and no table\n"
     "benchmarks and tests:\n"
+    "  --test-check-nodes    ask the kernel where each brick's ring memory is\n"
+    "                        (move_pages) and report pages not on its node\n"
     "  --read-only           the read stage alone: bricks are read (and checked) as\n"
     "                        for playback, nothing is rendered or written\n"
     "  --test-slow STAGE:MS[@RANK]  make read, render, composite, network or sink\n"
@@ -498,6 +505,20 @@ static int write_report(const char *path, const char *store, const struct trex_p
     fprintf(f, "  },\n  \"bottleneck\": \"%s\",\n  \"paced\": %s,\n  \"verdict\": ",
             trex_stage_name(rr ? rr->limit_stage : r->bottleneck), r->paced ? "true" : "false");
     cli_json_str(f, rr ? rr->verdict : r->verdict);
+    fprintf(f, ",\n  \"numa\": {\"nodes\": %u, \"pages_checked\": %llu, \"pages_misplaced\": %llu, "
+               "\"per_node\": [",
+            r->nnodes, (unsigned long long)r->pages_checked,
+            (unsigned long long)r->pages_misplaced);
+    for (unsigned k = 0; k < r->nnodes && r->nnodes > 1; k++) {
+        const struct trex_pipe_node_report *n = &r->node[k];
+        fprintf(f,
+                "%s\n    {\"node\": %d, \"workers\": %u, \"bytes_read\": %llu, \"bricks_local\": %llu, "
+                "\"bricks_remote\": %llu, \"rows_local\": %llu, \"rows_remote\": %llu}",
+                k ? "," : "", n->node, n->workers, (unsigned long long)n->bytes_read,
+                (unsigned long long)n->bricks_local, (unsigned long long)n->bricks_remote,
+                (unsigned long long)n->rows_local, (unsigned long long)n->rows_remote);
+    }
+    fprintf(f, "%s]}", r->nnodes > 1 ? "\n  " : "");
     if (rr)
         json_ranks(f, rr, all);
     fprintf(f, ",\n  \"probes\": [");
@@ -645,6 +666,22 @@ static void print_table(FILE *f, const struct trex_pipe_report *r,
     if (r->bricks_clipped)
         fprintf(f, "; %llu brick-frames clipped away", (unsigned long long)r->bricks_clipped);
     fprintf(f, ")\n");
+    if (r->nnodes > 1) {
+        fprintf(f, "numa: %u nodes", r->nnodes);
+        for (unsigned k = 0; k < r->nnodes; k++) {
+            const struct trex_pipe_node_report *n = &r->node[k];
+            fprintf(f,
+                    "; node %d: %u workers, %.1f MB read, bricks %llu local / %llu stolen, rows "
+                    "%llu / %llu",
+                    n->node, n->workers, n->bytes_read / 1e6, (unsigned long long)n->bricks_local,
+                    (unsigned long long)n->bricks_remote, (unsigned long long)n->rows_local,
+                    (unsigned long long)n->rows_remote);
+        }
+        if (r->pages_checked)
+            fprintf(f, "; %llu of %llu slot pages off their node",
+                    (unsigned long long)r->pages_misplaced, (unsigned long long)r->pages_checked);
+        fprintf(f, "\n");
+    }
     if (rr)
         print_ranks(f, rr);
     fprintf(f, "bottleneck: %s\n", rr ? rr->verdict : r->verdict);
@@ -668,7 +705,7 @@ static int play_parse(int argc, char **argv, struct play_args *a)
 {
     enum { O_STEPS = SO_LAST + 1, O_REVERSE, O_LOOP, O_ORBIT, O_PATH, O_ISTEP, O_FPS, O_DROP,
            O_KEEP, O_RING, O_INFLIGHT, O_ENGINE, O_BUFFERED, O_Y4M, O_REPORT, O_TRACE, O_SLOW,
-           O_READONLY, O_TARGET, O_ACCURACY, O_PROBE };
+           O_READONLY, O_TARGET, O_ACCURACY, O_PROBE, O_NUMA, O_CHECK_NODES };
     static const struct option opts[] = {SCENE_LONG_OPTS,
                                          {"steps", required_argument, NULL, O_STEPS},
                                          {"reverse", no_argument, NULL, O_REVERSE},
@@ -690,6 +727,8 @@ static int play_parse(int argc, char **argv, struct play_args *a)
                                          {"quiet", no_argument, NULL, 'q'},
                                          {"test-slow", required_argument, NULL, O_SLOW},
                                          {"read-only", no_argument, NULL, O_READONLY},
+                                         {"numa", required_argument, NULL, O_NUMA},
+                                         {"test-check-nodes", no_argument, NULL, O_CHECK_NODES},
                                          {"target-ms", required_argument, NULL, O_TARGET},
                                          {"accuracy", required_argument, NULL, O_ACCURACY},
                                          {"probe", required_argument, NULL, O_PROBE},
@@ -798,6 +837,14 @@ static int play_parse(int argc, char **argv, struct play_args *a)
             break;
         case O_ACCURACY:
             a->acc_path = optarg;
+            break;
+        case O_NUMA:
+            if (strcmp(optarg, "auto") && strcmp(optarg, "off"))
+                return cli_error("--numa: expected auto or off, got '%s'", optarg);
+            a->po.numa_nodes = !strcmp(optarg, "off");
+            break;
+        case O_CHECK_NODES:
+            a->kn.check_nodes = 1;
             break;
         case O_READONLY:
             a->kn.read_only = 1;

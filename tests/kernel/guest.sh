@@ -14,49 +14,11 @@
 set -u
 trex=$1
 work=${2:-$(mktemp -d "${TMPDIR:-/tmp}/trex-kernel-XXXXXX")}
-qemu=$(command -v qemu-system-x86_64 || true)
-kimg=$(ls /boot/vmlinuz-6.1.* 2>/dev/null | sort | tail -n 1)
-busybox=$(command -v busybox || true)
-mkfs=$(command -v mkfs.ext4 || echo /sbin/mkfs.ext4)
-skip() { echo "SKIP: $*"; rm -rf "$work"; exit 77; }
-[ -n "$qemu" ] || skip "qemu-system-x86_64 is not installed (apt-get install qemu-system-x86)"
-[ -n "$kimg" ] || skip "no /boot/vmlinuz-6.1.* (apt-get install linux-image-amd64)"
-[ -n "$busybox" ] && ldd "$busybox" 2>&1 | grep -q "not a dynamic executable" ||
-  skip "no static busybox (apt-get install busybox-static)"
-[ -x "$mkfs" ] || skip "no mkfs.ext4 (apt-get install e2fsprogs)"
-command -v cpio > /dev/null || skip "no cpio (apt-get install cpio)"
-kver=${kimg#/boot/vmlinuz-}
-mods=/lib/modules/$kver
-[ -f "$mods/modules.dep" ] || skip "no $mods/modules.dep"
+. "$(dirname "$0")/guest_lib.sh"
+guest_check
+guest_root
 
-root=$work/root
-rm -rf "$root"
-mkdir -p "$root/bin" "$root/lib/modules" "$root/proc" "$root/sys" "$root/dev" "$root/t" \
-  "$root/mnt" "$root/tmp"
-cp "$busybox" "$root/bin/busybox"
-cp "$trex" "$root/bin/trex"
-# the libraries the binary needs, at the paths the loader looks in
-ldd "$trex" | awk '/=>/ {print $3} /^[[:space:]]*\// {print $1}' | while read -r lib; do
-  [ -f "$lib" ] || continue
-  mkdir -p "$root$(dirname "$lib")"
-  cp -L "$lib" "$root$lib"
-done
-# modules for the second disk and ext4, dependencies first (modules.dep)
-order=""
-add_mod() {
-  for m in $order; do [ "$m" = "$1" ] && return; done
-  deps=$(grep "^$1:" "$mods/modules.dep" | cut -d: -f2)
-  for d in $deps; do add_mod "$d"; done
-  order="$order $1"
-}
-for m in kernel/drivers/virtio/virtio_pci.ko kernel/drivers/block/virtio_blk.ko \
-  kernel/crypto/crc32c_generic.ko kernel/fs/ext4/ext4.ko; do
-  add_mod "$m"
-done
-for m in $order; do cp "$mods/$m" "$root/lib/modules/"; done
-mods_in=$(for m in $order; do printf '%s ' "/lib/modules/$(basename "$m")"; done)
-
-cat > "$root/init" <<EOF
+cat > "$work/init" <<EOF
 #!/bin/busybox sh
 /bin/busybox --install -s /bin
 export PATH=/bin
@@ -93,22 +55,10 @@ echo "GUEST done"
 sync
 poweroff -f
 EOF
-chmod +x "$root/init"
-(cd "$root" && find . | cpio -o -H newc 2>/dev/null | gzip -1) > "$work/initramfs.gz" ||
-  { echo "FAIL: cannot pack the initramfs"; exit 1; }
 rm -f "$work/ext4.img"
 truncate -s 700M "$work/ext4.img"
 "$mkfs" -q -F "$work/ext4.img" || { echo "FAIL: mkfs.ext4"; exit 1; }
-
-log=$work/console.txt
-timeout 900 "$qemu" -accel tcg -machine q35 -cpu max -m 2048 -smp 2 \
-  -object memory-backend-ram,id=m0,size=1024M -object memory-backend-ram,id=m1,size=1024M \
-  -numa node,nodeid=0,cpus=0,memdev=m0 -numa node,nodeid=1,cpus=1,memdev=m1 \
-  -kernel "$kimg" -initrd "$work/initramfs.gz" \
-  -append "console=ttyS0 quiet panic=-1 rdinit=/init" \
-  -drive file="$work/ext4.img",if=virtio,format=raw,cache=unsafe \
-  -nographic -no-reboot -serial mon:stdio > "$log" 2>&1 < /dev/null
-qrc=$?
+guest_boot "$work/init" "$work/ext4.img"
 tr -d '\r' < "$log" | grep -E "^(GUEST|CASE|  \|)" || true
 fail=0
 grep -q "GUEST done" "$log" || { echo "FAIL: the guest did not finish (qemu exit $qrc)"; fail=1; }
