@@ -26,8 +26,10 @@ struct trex_mpi_comp {
     MPI_Comm comm;
     int rank, size, nr, k[TREX_MPI_MAX_ROUNDS];
     uint32_t w, h;
-    float *send, *recv, *acc; /* packed pieces out, pieces in, a band composited */
-    size_t cap;               /* floats in each */
+    float *recv;              /* a round's pieces in */
+    size_t cap;               /* floats in it */
+    int32_t (*boxes)[5];      /* the gather: every rank's box, and that it got there */
+    MPI_Request *reqs;        /* the gather's receives (rank 0) */
     enum trex_op op;          /* how pieces combine (OVER: in visibility order) */
 };
 
@@ -39,9 +41,9 @@ void trex_mpi_comp_destroy(struct trex_mpi_comp *c)
         return;
     if (c->comm != MPI_COMM_NULL)
         MPI_Comm_free(&c->comm);
-    free(c->send);
     free(c->recv);
-    free(c->acc);
+    free(c->boxes);
+    free(c->reqs);
     free(c);
 }
 
@@ -75,10 +77,10 @@ int trex_mpi_comp_create(MPI_Comm comm, uint32_t width, uint32_t height,
     c->h = height;
     /* a round's pieces of one band: at most the band and a row per piece */
     c->cap = ((size_t)height + 64) * width * 4;
-    c->send = malloc(c->cap * sizeof(float));
     c->recv = malloc(c->cap * sizeof(float));
-    c->acc = malloc(c->cap * sizeof(float));
-    if (!c->send || !c->recv || !c->acc || !width || !height) {
+    c->boxes = malloc((size_t)c->size * sizeof *c->boxes);
+    c->reqs = malloc((size_t)c->size * sizeof *c->reqs);
+    if (!c->recv || !c->boxes || !c->reqs || !width || !height) {
         trex_mpi_comp_destroy(c);
         return trex_err_set(e, width && height ? -ENOMEM : -EINVAL,
                             width && height ? "out of memory" : "an empty frame");
@@ -115,13 +117,36 @@ static void box_union(int32_t u[4], const int32_t b[4])
     u[3] = b[3] > u[3] ? b[3] : u[3];
 }
 
-/* The pixels of box b of the frame, row after row, into dst. */
-static void pack(const struct trex_frame *f, const int32_t b[4], float *dst)
+/* MPI's type for box b of a frame W pixels wide: its rows of RGBA floats,
+ * from the box's first pixel on. */
+static int box_type(const int32_t b[4], int W, MPI_Datatype *t)
 {
-    size_t bw = (size_t)(b[2] - b[0]);
-    for (int32_t y = b[1]; y < b[3]; y++, dst += 4 * bw)
-        memcpy(dst, f->rgba + 4 * ((size_t)y * f->width + (size_t)b[0]), 4 * bw * sizeof(float));
+    int rc = MPI_Type_vector(b[3] - b[1], 4 * (b[2] - b[0]), 4 * W, MPI_FLOAT, t);
+    return rc == MPI_SUCCESS ? MPI_Type_commit(t) : rc;
 }
+
+/* A piece (box b, its pixels packed at src) into the frame, in place: in
+ * front of it (OVER) or behind it (under), or by the projection's op. */
+static void merge_piece(const struct trex_mpi_comp *c, struct trex_frame *img,
+                        const int32_t b[4], const float *src, int front)
+{
+    if (!box_area(b))
+        return;
+    size_t bw = (size_t)(b[2] - b[0]), W = img->width;
+    for (int32_t y = b[1]; y < b[3]; y++, src += 4 * bw) {
+        float *dst = img->rgba + 4 * ((size_t)y * W + (size_t)b[0]);
+        if (c->op != TREX_OP_OVER)
+            for (size_t x = 0; x < bw; x++)
+                trex_combine(c->op, src + 4 * x, dst + 4 * x);
+        else if (front)
+            for (size_t x = 0; x < bw; x++)
+                trex_over(src + 4 * x, dst + 4 * x);
+        else
+            for (size_t x = 0; x < bw; x++)
+                trex_under(src + 4 * x, dst + 4 * x);
+    }
+}
+
 
 int trex_mpi_comp_run(struct trex_mpi_comp *c, struct trex_frame *img, const int32_t box[4],
                       const int *order, struct trex_mpi_comp_stats *st, struct trex_err *e)
@@ -190,7 +215,7 @@ int trex_mpi_comp_run(struct trex_mpi_comp *c, struct trex_frame *img, const int
             break;
         /* the pieces: mine of each other member's part out, theirs of mine in */
         nreq = 0;
-        size_t so = 0, ro = 0, roff[64];
+        size_t ro = 0, roff[64];
         memcpy(hdr_in[digit], hdr_out[digit], sizeof mine);
         for (int j = 0; j < k && rc == 0; j++) {
             if (j == digit)
@@ -210,13 +235,17 @@ int trex_mpi_comp_run(struct trex_mpi_comp *c, struct trex_frame *img, const int
                 ro += na;
                 s.bytes_received += na * sizeof(float);
             }
-            if (nb && rc == 0) {
-                pack(img, hdr_out[j], c->send + so);
-                int b = MPI_Isend(c->send + so, (int)nb, MPI_FLOAT, peer, 2 * r + 1, c->comm,
-                                  &req[nreq++]);
+            if (nb && rc == 0) { /* (straight from the frame: its rows of the box) */
+                MPI_Datatype t;
+                int b = box_type(hdr_out[j], W, &t);
+                if (b == MPI_SUCCESS) {
+                    b = MPI_Isend(img->rgba + 4 * ((size_t)hdr_out[j][1] * (size_t)W +
+                                                   (size_t)hdr_out[j][0]),
+                                  1, t, peer, 2 * r + 1, c->comm, &req[nreq++]);
+                    MPI_Type_free(&t);
+                }
                 if (b != MPI_SUCCESS)
                     rc = mpi_fail(e, b, "piece exchange");
-                so += nb;
                 s.bytes_sent += nb * sizeof(float);
             }
         }
@@ -228,7 +257,7 @@ int trex_mpi_comp_run(struct trex_mpi_comp *c, struct trex_frame *img, const int
         int32_t ny0 = py[digit], ny1 = py[digit + 1], u[4] = {0, 0, 0, 0};
         for (int j = 0; j < k; j++)
             box_union(u, hdr_in[j]);
-        int idx[64];
+        int idx[64] = {0};
         for (int j = 0; j < k; j++)
             idx[j] = j;
         for (int a = 1; a < k; a++) /* by visibility: farthest first */
@@ -238,32 +267,17 @@ int trex_mpi_comp_run(struct trex_mpi_comp *c, struct trex_frame *img, const int
                 idx[b] = idx[b - 1];
                 idx[b - 1] = t;
             }
-        size_t uw = (size_t)(u[2] - u[0]), un = box_area(u);
-        if (un) {
-            memset(c->acc, 0, un * 4 * sizeof(float));
-            for (int q = 0; q < k; q++) {
-                int j = idx[q];
-                const int32_t *b = hdr_in[j];
-                if (!box_area(b))
-                    continue;
-                size_t bw = (size_t)(b[2] - b[0]);
-                for (int32_t y = b[1]; y < b[3]; y++) {
-                    const float *src = j == digit
-                                           ? img->rgba + 4 * ((size_t)y * (size_t)W + (size_t)b[0])
-                                           : c->recv + roff[j] + 4 * (size_t)(y - b[1]) * bw;
-                    float *dst = c->acc + 4 * ((size_t)(y - u[1]) * uw + (size_t)(b[0] - u[0]));
-                    if (c->op == TREX_OP_OVER)
-                        for (size_t x = 0; x < bw; x++)
-                            trex_over(src + 4 * x, dst + 4 * x);
-                    else
-                        for (size_t x = 0; x < bw; x++)
-                            trex_combine(c->op, src + 4 * x, dst + 4 * x);
-                }
-            }
-            for (int32_t y = u[1]; y < u[3]; y++)
-                memcpy(img->rgba + 4 * ((size_t)y * (size_t)W + (size_t)u[0]),
-                       c->acc + 4 * (size_t)(y - u[1]) * uw, 4 * uw * sizeof(float));
-        }
+        /* in place, from my piece outward: the nearer pieces over it
+         * (nearest first), it over the farther ones (nearest first); a
+         * projection's values combined in any order.  (My band of the
+         * frame is zero outside my piece.) */
+        int pm = 0;
+        while (idx[pm] != digit)
+            pm++;
+        for (int at = pm + 1; at < k; at++)
+            merge_piece(c, img, hdr_in[idx[at]], c->recv + roff[idx[at]], 1);
+        for (int at = pm - 1; at >= 0; at--)
+            merge_piece(c, img, hdr_in[idx[at]], c->recv + roff[idx[at]], 0);
         memcpy(mine, u, sizeof mine);
         y0 = ny0, y1 = ny1;
         stride *= k;
@@ -271,30 +285,22 @@ int trex_mpi_comp_run(struct trex_mpi_comp *c, struct trex_frame *img, const int
     }
     if (posp != pos)
         free(posp);
-    /* the gather: each rank's part (its box) to rank 0 */
+    /* the gather: each rank's part (its box) to rank 0, straight from the
+     * frame into rank 0's.  Every rank learns every box, and whether every
+     * rank got here, in one collective (so none waits for ever) */
+    int32_t(*all)[5] = c->boxes;
+    int32_t me5[5] = {mine[0], mine[1], mine[2], mine[3], rc == 0};
+    int g = MPI_Allgather(me5, 5, MPI_INT32_T, all, 5, MPI_INT32_T, c->comm);
+    if (rc == 0 && g != MPI_SUCCESS)
+        rc = mpi_fail(e, g, "gather");
+    for (int q = 0; rc == 0 && q < P; q++)
+        if (!all[q][4])
+            rc = trex_err_set(e, -EPROTO, "rank %d failed before the gather", q);
     if (rc == 0) {
-        int32_t *boxes = me == 0 ? malloc((size_t)P * 4 * sizeof *boxes) : NULL;
-        if (me == 0 && !boxes)
-            rc = trex_err_set(e, -ENOMEM, "out of memory");
-        /* (every rank joins the collectives, so none waits for ever) */
-        int ok = rc == 0, all = 0;
-        MPI_Allreduce(&ok, &all, 1, MPI_INT, MPI_LAND, c->comm);
-        if (rc == 0 && !all)
-            rc = trex_err_set(e, -ENOMEM, "out of memory on another rank");
-        int g = rc ? MPI_SUCCESS : MPI_Gather(mine, 4, MPI_INT32_T, boxes, 4, MPI_INT32_T, 0, c->comm);
-        if (rc == 0 && g != MPI_SUCCESS)
-            rc = mpi_fail(e, g, "gather");
-        if (rc == 0)
-            s.bytes_sent += 16, s.bytes_received += me == 0 ? 16u * (unsigned)P : 0;
-        if (rc == 0 && me != 0 && box_area(mine)) {
-            size_t n = box_area(mine) * 4;
-            pack(img, mine, c->send);
-            int a = MPI_Send(c->send, (int)n, MPI_FLOAT, 0, 1000, c->comm);
-            if (a != MPI_SUCCESS)
-                rc = mpi_fail(e, a, "gather");
-            s.bytes_sent += n * sizeof(float);
-        }
-        if (rc == 0 && me == 0) {
+        s.bytes_sent += 20, s.bytes_received += 20u * (unsigned)(P - 1);
+        MPI_Request *req = c->reqs;
+        int nreq = 0;
+        if (me == 0) {
             /* outside my own part's box, nothing yet */
             for (int32_t y = 0; y < (int32_t)c->h; y++) {
                 float *row = img->rgba + 4 * (size_t)y * (size_t)W;
@@ -305,24 +311,30 @@ int trex_mpi_comp_run(struct trex_mpi_comp *c, struct trex_frame *img, const int
                 memset(row, 0, 4 * (size_t)mine[0] * sizeof(float));
                 memset(row + 4 * (size_t)mine[2], 0, 4 * (size_t)(W - mine[2]) * sizeof(float));
             }
-            for (int q = 1; q < P && rc == 0; q++) {
-                const int32_t *b = boxes + 4 * q;
-                size_t n = box_area(b) * 4;
-                if (!n)
-                    continue;
-                int a = MPI_Recv(c->recv, (int)n, MPI_FLOAT, q, 1000, c->comm, MPI_STATUS_IGNORE);
-                if (a != MPI_SUCCESS) {
-                    rc = mpi_fail(e, a, "gather");
-                    break;
-                }
-                size_t bw = (size_t)(b[2] - b[0]);
-                for (int32_t y = b[1]; y < b[3]; y++)
-                    memcpy(img->rgba + 4 * ((size_t)y * (size_t)W + (size_t)b[0]),
-                           c->recv + 4 * (size_t)(y - b[1]) * bw, 4 * bw * sizeof(float));
-                s.bytes_received += n * sizeof(float);
-            }
         }
-        free(boxes);
+        for (int q = me == 0 ? 1 : me; rc == 0 && q < (me == 0 ? P : me + 1); q++) {
+            const int32_t *b = all[q];
+            if (!box_area(b))
+                continue;
+            MPI_Datatype t;
+            int a = box_type(b, W, &t);
+            float *at = img->rgba + 4 * ((size_t)b[1] * (size_t)W + (size_t)b[0]);
+            MPI_Request one;
+            if (a == MPI_SUCCESS) {
+                a = me == 0 ? MPI_Irecv(at, 1, t, q, 1000, c->comm, &req[nreq++])
+                            : MPI_Isend(at, 1, t, 0, 1000, c->comm, &one);
+                MPI_Type_free(&t);
+            }
+            if (a == MPI_SUCCESS && me != 0)
+                a = MPI_Wait(&one, MPI_STATUS_IGNORE);
+            if (a != MPI_SUCCESS)
+                rc = mpi_fail(e, a, "gather");
+            size_t n = box_area(b) * 4 * sizeof(float);
+            *(me == 0 ? &s.bytes_received : &s.bytes_sent) += n;
+        }
+        if (me == 0 && nreq && (g = MPI_Waitall(nreq, req, MPI_STATUSES_IGNORE)) != MPI_SUCCESS &&
+            rc == 0)
+            rc = mpi_fail(e, g, "gather");
     }
     s.seconds = MPI_Wtime() - t0;
     if (st)

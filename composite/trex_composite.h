@@ -37,6 +37,17 @@ static inline void trex_over(const float *front, float *back)
     back[3] = front[3] + t * back[3];
 }
 
+/* Premultiplied OVER the other way round: front over back, into front
+ * (what is added goes behind). */
+static inline void trex_under(const float *back, float *front)
+{
+    float t = 1 - front[3];
+    front[0] += t * back[0];
+    front[1] += t * back[1];
+    front[2] += t * back[2];
+    front[3] += t * back[3];
+}
+
 /* Back-to-front order of the bricks of a grid with nb[a] bricks along
  * axis a, whose boundaries along a are at planes[a][0..nb[a]] (world
  * coordinates, increasing).  Perspective: the eye position decides which
