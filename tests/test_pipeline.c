@@ -2,13 +2,16 @@
  * table's contract (a counting renderer checks the order of its hooks and
  * how often each is called), a renderer's failure stopping the run with its
  * message, trex_pipe_still against trex_pipe_run, the reread knob,
- * requant8's refusal on an 8-bit store, and the frame lists of
- * trex_frames_build (loop, reverse, orbit, camera path, refinement). */
+ * requant8's refusal on an 8-bit store, the network stage with a test
+ * exchange (frames in order, the picture it hands back shown, its bytes
+ * and waits counted, its failure stopping the run), and the frame lists
+ * of trex_frames_build (loop, reverse, orbit, camera path, refinement). */
 #include "harness.h"
 #include "trex_pipeline.h"
 
 #include <math.h>
 #include <pthread.h>
+#include <time.h>
 
 static const char *trex, *dir;
 
@@ -338,6 +341,86 @@ static void still_is_run(struct trex_store *s, const struct trex_tf *tf)
     trex_frame_free(&c.last);
 }
 
+/* The network stage without MPI: an exchange that doubles the frames it
+ * is handed (as compositing with an equal partner would, give or take
+ * OVER) and says it sent bytes and waited; one that fails at frame 3. */
+struct xch {
+    int calls, fail_at, replace;
+    uint64_t order_bad;
+    uint64_t next;
+};
+
+static int exchange(void *ctx, struct trex_pipe_exchange *x, struct trex_err *e)
+{
+    struct xch *c = ctx;
+    c->order_bad += x->index != c->next++;
+    if (c->fail_at >= 0 && c->calls == c->fail_at)
+        return trex_err_set(e, -EPROTO, "the test exchange fails at frame %d", c->calls);
+    c->calls++;
+    size_t n = (size_t)4 * x->img->width * x->img->height;
+    if (c->replace)
+        for (size_t i = 0; i < n; i++)
+            x->img->rgba[i] *= 0.5f;
+    x->bytes_sent = 1000;
+    x->bytes_received = 10;
+    struct timespec ts = {0, 3 * 1000000L}; /* "waiting" 3 ms for the others */
+    nanosleep(&ts, NULL);
+    x->waited = 0.003;
+    return c->replace;
+}
+
+static void network_stage(struct trex_store *s, const struct trex_tf *tf)
+{
+    struct trex_pipe_frame fr[6];
+    for (int i = 0; i < 6; i++)
+        fr[i] = view(s, (uint32_t)(i / 2));
+    struct trex_pipe_opts po;
+    struct collect c;
+    opts(&po, tf, &c);
+    struct trex_pipe_report rep;
+    struct trex_err msg;
+    REQUIRE(trex_pipe_run(s, fr, 6, &po, &rep, &msg) == 0, "run: %s", msg.msg);
+    CHECK(rep.st[TREX_STAGE_NETWORK].threads == 0 && rep.st[TREX_STAGE_NETWORK].frames == 0,
+          "no exchange, yet a network stage");
+    trex_pipe_report_free(&rep);
+    struct trex_frame plain;
+    REQUIRE(trex_frame_init(&plain, 48, 40) == 0, "oom");
+    memcpy(plain.rgba, c.last.rgba, sizeof(float) * 4 * 48 * 40);
+    /* replacing the picture: the sink gets the exchanged one */
+    struct xch x = {.fail_at = -1, .replace = 1};
+    po.exchange = exchange;
+    po.exchange_ctx = &x;
+    c.frames = 0;
+    REQUIRE(trex_pipe_run(s, fr, 6, &po, &rep, &msg) == 0, "run: %s", msg.msg);
+    double off = 0;
+    for (size_t i = 0; i < (size_t)4 * 48 * 40; i++)
+        off = fmax(off, fabs(c.last.rgba[i] - 0.5f * plain.rgba[i]));
+    const struct trex_pipe_stage_report *n = &rep.st[TREX_STAGE_NETWORK];
+    CHECK(x.calls == 6 && !x.order_bad && c.frames == 6 && off < 1e-6,
+          "exchange: %d calls, %llu out of order, %llu frames, off by %g", x.calls,
+          (unsigned long long)x.order_bad, (unsigned long long)c.frames, off);
+    CHECK(n->threads == 1 && n->frames == 6 && rep.net_sent == 6000 && rep.net_received == 60,
+          "network stage: %u threads, %llu frames, %llu / %llu bytes", n->threads,
+          (unsigned long long)n->frames, (unsigned long long)rep.net_sent,
+          (unsigned long long)rep.net_received);
+    /* the waits are blocked time, not busy: 6 x 3 ms */
+    CHECK(n->blocked >= 0.017 && n->busy < n->blocked + 0.05,
+          "network: busy %g s, blocked %g s", n->busy, n->blocked);
+    trex_pipe_report_free(&rep);
+    /* an exchange that fails stops playback with its message (no frame
+     * after it is handed on) */
+    struct xch y = {.fail_at = 3, .replace = 0};
+    po.exchange_ctx = &y;
+    c.frames = 0;
+    int rc = trex_pipe_run(s, fr, 6, &po, &rep, &msg);
+    CHECK(rc == -EPROTO && strstr(msg.msg, "the test exchange fails at frame 3") && c.frames <= 3,
+          "a failing exchange: rc %d, %llu frames, '%s'", rc, (unsigned long long)c.frames,
+          msg.msg);
+    trex_pipe_report_free(&rep);
+    trex_frame_free(&plain);
+    trex_frame_free(&c.last);
+}
+
 static void frame_lists(struct trex_store *s)
 {
     struct trex_pipe_frame base = view(s, 0), *f;
@@ -421,6 +504,7 @@ int main(int argc, char **argv)
     REQUIRE(trex_tf_default(&tf, m->map.lo, m->map.hi, 0.5) == 0, "tf");
     renderer_contract(s, &tf);
     still_is_run(s, &tf);
+    network_stage(s, &tf);
     frame_lists(s);
     trex_tf_free(&tf);
     trex_store_close(s);

@@ -6,6 +6,7 @@
 #include <pthread.h>
 #include <stdarg.h>
 #include <stdatomic.h>
+#include <sched.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -284,10 +285,19 @@ int cli_should_stop(void *ctx)
     return atomic_load(&cli_interrupted) != 0;
 }
 
+unsigned cli_allowed_cpus(void)
+{
+    cpu_set_t set;
+    long n = sysconf(_SC_NPROCESSORS_ONLN);
+    if (sched_getaffinity(0, sizeof set, &set) == 0 && CPU_COUNT(&set) > 0)
+        n = CPU_COUNT(&set); /* (taskset, a cpuset, mpirun's binding) */
+    return n < 1 ? 1 : (unsigned)n;
+}
+
 unsigned cli_default_threads(void)
 {
-    long n = sysconf(_SC_NPROCESSORS_ONLN);
-    return n < 1 ? 1 : n > 64 ? 64 : (unsigned)n;
+    unsigned n = cli_allowed_cpus();
+    return n > 64 ? 64 : n;
 }
 
 void cli_raise_nofile(void)

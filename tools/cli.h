@@ -75,7 +75,10 @@ void progress_cb(void *ctx, uint64_t done, uint64_t total, uint64_t bytes);
  * is one of them; threads <= 1 runs inline).  Stops handing out work once
  * any call returns non-zero and returns the first non-zero result (by the
  * order of failure). */
-/* Default thread count: online CPUs. */
+/* The CPUs this process may run on (its affinity: taskset, a cpuset,
+ * mpirun's binding), at least 1. */
+unsigned cli_allowed_cpus(void);
+/* Default thread count: those CPUs (at most 64). */
 unsigned cli_default_threads(void);
 
 /* A JSON string literal of s, quoted and escaped. */

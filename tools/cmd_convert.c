@@ -72,7 +72,7 @@ static const char usage_text[] =
     "  --brick N            brick edge (default 128, clipped to dims)\n"
     "  --ghost G            ghost voxels on each side (default 1)\n"
     "  --stripes D1,D2,...  spread brick files round-robin over these directories\n"
-    "  --threads N          worker threads (default: online CPUs)\n"
+    "  --threads N          worker threads (default: the CPUs it may run on)\n"
     "  --force              replace an existing store\n"
     "\n"
     "Missing voxels (NaN, --missing values, outside --valid-range, a NetCDF\n"

@@ -35,7 +35,7 @@ static const char usage_text[] =
     "  --ghost G            ghost voxels on each side (default 1)\n"
     "  --stripes D1,D2,...  spread brick files round-robin over these directories\n"
     "  --seed S             seed of the random modes (default 1)\n"
-    "  --threads N          worker threads (default: online CPUs)\n"
+    "  --threads N          worker threads (default: the CPUs it may run on)\n"
     "  --force              replace an existing store\n";
 
 /* What the command line asks for. */

@@ -9,6 +9,7 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <unistd.h>
 
 #ifdef TREX_HAVE_MPI
 #include "trex_composite_mpi.h"
@@ -30,6 +31,18 @@ void ranks_init(int *argc, char ***argv)
     MPI_Comm_size(MPI_COMM_WORLD, &n_ranks);
     cli_quiet_rank = my_rank != 0;
     opterr = !cli_quiet_rank; /* (getopt's own messages: rank 0's only) */
+    /* mpirun binds each rank to one core by default (up to 2 ranks): a
+     * rank's threads then share it */
+    long online = sysconf(_SC_NPROCESSORS_ONLN);
+    const char *local = getenv("OMPI_COMM_WORLD_LOCAL_SIZE");
+    long nlocal = local ? atol(local) : 1;
+    unsigned allowed = cli_allowed_cpus();
+    if (online > 0 && allowed < (unsigned long)online && nlocal * (long)allowed < online)
+        cli_warn("rank 0 may use %u of this machine's %ld CPUs (%ld rank%s here; mpirun binds "
+                 "each to a core by default): give mpirun --bind-to none so that the ranks' "
+                 "threads use them all",
+                 allowed, online, nlocal, nlocal == 1 ? "" : "s");
+
 }
 
 void ranks_finalize(void)

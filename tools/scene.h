@@ -166,7 +166,7 @@ int scene_opts_parse(struct scene_opts *o, int c, const char *arg);
     "                        header: EGL on a GPU, else OSMesa; TREX_GL=egl|osmesa\n" \
     "                        picks one; without either at run time: the ray\n" \
     "                        caster, said)\n" \
-    "  --threads N           render threads (default: online CPUs)\n"                     \
+    "  --threads N           render threads (default: the CPUs it may run on)\n"  \
     "  --compositors M       compositing threads (default: as --threads)\n"
 /* Prints both. */
 void scene_usage(FILE *f);
