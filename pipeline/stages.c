@@ -444,6 +444,18 @@ void *pl_render_thread(void *arg)
 
 /* ---- the composite stage ----------------------------------------------------- */
 
+/* A stage thread waits (starved) for frame i to reach `state` in its slot
+ * (under mu): the slot, or NULL when the run stops. */
+static struct fslot *wait_frame(struct pipe *p, struct tacc *me, uint64_t i, int state)
+{
+    struct fslot *f = &p->slots[i % p->nslots];
+    tacc_set(me, TREX_STARVED);
+    while (!p->stop && !(f->index == i && f->state == state))
+        pthread_cond_wait(&p->cv_down, &p->mu);
+    tacc_set(me, TREX_BUSY);
+    return p->stop ? NULL : f;
+}
+
 /* Rows [y0, y1) of a composited frame to what the sink shows: a
  * projection's values to colour, the volume over the surfaces behind it,
  * the RGB over the background. */
@@ -470,12 +482,8 @@ void *pl_band_thread(void *arg)
              y1 = (uint32_t)((uint64_t)H * (w->idx + 1) / p->nbands);
     pthread_mutex_lock(&p->mu);
     for (uint64_t i = 0; i < p->n; i++) {
-        struct fslot *f = &p->slots[i % p->nslots];
-        tacc_set(me, TREX_STARVED);
-        while (!p->stop && !(f->index == i && f->state == S_RENDERED))
-            pthread_cond_wait(&p->cv_down, &p->mu);
-        tacc_set(me, TREX_BUSY);
-        if (p->stop)
+        struct fslot *f = wait_frame(p, me, i, S_RENDERED);
+        if (!f)
             break;
         pthread_mutex_unlock(&p->mu);
         double t0 = trex_now();
@@ -520,12 +528,8 @@ void *pl_net_thread(void *arg)
     tacc_set(me, TREX_BUSY);
     pthread_mutex_lock(&p->mu);
     for (uint64_t i = 0; i < p->n; i++) {
-        struct fslot *f = &p->slots[i % p->nslots];
-        tacc_set(me, TREX_STARVED);
-        while (!p->stop && !(f->index == i && f->state == S_COMPOSITED))
-            pthread_cond_wait(&p->cv_down, &p->mu);
-        tacc_set(me, TREX_BUSY);
-        if (p->stop)
+        struct fslot *f = wait_frame(p, me, i, S_COMPOSITED);
+        if (!f)
             break;
         pthread_mutex_unlock(&p->mu);
         double t0 = trex_now();
@@ -576,12 +580,8 @@ void *pl_sink_thread(void *arg)
     int ready = p->nnet ? S_EXCHANGED : S_COMPOSITED;
     pthread_mutex_lock(&p->mu);
     for (uint64_t i = 0; i < p->n; i++) {
-        struct fslot *f = &p->slots[i % p->nslots];
-        tacc_set(me, TREX_STARVED);
-        while (!p->stop && !(f->index == i && f->state == ready))
-            pthread_cond_wait(&p->cv_down, &p->mu);
-        tacc_set(me, TREX_BUSY);
-        if (p->stop)
+        struct fslot *f = wait_frame(p, me, i, ready);
+        if (!f)
             break;
         pthread_mutex_unlock(&p->mu);
         double t = trex_now();

@@ -43,6 +43,38 @@ int trex_pipe_empty_why(uint32_t rendered, uint32_t transparent, uint32_t offscr
     return 1;
 }
 
+/* What deciding a brick's visibility from the index needs: the transfer
+ * function's table over the store's codes (at opacity ratio 1: zero stays
+ * zero at any step), the volume, the clip planes in voxel coordinates (n
+ * 0 without).  0, or -ENOMEM with e. */
+static int view_setup(struct trex_store *s, const struct trex_tf *tf, const struct trex_clip *clip,
+                      struct trex_tf_table *tab, struct trex_volume *vol, struct trex_clip *vclip,
+                      struct trex_err *e)
+{
+    const struct trex_manifest *m = trex_store_manifest(s);
+    const struct trex_geom *g = trex_store_geom(s);
+    memset(tab, 0, sizeof *tab);
+    memset(vclip, 0, sizeof *vclip);
+    uint32_t ncodes = m->map.qmax + 1;
+    double *values = malloc(sizeof(double) * ncodes);
+    if (!values)
+        return trex_err_set(e, -ENOMEM, "out of memory");
+    for (uint32_t q = 0; q < ncodes; q++)
+        values[q] = trex_qmap_value(&m->map, q);
+    int r = trex_tf_table_build(tab, tf, values, ncodes, 1.0);
+    free(values);
+    if (r < 0)
+        return trex_err_set(e, -ENOMEM, "out of memory");
+    for (int a = 0; a < 3; a++) {
+        vol->dims[a] = g->dims[a];
+        vol->spacing[a] = m->spacing[a];
+        vol->origin[a] = m->origin[a];
+    }
+    if (clip)
+        trex_clip_to_voxel(clip, m->direction, vol, vclip);
+    return 0;
+}
+
 int trex_pipe_visible_bricks(struct trex_store *s, const struct trex_tf *tf,
                              const struct trex_clip *clip, const uint32_t *steps, size_t nsteps,
                              uint8_t *shown, uint32_t *nshown, struct trex_err *e)
@@ -51,26 +83,12 @@ int trex_pipe_visible_bricks(struct trex_store *s, const struct trex_tf *tf,
     const struct trex_geom *g = trex_store_geom(s);
     memset(shown, 0, g->nbricks);
     *nshown = 0;
-    uint32_t ncodes = m->map.qmax + 1;
-    double *values = malloc(sizeof(double) * ncodes);
-    struct trex_tf_table tab = {0};
-    if (!values)
-        return trex_err_set(e, -ENOMEM, "out of memory");
-    for (uint32_t q = 0; q < ncodes; q++)
-        values[q] = trex_qmap_value(&m->map, q);
-    int r = trex_tf_table_build(&tab, tf, values, ncodes, 1.0); /* zero stays zero at any step */
-    free(values);
-    if (r < 0)
-        return trex_err_set(e, r, "out of memory");
+    struct trex_tf_table tab;
     struct trex_volume vol;
-    struct trex_clip vclip = {0};
-    for (int a = 0; a < 3; a++) {
-        vol.dims[a] = g->dims[a];
-        vol.spacing[a] = m->spacing[a];
-        vol.origin[a] = m->origin[a];
-    }
-    if (clip)
-        trex_clip_to_voxel(clip, m->direction, &vol, &vclip);
+    struct trex_clip vclip;
+    int r = view_setup(s, tf, clip, &tab, &vol, &vclip, e);
+    if (r < 0)
+        return r;
     for (size_t k = 0; k < nsteps; k++)
         for (uint32_t b = 0; b < g->nbricks; b++) {
             if (shown[b] || steps[k] >= m->steps)
@@ -98,26 +116,12 @@ int trex_pipe_brick_work(struct trex_store *s, const struct trex_pipe_frame *fra
     const struct trex_manifest *m = trex_store_manifest(s);
     const struct trex_geom *g = trex_store_geom(s);
     memset(work, 0, g->nbricks * sizeof *work);
-    uint32_t ncodes = m->map.qmax + 1;
-    double *values = malloc(sizeof(double) * ncodes);
-    struct trex_tf_table tab = {0};
-    if (!values)
-        return trex_err_set(e, -ENOMEM, "out of memory");
-    for (uint32_t q = 0; q < ncodes; q++)
-        values[q] = trex_qmap_value(&m->map, q);
-    int r = trex_tf_table_build(&tab, o->tf, values, ncodes, 1.0); /* (zero stays zero) */
-    free(values);
-    if (r < 0)
-        return trex_err_set(e, r, "out of memory");
+    struct trex_tf_table tab;
     struct trex_volume vol;
-    struct trex_clip vclip = {0};
-    for (int a = 0; a < 3; a++) {
-        vol.dims[a] = g->dims[a];
-        vol.spacing[a] = m->spacing[a];
-        vol.origin[a] = m->origin[a];
-    }
-    if (o->clip.n)
-        trex_clip_to_voxel(&o->clip, m->direction, &vol, &vclip);
+    struct trex_clip vclip;
+    int r = view_setup(s, o->tf, o->clip.n ? &o->clip : NULL, &tab, &vol, &vclip, e);
+    if (r < 0)
+        return r;
     /* at most 256 frames, evenly spread: the cost's shape, not its sum */
     size_t every = n > 256 ? (n + 255) / 256 : 1;
     for (size_t i = 0; i < n; i += every) {

@@ -18,25 +18,10 @@ work=${2:-$(mktemp -d "${TMPDIR:-/tmp}/trex-kernel-XXXXXX")}
 guest_check
 guest_root
 
-cat > "$work/init" <<EOF
-#!/bin/busybox sh
-/bin/busybox --install -s /bin
-export PATH=/bin
-mount -t proc proc /proc
-mount -t sysfs sys /sys
-mount -t devtmpfs dev /dev
-for m in $mods_in; do insmod \$m 2>/dev/null; done
-echo "GUEST kernel \$(uname -r) nodes \$(ls -d /sys/devices/system/node/node* | wc -l)"
+{ guest_init_head; cat <<EOF; } > "$work/init"
 mount -t tmpfs -o size=600m tmpfs /t
 i=0; while [ ! -b /dev/vda ] && [ \$i -lt 50 ]; do sleep 0.1; i=\$((i+1)); done
 mount -t ext4 /dev/vda /mnt || echo "GUEST cannot mount /dev/vda"
-run() { # name, command...
-  name=\$1; shift
-  "\$@" > /tmp/out 2>&1
-  rc=\$?
-  sed "s/^/  | /" /tmp/out
-  echo "CASE \$name rc=\$rc"
-}
 for fs in t mnt; do
   d=/\$fs
   run \$fs-gen trex gen rt -o \$d/s --dims 48 --steps 3 --brick 16 --stripes \$d

@@ -6,6 +6,10 @@
 #   guest_check            exit 77 (after saying why) when a part is missing
 #   guest_root             $root: busybox, trex, its libraries, the modules
 #                          for a second disk and ext4 ($mods_in: their paths)
+#   guest_init_head        the start of an /init on stdout: busybox, /proc,
+#                          /sys, /dev, the modules, a "GUEST kernel K nodes
+#                          N" line, and run NAME CMD... (its output
+#                          indented, then "CASE NAME rc=RC")
 #   guest_boot INIT DISK   packs $root with INIT as /init, boots it with DISK
 #                          (a raw image, or "" for none); the console in
 #                          $work/console.txt, qemu's exit status in $qrc
@@ -52,6 +56,25 @@ guest_add_mod() {
   deps=$(grep "^$1:" "$mods/modules.dep" | cut -d: -f2)
   for d in $deps; do guest_add_mod "$d"; done
   order="$order $1"
+}
+guest_init_head() {
+  cat <<HEAD
+#!/bin/busybox sh
+/bin/busybox --install -s /bin
+export PATH=/bin
+mount -t proc proc /proc
+mount -t sysfs sys /sys
+mount -t devtmpfs dev /dev
+for m in $mods_in; do insmod \$m 2>/dev/null; done
+echo "GUEST kernel \$(uname -r) nodes \$(ls -d /sys/devices/system/node/node* | wc -l)"
+run() { # name, command...
+  name=\$1; shift
+  "\$@" > /tmp/out 2>&1
+  rc=\$?
+  sed "s/^/  | /" /tmp/out
+  echo "CASE \$name rc=\$rc"
+}
+HEAD
 }
 guest_boot() {
   cp "$1" "$root/init"

@@ -18,22 +18,8 @@ py=${TREX_PYTHON3:-python3}
 guest_check
 command -v "$py" > /dev/null || guest_skip "no $py"
 guest_root
-cat > "$work/init" <<INIT
-#!/bin/busybox sh
-/bin/busybox --install -s /bin
-export PATH=/bin
-mount -t proc proc /proc
-mount -t sysfs sys /sys
-mount -t devtmpfs dev /dev
-echo "GUEST kernel \$(uname -r) nodes \$(ls -d /sys/devices/system/node/node* | wc -l)"
+{ guest_init_head; cat <<INIT; } > "$work/init"
 mount -t tmpfs -o size=700m tmpfs /t
-run() { # name, command...
-  name=\$1; shift
-  "\$@" > /tmp/out 2>&1
-  rc=\$?
-  sed "s/^/  | /" /tmp/out
-  echo "CASE \$name rc=\$rc"
-}
 run gen trex gen rt -o /t/s --dims 64 --steps 3 --brick 16
 run play-numa trex play /t/s --size 64x64 --orbit 40 --loop 2 -o /t/f2 --report /t/r2.json --test-check-nodes
 run play-off trex play /t/s --size 64x64 --orbit 40 --loop 2 -o /t/f1 --report /t/r1.json --numa off -q
