@@ -51,6 +51,15 @@ static int uring_init(void **out, const struct trex_io_params *p, int *fixed, co
     return 0;
 }
 
+static int uring_register_bufs(void *p, const struct iovec *bufs, unsigned n, const char **why)
+{
+    struct uring_ctx *c = p;
+    int r = io_uring_register_buffers(&c->ring, bufs, n);
+    if (r < 0 && why)
+        *why = r == -ENOMEM ? "registering buffers: ENOMEM (memlock limit)" : "registering buffers";
+    return r;
+}
+
 static void uring_exit(void *p)
 {
     struct uring_ctx *c = p;
@@ -153,4 +162,5 @@ const struct trex_io_ops trex_io_uring_ops = {
     .submit = uring_submit,
     .reap = uring_reap,
     .cancel = uring_cancel,
+    .register_bufs = uring_register_bufs,
 };

@@ -101,14 +101,16 @@ int rd_files_open(struct trex_reader *r, struct stripe *sp, struct trex_err *e)
  * while an engine says it is unavailable here. */
 int rd_engine_init(struct trex_reader *r, struct stripe *sp, struct trex_err *e)
 {
-    struct trex_io_params prm = {.fds = sp->fds, .nfds = sp->nb, .depth = sp->depth,
-                                 .bufs = sp->iov, .nbufs = sp->niov};
+    /* the slot memory is registered later, once it is faulted in
+     * (rd_try_register), by engines that can (register_bufs) */
+    struct trex_io_params prm = {.fds = sp->fds, .nfds = sp->nb, .depth = sp->depth};
     if (r->o.engine_ops) {
         const char *why = NULL;
         sp->ops = r->o.engine_ops;
         int rc = sp->ops->init(&sp->eng, &prm, &sp->fixed, &why);
         if (rc < 0)
             return trex_err_set(e, rc, "%s engine: %s", sp->ops->name, strerror(-rc));
+        sp->want_fixed = sp->niov && sp->ops->register_bufs;
         return 0;
     }
     for (int k = r->o.engine; k < TREX_ENGINE_COUNT; k++) {
@@ -118,9 +120,7 @@ int rd_engine_init(struct trex_reader *r, struct stripe *sp, struct trex_err *e)
             sp->ops = engine_ops[k];
             if (k != (int)r->o.engine)
                 r->engine = (enum trex_engine)k;
-            if (prm.nbufs && !sp->fixed && k == TREX_ENGINE_URING)
-                rd_note(r, "io_uring: %s; using plain reads",
-                         why ? why : "cannot register buffers");
+            sp->want_fixed = sp->niov && sp->ops->register_bufs;
             return 0;
         }
         sp->eng = NULL;

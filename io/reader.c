@@ -208,7 +208,31 @@ void trex_reader_stats(struct trex_reader *r, struct trex_reader_stats *st)
     pthread_mutex_unlock(&r->mu);
 }
 
-const char *trex_reader_notes(const struct trex_reader *r) { return r->notes; }
+const char *trex_reader_notes(const struct trex_reader *r)
+{
+    /* (a stripe thread may add one while playback runs) */
+    struct trex_reader *w = (struct trex_reader *)r;
+    if (!r->st)
+        return r->notes;
+    pthread_mutex_lock(&w->mu);
+    memcpy(w->notes_out, r->notes, sizeof w->notes_out);
+    pthread_mutex_unlock(&w->mu);
+    return r->notes_out;
+}
+
+void trex_reader_settle(struct trex_reader *r)
+{
+    pthread_mutex_lock(&r->mu);
+    for (;;) {
+        int waiting = 0;
+        for (uint32_t i = 0; i < r->nstripes; i++)
+            waiting |= !atomic_load(&r->st[i].populated) || r->st[i].want_fixed;
+        if (!waiting || r->stop || r->fail)
+            break;
+        pthread_cond_wait(&r->cv, &r->mu);
+    }
+    pthread_mutex_unlock(&r->mu);
+}
 enum trex_engine trex_reader_engine(const struct trex_reader *r) { return r->engine; }
 int trex_reader_direct(const struct trex_reader *r) { return r->direct; }
 int trex_reader_fixed(const struct trex_reader *r) { return r->fixed; }
@@ -220,6 +244,9 @@ void trex_reader_destroy(struct trex_reader *r)
     if (!r)
         return;
     if (r->st) {
+        atomic_store(&r->pop_stop, 1);
+        if (r->pop_started)
+            pthread_join(r->pop_tid, NULL);
         pthread_mutex_lock(&r->mu);
         r->stop = 1;
         pthread_cond_broadcast(&r->cv);
@@ -355,6 +382,13 @@ int trex_reader_create(struct trex_store *s, const struct trex_reader_opts *o,
         r->direct &= r->st[i].direct;
         r->fixed &= r->st[i].fixed;
     }
+    /* the slot memory faulted in behind the first reads, not before them */
+    int pt = pthread_create(&r->pop_tid, NULL, rd_populate_thread, r);
+    if (pt) {
+        rc = trex_err_set(e, -pt, "cannot start reader threads: %s", strerror(pt));
+        goto fail;
+    }
+    r->pop_started = 1;
     for (uint32_t i = 0; i < r->nstripes; i++) {
         /* the thread's account starts now, waiting, as the pipeline's
          * threads' do: a thread the scheduler starts late has not lost

@@ -55,6 +55,11 @@ struct trex_io_ops {
     /* Ask to cancel the request with this tag: it then completes early
      * with -ECANCELED (or normally, if too late).  NULL if unsupported. */
     int (*cancel)(void *ctx, uint64_t tag);
+    /* Register the slot memory for reads naming a buffer (trex_io_req
+     * buf_index), later than init, while requests may be in flight (the
+     * memory is faulted in by then).  0, or -errno with *why.  NULL:
+     * the engine has no registered buffers. */
+    int (*register_bufs)(void *ctx, const struct iovec *bufs, unsigned n, const char **why);
 };
 
 extern const struct trex_io_ops trex_io_uring_ops;
@@ -65,6 +70,7 @@ extern const struct trex_io_ops trex_io_sync_ops;
  * and engine.c (reader.c's header comment says who holds what lock) ---- */
 
 #include <pthread.h>
+#include <stdatomic.h>
 
 /* GONE: read, then given back by the consumer (trex_reader_brick_done) */
 enum { B_IDLE, B_PENDING, B_INFLIGHT, B_READY, B_ERROR, B_GONE };
@@ -114,6 +120,8 @@ struct stripe {
     const struct trex_io_ops *ops;
     void *eng;
     int fixed, direct;
+    int want_fixed;          /* register the memory once it is faulted in (under mu) */
+    atomic_int populated;    /* the populating thread has faulted it all in */
     int *fds;                /* bricks idx, idx + S, ... */
     uint32_t nb;
     /* Slot memory: a pool of nbuf slot-sized buffers (K+1 per brick of
@@ -167,7 +175,11 @@ struct trex_reader {
     struct stripe *st;
     enum trex_engine engine;
     int direct, fixed;
-    char notes[1024];
+    char notes[1024];        /* (under mu once the threads run) */
+    char notes_out[1024];    /* trex_reader_notes' copy */
+    pthread_t pop_tid;       /* faults the slot memory in, in the background */
+    int pop_started;
+    atomic_int pop_stop;
     struct trex_reader_stats stats;
     unsigned bufs_held;      /* slot buffers in use, all stripes */
     int fail;                /* -errno of a broken engine: everything stops */
@@ -194,6 +206,13 @@ void rd_assign(struct trex_reader *r);
 void rd_drop(struct trex_reader *r, struct rslot *sl);
 /* slotmem.c */
 int rd_slotmem_init(struct trex_reader *r, struct stripe *sp, struct trex_err *e);
+/* The populating thread: every stripe's slot memory faulted in, lowest
+ * addresses (the first buffers read into) first, at a low priority; each
+ * stripe marked populated when done.  (arg: the reader) */
+void *rd_populate_thread(void *arg);
+/* A stripe thread registers its memory once it is populated (under mu;
+ * drops it for the call). */
+void rd_try_register(struct trex_reader *r, struct stripe *sp);
 void rd_slotmem_free(struct stripe *sp);
 uint32_t rd_buf_take(struct trex_reader *r, uint32_t b);
 void rd_buf_give(struct trex_reader *r, struct rslot *sl, uint32_t b);

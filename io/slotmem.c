@@ -9,6 +9,9 @@
 #include <numa.h>
 #include <string.h>
 #include <sys/mman.h>
+#include <sys/resource.h>
+#include <sys/syscall.h>
+#include <unistd.h>
 
 uint32_t rd_buf_take(struct trex_reader *r, uint32_t b)
 {
@@ -97,14 +100,9 @@ int rd_slotmem_init(struct trex_reader *r, struct stripe *sp, struct trex_err *e
             numa_tonode_memory(sp->mem + (size_t)sp->gbase[gi] * g->slot_bytes,
                                (size_t)sp->gsize[gi] * g->slot_bytes, gnode[gi]);
     free(gnode);
-    /* fault the memory in now (huge pages where the kernel gives them),
-     * not during the first reads; the kernel zeroes it, so no second
-     * pass over it is needed where MADV_POPULATE_WRITE exists (5.14) */
-#ifndef MADV_POPULATE_WRITE
-#define MADV_POPULATE_WRITE 23
-#endif
-    if (madvise(sp->mem, sp->mem_bytes, MADV_POPULATE_WRITE) != 0)
-        memset(sp->mem, 0, sp->mem_bytes);
+    /* not faulted in here: the first reads fault in what they read into,
+     * and the populating thread the rest, in the background (faulting a
+     * 3 GiB ring in first took 5 s before the first read) */
     /* registered buffers: <= 1 GiB each, on slot-buffer boundaries */
     sp->bufs_per_iov = (uint32_t)((1ull << 30) / g->slot_bytes);
     if (!r->o.no_fixed && sp->bufs_per_iov > 0 && sp->nbuf) {
@@ -132,4 +130,55 @@ void rd_slotmem_free(struct stripe *sp)
     free(sp->fstack);
     free(sp->nfree);
     trex_free_huge(sp->mem, sp->mem_bytes);
+}
+
+#ifndef MADV_POPULATE_WRITE
+#define MADV_POPULATE_WRITE 23
+#endif
+
+void *rd_populate_thread(void *arg)
+{
+    struct trex_reader *r = arg;
+    pthread_setname_np(pthread_self(), "trex-populate");
+    /* below the threads the first frame waits for */
+    setpriority(PRIO_PROCESS, (id_t)syscall(SYS_gettid), 10);
+    const size_t chunk = (size_t)32 << 20;
+    for (uint32_t i = 0; i < r->nstripes; i++) {
+        struct stripe *sp = &r->st[i];
+        /* (the kernel zeroes what it faults in; a page a read faulted in
+         * already is left as it is.  Where MADV_POPULATE_WRITE is missing,
+         * before 5.14, nothing: the reads and the registration fault the
+         * memory in themselves) */
+        for (size_t off = 0; off < sp->mem_bytes && !atomic_load(&r->pop_stop); off += chunk) {
+            size_t n = sp->mem_bytes - off < chunk ? sp->mem_bytes - off : chunk;
+            if (madvise(sp->mem + off, n, MADV_POPULATE_WRITE) != 0)
+                break;
+        }
+        pthread_mutex_lock(&r->mu);
+        atomic_store(&sp->populated, 1);
+        pthread_cond_broadcast(&r->cv); /* its stripe thread registers it */
+        pthread_mutex_unlock(&r->mu);
+    }
+    return NULL;
+}
+
+void rd_try_register(struct trex_reader *r, struct stripe *sp)
+{
+    if (!sp->want_fixed || !atomic_load(&sp->populated))
+        return;
+    sp->want_fixed = 0;
+    pthread_mutex_unlock(&r->mu);
+    const char *why = NULL;
+    int rc = sp->ops->register_bufs ? sp->ops->register_bufs(sp->eng, sp->iov, sp->niov, &why)
+                                    : -EOPNOTSUPP;
+    pthread_mutex_lock(&r->mu);
+    if (rc == 0)
+        sp->fixed = 1;
+    else
+        rd_note(r, "io_uring: %s; using plain reads", why ? why : "cannot register buffers");
+    int all = 1;
+    for (uint32_t i = 0; i < r->nstripes; i++)
+        all &= r->st[i].fixed;
+    r->fixed = all;
+    pthread_cond_broadcast(&r->cv); /* trex_reader_settle */
 }

@@ -104,6 +104,7 @@ void *rd_stripe_thread(void *arg)
     pthread_mutex_lock(&r->mu);
     rd_set_state(sp, TREX_BUSY); /* from its creation until now it waited to run */
     for (;;) {
+        rd_try_register(r, sp); /* once the populating thread is through */
         /* 1. new payloads, only as many as the free queue entries need:
          * each takes a buffer, and the fewer buffers are in use, the more
          * of them are still in the caches when they are read into again */

@@ -87,6 +87,13 @@ const char *trex_reader_notes(const struct trex_reader *r);
 enum trex_engine trex_reader_engine(const struct trex_reader *r);
 int trex_reader_direct(const struct trex_reader *r);
 int trex_reader_fixed(const struct trex_reader *r);
+/* The ring's memory is faulted in by a thread of the reader's while the
+ * first steps are read, and registered with io_uring when it is all in
+ * (until then reads name no registered buffer); trex_reader_fixed says
+ * whether it is registered yet.  This waits until that is settled
+ * (registered, or refused and said in the notes): for benchmarks and
+ * tests that want the steady state; playback does not wait. */
+void trex_reader_settle(struct trex_reader *r);
 
 /* The schedule is a sequence of positions, each naming a step; every
  * keyed call takes a position.  Positions are never reused: each schedule

@@ -323,6 +323,7 @@ int trex_pipe_run(struct trex_store *s, const struct trex_pipe_frame *frames, si
         trex_err_set(e, 0, "no frames to play");
         return -EINVAL;
     }
+    double t_begin = trex_now();
     struct pipe *p = calloc(1, sizeof *p);
     if (!p) {
         trex_err_set(e, 0, "out of memory");
@@ -391,7 +392,8 @@ int trex_pipe_run(struct trex_store *s, const struct trex_pipe_frame *frames, si
     }
     if ((rc = trex_reader_create(s, &ro, &p->r, e)) < 0)
         goto out;
-    p->t_start = trex_now(); /* playback starts once the ring's memory is there */
+    p->t_begin = t_begin;
+    p->t_start = trex_now(); /* playback starts once the reader is there */
     uint32_t *list = malloc(p->npos * sizeof *list);
     if (!list) {
         trex_err_set(e, 0, "out of memory");

@@ -225,7 +225,9 @@ struct pipe {
     struct tacc *tr;          /* the reader's threads (events only) */
     unsigned nreader;
     uint64_t late, dropped, damaged, samples;
+    double t_begin;           /* trex_pipe_run called */
     double t_start, t_first_sink, t_end;
+    double t_first_done;      /* the first frame handed on (the sink returned) */
     double *frame_busy;       /* per frame x stage: busy thread-seconds */
 };
 

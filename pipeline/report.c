@@ -33,6 +33,8 @@ void pl_make_report(struct pipe *p, struct trex_pipe_report *rep, const struct t
 {
     double wall = p->t_end > p->t_start ? p->t_end - p->t_start : 0;
     rep->wall = wall;
+    rep->startup_s = p->t_start > p->t_begin && p->t_begin > 0 ? p->t_start - p->t_begin : 0;
+    rep->first_frame_s = p->t_first_done > 0 ? p->t_first_done - p->t_begin : 0;
     rep->frames_done = p->frames_sunk - p->dropped;
     rep->frames_late = p->late;
     rep->frames_dropped = p->dropped;

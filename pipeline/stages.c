@@ -646,6 +646,8 @@ void *pl_sink_thread(void *arg)
         }
         p->frames_sunk = i + 1;
         p->t_end = t1;
+        if (i == 0)
+            p->t_first_done = t1;
         memcpy(&p->frame_busy[i * TREX_STAGES], f->busy, sizeof f->busy);
         f->state = S_FREE;
         pthread_cond_broadcast(&p->cv); /* a slot for the render stage */

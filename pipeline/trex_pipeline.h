@@ -177,6 +177,10 @@ struct trex_pipe_report {
     uint64_t pages_checked, pages_misplaced; /* knobs.check_nodes: slot memory pages
                                                 asked about, and not on their brick's node */
     double wall;                     /* seconds from start to the last frame */
+    double startup_s;                /* trex_pipe_run's set-up before playback starts
+                                        (tables, the reader and its threads) */
+    double first_frame_s;            /* from trex_pipe_run's call until the first
+                                        frame was handed on (0: none was) */
     unsigned ring_steps;
     char notes[1024];                /* the renderer's and the reader's fallbacks, once each */
     uint64_t frames_empty;           /* frames that show nothing ... */

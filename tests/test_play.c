@@ -250,6 +250,13 @@ static void report_adds_up(void)
               "%s: p95 below the median", st[i]);
     }
     CHECK(strstr(js, "\"bottleneck\": \""), "no bottleneck");
+    /* the first frame: after the set-up, within the playback; from the
+     * command's start, later still */
+    double su = jnum(js, NULL, "startup_s"), ff = jnum(js, NULL, "first_frame_s"),
+           ffc = jnum(js, NULL, "first_frame_from_command_s");
+    CHECK(su > 0 && ff > su && ff <= su + wall / 1e3 + 1e-3 && ffc >= ff,
+          "start-up %g s, first frame %g s (%g s from the command), playback %g ms", su, ff, ffc,
+          wall);
     free(js);
     char *t = t_read_file(tr, NULL);
     CHECK(t && strstr(t, "\"traceEvents\"") && strstr(t, "\"trex-render-0\"") &&

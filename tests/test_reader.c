@@ -475,6 +475,55 @@ static void list_order(struct trex_store *s)
     trex_reader_destroy(r);
 }
 
+/* This process's resident memory, bytes (VmRSS). */
+static uint64_t rss_bytes(void)
+{
+    FILE *f = fopen("/proc/self/status", "r");
+    char line[256];
+    uint64_t kb = 0;
+    while (f && fgets(line, sizeof line, f))
+        if (!strncmp(line, "VmRSS:", 6))
+            kb = strtoull(line + 6, NULL, 10);
+    if (f)
+        fclose(f);
+    return kb << 10;
+}
+
+/* The ring's memory is not faulted in before the first read: right after
+ * trex_reader_create the process holds far less than the ring; once
+ * trex_reader_settle returns, all of it (the populating thread), and with
+ * io_uring as root it is registered; a step reads back as written. */
+static void lazy_ring(const char *dir)
+{
+    REQUIRE(t_run("%s gen box -o %s/big --dims 256 --steps 12 --brick 256", trex, dir) == 0,
+            "gen: %s", t_last_err);
+    struct trex_store *s;
+    struct trex_err e;
+    REQUIRE(trex_store_open(t_tmp("%s/big", dir), &s, &e) == 0, "%s", e.msg);
+    const struct trex_geom *g = trex_store_geom(s);
+    struct trex_reader_opts o = {.ring_steps = 11}; /* 12 slots of one 16.9 MB brick */
+    uint64_t ring = 12 * g->slot_bytes, r0 = rss_bytes();
+    struct trex_reader *r;
+    REQUIRE(trex_reader_create(s, &o, &r, &e) == 0, "create: %s", e.msg);
+    uint64_t r1 = rss_bytes();
+    trex_reader_settle(r);
+    uint64_t r2 = rss_bytes();
+    CHECK(r1 - r0 < ring / 4 && r2 - r0 > ring * 9 / 10,
+          "ring %.0f MB: %.0f MB resident after create, %.0f MB after settle", ring / 1e6,
+          (r1 - r0) / 1e6, (r2 - r0) / 1e6);
+    if (geteuid() == 0 && trex_reader_engine(r) == TREX_ENGINE_URING)
+        CHECK(trex_reader_fixed(r), "not registered after settle: %s", trex_reader_notes(r));
+    uint64_t pos0;
+    REQUIRE(trex_reader_schedule(r, 0, 1, 0, 0, 1, &pos0) == 0, "schedule");
+    struct trex_brick_view v;
+    REQUIRE(trex_reader_acquire(r, pos0, 0, 0, &v, &e) == 0, "acquire: %s", e.msg);
+    const uint8_t *c = v.data; /* box: one constant code everywhere */
+    CHECK(c[0] == c[(size_t)v.dims[0] * v.dims[1] * v.dims[2] - 1], "the brick reads back wrong");
+    trex_reader_release(r, &v);
+    trex_reader_destroy(r);
+    trex_store_close(s);
+}
+
 int main(int argc, char **argv)
 {
     REQUIRE(argc == 2, "usage: test_reader TREX");
@@ -502,6 +551,7 @@ int main(int argc, char **argv)
     stress(s, 1);
     stress(s, 2);
     trex_store_close(s);
+    lazy_ring(dir);
     t_cleanup();
     return t_done();
 }

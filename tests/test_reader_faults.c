@@ -333,6 +333,7 @@ static int memlock_child(const char *store)
         }
         if (trex_reader_engine(r) != TREX_ENGINE_URING)
             _exit(SKIP_CODE); /* no io_uring here at all */
+        trex_reader_settle(r); /* (registration comes once the ring is faulted in) */
         int ok = !trex_reader_fixed(r) && strstr(trex_reader_notes(r), "registering buffers");
         if (!ok)
             fprintf(stderr, "fixed %d, notes '%s'\n", trex_reader_fixed(r), trex_reader_notes(r));
@@ -400,6 +401,7 @@ int main(int argc, char **argv)
         REQUIRE(trex_reader_create(s, NULL, &r, &e) == 0, "%s", e.msg);
         struct rlimit rl;
         getrlimit(RLIMIT_MEMLOCK, &rl);
+        trex_reader_settle(r);
         if (geteuid() == 0 && trex_reader_engine(r) == TREX_ENGINE_URING)
             CHECK(trex_reader_fixed(r), "root could not register buffers: %s",
                   trex_reader_notes(r));

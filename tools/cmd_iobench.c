@@ -275,6 +275,7 @@ static int one_run(struct trex_store *s, const struct trex_reader_opts *o, uint3
     int rc = trex_reader_create(s, o, &r, e);
     if (rc < 0)
         return rc;
+    trex_reader_settle(r); /* the steady state: ring faulted in and registered */
     print_notes(trex_reader_notes(r));
     out->engine = trex_reader_engine(r);
     out->direct = trex_reader_direct(r);

@@ -475,7 +475,7 @@ static void json_ranks(FILE *f, const struct trex_ranks_report *rr,
 static int write_report(const char *path, const char *store, const struct trex_pipe_report *r,
                         const struct play *pl, const struct trex_pipe_frame *frames,
                         const struct adapt *ad, const struct trex_ranks_report *rr,
-                        const struct trex_pipe_report *all)
+                        const struct trex_pipe_report *all, double pre)
 {
     char *tmp;
     FILE *f = cli_out_open(path, &tmp);
@@ -489,6 +489,7 @@ static int write_report(const char *path, const char *store, const struct trex_p
             "  \"bytes_read\": %llu,\n  \"bricks_read\": %llu,\n  \"bricks_skipped\": %llu,\n"
             "  \"bricks_clipped\": %llu,\n  \"samples\": %llu,\n  \"wall_s\": %.6f,\n"
             "  \"frames_per_s\": %.4f,\n  \"read_gb_per_s\": %.4f,\n  \"ring_steps\": %u,\n"
+            "  \"startup_s\": %.6f,\n  \"first_frame_s\": %.6f,\n  \"first_frame_from_command_s\": %.6f,\n"
             "  \"stages\": {\n",
             (unsigned long long)r->frames_done, (unsigned long long)r->frames_total,
             (unsigned long long)r->frames_late, (unsigned long long)r->frames_dropped,
@@ -497,7 +498,8 @@ static int write_report(const char *path, const char *store, const struct trex_p
             (unsigned long long)r->bricks_skipped, (unsigned long long)r->bricks_clipped,
             (unsigned long long)r->samples, r->wall,
             r->wall > 0 ? (r->frames_done + r->frames_dropped) / r->wall : 0,
-            r->wall > 0 ? r->bytes_read / r->wall / 1e9 : 0, r->ring_steps);
+            r->wall > 0 ? r->bytes_read / r->wall / 1e9 : 0, r->ring_steps, r->startup_s,
+            r->first_frame_s, r->first_frame_s > 0 ? r->first_frame_s + pre : 0);
     for (int s = 0; s < TREX_STAGES; s++) {
         json_stage(f, r, s);
         fprintf(f, s + 1 < TREX_STAGES ? ",\n" : "\n");
@@ -635,7 +637,7 @@ static void print_ranks(FILE *f, const struct trex_ranks_report *rr)
 }
 
 static void print_table(FILE *f, const struct trex_pipe_report *r,
-                        const struct trex_ranks_report *rr)
+                        const struct trex_ranks_report *rr, double pre)
 {
     fprintf(f, "%-10s %7s %10s %8s %6s %8s %8s  %s\n", "stage", "threads", "ms/frame", "p95",
             "busy%", "starved%", "blocked%", "throughput");
@@ -666,6 +668,11 @@ static void print_table(FILE *f, const struct trex_pipe_report *r,
     if (r->bricks_clipped)
         fprintf(f, "; %llu brick-frames clipped away", (unsigned long long)r->bricks_clipped);
     fprintf(f, ")\n");
+    if (r->first_frame_s > 0)
+        fprintf(f,
+                "first frame %.3f s after the command started (%.3f s before playback: %.3f s "
+                "the store and the scene, %.3f s the pipeline's set-up)\n",
+                pre + r->first_frame_s, pre + r->startup_s, pre, r->startup_s);
     if (r->nnodes > 1) {
         fprintf(f, "numa: %u nodes", r->nnodes);
         for (unsigned k = 0; k < r->nnodes; k++) {
@@ -890,6 +897,7 @@ struct play_state {
     char *y4m_tmp;
     int made_dir;
     int want_trace;            /* (every rank's: rank 0 writes them all) */
+    double t_cmd, t_run;       /* the command's start; trex_pipe_run's call */
     struct trex_ranks_report *rr; /* across ranks, on rank 0: over the ranks */
 };
 
@@ -1033,7 +1041,7 @@ static int play_finish(const struct play_args *a, struct play_state *st,
     adapt_summary(&ad, &st->pl, st->n, po->target_ms, st->sc.step, smin_sp, st->acc, st->nacc,
                   a->acc_path, po->q.ert, po->q.preint);
     if (!a->quiet) {
-        print_table(tf, &st->rep, with_rr ? &rr : NULL);
+        print_table(tf, &st->rep, with_rr ? &rr : NULL, st->t_run - st->t_cmd);
         if (ad.on) {
             fprintf(tf,
                     "adaptive: target %.3g ms; sample distance median %.4g (%.2fx --step), "
@@ -1049,7 +1057,7 @@ static int play_finish(const struct play_args *a, struct play_state *st,
     int wrote = 0;
     if (a->report)
         wrote |= write_report(a->report, a->store, &st->rep, &st->pl, st->frames, &ad,
-                              with_rr ? &rr : NULL, all) < 0;
+                              with_rr ? &rr : NULL, all, st->t_run - st->t_cmd) < 0;
     free(all);
     if (st->want_trace)
         wrote |= write_trace(a->trace, &st->rep, rp) < 0;
@@ -1104,6 +1112,7 @@ int cmd_play(int argc, char **argv)
      * and shows progress */
     int P = ranks_size(), me = ranks_rank();
     struct play_state st = {0};
+    st.t_cmd = trex_now();
     st.want_trace = a.trace != NULL; /* (every rank's: rank 0 writes them) */
     if (P > 1 && me != 0) {
         a.outdir = NULL, a.y4m = NULL, a.report = NULL, a.trace = NULL;
@@ -1156,6 +1165,7 @@ int cmd_play(int argc, char **argv)
         po.trace = st.want_trace;
         cli_catch_signals();
         signal(SIGPIPE, SIG_IGN); /* a closed pipe is a write error, not a kill */
+        st.t_run = trex_now();
         int r = trex_pipe_run(st.s, st.frames, st.n, &po, &st.rep, &e);
         if (P > 1)
             r = ranks_run_end(&part, r, &e);

@@ -1,0 +1,81 @@
+#!/usr/bin/env bash
+# bench_first_frame.sh: how long `trex play -o DIR` takes to its first
+# frame on disk, and to the end, for two trex binaries side by side,
+# interleaved round by round, the page cache dropped before each run
+# (cold, as a user's first look at a series is).  The first frame is
+# timed from outside: the moment frame_000000.png appears (polled every
+# 5 ms), so any binary can be measured, whatever its report says.
+# Prints each binary's medians, the ratio B / A, and B's own report of
+# its start-up and first frame.
+#
+#   bench/bench_first_frame.sh --a OLD/trex --b build/trex [--rounds 5]
+#                              [--dims 512] [--steps 4] [--brick 128]
+#                              [--size 512x512] [--dir DIR] [--keep]
+set -euo pipefail
+REPO=$(cd "$(dirname "$0")/.." && pwd)
+# shellcheck source=common.sh
+. "$REPO/bench/common.sh"
+A="" B="$REPO/build/trex" ROUNDS=5 DIMS=512 STEPS=4 BRICK=128 SIZE=512x512 KEEP=0 PARENT=""
+while [ $# -gt 0 ]; do
+    case $1 in
+    --a) A=$2; shift 2 ;;
+    --b) B=$2; shift 2 ;;
+    --rounds) ROUNDS=$2; shift 2 ;;
+    --dims) DIMS=$2; shift 2 ;;
+    --steps) STEPS=$2; shift 2 ;;
+    --brick) BRICK=$2; shift 2 ;;
+    --size) SIZE=$2; shift 2 ;;
+    --dir) PARENT=$2; shift 2 ;;
+    --keep) KEEP=1; shift ;;
+    -h | --help) sed -n '2,13p' "$0"; exit 0 ;;
+    *) echo "bench_first_frame: unknown option $1" >&2; exit 2 ;;
+    esac
+done
+[ -x "$A" ] && [ -x "$B" ] || { echo "bench_first_frame: --a and --b must be trex binaries" >&2; exit 2; }
+isint "$ROUNDS" && isint "$DIMS" && isint "$STEPS" && isint "$BRICK" ||
+    { echo "bench_first_frame: bad number" >&2; exit 2; }
+PY=${TREX_PYTHON3:-python3}
+bench_workdir trex-first
+bench_machine
+bench_disk "$W"
+"$B" gen rt -o "$W/s" --dims "$DIMS" --steps "$STEPS" --brick "$BRICK" > /dev/null
+echo "store: rt ${DIMS}^3 x $STEPS, ${BRICK}^3 bricks; play --size $SIZE -o DIR, page cache dropped"
+now() { date +%s.%N; }
+# one run: "first total" in seconds
+run() { # binary tag
+    rm -rf "$W/out"
+    sync
+    echo 3 > /proc/sys/vm/drop_caches 2> /dev/null || true
+    local t0 first="" t
+    t0=$(now)
+    "$1" play "$W/s" --size "$SIZE" -o "$W/out" -q --report "$W/$2.json" &
+    local pid=$!
+    while kill -0 "$pid" 2> /dev/null; do
+        if [ -z "$first" ] && [ -e "$W/out/frame_000000.png" ]; then first=$(now); fi
+        sleep 0.005
+    done
+    wait "$pid"
+    t=$(now)
+    [ -n "$first" ] || first=$t
+    awk -v a="$t0" -v f="$first" -v e="$t" 'BEGIN { printf "%.4f %.4f\n", f - a, e - a }'
+}
+: > "$W/a.txt"
+: > "$W/b.txt"
+for _ in $(seq "$ROUNDS"); do
+    run "$A" a >> "$W/a.txt"
+    run "$B" b >> "$W/b.txt"
+done
+"$PY" - "$W" <<'PY'
+import json, statistics, sys, os
+W = sys.argv[1]
+def med(f, k):
+    return statistics.median(float(l.split()[k]) for l in open(os.path.join(W, f)))
+fa, fb, ta, tb = med("a.txt", 0), med("b.txt", 0), med("a.txt", 1), med("b.txt", 1)
+print("A: first frame %.3f s, all frames %.3f s (medians)" % (fa, ta))
+print("B: first frame %.3f s, all frames %.3f s (medians)" % (fb, tb))
+print("B / A: first frame %.2f, all frames %.2f" % (fb / fa, tb / ta))
+r = json.load(open(os.path.join(W, "b.json")))
+if "first_frame_s" in r:
+    print("B's last report: start-up %.3f s, first frame %.3f s after the command, playback %.3f s"
+          % (r["startup_s"], r["first_frame_from_command_s"], r["wall_s"]))
+PY
