@@ -501,7 +501,7 @@ static void lazy_ring(const char *dir)
     struct trex_err e;
     REQUIRE(trex_store_open(t_tmp("%s/big", dir), &s, &e) == 0, "%s", e.msg);
     const struct trex_geom *g = trex_store_geom(s);
-    struct trex_reader_opts o = {.ring_steps = 11}; /* 12 slots of one 16.9 MB brick */
+    struct trex_reader_opts o = {.ring_steps = 11}; /* 12 slots of one 17 MB brick */
     uint64_t ring = 12 * g->slot_bytes, r0 = rss_bytes();
     struct trex_reader *r;
     REQUIRE(trex_reader_create(s, &o, &r, &e) == 0, "create: %s", e.msg);
