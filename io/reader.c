@@ -383,12 +383,19 @@ int trex_reader_create(struct trex_store *s, const struct trex_reader_opts *o,
         r->fixed &= r->st[i].fixed;
     }
     /* the slot memory faulted in behind the first reads, not before them */
-    int pt = pthread_create(&r->pop_tid, NULL, rd_populate_thread, r);
-    if (pt) {
-        rc = trex_err_set(e, -pt, "cannot start reader threads: %s", strerror(pt));
-        goto fail;
+    if (r->o.no_populate) {
+        for (uint32_t i = 0; i < r->nstripes; i++) {
+            r->st[i].want_fixed = 0; /* (registering would fault it all in) */
+            atomic_store(&r->st[i].populated, 1);
+        }
+    } else {
+        int pt = pthread_create(&r->pop_tid, NULL, rd_populate_thread, r);
+        if (pt) {
+            rc = trex_err_set(e, -pt, "cannot start reader threads: %s", strerror(pt));
+            goto fail;
+        }
+        r->pop_started = 1;
     }
-    r->pop_started = 1;
     for (uint32_t i = 0; i < r->nstripes; i++) {
         /* the thread's account starts now, waiting, as the pipeline's
          * threads' do: a thread the scheduler starts late has not lost

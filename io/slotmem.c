@@ -166,12 +166,14 @@ void rd_try_register(struct trex_reader *r, struct stripe *sp)
 {
     if (!sp->want_fixed || !atomic_load(&sp->populated))
         return;
-    sp->want_fixed = 0;
+    /* (want_fixed stays set until it is done, for trex_reader_settle;
+     * only this stripe's thread calls this) */
     pthread_mutex_unlock(&r->mu);
     const char *why = NULL;
     int rc = sp->ops->register_bufs ? sp->ops->register_bufs(sp->eng, sp->iov, sp->niov, &why)
                                     : -EOPNOTSUPP;
     pthread_mutex_lock(&r->mu);
+    sp->want_fixed = 0;
     if (rc == 0)
         sp->fixed = 1;
     else

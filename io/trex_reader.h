@@ -32,6 +32,8 @@ struct trex_reader_opts {
     uint32_t request_bytes;    /* largest request (0: 1 MiB; multiple of 4096) */
     int no_verify;             /* skip checksums */
     int no_fixed;              /* do not register slot memory with io_uring */
+    int no_populate;           /* tests: no thread faults the slot memory in (the
+                                  reads do, as they go; nothing is registered) */
     /* NUMA node of the cores that will use brick b, or -1 (0: all -1). */
     int (*brick_node)(void *ctx, uint32_t brick);
     void *node_ctx;

@@ -489,10 +489,24 @@ static uint64_t rss_bytes(void)
     return kb << 10;
 }
 
-/* The ring's memory is not faulted in before the first read: right after
- * trex_reader_create the process holds far less than the ring; once
- * trex_reader_settle returns, all of it (the populating thread), and with
- * io_uring as root it is registered; a step reads back as written. */
+/* The ring's memory is not faulted in before the first read: with no
+ * populating thread (no_populate), the process holds far less than the
+ * ring after trex_reader_create and after reading one step; with it,
+ * once trex_reader_settle returns, all of it, registered with io_uring
+ * (as root); a step reads back as written either way. */
+static void read_one(struct trex_reader *r, const char *what)
+{
+    uint64_t pos0;
+    struct trex_err e;
+    REQUIRE(trex_reader_schedule(r, 0, 1, 0, 0, 1, &pos0) == 0, "schedule");
+    struct trex_brick_view v;
+    REQUIRE(trex_reader_acquire(r, pos0, 0, 0, &v, &e) == 0, "%s: acquire: %s", what, e.msg);
+    const uint8_t *c = v.data; /* box: one constant code everywhere */
+    CHECK(c[0] == c[(size_t)v.dims[0] * v.dims[1] * v.dims[2] - 1], "%s: the brick reads back wrong",
+          what);
+    trex_reader_release(r, &v);
+}
+
 static void lazy_ring(const char *dir)
 {
     REQUIRE(t_run("%s gen box -o %s/big --dims 256 --steps 12 --brick 256", trex, dir) == 0,
@@ -501,25 +515,28 @@ static void lazy_ring(const char *dir)
     struct trex_err e;
     REQUIRE(trex_store_open(t_tmp("%s/big", dir), &s, &e) == 0, "%s", e.msg);
     const struct trex_geom *g = trex_store_geom(s);
-    struct trex_reader_opts o = {.ring_steps = 11}; /* 12 slots of one 17 MB brick */
+    struct trex_reader_opts o = {.ring_steps = 11, .no_populate = 1}; /* 12 slots of 17 MB */
     uint64_t ring = 12 * g->slot_bytes, r0 = rss_bytes();
     struct trex_reader *r;
     REQUIRE(trex_reader_create(s, &o, &r, &e) == 0, "create: %s", e.msg);
     uint64_t r1 = rss_bytes();
-    trex_reader_settle(r);
+    read_one(r, "no populating thread");
     uint64_t r2 = rss_bytes();
-    CHECK(r1 - r0 < ring / 4 && r2 - r0 > ring * 9 / 10,
-          "ring %.0f MB: %.0f MB resident after create, %.0f MB after settle", ring / 1e6,
-          (r1 - r0) / 1e6, (r2 - r0) / 1e6);
+    trex_reader_destroy(r);
+    CHECK(r1 - r0 < ring / 10 && r2 - r0 < ring / 4,
+          "ring %.0f MB, no populating thread: %.0f MB resident after create, %.0f MB after a "
+          "step",
+          ring / 1e6, (r1 - r0) / 1e6, (r2 - r0) / 1e6);
+    o.no_populate = 0;
+    r0 = rss_bytes();
+    REQUIRE(trex_reader_create(s, &o, &r, &e) == 0, "create: %s", e.msg);
+    trex_reader_settle(r);
+    r2 = rss_bytes();
+    CHECK(r2 - r0 > ring * 9 / 10, "ring %.0f MB: %.0f MB resident after settle", ring / 1e6,
+          (r2 - r0) / 1e6);
     if (geteuid() == 0 && trex_reader_engine(r) == TREX_ENGINE_URING)
         CHECK(trex_reader_fixed(r), "not registered after settle: %s", trex_reader_notes(r));
-    uint64_t pos0;
-    REQUIRE(trex_reader_schedule(r, 0, 1, 0, 0, 1, &pos0) == 0, "schedule");
-    struct trex_brick_view v;
-    REQUIRE(trex_reader_acquire(r, pos0, 0, 0, &v, &e) == 0, "acquire: %s", e.msg);
-    const uint8_t *c = v.data; /* box: one constant code everywhere */
-    CHECK(c[0] == c[(size_t)v.dims[0] * v.dims[1] * v.dims[2] - 1], "the brick reads back wrong");
-    trex_reader_release(r, &v);
+    read_one(r, "populated");
     trex_reader_destroy(r);
     trex_store_close(s);
 }
