@@ -235,7 +235,17 @@ void trex_reader_settle(struct trex_reader *r)
 }
 enum trex_engine trex_reader_engine(const struct trex_reader *r) { return r->engine; }
 int trex_reader_direct(const struct trex_reader *r) { return r->direct; }
-int trex_reader_fixed(const struct trex_reader *r) { return r->fixed; }
+int trex_reader_fixed(const struct trex_reader *r)
+{
+    /* (a stripe thread sets it when it registers its memory) */
+    struct trex_reader *w = (struct trex_reader *)r;
+    if (!r->st)
+        return r->fixed;
+    pthread_mutex_lock(&w->mu);
+    int f = r->fixed;
+    pthread_mutex_unlock(&w->mu);
+    return f;
+}
 
 /* ---- set-up and tear-down ------------------------------------------------------- */
 
