@@ -541,11 +541,14 @@ static void draw_tri(const struct trex_camera *cam, double p[3][3], float c[3][3
         x0 = fmin(x0, px), x1 = fmax(x1, px), y0 = fmin(y0, py), y1 = fmax(y1, py);
     }
     int32_t W = (int32_t)cam->width, H = (int32_t)cam->height;
-    int32_t ix0 = all ? 0 : (int32_t)fmax(0, floor(x0)), iy0 = all ? 0 : (int32_t)fmax(0, floor(y0));
-    int32_t ix1 = all ? W - 1 : (int32_t)fmin(W - 1, ceil(x1));
-    int32_t iy1 = all ? H - 1 : (int32_t)fmin(H - 1, ceil(y1));
     if (!all && (x1 < -1 || y1 < -1 || x0 > W || y0 > H))
         return;
+    /* (clamped before the conversion: a corner far off screen projects to
+     * billions of pixels, fuzz_mesh's fourth find) */
+    int32_t ix0 = all ? 0 : (int32_t)fmin(W - 1, fmax(0, floor(x0)));
+    int32_t iy0 = all ? 0 : (int32_t)fmin(H - 1, fmax(0, floor(y0)));
+    int32_t ix1 = all ? W - 1 : (int32_t)fmax(0, fmin(W - 1, ceil(x1)));
+    int32_t iy1 = all ? H - 1 : (int32_t)fmax(0, fmin(H - 1, ceil(y1)));
     /* barycentrics of a point q in the plane: solve with the Gram matrix */
     double d11 = dot3(e1, e1), d12 = dot3(e1, e2), d22 = dot3(e2, e2);
     double den = d11 * d22 - d12 * d12;
