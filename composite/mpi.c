@@ -147,7 +147,6 @@ static void merge_piece(const struct trex_mpi_comp *c, struct trex_frame *img,
     }
 }
 
-
 int trex_mpi_comp_run(struct trex_mpi_comp *c, struct trex_frame *img, const int32_t box[4],
                       const int *order, struct trex_mpi_comp_stats *st, struct trex_err *e)
 {

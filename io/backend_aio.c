@@ -16,7 +16,7 @@ struct aio_ctx {
     struct io_event *ev;
 };
 
-static int aio_init(void **out, const struct trex_io_params *p, int *fixed, const char **why)
+static int aio_init(void **out, const struct trex_io_params *p, const char **why)
 {
     struct aio_ctx *c = calloc(1, sizeof *c);
     if (!c)
@@ -46,7 +46,6 @@ static int aio_init(void **out, const struct trex_io_params *p, int *fixed, cons
     }
     for (unsigned i = 0; i < c->depth; i++)
         c->free_cbs[c->nfree++] = &c->cbs[i];
-    *fixed = 0;
     *out = c;
     return 0;
 }

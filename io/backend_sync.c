@@ -12,7 +12,7 @@ struct sync_ctx {
     struct trex_io_cqe *q;
 };
 
-static int sync_init(void **out, const struct trex_io_params *p, int *fixed, const char **why)
+static int sync_init(void **out, const struct trex_io_params *p, const char **why)
 {
     (void)why;
     struct sync_ctx *c = calloc(1, sizeof *c);
@@ -23,7 +23,6 @@ static int sync_init(void **out, const struct trex_io_params *p, int *fixed, con
     c->fds = p->fds;
     c->nfds = p->nfds;
     c->depth = p->depth ? p->depth : 1;
-    *fixed = 0;
     *out = c;
     return 0;
 }

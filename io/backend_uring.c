@@ -14,7 +14,7 @@ struct uring_ctx {
     unsigned nfds, pending; /* prepared, not yet submitted */
 };
 
-static int uring_init(void **out, const struct trex_io_params *p, int *fixed, const char **why)
+static int uring_init(void **out, const struct trex_io_params *p, const char **why)
 {
     struct uring_ctx *c = calloc(1, sizeof *c);
     if (!c)
@@ -38,15 +38,6 @@ static int uring_init(void **out, const struct trex_io_params *p, int *fixed, co
         return r;
     }
     c->nfds = p->nfds;
-    *fixed = 0;
-    if (p->nbufs) {
-        r = io_uring_register_buffers(&c->ring, p->bufs, p->nbufs);
-        if (r == 0)
-            *fixed = 1;
-        else if (why)
-            *why = r == -ENOMEM ? "registering buffers: ENOMEM (memlock limit)"
-                                : "registering buffers";
-    }
     *out = c;
     return 0;
 }

@@ -107,7 +107,7 @@ int rd_engine_init(struct trex_reader *r, struct stripe *sp, struct trex_err *e)
     if (r->o.engine_ops) {
         const char *why = NULL;
         sp->ops = r->o.engine_ops;
-        int rc = sp->ops->init(&sp->eng, &prm, &sp->fixed, &why);
+        int rc = sp->ops->init(&sp->eng, &prm, &why);
         if (rc < 0)
             return trex_err_set(e, rc, "%s engine: %s", sp->ops->name, strerror(-rc));
         sp->want_fixed = sp->niov && sp->ops->register_bufs;
@@ -115,7 +115,7 @@ int rd_engine_init(struct trex_reader *r, struct stripe *sp, struct trex_err *e)
     }
     for (int k = r->o.engine; k < TREX_ENGINE_COUNT; k++) {
         const char *why = NULL;
-        int rc = engine_ops[k]->init(&sp->eng, &prm, &sp->fixed, &why);
+        int rc = engine_ops[k]->init(&sp->eng, &prm, &why);
         if (rc == 0) {
             sp->ops = engine_ops[k];
             if (k != (int)r->o.engine)

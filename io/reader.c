@@ -237,12 +237,12 @@ enum trex_engine trex_reader_engine(const struct trex_reader *r) { return r->eng
 int trex_reader_direct(const struct trex_reader *r) { return r->direct; }
 int trex_reader_fixed(const struct trex_reader *r)
 {
-    /* (a stripe thread sets it when it registers its memory) */
+    /* every stripe's, each set by its thread when it registers its memory */
     struct trex_reader *w = (struct trex_reader *)r;
-    if (!r->st)
-        return r->fixed;
     pthread_mutex_lock(&w->mu);
-    int f = r->fixed;
+    int f = r->nstripes > 0;
+    for (uint32_t i = 0; i < r->nstripes; i++)
+        f &= r->st[i].fixed;
     pthread_mutex_unlock(&w->mu);
     return f;
 }
@@ -384,13 +384,11 @@ int trex_reader_create(struct trex_store *s, const struct trex_reader_opts *o,
         goto fail;
     }
     r->direct = 1;
-    r->fixed = 1;
     for (uint32_t i = 0; i < r->nstripes; i++) {
         r->st[i].idx = i;
         if ((rc = setup_stripe(r, &r->st[i], e)) < 0)
             goto fail;
         r->direct &= r->st[i].direct;
-        r->fixed &= r->st[i].fixed;
     }
     /* the slot memory faulted in behind the first reads, not before them */
     if (r->o.no_populate) {

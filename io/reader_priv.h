@@ -33,18 +33,15 @@ struct trex_io_params {
     const int *fds;
     unsigned nfds;
     unsigned depth;              /* most requests in flight */
-    const struct iovec *bufs;    /* memory to register (may be NULL) */
-    unsigned nbufs;
 };
 
 struct trex_io_ops {
     const char *name;
-    /* Set up.  *fixed = 1 if reads may name a registered buffer.  An
-     * engine the system cannot provide returns -ENOSYS, -EPERM,
-     * -EOPNOTSUPP, -EACCES or -EINVAL (the reader then tries the next
-     * one: engine.c's unavailable()); *why,
-     * if set, says what failed (e.g. "registering buffers: ENOMEM"). */
-    int (*init)(void **ctx, const struct trex_io_params *p, int *fixed, const char **why);
+    /* Set up.  An engine the system cannot provide returns -ENOSYS,
+     * -EPERM, -EOPNOTSUPP, -EACCES or -EINVAL (the reader then tries the
+     * next one: engine.c's unavailable()); *why, if set, says what
+     * failed (e.g. "registering files"). */
+    int (*init)(void **ctx, const struct trex_io_params *p, const char **why);
     void (*exit)(void *ctx);
     /* Queue n requests; at most depth are ever in flight.  Returns how
      * many were queued, from the front (n, or fewer), or -errno if none. */
@@ -174,7 +171,7 @@ struct trex_reader {
     int stop;
     struct stripe *st;
     enum trex_engine engine;
-    int direct, fixed;
+    int direct;
     char notes[1024];        /* (under mu once the threads run) */
     char notes_out[1024];    /* trex_reader_notes' copy */
     pthread_t pop_tid;       /* faults the slot memory in, in the background */

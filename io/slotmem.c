@@ -101,8 +101,8 @@ int rd_slotmem_init(struct trex_reader *r, struct stripe *sp, struct trex_err *e
                                (size_t)sp->gsize[gi] * g->slot_bytes, gnode[gi]);
     free(gnode);
     /* not faulted in here: the first reads fault in what they read into,
-     * and the populating thread the rest, in the background (faulting a
-     * 3 GiB ring in first took 5 s before the first read) */
+     * and the populating thread the rest, in the background (faulting it
+     * all in first kept the first frame waiting: docs/READER.md) */
     /* registered buffers: <= 1 GiB each, on slot-buffer boundaries */
     sp->bufs_per_iov = (uint32_t)((1ull << 30) / g->slot_bytes);
     if (!r->o.no_fixed && sp->bufs_per_iov > 0 && sp->nbuf) {
@@ -170,17 +170,13 @@ void rd_try_register(struct trex_reader *r, struct stripe *sp)
      * only this stripe's thread calls this) */
     pthread_mutex_unlock(&r->mu);
     const char *why = NULL;
-    int rc = sp->ops->register_bufs ? sp->ops->register_bufs(sp->eng, sp->iov, sp->niov, &why)
-                                    : -EOPNOTSUPP;
+    /* (want_fixed: the engine has register_bufs) */
+    int rc = sp->ops->register_bufs(sp->eng, sp->iov, sp->niov, &why);
     pthread_mutex_lock(&r->mu);
     sp->want_fixed = 0;
     if (rc == 0)
         sp->fixed = 1;
     else
         rd_note(r, "io_uring: %s; using plain reads", why ? why : "cannot register buffers");
-    int all = 1;
-    for (uint32_t i = 0; i < r->nstripes; i++)
-        all &= r->st[i].fixed;
-    r->fixed = all;
     pthread_cond_broadcast(&r->cv); /* trex_reader_settle */
 }

@@ -166,16 +166,17 @@ static int setup(struct pipe *p, struct trex_err *e)
     int ids[TREX_PIPE_MAX_NODES];
     int nn = trex_numa_nodes(ids, TREX_PIPE_MAX_NODES);
     if (o->numa_nodes != 1 && nn > 1 && g->nbricks) {
-        uint64_t *w = malloc(g->nbricks * sizeof *w);
-        if (!w || !(p->node_of = malloc(g->nbricks * sizeof *p->node_of))) {
+        uint64_t *w = o->brick_work ? NULL : malloc(g->nbricks * sizeof *w);
+        if ((!o->brick_work && !w) || !(p->node_of = malloc(g->nbricks * sizeof *p->node_of))) {
             free(w);
             goto nomem;
         }
-        int r = trex_pipe_brick_work(p->s, p->frames, p->n, o, w, e);
-        for (uint32_t b = 0; r == 0 && b < g->nbricks; b++)
+        int r = w ? trex_pipe_brick_work(p->s, p->frames, p->n, o, w, e) : 0;
+        for (uint32_t b = 0; w && r == 0 && b < g->nbricks; b++)
             w[b] += 1;
         if (r == 0)
-            r = trex_decomp_nodes(g, o->bricks, w, (unsigned)nn, p->node_of, e);
+            r = trex_decomp_nodes(g, o->bricks, w ? w : o->brick_work, (unsigned)nn, p->node_of,
+                                  e);
         free(w);
         if (r < 0)
             return r;

@@ -209,9 +209,9 @@ void trex_pipe_report_ranks(const struct trex_pipe_report *rep, unsigned n,
     else if (out->imbalance)
         snprintf(out->verdict, sizeof out->verdict,
                  "%s on rank %d: %.0f%% busy, ranks' median %.0f%%: imbalance -- its region "
-                 "costs more than the others' (the regions balance the bricks the transfer "
-                 "function shows, not how much of the screen each covers); fewer ranks, or a "
-                 "view that shows the regions alike",
+                 "costs more than the others' (the regions balance their bricks' footprints "
+                 "over the frames, not the samples early ray termination and empty cells "
+                 "save); fewer ranks, or a view that shows the regions alike",
                  stage_names[ls], b->max_rank, 100 * b->max, 100 * b->median);
     else
         snprintf(out->verdict, sizeof out->verdict,

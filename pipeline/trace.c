@@ -20,9 +20,8 @@ int trex_pipe_trace_process(const struct trex_pipe_report *rep, FILE *f, int pid
     if (!tr)
         return -EINVAL;
     double t0 = origin < 0 ? tr->t0 : origin;
-    /* every process but the first follows another's events */
-    fprintf(f, "%s{\"ph\":\"M\",\"pid\":%d,\"name\":\"process_name\",\"args\":{\"name\":\"%s\"}}",
-            pid > 1 ? ",\n" : "", pid, name);
+    fprintf(f, "{\"ph\":\"M\",\"pid\":%d,\"name\":\"process_name\",\"args\":{\"name\":\"%s\"}}",
+            pid, name);
     fprintf(f, ",\n{\"ph\":\"M\",\"pid\":%d,\"name\":\"process_sort_index\",\"args\":{\"sort_index\":%d}}",
             pid, pid);
     for (size_t i = 0; i < tr->n; i++) {

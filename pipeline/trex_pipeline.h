@@ -137,6 +137,10 @@ struct trex_pipe_opts {
      * round-robin to the nodes, each taking its node's bricks first
      * (stealing when it has none, counted); 1: one node, nothing pinned */
     unsigned numa_nodes;
+    /* per brick, what drawing it costs over these frames (trex_pipe_brick_work,
+     * + 1 each) when the caller has it already (the ranks' regions); NULL:
+     * computed here, where NUMA needs it */
+    const uint64_t *brick_work;
 };
 
 #define TREX_PIPE_MAX_NODES 16
@@ -298,7 +302,8 @@ int trex_pipe_check_store(struct trex_store *s, struct trex_err *e);
 int trex_pipe_write_trace(const struct trex_pipe_report *rep, FILE *f);
 /* Its parts, for a trace of several processes (one per rank): the
  * opening, one process's tracks (pid, named `name`, times from `origin`
- * on trex_now()'s clock; origin < 0: the run's start), the end. */
+ * on trex_now()'s clock; origin < 0: the run's start; processes one after
+ * another are separated by ",\n"), the end. */
 void trex_pipe_trace_open(FILE *f);
 int trex_pipe_trace_process(const struct trex_pipe_report *rep, FILE *f, int pid,
                             const char *name, double origin);

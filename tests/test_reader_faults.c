@@ -32,14 +32,13 @@ struct fctx {
     struct trex_io_cqe *q;
 };
 
-static int f_init(void **out, const struct trex_io_params *p, int *fixed, const char **why)
+static int f_init(void **out, const struct trex_io_params *p, const char **why)
 {
     struct fctx *c = calloc(1, sizeof *c);
     c->fds = p->fds;
     c->nfds = p->nfds;
     c->depth = p->depth;
     c->q = calloc(p->depth, sizeof *c->q);
-    *fixed = 0;
     (void)why;
     *out = c;
     return 0;

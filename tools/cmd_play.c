@@ -898,7 +898,6 @@ struct play_state {
     int made_dir;
     int want_trace;            /* (every rank's: rank 0 writes them all) */
     double t_cmd, t_run;       /* the command's start; trex_pipe_run's call */
-    struct trex_ranks_report *rr; /* across ranks, on rank 0: over the ranks */
 };
 
 /* The scene and the frame list.  0, or -1 after printing the error. */
@@ -1019,9 +1018,7 @@ static int play_finish(const struct play_args *a, struct play_state *st,
     struct trex_ranks_report rr;
     int P = ranks_size(), with_rr = 0;
     if (rp) {
-        if (ranks_rank() == 0)
-            all = calloc((size_t)P, sizeof *all);
-        ranks_gather_reports(&st->rep, all);
+        all = ranks_gather_reports(&st->rep);
         if (all) {
             trex_pipe_report_ranks(all, (unsigned)P, &rr);
             with_rr = 1;
@@ -1152,6 +1149,7 @@ int cmd_play(int argc, char **argv)
         struct trex_pipe_opts po = a.po;
         scene_pipe_opts(&st.sc, &po);
         po.bricks = part.mine;
+        po.brick_work = part.work;
         if (P > 1) {
             po.exchange = ranks_exchange;
             po.exchange_ctx = &part;

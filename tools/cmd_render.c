@@ -17,7 +17,8 @@ static const char usage_text[] =
     "Bricks that the transfer function makes transparent (from the index's\n"
     "min/max), that are off-screen or that --clip removes are neither read nor\n"
     "rendered.  Under mpirun each rank reads and draws its own region of the\n"
-    "bricks; rank 0 composites and writes (docs/RANKS.md).\n"
+    "bricks, the ranks composite the frame together and rank 0 writes it\n"
+    "(docs/RANKS.md).\n"
     "\n";
 static const char usage_text2[] =
     "output:\n"
@@ -142,6 +143,7 @@ static int render_frame(const struct render_args *a, struct scene *sc)
             return 1;
         }
         po.bricks = part.mine;
+        po.brick_work = part.work;
         po.exchange = ranks_exchange; /* each frame composited across the ranks */
         po.exchange_ctx = &part;
     }
@@ -169,7 +171,7 @@ static int render_frame(const struct render_args *a, struct scene *sc)
         ranks_part_free(&part);
         /* the bricks each rank read (its own only: their sum is one
          * process's) */
-        static uint64_t read[4096]; /* (ranks_composite refuses more ranks) */
+        static uint64_t read[4096]; /* (the compositing refuses more ranks) */
         memset(read, 0, sizeof read);
         read[me] = st.bytes_read / sc->g->payload_bytes;
         ranks_sum_u64(read, P < 4096 ? P : 4096);

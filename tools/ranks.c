@@ -21,8 +21,9 @@ void ranks_init(int *argc, char ***argv)
     /* launched by mpirun (Open MPI), or by a PMI/PMIx launcher */
     if (!getenv("OMPI_COMM_WORLD_SIZE") && !getenv("PMIX_RANK") && !getenv("PMI_SIZE"))
         return;
-    /* the sink thread composites (a frame at a time), the main thread
-     * agrees at the end: one thread in MPI at a time */
+    /* the network stage's thread composites (a frame at a time), the
+     * main thread agrees before and after the run: one thread in MPI at
+     * a time */
     int provided = 0;
     if (MPI_Init_thread(argc, argv, MPI_THREAD_SERIALIZED, &provided) != MPI_SUCCESS)
         return;
@@ -42,7 +43,6 @@ void ranks_init(int *argc, char ***argv)
                  "each to a core by default): give mpirun --bind-to none so that the ranks' "
                  "threads use them all",
                  allowed, online, nlocal, nlocal == 1 ? "" : "s");
-
 }
 
 void ranks_finalize(void)
@@ -92,19 +92,15 @@ int ranks_part_init(struct ranks_part *rp, const struct scene *sc,
      * of its footprint in the frames that draw it), so that a transparent,
      * clipped or off-screen half does not idle half the ranks; and one for
      * every brick, so that no region is cut from nothing */
-    uint64_t *w = malloc((g->nbricks ? g->nbricks : 1) * sizeof *w);
+    uint64_t *w = rp->work = malloc((g->nbricks ? g->nbricks : 1) * sizeof *w);
     rp->mine = malloc(g->nbricks ? g->nbricks : 1);
-    if (!w || !rp->mine) {
-        free(w);
+    if (!w || !rp->mine)
         return trex_err_set(e, -ENOMEM, "out of memory");
-    }
     struct trex_pipe_opts po = {0};
     scene_pipe_opts(sc, &po);
     int r = trex_pipe_brick_work(sc->s, frames, nframes, &po, w, e);
-    if (r < 0) {
-        free(w);
+    if (r < 0)
         return r;
-    }
     for (uint32_t b = 0; b < g->nbricks; b++)
         w[b] += 1;
     int k[TREX_MPI_MAX_ROUNDS];
@@ -117,7 +113,6 @@ int ranks_part_init(struct ranks_part *rp, const struct scene *sc,
         return r;
     for (uint32_t b = 0; b < g->nbricks; b++)
         rp->mine[b] = rp->d.rank_of[b] == (uint32_t)my_rank;
-    free(w);
     struct trex_mpi_comp *c;
     if ((r = trex_mpi_comp_create(MPI_COMM_WORLD, sc->cam.width, sc->cam.height, &c, e)) < 0)
         return r;
@@ -132,13 +127,17 @@ void ranks_part_free(struct ranks_part *rp)
 {
     trex_decomp_free(&rp->d);
     free(rp->mine);
+    free(rp->work);
     trex_mpi_comp_destroy(rp->comp);
     memset(rp, 0, sizeof *rp);
 }
 
-int ranks_composite(struct ranks_part *rp, struct trex_store *s, const struct trex_camera *cam,
-                    struct trex_frame *img, struct trex_err *e)
+/* Composites this rank's frame img (drawn through cam) with the others'
+ * (collective); on rank 0 img becomes the whole frame. */
+static int composite(struct ranks_part *rp, const struct trex_camera *cam, struct trex_frame *img,
+                     struct trex_err *e)
 {
+    struct trex_store *s = rp->store;
     int order[4096];
     if (n_ranks > 4096)
         return trex_err_set(e, -E2BIG, "more than 4096 ranks");
@@ -176,7 +175,7 @@ int ranks_exchange(void *ctx, struct trex_pipe_exchange *x, struct trex_err *e)
     x->waited = trex_now() - t0;
     uint64_t s0 = rp->bytes_sent, r0 = rp->bytes_received;
     trex_mpi_comp_set_op(rp->comp, x->op);
-    int r = ranks_composite(rp, rp->store, &x->frame->cam, x->img, e);
+    int r = composite(rp, &x->frame->cam, x->img, e);
     x->bytes_sent = rp->bytes_sent - s0;
     x->bytes_received = rp->bytes_received - r0;
     return r < 0 ? r : my_rank == 0;
@@ -218,26 +217,37 @@ static void rep_unpack(const double *v, struct trex_pipe_report *r)
     r->wall = o[8], r->bottleneck = (int)o[9];
 }
 
-void ranks_gather_reports(const struct trex_pipe_report *mine, struct trex_pipe_report *all)
+/* Rank 0's buffer for a gather of n bytes: every rank sends into it, so
+ * without it there is no gather to take part in -- every rank stops, with
+ * one line. */
+static void *rank0_alloc(size_t n, const char *what)
+{
+    void *p = malloc(n ? n : 1);
+    if (!p) {
+        cli_error("rank 0: out of memory for %s (%zu bytes)", what, n);
+        MPI_Abort(MPI_COMM_WORLD, 1);
+    }
+    return p;
+}
+
+struct trex_pipe_report *ranks_gather_reports(const struct trex_pipe_report *mine)
 {
     double v[REP_NUMS], *every = NULL;
+    struct trex_pipe_report *all = NULL;
     rep_pack(mine, v);
-    if (my_rank == 0 && !(every = malloc((size_t)n_ranks * sizeof v)))
-        every = NULL;
-    /* (rank 0 out of memory: it still takes part, with a buffer of one) */
-    static double one[REP_NUMS];
-    MPI_Gather(v, REP_NUMS, MPI_DOUBLE, every ? every : one, every ? REP_NUMS : 0, MPI_DOUBLE, 0,
-               MPI_COMM_WORLD);
+    if (my_rank == 0) {
+        every = rank0_alloc((size_t)n_ranks * sizeof v, "the ranks' reports");
+        all = rank0_alloc((size_t)n_ranks * sizeof *all, "the ranks' reports");
+    }
+    MPI_Gather(v, REP_NUMS, MPI_DOUBLE, every, REP_NUMS, MPI_DOUBLE, 0, MPI_COMM_WORLD);
     if (my_rank != 0)
-        return;
+        return NULL;
     for (int r = 0; r < n_ranks; r++)
-        if (every)
-            rep_unpack(every + (size_t)r * REP_NUMS, &all[r]);
-        else
-            all[r] = *mine;
-    if (every) /* rank 0's own, whole (its verdict, paced, notes) */
-        all[0] = *mine, all[0].trace = NULL;
+        rep_unpack(every + (size_t)r * REP_NUMS, &all[r]);
+    all[0] = *mine; /* rank 0's own, whole (its verdict, paced, notes) */
+    all[0].trace = NULL;
     free(every);
+    return all;
 }
 
 int ranks_write_trace(const struct ranks_part *rp, const struct trex_pipe_report *mine, FILE *f)
@@ -258,24 +268,18 @@ int ranks_write_trace(const struct ranks_part *rp, const struct trex_pipe_report
     char *all = NULL;
     size_t total = 0;
     if (my_rank == 0) {
-        lens = calloc((size_t)n_ranks, sizeof *lens);
-        offs = calloc((size_t)n_ranks, sizeof *offs);
+        lens = rank0_alloc((size_t)n_ranks * sizeof *lens, "the trace");
+        offs = rank0_alloc((size_t)n_ranks * sizeof *offs, "the trace");
     }
     MPI_Gather(&n, 1, MPI_INT, lens, 1, MPI_INT, 0, MPI_COMM_WORLD);
-    int fits = 1;
-    if (my_rank == 0 && lens && offs) {
+    if (my_rank == 0) {
         for (int r = 0; r < n_ranks; r++) {
             if (total + (size_t)lens[r] > INT_MAX)
                 lens[r] = 0; /* (beyond what one gather moves: left out) */
             offs[r] = (int)total;
             total += (size_t)lens[r];
         }
-        all = malloc(total ? total : 1);
-    }
-    if (my_rank == 0 && !all) {
-        fits = 0; /* rank 0 out of memory: gather nothing */
-        for (int r = 0; lens && r < n_ranks; r++)
-            lens[r] = 0;
+        all = rank0_alloc(total, "the trace");
     }
     /* every rank learns how much of its own part rank 0 takes */
     int take = n;
@@ -285,24 +289,16 @@ int ranks_write_trace(const struct ranks_part *rp, const struct trex_pipe_report
     int rc = 0;
     if (my_rank == 0 && f) {
         trex_pipe_trace_open(f);
-        int firstp = 1;
-        for (int r = 0; fits && r < n_ranks; r++) {
+        int first = 1;
+        for (int r = 0; r < n_ranks; r++) {
             if (!lens[r])
                 continue;
-            /* (the parts of ranks after the first open with ",\n"; one
-             * whose first rank is missing opens with its own) */
-            const char *p = all + offs[r];
-            size_t l = (size_t)lens[r];
-            if (firstp && l >= 2 && p[0] == ',' && p[1] == '\n')
-                p += 2, l -= 2;
-            else if (!firstp && p[0] != ',')
+            if (!first)
                 fputs(",\n", f);
-            fwrite(p, 1, l, f);
-            firstp = 0;
+            fwrite(all + offs[r], 1, (size_t)lens[r], f);
+            first = 0;
         }
         rc = trex_pipe_trace_close(f);
-        if (!fits && rc == 0)
-            rc = -ENOMEM;
     }
     free(all);
     free(lens);
@@ -338,21 +334,19 @@ int ranks_part_init(struct ranks_part *rp, const struct scene *sc,
     return trex_err_set(e, -ENOSYS, "this trex was built without MPI");
 }
 void ranks_part_free(struct ranks_part *rp) { memset(rp, 0, sizeof *rp); }
-void ranks_gather_reports(const struct trex_pipe_report *mine, struct trex_pipe_report *all)
+struct trex_pipe_report *ranks_gather_reports(const struct trex_pipe_report *mine)
 {
-    all[0] = *mine;
-    all[0].trace = NULL;
+    struct trex_pipe_report *all = malloc(sizeof *all);
+    if (all) {
+        all[0] = *mine;
+        all[0].trace = NULL;
+    }
+    return all;
 }
 int ranks_write_trace(const struct ranks_part *rp, const struct trex_pipe_report *mine, FILE *f)
 {
     (void)rp;
     return f ? trex_pipe_write_trace(mine, f) : 0;
-}
-int ranks_composite(struct ranks_part *rp, struct trex_store *s, const struct trex_camera *cam,
-                    struct trex_frame *img, struct trex_err *e)
-{
-    (void)rp, (void)s, (void)cam, (void)img;
-    return trex_err_set(e, -ENOSYS, "this trex was built without MPI");
 }
 
 #endif

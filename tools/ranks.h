@@ -32,6 +32,7 @@ int ranks_failed(int r, struct trex_err *e);
 struct ranks_part {
     struct trex_decomp d;
     uint8_t *mine;              /* per brick */
+    uint64_t *work;             /* per brick: what drawing it costs (+ 1), the weights */
     void *comp;                 /* the MPI compositor */
     uint64_t bytes_sent, bytes_received; /* by this rank's compositing, over the frames */
     double t_sync;              /* trex_now() as every rank left one barrier */
@@ -41,10 +42,6 @@ struct ranks_part {
 int ranks_part_init(struct ranks_part *rp, const struct scene *sc,
                     const struct trex_pipe_frame *frames, size_t nframes, struct trex_err *e);
 void ranks_part_free(struct ranks_part *rp);
-/* Composites this rank's frame img (drawn through cam) with the others'
- * (collective); on rank 0 img becomes the whole frame. */
-int ranks_composite(struct ranks_part *rp, struct trex_store *s, const struct trex_camera *cam,
-                    struct trex_frame *img, struct trex_err *e);
 /* The pipeline's exchange across the ranks (trex_pipe_opts.exchange, its
  * ctx a ranks_part): first an agreement -- did every rank get to this
  * frame?  else stop, with the failing rank's line -- then the frame
@@ -61,10 +58,10 @@ int ranks_run_end(struct ranks_part *rp, int r, struct trex_err *e);
 /* Sums over the ranks, on rank 0 (in place; collective). */
 void ranks_sum_u64(uint64_t *v, int n);
 
-/* Every rank's report on rank 0, into all[0..P-1] (rank 0's caller gives
- * P of them; the others NULL): the numbers trex_pipe_report_ranks uses.
- * Collective. */
-void ranks_gather_reports(const struct trex_pipe_report *mine, struct trex_pipe_report *all);
+/* Every rank's report on rank 0: P of them, rank 0's whole, the others'
+ * the numbers trex_pipe_report_ranks uses (free it); NULL on the other
+ * ranks.  Collective. */
+struct trex_pipe_report *ranks_gather_reports(const struct trex_pipe_report *mine);
 /* The trace of every rank, a process each ("rank N"), their clocks
  * aligned at rp's barrier, written to f on rank 0 (the others, or a
  * rank 0 that could not open its file: NULL).
