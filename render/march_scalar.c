@@ -176,18 +176,27 @@ static inline void shade(const struct ray *r, const float g[3], float e[4])
 /* One loop per (voxel type, shading, pre-integration, missing voxels): the
  * options cost nothing when off.  With MISS, samples come from
  * SAMPLE_MISSING: a missing sample has no opacity, and a pre-integrated
- * segment with a missing end none either. */
+ * segment with a missing end none either.  Pre-integrated, sample k ends
+ * the segment from k - 1; the ray's first segment in the volume starts
+ * where it enters (r->kin) and its last ends where it leaves (r->kout),
+ * so the segments cover exactly the part of the ray inside the volume. */
 #define DEFINE_MARCH(NAME, T, SHADE, PREINT, MISS)                                          \
     static uint64_t NAME(const struct ray *r, int64_t k0, int64_t k1, float acc[4])         \
     {                                                                                       \
         float prev = 0;                                                                     \
         int prev_ok = 1;                                                                    \
+        double part = 1; /* the next segment's length, in steps */                          \
         uint64_t ns = 0;                                                                    \
         if (PREINT) {                                                                       \
-            /* the value at the sample before k0, on this ray, clamped into the brick */    \
-            double s[3];                                                                    \
+            /* the value at the sample before k0 (or where the ray enters the volume,       \
+             * if after it), on this ray, clamped into the brick */                         \
+            double s[3], kp = (double)(k0 - 1);                                             \
+            if (kp < r->kin) {                                                              \
+                part = (double)k0 - r->kin;                                                 \
+                kp = r->kin;                                                                \
+            }                                                                               \
             for (int i = 0; i < 3; i++) {                                                   \
-                s[i] = r->ov[i] + (double)(k0 - 1) * r->sv[i] - r->base[i];                 \
+                s[i] = r->ov[i] + kp * r->sv[i] - r->base[i];                               \
                 s[i] = s[i] < 0 ? 0 : s[i] > r->smax[i] ? r->smax[i] : s[i];                \
             }                                                                               \
             if (MISS)                                                                       \
@@ -195,10 +204,18 @@ static inline void shade(const struct ray *r, const float g[3], float e[4])
             else                                                                            \
                 SAMPLE(T, r, s, prev, 0, (float *)NULL);                                    \
         }                                                                                   \
-        for (int64_t k = k0; k <= k1; k++) {                                                \
+        /* pre-integrated, one more pass: the tail to where the ray leaves */               \
+        int64_t kend = PREINT && (double)(k1 + 1) > r->kout && r->kout > (double)k1 ? k1 + 1 : k1; \
+        for (int64_t k = k0; k <= kend; k++) {                                              \
             double s[3];                                                                    \
-            for (int i = 0; i < 3; i++)                                                     \
-                s[i] = r->ov[i] + (double)k * r->sv[i] - r->base[i];                        \
+            int tail = PREINT && k > k1;                                                    \
+            for (int i = 0; i < 3; i++) {                                                   \
+                s[i] = r->ov[i] + (tail ? r->kout : (double)k) * r->sv[i] - r->base[i];     \
+                if (tail)                                                                   \
+                    s[i] = s[i] < 0 ? 0 : s[i] > r->smax[i] ? r->smax[i] : s[i];            \
+            }                                                                               \
+            if (tail)                                                                       \
+                part = r->kout - (double)k1;                                                \
             if (!PREINT && r->empty) {                                                      \
                 int64_t kn = skip_empty(r, s, k);                                           \
                 if (kn != k) {                                                              \
@@ -214,12 +231,15 @@ static inline void shade(const struct ray *r, const float g[3], float e[4])
             else                                                                            \
                 SAMPLE(T, r, s, q, SHADE, g);                                               \
             if (PREINT) {                                                                   \
-                if (ok && prev_ok)                                                          \
+                if (ok && prev_ok && part == 1)                                             \
                     trex_preint_segment(r->pre, prev, q, e);                                \
+                else if (ok && prev_ok)                                                     \
+                    trex_preint_segment_r(r->pre, prev, q, r->pre->ratio * part, e);        \
                 else                                                                        \
                     e[3] = 0;                                                               \
                 prev = q;                                                                   \
                 prev_ok = ok;                                                               \
+                part = 1;                                                                   \
             } else if (ok)                                                                  \
                 classify(r, q, e);                                                          \
             else                                                                            \
@@ -234,6 +254,13 @@ static inline void shade(const struct ray *r, const float g[3], float e[4])
                 acc[3] += w * e[3];                                                         \
                 if (acc[3] >= r->ert)                                                       \
                     return ns;                                                              \
+            }                                                                               \
+            if (PREINT && r->empty && !tail) {                                              \
+                /* in an empty cell: on to its last sample (or k1), whose segment from   \
+                 * this one has both ends in the cell and no opacity */                     \
+                int64_t to = skip_empty(r, s, k) - 2;                                       \
+                to = to < k1 - 1 ? to : k1 - 1;                                             \
+                k = to > k ? to : k;                                                        \
             }                                                                               \
         }                                                                                   \
         return ns;                                                                          \

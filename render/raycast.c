@@ -85,6 +85,23 @@ static inline void voxel_ray(const struct trex_volume *v, const double vinv[3], 
     }
 }
 
+/* Pre-integration: the sample parameters where the ray enters and leaves
+ * the volume's extent [0, dims - 1] (entry not behind the origin). */
+static void volume_span(const struct trex_volume *v, const double ov[3], const double sv[3],
+                        double *kin, double *kout)
+{
+    double kmin = 0, kmax = INFINITY;
+    for (int a = 0; a < 3; a++) {
+        if (sv[a] == 0)
+            continue; /* parallel: sample_range decides whether it is inside */
+        double t0 = (0 - ov[a]) / sv[a], t1 = (v->dims[a] - 1.0 - ov[a]) / sv[a];
+        kmin = fmax(kmin, fmin(t0, t1));
+        kmax = fmin(kmax, fmax(t0, t1));
+    }
+    *kin = kmin;
+    *kout = kmax;
+}
+
 /* --jitter: the ray's samples start trex_jitter(x, y) of a step further
  * along it (every brick sees the same samples: the offset is the pixel's) */
 static inline double jitter(int32_t x, int32_t y, double step, double o[3], const double d[3])
@@ -385,6 +402,10 @@ uint64_t trex_render_brick(const struct trex_render_params *p, const struct trex
             trex_camera_ray(c, x, y, o, d);
             double shift = p->q.jitter ? jitter(x, y, p->step, o, d) : 0;
             voxel_ray(v, vinv, p->step, o, d, r.ov, r.sv);
+            if (r.pre) { /* the last segment ends at the volume's face or a surface */
+                volume_span(v, r.ov, r.sv, &r.kin, &r.kout);
+                r.kout = fmin(r.kout, geom_k(p, x, y, shift));
+            }
             for (int a = 0; a < 3; a++)
                 r.dir[a] = (float)d[a];
             if (r.lit && !r.headlight) { /* the half vector of light and eye: l - d */

@@ -25,6 +25,8 @@ struct ray {
                               saturate to it, as everywhere in trex */
     float ert;
     const struct trex_preint *pre;
+    double kin, kout;      /* pre-integrated: where the ray enters and leaves
+                              the volume, in samples (kin >= 0) */
     float ka, kd, ks, shin;
     float gscale[3];       /* code gradient per voxel -> per world unit */
     float dir[3];          /* ray direction (world) */

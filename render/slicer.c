@@ -65,7 +65,8 @@ struct sl_corr {
     X(kd, "kd") X(ks, "ks") X(shin, "shin") X(plast, "plast") X(corr_k, "corr_k")            \
     X(corr_rows, "corr_rows") X(clipv, "clipv") X(nclip, "nclip") X(self, "self")          \
     X(fp0, "fp0") X(light, "light") X(headlight, "headlight") X(gmin, "gmin")                \
-    X(ginv, "ginv") X(dvalue, "dvalue") X(gdepth, "gdepth")
+    X(ginv, "ginv") X(dvalue, "dvalue") X(gdepth, "gdepth") X(vhi, "vhi") X(pfine, "pfine")   \
+    X(pcells, "pcells") X(pcbase, "pcbase")
 
 /* A slice program, for one projection, and its uniforms. */
 struct sl_prog {
@@ -283,38 +284,124 @@ static const char *fs_test_src =
     "}\n"
     "#endif\n"
     ;
+/* ... pre-integration, as trex_preint_segment_r (a text of its own) */
+static const char *fs_pre_src =
+    "#if PREINT\n"
+    "uniform vec3 st_off, vhi; /* the volume's [0, dims - 1], stored coordinates */\n"
+    "uniform float pfine;\n"
+    "uniform int pcells, pcbase;\n"
+    "/* The integral functions T and K (trex_preint) at fine node i: three\n"
+    " * texels per node, j = 0 the float nearest (T, K), 1 what it leaves over,\n"
+    " * 2 the increment to node i + 1, so that a difference keeps double's\n"
+    " * digits; then from texel pcbase one per cell: tau, colour */\n"
+    "vec4 P(int i, int j) { int x = 3 * i + j; return texelFetch(pre, ivec2(x % 768, x / 768), 0); }\n"
+    "vec4 cell(int j) { int x = pcbase + j; return texelFetch(pre, ivec2(x % 768, x / 768), 0); }\n"
+    "float alpha_of(float d) { return d < 1e-3 ? d * (1.0 - d * (0.5 - d / 6.0)) : 1.0 - exp(-d); }\n"
+    "/* T and K at fine position u less those at u0 */\n"
+    "vec4 rel(float u0, float u) {\n"
+    "    int f = min(int(u0), pcells), b = min(int(u), pcells);\n"
+    "    return (P(b, 0) - P(f, 0)) + (P(b, 1) - P(f, 1)) +\n"
+    "           ((u - float(b)) * P(b, 2) - (u0 - float(f)) * P(f, 2));\n"
+    "}\n"
+    "/* where between ua and ub T - T(uf) first reaches t, as trex_preint's invert */\n"
+    "float invert(float t, float uf, float ua, float ub, bool up) {\n"
+    "    int lo = int(min(ua, ub)), hi = min(int(ceil(max(ua, ub))), pcells);\n"
+    "    float u;\n"
+    "    if (up) {\n"
+    "        while (lo < hi) {\n"
+    "            int m = (lo + hi) / 2;\n"
+    "            if (rel(uf, float(m)).x >= t) hi = m; else lo = m + 1;\n"
+    "        }\n"
+    "        int i = max(lo - 1, 0);\n"
+    "        float dT = P(i, 2).x;\n"
+    "        u = float(i) + (dT > 0.0 ? (t - rel(uf, float(i)).x) / dT : 1.0);\n"
+    "    } else {\n"
+    "        while (lo < hi) {\n"
+    "            int m = (lo + hi + 1) / 2;\n"
+    "            if (rel(uf, float(m)).x <= t) lo = m; else hi = m - 1;\n"
+    "        }\n"
+    "        int i = min(lo, pcells - 1);\n"
+    "        float dT = P(i, 2).x;\n"
+    "        u = float(i) + (dT > 0.0 ? (t - rel(uf, float(i)).x) / dT : 0.0);\n"
+    "    }\n"
+    "    return clamp(u, min(ua, ub), max(ua, ub));\n"
+    "}\n"
+    "#endif\n";
+static const char *fs_seg_src =
+    "#if PREINT\n"
+    "/* the premultiplied segment from code sf (front) to sb (back), r units long */\n"
+    "vec4 segment(float sf, float sb, float r) {\n"
+    "    float top = float(plast);\n"
+    "    float uf = clamp(sf, 0.0, top) * pfine, ub = clamp(sb, 0.0, top) * pfine;\n"
+    "    float len = abs(ub - uf), trans = 1.0, depth = 0.0;\n"
+    "    vec3 C = vec3(0.0);\n"
+    "    int last = pcells - 1;\n"
+    "    if (len < 1e-6) {\n"
+    "        vec4 c = cell(min(int(uf), last));\n"
+    "        depth = r * c.x;\n"
+    "        C = alpha_of(depth) * c.yzw;\n"
+    "    } else if (abs(floor(ub) - floor(uf)) < float(PIECES)) {\n"
+    "        bool up = ub > uf;\n"
+    "        float lo = min(uf, ub), hi = max(uf, ub);\n"
+    "        int j0 = min(int(lo), last), j1 = max(min(int(ceil(hi)) - 1, last), j0);\n"
+    "        for (int k = 0; k <= j1 - j0; k++) {\n"
+    "            int j = up ? j0 + k : j1 - k;\n"
+    "            float w = (min(float(j + 1), hi) - max(float(j), lo)) / len;\n"
+    "            if (!(w > 0.0))\n"
+    "                continue;\n"
+    "            vec4 c = cell(j);\n"
+    "            float d = r * c.x * w, a = alpha_of(d);\n"
+    "            C += trans * a * c.yzw;\n"
+    "            trans *= 1.0 - a;\n"
+    "            depth += d;\n"
+    "        }\n"
+    "    } else {\n"
+    "        bool up = ub > uf;\n"
+    "        float scale = r * pfine / len;\n"
+    "        depth = abs(rel(uf, ub).x) * scale;\n"
+    "        float D = min(depth, 40.0), dd = D / float(PIECES), ua = uf;\n"
+    "        vec4 Ra = vec4(0.0);\n"
+    "        for (int k = 1; k <= PIECES && dd > 0.0; k++) {\n"
+    "            float un = k == PIECES && D == depth ? ub\n"
+    "                : invert((up ? 1.0 : -1.0) * float(k) * dd / scale, uf, ua, ub, up);\n"
+    "            vec4 Rn = rel(uf, un);\n"
+    "            int ja = min(int(ua), last), jn = min(int(un), last);\n"
+    "            vec3 col;\n"
+    "            if (ja == jn || (up && un == float(jn) && jn == ja + 1) ||\n"
+    "                (!up && ua == float(ja) && ja == jn + 1))\n"
+    "                col = cell(up ? ja : jn).yzw;\n"
+    "            else {\n"
+    "                vec4 d4 = abs(Rn - Ra);\n"
+    "                col = d4.x > 0.0 ? min(d4.yzw / d4.x, vec3(1.0)) : vec3(0.0);\n"
+    "            }\n"
+    "            float a = alpha_of(dd);\n"
+    "            C += trans * a * col;\n"
+    "            trans *= 1.0 - a;\n"
+    "            ua = un;\n"
+    "            Ra = Rn;\n"
+    "        }\n"
+    "    }\n"
+    "    float a = alpha_of(depth);\n"
+    "    if (!(a > 0.0))\n"
+    "        return vec4(0.0);\n"
+    "    a = min(a, 1.0);\n"
+    "    return vec4(clamp(C, 0.0, a), a);\n"
+    "}\n"
+    "/* the fraction of the step D from S (inside) that stays in the volume */\n"
+    "float inside(vec3 S, vec3 D) {\n"
+    "    float t = 1.0;\n"
+    "    for (int a = 0; a < 3; a++)\n"
+    "        if (D[a] > 0.0)\n"
+    "            t = min(t, (vhi[a] - S[a]) / D[a]);\n"
+    "        else if (D[a] < 0.0)\n"
+    "            t = min(t, (st_off[a] - S[a]) / D[a]);\n"
+    "    return max(t, 0.0);\n"
+    "}\n"
+    "#endif\n";
+
 /* ... the classification and main (a second text: C99 strings stop at 4095) */
 static const char *fs_cls_src =
-    "#if PREINT\n"
-    "/* The integral functions T and K (trex_preint) of code i: three texels\n"
-    " * per code, j = 0 the float nearest (T, K), 1 what it leaves over, 2 the\n"
-    " * increment to code i + 1, so that a difference keeps double's digits */\n"
-    "vec4 P(int i, int j) { int x = 3 * i + j; return texelFetch(pre, ivec2(x % 768, x / 768), 0); }\n"
-    "/* the premultiplied segment from code sf (front) to sb (back), its\n"
-    " * optical depth scaled by corr, as trex_preint_segment */\n"
-    "vec4 segment(float sf, float sb, float corr) {\n"
-    "    vec4 d;\n"
-    "    float len;\n"
-    "    if (abs(sb - sf) < 1e-3) {\n"
-    "        float s = 0.5 * (sf + sb);\n"
-    "        int i = s <= 0.0 ? 0 : s >= float(plast) ? plast - 1 : int(s);\n"
-    "        d = P(i, 2);\n"
-    "        len = 1.0;\n"
-    "    } else {\n"
-    "        float cf = clamp(sf, 0.0, float(plast)), cb = clamp(sb, 0.0, float(plast));\n"
-    "        int f = min(int(cf), plast), b = min(int(cb), plast);\n"
-    "        d = (P(b, 0) - P(f, 0)) + (P(b, 1) - P(f, 1)) +\n"
-    "            ((cb - float(b)) * P(b, 2) - (cf - float(f)) * P(f, 2));\n"
-    "        len = sb - sf;\n"
-    "    }\n"
-    "    float tau = d.x / len * ratio * corr;\n"
-    "    if (!(tau > 0.0))\n"
-    "        return vec4(0.0);\n"
-    "    float a = tau < 1e-3 ? tau * (1.0 - tau * (0.5 - tau / 6.0)) : 1.0 - exp(-tau);\n"
-    "    vec3 c = d.x != 0.0 ? clamp(d.yzw / d.x, 0.0, 1.0) : vec3(0.0);\n"
-    "    return vec4(c * a, min(a, 1.0));\n"
-    "}\n"
-    "#else\n"
+    "#if !PREINT\n"
     "/* the ray caster's classify(): the two codes around q, interpolated (8-bit:\n"
     " * the table at every 1 / FINE of a code, the nearest) */\n"
     "vec4 classify(float q, int row) {\n"
@@ -391,13 +478,29 @@ static const char *fs_cls_src =
     "#else\n"
     "    float q = texture(vol, TC).r * qscale;\n"
     "#endif\n"
-    "#if PREINT && MISSING\n"
+    "#if PREINT\n"
+    "    /* the segment from the sample before; the ray's first in the volume\n"
+    "     * from where it enters, its last on to where it leaves (or meets a\n"
+    "     * surface), as the ray caster's */\n"
+    "    vec3 D = S - SP;\n"
+    "    float fin = inside(S, -D), fout = inside(S, D);\n"
+    "#if GEOM && PERSP\n"
+    "    fout = min(fout, max((texelFetch(gdepth, ivec2(gl_FragCoord.xy), 0).r / length(cam) - 1.0) *\n"
+    "                         cam.z / step - JIT, 0.0));\n"
+    "#elif GEOM\n"
+    "    fout = min(fout, max((texelFetch(gdepth, ivec2(gl_FragCoord.xy), 0).r - cam.z) / step - JIT, 0.0));\n"
+    "#endif\n"
+    "#if MISSING\n"
     "    vec3 gp;\n"
-    "    bool okp;\n"
-    "    float qp = value_m(SP, okp, gp);\n"
-    "    vec4 e = okp ? segment(qp, q, corr) : vec4(0.0);\n"
-    "#elif PREINT\n"
-    "    vec4 e = segment(value(SP), q, corr);\n"
+    "    bool okp, okt = true;\n"
+    "    float qp = value_m(S - D * fin, okp, gp), qt = fout < 1.0 ? value_m(S + D * fout, okt, gp) : q;\n"
+    "#else\n"
+    "    bool okp = true, okt = true;\n"
+    "    float qp = value(S - D * fin), qt = fout < 1.0 ? value(S + D * fout) : q;\n"
+    "#endif\n"
+    "    vec4 e = okp ? segment(qp, q, ratio * corr * fin) : vec4(0.0);\n"
+    "    if (fout < 1.0 && okt)\n"
+    "        e += (1.0 - e.a) * segment(q, qt, ratio * corr * fout);\n"
     "#else\n"
     "    /* perspective: the table corrected for the nearest of its step\n"
     "     * ratios to corr (orthographic: the table, row 0) */\n"
@@ -489,9 +592,9 @@ static GLuint shader(struct slicer *s, GLenum kind, const char *head, const char
 {
     const struct trex_gl *gl = &s->gl;
     GLuint sh = gl->CreateShader(kind);
-    const char *parts[7] = {head};
+    const char *parts[8] = {head};
     GLsizei n = 1;
-    while (n < 7 && src[n - 1])
+    while (n < 8 && src[n - 1])
         parts[n] = src[n - 1], n++;
     gl->ShaderSource(sh, n, parts, NULL);
     gl->CompileShader(sh);
@@ -556,17 +659,20 @@ static int program(struct slicer *s, struct sl_worker *w, struct trex_err *e)
         if ((miss && !s->su.missing) || (face && !s->facetex))
             continue;
         struct sl_prog *pr = face ? &w->face[miss][persp] : &w->prog[miss][persp];
-        char head[256];
+        char head[320];
         snprintf(head, sizeof head,
                  "%s#define SHADE %d\n#define PREINT %d\n#define PERSP %d\n#define FINE %u\n"
+                 "#define PIECES %d\n#define JIT %s\n"
                  "#define MISSING %d\n#define CLIP %d\n#define FACE %d\n#define BLEND %d\n"
                  "#define JITTER %d\n#define LIT %d\n#define GEOM %d\n",
                  v330, !face && !proj && (s->su.quality->shade || s->su.quality->gmax > 0),
-                 !face && !proj && s->su.quality->preint != 0, persp, s->fine, miss,
+                 !face && !proj && s->su.quality->preint != 0, persp, s->fine,
+                 TREX_PREINT_PIECES, s->su.quality->jitter ? "jit" : "0.0", miss,
                  s->clip.n > 0, face, face ? 0 : (int)s->su.quality->blend,
                  !face && s->su.quality->jitter != 0, s->su.quality->shade != 0,
                  s->su.geometry != 0);
-        const char *fparts[] = {fs_src, fs_test_src, fs_cls_src, fs_face_src, NULL};
+        const char *fparts[] = {fs_src,     fs_test_src, fs_pre_src, fs_seg_src,
+                                fs_cls_src, fs_face_src, NULL};
         if (!(pr->id = link(s, head, vs_src, head, fparts, e)))
             return -EIO;
 #define SL_U_LOOKUP(member, name) pr->u_##member = gl->GetUniformLocation(pr->id, name);
@@ -656,25 +762,29 @@ static int root_objects(struct slicer *s, struct trex_err *e)
                        img);
         free(img);
     }
-    /* pre-integration: T and K of each code as three RGBA texels (the
-     * float nearest, the rest, the increment to the next code), 256 codes
-     * per row of 768 texels */
+    /* pre-integration: T and K of each fine node as three RGBA texels (the
+     * float nearest, the rest, the increment to the next node), then each
+     * cell's tau and colour, 768 texels per row */
     for (unsigned t = 0; s->pre && t < s->su.ntables; t++) {
         const struct trex_preint *pr = s->pre[t];
-        uint32_t rows = (pr->n + 255) / 256;
-        float *img = calloc((size_t)rows * 768 * 4, sizeof *img);
+        size_t nodes = (size_t)pr->ncell + 1, texels = 3 * nodes + pr->ncell;
+        size_t rows = (texels + 767) / 768;
+        float *img = calloc(rows * 768 * 4, sizeof *img);
         if (!img)
             return trex_err_set(e, -ENOMEM, "out of memory");
-        for (uint32_t q = 0; q < pr->n; q++) {
-            float *px = img + 12 * (size_t)q;
+        for (size_t q = 0; q < nodes; q++) {
+            float *px = img + 12 * q;
             for (int c = 0; c < 4; c++) {
                 double v = c ? pr->K[3 * q + c - 1] : pr->T[q];
-                double next = q + 1 < pr->n ? (c ? pr->K[3 * (q + 1) + c - 1] : pr->T[q + 1]) : v;
+                double next = q + 1 < nodes ? (c ? pr->K[3 * (q + 1) + c - 1] : pr->T[q + 1]) : v;
                 px[c] = (float)v;
                 px[4 + c] = (float)(v - (double)px[c]);
                 px[8 + c] = (float)(next - v);
             }
         }
+        for (size_t j = 0; j < pr->ncell; j++)
+            for (int c = 0; c < 4; c++)
+                img[4 * (3 * nodes + j) + c] = (float)pr->cell[4 * j + c];
         gl->BindTexture(GL_TEXTURE_2D, s->pretex[t]);
         gl->TexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MIN_FILTER, GL_NEAREST);
         gl->TexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MAG_FILTER, GL_NEAREST);
@@ -1449,6 +1559,12 @@ static int sl_draw(void *ctx, unsigned worker, const struct trex_render_params *
         if (s->pre) {
             gl->Uniform1f(pr->u_ratio, (float)s->pre[table]->ratio);
             gl->Uniform1i(pr->u_plast, (GLint)s->pre[table]->n - 1);
+            gl->Uniform1f(pr->u_pfine, (float)s->pre[table]->fine);
+            gl->Uniform1i(pr->u_pcells, (GLint)s->pre[table]->ncell);
+            gl->Uniform1i(pr->u_pcbase, (GLint)(3 * (s->pre[table]->ncell + 1)));
+            gl->Uniform3f(pr->u_vhi, (float)(v->dims[0] - 1.0 + b->ghost - b->lo[0]),
+                          (float)(v->dims[1] - 1.0 + b->ghost - b->lo[1]),
+                          (float)(v->dims[2] - 1.0 + b->ghost - b->lo[2]));
             gl->ActiveTexture(GL_TEXTURE2);
             gl->BindTexture(GL_TEXTURE_2D, s->pretex[table]);
         }

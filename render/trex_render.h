@@ -305,26 +305,43 @@ void trex_cell_maps_free(struct trex_cell_maps *c);
 void trex_brick_extent(const struct trex_volume *v, const uint32_t lo[3], const uint32_t hi[3],
                        double blo[3], double bhi[3]);
 
-/* Pre-integration (Engel, Kraus, Ertl 2001) by integral functions: T(q)
- * is the integral of extinction tau = -ln(1 - alpha) over codes 0..q, and
- * K(q) the integral of tau * colour; a segment from code sf to sb then
- * has opacity 1 - exp(-r (T(sb) - T(sf)) / (sb - sf)) and colour
- * (K(sb) - K(sf)) / (T(sb) - T(sf)) (self-attenuation within a segment is
- * neglected).  Both are integrated at sub-code resolution, with the
- * transfer function's own points as break points, so features narrower
- * than one code are not missed. */
+/* Pre-integration (Engel, Kraus, Ertl 2001), exact for the piecewise
+ * constant extinction it tabulates.  The code range is cut into cells
+ * (`fine` per code, 512 or more in all); each cell has its mean extinction
+ * tau = -ln(1 - alpha) per unit and its tau-weighted mean colour,
+ * integrated at sub-cell resolution with the transfer function's own
+ * points as break points, so features narrower than a cell are not
+ * missed.  A segment from code sf to sb (the scalar linear along it, path
+ * length `ratio` units) is the exact integral over the cells it crosses,
+ * front to back, each attenuated by those before it (the self-attenuation
+ * that integral functions alone neglect): cell j's share w of the segment
+ * has opacity 1 - exp(-ratio tau_j w) and its colour.  A segment crossing
+ * TREX_PREINT_PIECES cells or more is cut into pieces of equal optical
+ * depth, each at most TREX_PREINT_DEPTH deep and at most
+ * TREX_PREINT_PIECES of them, each by the integral functions T
+ * (extinction) and K (tau * colour) over its cells, attenuated in turn;
+ * a piece within one cell has that cell's colour, so an opaque segment
+ * shows its front. */
+#define TREX_PREINT_PIECES 32
+#define TREX_PREINT_DEPTH 0.02
 struct trex_preint {
-    uint32_t n;
+    uint32_t n;            /* codes */
+    uint32_t fine;         /* cells per code */
+    uint32_t ncell;        /* (n - 1) fine */
     double ratio;          /* step / unit */
-    double *T, *K;         /* n and 3 n entries */
+    double *T, *K;         /* at the ncell + 1 nodes: T, and K (3 each) */
+    double *cell;          /* per cell: tau, then the colour (3) */
 };
 int trex_preint_build(struct trex_preint *p, const struct trex_tf *tf, const double *value,
                       uint32_t n, double ratio);
 void trex_preint_free(struct trex_preint *p);
 /* Can a segment with both ends in [qmin, qmax] have any opacity? */
 int trex_preint_visible(const struct trex_preint *p, uint32_t qmin, uint32_t qmax);
-/* Premultiplied RGBA of the segment between codes sf and sb. */
+/* Premultiplied RGBA of the segment between codes sf (front) and sb
+ * (back), of length p->ratio, or of `ratio`. */
 void trex_preint_segment(const struct trex_preint *p, double sf, double sb, float rgba[4]);
+void trex_preint_segment_r(const struct trex_preint *p, double sf, double sb, double ratio,
+                           float rgba[4]);
 
 /* How the samples along a ray make its pixel, as VTK's blend modes.  In
  * the projections the pixel is the transfer function (opacity as given,

@@ -139,6 +139,36 @@ static void closed_forms(void)
     free(img[0]);
     free(img[1]);
 
+    /* pre-integrated, the segments cover exactly the ray's path through the
+     * volume, whatever the step and where the eye is: from outside with a
+     * step that does not divide the path (post-classification is off by
+     * the part of a step its samples over- or under-count), jittered or
+     * not, and from inside (the path starts at the eye) */
+    const struct { double eye, step; int jitter; } box_pre[] = {
+        {34.3, 0.7, 0}, {34.3, 0.7, 1}, {33.05, 1.9, 0}, {20.3, 0.7, 0}, {20.3, 0.3, 0}};
+    for (size_t i = 0; i < sizeof box_pre / sizeof box_pre[0]; i++) {
+        o.eye[2] = box_pre[i].eye;
+        o.step = box_pre[i].step;
+        o.q.jitter = box_pre[i].jitter;
+        o.q.preint = 1;
+        double path = box_pre[i].eye > 32 ? 32 : box_pre[i].eye;
+        double want = 1 - pow(1 - 0.05, path);
+        float *pi = render("box8", &o, 0, NULL);
+        const float *c = pi + 4 * (16 * 33 + 16);
+        CHECK(fabs(c[3] - want) < 4e-6 && fabs(c[0] - want) < 4e-6,
+              "pre-integrated box, eye at z %g, step %g%s: alpha %.9g, expected %.9g",
+              box_pre[i].eye, box_pre[i].step, box_pre[i].jitter ? ", jittered" : "", c[3], want);
+        free(pi);
+        if (i == 0) { /* the same view post-classified is off by more */
+            o.q.preint = 0;
+            float *po = render("box8", &o, 0, NULL);
+            CHECK(fabs(po[4 * (16 * 33 + 16) + 3] - want) > 1e-4,
+                  "post-classified box, step 0.7: alpha %.9g, the exact %.9g", po[4 * (16 * 33 + 16) + 3], want);
+            free(po);
+        }
+    }
+    o.eye[2] = 34, o.step = 0.5, o.q.jitter = 0, o.q.preint = 0;
+
     /* ramp: opacity = value = x / (X - 1) (quantized to 8 bits) */
     write_tf(tf, "color 0 1 1 1\nopacity 0 0\nopacity 1 1\n");
     REQUIRE(t_run("%s gen ramp -o %s/ramp --dims 33 --steps 1 --brick 8", trex, dir) == 0, "%s",

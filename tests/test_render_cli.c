@@ -79,6 +79,49 @@ int main(int argc, char **argv)
     char *svg = t_read_file(t_tmp("%s/acc.svg", dir), &n);
     CHECK(svg && strstr(svg, "<svg") && strstr(svg, "</svg>") && strstr(svg, "polyline"), "svg");
     free(svg);
+
+    /* pre-integrated is never less accurate than post-classified at the
+     * same step and termination (docs/ACCURACY.md), here on the demo's
+     * field and transfer function, seen obliquely */
+    REQUIRE(t_run("%s gen rt -o %s/rt --dims 48 --steps 1 --brick 16", trex, dir) == 0, "gen rt: %s",
+            t_last_err);
+    const char *rt_tf = "color 1 0.1 0.2 0.8\ncolor 1.6 0.2 0.6 1\ncolor 2 1 1 0.9\n"
+                        "color 2.4 1 0.6 0.1\ncolor 3 0.8 0.1 0.05\nopacity 1 0\nopacity 1.3 0\n"
+                        "opacity 1.7 0.15\nopacity 2 0.4\nopacity 2.3 0.15\nopacity 2.7 0\n"
+                        "opacity 3 0\n"; /* data/rt.tf */
+    char *tfp = t_fmt("%s/rt.tf", dir);
+    REQUIRE(t_write_file(tfp, rt_tf, strlen(rt_tf)) == 0, "writing %s", tfp);
+    CHECK(t_run("%s accuracy %s/rt -t 0 --tf %s --eye 300,-240,220 --up 0,0,1 --size 48x48 --runs 1 "
+                "--json",
+                trex, dir, tfp) == 0,
+          "accuracy rt: %s", t_last_err);
+    js = t_read_file(t_tmp("%s/stdout.txt", dir), &n);
+    REQUIRE(js, "no accuracy output");
+    struct { double step, ert, rmse; } post[64];
+    int npost = 0, npre = 0;
+    for (int pass = 0; pass < 2; pass++)
+        for (char *p = js; (p = strstr(p, "\"step_voxels\"")); p++) {
+            double st, e, rmse;
+            char pi[8];
+            if (sscanf(p, "\"step_voxels\": %lf, \"ert\": %lf, \"preintegrate\": %7[a-z]", &st, &e,
+                       pi) != 3 || !strstr(p, "\"rmse\"") ||
+                sscanf(strstr(p, "\"rmse\""), "\"rmse\": %lf", &rmse) != 1)
+                continue;
+            int pre = !strcmp(pi, "true");
+            if (pass == 0 && !pre && npost < 64)
+                post[npost].step = st, post[npost].ert = e, post[npost++].rmse = rmse;
+            if (pass == 1 && pre) {
+                npre++;
+                for (int i = 0; i < npost; i++)
+                    if (post[i].step == st && post[i].ert == e)
+                        CHECK(rmse <= post[i].rmse,
+                              "step %g, ert %g: pre-integrated RMSE %g, post-classified %g", st, e,
+                              rmse, post[i].rmse);
+            }
+        }
+    CHECK(npost == 18 && npre == 18, "accuracy rows: %d post, %d pre-integrated", npost, npre);
+    free(js);
+    free(tfp);
     t_cleanup();
     return t_done();
 }

@@ -14,6 +14,198 @@ static int parse(const char *text, struct trex_tf *tf, char *msg)
     return r;
 }
 
+
+#define TAU_MAX 27.631021115928547L /* trex_preint's cap: alpha <= 1 - 1e-12 */
+
+/* The segment integral by brute force in long double: the scalar linear
+ * from code sf to sb (values val[], linear between codes) over r units,
+ * the transfer function evaluated at M midpoints, each slab's opacity
+ * 1 - exp(-tau r / M) attenuated by the slabs in front of it. */
+static void quad(const struct trex_tf *tf, const double *val, uint32_t n, double sf, double sb,
+                 double r, long double out[4])
+{
+    enum { M = 200000 };
+    long double C[3] = {0, 0, 0}, trans = 1, depth = 0;
+    for (int i = 0; i < M; i++) {
+        long double s = sf + (sb - sf) * (i + 0.5L) / M;
+        uint32_t q = s >= n - 1 ? n - 2 : (uint32_t)s;
+        double x = (double)(val[q] + (s - q) * (val[q + 1] - val[q])), rgba[4];
+        trex_tf_eval(tf, x, rgba);
+        long double a = rgba[3] < 0 ? 0 : rgba[3];
+        long double tau = a >= 1 - 1e-12L ? TAU_MAX : -log1pl(-a), d = tau * r / M;
+        long double al = -expm1l(-d);
+        for (int c = 0; c < 3; c++)
+            C[c] += trans * al * rgba[c];
+        trans *= expl(-d);
+        depth += d;
+    }
+    for (int c = 0; c < 3; c++)
+        out[c] = C[c];
+    out[3] = -expm1l(-depth);
+}
+
+/* The largest difference of a segment from the quadrature, absolute and
+ * relative to the quadrature's largest channel. */
+static double seg_err(const float seg[4], const long double ex[4], double *rel)
+{
+    long double m = 0, big = 0;
+    for (int c = 0; c < 4; c++) {
+        long double d = fabsl((long double)seg[c] - ex[c]);
+        m = d > m ? d : m;
+        big = ex[c] > big ? ex[c] : big;
+    }
+    *rel = big > 0 ? (double)(m / big) : (double)m;
+    return (double)m;
+}
+
+/* seg = front OVER back (premultiplied) */
+static void over(const float f[4], const float b[4], float out[4])
+{
+    for (int c = 0; c < 4; c++)
+        out[c] = f[c] + (1 - f[3]) * b[c];
+}
+
+/* Exact pre-integration against a long-double quadrature at the extremes:
+ * self-attenuation (an opaque segment shows its front colour, either way
+ * along), opacities near 0 and 1, tiny and huge segment lengths and code
+ * spans, segments that cross many cells, non-finite ends, and the
+ * property that makes it exact: a segment cut anywhere composites to the
+ * whole. */
+static void preint_exact(void)
+{
+    struct trex_tf tf;
+    char msg[512];
+    double val[256];
+    for (int q = 0; q < 256; q++)
+        val[q] = q / 255.0;
+    struct trex_preint p;
+    float seg[4], s1[4], s2[4];
+    long double ex[4];
+    double rel, err;
+    /* red in front of blue at code 127.5, opacity 0.9 per unit */
+    REQUIRE(parse("color 0 1 0 0\ncolor 0.5 1 0 0\ncolor 0.5 0 0 1\ncolor 1 0 0 1\n"
+                  "opacity 0 0.9\nopacity 1 0.9\n",
+                  &tf, msg) == 0,
+            "%s", msg);
+    REQUIRE(trex_preint_build(&p, &tf, val, 256, 5) == 0, "preint");
+    CHECK(p.fine == 2 && p.ncell == 255 * 2, "8-bit: %u cells per code, %u cells", p.fine, p.ncell);
+    const double spans[][3] = {{0, 255, 5}, {255, 0, 5}, {125, 130, 20}, {130, 125, 20},
+                               {125, 130, 1e6}, {127, 128, 1e-6}};
+    for (size_t i = 0; i < sizeof spans / sizeof spans[0]; i++) {
+        trex_preint_segment_r(&p, spans[i][0], spans[i][1], spans[i][2], seg);
+        quad(&tf, val, 256, spans[i][0], spans[i][1], spans[i][2], ex);
+        err = seg_err(seg, ex, &rel);
+        fprintf(stderr, "preint %g -> %g over %g: %.7f %.7f %.7f %.7f, quadrature %.7Lf %.7Lf "
+                        "%.7Lf %.7Lf, error %.2g (relative %.2g)\n",
+                spans[i][0], spans[i][1], spans[i][2], seg[0], seg[1], seg[2], seg[3], ex[0],
+                ex[1], ex[2], ex[3], err, rel);
+        CHECK(rel < 1e-5, "self-attenuation %g -> %g over %g: error %g", spans[i][0], spans[i][1],
+              spans[i][2], rel);
+    }
+    /* opaque: the front colour, whichever way the segment runs */
+    trex_preint_segment_r(&p, 0, 255, 5, seg);
+    CHECK(seg[0] > 0.99f && seg[2] < 0.01f, "front red: %g %g", seg[0], seg[2]);
+    trex_preint_segment_r(&p, 255, 0, 5, seg);
+    CHECK(seg[2] > 0.99f && seg[0] < 0.01f, "front blue: %g %g", seg[0], seg[2]);
+    /* cut anywhere (in cells or not), the parts composite to the whole */
+    const double cuts[][3] = {{120.3, 121.77, 124.9}, {124.9, 122.13, 120.3}, {10, 10.01, 10.5}};
+    for (size_t i = 0; i < sizeof cuts / sizeof cuts[0]; i++) {
+        double a = cuts[i][0], m = cuts[i][1], b = cuts[i][2], r = 3;
+        trex_preint_segment_r(&p, a, b, r, seg);
+        trex_preint_segment_r(&p, a, m, r * (m - a) / (b - a), s1);
+        trex_preint_segment_r(&p, m, b, r * (b - m) / (b - a), s2);
+        float two[4];
+        over(s1, s2, two);
+        double d = 0;
+        for (int c = 0; c < 4; c++)
+            d = fmax(d, fabs(two[c] - seg[c]));
+        CHECK(d < 1e-6, "%g -> %g cut at %g: parts differ from the whole by %g", a, b, m, d);
+    }
+    trex_preint_free(&p);
+    trex_tf_free(&tf);
+
+    /* a colour ramp under a ramp of opacity: many cells, grouped into
+     * pieces (their own attenuation neglected) */
+    REQUIRE(parse("color 0 1 0 0\ncolor 1 0 0 1\nopacity 0 0.1\nopacity 1 0.95\n", &tf, msg) == 0,
+            "%s", msg);
+    REQUIRE(trex_preint_build(&p, &tf, val, 256, 1) == 0, "preint");
+    const double ramps[][3] = {{0, 255, 3}, {255, 0, 3}, {40, 46, 2}, {200, 201, 0.5}, {3, 250, 0.01}};
+    for (size_t i = 0; i < sizeof ramps / sizeof ramps[0]; i++) {
+        trex_preint_segment_r(&p, ramps[i][0], ramps[i][1], ramps[i][2], seg);
+        quad(&tf, val, 256, ramps[i][0], ramps[i][1], ramps[i][2], ex);
+        err = seg_err(seg, ex, &rel);
+        fprintf(stderr, "preint ramp %g -> %g over %g: alpha %.7f vs %.7Lf, error %.2g\n",
+                ramps[i][0], ramps[i][1], ramps[i][2], seg[3], ex[3], err);
+        CHECK(err < 2e-3, "ramp %g -> %g over %g: error %g", ramps[i][0], ramps[i][1], ramps[i][2],
+              err);
+    }
+    /* huge length: opaque at once, the colour where the segment starts */
+    trex_preint_segment_r(&p, 100, 200, 1e12, seg);
+    CHECK(seg[3] == 1 && fabs(seg[0] - (1 - 100.0 / 255)) < 2e-3 && seg[0] <= seg[3],
+          "huge length: %g %g %g %g", seg[0], seg[1], seg[2], seg[3]);
+    /* tiny code span: as the flat segment */
+    trex_preint_segment_r(&p, 77, 77, 0.5, s1);
+    trex_preint_segment_r(&p, 77, 77 + 1e-7, 0.5, s2);
+    CHECK(fabs(s1[3] - s2[3]) < 1e-6 && fabs(s1[0] - s2[0]) < 1e-6, "tiny span: %g vs %g", s1[3],
+          s2[3]);
+    /* tiny length: no opacity to speak of, none below zero, no NaN */
+    trex_preint_segment_r(&p, 10, 240, 1e-300, seg);
+    CHECK(seg[3] >= 0 && seg[3] < 1e-290 && seg[0] >= 0 && seg[0] <= seg[3], "tiny length %g",
+          seg[3]);
+    /* non-finite ends: clamped to the codes, finite */
+    const double bad[] = {NAN, INFINITY, -INFINITY, -1e300, 1e300};
+    for (size_t i = 0; i < sizeof bad / sizeof bad[0]; i++) {
+        trex_preint_segment_r(&p, bad[i], 128, 1, seg);
+        int ok = 1;
+        for (int c = 0; c < 4; c++)
+            ok &= isfinite(seg[c]) && seg[c] >= 0 && seg[c] <= 1;
+        CHECK(ok, "end %g: %g %g %g %g", bad[i], seg[0], seg[1], seg[2], seg[3]);
+    }
+    trex_preint_free(&p);
+    trex_tf_free(&tf);
+
+    /* near-transparent: alpha ~ 1e-21, relative accuracy kept */
+    REQUIRE(parse("color 0 0.25 0.5 1\nopacity 0 1e-12\nopacity 1 1e-12\n", &tf, msg) == 0, "%s",
+            msg);
+    REQUIRE(trex_preint_build(&p, &tf, val, 256, 1e-9) == 0, "preint");
+    trex_preint_segment(&p, 3, 250, seg);
+    quad(&tf, val, 256, 3, 250, 1e-9, ex);
+    err = seg_err(seg, ex, &rel);
+    CHECK(seg[3] > 0 && rel < 1e-6, "near-transparent: alpha %g vs %Lg, relative error %g", seg[3],
+          ex[3], rel);
+    trex_preint_free(&p);
+    trex_tf_free(&tf);
+    /* near-opaque: 1 - 1e-9 per unit and exactly 1 (tau capped); within
+     * the colour's change across one cell (1/510 here) of the quadrature */
+    const char *opaque[] = {"color 0 1 0 0\ncolor 1 0 1 0\nopacity 0 0.999999999\nopacity 1 0.999999999\n",
+                            "color 0 1 0 0\ncolor 1 0 1 0\nopacity 0 1\nopacity 1 1\n"};
+    for (int k = 0; k < 2; k++) {
+        REQUIRE(parse(opaque[k], &tf, msg) == 0, "%s", msg);
+        REQUIRE(trex_preint_build(&p, &tf, val, 256, 1) == 0, "preint");
+        trex_preint_segment(&p, 20, 30, seg);
+        quad(&tf, val, 256, 20, 30, 1, ex);
+        err = seg_err(seg, ex, &rel);
+        CHECK(seg[3] == 1 && err < 5e-4 && seg[0] <= 1 && isfinite(seg[1]),
+              "near-opaque %d: %g %g %g %g, error %g", k, seg[0], seg[1], seg[2], seg[3], err);
+        trex_preint_free(&p);
+        trex_tf_free(&tf);
+    }
+    /* 16-bit codes: one cell per code */
+    static double v16[65536];
+    for (int q = 0; q < 65536; q++)
+        v16[q] = q / 65535.0;
+    REQUIRE(parse("color 0 1 0 0\ncolor 1 0 0 1\nopacity 0 0.1\nopacity 1 0.95\n", &tf, msg) == 0,
+            "%s", msg);
+    REQUIRE(trex_preint_build(&p, &tf, v16, 65536, 1) == 0, "preint 16-bit");
+    CHECK(p.fine == 1 && p.ncell == 65535, "16-bit: %u cells per code", p.fine);
+    trex_preint_segment(&p, 30000, 30020.5, seg);
+    quad(&tf, v16, 65536, 30000, 30020.5, 1, ex);
+    err = seg_err(seg, ex, &rel);
+    CHECK(rel < 1e-5, "16-bit segment: relative error %g", rel);
+    trex_preint_free(&p);
+    trex_tf_free(&tf);
+}
+
 int main(void)
 {
     struct trex_tf tf;
@@ -150,5 +342,6 @@ int main(void)
     CHECK(seg[3] == 1 && isfinite(seg[0]), "opaque segment %g", seg[3]);
     trex_preint_free(&p);
     trex_tf_free(&tf);
+    preint_exact();
     return t_done();
 }
