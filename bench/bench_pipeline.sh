@@ -52,7 +52,8 @@ VIEW is --tf --eye --up --size --threads (and --ring, --loop for play).
   --loop L           play the series L times per play run (default 1)
   --pairs P          rounds of a, b, c (default 5)
   --repeat R         timed frames per step of `trex render` (default 3)
-  --png              also run the full pipeline writing PNGs (reported apart)
+  --png              also run the full pipeline writing PNGs, alternating with c
+                     round by round; prints play -o DIR / play and its target >= 0.95
   --scale            only the scale check instead: trex gen rt --dims 1024
                      --steps 8 --bits 8 (about 9.0 GB; 12 GB free needed),
                      played once under /usr/bin/time -v: plays to the end
@@ -312,7 +313,49 @@ echo
 echo "== runs (ms per frame; busy = fraction of the CPUs used by other processes before the round)"
 : > "$W/read.ms"; : > "$W/read.gbs"; : > "$W/render.ms"; : > "$W/comp.ms"; : > "$W/frame.ms"
 : > "$W/fps"; : > "$W/eff"; : > "$W/bn"; : > "$W/png.fps"; : > "$W/png.bn"; : > "$W/png.sink"
+: > "$W/png.ratio"
 for s in read render composite sink; do : > "$W/busy.$s"; : > "$W/pms.$s"; : > "$W/p95.$s"; done
+run_c() {
+    # c. the full pipeline, no output files
+    "$TREX" play "$STORE" "${VIEW[@]}" "${PLAYOPT[@]}" --report "$W/play.$r.json" -q \
+        > "$W/play.log" 2>&1 || { cat "$W/play.log" >&2; die "trex play failed"; }
+    read -r fr fps bn < <(jget "$W/play.$r.json" frames frames_per_s bottleneck)
+    [ "$fr" = "$NFR" ] || die "play played $fr frames, expected $NFR (see $W/play.$r.json)"
+    echo "$fps" >> "$W/fps"; echo "$bn" >> "$W/bn"
+    bl=""
+    for s in read render composite sink; do
+        read -r bf pm p9 < <(jget "$W/play.$r.json" "stages.$s.busy_fraction" "stages.$s.ms_per_frame_median" \
+            "stages.$s.ms_per_frame_p95")
+        echo "$bf" >> "$W/busy.$s"; echo "$pm" >> "$W/pms.$s"; echo "$p9" >> "$W/p95.$s"
+        bl="$bl $s $(calc '%.2f' "$bf")"
+    done
+    slow=$(printf '%s\n%s\n%s\n' "$rms" "$rnd" "$cms" | sort -g | tail -n 1)
+    eff=$(calc '%.4f' "$fps / (1000 / $slow)")
+    echo "$eff" >> "$W/eff"
+    printf '  c pipeline   play: %8.2f frames/s (%.2f ms/frame), bottleneck %s; busy%s\n' \
+        "$fps" "$(calc '%.3f' "1000 / $fps")" "$bn" "$bl"
+    printf '               this round: slowest standalone %.2f ms -> ideal %.2f frames/s, efficiency %.3f\n' \
+        "$slow" "$(calc '%.3f' "1000 / $slow")" "$eff"
+
+    CFPS=$fps
+}
+
+run_d() {
+    # d. with PNG frames (this round's ratio to c: printed once both ran)
+    rm -rf -- "$W/png"
+    "$TREX" play "$STORE" "${VIEW[@]}" "${PLAYOPT[@]}" -o "$W/png" --report "$W/png.$r.json" -q \
+        > "$W/png.log" 2>&1 || { cat "$W/png.log" >&2; die "trex play -o failed"; }
+    read -r fr fps bn sb sm < <(jget "$W/png.$r.json" frames frames_per_s bottleneck \
+        stages.sink.busy_fraction stages.sink.ms_per_frame_median)
+    np=$(find "$W/png" -name 'frame_*.png' | wc -l)
+    [ "$np" = "$NFR" ] || die "play -o wrote $np PNGs, expected $NFR"
+    echo "$fps" >> "$W/png.fps"; echo "$bn" >> "$W/png.bn"; echo "$sb" >> "$W/png.sink"
+    printf '  d png        play -o DIR: %8.2f frames/s, bottleneck %s; sink busy %.2f, %.2f ms/frame (%d PNGs, %.1f MB)\n' \
+        "$fps" "$bn" "$sb" "$sm" "$np" "$(calc '%.1f' "$(du -s -k "$W/png" | cut -f1) * 1024 / 1e6")"
+    rm -rf -- "$W/png"
+    DFPS=$fps
+}
+
 for ((r = 1; r <= PAIRS; r++)); do
     b=$(wait_idle)
     echo "round $r/$PAIRS  busy $b"
@@ -359,40 +402,17 @@ for ((r = 1; r <= PAIRS; r++)); do
         "$REPEAT" "$NSTEPS" "$rnd" "$rlo" "$rhi"
     printf ' composite %.2f ms; whole frame %.2f ms\n' "$cms" "$fms"
 
-    # c. the full pipeline, no output files
-    "$TREX" play "$STORE" "${VIEW[@]}" "${PLAYOPT[@]}" --report "$W/play.$r.json" -q \
-        > "$W/play.log" 2>&1 || { cat "$W/play.log" >&2; die "trex play failed"; }
-    read -r fr fps bn < <(jget "$W/play.$r.json" frames frames_per_s bottleneck)
-    [ "$fr" = "$NFR" ] || die "play played $fr frames, expected $NFR (see $W/play.$r.json)"
-    echo "$fps" >> "$W/fps"; echo "$bn" >> "$W/bn"
-    bl=""
-    for s in read render composite sink; do
-        read -r bf pm p9 < <(jget "$W/play.$r.json" "stages.$s.busy_fraction" "stages.$s.ms_per_frame_median" \
-            "stages.$s.ms_per_frame_p95")
-        echo "$bf" >> "$W/busy.$s"; echo "$pm" >> "$W/pms.$s"; echo "$p9" >> "$W/p95.$s"
-        bl="$bl $s $(calc '%.2f' "$bf")"
-    done
-    slow=$(printf '%s\n%s\n%s\n' "$rms" "$rnd" "$cms" | sort -g | tail -n 1)
-    eff=$(calc '%.4f' "$fps / (1000 / $slow)")
-    echo "$eff" >> "$W/eff"
-    printf '  c pipeline   play: %8.2f frames/s (%.2f ms/frame), bottleneck %s; busy%s\n' \
-        "$fps" "$(calc '%.3f' "1000 / $fps")" "$bn" "$bl"
-    printf '               this round: slowest standalone %.2f ms -> ideal %.2f frames/s, efficiency %.3f\n' \
-        "$slow" "$(calc '%.3f' "1000 / $slow")" "$eff"
-
-    # d. with PNG frames
+    # c and d alternate which runs first, round by round
+    if [ "$PNG" = 1 ] && [ $((r % 2)) = 0 ]; then
+        run_d; run_c
+    else
+        run_c
+        if [ "$PNG" = 1 ]; then run_d; fi
+    fi
     if [ "$PNG" = 1 ]; then
-        rm -rf -- "$W/png"
-        "$TREX" play "$STORE" "${VIEW[@]}" "${PLAYOPT[@]}" -o "$W/png" --report "$W/png.$r.json" -q \
-            > "$W/png.log" 2>&1 || { cat "$W/png.log" >&2; die "trex play -o failed"; }
-        read -r fr fps bn sb sm < <(jget "$W/png.$r.json" frames frames_per_s bottleneck \
-            stages.sink.busy_fraction stages.sink.ms_per_frame_median)
-        np=$(find "$W/png" -name 'frame_*.png' | wc -l)
-        [ "$np" = "$NFR" ] || die "play -o wrote $np PNGs, expected $NFR"
-        echo "$fps" >> "$W/png.fps"; echo "$bn" >> "$W/png.bn"; echo "$sb" >> "$W/png.sink"
-        printf '  d png        play -o DIR: %8.2f frames/s, bottleneck %s; sink busy %.2f, %.2f ms/frame (%d PNGs, %.1f MB)\n' \
-            "$fps" "$bn" "$sb" "$sm" "$np" "$(calc '%.1f' "$(du -s -k "$W/png" | cut -f1) * 1024 / 1e6")"
-        rm -rf -- "$W/png"
+        pr=$(calc '%.4f' "$DFPS / $CFPS")
+        echo "$pr" >> "$W/png.ratio"
+        printf '               this round: play -o DIR / play = %.3f\n' "$pr"
     fi
 done
 echo "load        $(cut -d" " -f1-3 /proc/loadavg) (at the end)"
@@ -461,10 +481,17 @@ if [ "$PNG" = 1 ]; then
     read -r PBN PBNN < <(mode "$W/png.bn")
     echo "png         play -o DIR (PNG frames written; the sink encodes them): $(calc '%.2f' "$PFPS") frames/s" \
          "($(calc '%.2f' "$PLO") .. $(calc '%.2f' "$PHI")), $(calc '%.3f' "$PFPS / $IDEAL") of ideal; sink busy $(calc '%.2f' "$(med "$W/png.sink")");" \
-         "bottleneck $PBN ($PBNN of $PAIRS rounds); not part of the target"
+         "bottleneck $PBN ($PBNN of $PAIRS rounds)"
+    read -r PR PRLO PRHI < <(stats "$W/png.ratio")
+    PV=$(awk -v e="$PR" 'BEGIN { print (e >= 0.95) ? "PASS" : "MISS" }')
+    echo "png/play    play -o DIR / play in the same round (the two alternate which runs first): median $(calc '%.3f' "$PR")" \
+         "($(calc '%.3f' "$PRLO") .. $(calc '%.3f' "$PRHI"))"
 fi
 V=$(awk -v e="$EFF" 'BEGIN { print (e >= 0.9) ? "PASS" : "MISS" }')
 echo
 echo "target: overlap efficiency >= 0.9 ($(calc '%.2f' "$EFF")): $V"
+if [ "$PNG" = 1 ]; then
+    echo "target: play -o DIR >= 0.95 x play's frame rate ($(calc '%.3f' "$PR")): $PV"
+fi
 echo
 echo "done in $(( $(date +%s) - START )) s; load average now $(cut -d" " -f1-3 /proc/loadavg)"

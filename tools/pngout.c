@@ -2,6 +2,7 @@
 
 #include <errno.h>
 #include <png.h>
+#include <zlib.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -82,6 +83,12 @@ int png_write(const char *path, uint32_t width, uint32_t height, int depth16, in
     png_set_IHDR(png, info, width, height, depth16 ? 16 : 8,
                  channels == 4 ? PNG_COLOR_TYPE_RGBA : PNG_COLOR_TYPE_RGB,
                  PNG_INTERLACE_NONE, PNG_COMPRESSION_TYPE_DEFAULT, PNG_FILTER_TYPE_DEFAULT);
+    /* run-length deflate over rows filtered by Sub or Up, chosen per row:
+     * a quarter of the default's time for 8 % more bytes on rendered
+     * frames (mostly background), so that writing frames costs playback
+     * next to nothing (bench/results/2026-12-18-png-output.md) */
+    png_set_compression_strategy(png, Z_RLE);
+    png_set_filter(png, 0, PNG_FILTER_SUB | PNG_FILTER_UP);
     png_write_info(png, info);
     if (depth16)
         row16 = malloc((size_t)width * channels * 2);

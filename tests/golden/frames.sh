@@ -4,7 +4,11 @@
 # is byte-identical to before.  frames.sha256 beside this script was made by
 # the gcc Release build of the commit that added it (before the renderer
 # table of issue 11); the SIMD paths give bit-identical images
-# (docs/RENDER.md), so the sums do not depend on the CPU.
+# (docs/RENDER.md), so the sums do not depend on the CPU.  Re-made twice
+# since, each time in the commit that says why: when pre-integration
+# became exact (its four frames changed) and when the PNG encoder changed
+# (every PNG's bytes changed, every one's pixels checked identical by
+# decoding both).
 #
 #   frames.sh TREX                 check: exit 0 when every sum matches, 1
 #                                  otherwise (listing what differs)
