@@ -19,7 +19,11 @@ uint64_t trex_march16(const struct ray *r, const struct packet *pk, int vbytes, 
     const __m512 ert = _mm512_loadu_ps(pk->ert), one = _mm512_set1_ps(1), zf = _mm512_setzero_ps();
     const __m512i vmask = _mm512_set1_epi32(vbytes == 1 ? 0xff : 0xffff);
     const __m512i zi = _mm512_setzero_si512();
-    const __m512 qtop = _mm512_set1_ps(r->qtop);
+    const __m512 qtop = _mm512_set1_ps(r->qtop), fine = _mm512_set1_ps(r->fine),
+                 half = _mm512_set1_ps(0.5f);
+    const long long *ftab = (const long long *)r->ftab;
+    const __m512i even = _mm512_setr_epi32(0, 2, 4, 6, 8, 10, 12, 14, 16, 18, 20, 22, 24, 26, 28, 30),
+                  odd = _mm512_setr_epi32(1, 3, 5, 7, 9, 11, 13, 15, 17, 19, 21, 23, 25, 27, 29, 31);
     const __m512i osx = _mm512_set1_epi32((int)r->sx), osy = _mm512_set1_epi32((int)r->sy),
                   osz = _mm512_set1_epi32((int)r->sz);
     const int sx = (int)r->sx, sy = (int)r->sy, sz = (int)r->sz;
@@ -124,15 +128,17 @@ uint64_t trex_march16(const struct ray *r, const struct packet *pk, int vbytes, 
         __m512 b1 = _mm512_add_ps(a01, _mm512_mul_ps(fy, _mm512_sub_ps(a11, a01)));
         __m512 q = _mm512_add_ps(b0, _mm512_mul_ps(fz, _mm512_sub_ps(b1, b0)));
         q = _mm512_min_ps(q, qtop); /* see classify() */
-        __m512i qi = _mm512_cvttps_epi32(q);
-        __m512 fq = _mm512_sub_ps(q, _mm512_cvtepi32_ps(qi));
-        __m512i ti = _mm512_maskz_slli_epi32(act, qi, 2); /* inactive lanes: entry 0 */
-        __m512 e[4];
-        for (int ch = 0; ch < 4; ch++) {
-            __m512 t0 = _mm512_mask_i32gather_ps(zf, act, ti, r->tab + ch, 4);
-            __m512 t1 = _mm512_mask_i32gather_ps(zf, act, ti, r->tab + 4 + ch, 4);
-            e[ch] = _mm512_add_ps(t0, _mm512_mul_ps(fq, _mm512_sub_ps(t1, t0)));
-        }
+        /* the fine table's nearest entry: (r, g) and (b, a) as two 64-bit
+         * gathers per 8 lanes (inactive lanes: entry 0), then split */
+        __m512i fi = _mm512_maskz_cvttps_epi32(act, _mm512_add_ps(_mm512_mul_ps(q, fine), half));
+        fi = _mm512_slli_epi32(fi, 1);
+        __m256i flo = _mm512_castsi512_si256(fi), fhi = _mm512_extracti64x4_epi64(fi, 1);
+        __m512 rg0 = _mm512_castsi512_ps(_mm512_i32gather_epi64(flo, ftab, 8));
+        __m512 rg1 = _mm512_castsi512_ps(_mm512_i32gather_epi64(fhi, ftab, 8));
+        __m512 ba0 = _mm512_castsi512_ps(_mm512_i32gather_epi64(flo, ftab + 1, 8));
+        __m512 ba1 = _mm512_castsi512_ps(_mm512_i32gather_epi64(fhi, ftab + 1, 8));
+        __m512 e[4] = {_mm512_permutex2var_ps(rg0, even, rg1), _mm512_permutex2var_ps(rg0, odd, rg1),
+                       _mm512_permutex2var_ps(ba0, even, ba1), _mm512_permutex2var_ps(ba0, odd, ba1)};
         __mmask16 add = act & _mm512_cmp_ps_mask(e[3], zf, _CMP_GT_OQ);
         __m512 w = _mm512_sub_ps(one, a3);
         a0 = _mm512_mask_add_ps(a0, add, a0, _mm512_mul_ps(w, e[0]));

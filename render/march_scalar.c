@@ -115,9 +115,14 @@ static inline void classify_in(const float *tab, float qtop, float q, float e[4]
         e[c] = t[c] + fq * (t[4 + c] - t[c]);
 }
 
+/* The march's classification: the fine table's entry nearest q (the
+ * vector loops compute the same index with the same float operations). */
 static inline void classify(const struct ray *r, float q, float e[4])
 {
-    classify_in(r->tab, r->qtop, q, e);
+    q = q < r->qtop ? q : r->qtop;
+    const float *t = r->ftab + 4 * (int)(q * r->fine + 0.5f);
+    for (int c = 0; c < 4; c++)
+        e[c] = t[c];
 }
 
 void trex_face_sample(const struct ray *r, const float *tab, const double u[3], int u16,

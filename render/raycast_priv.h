@@ -19,7 +19,9 @@ struct ray {
     size_t sx, sy, sz;
     double base[3], ov[3], sv[3];
     double smax[3];        /* largest stored coordinate a cell may start at */
-    const float *tab;      /* n + 1 entries, the last a copy (trex_tf_table) */
+    const float *ftab;     /* the table at every 1 / fine of a code
+                              (trex_tf_table.frgba), read nearest */
+    float fine;
     float qtop;            /* n - 1, the last code of the table: samples above
                               it (a store's payload may hold any 16-bit word)
                               saturate to it, as everywhere in trex */

@@ -690,8 +690,8 @@ static int program(struct slicer *s, struct sl_worker *w, struct trex_err *e)
  * texture row) for table tab: nb blocks of *rows rows, block r corrected
  * for the step ratio 1 + r (cmax - 1) / (nb - 1) (nb 1: uncorrected).
  * With fine > 1 a block holds the table at every 1 / fine of a code,
- * (n - 1) fine + 1 entries interpolated as classify() does, read nearest
- * (one fetch); else its n + 1 entries, read as classify() reads them.
+ * (n - 1) fine + 1 entries (trex_tf_table.frgba, the ray caster's), read
+ * nearest (one fetch); else its n + 1 entries, interpolated.
  * NULL when out of memory. */
 static float *table_image(const struct trex_tf_table *tab, unsigned fine, double cmax, uint32_t nb,
                           uint32_t *rows)
@@ -702,12 +702,8 @@ static float *table_image(const struct trex_tf_table *tab, unsigned fine, double
     for (uint32_t r = 0; img && r < nb; r++) {
         double c = nb > 1 ? 1 + r * (cmax - 1) / (nb - 1) : 1;
         for (uint32_t i = 0; i < ent; i++) {
-            float in[4];
-            uint32_t q = fine > 1 ? i / fine : i;
-            float fq = fine > 1 ? (float)(i % fine) / (float)fine : 0;
-            const float *t0 = tab->rgba + 4 * (size_t)q;
-            for (int ch = 0; ch < 4; ch++)
-                in[ch] = fq > 0 ? t0[ch] + fq * (t0[4 + ch] - t0[ch]) : t0[ch];
+            /* fine: the ray caster's fine table (trex_tf_table.frgba) */
+            const float *in = (fine > 1 ? tab->frgba : tab->rgba) + 4 * (size_t)i;
             float *o = img + 4 * ((size_t)r * *rows * TF_W + i);
             double a = in[3], f = c > 1 && a > 0 && a < 1 ? trex_opacity_correct(a, c) / a : 1;
             for (int ch = 0; ch < 4; ch++)
@@ -915,7 +911,7 @@ static int sl_create(const struct trex_renderer_setup *su, void **ctx, struct tr
     s->ncells = trex_cells_count(su->sdims, su->ghost, s->ncell);
     s->fine = TF_FINE;
     for (unsigned t = 0; t < su->ntables; t++)
-        if (su->tf[t]->n > 256 || su->tf[t]->n < 2)
+        if (su->tf[t]->n > 256 || su->tf[t]->n < 2 || su->tf[t]->fine != TF_FINE)
             s->fine = 1;
     int rc = trex_gl_choose(&s->cops, &s->gl, e);
     char why[256] = "";

@@ -103,6 +103,14 @@ void trex_tf_eval(const struct trex_tf *tf, double x, double rgba[4]);
 struct trex_tf_table {
     uint32_t n;
     float *rgba;        /* 4 * (n + 1): entry n repeats entry n - 1 */
+    /* The ray caster's: the table at every 1 / fine of a code, (n - 1)
+     * fine + 1 entries of 4, each rgba interpolated as the code table is
+     * (linearly between codes), read nearest: one entry per sample, two
+     * 64-bit gathers in the vector loops instead of eight 32-bit ones.
+     * fine: 16 up to 257 codes, 2 up to 4097, else 1 (4096 entries or
+     * more: within 1/32 of an 8-bit code). */
+    uint32_t fine;
+    float *frgba;
     double ratio;
     /* For skipping: the least and greatest code with non-zero opacity
      * (first > last when the whole table is transparent). */
@@ -112,6 +120,8 @@ struct trex_tf_table {
 int trex_tf_table_build(struct trex_tf_table *t, const struct trex_tf *tf, const double *value,
                         uint32_t n, double ratio);
 void trex_tf_table_free(struct trex_tf_table *t);
+/* (Re)make t->frgba from t->rgba (trex_tf_table_build does); 0 or -ENOMEM. */
+int trex_tf_table_refine(struct trex_tf_table *t);
 /* Does any code in [qmin, qmax] have non-zero opacity?  (A brick whose
  * range answers no is skipped and need not be read.) */
 int trex_tf_table_visible(const struct trex_tf_table *t, uint32_t qmin, uint32_t qmax);
