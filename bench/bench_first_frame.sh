@@ -6,7 +6,11 @@
 # timed from outside: the moment frame_000000.png appears (polled every
 # 5 ms), so any binary can be measured, whatever its report says.
 # Prints each binary's medians, the ratio B / A, and B's own report of
-# its start-up and first frame.
+# its start-up and first frame; then B's two parts of a first frame alone
+# (the first step's bricks read cold: play --steps 0 --read-only, timed
+# from outside; one frame rendered from memory: render -t 0 --repeat 3
+# --reprepare, its median whole frame) and the first frame over their
+# sum, whose target is <= 1.5 (and <= 1 s for the 1024^3 store).
 #
 #   bench/bench_first_frame.sh --a OLD/trex --b build/trex [--rounds 5]
 #                              [--dims 512] [--steps 4] [--brick 128]
@@ -65,7 +69,21 @@ for _ in $(seq "$ROUNDS"); do
     run "$A" a >> "$W/a.txt"
     run "$B" b >> "$W/b.txt"
 done
-"$PY" - "$W" <<'PY'
+# B's parts: the first step read alone (cold), one frame from memory
+: > "$W/read.txt"
+: > "$W/render.txt"
+for _ in $(seq "$ROUNDS"); do
+    sync
+    echo 3 > /proc/sys/vm/drop_caches 2> /dev/null || true
+    t0=$(now)
+    "$B" play "$W/s" --size "$SIZE" --steps 0 --read-only -q > /dev/null
+    t=$(now)
+    awk -v a="$t0" -v e="$t" 'BEGIN { printf "%.4f\n", e - a }' >> "$W/read.txt"
+    "$B" render "$W/s" -t 0 --size "$SIZE" -o "$W/x.png" --repeat 3 --reprepare > "$W/render.log" 2>&1 ||
+        { cat "$W/render.log" >&2; exit 1; }
+    grep -m1 '^repeat ' "$W/render.log" | awk '{ for (i = 1; i < NF; i++) if ($i == "median") { print $(i + 1) / 1000; exit } }' >> "$W/render.txt"
+done
+"$PY" - "$W" "$DIMS" <<'PY'
 import json, statistics, sys, os
 W = sys.argv[1]
 def med(f, k):
@@ -78,4 +96,13 @@ r = json.load(open(os.path.join(W, "b.json")))
 if "first_frame_s" in r:
     print("B's last report: start-up %.3f s, first frame %.3f s after the command, playback %.3f s"
           % (r["startup_s"], r["first_frame_from_command_s"], r["wall_s"]))
+rd = statistics.median(float(l) for l in open(os.path.join(W, "read.txt")))
+rn = statistics.median(float(l) for l in open(os.path.join(W, "render.txt")))
+print("B's parts (medians): step 0 read cold %.3f s (play --steps 0 --read-only, from outside), "
+      "one frame from memory %.3f s (render --repeat 3 --reprepare)" % (rd, rn))
+ratio = fb / (rd + rn)
+print("target: first frame <= 1.5 x (read + render) = %.3f s: %.3f s, ratio %.2f: %s"
+      % (1.5 * (rd + rn), fb, ratio, "PASS" if ratio <= 1.5 else "MISS"))
+if int(sys.argv[2]) >= 1024:
+    print("target: first frame <= 1 s at 1024^3: %.3f s: %s" % (fb, "PASS" if fb <= 1 else "MISS"))
 PY
