@@ -175,49 +175,10 @@ VTKPY="$REPO/bench/vtk_render.py"
 # ---- prerequisites: say everything that is missing at once ----------------
 MISSING=()
 PKGS=()
-has_mods() { "$1" -c 'import numpy, vtkmodules.vtkRenderingVolume' >/dev/null 2>&1; }
-if [ -n "$PY" ]; then
-    command -v "$PY" >/dev/null 2>&1 || die "--python / \$PYTHON: no such program: $PY"
-    PYCANDS=("$PY")
-else
-    PYCANDS=()
-    for p in /usr/bin/python3 python3; do command -v "$p" >/dev/null 2>&1 && PYCANDS+=("$p"); done
-    [ ${#PYCANDS[@]} -gt 0 ] || { MISSING+=("python3"); PKGS+=(python3); }
-fi
-PYOK=""
-for p in ${PYCANDS[@]+"${PYCANDS[@]}"}; do
-    if has_mods "$p"; then PYOK=$p; break; fi
-done
-if [ -z "$PYOK" ] && [ ${#PYCANDS[@]} -gt 0 ]; then
-    p=${PYCANDS[0]}
-    "$p" -c 'import vtkmodules.vtkRenderingVolume' >/dev/null 2>&1 ||
-        { MISSING+=("python module vtk for $p (tried: ${PYCANDS[*]})"); PKGS+=(python3-vtk9); }
-    "$p" -c 'import numpy' >/dev/null 2>&1 ||
-        { MISSING+=("python module numpy for $p"); PKGS+=(python3-numpy); }
-fi
-command -v xvfb-run >/dev/null 2>&1 || { MISSING+=("xvfb-run"); PKGS+=(xvfb); }
-command -v Xvfb >/dev/null 2>&1 || { MISSING+=("Xvfb"); PKGS+=(xvfb); }
-command -v xauth >/dev/null 2>&1 || { MISSING+=("xauth (xvfb-run needs it)"); PKGS+=(xauth); }
-command -v awk >/dev/null 2>&1 || { MISSING+=("awk"); PKGS+=(gawk); }
 if [ "$NIFTI" = "$COLIN" ] && [ ! -r "$COLIN" ]; then
     MISSING+=("$COLIN (the Colin27 MRI)"); PKGS+=(mricron-data)
 fi
-if [ ${#MISSING[@]} -gt 0 ] && [ "$INSTALL" = 1 ] && [ "$(id -u)" = 0 ] &&
-    command -v apt-get >/dev/null 2>&1; then
-    echo "bench_render_vtk: installing: $(printf '%s\n' "${PKGS[@]}" | sort -u | tr '\n' ' ')" >&2
-    DEBIAN_FRONTEND=noninteractive apt-get install -y -q --no-install-recommends \
-        $(printf '%s\n' "${PKGS[@]}" | sort -u) >&2 || die "apt-get install failed"
-    exec "$0" ${ARGS[@]+"${ARGS[@]}"} --no-install # once more, with what is now there
-fi
-if [ ${#MISSING[@]} -gt 0 ]; then
-    echo "bench_render_vtk: missing:" >&2
-    for m in "${MISSING[@]}"; do echo "  - $m" >&2; done
-    echo "on Debian/Ubuntu: apt-get install -y $(printf '%s\n' "${PKGS[@]}" | sort -u | tr '\n' ' ')" >&2
-    echo "(VTK must be importable by the python that runs bench/vtk_render.py: pass --python" \
-         "or set PYTHON if it is not /usr/bin/python3)" >&2
-    exit 1
-fi
-PY=$PYOK
+bench_need_vtk bench_render_vtk # sets PY
 
 # ---- work directory and cleanup -------------------------------------------
 PARENT=${PARENT:-${TMPDIR:-/tmp}}

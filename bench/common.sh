@@ -106,3 +106,54 @@ wait_idle() {
     done
     echo "$b"
 }
+
+# bench_need_vtk NAME: python3 with VTK 9 and numpy, xvfb-run, Xvfb, xauth
+# and awk, or say everything that is missing at once (with what the caller
+# put in MISSING / PKGS first); as root, unless INSTALL=0, installs the
+# missing Debian packages and runs the script again (ARGS: its arguments).
+# Sets PY (the caller's PY: the python to try first).
+bench_need_vtk() {
+    local p
+    MISSING=(${MISSING[@]+"${MISSING[@]}"})
+    PKGS=(${PKGS[@]+"${PKGS[@]}"})
+    has_mods() { "$1" -c 'import numpy, vtkmodules.vtkRenderingVolume' >/dev/null 2>&1; }
+    if [ -n "$PY" ]; then
+        command -v "$PY" >/dev/null 2>&1 || die "--python / \$PYTHON: no such program: $PY"
+        PYCANDS=("$PY")
+    else
+        PYCANDS=()
+        for p in /usr/bin/python3 python3; do command -v "$p" >/dev/null 2>&1 && PYCANDS+=("$p"); done
+        [ ${#PYCANDS[@]} -gt 0 ] || { MISSING+=("python3"); PKGS+=(python3); }
+    fi
+    PYOK=""
+    for p in ${PYCANDS[@]+"${PYCANDS[@]}"}; do
+        if has_mods "$p"; then PYOK=$p; break; fi
+    done
+    if [ -z "$PYOK" ] && [ ${#PYCANDS[@]} -gt 0 ]; then
+        p=${PYCANDS[0]}
+        "$p" -c 'import vtkmodules.vtkRenderingVolume' >/dev/null 2>&1 ||
+            { MISSING+=("python module vtk for $p (tried: ${PYCANDS[*]})"); PKGS+=(python3-vtk9); }
+        "$p" -c 'import numpy' >/dev/null 2>&1 ||
+            { MISSING+=("python module numpy for $p"); PKGS+=(python3-numpy); }
+    fi
+    command -v xvfb-run >/dev/null 2>&1 || { MISSING+=("xvfb-run"); PKGS+=(xvfb); }
+    command -v Xvfb >/dev/null 2>&1 || { MISSING+=("Xvfb"); PKGS+=(xvfb); }
+    command -v xauth >/dev/null 2>&1 || { MISSING+=("xauth (xvfb-run needs it)"); PKGS+=(xauth); }
+    command -v awk >/dev/null 2>&1 || { MISSING+=("awk"); PKGS+=(gawk); }
+    if [ ${#MISSING[@]} -gt 0 ] && [ "$INSTALL" = 1 ] && [ "$(id -u)" = 0 ] &&
+        command -v apt-get >/dev/null 2>&1; then
+        echo "$1: installing: $(printf '%s\n' "${PKGS[@]}" | sort -u | tr '\n' ' ')" >&2
+        DEBIAN_FRONTEND=noninteractive apt-get install -y -q --no-install-recommends \
+            $(printf '%s\n' "${PKGS[@]}" | sort -u) >&2 || die "apt-get install failed"
+        exec "$0" ${ARGS[@]+"${ARGS[@]}"} --no-install # once more, with what is now there
+    fi
+    if [ ${#MISSING[@]} -gt 0 ]; then
+        echo "$1: missing:" >&2
+        for m in "${MISSING[@]}"; do echo "  - $m" >&2; done
+        echo "on Debian/Ubuntu: apt-get install -y $(printf '%s\n' "${PKGS[@]}" | sort -u | tr '\n' ' ')" >&2
+        echo "(VTK must be importable by the python that runs bench/vtk_render.py: pass --python" \
+             "or set PYTHON if it is not /usr/bin/python3)" >&2
+        exit 1
+    fi
+    PY=$PYOK
+}

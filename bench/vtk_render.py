@@ -175,44 +175,17 @@ def nominal_samples(a):
 
 
 # ---- render ----------------------------------------------------------------
-def cmd_render(a):
-    need_modules()
-    import numpy as np
+def scene(a, connect):
+    """The volume, its transfer function, mapper, renderer, window and
+    camera of a render or loop run; connect(mapper) gives it its input."""
     import vtkmodules.vtkRenderingOpenGL2  # noqa: F401  (the OpenGL factory)
     import vtkmodules.vtkRenderingVolumeOpenGL2  # noqa: F401
-    from vtkmodules.util.numpy_support import numpy_to_vtk
-    from vtkmodules.vtkCommonCore import vtkMultiThreader, vtkVersion
-    from vtkmodules.vtkCommonDataModel import vtkImageData, vtkPiecewiseFunction
-    from vtkmodules.vtkIOImage import vtkPNGWriter
+    from vtkmodules.vtkCommonDataModel import vtkPiecewiseFunction
     from vtkmodules.vtkRenderingCore import (vtkColorTransferFunction, vtkRenderer,
-                                             vtkRenderWindow, vtkVolume,
-                                             vtkVolumeProperty, vtkWindowToImageFilter)
+                                             vtkRenderWindow, vtkVolume, vtkVolumeProperty)
     from vtkmodules.vtkRenderingVolume import vtkFixedPointVolumeRayCastMapper
     from vtkmodules.vtkRenderingVolumeOpenGL2 import vtkOpenGLGPUVolumeRayCastMapper
-
-    nx, ny, nz = a.dims
-    dtype = {"u8": np.uint8, "u16": np.dtype("<u2")}[a.type]
     qmax = a.qmax if a.qmax else (255 if a.type == "u8" else 65535)
-    n = nx * ny * nz
-    raw = np.fromfile(a.raw, dtype=dtype)
-    if raw.size != n:
-        die("%s: %d voxels, expected %d (%dx%dx%d)" % (a.raw, raw.size, n, nx, ny, nz))
-    if a.type == "u16":
-        raw = raw.astype(np.uint16)
-
-    # VTK's threads: the mapper's own vtkMultiThreader plus the global caps.
-    vtkMultiThreader.SetGlobalMaximumNumberOfThreads(a.threads)
-    vtkMultiThreader.SetGlobalDefaultNumberOfThreads(a.threads)
-
-    img = vtkImageData()
-    img.SetDimensions(nx, ny, nz)
-    img.SetSpacing(*a.spacing)
-    img.SetOrigin(*a.origin)
-    arr = numpy_to_vtk(raw, deep=1)  # x fastest, as trex export writes it
-    arr.SetName("codes")
-    img.GetPointData().SetScalars(arr)
-    rng = arr.GetRange()
-
     color, opacity = read_tf(a.tf)
     ctf = vtkColorTransferFunction()
     ctf.SetColorSpaceToRGB()
@@ -243,7 +216,7 @@ def cmd_render(a):
         mapper.SetNumberOfThreads(a.threads)
         # No geometry to intermix; on, it reads the z buffer back every frame.
         mapper.SetIntermixIntersectingGeometry(0 if a.no_intermix else 1)
-    mapper.SetInputData(img)
+    connect(mapper)
     mapper.SetBlendModeToComposite()
     mapper.AutoAdjustSampleDistancesOff()
     mapper.LockSampleDistanceToInputSpacingOff()
@@ -270,6 +243,41 @@ def cmd_render(a):
     cam.SetViewAngle(a.fov)  # vertical (UseHorizontalViewAngle is off)
     cam.OrthogonalizeViewUp()
     ren.ResetCameraClippingRange()
+    return win, ren, vol, mapper, cam
+
+
+def cmd_render(a):
+    need_modules()
+    import numpy as np
+    from vtkmodules.util.numpy_support import numpy_to_vtk
+    from vtkmodules.vtkCommonCore import vtkMultiThreader, vtkVersion
+    from vtkmodules.vtkCommonDataModel import vtkImageData
+    from vtkmodules.vtkIOImage import vtkPNGWriter
+    from vtkmodules.vtkRenderingCore import vtkWindowToImageFilter
+
+    nx, ny, nz = a.dims
+    dtype = {"u8": np.uint8, "u16": np.dtype("<u2")}[a.type]
+    n = nx * ny * nz
+    raw = np.fromfile(a.raw, dtype=dtype)
+    if raw.size != n:
+        die("%s: %d voxels, expected %d (%dx%dx%d)" % (a.raw, raw.size, n, nx, ny, nz))
+    if a.type == "u16":
+        raw = raw.astype(np.uint16)
+
+    # VTK's threads: the mapper's own vtkMultiThreader plus the global caps.
+    vtkMultiThreader.SetGlobalMaximumNumberOfThreads(a.threads)
+    vtkMultiThreader.SetGlobalDefaultNumberOfThreads(a.threads)
+
+    img = vtkImageData()
+    img.SetDimensions(nx, ny, nz)
+    img.SetSpacing(*a.spacing)
+    img.SetOrigin(*a.origin)
+    arr = numpy_to_vtk(raw, deep=1)  # x fastest, as trex export writes it
+    arr.SetName("codes")
+    img.GetPointData().SetScalars(arr)
+    rng = arr.GetRange()
+
+    win, ren, vol, mapper, cam = scene(a, lambda m: m.SetInputData(img))
 
     def frame():
         vol.Modified()
@@ -333,6 +341,48 @@ def cmd_render(a):
     if a.json:
         with open(a.json, "w", encoding="utf-8") as f:
             json.dump(info, f)
+
+
+
+def cmd_loop(a):
+    """A plain VTK playback loop: for each raw step file, vtkImageReader2
+    reads it, the mapper renders one frame, vtkPNGWriter writes it."""
+    need_modules()
+    from vtkmodules.vtkCommonCore import vtkMultiThreader
+    from vtkmodules.vtkIOImage import vtkImageReader2, vtkPNGWriter
+    from vtkmodules.vtkRenderingCore import vtkWindowToImageFilter
+
+    vtkMultiThreader.SetGlobalMaximumNumberOfThreads(a.threads)
+    vtkMultiThreader.SetGlobalDefaultNumberOfThreads(a.threads)
+    nx, ny, nz = a.dims
+    rd = vtkImageReader2()
+    rd.SetFileDimensionality(3)
+    rd.SetDataExtent(0, nx - 1, 0, ny - 1, 0, nz - 1)
+    rd.SetDataSpacing(*a.spacing)
+    rd.SetDataOrigin(*a.origin)
+    rd.SetDataByteOrderToLittleEndian()
+    rd.FileLowerLeftOn()  # the rows as written, y up (not flipped as for images)
+    rd.SetFileName(a.raws[0])
+    if a.type == "u8":
+        rd.SetDataScalarTypeToUnsignedChar()
+    else:
+        rd.SetDataScalarTypeToUnsignedShort()
+    win, ren, vol, mapper, cam = scene(a, lambda m: m.SetInputConnection(rd.GetOutputPort()))
+    grab = vtkWindowToImageFilter()
+    grab.SetInput(win)
+    grab.SetInputBufferTypeToRGB()
+    grab.ReadFrontBufferOff()
+    wr = vtkPNGWriter()
+    wr.SetInputConnection(grab.GetOutputPort())
+    os.makedirs(a.outdir, exist_ok=True)
+    for i, raw in enumerate(a.raws):
+        rd.SetFileName(raw)
+        rd.Modified()
+        win.Render()
+        grab.Modified()
+        wr.SetFileName(os.path.join(a.outdir, "frame_%06d.png" % i))
+        wr.Write()
+    print("vtk loop: %d steps" % len(a.raws))
 
 
 # ---- compare -----------------------------------------------------------------
@@ -438,13 +488,8 @@ def cmd_nifti2raw(a):
     return 0
 
 
-def main():
-    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0],
-                                 formatter_class=argparse.RawDescriptionHelpFormatter)
-    sub = ap.add_subparsers(dest="cmd", required=True)
-
-    r = sub.add_parser("render", help="time vtkFixedPointVolumeRayCastMapper on a raw volume")
-    r.add_argument("raw", help="raw volume, x fastest, little-endian")
+def view_args(r):
+    """The volume, view and sampling arguments render and loop share."""
     r.add_argument("--type", choices=("u8", "u16"), default="u8")
     r.add_argument("--dims", type=lambda s: triple(s, int), required=True, help="NX,NY,NZ")
     r.add_argument("--spacing", type=triple, default=[1.0, 1.0, 1.0])
@@ -465,12 +510,28 @@ def main():
     r.add_argument("--mapper", choices=("fixed", "gpu"), default="fixed",
                    help="vtkFixedPointVolumeRayCastMapper (CPU) or "
                         "vtkOpenGLGPUVolumeRayCastMapper (GL; llvmpipe under Xvfb)")
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0],
+                                 formatter_class=argparse.RawDescriptionHelpFormatter)
+    sub = ap.add_subparsers(dest="cmd", required=True)
+
+    r = sub.add_parser("render", help="time vtkFixedPointVolumeRayCastMapper on a raw volume")
+    r.add_argument("raw", help="raw volume, x fastest, little-endian")
+    lp = sub.add_parser("loop", help="play raw steps: read, render, write a PNG, each in turn")
+    lp.add_argument("raws", nargs="+", help="raw volumes, one per step, x fastest")
+    lp.add_argument("--outdir", required=True, help="frame_NNNNNN.png here")
+    view_args(r)
+    view_args(lp)
     r.add_argument("--warmup", type=int, default=2)
     r.add_argument("--repeat", type=int, default=5)
     r.add_argument("--intermix", dest="no_intermix", action="store_false",
                    help="leave IntermixIntersectingGeometry on (VTK's default)")
+    lp.set_defaults(no_intermix=True)
     r.add_argument("-o", "--output", help="PNG of the last frame")
     r.add_argument("--json", help="write timings and settings as JSON here")
+
 
     c = sub.add_parser("compare", help="error of PNGs against a reference PNG")
     c.add_argument("ref")
@@ -488,6 +549,11 @@ def main():
     a = ap.parse_args()
     if a.cmd == "nifti2raw":
         return cmd_nifti2raw(a)
+    if a.cmd == "loop":
+        if a.threads < 1 or a.step <= 0 or a.opacity_unit <= 0 or not a.map[1] > a.map[0]:
+            die("--threads, --step, --opacity-unit must be positive, --map LO,HI with HI > LO")
+        cmd_loop(a)
+        return 0
     if a.cmd == "render":
         if a.repeat < 1 or a.warmup < 0 or a.threads < 1 or a.step <= 0 or a.opacity_unit <= 0:
             die("--repeat, --threads, --step, --opacity-unit must be positive")
