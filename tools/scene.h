@@ -155,7 +155,9 @@ int scene_opts_parse(struct scene_opts *o, int c, const char *arg);
     "                        gradient's magnitude is LO to 1 where it is HI (data\n"   \
     "                        units per world unit): surfaces show, uniform regions\n"  \
     "                        fade (VTK's gradient opacity)\n"                          \
-    "  --preintegrate        pre-integrated classification (for sharp transfer functions)\n" \
+    "  --preintegrate        pre-integrated classification: each segment between\n"    \
+    "                        samples integrated exactly (more accurate at any step,\n" \
+    "                        catches features narrower than a code; slower)\n"        \
     "  --no-skip             do not skip empty 8^3 cells inside bricks (same image, slower)\n" \
     "  --no-simd             the scalar ray loop, not AVX2 (same image, slower)\n"          \
     "  --jitter, --no-jitter offset each pixel's samples by a fixed pattern of\n"      \
