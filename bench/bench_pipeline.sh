@@ -244,6 +244,7 @@ if [ "$SCALE" = 1 ]; then
     rc=$?
     set -e
     t1=$(date +%s.%N)
+    WITH=$(calc '%.4f' "$t1 - $t0")
     [ "$rc" = 0 ] || { cat "$W/scale.log" "$W/scale.time" >&2; die "trex play failed (exit $rc)"; }
     RSS_KB=$(awk -F: '/Maximum resident set size/ { gsub(/ /, "", $2); print $2 }' "$W/scale.time")
     [ -n "$RSS_KB" ] || die "no 'Maximum resident set size' in /usr/bin/time -v's output ($W/scale.time)"
@@ -283,6 +284,9 @@ if [ "$SCALE" = 1 ]; then
     V=$(awk -v r="$((RSS_KB * 1024))" -v b="$BOUND" -v e="$ENDED" 'BEGIN { print (e == "yes" && r <= b) ? "PASS" : "MISS" }')
     echo "target: the series plays to the end ($ENDED) with max RSS <= $((RING + 2)) GiB" \
          "($(calc '%.2f' "$RSS_KB / 1048576") GiB): $V"
+    SR=$(calc '%.3f' "$WITH / $WALL")
+    echo "target: the wall time with start-up <= 1.3 x playback (issue 16; $(calc '%.2f' "$WITH") s / $(calc '%.2f' "$WALL") s = $SR):" \
+         "$(awk -v r="$SR" 'BEGIN { print (r <= 1.3) ? "PASS" : "MISS" }')"
     echo
     echo "done in $(( $(date +%s) - START )) s; load average now $(cut -d" " -f1-3 /proc/loadavg)"
     exit 0
