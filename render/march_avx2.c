@@ -36,7 +36,6 @@ uint64_t trex_march8(const struct ray *r, const struct packet *pk, int vbytes, f
     const __m256i vmask = _mm256_set1_epi32(vbytes == 1 ? 0xff : 0xffff);
     const __m256 qtop = _mm256_set1_ps(r->qtop), fine = _mm256_set1_ps(r->fine),
                  half = _mm256_set1_ps(0.5f);
-    const long long *ftab = (const long long *)r->ftab;
     const __m256i osx = _mm256_set1_epi32((int)r->sx), osy = _mm256_set1_epi32((int)r->sy),
                   osz = _mm256_set1_epi32((int)r->sz);
     const int sx = (int)r->sx, sy = (int)r->sy, sz = (int)r->sz;
@@ -110,22 +109,14 @@ uint64_t trex_march8(const struct ray *r, const struct packet *pk, int vbytes, f
         __m256 b1 = _mm256_add_ps(a01, _mm256_mul_ps(fy, _mm256_sub_ps(a11, a01)));
         __m256 q = _mm256_add_ps(b0, _mm256_mul_ps(fz, _mm256_sub_ps(b1, b0)));
         q = _mm256_min_ps(q, qtop); /* see classify() */
-        /* the fine table's nearest entry: (r, g) and (b, a) as two 64-bit
-         * gathers per 4 lanes (inactive lanes: entry 0), then split */
+        /* the fine table's nearest entry, one 32-bit gather per channel
+         * (inactive lanes: entry 0).  Not 64-bit gathers as in march16:
+         * qemu 7.2's TCG (the kernel tests' guest) faults on those */
         __m256i fi = _mm256_and_si256(_mm256_cvttps_epi32(_mm256_add_ps(_mm256_mul_ps(q, fine), half)), act);
-        fi = _mm256_slli_epi32(fi, 1);
-        __m128i flo = _mm256_castsi256_si128(fi), fhi = _mm256_extracti128_si256(fi, 1);
-        __m256 rg0 = _mm256_castsi256_ps(_mm256_i32gather_epi64(ftab, flo, 8));
-        __m256 rg1 = _mm256_castsi256_ps(_mm256_i32gather_epi64(ftab, fhi, 8));
-        __m256 ba0 = _mm256_castsi256_ps(_mm256_i32gather_epi64(ftab + 1, flo, 8));
-        __m256 ba1 = _mm256_castsi256_ps(_mm256_i32gather_epi64(ftab + 1, fhi, 8));
-        /* shuffle: per 128-bit half the even (odd) floats of both, then the
-         * 64-bit pieces in lane order */
-#define SPLIT(x, y, sel) _mm256_castpd_ps(_mm256_permute4x64_pd( \
-            _mm256_castps_pd(_mm256_shuffle_ps((x), (y), (sel))), _MM_SHUFFLE(3, 1, 2, 0)))
-        __m256 e[4] = {SPLIT(rg0, rg1, _MM_SHUFFLE(2, 0, 2, 0)), SPLIT(rg0, rg1, _MM_SHUFFLE(3, 1, 3, 1)),
-                       SPLIT(ba0, ba1, _MM_SHUFFLE(2, 0, 2, 0)), SPLIT(ba0, ba1, _MM_SHUFFLE(3, 1, 3, 1))};
-#undef SPLIT
+        fi = _mm256_slli_epi32(fi, 2);
+        __m256 e[4];
+        for (int ch = 0; ch < 4; ch++)
+            e[ch] = _mm256_i32gather_ps(r->ftab + ch, fi, 4);
         __m256 actf = _mm256_castsi256_ps(act);
         __m256 add = _mm256_and_ps(actf, _mm256_cmp_ps(e[3], zf, _CMP_GT_OQ));
         __m256 w = _mm256_sub_ps(one, a3);
