@@ -105,8 +105,9 @@ struct trex_tf_table {
     float *rgba;        /* 4 * (n + 1): entry n repeats entry n - 1 */
     /* The ray caster's: the table at every 1 / fine of a code, (n - 1)
      * fine + 1 entries of 4, each rgba interpolated as the code table is
-     * (linearly between codes), read nearest: one entry per sample, two
-     * 64-bit gathers in the vector loops instead of eight 32-bit ones.
+     * (linearly between codes), read nearest: one entry per sample
+     * (AVX-512: two 64-bit gathers per 8 lanes; AVX2: four 32-bit ones;
+     * interpolating between two entries took eight 32-bit gathers).
      * fine: 16 up to 257 codes, 2 up to 4097, else 1 (4096 entries or
      * more: within 1/32 of an 8-bit code). */
     uint32_t fine;
