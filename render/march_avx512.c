@@ -41,7 +41,7 @@ uint64_t trex_march16(const struct ray *r, const struct packet *pk, int vbytes, 
     /* every lane has its own sample index: a lane in an empty cell jumps
      * as far as the cell's distance to the nearest visible cell allows,
      * while the others take their samples */
-    __m512i kv = k0;
+    __m512i kv = k0, known = _mm512_set1_epi32(-1);
     for (;;) {
         __mmask16 act = alive & _mm512_cmple_epi32_mask(kv, k1);
         if (!act)
@@ -61,7 +61,11 @@ uint64_t trex_march16(const struct ray *r, const struct packet *pk, int vbytes, 
                                                         _mm256_castps_pd(fhi), 1));
         }
         __m512i step = _mm512_set1_epi32(1);
-        if (r->empty) {
+        /* a lane whose last check found a visible cell knows how many of
+         * its next samples stay in it (known: the last of them); only
+         * past it is its cell looked up again */
+        __mmask16 need = act & _mm512_cmpgt_epi32_mask(kv, known);
+        if (r->empty && need) {
             const __m512i g = _mm512_set1_epi32((int)r->ghost);
             __m512i c[3];
             for (int a = 0; a < 3; a++)
@@ -74,7 +78,7 @@ uint64_t trex_march16(const struct ray *r, const struct packet *pk, int vbytes, 
                 c[0]);
             __m512i e = _mm512_and_si512(_mm512_mask_i32gather_epi32(zi, act, ci, r->empty, 1),
                                          _mm512_set1_epi32(0xff));
-            __mmask16 emp = act & _mm512_cmpneq_epi32_mask(e, zi);
+            __mmask16 emp = need & _mm512_cmpneq_epi32_mask(e, zi);
             /* distance d: d - 1 cells on every axis are safe, less a margin
              * for rounding; at least one sample */
             __m512 reach = _mm512_sub_ps(_mm512_cvtepi32_ps(_mm512_slli_epi32(_mm512_sub_epi32(e, step), 3)),
@@ -94,6 +98,7 @@ uint64_t trex_march16(const struct ray *r, const struct packet *pk, int vbytes, 
             }
             __m512i jexit = _mm512_cvttps_epi32(
                 _mm512_min_ps(_mm512_mul_ps(kexit, _mm512_set1_ps(0.999f)), _mm512_set1_ps(1e9f)));
+            known = _mm512_mask_add_epi32(known, need & (__mmask16)~emp, kv, jexit);
             jump = _mm512_max_epi32(jump, jexit);
             jump = _mm512_min_epi32(_mm512_max_epi32(jump, step), _mm512_set1_epi32(1 << 29));
             step = _mm512_mask_mov_epi32(step, emp, jump);
