@@ -48,8 +48,7 @@ now() { date +%s.%N; }
 # one run: "first total" in seconds
 run() { # binary tag
     rm -rf "$W/out"
-    sync
-    echo 3 > /proc/sys/vm/drop_caches 2> /dev/null || true
+    bench_drop_caches || true
     local t0 first="" t
     t0=$(now)
     "$1" play "$W/s" --size "$SIZE" -o "$W/out" -q --report "$W/$2.json" &
@@ -73,8 +72,7 @@ done
 : > "$W/read.txt"
 : > "$W/render.txt"
 for _ in $(seq "$ROUNDS"); do
-    sync
-    echo 3 > /proc/sys/vm/drop_caches 2> /dev/null || true
+    bench_drop_caches || true
     t0=$(now)
     "$B" play "$W/s" --size "$SIZE" --steps 0 --read-only -q > /dev/null
     t=$(now)

@@ -340,7 +340,6 @@ run_c() {
         "$fps" "$(calc '%.3f' "1000 / $fps")" "$bn" "$bl"
     printf '               this round: slowest standalone %.2f ms -> ideal %.2f frames/s, efficiency %.3f\n' \
         "$slow" "$(calc '%.3f' "1000 / $slow")" "$eff"
-
     CFPS=$fps
 }
 
@@ -406,17 +405,14 @@ for ((r = 1; r <= PAIRS; r++)); do
         "$REPEAT" "$NSTEPS" "$rnd" "$rlo" "$rhi"
     printf ' composite %.2f ms; whole frame %.2f ms\n' "$cms" "$fms"
 
-    # c and d alternate which runs first, round by round
-    if [ "$PNG" = 1 ] && [ $((r % 2)) = 0 ]; then
-        run_d; run_c
-    else
-        run_c
-        if [ "$PNG" = 1 ]; then run_d; fi
-    fi
     if [ "$PNG" = 1 ]; then
+        # c and d alternate which runs first, round by round
+        if [ $((r % 2)) = 0 ]; then run_d; run_c; else run_c; run_d; fi
         pr=$(calc '%.4f' "$DFPS / $CFPS")
         echo "$pr" >> "$W/png.ratio"
         printf '               this round: play -o DIR / play = %.3f\n' "$pr"
+    else
+        run_c
     fi
 done
 echo "load        $(cut -d" " -f1-3 /proc/loadavg) (at the end)"

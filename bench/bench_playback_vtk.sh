@@ -93,10 +93,7 @@ done
 bench_on_exit() { [ -z "$XPID" ] || kill "$XPID" 2> /dev/null || true; }
 for _ in $(seq 50); do [ -e "/tmp/.X11-unix/X${DISPLAY#:}" ] && break; sleep 0.1; done
 COLD=1
-drop() {
-    sync
-    if ! { echo 3 > /proc/sys/vm/drop_caches; } 2> /dev/null; then COLD=0; fi
-}
+drop() { bench_drop_caches || COLD=0; }
 now() { date +%s.%N; }
 
 echo "== machine"

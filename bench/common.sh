@@ -60,6 +60,13 @@ bench_disk() {
     fi
 }
 
+# bench_drop_caches: sync and drop the page cache; fails (quietly) where
+# /proc/sys/vm/drop_caches is not writable (not root).
+bench_drop_caches() {
+    sync
+    { echo 3 > /proc/sys/vm/drop_caches; } 2> /dev/null
+}
+
 # Small helpers the scripts share.
 isint() { case "$1" in ''|*[!0-9]*) return 1 ;; *) [ "$1" -gt 0 ] ;; esac; }
 istriple() { awk -v v="$1" 'BEGIN { n = split(v, p, ","); if (n != 3) exit 1

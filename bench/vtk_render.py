@@ -185,7 +185,11 @@ def scene(a, connect):
                                              vtkRenderWindow, vtkVolume, vtkVolumeProperty)
     from vtkmodules.vtkRenderingVolume import vtkFixedPointVolumeRayCastMapper
     from vtkmodules.vtkRenderingVolumeOpenGL2 import vtkOpenGLGPUVolumeRayCastMapper
+    from vtkmodules.vtkCommonCore import vtkMultiThreader
     qmax = a.qmax if a.qmax else (255 if a.type == "u8" else 65535)
+    # VTK's threads: the mapper's own vtkMultiThreader plus the global caps.
+    vtkMultiThreader.SetGlobalMaximumNumberOfThreads(a.threads)
+    vtkMultiThreader.SetGlobalDefaultNumberOfThreads(a.threads)
     color, opacity = read_tf(a.tf)
     ctf = vtkColorTransferFunction()
     ctf.SetColorSpaceToRGB()
@@ -264,10 +268,6 @@ def cmd_render(a):
     if a.type == "u16":
         raw = raw.astype(np.uint16)
 
-    # VTK's threads: the mapper's own vtkMultiThreader plus the global caps.
-    vtkMultiThreader.SetGlobalMaximumNumberOfThreads(a.threads)
-    vtkMultiThreader.SetGlobalDefaultNumberOfThreads(a.threads)
-
     img = vtkImageData()
     img.SetDimensions(nx, ny, nz)
     img.SetSpacing(*a.spacing)
@@ -343,17 +343,13 @@ def cmd_render(a):
             json.dump(info, f)
 
 
-
 def cmd_loop(a):
     """A plain VTK playback loop: for each raw step file, vtkImageReader2
     reads it, the mapper renders one frame, vtkPNGWriter writes it."""
     need_modules()
-    from vtkmodules.vtkCommonCore import vtkMultiThreader
     from vtkmodules.vtkIOImage import vtkImageReader2, vtkPNGWriter
     from vtkmodules.vtkRenderingCore import vtkWindowToImageFilter
 
-    vtkMultiThreader.SetGlobalMaximumNumberOfThreads(a.threads)
-    vtkMultiThreader.SetGlobalDefaultNumberOfThreads(a.threads)
     nx, ny, nz = a.dims
     rd = vtkImageReader2()
     rd.SetFileDimensionality(3)

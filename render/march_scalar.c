@@ -210,7 +210,9 @@ static inline void shade(const struct ray *r, const float g[3], float e[4])
                 SAMPLE(T, r, s, prev, 0, (float *)NULL);                                    \
         }                                                                                   \
         /* pre-integrated, one more pass: the tail to where the ray leaves */               \
-        int64_t kend = PREINT && (double)(k1 + 1) > r->kout && r->kout > (double)k1 ? k1 + 1 : k1; \
+        int64_t kend = k1;                                                                  \
+        if (PREINT && (double)(k1 + 1) > r->kout && r->kout > (double)k1)                   \
+            kend = k1 + 1;                                                                  \
         for (int64_t k = k0; k <= kend; k++) {                                              \
             double s[3];                                                                    \
             int tail = PREINT && k > k1;                                                    \
@@ -236,9 +238,7 @@ static inline void shade(const struct ray *r, const float g[3], float e[4])
             else                                                                            \
                 SAMPLE(T, r, s, q, SHADE, g);                                               \
             if (PREINT) {                                                                   \
-                if (ok && prev_ok && part == 1)                                             \
-                    trex_preint_segment(r->pre, prev, q, e);                                \
-                else if (ok && prev_ok)                                                     \
+                if (ok && prev_ok)                                                          \
                     trex_preint_segment_r(r->pre, prev, q, r->pre->ratio * part, e);        \
                 else                                                                        \
                     e[3] = 0;                                                               \

@@ -158,7 +158,7 @@ static inline int pieces(double D)
  * the greatest u with T(u) <= t. */
 static double invert(const struct trex_preint *p, double t, double ua, double ub, int up)
 {
-    size_t lo = ua < ub ? (size_t)ua : (size_t)ub, hi = ua < ub ? (size_t)ceil(ub) : (size_t)ceil(ua);
+    size_t lo = (size_t)(ua < ub ? ua : ub), hi = (size_t)ceil(ua < ub ? ub : ua);
     hi = hi > p->ncell ? p->ncell : hi;
     double u;
     if (up) { /* the first node i with T[i] >= t, then back into cell i - 1 */
@@ -197,18 +197,11 @@ void trex_preint_segment_r(const struct trex_preint *p, double sf, double sb, do
     double uf = sf * F, ub = sb * F, len = fabs(ub - uf);
     double C[3] = {0, 0, 0}, trans = 1, depth = 0;
     size_t last = p->ncell - 1;
+    const double *flat = NULL; /* a flat segment's cell: its colour times the opacity */
     if (len < 1e-9) {
         /* a flat segment: the cell it lies in, over the whole length */
-        size_t j = uf >= last ? last : (size_t)uf;
-        const double *cl = p->cell + 4 * j;
-        if (cl[0] == 0) {
-            rgba[0] = rgba[1] = rgba[2] = rgba[3] = 0;
-            return;
-        }
-        depth = ratio * cl[0];
-        double a = -expm1(-depth);
-        for (int c = 0; c < 3; c++)
-            C[c] = a * cl[1 + c];
+        flat = p->cell + 4 * (uf >= last ? last : (size_t)uf);
+        depth = ratio * flat[0];
     } else if (fabs(floor(ub) - floor(uf)) < TREX_PREINT_PIECES) {
         /* cell by cell from the front: each cell's part of the segment has
          * its extinction and colour, attenuated by the cells before it */
@@ -221,11 +214,10 @@ void trex_preint_segment_r(const struct trex_preint *p, double sf, double sb, do
         for (size_t k = 0; k <= j1 - j0; k++) {
             size_t j = up ? j0 + k : j1 - k;
             const double *cl = p->cell + 4 * j;
-            if (cl[0] == 0) /* transparent */
-                continue;
-            double a0 = (double)j > lo ? (double)j : lo, a1 = (double)(j + 1) < hi ? (double)(j + 1) : hi;
+            double a0 = (double)j > lo ? (double)j : lo;
+            double a1 = (double)(j + 1) < hi ? (double)(j + 1) : hi;
             double d = rl * cl[0] * (a1 - a0);
-            if (!(d > 0))
+            if (!(d > 0)) /* transparent */
                 continue;
             double t = exp(-d), a = d < 1e-5 ? d * (1 - 0.5 * d) : 1 - t;
             for (int c = 0; c < 3; c++)
@@ -280,6 +272,8 @@ void trex_preint_segment_r(const struct trex_preint *p, double sf, double sb, do
         return;
     }
     a = a > 1 ? 1 : a;
+    for (int c = 0; flat && c < 3; c++)
+        C[c] = a * flat[1 + c];
     for (int c = 0; c < 3; c++)
         rgba[c] = (float)(C[c] < 0 ? 0 : C[c] > a ? a : C[c]);
     rgba[3] = (float)a;
@@ -304,6 +298,7 @@ int trex_preint_visible(const struct trex_preint *p, uint32_t qmin, uint32_t qma
     qmin = qmin < p->n ? qmin : p->n - 1;
     qmax = qmax < p->n ? qmax : p->n - 1;
     if (qmin == qmax) /* a flat brick: the cells around its one code */
-        return T_code(p, qmin + (qmin + 1 < p->n)) > T_code(p, qmin - (qmin > 0 && qmin + 1 >= p->n));
+        return T_code(p, qmin + (qmin + 1 < p->n)) >
+               T_code(p, qmin - (qmin > 0 && qmin + 1 >= p->n));
     return T_code(p, qmax) > T_code(p, qmin);
 }

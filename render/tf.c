@@ -374,7 +374,8 @@ void trex_tf_table_free(struct trex_tf_table *t)
     memset(t, 0, sizeof *t);
 }
 
-int trex_tf_table_refine(struct trex_tf_table *t)
+/* t->frgba from t->rgba (trex_tf_table.frgba); 0 or -ENOMEM. */
+static int refine(struct trex_tf_table *t)
 {
     uint32_t f = t->n <= 257 ? 16 : t->n <= 4097 ? 2 : 1;
     size_t ent = t->n > 1 ? (size_t)(t->n - 1) * f + 1 : 1;
@@ -385,10 +386,9 @@ int trex_tf_table_refine(struct trex_tf_table *t)
         size_t q = i / f;
         float fq = (float)(i % f) / (float)f;
         const float *t0 = t->rgba + 4 * q;
-        for (int c = 0; c < 4; c++) /* as the slicer's table_image, and as classify_in */
+        for (int c = 0; c < 4; c++) /* as the march's classify_in interpolates */
             fr[4 * i + c] = fq > 0 ? t0[c] + fq * (t0[4 + c] - t0[c]) : t0[c];
     }
-    free(t->frgba);
     t->frgba = fr;
     t->fine = f;
     return 0;
@@ -430,7 +430,7 @@ int trex_tf_table_build(struct trex_tf_table *t, const struct trex_tf *tf, const
     /* Interpolation at the last code reads entry n with weight 0: a copy
      * of entry n - 1, so the ray caster needs no clamp below the top. */
     memcpy(&t->rgba[4 * n], &t->rgba[4 * (n - 1)], 4 * sizeof(float));
-    if (trex_tf_table_refine(t) < 0) {
+    if (refine(t) < 0) {
         trex_tf_table_free(t);
         return -ENOMEM;
     }

@@ -121,8 +121,6 @@ struct trex_tf_table {
 int trex_tf_table_build(struct trex_tf_table *t, const struct trex_tf *tf, const double *value,
                         uint32_t n, double ratio);
 void trex_tf_table_free(struct trex_tf_table *t);
-/* (Re)make t->frgba from t->rgba (trex_tf_table_build does); 0 or -ENOMEM. */
-int trex_tf_table_refine(struct trex_tf_table *t);
 /* Does any code in [qmin, qmax] have non-zero opacity?  (A brick whose
  * range answers no is skipped and need not be read.) */
 int trex_tf_table_visible(const struct trex_tf_table *t, uint32_t qmin, uint32_t qmax);

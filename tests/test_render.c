@@ -162,8 +162,9 @@ static void closed_forms(void)
         if (i == 0) { /* the same view post-classified is off by more */
             o.q.preint = 0;
             float *po = render("box8", &o, 0, NULL);
-            CHECK(fabs(po[4 * (16 * 33 + 16) + 3] - want) > 1e-4,
-                  "post-classified box, step 0.7: alpha %.9g, the exact %.9g", po[4 * (16 * 33 + 16) + 3], want);
+            double pa = po[4 * (16 * 33 + 16) + 3];
+            CHECK(fabs(pa - want) > 1e-4, "post-classified box, step 0.7: alpha %.9g, the exact %.9g",
+                  pa, want);
             free(po);
         }
     }
