@@ -359,10 +359,12 @@ static const char *fs_seg_src =
     "        bool up = ub > uf;\n"
     "        float scale = r * pfine / len;\n"
     "        depth = abs(rel(uf, ub).x) * scale;\n"
-    "        float D = min(depth, 40.0), dd = D / float(PIECES), ua = uf;\n"
+    "        float D = min(depth, 40.0), ua = uf;\n"
+    "        int np = clamp(int(ceil(D / PDEPTH)), 1, PIECES); /* trex_preint's pieces() */\n"
+    "        float dd = D / float(np);\n"
     "        vec4 Ra = vec4(0.0);\n"
-    "        for (int k = 1; k <= PIECES && dd > 0.0; k++) {\n"
-    "            float un = k == PIECES && D == depth ? ub\n"
+    "        for (int k = 1; k <= np && dd > 0.0; k++) {\n"
+    "            float un = k == np && D == depth ? ub\n"
     "                : invert((up ? 1.0 : -1.0) * float(k) * dd / scale, uf, ua, ub, up);\n"
     "            vec4 Rn = rel(uf, un);\n"
     "            int ja = min(int(ua), last), jn = min(int(un), last);\n"
@@ -662,12 +664,12 @@ static int program(struct slicer *s, struct sl_worker *w, struct trex_err *e)
         char head[320];
         snprintf(head, sizeof head,
                  "%s#define SHADE %d\n#define PREINT %d\n#define PERSP %d\n#define FINE %u\n"
-                 "#define PIECES %d\n#define JIT %s\n"
+                 "#define PIECES %d\n#define PDEPTH %.17g\n#define JIT %s\n"
                  "#define MISSING %d\n#define CLIP %d\n#define FACE %d\n#define BLEND %d\n"
                  "#define JITTER %d\n#define LIT %d\n#define GEOM %d\n",
                  v330, !face && !proj && (s->su.quality->shade || s->su.quality->gmax > 0),
                  !face && !proj && s->su.quality->preint != 0, persp, s->fine,
-                 TREX_PREINT_PIECES, s->su.quality->jitter ? "jit" : "0.0", miss,
+                 TREX_PREINT_PIECES, TREX_PREINT_DEPTH, s->su.quality->jitter ? "jit" : "0.0", miss,
                  s->clip.n > 0, face, face ? 0 : (int)s->su.quality->blend,
                  !face && s->su.quality->jitter != 0, s->su.quality->shade != 0,
                  s->su.geometry != 0);
