@@ -167,11 +167,20 @@ int trex_reader_done(struct trex_reader *r, uint64_t pos)
             if (sl->state[b] == B_PENDING)
                 sl->state[b] = B_IDLE;
         rd_try_free(r, sl);
+        r->ahead |= pos == r->base;
         rd_assign(r);
         rc = 0;
     }
     pthread_mutex_unlock(&r->mu);
     return rc;
+}
+
+void trex_reader_ahead(struct trex_reader *r)
+{
+    pthread_mutex_lock(&r->mu);
+    r->ahead = 1;
+    rd_assign(r);
+    pthread_mutex_unlock(&r->mu);
 }
 
 void trex_reader_interrupt(struct trex_reader *r)
@@ -223,10 +232,23 @@ const char *trex_reader_notes(const struct trex_reader *r)
 void trex_reader_settle(struct trex_reader *r)
 {
     pthread_mutex_lock(&r->mu);
+    int want = 0;
+    for (uint32_t i = 0; i < r->nstripes; i++)
+        want |= r->st[i].want_fixed;
+    if (want && !r->pop_started && !r->stop && !r->fail) {
+        int pt = pthread_create(&r->pop_tid, NULL, rd_populate_thread, r);
+        if (pt) {
+            rd_note(r, "cannot start a thread to fault the ring in: %s; using plain reads",
+                    strerror(pt));
+            for (uint32_t i = 0; i < r->nstripes; i++)
+                r->st[i].want_fixed = 0;
+        } else
+            r->pop_started = 1;
+    }
     for (;;) {
         int waiting = 0;
         for (uint32_t i = 0; i < r->nstripes; i++)
-            waiting |= !atomic_load(&r->st[i].populated) || r->st[i].want_fixed;
+            waiting |= r->st[i].want_fixed;
         if (!waiting || r->stop || r->fail)
             break;
         pthread_cond_wait(&r->cv, &r->mu);
@@ -284,12 +306,15 @@ void trex_reader_destroy(struct trex_reader *r)
         free(r->slot[k].state);
         free(r->slot[k].err);
         free(r->slot[k].cursor);
+        free(r->slot[k].order);
         free(r->slot[k].buf);
         free(r->slot[k].brefs);
         free(r->slot[k].bdone);
     }
     free(r->slot);
     free(r->mask);
+    free(r->rank);
+    free(r->keys);
     free(r->list);
     free(r);
 }
@@ -299,6 +324,7 @@ static int setup_stripe(struct trex_reader *r, struct stripe *sp, struct trex_er
     const struct trex_geom *g = r->g;
     sp->r = r;
     sp->nb = g->nbricks / r->nstripes + (sp->idx < g->nbricks % r->nstripes);
+    sp->ooff = sp->idx ? sp[-1].ooff + sp[-1].nb : 0;
     sp->fds = malloc((sp->nb ? sp->nb : 1) * sizeof *sp->fds);
     if (!sp->fds)
         return trex_err_set(e, -ENOMEM, "out of memory");
@@ -354,7 +380,9 @@ int trex_reader_create(struct trex_store *s, const struct trex_reader_opts *o,
     const struct trex_geom *g = r->g;
     r->slot = calloc(r->nslots, sizeof *r->slot);
     r->mask = malloc(g->nbricks);
-    if (!r->slot || !r->mask) {
+    r->rank = malloc((g->nbricks ? g->nbricks : 1) * sizeof *r->rank);
+    r->keys = malloc((g->nbricks ? g->nbricks : 1) * sizeof *r->keys);
+    if (!r->slot || !r->mask || !r->rank || !r->keys) {
         rc = trex_err_set(e, -ENOMEM, "out of memory");
         goto fail;
     }
@@ -364,10 +392,11 @@ int trex_reader_create(struct trex_store *s, const struct trex_reader_opts *o,
         sl->state = calloc(g->nbricks, 1);
         sl->err = calloc(g->nbricks, sizeof *sl->err);
         sl->cursor = calloc(r->nstripes, sizeof *sl->cursor);
+        sl->order = malloc((g->nbricks ? g->nbricks : 1) * sizeof *sl->order);
         sl->buf = malloc(g->nbricks * sizeof *sl->buf);
         sl->brefs = calloc(g->nbricks, sizeof *sl->brefs);
         sl->bdone = calloc(g->nbricks, 1);
-        if (!sl->state || !sl->err || !sl->cursor || !sl->buf || !sl->brefs || !sl->bdone) {
+        if (!sl->state || !sl->err || !sl->cursor || !sl->order || !sl->buf || !sl->brefs || !sl->bdone) {
             rc = trex_err_set(e, -ENOMEM, "out of memory");
             goto fail;
         }
@@ -390,20 +419,8 @@ int trex_reader_create(struct trex_store *s, const struct trex_reader_opts *o,
             goto fail;
         r->direct &= r->st[i].direct;
     }
-    /* the slot memory faulted in behind the first reads, not before them */
-    if (r->o.no_populate) {
-        for (uint32_t i = 0; i < r->nstripes; i++) {
-            r->st[i].want_fixed = 0; /* (registering would fault it all in) */
-            atomic_store(&r->st[i].populated, 1);
-        }
-    } else {
-        int pt = pthread_create(&r->pop_tid, NULL, rd_populate_thread, r);
-        if (pt) {
-            rc = trex_err_set(e, -pt, "cannot start reader threads: %s", strerror(pt));
-            goto fail;
-        }
-        r->pop_started = 1;
-    }
+    /* the slot memory is faulted in by the reads, as they need it; only
+     * trex_reader_settle faults it all in (and registers it) */
     for (uint32_t i = 0; i < r->nstripes; i++) {
         /* the thread's account starts now, waiting, as the pipeline's
          * threads' do: a thread the scheduler starts late has not lost

@@ -84,7 +84,9 @@ struct rslot {
     unsigned refs, outstanding;
     uint8_t *state;          /* per brick */
     int *err;                /* per brick: -errno of a failed read */
-    uint32_t *cursor;        /* per stripe: next brick index to look at */
+    uint32_t *order;         /* the bricks in reading order, by stripe: stripe s's
+                                at [st[s].ooff, + st[s].nb) */
+    uint32_t *cursor;        /* per stripe: next entry of its part of order */
     uint32_t *buf;           /* per brick: its stripe's buffer, or NO_BUF */
     unsigned *brefs;         /* per brick: views held */
     uint8_t *bdone;          /* per brick: the consumer is done with it */
@@ -121,6 +123,7 @@ struct stripe {
     atomic_int populated;    /* the populating thread has faulted it all in */
     int *fds;                /* bricks idx, idx + S, ... */
     uint32_t nb;
+    uint32_t ooff;           /* its bricks' part of each slot's order */
     /* Slot memory: a pool of nbuf slot-sized buffers (K+1 per brick of
      * the stripe), in groups: one per NUMA node its bricks are on, or one.
      * A (slot, brick) takes a buffer of its brick's group when its read
@@ -157,6 +160,8 @@ struct trex_reader {
     pthread_cond_t cv;
     struct rslot *slot;
     uint8_t *mask;           /* scratch for needed() */
+    uint32_t *rank;          /* scratch for needed() */
+    uint64_t *keys;          /* scratch: (rank, brick), sorted */
     uint64_t seqctr;
     /* the schedule: positions base .. base + count - 1 (count RD_EPOCH:
      * a loop), cursor the next one to be given a slot; each schedule's
@@ -165,6 +170,7 @@ struct trex_reader {
      * (first, dir, lo, hi) stepped pos - base times. */
     int planned;
     uint64_t base, count, cursor;
+    int ahead;               /* positions past the schedule's first may be given slots */
     uint32_t first, lo, hi;
     int dir;
     uint32_t *list;

@@ -53,11 +53,35 @@ void rd_brick_try_free(struct trex_reader *r, struct rslot *sl, uint32_t b)
     }
 }
 
+static int cmp_u64(const void *a, const void *b)
+{
+    uint64_t x = *(const uint64_t *)a, y = *(const uint64_t *)b;
+    return x < y ? -1 : x > y;
+}
+
+/* sl's reading order from r->rank: each stripe's bricks by (rank, brick)
+ * in its part of sl->order.  (under mu) */
+static void order_bricks(struct trex_reader *r, struct rslot *sl)
+{
+    uint32_t n = r->g->nbricks, sorted = 1;
+    for (uint32_t b = 0; b < n; b++) {
+        r->keys[b] = (uint64_t)r->rank[b] << 32 | b;
+        sorted &= !b || r->keys[b] > r->keys[b - 1];
+    }
+    if (!sorted)
+        qsort(r->keys, n, sizeof *r->keys, cmp_u64);
+    memset(sl->cursor, 0, r->nstripes * sizeof *sl->cursor); /* (as fill counts) */
+    for (uint32_t k = 0; k < n; k++) {
+        uint32_t b = (uint32_t)r->keys[k], s = b % r->nstripes;
+        sl->order[r->st[s].ooff + sl->cursor[s]++] = b;
+    }
+}
+
 /* Give free slots to the next positions of the schedule. */
 void rd_assign(struct trex_reader *r)
 {
     const struct trex_geom *g = r->g;
-    while (rd_more(r) && !r->stop) {
+    while (rd_more(r) && !r->stop && (r->ahead || r->cursor == r->base)) {
         struct rslot *sl = NULL;
         for (uint32_t k = 0; k < r->nslots && !sl; k++)
             if (r->slot[k].step < 0)
@@ -73,12 +97,14 @@ void rd_assign(struct trex_reader *r)
         sl->done = 0;
         sl->refs = 0;
         sl->outstanding = 0;
+        memset(r->rank, 0, g->nbricks * sizeof *r->rank);
         if (r->o.needed) {
             memset(r->mask, 0, g->nbricks);
-            r->o.needed(r->o.needed_ctx, pos, t, r->mask);
+            r->o.needed(r->o.needed_ctx, pos, t, r->mask, r->rank);
         } else {
             memset(r->mask, 1, g->nbricks);
         }
+        order_bricks(r, sl);
         for (uint32_t b = 0; b < g->nbricks; b++) {
             sl->state[b] = r->mask[b] ? B_PENDING : B_IDLE;
             r->stats.skipped += !r->mask[b];
@@ -148,6 +174,7 @@ static void start(struct trex_reader *r, uint64_t count, uint64_t *pos)
         sl->seq = ++r->seqctr;
     }
     r->cursor = r->base + n;
+    r->ahead = !r->o.first_alone;
     for (uint32_t k = 0; k < r->nslots; k++)
         if (!keep[k])
             rd_drop(r, &r->slot[k]);

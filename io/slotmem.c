@@ -9,8 +9,6 @@
 #include <numa.h>
 #include <string.h>
 #include <sys/mman.h>
-#include <sys/resource.h>
-#include <sys/syscall.h>
 #include <unistd.h>
 
 uint32_t rd_buf_take(struct trex_reader *r, uint32_t b)
@@ -100,9 +98,10 @@ int rd_slotmem_init(struct trex_reader *r, struct stripe *sp, struct trex_err *e
             numa_tonode_memory(sp->mem + (size_t)sp->gbase[gi] * g->slot_bytes,
                                (size_t)sp->gsize[gi] * g->slot_bytes, gnode[gi]);
     free(gnode);
-    /* not faulted in here: the first reads fault in what they read into,
-     * and the populating thread the rest, in the background (faulting it
-     * all in first kept the first frame waiting: docs/READER.md) */
+    /* not faulted in here: the reads fault in what they read into, as
+     * they need it (faulting it all in, first or behind the first reads,
+     * kept the first frame waiting: docs/READER.md); trex_reader_settle
+     * faults it all in to register it */
     /* registered buffers: <= 1 GiB each, on slot-buffer boundaries */
     sp->bufs_per_iov = (uint32_t)((1ull << 30) / g->slot_bytes);
     if (!r->o.no_fixed && sp->bufs_per_iov > 0 && sp->nbuf) {
@@ -140,11 +139,14 @@ void *rd_populate_thread(void *arg)
 {
     struct trex_reader *r = arg;
     pthread_setname_np(pthread_self(), "trex-populate");
-    /* below the threads the first frame waits for */
-    setpriority(PRIO_PROCESS, (id_t)syscall(SYS_gettid), 10);
     const size_t chunk = (size_t)32 << 20;
     for (uint32_t i = 0; i < r->nstripes; i++) {
         struct stripe *sp = &r->st[i];
+        pthread_mutex_lock(&r->mu);
+        int want = sp->want_fixed;
+        pthread_mutex_unlock(&r->mu);
+        if (!want)
+            continue;
         /* (the kernel zeroes what it faults in; a page a read faulted in
          * already is left as it is.  Where MADV_POPULATE_WRITE is missing,
          * before 5.14, nothing: the reads and the registration fault the

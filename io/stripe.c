@@ -22,8 +22,7 @@ static int take_pending(struct trex_reader *r, struct stripe *sp, uint32_t *slot
     while (best) {
         uint32_t *c = &best->cursor[sp->idx];
         while (*c < sp->nb) {
-            uint32_t b = *c * r->nstripes + sp->idx;
-            (*c)++;
+            uint32_t b = best->order[sp->ooff + (*c)++];
             if (best->state[b] == B_PENDING) {
                 best->state[b] = B_INFLIGHT;
                 best->buf[b] = rd_buf_take(r, b);

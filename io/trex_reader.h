@@ -32,16 +32,23 @@ struct trex_reader_opts {
     uint32_t request_bytes;    /* largest request (0: 1 MiB; multiple of 4096) */
     int no_verify;             /* skip checksums */
     int no_fixed;              /* do not register slot memory with io_uring */
-    int no_populate;           /* tests: no thread faults the slot memory in (the
-                                  reads do, as they go; nothing is registered) */
     /* NUMA node of the cores that will use brick b, or -1 (0: all -1). */
     int (*brick_node)(void *ctx, uint32_t brick);
     void *node_ctx;
     /* Which bricks the schedule's position `pos` (of step `step`) needs:
-     * set mask[b] = 1 for each.  NULL: all.  Called, under the reader's
-     * lock, when the position is given a slot. */
-    void (*needed)(void *ctx, uint64_t pos, uint32_t step, uint8_t *mask);
+     * set mask[b] = 1 for each, and, where the order matters, rank[b]:
+     * each stripe reads its bricks by rank, lowest first, ties by brick
+     * number (rank comes all 0: brick order).  A consumer that uses the
+     * bricks in a known order (front to back) gets its first ones first.
+     * NULL: all, in brick order.  Called, under the reader's lock, when
+     * the position is given a slot. */
+    void (*needed)(void *ctx, uint64_t pos, uint32_t step, uint8_t *mask, uint32_t *rank);
     void *needed_ctx;
+    /* Each schedule's first position is read alone: the next ones are
+     * given slots once the consumer calls trex_reader_ahead or is done
+     * with it.  For a consumer whose first result is what its user waits
+     * for (time to first frame): nothing else competes for the CPUs. */
+    int first_alone;
     const struct trex_io_ops *engine_ops; /* tests: use this engine only */
     /* Called by stripe thread `stripe` when a brick has arrived (err 0) or
      * failed, with the CLOCK_MONOTONIC seconds it was taken and finished:
@@ -89,12 +96,13 @@ const char *trex_reader_notes(const struct trex_reader *r);
 enum trex_engine trex_reader_engine(const struct trex_reader *r);
 int trex_reader_direct(const struct trex_reader *r);
 int trex_reader_fixed(const struct trex_reader *r);
-/* The ring's memory is faulted in by a thread of the reader's while the
- * first steps are read, and registered with io_uring when it is all in
- * (until then reads name no registered buffer); trex_reader_fixed says
- * whether it is registered yet.  This waits until that is settled
- * (registered, or refused and said in the notes): for benchmarks and
- * tests that want the steady state; playback does not wait. */
+/* The ring's memory is faulted in by the reads, as they need it, and
+ * they read into plain buffers.  This faults it all in (a thread of the
+ * reader's, while reads go on) and registers it with io_uring, and waits
+ * until that is settled (registered, or refused and said in the notes;
+ * at once with an engine that registers nothing or opts.no_fixed):
+ * trex_reader_fixed says which.  For benchmarks that want registered
+ * buffers; playback does not call it (docs/READER.md). */
 void trex_reader_settle(struct trex_reader *r);
 
 /* The schedule is a sequence of positions, each naming a step; every
@@ -136,6 +144,9 @@ void trex_reader_release(struct trex_reader *r, const struct trex_brick_view *v)
  * -ENOENT: the position holds no slot (not yet, or no longer): nothing
  * changes. */
 int trex_reader_brick_done(struct trex_reader *r, uint64_t pos, uint32_t brick);
+/* With opts.first_alone: read ahead of the schedule's first position
+ * now (from any thread). */
+void trex_reader_ahead(struct trex_reader *r);
 /* The consumer is finished with position `pos`: its slot is reused once
  * every view of it is released.  -ENOENT as for brick_done. */
 int trex_reader_done(struct trex_reader *r, uint64_t pos);

@@ -108,6 +108,8 @@ static int setup(struct pipe *p, struct trex_err *e)
         if (o->clip_tf && trex_tf_table_build(&p->clip_tab, o->clip_tf, p->values, ncodes, 1.0) < 0)
             goto nomem;
     }
+    if (!(p->rorder = malloc((g->nbricks ? g->nbricks : 1) * sizeof *p->rorder)))
+        goto nomem;
     for (int a = 0; a < 3; a++) {
         if (!(p->planes[a] = malloc(sizeof(double) * (g->nb[a] + 1))))
             goto nomem;
@@ -220,7 +222,9 @@ static int setup(struct pipe *p, struct trex_err *e)
         lv->rstate = calloc(g->nbricks, sizeof *lv->rstate);
         lv->codes8 = calloc(g->nbricks, sizeof *lv->codes8);
         lv->nprep = calloc(p->nnodes, sizeof *lv->nprep);
-        if (!lv->nprep || !lv->state || !lv->views || !lv->rstate || !lv->codes8)
+        lv->porder = malloc((g->nbricks ? g->nbricks : 1) * sizeof *lv->porder);
+        lv->prank = malloc((g->nbricks ? g->nbricks : 1) * sizeof *lv->prank);
+        if (!lv->porder || !lv->prank || !lv->nprep || !lv->state || !lv->views || !lv->rstate || !lv->codes8)
             goto nomem;
     }
     /* the renderer, told the run's tables */
@@ -281,6 +285,8 @@ static void teardown(struct pipe *p)
         free(lv->rstate);
         free(lv->codes8);
         free(lv->nprep);
+        free(lv->porder);
+        free(lv->prank);
     }
     free(p->node_of);
     if (p->rctx)
@@ -293,6 +299,7 @@ static void teardown(struct pipe *p)
     }
     for (int a = 0; a < 3; a++)
         free(p->planes[a]);
+    free(p->rorder);
     trex_tf_table_free(&p->clip_tab);
     trex_tf_table_free(&p->proj_tab);
     free(p->values);
@@ -372,6 +379,7 @@ int trex_pipe_run(struct trex_store *s, const struct trex_pipe_frame *frames, si
     ro.ring_steps = p->ring_steps;
     ro.needed = pl_needed;
     ro.needed_ctx = p;
+    ro.first_alone = 1; /* the first frame alone, then read ahead (stages.c) */
     ro.on_read = pl_on_read;
     ro.on_read_ctx = p;
     if (p->nnodes > 1) { /* each brick's slot memory on its node */

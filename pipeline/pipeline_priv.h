@@ -108,11 +108,13 @@ struct live {                 /* a live read position */
     struct trex_brick_view *views;
     void **rstate;            /* per brick: the renderer's prepared state (reused) */
     uint8_t **codes8;         /* per brick, with requant8: its 8-bit codes */
-    uint32_t next_prep;       /* bricks below this are taken */
+    uint32_t *porder;         /* the bricks in the order its first frame draws them */
+    uint32_t *prank;          /* brick -> its place in porder */
+    uint32_t next_prep;       /* bricks before this place of porder are taken */
     uint64_t frames_left;     /* frames not yet through the render stage */
     char why[320];            /* the first failure */
     int32_t failed_brick;
-    uint32_t *nprep;          /* NUMA: per node, its bricks below this are taken */
+    uint32_t *nprep;          /* NUMA: per node, its bricks before this place are taken */
 };
 
 struct item {
@@ -173,6 +175,9 @@ struct pipe {
     struct trex_volume vol;
     double *values;
     double *planes[3];
+    uint32_t *rorder;         /* pl_needed's scratch (under the reader's lock) */
+    int ahead;                /* a frame is rendered: the reader reads ahead, and
+                                 frames of other positions are admitted (under mu) */
     struct table tabs[MAX_TABLES];
     int ntabs;
     struct trex_clip vclip;   /* o->clip in voxel coordinates */
@@ -254,7 +259,8 @@ static inline uint8_t pl_code8(uint32_t q, uint32_t qmax)
 /* The first error wins and stops everything (under mu). */
 void pl_fail(struct pipe *p, int err, const char *fmt, ...) __attribute__((format(printf, 3, 4)));
 /* plan.c: the reader's callbacks, and a frame's plan at admission */
-void pl_needed(void *ctx, uint64_t pos, uint32_t step, uint8_t *mask);
+void pl_needed(void *ctx, uint64_t pos, uint32_t step, uint8_t *mask, uint32_t *rank);
+int pl_draw_order(const struct pipe *p, uint64_t i, uint32_t *order);
 int pl_brick_node(void *ctx, uint32_t brick);
 void pl_on_read(void *ctx, unsigned stripe, uint64_t pos, uint32_t step, uint32_t brick,
                 double t0, double t1, int ok);

@@ -45,12 +45,18 @@ int pl_brick_node(void *ctx, uint32_t brick)
 }
 
 /* The reader asks which bricks a position needs: those any of its frames
- * shows (called under the reader's lock, in position order). */
-void pl_needed(void *ctx, uint64_t pos, uint32_t step, uint8_t *mask)
+ * shows, ranked in the order its first frame draws them, so that the
+ * first bricks drawn are the first read (called under the reader's lock,
+ * in position order). */
+void pl_needed(void *ctx, uint64_t pos, uint32_t step, uint8_t *mask, uint32_t *rank)
 {
     struct pipe *p = ctx;
     (void)step;
     const struct posinfo *pi = &p->pos[pos - p->pos_base];
+    uint32_t n = p->g->nbricks;
+    if (pl_draw_order(p, pi->first, p->rorder) == 0) /* (out of memory: brick order) */
+        for (uint32_t k = 0; k < n; k++)
+            rank[p->rorder[k]] = n - 1 - k;
     for (uint64_t i = pi->first; i < pi->first + pi->nframes; i++) {
         struct trex_render_params rp;
         frame_params(p, i, p->base_tab[i], &rp); /* the adaptive choice is not made yet */
@@ -101,6 +107,22 @@ static int cmp_u64(const void *a, const void *b)
     return x < y ? -1 : x > y;
 }
 
+static int extreme_order(const struct pipe *p, uint32_t step, uint32_t *order);
+
+/* Frame i's bricks back to front, as they are composited, or for a
+ * projection least promising first; its items draw them from the end of
+ * this order.  0 or -ENOMEM. */
+int pl_draw_order(const struct pipe *p, uint64_t i, uint32_t *order)
+{
+    const struct trex_camera *c = &p->gcam[i];
+    const double *planes[3] = {p->planes[0], p->planes[1], p->planes[2]};
+    trex_visibility_order(p->g->nb, planes, c->eye, c->ortho > 0, c->fwd, order);
+    if ((p->op == TREX_OP_MAX || p->op == TREX_OP_MIN) &&
+        extreme_order(p, p->frames[i].step, order) < 0)
+        return -ENOMEM;
+    return 0;
+}
+
 static int extreme_order(const struct pipe *p, uint32_t step, uint32_t *order)
 {
     uint32_t n = p->g->nbricks;
@@ -137,9 +159,7 @@ int pl_plan_frame(struct pipe *p, struct fslot *f, uint64_t i)
     f->rendered = f->transparent = f->offscreen = f->clipped = 0;
     memset(f->busy, 0, sizeof f->busy);
     const struct trex_camera *c = &p->gcam[i];
-    const double *planes[3] = {p->planes[0], p->planes[1], p->planes[2]};
-    trex_visibility_order(g->nb, planes, c->eye, c->ortho > 0, c->fwd, f->order);
-    if ((p->op == TREX_OP_MAX || p->op == TREX_OP_MIN) && extreme_order(p, f->fr->step, f->order) < 0)
+    if (pl_draw_order(p, i, f->order) < 0)
         return -ENOMEM;
     size_t nitems = 0;
     for (uint32_t b = 0; b < g->nbricks; b++) {

@@ -37,6 +37,8 @@ static int can_admit(struct pipe *p)
     if (f->state != S_FREE)
         return 0;
     uint64_t pos = p->frame_pos[p->next_admit];
+    if (!p->ahead && pos != p->frame_pos[0])
+        return 0; /* until the first frame is rendered, nothing else is read */
     return live_of(p, pos) || live_count(p) < p->ring_steps + 1;
 }
 
@@ -54,6 +56,19 @@ static int admit(struct pipe *p)
             if (p->lives[k].pos < 0)
                 lv = &p->lives[k];
         lv->pos = (int64_t)pos;
+        /* prepared in the order its first frame draws them, as the
+         * reader reads them (pl_needed) */
+        uint32_t n = p->g->nbricks;
+        if (pl_draw_order(p, i, lv->porder) < 0)
+            for (uint32_t k = 0; k < n; k++)
+                lv->porder[k] = n - 1 - k;
+        for (uint32_t k = 0; k < n / 2; k++) { /* drawn from the end */
+            uint32_t t = lv->porder[k];
+            lv->porder[k] = lv->porder[n - 1 - k];
+            lv->porder[n - 1 - k] = t;
+        }
+        for (uint32_t k = 0; k < n; k++)
+            lv->prank[lv->porder[k]] = k;
         lv->next_prep = 0;
         memset(lv->nprep, 0, p->nnodes * sizeof *lv->nprep);
         lv->frames_left = p->pos[pos].nframes;
@@ -84,10 +99,10 @@ static int admit(struct pipe *p)
             lv->state[b] = B_PENDING;
             /* (a brick the position's earlier frames did not show, below
              * the cursor the prepare tasks have passed) */
-            if (b < lv->next_prep)
-                lv->next_prep = b;
-            if (b < lv->nprep[pl_node(p, b)])
-                lv->nprep[pl_node(p, b)] = b;
+            if (lv->prank[b] < lv->next_prep)
+                lv->next_prep = lv->prank[b];
+            if (lv->prank[b] < lv->nprep[pl_node(p, b)])
+                lv->nprep[pl_node(p, b)] = lv->prank[b];
         }
     }
     f->state = S_RENDER;
@@ -125,15 +140,16 @@ static int node_row(struct pipe *p, struct fslot *f, unsigned k, struct task *t)
 static int node_prep(struct pipe *p, struct fslot *f, unsigned k, struct task *t)
 {
     struct live *lv = f->lv;
-    uint32_t c = lv->nprep[k];
-    while (c < p->g->nbricks && !(lv->state[c] == B_PENDING && pl_node(p, c) == k))
+    uint32_t c = lv->nprep[k], b = 0;
+    while (c < p->g->nbricks &&
+           !(lv->state[b = lv->porder[c]] == B_PENDING && pl_node(p, b) == k))
         c++;
     lv->nprep[k] = c;
     if (c >= p->g->nbricks)
         return 0;
     lv->nprep[k] = c + 1;
-    lv->state[c] = B_PREPPING;
-    *t = (struct task){.kind = TASK_PREPARE, .lv = lv, .f = f, .brick = c};
+    lv->state[b] = B_PREPPING;
+    *t = (struct task){.kind = TASK_PREPARE, .lv = lv, .f = f, .brick = b};
     return 1;
 }
 
@@ -177,10 +193,10 @@ static int take_task(struct pipe *p, unsigned node, struct task *t)
             return 1;
         }
         struct live *lv = f->lv;
-        while (lv->next_prep < p->g->nbricks && lv->state[lv->next_prep] != B_PENDING)
+        while (lv->next_prep < p->g->nbricks && lv->state[lv->porder[lv->next_prep]] != B_PENDING)
             lv->next_prep++;
         if (lv->next_prep < p->g->nbricks) {
-            uint32_t b = lv->next_prep++;
+            uint32_t b = lv->porder[lv->next_prep++];
             lv->state[b] = B_PREPPING;
             *t = (struct task){.kind = TASK_PREPARE, .lv = lv, .f = f, .brick = b};
             return 1;
@@ -311,6 +327,10 @@ static void frame_rendered(struct pipe *p, struct fslot *f)
         sleep_s(p->kn.slow_ms[TREX_STAGE_RENDER] * 1e-3);
         pthread_mutex_lock(&p->mu);
         f->busy[TREX_STAGE_RENDER] += trex_now() - t0;
+    }
+    if (!p->ahead) { /* the first frame: the rest may come now */
+        p->ahead = 1;
+        trex_reader_ahead(p->r);
     }
     if (--lv->frames_left == 0) {
         for (uint32_t b = 0; b < p->g->nbricks; b++)

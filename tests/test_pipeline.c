@@ -25,6 +25,12 @@ struct counted {
     uint64_t open_frames;       /* bit i: frame i between begin and end (i < 64) */
     int fail_draw, fail_prepare;
     char why[256];
+    /* first_frame_first: draws made slow; the bricks prepared, in order,
+     * and those frame 0 draws, in the order it first draws them */
+    unsigned draw_us;
+    const void *cam0;
+    uint32_t plo[64][3], dlo[64][3];
+    int np, nd, prep_at_end0;
 };
 static struct counted C = {.mu = PTHREAD_MUTEX_INITIALIZER};
 
@@ -77,6 +83,8 @@ static int c_prepare(void *ctx, unsigned worker, const struct trex_brick_data *b
     memcpy(st->lo, b->lo, sizeof st->lo);
     st->prepared = 1;
     pthread_mutex_lock(&C.mu);
+    if (C.np < 64)
+        memcpy(C.plo[C.np++], b->lo, sizeof C.plo[0]);
     C.prepares++;
     pthread_mutex_unlock(&C.mu);
     return 0;
@@ -97,6 +105,8 @@ static int c_begin(void *ctx, uint64_t frame, const struct trex_render_params *r
     (void)ctx, (void)e;
     pthread_mutex_lock(&C.mu);
     C.begins++;
+    if (frame == 0)
+        C.cam0 = rp->cam;
     if (table >= C.ntables || !rp->tf || frame >= 64 || (C.open_frames >> frame & 1))
         C.bad++;
     else
@@ -110,6 +120,8 @@ static void c_end(void *ctx, uint64_t frame)
     (void)ctx;
     pthread_mutex_lock(&C.mu);
     C.ends++;
+    if (frame == 0)
+        C.prep_at_end0 = C.prepares;
     if (frame >= 64 || !(C.open_frames >> frame & 1))
         C.bad++;
     else
@@ -140,7 +152,14 @@ static int c_draw(void *ctx, unsigned worker, const struct trex_render_params *r
         out[4 * i + 3] = 0.5f;
     }
     *samples = n;
+    if (C.draw_us)
+        usleep(C.draw_us);
     pthread_mutex_lock(&C.mu);
+    int seen = rp->cam != C.cam0;
+    for (int k = 0; k < C.nd && !seen; k++)
+        seen = !memcmp(C.dlo[k], b->lo, sizeof C.dlo[0]);
+    if (!seen && C.nd < 64)
+        memcpy(C.dlo[C.nd++], b->lo, sizeof C.dlo[0]);
     C.draws++;
     pthread_mutex_unlock(&C.mu);
     return 0;
@@ -305,6 +324,39 @@ static void renderer_contract(struct trex_store *s, const struct trex_tf *tf)
           "prepare failure: %d %s", rc, msg.msg);
     trex_pipe_report_free(&rep);
     trex_frame_free(&c.last);
+}
+
+/* The first frame first: nothing of the next steps is prepared (or
+ * read: first_alone) until it is rendered, though its draws are slow and
+ * a worker waits between its bricks (2 workers); its bricks are read and
+ * prepared in the order it draws them, front to back (1 worker: the
+ * order they are taken in is the order they are prepared in). */
+static void first_frame_first(struct trex_store *s, const struct trex_tf *tf)
+{
+    struct trex_pipe_frame fr[3] = {view(s, 0), view(s, 1), view(s, 2)};
+    for (unsigned threads = 1; threads <= 2; threads++) {
+        counted_reset();
+        C.draw_us = 2000;
+        struct trex_pipe_opts po;
+        struct collect c;
+        opts(&po, tf, &c);
+        po.renderer = &counting;
+        po.threads = threads;
+        struct trex_pipe_report rep;
+        struct trex_err msg;
+        int rc = trex_pipe_run(s, fr, 3, &po, &rep, &msg);
+        CHECK(rc == 0 && c.frames == 3, "run: %s", msg.msg);
+        CHECK(!C.bad, "hook order: %s", C.why);
+        CHECK(C.nd > 2 && C.prep_at_end0 == C.nd,
+              "%u workers: %d bricks prepared before frame 0 was rendered, which draws %d",
+              threads, C.prep_at_end0, C.nd);
+        for (int k = 0; threads == 1 && k < C.nd && k < C.np; k++)
+            CHECK(!memcmp(C.plo[k], C.dlo[k], sizeof C.plo[0]),
+                  "prepare %d: brick at %u,%u,%u; frame 0 draws %u,%u,%u there", k, C.plo[k][0],
+                  C.plo[k][1], C.plo[k][2], C.dlo[k][0], C.dlo[k][1], C.dlo[k][2]);
+        trex_pipe_report_free(&rep);
+        trex_frame_free(&c.last);
+    }
 }
 
 static void still_is_run(struct trex_store *s, const struct trex_tf *tf)
@@ -503,6 +555,7 @@ int main(int argc, char **argv)
     struct trex_tf tf;
     REQUIRE(trex_tf_default(&tf, m->map.lo, m->map.hi, 0.5) == 0, "tf");
     renderer_contract(s, &tf);
+    first_frame_first(s, &tf);
     still_is_run(s, &tf);
     network_stage(s, &tf);
     frame_lists(s);

@@ -11,10 +11,10 @@
 
 static const char *trex;
 
-static void needed_even(void *ctx, uint64_t pos, uint32_t step, uint8_t *mask)
+static void needed_even(void *ctx, uint64_t pos, uint32_t step, uint8_t *mask, uint32_t *rank)
 {
     const struct trex_geom *g = ctx;
-    (void)pos;
+    (void)pos, (void)rank;
     for (uint32_t b = 0; b < g->nbricks; b++)
         mask[b] = (b + step) % 2 == 0;
 }
@@ -426,6 +426,135 @@ static void give_back(struct trex_store *s)
     trex_reader_destroy(r);
 }
 
+/* The consumer's reading order (needed's rank): each stripe reads the
+ * bricks of a position by rank, lowest first, ties by brick number, and
+ * skips the ones not needed.  Step 0 backwards, step 1 in a scrambled
+ * order with ties, step 2 in brick order (rank left 0). */
+struct ranked {
+    pthread_mutex_t mu;
+    uint32_t nb;
+    uint32_t seen[3][16][64]; /* per step, stripe: the bricks in arrival order */
+    uint32_t nseen[3][16];
+    int bad;
+};
+
+static uint32_t rank_of(uint32_t step, uint32_t b, uint32_t nb)
+{
+    return step == 0 ? nb - b : step == 1 ? (b * 7) % 5 : 0;
+}
+
+static void ranked_needed(void *ctx, uint64_t pos, uint32_t step, uint8_t *mask, uint32_t *rank)
+{
+    struct ranked *k = ctx;
+    (void)pos;
+    for (uint32_t b = 0; b < k->nb; b++) {
+        mask[b] = b % 5 != 1;
+        if (step < 2)
+            rank[b] = rank_of(step, b, k->nb);
+    }
+}
+
+static void ranked_on_read(void *ctx, unsigned stripe, uint64_t pos, uint32_t step, uint32_t brick,
+                           double t0, double t1, int err)
+{
+    struct ranked *k = ctx;
+    (void)pos, (void)t0, (void)t1;
+    pthread_mutex_lock(&k->mu);
+    if (step < 3 && stripe < 16 && k->nseen[step][stripe] < 64 && !err)
+        k->seen[step][stripe][k->nseen[step][stripe]++] = brick;
+    else
+        k->bad++;
+    pthread_mutex_unlock(&k->mu);
+}
+
+static void ranked_order(struct trex_store *s)
+{
+    const struct trex_geom *g = trex_store_geom(s);
+    uint32_t nb = g->nbricks, ns = trex_store_manifest(s)->nstripes;
+    REQUIRE(ns <= 16 && nb <= 64 * ns, "test store: %u stripes, %u bricks", ns, nb);
+    struct ranked k = {.mu = PTHREAD_MUTEX_INITIALIZER, .nb = nb};
+    struct trex_reader_opts o = {.ring_steps = 1, .queue_depth = 1, .needed = ranked_needed,
+                                 .needed_ctx = &k, .on_read = ranked_on_read, .on_read_ctx = &k};
+    struct trex_reader *r;
+    struct trex_err e;
+    REQUIRE(trex_reader_create(s, &o, &r, &e) == 0, "%s", e.msg);
+    uint64_t p0;
+    REQUIRE(trex_reader_schedule(r, 0, 1, 0, 0, 2, &p0) == 0, "schedule");
+    for (uint32_t t = 0; t < 3; t++) {
+        for (uint32_t b = 0; b < nb; b++) {
+            struct trex_brick_view v;
+            int rc = trex_reader_acquire(r, p0 + t, b, 0, &v, &e);
+            CHECK(b % 5 == 1 ? rc == -ENODATA : rc == 0, "%u/%u: %d %s", t, b, rc, e.msg);
+            if (rc == 0)
+                trex_reader_release(r, &v);
+        }
+        trex_reader_done(r, p0 + t);
+    }
+    trex_reader_destroy(r);
+    CHECK(k.bad == 0, "%d unexpected reads", k.bad);
+    for (uint32_t t = 0; t < 3; t++)
+        for (uint32_t sp = 0; sp < ns; sp++) {
+            uint32_t want = 0;
+            for (uint32_t b = sp; b < nb; b += ns)
+                want += b % 5 != 1;
+            CHECK(k.nseen[t][sp] == want, "step %u stripe %u: %u bricks read, want %u", t, sp,
+                  k.nseen[t][sp], want);
+            for (uint32_t i = 1; i < k.nseen[t][sp]; i++) {
+                uint32_t a = k.seen[t][sp][i - 1], b = k.seen[t][sp][i];
+                uint64_t ka = (uint64_t)rank_of(t, a, nb) << 32 | a;
+                uint64_t kb = (uint64_t)rank_of(t, b, nb) << 32 | b;
+                CHECK(ka < kb && a % ns == sp, "step %u stripe %u: brick %u read before %u", t, sp,
+                      a, b);
+            }
+        }
+}
+
+/* first_alone: only the schedule's first position is read until
+ * trex_reader_ahead (or the consumer is done with it); a seek starts
+ * over with its own first position. */
+static void first_alone(struct trex_store *s)
+{
+    const struct trex_geom *g = trex_store_geom(s);
+    uint32_t nb = g->nbricks;
+    struct trex_reader_opts o = {.first_alone = 1};
+    struct trex_reader *r;
+    struct trex_err e;
+    struct trex_reader_stats st;
+    struct trex_brick_view v;
+    REQUIRE(trex_reader_create(s, &o, &r, &e) == 0, "%s", e.msg);
+    for (int how = 0; how < 2; how++) { /* ahead, then done */
+        uint64_t p0;
+        /* 0 1 2 3, then (a seek that keeps nothing) 5 4 */
+        REQUIRE(how ? trex_reader_schedule(r, 5, -1, 0, 4, 5, &p0) == 0
+                    : trex_reader_schedule(r, 0, 1, 0, 0, 3, &p0) == 0,
+                "schedule");
+        for (uint32_t b = 0; b < nb; b++) {
+            REQUIRE(trex_reader_acquire(r, p0, b, 0, &v, &e) == 0, "%u: %s", b, e.msg);
+            trex_reader_release(r, &v);
+        }
+        usleep(100000); /* (time enough to read ahead, were it allowed) */
+        trex_reader_stats(r, &st);
+        uint64_t before = st.bricks;
+        CHECK(trex_reader_acquire(r, p0 + 1, 0, TREX_NONBLOCK, &v, &e) == -EAGAIN,
+              "%d: position 1 read before the consumer said ahead", how);
+        if (how == 0)
+            trex_reader_ahead(r);
+        else
+            trex_reader_done(r, p0);
+        CHECK(trex_reader_acquire(r, p0 + 1, 0, 0, &v, &e) == 0 && v.step == (how ? 4u : 1u),
+              "%d: position 1 after ahead: %s", how, e.msg);
+        trex_reader_release(r, &v);
+        trex_reader_stats(r, &st);
+        CHECK(st.bricks > before && (how == 1 || st.max_steps_held >= 2),
+              "%d: %llu bricks read, %u steps held", how, (unsigned long long)st.bricks,
+              st.max_steps_held);
+        if (how == 0)
+            CHECK(before % nb == 0 && before / nb == 1, "%llu bricks read before ahead",
+                  (unsigned long long)before);
+    }
+    trex_reader_destroy(r);
+}
+
 /* A list schedule: steps in any order, repeated; each occurrence by its
  * position; the ring still holds at most K+1 steps; the threads' times
  * add up to their lifetime. */
@@ -489,11 +618,7 @@ static uint64_t rss_bytes(void)
     return kb << 10;
 }
 
-/* The ring's memory is not faulted in before the first read: with no
- * populating thread (no_populate), the process holds far less than the
- * ring after trex_reader_create and after reading one step; with it,
- * once trex_reader_settle returns, all of it, registered with io_uring
- * (as root); a step reads back as written either way. */
+/* Reads step 0's brick 0 of a box store: it reads back as written. */
 static void read_one(struct trex_reader *r, const char *what)
 {
     uint64_t pos0;
@@ -507,6 +632,11 @@ static void read_one(struct trex_reader *r, const char *what)
     trex_reader_release(r, &v);
 }
 
+/* The ring comes in as the reads need it: a ring of 12 slots of 17 MB
+ * is < 1/10 resident after create and < 1/4 after a step is read (no
+ * thread faults the rest in behind the reads, as one once did: it kept
+ * the first frame waiting); trex_reader_settle faults it all in and
+ * registers it (as root, with io_uring), and with no_fixed leaves it. */
 static void lazy_ring(const char *dir)
 {
     REQUIRE(t_run("%s gen box -o %s/big --dims 256 --steps 12 --brick 256", trex, dir) == 0,
@@ -515,28 +645,39 @@ static void lazy_ring(const char *dir)
     struct trex_err e;
     REQUIRE(trex_store_open(t_tmp("%s/big", dir), &s, &e) == 0, "%s", e.msg);
     const struct trex_geom *g = trex_store_geom(s);
-    struct trex_reader_opts o = {.ring_steps = 11, .no_populate = 1}; /* 12 slots of 17 MB */
+    struct trex_reader_opts o = {.ring_steps = 11}; /* 12 slots of 17 MB */
     uint64_t ring = 12 * g->slot_bytes, r0 = rss_bytes();
     struct trex_reader *r;
     REQUIRE(trex_reader_create(s, &o, &r, &e) == 0, "create: %s", e.msg);
     uint64_t r1 = rss_bytes();
-    read_one(r, "no populating thread");
+    read_one(r, "as playback reads");
+    usleep(200000); /* (a thread faulting the rest in would be at it by now) */
     uint64_t r2 = rss_bytes();
+    CHECK(!trex_reader_fixed(r), "registered without settle");
     trex_reader_destroy(r);
     CHECK(r1 - r0 < ring / 10 && r2 - r0 < ring / 4,
-          "ring %.0f MB, no populating thread: %.0f MB resident after create, %.0f MB after a "
-          "step",
-          ring / 1e6, (r1 - r0) / 1e6, (r2 - r0) / 1e6);
-    o.no_populate = 0;
+          "ring %.0f MB: %.0f MB resident after create, %.0f MB after a step", ring / 1e6,
+          (r1 - r0) / 1e6, (r2 - r0) / 1e6);
+    o.no_fixed = 1;
+    r0 = rss_bytes();
+    REQUIRE(trex_reader_create(s, &o, &r, &e) == 0, "create: %s", e.msg);
+    trex_reader_settle(r); /* nothing to register: returns at once */
+    r2 = rss_bytes();
+    CHECK(r2 - r0 < ring / 10 && !trex_reader_fixed(r),
+          "ring %.0f MB, no_fixed: %.0f MB resident after settle", ring / 1e6, (r2 - r0) / 1e6);
+    read_one(r, "no_fixed");
+    trex_reader_destroy(r);
+    o.no_fixed = 0;
     r0 = rss_bytes();
     REQUIRE(trex_reader_create(s, &o, &r, &e) == 0, "create: %s", e.msg);
     trex_reader_settle(r);
     r2 = rss_bytes();
-    CHECK(r2 - r0 > ring * 9 / 10, "ring %.0f MB: %.0f MB resident after settle", ring / 1e6,
-          (r2 - r0) / 1e6);
+    if (trex_reader_engine(r) == TREX_ENGINE_URING) /* (it registers: faulted in first) */
+        CHECK(r2 - r0 > ring * 9 / 10, "ring %.0f MB: %.0f MB resident after settle",
+              ring / 1e6, (r2 - r0) / 1e6);
     if (geteuid() == 0 && trex_reader_engine(r) == TREX_ENGINE_URING)
         CHECK(trex_reader_fixed(r), "not registered after settle: %s", trex_reader_notes(r));
-    read_one(r, "populated");
+    read_one(r, "settled");
     trex_reader_destroy(r);
     trex_store_close(s);
 }
@@ -565,6 +706,8 @@ int main(int argc, char **argv)
     seek_keeps(s);
     give_back(s);
     list_order(s);
+    ranked_order(s);
+    first_alone(s);
     stress(s, 1);
     stress(s, 2);
     trex_store_close(s);

@@ -25,12 +25,14 @@
 
 static const char *const usage_text[] = {
     "usage: trex iobench STORE [--io-engine LIST] [--direct|--buffered] [--qd LIST]\n"
-    "                    [--request-size LIST] [--runs N] [--steps A:B] [--ring K]\n"
+    "                    [--request-size LIST] [--fixed LIST] [--runs N] [--steps A:B]\n"
+    "                    [--ring K]\n"
     "                    [--json] [--cached] [--no-verify] [--hold]\n"
     "       trex iobench --scratch SIZE DIR [same options]\n"
     "\n"
     "Measures how fast the streaming reader delivers a store: for every\n"
-    "combination of engine, queue depth and request size it makes N runs; each\n"
+    "combination of engine, fixed buffers, queue depth and request size it makes\n"
+    "N runs; each\n"
     "run creates a reader, schedules steps A..B forward, acquires (blocking),\n"
     "releases and gives back (trex_reader_brick_done) every brick of every step\n"
     "in order and is done with each step (trex_reader_done), with checksums\n"
@@ -46,6 +48,10 @@ static const char *const usage_text[] = {
     "  --request-size LIST  largest request, bytes with optional k/m/g suffix\n"
     "                       (powers of 1024), a multiple of 4096 (default 1m);\n"
     "                       a payload is read in requests of at most this size\n"
+    "  --fixed LIST         yes, no (default yes): the ring's memory registered\n"
+    "                       with io_uring (faulted in and registered before each\n"
+    "                       timed run), or plain buffers, as `trex play` reads\n"
+    "                       into (docs/READER.md)\n"
     "  --runs N             runs per configuration, 1..1000 (default 5)\n"
     "  --steps A:B          the steps to stream, inclusive (default: all; A alone\n"
     "                       is one step)\n"
@@ -322,7 +328,7 @@ static int one_run(struct trex_store *s, const struct trex_reader_opts *o, uint3
 
 struct config {
     enum trex_engine asked, engine;
-    int direct, fixed;
+    int direct, fixed, want_fixed;
     uint32_t qd, req;
     unsigned nruns;
     double *mbps, *sec, *cpu; /* per run; in one allocation for all configurations */
@@ -428,13 +434,14 @@ static void print_json_config(const struct config *c, int last)
 /* ---- the command --------------------------------------------------------------- */
 
 enum { IB_ENGINE = 1100, IB_DIRECT, IB_BUFFERED, IB_QD, IB_REQ, IB_RUNS, IB_STEPS, IB_RING, IB_JSON,
-       IB_CACHED, IB_SCRATCH, IB_NO_VERIFY, IB_HOLD };
+       IB_CACHED, IB_SCRATCH, IB_NO_VERIFY, IB_HOLD, IB_FIXED };
 
 /* What the command line asks for. */
 struct ib_args {
     enum trex_engine engines[MAX_LIST];
     uint32_t qds[MAX_LIST], reqs[MAX_LIST];
-    int neng, nqd, nreq;
+    int fixed[2];
+    int neng, nqd, nreq, nfixed;
     uint32_t runs, ring, sa, sb;
     int buffered, json, cached, have_steps, no_verify, hold;
     const char *scratch_dir, *steps_arg, *store;
@@ -457,9 +464,11 @@ static int ib_parse(int argc, char **argv, struct ib_args *ib)
                                          {"scratch", required_argument, NULL, IB_SCRATCH},
                                          {"no-verify", no_argument, NULL, IB_NO_VERIFY},
                                          {"hold", no_argument, NULL, IB_HOLD},
+                                         {"fixed", required_argument, NULL, IB_FIXED},
                                          {"help", no_argument, NULL, 'h'},
                                          {0}};
     *ib = (struct ib_args){.engines = {TREX_ENGINE_URING}, .qds = {16}, .reqs = {1u << 20},
+                           .fixed = {1}, .nfixed = 1,
                            .neng = 1, .nqd = 1, .nreq = 1, .runs = 5, .ring = 2,
                            .sb = UINT32_MAX};
     char *list[MAX_LIST];
@@ -563,6 +572,25 @@ static int ib_parse(int argc, char **argv, struct ib_args *ib)
         case IB_HOLD:
             ib->hold = 1;
             break;
+        case IB_FIXED:
+            if ((n = split_list(optarg, list, MAX_LIST)) <= 0 || n > 2) {
+                for (int k = 0; k < n; k++)
+                    free(list[k]);
+                return cli_error("--fixed: expected yes, no or both, got '%s'", optarg);
+            }
+            for (int i = 0; i < n; i++) {
+                int yes = !strcmp(list[i], "yes"), bad = !yes && strcmp(list[i], "no");
+                if (bad)
+                    cli_error("--fixed: '%s' is not yes or no", list[i]);
+                ib->fixed[i] = yes;
+                for (int k = i; bad && k < n; k++)
+                    free(list[k]);
+                if (bad)
+                    return 1;
+                free(list[i]);
+            }
+            ib->nfixed = n;
+            break;
         case IB_SCRATCH:
             if (optind >= argc || argv[optind][0] == '-') {
                 fputs("trex: --scratch needs SIZE and DIR\n", stderr);
@@ -637,7 +665,8 @@ static int ib_config(const struct ib_args *ib, struct trex_store *s, const char 
 {
     struct trex_reader_opts o = {.engine = cf->asked, .buffered = ib->buffered,
                                  .ring_steps = ib->ring, .queue_depth = cf->qd,
-                                 .request_bytes = cf->req, .no_verify = ib->no_verify};
+                                 .request_bytes = cf->req, .no_verify = ib->no_verify,
+                                 .no_fixed = !cf->want_fixed};
     int rc = 0;
     for (unsigned k = ib->cached ? 0 : 1; k <= ib->runs && !rc; k++) {
         struct run r = {0};
@@ -747,7 +776,7 @@ static int ib_measure(const struct ib_args *ib, const char *dir, int scratch)
     a.sb = sb;
     uint64_t bytes = (uint64_t)(sb - sa + 1) * g->nbricks * g->payload_bytes;
     uint64_t dev_bytes = (uint64_t)(sb - sa + 1) * g->nbricks * g->slot_bytes;
-    unsigned ncfg = (unsigned)(a.neng * a.nqd * a.nreq);
+    unsigned ncfg = (unsigned)(a.neng * a.nfixed * a.nqd * a.nreq);
     char *devpath = trex_store_devstat_path(s);
     struct config *cfg = calloc(ncfg, sizeof *cfg);
     double *results = calloc((size_t)ncfg * a.runs * 3, sizeof *results);
@@ -765,7 +794,8 @@ static int ib_measure(const struct ib_args *ib, const char *dir, int scratch)
         cf->mbps = results + (size_t)ci * a.runs * 3;
         cf->sec = cf->mbps + a.runs;
         cf->cpu = cf->sec + a.runs;
-        cf->asked = a.engines[ci / (unsigned)(a.nqd * a.nreq)];
+        cf->asked = a.engines[ci / (unsigned)(a.nfixed * a.nqd * a.nreq)];
+        cf->want_fixed = a.fixed[ci / (unsigned)(a.nqd * a.nreq) % (unsigned)a.nfixed];
         cf->qd = a.qds[ci / (unsigned)a.nreq % (unsigned)a.nqd];
         cf->req = a.reqs[ci % (unsigned)a.nreq];
         cf->bytes = bytes;
