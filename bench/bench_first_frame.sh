@@ -4,7 +4,8 @@
 # interleaved round by round, the page cache dropped before each run
 # (cold, as a user's first look at a series is).  The first frame is
 # timed from outside: the moment frame_000000.png appears (polled every
-# 5 ms), so any binary can be measured, whatever its report says.
+# 2 ms by one python process), so any binary can be measured, whatever
+# its report says.
 # Prints each binary's medians, the ratio B / A, and B's own report of
 # its start-up and first frame; then B's two parts of a first frame alone
 # (the first step's bricks read cold: play --steps 0 --read-only, timed
@@ -45,22 +46,29 @@ bench_disk "$W"
 "$B" gen rt -o "$W/s" --dims "$DIMS" --steps "$STEPS" --brick "$BRICK" > /dev/null
 echo "store: rt ${DIMS}^3 x $STEPS, ${BRICK}^3 bricks; play --size $SIZE -o DIR, page cache dropped"
 now() { date +%s.%N; }
-# one run: "first total" in seconds
+# one run: "first total" in seconds.  One python process starts trex and
+# polls for the first frame every 2 ms (a stat, no fork: a shell loop
+# forking sleep every 5 ms took a fifth of a core from the 2 here and
+# made the first frame 0.3 s later)
 run() { # binary tag
     rm -rf "$W/out"
     bench_drop_caches || true
-    local t0 first="" t
-    t0=$(now)
-    "$1" play "$W/s" --size "$SIZE" -o "$W/out" -q --report "$W/$2.json" &
-    local pid=$!
-    while kill -0 "$pid" 2> /dev/null; do
-        if [ -z "$first" ] && [ -e "$W/out/frame_000000.png" ]; then first=$(now); fi
-        sleep 0.005
-    done
-    wait "$pid"
-    t=$(now)
-    [ -n "$first" ] || first=$t
-    awk -v a="$t0" -v f="$first" -v e="$t" 'BEGIN { printf "%.4f %.4f\n", f - a, e - a }'
+    "$PY" - "$1" "$W/s" "$SIZE" "$W/out" "$W/$2.json" <<'PY'
+import os, subprocess, sys, time
+trex, store, size, out, rep = sys.argv[1:6]
+png = os.path.join(out, "frame_000000.png")
+t0 = time.monotonic()
+p = subprocess.Popen([trex, "play", store, "--size", size, "-o", out, "-q", "--report", rep])
+first = None
+while p.poll() is None:
+    if first is None and os.path.exists(png):
+        first = time.monotonic()
+    time.sleep(0.002)
+t = time.monotonic()
+if p.returncode != 0:
+    sys.exit("bench_first_frame: %s play failed (%d)" % (trex, p.returncode))
+print("%.4f %.4f" % ((first or t) - t0, t - t0))
+PY
 }
 : > "$W/a.txt"
 : > "$W/b.txt"
