@@ -6,7 +6,8 @@
 # transfer function, image size, sample distance and thread count; runs
 # alternate (trex, VTK, trex, VTK, ...); ms per frame, the ratio, samples
 # (or fragments) per second, and the error of both images against trex's
-# float64 reference renderer and against each other.
+# float64 reference renderer and against each other; for the ray caster
+# also the samples per second its gathers alone allow (bench/gatherprobe).
 #
 # See bench/README.md.  Needs: bash, awk, coreutils, python3 with VTK 9 and
 # numpy, xvfb-run + xauth (Debian: python3-vtk9 python3-numpy xvfb xauth;
@@ -339,6 +340,17 @@ echo "samples/s   trex $TSPS M samples/s (samples it took, as trex render counts
 echo "            nominal: $(calc '%.1f' "$NOM / 1e6") M samples per frame = path length inside the volume / step over all rays" \
      "(no skipping, no early termination; the same for both):"
 echo "            trex $(calc '%.1f' "$NOM / ($TMED / 1e3) / 1e6") M/s, VTK $(calc '%.1f' "$NOM / ($VMED / 1e3) / 1e6") M/s on that basis"
+# the limit the AVX-512 loop's gathers set on this machine (bench/gatherprobe.c)
+GPROBE="$(dirname "$TREX")/gatherprobe"
+[ -x "$GPROBE" ] || GPROBE="$REPO/build/gatherprobe"
+if [ "$RENDERER" = raycast ] && [ -x "$GPROBE" ] && "$GPROBE" --runs 5 --ms 100 > "$W/gather.txt" 2> /dev/null; then
+    GL1=$(sed -n 's/^32 KiB  limit.*, \([0-9.]*\) M from the mix.*/\1/p' "$W/gather.txt")
+    GL2=$(sed -n 's/^2.2 MB  limit.*, \([0-9.]*\) M from the mix.*/\1/p' "$W/gather.txt")
+    echo "gathers     the loop's 4 voxel + 4 table gathers per 16 samples, timed alone (bench/gatherprobe), allow per core $GL1 M samples/s (all in L1) .. $GL2 M (at random places of a 2.2 MB brick);" \
+         "x $THREADS threads: $(calc '%.0f' "$GL1 * $THREADS") .. $(calc '%.0f' "$GL2 * $THREADS") M/s; trex takes $TSPS M/s," \
+         "$(calc '%.0f' "100 * $TSPS / ($GL1 * $THREADS)") .. $(calc '%.0f' "100 * $TSPS / ($GL2 * $THREADS)") % of that limit (the loop's other instructions come on top)"
+    sed 's/^/            /' "$W/gather.txt"
+fi
 echo "error       RMSE trex $TRMSE, VTK $VRMSE; max abs trex $TMAX, VTK $VMAX; images aligned: $ALIGNED"
 echo "same image  mean abs difference trex vs VTK $PMAD ($PMAD255/255 per channel)"
 if [ "$RENDERER" = slicer ]; then
