@@ -46,6 +46,19 @@ if [ "$PROBE_OK" = 1 ]; then
     done
 fi
 "$TREX" iobench "$D/s" --runs 1 --qd 4 > "$D/i.out" 2>&1 || fail "iobench on a good store: $(cat "$D/i.out")"
+# --fixed yes,no: two configurations, the second with plain buffers
+"$TREX" iobench "$D/s" --runs 1 --fixed yes,no --json > "$D/i.out" 2> "$D/i.err" ||
+    fail "iobench --fixed yes,no: $(cat "$D/i.out" "$D/i.err")"
+[ "$(grep -c '"engine_requested"' "$D/i.out")" = 2 ] && grep -q '"fixed": false' "$D/i.out" ||
+    fail "iobench --fixed yes,no: not two configurations, the second plain: $(cat "$D/i.out")"
+for args in "--fixed maybe" "--fixed yes,no,yes" "--fixed"; do
+    # shellcheck disable=SC2086
+    if "$TREX" iobench "$D/s" --runs 1 $args > "$D/i.out" 2> "$D/i.err"; then
+        fail "iobench $args: accepted"
+    elif ! grep -q -- '--fixed\|fixed' "$D/i.err"; then
+        fail "iobench $args: no message naming --fixed: $(cat "$D/i.err")"
+    fi
+done
 
 # bad arguments (checked before anything is read)
 for args in "--qd 0" "--qd x" "--qd -1" "--request-size 1000" "--buffers lots" "--buffers -1" \
