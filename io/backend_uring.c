@@ -24,8 +24,13 @@ static int uring_init(void **out, const struct trex_io_params *p, const char **w
         entries *= 2; /* room for a cancel per request */
     int r = io_uring_queue_init(entries, &c->ring, 0);
     if (r < 0) {
+        /* (ENOMEM: since Linux 6.13 the rings are charged to the user's
+         * locked memory, which RLIMIT_MEMLOCK bounds and which every process
+         * of the user shares, perf's buffers included) */
         if (why)
-            *why = "io_uring_setup";
+            *why = r == -ENOMEM ? "io_uring_setup (its rings count against the locked-memory "
+                                  "limit, ulimit -l)"
+                                : "io_uring_setup";
         free(c);
         return r;
     }

@@ -124,7 +124,9 @@ int rd_engine_init(struct trex_reader *r, struct stripe *sp, struct trex_err *e)
             return 0;
         }
         sp->eng = NULL;
-        if (!unavailable(rc) || k == TREX_ENGINE_PREAD)
+        /* io_uring out of locked memory (its rings): libaio needs none */
+        int nolock = k == TREX_ENGINE_URING && rc == -ENOMEM && why;
+        if ((!unavailable(rc) && !nolock) || k == TREX_ENGINE_PREAD)
             return trex_err_set(e, rc, "%s: %s%s%s", engine_names[k], why ? why : "",
                                 why ? ": " : "", strerror(-rc));
         rd_note(r, "%s is unavailable (%s%s%s); using %s", engine_names[k], why ? why : "",

@@ -309,11 +309,16 @@ static int fallback_child(const char *store, const int *nrs, int n, int err,
 /* In a child: a small memlock limit and no CAP_IPC_LOCK, as for an
  * ordinary user: registering the slot memory fails, the reader says so
  * and reads without fixed buffers. */
-static int memlock_child(const char *store)
+/* A small locked-memory limit, without CAP_IPC_LOCK: io_uring's buffer
+ * registration is refused (said once) and the reads go on into plain
+ * buffers; where even its rings do not fit (limit 0, on kernels that
+ * charge them: 6.13 on), the reader falls back to libaio with a note
+ * naming the limit, and reads.  Either way the step reads back. */
+static int memlock_child(const char *store, rlim_t limit)
 {
     pid_t pid = fork();
     if (pid == 0) {
-        struct rlimit rl = {64 << 10, 64 << 10};
+        struct rlimit rl = {limit, limit};
         if (setrlimit(RLIMIT_MEMLOCK, &rl) < 0)
             _exit(SKIP_CODE);
         struct __user_cap_header_struct h = {_LINUX_CAPABILITY_VERSION_3, 0};
@@ -330,12 +335,20 @@ static int memlock_child(const char *store)
             fprintf(stderr, "%s\n", e.msg);
             _exit(3);
         }
-        if (trex_reader_engine(r) != TREX_ENGINE_URING)
-            _exit(SKIP_CODE); /* no io_uring here at all */
-        trex_reader_settle(r); /* (registration comes once the ring is faulted in) */
-        int ok = !trex_reader_fixed(r) && strstr(trex_reader_notes(r), "registering buffers");
+        int ok;
+        if (trex_reader_engine(r) == TREX_ENGINE_URING) {
+            trex_reader_settle(r); /* (registration comes once the ring is faulted in) */
+            ok = !trex_reader_fixed(r) && strstr(trex_reader_notes(r), "registering buffers");
+        } else { /* the rings did not fit, or no io_uring here at all */
+            const char *n = trex_reader_notes(r);
+            if (!strstr(n, "io_uring is unavailable"))
+                _exit(SKIP_CODE);
+            ok = trex_reader_engine(r) == TREX_ENGINE_AIO && strstr(n, "ulimit -l");
+        }
         if (!ok)
-            fprintf(stderr, "fixed %d, notes '%s'\n", trex_reader_fixed(r), trex_reader_notes(r));
+            fprintf(stderr, "limit %llu: engine %s, fixed %d, notes '%s'\n",
+                    (unsigned long long)limit, trex_engine_name(trex_reader_engine(r)),
+                    trex_reader_fixed(r), trex_reader_notes(r));
         ok = ok && read_step0(r, s, 1);
         trex_reader_destroy(r);
         trex_store_close(s);
@@ -388,11 +401,13 @@ int main(int argc, char **argv)
         CHECK(rc == 0, "io_uring and libaio denied: child exit %d", rc);
     }
 
-    rc = memlock_child(t_tmp("%s/s", dir));
-    if (rc == SKIP_CODE)
-        fprintf(stderr, "note: cannot drop CAP_IPC_LOCK or no io_uring; memlock case skipped\n");
-    else
-        CHECK(rc == 0, "small memlock limit: child exit %d", rc);
+    for (rlim_t lim = 0; lim <= 64 << 10; lim += 64 << 10) {
+        rc = memlock_child(t_tmp("%s/s", dir), lim);
+        if (rc == SKIP_CODE)
+            fprintf(stderr, "note: cannot drop CAP_IPC_LOCK or no io_uring; memlock case skipped\n");
+        else
+            CHECK(rc == 0, "memlock limit %llu: child exit %d", (unsigned long long)lim, rc);
+    }
     {
         /* and with the limit as it is, registration works (as root) */
         struct trex_reader *r;
