@@ -3,6 +3,7 @@
 #include "raycast_priv.h"
 
 #include <immintrin.h>
+#include <math.h>
 
 /* The same with sixteen rays and AVX-512 mask registers. */
 uint64_t trex_march16(const struct ray *r, const struct packet *pk, int vbytes, float *out[16])
@@ -76,7 +77,7 @@ uint64_t trex_march16(const struct ray *r, const struct packet *pk, int vbytes, 
                                                     c[1]),
                                    _mm512_set1_epi32((int)r->ncell[0])),
                 c[0]);
-            __m512i e = _mm512_and_si512(_mm512_mask_i32gather_epi32(zi, act, ci, r->empty, 1),
+            __m512i e = _mm512_and_si512(_mm512_mask_i32gather_epi32(zi, need, ci, r->empty, 1),
                                          _mm512_set1_epi32(0xff));
             __mmask16 emp = need & _mm512_cmpneq_epi32_mask(e, zi);
             /* distance d: d - 1 cells on every axis are safe, less a margin
@@ -162,4 +163,142 @@ uint64_t trex_march16(const struct ray *r, const struct packet *pk, int vbytes, 
             for (int c = 0; c < 4; c++)
                 out[i][c] = l[c][i];
     return ns;
+}
+
+/* The lanes whose o + k * s is inside [lo, hi) on every axis. */
+static inline __mmask8 inside8(const __m512d ov[3], const __m512d sv[3], const __m512d lo[3],
+                               const __m512d hi[3], __m512d k)
+{
+    __mmask8 m = 0xff;
+    for (int a = 0; a < 3; a++) {
+        __m512d p = _mm512_add_pd(ov[a], _mm512_mul_pd(k, sv[a]));
+        m &= _mm512_cmp_pd_mask(p, lo[a], _CMP_GE_OQ) & _mm512_cmp_pd_mask(p, hi[a], _CMP_LT_OQ);
+    }
+    return m;
+}
+
+/* Eight lanes of trex_setup16 (h: lanes 8h .. 8h + 7). */
+static __mmask8 setup8(const struct tile16 *t, __mmask8 want, int h, struct packet *pk,
+                       double k0[8], double k1[8])
+{
+    const struct trex_camera *c = t->cam;
+    /* (x0 + l % 4, y0 + l / 4) as doubles, as trex_camera_ray takes them
+     * (small integers: exact either way) */
+    __m512d px = _mm512_add_pd(_mm512_set1_pd((double)t->x0), _mm512_setr_pd(0, 1, 2, 3, 0, 1, 2, 3));
+    __m512d py = _mm512_add_pd(_mm512_set1_pd((double)t->y0 + 2 * h),
+                               _mm512_setr_pd(0, 0, 0, 0, 1, 1, 1, 1));
+    const __m512d half = _mm512_set1_pd(0.5), one = _mm512_set1_pd(1);
+    /* u = ((px + 0.5) * du - 1) * half_w; v = (1 - (py + 0.5) * dv) * half_h */
+    __m512d u = _mm512_mul_pd(
+        _mm512_sub_pd(_mm512_mul_pd(_mm512_add_pd(px, half), _mm512_set1_pd(c->du)), one),
+        _mm512_set1_pd(c->half_w));
+    __m512d v = _mm512_mul_pd(
+        _mm512_sub_pd(one, _mm512_mul_pd(_mm512_add_pd(py, half), _mm512_set1_pd(c->dv))),
+        _mm512_set1_pd(c->half_h));
+    __m512d o[3], d[3];
+    for (int a = 0; a < 3; a++) {
+        /* (base + u * right) + v * upv, as the scalar sums it */
+        __m512d base = _mm512_set1_pd(c->ortho > 0 ? c->eye[a] : c->fwd[a]);
+        __m512d w = _mm512_add_pd(_mm512_add_pd(base, _mm512_mul_pd(u, _mm512_set1_pd(c->right[a]))),
+                                  _mm512_mul_pd(v, _mm512_set1_pd(c->upv[a])));
+        if (c->ortho > 0) {
+            o[a] = w;
+            d[a] = _mm512_set1_pd(c->fwd[a]);
+        } else {
+            o[a] = _mm512_set1_pd(c->eye[a]);
+            d[a] = w;
+        }
+    }
+    if (!(c->ortho > 0)) {
+        __m512d dd = _mm512_add_pd(_mm512_add_pd(_mm512_mul_pd(d[0], d[0]), _mm512_mul_pd(d[1], d[1])),
+                                   _mm512_mul_pd(d[2], d[2]));
+        __m512d inv = _mm512_div_pd(one, _mm512_sqrt_pd(dd));
+        for (int a = 0; a < 3; a++)
+            d[a] = _mm512_mul_pd(d[a], inv);
+    }
+    /* voxel_ray: ov = (o - origin) * vinv, sv = step * d * vinv */
+    __m512d ov[3], sv[3];
+    for (int a = 0; a < 3; a++) {
+        ov[a] = _mm512_mul_pd(_mm512_sub_pd(o[a], _mm512_set1_pd(t->origin[a])),
+                              _mm512_set1_pd(t->vinv[a]));
+        sv[a] = _mm512_mul_pd(_mm512_mul_pd(_mm512_set1_pd(t->step), d[a]),
+                              _mm512_set1_pd(t->vinv[a]));
+    }
+    /* sample_range */
+    __mmask8 ok = want;
+    __m512d kmin = _mm512_setzero_pd(), kmax = _mm512_set1_pd(INFINITY);
+    __m512d lo[3], hi[3];
+    for (int a = 0; a < 3; a++) {
+        lo[a] = _mm512_set1_pd(t->lo[a]);
+        hi[a] = _mm512_set1_pd(t->hi[a]);
+        __mmask8 zero = _mm512_cmp_pd_mask(sv[a], _mm512_setzero_pd(), _CMP_EQ_OQ);
+        __mmask8 in = _mm512_cmp_pd_mask(ov[a], lo[a], _CMP_GE_OQ) &
+                      _mm512_cmp_pd_mask(ov[a], hi[a], _CMP_LT_OQ);
+        ok &= (__mmask8)~(zero & (__mmask8)~in);
+        __m512d inv = _mm512_div_pd(one, sv[a]);
+        __m512d t0 = _mm512_mul_pd(_mm512_sub_pd(lo[a], ov[a]), inv);
+        __m512d t1 = _mm512_mul_pd(_mm512_sub_pd(hi[a], ov[a]), inv);
+        __mmask8 sw = _mm512_cmp_pd_mask(t0, t1, _CMP_GT_OQ);
+        __m512d tl = _mm512_mask_blend_pd(sw, t0, t1), th = _mm512_mask_blend_pd(sw, t1, t0);
+        __mmask8 use = (__mmask8)~zero;
+        kmin = _mm512_mask_blend_pd(use & _mm512_cmp_pd_mask(tl, kmin, _CMP_GT_OQ), kmin, tl);
+        kmax = _mm512_mask_blend_pd(use & _mm512_cmp_pd_mask(th, kmax, _CMP_LT_OQ), kmax, th);
+    }
+    ok &= _mm512_cmp_pd_mask(kmax, _mm512_sub_pd(kmin, _mm512_set1_pd(2)), _CMP_GE_OQ) &
+          _mm512_cmp_pd_mask(kmax, _mm512_set1_pd(9e15), _CMP_LE_OQ);
+    /* a = floor(kmin) - 1 (at least 0), b = ceil(kmax) + 1: exact integers
+     * in double (kmax <= 9e15 < 2^53) */
+    __m512d ka = _mm512_max_pd(_mm512_sub_pd(_mm512_roundscale_pd(kmin, _MM_FROUND_TO_NEG_INF |
+                                                                           _MM_FROUND_NO_EXC),
+                                             one),
+                               _mm512_setzero_pd());
+    __m512d kb = _mm512_add_pd(_mm512_roundscale_pd(kmax, _MM_FROUND_TO_POS_INF | _MM_FROUND_NO_EXC),
+                               one);
+    /* walk the ends in until they are inside (the box is convex) */
+    __mmask8 todo = ok;
+    while (todo) {
+        __mmask8 past = todo & _mm512_cmp_pd_mask(ka, kb, _CMP_GT_OQ);
+        ok &= (__mmask8)~past;
+        todo &= (__mmask8)~past;
+        todo &= (__mmask8)~inside8(ov, sv, lo, hi, ka);
+        ka = _mm512_mask_add_pd(ka, todo, ka, one);
+    }
+    todo = ok;
+    while (todo) {
+        todo &= (__mmask8)~inside8(ov, sv, lo, hi, kb);
+        kb = _mm512_mask_sub_pd(kb, todo, kb, one);
+    }
+    _mm512_storeu_pd(k0, ka);
+    _mm512_storeu_pd(k1, kb);
+    /* the jump helpers: 1 / the largest |sv|; 1 / sv per axis (1e30 where
+     * sv == 0); whether the far face is the upper one */
+    __m512d m = _mm512_setzero_pd();
+    for (int a = 0; a < 3; a++) {
+        __m512d s_ = _mm512_abs_pd(sv[a]);
+        m = _mm512_mask_blend_pd(_mm512_cmp_pd_mask(s_, m, _CMP_GT_OQ), m, s_);
+        _mm512_storeu_pd(&pk->ov[a][8 * h], _mm512_maskz_mov_pd(ok, ov[a]));
+        _mm512_storeu_pd(&pk->sv[a][8 * h], _mm512_maskz_mov_pd(ok, sv[a]));
+        /* (masks applied in double: 1e30 and 1 convert to 1e30f and 1f) */
+        __mmask8 nz = _mm512_cmp_pd_mask(sv[a], _mm512_setzero_pd(), _CMP_NEQ_OQ);
+        __m512d iv = _mm512_mask_blend_pd(nz, _mm512_set1_pd(1e30), _mm512_div_pd(one, sv[a]));
+        _mm256_storeu_ps(&pk->inv[a][8 * h], _mm512_cvtpd_ps(_mm512_maskz_mov_pd(ok, iv)));
+        __mmask8 up = _mm512_cmp_pd_mask(sv[a], _mm512_setzero_pd(), _CMP_GE_OQ);
+        _mm256_storeu_ps(&pk->up[a][8 * h], _mm512_cvtpd_ps(_mm512_maskz_mov_pd(ok & up, one)));
+    }
+    __mmask8 mpos = ok & _mm512_cmp_pd_mask(m, _mm512_setzero_pd(), _CMP_GT_OQ);
+    _mm256_storeu_ps(&pk->jinv[8 * h], _mm512_cvtpd_ps(_mm512_maskz_div_pd(mpos, one, m)));
+    return ok;
+}
+
+uint32_t trex_setup16(const struct tile16 *t, uint32_t want, struct packet *pk, int64_t k0[16],
+                      int64_t k1[16])
+{
+    double a[16], b[16];
+    uint32_t ok = setup8(t, (__mmask8)want, 0, pk, a, b) |
+                  (uint32_t)setup8(t, (__mmask8)(want >> 8), 1, pk, a + 8, b + 8) << 8;
+    for (int l = 0; l < 16; l++) {
+        k0[l] = ok >> l & 1 ? (int64_t)a[l] : 1;
+        k1[l] = ok >> l & 1 ? (int64_t)b[l] : 0;
+    }
+    return ok;
 }

@@ -302,7 +302,37 @@ uint64_t trex_render_brick(const struct trex_render_params *p, const struct trex
                 int64_t k0s[PACKET_MAX], k1s[PACKET_MAX];
                 int any = 0;
                 int64_t kmin = INT64_MAX;
-                for (int l = 0; l < PACKET_MAX; l++) {
+                if (lanes == 16 && !extra && !p->q.jitter) {
+                    /* the plain case: the sixteen rays set up at once */
+                    uint32_t want = 0;
+                    float *accs[PACKET_MAX];
+                    for (int l = 0; l < PACKET_MAX; l++) {
+                        int32_t x = x0 + l % tw, y = y0 + l / tw;
+                        outp[l] = NULL;
+                        pk.ert[l] = p->q.ert;
+                        if (x >= fp[2] || y >= fp[3])
+                            continue;
+                        float *acc = out + 4 * ((size_t)(y - fp[1]) * fw + (uint32_t)(x - fp[0]));
+                        acc[0] = acc[1] = acc[2] = acc[3] = 0;
+                        if (p->alpha_in && p->q.ert < 1) {
+                            float a0 = p->alpha_in[(size_t)y * p->alpha_stride + (uint32_t)x];
+                            if (a0 >= p->q.ert)
+                                continue;
+                            pk.ert[l] = (p->q.ert - a0) / (1 - a0);
+                        }
+                        accs[l] = acc;
+                        want |= 1u << l;
+                    }
+                    struct tile16 tl = {c, v->origin, vinv, p->step, blo, bhi, x0, y0};
+                    uint32_t got = want ? trex_setup16(&tl, want, &pk, k0s, k1s) : 0;
+                    for (int l = 0; l < PACKET_MAX; l++)
+                        if (got >> l & 1) {
+                            outp[l] = accs[l];
+                            any = 1;
+                            kmin = k0s[l] < kmin ? k0s[l] : kmin;
+                        }
+                }
+                for (int l = 0; l < PACKET_MAX && !(lanes == 16 && !extra && !p->q.jitter); l++) {
                     int32_t x = x0 + l % tw, y = y0 + l / tw;
                     outp[l] = NULL;
                     k0s[l] = 1, k1s[l] = 0; /* empty */
