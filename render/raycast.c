@@ -240,6 +240,27 @@ static uint64_t project_brick(const struct trex_render_params *p, const struct t
     return n;
 }
 
+/* Pixel (x, y) of a packet: its accumulator in the footprint's tile out
+ * (fw wide) cleared, *ert its termination threshold after what lies in
+ * front (alpha_in); NULL where the pixel is outside the footprint or
+ * already hidden. */
+static float *lane_pixel(const struct trex_render_params *p, const int32_t fp[4], float *out,
+                         uint32_t fw, int32_t x, int32_t y, float *ert)
+{
+    *ert = p->q.ert;
+    if (x >= fp[2] || y >= fp[3])
+        return NULL;
+    float *acc = out + 4 * ((size_t)(y - fp[1]) * fw + (uint32_t)(x - fp[0]));
+    acc[0] = acc[1] = acc[2] = acc[3] = 0;
+    if (p->alpha_in && p->q.ert < 1) {
+        float a0 = p->alpha_in[(size_t)y * p->alpha_stride + (uint32_t)x];
+        if (a0 >= p->q.ert)
+            return NULL;
+        *ert = (p->q.ert - a0) / (1 - a0);
+    }
+    return acc;
+}
+
 uint64_t trex_render_brick(const struct trex_render_params *p, const struct trex_brick_data *b,
                            const int32_t fp[4], float *out)
 {
@@ -292,6 +313,8 @@ uint64_t trex_render_brick(const struct trex_render_params *p, const struct trex
         /* a packet is a tile of 4 x (lanes / 4) pixels: neighbouring rays
          * cross the same macro-cells, so the lanes stay busy together */
         const int tw = 4, th = lanes / 4;
+        /* the plain case: sixteen lanes, no jitter, no cuts */
+        const int set16 = lanes == 16 && !extra && !p->q.jitter;
         for (int32_t y0 = fp[1]; y0 < fp[3]; y0 += th)
             for (int32_t x0 = fp[0]; x0 < fp[2]; x0 += tw) {
                 if (p->cancel && atomic_load_explicit(p->cancel, memory_order_relaxed))
@@ -302,26 +325,13 @@ uint64_t trex_render_brick(const struct trex_render_params *p, const struct trex
                 int64_t k0s[PACKET_MAX], k1s[PACKET_MAX];
                 int any = 0;
                 int64_t kmin = INT64_MAX;
-                if (lanes == 16 && !extra && !p->q.jitter) {
-                    /* the plain case: the sixteen rays set up at once */
+                if (set16) { /* the sixteen rays set up at once */
                     uint32_t want = 0;
                     float *accs[PACKET_MAX];
                     for (int l = 0; l < PACKET_MAX; l++) {
-                        int32_t x = x0 + l % tw, y = y0 + l / tw;
                         outp[l] = NULL;
-                        pk.ert[l] = p->q.ert;
-                        if (x >= fp[2] || y >= fp[3])
-                            continue;
-                        float *acc = out + 4 * ((size_t)(y - fp[1]) * fw + (uint32_t)(x - fp[0]));
-                        acc[0] = acc[1] = acc[2] = acc[3] = 0;
-                        if (p->alpha_in && p->q.ert < 1) {
-                            float a0 = p->alpha_in[(size_t)y * p->alpha_stride + (uint32_t)x];
-                            if (a0 >= p->q.ert)
-                                continue;
-                            pk.ert[l] = (p->q.ert - a0) / (1 - a0);
-                        }
-                        accs[l] = acc;
-                        want |= 1u << l;
+                        accs[l] = lane_pixel(p, fp, out, fw, x0 + l % tw, y0 + l / tw, &pk.ert[l]);
+                        want |= (uint32_t)(accs[l] != NULL) << l;
                     }
                     struct tile16 tl = {c, v->origin, vinv, p->step, blo, bhi, x0, y0};
                     uint32_t got = want ? trex_setup16(&tl, want, &pk, k0s, k1s) : 0;
@@ -332,7 +342,7 @@ uint64_t trex_render_brick(const struct trex_render_params *p, const struct trex
                             kmin = k0s[l] < kmin ? k0s[l] : kmin;
                         }
                 }
-                for (int l = 0; l < PACKET_MAX && !(lanes == 16 && !extra && !p->q.jitter); l++) {
+                for (int l = 0; l < PACKET_MAX && !set16; l++) {
                     int32_t x = x0 + l % tw, y = y0 + l / tw;
                     outp[l] = NULL;
                     k0s[l] = 1, k1s[l] = 0; /* empty */
@@ -342,16 +352,9 @@ uint64_t trex_render_brick(const struct trex_render_params *p, const struct trex
                         pk.inv[a][l] = pk.up[a][l] = 0;
                     for (int a = 0; a < 3; a++)
                         pk.ov[a][l] = pk.sv[a][l] = 0;
-                    if (l >= lanes || x >= fp[2] || y >= fp[3])
+                    float *acc = l < lanes ? lane_pixel(p, fp, out, fw, x, y, &pk.ert[l]) : NULL;
+                    if (!acc)
                         continue;
-                    float *acc = out + 4 * ((size_t)(y - fp[1]) * fw + (uint32_t)(x - fp[0]));
-                    acc[0] = acc[1] = acc[2] = acc[3] = 0;
-                    if (p->alpha_in && p->q.ert < 1) {
-                        float a0 = p->alpha_in[(size_t)y * p->alpha_stride + (uint32_t)x];
-                        if (a0 >= p->q.ert)
-                            continue;
-                        pk.ert[l] = (p->q.ert - a0) / (1 - a0);
-                    }
                     double o[3], d[3], ovl[3], svl[3];
                     trex_camera_ray(c, x, y, o, d);
                     double shift = p->q.jitter ? jitter(x, y, p->step, o, d) : 0;
