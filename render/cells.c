@@ -21,30 +21,63 @@ uint32_t trex_cells_count(const uint32_t sdims[3], uint32_t ghost, uint32_t ncel
 }
 
 /* Separable: along y into rows per (z, cell y), then along z per (cell
- * z, cell y), both over whole x rows (vectorized), then along x per cell.
- * mn/mx: sdims[0] * nc[1] * sdims[2] each. */
+ * z, cell y), both over whole x rows (vectorized), then along x per cell;
+ * the rows' min/max in the voxels' own type T (8-bit voxels: twice the
+ * lanes per vector of 16-bit ones, half the memory).  buf: 2 * sdims[0] *
+ * nc[1] * sdims[2] T's. */
 #define CELLS_SEPARABLE(T)                                                                        \
     do {                                                                                          \
         const T *v = data;                                                                        \
-        size_t XX = sdims[0], Y = sdims[1], Z = sdims[2];                                         \
+        size_t X = sdims[0], Y = sdims[1], Z = sdims[2], rows = Z * nc[1];                        \
+        T *mn = buf, *mx = mn + rows * X;                                                         \
         for (size_t z = 0; z < Z; z++)                                                            \
             for (uint32_t cy = 0; cy < nc[1]; cy++) {                                             \
                 size_t y0 = ghost + (size_t)cy * TREX_CELL, y1 = y0 + TREX_CELL + 1;              \
                 if (y1 > Y)                                                                       \
                     y1 = Y;                                                                       \
-                uint16_t *omn = mn + (z * nc[1] + cy) * XX, *omx = mx + (z * nc[1] + cy) * XX;     \
-                const T *r0 = v + (z * Y + y0) * XX;                                               \
-                for (size_t x = 0; x < XX; x++)                                                    \
+                T *omn = mn + (z * nc[1] + cy) * X, *omx = mx + (z * nc[1] + cy) * X;             \
+                const T *r0 = v + (z * Y + y0) * X;                                               \
+                for (size_t x = 0; x < X; x++)                                                    \
                     omn[x] = omx[x] = r0[x];                                                      \
                 for (size_t y = y0 + 1; y < y1; y++) {                                            \
-                    const T *r = v + (z * Y + y) * XX;                                             \
-                    for (size_t x = 0; x < XX; x++) {                                              \
-                        uint16_t q = r[x];                                                        \
+                    const T *r = v + (z * Y + y) * X;                                             \
+                    for (size_t x = 0; x < X; x++) {                                              \
+                        T q = r[x];                                                               \
                         omn[x] = q < omn[x] ? q : omn[x];                                         \
                         omx[x] = q > omx[x] ? q : omx[x];                                         \
                     }                                                                             \
                 }                                                                                 \
             }                                                                                     \
+        /* along z, into the first row of each cell's z range, then along x */                   \
+        for (uint32_t cz = 0; cz < nc[2]; cz++) {                                                 \
+            size_t z0 = ghost + (size_t)cz * TREX_CELL, z1 = z0 + TREX_CELL + 1;                  \
+            if (z1 > Z)                                                                           \
+                z1 = Z;                                                                           \
+            for (uint32_t cy = 0; cy < nc[1]; cy++) {                                             \
+                /* in place in row z0: the cell before (which ends at z0) is done */             \
+                T *bmn = mn + (z0 * nc[1] + cy) * X, *bmx = mx + (z0 * nc[1] + cy) * X;           \
+                for (size_t z = z0 + 1; z < z1; z++) {                                            \
+                    const T *rmn = mn + (z * nc[1] + cy) * X, *rmx = mx + (z * nc[1] + cy) * X;   \
+                    for (size_t x = 0; x < X; x++) {                                              \
+                        bmn[x] = rmn[x] < bmn[x] ? rmn[x] : bmn[x];                               \
+                        bmx[x] = rmx[x] > bmx[x] ? rmx[x] : bmx[x];                               \
+                    }                                                                             \
+                }                                                                                 \
+                for (uint32_t cx = 0; cx < nc[0]; cx++) {                                         \
+                    size_t x0 = ghost + (size_t)cx * TREX_CELL, x1 = x0 + TREX_CELL + 1;          \
+                    if (x1 > X)                                                                   \
+                        x1 = X;                                                                   \
+                    T lo = bmn[x0], hi = bmx[x0];                                                 \
+                    for (size_t x = x0 + 1; x < x1; x++) {                                        \
+                        lo = bmn[x] < lo ? bmn[x] : lo;                                           \
+                        hi = bmx[x] > hi ? bmx[x] : hi;                                           \
+                    }                                                                             \
+                    size_t i = ((size_t)cz * nc[1] + cy) * nc[0] + cx;                            \
+                    minmax[2 * i] = lo;                                                           \
+                    minmax[2 * i + 1] = hi;                                                       \
+                }                                                                                 \
+            }                                                                                     \
+        }                                                                                         \
     } while (0)
 
 static void cells_minmax_direct(const void *data, const uint32_t sdims[3], uint32_t ghost,
@@ -55,48 +88,16 @@ void trex_cells_minmax(const void *data, const uint32_t sdims[3], uint32_t ghost
 {
     uint32_t nc[3];
     trex_cells_count(sdims, ghost, nc);
-    size_t X = sdims[0], rows = (size_t)sdims[2] * nc[1];
-    uint16_t *mn = malloc(2 * rows * X * sizeof *mn);
-    if (!mn) {
+    void *buf = malloc(2 * (size_t)sdims[0] * sdims[2] * nc[1] * vbytes);
+    if (!buf) {
         cells_minmax_direct(data, sdims, ghost, vbytes, minmax);
         return;
     }
-    uint16_t *mx = mn + rows * X;
     if (vbytes == 1)
         CELLS_SEPARABLE(uint8_t);
     else
         CELLS_SEPARABLE(uint16_t);
-    /* along z, into the first row of each cell's z range, then along x */
-    for (uint32_t cz = 0; cz < nc[2]; cz++) {
-        size_t z0 = ghost + (size_t)cz * TREX_CELL, z1 = z0 + TREX_CELL + 1;
-        if (z1 > sdims[2])
-            z1 = sdims[2];
-        for (uint32_t cy = 0; cy < nc[1]; cy++) {
-            /* in place in row z0: the cell before (which ends at z0) is done */
-            uint16_t *bmn = mn + (z0 * nc[1] + cy) * X, *bmx = mx + (z0 * nc[1] + cy) * X;
-            for (size_t z = z0 + 1; z < z1; z++) {
-                const uint16_t *rmn = mn + (z * nc[1] + cy) * X, *rmx = mx + (z * nc[1] + cy) * X;
-                for (size_t x = 0; x < X; x++) {
-                    bmn[x] = rmn[x] < bmn[x] ? rmn[x] : bmn[x];
-                    bmx[x] = rmx[x] > bmx[x] ? rmx[x] : bmx[x];
-                }
-            }
-            for (uint32_t cx = 0; cx < nc[0]; cx++) {
-                size_t x0 = ghost + (size_t)cx * TREX_CELL, x1 = x0 + TREX_CELL + 1;
-                if (x1 > X)
-                    x1 = X;
-                uint16_t lo = 0xffff, hi = 0;
-                for (size_t x = x0; x < x1; x++) {
-                    lo = bmn[x] < lo ? bmn[x] : lo;
-                    hi = bmx[x] > hi ? bmx[x] : hi;
-                }
-                size_t i = ((size_t)cz * nc[1] + cy) * nc[0] + cx;
-                minmax[2 * i] = lo;
-                minmax[2 * i + 1] = hi;
-            }
-        }
-    }
-    free(mn);
+    free(buf);
 }
 
 static void cells_minmax_direct(const void *data, const uint32_t sdims[3], uint32_t ghost,
