@@ -261,6 +261,10 @@ void pl_fail(struct pipe *p, int err, const char *fmt, ...) __attribute__((forma
 /* plan.c: the reader's callbacks, and a frame's plan at admission */
 void pl_needed(void *ctx, uint64_t pos, uint32_t step, uint8_t *mask, uint32_t *rank);
 int pl_draw_order(const struct pipe *p, uint64_t i, uint32_t *order);
+/* Frame i's drawing rank: rank[b] is brick b's place in the order its
+ * items draw the bricks (0 first); order receives pl_draw_order's (its
+ * scratch).  Out of memory: brick order. */
+void pl_draw_rank(const struct pipe *p, uint64_t i, uint32_t *order, uint32_t *rank);
 int pl_brick_node(void *ctx, uint32_t brick);
 void pl_on_read(void *ctx, unsigned stripe, uint64_t pos, uint32_t step, uint32_t brick,
                 double t0, double t1, int ok);

@@ -53,10 +53,7 @@ void pl_needed(void *ctx, uint64_t pos, uint32_t step, uint8_t *mask, uint32_t *
     struct pipe *p = ctx;
     (void)step;
     const struct posinfo *pi = &p->pos[pos - p->pos_base];
-    uint32_t n = p->g->nbricks;
-    if (pl_draw_order(p, pi->first, p->rorder) == 0) /* (out of memory: brick order) */
-        for (uint32_t k = 0; k < n; k++)
-            rank[p->rorder[k]] = n - 1 - k;
+    pl_draw_rank(p, pi->first, p->rorder, rank);
     for (uint64_t i = pi->first; i < pi->first + pi->nframes; i++) {
         struct trex_render_params rp;
         frame_params(p, i, p->base_tab[i], &rp); /* the adaptive choice is not made yet */
@@ -121,6 +118,16 @@ int pl_draw_order(const struct pipe *p, uint64_t i, uint32_t *order)
         extreme_order(p, p->frames[i].step, order) < 0)
         return -ENOMEM;
     return 0;
+}
+
+void pl_draw_rank(const struct pipe *p, uint64_t i, uint32_t *order, uint32_t *rank)
+{
+    uint32_t n = p->g->nbricks;
+    if (pl_draw_order(p, i, order) < 0) /* out of memory: brick order */
+        for (uint32_t k = 0; k < n; k++)
+            order[k] = n - 1 - k;
+    for (uint32_t k = 0; k < n; k++) /* drawn from the end of the order */
+        rank[order[k]] = n - 1 - k;
 }
 
 static int extreme_order(const struct pipe *p, uint32_t step, uint32_t *order)

@@ -58,17 +58,9 @@ static int admit(struct pipe *p)
         lv->pos = (int64_t)pos;
         /* prepared in the order its first frame draws them, as the
          * reader reads them (pl_needed) */
-        uint32_t n = p->g->nbricks;
-        if (pl_draw_order(p, i, lv->porder) < 0)
-            for (uint32_t k = 0; k < n; k++)
-                lv->porder[k] = n - 1 - k;
-        for (uint32_t k = 0; k < n / 2; k++) { /* drawn from the end */
-            uint32_t t = lv->porder[k];
-            lv->porder[k] = lv->porder[n - 1 - k];
-            lv->porder[n - 1 - k] = t;
-        }
-        for (uint32_t k = 0; k < n; k++)
-            lv->prank[lv->porder[k]] = k;
+        pl_draw_rank(p, i, lv->porder, lv->prank);
+        for (uint32_t b = 0; b < p->g->nbricks; b++)
+            lv->porder[lv->prank[b]] = b;
         lv->next_prep = 0;
         memset(lv->nprep, 0, p->nnodes * sizeof *lv->nprep);
         lv->frames_left = p->pos[pos].nframes;
