@@ -5,12 +5,27 @@
 
 enum task_kind { TASK_NONE, TASK_PREPARE, TASK_ROWS };
 struct task {
-    enum task_kind kind;      /* PREPARE: lv, brick; ROWS: f, item */
+    enum task_kind kind;      /* PREPARE: lv, brick (fi: the frame that took it); ROWS: f, item */
     struct live *lv;
     struct fslot *f;
+    uint64_t fi;
     uint32_t brick;
     size_t item;
 };
+
+/* The oldest frame of position lv still in the render stage, or NULL
+ * (under mu).  A brick is prepared for such a frame, but not always for
+ * the one that took the task: that one may be rendered and handed on
+ * before it is done, if it does not show the brick. */
+static struct fslot *rendering_frame_of(struct pipe *p, const struct live *lv)
+{
+    for (uint64_t i = p->frames_sunk; i < p->next_admit; i++) {
+        struct fslot *f = &p->slots[i % p->nslots];
+        if (f->state == S_RENDER && f->index == i && f->lv == lv)
+            return f;
+    }
+    return NULL;
+}
 
 static struct live *live_of(struct pipe *p, uint64_t pos)
 {
@@ -141,7 +156,7 @@ static int node_prep(struct pipe *p, struct fslot *f, unsigned k, struct task *t
         return 0;
     lv->nprep[k] = c + 1;
     lv->state[b] = B_PREPPING;
-    *t = (struct task){.kind = TASK_PREPARE, .lv = lv, .f = f, .brick = b};
+    *t = (struct task){.kind = TASK_PREPARE, .lv = lv, .fi = f->index, .brick = b};
     return 1;
 }
 
@@ -190,7 +205,7 @@ static int take_task(struct pipe *p, unsigned node, struct task *t)
         if (lv->next_prep < p->g->nbricks) {
             uint32_t b = lv->porder[lv->next_prep++];
             lv->state[b] = B_PREPPING;
-            *t = (struct task){.kind = TASK_PREPARE, .lv = lv, .f = f, .brick = b};
+            *t = (struct task){.kind = TASK_PREPARE, .lv = lv, .fi = f->index, .brick = b};
             return 1;
         }
     }
@@ -396,9 +411,11 @@ void *pl_render_thread(void *arg)
         pthread_mutex_lock(&p->mu);
         if (t.kind == TASK_PREPARE) {
             /* the slice starts when the brick is there */
-            tacc_event(me, EV_PREP, t0 + waited, t1, (uint32_t)t.f->index, t.brick,
+            tacc_event(me, EV_PREP, t0 + waited, t1, (uint32_t)t.fi, t.brick,
                        p->pos[t.lv->pos].step);
-            t.f->busy[TREX_STAGE_RENDER] += t1 - t0 - waited;
+            struct fslot *bf = rendering_frame_of(p, t.lv);
+            if (bf) /* (none: the run is stopping) */
+                bf->busy[TREX_STAGE_RENDER] += t1 - t0 - waited;
             if (rc == -ECANCELED) {
                 t.lv->state[t.brick] = B_FAILED;
             } else if (rc < 0) {
