@@ -39,14 +39,28 @@ uint64_t trex_march16(const struct ray *r, const struct packet *pk, int vbytes, 
         upv[a] = _mm512_loadu_ps(pk->up[a]);
     }
     const __m512d kmin = _mm512_set1_pd((double)pk->kmin);
-    /* every lane has its own sample index: a lane in an empty cell jumps
+    /* Every lane has its own sample index: a lane in an empty cell jumps
      * as far as the cell's distance to the nearest visible cell allows,
-     * while the others take their samples */
+     * while the others take their samples.
+     *
+     * The samples' gathers wait neither for this iteration's cell lookups
+     * nor for the last iteration's termination test.  A sample in an
+     * empty cell adds exactly nothing (every table entry its codes can
+     * reach has opacity 0, and only opacity > 0 is added), so the lanes
+     * whose cells are looked up are sampled all the same, and those found
+     * empty are neither added nor counted; a lane that reached the
+     * termination opacity is sampled once more (alag: the lanes alive an
+     * iteration ago) and not added (alive).  The samples added, and so the
+     * images, are the scalar loop's.  (colin27 at 512^2: 94 -> 84 ms.  Also
+     * deferring the lookups' jumps by an iteration was slower.) */
     __m512i kv = k0, known = _mm512_set1_epi32(-1);
+    __mmask16 alag = alive;
     for (;;) {
-        __mmask16 act = alive & _mm512_cmple_epi32_mask(kv, k1);
+        __mmask16 act = alag & _mm512_cmple_epi32_mask(kv, k1);
+        alag = alive;
         if (!act)
             break;
+        __mmask16 emp = 0;
         __m512d kd[2] = {_mm512_add_pd(_mm512_cvtepi32_pd(_mm512_castsi512_si256(kv)), kmin),
                          _mm512_add_pd(_mm512_cvtepi32_pd(_mm512_extracti64x4_epi64(kv, 1)), kmin)};
         __m512i ii[3];
@@ -79,7 +93,7 @@ uint64_t trex_march16(const struct ray *r, const struct packet *pk, int vbytes, 
                 c[0]);
             __m512i e = _mm512_and_si512(_mm512_mask_i32gather_epi32(zi, need, ci, r->empty, 1),
                                          _mm512_set1_epi32(0xff));
-            __mmask16 emp = need & _mm512_cmpneq_epi32_mask(e, zi);
+            emp = need & _mm512_cmpneq_epi32_mask(e, zi);
             /* distance d: d - 1 cells on every axis are safe, less a margin
              * for rounding; at least one sample */
             __m512 reach = _mm512_sub_ps(_mm512_cvtepi32_ps(_mm512_slli_epi32(_mm512_sub_epi32(e, step), 3)),
@@ -103,14 +117,13 @@ uint64_t trex_march16(const struct ray *r, const struct packet *pk, int vbytes, 
             jump = _mm512_max_epi32(jump, jexit);
             jump = _mm512_min_epi32(_mm512_max_epi32(jump, step), _mm512_set1_epi32(1 << 29));
             step = _mm512_mask_mov_epi32(step, emp, jump);
-            act &= (__mmask16)~emp;
-            if (!act) {
+            if (!(act & alive & (__mmask16)~emp)) {
                 kv = _mm512_add_epi32(kv, step);
                 continue;
             }
         }
         kv = _mm512_add_epi32(kv, step);
-        ns += (uint64_t)__builtin_popcount((unsigned)act);
+        ns += (uint64_t)__builtin_popcount((unsigned)(act & alive & (__mmask16)~emp));
         /* inactive lanes at voxel 0 (see march8), for free: a masked add */
         __m512i off = _mm512_maskz_add_epi32(act,
                                              _mm512_add_epi32(_mm512_mullo_epi32(ii[0], osx),
@@ -145,7 +158,7 @@ uint64_t trex_march16(const struct ray *r, const struct packet *pk, int vbytes, 
         __m512 ba1 = _mm512_castsi512_ps(_mm512_i32gather_epi64(fhi, ftab + 1, 8));
         __m512 e[4] = {_mm512_permutex2var_ps(rg0, even, rg1), _mm512_permutex2var_ps(rg0, odd, rg1),
                        _mm512_permutex2var_ps(ba0, even, ba1), _mm512_permutex2var_ps(ba0, odd, ba1)};
-        __mmask16 add = act & _mm512_cmp_ps_mask(e[3], zf, _CMP_GT_OQ);
+        __mmask16 add = act & alive & _mm512_cmp_ps_mask(e[3], zf, _CMP_GT_OQ);
         __m512 w = _mm512_sub_ps(one, a3);
         a0 = _mm512_mask_add_ps(a0, add, a0, _mm512_mul_ps(w, e[0]));
         a1 = _mm512_mask_add_ps(a1, add, a1, _mm512_mul_ps(w, e[1]));

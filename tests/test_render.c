@@ -290,17 +290,34 @@ static void seams(void)
         float *a3 = render("rt8", &o, 1, NULL);
         CHECK(!memcmp(a1, a, n * sizeof(float)) && !memcmp(a3, a, n * sizeof(float)),
               "%s: 1, 2 and 3 threads give different images", views[v].what);
-        o.q.simd = TREX_SIMD_SCALAR;
-        float *sc1 = render("rt8", &o, 1, NULL);
-        o.q.simd = TREX_SIMD_AVX2; /* AVX2 even where AVX-512 is there */
-        float *sc2 = render("rt8", &o, 1, NULL);
-        o.q.simd = TREX_SIMD_AUTO;
-        CHECK(!memcmp(sc1, a, n * sizeof(float)), "%s: vector and scalar loops differ (%g)",
-              views[v].what, max_diff(sc1, a, n));
-        CHECK(!memcmp(sc2, a, n * sizeof(float)), "%s: AVX2 and default loops differ (%g)",
-              views[v].what, max_diff(sc2, a, n));
-        free(sc1);
-        free(sc2);
+        /* the loops take the same samples and give the same image, with
+         * and without early termination (the AVX-512 loop samples ahead
+         * of its lookups and of termination, and must add none of it) */
+        for (int e = 0; e < 2; e++) {
+            o.q.ert = e ? 0.99f : 1;
+            struct scene_stats st[3];
+            float *im[3];
+            for (int k = 0; k < 3; k++) {
+                o.q.simd = k == 0 ? TREX_SIMD_AUTO : k == 1 ? TREX_SIMD_SCALAR : TREX_SIMD_AVX2;
+                im[k] = render("rt8", &o, 1, &st[k]); /* AVX2 even where AVX-512 is there */
+            }
+            o.q.simd = TREX_SIMD_AUTO;
+            CHECK(e || !memcmp(im[0], a, n * sizeof(float)), "%s: a second render differs",
+                  views[v].what);
+            CHECK(!memcmp(im[1], im[0], n * sizeof(float)),
+                  "%s, ert %g: vector and scalar loops differ (%g)", views[v].what, o.q.ert,
+                  max_diff(im[1], im[0], n));
+            CHECK(!memcmp(im[2], im[0], n * sizeof(float)),
+                  "%s, ert %g: AVX2 and default loops differ (%g)", views[v].what, o.q.ert,
+                  max_diff(im[2], im[0], n));
+            CHECK(st[1].samples == st[0].samples && st[2].samples == st[0].samples,
+                  "%s, ert %g: samples %llu (default), %llu (scalar), %llu (AVX2)", views[v].what,
+                  o.q.ert, (unsigned long long)st[0].samples, (unsigned long long)st[1].samples,
+                  (unsigned long long)st[2].samples);
+            for (int k = 0; k < 3; k++)
+                free(im[k]);
+        }
+        o.q.ert = 1;
         o.q.skip = 0;
         struct scene_stats s_skip, s_all;
         float *ns = render("rt8", &o, 1, &s_all);
