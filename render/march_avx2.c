@@ -109,14 +109,27 @@ uint64_t trex_march8(const struct ray *r, const struct packet *pk, int vbytes, f
         __m256 b1 = _mm256_add_ps(a01, _mm256_mul_ps(fy, _mm256_sub_ps(a11, a01)));
         __m256 q = _mm256_add_ps(b0, _mm256_mul_ps(fz, _mm256_sub_ps(b1, b0)));
         q = _mm256_min_ps(q, qtop); /* see classify() */
-        /* the fine table's nearest entry, one 32-bit gather per channel
-         * (inactive lanes: entry 0).  Not 64-bit gathers as in march16:
+        /* the fine table's nearest entry (inactive lanes: entry 0): its
+         * opacity and colour words in two 32-bit gathers, decoded as
+         * trex_tf_entry_rgba does.  Not 64-bit gathers as in march16:
          * qemu 7.2's TCG (the kernel tests' guest) faults on those */
         __m256i fi = _mm256_and_si256(_mm256_cvttps_epi32(_mm256_add_ps(_mm256_mul_ps(q, fine), half)), act);
-        fi = _mm256_slli_epi32(fi, 2);
+        fi = _mm256_slli_epi32(fi, 1);
         __m256 e[4];
-        for (int ch = 0; ch < 4; ch++)
-            e[ch] = _mm256_i32gather_ps(r->ftab + ch, fi, 4);
+        e[3] = _mm256_i32gather_ps(&r->ftab->a, fi, 4);
+        __m256i cw = _mm256_i32gather_epi32((const int *)&r->ftab->rgb, fi, 4);
+        e[0] = _mm256_mul_ps(
+            _mm256_mul_ps(_mm256_cvtepi32_ps(_mm256_and_si256(cw, _mm256_set1_epi32((1 << TREX_TF_RBITS) - 1))),
+                          _mm256_set1_ps(TREX_TF_RSCALE)),
+            e[3]);
+        e[1] = _mm256_mul_ps(
+            _mm256_mul_ps(_mm256_cvtepi32_ps(_mm256_and_si256(_mm256_srli_epi32(cw, TREX_TF_RBITS),
+                                                              _mm256_set1_epi32((1 << TREX_TF_GBITS) - 1))),
+                          _mm256_set1_ps(TREX_TF_GSCALE)),
+            e[3]);
+        e[2] = _mm256_mul_ps(_mm256_mul_ps(_mm256_cvtepi32_ps(_mm256_srli_epi32(cw, TREX_TF_RBITS + TREX_TF_GBITS)),
+                                           _mm256_set1_ps(TREX_TF_BSCALE)),
+                             e[3]);
         __m256 actf = _mm256_castsi256_ps(act);
         __m256 add = _mm256_and_ps(actf, _mm256_cmp_ps(e[3], zf, _CMP_GT_OQ));
         __m256 w = _mm256_sub_ps(one, a3);

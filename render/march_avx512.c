@@ -22,7 +22,7 @@ uint64_t trex_march16(const struct ray *r, const struct packet *pk, int vbytes, 
     const __m512i zi = _mm512_setzero_si512();
     const __m512 qtop = _mm512_set1_ps(r->qtop), fine = _mm512_set1_ps(r->fine),
                  half = _mm512_set1_ps(0.5f);
-    const long long *ftab = (const long long *)r->ftab;
+    const long long *ftab = (const long long *)r->ftab; /* 8-byte entries */
     const __m512i even = _mm512_setr_epi32(0, 2, 4, 6, 8, 10, 12, 14, 16, 18, 20, 22, 24, 26, 28, 30),
                   odd = _mm512_setr_epi32(1, 3, 5, 7, 9, 11, 13, 15, 17, 19, 21, 23, 25, 27, 29, 31);
     const __m512i osx = _mm512_set1_epi32((int)r->sx), osy = _mm512_set1_epi32((int)r->sy),
@@ -147,17 +147,27 @@ uint64_t trex_march16(const struct ray *r, const struct packet *pk, int vbytes, 
         __m512 b1 = _mm512_add_ps(a01, _mm512_mul_ps(fy, _mm512_sub_ps(a11, a01)));
         __m512 q = _mm512_add_ps(b0, _mm512_mul_ps(fz, _mm512_sub_ps(b1, b0)));
         q = _mm512_min_ps(q, qtop); /* see classify() */
-        /* the fine table's nearest entry: (r, g) and (b, a) as two 64-bit
-         * gathers per 8 lanes (inactive lanes: entry 0), then split */
+        /* the fine table's nearest entry: one 64-bit gather per 8 lanes
+         * (inactive lanes: entry 0), split into opacity and colour words,
+         * decoded as trex_tf_entry_rgba does */
         __m512i fi = _mm512_maskz_cvttps_epi32(act, _mm512_add_ps(_mm512_mul_ps(q, fine), half));
-        fi = _mm512_slli_epi32(fi, 1);
-        __m256i flo = _mm512_castsi512_si256(fi), fhi = _mm512_extracti64x4_epi64(fi, 1);
-        __m512 rg0 = _mm512_castsi512_ps(_mm512_i32gather_epi64(flo, ftab, 8));
-        __m512 rg1 = _mm512_castsi512_ps(_mm512_i32gather_epi64(fhi, ftab, 8));
-        __m512 ba0 = _mm512_castsi512_ps(_mm512_i32gather_epi64(flo, ftab + 1, 8));
-        __m512 ba1 = _mm512_castsi512_ps(_mm512_i32gather_epi64(fhi, ftab + 1, 8));
-        __m512 e[4] = {_mm512_permutex2var_ps(rg0, even, rg1), _mm512_permutex2var_ps(rg0, odd, rg1),
-                       _mm512_permutex2var_ps(ba0, even, ba1), _mm512_permutex2var_ps(ba0, odd, ba1)};
+        __m512i g0 = _mm512_i32gather_epi64(_mm512_castsi512_si256(fi), ftab, 8);
+        __m512i g1 = _mm512_i32gather_epi64(_mm512_extracti64x4_epi64(fi, 1), ftab, 8);
+        __m512 e[4];
+        e[3] = _mm512_castsi512_ps(_mm512_permutex2var_epi32(g0, even, g1));
+        __m512i cw = _mm512_permutex2var_epi32(g0, odd, g1);
+        e[0] = _mm512_mul_ps(
+            _mm512_mul_ps(_mm512_cvtepi32_ps(_mm512_and_si512(cw, _mm512_set1_epi32((1 << TREX_TF_RBITS) - 1))),
+                          _mm512_set1_ps(TREX_TF_RSCALE)),
+            e[3]);
+        e[1] = _mm512_mul_ps(
+            _mm512_mul_ps(_mm512_cvtepi32_ps(_mm512_and_si512(_mm512_srli_epi32(cw, TREX_TF_RBITS),
+                                                              _mm512_set1_epi32((1 << TREX_TF_GBITS) - 1))),
+                          _mm512_set1_ps(TREX_TF_GSCALE)),
+            e[3]);
+        e[2] = _mm512_mul_ps(_mm512_mul_ps(_mm512_cvtepi32_ps(_mm512_srli_epi32(cw, TREX_TF_RBITS + TREX_TF_GBITS)),
+                                           _mm512_set1_ps(TREX_TF_BSCALE)),
+                             e[3]);
         __mmask16 add = act & alive & _mm512_cmp_ps_mask(e[3], zf, _CMP_GT_OQ);
         __m512 w = _mm512_sub_ps(one, a3);
         a0 = _mm512_mask_add_ps(a0, add, a0, _mm512_mul_ps(w, e[0]));

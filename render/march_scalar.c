@@ -120,9 +120,7 @@ static inline void classify_in(const float *tab, float qtop, float q, float e[4]
 static inline void classify(const struct ray *r, float q, float e[4])
 {
     q = q < r->qtop ? q : r->qtop;
-    const float *t = r->ftab + 4 * (int)(q * r->fine + 0.5f);
-    for (int c = 0; c < 4; c++)
-        e[c] = t[c];
+    trex_tf_entry_rgba(r->ftab + (int)(q * r->fine + 0.5f), e);
 }
 
 void trex_face_sample(const struct ray *r, const float *tab, const double u[3], int u16,

@@ -269,7 +269,7 @@ uint64_t trex_render_brick(const struct trex_render_params *p, const struct trex
     double blo[3], bhi[3];
     trex_brick_extent(v, b->lo, b->hi, blo, bhi);
     struct ray r = {.data = b->data, .sx = b->stride[0], .sy = b->stride[1], .sz = b->stride[2],
-                    .ftab = p->tf->frgba, .fine = (float)p->tf->fine, .ert = p->q.ert,
+                    .ftab = p->tf->fent, .fine = (float)p->tf->fine, .ert = p->q.ert,
                     .pre = p->preint, .ka = p->q.ka, .kd = p->q.kd, .ks = p->q.ks,
                     .shin = p->q.shininess, .empty = b->empty, .ghost = b->ghost};
     memcpy(r.ncell, b->ncell, sizeof r.ncell);

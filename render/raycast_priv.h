@@ -19,8 +19,8 @@ struct ray {
     size_t sx, sy, sz;
     double base[3], ov[3], sv[3];
     double smax[3];        /* largest stored coordinate a cell may start at */
-    const float *ftab;     /* the table at every 1 / fine of a code
-                              (trex_tf_table.frgba), read nearest */
+    const struct trex_tf_entry *ftab; /* the table at every 1 / fine of a
+                              code (trex_tf_table.fent), read nearest */
     float fine;
     float qtop;            /* n - 1, the last code of the table: samples above
                               it (a store's payload may hold any 16-bit word)
@@ -57,6 +57,20 @@ extern const trex_march_fn trex_march_scalar_missing[2][2][2];
 typedef uint64_t (*trex_project_fn)(const struct ray *, int64_t, int64_t, int, float, float,
                                     float *);
 extern const trex_project_fn trex_project_scalar[2][2];
+
+/* An entry's premultiplied RGBA (trex_tf_entry: the vector loops decode
+ * it with the same operations). */
+#define TREX_TF_RSCALE (1.0f / (float)((1u << TREX_TF_RBITS) - 1))
+#define TREX_TF_GSCALE (1.0f / (float)((1u << TREX_TF_GBITS) - 1))
+#define TREX_TF_BSCALE (1.0f / (float)((1u << TREX_TF_BBITS) - 1))
+static inline void trex_tf_entry_rgba(const struct trex_tf_entry *t, float e[4])
+{
+    uint32_t w = t->rgb;
+    e[0] = (float)(w & ((1u << TREX_TF_RBITS) - 1)) * TREX_TF_RSCALE * t->a;
+    e[1] = (float)(w >> TREX_TF_RBITS & ((1u << TREX_TF_GBITS) - 1)) * TREX_TF_GSCALE * t->a;
+    e[2] = (float)(w >> (TREX_TF_RBITS + TREX_TF_GBITS)) * TREX_TF_BSCALE * t->a;
+    e[3] = t->a;
+}
 
 /* The cut face of a clip plane at voxel coordinate u (inside the brick):
  * the trilinear code there (the missing rule where the brick has missing

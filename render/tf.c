@@ -371,25 +371,48 @@ void trex_tf_table_free(struct trex_tf_table *t)
     free(t->rgba);
     free(t->nonzero);
     free(t->frgba);
+    free(t->fent);
     memset(t, 0, sizeof *t);
 }
 
-/* t->frgba from t->rgba (trex_tf_table.frgba); 0 or -ENOMEM. */
+/* A colour fraction in [0, 1] (NaN: 0) as a code of `bits` bits, rounded
+ * to nearest. */
+static uint32_t unorm(double c, int bits)
+{
+    double m = (double)((1u << bits) - 1);
+    c = c > 0 ? (c < 1 ? c : 1) : 0;
+    return (uint32_t)(c * m + 0.5);
+}
+
+/* t->frgba and t->fent from t->rgba (trex_tf_table.frgba); 0 or -ENOMEM. */
 static int refine(struct trex_tf_table *t)
 {
     uint32_t f = t->n <= 257 ? 16 : t->n <= 4097 ? 2 : 1;
     size_t ent = t->n > 1 ? (size_t)(t->n - 1) * f + 1 : 1;
     float *fr = malloc(sizeof(float) * 4 * ent);
-    if (!fr)
+    struct trex_tf_entry *fe = malloc(sizeof *fe * ent);
+    if (!fr || !fe) {
+        free(fr);
+        free(fe);
         return -ENOMEM;
+    }
     for (size_t i = 0; i < ent; i++) {
         size_t q = i / f;
         float fq = (float)(i % f) / (float)f;
         const float *t0 = t->rgba + 4 * q;
         for (int c = 0; c < 4; c++) /* as the march's classify_in interpolates */
             fr[4 * i + c] = fq > 0 ? t0[c] + fq * (t0[4 + c] - t0[c]) : t0[c];
+        /* the colour from the premultiplied entry (opacity 0: none) */
+        double a = fr[4 * i + 3];
+        fe[i].a = fr[4 * i + 3];
+        fe[i].rgb = a > 0 ? unorm(fr[4 * i] / a, TREX_TF_RBITS) |
+                                unorm(fr[4 * i + 1] / a, TREX_TF_GBITS) << TREX_TF_RBITS |
+                                unorm(fr[4 * i + 2] / a, TREX_TF_BBITS)
+                                    << (TREX_TF_RBITS + TREX_TF_GBITS)
+                          : 0;
     }
     t->frgba = fr;
+    t->fent = fe;
     t->fine = f;
     return 0;
 }

@@ -96,6 +96,20 @@ int trex_tf_default(struct trex_tf *tf, double lo, double hi, double amax);
 void trex_tf_free(struct trex_tf *tf);
 void trex_tf_eval(const struct trex_tf *tf, double x, double rgba[4]);
 
+/* The ray caster's classification entry: the opacity as it is (float),
+ * the colour not premultiplied, as 11-, 11- and 10-bit fractions
+ * (rgb: red in bits 0-10, green 11-21, blue 22-31).  Premultiplied,
+ * channel c is (code_c * (1 / max_c)) * a, in that order, in every loop:
+ * within a / 4094 (red, green) and a / 2046 (blue) of the float table's,
+ * exact for 0 and 1.  docs/ACCURACY.md measures what it costs. */
+struct trex_tf_entry {
+    float a;
+    uint32_t rgb;
+};
+#define TREX_TF_RBITS 11
+#define TREX_TF_GBITS 11
+#define TREX_TF_BBITS 10
+
 /* A classification table: entry q holds premultiplied RGBA for the code
  * q, opacity corrected for a step of `ratio` opacity units.  value[q] is
  * the physical value of code q (n entries: 256 for 8-bit data, 4096 for
@@ -103,15 +117,17 @@ void trex_tf_eval(const struct trex_tf *tf, double x, double rgba[4]);
 struct trex_tf_table {
     uint32_t n;
     float *rgba;        /* 4 * (n + 1): entry n repeats entry n - 1 */
-    /* The ray caster's: the table at every 1 / fine of a code, (n - 1)
-     * fine + 1 entries of 4, each rgba interpolated as the code table is
-     * (linearly between codes), read nearest: one entry per sample
-     * (AVX-512: two 64-bit gathers per 8 lanes; AVX2: four 32-bit ones;
-     * interpolating between two entries took eight 32-bit gathers).
-     * fine: 16 up to 257 codes, 2 up to 4097, else 1 (4096 entries or
-     * more: within 1/32 of an 8-bit code). */
+    /* The table at every 1 / fine of a code, (n - 1) fine + 1 entries of
+     * 4, each rgba interpolated as the code table is (linearly between
+     * codes), read nearest: one entry per sample (interpolating between
+     * two entries took twice the gathers).  fine: 16 up to 257 codes, 2 up
+     * to 4097, else 1 (4096 entries or more: within 1/32 of an 8-bit
+     * code).  The slicer's texture holds frgba; the ray caster reads the
+     * same entries packed in 64 bits (fent: AVX-512, one 64-bit gather per
+     * 8 lanes; AVX2, two 32-bit ones). */
     uint32_t fine;
     float *frgba;
+    struct trex_tf_entry *fent;
     double ratio;
     /* For skipping: the least and greatest code with non-zero opacity
      * (first > last when the whole table is transparent). */

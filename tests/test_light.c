@@ -64,7 +64,14 @@ static void phong(const char *tf, const char *renderer)
             hl += h[a] * h[a];
         }
         double ndl = fabs(l[0]), ndh = fabs(h[0] / sqrt(hl));
-        double want = c * (cases[i].ka + cases[i].kd * ndl) + cases[i].ks * pow(ndh, cases[i].shin);
+        /* the ray caster's table holds the colour as 11-, 11- and 10-bit
+         * fractions (trex_tf_entry); the slicer's, as it is */
+        double want[3];
+        for (int ch = 0; ch < 3; ch++) {
+            double m = ch < 2 ? 2047 : 1023,
+                   cq = strcmp(renderer, "slicer") ? floor(c * m + 0.5) / m : c;
+            want[ch] = cq * (cases[i].ka + cases[i].kd * ndl) + cases[i].ks * pow(ndh, cases[i].shin);
+        }
         float *img = render("ramp16", &o);
         double worst = 0, amin = 1;
         for (uint32_t y = 8; y < 40; y++)
@@ -72,14 +79,14 @@ static void phong(const char *tf, const char *renderer)
                 const float *px = img + 4 * ((size_t)y * o.width + x);
                 amin = fmin(amin, px[3]);
                 for (int ch = 0; ch < 3; ch++)
-                    worst = fmax(worst, fabs(px[ch] / px[3] - want));
+                    worst = fmax(worst, fabs(px[ch] / px[3] - want[ch]));
             }
         double tol = strcmp(renderer, "slicer") ? 2e-4 : 3e-3;
         fprintf(stderr, "%s light %g,%g,%g ka %g kd %g ks %g n %g: colour/alpha %.5f, off by %.2g\n",
                 renderer, cases[i].l[0], cases[i].l[1], cases[i].l[2], cases[i].ka, cases[i].kd,
-                cases[i].ks, cases[i].shin, want, worst);
+                cases[i].ks, cases[i].shin, want[2], worst);
         CHECK(amin > 0.05 && worst < tol, "%s case %zu: colour/alpha off by %g (want %g)",
-              renderer, i, worst, want);
+              renderer, i, worst, want[2]);
         free(img);
     }
 }

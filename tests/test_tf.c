@@ -315,6 +315,54 @@ int main(void)
           "visible ranges");
     trex_tf_table_free(&t);
 
+    /* the ray caster's packed entries (trex_tf_entry): the opacity as the
+     * float table's, the colour within half a step of its 11, 11 and 10
+     * bits (decoded as documented), 0 and 1 exact; for a ramp of colours,
+     * tiny and near-one opacities and 8- and 16-bit tables */
+    struct trex_tf tf2;
+    CHECK(parse("color 0 0 0 0\ncolor 50 1 1 1\ncolor 51 0.3 0.7 0.01\ncolor 255 1 0 0.5\n"
+                "opacity 0 0\nopacity 10 1e-7\nopacity 60 0.5\nopacity 200 0.999999\n"
+                "opacity 255 1\n",
+                &tf2, msg) == 0,
+          "%s", msg);
+    static double v16[65536];
+    for (uint32_t q = 0; q < 65536; q++)
+        v16[q] = q * (255.0 / 65535);
+    const uint32_t sizes[2] = {256, 65536};
+    for (int k = 0; k < 2; k++) {
+        REQUIRE(trex_tf_table_build(&t, &tf2, k ? v16 : val, sizes[k], 1) == 0, "table %u", sizes[k]);
+        size_t ent = (size_t)(t.n - 1) * t.fine + 1, off = 0;
+        const int bits[3] = {11, 11, 10};
+        for (size_t i = 0; i < ent; i++) {
+            const float *f = t.frgba + 4 * i;
+            const struct trex_tf_entry *e = t.fent + i;
+            if (memcmp(&e->a, &f[3], sizeof(float))) {
+                off++;
+                continue;
+            }
+            for (int ch = 0, sh = 0; ch < 3; sh += bits[ch], ch++) {
+                double m = (double)((1u << bits[ch]) - 1), code = (double)(e->rgb >> sh & ((1u << bits[ch]) - 1));
+                double got = code / m * e->a, want = f[ch];
+                /* half a step of the fraction, times the opacity, plus float rounding */
+                if (!(fabs(got - want) <= e->a / (2 * m) * (1 + 1e-6) + 1e-7 * want))
+                    off++;
+            }
+        }
+        CHECK(off == 0, "%u codes: %zu packed entries off the float table", sizes[k], off);
+        /* value 50: white; value 255: (1, 0, 0.5), decoded in float as the
+         * loops do: red and green exact */
+        const struct trex_tf_entry *w = t.fent + (k ? 12850 : 50 * 16), *r = t.fent + ent - 1;
+        float wr = (float)(w->rgb & 0x7ff) * (1.0f / 2047.0f) * w->a,
+              wb = (float)(w->rgb >> 22) * (1.0f / 1023.0f) * w->a,
+              rr = (float)(r->rgb & 0x7ff) * (1.0f / 2047.0f) * r->a;
+        CHECK(w->a > 0 && wr == w->a && wb == w->a && rr == r->a && (r->rgb >> 11 & 0x7ff) == 0,
+              "%u codes: white %g %g of %g, red %g of %g, green code %u", sizes[k], wr, wb, w->a,
+              rr, r->a, r->rgb >> 11 & 0x7ff);
+        CHECK(t.fent[0].a == 0 && t.fent[0].rgb == 0, "transparent entry not zero");
+        trex_tf_table_free(&t);
+    }
+    trex_tf_free(&tf2);
+
     /* pre-integration: T is non-decreasing; a flat segment in an opaque
      * region gives the corrected opacity; a transparent range is invisible */
     struct trex_preint p;

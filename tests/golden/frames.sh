@@ -4,11 +4,14 @@
 # is byte-identical to before.  frames.sha256 beside this script was made by
 # the gcc Release build of the commit that added it (before the renderer
 # table of issue 11); the SIMD paths give bit-identical images
-# (docs/RENDER.md), so the sums do not depend on the CPU.  Re-made twice
-# since, each time in the commit that says why: when pre-integration
-# became exact (its four frames changed) and when the PNG encoder changed
+# (docs/RENDER.md), so the sums do not depend on the CPU.  Re-made three
+# times since, each time in the commit that says why: when pre-integration
+# became exact (its four frames changed), when the PNG encoder changed
 # (every PNG's bytes changed, every one's pixels checked identical by
-# decoding both).
+# decoding both) and when the ray caster's table came to hold the colour
+# in 11, 11 and 10 bits (33 of 37 frames: 8-bit values by at most one
+# level, 0.03-0.5 % of them; the 16-bit frame by at most 15/65535; the
+# pre-integrated frames unchanged).
 #
 #   frames.sh TREX                 check: exit 0 when every sum matches, 1
 #                                  otherwise (listing what differs)
