@@ -346,7 +346,7 @@ GPROBE="$(dirname "$TREX")/gatherprobe"
 if [ "$RENDERER" = raycast ] && [ -x "$GPROBE" ] && "$GPROBE" --runs 5 --ms 100 > "$W/gather.txt" 2> /dev/null; then
     GL1=$(sed -n 's/^32 KiB  limit.*, \([0-9.]*\) M from the mix.*/\1/p' "$W/gather.txt")
     GL2=$(sed -n 's/^2.2 MB  limit.*, \([0-9.]*\) M from the mix.*/\1/p' "$W/gather.txt")
-    echo "gathers     the loop's 4 voxel + 4 table gathers per 16 samples, timed alone (bench/gatherprobe), allow per core $GL1 M samples/s (all in L1) .. $GL2 M (at random places of a 2.2 MB brick);" \
+    echo "gathers     the loop's 4 voxel + 2 table gathers per 16 samples (and the macro-cell lookups), timed alone (bench/gatherprobe), allow per core $GL1 M samples/s (all in L1) .. $GL2 M (at random places of a 2.2 MB brick);" \
          "x $THREADS threads: $(calc '%.0f' "$GL1 * $THREADS") .. $(calc '%.0f' "$GL2 * $THREADS") M/s; trex takes $TSPS M/s," \
          "$(calc '%.0f' "100 * $TSPS / ($GL1 * $THREADS)") .. $(calc '%.0f' "100 * $TSPS / ($GL2 * $THREADS)") % of that limit (the loop's other instructions come on top)"
     sed 's/^/            /' "$W/gather.txt"

@@ -2,16 +2,17 @@
  * second -- the limit its AVX-512 loop (render/march_avx512.c) runs into.
  *
  * Times the two forms that loop issues per 16 samples, each on its own
- * and in the loop's mix (4 of each): vpgatherdd with 16 32-bit indices
- * (the voxels: one word holds a voxel and its x neighbour) and
+ * and in the loop's mix (4 + 2): vpgatherdd with 16 32-bit indices (the
+ * voxels, four: one word holds a voxel and its x neighbour) and
  * vpgatherdq with 8 32-bit indices into 64-bit entries (the fine
- * classification table: two per 8 lanes).  Indices are random within a
+ * classification table, trex_tf_entry: one per 8 lanes).  The macro-cell
+ * lookup, a vpgatherdd in most iterations, is left out.  Indices are random within a
  * table of the given size (one L1-resident, one the size of a brick's
  * voxels), 8 independent chains so that latency is hidden: the figure is
  * throughput.  Prints, per form and size, the median of --runs timings
  * in million gathers and elements per second for one thread, and the
  * samples per second that the loop's gathers alone would allow on one
- * core: 16 / (4 t_dd + 4 t_dq).
+ * core: 16 / (4 t_dd + 2 t_dq).
  *
  *   gatherprobe [--runs N] [--ms T]
  *
@@ -40,9 +41,9 @@ static int cmpd(const void *a, const void *b)
 #define CHAINS 8
 #define NIDX 4096 /* index vectors cycled through (16 each) */
 
-/* kind 0: dd16, 1: dq8, 2: the loop's mix (4 dd16 + 4 dq8 per round).
+/* kind 0: dd16, 1: dq8, 2: the loop's mix (4 dd16 + 2 dq8 per round).
  * Returns rounds per second; a round is one gather (kinds 0, 1) or the
- * eight of one loop iteration (kind 2). */
+ * six of one loop iteration (kind 2). */
 __attribute__((target("avx512f"))) static double time_kind(int kind, const int32_t *tab,
                                                             uint32_t words, const int32_t *idx,
                                                             double seconds, uint64_t *sink)
@@ -74,11 +75,8 @@ __attribute__((target("avx512f"))) static double time_kind(int kind, const int32
                                                                   _mm512_i32gather_epi32(r1, tab, 4)),
                                                  _mm512_add_epi32(_mm512_i32gather_epi32(r2, tab, 4),
                                                                   _mm512_i32gather_epi32(r3, tab, 4)));
-                    __m512i q = _mm512_add_epi64(
-                        _mm512_add_epi64(_mm512_i32gather_epi64(lo, qtab, 8),
-                                         _mm512_i32gather_epi64(hi, qtab, 8)),
-                        _mm512_add_epi64(_mm512_i32gather_epi64(lo, qtab + 1, 8),
-                                         _mm512_i32gather_epi64(hi, qtab + 1, 8)));
+                    __m512i q = _mm512_add_epi64(_mm512_i32gather_epi64(lo, qtab, 8),
+                                                 _mm512_i32gather_epi64(hi, qtab, 8));
                     acc[c] = _mm512_add_epi32(acc[c], _mm512_add_epi32(s, q));
                 }
             }
@@ -151,11 +149,11 @@ int main(int argc, char **argv)
                16 * rate[0] / 1e6);
         printf("%-7s %-34s %12.1f %12.1f\n", names[z], "vpgatherdq, 8 x 64-bit", rate[1] / 1e6,
                8 * rate[1] / 1e6);
-        printf("%-7s %-34s %12.1f %12.1f\n", names[z], "the loop's mix: 4 dd16 + 4 dq8",
-               8 * rate[2] / 1e6, 96 * rate[2] / 1e6);
+        printf("%-7s %-34s %12.1f %12.1f\n", names[z], "the loop's mix: 4 dd16 + 2 dq8",
+               6 * rate[2] / 1e6, 80 * rate[2] / 1e6);
         printf("%-7s limit of the loop's gathers: %.1f M samples/s per core (16 lanes / (4 dd16 + "
-               "4 dq8)), %.1f M from the mix timed together\n",
-               names[z], 16 / (4 / rate[0] + 4 / rate[1]) / 1e6, 16 * rate[2] / 1e6);
+               "2 dq8)), %.1f M from the mix timed together\n",
+               names[z], 16 / (4 / rate[0] + 2 / rate[1]) / 1e6, 16 * rate[2] / 1e6);
         free(tab);
     }
     free(idx);
