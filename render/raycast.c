@@ -261,6 +261,18 @@ static float *lane_pixel(const struct trex_render_params *p, const int32_t fp[4]
     return acc;
 }
 
+const char *trex_simd_loop(enum trex_simd want)
+{
+#ifdef TREX_HAVE_SIMD_PATHS
+    if (want == TREX_SIMD_SCALAR || !__builtin_cpu_supports("avx2"))
+        return "scalar";
+    return want != TREX_SIMD_AVX2 && __builtin_cpu_supports("avx512f") ? "avx512" : "avx2";
+#else
+    (void)want;
+    return "scalar";
+#endif
+}
+
 uint64_t trex_render_brick(const struct trex_render_params *p, const struct trex_brick_data *b,
                            const int32_t fp[4], float *out)
 {
@@ -313,8 +325,8 @@ uint64_t trex_render_brick(const struct trex_render_params *p, const struct trex
         /* a packet is a tile of 4 x (lanes / 4) pixels: neighbouring rays
          * cross the same macro-cells, so the lanes stay busy together */
         const int tw = 4, th = lanes / 4;
-        /* the plain case: sixteen lanes, no jitter, no cuts */
-        const int set16 = lanes == 16 && !extra && !p->q.jitter;
+        /* the plain case, no jitter, no cuts: a packet's rays set up at once */
+        const int setv = !extra && !p->q.jitter;
         for (int32_t y0 = fp[1]; y0 < fp[3]; y0 += th)
             for (int32_t x0 = fp[0]; x0 < fp[2]; x0 += tw) {
                 if (p->cancel && atomic_load_explicit(p->cancel, memory_order_relaxed))
@@ -325,24 +337,28 @@ uint64_t trex_render_brick(const struct trex_render_params *p, const struct trex
                 int64_t k0s[PACKET_MAX], k1s[PACKET_MAX];
                 int any = 0;
                 int64_t kmin = INT64_MAX;
-                if (set16) { /* the sixteen rays set up at once */
+                if (setv) {
                     uint32_t want = 0;
                     float *accs[PACKET_MAX];
                     for (int l = 0; l < PACKET_MAX; l++) {
                         outp[l] = NULL;
-                        accs[l] = lane_pixel(p, fp, out, fw, x0 + l % tw, y0 + l / tw, &pk.ert[l]);
+                        accs[l] = l < lanes ? lane_pixel(p, fp, out, fw, x0 + l % tw, y0 + l / tw,
+                                                         &pk.ert[l])
+                                            : NULL;
                         want |= (uint32_t)(accs[l] != NULL) << l;
                     }
                     struct tile16 tl = {c, v->origin, vinv, p->step, blo, bhi, x0, y0};
-                    uint32_t got = want ? trex_setup16(&tl, want, &pk, k0s, k1s) : 0;
-                    for (int l = 0; l < PACKET_MAX; l++)
+                    uint32_t got = !want ? 0
+                                   : lanes == 16 ? trex_setup16(&tl, want, &pk, k0s, k1s)
+                                                 : trex_setup8(&tl, want, &pk, k0s, k1s);
+                    for (int l = 0; l < lanes; l++)
                         if (got >> l & 1) {
                             outp[l] = accs[l];
                             any = 1;
                             kmin = k0s[l] < kmin ? k0s[l] : kmin;
                         }
                 }
-                for (int l = 0; l < PACKET_MAX && !set16; l++) {
+                for (int l = 0; l < PACKET_MAX && !setv; l++) {
                     int32_t x = x0 + l % tw, y = y0 + l / tw;
                     outp[l] = NULL;
                     k0s[l] = 1, k1s[l] = 0; /* empty */
@@ -373,13 +389,12 @@ uint64_t trex_render_brick(const struct trex_render_params *p, const struct trex
                         pk.sv[a][l] = svl[a];
                         m = fabs(svl[a]) > m ? fabs(svl[a]) : m;
                     }
-                    if (lanes == 16) { /* only march16 jumps lane by lane */
-                        /* a jump of n samples moves at most n * m voxels per axis */
-                        pk.jinv[l] = m > 0 ? (float)(1 / m) : 0;
-                        for (int a = 0; a < 3; a++) {
-                            pk.inv[a][l] = svl[a] != 0 ? (float)(1 / svl[a]) : 1e30f;
-                            pk.up[a][l] = svl[a] >= 0;
-                        }
+                    /* the jump helpers: a jump of n samples moves at most
+                     * n * m voxels per axis */
+                    pk.jinv[l] = m > 0 ? (float)(1 / m) : 0;
+                    for (int a = 0; a < 3; a++) {
+                        pk.inv[a][l] = svl[a] != 0 ? (float)(1 / svl[a]) : 1e30f;
+                        pk.up[a][l] = svl[a] >= 0;
                     }
                     outp[l] = acc;
                     any = 1;

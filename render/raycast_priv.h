@@ -79,13 +79,13 @@ static inline void trex_tf_entry_rgba(const struct trex_tf_entry *t, float e[4])
 void trex_face_sample(const struct ray *r, const float *tab, const double u[3], int u16,
                       int missing, float e[4]);
 
-/* Eight rays at a time (AVX2), for the plain path: post-classification,
- * no shading, no pre-integration.  Every operation is the scalar loop's,
- * in the same order and precision (positions in double, interpolation in
- * float, no fused multiply-add), so the image is bit-identical to the
- * scalar one; lanes march in lockstep, each active between its own k0 and
- * k1 until it terminates.  Samples in empty macro-cells are not evaluated
- * (they have no opacity), like in the scalar loop. */
+/* Eight rays at a time (AVX2) and sixteen (AVX-512), for the plain path:
+ * post-classification, no shading, no pre-integration.  Every operation
+ * is the scalar loop's, in the same order and precision (positions in
+ * double, interpolation in float, no fused multiply-add), so the image is
+ * bit-identical to the scalar one; each lane has its own sample index
+ * between its k0 and k1 until it terminates.  Samples in empty macro-cells
+ * are not added (they have no opacity), like in the scalar loop. */
 #define PACKET_MAX 16
 struct packet {
     double ov[3][PACKET_MAX], sv[3][PACKET_MAX];
@@ -118,5 +118,9 @@ struct tile16 {
 };
 uint32_t trex_setup16(const struct tile16 *t, uint32_t want, struct packet *pk, int64_t k0[16],
                       int64_t k1[16]);
+/* The same for a 4 x 2 tile, eight at a time with AVX2 (march_avx2.c):
+ * lane l is pixel (x0 + l % 4, y0 + l / 4). */
+uint32_t trex_setup8(const struct tile16 *t, uint32_t want, struct packet *pk, int64_t k0[8],
+                     int64_t k1[8]);
 
 #endif

@@ -382,12 +382,17 @@ enum trex_blend {
 const char *trex_blend_name(enum trex_blend b);
 int trex_blend_parse(const char *s);
 
-/* Which ray loop the caster uses; every one gives the same image. */
+/* Which ray loop the caster uses; every one gives the same image (the
+ * vector loops for the plain path: post-classified, unshaded, no missing
+ * voxels; the rest is scalar). */
 enum trex_simd {
     TREX_SIMD_AUTO = 0,   /* the best the CPU has: AVX-512, AVX2, else scalar */
-    TREX_SIMD_SCALAR = 1, /* one ray at a time (--no-simd) */
-    TREX_SIMD_AVX2 = 2,   /* AVX2 even where AVX-512 is available (tests) */
+    TREX_SIMD_SCALAR = 1, /* one ray at a time (--no-simd, --simd scalar) */
+    TREX_SIMD_AVX2 = 2,   /* AVX2 even where AVX-512 is available (--simd avx2) */
 };
+/* The plain path's loop a choice gives on this CPU and build: "avx512",
+ * "avx2" or "scalar". */
+const char *trex_simd_loop(enum trex_simd want);
 
 /* How a frame is drawn: everything that trades time for image quality.
  * Defined once; the renderers, the pipeline and the commands embed it.

@@ -80,7 +80,8 @@ int main(int argc, char **argv)
 
     /* render and play: the same picture as the saturated store, in every
      * renderer path (the whole brick used to be skipped as transparent) */
-    static const char *modes[] = {"", "--shade", "--preintegrate", "--no-simd", "--no-skip"};
+    static const char *modes[] = {"", "--shade", "--preintegrate", "--no-simd", "--simd avx2",
+                                  "--no-skip"};
     for (size_t i = 0; i < sizeof modes / sizeof *modes; i++) {
         CHECK(t_run("%s render %s/hi -t 1 --size 40x32 %s -o %s/hi.png", trex, T, modes[i], T) ==
                       0 &&
@@ -90,6 +91,22 @@ int main(int argc, char **argv)
         CHECK(same_file(t_tmp("%s/hi.png", T), t_tmp("%s/top.png", T)),
               "render %s of codes past the top differs from the top code", modes[i]);
     }
+    /* --simd: each loop (or the best the CPU has, said) the same picture;
+     * another name refused in one line */
+    CHECK(t_run("%s render %s/hi -t 1 --size 40x32 -o %s/auto.png", trex, T, T) == 0, "render: %s",
+          t_last_err);
+    static const char *loops[] = {"auto", "avx512", "avx2", "scalar"};
+    for (size_t i = 0; i < sizeof loops / sizeof *loops; i++) {
+        CHECK(t_run("%s render %s/hi -t 1 --size 40x32 --simd %s -o %s/simd.png", trex, T, loops[i],
+                    T) == 0,
+              "--simd %s: %s", loops[i], t_last_err);
+        CHECK(same_file(t_tmp("%s/auto.png", T), t_tmp("%s/simd.png", T)),
+              "--simd %s gives another picture", loops[i]);
+    }
+    CHECK(t_run("%s render %s/hi -t 1 --size 40x32 --simd sse2 -o %s/simd.png", trex, T, T) == 1 &&
+              strstr(t_last_err, "--simd: expected auto, avx512, avx2 or scalar, got 'sse2'") &&
+              strchr(t_last_err, '\n') == t_last_err + strlen(t_last_err) - 1,
+          "--simd sse2: %s", t_last_err);
     CHECK(t_run("%s render %s/top -t 1 --size 40x32 --tf /dev/null -o %s/x.png", trex, T, T) != 0,
           "a FIFO-like transfer function was accepted");
     CHECK(t_run("%s play %s/hi --size 40x32 -o %s/phi -q", trex, T, T) == 0 &&

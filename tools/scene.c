@@ -211,6 +211,24 @@ int scene_opts_parse(struct scene_opts *o, int c, const char *arg)
     case SO_NOSIMD:
         o->q.simd = TREX_SIMD_SCALAR;
         return 1;
+    case SO_SIMD: {
+        static const char *const names[] = {"auto", "avx512", "avx2", "scalar"};
+        static const enum trex_simd as[] = {TREX_SIMD_AUTO, TREX_SIMD_AUTO, TREX_SIMD_AVX2,
+                                            TREX_SIMD_SCALAR};
+        size_t k = 0;
+        while (k < 4 && strcmp(arg, names[k]))
+            k++;
+        if (k == 4) {
+            cli_error("--simd: expected auto, avx512, avx2 or scalar, got '%s'", arg);
+            return -1;
+        }
+        o->q.simd = as[k];
+        const char *got = trex_simd_loop(as[k]);
+        if (k > 0 && strcmp(got, names[k]))
+            fprintf(stderr, "trex: note: --simd %s: this CPU or build has no %s loop; using %s\n",
+                    arg, arg, got);
+        return 1;
+    }
     case SO_LIGHT: {
         double v[3];
         if (!strcmp(arg, "headlight")) {

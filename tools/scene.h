@@ -33,14 +33,14 @@ struct scene_opts {
     double range_lo, range_hi;
     double step, unit;      /* 0: defaults */
     unsigned threads, compositors;
-    struct trex_quality q;  /* --ert, --shade, --preintegrate, --no-skip, --no-simd */
+    struct trex_quality q;  /* --ert, --shade, --preintegrate, --no-skip, --simd */
     const struct trex_renderer_ops *renderer; /* --renderer */
 };
 void scene_opts_init(struct scene_opts *o);
 /* Handles the view/quality options shared by render-like commands.
  * Returns 1 if handled, 0 if not ours, -1 after printing an error. */
 enum { SO_SIZE = 2000, SO_EYE, SO_AT, SO_UP, SO_FOV, SO_ORTHO, SO_TF, SO_STEP, SO_UNIT, SO_ERT,
-       SO_THREADS, SO_COMPOSITORS, SO_SHADE, SO_PREINT, SO_NOSKIP, SO_NOSIMD, SO_RENDERER,
+       SO_THREADS, SO_COMPOSITORS, SO_SHADE, SO_PREINT, SO_NOSKIP, SO_NOSIMD, SO_SIMD, SO_RENDERER,
        SO_VIEW, SO_AZIMUTH, SO_ELEVATION, SO_ROLL, SO_ZOOM, SO_DOLLY, SO_COLORMAP, SO_OPACITY,
        SO_RANGE, SO_BACKGROUND, SO_LEGEND, SO_LABEL, SO_TITLE, SO_CLIP, SO_CLIP_TF, SO_BLEND, SO_JITTER, SO_NOJITTER, SO_LIGHT, SO_AMBIENT, SO_DIFFUSE, SO_SPECULAR,
        SO_SHININESS, SO_GRADOP, SO_GEOMETRY, SO_LAST };
@@ -79,6 +79,7 @@ int scene_opts_parse(struct scene_opts *o, int c, const char *arg);
         {"preintegrate", no_argument, NULL, SO_PREINT},                       \
         {"no-skip", no_argument, NULL, SO_NOSKIP},                            \
         {"no-simd", no_argument, NULL, SO_NOSIMD},                            \
+        {"simd", required_argument, NULL, SO_SIMD},                           \
         {"jitter", no_argument, NULL, SO_JITTER},                             \
         {"light", required_argument, NULL, SO_LIGHT},                         \
         {"ambient", required_argument, NULL, SO_AMBIENT},                     \
@@ -159,7 +160,10 @@ int scene_opts_parse(struct scene_opts *o, int c, const char *arg);
     "                        samples integrated exactly (more accurate at any step,\n" \
     "                        catches features narrower than a code; slower)\n"        \
     "  --no-skip             do not skip empty 8^3 cells inside bricks (same image, slower)\n" \
-    "  --no-simd             the scalar ray loop, not AVX2 (same image, slower)\n"          \
+    "  --simd auto|avx512|avx2|scalar  the ray caster's loop (default auto: the best\n" \
+    "                        the CPU has; one it lacks: the best it has, said once);\n" \
+    "                        every one gives the same image\n"                        \
+    "  --no-simd             --simd scalar\n"                                          \
     "  --jitter, --no-jitter offset each pixel's samples by a fixed pattern of\n"      \
     "                        fractions of a step: wood-grain rings become fine noise\n" \
     "                        (default off: docs/RENDER.md, \"Sample jitter\")\n"       \
