@@ -209,9 +209,9 @@ static inline unsigned inside4(const __m256d ov[3], const __m256d sv[3], const _
     return m;
 }
 
-/* Four lanes of trex_setup8 (h: lanes 4h .. 4h + 3, the tile's row h):
- * march_avx512.c's setup8 with 4-wide vectors, the same operations. */
-static unsigned setup4(const struct tile16 *t, unsigned want, int h, struct packet *pk, double k0[4],
+/* Four lanes of trex_setup_tile (h: lanes 4h .. 4h + 3, the tile's row
+ * h): raycast.c's scalar set-up, four rays at a time. */
+static unsigned setup4(const struct ray_tile *t, unsigned want, int h, struct packet *pk, double k0[4],
                        double k1[4])
 {
     const struct trex_camera *c = t->cam;
@@ -308,12 +308,14 @@ static unsigned setup4(const struct tile16 *t, unsigned want, int h, struct pack
     return ok;
 }
 
-uint32_t trex_setup8(const struct tile16 *t, uint32_t want, struct packet *pk, int64_t k0[8],
-                     int64_t k1[8])
+uint32_t trex_setup_tile(const struct ray_tile *t, int lanes, uint32_t want, struct packet *pk,
+                         int64_t k0[], int64_t k1[])
 {
-    double a[8], b[8];
-    uint32_t ok = setup4(t, want & 15, 0, pk, a, b) | setup4(t, want >> 4 & 15, 1, pk, a + 4, b + 4) << 4;
-    for (int l = 0; l < 8; l++) {
+    double a[PACKET_MAX], b[PACKET_MAX];
+    uint32_t ok = 0;
+    for (int h = 0; h < lanes / 4; h++)
+        ok |= setup4(t, want >> 4 * h & 15, h, pk, a + 4 * h, b + 4 * h) << 4 * h;
+    for (int l = 0; l < lanes; l++) {
         k0[l] = ok >> l & 1 ? (int64_t)a[l] : 1;
         k1[l] = ok >> l & 1 ? (int64_t)b[l] : 0;
     }

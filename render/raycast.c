@@ -347,10 +347,8 @@ uint64_t trex_render_brick(const struct trex_render_params *p, const struct trex
                                             : NULL;
                         want |= (uint32_t)(accs[l] != NULL) << l;
                     }
-                    struct tile16 tl = {c, v->origin, vinv, p->step, blo, bhi, x0, y0};
-                    uint32_t got = !want ? 0
-                                   : lanes == 16 ? trex_setup16(&tl, want, &pk, k0s, k1s)
-                                                 : trex_setup8(&tl, want, &pk, k0s, k1s);
+                    struct ray_tile tl = {c, v->origin, vinv, p->step, blo, bhi, x0, y0};
+                    uint32_t got = want ? trex_setup_tile(&tl, lanes, want, &pk, k0s, k1s) : 0;
                     for (int l = 0; l < lanes; l++)
                         if (got >> l & 1) {
                             outp[l] = accs[l];

@@ -102,25 +102,22 @@ struct packet {
 uint64_t trex_march8(const struct ray *r, const struct packet *pk, int vbytes, float *out[8]);
 uint64_t trex_march16(const struct ray *r, const struct packet *pk, int vbytes, float *out[16]);
 
-/* The rays of a 4 x 4 tile set up sixteen at a time (AVX-512): lane l is
- * pixel (x0 + l % 4, y0 + l / 4).  For the lanes in `want`: the ray as
- * trex_camera_ray and raycast.c's voxel_ray give it (ov, sv into pk),
- * its samples inside the extent [lo, hi) as sample_range gives them (k0,
- * k1), and march16's jump helpers (jinv, inv, up); bit for bit what the
+/* The rays of a tile of 4 x (lanes / 4) pixels (lanes 8 or 16) set up
+ * four at a time with AVX2 (march_avx2.c; for both vector loops): lane l
+ * is pixel (x0 + l % 4, y0 + l / 4).  For the lanes in `want`: the ray as
+ * trex_camera_ray and raycast.c's voxel_ray give it (ov, sv into pk), its
+ * samples inside the extent [lo, hi) as sample_range gives them (k0, k1),
+ * and the loops' jump helpers (jinv, inv, up); bit for bit what the
  * scalar set-up computes, so that images stay identical.  Returns the
  * lanes that have samples. */
-struct tile16 {
+struct ray_tile {
     const struct trex_camera *cam;
     const double *origin, *vinv; /* the volume's origin, 1 / spacing */
     double step;
     const double *lo, *hi;       /* the brick's extent */
     int32_t x0, y0;
 };
-uint32_t trex_setup16(const struct tile16 *t, uint32_t want, struct packet *pk, int64_t k0[16],
-                      int64_t k1[16]);
-/* The same for a 4 x 2 tile, eight at a time with AVX2 (march_avx2.c):
- * lane l is pixel (x0 + l % 4, y0 + l / 4). */
-uint32_t trex_setup8(const struct tile16 *t, uint32_t want, struct packet *pk, int64_t k0[8],
-                     int64_t k1[8]);
+uint32_t trex_setup_tile(const struct ray_tile *t, int lanes, uint32_t want, struct packet *pk,
+                         int64_t k0[], int64_t k1[]);
 
 #endif
