@@ -1,5 +1,6 @@
-/* Eight rays at a time with AVX2 (this file is built with -mavx2 and
- * called only where the CPU has it). */
+/* Eight rays at a time with AVX2, and the packets' set-up for both vector
+ * loops (this file is built with -mavx2 and called only where the CPU has
+ * it). */
 #include "raycast_priv.h"
 
 #include <immintrin.h>

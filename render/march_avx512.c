@@ -50,8 +50,9 @@ uint64_t trex_march16(const struct ray *r, const struct packet *pk, int vbytes, 
      * empty are neither added nor counted; a lane that reached the
      * termination opacity is sampled once more (alag: the lanes alive an
      * iteration ago) and not added (alive).  The samples added, and so the
-     * images, are the scalar loop's.  (colin27 at 512^2: 94 -> 84 ms.  Also
-     * deferring the lookups' jumps by an iteration was slower.) */
+     * images, are the scalar loop's.  (Measured with the packed table in
+     * bench/results/2026-12-18-packed-table.md; deferring the lookups'
+     * jumps by an iteration too was slower.) */
     __m512i kv = k0, known = _mm512_set1_epi32(-1);
     __mmask16 alag = alive;
     for (;;) {

@@ -261,16 +261,24 @@ static float *lane_pixel(const struct trex_render_params *p, const int32_t fp[4]
     return acc;
 }
 
-const char *trex_simd_loop(enum trex_simd want)
+/* The lanes of the plain path's loop a choice gives on this CPU and
+ * build: 16 (AVX-512), 8 (AVX2) or 0 (scalar). */
+static int simd_lanes(enum trex_simd want)
 {
 #ifdef TREX_HAVE_SIMD_PATHS
     if (want == TREX_SIMD_SCALAR || !__builtin_cpu_supports("avx2"))
-        return "scalar";
-    return want != TREX_SIMD_AVX2 && __builtin_cpu_supports("avx512f") ? "avx512" : "avx2";
+        return 0;
+    return want != TREX_SIMD_AVX2 && __builtin_cpu_supports("avx512f") ? 16 : 8;
 #else
     (void)want;
-    return "scalar";
+    return 0;
 #endif
+}
+
+const char *trex_simd_loop(enum trex_simd want)
+{
+    int lanes = simd_lanes(want);
+    return lanes == 16 ? "avx512" : lanes == 8 ? "avx2" : "scalar";
 }
 
 uint64_t trex_render_brick(const struct trex_render_params *p, const struct trex_brick_data *b,
@@ -317,11 +325,10 @@ uint64_t trex_render_brick(const struct trex_render_params *p, const struct trex
     /* a ray's samples cut by planes or surfaces */
     int extra = (p->clip && p->clip->n) || p->geom_depth;
 #ifdef TREX_HAVE_SIMD_PATHS
-    int simd = !grad && !p->preint && !b->missing && p->q.simd != TREX_SIMD_SCALAR &&
-               __builtin_cpu_supports("avx2") &&
-               b->stride[2] * b->sdims[2] < (1u << 30);
-    int lanes = simd && p->q.simd != TREX_SIMD_AVX2 && __builtin_cpu_supports("avx512f") ? 16 : 8;
-    if (simd) {
+    int lanes = !grad && !p->preint && !b->missing && b->stride[2] * b->sdims[2] < (1u << 30)
+                    ? simd_lanes(p->q.simd)
+                    : 0;
+    if (lanes) {
         /* a packet is a tile of 4 x (lanes / 4) pixels: neighbouring rays
          * cross the same macro-cells, so the lanes stay busy together */
         const int tw = 4, th = lanes / 4;
